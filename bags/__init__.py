@@ -1,0 +1,1 @@
+"""dtwm_bags: EgoTouch episodes to rosbag2 bags, bag reading and replay scheduling."""

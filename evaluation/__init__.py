@@ -1,0 +1,1 @@
+"""dtwm_eval: the paper's evaluation protocol (metrics, statistics, tables, figures)."""
