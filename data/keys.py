@@ -107,7 +107,7 @@ CLIP_KEY_JOINTS = "joints"  # (49, 2, 21, 3) float32, camera frame, metres, NaN 
 CLIP_KEY_JOINTS_VALID = "joints_valid"  # (49, 2) bool, after gap filling
 CLIP_KEY_CENTROIDS = "centroids"  # (49, 2, 2) float32 normalised (y, x) from the render
 CLIP_KEY_CENTROID_VALID = "centroid_valid"  # (49, 2) bool
-CLIP_KEY_REGIONS = "regions"  # (49, 2, 6, 3) float32: (y_px, x_px, valid)
+CLIP_KEY_REGIONS = "regions"  # (49, 2, 6, 3) float32: (x_px, y_px, valid)
 CLIP_KEY_TIMESTAMPS = "timestamps"  # (49,) float64 epoch seconds
 
 # ------------------------------------------------------------------------------- ROS
@@ -124,3 +124,42 @@ PRESSURE_ENCODING = "32FC1"
 DIAG_LEFT = "dtwm/left_hand"
 DIAG_RIGHT = "dtwm/right_hand"
 DIAG_PREDICTOR = "dtwm/predictor"
+
+# ------------------------------------------------------- clip cache layout, splits, statistics
+CLIP_DIR = "clips"  # clip folders: <cache>/clips/<scene>/<task>/<episode>/<NNN>/{video.mp4,arrays.npz}
+CLIP_EPISODE_RECORD = "episode.json"  # per-episode record in the cache (resume, manifest rebuild)
+SPLITS_DIR = "splits"  # <cache>/splits/<name>.txt, one clip id per line
+SPLIT_TRAIN = "train"
+SPLIT_HELDOUT_EPISODES = "heldout_episodes"
+SPLIT_TRAINING_EPISODES = "training_episodes"
+SPLIT_SESSION_HELDOUT = "session_heldout"
+SPLIT_SUMMARY = "summary.json"
+TASK_TIERS = ("same", "near_duplicate", "related", "ood")  # held-out task vs. training tasks
+ID_TIERS = ("same", "near_duplicate", "related")  # in-distribution; "ood" is the rest
+CHANNEL_STATS_FILE = "channel_stats.json"
+CONTACT_TABLE_MD = "contact_table.md"
+CONTACT_TABLE_JSON = "contact_table.json"
+RELEASE_PREDICTOR_FILES = {1: "release_predictor_chunk1.json", 2: "release_predictor_chunk2.json"}
+# per-hand columns of contact_stats.release_features(...), input of ReleasePredictor
+RELEASE_FEATURES = ("force", "contact_area", "trend", "in_contact")
+
+# ------------------------------------------------------- diagnostics keys (ROS contract)
+DIAG_HAND = {"left": DIAG_LEFT, "right": DIAG_RIGHT}
+DIAG_KEY_RELEASE = "release_probability"  # release within predicted frames 1-16
+DIAG_KEY_RELEASE_CHUNK2 = "release_probability_chunk2"  # release within frames 17-32
+DIAG_KEY_IN_CONTACT = "in_contact"  # 'true' / 'false'
+DIAG_KEY_FORCE = "force"
+DIAG_KEY_FORCE_TREND = "force_trend"
+DIAG_KEY_CONTACT_AREA = "contact_area"
+DIAG_HAND_KEYS = (DIAG_KEY_RELEASE, DIAG_KEY_RELEASE_CHUNK2, DIAG_KEY_IN_CONTACT, DIAG_KEY_FORCE,
+                  DIAG_KEY_FORCE_TREND, DIAG_KEY_CONTACT_AREA)
+DIAG_KEY_LATENCY = "latency_ms"  # window complete -> last predicted frame published
+DIAG_KEY_WINDOWS_DROPPED = "windows_dropped"
+DIAG_KEY_MODEL = "model"
+DIAG_KEY_DEVICE = "device"
+DIAG_PREDICTOR_KEYS = (DIAG_KEY_LATENCY, DIAG_KEY_WINDOWS_DROPPED, DIAG_KEY_MODEL, DIAG_KEY_DEVICE)
+RELEASE_CHUNK_FRAMES = 16  # predicted frames per release chunk (chunk c = frames 16(c-1)+1 .. 16c)
+
+# ------------------------------------------------------------------- skeleton / regions
+# Last axis of skeleton.region_positions and of the clip cache's CLIP_KEY_REGIONS array.
+REGION_COLUMNS = ("x_px", "y_px", "valid")

@@ -1,0 +1,20 @@
+# Parameters of `ros2 run dtwm_ros predictor --ros-args --params-file config/predictor.yaml`.
+# Installed to share/dtwm_ros/config/. Every value here is the node's default.
+/**:
+  ros__parameters:
+    checkpoint: ""              # empty = the bundled tiny default (dtwm_model/default)
+    transformer_path: ""        # full model: Wan2.2-Fun-5B-InP original-format folder
+    vae_path: ""                # full model: Wan2.2_VAE.pth
+    text_encoder_path: ""       # full model: umt5-xxl folder (tokenizer + encoder)
+    device: cpu                 # cpu, cuda, cuda:N
+    num_inference_steps: 30
+    guidance_scale: 6.0
+    footprint_sigma: 3.0        # token cells; the paper trains at 1.8 and evaluates at 3.0
+    tactile_scale: 1.0          # the paper's lambda; 0 disables the tactile pathway
+    observe_frames: 13
+    predict_frames: 36
+    sync_tolerance: 0.0167      # s; a pressure/joints message fills a frame's slot within this
+    prediction_period: 1.0      # s of stamp time between prediction starts
+    task: ""                    # fallback when nothing is published on `task`
+    camera_reliability: best_effort   # best_effort (sensor-data QoS) or reliable
+    seed: 0

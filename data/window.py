@@ -1,0 +1,549 @@
+"""The online observation window: stamp alignment of camera, pressure and joint streams.
+
+:class:`StreamWindow` buffers the five stamped input streams (camera frames, each glove's
+pressure grid, each hand's joints), all keyed by ``header.stamp`` in float seconds -- never by
+arrival time -- and assembles :class:`ObservedWindow` objects, the predictor's input: the last
+``observe_frames`` (13) camera frames and, for each frame, the pressure and joints nearest to it
+in stamp within the sync tolerance. Pure Python/numpy, thread-safe (one lock), no rclpy: the node
+decodes messages with ``dtwm_msg_adapters`` and feeds the arrays.
+
+Rules (all times are stamp times):
+
+- **Period.** The camera period is the median of the differences of the buffered camera
+  stamps (``nominal_period`` until two frames are in), so a camera that is not exactly 30 Hz
+  gives windows and predicted stamps at its own rate.
+- **Tolerance.** ``sync_tolerance`` (default: half the observed period) is how far a pressure
+  or joints stamp may be from its frame's stamp. A frame with no pressure within it gets a zero
+  reading (on-hand 0, off-hand NaN) flagged in ``pressure_missing``; one with no joints message
+  gets an undetected hand flagged in ``joints_missing``.
+- **When a slot is final.** Pressure and joints may arrive after their camera frame (a hand
+  detector runs on the frame). A frame at ``t`` is final once every side stream either has a
+  message stamped at or after ``t`` (each publisher is assumed to send in stamp order, so any
+  later message is farther from ``t`` than that one) or ``now >= t + max_lag``, where ``now`` is
+  the ``poll`` argument or, by default, the newest stamp seen on any stream. Streams stamped like
+  the camera make a frame final as soon as its own readings are in; a silent stream delays a
+  window by ``max_lag`` at most. The window ends at the newest final frame ``t_K``.
+- **Dropped frames.** Walking back from ``t_K``, a stamp gap of ``n`` periods between frames is
+  bridged by repeating the older frame ``n - 1`` times (``frames_held``), at most
+  ``max_held_frames`` per window; a longer gap means the window restarts after it. Frames closer
+  than half a period to a newer one are skipped.
+- **Emission.** ``poll`` returns a window when ``t_K`` is at least ``prediction_period`` (less
+  half a frame period, so jitter does not skip a cycle) after the last emitted ``t_K``; the
+  first complete window is emitted at once. Call it from a timer or on every camera frame.
+- **Joints.** Gaps inside the window are filled by ``dtwm_data.joints.fill_gaps`` (linear in 3D,
+  at most ``max_gap`` frames, a valid frame needed on both sides). With ``fill_from_history`` the
+  last detection before the window (at most ``max_gap`` periods earlier) anchors the left side,
+  as filling the whole episode does offline; nothing after ``t_K`` is ever used.
+- **Out of order, duplicates, jumps back.** Messages are inserted by stamp; a second message
+  with the same stamp (within ``duplicate_tolerance``) is dropped and counted. A camera stamp
+  more than ``reset_threshold`` behind the newest one (a bag on ``--loop``, a clock reset)
+  restarts the window: the camera buffer is cleared, so are side streams still on the old
+  timeline (newest stamp past the new camera stamp + ``reset_threshold``), the emission schedule
+  is reset, and ``restarts`` counted. A side stream that jumps back clears its own buffer
+  (``<stream>/restart``), so old and new messages with overlapping stamps never mix.
+- **Memory.** Every buffer is a bounded sorted list (``camera_capacity`` frames,
+  ``stream_capacity`` messages per side stream); the oldest entry is evicted first, and a message
+  older than everything in a full buffer is dropped as ``too_old``.
+
+Counters (``counters()``): ``<stream>/received``, ``<stream>/duplicate``, ``<stream>/too_old``,
+``<stream>/evicted``, ``<stream>/invalid_stamp``, ``<stream>/restart`` (side streams),
+``restarts`` (camera), ``camera/shape_change``, ``windows_emitted``, ``frames_held``, and per
+emitted window slot ``pressure/<hand>/missing_slots``, ``joints/<hand>/missing_slots``,
+``joints/<hand>/filled_slots``. Streams: ``camera``, ``pressure/left``, ``pressure/right``,
+``joints/left``, ``joints/right``.
+"""
+
+from __future__ import annotations
+
+import bisect
+import math
+import threading
+from collections import Counter
+from dataclasses import dataclass, fields
+from typing import Any
+
+import numpy as np
+
+from . import keys
+from .channels import layout
+from .joints import fill_gaps
+
+CAMERA = "camera"
+PRESSURE_STREAMS = {h: f"pressure/{h}" for h in keys.HANDS}
+JOINT_STREAMS = {h: f"joints/{h}" for h in keys.HANDS}
+SIDE_STREAMS = tuple(PRESSURE_STREAMS.values()) + tuple(JOINT_STREAMS.values())
+STREAMS = (CAMERA,) + SIDE_STREAMS
+
+
+# ------------------------------------------------------------------------------ output
+@dataclass
+class ObservedWindow:
+    """The observed frames and their aligned tactile and joint readings (T = observe_frames)."""
+
+    frames: np.ndarray
+    """(T, H, W, 3) uint8 RGB."""
+    pressure: np.ndarray
+    """(T, 2, 21, 21) float32, NaN off-hand; a missing reading is zeros on-hand."""
+    pressure_missing: np.ndarray
+    """(T, 2) bool: no pressure message within the tolerance of the frame."""
+    joints: np.ndarray
+    """(T, 2, 21, 3) float32 camera frame, metres; NaN where undetected (after gap filling)."""
+    joints_valid: np.ndarray
+    """(T, 2) bool, after gap filling."""
+    joints_missing: np.ndarray
+    """(T, 2) bool: no joints message within the tolerance of the frame."""
+    stamps: np.ndarray
+    """(T,) float64 seconds; stamps[-1] is t_K."""
+    period: float
+    """Observed camera frame period, seconds."""
+    task: str = ""
+    """Task name or instruction (latest on ``task``, else the configured fallback)."""
+    frames_held: np.ndarray | None = None
+    """(T,) bool: the slot repeats the previous frame (camera frame dropped); None = none."""
+    joints_detected: np.ndarray | None = None
+    """(T, 2) bool validity before gap filling; None = same as ``joints_valid``."""
+
+    def __post_init__(self):
+        t = int(np.shape(self.stamps)[0])
+        expect = {
+            "frames": (t, None, None, 3), "pressure": (t, 2, keys.GRID_SIZE, keys.GRID_SIZE),
+            "pressure_missing": (t, 2), "joints": (t, 2, keys.NUM_JOINTS, 3),
+            "joints_valid": (t, 2), "joints_missing": (t, 2),
+        }
+        for name, shape in expect.items():
+            got = np.shape(getattr(self, name))
+            if len(got) != len(shape) or any(s is not None and s != g for s, g in zip(shape, got)):
+                raise ValueError(f"ObservedWindow.{name} must have shape {shape}, got {got}")
+        if self.frames_held is None:
+            self.frames_held = np.zeros(t, dtype=bool)
+        if self.joints_detected is None:
+            self.joints_detected = np.asarray(self.joints_valid, dtype=bool).copy()
+
+    @property
+    def t_K(self) -> float:  # noqa: N802 - the paper's name
+        """Stamp of the last observed frame, seconds."""
+        return float(self.stamps[-1])
+
+    def future_stamps(self, n: int = keys.PREDICT_FRAMES) -> np.ndarray:
+        """(n,) float64 seconds ``t_K + i * period``, i = 1..n (see
+        ``dtwm_msg_adapters.prediction.predicted_frame_stamps_ns`` for exact nanoseconds)."""
+        return self.t_K + self.period * np.arange(1, n + 1)
+
+
+# ------------------------------------------------------------------------------ config
+@dataclass
+class WindowConfig:
+    """Alignment and buffering parameters of :class:`StreamWindow`."""
+
+    observe_frames: int = keys.OBSERVE_FRAMES
+    """Frames per window (the paper's K + 1 = 13)."""
+    prediction_period: float = 1.0
+    """Seconds of stamp time between emitted windows."""
+    sync_tolerance: float | None = None
+    """Max |stamp difference| between a frame and its pressure/joints; None = half the period."""
+    max_lag: float = 0.15
+    """Seconds after a frame's stamp to wait for its late pressure/joints before finalising it."""
+    nominal_period: float = 1.0 / keys.FPS
+    """Camera period assumed until two frames have arrived."""
+    max_held_frames: int = 2
+    """Dropped camera frames one window may bridge by repeating the previous frame."""
+    reset_threshold: float = 0.5
+    """A stamp this many seconds behind its stream's newest restarts that stream."""
+    duplicate_tolerance: float = 1e-6
+    """Stamps closer than this are the same message."""
+    camera_capacity: int = 32
+    """Camera frames kept (>= observe_frames + frames of ``max_lag``)."""
+    stream_capacity: int = 256
+    """Messages kept per side stream (also the joint history used for gap filling)."""
+    max_gap: int = keys.MAX_INTERP_GAP
+    """Longest joint gap (frames) filled by interpolation."""
+    fill_from_history: bool = True
+    """Anchor joint gap filling on the last detection before the window."""
+    task: str = ""
+    """Fallback task when none was set."""
+
+    def __post_init__(self):
+        def need(ok: bool, name: str, rule: str):
+            if not ok:
+                raise ValueError(f"WindowConfig.{name} {rule}, got {getattr(self, name)!r}")
+
+        need(self.observe_frames >= 1, "observe_frames", "must be >= 1")
+        for name in ("prediction_period", "nominal_period", "reset_threshold"):
+            value = getattr(self, name)
+            need(math.isfinite(value) and value > 0, name, "must be a positive number")
+        need(self.sync_tolerance is None or (math.isfinite(self.sync_tolerance)
+                                             and self.sync_tolerance > 0),
+             "sync_tolerance", "must be None or > 0")
+        need(math.isfinite(self.max_lag) and self.max_lag >= 0, "max_lag", "must be >= 0")
+        need(self.max_held_frames >= 0, "max_held_frames", "must be >= 0")
+        need(0 <= self.duplicate_tolerance < self.nominal_period / 2, "duplicate_tolerance",
+             "must be in [0, nominal_period / 2)")
+        need(self.camera_capacity >= self.observe_frames + 1, "camera_capacity",
+             "must exceed observe_frames")
+        need(self.stream_capacity >= 2, "stream_capacity", "must be >= 2")
+        need(self.max_gap >= 0, "max_gap", "must be >= 0")
+
+
+# ------------------------------------------------------------------------------ buffer
+class _Buffer:
+    """Entries sorted by stamp, at most ``capacity`` (oldest evicted first)."""
+
+    def __init__(self, name: str, capacity: int, counters: Counter, dup_tol: float):
+        self.name, self.capacity, self.counters, self.dup_tol = name, capacity, counters, dup_tol
+        self.stamps: list[float] = []
+        self.items: list[Any] = []
+
+    def __len__(self) -> int:
+        return len(self.stamps)
+
+    @property
+    def newest(self) -> float | None:
+        return self.stamps[-1] if self.stamps else None
+
+    def insert(self, stamp: float, item: Any) -> bool:
+        i = bisect.bisect_left(self.stamps, stamp)
+        near = [j for j in (i - 1, i) if 0 <= j < len(self.stamps)]
+        if any(abs(self.stamps[j] - stamp) <= self.dup_tol for j in near):
+            self.counters[f"{self.name}/duplicate"] += 1
+            return False
+        if len(self.stamps) >= self.capacity:
+            if i == 0:
+                self.counters[f"{self.name}/too_old"] += 1
+                return False
+            del self.stamps[0], self.items[0]
+            self.counters[f"{self.name}/evicted"] += 1
+            i -= 1
+        self.stamps.insert(i, stamp)
+        self.items.insert(i, item)
+        return True
+
+    def nearest(self, t: float, tol: float) -> Any | None:
+        i = bisect.bisect_left(self.stamps, t)
+        best, best_d = None, tol
+        for j in (i - 1, i):
+            if 0 <= j < len(self.stamps) and abs(self.stamps[j] - t) <= best_d:
+                best, best_d = self.items[j], abs(self.stamps[j] - t)
+        return best
+
+    def last_matching(self, before: float, after: float, pred) -> tuple[float, Any] | None:
+        """Newest entry with ``after <= stamp < before`` whose item satisfies ``pred``."""
+        j = bisect.bisect_left(self.stamps, before) - 1
+        while j >= 0 and self.stamps[j] >= after:
+            if pred(self.items[j]):
+                return self.stamps[j], self.items[j]
+            j -= 1
+        return None
+
+    def clear(self) -> None:
+        self.stamps.clear()
+        self.items.clear()
+
+
+# ------------------------------------------------------------------------------ window
+def _check_hand(hand: str) -> None:
+    if hand not in keys.HANDS:
+        raise ValueError(f"hand must be one of {keys.HANDS}, got {hand!r}")
+
+
+class StreamWindow:
+    """Stamp-aligned buffer of the input streams that emits :class:`ObservedWindow` objects.
+
+    ``StreamWindow(config)`` or ``StreamWindow(**config_fields)``. Feed it with
+    :meth:`add_frame`, :meth:`add_pressure`, :meth:`add_joints` (and :meth:`set_task`) in any
+    order and from any thread; call :meth:`poll` from a timer or after each camera frame.
+    """
+
+    def __init__(self, config: WindowConfig | None = None, **overrides: Any):
+        if config is None:
+            config = WindowConfig(**overrides)
+        elif overrides:
+            values = {f.name: getattr(config, f.name) for f in fields(config)}
+            config = WindowConfig(**{**values, **overrides})
+        self.config = config
+        self._lock = threading.Lock()
+        self._counters: Counter = Counter()
+        cap = {CAMERA: config.camera_capacity}
+        self._buffers = {
+            s: _Buffer(s, cap.get(s, config.stream_capacity), self._counters,
+                       config.duplicate_tolerance)
+            for s in STREAMS
+        }
+        self._onhand = {h: layout(h).onhand for h in keys.HANDS}
+        self._frame_shape: tuple | None = None
+        self._last_emit: float | None = None
+        self._task = config.task
+        self.waiting_for = "camera"
+        """Why the last :meth:`poll` returned None: 'camera' (too few frames), 'inputs' (newest
+        frames not final yet), 'gap' (a camera gap too long to bridge), 'schedule'."""
+
+    # ---------------------------------------------------------------------- feeding
+    def add_frame(self, stamp: float, rgb: np.ndarray) -> bool:
+        """A camera frame, (H, W, 3) uint8 RGB (kept by reference; do not modify it later)."""
+        rgb = np.asarray(rgb)
+        if rgb.ndim != 3 or rgb.shape[2] != 3 or rgb.dtype != np.uint8:
+            raise ValueError(f"camera frame must be (H, W, 3) uint8, got {rgb.shape} {rgb.dtype}")
+        with self._lock:
+            if not self._check_stamp(CAMERA, stamp):
+                return False
+            if self._frame_shape is not None and rgb.shape != self._frame_shape:
+                self._counters["camera/shape_change"] += 1
+                self._restart(float(stamp), count=False)
+            self._frame_shape = rgb.shape
+            return self._buffers[CAMERA].insert(float(stamp), rgb)
+
+    def add_pressure(self, hand: str, stamp: float, grid: np.ndarray) -> bool:
+        """One glove's (21, 21) pressure grid (off-hand cells are set to NaN)."""
+        _check_hand(hand)
+        grid = np.asarray(grid, dtype=np.float32)
+        if grid.shape != (keys.GRID_SIZE, keys.GRID_SIZE):
+            raise ValueError(f"{hand} pressure grid must be (21, 21), got {grid.shape}")
+        grid = np.where(self._onhand[hand], grid, np.float32(np.nan))
+        return self._add_side(PRESSURE_STREAMS[hand], stamp, grid)
+
+    def add_joints(self, hand: str, stamp: float, joints: np.ndarray | None) -> bool:
+        """One hand's (21, 3) joints, or None when the hand was not detected in that frame."""
+        _check_hand(hand)
+        if joints is not None:
+            joints = np.asarray(joints, dtype=np.float32)
+            if joints.shape != (keys.NUM_JOINTS, 3):
+                raise ValueError(f"{hand} joints must be (21, 3), got {joints.shape}")
+            if not np.isfinite(joints).all():
+                joints = None
+        return self._add_side(JOINT_STREAMS[hand], stamp, joints)
+
+    def set_task(self, task: str) -> None:
+        with self._lock:
+            self._task = str(task)
+
+    def reset(self) -> None:
+        """Forget all buffered data and the emission schedule (counters are kept)."""
+        with self._lock:
+            for buf in self._buffers.values():
+                buf.clear()
+            self._frame_shape, self._last_emit = None, None
+
+    def _add_side(self, stream: str, stamp: float, item: Any) -> bool:
+        with self._lock:
+            if not self._check_stamp(stream, stamp):
+                return False
+            return self._buffers[stream].insert(float(stamp), item)
+
+    def _check_stamp(self, stream: str, stamp: float) -> bool:
+        """Count the message; handle non-finite stamps and jumps back. Lock held."""
+        self._counters[f"{stream}/received"] += 1
+        if not math.isfinite(stamp):
+            self._counters[f"{stream}/invalid_stamp"] += 1
+            return False
+        buf = self._buffers[stream]
+        thr = self.config.reset_threshold
+        if buf.newest is not None and stamp < buf.newest - thr:
+            if stream == CAMERA:
+                self._restart(stamp)
+            else:  # the whole buffer is the old timeline (its stamps may overlap the new one)
+                buf.clear()
+                self._counters[f"{stream}/restart"] += 1
+        return True
+
+    def _restart(self, stamp: float, count: bool = True) -> None:
+        """The camera timeline restarted at ``stamp``. Lock held."""
+        self._buffers[CAMERA].clear()
+        for s in SIDE_STREAMS:
+            # a side stream still on the old timeline is dropped; one that already jumped back
+            # (it holds only messages near the new camera stamp) is kept
+            buf = self._buffers[s]
+            if buf.newest is not None and buf.newest > stamp + self.config.reset_threshold:
+                buf.clear()
+        self._last_emit = None
+        if count:
+            self._counters["restarts"] += 1
+
+    # ---------------------------------------------------------------------- state
+    def counters(self) -> dict[str, int]:
+        """A copy of the drop/restart/emission counters (see the module docstring)."""
+        with self._lock:
+            return dict(self._counters)
+
+    def buffered(self) -> dict[str, int]:
+        """Entries currently held per stream."""
+        with self._lock:
+            return {s: len(b) for s, b in self._buffers.items()}
+
+    def newest_stamps(self) -> dict[str, float | None]:
+        with self._lock:
+            return {s: b.newest for s, b in self._buffers.items()}
+
+    def silence(self, now: float | None = None) -> dict[str, float | None]:
+        """Seconds of stamp time since each stream's newest message (None: nothing buffered);
+        ``now`` defaults to the newest stamp on any stream."""
+        with self._lock:
+            now = self._now(now)
+            return {s: None if b.newest is None else now - b.newest
+                    for s, b in self._buffers.items()}
+
+    @property
+    def period(self) -> float:
+        with self._lock:
+            return self._period()
+
+    @property
+    def tolerance(self) -> float:
+        with self._lock:
+            return self._tolerance(self._period())
+
+    def _period(self) -> float:
+        stamps = self._buffers[CAMERA].stamps
+        if len(stamps) < 2:
+            return self.config.nominal_period
+        diffs = np.diff(np.asarray(stamps[-33:]))
+        diffs = diffs[diffs > self.config.duplicate_tolerance]
+        return float(np.median(diffs)) if diffs.size else self.config.nominal_period
+
+    def _tolerance(self, period: float) -> float:
+        tol = self.config.sync_tolerance
+        return period / 2 if tol is None else tol
+
+    def _now(self, now: float | None) -> float:
+        if now is not None:
+            return float(now)
+        newest = [b.newest for b in self._buffers.values() if b.newest is not None]
+        return max(newest) if newest else -math.inf
+
+    # ---------------------------------------------------------------------- emission
+    def poll(self, now: float | None = None, force: bool = False) -> ObservedWindow | None:
+        """The newest complete window if one is due, else None (reason in ``waiting_for``).
+
+        Args:
+            now: current stamp time; None = the newest stamp seen on any stream. Pass the node's
+                clock only when the header stamps use that clock.
+            force: ignore ``prediction_period`` (still never re-emits a ``t_K``).
+        """
+        with self._lock:
+            period = self._period()
+            tol = self._tolerance(period)
+            k = self._final_index(self._now(now))
+            if k is None:
+                return None
+            t_k = self._buffers[CAMERA].stamps[k]
+            if not self._due(t_k, period, force):
+                self.waiting_for = "schedule"
+                return None
+            slots = self._slots(k, period)
+            if slots is None:
+                return None
+            window = self._assemble(slots, period, tol)
+            self._last_emit = t_k
+            self._counters["windows_emitted"] += 1
+            self.waiting_for = ""
+            return window
+
+    def _final_index(self, now: float) -> int | None:
+        """Index of the newest camera frame whose slot is final. Lock held."""
+        stamps = self._buffers[CAMERA].stamps
+        if len(stamps) < self.config.observe_frames:
+            self.waiting_for = "camera"
+            return None
+        newest = {s: self._buffers[s].newest for s in SIDE_STREAMS}
+        for i in range(len(stamps) - 1, self.config.observe_frames - 2, -1):
+            t = stamps[i]
+            if now >= t + self.config.max_lag or all(
+                n is not None and n >= t for n in newest.values()
+            ):
+                return i
+        self.waiting_for = "inputs"
+        return None
+
+    def _due(self, t_k: float, period: float, force: bool) -> bool:
+        if self._last_emit is None:
+            return True
+        if t_k <= self._last_emit + self.config.duplicate_tolerance:
+            return False
+        return force or t_k >= self._last_emit + self.config.prediction_period - period / 2
+
+    def _slots(self, k: int, period: float) -> list[tuple[float, int, bool]] | None:
+        """``observe_frames`` slots ending at frame ``k``, oldest first: (stamp, frame index,
+        held). Walks back over the camera stamps, bridging short gaps. Lock held."""
+        stamps = self._buffers[CAMERA].stamps
+        want = self.config.observe_frames
+        slots = [(stamps[k], k, False)]
+        held = 0
+        j = k
+        while len(slots) < want:
+            if j == 0:
+                self.waiting_for = "camera"
+                return None
+            d = stamps[j] - stamps[j - 1]
+            n = round(d / period)
+            if n >= 2:
+                held += n - 1
+                if held > self.config.max_held_frames:
+                    self.waiting_for = "gap"
+                    return None
+                slots += [(stamps[j] - m * d / n, j - 1, True) for m in range(1, n)]
+            if n >= 1:  # n == 0: a frame within half a period of the newer one, skipped
+                slots.append((stamps[j - 1], j - 1, False))
+            j -= 1
+        return slots[:want][::-1]
+
+    def _assemble(self, slots: list[tuple[float, int, bool]], period: float,
+                  tol: float) -> ObservedWindow:
+        """Stack frames and align the side streams to the slot stamps. Lock held."""
+        frames_buf = self._buffers[CAMERA].items
+        stamps = np.array([s for s, _, _ in slots], dtype=np.float64)  # (T,)
+        held = np.array([h for _, _, h in slots], dtype=bool)
+        frames = np.stack([frames_buf[i] for _, i, _ in slots])  # (T, H, W, 3)
+        t = len(slots)
+        pressure = np.empty((t, 2, keys.GRID_SIZE, keys.GRID_SIZE), dtype=np.float32)
+        p_missing = np.zeros((t, 2), dtype=bool)
+        joints = np.full((t, 2, keys.NUM_JOINTS, 3), np.nan, dtype=np.float32)
+        detected = np.zeros((t, 2), dtype=bool)
+        j_missing = np.zeros((t, 2), dtype=bool)
+        valid = np.zeros((t, 2), dtype=bool)
+        for h, hand in enumerate(keys.HANDS):
+            pbuf, jbuf = self._buffers[PRESSURE_STREAMS[hand]], self._buffers[JOINT_STREAMS[hand]]
+            zero = np.where(self._onhand[hand], np.float32(0), np.float32(np.nan))
+            for i, stamp in enumerate(stamps):
+                grid = pbuf.nearest(stamp, tol)
+                p_missing[i, h] = grid is None
+                pressure[i, h] = zero if grid is None else grid
+                item = jbuf.nearest(stamp, tol)
+                if item is None and not self._has_within(jbuf, stamp, tol):
+                    j_missing[i, h] = True
+                elif item is not None:
+                    joints[i, h], detected[i, h] = item, True
+            joints[:, h], valid[:, h] = self._fill(jbuf, stamps, joints[:, h], detected[:, h],
+                                                   period, tol)
+            self._counters[f"pressure/{hand}/missing_slots"] += int(p_missing[:, h].sum())
+            self._counters[f"joints/{hand}/missing_slots"] += int(j_missing[:, h].sum())
+            filled = valid[:, h] & ~detected[:, h]
+            self._counters[f"joints/{hand}/filled_slots"] += int(filled.sum())
+        self._counters["frames_held"] += int(held.sum())
+        return ObservedWindow(
+            frames=frames, pressure=pressure, pressure_missing=p_missing, joints=joints,
+            joints_valid=valid, joints_missing=j_missing, stamps=stamps, period=period,
+            task=self._task, frames_held=held, joints_detected=detected,
+        )
+
+    @staticmethod
+    def _has_within(buf: _Buffer, t: float, tol: float) -> bool:
+        """A message (detected or not) stamped within ``tol`` of ``t``."""
+        i = bisect.bisect_left(buf.stamps, t - tol)
+        return i < len(buf.stamps) and buf.stamps[i] <= t + tol
+
+    def _fill(self, jbuf: _Buffer, stamps: np.ndarray, joints: np.ndarray, detected: np.ndarray,
+              period: float, tol: float) -> tuple[np.ndarray, np.ndarray]:
+        """Gap-fill one hand's (T, 21, 3) joints, optionally anchored on the last detection
+        before the window. Never looks past the window end. Lock held."""
+        max_gap = self.config.max_gap
+        anchor = None
+        if self.config.fill_from_history and not detected[0] and max_gap > 0:
+            anchor = jbuf.last_matching(stamps[0] - tol, stamps[0] - (max_gap + 1.5) * period,
+                                        lambda item: item is not None)
+        if anchor is None:
+            return fill_gaps(joints, detected, max_gap)
+        pre = max(1, round((stamps[0] - anchor[0]) / period))  # virtual frames before slot 0
+        ext_j = np.full((pre + len(stamps),) + joints.shape[1:], np.nan, dtype=np.float32)
+        ext_v = np.zeros(pre + len(stamps), dtype=bool)
+        ext_j[0], ext_v[0] = anchor[1], True
+        ext_j[pre:], ext_v[pre:] = joints, detected
+        filled, ok = fill_gaps(ext_j, ext_v, max_gap)  # (pre + T, 21, 3), (pre + T,)
+        return filled[pre:], ok[pre:]

@@ -1,0 +1,113 @@
+"""The predictor node's parameters: names, defaults, descriptions and validation rules.
+
+Pure Python (no rclpy) so the rules are unit-tested without a ROS graph; the node turns each
+:class:`ParamSpec` into a declared parameter with a ``ParameterDescriptor`` and runs
+:func:`check` in its set-parameters callback, refusing a bad value with the reason.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from dataclasses import dataclass
+from typing import Any
+
+from dtwm_data import keys
+
+
+@dataclass(frozen=True)
+class ParamSpec:
+    """One declared parameter."""
+
+    name: str
+    """Parameter name (also the YAML key under ``ros__parameters``)."""
+    default: Any
+    """Default value; its Python type is the parameter's type."""
+    description: str
+    """What it does (shown by ``ros2 param describe``)."""
+    low: float | None = None
+    """Inclusive lower bound for numbers."""
+    high: float | None = None
+    """Inclusive upper bound for numbers."""
+    choices: tuple[str, ...] | None = None
+    """Allowed strings (or a regular expression in ``pattern``)."""
+    pattern: str | None = None
+    """Regular expression a string must match in full."""
+    read_only: bool = False
+    """Fixed at start-up (changing it would need a new model or new subscriptions)."""
+
+
+PARAMS: tuple[ParamSpec, ...] = (
+    ParamSpec("checkpoint", "", "DTWM checkpoint folder; empty = the bundled tiny default",
+              read_only=True),
+    ParamSpec("transformer_path", "", "Wan2.2-Fun-5B-InP original-format folder (full model)",
+              read_only=True),
+    ParamSpec("vae_path", "", "Wan2.2_VAE.pth (full model)", read_only=True),
+    ParamSpec("text_encoder_path", "", "umt5-xxl folder with tokenizer and encoder (full model)",
+              read_only=True),
+    ParamSpec("device", "cpu", "torch device: cpu, cuda or cuda:N", pattern=r"cpu|cuda(:\d+)?",
+              read_only=True),
+    ParamSpec("num_inference_steps", 30, "flow-matching Euler steps per prediction", 1, 1000),
+    ParamSpec("guidance_scale", 6.0, "classifier-free guidance scale (1 = no guidance)", 0.0, 50.0),
+    ParamSpec("footprint_sigma", 3.0, "Gaussian footprint width in token cells (paper: 3.0 at "
+              "inference, 1.8 in training)", 0.05, 100.0),
+    ParamSpec("tactile_scale", 1.0, "the paper's lambda; 0 disables the tactile pathway exactly",
+              0.0, 100.0),
+    ParamSpec("observe_frames", keys.OBSERVE_FRAMES, "observed frames per window (K + 1; the "
+              "model is deployed at 13)", keys.OBSERVE_FRAMES, keys.OBSERVE_FRAMES, read_only=True),
+    ParamSpec("predict_frames", keys.PREDICT_FRAMES, "predicted frames published per prediction "
+              "(the first N of the 36 the model predicts)", 1, keys.PREDICT_FRAMES, read_only=True),
+    ParamSpec("sync_tolerance", 0.0, "max |stamp difference| (s) between a frame and the "
+              "pressure/joints filling its slot; 0 = half the observed frame period", 0.0, 1.0),
+    ParamSpec("prediction_period", 1.0, "seconds of stamp time between prediction starts",
+              0.01, 3600.0),
+    ParamSpec("task", "", "task name or instruction used until one arrives on `task`"),
+    ParamSpec("camera_reliability", "best_effort", "camera subscription reliability",
+              choices=("best_effort", "reliable"), read_only=True),
+    ParamSpec("seed", 0, "random seed of the sampler's initial noise (per prediction)", 0,
+              2**31 - 1),
+)
+SPECS = {p.name: p for p in PARAMS}
+
+
+def check(name: str, value: Any) -> str | None:
+    """None when ``value`` is acceptable for parameter ``name``, else the reason it is not."""
+    spec = SPECS.get(name)
+    if spec is None:
+        return None  # not ours (e.g. use_sim_time)
+    kind = type(spec.default)
+    if kind is float and isinstance(value, int) and not isinstance(value, bool):
+        value = float(value)
+    if not isinstance(value, kind) or isinstance(value, bool) != isinstance(spec.default, bool):
+        return f"{name} must be of type {kind.__name__}, got {type(value).__name__}"
+    if kind in (int, float):
+        if kind is float and not math.isfinite(value):
+            return f"{name} must be finite, got {value}"
+        if spec.low is not None and value < spec.low:
+            return f"{name} must be >= {spec.low}, got {value}"
+        if spec.high is not None and value > spec.high:
+            return f"{name} must be <= {spec.high}, got {value}"
+    if spec.choices is not None and value not in spec.choices:
+        return f"{name} must be one of {list(spec.choices)}, got {value!r}"
+    if spec.pattern is not None and not re.fullmatch(spec.pattern, value):
+        return f"{name} must match {spec.pattern!r}, got {value!r}"
+    return None
+
+
+def defaults() -> dict[str, Any]:
+    """``{name: default}`` for every parameter."""
+    return {p.name: p.default for p in PARAMS}
+
+
+def help_text() -> str:
+    """The parameter table printed by ``predictor --help``."""
+    lines = []
+    for p in PARAMS:
+        bounds = ""
+        if p.low is not None or p.high is not None:
+            bounds = f" [{p.low}, {p.high}]"
+        if p.choices:
+            bounds = f" {{{', '.join(p.choices)}}}"
+        ro = " (read-only)" if p.read_only else ""
+        lines.append(f"  {p.name} = {p.default!r}{bounds}{ro}\n      {p.description}")
+    return "\n".join(lines)

@@ -1,0 +1,87 @@
+"""``ros2 run dtwm_ros planner_listener``: a small downstream example.
+
+Subscribes to ``dtwm/prediction`` and prints, per prediction, what a planner would act on:
+which hand is in contact, how likely it is to let go and when, and where each hand is
+predicted to be at the end of the prediction.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+import numpy as np
+import rclpy
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from trajectory_msgs.msg import JointTrajectory
+
+from dtwm_data import keys
+from dtwm_msg_adapters.prediction import PlannerPrediction, msg_to_prediction
+from dtwm_msg_adapters.types import MessageError
+
+
+def describe(pred: PlannerPrediction, threshold: float = 0.5) -> str:
+    """One human-readable paragraph of what a planner would act on."""
+    lines = [f"prediction at t_K={pred.stamp:.3f}s, {pred.num_frames} frames "
+             f"({pred.num_frames * pred.period:.2f}s ahead)"]
+    for h, hand in enumerate(keys.HANDS):
+        if pred.in_contact[h]:
+            state = (f"in contact (force {pred.force[h]:.2f}, area {pred.contact_area[h]:.0%}, "
+                     f"trend {pred.force_trend[h]:+.2f}); P(release) next 16 frames "
+                     f"{pred.release_probability[h]:.2f}, frames 17-32 "
+                     f"{pred.release_probability_chunk2[h]:.2f}")
+        else:
+            state = "not in contact"
+        where = ""
+        if pred.visible is not None and pred.visible[:, h].any():
+            last = np.flatnonzero(pred.visible[:, h])[-1]
+            y, x = pred.centroids[last, h]
+            where = f"; predicted at (x={x:.2f}, y={y:.2f}) in frame {last + 1}"
+        lines.append(f"  {hand}: {state}{where}")
+    for hand, chunk, p, t0, t1 in pred.releases(threshold):
+        lines.append(f"  ACT: {hand} hand likely to release (p={p:.2f}) between "
+                     f"t={t0:.3f}s and t={t1:.3f}s (chunk {chunk})")
+    return "\n".join(lines)
+
+
+class PlannerListener(Node):
+    def __init__(self, threshold: float):
+        super().__init__("dtwm_planner_listener")
+        self.threshold = threshold
+        self.received = 0
+        self.create_subscription(JointTrajectory, keys.TOPIC_PREDICTION, self._on_prediction, 10)
+
+    def _on_prediction(self, msg: JointTrajectory) -> None:
+        try:
+            pred = msg_to_prediction(msg)
+        except (MessageError, ValueError) as err:
+            self.get_logger().warning(f"{keys.TOPIC_PREDICTION}: unreadable prediction: {err}")
+            return
+        self.received += 1
+        print(describe(pred, self.threshold), flush=True)
+
+
+def main(args: list[str] | None = None) -> int:
+    argv = list(sys.argv if args is None else args)
+    parser = argparse.ArgumentParser(prog="planner_listener", description=__doc__.split("\n\n")[1])
+    parser.add_argument("--threshold", type=float, default=0.5,
+                        help="release probability at which to flag an action (default 0.5)")
+    user_args = rclpy.utilities.remove_ros_args(argv)[1:]
+    opts = parser.parse_args(user_args)
+    rclpy.init(args=argv)
+    node = None
+    try:
+        node = PlannerListener(opts.threshold)
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,110 @@
+"""A subscriber to the predictor's outputs that groups them per prediction (demo and tests).
+
+Frames on ``dtwm/predicted_frames`` carry stamps ``t_K + i * period``; the planner message and
+the per-prediction diagnostics are stamped ``t_K``. The recorder keys everything by ``t_K`` (in
+integer nanoseconds) and matches frames to predictions through the planner message's frame
+offsets, so a consumer never has to guess which frame belongs to which prediction.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+from rclpy.node import Node
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+
+from diagnostic_msgs.msg import DiagnosticArray
+from sensor_msgs.msg import Image
+from trajectory_msgs.msg import JointTrajectory
+
+from dtwm_data import keys
+from dtwm_msg_adapters.diagnostics import read_diagnostics
+from dtwm_msg_adapters.image import image_to_rgb
+from dtwm_msg_adapters.prediction import msg_to_prediction
+from dtwm_msg_adapters.types import stamp_to_ns
+
+
+@dataclass
+class RecordedPrediction:
+    t_k_ns: int
+    planner: object | None = None
+    """dtwm_msg_adapters.prediction.PlannerPrediction"""
+    diagnostics: dict | None = None
+    """{status name: StatusReading}"""
+    frames: dict[int, np.ndarray] = field(default_factory=dict)
+    """frame stamp (ns) -> (H, W, 3) uint8"""
+    received_at: float = field(default_factory=time.monotonic)
+
+    def ordered_frames(self) -> list[np.ndarray]:
+        return [self.frames[k] for k in sorted(self.frames)]
+
+    @property
+    def complete(self) -> bool:
+        if self.planner is None or self.diagnostics is None:
+            return False
+        expected = {self.t_k_ns + int(o) for o in self.planner.frame_offsets_ns}
+        return expected <= set(self.frames)
+
+
+class PredictionRecorder(Node):
+    """Collects frames, planner messages and diagnostics; thread-safe accessors."""
+
+    def __init__(self, name: str = "dtwm_prediction_recorder", keep_frames: bool = True):
+        super().__init__(name)
+        self.keep_frames = keep_frames
+        self.lock = threading.Lock()
+        self.predictions: dict[int, RecordedPrediction] = {}
+        self.frame_stamps: list[int] = []
+        self.status_only: list[dict] = []
+        self._pending_frames: dict[int, tuple] = {}  # frames not yet matched to a prediction
+        qos = QoSProfile(depth=2 * keys.PREDICT_FRAMES, reliability=ReliabilityPolicy.RELIABLE)
+        self.create_subscription(Image, keys.TOPIC_PREDICTED_FRAMES, self._on_frame, qos)
+        self.create_subscription(JointTrajectory, keys.TOPIC_PREDICTION, self._on_planner, 10)
+        self.create_subscription(DiagnosticArray, keys.TOPIC_DIAGNOSTICS, self._on_diag, 10)
+
+    def _entry(self, t_k_ns: int) -> RecordedPrediction:
+        return self.predictions.setdefault(t_k_ns, RecordedPrediction(t_k_ns))
+
+    def _on_frame(self, msg: Image) -> None:
+        stamp = stamp_to_ns(msg.header.stamp)
+        frame = image_to_rgb(msg, copy=True) if self.keep_frames else np.zeros((1, 1, 3), np.uint8)
+        with self.lock:
+            self.frame_stamps.append(stamp)
+            self._pending_frames[stamp] = (frame, (msg.height, msg.width, msg.encoding))
+            self._match_frames()
+
+    def _on_planner(self, msg: JointTrajectory) -> None:
+        pred = msg_to_prediction(msg)
+        with self.lock:
+            self._entry(stamp_to_ns(msg.header.stamp)).planner = pred
+            self._match_frames()
+
+    def _on_diag(self, msg: DiagnosticArray) -> None:
+        statuses = read_diagnostics(msg)
+        with self.lock:
+            if keys.DIAG_LEFT in statuses and keys.DIAG_RIGHT in statuses:
+                self._entry(stamp_to_ns(msg.header.stamp)).diagnostics = statuses
+            else:
+                self.status_only.append(statuses)
+
+    def _match_frames(self) -> None:
+        """Move frames whose stamp belongs to a known prediction into it. Lock held."""
+        pending = self._pending_frames
+        for rec in self.predictions.values():
+            if rec.planner is None:
+                continue
+            for off in rec.planner.frame_offsets_ns:
+                stamp = rec.t_k_ns + int(off)
+                if stamp in pending:
+                    rec.frames[stamp] = pending.pop(stamp)[0]
+
+    def frame_meta(self) -> list[tuple]:
+        with self.lock:
+            return list(self._pending_frames.values())
+
+    def complete(self) -> list[RecordedPrediction]:
+        with self.lock:
+            return [r for _, r in sorted(self.predictions.items()) if r.complete]

@@ -1,0 +1,97 @@
+"""``dtwm eval --checkpoint C --clips DIR --split S --out DIR``: predict and score a split.
+
+Sharded across processes with accelerate (``accelerate launch -m dtwm_ros.cli eval ...`` or
+``accelerate launch $(which dtwm) eval ...``): each process takes every N-th clip and writes
+``<out>/shards/rank<i>.csv``; rerunning resumes (clips already in a shard are skipped); the
+main process merges everything into ``<out>/scores.csv`` at the end. ``--save-predictions``
+also keeps the frames as ``<out>/predictions/<clip_id>.npz`` (the format ``dtwm score`` reads).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from ..evaluate import EvalJob, evaluate_clips, merge_shards, scored_keys, shard, shard_path
+from ..io import ClipCacheGroundTruth
+from ..scores import ScoreWriter
+from ._common import add_scoring_args, build_scorer, print_summary, write_config
+
+
+def _setting(text: str) -> tuple[str, object]:
+    if "=" not in text:
+        raise argparse.ArgumentTypeError(f"--set wants KEY=VALUE, got {text!r}")
+    key, value = text.split("=", 1)
+    try:
+        return key.strip(), json.loads(value)
+    except json.JSONDecodeError:
+        return key.strip(), value
+
+
+def configure_parser(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--checkpoint", required=True,
+                   help="checkpoint folder ('default' = the bundled tiny checkpoint)")
+    p.add_argument("--clips", type=Path, required=True, help="clip cache (with splits/)")
+    p.add_argument("--split", required=True, help="split list of the clip cache (e.g. heldout_episodes)")
+    p.add_argument("--out", type=Path, required=True, help="output folder (shards/, scores.csv)")
+    p.add_argument("--model", default=None, help="model name of the rows (default: checkpoint folder name)")
+    p.add_argument("--run", default="1", help="run label of the rows (default 1)")
+    p.add_argument("--seed", type=int, default=0, help="base noise seed; per-clip seeds derive from it")
+    p.add_argument("--set", dest="settings", type=_setting, action="append", default=[], metavar="KEY=VALUE",
+                   help="sampler setting for the predictor (num_inference_steps, guidance_scale, "
+                        "footprint_sigma, tactile_scale (0 = pathway disabled), ...); repeatable")
+    p.add_argument("--transformer", type=Path, default=None, help="Wan2.2-Fun-5B-InP folder (LoRA checkpoints)")
+    p.add_argument("--vae", type=Path, default=None, help="Wan2.2_VAE.pth")
+    p.add_argument("--text-encoder", type=Path, default=None, help="umt5-xxl folder")
+    p.add_argument("--device", default=None, help="torch device (default: accelerate's device for this process)")
+    p.add_argument("--save-predictions", action="store_true", help="keep <out>/predictions/<clip_id>.npz")
+    p.add_argument("--limit", type=int, default=None, help="evaluate at most this many clips of the split")
+    add_scoring_args(p)
+
+
+def _load_predictor(args, device):
+    try:
+        from dtwm_model.predictor import Predictor
+    except ImportError as e:
+        raise SystemExit(f"error: dtwm eval needs dtwm_model.predictor ({e})")
+    path = None if args.checkpoint == "default" else Path(args.checkpoint)
+    return Predictor.from_checkpoint(path, device, transformer_path=args.transformer, vae_path=args.vae,
+                                     text_encoder_path=args.text_encoder, **dict(args.settings))
+
+
+def run(args) -> int:
+    from accelerate import PartialState
+
+    state = PartialState()
+    device = args.device or str(state.device)
+    source = ClipCacheGroundTruth(args.clips)
+    ids = source.clip_ids(args.split)[: args.limit]
+    model = args.model or (Path(args.checkpoint).resolve().name if args.checkpoint != "default" else "default")
+    job = EvalJob(model=model, run=args.run, split=args.split, seed=args.seed,
+                  save_dir=args.out / "predictions" if args.save_predictions else None)
+    args.out.mkdir(parents=True, exist_ok=True)
+    done = scored_keys(args.out)
+    mine = [c for c in shard(ids, state.process_index, state.num_processes)
+            if (c, job.split, job.model, job.run) not in done]
+    if state.is_main_process:
+        print(f"{len(ids)} clips in {args.split}; {len(done)} rows already scored; "
+              f"{state.num_processes} process(es)", file=sys.stderr)
+    rows, failed = [], {}
+    if mine:
+        predictor = _load_predictor(args, device)
+        scorer = build_scorer(args, device=device)
+        with ScoreWriter(shard_path(args.out, state.process_index), scorer.columns) as writer:
+            rows, failed = evaluate_clips(source, mine, predictor, scorer, writer, job,
+                                          position=state.process_index)
+    state.wait_for_everyone()
+    if not state.is_main_process:
+        return 1 if failed else 0
+    merged = merge_shards(args.out) if (args.out / "shards").is_dir() else args.out / "scores.csv"
+    if mine:
+        write_config(args.out / "scores.config.json", scorer,
+                     {"checkpoint": args.checkpoint, "clips": str(args.clips), "split": args.split,
+                      "model": model, "run": args.run, "seed": args.seed, "settings": dict(args.settings)})
+    print_summary(rows, failed, merged)
+    return 1 if failed else 0

@@ -1,0 +1,131 @@
+"""Typed settings of the evaluation protocol (paper appendix "Evaluation protocol").
+
+Every number that the paper fixes is the default here; the numbers the paper leaves open (the
+hand crop size, the darkness threshold of the glove silhouette, the optical-flow settings) are
+fields with a documented choice, so a run's settings can be written next to its scores.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from dtwm_data import keys
+
+
+@dataclass
+class HandMetricConfig:
+    """Settings of the hand-behaviour metrics (appendix "Hand-behavior metrics")."""
+
+    crop_size: int = 96
+    """Side, in pixels of the scored (320x432) frame, of the square crop centred on the
+    ground-truth hand location in which the silhouette and the flow are measured. The paper
+    does not give it; 96 px (30% of the frame height) holds a glove at arm's length."""
+    dark_threshold: float = 64.0
+    """Grey level (mean of the colour channels, 0..255) below which a crop pixel belongs to
+    the dark glove silhouette."""
+    flow_min_magnitude: float = 0.1
+    """Pixels where either flow vector is shorter than this (px/frame) have no direction and
+    are left out of the direction agreement."""
+    farneback: dict = field(
+        default_factory=lambda: {
+            "pyr_scale": 0.5, "levels": 3, "winsize": 15, "iterations": 3,
+            "poly_n": 5, "poly_sigma": 1.2, "flags": 0,
+        }
+    )
+    """Arguments of ``cv2.calcOpticalFlowFarneback`` (OpenCV's documented defaults)."""
+
+    def __post_init__(self):
+        if self.crop_size < 8:
+            raise ValueError(f"hand.crop_size must be >= 8 px, got {self.crop_size}")
+        if not 0 < self.dark_threshold < 255:
+            raise ValueError(f"hand.dark_threshold must lie in (0, 255), got {self.dark_threshold}")
+        if self.flow_min_magnitude < 0:
+            raise ValueError(f"hand.flow_min_magnitude must be >= 0, got {self.flow_min_magnitude}")
+        missing = {"pyr_scale", "levels", "winsize", "iterations", "poly_n", "poly_sigma"} - set(
+            self.farneback
+        )
+        if missing:
+            raise ValueError(f"hand.farneback lacks {sorted(missing)}")
+
+
+@dataclass
+class ScoreConfig:
+    """What is scored for each clip and how (the paper's protocol unless stated)."""
+
+    frame_start: int = keys.OBSERVE_FRAMES
+    """First clip frame of the scored window (13: the first predicted frame)."""
+    frame_stop: int = keys.CLIP_FRAMES
+    """One past the last clip frame of the scored window (49: all 36 predicted frames)."""
+    horizons: tuple[int, ...] = (8, 16, 24)
+    """Cumulative sub-windows (first N scored frames) also written per clip, for the horizon
+    analysis; the full window is the plain metric column."""
+    score_hw: tuple[int, int] = (keys.CACHE_H, keys.CACHE_W)
+    """Resolution at which frames are scored; predictions of another size (the model's
+    384x512) are resized bilinearly to it."""
+    hand_crop_margin: float = 0.25
+    """LPIPS_hand: the skeleton box is enlarged by this share of its height and width on each side."""
+    hand_crop_size: int = 128
+    """LPIPS_hand: the enlarged crop is resized to this square side."""
+    min_skeleton_pixels: int = keys.MIN_HAND_PIXELS
+    """LPIPS_hand is undefined (NaN) when fewer skeleton pixels than this are drawn in the window."""
+    lpips_batch: int = 12
+    """Frames per LPIPS forward pass (memory bound, not a result-changing setting)."""
+    hand: HandMetricConfig = field(default_factory=HandMetricConfig)
+    """Hand-behaviour metric settings."""
+    blur_sigmas: tuple[float, ...] = ()
+    """Blur sanity check: Gaussian widths applied to the prediction (the paper: 1, 2, 3);
+    empty = not computed."""
+    photometric_probe: bool = False
+    """Photometric probe: PSNR after matching each frame's mean/std to the ground truth, PSNR with
+    both blurred, and the contrast/saturation/brightness differences in grey levels."""
+    probe_blur_sigma: float = 2.0
+    """Gaussian width with which the probe blurs prediction and ground truth alike."""
+
+    def __post_init__(self):
+        self.horizons = tuple(int(h) for h in self.horizons)
+        self.blur_sigmas = tuple(float(s) for s in self.blur_sigmas)
+        self.score_hw = tuple(int(v) for v in self.score_hw)
+        if isinstance(self.hand, dict):
+            self.hand = HandMetricConfig(**self.hand)
+        if not 0 <= self.frame_start < self.frame_stop <= keys.CLIP_FRAMES:
+            raise ValueError(
+                f"scored window [{self.frame_start}, {self.frame_stop}) must lie within "
+                f"0..{keys.CLIP_FRAMES}"
+            )
+        n = self.frame_stop - self.frame_start
+        if any(not 1 <= h < n for h in self.horizons):
+            raise ValueError(f"horizons {self.horizons} must lie in 1..{n - 1} (window of {n} frames)")
+        if any(s <= 0 for s in self.blur_sigmas) or self.probe_blur_sigma <= 0:
+            raise ValueError("blur widths must be > 0")
+        if self.hand_crop_margin < 0 or self.hand_crop_size < 32:
+            raise ValueError("hand_crop_margin must be >= 0 and hand_crop_size >= 32")
+        if self.lpips_batch < 1:
+            raise ValueError("lpips_batch must be >= 1")
+        if len(self.score_hw) != 2 or min(self.score_hw) < 32:
+            raise ValueError(f"score_hw must be (H, W) >= 32, got {self.score_hw}")
+
+    @property
+    def num_frames(self) -> int:
+        return self.frame_stop - self.frame_start
+
+    def to_dict(self) -> dict:
+        return dataclasses.asdict(self)
+
+    def save(self, path: str | Path) -> None:
+        Path(path).write_text(json.dumps(self.to_dict(), indent=2) + "\n")
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "ScoreConfig":
+        known = {f.name for f in dataclasses.fields(cls)}
+        unknown = set(d) - known
+        if unknown:
+            raise ValueError(f"unknown ScoreConfig fields {sorted(unknown)}")
+        return cls(**d)
+
+
+def blur_tag(sigma: float) -> str:
+    """Column tag of a blur width: 1.0 -> 'blur1', 1.5 -> 'blur1p5'."""
+    return "blur" + (str(int(sigma)) if float(sigma).is_integer() else str(sigma).replace(".", "p"))

@@ -1,0 +1,106 @@
+"""Pixel metrics, resizing and degradations (appendix "PSNR and SSIM").
+
+All functions take uint8 RGB frames ``(T, H, W, 3)`` (or one ``(H, W, 3)`` frame) and return
+one value per frame; averaging over the scored window happens in :mod:`dtwm_eval.scoring`.
+"""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+from skimage.metrics import structural_similarity
+
+_MAX = 255.0
+
+
+def _check_pair(pred: np.ndarray, gt: np.ndarray) -> None:
+    if pred.shape != gt.shape:
+        raise ValueError(f"prediction {pred.shape} and ground truth {gt.shape} differ in shape")
+    if pred.ndim not in (3, 4) or pred.shape[-1] != 3:
+        raise ValueError(f"expected RGB frames (..., H, W, 3), got {pred.shape}")
+
+
+def resize_frames(frames: np.ndarray, hw: tuple[int, int]) -> np.ndarray:
+    """Bilinear resize of ``(T, H, W, 3)`` uint8 frames to ``hw``; a no-op at the same size."""
+    frames = np.asarray(frames)
+    if frames.shape[1:3] == tuple(hw):
+        return frames
+    out = np.empty((frames.shape[0], hw[0], hw[1], frames.shape[3]), dtype=frames.dtype)
+    for i, frame in enumerate(frames):
+        out[i] = cv2.resize(frame, (hw[1], hw[0]), interpolation=cv2.INTER_LINEAR)
+    return out
+
+
+def psnr_frames(pred: np.ndarray, gt: np.ndarray) -> np.ndarray:
+    """Per-frame PSNR = 10 log10(255^2 / MSE) over all RGB pixels of the frame (dB).
+
+    Identical frames give +inf, as scikit-image's ``peak_signal_noise_ratio`` does.
+    """
+    _check_pair(pred, gt)
+    if pred.ndim == 3:
+        pred, gt = pred[None], gt[None]
+    # exact integer squared error: uint8 differences fit int16, their squares int32
+    diff = pred.astype(np.int16) - gt.astype(np.int16)
+    sq = np.square(diff, dtype=np.int32).reshape(len(diff), -1)  # (T, H*W*3)
+    mse = sq.sum(axis=1, dtype=np.int64) / sq.shape[1]  # (T,)
+    with np.errstate(divide="ignore"):
+        return 10.0 * np.log10(_MAX * _MAX / mse)
+
+
+def gray_mean(frames: np.ndarray) -> np.ndarray:
+    """Mean of the colour channels as float64 (the grey image the paper's SSIM uses)."""
+    return np.asarray(frames, dtype=np.float64).mean(axis=-1)
+
+
+def ssim_frames(pred: np.ndarray, gt: np.ndarray) -> np.ndarray:
+    """Per-frame SSIM: scikit-image on the channel mean, data range 255, default settings."""
+    _check_pair(pred, gt)
+    if pred.ndim == 3:
+        pred, gt = pred[None], gt[None]
+    p, g = gray_mean(pred), gray_mean(gt)
+    return np.array(
+        [structural_similarity(g[i], p[i], data_range=_MAX) for i in range(len(p))], dtype=np.float64
+    )
+
+
+def gaussian_blur_frames(frames: np.ndarray, sigma: float) -> np.ndarray:
+    """Gaussian blur of width ``sigma`` px per frame (kernel covering +-4 sigma), uint8 out."""
+    ksize = 2 * int(np.ceil(4.0 * sigma)) + 1
+    out = np.empty_like(frames)
+    for i, frame in enumerate(frames):
+        out[i] = cv2.GaussianBlur(frame, (ksize, ksize), sigmaX=sigma, sigmaY=sigma,
+                                  borderType=cv2.BORDER_REFLECT_101)
+    return out
+
+
+def match_mean_std(pred: np.ndarray, gt: np.ndarray) -> np.ndarray:
+    """Photometric probe: each prediction frame's per-channel mean and std set to the ground
+    truth's, so PSNR afterwards measures what global brightness/contrast does not explain."""
+    _check_pair(pred, gt)
+    p = pred.astype(np.float64)
+    g = gt.astype(np.float64)
+    axes = (1, 2)  # over H, W; per frame and channel
+    p_mean, p_std = p.mean(axis=axes, keepdims=True), p.std(axis=axes, keepdims=True)
+    g_mean, g_std = g.mean(axis=axes, keepdims=True), g.std(axis=axes, keepdims=True)
+    scale = np.where(p_std > 1e-6, g_std / np.maximum(p_std, 1e-6), 0.0)
+    matched = (p - p_mean) * scale + g_mean
+    return np.clip(np.rint(matched), 0, 255).astype(np.uint8)
+
+
+def saturation(frames: np.ndarray) -> np.ndarray:
+    """Per-frame mean HSV saturation in grey levels (OpenCV's 0..255 S channel)."""
+    return np.array(
+        [cv2.cvtColor(f, cv2.COLOR_RGB2HSV)[..., 1].mean() for f in frames], dtype=np.float64
+    )
+
+
+def photometric_differences(pred: np.ndarray, gt: np.ndarray) -> dict[str, np.ndarray]:
+    """Per-frame prediction minus ground truth, in grey levels: brightness (mean of the grey
+    image), contrast (std of the grey image) and saturation (mean HSV S)."""
+    _check_pair(pred, gt)
+    gp, gg = gray_mean(pred), gray_mean(gt)
+    return {
+        "brightness_diff": gp.mean(axis=(1, 2)) - gg.mean(axis=(1, 2)),
+        "contrast_diff": gp.std(axis=(1, 2)) - gg.std(axis=(1, 2)),
+        "saturation_diff": saturation(pred) - saturation(gt),
+    }

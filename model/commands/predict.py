@@ -1,0 +1,189 @@
+"""``dtwm predict``: predict clips of a clip cache; write the videos and a contact sheet.
+
+    dtwm predict --clips clips/ --clip-id Home/pour_water/20240501_101500_250/003 --out preds/
+    dtwm predict --checkpoint runs/full --transformer Wan2.2-Fun-5B-InP/ --vae Wan2.2_VAE.pth \\
+        --text-encoder umt5-xxl/ --device cuda --clips clips/ --split heldout_episodes --max-clips 8 --out preds/
+
+Per clip, under ``<out>/<clip id with '/' -> '__'>/``: ``predicted.mp4`` (the 36 predicted
+frames), ``clip.mp4`` (observed frames then predicted, at the model resolution),
+``contact_sheet.png`` (rows observed | predicted | ground truth, each frame with both hands'
+pressure grids beside it) and ``prediction.json`` (prompt, timings, MSE / PSNR against the
+ground truth at the model resolution). Without ``--checkpoint`` the bundled default is used.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from dtwm_data import keys
+
+TILE_PANEL = 0.5  # pressure panel width as a fraction of the frame height
+
+
+def configure_parser(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--checkpoint", type=Path, default=None, help="checkpoint folder (default: bundled)")
+    parser.add_argument("--clips", required=True, type=Path, help="clip cache")
+    parser.add_argument("--clip-id", action="append", default=[], help="clip to predict (repeatable)")
+    parser.add_argument("--split", default=None, help="predict the clips of this split instead")
+    parser.add_argument("--max-clips", type=int, default=None, help="at most this many clips of --split")
+    parser.add_argument("--out", required=True, type=Path, help="output folder")
+    parser.add_argument("--k", type=int, default=keys.OBSERVED_K, help="last observed pixel frame K")
+    parser.add_argument("--steps", type=int, default=None, help="denoising steps (default 30)")
+    parser.add_argument("--guidance", type=float, default=None, help="guidance scale (default 6.0)")
+    parser.add_argument("--footprint-sigma", type=float, default=None, help="footprint width (default 3.0)")
+    parser.add_argument("--tactile-scale", type=float, default=None, help="lambda; 0 disables the pathway")
+    parser.add_argument("--seed", type=int, default=None, help="noise seed")
+    parser.add_argument("--device", default="cpu", help="cpu | cuda | cuda:N")
+    parser.add_argument("--transformer", type=Path, default=None, help="Wan2.2-Fun-5B-InP folder (LoRA checkpoints)")
+    parser.add_argument("--vae", type=Path, default=None, help="Wan2.2_VAE.pth")
+    parser.add_argument("--text-encoder", type=Path, default=None, help="umt5-xxl folder")
+    parser.add_argument("--columns", type=int, default=6, help="frames per contact-sheet row")
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+
+# ------------------------------------------------------------------------------ drawing
+def pressure_panel(pressure: np.ndarray | None, onhand: np.ndarray, height: int) -> np.ndarray:
+    """(2, 21, 21) normalised grids -> (height, height // 2 ... ) RGB panel: left hand above
+    right, inferno colours, off-hand cells dark grey; None -> an empty (dark) panel."""
+    side = height // 2
+    panel = np.full((2 * side, side, 3), 24, np.uint8)
+    if pressure is None:
+        return panel
+    for h in range(2):
+        grid = np.clip(np.nan_to_num(pressure[h].astype(np.float32)), 0, 1)
+        img = cv2.applyColorMap((grid * 255).astype(np.uint8), cv2.COLORMAP_INFERNO)[..., ::-1]
+        img[~onhand[h]] = 60
+        panel[h * side:(h + 1) * side] = cv2.resize(img, (side, side), interpolation=cv2.INTER_NEAREST)
+    return panel
+
+
+def _label(img: np.ndarray, text: str, org=(3, 12), scale: float = 0.35) -> None:
+    cv2.putText(img, text, org, cv2.FONT_HERSHEY_SIMPLEX, scale, (0, 0, 0), 2, cv2.LINE_AA)
+    cv2.putText(img, text, org, cv2.FONT_HERSHEY_SIMPLEX, scale, (255, 255, 255), 1, cv2.LINE_AA)
+
+
+def _tile(frame: np.ndarray, pressure, onhand, index: int) -> np.ndarray:
+    frame = frame.copy()
+    _label(frame, f"{index}")
+    panel = pressure_panel(pressure, onhand, frame.shape[0])
+    panel = np.pad(panel, ((0, frame.shape[0] - panel.shape[0]), (0, 0), (0, 0)))
+    return np.concatenate([frame, panel, np.zeros((frame.shape[0], 4, 3), np.uint8)], axis=1)
+
+
+def contact_sheet(observed: np.ndarray, predicted: np.ndarray, truth: np.ndarray, pressure: np.ndarray,
+                  onhand: np.ndarray, observed_k: int, columns: int = 6) -> np.ndarray:
+    """Rows observed | predicted | ground truth (uint8 RGB).
+
+    ``observed`` (K+1, H, W, 3), ``predicted`` / ``truth`` (49-K-1, H, W, 3) at one resolution,
+    ``pressure`` (49, 2, 21, 21). Observed and ground-truth frames carry their own pressure grids;
+    the predicted row's panels stay dark (the model predicts video, not touch).
+    """
+    obs_idx = np.unique(np.linspace(0, observed_k, columns).round().astype(int))
+    fut_idx = np.unique(np.linspace(observed_k + 1, keys.CLIP_FRAMES - 1, columns).round().astype(int))
+    rows = []
+    for name, frames, idx, first, with_p in (("observed", observed, obs_idx, 0, True),
+                                             ("predicted", predicted, fut_idx, observed_k + 1, False),
+                                             ("ground truth", truth, fut_idx, observed_k + 1, True)):
+        tiles = [_tile(frames[i - first], pressure[i] if with_p else None, onhand, i) for i in idx]
+        row = np.concatenate(tiles, axis=1)
+        bar = np.zeros((16, row.shape[1], 3), np.uint8)
+        _label(bar, name, org=(3, 12), scale=0.4)
+        rows.append(np.concatenate([bar, row], axis=0))
+    width = max(r.shape[1] for r in rows)
+    rows = [np.pad(r, ((0, 0), (0, width - r.shape[1]), (0, 0))) for r in rows]
+    return np.concatenate(rows, axis=0)
+
+
+def write_video(path: Path, frames: np.ndarray, fps: float = keys.FPS) -> None:
+    """(T, H, W, 3) uint8 RGB -> mp4 (MPEG-4 Part 2, what OpenCV wheels write)."""
+    h, w = frames.shape[1:3]
+    writer = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"mp4v"), fps, (w, h))
+    if not writer.isOpened():
+        raise OSError(f"{path}: cannot open a video writer")
+    try:
+        for f in frames:
+            writer.write(np.ascontiguousarray(f[..., ::-1]))
+    finally:
+        writer.release()
+
+
+def _resize(frames: np.ndarray, hw: tuple[int, int]) -> np.ndarray:
+    if frames.shape[1:3] == tuple(hw):
+        return frames
+    interp = cv2.INTER_AREA if frames.shape[1] > hw[0] else cv2.INTER_LINEAR
+    return np.stack([cv2.resize(f, (hw[1], hw[0]), interpolation=interp) for f in frames])
+
+
+def psnr(a: np.ndarray, b: np.ndarray) -> tuple[float, float]:
+    """(MSE, PSNR in dB) over uint8 RGB frames."""
+    mse = float(np.mean((a.astype(np.float64) - b.astype(np.float64)) ** 2))
+    return mse, (float("inf") if mse == 0 else 10 * math.log10(255.0**2 / mse))
+
+
+# ------------------------------------------------------------------------------ command
+def predict_clip(predictor, store, clip_id: str, out: Path, observed_k: int, columns: int) -> dict:
+    """Predict one clip and write its files; returns the record of ``prediction.json``."""
+    from ..predictor import window_from_clip
+
+    sample = store.load(clip_id)
+    pred = predictor.predict(window_from_clip(sample, observed_k), observed_k)
+    hw = pred.frames.shape[1:3]
+    video = _resize(np.asarray(sample.video), hw)
+    truth = video[observed_k + 1:]
+    folder = out / clip_id.replace("/", "__")
+    folder.mkdir(parents=True, exist_ok=True)
+    write_video(folder / "predicted.mp4", pred.frames)
+    write_video(folder / "clip.mp4", np.concatenate([video[: observed_k + 1], pred.frames]))
+    sheet = contact_sheet(video[: observed_k + 1], pred.frames, truth, np.asarray(sample.pressure),
+                          np.asarray(sample.onhand, bool), observed_k, columns)
+    cv2.imwrite(str(folder / "contact_sheet.png"), sheet[..., ::-1])
+    mse, db = psnr(pred.frames, truth)
+    record = {"clip_id": clip_id, "prompt": pred.prompt, "observed_k": observed_k, "mse": mse, "psnr": db,
+              "timings": pred.timings, "files": ["predicted.mp4", "clip.mp4", "contact_sheet.png"]}
+    (folder / "prediction.json").write_text(json.dumps(record, indent=2) + "\n")
+    return record
+
+
+def _clip_ids(store, args) -> list[str]:
+    ids = list(args.clip_id)
+    if args.split:
+        ids += store.split(args.split)[: args.max_clips]
+    if not ids:
+        raise ValueError("give --clip-id (repeatable) or --split")
+    return ids
+
+
+def run(args: argparse.Namespace) -> int:
+    from tqdm.auto import tqdm
+
+    from dtwm_data.clips import ClipError, ClipStore
+
+    from ..predictor import Predictor
+
+    overrides = {k: v for k, v in {"num_inference_steps": args.steps, "guidance_scale": args.guidance,
+                                   "footprint_sigma": args.footprint_sigma, "tactile_scale": args.tactile_scale,
+                                   "seed": args.seed}.items() if v is not None}
+    try:
+        store = ClipStore(args.clips)
+        ids = _clip_ids(store, args)
+        predictor = Predictor.from_checkpoint(args.checkpoint, args.device, transformer_path=args.transformer,
+                                              vae_path=args.vae, text_encoder_path=args.text_encoder, **overrides)
+    except (FileNotFoundError, ValueError, KeyError) as exc:
+        raise SystemExit(f"dtwm predict: {exc}") from None
+    failed = 0
+    for clip_id in tqdm(ids, desc="predict", unit="clip", disable=args.no_progress):
+        try:
+            r = predict_clip(predictor, store, clip_id, args.out, args.k, args.columns)
+            print(f"{clip_id}: PSNR {r['psnr']:.2f} dB, {r['timings']['total']:.2f} s")
+        except (ClipError, KeyError, ValueError) as exc:  # a bad clip is reported and skipped
+            failed += 1
+            print(f"skipped {clip_id}: {exc}", file=sys.stderr)
+    print(f"{len(ids) - failed} clip(s) -> {args.out}" + (f", {failed} skipped" if failed else ""))
+    return 1 if failed == len(ids) else 0

@@ -1,0 +1,185 @@
+"""``Predictor``: a checkpoint (or the bundled default) -> 36 predicted frames per observed window.
+
+The facade the ROS node, the evaluation and ``dtwm predict`` use::
+
+    predictor = Predictor.from_checkpoint(None)            # bundled tiny default, CPU
+    predictor = Predictor.from_checkpoint("runs/full", device="cuda",
+                                          transformer_path="Wan2.2-Fun-5B-InP/",
+                                          vae_path="Wan2.2_VAE.pth",
+                                          text_encoder_path="umt5-xxl/", guidance_scale=6.0)
+    prediction = predictor.predict(window)                 # dtwm_data.window.ObservedWindow
+    prediction.frames                                      # (36, H, W, 3) uint8 RGB, model resolution
+
+Overrides (keyword arguments): ``num_inference_steps``, ``guidance_scale``, ``footprint_sigma``,
+``tactile_scale``, ``seed``, ``use_kv_cache``, ``batch_guidance`` (``SamplerConfig`` fields).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from dtwm_data import keys
+
+from .inputs import InputBuilder, prompt_for_task
+from .pipeline_config import DTWMConfig, SamplerConfig
+from .sampler import DTWMSampler
+
+__all__ = ["Predictor", "Prediction", "default_checkpoint", "prompt_for_task", "window_from_clip"]
+
+_OVERRIDES = {f.name for f in dataclasses.fields(SamplerConfig)} - {"negative_prompt", "shift", "observed_k"}
+
+
+def default_checkpoint() -> Path:
+    """The bundled tiny checkpoint (``dtwm_model/default/``)."""
+    return Path(__file__).resolve().parent / "default"
+
+
+def window_from_clip(sample, observed_k: int = keys.OBSERVED_K):
+    """The first K + 1 frames of a ClipSample as an ObservedWindow (evaluation, ``dtwm predict``)."""
+    from dtwm_data.window import ObservedWindow
+
+    n = observed_k + 1
+    pressure = np.asarray(sample.pressure[:n], dtype=np.float32).copy()
+    pressure[:, ~np.asarray(sample.onhand, dtype=bool)] = np.nan  # window convention: NaN off-hand
+    stamps = np.asarray(sample.timestamps[:n], dtype=np.float64)
+    period = float(np.median(np.diff(stamps))) if n > 1 else 1.0 / keys.FPS
+    return ObservedWindow(
+        frames=np.asarray(sample.video[:n]), pressure=pressure,
+        pressure_missing=np.zeros((n, 2), dtype=bool), joints=np.asarray(sample.joints[:n]),
+        joints_valid=np.asarray(sample.joints_valid[:n]), joints_missing=np.zeros((n, 2), dtype=bool),
+        stamps=stamps, period=period, task=sample.instruction or sample.task,
+    )
+
+
+@dataclass
+class Prediction:
+    frames: np.ndarray
+    """(36, H, W, 3) uint8 RGB predicted frames K+1 .. 48 at the model resolution."""
+    timings: dict[str, float] = field(default_factory=dict)
+    """Seconds per stage: text, inputs, cache, denoise, decode, total (+ model_calls)."""
+    observed_k: int = keys.OBSERVED_K
+    """Last observed pixel frame."""
+    prompt: str = ""
+    """Instruction the prediction was conditioned on."""
+    latents: torch.Tensor | None = None
+    """(z, T, h, w) final latents (CPU float32)."""
+
+
+def _sync(device: torch.device) -> None:
+    if device.type == "cuda":
+        torch.cuda.synchronize(device)
+
+
+class Predictor:
+    """Model + codec + text encoder + channel statistics + sampler, ready for ``predict``."""
+
+    def __init__(self, cfg: DTWMConfig, model, codec, text, stats, device: str | torch.device = "cpu"):
+        self.cfg, self.model, self.codec, self.text, self.stats = cfg, model, codec, text, stats
+        self.device = torch.device(device)
+        self.builder = InputBuilder(codec, stats, (cfg.height, cfg.width), pathway=model.tactile,
+                                    num_frames=keys.CLIP_FRAMES)
+        self.sampler = DTWMSampler(cfg.sampler, cfg.train.num_train_timesteps)
+        self.apply_sampler_settings()
+
+    def apply_sampler_settings(self) -> None:
+        """Push ``cfg.sampler``'s footprint width and tactile scale into the model."""
+        s = self.cfg.sampler
+        self.model.tactile.set_sigma(s.footprint_sigma)
+        self.model.tactile.set_scale(self.cfg.model.tactile.scale if s.tactile_scale is None else s.tactile_scale)
+
+    def configure(self, **overrides) -> "Predictor":
+        """Change sampler settings in place (same names as ``from_checkpoint``'s overrides)."""
+        unknown = sorted(set(overrides) - _OVERRIDES)
+        if unknown:
+            raise TypeError(f"unknown predictor setting(s) {unknown}; choose from {sorted(_OVERRIDES)}")
+        self.cfg.sampler = dataclasses.replace(self.cfg.sampler, **overrides)
+        self.sampler = DTWMSampler(self.cfg.sampler, self.cfg.train.num_train_timesteps)
+        self.apply_sampler_settings()
+        return self
+
+    # ------------------------------------------------------------------------- loading
+    @classmethod
+    def from_checkpoint(cls, path: str | Path | None = None, device: str | torch.device = "cpu", *,
+                        transformer_path: str | Path | None = None, vae_path: str | Path | None = None,
+                        text_encoder_path: str | Path | None = None, dtype: torch.dtype | None = None,
+                        cache_dir: str | Path | None = None, random_backbone: bool = False,
+                        **overrides) -> "Predictor":
+        """Load a checkpoint folder (None = the bundled default).
+
+        LoRA checkpoints need the frozen backbone: ``transformer_path`` (the original-format
+        Wan2.2-Fun-5B-InP folder), and for the full config ``vae_path`` (Wan2.2_VAE.pth) and
+        ``text_encoder_path`` (umt5-xxl folder) unless ``config.json`` names them.
+        ``random_backbone=True`` builds a random backbone instead (benchmarks and tests).
+        """
+        from . import checkpoint as ckpt
+        from .codec import build_codec
+        from .loading import apply_lora, build_model, load_trainable_state_dict
+        from .text import PromptEncoder, build_tiny_umt5
+
+        path = Path(path) if path is not None else default_checkpoint()
+        cfg = ckpt.read_config(path)
+        device = torch.device(device)
+        dtype = dtype or (torch.bfloat16 if device.type == "cuda" else torch.float32)
+        if vae_path is not None:
+            cfg.codec = dataclasses.replace(cfg.codec, vae_path=str(vae_path))
+        if text_encoder_path is not None:
+            cfg.text = dataclasses.replace(cfg.text, encoder_path=str(text_encoder_path))
+        codec = build_codec(cfg.codec, state=ckpt.read_codec_state(path)).to(device)
+        text_state = ckpt.read_text_state(path)
+        encoder = None
+        if cfg.text.kind == "tiny":
+            encoder = build_tiny_umt5(cfg.text)
+            if text_state is not None:
+                encoder.load_state_dict(text_state)
+        text = PromptEncoder(cfg.text, encoder=encoder, device=device, cache_dir=cache_dir)
+        if transformer_path is None and not cfg.model.lora.dense and not random_backbone:
+            raise FileNotFoundError(
+                f"{path}: a LoRA checkpoint needs its frozen backbone; pass transformer_path= "
+                f"(--transformer) with the original-format Wan2.2-Fun-5B-InP folder")
+        model = build_model(cfg.model, pretrained=transformer_path, dtype=dtype)
+        apply_lora(model, cfg.model.lora)
+        load_trainable_state_dict(model, {k: v.to(dtype) for k, v in ckpt.read_trained_parameters(path).items()},
+                                  source=str(path / ckpt.WEIGHTS_FILE))
+        model.to(device=device, dtype=dtype).eval().requires_grad_(False)
+        predictor = cls(cfg, model, codec, text, ckpt.read_stats(path), device)
+        return predictor.configure(**overrides) if overrides else predictor
+
+    # ------------------------------------------------------------------------- predict
+    def prompt_embeddings(self, prompt: str) -> tuple[torch.Tensor, torch.Tensor | None]:
+        guided = self.cfg.sampler.guidance_scale != 1.0
+        prompts = [prompt, self.cfg.sampler.negative_prompt] if guided else [prompt]
+        emb = self.text(prompts).to(self.device)
+        return emb[:1], (emb[1:] if guided else None)
+
+    @torch.no_grad()
+    def predict(self, window, observed_k: int | None = None,
+                generator: torch.Generator | None = None) -> Prediction:
+        """Predict the frames after the window's last frame K (default ``sampler.observed_k``)."""
+        k = self.cfg.sampler.observed_k if observed_k is None else int(observed_k)
+        times: dict[str, float] = {}
+        start = time.perf_counter()
+        t = time.perf_counter()
+        inputs = self.builder.window_inputs(window, k).to(self.device)
+        prompt = inputs.prompts[0]
+        _sync(self.device)
+        times["inputs"] = time.perf_counter() - t
+        t = time.perf_counter()
+        pos, neg = self.prompt_embeddings(prompt)
+        times["text"] = time.perf_counter() - t
+        out = self.sampler(self.model, inputs, pos, neg, generator=generator)
+        _sync(self.device)
+        times.update(out.timings)
+        t = time.perf_counter()
+        video = self.codec.decode(out.latents.to(self.device))  # (1, 3, 49, H, W) in [-1, 1]
+        frames = ((video[0, :, k + 1:].permute(1, 2, 3, 0).float() + 1.0) * 127.5).round().clamp(0, 255)
+        frames = frames.to(torch.uint8).cpu().numpy()
+        times["decode"] = time.perf_counter() - t
+        times["total"] = time.perf_counter() - start
+        return Prediction(frames=frames, timings=times, observed_k=k, prompt=prompt,
+                          latents=out.latents[0].float().cpu())

@@ -1,0 +1,355 @@
+"""Training DTWM: flow-matching objective with the paper's loss weights, and the accelerate loop.
+
+Objective (appendix "Model and training details"; the Wan / VideoX-Fun recipe): per clip, a
+timestep index is drawn uniformly from the 1000 training steps of a
+``FlowMatchEulerDiscreteScheduler`` with shift 12 (so sigma is skewed towards noise), giving
+sigma s and timestep t = 1000 s; x_t = (1 - s) x0 + s eps and the model predicts the velocity
+eps - x0. Observed latents 0..m are fed clean (the model runs them at timestep 0).
+
+Loss weights ("Loss weighting"): over latent frames 0 on the observed latents 0..m, 1 on the
+first predicted chunk m+1..m+C, 0.2 on the later ones; spatially x (1 + 5 H), H the maximum
+over both hands of a unit-peak Gaussian (std 2.4 latent cells) at the ground-truth hand
+location of that latent frame. The loss is the weighted mean sum(w (v - v_hat)^2) / (z sum(w)),
+so the reweighting moves emphasis without changing the loss scale with K.
+
+Loop: AdamW (3e-5, betas (0.9, 0.999), eps 1e-8, wd 0.01) over the trainable groups only,
+100-step linear warmup then constant, global-norm clip 1.0, bf16 autocast and gradient
+checkpointing on GPU, through ``accelerate`` (single process on CPU; ``config/`` ships the
+paper's 2-GPU DeepSpeed ZeRO-2 CPU-offload setup). K is drawn uniformly from
+``TrainConfig.k_choices`` per clip.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from dtwm_data import keys
+
+from .inputs import ClipEncoder, InputBuilder, ModelInputs
+from .pipeline_config import DTWMConfig, TrainConfig
+
+__all__ = [
+    "sample_observed_k",
+    "temporal_weights",
+    "hand_heatmap",
+    "loss_weights",
+    "FlowMatchingObjective",
+    "TrainingLog",
+    "Trainer",
+    "make_optimizer",
+    "make_lr_scheduler",
+]
+
+
+# ------------------------------------------------------------------------------ weights
+def sample_observed_k(rng: np.random.Generator, choices=keys.TRAIN_K_CHOICES) -> int:
+    """K uniformly from ``choices`` ({4, 8, ..., 44})."""
+    return int(choices[int(rng.integers(len(choices)))])
+
+
+def temporal_weights(num_latents: int, observed_k: torch.Tensor, cfg: TrainConfig,
+                     chunk: int = keys.CHUNK_LATENTS) -> torch.Tensor:
+    """(B, T) loss weight per latent frame: observed / first predicted chunk / later."""
+    t = torch.arange(num_latents, device=observed_k.device)[None]  # (1, T)
+    m = (observed_k.long() // keys.TEMPORAL_GROUP)[:, None]  # (B, 1)
+    w = torch.full((observed_k.shape[0], num_latents), cfg.weight_later, device=observed_k.device)
+    w = torch.where(t <= m + chunk, torch.full_like(w, cfg.weight_first_chunk), w)
+    return torch.where(t <= m, torch.full_like(w, cfg.weight_observed), w)
+
+
+def hand_heatmap(centroids: torch.Tensor, valid: torch.Tensor, grid_hw: tuple[int, int],
+                 sigma: float, cell_offset: float = 0.5) -> torch.Tensor:
+    """(B, T, h, w) max over hands of unit-peak Gaussians at (y h, x w); invalid hands add 0.
+
+    Cell (i, j) sits at (i + offset, j + offset) in grid units, the same convention as the
+    tactile footprint (``TactileConfig.cell_offset``).
+    """
+    h, w = grid_hw
+    dev = centroids.device
+    ii = (torch.arange(h, device=dev, dtype=torch.float32) + cell_offset).view(1, 1, 1, h, 1)
+    jj = (torch.arange(w, device=dev, dtype=torch.float32) + cell_offset).view(1, 1, 1, 1, w)
+    cy = (centroids[..., 0].float() * h)[..., None, None]  # (B, T, 2, 1, 1)
+    cx = (centroids[..., 1].float() * w)[..., None, None]
+    g = torch.exp(-((ii - cy) ** 2 + (jj - cx) ** 2) / (2.0 * sigma**2))  # (B, T, 2, h, w)
+    g = g * valid.float()[..., None, None]
+    return g.amax(dim=2)
+
+
+def loss_weights(inputs: ModelInputs, cfg: TrainConfig, chunk: int = keys.CHUNK_LATENTS,
+                 cell_offset: float = 0.5) -> torch.Tensor:
+    """(B, 1, T, h, w) = temporal weight x (1 + hand_weight H)."""
+    if inputs.loss_centroids is None or inputs.loss_valid is None:
+        raise ValueError("loss_weights: inputs carry no ground-truth hand locations (training inputs)")
+    _, _, t, h, w = inputs.reference.shape
+    temporal = temporal_weights(t, inputs.observed_k.to(inputs.reference.device), cfg, chunk)
+    heat = hand_heatmap(inputs.loss_centroids, inputs.loss_valid, (h, w), cfg.hand_sigma, cell_offset)
+    return (temporal[:, :, None, None] * (1.0 + cfg.hand_weight * heat))[:, None]
+
+
+# ---------------------------------------------------------------------------- objective
+class FlowMatchingObjective:
+    """Draws (sigma, t, noise), builds x_t and returns the weighted velocity loss."""
+
+    def __init__(self, cfg: TrainConfig, chunk: int = keys.CHUNK_LATENTS, cell_offset: float = 0.5):
+        from diffusers import FlowMatchEulerDiscreteScheduler
+
+        self.cfg, self.chunk, self.cell_offset = cfg, chunk, cell_offset
+        self.scheduler = FlowMatchEulerDiscreteScheduler(num_train_timesteps=cfg.num_train_timesteps,
+                                                         shift=cfg.shift)
+        self.sigmas = self.scheduler.sigmas[:-1].float() if len(self.scheduler.sigmas) > \
+            cfg.num_train_timesteps else self.scheduler.sigmas.float()
+
+    def sample_sigmas(self, batch: int, generator: torch.Generator) -> tuple[torch.Tensor, torch.Tensor]:
+        """(sigma (B,), timestep (B,) = 1000 sigma): an index uniform over the training steps."""
+        idx = torch.randint(0, len(self.sigmas), (batch,), generator=generator)
+        sigma = self.sigmas[idx]
+        return sigma, sigma * self.cfg.num_train_timesteps
+
+    def __call__(self, model, inputs: ModelInputs, text: torch.Tensor, generator: torch.Generator
+                 ) -> tuple[torch.Tensor, dict]:
+        x0 = inputs.latents
+        b = x0.shape[0]
+        sigma, timestep = self.sample_sigmas(b, generator)
+        noise = torch.randn(x0.shape, generator=generator).to(x0.device, x0.dtype)
+        s = sigma.to(x0.device, x0.dtype).view(b, 1, 1, 1, 1)
+        noisy = (1.0 - s) * x0 + s * noise
+        target = noise - x0
+        pred = model(inputs.model_input(noisy), timestep.to(x0.device), text, inputs.observed_k,
+                     tactile=inputs.tactile)
+        weight = loss_weights(inputs, self.cfg, self.chunk, self.cell_offset).to(pred.device)
+        err = (pred.float() - target.float()) ** 2
+        loss = (err * weight).sum() / (weight.sum() * err.shape[1]).clamp_min(1e-8)
+        return loss, {"sigma": sigma.mean().item(), "k": inputs.observed_k.float().mean().item()}
+
+
+# --------------------------------------------------------------------------- optimiser
+def make_optimizer(groups: dict[str, list[torch.nn.Parameter]], cfg: TrainConfig,
+                   cpu_offload: bool = False) -> torch.optim.Optimizer:
+    """One AdamW over every trainable group (one param group per name, same settings).
+
+    ``cpu_offload`` (DeepSpeed ZeRO-Offload): DeepSpeed's CPU AdamW, the same update rule,
+    because ZeRO-Offload steps the optimizer on the host.
+    """
+    param_groups = [{"params": ps, "name": name} for name, ps in groups.items() if ps]
+    kwargs = dict(lr=cfg.learning_rate, betas=tuple(cfg.betas), eps=cfg.eps, weight_decay=cfg.weight_decay)
+    if cpu_offload:
+        from deepspeed.ops.adam import DeepSpeedCPUAdam
+
+        return DeepSpeedCPUAdam(param_groups, adamw_mode=True, **kwargs)
+    return torch.optim.AdamW(param_groups, **kwargs)
+
+
+def _deepspeed_offload(accelerator) -> tuple[bool, bool]:
+    """(running under DeepSpeed, optimizer offloaded to the CPU)."""
+    plugin = getattr(accelerator.state, "deepspeed_plugin", None)
+    if plugin is None:
+        return False, False
+    zero = plugin.deepspeed_config.get("zero_optimization", {})
+    return True, zero.get("offload_optimizer", {}).get("device", "none") == "cpu"
+
+
+
+def make_lr_scheduler(optimizer: torch.optim.Optimizer, cfg: TrainConfig):
+    """Linear warmup over ``warmup_steps`` optimizer steps, then constant."""
+    warm = max(cfg.warmup_steps, 0)
+    return torch.optim.lr_scheduler.LambdaLR(
+        optimizer, lambda step: 1.0 if warm == 0 else min(1.0, (step + 1) / warm))
+
+
+# ---------------------------------------------------------------------------------- log
+class TrainingLog:
+    """Appends one JSON object per logged step (step, loss, lr, seconds, ...) to a JSONL file."""
+
+    def __init__(self, path: str | Path):
+        self.path = Path(path)
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+
+    def write(self, **record) -> None:
+        with self.path.open("a") as f:
+            f.write(json.dumps(record) + "\n")
+
+    def truncate_after(self, step: int) -> None:
+        """Drop lines past ``step`` (a resumed run rewrites them)."""
+        if not self.path.is_file():
+            return
+        lines = [ln for ln in self.path.read_text().splitlines() if ln.strip()]
+        kept = [ln for ln in lines if json.loads(ln).get("step", 0) <= step]
+        self.path.write_text("".join(ln + "\n" for ln in kept))
+
+    def read(self) -> list[dict]:
+        if not self.path.is_file():
+            return []
+        return [json.loads(ln) for ln in self.path.read_text().splitlines() if ln.strip()]
+
+
+# ------------------------------------------------------------------------------ trainer
+@dataclass
+class TrainerState:
+    step: int = 0
+    seconds: float = 0.0
+    losses: list[float] = field(default_factory=list)
+
+
+class Trainer:
+    """The accelerate training loop over a clip cache (see ``commands/train.py`` for the CLI).
+
+    Built from the pieces so tests can hand in a tiny model, codec and text encoder:
+    ``model`` (DTWMTransformer with trainable parameters set up by ``apply_lora``),
+    ``builder`` (InputBuilder), ``text`` (PromptEncoder), ``store`` (ClipStore) and the ids.
+    """
+
+    def __init__(self, cfg: DTWMConfig, model, builder: InputBuilder, text, store, clip_ids: list[str],
+                 out_dir: str | Path, accelerator=None, cache_dir: str | Path | None = None, stats=None):
+        from accelerate import Accelerator
+
+        from .loading import trainable_parameter_groups
+
+        if not clip_ids:
+            raise ValueError("Trainer: no training clips")
+        self.cfg, self.tc = cfg, cfg.train
+        self.builder, self.text, self.store, self.clip_ids = builder, text, store, list(clip_ids)
+        self.out_dir, self.stats = Path(out_dir), stats
+        cuda = torch.cuda.is_available()
+        self.accelerator = accelerator or Accelerator(
+            mixed_precision=self.tc.mixed_precision if cuda else "no", cpu=not cuda)
+        if cuda and self.tc.gradient_checkpointing:
+            model.transformer.enable_gradient_checkpointing()
+        self.groups = trainable_parameter_groups(model)
+        self.raw_model = model
+        self.deepspeed, offload = _deepspeed_offload(self.accelerator)
+        optimizer = make_optimizer(self.groups, self.tc, cpu_offload=offload)
+        scheduler = make_lr_scheduler(optimizer, self.tc)
+        self.model, self.optimizer, self.lr_scheduler = self.accelerator.prepare(model, optimizer, scheduler)
+        self.objective = FlowMatchingObjective(self.tc, cfg.model.chunk_latents, cfg.model.tactile.cell_offset)
+        self.encoder = ClipEncoder(builder, cache_dir, enabled=self.tc.cache_latents)
+        self.state = TrainerState()
+        self.log = TrainingLog(self.out_dir / "training_log.jsonl")
+        self._seed_streams(0)
+
+    # ------------------------------------------------------------------------ randomness
+    def _seed_streams(self, step: int) -> None:
+        """Data (clip ids, K) and noise streams, derived from (seed, process, step) so a resumed
+        run continues with fresh, reproducible draws."""
+        seed = [self.tc.seed, self.accelerator.process_index, step]
+        self.rng = np.random.default_rng(seed)
+        self.generator = torch.Generator().manual_seed(int(np.random.default_rng(seed + [1]).integers(2**62)))
+
+    # ----------------------------------------------------------------------------- data
+    def encoding(self, clip_id: str):
+        return self.encoder.get(clip_id, lambda: self.store.load(clip_id))
+
+    def next_batch(self) -> ModelInputs:
+        ids = [self.clip_ids[int(i)] for i in self.rng.integers(len(self.clip_ids), size=self.tc.batch_size)]
+        items = [self.builder.training_inputs(self.encoding(c), sample_observed_k(self.rng, self.tc.k_choices))
+                 for c in ids]
+        return ModelInputs.cat(items).to(self.accelerator.device)
+
+    def pre_encode(self, progress: bool = True) -> None:
+        """Encode every prompt once, then (cacheable codecs only) every clip, with tqdm, so step
+        timings measure training. umt5-xxl is released after the prompts are cached."""
+        from tqdm.auto import tqdm
+
+        prompts = sorted({self._prompt_of(c) for c in self.clip_ids} | {self.cfg.sampler.negative_prompt})
+        self.text(prompts)
+        if self.cfg.text.kind != "tiny" and hasattr(self.text, "release"):
+            self.text.release()
+        if not (self.builder.composable and self.tc.cache_latents):
+            return
+        for c in tqdm(self.clip_ids, desc="encode clips", disable=not progress or
+                      not self.accelerator.is_local_main_process):
+            self.encoding(c)
+
+    def _prompt_of(self, clip_id: str) -> str:
+        meta = getattr(self.store, "meta", None)
+        if meta is not None:
+            m = meta(clip_id)
+            return m.get("instruction") or keys.instruction_for_task(m.get("task", ""))
+        return self.encoding(clip_id).prompt
+
+    # ----------------------------------------------------------------------------- step
+    def train_step(self) -> tuple[float, float]:
+        """One optimizer step; returns (loss, grad norm)."""
+        self.model.train()
+        batch = self.next_batch()
+        text = self.text(batch.prompts).to(self.accelerator.device)
+        with self.accelerator.autocast():
+            loss, _ = self.objective(self.model, batch, text, self.generator)
+        self.accelerator.backward(loss)
+        norm = self.accelerator.clip_grad_norm_(
+            [p for ps in self.groups.values() for p in ps], self.tc.max_grad_norm)
+        self.last_lr = self.lr_scheduler.get_last_lr()[0]  # the rate this step uses
+        self.optimizer.step()
+        self.lr_scheduler.step()
+        self.optimizer.zero_grad(set_to_none=True)
+        return float(loss.detach()), float(norm) if norm is not None else float("nan")
+
+    def train(self, max_steps: int | None = None, progress: bool = True) -> TrainerState:
+        """Run until ``max_steps`` (default ``TrainConfig.max_steps``), logging and saving."""
+        from tqdm.auto import tqdm
+
+        total = max_steps or self.tc.max_steps
+        main = self.accelerator.is_main_process
+        bar = tqdm(total=total, initial=self.state.step, desc="train", disable=not progress or not main)
+        while self.state.step < total:
+            t0 = time.perf_counter()
+            loss, norm = self.train_step()
+            self.state.step += 1
+            self.state.seconds += time.perf_counter() - t0
+            self.state.losses.append(loss)
+            step = self.state.step
+            if main and (step % self.tc.log_every == 0 or step in (1, total)):
+                recent = self.state.losses[-self.tc.log_every:]
+                self.log.write(step=step, loss=float(np.mean(recent)), last_loss=loss, grad_norm=norm,
+                               lr=self.last_lr, seconds=round(self.state.seconds, 3))
+            bar.update(1)
+            bar.set_postfix(loss=f"{loss:.4f}")
+            if step % self.tc.save_every == 0 and step < total:
+                self.save(self.out_dir / "checkpoints" / f"step-{step:06d}")
+        bar.close()
+        self.save(self.out_dir)
+        return self.state
+
+    # ----------------------------------------------------------------------- checkpoints
+    def save(self, path: str | Path, training_state: bool = True) -> Path:
+        """Write a checkpoint. Under DeepSpeed the partitioned optimizer state is written by
+        every rank through ``accelerator.save_state`` into ``training_state/accelerate``."""
+        from .checkpoint import TRAINING_DIR, save_checkpoint
+
+        path = Path(path)
+        self.accelerator.wait_for_everyone()
+        if self.deepspeed and training_state:
+            self.accelerator.save_state(str(path / TRAINING_DIR / "accelerate"))
+        if self.accelerator.is_main_process:
+            own_state = training_state and not self.deepspeed
+            save_checkpoint(
+                path, self.accelerator.unwrap_model(self.model), self.cfg, stats=self.stats,
+                codec=self.builder.codec, text=self.text,
+                optimizer=self.optimizer if own_state else None,
+                lr_scheduler=self.lr_scheduler if own_state else None,
+                step=self.state.step, seconds=self.state.seconds, keep_training_dir=self.deepspeed,
+            )
+        self.accelerator.wait_for_everyone()
+        return path
+
+    def resume(self, path: str | Path) -> int:
+        """Load trained parameters, optimizer/scheduler state and the step from a checkpoint."""
+        from .checkpoint import TRAINING_DIR, load_training_state, read_trained_parameters
+        from .loading import load_trainable_state_dict
+
+        load_trainable_state_dict(self.accelerator.unwrap_model(self.model), read_trained_parameters(path),
+                                  source=str(path))
+        if self.deepspeed:
+            self.accelerator.load_state(str(Path(path) / TRAINING_DIR / "accelerate"))
+            info = load_training_state(path)
+        else:
+            info = load_training_state(path, self.optimizer, self.lr_scheduler)
+        self.state.step, self.state.seconds = int(info["step"]), float(info.get("seconds", 0.0))
+        self.log.truncate_after(self.state.step)
+        self._seed_streams(self.state.step)
+        return self.state.step

@@ -1,0 +1,328 @@
+"""The planner message on ``dtwm/prediction``: one ``trajectory_msgs/JointTrajectory`` per
+prediction.
+
+Why this type. The contract asks for one atomic, standard-typed message, stamped ``t_K``, with
+everything a planner needs. What a planner acts on is a short time series of a few named
+quantities per hand (where each hand will be, whether it is in contact now, how likely it is to
+release within the next chunks), keyed by the predicted frames' times. Options weighed:
+
+- ``JointTrajectory`` (chosen): a header (stamp ``t_K``), named channels (``joint_names``),
+  typed float64 values per point, and per-point ``time_from_start`` -- exactly the frame times
+  ``t_K + i * period``. Readable by ``ros2 topic echo``, parsed in C++ or Python with no helper
+  code (look a name up, index ``positions``), and small (~8 KB). Its per-point schema is fixed,
+  so per-prediction scalars sit on point 0 and are NaN elsewhere (below).
+- ``sensor_msgs/PointCloud2`` as a typed table (one row per frame, could even carry the pixels
+  in a ``count = H*W*3`` field): self-describing and zero-copy into a numpy structured array,
+  but unreadable in ``echo``, misleading to rviz, and 21 MB per message with pixels.
+- ``DiagnosticArray`` / ``KeyValue``: strings only, untyped. ``std_msgs/Float32MultiArray``:
+  no header, so no stamp. A stacked ``sensor_msgs/Image`` (height 36*H): pixels only.
+
+The predicted pixels are not repeated here: frame i is published on ``dtwm/predicted_frames``
+with stamp exactly ``header.stamp + points[i].time_from_start`` (both from
+:func:`frame_offsets_ns`, integer nanoseconds), so a planner that wants pixels matches them by
+stamp; everything derived from them that a planner needs is in this message.
+
+Field by field:
+
+- ``header.stamp``: ``t_K``, the stamp of the last observed frame. ``header.frame_id``: the
+  camera optical frame (``keys.CAMERA_FRAME_ID``); centroids are normalised image coordinates of
+  that camera.
+- ``points[0]``: ``time_from_start`` 0, the state at ``t_K`` and the per-prediction scalars.
+  ``points[i]``, i = 1..N (N = ``predict_frames``, 36): predicted frame i, ``time_from_start``
+  ``round(i * period)`` ns. ``velocities``, ``accelerations``, ``effort`` are empty.
+- ``joint_names`` / ``positions`` (float64; NaN where a channel is not defined at that point or
+  unknown). Per-prediction channels, defined on point 0 only:
+
+  - ``period``: the observed camera frame period, seconds;
+  - ``<hand>/release_probability``: probability in [0, 1] that the hand, in contact at ``t_K``,
+    releases within predicted frames 1-16; ``<hand>/release_probability_chunk2``: frames 17-32;
+  - ``<hand>/in_contact`` (1/0), ``<hand>/force`` (sum of pressure taxels),
+    ``<hand>/force_trend`` (observed trend), ``<hand>/contact_area`` (share of taxels pressed):
+    at ``t_K``, as in ``/diagnostics``;
+  - ``<hand>/pressure_missing``, ``<hand>/joints_missing``: how many of the observed frames had
+    no reading (a planner should trust the probabilities less when these are high).
+
+  Per-frame channels, defined on points 1..N (and on point 0 when the observed value is known):
+
+  - ``<hand>/visible``: 1 when the hand is predicted visible in frame i, 0 when not;
+  - ``<hand>/centroid_y``, ``<hand>/centroid_x``: its centroid, normalised to [0, 1]
+    (row, column), NaN when not visible.
+
+  ``<hand>`` is ``left`` or ``right``. Readers look channels up by name and keep unknown ones
+  (:attr:`PlannerPrediction.extra`), so channels can be added without breaking them.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from dtwm_data import keys
+
+from .types import (
+    MessageError,
+    MessageTypes,
+    as_float64,
+    make_header,
+    ns_to_duration,
+    sec_to_ns,
+    stamp_to_ns,
+    stamp_to_sec,
+)
+
+CH_PERIOD = "period"
+HAND_SCALARS = (
+    "release_probability", "release_probability_chunk2", "in_contact", "force", "force_trend",
+    "contact_area", "pressure_missing", "joints_missing",
+)
+HAND_SERIES = ("visible", "centroid_y", "centroid_x")
+CHANNELS = (CH_PERIOD,) + tuple(
+    f"{h}/{c}" for h in keys.HANDS for c in HAND_SCALARS + HAND_SERIES
+)
+"""``joint_names`` of the message, in this order."""
+
+
+def frame_offsets_ns(period: float, n: int) -> np.ndarray:
+    """(n,) int64 offsets of predicted frames 1..n from ``t_K``: ``round(i * period)`` ns."""
+    return np.array([sec_to_ns(i * float(period)) for i in range(1, n + 1)], dtype=np.int64)
+
+
+def predicted_frame_stamps_ns(t_k: Any, period: float, n: int = keys.PREDICT_FRAMES) -> np.ndarray:
+    """(n,) int64 stamps of predicted frames 1..n (t_K as float seconds or Time-like): what
+    the node stamps ``dtwm/predicted_frames`` with, equal to the planner message's times."""
+    base = stamp_to_ns(t_k) if hasattr(t_k, "sec") else sec_to_ns(t_k)
+    return base + frame_offsets_ns(period, n)
+
+
+def _vec(value: Any, shape: tuple, dtype, name: str) -> np.ndarray:
+    arr = np.asarray(value, dtype=dtype)
+    if arr.shape != shape:
+        raise ValueError(f"PlannerPrediction.{name} must have shape {shape}, got {arr.shape}")
+    return arr
+
+
+@dataclass
+class PlannerPrediction:
+    """Everything in one ``dtwm/prediction`` message (hands in ``keys.HANDS`` order)."""
+
+    stamp: float
+    """t_K, float seconds (the header stamp)."""
+    period: float
+    """Observed camera frame period, seconds; predicted frame i is at t_K + i * period."""
+    release_probability: np.ndarray
+    """(2,) float64 in [0, 1]: release within predicted frames 1-16 (NaN unknown)."""
+    release_probability_chunk2: np.ndarray
+    """(2,) float64 in [0, 1]: release within predicted frames 17-32 (NaN unknown)."""
+    in_contact: np.ndarray
+    """(2,) bool, at t_K."""
+    force: np.ndarray
+    """(2,) float64 sum of pressure taxels at t_K."""
+    force_trend: np.ndarray
+    """(2,) float64 observed force trend."""
+    contact_area: np.ndarray
+    """(2,) float64 share of taxels pressed at t_K."""
+    num_frames: int = keys.PREDICT_FRAMES
+    """N, the number of predicted frames."""
+    visible: np.ndarray | None = None
+    """(N, 2) bool predicted visibility per frame; None when the prediction has no hand track."""
+    centroids: np.ndarray | None = None
+    """(N, 2, 2) float64 normalised (y, x) per frame and hand, NaN where not visible; with
+    ``visible``."""
+    observed_visible: np.ndarray | None = None
+    """(2,) bool visibility at t_K, or None when not known."""
+    observed_centroids: np.ndarray | None = None
+    """(2, 2) float64 normalised (y, x) at t_K, with ``observed_visible``."""
+    pressure_missing: np.ndarray = field(default_factory=lambda: np.zeros(2, np.int64))
+    """(2,) int observed frames without a pressure reading."""
+    joints_missing: np.ndarray = field(default_factory=lambda: np.zeros(2, np.int64))
+    """(2,) int observed frames without a joints message."""
+    frame_id: str = keys.CAMERA_FRAME_ID
+    """Camera frame the centroids refer to."""
+    frame_offsets_ns: np.ndarray | None = None
+    """(N,) int64 offsets of the predicted frames from t_K; None = :func:`frame_offsets_ns`."""
+    extra: dict[str, np.ndarray] = field(default_factory=dict)
+    """Channels outside this schema: name -> (N + 1,) float64 values per point."""
+
+    def __post_init__(self):
+        if not np.isfinite(self.stamp):
+            raise ValueError(f"PlannerPrediction.stamp must be finite, got {self.stamp}")
+        if not (np.isfinite(self.period) and self.period > 0):
+            raise ValueError(f"PlannerPrediction.period must be > 0, got {self.period}")
+        if int(self.num_frames) < 0:
+            raise ValueError(f"PlannerPrediction.num_frames must be >= 0, got {self.num_frames}")
+        n = self.num_frames = int(self.num_frames)
+        for name in ("release_probability", "release_probability_chunk2"):
+            p = _vec(getattr(self, name), (2,), np.float64, name)
+            if ((p < 0) | (p > 1)).any():
+                raise ValueError(f"PlannerPrediction.{name} must be in [0, 1] or NaN, got {p}")
+            setattr(self, name, p)
+        self.in_contact = _vec(self.in_contact, (2,), bool, "in_contact")
+        for name in ("force", "force_trend", "contact_area"):
+            setattr(self, name, _vec(getattr(self, name), (2,), np.float64, name))
+        for name in ("pressure_missing", "joints_missing"):
+            setattr(self, name, _vec(getattr(self, name), (2,), np.int64, name))
+        self._check_track(n)
+        if self.frame_offsets_ns is None:
+            self.frame_offsets_ns = frame_offsets_ns(self.period, n)
+        self.frame_offsets_ns = _vec(self.frame_offsets_ns, (n,), np.int64, "frame_offsets_ns")
+        self.extra = {k: _vec(v, (n + 1,), np.float64, f"extra[{k}]")
+                      for k, v in self.extra.items()}
+
+    def _check_track(self, n: int) -> None:
+        if (self.visible is None) != (self.centroids is None):
+            raise ValueError("PlannerPrediction.visible and .centroids go together")
+        if self.visible is not None:
+            self.visible = _vec(self.visible, (n, 2), bool, "visible")
+            self.centroids = _vec(self.centroids, (n, 2, 2), np.float64, "centroids")
+            self.centroids = np.where(self.visible[..., None], self.centroids, np.nan)
+        if (self.observed_visible is None) != (self.observed_centroids is None):
+            raise ValueError(
+                "PlannerPrediction.observed_visible and .observed_centroids go together")
+        if self.observed_visible is not None:
+            self.observed_visible = _vec(self.observed_visible, (2,), bool, "observed_visible")
+            obs = _vec(self.observed_centroids, (2, 2), np.float64, "observed_centroids")
+            self.observed_centroids = np.where(self.observed_visible[:, None], obs, np.nan)
+
+    @property
+    def stamp_ns(self) -> int:
+        return sec_to_ns(self.stamp)
+
+    @property
+    def frame_stamps(self) -> np.ndarray:
+        """(N,) float64 seconds of predicted frames 1..N."""
+        return (self.stamp_ns + self.frame_offsets_ns) / 1e9
+
+    def chunk_interval(self, chunk: int) -> tuple[float, float]:
+        """(first, last) frame stamp, seconds, of release chunk 1 (frames 1-16) or 2 (17-32)."""
+        first = (chunk - 1) * keys.RELEASE_CHUNK_FRAMES
+        last = min(chunk * keys.RELEASE_CHUNK_FRAMES, self.num_frames) - 1
+        if chunk not in (1, 2) or first >= self.num_frames:
+            raise ValueError(f"no release chunk {chunk} in {self.num_frames} predicted frames")
+        stamps = self.frame_stamps
+        return float(stamps[first]), float(stamps[last])
+
+    def releases(self, threshold: float = 0.5) -> list[tuple[str, int, float, float, float]]:
+        """Hands in contact whose release probability reaches ``threshold``, earliest chunk
+        first: ``(hand, chunk, probability, first_stamp, last_stamp)``."""
+        out = []
+        for chunk, probs in ((1, self.release_probability), (2, self.release_probability_chunk2)):
+            if (chunk - 1) * keys.RELEASE_CHUNK_FRAMES >= self.num_frames:
+                continue
+            for h, hand in enumerate(keys.HANDS):
+                if self.in_contact[h] and probs[h] >= threshold:
+                    out.append((hand, chunk, float(probs[h]), *self.chunk_interval(chunk)))
+        return out
+
+
+# ---------------------------------------------------------------------------- building
+def _table(pred: PlannerPrediction) -> np.ndarray:
+    """(N + 1, C) float64 positions, NaN where undefined; C = CHANNELS + extra."""
+    n = pred.num_frames
+    names = CHANNELS + tuple(pred.extra)
+    col = {name: i for i, name in enumerate(names)}
+    table = np.full((n + 1, len(names)), np.nan)  # (points, channels)
+    table[0, col[CH_PERIOD]] = pred.period
+    for h, hand in enumerate(keys.HANDS):
+        for name in HAND_SCALARS:
+            table[0, col[f"{hand}/{name}"]] = getattr(pred, name)[h]
+        if pred.visible is not None:
+            table[1:, col[f"{hand}/visible"]] = pred.visible[:, h]
+            table[1:, col[f"{hand}/centroid_y"]] = pred.centroids[:, h, 0]
+            table[1:, col[f"{hand}/centroid_x"]] = pred.centroids[:, h, 1]
+        if pred.observed_visible is not None:
+            table[0, col[f"{hand}/visible"]] = pred.observed_visible[h]
+            table[0, col[f"{hand}/centroid_y"]] = pred.observed_centroids[h, 0]
+            table[0, col[f"{hand}/centroid_x"]] = pred.observed_centroids[h, 1]
+    for name, values in pred.extra.items():
+        table[:, col[name]] = values
+    return table
+
+
+def prediction_to_msg(pred: PlannerPrediction, *, types: MessageTypes):
+    """A :class:`PlannerPrediction` -> ``trajectory_msgs/JointTrajectory`` (layout above)."""
+    table = _table(pred)
+    empty = np.empty(0, dtype=np.float64)
+    offsets = np.concatenate([[0], pred.frame_offsets_ns])  # (N + 1,) incl. point 0 at t_K
+    points = [
+        types.make(
+            types.JointTrajectoryPoint,
+            arrays={"positions": row, "velocities": empty, "accelerations": empty, "effort": empty},
+            time_from_start=ns_to_duration(int(off), types),
+        )
+        for row, off in zip(table, offsets)
+    ]
+    return types.JointTrajectory(
+        header=make_header(pred.stamp, pred.frame_id, types),
+        joint_names=list(CHANNELS + tuple(pred.extra)),
+        points=points,
+    )
+
+
+# ----------------------------------------------------------------------------- parsing
+def _read_table(msg: Any) -> tuple[list[str], np.ndarray, np.ndarray]:
+    names = [str(n) for n in msg.joint_names]
+    missing = [c for c in CHANNELS if c not in names]
+    if missing:
+        raise MessageError("JointTrajectory.joint_names",
+                           f"missing {', '.join(map(repr, missing))}")
+    if len(set(names)) != len(names):
+        raise MessageError("JointTrajectory.joint_names", "duplicate names")
+    points = list(msg.points)
+    if not points:
+        raise MessageError("JointTrajectory.points", "empty (point 0 is the state at t_K)")
+    rows, offsets = [], []
+    for i, pt in enumerate(points):
+        row = as_float64(pt.positions)
+        if row.shape[0] != len(names):
+            raise MessageError(f"JointTrajectory.points[{i}].positions",
+                               f"length {row.shape[0]} != len(joint_names) = {len(names)}")
+        rows.append(row)
+        offsets.append(stamp_to_ns(pt.time_from_start))
+    if offsets[0] != 0:
+        raise MessageError("JointTrajectory.points[0].time_from_start",
+                           f"{offsets[0]} ns != 0 (point 0 is t_K)")
+    return names, np.stack(rows), np.asarray(offsets, dtype=np.int64)  # (N + 1, C), (N + 1,)
+
+
+def msg_to_prediction(msg: Any) -> PlannerPrediction:
+    """A ``dtwm/prediction`` JointTrajectory (either backend) -> :class:`PlannerPrediction`.
+
+    Raises:
+        MessageError: a required channel is missing, a point's positions have the wrong length,
+            or point 0 is not at t_K.
+    """
+    names, table, offsets = _read_table(msg)
+    col = {name: i for i, name in enumerate(names)}
+
+    def scalars(name: str) -> np.ndarray:
+        return np.array([table[0, col[f"{h}/{name}"]] for h in keys.HANDS])
+
+    series = {c: np.stack([table[:, col[f"{h}/{c}"]] for h in keys.HANDS], axis=1)
+              for c in HAND_SERIES}  # each (N + 1, 2)
+    vis = series["visible"]
+    yx = np.stack([series["centroid_y"], series["centroid_x"]], axis=2)  # (N + 1, 2, 2)
+    has_track = vis.shape[0] > 1 and np.isfinite(vis[1:]).all()
+    has_obs = bool(np.isfinite(vis[0]).all())
+    contact = scalars("in_contact")
+    return PlannerPrediction(
+        stamp=stamp_to_sec(msg.header.stamp),
+        period=float(table[0, col[CH_PERIOD]]),
+        release_probability=scalars("release_probability"),
+        release_probability_chunk2=scalars("release_probability_chunk2"),
+        in_contact=np.nan_to_num(contact) > 0.5,
+        force=scalars("force"),
+        force_trend=scalars("force_trend"),
+        contact_area=scalars("contact_area"),
+        num_frames=table.shape[0] - 1,
+        visible=vis[1:] > 0.5 if has_track else None,
+        centroids=yx[1:] if has_track else None,
+        observed_visible=vis[0] > 0.5 if has_obs else None,
+        observed_centroids=yx[0] if has_obs else None,
+        pressure_missing=np.nan_to_num(scalars("pressure_missing")).astype(np.int64),
+        joints_missing=np.nan_to_num(scalars("joints_missing")).astype(np.int64),
+        frame_id=str(msg.header.frame_id),
+        frame_offsets_ns=offsets[1:],
+        extra={n: table[:, i].copy() for n, i in col.items() if n not in CHANNELS},
+    )

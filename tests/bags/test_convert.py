@@ -1,0 +1,210 @@
+"""Episode -> bag conversion: lossless round trip, stamps, topics, QoS metadata, errors, CLI."""
+
+from __future__ import annotations
+
+import shutil
+
+import numpy as np
+import pytest
+import yaml
+
+from dtwm_bags.convert import bag_topic, convert_episode, stamp_ns
+from dtwm_bags.reader import BagError, BagReader, read_bag_episode
+from dtwm_data import keys
+from dtwm_data.episode import EpisodeError, read_episode
+from dtwm_msg_adapters.joints import pose_array_to_joints
+
+STORAGES = ("mcap", "sqlite3")
+SPEC_TYPES = {
+    keys.TOPIC_CAMERA: "sensor_msgs/msg/Image",
+    **{keys.TOPIC_PRESSURE[h]: "sensor_msgs/msg/Image" for h in keys.HANDS},
+    **{keys.TOPIC_JOINTS[h]: "geometry_msgs/msg/PoseArray" for h in keys.HANDS},
+    keys.TOPIC_TASK: "std_msgs/msg/String",
+}
+
+
+@pytest.fixture(scope="module")
+def episode(bag_episode):
+    return read_episode(bag_episode)
+
+
+@pytest.fixture(scope="module")
+def frames(episode):
+    return episode.read_frames(0, episode.num_frames)  # (T, 480, 640, 3)
+
+
+@pytest.mark.parametrize("storage", STORAGES)
+def test_round_trip_is_lossless(episode_bags, episode, frames, storage):
+    bag, _ = episode_bags[storage]
+    back = read_bag_episode(bag)
+    t = episode.num_frames
+    assert back.frames.shape == (t, keys.CAMERA_H, keys.CAMERA_W, 3)
+    assert back.frames.dtype == np.uint8
+    np.testing.assert_array_equal(back.frames, frames)  # every pixel
+    # float32 grids bit for bit: NaN positions (and payloads) included
+    assert back.pressure.dtype == np.float32
+    assert np.array_equal(back.pressure.view(np.uint32), episode.pressure.view(np.uint32))
+    assert np.isnan(back.pressure).sum() > 0
+    np.testing.assert_array_equal(back.joints_valid, episode.joints_valid)
+    valid = episode.joints_valid
+    assert np.array_equal(back.joints[valid], episode.joints[valid])
+    assert np.isnan(back.joints[~valid]).all()
+    assert back.task == episode.task
+
+
+@pytest.mark.parametrize("storage", STORAGES)
+def test_joints_float64_exact_and_empty_when_undetected(episode_bags, episode, storage):
+    bag, _ = episode_bags[storage]
+    for h, hand in enumerate(keys.HANDS):
+        with BagReader(bag) as r:
+            msgs = [m for _, m in r.messages([keys.TOPIC_JOINTS[hand]])]
+        assert len(msgs) == episode.num_frames
+        for i, msg in enumerate(msgs):
+            if not episode.joints_valid[i, h]:
+                assert len(msg.poses) == 0, f"{hand} frame {i}: undetected hand must be empty"
+                continue
+            assert len(msg.poses) == keys.NUM_JOINTS
+            got = pose_array_to_joints(msg)  # (21, 3) float64 straight from the message
+            assert np.array_equal(got, episode.joints[i, h].astype(np.float64))
+            quats = {(p.orientation.x, p.orientation.y, p.orientation.z, p.orientation.w)
+                     for p in msg.poses}
+            assert quats == {(0.0, 0.0, 0.0, 1.0)}
+    assert (~episode.joints_valid).any(), "the fixture should hold undetected hands"
+
+
+@pytest.mark.parametrize("storage", STORAGES)
+def test_bag_time_equals_header_stamp(episode_bags, episode, storage):
+    bag, _ = episode_bags[storage]
+    back = read_bag_episode(bag, frames=False)
+    want = np.array([stamp_ns(t) for t in episode.ts], dtype=np.int64)
+    for topic in SPEC_TYPES:
+        if topic == keys.TOPIC_TASK:
+            continue
+        np.testing.assert_array_equal(back.stamps_ns[topic], want, err_msg=topic)
+        np.testing.assert_array_equal(back.bag_times_ns[topic], want, err_msg=topic)
+    # independently of read_bag_episode: every stored message, header against bag time
+    with BagReader(bag) as r:
+        pairs = [(rec.bag_time_ns, m.header.stamp) for rec, m in r.messages()
+                 if rec.msgtype != "std_msgs/msg/String"]
+    assert len(pairs) == 5 * episode.num_frames
+    assert all(s.sec * 10**9 + s.nanosec == t for t, s in pairs)
+    assert back.bag_times_ns[keys.TOPIC_TASK].tolist() == [want[0]]
+    assert abs(want[0] / 1e9 - episode.ts[0]) < 1e-6
+
+
+@pytest.mark.parametrize("storage", STORAGES)
+def test_topics_types_counts_and_frame_ids(episode_bags, episode, storage):
+    bag, summary = episode_bags[storage]
+    t = episode.num_frames
+    with BagReader(bag) as r:
+        assert r.storage == storage
+        topics = r.topics
+        assert set(topics) == {bag_topic(n) for n in SPEC_TYPES}
+        for name, msgtype in SPEC_TYPES.items():
+            info = r.topic(name)
+            assert info.msgtype == msgtype
+            assert info.serialization_format == "cdr"
+            assert info.count == (1 if name == keys.TOPIC_TASK else t)
+        assert r.message_count == 5 * t + 1
+    assert summary.messages == {bag_topic(n): (1 if n == keys.TOPIC_TASK else t) for n in SPEC_TYPES}
+    assert summary.frames == t and summary.size_bytes > t * keys.CAMERA_H * keys.CAMERA_W * 3
+    back = read_bag_episode(bag, frames=False)
+    assert back.frame_ids[keys.TOPIC_CAMERA] == {keys.CAMERA_FRAME_ID}
+    for hand in keys.HANDS:
+        assert back.frame_ids[keys.TOPIC_PRESSURE[hand]] == {keys.PRESSURE_FRAME_ID[hand]}
+        assert back.frame_ids[keys.TOPIC_JOINTS[hand]] == {keys.CAMERA_FRAME_ID}
+    with BagReader(bag) as r:
+        img = next(m for _, m in r.messages([keys.TOPIC_PRESSURE["left"]]))
+    assert (img.encoding, img.height, img.width) == (keys.PRESSURE_ENCODING, 21, 21)
+
+
+@pytest.mark.parametrize("storage", STORAGES)
+def test_offered_qos_metadata_parses(episode_bags, storage):
+    bag, _ = episode_bags[storage]
+    meta = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    assert meta["version"] == 9 and meta["storage_identifier"] == storage
+    by_topic = {e["topic_metadata"]["name"]: e for e in meta["topics_with_message_count"]}
+    for name in SPEC_TYPES:
+        (profile,) = by_topic[bag_topic(name)]["topic_metadata"]["offered_qos_profiles"]
+        assert profile["reliability"] == "reliable"
+        assert profile["history"] == "keep_last" and profile["depth"] >= 1
+        want = "transient_local" if name == keys.TOPIC_TASK else "volatile"
+        assert profile["durability"] == want, name
+        assert set(profile["deadline"]) == {"sec", "nsec"}
+    # the storage's own copy (mcap channel metadata / sqlite3 topics table), as rosbags parses it
+    with BagReader(bag) as r:
+        assert r.topic(keys.TOPIC_TASK).transient_local
+        assert not r.topic(keys.TOPIC_CAMERA).transient_local
+        assert all(len(t.qos) == 1 for t in r.topics.values())
+
+
+def test_zstd_compression_is_lossless(bag_episode, episode_bags, tmp_path):
+    out = tmp_path / "z"
+    summary = convert_episode(bag_episode, out, compression="zstd")
+    plain, plain_summary = episode_bags["mcap"]
+    with BagReader(out) as a, BagReader(plain) as b:
+        assert [(r.topic, r.bag_time_ns, r.data) for r in a.records()] == \
+               [(r.topic, r.bag_time_ns, r.data) for r in b.records()]
+    assert summary.size_bytes < plain_summary.size_bytes
+
+
+def test_existing_output_is_refused(bag_episode, episode_bags):
+    bag, _ = episode_bags["mcap"]
+    before = sorted(p.name for p in bag.iterdir())
+    with pytest.raises(BagError, match="exists already"):
+        convert_episode(bag_episode, bag)
+    assert sorted(p.name for p in bag.iterdir()) == before
+
+
+def test_bad_episode_names_episode_and_file_and_leaves_no_bag(bag_episode, tmp_path):
+    broken = tmp_path / "Home" / "open_a_spray_can" / bag_episode.name
+    shutil.copytree(bag_episode, broken)
+    (broken / keys.WILOR_HANDS).unlink()
+    with pytest.raises(EpisodeError) as err:
+        convert_episode(broken, tmp_path / "bag")
+    assert keys.WILOR_HANDS in str(err.value) and str(broken) in str(err.value)
+    assert not (tmp_path / "bag").exists()
+
+
+def test_truncated_video_is_reported_and_bag_removed(bag_episode, tmp_path):
+    broken = tmp_path / "Home" / "open_a_spray_can" / bag_episode.name
+    shutil.copytree(bag_episode, broken)
+    video = broken / keys.CHEST_VIDEO
+    video.write_bytes(video.read_bytes()[:2000])
+    with pytest.raises(EpisodeError, match=keys.CHEST_VIDEO):
+        convert_episode(broken, tmp_path / "bag")
+    assert not (tmp_path / "bag").exists()
+
+
+def test_reader_errors_name_the_bag(tmp_path, episode_bags):
+    with pytest.raises(BagError, match="no such bag"):
+        BagReader(tmp_path / "missing")
+    (tmp_path / "empty").mkdir()
+    with pytest.raises(BagError, match="empty"):
+        BagReader(tmp_path / "empty")
+    bag, _ = episode_bags["mcap"]
+    with BagReader(bag) as r, pytest.raises(BagError, match="not in bag"):
+        r.topic("nope")
+
+
+def test_cli_prints_summary(bag_episode, tmp_path, capsys):
+    from dtwm_ros.cli import main
+
+    assert main(["bag", "--episode", str(bag_episode), "--out", str(tmp_path / "b"),
+                 "--storage", "sqlite3", "--no-progress"]) == 0
+    out = capsys.readouterr().out
+    assert "sqlite3" in out and "frames/s" in out and "kB/frame" in out
+    for name in SPEC_TYPES:
+        assert bag_topic(name) in out
+    with BagReader(tmp_path / "b") as r:
+        assert r.storage == "sqlite3"
+
+
+def test_cli_bad_episode_is_a_clear_error(tmp_path, capsys):
+    from dtwm_ros.cli import main
+
+    missing = tmp_path / "Home" / "task" / "20240101_000000_000"
+    assert main(["bag", "--episode", str(missing), "--out", str(tmp_path / "b")]) == 2
+    err = capsys.readouterr().err
+    assert "dtwm bag: error" in err and str(missing) in err
+    assert not (tmp_path / "b").exists()

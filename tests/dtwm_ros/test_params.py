@@ -1,0 +1,49 @@
+"""The predictor node's parameter rules (pure; the node runs them in its set-parameters
+callback)."""
+
+from dtwm_ros import params as P
+
+
+def test_defaults_are_valid_and_match_the_yaml():
+    import yaml
+    from pathlib import Path
+
+    for name, value in P.defaults().items():
+        assert P.check(name, value) is None, name
+    doc = yaml.safe_load((Path(__file__).resolve().parents[2] / "config/predictor.yaml").read_text())
+    yaml_params = doc["/**"]["ros__parameters"]
+    assert set(yaml_params) == set(P.defaults())
+    for name, value in yaml_params.items():
+        assert P.check(name, value) is None, (name, value)
+
+
+def test_contract_parameters_are_declared():
+    for name in ("checkpoint", "device", "num_inference_steps", "guidance_scale",
+                 "footprint_sigma", "tactile_scale", "observe_frames", "predict_frames",
+                 "sync_tolerance", "prediction_period", "task"):
+        assert name in P.SPECS
+
+
+def test_bad_values_are_refused_with_a_reason():
+    cases = {
+        ("num_inference_steps", 0): ">= 1",
+        ("num_inference_steps", 2.5): "type int",
+        ("guidance_scale", float("nan")): "finite",
+        ("footprint_sigma", -1.0): ">= 0.05",
+        ("tactile_scale", "x"): "type float",
+        ("device", "gpu"): "must match",
+        ("camera_reliability", "sometimes"): "one of",
+        ("predict_frames", 37): "<= 36",
+        ("observe_frames", 12): ">= 13",
+        ("prediction_period", 0.0): ">= 0.01",
+    }
+    for (name, value), fragment in cases.items():
+        reason = P.check(name, value)
+        assert reason is not None and fragment in reason and name in reason, (name, value, reason)
+
+
+def test_ints_are_accepted_for_float_parameters_but_not_bools():
+    assert P.check("guidance_scale", 5) is None
+    assert P.check("guidance_scale", True) is not None
+    assert P.check("device", "cuda:1") is None
+    assert P.check("unknown_param", object()) is None  # not ours: left to rclpy

@@ -1,0 +1,94 @@
+"""Small synthetic clips, windows, stats and tiny pipelines for the tests of the model pipeline
+(codec / text / inputs / training / sampler / predictor / checkpoint). Imported by those tests."""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+
+from dtwm_data import keys
+from dtwm_data.channels import ChannelStats, layout, onhand_mask
+from dtwm_data.clips import ClipSample
+from dtwm_data.skeleton import Pinhole
+
+
+def hand_joints(num_frames: int, rng: np.random.Generator, drift: float = 0.004) -> np.ndarray:
+    """(T, 2, 21, 3) joints of two hands in front of the camera, drifting over the clip."""
+    base = np.array([[-0.006, 0.002, 0.5], [0.006, 0.002, 0.5]])
+    offsets = rng.normal(0, 0.0015, (2, keys.NUM_JOINTS, 3)) * np.array([1, 1, 0])
+    t = np.linspace(0, 1, num_frames)[:, None, None, None]
+    direction = np.array([[1.0, 0.5, 0.0], [-1.0, 0.5, 0.0]])[None, :, None, :]
+    return (base[None, :, None, :] + offsets[None] + drift * t * direction).astype(np.float32)
+
+
+def make_sample(seed: int = 0, clip_id: str = "Home/task/ep/000", hw=(120, 160),
+                task: str = "pour_water") -> ClipSample:
+    rng = np.random.default_rng(seed)
+    n = keys.CLIP_FRAMES
+    joints = hand_joints(n, rng)
+    cam = Pinhole.wilor_default()
+    wrist = cam.project(joints[:, :, 0], hw)  # (T, 2, 2) x, y
+    yy, xx = np.mgrid[: hw[0], : hw[1]]
+    video = np.empty((n, *hw, 3), dtype=np.uint8)
+    for i in range(n):
+        img = 140 + 60 * np.sin(xx / 17.0 + i / 9.0)[..., None] * np.array([1.0, 0.7, 0.4])
+        for h in range(2):
+            x, y = wrist[i, h]
+            img[(xx - x) ** 2 + (yy - y) ** 2 < 60] = 20  # dark glove blob
+        video[i] = np.clip(img, 0, 255).astype(np.uint8)
+    pressure = rng.random((n, 2, keys.GRID_SIZE, keys.GRID_SIZE)).astype(np.float16)
+    onhand = onhand_mask()
+    pressure[:, ~onhand] = 0
+    return ClipSample(
+        clip_id=clip_id, episode="Home/task/ep", scene="Home", task=task,
+        instruction=keys.instruction_for_task(task), start_frame=0, video=video, pressure=pressure,
+        onhand=onhand, joints=joints, joints_valid=np.ones((n, 2), dtype=bool),
+        centroids=np.zeros((n, 2, 2), np.float32), centroid_valid=np.zeros((n, 2), bool),
+        regions=np.zeros((n, 2, 6, 3), np.float32), timestamps=np.arange(n) / keys.FPS,
+    )
+
+
+def make_stats() -> ChannelStats:
+    mean = {h: np.full(layout(h).num_channels, 0.4) for h in keys.HANDS}
+    std = {h: np.full(layout(h).num_channels, 0.3) for h in keys.HANDS}
+    return ChannelStats(mean=mean, std=std)
+
+
+class FakeStore:
+    """The two methods of ClipStore the trainer uses."""
+
+    def __init__(self, samples):
+        self.samples = {s.clip_id: s for s in samples}
+        self.clip_ids = list(self.samples)
+        self.loads = 0
+
+    def load(self, clip_id, video=True):
+        self.loads += 1
+        return self.samples[clip_id]
+
+
+def tiny_pipeline(seed: int = 0, samples=None):
+    """(cfg, model, codec, text encoder, stats) of the tiny preset, fitted PCA codec, seeded."""
+    from dtwm_model.codec import build_codec
+    from dtwm_model.inputs import frames_to_tensor
+    from dtwm_model.loading import apply_lora, build_model
+    from dtwm_model.pipeline_config import DTWMConfig
+    from dtwm_model.text import PromptEncoder
+
+    cfg = DTWMConfig.tiny()
+    torch.manual_seed(seed)
+    model = apply_lora(build_model(cfg.model))
+    codec = build_codec(cfg.codec)
+    samples = samples or [make_sample(s) for s in range(2)]
+    codec.fit(frames_to_tensor(s.video, (cfg.height, cfg.width)) for s in samples)
+    text = PromptEncoder(cfg.text, use_disk_cache=False)
+    return cfg, model, codec, text, make_stats()
+
+
+def perturb_model(model, scale: float = 0.02, seed: int = 1) -> None:
+    """Give zero-initialised parts (skeleton channels, injector) non-zero weights, so tests see
+    every pathway at work."""
+    g = torch.Generator().manual_seed(seed)
+    with torch.no_grad():
+        for p in model.parameters():
+            p.add_(torch.randn(p.shape, generator=g) * scale)

@@ -1,0 +1,55 @@
+"""Checkpoint layout: only trained parameters, config + stats + codec + tiny text encoder."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import pytest
+import torch
+from safetensors.torch import load_file
+
+from pipeline_factory import make_sample, tiny_pipeline
+
+from dtwm_model import checkpoint as ckpt
+from dtwm_model.config import LoRAConfig
+from dtwm_model.loading import apply_lora, build_model, trainable_state_dict
+
+
+def test_tiny_checkpoint_round_trip(tmp_path):
+    cfg, model, codec, text, stats = tiny_pipeline()
+    ckpt.save_checkpoint(tmp_path, model, cfg, stats=stats, codec=codec, text=text, step=7)
+    for f in (ckpt.CONFIG_FILE, ckpt.WEIGHTS_FILE, ckpt.STATS_FILE, ckpt.CODEC_FILE, ckpt.TEXT_FILE):
+        assert (tmp_path / f).is_file(), f
+    assert ckpt.read_config(tmp_path) == cfg
+    trained = ckpt.read_trained_parameters(tmp_path)
+    for k, v in trainable_state_dict(model).items():
+        torch.testing.assert_close(trained[k], v, rtol=0, atol=0)
+    assert ckpt.read_trainer_state(tmp_path)["step"] == 7
+    codec_state = ckpt.read_codec_state(tmp_path)
+    assert torch.equal(codec_state["group_basis"], codec.group_basis)
+    s = ckpt.read_stats(tmp_path)
+    assert (s.mean["left"] == stats.mean["left"]).all()
+    text_state = ckpt.read_text_state(tmp_path)
+    assert torch.equal(text_state["shared.weight"], text.encoder.state_dict()["shared.weight"])
+
+
+def test_lora_checkpoint_holds_only_trained_parameters(tmp_path):
+    cfg, _, codec, text, stats = tiny_pipeline()
+    cfg.model = dataclasses.replace(cfg.model, lora=LoRAConfig(rank=4, alpha=4.0))
+    model = apply_lora(build_model(cfg.model))
+    ckpt.save_checkpoint(tmp_path, model, cfg, stats=stats)
+    keys = set(load_file(str(tmp_path / ckpt.WEIGHTS_FILE)))
+    assert keys == set(trainable_state_dict(model))
+    assert all("lora_" in k or ".patch_embedding." in k or k.startswith("tactile.") for k in keys)
+    frozen = sum(p.numel() for p in model.parameters() if not p.requires_grad)
+    saved = sum(v.numel() for v in load_file(str(tmp_path / ckpt.WEIGHTS_FILE)).values())
+    assert frozen > 0 and saved < sum(p.numel() for p in model.parameters()) - frozen + 1
+
+
+def test_missing_checkpoint_is_named(tmp_path):
+    with pytest.raises(FileNotFoundError, match="not found"):
+        ckpt.read_config(tmp_path / "nothing")
+    (tmp_path / "half").mkdir()
+    (tmp_path / "half" / ckpt.CONFIG_FILE).write_text("{}")
+    with pytest.raises(FileNotFoundError, match="model.safetensors"):
+        ckpt.read_trained_parameters(tmp_path / "half")

@@ -1,0 +1,69 @@
+"""Predictor from a tiny random checkpoint written in the real layout."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+
+from pipeline_factory import make_sample, perturb_model, tiny_pipeline
+
+from dtwm_data import keys
+from dtwm_model import checkpoint as ckpt
+from dtwm_model.predictor import Predictor, default_checkpoint, window_from_clip
+
+
+@pytest.fixture(scope="module")
+def checkpoint_dir(tmp_path_factory):
+    path = tmp_path_factory.mktemp("ckpt")
+    cfg, model, codec, text, stats = tiny_pipeline()
+    perturb_model(model)
+    ckpt.save_checkpoint(path, model, cfg, stats=stats, codec=codec, text=text)
+    return path
+
+
+def test_predict_frames_and_timings(checkpoint_dir, tmp_path):
+    p = Predictor.from_checkpoint(checkpoint_dir, num_inference_steps=3, cache_dir=tmp_path)
+    assert p.cfg.sampler.num_inference_steps == 3
+    window = window_from_clip(make_sample(0))
+    out = p.predict(window)
+    assert out.frames.shape == (keys.PREDICT_FRAMES, 96, 128, 3) and out.frames.dtype == np.uint8
+    assert out.timings["model_calls"] == 3
+    for stage in ("text", "inputs", "cache", "denoise", "decode", "total"):
+        assert out.timings[stage] >= 0
+    assert out.prompt == keys.instruction_for_task("pour_water")
+    again = p.predict(window)
+    assert np.array_equal(out.frames, again.frames)  # the configured seed makes it repeatable
+    assert not np.array_equal(out.frames, p.predict(window_from_clip(make_sample(1))).frames)
+
+
+def test_overrides_reach_the_model(checkpoint_dir, tmp_path):
+    p = Predictor.from_checkpoint(checkpoint_dir, footprint_sigma=2.0, tactile_scale=0.0,
+                                  guidance_scale=1.0, cache_dir=tmp_path)
+    assert p.model.tactile.sigma == 2.0 and float(p.model.tactile.scale) == 0.0
+    assert not p.model.training
+    with pytest.raises(TypeError, match="unknown predictor setting"):
+        Predictor.from_checkpoint(checkpoint_dir, cache_dir=tmp_path, num_steps=3)
+
+
+def test_lora_checkpoint_needs_the_backbone(checkpoint_dir, tmp_path):
+    import dataclasses
+
+    from dtwm_model.config import LoRAConfig
+    from dtwm_model.loading import apply_lora, build_model
+
+    cfg, _, codec, text, stats = tiny_pipeline()
+    cfg.model = dataclasses.replace(cfg.model, lora=LoRAConfig(rank=2, alpha=2.0))
+    ckpt.save_checkpoint(tmp_path / "lora", apply_lora(build_model(cfg.model)), cfg, stats=stats,
+                         codec=codec, text=text)
+    with pytest.raises(FileNotFoundError, match="Wan2.2-Fun-5B-InP"):
+        Predictor.from_checkpoint(tmp_path / "lora")
+    p = Predictor.from_checkpoint(tmp_path / "lora", random_backbone=True, num_inference_steps=1,
+                                  cache_dir=tmp_path)
+    assert p.predict(window_from_clip(make_sample(2))).frames.shape[0] == keys.PREDICT_FRAMES
+
+
+@pytest.mark.skipif(not ckpt.is_checkpoint(default_checkpoint()), reason="bundled default not trained yet")
+def test_bundled_default_loads(tmp_path):
+    p = Predictor.from_checkpoint(None, num_inference_steps=2, cache_dir=tmp_path)
+    assert p.predict(window_from_clip(make_sample(0))).frames.shape == (keys.PREDICT_FRAMES, p.cfg.height, p.cfg.width, 3)

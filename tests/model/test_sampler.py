@@ -1,0 +1,58 @@
+"""Sampler: shapes, seeded determinism, observed latents held clean, cached == naive."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import pytest
+import torch
+
+from pipeline_factory import make_sample, perturb_model, tiny_pipeline
+
+from dtwm_model.inputs import InputBuilder
+from dtwm_model.pipeline_config import SamplerConfig
+from dtwm_model.predictor import window_from_clip
+from dtwm_model.sampler import DTWMSampler
+
+
+@pytest.fixture(scope="module")
+def setup():
+    cfg, model, codec, text, stats = tiny_pipeline()
+    perturb_model(model)  # non-zero skeleton channels and injector: every path is exercised
+    model.eval()
+    builder = InputBuilder(codec, stats, (cfg.height, cfg.width), pathway=model.tactile)
+    inputs = builder.window_inputs(window_from_clip(make_sample(0)), 12)
+    emb = text([inputs.prompts[0], cfg.sampler.negative_prompt])
+    return model, inputs, emb[:1], emb[1:]
+
+
+def run(setup, **kw):
+    model, inputs, pos, neg = setup
+    cfg = SamplerConfig(num_inference_steps=4, **kw)
+    return DTWMSampler(cfg)(model, inputs, pos, neg)
+
+
+def test_shapes_determinism_and_clean_observed(setup):
+    model, inputs, pos, neg = setup
+    a, b = run(setup, seed=3), run(setup, seed=3)
+    assert a.latents.shape == inputs.reference.shape == (1, 16, 13, 12, 16)
+    torch.testing.assert_close(a.latents, b.latents, rtol=0, atol=0)
+    assert not torch.allclose(a.latents, run(setup, seed=4).latents)
+    torch.testing.assert_close(a.latents[:, :, :4], inputs.reference[:, :, :4], rtol=0, atol=0)
+    assert torch.isfinite(a.latents).all()
+    assert a.timings["model_calls"] == 4  # one batched call (both branches) per step
+
+
+def test_cached_batched_equals_naive(setup):
+    fast = run(setup, use_kv_cache=True, batch_guidance=True)
+    naive = run(setup, use_kv_cache=False, batch_guidance=False)
+    assert naive.timings["model_calls"] == 8
+    torch.testing.assert_close(fast.latents, naive.latents, rtol=1e-4, atol=1e-4)
+    assert (fast.latents - naive.latents).abs().max() < 1e-4
+
+
+def test_guidance_changes_the_result_and_scale_one_is_one_branch(setup):
+    plain = run(setup, guidance_scale=1.0)
+    assert plain.timings["model_calls"] == 4
+    guided = run(setup, guidance_scale=6.0)
+    assert not torch.allclose(plain.latents[:, :, 4:], guided.latents[:, :, 4:])

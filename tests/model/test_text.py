@@ -1,0 +1,80 @@
+"""Prompt encoder: tiny UMT5 + word-hash tokenizer, Wan-style padding, on-disk cache."""
+
+from __future__ import annotations
+
+import pytest
+import torch
+
+from dtwm_data import keys
+from dtwm_model.pipeline_config import TextConfig
+from dtwm_model.text import PromptEncoder, WordHashTokenizer
+
+
+def tiny_cfg(**kw) -> TextConfig:
+    base = dict(kind="tiny", max_length=16, dim=32, vocab_size=512, num_layers=1, num_heads=2,
+                d_kv=8, d_ff=32, dtype="float32")
+    base.update(kw)
+    return TextConfig(**base)
+
+
+def test_word_hash_tokenizer_is_deterministic_and_padded():
+    tok = WordHashTokenizer(512)
+    a = tok(["Pick up the cup", "pick UP  the cup!"], max_length=8)
+    assert torch.equal(a["input_ids"][0], a["input_ids"][1])  # case/punctuation-insensitive
+    ids = a["input_ids"][0].tolist()
+    assert ids[4] == tok.eos_token_id and ids[5:] == [0, 0, 0]
+    assert all(2 <= i < 512 for i in ids[:4])
+    assert a["attention_mask"][0].tolist() == [1] * 5 + [0] * 3
+
+
+def test_embeddings_shape_padding_and_cache(tmp_path):
+    enc = PromptEncoder(tiny_cfg(), cache_dir=tmp_path)
+    prompts = [keys.instruction_for_task("pour_water"), keys.NEGATIVE_PROMPT]
+    out = enc(prompts)
+    assert out.shape == (2, 16, 32)
+    n_neg = 2 + 1  # "bad detailed" + eos
+    assert out[1, n_neg:].abs().sum() == 0 and out[1, :n_neg].abs().sum() > 0
+    assert enc.encoder_calls == 2
+    enc(prompts[::-1])  # memory hit
+    assert enc.encoder_calls == 2
+    # a fresh encoder reads the disk cache and never builds the model
+    fresh = PromptEncoder(tiny_cfg(), cache_dir=tmp_path)
+    torch.testing.assert_close(fresh(prompts), out, rtol=0, atol=0)
+    assert fresh.encoder_calls == 0
+    files = list(tmp_path.rglob("*.safetensors"))
+    assert len(files) == 2
+
+
+def test_cache_is_keyed_by_encoder(tmp_path):
+    a = PromptEncoder(tiny_cfg(seed=0), cache_dir=tmp_path)
+    b = PromptEncoder(tiny_cfg(seed=1), cache_dir=tmp_path)
+    assert a.encoder_id != b.encoder_id
+    assert not torch.allclose(a("bad detailed"), b("bad detailed"))
+
+
+def test_umt5_folder_path(tmp_path):
+    """The umt5 code path on a tiny UMT5 saved in transformers format with a fast tokenizer."""
+    from tokenizers import Tokenizer, models, pre_tokenizers
+    from transformers import PreTrainedTokenizerFast
+
+    from dtwm_model.text import build_tiny_umt5
+
+    cfg = tiny_cfg()
+    build_tiny_umt5(cfg).save_pretrained(tmp_path / "text_encoder")
+    vocab = {"<pad>": 0, "</s>": 1, "<unk>": 2, "bad": 3, "detailed": 4}
+    core = Tokenizer(models.WordLevel(vocab, unk_token="<unk>"))
+    core.pre_tokenizer = pre_tokenizers.Whitespace()
+    fast = PreTrainedTokenizerFast(tokenizer_object=core, pad_token="<pad>", eos_token="</s>",
+                                   unk_token="<unk>")
+    fast.save_pretrained(tmp_path / "tokenizer")
+    umt5 = TextConfig(kind="umt5", encoder_path=str(tmp_path / "text_encoder"), max_length=16, dim=32,
+                      dtype="float32")
+    out = PromptEncoder(umt5, cache_dir=tmp_path / "cache")("bad detailed")
+    assert out.shape == (1, 16, 32)
+    assert out[0, :2].abs().sum() > 0 and out[0, 2:].abs().sum() == 0
+
+
+def test_missing_umt5_folder_names_it(tmp_path):
+    cfg = TextConfig(kind="umt5", encoder_path=str(tmp_path / "nope"))
+    with pytest.raises(FileNotFoundError, match="nope.*encoder_path"):
+        PromptEncoder(cfg, cache_dir=tmp_path)("bad detailed")

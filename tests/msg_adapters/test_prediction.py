@@ -1,0 +1,138 @@
+"""The planner message (JointTrajectory on dtwm/prediction): round trip, stamps, errors."""
+
+from __future__ import annotations
+
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from dtwm_data import keys
+from dtwm_msg_adapters import prediction as pr
+from dtwm_msg_adapters.types import MessageError, as_float64, stamp_to_ns
+
+T_K = 1700000000.0 + 12 / 30
+
+
+def _pred(n=keys.PREDICT_FRAMES, track=True, observed=True, **over):
+    rng = np.random.default_rng(n)
+    vis = rng.random((n, 2)) > 0.3
+    kw = dict(stamp=T_K, period=1 / 29.97, release_probability=[0.8, 0.05],
+              release_probability_chunk2=[0.9, np.nan], in_contact=[True, False],
+              force=[14.0, 0.0], force_trend=[-0.4, 0.0], contact_area=[0.2, 0.0], num_frames=n,
+              pressure_missing=[0, 13], joints_missing=[1, 2])
+    if track:
+        kw.update(visible=vis, centroids=rng.random((n, 2, 2)))
+    if observed:
+        kw.update(observed_visible=[True, False], observed_centroids=[[0.4, 0.3], [0.5, 0.5]])
+    return pr.PlannerPrediction(**{**kw, **over})
+
+
+def _assert_same(a: pr.PlannerPrediction, b: pr.PlannerPrediction):
+    assert a.stamp == b.stamp and a.period == b.period and a.num_frames == b.num_frames
+    assert a.frame_id == b.frame_id
+    for name in ("release_probability", "release_probability_chunk2", "in_contact", "force",
+                 "force_trend", "contact_area", "pressure_missing", "joints_missing",
+                 "frame_offsets_ns", "visible", "centroids", "observed_visible",
+                 "observed_centroids"):
+        x, y = getattr(a, name), getattr(b, name)
+        assert (x is None) == (y is None), name
+        if x is not None:
+            np.testing.assert_array_equal(x, y, err_msg=name)
+    assert a.extra.keys() == b.extra.keys()
+
+
+@pytest.mark.parametrize("track, observed", [(True, True), (True, False), (False, False)])
+def test_round_trip(types, wire, track, observed):
+    pred = _pred(track=track, observed=observed)
+    msg = pr.prediction_to_msg(pred, types=types)
+    assert list(msg.joint_names) == list(pr.CHANNELS)
+    assert len(msg.points) == keys.PREDICT_FRAMES + 1
+    for decoded in [msg, *wire(msg)]:
+        _assert_same(pr.msg_to_prediction(decoded), pred)
+
+
+def test_centroids_of_invisible_frames_are_nan(types):
+    pred = _pred()
+    assert np.isnan(pred.centroids[~pred.visible]).all()
+    assert np.isfinite(pred.centroids[pred.visible]).all()
+    assert np.isnan(pred.observed_centroids[1]).all()
+
+
+def test_times_match_the_predicted_frame_stamps(types):
+    pred = _pred()
+    msg = pr.prediction_to_msg(pred, types=types)
+    base = stamp_to_ns(msg.header.stamp)
+    assert msg.header.frame_id == keys.CAMERA_FRAME_ID
+    times = [base + stamp_to_ns(p.time_from_start) for p in msg.points]
+    assert times[0] == base
+    expect = pr.predicted_frame_stamps_ns(T_K, pred.period)
+    assert times[1:] == expect.tolist()
+    assert expect[0] - base == round(1e9 / 29.97)
+    assert expect[-1] - base == round(36 * 1e9 / 29.97)
+    np.testing.assert_allclose(pred.frame_stamps, T_K + pred.period * np.arange(1, 37), atol=1e-6)
+
+
+def test_point_zero_holds_the_scalars_and_series_elsewhere(types):
+    msg = pr.prediction_to_msg(_pred(), types=types)
+    col = {n: i for i, n in enumerate(msg.joint_names)}
+    p0 = as_float64(msg.points[0].positions)
+    p5 = as_float64(msg.points[5].positions)
+    assert p0[col["left/release_probability"]] == pytest.approx(0.8)
+    assert p0[col["left/in_contact"]] == 1.0 and p0[col["right/in_contact"]] == 0.0
+    assert p0[col["period"]] == pytest.approx(1 / 29.97)
+    assert np.isnan(p5[col["left/release_probability"]]) and np.isnan(p5[col["period"]])
+    assert p5[col["left/visible"]] in (0.0, 1.0)
+    assert all(len(p.velocities) == 0 and len(p.effort) == 0 for p in msg.points)
+
+
+def test_other_horizons_and_extra_channels(types, wire):
+    extra = {"left/tactile_scale": np.linspace(0, 1, 9)}
+    pred = _pred(n=8, extra=extra)
+    msg = pr.prediction_to_msg(pred, types=types)
+    got = pr.msg_to_prediction(wire(msg)[1])
+    assert got.num_frames == 8
+    np.testing.assert_array_equal(got.extra["left/tactile_scale"], extra["left/tactile_scale"])
+
+
+def test_releases_and_chunks():
+    pred = _pred()
+    rel = pred.releases(0.5)
+    assert [(h, c) for h, c, *_ in rel] == [("left", 1), ("left", 2)]
+    hand, chunk, p, first, last = rel[0]
+    assert p == pytest.approx(0.8)
+    assert first == pytest.approx(T_K + pred.period)
+    assert last == pytest.approx(T_K + 16 * pred.period)
+    assert pred.chunk_interval(2)[0] == pytest.approx(T_K + 17 * pred.period)
+    assert _pred(n=10).releases(0.5) == [("left", 1, pytest.approx(0.8),
+                                          *_pred(n=10).chunk_interval(1))]
+    with pytest.raises(ValueError, match="no release chunk 2"):
+        _pred(n=10).chunk_interval(2)
+
+
+def test_validation():
+    with pytest.raises(ValueError, match=r"release_probability must be in \[0, 1\]"):
+        _pred(release_probability=[1.2, 0.0])
+    with pytest.raises(ValueError, match="period must be > 0"):
+        _pred(period=0.0)
+    with pytest.raises(ValueError, match=r"centroids must have shape \(36, 2, 2\)"):
+        _pred(centroids=np.zeros((35, 2, 2)))
+    with pytest.raises(ValueError, match="visible and .centroids go together"):
+        _pred(track=False, visible=np.ones((36, 2), bool))
+
+
+def test_malformed_messages_name_the_field(types):
+    msg = pr.prediction_to_msg(_pred(), types=types)
+    names = list(msg.joint_names)
+    bad = SimpleNamespace(header=msg.header, joint_names=names[1:], points=msg.points)
+    with pytest.raises(MessageError, match=r"^JointTrajectory\.joint_names: missing 'period'"):
+        pr.msg_to_prediction(bad)
+    pts = list(msg.points)
+    pts[3] = SimpleNamespace(positions=[0.0], time_from_start=pts[3].time_from_start)
+    with pytest.raises(MessageError, match=r"points\[3\]\.positions: length 1 != len"):
+        pr.msg_to_prediction(SimpleNamespace(header=msg.header, joint_names=names, points=pts))
+    pts = list(msg.points)[1:]
+    with pytest.raises(MessageError, match=r"points\[0\]\.time_from_start"):
+        pr.msg_to_prediction(SimpleNamespace(header=msg.header, joint_names=names, points=pts))
+    with pytest.raises(MessageError, match=r"JointTrajectory\.points: empty"):
+        pr.msg_to_prediction(SimpleNamespace(header=msg.header, joint_names=names, points=[]))
