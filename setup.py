@@ -66,7 +66,7 @@ setup(
     packages=_packages(),
     package_dir=_package_dir(),
     package_data={
-        "dtwm_data": ["maps/*.json"],
+        "dtwm_data": ["maps/*.json", "tiers/*.json"],
         "dtwm_model": ["configs/*.json", "default/*"],
         "dtwm_ros": ["config/*.yaml"],
     },

@@ -21,8 +21,9 @@ unit every consumer reads (training samples clips at random, evaluation reads li
 and a per-clip file decodes exactly its 49 frames starting at a key frame, whereas reading clip
 k of a per-episode file means either decoding from the start (on average ~560 frames for the
 corpus's ~1,130-frame episodes) or trusting container seeking, which OpenCV does inexactly for
-inter-coded streams. The video stays compressed (~0.1-0.3 MB per clip, ~10 GB for the corpus's
-43,604 clips instead of ~880 GB of raw frames). 87k small files in ~1,926 episode folders
+inter-coded streams. The video stays compressed: ~0.17 MB of mp4 plus ~0.04 MB of arrays per
+synthetic clip (real footage compresses less), so ~9 GB at that rate for the corpus's 43,604
+clips instead of ~890 GB of raw frames. 87k small files in ~1,926 episode folders
 (tens of entries each) are cheap for any local or network file system, a damaged clip costs only
 itself, and each episode is written to a temporary folder and renamed when complete, so an
 interrupted run resumes at the next unfinished episode and a half-written episode is never read.
@@ -51,6 +52,8 @@ from .skeleton import Pinhole, hand_centroids, region_positions, render_skeleton
 MANIFEST_FORMAT = "dtwm_clip_cache"
 MANIFEST_VERSION = 1
 _PARTIAL = ".partial"
+# The cache is a downscale (480x640 -> 320x432), where area averaging avoids aliasing.
+_INTERPOLATION = {"area": cv2.INTER_AREA, "linear": cv2.INTER_LINEAR}
 
 
 class ClipError(Exception):
@@ -80,12 +83,17 @@ class ClipConfig:
     """Video codec; ``mp4v`` (MPEG-4 Part 2) is what OpenCV's pip wheels can write."""
     fps: float = keys.FPS
     """Container frame rate (the frames are consecutive 30 fps samples)."""
+    interpolation: str = "area"
+    """Frame resizing: ``area`` (anti-aliased, the default) or ``linear`` (~3x faster resize,
+    ~25% more clips/s, slight aliasing)."""
 
     def __post_init__(self):
         if self.clip_frames < 1 or self.cache_h < 8 or self.cache_w < 8:
             raise ValueError(f"invalid clip geometry {self.clip_frames} x {self.cache_h} x {self.cache_w}")
         if len(self.fourcc) != 4:
             raise ValueError(f"fourcc must be 4 characters, got {self.fourcc!r}")
+        if self.interpolation not in _INTERPOLATION:
+            raise ValueError(f"interpolation must be one of {sorted(_INTERPOLATION)}, got {self.interpolation!r}")
         if self.max_gap < 0 or self.fps <= 0:
             raise ValueError("max_gap must be >= 0 and fps > 0")
 
@@ -131,8 +139,7 @@ def _write_video(path: Path, frames: Sequence[np.ndarray], config: ClipConfig) -
 def _resize(frame: np.ndarray, config: ClipConfig) -> np.ndarray:
     if frame.shape[:2] == config.cache_hw:
         return frame
-    # INTER_AREA: the cache is a downscale, where area averaging avoids aliasing.
-    return cv2.resize(frame, (config.cache_w, config.cache_h), interpolation=cv2.INTER_AREA)
+    return cv2.resize(frame, (config.cache_w, config.cache_h), interpolation=_INTERPOLATION[config.interpolation])
 
 
 def clip_arrays(ep: Episode, start: int, joints: np.ndarray, valid: np.ndarray, cam: Pinhole,

@@ -13,8 +13,8 @@ Protocol, on episode metadata only (scene, task, start time, clip ids in tempora
 3. **Held-out-episode split**: the first clip of each evaluation episode.
 4. **Session-heldout split**: the clips of all removed episodes (optionally a seeded subsample
    of ``session_heldout_max_clips``, the paper's 3,000 of 4,704); divided into ID/OOD by task tier.
-5. **Training-episode split**: from ``training_episode_count`` long training episodes (seeded
-   choice), at most the last ``training_episode_clips`` clips, with ``training_episode_gap``
+5. **Training-episode split**: from ``training_episode_count`` (or a fraction of the) long
+   training episodes (seeded choice), at most the last ``training_episode_clips`` clips, with ``training_episode_gap``
    clips before them discarded, so no evaluation clip is adjacent to a training clip.
 6. **Train**: every other clip of the non-removed episodes.
 
@@ -108,8 +108,11 @@ class SplitConfig:
     held-out-episode split)."""
     session_heldout_max_clips: int | None = None
     """Subsample the session-heldout split to this many clips (the paper: 3,000); None = all."""
-    training_episode_count: int = 100
-    """Long training episodes that give up their last clips to the training-episode split."""
+    training_episode_count: int | None = None
+    """Long training episodes that give up their last clips to the training-episode split
+    (the paper: 100); None = ``training_episode_fraction`` of the long training episodes."""
+    training_episode_fraction: float = 0.1
+    """Share of the long training episodes used when no count is given (at least one)."""
     training_episode_clips: int = 2
     """At most this many clips from the end of each such episode."""
     training_episode_gap: int = 1
@@ -129,8 +132,10 @@ class SplitConfig:
                 raise ValueError(f"{name} must be >= 0, got {value}")
         if self.eval_episodes_per_session < 1:
             raise ValueError("eval_episodes_per_session must be >= 1")
-        if self.training_episode_count < 0 or self.training_episode_clips < 1:
-            raise ValueError("training_episode_count must be >= 0 and training_episode_clips >= 1")
+        if self.training_episode_count is not None and self.training_episode_count < 0:
+            raise ValueError(f"training_episode_count must be >= 0, got {self.training_episode_count}")
+        if not 0.0 <= self.training_episode_fraction <= 1.0 or self.training_episode_clips < 1:
+            raise ValueError("training_episode_fraction must be in [0, 1] and training_episode_clips >= 1")
         if self.training_episode_gap < 0:
             raise ValueError("training_episode_gap must be >= 0")
         if self.long_episode_min_clips is not None and self.long_episode_min_clips < self.training_episode_gap + 2:
@@ -149,7 +154,7 @@ class SplitConfig:
     @classmethod
     def paper(cls, **overrides) -> "SplitConfig":
         """The paper's counts: 73 Home sessions, 3,000 session-heldout clips, 100 x 2 clips."""
-        values = dict(heldout_sessions=73, session_heldout_max_clips=3000)
+        values = dict(heldout_sessions=73, session_heldout_max_clips=3000, training_episode_count=100)
         values.update(overrides)
         return cls(**values)
 
@@ -243,11 +248,13 @@ def load_task_tiers(path: str | Path | None = None) -> TaskTiers:
         raise ValueError(f"{path}: expected a JSON object of task -> tier")
     mapping: dict[str, str] = {}
     for k, v in data.items():
+        if k.startswith("_"):  # "_comment" and similar keys are notes
+            continue
         if isinstance(v, list):  # grouped form {tier: [tasks]}
             mapping.update({task: k for task in v})
         elif isinstance(v, str):
             mapping[k] = v
-        elif not k.startswith("_"):  # "_comment" and similar keys are allowed
+        else:
             raise ValueError(f"{path}: entry {k!r} must be a tier name or a list of tasks")
     return TaskTiers(mapping, str(path))
 
@@ -268,7 +275,7 @@ class SplitResult:
     training_episodes: list[str]
     """Long training episodes that gave up their last clips."""
     task_tier: dict[str, str]
-    """Held-out task -> tier (mapped or 'same' because it occurs in training)."""
+    """Held-out task -> tier: 'same' when the task occurs in training, else the tier file's."""
     unknown_tasks: list[str]
     """Held-out tasks neither in the tier file nor in training (in neither ID nor OOD)."""
     config: SplitConfig = field(default_factory=SplitConfig)
@@ -331,9 +338,10 @@ def _tiers_for(heldout_tasks: set[str], train_tasks: set[str], tiers: TaskTiers 
     task_tier, unknown = {}, []
     train_norm = {normalize_task(t) for t in train_tasks}
     for task in sorted(heldout_tasks):
-        tier = tiers.tier(task) if tiers is not None else None
-        if tier is None and normalize_task(task) in train_norm:
-            tier = "same"  # the task itself occurs in training
+        if normalize_task(task) in train_norm:
+            tier = "same"  # a fact of this split, whatever the file says
+        else:
+            tier = tiers.tier(task) if tiers is not None else None
         if tier is None:
             unknown.append(task)
         else:
@@ -359,7 +367,10 @@ def make_splits(
     kept = sorted(set(by_id) - removed_set)
 
     long_eps = [e for e in kept if len(by_id[e].clip_ids) >= config.min_long_clips]
-    train_eps = _choose(long_eps, config.training_episode_count, config.seed, "training_episodes")
+    n_train_eps = config.training_episode_count
+    if n_train_eps is None:
+        n_train_eps = max(1, math.floor(config.training_episode_fraction * len(long_eps) + 0.5)) if long_eps else 0
+    train_eps = _choose(long_eps, n_train_eps, config.seed, "training_episodes")
     train_eps_set = set(train_eps)
     lists: dict[str, list[str]] = defaultdict(list)
     for name in (keys.SPLIT_TRAIN, keys.SPLIT_TRAINING_EPISODES, "discarded"):

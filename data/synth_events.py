@@ -45,7 +45,7 @@ _PALM_ROWS = (13, 17)
 class ContactDynamics:
     """Parameters of the grasp/force/release process (the planted contact effect)."""
 
-    hazard_steady: float = 0.0025
+    hazard_steady: float = 0.0024
     """Per-frame probability of starting a release while the force holds steady."""
     hazard_decaying: float = 0.026
     """Per-frame release probability once a falling trend reaches ``trend_band[1]``."""

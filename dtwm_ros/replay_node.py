@@ -66,6 +66,11 @@ def _duration(value: Any) -> Duration | None:
     return None if (sec, nsec) in _INFINITE_DURATIONS else Duration(seconds=sec, nanoseconds=nsec)
 
 
+def _compatibility(q: Any) -> tuple:
+    """The policies that decide publisher/subscriber matching (history and lifespan do not)."""
+    return q.reliability, q.durability, q.deadline, q.liveliness, q.liveliness_lease_duration
+
+
 def playback_qos(recorded: tuple, override: dict | None = None) -> QoSProfile:
     """The profile to publish a topic with, as ``ros2 bag play`` picks it.
 
@@ -74,14 +79,14 @@ def playback_qos(recorded: tuple, override: dict | None = None) -> QoSProfile:
     to the ROS default (reliable, volatile). ``override`` (``--qos-profile-overrides-path``
     entry) sets ``history``, ``depth``, ``reliability`` and ``durability`` by name.
     """
-    keys_ = lambda q: (q.reliability, q.durability, q.deadline, q.liveliness,  # noqa: E731
-                       q.liveliness_lease_duration)
     kwargs: dict[str, Any] = {"history": HistoryPolicy.KEEP_LAST, "depth": PLAYBACK_DEPTH}
-    if recorded and len({keys_(q) for q in recorded}) == 1:
+    if recorded and len({_compatibility(q) for q in recorded}) == 1:
         q = recorded[0]
-        kwargs["reliability"] = _policy(ReliabilityPolicy, q.reliability, ReliabilityPolicy.RELIABLE)
+        kwargs["reliability"] = _policy(ReliabilityPolicy, q.reliability,
+                                        ReliabilityPolicy.RELIABLE)
         kwargs["durability"] = _policy(DurabilityPolicy, q.durability, DurabilityPolicy.VOLATILE)
-        kwargs["liveliness"] = _policy(LivelinessPolicy, q.liveliness, LivelinessPolicy.SYSTEM_DEFAULT)
+        kwargs["liveliness"] = _policy(LivelinessPolicy, q.liveliness,
+                                       LivelinessPolicy.SYSTEM_DEFAULT)
         for name in ("deadline", "lifespan", "liveliness_lease_duration"):
             if (d := _duration(getattr(q, name))) is not None:
                 kwargs[name] = d
@@ -134,6 +139,7 @@ class ReplayNode(Node):
         self.published: dict[str, int] = {}
         self.clock_ticks = 0
         self.max_lateness = 0.0  # seconds a publish came after its due time, worst case
+        self.total_lateness = 0.0  # summed over publishes (mean = total / publishes)
         self.exit_code = 0
         self._stop = threading.Event()
         self._finished = threading.Event()
@@ -192,6 +198,12 @@ class ReplayNode(Node):
             self._thread.join(timeout)
 
     @property
+    def mean_lateness(self) -> float:
+        """Mean seconds a publish (message or clock tick) came after its due time."""
+        n = sum(self.published.values()) + self.clock_ticks
+        return self.total_lateness / n if n else 0.0
+
+    @property
     def finished(self) -> bool:
         return self._finished.is_set()
 
@@ -219,7 +231,8 @@ class ReplayNode(Node):
     def _await_subscribers(self) -> None:
         deadline = time.monotonic() + self.wait_for_subscribers
         while self.wait_for_subscribers > 0 and not self._stop.is_set():
-            waiting = [n for n, p in self.publishers_by_topic.items() if p.get_subscription_count() == 0]
+            waiting = [n for n, p in self.publishers_by_topic.items()
+                       if p.get_subscription_count() == 0]
             if not waiting:
                 return
             if time.monotonic() >= deadline:
@@ -234,12 +247,15 @@ class ReplayNode(Node):
         t0 = time.monotonic() + self.config.delay
         for ev in self._events:
             # Absolute due times: a late publish never shifts the ones after it (no drift).
-            remaining = t0 + ev.due - time.monotonic()
+            due_at = t0 + ev.due
+            remaining = due_at - time.monotonic()
             if remaining > 0 and self._stop.wait(remaining):
                 return
             if self._stop.is_set():
                 return
-            self.max_lateness = max(self.max_lateness, -remaining)
+            late = max(0.0, time.monotonic() - due_at)
+            self.max_lateness = max(self.max_lateness, late)
+            self.total_lateness += late
             if ev.is_clock:
                 sec, nsec = divmod(ev.bag_time_ns, NS_PER_S)
                 msg = self.clock_publisher.msg_type(clock=Time(sec=sec, nanosec=nsec))
@@ -260,9 +276,9 @@ class ReplayNode(Node):
             if not pub.wait_for_all_acked(timeout):
                 self.get_logger().warning(
                     f"{name}: not every message acknowledged within {self.wait_for_all_acked:g} s")
-        total = sum(self.published.values())
-        self.get_logger().info(f"done: {total} messages, {self.clock_ticks} clock ticks, "
-                               f"worst lateness {self.max_lateness * 1e3:.1f} ms")
+        self.get_logger().info(
+            f"done: {sum(self.published.values())} messages, {self.clock_ticks} clock ticks, "
+            f"lateness mean {self.mean_lateness * 1e3:.2f} ms, worst {self.max_lateness * 1e3:.1f} ms")
 
 
 # ------------------------------------------------------------------------------ CLI

@@ -159,7 +159,7 @@ def load_prediction(pred_dir: str | Path, clip_id: str) -> PredictedClip:
     if path is None:
         raise FileNotFoundError(f"no prediction {clip_id}.npz or .mp4 under {pred_dir}")
     if path.suffix == ".npz":
-        with np.load(path) as z:
+        with np.load(path, allow_pickle=False) as z:
             if "frames" not in z:
                 raise ValueError(f"{path}: no 'frames' array (has {sorted(z.files)})")
             frames = _check_frames(z["frames"], str(path))
@@ -217,7 +217,7 @@ class NpzGroundTruth:
         path = self.root / f"{clip_id}.npz"
         if not path.is_file():
             raise FileNotFoundError(f"no ground truth {path}")
-        with np.load(path) as z:
+        with np.load(path, allow_pickle=False) as z:
             if "frames" not in z:
                 raise ValueError(f"{path}: no 'frames' array")
             frames = _check_frames(z["frames"], str(path))

@@ -32,7 +32,7 @@ def _background(rng: np.random.Generator, hw: tuple[int, int]) -> np.ndarray:
 
 def _texture(rng: np.random.Generator, hw: tuple[int, int], amplitude: float) -> np.ndarray:
     noise = rng.normal(0.0, 1.0, size=(hw[0], hw[1], 1)).astype(np.float32)
-    fine = cv2.GaussianBlur(noise, (0, 0), 0.8)[..., None]  # (H, W, 1)
+    fine = cv2.GaussianBlur(noise, (0, 0), 1.8)[..., None]  # (H, W, 1): texture a few px across
     return amplitude * fine / (fine.std() + 1e-6)
 
 

@@ -141,7 +141,9 @@ def gaussian_footprint(
     otherwise unit peak v g (the loss's spatial weight uses this with sigma 2.4).
     """
     h, w = grid_hw
-    dtype = centroids.dtype if centroids.is_floating_point() else torch.float32
+    # at least float32: a bf16 grid distance loses the footprint's shape
+    dtype = torch.promote_types(centroids.dtype, torch.float32) \
+        if centroids.is_floating_point() else torch.float32
     rows = torch.arange(h, device=centroids.device, dtype=dtype) + cell_offset
     cols = torch.arange(w, device=centroids.device, dtype=dtype) + cell_offset
     cy = centroids[..., 0:1].to(dtype) * h  # (..., 1)

@@ -18,6 +18,8 @@ def configure_parser(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--limit", type=int, default=None, help="process only the first N episodes")
     parser.add_argument("--max-gap", type=int, default=keys.MAX_INTERP_GAP,
                         help="longest joint gap (frames) filled by interpolation")
+    parser.add_argument("--interpolation", choices=("area", "linear"), default="area",
+                        help="frame resizing (area: anti-aliased, default; linear: faster)")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
@@ -33,7 +35,7 @@ def run(args: argparse.Namespace) -> int:
         raise SystemExit(str(exc)) from None
     if args.limit is not None:
         paths = paths[: args.limit]
-    report = build_clip_cache(args.corpus, args.out, ClipConfig(max_gap=args.max_gap), episodes=paths,
+    report = build_clip_cache(args.corpus, args.out, ClipConfig(max_gap=args.max_gap, interpolation=args.interpolation), episodes=paths,
                               overwrite=args.overwrite, workers=args.workers,
                               progress=not args.no_progress)
     print(f"clip cache {report.root}: {report.num_clips} clips from {report.num_episodes} episodes "

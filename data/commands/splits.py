@@ -26,8 +26,9 @@ def add_split_arguments(parser: argparse.ArgumentParser) -> None:
                    help="start times at most this many seconds apart chain into a session (300)")
     g.add_argument("--session-heldout-max-clips", type=int, default=None,
                    help="subsample the session-heldout split to this many clips")
-    g.add_argument("--training-episodes", type=int, default=100,
-                   help="long training episodes giving their last clips to the training-episode split")
+    g.add_argument("--training-episodes", type=int, default=None,
+                   help="long training episodes giving their last clips to the training-episode "
+                        "split (default: a tenth of the long ones; the paper: 100)")
     g.add_argument("--training-episode-clips", type=int, default=2,
                    help="at most this many clips from the end of each of those episodes")
     g.add_argument("--tiers", type=Path, default=None,
@@ -51,10 +52,10 @@ def split_config(args: argparse.Namespace):
         s.strip() for s in args.heldout_scenes.split(",") if s.strip())
     values = dict(seed=args.seed, session_gap_s=args.session_gap, heldout_scenes=scenes,
                   heldout_episodes=_episode_list(args.heldout_episodes),
-                  training_episode_count=args.training_episodes,
                   training_episode_clips=args.training_episode_clips)
     for arg, name in (("heldout_sessions", "heldout_sessions"), ("heldout_fraction", "heldout_fraction"),
-                      ("session_heldout_max_clips", "session_heldout_max_clips")):
+                      ("session_heldout_max_clips", "session_heldout_max_clips"),
+                      ("training_episodes", "training_episode_count")):
         if getattr(args, arg) is not None:
             values[name] = getattr(args, arg)
     return SplitConfig.paper(**values) if args.paper else SplitConfig(**values)

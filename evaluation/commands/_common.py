@@ -107,8 +107,9 @@ def build_scorer(args, device: str | None = None) -> ClipScorer:
     return ClipScorer(cfg, metric)
 
 
-def print_summary(rows: list[dict], failed: dict[str, str], out: Path, stream=sys.stdout) -> None:
+def print_summary(rows: list[dict], failed: dict[str, str], out: Path, stream=None) -> None:
     """Means of the main metrics over the rows written now, undefined counts, failures."""
+    stream = stream or sys.stdout
     print(f"scored {len(rows)} clip(s) -> {out}", file=stream)
     for base in SUMMARY_METRICS:
         cols = [c for c in (rows[0] if rows else {}) if c == base or c == base + "_random_backbone"]

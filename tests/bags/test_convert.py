@@ -208,3 +208,38 @@ def test_cli_bad_episode_is_a_clear_error(tmp_path, capsys):
     err = capsys.readouterr().err
     assert "dtwm bag: error" in err and str(missing) in err
     assert not (tmp_path / "b").exists()
+
+
+def test_malformed_message_in_bag_names_topic_and_field(tmp_path):
+    """A bag whose left raster is 20x20: reading it back names the topic, time and field."""
+    from rosbags.rosbag2 import Writer
+
+    from dtwm_bags.convert import offered_qos, topic_types
+    from dtwm_bags.reader import jazzy_typestore
+    from dtwm_msg_adapters.image import array_to_image
+    from dtwm_msg_adapters.joints import joints_to_pose_array
+    from dtwm_msg_adapters.types import rosbags_types
+
+    store = jazzy_typestore()
+    types = rosbags_types(store)
+    t_ns = 1_700_000_000_000_000_000
+    msgs = {
+        bag_topic(keys.TOPIC_CAMERA): array_to_image(np.zeros((4, 4, 3), np.uint8), "rgb8",
+                                                     types=types, stamp=t_ns / 1e9),
+        bag_topic(keys.TOPIC_PRESSURE["left"]): array_to_image(
+            np.zeros((20, 20), np.float32), "32FC1", types=types, stamp=t_ns / 1e9),
+        bag_topic(keys.TOPIC_PRESSURE["right"]): array_to_image(
+            np.zeros((21, 21), np.float32), "32FC1", types=types, stamp=t_ns / 1e9),
+        **{bag_topic(keys.TOPIC_JOINTS[h]): joints_to_pose_array(None, types=types)
+           for h in keys.HANDS},
+    }
+    with Writer(tmp_path / "bad", version=9) as w:
+        qos = offered_qos()
+        for name, msgtype in topic_types().items():
+            conn = w.add_connection(name, msgtype, typestore=store, offered_qos_profiles=[qos[name]])
+            if name in msgs:
+                w.write(conn, t_ns, store.serialize_cdr(msgs[name], msgtype))
+    with pytest.raises(BagError) as err:
+        read_bag_episode(tmp_path / "bad")
+    text = str(err.value)
+    assert keys.TOPIC_PRESSURE["left"] in text and "Image.height" in text and "bad" in text

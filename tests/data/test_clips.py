@@ -176,3 +176,32 @@ def test_cli_stats_on_a_clip_cache_without_releases(cache, tmp_path, capsys):
 
     assert ChannelStats.load(res / keys.CHANNEL_STATS_FILE).count["right"] == 3 * 49
     assert (res / keys.CONTACT_TABLE_MD).read_text().count("\n") > 10
+
+
+def test_parallel_workers_write_the_same_cache(cache, tmp_path):
+    root, out, _ = cache
+    par = build_clip_cache(root, tmp_path / "par", workers=2, progress=False)
+    serial, parallel = read_manifest(out), read_manifest(tmp_path / "par")
+    assert parallel["clips"] == serial["clips"] and parallel["skipped"] == serial["skipped"]
+    assert par.written_clips == 3
+    a, b = ClipStore(out), ClipStore(tmp_path / "par")
+    for cid in a.clip_ids:
+        np.testing.assert_array_equal(a.arrays(cid)[keys.CLIP_KEY_PRESSURE], b.arrays(cid)[keys.CLIP_KEY_PRESSURE])
+
+
+def test_synthetic_episode_centroids_sit_on_the_hands(synth_episode, tmp_path):
+    """On a synthetic episode (640x480 video, WiLoR-style joints), the centroids recovered from the
+    skeleton rendered at cache resolution lie near the projected palm of the same frame."""
+    rep = build_clip_cache(synth_episode.parent.parent.parent, tmp_path, episodes=[synth_episode],
+                           progress=False)
+    assert rep.num_clips > 0 and not rep.skipped
+    store = ClipStore(tmp_path)
+    s = store[0]
+    assert s.video.shape == (49, keys.CACHE_H, keys.CACHE_W, 3)
+    both = s.joints_valid & s.centroid_valid
+    assert both.sum() >= 0.8 * s.joints_valid.sum() > 0
+    palm = s.regions[..., 5, :]  # (49, 2, 3) x_px, y_px, valid
+    ok = both & (palm[..., 2] > 0)
+    cen_px = s.centroids * np.array([keys.CACHE_H, keys.CACHE_W])  # (y, x) pixels
+    dist = np.hypot(cen_px[..., 0] - palm[..., 1], cen_px[..., 1] - palm[..., 0])[ok]
+    assert np.median(dist) < 0.05 * keys.CACHE_W, np.median(dist)  # ~5-10 px measured

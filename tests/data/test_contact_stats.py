@@ -174,19 +174,43 @@ def test_table_markdown_and_json(tmp_path):
     assert doc["n_episodes"] == 12
 
 
-def test_planted_effect_on_synthetic_corpus(synth_corpus, tmp_path):
-    """The synthetic world plants the paper's effect; the table must show it on the corpus."""
+def test_stats_command_on_the_synthetic_corpus(synth_corpus, tmp_path, capsys):
+    """`dtwm stats --corpus` end to end: channel statistics over the training clips, the table,
+    both release predictors, all loadable."""
     from dtwm_ros.cli import main
 
-    assert main(["stats", "--corpus", str(synth_corpus), "--out", str(tmp_path), "--split", "all",
-                 "--n-boot", "200", "--no-progress"]) == 0
+    assert main(["stats", "--corpus", str(synth_corpus), "--out", str(tmp_path),
+                 "--n-boot", "100", "--no-progress"]) == 0
+    text = capsys.readouterr().out
     doc = json.loads((tmp_path / keys.CONTACT_TABLE_JSON).read_text())
-    c1 = doc["chunks"]["1"]
-    assert c1["trend"]["release_steady"] < c1["trend"]["release_decaying"]
-    assert c1["trend"]["release_steady"] < c1["trend"]["release_rising"]
-    assert c1["auc"]["auc_full"] > c1["auc"]["auc_base"]
+    stats = channels.ChannelStats.load(tmp_path / keys.CHANNEL_STATS_FILE)
+    assert f"analysing {doc['n_clips']} clips (split 'train'" in text
+    assert stats.count["left"] == doc["n_clips"] * keys.CLIP_FRAMES  # training frames only
+    assert 0 < doc["chunks"]["1"]["n_hands_in_contact"] <= 2 * doc["n_clips"]
     for chunk in (1, 2):
         pred = cs.ReleasePredictor.load(tmp_path / keys.RELEASE_PREDICTOR_FILES[chunk])
         assert pred.chunk == chunk and pred.use_trend
-    stats = channels.ChannelStats.load(tmp_path / keys.CHANNEL_STATS_FILE)
-    assert stats.count["left"] > 0
+        assert pred.metrics["auc_full"] == pytest.approx(doc["chunks"][str(chunk)]["auc"]["auc_full"])
+
+
+def test_planted_effect_in_the_synthetic_world():
+    """The synthetic world plants the paper's effect (steady grasps persist, decaying and rising
+    ones let go); the table must show it. 60 episodes of the synthesiser's tactile streams --
+    the grids it writes to pressure_grids.npz -- without rendering video, so it takes seconds."""
+    from dtwm_data.synth import SynthConfig, plan_corpus, simulate_episode
+
+    cfg = SynthConfig(episodes=60, seed=3, frames=(300, 400), video=False)
+    parts = []
+    for plan in plan_corpus(cfg):
+        grids = simulate_episode(plan, cfg).grids
+        pressure = np.stack([grids[h] for h in keys.HANDS], axis=1)  # (T, 2, 21, 21)
+        n = pressure.shape[0] // T
+        clips = pressure[: n * T].reshape(n, T, 2, 21, 21)  # contiguous 49-frame clips
+        parts.append(cs.ContactSeries.from_pressure(clips, [str(plan.relpath)] * n))
+    table = cs.contact_table(cs.ContactSeries.concat(parts), cs.StatsConfig(n_boot=300))
+    c1 = table["chunks"]["1"]
+    steady = c1["trend"]["release_steady"]
+    assert 1.5 * steady < c1["trend"]["release_decaying"], c1["trend"]
+    assert 1.5 * steady < c1["trend"]["release_rising"], c1["trend"]
+    assert c1["auc"]["auc_full"] > c1["auc"]["auc_base"], c1["auc"]
+    assert c1["auc"]["auc_gain_ci"][0] > 0, c1["auc"]  # the gain holds over episodes

@@ -22,7 +22,6 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy  # noqa: E
 
 from dtwm_bags.reader import BagReader  # noqa: E402
 from dtwm_bags.replay import ReplayConfig  # noqa: E402
-from dtwm_data import keys  # noqa: E402
 
 pytestmark = pytest.mark.timeout(90)
 ROOT = Path(__file__).resolve().parents[2]

@@ -12,6 +12,7 @@ import pytest
 from dtwm_eval.config import HandMetricConfig, ScoreConfig
 from dtwm_eval.lpips_metric import LPIPSMetric
 from dtwm_eval.synthetic import synthetic_pair
+from eval_factory import make_rows
 
 SMALL_HW = (64, 96)
 
@@ -29,3 +30,8 @@ def small_pair():
 @pytest.fixture()
 def small_config() -> ScoreConfig:
     return ScoreConfig(score_hw=SMALL_HW, hand=HandMetricConfig(crop_size=24), hand_crop_size=64)
+
+
+@pytest.fixture()
+def score_rows() -> list[dict]:
+    return make_rows()

@@ -72,13 +72,14 @@ def test_blur_raises_psnr_and_ssim_on_synthetic_clips(small_pair):
 
 
 def test_mean_std_matching_copies_the_ground_truth_moments(small_pair):
-    gt, pred = small_pair
-    matched = metrics.match_mean_std(pred[13:20], gt.frames[13:20])
-    g = gt.frames[13:20].astype(float)
-    m = matched.astype(float)
+    gt, _ = small_pair
+    g8 = gt.frames[13:20]
+    hedged = np.clip((g8.astype(float) - 128) * 0.6 + 100, 0, 255).astype(np.uint8)  # dim, low contrast
+    matched = metrics.match_mean_std(hedged, g8)
+    g, m = g8.astype(float), matched.astype(float)
     np.testing.assert_allclose(m.mean(axis=(1, 2)), g.mean(axis=(1, 2)), atol=1.0)
     np.testing.assert_allclose(m.std(axis=(1, 2)), g.std(axis=(1, 2)), rtol=0.05)
-    assert metrics.psnr_frames(matched, gt.frames[13:20]).mean() > metrics.psnr_frames(pred[13:20], gt.frames[13:20]).mean()
+    assert metrics.psnr_frames(matched, g8).mean() > metrics.psnr_frames(hedged, g8).mean() + 10
 
 
 def test_photometric_differences_have_the_sign_of_the_change(small_pair):

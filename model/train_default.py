@@ -1,0 +1,120 @@
+"""Train the bundled default model (``dtwm_model/default/``): tiny DTWM on a synthetic corpus, CPU.
+
+    python -m dtwm_model.train_default --out model/default            # ~20 minutes on 2 cores
+    python -m dtwm_model.train_default --out /tmp/smoke --steps 50 --episodes 4   # smoke run
+
+Pipeline: ``synthesize_corpus`` (seeded) -> clip cache -> channel statistics over the clips ->
+PCA codec fitted on the clips' video and skeleton renders -> ``Trainer`` on the tiny preset ->
+the checkpoint written to ``--out`` without optimizer state (small: ~5 MB of safetensors),
+with ``training_log.jsonl`` and ``provenance.json`` (command, corpus, steps, seconds, versions).
+The intermediate corpus and clip cache live under ``--work`` (a temporary folder by default).
+
+The held-out comparison with the trivial forecast is ``benchmarks/default_vs_trivial.py`` (it
+synthesises its own corpus with another seed, so every evaluated episode is unseen).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import platform
+import shutil
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+DEFAULT_EPISODES = 40
+DEFAULT_STEPS = 3000
+DEFAULT_BATCH = 2
+
+
+def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
+    p = argparse.ArgumentParser(prog="python -m dtwm_model.train_default", description=__doc__.split("\n\n")[0])
+    p.add_argument("--out", type=Path, required=True, help="checkpoint folder (the package's: model/default)")
+    p.add_argument("--steps", type=int, default=DEFAULT_STEPS, help=f"optimizer steps (default {DEFAULT_STEPS})")
+    p.add_argument("--episodes", type=int, default=DEFAULT_EPISODES,
+                   help=f"synthetic episodes (default {DEFAULT_EPISODES}, ~5 clips each)")
+    p.add_argument("--batch-size", type=int, default=DEFAULT_BATCH, help=f"clips per step (default {DEFAULT_BATCH})")
+    p.add_argument("--seed", type=int, default=0, help="corpus and training seed")
+    p.add_argument("--work", type=Path, default=None, help="folder for the corpus and clip cache (default: temporary)")
+    p.add_argument("--keep-work", action="store_true", help="keep --work when it is temporary")
+    p.add_argument("--no-progress", action="store_true", help="no progress bars")
+    return p.parse_args(argv)
+
+
+def prepare_clips(work: Path, episodes: int, seed: int, progress: bool) -> Path:
+    """Synthetic corpus -> clip cache -> channel statistics (``<clips>/channel_stats.json``)."""
+    from dtwm_data import keys
+    from dtwm_data.channels import compute_channel_stats
+    from dtwm_data.clips import ClipStore, build_clip_cache
+    from dtwm_data.synth import synthesize_corpus
+
+    corpus, clips = work / "corpus", work / "clips"
+    synthesize_corpus(corpus, episodes=episodes, seed=seed, progress=progress, overwrite=True)
+    report = build_clip_cache(corpus, clips, progress=progress, overwrite=True)
+    if report.skipped:
+        print(f"note: {len(report.skipped)} synthetic episode(s) skipped: {report.skipped}", file=sys.stderr)
+    store = ClipStore(clips)
+    stats = compute_channel_stats(store.arrays(c)[keys.CLIP_KEY_PRESSURE].astype("float32") for c in store.clip_ids)
+    stats.save(clips / keys.CHANNEL_STATS_FILE)
+    return clips
+
+
+def _versions() -> dict:
+    import diffusers
+    import torch
+    import transformers
+
+    return {"python": platform.python_version(), "torch": torch.__version__,
+            "diffusers": diffusers.__version__, "transformers": transformers.__version__}
+
+
+def train_default(args: argparse.Namespace) -> Path:
+    from .checkpoint import TRAINING_DIR
+    from .commands.train import build_trainer
+
+    temporary = args.work is None
+    work = Path(tempfile.mkdtemp(prefix="dtwm_default_")) if temporary else args.work
+    work.mkdir(parents=True, exist_ok=True)
+    start = time.perf_counter()
+    try:
+        clips = prepare_clips(work, args.episodes, args.seed, not args.no_progress)
+        prep = time.perf_counter() - start
+        ns = argparse.Namespace(
+            config="tiny", clips=clips, out=args.out, split="all", steps=args.steps,
+            batch_size=args.batch_size, lr=None, seed=args.seed, log_every=None,
+            save_every=max(args.steps, 1), resume=None, init=None, stats=None, transformer=None,
+            vae=None, text_encoder=None, latent_cache=None, max_clips=None, no_progress=args.no_progress)
+        if (args.out / "training_log.jsonl").exists():
+            (args.out / "training_log.jsonl").unlink()  # a fresh run, not a continuation
+        trainer = build_trainer(ns)
+        trainer.pre_encode(progress=not args.no_progress)
+        state = trainer.train(progress=not args.no_progress)
+        shutil.rmtree(args.out / TRAINING_DIR, ignore_errors=True)  # keep the packaged default small
+        provenance = {
+            "command": "python -m dtwm_model.train_default " + " ".join(sys.argv[1:]),
+            "corpus": {"synthetic_episodes": args.episodes, "seed": args.seed, "clips": len(trainer.clip_ids)},
+            "steps": state.step, "batch_size": args.batch_size, "train_seconds": round(state.seconds, 1),
+            "prepare_seconds": round(prep, 1), "total_seconds": round(time.perf_counter() - start, 1),
+            "final_loss": float(sum(state.losses[-50:]) / max(len(state.losses[-50:]), 1)),
+            "versions": _versions(),
+        }
+        (args.out / "provenance.json").write_text(json.dumps(provenance, indent=2) + "\n")
+        return args.out
+    finally:
+        if temporary and not args.keep_work:
+            shutil.rmtree(work, ignore_errors=True)
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parse_args(argv)
+    out = train_default(args)
+    info = json.loads((out / "provenance.json").read_text())
+    print(f"default model -> {out} ({info['steps']} steps, {info['total_seconds']:.0f} s, "
+          f"final loss {info['final_loss']:.4f})")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,369 @@
+"""The synthetic corpus: layout and keys of every file, raw -> grid consistency through the
+corpus maps, joints on the drawn gloves, missing detections, sessions, determinism, and the
+planted contact effect measured with the paper's definitions."""
+
+from __future__ import annotations
+
+import json
+import re
+from datetime import datetime
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pytest
+
+from dtwm_data import keys, maps, synth, synth_events
+from dtwm_data.skeleton import Pinhole
+
+FOLDER_RE = re.compile(r"^\d{8}_\d{6}_\d{3}$")
+# FORMAT.md's flexion channels, written out independently of the code under test.
+FLEXION_RAW = {"left": set(range(211, 223)) | {208, 209, 210},
+               "right": set(range(33, 45)) | {45, 46, 47}}
+
+
+def _episodes(root: Path) -> list[Path]:
+    eps = [p for p in root.glob("*/*/*") if p.is_dir() and p.parent.name != "metadata"]
+    return sorted(eps, key=lambda p: p.name)
+
+
+def _rows(path: Path) -> list:
+    return [json.loads(line) for line in path.read_text().splitlines()]
+
+
+def _start_s(p: Path) -> float:
+    day, clock, ms = p.name.split("_")
+    t = datetime.strptime(day + clock, "%Y%m%d%H%M%S")
+    return t.timestamp() + int(ms) / 1000.0
+
+
+def _video_frames(path: Path, step: int = 1) -> np.ndarray:
+    """(T // step, H, W, 3) BGR frames 0, step, 2 step, ... of a video."""
+    cap = cv2.VideoCapture(str(path))
+    frames, i = [], 0
+    while cap.grab():
+        if i % step == 0:
+            frames.append(cap.retrieve()[1])
+        i += 1
+    cap.release()
+    return np.stack(frames)
+
+
+# ------------------------------------------------------------------------------ layout
+def test_layout_scenes_tasks_and_metadata(synth_corpus):
+    eps = _episodes(synth_corpus)
+    assert len(eps) == 6
+    split = json.loads((synth_corpus / keys.SPLIT_FILE).read_text())
+    assert set(split) == {"train", "val", "test_seen", "test_unseen"}
+    for entry in sum(split.values(), []):
+        scene, task, name = entry.split("/")[-3:]
+        assert scene in keys.SCENES and name == "traj.hdf5" and (synth_corpus / scene / task).is_dir()
+    assert (synth_corpus / "Home" / "metadata").is_dir()
+    assert not (synth_corpus / "Home" / "metadata" / keys.JQ_PRESSURE).exists()
+    assert len({p.parent.parent.name for p in eps}) >= 2
+    for ep in eps:
+        assert FOLDER_RE.match(ep.name), ep
+        assert ep.parent.parent.name in keys.SCENES
+        assert re.fullmatch(r"[a-z]+(_[a-z]+)+", ep.parent.name), ep.parent.name
+        for name in (keys.CHEST_VIDEO, keys.LEFT_WRIST_VIDEO, keys.RIGHT_WRIST_VIDEO,
+                     keys.JQ_PRESSURE, keys.PRESSURE_GRIDS, keys.WILOR_HANDS, keys.VIVE_POSES,
+                     synth.MANUAL_CONTACT):
+            assert (ep / name).is_file(), ep / name
+    hamer = [(ep / keys.HAMER_HANDS).is_file() for ep in eps]
+    assert not hamer[0] and hamer[-1], "hamer_hands.json is missing in early episodes only"
+    assert hamer == sorted(hamer)
+
+
+def test_jq_pressure_rows(synth_episode):
+    rows = _rows(synth_episode / keys.JQ_PRESSURE)
+    assert list(rows[0]) == ["ts", "frame_index", "sensor_left", "sensor_right",
+                             "quat_left", "quat_right"]
+    ts = np.array([r["ts"] for r in rows])
+    assert np.allclose(np.diff(ts), 1.0 / 30.0, atol=2e-6)
+    assert abs(ts[0] - _start_s(synth_episode)) < 1.0
+    assert [r["frame_index"] for r in rows] == list(range(len(rows)))
+    raw = np.array([r["sensor_left"] + r["sensor_right"] for r in rows])
+    assert raw.shape == (len(rows), 512) and raw.dtype.kind == "i"
+    assert raw.min() >= 0 and 60 <= raw.max() <= 135
+    quat = np.array([r["quat_left"] + r["quat_right"] for r in rows]).reshape(-1, 2, 4)
+    assert np.allclose(np.linalg.norm(quat, axis=-1), 1.0, atol=1e-5)
+
+
+def test_video_streams(synth_episode):
+    n = len(_rows(synth_episode / keys.JQ_PRESSURE))
+    cap = cv2.VideoCapture(str(synth_episode / keys.CHEST_VIDEO))
+    assert cap.get(cv2.CAP_PROP_FPS) == pytest.approx(30.0)
+    cap.release()
+    chest = _video_frames(synth_episode / keys.CHEST_VIDEO)
+    assert chest.shape == (n, keys.CAMERA_H, keys.CAMERA_W, 3)
+    for name in (keys.LEFT_WRIST_VIDEO, keys.RIGHT_WRIST_VIDEO):
+        assert _video_frames(synth_episode / name).shape == (n, 48, 64, 3)
+
+
+def test_grids_follow_raw_through_the_maps(synth_corpus):
+    per_hand_seen = False
+    for ep in _episodes(synth_corpus):
+        rows = _rows(ep / keys.JQ_PRESSURE)
+        npz = np.load(ep / keys.PRESSURE_GRIDS)
+        T = len(rows)
+        assert int(npz[keys.KEY_NUM_FRAMES]) == T and int(npz[keys.KEY_GRID_SIZE]) == 21
+        assert bool(npz[keys.KEY_SEPARATE_NORMALIZATION])
+        per_hand = f"{keys.KEY_TACTILE_MAX}_left" in npz.files
+        per_hand_seen |= per_hand
+        peaks = []
+        for hand in keys.HANDS:
+            assert bool(npz[keys.KEY_BASELINE[hand]])
+            raw = np.array([r[keys.KEY_SENSOR[hand]] for r in rows], np.float64)  # (T, 256)
+            sfx = f"_{hand}" if per_hand else ""
+            tmax = float(npz[keys.KEY_TACTILE_MAX + sfx])
+            bmax = float(npz[keys.KEY_BEND_MAX + sfx])
+            grid = npz[keys.KEY_GRID[hand]]
+            assert grid.dtype == np.float32 and grid.shape == (T, 21, 21)
+            expect = np.full((T, 21, 21), np.nan)
+            for (r, c), ch in maps.cell_map(hand).items():
+                div = bmax if ch in FLEXION_RAW[hand] else tmax
+                expect[:, r, c] = np.clip((raw[:, ch] - raw[0, ch]) / div, 0.0, 1.0)
+            np.testing.assert_allclose(grid, expect, atol=1e-6, equal_nan=True)
+            off = np.isnan(grid)
+            assert (off == off[0]).all() and off[0].sum() == 441 - keys.ONHAND_CELLS
+            peaks.append(float(np.nanmax(grid)))
+        # The maxima are the episode's own peaks: per hand, or shared by the two hands.
+        assert (min(peaks) if per_hand else max(peaks)) == pytest.approx(1.0, abs=1e-6)
+    assert per_hand_seen, "some episodes carry per-hand maxima (FORMAT.md's variant)"
+
+
+# ------------------------------------------------------------------------------ joints
+def _joint_rows(ep: Path) -> tuple[np.ndarray, np.ndarray, list]:
+    rows = _rows(ep / keys.WILOR_HANDS)
+    joints = np.full((len(rows), 2, 21, 3), np.nan)
+    forms = []
+    for t, row in enumerate(rows):
+        assert set(row) == {"left_pos", "right_pos"}
+        for i, hand in enumerate(keys.HANDS):
+            v = row[keys.KEY_JOINTS[hand]]
+            forms.append("null" if v is None else "nan" if np.isnan(np.array(v)).all()
+                         else "zero" if not np.any(v) else "ok")
+            if v is not None:
+                joints[t, i] = np.asarray(v, np.float64)
+    valid = np.isfinite(joints).all(axis=(2, 3)) & (np.abs(joints).sum(axis=(2, 3)) > 0)
+    return joints, valid, forms
+
+
+def test_joints_project_onto_the_dark_gloves(synth_corpus):
+    cam = Pinhole.wilor_default()
+    checked = 0
+    step = 3  # every third frame keeps the test light
+    for ep in _episodes(synth_corpus)[:3]:
+        joints, valid, _ = _joint_rows(ep)
+        joints, valid = joints[::step], valid[::step]
+        frames = _video_frames(ep / keys.CHEST_VIDEO, step)  # (T / step, H, W, 3) uint8
+
+        def gray(t, y, x):
+            return frames[t, y, x].mean(axis=-1)
+
+        assert (joints[valid][..., 2] > 1.0).all()  # in front of the camera
+        # wrist, palm centre, then each fingertip (the narrowest part of the glove)
+        for pts in [joints[:, :, 0], joints[:, :, [0, 5, 9, 13, 17]].mean(axis=2)] + [
+                joints[:, :, j] for j in keys.FINGERTIP_JOINTS]:
+            px = cam.project(pts)  # (T, 2, 2)
+            t, h = np.nonzero(valid & (px[..., 0] > 2) & (px[..., 0] < 637)
+                              & (px[..., 1] > 2) & (px[..., 1] < 477))
+            x, y = np.rint(px[t, h, 0]).astype(int), np.rint(px[t, h, 1]).astype(int)
+            assert len(t) > 0.8 * valid.sum()  # the hands are in view most of the time
+            g = gray(t, y, x)
+            assert np.median(g) < 50 and np.mean(g < 80) > 0.99, (np.median(g), np.mean(g < 80))
+            checked += len(t)
+        # A control: the same pixels shifted by 120 px are mostly not glove.
+        px = cam.project(joints[:, :, 0])
+        t, h = np.nonzero(valid & (px[..., 1] > 125) & (px[..., 1] < 477))
+        y = np.rint(px[t, h, 1] - 120).astype(int)
+        x = np.clip(np.rint(px[t, h, 0]).astype(int), 0, 639)
+        assert np.median(gray(t, y, x)) > 80
+    assert checked > 1000
+
+
+def test_missing_detections(synth_corpus):
+    valid_all, forms_all, longest = [], [], 0
+    for ep in _episodes(synth_corpus):
+        _, valid, forms = _joint_rows(ep)
+        valid_all.append(valid)
+        forms_all += forms
+        for h in range(2):
+            runs = np.diff(np.flatnonzero(np.diff(np.r_[0, ~valid[:, h], 0].astype(int))))[::2]
+            longest = max(longest, int(runs.max()) if runs.size else 0)
+    valid = np.concatenate(valid_all)
+    missing = 1.0 - valid.mean(axis=0)
+    assert np.all((missing > 0.08) & (missing < 0.15)), missing
+    assert {"null", "nan"} <= set(forms_all)
+    assert longest > keys.MAX_INTERP_GAP, "some gaps stay undrawn"
+
+
+def test_missing_runs_exact_fraction_and_varied_lengths():
+    rng = np.random.default_rng(5)
+    lengths = set()
+    for T in (150, 300, 400):
+        codes = synth.missing_detections(rng, T, 0.11)
+        assert (codes != synth.PRESENT).sum() == round(0.11 * T)
+        edges = np.flatnonzero(np.diff(np.r_[0, codes != 0, 0].astype(int)))
+        lengths |= set((edges[1::2] - edges[::2]).tolist())
+    assert len(lengths) >= 4
+
+
+# ---------------------------------------------------------------------------- sessions
+def test_consecutive_sessions(synth_corpus):
+    eps = _episodes(synth_corpus)
+    by_task: dict[tuple[str, str], list[Path]] = {}
+    for ep in eps:
+        by_task.setdefault((ep.parent.parent.name, ep.parent.name), []).append(ep)
+    near, far = 0, 0
+    for group in by_task.values():
+        starts = sorted(_start_s(p) for p in group)
+        for a, b, p in zip(starts, starts[1:], sorted(group, key=lambda p: p.name)):
+            duration = len(_rows(p / keys.JQ_PRESSURE)) / keys.FPS
+            assert b - a > duration  # recorded one after the other, never overlapping
+            near += b - a <= keys.SESSION_GAP_S
+            far += b - a > keys.SESSION_GAP_S
+    assert near >= 2 and far >= 1, "back-to-back sessions and the same task on another day"
+
+
+def test_plan_is_chronological_and_deterministic():
+    cfg = synth.SynthConfig(episodes=30, seed=4)
+    plans = synth.plan_corpus(cfg)
+    assert [p.index for p in plans] == list(range(30))
+    assert all(a.start < b.start for a, b in zip(plans, plans[1:]))
+    assert plans == synth.plan_corpus(cfg)
+    assert len({p.scene for p in plans}) >= 3 and len({p.task for p in plans}) >= 6
+    assert all(cfg.frames[0] <= p.num_frames <= cfg.frames[1] for p in plans)
+
+
+# ------------------------------------------------------------------------ determinism
+def test_deterministic_for_a_seed(tmp_path):
+    cfg = synth.SynthConfig(episodes=2, frames=(60, 70), seed=3)
+    a = synth.synthesize_corpus(tmp_path / "a", config=cfg)
+    b = synth.synthesize_corpus(tmp_path / "b", config=cfg)
+    c = synth.synthesize_corpus(tmp_path / "c", config=synth.SynthConfig(episodes=2, frames=(60, 70), seed=4))
+    assert [p.relative_to(tmp_path / "a") for p in a] == [p.relative_to(tmp_path / "b") for p in b]
+    for pa, pb in zip(a, b):
+        for f in sorted(pa.iterdir()):
+            if f.suffix == ".mp4":
+                assert np.array_equal(_video_frames(f), _video_frames(pb / f.name)), f.name
+            else:
+                assert f.read_bytes() == (pb / f.name).read_bytes(), f.name
+    assert (a[0] / keys.JQ_PRESSURE).read_bytes() != (c[0] / keys.JQ_PRESSURE).read_bytes()
+
+
+def test_refuses_to_overwrite_foreign_folders(tmp_path):
+    (tmp_path / "mine.txt").write_text("keep me")
+    with pytest.raises(FileExistsError):
+        synth.synthesize_corpus(tmp_path, config=synth.SynthConfig(episodes=1, frames=(49, 49)))
+    with pytest.raises(FileExistsError, match="not a synthetic corpus"):
+        synth.synthesize_corpus(tmp_path, config=synth.SynthConfig(episodes=1, frames=(49, 49)),
+                                overwrite=True)
+    assert (tmp_path / "mine.txt").read_text() == "keep me"
+
+
+def test_cli(tmp_path):
+    from dtwm_ros.cli import main
+
+    out = tmp_path / "corpus"
+    args = ["synth", "--out", str(out), "--episodes", "1", "--frames-per-episode", "60",
+            "--workers", "1", "--no-video"]
+    assert main(args) == 0
+    (ep,) = _episodes(out)
+    assert len(_rows(ep / keys.JQ_PRESSURE)) == 60 and not (ep / keys.CHEST_VIDEO).exists()
+    assert main(args) == 1  # not empty
+    assert main(args + ["--overwrite", "--seed", "1"]) == 0
+    assert main(["synth", "--out", str(tmp_path / "x"), "--frames-per-episode", "10"]) == 2
+
+
+def test_config_validation():
+    with pytest.raises(ValueError, match="frames"):
+        synth.SynthConfig(frames=(300, 200))
+    with pytest.raises(ValueError, match="episodes"):
+        synth.SynthConfig(episodes=0)
+    with pytest.raises(ValueError, match="hazard"):
+        synth_events.ContactDynamics(hazard_steady=0.5, hazard_decaying=0.1)
+
+
+# ----------------------------------------------------------------------- the world model
+def _episode(seed: int = 0, frames: int = 400) -> synth.EpisodeContent:
+    cfg = synth.SynthConfig(seed=seed, frames=(frames, frames))
+    return synth.simulate_episode(synth.plan_corpus(cfg)[0], cfg)
+
+
+def test_pose_does_not_depend_on_force():
+    """Pressing and touching look the same: within a hold the fingers stay put while the force
+    changes by far more than half."""
+    content = _episode(1)
+    checked = 0
+    for hand in keys.HANDS:
+        ev = content.events[hand]
+        for cyc in ev.cycles:
+            if cyc.release is None or cyc.release - cyc.contact < 40:
+                continue
+            sl = slice(cyc.contact + 8, cyc.release)
+            press = ev.press[sl]
+            if press.max() < 1.5 * press.min():
+                continue
+            assert ev.closure[sl].std(axis=0).max() < 0.02
+            checked += 1
+    assert checked >= 1
+
+
+def test_flexion_follows_finger_closure():
+    content = _episode(2)
+    geo = synth_events.glove_geometry("left")
+    raw = content.raw["left"].astype(np.float64)
+    closure = content.events["left"].closure
+    for ch, digit in zip(geo.flexion_raw, geo.flexion_digit):
+        assert np.corrcoef(raw[:, ch], closure[:, digit])[0, 1] > 0.95
+    assert set(geo.flexion_raw.tolist()) == FLEXION_RAW["left"]
+
+
+def test_hand_moves_away_after_release():
+    content = _episode(3)
+    cam = Pinhole.wilor_default()
+    moved = []
+    for i, hand in enumerate(keys.HANDS):
+        px = cam.project(content.joints[:, i, 0])  # (T, 2) wrist pixels
+        for cyc in content.events[hand].cycles:
+            if cyc.release is not None and cyc.end < len(px):
+                moved.append(np.hypot(*(px[cyc.end - 1] - px[cyc.release])))
+    assert moved and min(moved) > 40
+
+
+# ------------------------------------------------------------------- the planted effect
+def _contact_series(grid: np.ndarray, hand: str) -> tuple[np.ndarray, np.ndarray]:
+    """Force and in-contact per frame by the paper's definition, from (T, 21, 21) grids."""
+    first = {}
+    for (r, c), ch in sorted(maps.cell_map(hand).items()):
+        first.setdefault(ch, (r, c))
+    cells = np.array([rc for ch, rc in sorted(first.items()) if ch not in FLEXION_RAW[hand]])
+    v = np.nan_to_num(grid[:, cells[:, 0], cells[:, 1]])  # (T, P) pressure taxels
+    return v.sum(axis=1), (v > 0.05).mean(axis=1) > 0.02
+
+
+def test_planted_effect_release_follows_force_trend():
+    """Release within 16 frames is >= 2x as likely for a decaying or a rising force as for a
+    steady one (terciles of the observed trend of hands in contact at frame 12)."""
+    rng = np.random.default_rng(123)
+    T, rows = 490, []
+    for _ in range(260):
+        raw = {}
+        ev = {h: synth_events.simulate_events(rng, T) for h in keys.HANDS}
+        raw = {h: synth_events.tactile_raw(ev[h], h, rng) for h in keys.HANDS}
+        mx = synth.episode_maxima(raw, per_hand=False)
+        for h in keys.HANDS:
+            grid = synth.grids_from_raw(raw[h], h, mx.tactile[h], mx.bend[h])
+            force, contact = _contact_series(grid, h)
+            for c0 in range(0, T - 48, 49):
+                f, ct = force[c0:c0 + 49], contact[c0:c0 + 49]
+                if ct[12]:
+                    trend = (f[9:13].mean() - f[0:4].mean()) / f[12]
+                    rows.append((trend, not ct[13:29].all()))
+    a = np.array(rows, np.float64)
+    assert len(a) > 2000
+    group = np.digitize(a[:, 0], np.quantile(a[:, 0], [1 / 3, 2 / 3]))
+    decaying, steady, rising = (a[group == g, 1].mean() for g in range(3))
+    assert decaying >= 2.0 * steady and rising >= 2.0 * steady, (decaying, steady, rising)
+    assert decaying <= 4.0 * steady and rising <= 4.0 * steady  # the paper's ballpark, not absurd

@@ -1,0 +1,227 @@
+"""The predictor node end to end, with real rclpy and Fast DDS in the test process.
+
+A synthetic episode is converted to a bag and replayed into a running predictor that loads the
+bundled checkpoint; a separate subscriber checks what comes out. Every wait is bounded;
+``ROS_DOMAIN_ID`` is unique per test process (tests/conftest.py).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+
+import numpy as np
+import pytest
+
+rclpy = pytest.importorskip("rclpy")
+
+from rclpy.executors import MultiThreadedExecutor  # noqa: E402
+from rclpy.parameter import Parameter  # noqa: E402
+
+from dtwm_data import keys  # noqa: E402
+
+FAST_STEPS = 4  # denoising steps in these tests: the wiring, not the sampler, is under test
+
+
+def _wait(pred, timeout: float, step: float = 0.05) -> bool:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if pred():
+            return True
+        time.sleep(step)
+    return bool(pred())
+
+
+@pytest.fixture(scope="module")
+def episode_bag(tmp_path_factory):
+    from dtwm_bags.convert import convert_episode
+    from dtwm_data.synth import SynthConfig, synthesize_corpus
+
+    root = tmp_path_factory.mktemp("node_corpus")
+    (ep,) = synthesize_corpus(root / "egotouch", config=SynthConfig(episodes=1, seed=3,
+                                                                   frames=(75, 75)))
+    bag = root / "episode_bag"
+    convert_episode(ep, bag)
+    return bag
+
+
+class Graph:
+    """One rclpy context with the predictor, a recorder and helpers spinning in a thread."""
+
+    def __init__(self, **params):
+        from dtwm_ros.prediction_recorder import PredictionRecorder
+        from dtwm_ros.predictor_node import PredictorNode
+
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context)
+        overrides = [Parameter(k, value=v) for k, v in params.items()]
+        self.node = PredictorNode(context=self.context, parameter_overrides=overrides)
+        self.recorder = PredictionRecorder(context=self.context)
+        self.executor = MultiThreadedExecutor(num_threads=3, context=self.context)
+        self.executor.add_node(self.node)
+        self.executor.add_node(self.recorder)
+        self.thread = threading.Thread(target=self.executor.spin, daemon=True)
+        self.thread.start()
+
+    def add(self, node):
+        self.executor.add_node(node)
+        return node
+
+    def close(self):
+        self.executor.shutdown(timeout_sec=5)
+        for n in list(self.executor.get_nodes()):
+            n.destroy_node()
+        rclpy.try_shutdown(context=self.context)
+        self.thread.join(timeout=10)
+
+
+def _replay(graph: Graph, bag, **config):
+    from dtwm_bags.replay import ReplayConfig
+    from dtwm_ros.replay_node import ReplayNode
+
+    node = graph.add(ReplayNode(bag, ReplayConfig(**config), wait_for_subscribers=10.0,
+                                wait_for_all_acked=2.0, context=graph.context))
+    node.start()
+    return node
+
+
+@pytest.fixture(scope="module")
+def replayed(episode_bag):
+    graph = Graph(num_inference_steps=FAST_STEPS, prediction_period=0.8)
+    try:
+        assert _wait(lambda: graph.node.worker.predictor is not None, 120), \
+            graph.node.worker.load_error
+        player = _replay(graph, episode_bag, delay=0.5)
+        assert player.wait_finished(60)
+        _wait(lambda: len(graph.recorder.complete()) >= 2, 90)
+        yield graph, episode_bag
+    finally:
+        graph.close()
+
+
+def test_each_prediction_is_36_frames_one_plan_and_diagnostics(replayed):
+    from dtwm_bags.reader import read_bag_episode
+
+    graph, bag = replayed
+    done = graph.recorder.complete()
+    assert len(done) >= 2, f"only {len(done)} complete predictions"
+    ep = read_bag_episode(bag, frames=False)
+    camera_stamps = {int(s) for s in ep.stamps_ns[keys.TOPIC_CAMERA]}
+    h, w = graph.node.worker.predictor.cfg.height, graph.node.worker.predictor.cfg.width
+    period = 1.0 / keys.FPS
+    for rec in done:
+        frames = rec.ordered_frames()
+        assert len(frames) == keys.PREDICT_FRAMES
+        assert all(f.shape == (h, w, 3) and f.dtype == np.uint8 for f in frames)
+        stamps = np.array(sorted(rec.frames)) - rec.t_k_ns  # offsets from t_K, ns
+        np.testing.assert_allclose(stamps, np.arange(1, 37) * period * 1e9, atol=2e3)
+        assert rec.t_k_ns in camera_stamps  # t_K is the stamp of an observed frame
+        plan = rec.planner
+        assert plan.num_frames == keys.PREDICT_FRAMES
+        assert abs(plan.period - period) < 1e-5
+        for status in (keys.DIAG_LEFT, keys.DIAG_RIGHT):
+            s = rec.diagnostics[status]
+            for key in (keys.DIAG_KEY_RELEASE, keys.DIAG_KEY_RELEASE_CHUNK2):
+                p = s.number(key)
+                assert 0.0 <= p <= 1.0, (status, key, p)
+            assert s.flag(keys.DIAG_KEY_IN_CONTACT) in (True, False)
+            assert math.isfinite(s.number(keys.DIAG_KEY_FORCE))
+        pred = rec.diagnostics[keys.DIAG_PREDICTOR]
+        assert pred.number(keys.DIAG_KEY_LATENCY) > 0
+        assert pred.values[keys.DIAG_KEY_MODEL] == "bundled-default"
+        assert pred.values[keys.DIAG_KEY_DEVICE] == "cpu"
+    # exactly one planner message and one diagnostics array per prediction
+    assert len({r.t_k_ns for r in done}) == len(done)
+    assert graph.node.worker.predictions >= len(done)
+
+
+def _bad_messages(types, t0: float):
+    from dtwm_msg_adapters.image import array_to_image, rgb_to_image
+    from dtwm_msg_adapters.joints import joints_to_pose_array
+    from dtwm_msg_adapters.types import make_header
+
+    rgb = np.zeros((48, 64, 3), np.uint8)
+    wrong_enc = rgb_to_image(rgb, types=types, stamp=t0)
+    wrong_enc.encoding = "yuv422"
+    short = rgb_to_image(rgb, types=types, stamp=t0 + 0.01)
+    del short.data[100:]
+    raster20 = array_to_image(np.zeros((20, 20), np.float32), "32FC1", types=types, stamp=t0)
+    five = joints_to_pose_array(np.ones((21, 3)), types=types, stamp=t0)
+    five.poses = five.poses[:5]
+    nan_joints = joints_to_pose_array(None, types=types, stamp=t0)
+    nan_joints.poses = joints_to_pose_array(np.ones((21, 3)), types=types, stamp=t0).poses
+    nan_joints.poses[3].position.x = float("nan")
+    nan_joints.header = make_header(t0, keys.CAMERA_FRAME_ID, types)
+    return {
+        keys.TOPIC_CAMERA: [wrong_enc, short],
+        keys.TOPIC_PRESSURE["left"]: [raster20],
+        keys.TOPIC_JOINTS["left"]: [five],
+        keys.TOPIC_JOINTS["right"]: [nan_joints],
+    }
+
+
+def test_malformed_inputs_leave_the_node_alive_and_reported(episode_bag):
+    from geometry_msgs.msg import PoseArray
+    from sensor_msgs.msg import Image
+
+    from dtwm_msg_adapters.types import ros_types
+
+    graph = Graph(num_inference_steps=FAST_STEPS, prediction_period=0.8)
+    try:
+        assert _wait(lambda: graph.node.worker.predictor is not None, 120)
+        pub_node = graph.add(rclpy.create_node("bad_publisher", context=graph.context))
+        pubs = {t: pub_node.create_publisher(PoseArray if "joints" in t else Image, t, 10)
+                for t in (keys.TOPIC_CAMERA, keys.TOPIC_PRESSURE["left"],
+                          keys.TOPIC_JOINTS["left"], keys.TOPIC_JOINTS["right"])}
+        assert _wait(lambda: all(p.get_subscription_count() for p in pubs.values()), 10)
+        for topic, msgs in _bad_messages(ros_types(), 1.0e9).items():
+            for m in msgs:
+                pubs[topic].publish(m)
+        expected = {keys.TOPIC_CAMERA: 2, keys.TOPIC_PRESSURE["left"]: 1,
+                    keys.TOPIC_JOINTS["left"]: 1, keys.TOPIC_JOINTS["right"]: 1}
+        assert _wait(lambda: all(graph.node.bad_inputs[t] >= n for t, n in expected.items()), 10), \
+            dict(graph.node.bad_inputs)
+        # Stamps going back: the bag's timeline is far before the bogus 1e9 s stamp above.
+        player = _replay(graph, episode_bag)
+        assert player.wait_finished(60)
+        assert _wait(lambda: len(graph.recorder.complete()) >= 1, 90), "no prediction after bad input"
+        rec = graph.recorder.complete()[-1]
+        status = rec.diagnostics[keys.DIAG_PREDICTOR]
+        assert status.level_name in ("warn", "error")
+        for topic in expected:
+            assert status.number(f"dropped/{topic}") >= expected[topic]
+        assert "PoseArray.poses" in status.message and "Image" in status.message
+    finally:
+        graph.close()
+
+
+def test_sigint_during_a_prediction_exits_cleanly(episode_bag, tmp_path):
+    env = dict(os.environ, PYTHONUNBUFFERED="1")
+    node = subprocess.Popen(
+        [sys.executable, "-m", "dtwm_ros.predictor_node", "--ros-args",
+         "-p", "num_inference_steps:=400", "-p", "prediction_period:=0.5"],
+        stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env)
+    lines: list[str] = []
+    reader = threading.Thread(target=lambda: lines.extend(node.stdout), daemon=True)
+    reader.start()
+    try:
+        assert _wait(lambda: any("model loaded" in line for line in lines), 120), "".join(lines)
+        replay = subprocess.run([sys.executable, "-m", "dtwm_ros.replay_node", str(episode_bag),
+                                 "--wait-for-subscribers", "10", "--delay", "0.5"],
+                                capture_output=True, text=True, timeout=90, env=env)
+        assert replay.returncode == 0, replay.stdout + replay.stderr
+        time.sleep(1.0)  # 400 steps take far longer than this: a prediction is running
+        node.send_signal(signal.SIGINT)
+        rc = node.wait(timeout=30)
+    finally:
+        if node.poll() is None:
+            node.kill()
+    reader.join(timeout=5)
+    out = "".join(lines)
+    assert rc == 0, out
+    assert "Traceback" not in out, out
