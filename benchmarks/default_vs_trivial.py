@@ -10,8 +10,12 @@ frame 12. Both are scored on the 36 predicted frames with ``dtwm_eval``'s estima
 
 * hand-position error: distance (px at 320 x 432) between the centroids of the dark glove
   silhouette in prediction and ground truth, inside a crop centred on the ground-truth hand
-  (``hand_behaviour``'s ``hand_centroid_px``), with IoU and the share of (frame, hand) crops
-  where the prediction has any silhouette at all;
+  (``hand_behaviour``'s ``hand_centroid_px``), with IoU, the silhouette area ratio (ideal 1) and
+  the share of (frame, hand) crops where the prediction has any silhouette at all. Read them
+  together: dark noise spread over a crop has its centroid at the crop centre, i.e. at the
+  ground-truth hand, so a low ``hand_px`` with an area ratio far from 1 is not a good forecast.
+  ``hand_px_kcrop`` is the same distance in crops centred on the hand's position at frame K
+  (known before the prediction), which that noise cannot game;
 * MSE, PSNR and SSIM over full frames (``psnr_frames``, ``ssim_frames``).
 
 Prints per-metric means over clips for both and the paired model - trivial difference.
@@ -38,6 +42,7 @@ def parse_args(argv=None):
     p.add_argument("--seed", type=int, default=1, help="corpus seed (the default trains on 0)")
     p.add_argument("--max-clips", type=int, default=24, help="score at most this many clips")
     p.add_argument("--steps", type=int, default=None, help="denoising steps (default: the checkpoint's)")
+    p.add_argument("--guidance", type=float, default=None, help="guidance scale (default: the checkpoint's)")
     p.add_argument("--work", type=Path, default=None, help="corpus / clip folder (default: temporary)")
     p.add_argument("--json", type=Path, default=None, help="write per-clip scores here")
     return p.parse_args(argv)
@@ -63,7 +68,31 @@ def silhouette_share(pred, centroids, valid, cfg) -> float:
     return float(np.mean(hits)) if hits else float("nan")
 
 
-def score(pred: np.ndarray, gt: np.ndarray, centroids, valid) -> dict[str, float]:
+def hand_px_observed_crop(pred, gt, centroids, valid, last, last_valid, size: int = 160) -> float:
+    """Silhouette-centroid distance in crops centred on each hand's location at frame K (known
+    before the prediction), not on the ground truth: noise then centres on the last observed
+    position -- where the trivial forecast's hand is -- so only real motion lowers it."""
+    from dtwm_eval.config import HandMetricConfig
+    from dtwm_eval.hand_metrics import centred_box, mask_centroid, silhouette
+
+    thr, (h, w) = HandMetricConfig().dark_threshold, gt.shape[1:3]
+    dist = []
+    for hand in range(2):
+        if not last_valid[hand]:
+            continue
+        box = centred_box((last[hand, 0] * h - 0.5, last[hand, 1] * w - 0.5), size, (h, w))
+        y0, y1, x0, x1 = box
+        for t in range(len(gt)):
+            if not valid[t, hand]:
+                continue
+            cp = mask_centroid(silhouette(pred[t, y0:y1, x0:x1], thr), box)
+            cg = mask_centroid(silhouette(gt[t, y0:y1, x0:x1], thr), box)
+            if cp is not None and cg is not None:
+                dist.append(float(np.linalg.norm(cp - cg)))
+    return float(np.mean(dist)) if dist else float("nan")
+
+
+def score(pred: np.ndarray, gt: np.ndarray, centroids, valid, last, last_valid) -> dict[str, float]:
     from dtwm_eval.config import HandMetricConfig
     from dtwm_eval.hand_metrics import hand_behaviour
     from dtwm_eval.metrics import psnr_frames, ssim_frames
@@ -73,6 +102,8 @@ def score(pred: np.ndarray, gt: np.ndarray, centroids, valid) -> dict[str, float
     mse = float(np.mean((pred.astype(np.float64) - gt.astype(np.float64)) ** 2))
     psnr = psnr_frames(pred, gt)
     return {"hand_px": hand["hand_centroid_px"], "hand_iou": hand["hand_iou"],
+            "hand_area_ratio": hand["hand_area_ratio"],
+            "hand_px_kcrop": hand_px_observed_crop(pred, gt, centroids, valid, last, last_valid),
             "silhouette_share": silhouette_share(pred, centroids, valid, cfg), "mse": mse,
             "psnr": float(np.mean(psnr[np.isfinite(psnr)])), "ssim": float(np.mean(ssim_frames(pred, gt)))}
 
@@ -93,8 +124,9 @@ def evaluate(predictor, store, max_clips: int) -> list[dict]:
         seconds = time.perf_counter() - t0
         trivial = np.repeat(np.asarray(s.video[k:k + 1]), len(gt), axis=0)
         cen, ok = s.centroids[k + 1:], s.centroid_valid[k + 1:]
-        rows.append({"clip_id": clip_id, "seconds": seconds, "model": score(pred, gt, cen, ok),
-                     "trivial": score(trivial, gt, cen, ok)})
+        last, last_ok = s.centroids[k], s.centroid_valid[k]
+        rows.append({"clip_id": clip_id, "seconds": seconds, "model": score(pred, gt, cen, ok, last, last_ok),
+                     "trivial": score(trivial, gt, cen, ok, last, last_ok)})
         print(f"{clip_id}: hand {rows[-1]['model']['hand_px']:.1f} px vs trivial "
               f"{rows[-1]['trivial']['hand_px']:.1f} px ({seconds:.1f} s)", flush=True)
     return rows
@@ -103,13 +135,17 @@ def evaluate(predictor, store, max_clips: int) -> list[dict]:
 def summarise(rows: list[dict]) -> str:
     lines = [f"{'metric':<18}{'model':>10}{'trivial':>10}{'model-trivial':>15}  better",
              "-" * 62]
-    lower = {"hand_px", "mse"}
-    for m in ("hand_px", "hand_iou", "silhouette_share", "mse", "psnr", "ssim"):
+    lower = {"hand_px", "hand_px_kcrop", "mse"}
+    for m in ("hand_px", "hand_px_kcrop", "hand_iou", "hand_area_ratio", "silhouette_share", "mse", "psnr",
+              "ssim"):
         a = np.array([r["model"][m] for r in rows], dtype=float)
         b = np.array([r["trivial"][m] for r in rows], dtype=float)
         ok = np.isfinite(a) & np.isfinite(b)
         d = float(np.mean(a[ok] - b[ok])) if ok.any() else float("nan")
-        better = "model" if (d < 0) == (m in lower) else "trivial"
+        if m == "hand_area_ratio":  # ideal 1
+            better = "model" if abs(np.nanmean(a) - 1) < abs(np.nanmean(b) - 1) else "trivial"
+        else:
+            better = "model" if (d < 0) == (m in lower) else "trivial"
         lines.append(f"{m:<18}{np.nanmean(a):>10.3f}{np.nanmean(b):>10.3f}{d:>15.3f}  {better}"
                      f"  (n={int(ok.sum())})")
     return "\n".join(lines)
@@ -119,7 +155,8 @@ def main(argv=None) -> int:
     from dtwm_model.predictor import Predictor
 
     args = parse_args(argv)
-    overrides = {} if args.steps is None else {"num_inference_steps": args.steps}
+    overrides = {k: v for k, v in {"num_inference_steps": args.steps, "guidance_scale": args.guidance}.items()
+                 if v is not None}
     predictor = Predictor.from_checkpoint(args.checkpoint, **overrides)
     with tempfile.TemporaryDirectory(prefix="dtwm_heldout_") as tmp:
         store = held_out_clips(args.work or Path(tmp), args.episodes, args.seed)

@@ -35,8 +35,11 @@ Video: opencv-python-headless ships no software H.264 encoder (its 'avc1' maps t
 hardware encoder, absent on servers), so the chest video is MPEG-4 Part 2 ('mp4v') in an .mp4
 container; ``SynthConfig.codec`` selects another FourCC where the local OpenCV has one.
 
-Deterministic: an episode depends only on (seed, its index); the .npz and .json files are
-byte-identical for a seed, and the videos decode to identical frames.
+Deterministic: a seed gives the same corpus (.npz and .json files byte-identical, videos
+decoding to identical frames), and a larger corpus with the same seed starts with the same
+episodes (only which early ones lack HaMeR depends on the count). Each episode draws its event
+model, tactile bytes, motion, detections and scene texture from separate streams of
+``(seed, index)``, so ``video=False`` changes nothing else.
 """
 
 from __future__ import annotations
@@ -58,7 +61,7 @@ from .channels import layout
 from .skeleton import Pinhole
 from .synth_events import HOLD, ContactDynamics, HandEvents, simulate_events, tactile_raw
 from .synth_world import (
-    FrameRenderer, head_sway, make_objects, plan_motion, scene_background,
+    FrameRenderer, HandMotion, SceneObject, head_sway, make_objects, plan_motion, scene_background,
 )
 
 SYNTH_INFO = "synth_info.json"  # provenance, inside Home/metadata/ (readers skip that folder)
@@ -104,7 +107,8 @@ class SynthConfig:
             raise ValueError(f"SynthConfig.episodes must be >= 1, got {self.episodes}")
         lo, hi = self.frames
         if not (keys.CLIP_FRAMES <= lo <= hi):
-            raise ValueError(f"SynthConfig.frames must be {keys.CLIP_FRAMES} <= lo <= hi, got {self.frames}")
+            raise ValueError(
+                f"SynthConfig.frames must be {keys.CLIP_FRAMES} <= lo <= hi, got {self.frames}")
         if len(self.codec) != 4:
             raise ValueError(f"SynthConfig.codec must be a 4-character FourCC, got {self.codec!r}")
         if not (0.0 <= self.hamer_missing_share <= 1.0):
@@ -135,7 +139,8 @@ class EpisodePlan:
 
     @property
     def folder(self) -> str:
-        return f"{self.start.strftime(keys.EPISODE_TIME_FORMAT)}_{self.start.microsecond // 1000:03d}"
+        ms = self.start.microsecond // 1000
+        return f"{self.start.strftime(keys.EPISODE_TIME_FORMAT)}_{ms:03d}"
 
     @property
     def relpath(self) -> Path:
@@ -163,15 +168,20 @@ def plan_corpus(config: SynthConfig) -> list[EpisodePlan]:
     rng = np.random.default_rng([config.seed, 0x5E55])
     scenes = list(SCENE_WEIGHTS)
     weights = np.array([SCENE_WEIGHTS[s] for s in scenes])
-    clock = datetime(2025, 3, 3, 9, 0, tzinfo=timezone.utc) + timedelta(days=int(rng.integers(0, 60)))
+    clock = datetime(2025, 3, 3, 9, 0, tzinfo=timezone.utc)
+    clock += timedelta(days=int(rng.integers(0, 60)))
     plans: list[EpisodePlan] = []
     history: list[tuple[str, str]] = []
     n_hamerless = math.ceil(config.hamer_missing_share * config.episodes)
-    for k, size in enumerate(_session_sizes(rng, config.episodes)):
+    # Sizes come from their own stream, so a larger corpus starts with the same sessions.
+    sizes = _session_sizes(np.random.default_rng([config.seed, 0x5122]), config.episodes)
+    # Every other session early on visits a scene not seen yet, so 20 episodes cover all five.
+    unseen = [str(s) for s in rng.permutation([s for s in scenes if s != "Home"])]
+    for k, size in enumerate(sizes):
         if k == 0:
             scene = "Home"
-        elif k == 1:
-            scene = str(rng.choice([s for s in scenes if s != "Home"]))
+        elif k % 2 == 1 and unseen:
+            scene = unseen.pop(0)
         else:
             scene = str(rng.choice(scenes, p=weights / weights.sum()))
         fresh = [t for t in TASKS[scene] if (scene, t) not in history] or list(TASKS[scene])
@@ -190,7 +200,8 @@ def plan_corpus(config: SynthConfig) -> list[EpisodePlan]:
             plans.append(EpisodePlan(i, scene, task, start, n, k, hamer=i >= n_hamerless,
                                      per_hand_maxima=i % 3 == 2))
             gap = n / keys.FPS + float(rng.uniform(10.0, 60.0))
-            start = (start + timedelta(seconds=gap)).replace(microsecond=int(rng.integers(0, 1000)) * 1000)
+            start = start + timedelta(seconds=gap)
+            start = start.replace(microsecond=int(rng.integers(0, 1000)) * 1000)
         clock = start
     return plans
 
@@ -386,9 +397,10 @@ def write_videos(folder: Path, renderer: FrameRenderer, T: int, config: SynthCon
     chest = _open_writer(folder / keys.CHEST_VIDEO, config.codec, (keys.CAMERA_H, keys.CAMERA_W))
     wrists = {h: _open_writer(folder / name, config.codec, config.wrist_hw)
               for h, name in (("left", keys.LEFT_WRIST_VIDEO), ("right", keys.RIGHT_WRIST_VIDEO))}
+    buf = np.empty((keys.CAMERA_H, keys.CAMERA_W, 3), np.uint8)
     try:
         for t in range(T):
-            img = renderer.frame(t)
+            img = renderer.frame(t, out=buf)
             chest.write(img)
             for h, w in wrists.items():
                 w.write(renderer.wrist_view(img, t, h, config.wrist_hw))
@@ -407,6 +419,7 @@ class EpisodeContent:
     ts: np.ndarray
     """(T,) float64 epoch seconds."""
     events: dict[str, HandEvents]
+    """hand -> grasp/force/closure timeline (the event model)."""
     raw: dict[str, np.ndarray]
     """hand -> (T, 256) int16 raw glove bytes."""
     maxima: Maxima
@@ -419,42 +432,51 @@ class EpisodeContent:
     missing: np.ndarray
     """(T, 2) int8 PRESENT or the missing form of each WiLoR detection."""
     hamer: np.ndarray
+    """(T, 2, 21, 3) HaMeR-style joints (other noise)."""
     hamer_missing: np.ndarray
-    renderer: FrameRenderer
+    """(T, 2) int8, like ``missing``."""
     quat: dict[str, np.ndarray]
-    wrist: dict[str, np.ndarray]
+    """hand -> (T, 4) glove orientation (w, x, y, z)."""
+    motions: dict[str, HandMotion]
+    objects: list[SceneObject]
     sway: np.ndarray
+    """(T, 2) int head-sway pixel offset of the scene."""
+    background_rng: np.random.Generator
+    """Draws the scene texture when the video is rendered (its own stream)."""
     misc_rng: np.random.Generator
+
+    def renderer(self) -> FrameRenderer:
+        """The chest-camera renderer of this episode (draws the scene texture on first use)."""
+        bg = scene_background(self.background_rng, self.plan.scene)
+        return FrameRenderer(bg, self.objects, self.sway, self.motions, Pinhole.wilor_default())
 
 
 def simulate_episode(plan: EpisodePlan, config: SynthConfig) -> EpisodeContent:
     """Draw one episode from (seed, plan.index): events, tactile, motion, detections."""
-    streams = np.random.SeedSequence([config.seed, 0xE915, plan.index]).spawn(5)
-    r_ev, r_tac, r_world, r_det, r_misc = (np.random.default_rng(s) for s in streams)
+    streams = np.random.SeedSequence([config.seed, 0xE915, plan.index]).spawn(6)
+    r_ev, r_tac, r_world, r_det, r_misc, r_bg = (np.random.default_rng(s) for s in streams)
     T = plan.num_frames
     events = {h: simulate_events(r_ev, T, config.dynamics) for h in keys.HANDS}
     raw = {h: tactile_raw(events[h], h, r_tac) for h in keys.HANDS}
     maxima = episode_maxima(raw, plan.per_hand_maxima)
     grids = {h: grids_from_raw(raw[h], h, maxima.tactile[h], maxima.bend[h]) for h in keys.HANDS}
     cam = Pinhole.wilor_default()
-    background = scene_background(r_world, plan.scene)
     objects = make_objects(r_world, T)
     sway = head_sway(r_world, T)
     motions = {h: plan_motion(r_world, events[h], h, cam, float(r_world.uniform(15.5, 19.0)),
                               objects, sway) for h in keys.HANDS}
     joints = np.stack([motions[h].joints for h in keys.HANDS], 1)  # (T, 2, 21, 3)
-    missing = np.stack([missing_detections(r_det, T, MISSING_FRACTION[h] + r_det.uniform(-0.02, 0.02))
-                        for h in keys.HANDS], 1)  # (T, 2)
-    wilor = joints + r_det.normal(0.0, 0.0015, joints.shape) * np.array([1.0, 1.0, 10.0])
+    share = {h: MISSING_FRACTION[h] + r_det.uniform(-0.02, 0.02) for h in keys.HANDS}
+    missing = np.stack([missing_detections(r_det, T, share[h]) for h in keys.HANDS], 1)  # (T, 2)
+    depth_noise = np.array([1.0, 1.0, 10.0])  # monocular depth is the least certain axis
+    wilor = joints + r_det.normal(0.0, 0.0015, joints.shape) * depth_noise
     hamer_missing = np.stack([missing_detections(r_det, T, 0.14) for _ in keys.HANDS], 1)
-    hamer = joints + r_det.normal(0.0, 0.0025, joints.shape) * np.array([1.0, 1.0, 10.0])
+    hamer = joints + r_det.normal(0.0, 0.0025, joints.shape) * depth_noise
     t0 = plan.start.timestamp() + float(r_misc.uniform(0.05, 0.4))
     ts = np.round(t0 + np.arange(T) / keys.FPS, 6)
     quat = {h: _quaternion(motions[h].angle, 1.0 if h == "left" else -1.0) for h in keys.HANDS}
-    renderer = FrameRenderer(background, objects, sway, motions, cam, r_world)
     return EpisodeContent(plan, ts, events, raw, maxima, grids, joints, wilor, missing, hamer,
-                          hamer_missing, renderer, quat, {h: motions[h].wrist for h in keys.HANDS},
-                          sway, r_misc)
+                          hamer_missing, quat, motions, objects, sway, r_bg, r_misc)
 
 
 def write_episode(content: EpisodeContent, root: Path, config: SynthConfig) -> Path:
@@ -466,10 +488,11 @@ def write_episode(content: EpisodeContent, root: Path, config: SynthConfig) -> P
     write_hand_joints(folder / keys.WILOR_HANDS, content.wilor, content.missing)
     if content.plan.hamer:
         write_hand_joints(folder / keys.HAMER_HANDS, content.hamer, content.hamer_missing)
-    write_vive_poses(folder / keys.VIVE_POSES, content.ts, content.wrist, content.quat, content.sway)
+    wrists = {h: content.motions[h].wrist for h in keys.HANDS}
+    write_vive_poses(folder / keys.VIVE_POSES, content.ts, wrists, content.quat, content.sway)
     write_manual_contact(folder / MANUAL_CONTACT, content.events, content.misc_rng)
     if config.video:
-        write_videos(folder, content.renderer, content.plan.num_frames, config)
+        write_videos(folder, content.renderer(), content.plan.num_frames, config)
     return folder
 
 
@@ -491,7 +514,8 @@ def _prepare_root(root: Path, overwrite: bool) -> None:
         if not overwrite:
             raise FileExistsError(f"{root} is not empty; choose an empty folder or pass overwrite")
         if not ours:
-            raise FileExistsError(f"{root} is not empty and is not a synthetic corpus; not deleting it")
+            raise FileExistsError(
+                f"{root} is not empty and is not a synthetic corpus; not deleting it")
         shutil.rmtree(root)
     root.mkdir(parents=True, exist_ok=True)
 

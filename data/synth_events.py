@@ -3,12 +3,14 @@ hard it presses, how its fingers close, and the raw glove bytes that result.
 
 The world is built so that touch matters (paper, appendix "Contact and force dynamics of the
 corpus"). While a hand holds an object its force follows a chain of *regimes* -- steady,
-decaying or rising -- and the per-frame hazard of letting go depends on the regime: a hand
-whose force holds steady keeps its grasp, one whose force decays or rises releases two to three
-times as often within the next 16 frames. The pose is independent of the force (a light touch
-and a firm press look the same on camera), so the force trend is information the video alone
-does not carry. After a release the hand moves away (``synth_world``), so the future video
-depends on the trend.
+decaying or rising -- and the per-frame hazard of letting go grows with the magnitude of the
+force trend the hand has shown over its last 13 frames, measured as the paper measures it
+(:func:`trailing_trend`). So a hand whose force holds steady keeps its grasp, and one whose
+force decays or rises releases two to three times as often within the next 16 frames (about
+2.7x for either with the defaults, on the terciles of the observed trend). The pose is
+independent of the force (a light touch and a firm press look the same on camera), so the force
+trend is information the video alone does not carry. After a release the hand moves away
+(``synth_world``), so the future video depends on the trend.
 
 Timeline per hand: idle -> reach -> hold (onset ramp, regimes) -> release ramp -> retract ->
 idle -> ...; the first frame is always idle, so the corpus's first-frame baseline is contact free.
@@ -16,7 +18,8 @@ idle -> ...; the first frame is always idle, so the corpus's first-frame baselin
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 
@@ -27,7 +30,8 @@ from .channels import layout
 IDLE, REACH, HOLD, RELEASE = 0, 1, 2, 3
 # regime codes (HandEvents.regime); NONE outside contact
 NONE, STEADY, DECAY, RISE, ONSET, LETGO = -1, 0, 1, 2, 3, 4
-REGIME_NAMES = {STEADY: "steady", DECAY: "decaying", RISE: "rising", ONSET: "onset", LETGO: "release"}
+REGIME_NAMES = {STEADY: "steady", DECAY: "decaying", RISE: "rising", ONSET: "onset",
+                LETGO: "release"}
 GRASPS = ("pinch", "tripod", "power")
 DIGITS = ("thumb", "index", "middle", "ring", "little")  # closure order (OpenPose finger order)
 
@@ -53,8 +57,7 @@ class ContactDynamics:
     """Per-frame release probability once a rising trend reaches ``trend_band[1]``."""
     trend_band: tuple[float, float] = (0.03, 0.08)
     """|trend| up to which the hazard stays at ``hazard_steady``, and from which it is
-    ``hazard_changing`` (linear in between)."""
-
+    ``hazard_decaying`` / ``hazard_rising`` (linear in between)."""
     regime_weights: tuple[float, float, float] = (0.26, 0.37, 0.37)
     """Probability of the next regime being steady, decaying, rising (mid-range press)."""
     regime_frames: tuple[int, int] = (30, 60)
@@ -93,9 +96,11 @@ class ContactDynamics:
             if not (0.0 <= self.hazard_steady <= getattr(self, name) < 1.0):
                 raise ValueError(f"ContactDynamics: need 0 <= hazard_steady <= {name} < 1")
         if not (0 <= self.trend_band[0] < self.trend_band[1]):
-            raise ValueError(f"ContactDynamics.trend_band must be 0 <= lo < hi, got {self.trend_band}")
-        if len(self.regime_weights) != 3 or min(self.regime_weights) < 0 or sum(self.regime_weights) <= 0:
-            raise ValueError(f"ContactDynamics.regime_weights must be 3 weights >= 0")
+            raise ValueError(
+                f"ContactDynamics.trend_band must be 0 <= lo < hi, got {self.trend_band}")
+        w = self.regime_weights
+        if len(w) != 3 or min(w) < 0 or sum(w) <= 0:
+            raise ValueError(f"ContactDynamics.regime_weights must be 3 weights >= 0, got {w}")
         if not (0 < self.press_min < self.press_start[0] <= self.press_start[1] <= self.press_max):
             raise ValueError("ContactDynamics: need 0 < press_min < press_start <= press_max")
         if self.letgo_frames < 1:
@@ -195,6 +200,8 @@ def _hold(rng, t0: int, T: int, dyn: ContactDynamics, regime: np.ndarray,
         hits = np.flatnonzero(rng.random(stop - t) < hazard)
         if hits.size:
             r = t + int(hits[0]) + 1  # the release ramp starts after the frame that decided it
+            if r >= T:
+                return None
             if r < stop:
                 press[r:stop], regime[r:stop] = 0.0, NONE
             return r
@@ -229,7 +236,7 @@ def _grasp_closure(rng, grasp: str) -> np.ndarray:
     return np.clip(np.array(c) + rng.uniform(-0.06, 0.06, 5), 0.0, 0.95)
 
 
-def _ease(n: int) -> np.ndarray:
+def min_jerk(n: int) -> np.ndarray:
     """(n,) minimum-jerk profile from just above 0 to 1."""
     tau = np.arange(1, n + 1, dtype=np.float64) / n
     return tau**3 * (10 - 15 * tau + 6 * tau**2)
@@ -291,7 +298,7 @@ def _closure_track(rng, T: int, cycles: list[GraspCycle]) -> np.ndarray:
         for start, n, a, b in seq:
             stop = min(start + n, T)
             if stop > start:
-                w = _ease(n)[: stop - start, None]  # (n, 1)
+                w = min_jerk(n)[: stop - start, None]  # (n, 1)
                 out[start:stop] = a + (b - a) * w
     # A small tremor that is the same whatever the force (pressing looks like touching).
     out += 0.008 * rng.standard_normal((T, 5))
@@ -317,7 +324,9 @@ class GloveGeometry:
     """(15,) digit of each flexion channel."""
 
 
+@lru_cache(maxsize=None)
 def glove_geometry(hand: str) -> GloveGeometry:
+    """The glove geometry of ``hand`` (cached; treat the arrays as read-only)."""
     lay = layout(hand)
     cells = lay.cells
     press_idx, flex_idx = lay.pressure_index, lay.flexion_index
@@ -394,6 +403,7 @@ def tactile_raw(events: HandEvents, hand: str, rng: np.random.Generator) -> np.n
         weights[sel] = np.minimum(w, 1.4)
     raw[:, geo.pressure_raw] += events.press[:, None] * weights * RAW_PRESS_SCALE
     joint_gain = np.tile([0.85, 1.0, 0.8], 5)  # (15,) MCP/PIP/DIP-like sensitivity
-    raw[:, geo.flexion_raw] += 10.0 + RAW_BEND_SCALE * joint_gain * events.closure[:, geo.flexion_digit]
+    bend = events.closure[:, geo.flexion_digit]  # (T, 15)
+    raw[:, geo.flexion_raw] += 10.0 + RAW_BEND_SCALE * joint_gain * bend
     raw += 0.5 * rng.standard_normal(raw.shape)
     return np.clip(np.rint(raw), 0, RAW_MAX).astype(np.int16)

@@ -8,19 +8,19 @@ convention by default, focal 12,500 px at 640x480). With real hand sizes that fo
 about 17 m from the camera for it to span ~130 px; the depth is only a scale, and everything is
 consistent with the projection, which is what the reader and the renderer rely on.
 
-Colours are RGB throughout; frames are returned RGB and the writer converts to BGR.
+Colours are given RGB; frames are drawn BGR (OpenCV order, what cv2.VideoWriter takes).
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import cv2
 import numpy as np
 
 from . import keys
 from .skeleton import Pinhole
-from .synth_events import HOLD, HandEvents, _ease
+from .synth_events import HandEvents, min_jerk
 
 SIDE = {"left": 1.0, "right": -1.0}  # thumb toward +x (left hand) or -x (right hand) in the image
 
@@ -92,7 +92,8 @@ def smooth_noise(rng: np.random.Generator, T: int, dims: int, width: float) -> n
     r = int(3 * width) + 1
     kernel = np.exp(-0.5 * (np.arange(-r, r + 1) / width) ** 2)
     white = rng.standard_normal((T + 2 * r, dims))
-    out = np.stack([np.convolve(white[:, d], kernel, mode="same")[r:r + T] for d in range(dims)], -1)
+    out = np.stack([np.convolve(white[:, d], kernel, mode="same")[r:r + T]
+                    for d in range(dims)], -1)  # (T, dims)
     return out / (out.std(axis=0, keepdims=True) + 1e-9)
 
 
@@ -108,9 +109,11 @@ class SceneObject:
     """Half-size, pixels."""
     hand: str | None
     """The hand that handles it, or None for a distractor that is never touched."""
-    pos: np.ndarray = field(default=None)
+    angle: float
+    """In-plane orientation, radians (boxes and bottles)."""
+    pos: np.ndarray
     """(T, 2) world position (x, y) per frame."""
-    held: np.ndarray = field(default=None)
+    held: np.ndarray
     """(T,) bool, True while a hand holds it."""
 
 
@@ -172,14 +175,14 @@ def make_objects(rng: np.random.Generator, T: int) -> list[SceneObject]:
             objects.append(SceneObject(
                 shape=str(rng.choice(["ball", "box", "bottle", "cup"])),
                 rgb=_OBJECT_RGB[colours[len(objects) % len(colours)]],
-                radius=float(rng.uniform(20, 30)), hand=hand,
+                radius=float(rng.uniform(20, 30)), hand=hand, angle=float(rng.uniform(-0.4, 0.4)),
                 pos=np.tile(pos, (T, 1)), held=np.zeros(T, bool)))
     for _ in range(int(rng.integers(1, 3))):
         pos = np.array([rng.uniform(60, 580), rng.uniform(105, 150)])
         objects.append(SceneObject(
             shape=str(rng.choice(["box", "bottle"])),
             rgb=_OBJECT_RGB[colours[len(objects) % len(colours)]],
-            radius=float(rng.uniform(16, 24)), hand=None,
+            radius=float(rng.uniform(16, 24)), hand=None, angle=float(rng.uniform(-0.4, 0.4)),
             pos=np.tile(pos, (T, 1)), held=np.zeros(T, bool)))
     return objects
 
@@ -225,7 +228,7 @@ def _ramp(track: np.ndarray, start: int, limit: int, p0, p1, n: int) -> None:
     """Write a minimum-jerk move p0 -> p1 over n frames from ``start``, never at/after ``limit``."""
     stop = min(start + n, limit, track.shape[0])
     if stop > start:
-        track[start:stop] = p0 + (p1 - p0) * _ease(n)[: stop - start, None]
+        track[start:stop] = p0 + (p1 - p0) * min_jerk(n)[: stop - start, None]
 
 
 class _MotionPlanner:
@@ -248,7 +251,8 @@ class _MotionPlanner:
 
     def _wrist_for(self, target_px: np.ndarray, t: int) -> np.ndarray:
         """The wrist position that puts the grasp point of frame t's pose on ``target_px``."""
-        pose = hand_joints(np.zeros((1, 3)), self.angle[t:t + 1], self.ev.closure[t:t + 1], self.hand)
+        pose = hand_joints(np.zeros((1, 3)), self.angle[t:t + 1], self.ev.closure[t:t + 1],
+                           self.hand)
         off = grasp_point(pose[0])
         return _unproject(target_px, self.depth + off[2], self.cam) - off
 
@@ -285,7 +289,8 @@ class _MotionPlanner:
         lift, carry = int(rng.integers(5, 10)), int(rng.integers(22, 41))
         others = [o for o in self.objects if o is not obj]
         dest = _free_spot(rng, _OBJECT_ZONE[self.hand], others, tc, away_from=obj.pos[tc])
-        moved = grasp + (_unproject(dest, self.depth, self.cam) - _unproject(obj.pos[tc], self.depth, self.cam))
+        shift = _unproject(dest, self.depth, self.cam) - _unproject(obj.pos[tc], self.depth, self.cam)
+        moved = grasp + shift
         self.wrist[cyc.contact:hold_end] = moved
         self.wrist[cyc.contact:min(cyc.contact + lift, hold_end)] = grasp
         _ramp(self.wrist, cyc.contact + lift, hold_end, grasp, moved, carry)
@@ -375,30 +380,37 @@ def draw_glove(img: np.ndarray, pts: np.ndarray, px_per_m: float) -> None:
     cv2.circle(img, _fx(pts[0]), int(0.024 * px_per_m * _ONE), glove, -1, aa, _SHIFT)
     for d, chain in enumerate(_CHAINS):
         line = np.rint(pts[list(chain)] * _ONE).astype(np.int32)
-        cv2.polylines(img, [line], False, glove, max(1, int(FINGER_WIDTH[d] * px_per_m)), aa, _SHIFT)
+        width = max(1, int(FINGER_WIDTH[d] * px_per_m))
+        cv2.polylines(img, [line], False, glove, width, aa, _SHIFT)
     for j in (5, 9, 13, 17):  # knuckle seams: texture, still dark
-        cv2.circle(img, _fx(pts[j]), int(0.005 * px_per_m * _ONE), _bgr(KNUCKLE_RGB), -1, aa, _SHIFT)
+        cv2.circle(img, _fx(pts[j]), int(0.005 * px_per_m * _ONE), _bgr(KNUCKLE_RGB), -1, aa,
+                   _SHIFT)
 
 
 class FrameRenderer:
     """Draws chest-camera frames (BGR, 480x640) of one episode's world."""
 
     def __init__(self, background: np.ndarray, objects: list[SceneObject], sway: np.ndarray,
-                 motions: dict[str, HandMotion], cam: Pinhole, rng: np.random.Generator):
+                 motions: dict[str, HandMotion], cam: Pinhole):
         self.bg = cv2.cvtColor(background, cv2.COLOR_RGB2BGR)
         self.objects, self.sway, self.cam = objects, sway, cam
         self.pts = {h: cam.project(m.joints) for h, m in motions.items()}  # (T, 21, 2)
         self.scale = {h: cam.fx / m.wrist[:, 2] for h, m in motions.items()}  # (T,) px per m
-        self.obj_angle = rng.uniform(-0.4, 0.4, len(objects))
 
-    def frame(self, t: int) -> np.ndarray:
+    def frame(self, t: int, out: np.ndarray | None = None) -> np.ndarray:
+        """Frame ``t`` (H, W, 3) BGR, drawn into ``out`` when given (saves an allocation)."""
         sx, sy = self.sway[t]
         h, w = self.bg.shape[0] - 2 * PAD, self.bg.shape[1] - 2 * PAD
-        img = self.bg[PAD - sy:PAD - sy + h, PAD - sx:PAD - sx + w].copy()
+        view = self.bg[PAD - sy:PAD - sy + h, PAD - sx:PAD - sx + w]
+        if out is None:
+            img = view.copy()
+        else:
+            img = out
+            np.copyto(img, view)
         order = sorted(range(len(self.objects)), key=lambda k: self.objects[k].held[t])
         for k in order:  # resting objects first, held ones above them
             obj = self.objects[k]
-            draw_object(img, obj, obj.pos[t] + self.sway[t], self.obj_angle[k])
+            draw_object(img, obj, obj.pos[t] + self.sway[t], obj.angle)
         for hand in keys.HANDS:
             if hand in self.pts:
                 draw_glove(img, self.pts[hand][t], float(self.scale[hand][t]))

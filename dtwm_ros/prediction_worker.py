@@ -72,8 +72,13 @@ class PredictionWorker(threading.Thread):
         self._options_dirty = False
         self._bad_input = False
         self._last_status = 0.0
+        self.busy = False  # a prediction is running
 
     # --------------------------------------------------------------- interface
+    @property
+    def has_pending(self) -> bool:
+        return self._pending is not None
+
     def submit(self, window) -> None:
         with self._cond:
             if self._pending is not None:
@@ -102,12 +107,16 @@ class PredictionWorker(threading.Thread):
                 if self._pending is None:
                     self._cond.wait(timeout=STATUS_PERIOD_S / 2)
                 item, self._pending = self._pending, None
+                self.busy = item is not None
             if self._stop.is_set():
                 break
             if item is None:
                 self._maybe_status()
                 continue
-            self._predict_and_publish(*item)
+            try:
+                self._predict_and_publish(*item)
+            finally:
+                self.busy = False
 
     def _load(self) -> None:
         from dtwm_data.contact_stats import ReleasePredictor
@@ -147,7 +156,7 @@ class PredictionWorker(threading.Thread):
 
             self._apply_options()
             gen = torch.Generator().manual_seed(int(self.node.cfg["seed"]))
-            prediction = self.predictor.predict(window, generator=gen)
+            prediction = self.predictor.predict(window, generator=gen, cancel=self._stop)
             frames = prediction.frames[: self.node.cfg["predict_frames"]]
             self._publish_frames(window, frames)
             summary = TactileSummary(window, self.release_models)
@@ -157,6 +166,8 @@ class PredictionWorker(threading.Thread):
             self.last_error = None
             self._publish_diagnostics(window, summary)
         except Exception as err:  # noqa: BLE001 - one bad window must not stop the node
+            if self._stop.is_set():
+                return  # shutting down: the cancelled prediction is not an error
             self.last_error = f"prediction failed: {type(err).__name__}: {err}"
             self.node.get_logger().error(self.last_error + "\n" + traceback.format_exc(limit=3))
             self._publish_diagnostics(window, None, errors=[self.last_error])

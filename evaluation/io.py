@@ -115,6 +115,17 @@ def read_video(path: str | Path) -> np.ndarray:
     return np.stack(frames)
 
 
+def _open_npz(path: Path):
+    """np.load of an npz file; a damaged or foreign file raises ValueError naming it."""
+    try:
+        z = np.load(path, allow_pickle=False)
+    except (ValueError, OSError, EOFError, zipfile.BadZipFile) as e:
+        raise ValueError(f"{path}: not a readable .npz file ({type(e).__name__})") from e
+    if not isinstance(z, np.lib.npyio.NpzFile):
+        raise ValueError(f"{path}: holds a single array, expected an .npz archive with 'frames'")
+    return z
+
+
 def _check_frames(frames: np.ndarray, where: str) -> np.ndarray:
     frames = np.asarray(frames)
     if frames.ndim != 4 or frames.shape[-1] != 3 or frames.dtype != np.uint8:
@@ -159,7 +170,7 @@ def load_prediction(pred_dir: str | Path, clip_id: str) -> PredictedClip:
     if path is None:
         raise FileNotFoundError(f"no prediction {clip_id}.npz or .mp4 under {pred_dir}")
     if path.suffix == ".npz":
-        with np.load(path, allow_pickle=False) as z:
+        with _open_npz(path) as z:
             if "frames" not in z:
                 raise ValueError(f"{path}: no 'frames' array (has {sorted(z.files)})")
             frames = _check_frames(z["frames"], str(path))
@@ -217,7 +228,7 @@ class NpzGroundTruth:
         path = self.root / f"{clip_id}.npz"
         if not path.is_file():
             raise FileNotFoundError(f"no ground truth {path}")
-        with np.load(path, allow_pickle=False) as z:
+        with _open_npz(path) as z:
             if "frames" not in z:
                 raise ValueError(f"{path}: no 'frames' array")
             frames = _check_frames(z["frames"], str(path))

@@ -15,7 +15,6 @@ computed without the real weights can pass for an LPIPS figure.
 from __future__ import annotations
 
 import hashlib
-import os
 import warnings
 from pathlib import Path
 
@@ -194,8 +193,3 @@ class LPIPSMetric:
         """Per-frame LPIPS ``(T,)`` of ``pred`` against ``gt`` (both ``(T, H, W, 3)`` uint8)."""
         return self.distances(gt, {"pred": pred})["pred"]
 
-
-def default_torch_threads() -> int:
-    """Threads torch may use for scoring: OMP_NUM_THREADS when set, else torch's default."""
-    env = os.environ.get("OMP_NUM_THREADS")
-    return int(env) if env and env.isdigit() else torch.get_num_threads()

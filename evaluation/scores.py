@@ -216,6 +216,23 @@ class ScoreTable:
                 acc[run].append(v)
         return {run: float(np.mean(v)) for run, v in sorted(acc.items())}
 
+    def with_splits(self, lists: dict[str, Sequence[str]]) -> "ScoreTable":
+        """Add, for each split list not already among the rows' splits, copies of the rows of
+        its clips labelled with that split (e.g. the ID / OOD tiers of a scored
+        ``session_heldout``). A clip scored under several splits is copied once per model/run."""
+        present = set(self.splits())
+        extra = []
+        for name, ids in lists.items():
+            if name in present:
+                continue
+            wanted, seen = set(ids), set()
+            for r in self.rows:
+                key = (r["clip_id"], r["model"], r["run"])
+                if r["clip_id"] in wanted and key not in seen:
+                    seen.add(key)
+                    extra.append({**r, "split": name})
+        return ScoreTable(self.rows + extra)
+
     def scored(self) -> set[tuple[str, str, str, str]]:
         """The (clip_id, split, model, run) keys present (resuming skips them)."""
         return {tuple(r[c] for c in KEY_COLUMNS) for r in self.rows}

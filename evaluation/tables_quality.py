@@ -10,7 +10,6 @@ from __future__ import annotations
 import numpy as np
 
 from . import stats
-from .config import blur_tag
 from .hand_metrics import HAND_METRICS
 from .table_render import Cell, Table, bold_best, fmt
 from .tables import METRICS, Context, TableSkipped, _n_clips, _value_cells

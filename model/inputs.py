@@ -231,8 +231,8 @@ class InputBuilder:
         """(z, 1, h, w) latent of one later group of constant frames: 'grey' (0) or 'black' (-1)."""
         if kind not in self._blank:
             fill = 0.0 if kind == "grey" else -1.0
-            video = torch.full((1, 3, 1 + self.codec.temporal_factor, *self.hw), fill)
-            self._blank[kind] = self.codec.encode(video)[0, :, 1:2].cpu()
+            video = torch.full((3, 1 + self.codec.temporal_factor, *self.hw), fill)
+            self._blank[kind] = self._encode(video)[:, 1:2]
         return self._blank[kind]
 
     def _encode(self, video: torch.Tensor) -> torch.Tensor:
@@ -306,10 +306,9 @@ class InputBuilder:
         render[: k + 1] = self.render(window.joints, window.joints_valid)
         pressure = np.asarray(window.pressure, dtype=np.float32)
         pressure = self._edit_pressure(pressure, onhand_mask())
-        render = self._edit_skeleton(render, pressure, k)
-        skeleton = self._encode(frames_to_tensor(render, self.hw))
-        cen, ok = self.centroids(render[: k + 1])
+        cen, ok = self.centroids(render[: k + 1])  # from the plain render, as in training
         ok[m + 1:] = False
+        skeleton = self._encode(frames_to_tensor(self._edit_skeleton(render, pressure, k), self.hw))
         tactile = TactileInputs(readings=tuple(r[None] for r in self.readings(pressure)),
                                 centroids=cen[None], valid=ok[None])
         prompt = prompt_for_task(getattr(window, "task", ""))

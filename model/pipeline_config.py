@@ -283,6 +283,10 @@ class TrainConfig(_JsonMixin):
     """Steps between training-log lines."""
     save_every: int = 1000
     """Steps between checkpoints (the final step always saves)."""
+    negative_prompt_prob: float = 0.0
+    """Share of training clips whose instruction is replaced by the negative prompt, so the
+    model learns the branch classifier-free guidance contrasts with. 0 for the paper's
+    finetune (Wan2.2 was pretrained with guidance); the tiny preset, trained from scratch, uses 0.1."""
     cache_latents: bool = True
     """Encode each clip's video and skeleton once and reuse the latents (codec is frozen)."""
     num_workers: int = 0
@@ -311,6 +315,7 @@ class TrainConfig(_JsonMixin):
         _check(self.mixed_precision in ("no", "bf16", "fp16"), f"{w}.mixed_precision",
                "one of 'no', 'bf16', 'fp16'")
         _check(self.log_every > 0 and self.save_every > 0, f"{w}.save_every", "must be positive")
+        _check(0.0 <= self.negative_prompt_prob <= 1.0, f"{w}.negative_prompt_prob", "must be in [0, 1]")
 
 
 # ------------------------------------------------------------------------------- sampling
@@ -414,7 +419,11 @@ class DTWMConfig(_JsonMixin):
         """Same classes at toy size for 2 CPU cores: PCA block codec (8 x 8 blocks, 32 channels,
         96 x 128 frames -> 12 x 16 latents -> 6 x 8 tokens), random 2-layer UMT5 (width = the
         tiny transformer's text_dim) with a 32-token context, ~3000 steps. The loss Gaussian
-        width is halved with the latent grid (1.2 cells) so it covers the same image area."""
+        width is halved with the latent grid (1.2 cells) so it covers the same image area.
+
+        Trained from scratch (no pretrained base), hence a larger learning rate (1e-3), 10 %
+        negative-prompt clips in training, and guidance 1.0 at inference by default: a tiny model
+        has no trained guidance behaviour for CFG 6 to amplify (``--guidance 6`` still works)."""
         model = ModelConfig.preset("tiny")
         text_dim = model.transformer.text_dim
         return cls(
@@ -425,7 +434,8 @@ class DTWMConfig(_JsonMixin):
             text=TextConfig(kind="tiny", max_length=32, dim=text_dim, vocab_size=1024, num_layers=2,
                             num_heads=2, d_kv=16, d_ff=64, dtype="float32"),
             train=TrainConfig(max_steps=3000, hand_sigma=1.2, log_every=25, save_every=500,
-                              learning_rate=1e-3, warmup_steps=100),
+                              learning_rate=1e-3, warmup_steps=100, negative_prompt_prob=0.1),
+            sampler=SamplerConfig(guidance_scale=1.0),
             height=96,
             width=128,
         )

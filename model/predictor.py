@@ -159,8 +159,11 @@ class Predictor:
 
     @torch.no_grad()
     def predict(self, window, observed_k: int | None = None,
-                generator: torch.Generator | None = None) -> Prediction:
-        """Predict the frames after the window's last frame K (default ``sampler.observed_k``)."""
+                generator: torch.Generator | None = None, cancel=None) -> Prediction:
+        """Predict the frames after the window's last frame K (default ``sampler.observed_k``).
+
+        ``cancel`` (a ``threading.Event``) stops sampling between steps with
+        ``dtwm_model.sampler.SamplingCancelled``."""
         k = self.cfg.sampler.observed_k if observed_k is None else int(observed_k)
         times: dict[str, float] = {}
         start = time.perf_counter()
@@ -172,7 +175,7 @@ class Predictor:
         t = time.perf_counter()
         pos, neg = self.prompt_embeddings(prompt)
         times["text"] = time.perf_counter() - t
-        out = self.sampler(self.model, inputs, pos, neg, generator=generator)
+        out = self.sampler(self.model, inputs, pos, neg, generator=generator, cancel=cancel)
         _sync(self.device)
         times.update(out.timings)
         t = time.perf_counter()

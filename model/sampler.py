@@ -37,6 +37,10 @@ def make_scheduler(shift: float, num_train_timesteps: int = 1000):
     return FlowMatchEulerDiscreteScheduler(num_train_timesteps=num_train_timesteps, shift=shift)
 
 
+class SamplingCancelled(RuntimeError):
+    """Raised between denoising steps when the caller's ``cancel`` event is set."""
+
+
 @dataclass
 class SamplerOutput:
     latents: torch.Tensor
@@ -92,20 +96,22 @@ class DTWMSampler:
 
     @torch.no_grad()
     def __call__(self, model, inputs: ModelInputs, prompt_embeds: torch.Tensor,
-                 negative_embeds: torch.Tensor | None = None, generator: torch.Generator | None = None
-                 ) -> SamplerOutput:
+                 negative_embeds: torch.Tensor | None = None, generator: torch.Generator | None = None,
+                 cancel=None) -> SamplerOutput:
         """Denoise the predicted latents of ``inputs`` (latents (B, z, T, h, w) on the model's
-        device); ``prompt_embeds`` / ``negative_embeds`` (B, L, D)."""
+        device); ``prompt_embeds`` / ``negative_embeds`` (B, L, D). ``cancel``: an object with
+        ``is_set()`` (a ``threading.Event``) checked before every step; when set,
+        :class:`SamplingCancelled` is raised (a node shutting down mid-prediction)."""
         dtype = next(model.parameters()).dtype
         device = inputs.reference.device
         if generator is None and self.cfg.seed is not None:
             generator = torch.Generator().manual_seed(self.cfg.seed)
         scheduler = make_scheduler(self.cfg.shift, self.num_train_timesteps)
         scheduler.set_timesteps(self.cfg.num_inference_steps, device=device)
+        clean, keep = inputs.reference.float().to(device), inputs.observed_mask().to(device)
         inputs = inputs.to(device=device, dtype=dtype)
         calls = self._branches(inputs, prompt_embeds.to(device, dtype),
                                None if negative_embeds is None else negative_embeds.to(device, dtype))
-        clean, keep = inputs.reference.float(), inputs.observed_mask()
         x = self.initial_noise(inputs.reference.shape, generator, device, torch.float32)
         x = torch.where(keep, clean, x)
         timings = {"model_calls": 0}
@@ -117,6 +123,8 @@ class DTWMSampler:
         timings["cache"] = time.perf_counter() - t0
         t1 = time.perf_counter()
         for t in scheduler.timesteps:
+            if cancel is not None and cancel.is_set():
+                raise SamplingCancelled("sampling cancelled")
             v = self._velocity(model, calls, caches, x.to(dtype), t)
             timings["model_calls"] += len(calls)
             x = scheduler.step(v, t, x, return_dict=False)[0]

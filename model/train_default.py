@@ -3,10 +3,11 @@
     python -m dtwm_model.train_default --out model/default            # ~20 minutes on 2 cores
     python -m dtwm_model.train_default --out /tmp/smoke --steps 50 --episodes 4   # smoke run
 
-Pipeline: ``synthesize_corpus`` (seeded) -> clip cache -> channel statistics over the clips ->
-PCA codec fitted on the clips' video and skeleton renders -> ``Trainer`` on the tiny preset ->
-the checkpoint written to ``--out`` without optimizer state (small: ~5 MB of safetensors),
-with ``training_log.jsonl`` and ``provenance.json`` (command, corpus, steps, seconds, versions).
+Pipeline: ``synthesize_corpus`` (seeded) -> clip cache -> ``dtwm stats`` over the clips (channel
+statistics, release predictors) -> PCA codec fitted on the clips' video and skeleton renders ->
+``Trainer`` on the tiny preset -> the checkpoint written to ``--out`` without optimizer state
+(small: ~5 MB of safetensors), with ``training_log.jsonl``, the release predictors the ROS node's
+diagnostics load, and ``provenance.json`` (command, corpus, steps, seconds, versions).
 The intermediate corpus and clip cache live under ``--work`` (a temporary folder by default).
 
 The held-out comparison with the trivial forecast is ``benchmarks/default_vs_trivial.py`` (it
@@ -44,10 +45,10 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
 
 
 def prepare_clips(work: Path, episodes: int, seed: int, progress: bool) -> Path:
-    """Synthetic corpus -> clip cache -> channel statistics (``<clips>/channel_stats.json``)."""
-    from dtwm_data import keys
-    from dtwm_data.channels import compute_channel_stats
-    from dtwm_data.clips import ClipStore, build_clip_cache
+    """Synthetic corpus -> clip cache -> ``dtwm stats`` over every clip, written into the clip
+    folder (``channel_stats.json``, the contact table, ``release_predictor_chunk{1,2}.json``)."""
+    from dtwm_data.clips import build_clip_cache
+    from dtwm_data.commands import stats as stats_command
     from dtwm_data.synth import synthesize_corpus
 
     corpus, clips = work / "corpus", work / "clips"
@@ -55,10 +56,25 @@ def prepare_clips(work: Path, episodes: int, seed: int, progress: bool) -> Path:
     report = build_clip_cache(corpus, clips, progress=progress, overwrite=True)
     if report.skipped:
         print(f"note: {len(report.skipped)} synthetic episode(s) skipped: {report.skipped}", file=sys.stderr)
-    store = ClipStore(clips)
-    stats = compute_channel_stats(store.arrays(c)[keys.CLIP_KEY_PRESSURE].astype("float32") for c in store.clip_ids)
-    stats.save(clips / keys.CHANNEL_STATS_FILE)
+    parser = argparse.ArgumentParser()
+    stats_command.configure_parser(parser)
+    argv = ["--clips", str(clips), "--out", str(clips), "--split", "all", "--n-boot", "200",
+            "--seed", str(seed)] + (["--no-progress"] if not progress else [])
+    stats_command.run(parser.parse_args(argv))
     return clips
+
+
+def copy_release_predictors(clips: Path, out: Path) -> list[str]:
+    """The release predictors of the training corpus go with the model (the ROS node's
+    diagnostics load them from the checkpoint folder)."""
+    from dtwm_data import keys
+
+    copied = []
+    for name in keys.RELEASE_PREDICTOR_FILES.values():
+        if (clips / name).is_file():
+            shutil.copy2(clips / name, out / name)
+            copied.append(name)
+    return copied
 
 
 def _versions() -> dict:
@@ -92,12 +108,14 @@ def train_default(args: argparse.Namespace) -> Path:
         trainer.pre_encode(progress=not args.no_progress)
         state = trainer.train(progress=not args.no_progress)
         shutil.rmtree(args.out / TRAINING_DIR, ignore_errors=True)  # keep the packaged default small
+        release = copy_release_predictors(clips, args.out)
         provenance = {
             "command": "python -m dtwm_model.train_default " + " ".join(sys.argv[1:]),
             "corpus": {"synthetic_episodes": args.episodes, "seed": args.seed, "clips": len(trainer.clip_ids)},
             "steps": state.step, "batch_size": args.batch_size, "train_seconds": round(state.seconds, 1),
             "prepare_seconds": round(prep, 1), "total_seconds": round(time.perf_counter() - start, 1),
             "final_loss": float(sum(state.losses[-50:]) / max(len(state.losses[-50:]), 1)),
+            "release_predictors": release,
             "versions": _versions(),
         }
         (args.out / "provenance.json").write_text(json.dumps(provenance, indent=2) + "\n")

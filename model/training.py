@@ -248,7 +248,10 @@ class Trainer:
         ids = [self.clip_ids[int(i)] for i in self.rng.integers(len(self.clip_ids), size=self.tc.batch_size)]
         items = [self.builder.training_inputs(self.encoding(c), sample_observed_k(self.rng, self.tc.k_choices))
                  for c in ids]
-        return ModelInputs.cat(items).to(self.accelerator.device)
+        batch = ModelInputs.cat(items)
+        drop = self.rng.random(len(ids)) < self.tc.negative_prompt_prob
+        batch.prompts = [self.cfg.sampler.negative_prompt if d else p for d, p in zip(drop, batch.prompts)]
+        return batch.to(self.accelerator.device)
 
     def pre_encode(self, progress: bool = True) -> None:
         """Encode every prompt once, then (cacheable codecs only) every clip, with tqdm, so step

@@ -31,9 +31,11 @@ def configure_parser(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--codec", default="mp4v",
                         help="FourCC of the videos (default mp4v; OpenCV wheels lack H.264)")
     parser.add_argument("--no-video", action="store_true",
-                        help="write the tactile and joint streams only (statistics; not a full corpus)")
+                        help="write the tactile and joint streams only (for statistics; "
+                             "not a complete corpus)")
     parser.add_argument("--overwrite", action="store_true",
-                        help="replace a synthetic corpus already at --out (nothing else is deleted)")
+                        help="replace a synthetic corpus already at --out "
+                             "(nothing else is deleted)")
 
 
 def run(args: argparse.Namespace) -> int:

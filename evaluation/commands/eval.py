@@ -45,6 +45,7 @@ def configure_parser(p: argparse.ArgumentParser) -> None:
     p.add_argument("--transformer", type=Path, default=None, help="Wan2.2-Fun-5B-InP folder (LoRA checkpoints)")
     p.add_argument("--vae", type=Path, default=None, help="Wan2.2_VAE.pth")
     p.add_argument("--text-encoder", type=Path, default=None, help="umt5-xxl folder")
+    p.add_argument("--prompt-cache", type=Path, default=None, help="prompt-embedding cache folder of the text encoder")
     p.add_argument("--device", default=None, help="torch device (default: accelerate's device for this process)")
     p.add_argument("--save-predictions", action="store_true", help="keep <out>/predictions/<clip_id>.npz")
     p.add_argument("--limit", type=int, default=None, help="evaluate at most this many clips of the split")
@@ -58,7 +59,8 @@ def _load_predictor(args, device):
         raise SystemExit(f"error: dtwm eval needs dtwm_model.predictor ({e})")
     path = None if args.checkpoint == "default" else Path(args.checkpoint)
     return Predictor.from_checkpoint(path, device, transformer_path=args.transformer, vae_path=args.vae,
-                                     text_encoder_path=args.text_encoder, **dict(args.settings))
+                                     text_encoder_path=args.text_encoder, cache_dir=args.prompt_cache,
+                                     **dict(args.settings))
 
 
 def run(args) -> int:

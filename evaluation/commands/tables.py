@@ -41,6 +41,9 @@ def configure_parser(p: argparse.ArgumentParser) -> None:
                         "session_heldout_ood=OOD); repeatable")
     p.add_argument("--run-split", type=_pair, action="append", default=[], metavar="SPLIT=LABEL",
                    help="split of the run and horizon tables (default: heldout_episodes, training_episodes)")
+    p.add_argument("--clips", type=Path, default=None,
+                   help="clip cache whose split lists define table splits missing from the scores "
+                        "(e.g. the ID/OOD tiers of a scored session_heldout)")
     p.add_argument("--no-figures", action="store_true", help="tables only")
 
 
@@ -63,12 +66,26 @@ def spec_from_args(args) -> TableSpec:
     return dataclasses.replace(spec, **changes) if changes else spec
 
 
+def _split_lists(clips: Path, names: list[str]) -> dict[str, list[str]]:
+    from dtwm_data.splits import read_split
+
+    lists = {}
+    for name in names:
+        try:
+            lists[name] = read_split(clips, name)
+        except FileNotFoundError as e:
+            print(f"note: {e}", file=sys.stderr)
+    return lists
+
+
 def run(args) -> int:
     scores = ScoreTable.read(args.scores)
     if not len(scores):
         print(f"error: no score rows in {[str(p) for p in args.scores]}", file=sys.stderr)
         return 2
     spec = spec_from_args(args)
+    if args.clips is not None:
+        scores = scores.with_splits(_split_lists(args.clips, [*spec.compare_splits, *spec.run_splits]))
     report = write_report(scores, spec, args.out, figures=not args.no_figures)
     print(f"{len(scores)} rows; models {scores.models()}; splits {scores.splits()}")
     for p in report.written:

@@ -85,6 +85,9 @@ def contact_sheet(observed: np.ndarray, predicted: np.ndarray, truth: np.ndarray
     ``pressure`` (49, 2, 21, 21). Observed and ground-truth frames carry their own pressure grids;
     the predicted row's panels stay dark (the model predicts video, not touch).
     """
+    onhand = np.asarray(onhand, dtype=bool)
+    if onhand.shape != (2, keys.GRID_SIZE, keys.GRID_SIZE):
+        raise ValueError(f"contact_sheet: onhand must be (2, 21, 21) (channels.onhand_mask()), got {onhand.shape}")
     obs_idx = np.unique(np.linspace(0, observed_k, columns).round().astype(int))
     fut_idx = np.unique(np.linspace(observed_k + 1, keys.CLIP_FRAMES - 1, columns).round().astype(int))
     rows = []

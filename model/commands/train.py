@@ -143,7 +143,7 @@ def build_trainer(args, cfg=None):
 
     from ..checkpoint import read_text_state, read_trained_parameters
     from ..inputs import InputBuilder
-    from ..loading import apply_lora, build_model, load_trainable_state_dict, trainable_parameter_groups
+    from ..loading import apply_lora, build_model, load_trainable_state_dict
     from ..text import PromptEncoder, build_tiny_umt5
     from ..training import Trainer
 
@@ -163,12 +163,10 @@ def build_trainer(args, cfg=None):
         if text_state is not None:
             encoder.load_state_dict(text_state)
     text = PromptEncoder(cfg.text, encoder=encoder, device="cuda" if cuda else "cpu")
-    # frozen backbone in bf16 on GPU (the trained parameters stay float32 for the optimizer)
-    model = build_model(cfg.model, pretrained=args.transformer, dtype=torch.bfloat16 if cuda else None)
+    # float32 weights everywhere; on GPU accelerate's bf16 autocast runs the matmuls in bf16
+    # (the paper's "bf16 precision"), with float32 master copies of the trained parameters
+    model = build_model(cfg.model, pretrained=args.transformer, dtype=torch.float32)
     apply_lora(model, cfg.model.lora)
-    for ps in trainable_parameter_groups(model).values():
-        for p in ps:
-            p.data = p.data.float()
     if args.init is not None and args.resume is None:
         load_trainable_state_dict(model, read_trained_parameters(args.init), source=str(args.init))
     builder = InputBuilder(codec.to("cuda" if cuda else "cpu"), stats, (cfg.height, cfg.width),

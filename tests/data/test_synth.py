@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import json
 import re
-from datetime import datetime
+from datetime import datetime, timezone
 from pathlib import Path
 
 import cv2
@@ -33,7 +33,7 @@ def _rows(path: Path) -> list:
 
 def _start_s(p: Path) -> float:
     day, clock, ms = p.name.split("_")
-    t = datetime.strptime(day + clock, "%Y%m%d%H%M%S")
+    t = datetime.strptime(day + clock, "%Y%m%d%H%M%S").replace(tzinfo=timezone.utc)  # as written
     return t.timestamp() + int(ms) / 1000.0
 
 
@@ -57,7 +57,8 @@ def test_layout_scenes_tasks_and_metadata(synth_corpus):
     assert set(split) == {"train", "val", "test_seen", "test_unseen"}
     for entry in sum(split.values(), []):
         scene, task, name = entry.split("/")[-3:]
-        assert scene in keys.SCENES and name == "traj.hdf5" and (synth_corpus / scene / task).is_dir()
+        assert scene in keys.SCENES and name == "traj.hdf5"
+        assert (synth_corpus / scene / task).is_dir()
     assert (synth_corpus / "Home" / "metadata").is_dir()
     assert not (synth_corpus / "Home" / "metadata" / keys.JQ_PRESSURE).exists()
     assert len({p.parent.parent.name for p in eps}) >= 2
@@ -234,6 +235,9 @@ def test_plan_is_chronological_and_deterministic():
     assert plans == synth.plan_corpus(cfg)
     assert len({p.scene for p in plans}) >= 3 and len({p.task for p in plans}) >= 6
     assert all(cfg.frames[0] <= p.num_frames <= cfg.frames[1] for p in plans)
+    small = synth.plan_corpus(synth.SynthConfig(episodes=7, seed=4))
+    strip = lambda p: (p.scene, p.task, p.start, p.num_frames, p.session)  # noqa: E731
+    assert [strip(p) for p in small] == [strip(p) for p in plans[:7]]  # a prefix of the larger
 
 
 # ------------------------------------------------------------------------ determinism
@@ -241,7 +245,8 @@ def test_deterministic_for_a_seed(tmp_path):
     cfg = synth.SynthConfig(episodes=2, frames=(60, 70), seed=3)
     a = synth.synthesize_corpus(tmp_path / "a", config=cfg)
     b = synth.synthesize_corpus(tmp_path / "b", config=cfg)
-    c = synth.synthesize_corpus(tmp_path / "c", config=synth.SynthConfig(episodes=2, frames=(60, 70), seed=4))
+    c = synth.synthesize_corpus(tmp_path / "c",
+                                config=synth.SynthConfig(episodes=2, frames=(60, 70), seed=4))
     assert [p.relative_to(tmp_path / "a") for p in a] == [p.relative_to(tmp_path / "b") for p in b]
     for pa, pb in zip(a, b):
         for f in sorted(pa.iterdir()):
@@ -250,6 +255,13 @@ def test_deterministic_for_a_seed(tmp_path):
             else:
                 assert f.read_bytes() == (pb / f.name).read_bytes(), f.name
     assert (a[0] / keys.JQ_PRESSURE).read_bytes() != (c[0] / keys.JQ_PRESSURE).read_bytes()
+    # Without video every other file is the same: the scene texture has its own random stream.
+    d = synth.synthesize_corpus(tmp_path / "d", config=synth.SynthConfig(
+        episodes=2, frames=(60, 70), seed=3, video=False))
+    for pa, pd in zip(a, d):
+        assert not (pd / keys.CHEST_VIDEO).exists()
+        for f in sorted(pd.iterdir()):
+            assert f.read_bytes() == (pa / f.name).read_bytes(), f.name
 
 
 def test_refuses_to_overwrite_foreign_folders(tmp_path):

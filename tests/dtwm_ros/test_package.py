@@ -61,8 +61,9 @@ def test_venv_install_resolves_like_ros2_run(exe):
 def test_plain_pip_prefix_install(tmp_path):
     prefix = tmp_path / "prefix"
     subprocess.run(
+        # --ignore-installed: never uninstall the developer's editable install from the venv.
         [sys.executable, "-m", "pip", "install", "-q", "--no-deps", "--no-build-isolation",
-         "--no-compile", "--prefix", str(prefix), str(ROOT)],
+         "--ignore-installed", "--no-compile", "--prefix", str(prefix), str(ROOT)],
         check=True, timeout=300,
     )
     site = next(prefix.glob("lib/python3*/site-packages"))

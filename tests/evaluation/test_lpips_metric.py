@@ -99,3 +99,23 @@ def test_real_trunk_loads_from_a_torchvision_checkpoint(tmp_path):
     assert metric.name == "lpips" and metric.weights_path == path
     assert torch.equal(metric.model.net.slice1._modules["0"].weight, state["features.0.weight"])
     assert torch.equal(metric.model.net.slice5._modules["10"].bias, state["features.10.bias"])
+
+
+def _real_weights_present() -> bool:
+    try:
+        lpips_metric.find_alexnet_weights()
+    except LPIPSWeightsMissing:
+        return False
+    return True
+
+
+@pytest.mark.skipif(not _real_weights_present(), reason="AlexNet ImageNet weights not in torchvision's cache")
+def test_real_lpips_penalises_blur(small_pair):
+    """Only with the real weights: the paper's direction, LPIPS rising as the prediction blurs."""
+    from dtwm_eval.metrics import gaussian_blur_frames
+
+    gt, pred = small_pair
+    metric = LPIPSMetric()
+    p, g = pred[13:25], gt.frames[13:25]
+    values = [metric(p, g).mean()] + [metric(gaussian_blur_frames(p, s), g).mean() for s in (1, 2, 3)]
+    assert metric.name == "lpips" and np.all(np.diff(values) > 0), values

@@ -62,3 +62,11 @@ def test_not_a_score_file(tmp_path):
     p.write_text("a,b\n1,2\n")
     with pytest.raises(ValueError, match="not a score file"):
         ScoreTable.read([p])
+
+
+def test_split_lists_relabel_rows():
+    rows = [{**_row(c, lpips=v), "split": "session_heldout"} for c, v in (("a", 0.1), ("b", 0.2), ("c", 0.3))]
+    t = ScoreTable(rows).with_splits({"session_heldout_ood": ["c"], "session_heldout": ["a"]})
+    assert t.splits() == ["session_heldout", "session_heldout_ood"]
+    assert t.per_clip("lpips", "m", "session_heldout_ood") == {"c": 0.3}
+    assert len(t.select(split="session_heldout")) == 3  # an existing split is left as it is

@@ -22,7 +22,7 @@ def test_row_has_every_column_and_consistent_values(small_pair, small_config, ra
     cfg = dataclasses.replace(small_config, blur_sigmas=(1.0, 2.0), photometric_probe=True)
     scorer = ClipScorer(cfg, random_lpips)
     row = scorer.score(PredictedClip(gt.clip_id, pred[13:], 13), gt)
-    assert list(row) == scorer.columns or set(row) == set(scorer.columns)
+    assert set(row) == set(scorer.columns)
     assert "lpips" not in row and "lpips_random_backbone" in row and "lpips_hand_random_backbone" in row
     p, g = pred[13:], gt.frames[13:]
     per_frame = random_lpips(p, g)

@@ -8,7 +8,7 @@ import pytest
 import torch
 from safetensors.torch import load_file
 
-from pipeline_factory import make_sample, tiny_pipeline
+from pipeline_factory import tiny_pipeline
 
 from dtwm_model import checkpoint as ckpt
 from dtwm_model.config import LoRAConfig
@@ -43,7 +43,8 @@ def test_lora_checkpoint_holds_only_trained_parameters(tmp_path):
     assert all("lora_" in k or ".patch_embedding." in k or k.startswith("tactile.") for k in keys)
     frozen = sum(p.numel() for p in model.parameters() if not p.requires_grad)
     saved = sum(v.numel() for v in load_file(str(tmp_path / ckpt.WEIGHTS_FILE)).values())
-    assert frozen > 0 and saved < sum(p.numel() for p in model.parameters()) - frozen + 1
+    assert saved == sum(p.numel() for p in model.parameters() if p.requires_grad)
+    assert 0 < saved < frozen  # the frozen backbone stays out
 
 
 def test_missing_checkpoint_is_named(tmp_path):

@@ -107,3 +107,20 @@ def test_bad_k_and_window_length_are_rejected(pipe):
         builder.training_inputs(enc, 10)
     with pytest.raises(ValueError, match="K \\+ 1"):
         builder.window_inputs(window_from_clip(make_sample(7), 8), 12)
+
+
+def test_clip_encoder_cache_persists(pipe, tmp_path):
+    from dtwm_model.inputs import ClipEncoder
+
+    cfg, builder = pipe
+    sample = make_sample(8, clip_id="Home/t/ep/008")
+    first = ClipEncoder(builder, tmp_path).get(sample.clip_id, lambda: sample)
+    assert (tmp_path / "Home__t__ep__008.pt").is_file()
+
+    def fail():
+        raise AssertionError("the cached clip was decoded again")
+
+    again = ClipEncoder(builder, tmp_path).get(sample.clip_id, fail)
+    torch.testing.assert_close(again.latents, first.latents, rtol=0, atol=0)
+    torch.testing.assert_close(again.skeleton, first.skeleton, rtol=0, atol=0)
+    assert again.prompt == first.prompt

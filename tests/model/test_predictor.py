@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-import torch
 
 from pipeline_factory import make_sample, perturb_model, tiny_pipeline
 
@@ -67,3 +66,23 @@ def test_lora_checkpoint_needs_the_backbone(checkpoint_dir, tmp_path):
 def test_bundled_default_loads(tmp_path):
     p = Predictor.from_checkpoint(None, num_inference_steps=2, cache_dir=tmp_path)
     assert p.predict(window_from_clip(make_sample(0))).frames.shape == (keys.PREDICT_FRAMES, p.cfg.height, p.cfg.width, 3)
+
+
+def test_predict_command_writes_video_and_contact_sheet(checkpoint_dir, tmp_path):
+    import cv2
+
+    from pipeline_factory import FakeStore
+
+    from dtwm_model.commands.predict import predict_clip
+
+    p = Predictor.from_checkpoint(checkpoint_dir, num_inference_steps=2, cache_dir=tmp_path)
+    sample = make_sample(0, clip_id="Home/pour/ep/000")
+    record = predict_clip(p, FakeStore([sample]), sample.clip_id, tmp_path / "out", 12, columns=4)
+    folder = tmp_path / "out" / "Home__pour__ep__000"
+    cap = cv2.VideoCapture(str(folder / "predicted.mp4"))
+    assert int(cap.get(cv2.CAP_PROP_FRAME_COUNT)) == keys.PREDICT_FRAMES
+    cap.release()
+    sheet = cv2.imread(str(folder / "contact_sheet.png"))
+    # three rows of 96-px frames with a 16-px title bar each; 4 tiles of frame + 48-px panel + gap
+    assert sheet.shape[0] == 3 * (96 + 16) and sheet.shape[1] == 4 * (128 + 48 + 4)
+    assert np.isfinite(record["psnr"]) and (folder / "prediction.json").is_file()

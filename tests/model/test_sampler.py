@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import dataclasses
 
 import pytest
 import torch
@@ -56,3 +55,28 @@ def test_guidance_changes_the_result_and_scale_one_is_one_branch(setup):
     assert plain.timings["model_calls"] == 4
     guided = run(setup, guidance_scale=6.0)
     assert not torch.allclose(plain.latents[:, :, 4:], guided.latents[:, :, 4:])
+
+
+
+class _CountingEvent:
+    """Set after ``n`` checks: sampling must stop at the next step boundary."""
+
+    def __init__(self, n: int):
+        self.n, self.checks = n, 0
+
+    def is_set(self) -> bool:
+        self.checks += 1
+        return self.checks > self.n
+
+
+def test_cancel_event_stops_sampling_between_steps(setup):
+    from dtwm_model.sampler import SamplingCancelled
+
+    model, inputs, pos, neg = setup
+    event = _CountingEvent(2)
+    with pytest.raises(SamplingCancelled):
+        DTWMSampler(SamplerConfig(num_inference_steps=4))(model, inputs, pos, neg, cancel=event)
+    assert event.checks == 3  # two steps ran, the third was refused
+    never = _CountingEvent(10**6)
+    out = DTWMSampler(SamplerConfig(num_inference_steps=4))(model, inputs, pos, neg, cancel=never)
+    assert out.timings["model_calls"] == 4 and never.checks == 4

@@ -150,3 +150,11 @@ def trainer_state(trainer):
     from dtwm_model.loading import trainable_state_dict
 
     return {k: v.detach().clone() for k, v in trainable_state_dict(trainer.raw_model).items()}
+
+
+def test_negative_prompt_dropout(tmp_path):
+    trainer, _ = _trainer(tmp_path)
+    trainer.tc.negative_prompt_prob = 0.0
+    assert all(p != trainer.cfg.sampler.negative_prompt for p in trainer.next_batch().prompts)
+    trainer.tc.negative_prompt_prob = 1.0
+    assert trainer.next_batch().prompts == [trainer.cfg.sampler.negative_prompt] * 2

@@ -1,0 +1,163 @@
+"""``make demo``: the whole online path on the bundled model, from nothing.
+
+1. synthesise a short EgoTouch-format episode (``dtwm_data.synth``);
+2. convert it to a rosbag2 bag (``dtwm_bags.convert``, mcap);
+3. start the predictor node with the bundled checkpoint, a recorder of its outputs and the
+   replay node, in one process on the current ``ROS_DOMAIN_ID``, and play the bag;
+4. write under ``--out``: per prediction the 36 frames as mp4 and a contact sheet (observed |
+   predicted | ground truth, pressure grids beside the frames), and ``summary.json`` (latency per
+   prediction, release probabilities, windows dropped).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import shutil
+import sys
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+
+
+def parse_args(argv: list[str] | None) -> argparse.Namespace:
+    p = argparse.ArgumentParser(prog="python -m dtwm_ros.demo", description=__doc__.split("\n\n")[0])
+    p.add_argument("--out", type=Path, default=Path("demo_out"), help="output folder (replaced)")
+    p.add_argument("--frames", type=int, default=150, help="frames of the synthetic episode")
+    p.add_argument("--seed", type=int, default=11, help="synthetic episode seed")
+    p.add_argument("--checkpoint", default="", help="checkpoint folder (default: bundled)")
+    p.add_argument("--steps", type=int, default=30, help="denoising steps per prediction")
+    p.add_argument("--prediction-period", type=float, default=1.0,
+                   help="seconds of stamp time between predictions")
+    p.add_argument("--timeout", type=float, default=240.0, help="give up after this many seconds")
+    return p.parse_args(argv)
+
+
+def _make_bag(work: Path, frames: int, seed: int) -> tuple[Path, Path]:
+    from dtwm_bags.convert import convert_episode
+    from dtwm_data.synth import SynthConfig, synthesize_corpus
+
+    (episode,) = synthesize_corpus(work / "corpus", config=SynthConfig(
+        episodes=1, seed=seed, frames=(frames, frames)))
+    bag = work / "episode_bag"
+    summary = convert_episode(episode, bag)
+    print(f"[demo] episode {episode.relative_to(work)} -> bag {bag} "
+          f"({summary.frames} frames, {summary.duration_s:.1f} s)", flush=True)
+    return episode, bag
+
+
+def _run_graph(bag: Path, args: argparse.Namespace):
+    import rclpy
+    from rclpy.executors import MultiThreadedExecutor
+    from rclpy.parameter import Parameter
+
+    from dtwm_bags.replay import ReplayConfig
+    from dtwm_ros.prediction_recorder import PredictionRecorder
+    from dtwm_ros.predictor_node import PredictorNode
+    from dtwm_ros.replay_node import ReplayNode
+
+    rclpy.init()
+    params = [Parameter("num_inference_steps", value=args.steps),
+              Parameter("prediction_period", value=args.prediction_period),
+              Parameter("checkpoint", value=args.checkpoint)]
+    node = PredictorNode(parameter_overrides=params)
+    recorder = PredictionRecorder()
+    executor = MultiThreadedExecutor(num_threads=3)
+    for n in (node, recorder):
+        executor.add_node(n)
+    spinner = threading.Thread(target=executor.spin, daemon=True)
+    spinner.start()
+    deadline = time.monotonic() + args.timeout
+    try:
+        while node.worker.predictor is None and node.worker.load_error is None:
+            if time.monotonic() > deadline:
+                raise TimeoutError("model did not load in time")
+            time.sleep(0.1)
+        if node.worker.load_error:
+            raise RuntimeError(node.worker.load_error)
+        player = ReplayNode(bag, ReplayConfig(delay=0.3), wait_for_subscribers=10.0)
+        executor.add_node(player)
+        player.start()
+        player.wait_finished(max(1.0, deadline - time.monotonic()))
+        # Let the last submitted window finish (the worker drops stale ones as it goes).
+        while (node.worker.busy or node.worker.has_pending) and time.monotonic() < deadline:
+            time.sleep(0.1)
+        time.sleep(0.5)  # last frames in flight to the recorder
+        stats = {"windows_dropped": node.worker.windows_dropped,
+                 "predictions": node.worker.predictions,
+                 "window_counters": node.window.counters(),
+                 "replay_published": dict(player.published)}
+        return recorder.complete(), stats
+    finally:
+        executor.shutdown(timeout_sec=5)
+        for n in list(executor.get_nodes()):
+            n.destroy_node()
+        rclpy.try_shutdown()
+
+
+def _write_outputs(out: Path, episode: Path, done: list, stats: dict) -> dict:
+    from dtwm_data import keys
+    from dtwm_data.channels import onhand_mask
+    from dtwm_data.episode import read_episode
+    from dtwm_model.commands.predict import contact_sheet, write_video
+    import cv2
+
+    ep = read_episode(episode)
+    ts_ns = np.round(ep.ts * 1e9).astype(np.int64)
+    all_frames = ep.read_frames(0, ep.num_frames)
+    onhand = onhand_mask()
+    rows = []
+    for i, rec in enumerate(done):
+        k = int(np.argmin(np.abs(ts_ns - rec.t_k_ns)))  # observed frame K of this prediction
+        pred = np.stack(rec.ordered_frames())  # (36, H, W, 3)
+        h, w = pred.shape[1:3]
+        lo = k - keys.OBSERVED_K
+        clip = [cv2.resize(f, (w, h), interpolation=cv2.INTER_AREA)
+                for f in all_frames[max(lo, 0):k + 1 + keys.PREDICT_FRAMES]]
+        name = f"prediction_{i:02d}"
+        write_video(out / f"{name}.mp4", pred)
+        if lo >= 0 and len(clip) == keys.CLIP_FRAMES:
+            clip = np.stack(clip)
+            pressure = ep.pressure[lo:lo + keys.CLIP_FRAMES]
+            sheet = contact_sheet(clip[:keys.OBSERVE_FRAMES], pred, clip[keys.OBSERVE_FRAMES:],
+                                  pressure, onhand, keys.OBSERVED_K)
+            cv2.imwrite(str(out / f"{name}_contact_sheet.png"), sheet[..., ::-1])
+        diag = rec.diagnostics
+        rows.append({
+            "t_K": rec.t_k_ns / 1e9, "observed_frame": k,
+            "latency_ms": diag[keys.DIAG_PREDICTOR].number(keys.DIAG_KEY_LATENCY),
+            "hands": {hand: {key: diag[keys.DIAG_HAND[hand]].values[key]
+                             for key in keys.DIAG_HAND_KEYS} for hand in keys.HANDS},
+            "video": f"{name}.mp4",
+        })
+    summary = {"predictions": rows, **stats,
+               "latency_ms_mean": float(np.mean([r["latency_ms"] for r in rows])) if rows else None}
+    (out / "summary.json").write_text(json.dumps(summary, indent=2, default=str) + "\n")
+    return summary
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parse_args(argv)
+    start = time.perf_counter()
+    out = args.out
+    if out.exists():
+        shutil.rmtree(out)
+    work = out / "work"
+    work.mkdir(parents=True)
+    episode, bag = _make_bag(work, args.frames, args.seed)
+    done, stats = _run_graph(bag, args)
+    if not done:
+        print("[demo] no complete prediction was recorded", file=sys.stderr)
+        return 1
+    summary = _write_outputs(out, episode, done, stats)
+    print(f"[demo] {len(done)} predictions, mean latency {summary['latency_ms_mean']:.0f} ms, "
+          f"windows dropped {stats['windows_dropped']}, {time.perf_counter() - start:.0f} s total")
+    print(f"[demo] wrote {out}/summary.json, {out}/prediction_*.mp4 and "
+          f"{out}/prediction_*_contact_sheet.png")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,138 @@
+"""``dtwm eval``: predict and score a split of a clip cache, sharded and resumable.
+
+The clip cache comes from the synthetic corpus (``dtwm_data.synth``). One test drives the loop
+with a stand-in predictor (fast: sharding, resume, merge); the other runs the real
+``dtwm_model.predictor.Predictor`` on a tiny random checkpoint (skipped only when that module
+is missing). LPIPS uses a random AlexNet trunk throughout (``lpips_random_backbone``).
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+
+import numpy as np
+import pytest
+
+from dtwm_data import keys
+from dtwm_eval import evaluate
+from dtwm_eval.commands import eval as eval_cmd
+from dtwm_eval.config import ScoreConfig
+from dtwm_eval.io import ClipCacheGroundTruth, list_predictions
+from dtwm_eval.scores import ScoreTable, ScoreWriter
+from dtwm_eval.scoring import ClipScorer
+from dtwm_ros.cli import main
+
+SPLIT = "heldout_episodes"
+
+
+@pytest.fixture(scope="module")
+def clip_cache(tmp_path_factory):
+    from dtwm_data.clips import ClipStore, build_clip_cache
+    from dtwm_data.synth import SynthConfig, synthesize_corpus
+
+    root = tmp_path_factory.mktemp("eval")
+    synthesize_corpus(root / "corpus", config=SynthConfig(episodes=1, frames=(150, 150)))
+    build_clip_cache(root / "corpus", root / "cache", progress=False)
+    ids = ClipStore(root / "cache").clip_ids
+    assert len(ids) == 3
+    (root / "cache" / keys.SPLITS_DIR).mkdir()
+    (root / "cache" / keys.SPLITS_DIR / f"{SPLIT}.txt").write_text("\n".join(ids) + "\n")
+    (root / "score.json").write_text(json.dumps({"score_hw": [160, 216], "hand": {"crop_size": 48}}))
+    return root, ids
+
+
+@dataclass
+class _Prediction:
+    frames: np.ndarray
+    observed_k: int = keys.OBSERVED_K
+
+
+class CopyLastFrame:
+    """Stands in for the predictor: repeats the last observed frame (a frozen future)."""
+
+    def __init__(self):
+        self.calls = 0
+
+    def predict(self, window, generator=None):
+        self.calls += 1
+        return _Prediction(np.repeat(window.frames[-1:], keys.PREDICT_FRAMES, axis=0))
+
+
+def test_shards_cover_the_split_once_and_seeds_are_stable():
+    ids = [f"c{i}" for i in range(7)]
+    parts = [evaluate.shard(ids, i, 3) for i in range(3)]
+    assert sorted(sum(parts, [])) == ids and parts[0] == ["c0", "c3", "c6"]
+    assert evaluate.clip_seed(0, "a/000") == evaluate.clip_seed(0, "a/000") != evaluate.clip_seed(1, "a/000")
+
+
+def test_sharded_loop_resumes_and_merges(clip_cache, tmp_path, monkeypatch):
+    root, ids = clip_cache
+    source = ClipCacheGroundTruth(root / "cache")
+    scorer = ClipScorer(ScoreConfig.from_dict(json.loads((root / "score.json").read_text())), None)
+    job = evaluate.EvalJob(model="frozen", split=SPLIT, save_dir=tmp_path / "predictions")
+    predictor = CopyLastFrame()
+    for rank in range(2):  # two processes' worth of work, as accelerate would split it
+        with ScoreWriter(evaluate.shard_path(tmp_path, rank), scorer.columns) as w:
+            rows, failed = evaluate.evaluate_clips(source, evaluate.shard(ids, rank, 2), predictor, scorer, w,
+                                                   job, progress=False)
+            assert not failed
+    merged = ScoreTable.read([evaluate.merge_shards(tmp_path)])
+    assert sorted(r["clip_id"] for r in merged.rows) == ids and predictor.calls == 3
+    assert list_predictions(tmp_path / "predictions") == sorted(ids)
+    frozen = merged.rows[0]
+    assert frozen["flow_mag_ratio"] < 0.5  # a frozen future has almost no motion
+
+    # dtwm score on the saved predictions against the clip cache gives the very same rows
+    again = tmp_path / "rescored.csv"
+    assert main(["score", "--pred", str(tmp_path / "predictions"), "--gt", str(root / "cache"), "--split", SPLIT,
+                 "--out", str(again), "--model", "frozen", "--no-lpips",
+                 "--score-config", str(root / "score.json")]) == 0
+    rescored = {r["clip_id"]: r for r in ScoreTable.read([again]).rows}
+    for r in merged.rows:
+        assert rescored[r["clip_id"]] == r
+
+    # the command resumes: nothing left to predict, the predictor is never loaded
+    monkeypatch.setattr(eval_cmd, "_load_predictor", lambda args, device: pytest.fail("loaded"))
+    rc = main(["eval", "--checkpoint", "frozen", "--clips", str(root / "cache"), "--split", SPLIT,
+               "--out", str(tmp_path), "--no-lpips", "--score-config", str(root / "score.json")])
+    assert rc == 0
+
+
+def test_eval_with_the_real_predictor(clip_cache, tmp_path):
+    pytest.importorskip("dtwm_model.predictor", reason="the model's predictor is not available")
+    from dtwm_model import checkpoint as ckpt
+    from dtwm_model.codec import build_codec
+    from dtwm_model.inputs import frames_to_tensor
+    from dtwm_model.loading import apply_lora, build_model
+    from dtwm_model.pipeline_config import DTWMConfig
+    from dtwm_model.text import PromptEncoder
+
+    from dtwm_data.channels import ChannelStats, layout
+    from dtwm_data.clips import ClipStore
+
+    root, ids = clip_cache
+    cfg = DTWMConfig.tiny()
+    model = apply_lora(build_model(cfg.model))
+    codec = build_codec(cfg.codec)
+    store = ClipStore(root / "cache")
+    codec.fit(frames_to_tensor(store[c].video, (cfg.height, cfg.width)) for c in ids)
+    stats = ChannelStats(mean={h: np.full(layout(h).num_channels, 0.4) for h in keys.HANDS},
+                         std={h: np.full(layout(h).num_channels, 0.3) for h in keys.HANDS})
+    text = PromptEncoder(cfg.text, use_disk_cache=False)
+    ckpt.save_checkpoint(tmp_path / "tiny", model, cfg, stats=stats, codec=codec, text=text)
+
+    out = tmp_path / "eval"
+    argv = ["eval", "--checkpoint", str(tmp_path / "tiny"), "--clips", str(root / "cache"), "--split", SPLIT,
+            "--out", str(out), "--model", "tiny", "--set", "num_inference_steps=2", "--limit", "2",
+            "--prompt-cache", str(tmp_path / "prompts"), "--random-lpips-backbone", "--device", "cpu",
+            "--score-config", str(root / "score.json"), "--save-predictions"]
+    assert main(argv) == 0
+    table = ScoreTable.read([out / "scores.csv"])
+    assert sorted(r["clip_id"] for r in table.rows) == ids[:2]
+    assert all(np.isfinite(r["lpips_random_backbone"]) and np.isfinite(r["psnr"]) for r in table.rows)
+    saved = np.load(out / "predictions" / f"{ids[0]}.npz")
+    assert saved["frames"].shape == (keys.PREDICT_FRAMES, cfg.height, cfg.width, 3)
+    assert int(saved["first_frame"]) == keys.OBSERVE_FRAMES
+    assert main(argv) == 0  # resumed: the rows are not duplicated
+    assert len(ScoreTable.read([out / "scores.csv"])) == 2
