@@ -162,6 +162,7 @@ class Runner:
         self.timings_path.parent.mkdir(parents=True, exist_ok=True)
         self.timings_path.write_text(json.dumps(self.timings, indent=2) + "\n")
         if proc.returncode != 0:
+            self.record([], f"failed (exit {proc.returncode}); a rerun resumes here")
             raise SystemExit(f"reproduce_synthetic: stage {key!r} failed (exit {proc.returncode}): "
                              f"{shlex.join(shown)}")
 

@@ -7,14 +7,18 @@
     vae_path: ""                # full model: Wan2.2_VAE.pth
     text_encoder_path: ""       # full model: umt5-xxl folder (tokenizer + encoder)
     device: cpu                 # cpu, cuda, cuda:N
-    num_inference_steps: 30
-    guidance_scale: 6.0
-    footprint_sigma: 3.0        # token cells; the paper trains at 1.8 and evaluates at 3.0
-    tactile_scale: 1.0          # the paper's lambda; 0 disables the tactile pathway
+    # Sampler parameters default to the checkpoint's own sampler config (the full preset: the
+    # paper's 30 steps, guidance 6.0, footprint 3.0, lambda 1.0; the bundled tiny model uses
+    # guidance 1.0). Uncomment to override:
+    # num_inference_steps: 30
+    # guidance_scale: 6.0
+    # footprint_sigma: 3.0      # token cells; the paper trains at 1.8 and evaluates at 3.0
+    # tactile_scale: 1.0        # the paper's lambda; 0 disables the tactile pathway
     observe_frames: 13
     predict_frames: 36
-    sync_tolerance: 0.0167      # s; a pressure/joints message fills a frame's slot within this
+    sync_tolerance: 0.0         # s; 0 = half the observed frame period
     prediction_period: 1.0      # s of stamp time between prediction starts
     task: ""                    # fallback when nothing is published on `task`
-    camera_reliability: best_effort   # best_effort (sensor-data QoS) or reliable
+    camera_reliability: reliable   # reliable or best_effort (see README: QoS)
+    camera_depth: 5             # camera keep-last depth
     seed: 0

@@ -2,8 +2,9 @@
 
 1. synthesise a short EgoTouch-format episode (``dtwm_data.synth``);
 2. convert it to a rosbag2 bag (``dtwm_bags.convert``, mcap);
-3. start the predictor node with the bundled checkpoint, a recorder of its outputs and the
-   replay node, in one process on the current ``ROS_DOMAIN_ID``, and play the bag;
+3. start the predictor node with the bundled checkpoint and a recorder of its outputs in this
+   process, and play the bag with the replay executable (its own process) on the current
+   ``ROS_DOMAIN_ID``;
 4. write under ``--out``: per prediction the 36 frames as mp4 and a contact sheet (observed |
    predicted | ground truth, pressure grids beside the frames), and ``summary.json`` (latency per
    prediction, release probabilities, windows dropped).
@@ -14,6 +15,7 @@ from __future__ import annotations
 import argparse
 import json
 import shutil
+import subprocess
 import sys
 import threading
 import time
@@ -53,10 +55,8 @@ def _run_graph(bag: Path, args: argparse.Namespace):
     from rclpy.executors import MultiThreadedExecutor
     from rclpy.parameter import Parameter
 
-    from dtwm_bags.replay import ReplayConfig
     from dtwm_ros.prediction_recorder import PredictionRecorder
     from dtwm_ros.predictor_node import PredictorNode
-    from dtwm_ros.replay_node import ReplayNode
 
     rclpy.init()
     params = [Parameter("num_inference_steps", value=args.steps),
@@ -77,18 +77,22 @@ def _run_graph(bag: Path, args: argparse.Namespace):
             time.sleep(0.1)
         if node.worker.load_error:
             raise RuntimeError(node.worker.load_error)
-        player = ReplayNode(bag, ReplayConfig(delay=0.3), wait_for_subscribers=10.0)
-        executor.add_node(player)
-        player.start()
-        player.wait_finished(max(1.0, deadline - time.monotonic()))
+        # The player runs as its own process, as `ros2 run dtwm_ros replay` would: in this
+        # process it would compete with the predictor for the interpreter lock.
+        replay = subprocess.run([sys.executable, "-m", "dtwm_ros.replay_node", str(bag),
+                                 "--wait-for-subscribers", "10", "--delay", "0.5"],
+                                capture_output=True, text=True,
+                                timeout=max(10.0, deadline - time.monotonic()))
+        if replay.returncode != 0:
+            raise RuntimeError(f"replay failed:\n{replay.stdout}{replay.stderr}")
         # Let the last submitted window finish (the worker drops stale ones as it goes).
         while (node.worker.busy or node.worker.has_pending) and time.monotonic() < deadline:
             time.sleep(0.1)
         time.sleep(0.5)  # last frames in flight to the recorder
         stats = {"windows_dropped": node.worker.windows_dropped,
-                 "predictions": node.worker.predictions,
+                 "predictions_made": node.worker.predictions,
                  "window_counters": node.window.counters(),
-                 "replay_published": dict(player.published)}
+                 "replay_log": replay.stderr.strip().splitlines()[-1:]}
         return recorder.complete(), stats
     finally:
         executor.shutdown(timeout_sec=5)

@@ -7,9 +7,11 @@ Pure Python (no rclpy) so the rules are unit-tested without a ROS graph; the nod
 
 from __future__ import annotations
 
+import json
 import math
 import re
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 from dtwm_data import keys
@@ -62,8 +64,13 @@ PARAMS: tuple[ParamSpec, ...] = (
     ParamSpec("prediction_period", 1.0, "seconds of stamp time between prediction starts",
               0.01, 3600.0),
     ParamSpec("task", "", "task name or instruction used until one arrives on `task`"),
-    ParamSpec("camera_reliability", "best_effort", "camera subscription reliability",
-              choices=("best_effort", "reliable"), read_only=True),
+    ParamSpec("camera_reliability", "reliable", "camera subscription reliability (reliable: "
+              "lossless from reliable publishers such as ros2 bag play and most drivers; "
+              "best_effort: also connects to best-effort publishers, but Fast DDS drops fragments "
+              "of large frames)", choices=("best_effort", "reliable"), read_only=True),
+    ParamSpec("camera_depth", 5, "camera subscription queue depth (keep last N); 1 is the "
+              "sensor-data convention but loses frames whenever the executor is one period late, "
+              "and a window needs 13 consecutive frames", 1, 100, read_only=True),
     ParamSpec("seed", 0, "random seed of the sampler's initial noise (per prediction)", 0,
               2**31 - 1),
 )
@@ -111,3 +118,37 @@ def help_text() -> str:
         ro = " (read-only)" if p.read_only else ""
         lines.append(f"  {p.name} = {p.default!r}{bounds}{ro}\n      {p.description}")
     return "\n".join(lines)
+
+
+SAMPLER_PARAMS = ("num_inference_steps", "guidance_scale", "footprint_sigma", "tactile_scale")
+
+
+def bundled_checkpoint() -> Path:
+    """The bundled tiny checkpoint folder (``dtwm_model/default``), found without importing torch."""
+    from importlib import resources
+
+    return Path(str(resources.files("dtwm_model") / "default"))
+
+
+def checkpoint_defaults(checkpoint: str) -> dict[str, Any]:
+    """Defaults of the sampler parameters from a checkpoint's ``config.json``.
+
+    A checkpoint knows how it should be sampled (the full preset: the paper's 30 steps, guidance
+    6.0, footprint 3.0, lambda 1; the bundled tiny model: guidance 1.0), so those values are the
+    node's defaults; ``-p``/``--params-file`` still override them. Unreadable config -> {} (the
+    contract's defaults apply and the model thread reports the load error).
+    """
+    path = Path(checkpoint) if checkpoint else bundled_checkpoint()
+    try:
+        cfg = json.loads((path / "config.json").read_text())
+        sampler, tactile = cfg["sampler"], cfg["model"]["tactile"]
+        out = {
+            "num_inference_steps": int(sampler["num_inference_steps"]),
+            "guidance_scale": float(sampler["guidance_scale"]),
+            "footprint_sigma": float(sampler.get("footprint_sigma") or tactile["sigma_eval"]),
+            "tactile_scale": float(tactile["scale"] if sampler.get("tactile_scale") is None
+                                   else sampler["tactile_scale"]),
+        }
+    except (OSError, ValueError, KeyError, TypeError):
+        return {}
+    return {k: v for k, v in out.items() if check(k, v) is None}

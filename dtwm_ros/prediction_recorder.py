@@ -52,8 +52,9 @@ class RecordedPrediction:
 class PredictionRecorder(Node):
     """Collects frames, planner messages and diagnostics; thread-safe accessors."""
 
-    def __init__(self, name: str = "dtwm_prediction_recorder", keep_frames: bool = True):
-        super().__init__(name)
+    def __init__(self, name: str = "dtwm_prediction_recorder", keep_frames: bool = True,
+                 **node_kwargs):
+        super().__init__(name, **node_kwargs)
         self.keep_frames = keep_frames
         self.lock = threading.Lock()
         self.predictions: dict[int, RecordedPrediction] = {}

@@ -10,6 +10,7 @@ reported as ERROR and the next window is tried; nothing here raises into rclpy.
 
 from __future__ import annotations
 
+import os
 import threading
 import time
 import traceback
@@ -25,11 +26,12 @@ from dtwm_msg_adapters.image import rgb_to_image
 from dtwm_msg_adapters.prediction import PlannerPrediction, frame_offsets_ns, prediction_to_msg
 from dtwm_msg_adapters.types import ns_to_stamp, sec_to_ns
 
+from .params import SAMPLER_PARAMS as SAMPLER_OPTIONS
+
 if TYPE_CHECKING:
     from .predictor_node import PredictorNode
 
 STATUS_PERIOD_S = 1.0  # status-only diagnostics (loading, bad input) at most this often
-SAMPLER_OPTIONS = ("num_inference_steps", "guidance_scale", "footprint_sigma", "tactile_scale")
 
 
 class TactileSummary:
@@ -66,9 +68,10 @@ class PredictionWorker(threading.Thread):
         self.predictions = 0
         self.last_latency_ms: float | None = None
         self.last_error: str | None = None
+        self.last_timings: dict[str, float] = {}
         self._pending = None
         self._cond = threading.Condition()
-        self._stop = threading.Event()
+        self._stop_event = threading.Event()
         self._options_dirty = False
         self._bad_input = False
         self._last_status = 0.0
@@ -93,7 +96,7 @@ class PredictionWorker(threading.Thread):
         self._bad_input = True
 
     def stop(self, timeout: float = 10.0) -> None:
-        self._stop.set()
+        self._stop_event.set()
         with self._cond:
             self._cond.notify_all()
         if self.is_alive() and threading.current_thread() is not self:
@@ -102,13 +105,13 @@ class PredictionWorker(threading.Thread):
     # -------------------------------------------------------------------- loop
     def run(self) -> None:
         self._load()
-        while not self._stop.is_set():
+        while not self._stop_event.is_set():
             with self._cond:
                 if self._pending is None:
                     self._cond.wait(timeout=STATUS_PERIOD_S / 2)
                 item, self._pending = self._pending, None
                 self.busy = item is not None
-            if self._stop.is_set():
+            if self._stop_event.is_set():
                 break
             if item is None:
                 self._maybe_status()
@@ -126,6 +129,12 @@ class PredictionWorker(threading.Thread):
         path = cfg["checkpoint"] or None
         self.model_name = cfg["checkpoint"] or "bundled-default"
         try:
+            import torch
+
+            if not cfg["device"].startswith("cuda") and (os.cpu_count() or 1) > 1:
+                # Leave a core to the executor: on a small CPU a model using every core starves
+                # the input callbacks and depth-1 camera frames are lost.
+                torch.set_num_threads(max(1, (os.cpu_count() or 1) - 1))
             kwargs = {k: cfg[k] for k in SAMPLER_OPTIONS}
             for key in ("transformer_path", "vae_path", "text_encoder_path"):
                 if cfg[key]:
@@ -156,7 +165,8 @@ class PredictionWorker(threading.Thread):
 
             self._apply_options()
             gen = torch.Generator().manual_seed(int(self.node.cfg["seed"]))
-            prediction = self.predictor.predict(window, generator=gen, cancel=self._stop)
+            prediction = self.predictor.predict(window, generator=gen, cancel=self._stop_event)
+            self.last_timings = dict(prediction.timings)
             frames = prediction.frames[: self.node.cfg["predict_frames"]]
             self._publish_frames(window, frames)
             summary = TactileSummary(window, self.release_models)
@@ -166,7 +176,7 @@ class PredictionWorker(threading.Thread):
             self.last_error = None
             self._publish_diagnostics(window, summary)
         except Exception as err:  # noqa: BLE001 - one bad window must not stop the node
-            if self._stop.is_set():
+            if self._stop_event.is_set():
                 return  # shutting down: the cancelled prediction is not an error
             self.last_error = f"prediction failed: {type(err).__name__}: {err}"
             self.node.get_logger().error(self.last_error + "\n" + traceback.format_exc(limit=3))
@@ -215,6 +225,8 @@ class PredictionWorker(threading.Thread):
         extra.update({"predictions": self.predictions,
                       "windows_emitted": node.window.counters().get("windows_emitted", 0),
                       "window_restarts": node.window.counters().get("restarts", 0)})
+        extra.update({f"timing/{k}_ms": round(v * 1000.0, 1) for k, v in self.last_timings.items()
+                      if k in ("text", "inputs", "cache", "denoise", "decode", "total")})
         warnings = self._input_warnings()
         if self.predictor is None and not errors and self.load_error is None:
             warnings.insert(0, "model loading")

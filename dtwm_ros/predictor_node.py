@@ -71,8 +71,15 @@ class PredictorNode(Node):
 
     def __init__(self, **node_kwargs):
         super().__init__("dtwm_predictor", **node_kwargs)
+        ckpt_spec = P.SPECS["checkpoint"]
+        checkpoint = self.declare_parameter(ckpt_spec.name, ckpt_spec.default,
+                                            _descriptor(ckpt_spec)).value
+        # The sampler parameters default to what the checkpoint was made to be sampled with.
+        defaults = P.checkpoint_defaults(checkpoint)
         for spec in P.PARAMS:
-            self.declare_parameter(spec.name, spec.default, _descriptor(spec))
+            if spec.name != "checkpoint":
+                self.declare_parameter(spec.name, defaults.get(spec.name, spec.default),
+                                       _descriptor(spec))
         self.cfg = {spec.name: self.get_parameter(spec.name).value for spec in P.PARAMS}
         bad = [r for r in (P.check(k, v) for k, v in self.cfg.items()) if r]
         if bad:
@@ -112,11 +119,13 @@ class PredictorNode(Node):
         group = MutuallyExclusiveCallbackGroup()
         reliability = (ReliabilityPolicy.BEST_EFFORT if self.cfg["camera_reliability"] ==
                        "best_effort" else ReliabilityPolicy.RELIABLE)
-        # Sensor-data QoS with depth 1 for the camera (newest frame wins, as yolo_ros does).
-        camera_qos = QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST, reliability=reliability,
-                                durability=DurabilityPolicy.VOLATILE)
-        # Side streams are small and every reading matters for alignment: keep a short queue.
-        side_qos = QoSProfile(depth=30, history=HistoryPolicy.KEEP_LAST, reliability=reliability,
+        # Keep-last camera queue, volatile (sensor-data style) with a short depth: the newest
+        # frames win, but a late executor does not break the 13 consecutive frames a window needs.
+        camera_qos = QoSProfile(depth=self.cfg["camera_depth"], history=HistoryPolicy.KEEP_LAST,
+                                reliability=reliability, durability=DurabilityPolicy.VOLATILE)
+        # Side streams are small (no fragmentation): best effort connects to any publisher.
+        side_qos = QoSProfile(depth=30, history=HistoryPolicy.KEEP_LAST,
+                              reliability=ReliabilityPolicy.BEST_EFFORT,
                               durability=DurabilityPolicy.VOLATILE)
         task_qos = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                               durability=DurabilityPolicy.TRANSIENT_LOCAL)

@@ -91,7 +91,9 @@ class Predictor:
         """Push ``cfg.sampler``'s footprint width and tactile scale into the model."""
         s = self.cfg.sampler
         self.model.tactile.set_sigma(s.footprint_sigma)
-        self.model.tactile.set_scale(self.cfg.model.tactile.scale if s.tactile_scale is None else s.tactile_scale)
+        # None keeps the pathway's own scale (a pathway_off checkpoint stays off).
+        self.model.tactile.set_scale(self.model.tactile.cfg.scale if s.tactile_scale is None
+                                     else s.tactile_scale)
 
     def configure(self, **overrides) -> "Predictor":
         """Change sampler settings in place (same names as ``from_checkpoint``'s overrides)."""

@@ -29,6 +29,9 @@ def configure_parser(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--config", default=None,
                         help="tiny | full | path to a DTWMConfig JSON (default: the --resume "
                              "checkpoint's config, else tiny)")
+    parser.add_argument("--variant", default=None,
+                        help="tactile pathway variant (dtwm, control, touchworld, vtwm, feelworld, "
+                             "taxel_contact, contact_bit, pathway_off); default: the config's")
     parser.add_argument("--clips", required=True, type=Path, help="clip cache written by `dtwm clips`")
     parser.add_argument("--out", required=True, type=Path, help="run folder (final checkpoint + log)")
     parser.add_argument("--split", default=keys.SPLIT_TRAIN,
@@ -72,6 +75,9 @@ def resolve_config(args):
              if v is not None}
     if train:
         cfg.train = dataclasses.replace(cfg.train, **train)
+    variant = getattr(args, "variant", None)
+    if variant is not None:
+        cfg.model.tactile = dataclasses.replace(cfg.model.tactile, variant=variant)
     if args.vae is not None:
         cfg.codec = dataclasses.replace(cfg.codec, vae_path=str(args.vae))
     if args.text_encoder is not None:
@@ -156,6 +162,9 @@ def build_trainer(args, cfg=None):
     stats = load_or_compute_stats(store, ids, args.stats, source)
     codec = fit_codec(cfg, store, ids, source, progress=not args.no_progress)
     cuda = torch.cuda.is_available()
+    # Random initial weights (the tiny text encoder, a backbone built without pretrained
+    # weights, new modules) follow the run's seed, so runs are reproducible and pairable.
+    torch.manual_seed(cfg.train.seed)
     encoder = None
     if cfg.text.kind == "tiny":
         encoder = build_tiny_umt5(cfg.text)

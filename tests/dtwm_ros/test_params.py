@@ -12,7 +12,8 @@ def test_defaults_are_valid_and_match_the_yaml():
         assert P.check(name, value) is None, name
     doc = yaml.safe_load((Path(__file__).resolve().parents[2] / "config/predictor.yaml").read_text())
     yaml_params = doc["/**"]["ros__parameters"]
-    assert set(yaml_params) == set(P.defaults())
+    # sampler parameters are left to the checkpoint (commented out in the file)
+    assert set(yaml_params) == set(P.defaults()) - set(P.SAMPLER_PARAMS)
     for name, value in yaml_params.items():
         assert P.check(name, value) is None, (name, value)
 
@@ -47,3 +48,19 @@ def test_ints_are_accepted_for_float_parameters_but_not_bools():
     assert P.check("guidance_scale", True) is not None
     assert P.check("device", "cuda:1") is None
     assert P.check("unknown_param", object()) is None  # not ours: left to rclpy
+
+
+def test_sampler_defaults_come_from_the_checkpoint(tmp_path):
+    import json
+
+    bundled = P.checkpoint_defaults("")
+    cfg = json.loads((P.bundled_checkpoint() / "config.json").read_text())
+    assert bundled["guidance_scale"] == cfg["sampler"]["guidance_scale"]
+    assert bundled["num_inference_steps"] == cfg["sampler"]["num_inference_steps"]
+    assert bundled["footprint_sigma"] == cfg["model"]["tactile"]["sigma_eval"] == 3.0
+    cfg["sampler"].update(guidance_scale=6.0, num_inference_steps=12, tactile_scale=0.0)
+    (tmp_path / "config.json").write_text(json.dumps(cfg))
+    assert P.checkpoint_defaults(str(tmp_path)) == {
+        "num_inference_steps": 12, "guidance_scale": 6.0, "footprint_sigma": 3.0,
+        "tactile_scale": 0.0}
+    assert P.checkpoint_defaults(str(tmp_path / "missing")) == {}

@@ -80,14 +80,13 @@ class Graph:
         self.thread.join(timeout=10)
 
 
-def _replay(graph: Graph, bag, **config):
-    from dtwm_bags.replay import ReplayConfig
-    from dtwm_ros.replay_node import ReplayNode
-
-    node = graph.add(ReplayNode(bag, ReplayConfig(**config), wait_for_subscribers=10.0,
-                                wait_for_all_acked=2.0, context=graph.context))
-    node.start()
-    return node
+def _replay(bag, *extra: str) -> None:
+    """Play the bag with the replay executable in its own process, as a user would (an
+    in-process player competes with the predictor for the GIL and starves it)."""
+    out = subprocess.run([sys.executable, "-m", "dtwm_ros.replay_node", str(bag),
+                          "--wait-for-subscribers", "10", "--delay", "0.5", *extra],
+                         capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stdout + out.stderr
 
 
 @pytest.fixture(scope="module")
@@ -96,8 +95,7 @@ def replayed(episode_bag):
     try:
         assert _wait(lambda: graph.node.worker.predictor is not None, 120), \
             graph.node.worker.load_error
-        player = _replay(graph, episode_bag, delay=0.5)
-        assert player.wait_finished(60)
+        _replay(episode_bag)
         _wait(lambda: len(graph.recorder.complete()) >= 2, 90)
         yield graph, episode_bag
     finally:
@@ -106,6 +104,7 @@ def replayed(episode_bag):
 
 def test_each_prediction_is_36_frames_one_plan_and_diagnostics(replayed):
     from dtwm_bags.reader import read_bag_episode
+    from dtwm_msg_adapters.prediction import frame_offsets_ns
 
     graph, bag = replayed
     done = graph.recorder.complete()
@@ -118,12 +117,14 @@ def test_each_prediction_is_36_frames_one_plan_and_diagnostics(replayed):
         frames = rec.ordered_frames()
         assert len(frames) == keys.PREDICT_FRAMES
         assert all(f.shape == (h, w, 3) and f.dtype == np.uint8 for f in frames)
-        stamps = np.array(sorted(rec.frames)) - rec.t_k_ns  # offsets from t_K, ns
-        np.testing.assert_allclose(stamps, np.arange(1, 37) * period * 1e9, atol=2e3)
-        assert rec.t_k_ns in camera_stamps  # t_K is the stamp of an observed frame
         plan = rec.planner
         assert plan.num_frames == keys.PREDICT_FRAMES
-        assert abs(plan.period - period) < 1e-5
+        assert abs(plan.period - period) < 1e-5  # the observed period (stamps in ms steps)
+        # frame i is stamped t_K + i * period exactly (integer nanoseconds)
+        stamps = np.array(sorted(rec.frames)) - rec.t_k_ns
+        np.testing.assert_array_equal(stamps, frame_offsets_ns(plan.period, keys.PREDICT_FRAMES))
+        np.testing.assert_allclose(stamps, np.arange(1, 37) * period * 1e9, rtol=1e-4)
+        assert rec.t_k_ns in camera_stamps  # t_K is the stamp of an observed frame
         for status in (keys.DIAG_LEFT, keys.DIAG_RIGHT):
             s = rec.diagnostics[status]
             for key in (keys.DIAG_KEY_RELEASE, keys.DIAG_KEY_RELEASE_CHUNK2):
@@ -186,10 +187,13 @@ def test_malformed_inputs_leave_the_node_alive_and_reported(episode_bag):
                     keys.TOPIC_JOINTS["left"]: 1, keys.TOPIC_JOINTS["right"]: 1}
         assert _wait(lambda: all(graph.node.bad_inputs[t] >= n for t, n in expected.items()), 10), \
             dict(graph.node.bad_inputs)
-        # Stamps going back: the bag's timeline is far before the bogus 1e9 s stamp above.
-        player = _replay(graph, episode_bag)
-        assert player.wait_finished(60)
+        _replay(episode_bag)
         assert _wait(lambda: len(graph.recorder.complete()) >= 1, 90), "no prediction after bad input"
+        # Stamps going back: the same bag again restarts the window, and predictions resume.
+        before = graph.node.worker.predictions
+        _replay(episode_bag)
+        assert _wait(lambda: graph.node.worker.predictions > before, 90), "none after the jump back"
+        assert graph.node.window.counters().get("restarts", 0) >= 1
         rec = graph.recorder.complete()[-1]
         status = rec.diagnostics[keys.DIAG_PREDICTOR]
         assert status.level_name in ("warn", "error")
@@ -211,10 +215,7 @@ def test_sigint_during_a_prediction_exits_cleanly(episode_bag, tmp_path):
     reader.start()
     try:
         assert _wait(lambda: any("model loaded" in line for line in lines), 120), "".join(lines)
-        replay = subprocess.run([sys.executable, "-m", "dtwm_ros.replay_node", str(episode_bag),
-                                 "--wait-for-subscribers", "10", "--delay", "0.5"],
-                                capture_output=True, text=True, timeout=90, env=env)
-        assert replay.returncode == 0, replay.stdout + replay.stderr
+        _replay(episode_bag)
         time.sleep(1.0)  # 400 steps take far longer than this: a prediction is running
         node.send_signal(signal.SIGINT)
         rc = node.wait(timeout=30)

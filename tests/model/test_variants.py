@@ -214,10 +214,6 @@ def test_variant_config_trains_and_reloads_as_the_same_variant(variant, tmp_path
         torch.testing.assert_close(v, after[k], rtol=0, atol=0)
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "Predictor.apply_sampler_settings sets lambda from DTWMConfig.model.tactile.scale (1.0), "
-    "overriding the 0 that PathwayOff forces in its own config; fix: use "
-    "self.model.tactile.cfg.scale there. Until then evaluate pathway_off with tactile_scale=0."))
 def test_pathway_off_by_config_equals_dtwm_at_lambda_zero(tmp_path):
     """The two ways to disable the pathway of a DTWM checkpoint -- variant pathway_off in its
     config, or ``dtwm eval --set tactile_scale=0`` -- predict identical frames; lambda 1 differs."""
@@ -311,3 +307,19 @@ def test_data_hooks_are_static_and_identity_for_dtwm():
         assert cls.edit_pressure is TactilePathway.edit_pressure
         assert cls.edit_skeleton_video is TactilePathway.edit_skeleton_video
         assert cls.edit_pressure(p, onhand) is p and cls.edit_skeleton_video(video, p, 4) is video
+
+
+def test_train_cli_variant_flag_selects_the_pathway():
+    import argparse
+
+    from dtwm_model.commands.train import configure_parser, resolve_config
+
+    parser = argparse.ArgumentParser()
+    configure_parser(parser)
+    args = parser.parse_args(["--config", "tiny", "--clips", "x", "--out", "y", "--variant", "feelworld"])
+    assert resolve_config(args).model.tactile.variant == "feelworld"
+    args = parser.parse_args(["--config", "tiny", "--clips", "x", "--out", "y"])
+    assert resolve_config(args).model.tactile.variant == "dtwm"
+    with pytest.raises(ValueError, match="variant"):
+        resolve_config(parser.parse_args(["--config", "tiny", "--clips", "x", "--out", "y",
+                                          "--variant", "nonsense"]))
