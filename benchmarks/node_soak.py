@@ -89,6 +89,14 @@ def main(argv=None) -> int:
     if len(lat):
         print(f"latency ms: median {np.median(lat):.0f}, p90 {np.percentile(lat, 90):.0f}, "
               f"max {lat.max():.0f}; windows dropped {dropped:.0f}")
+    stages = {}
+    for r in done:
+        for key, value in r.diagnostics[keys.DIAG_PREDICTOR].values.items():
+            if key.startswith("timing/"):
+                stages.setdefault(key[7:], []).append(float(value))
+    if stages:
+        print("model stages, median ms: " + ", ".join(
+            f"{k} {np.median(v):.0f}" for k, v in stages.items()))
     print(f"predictor RSS: peak {peak / 1024:.0f} MiB; mean first minute {first:.0f} MiB, "
           f"last minute {last:.0f} MiB (growth {last - first:+.0f} MiB)")
     return 0

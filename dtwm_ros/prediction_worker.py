@@ -11,6 +11,7 @@ reported as ERROR and the next window is tried; nothing here raises into rclpy.
 from __future__ import annotations
 
 import os
+import sys
 import threading
 import time
 import traceback
@@ -32,6 +33,7 @@ if TYPE_CHECKING:
     from .predictor_node import PredictorNode
 
 STATUS_PERIOD_S = 1.0  # status-only diagnostics (loading, bad input) at most this often
+SWITCH_INTERVAL_S = 0.0002
 
 
 class TactileSummary:
@@ -103,6 +105,15 @@ class PredictionWorker(threading.Thread):
             self.join(timeout)
 
     # -------------------------------------------------------------------- loop
+    def start(self) -> None:
+        # The model issues thousands of short torch ops per prediction, each re-taking the GIL;
+        # with Python's default 5 ms switch interval a busy input thread makes every op wait up
+        # to 5 ms (a convoy: measured 28.8 s instead of 1.7 s for 30 tiny-model steps under a
+        # looping 30 Hz replay). A short interval, for the whole process, avoids it.
+        if sys.getswitchinterval() > SWITCH_INTERVAL_S:
+            sys.setswitchinterval(SWITCH_INTERVAL_S)
+        super().start()
+
     def run(self) -> None:
         self._load()
         while not self._stop_event.is_set():

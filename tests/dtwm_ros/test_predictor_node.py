@@ -200,6 +200,14 @@ def test_malformed_inputs_leave_the_node_alive_and_reported(episode_bag):
         for topic in expected:
             assert status.number(f"dropped/{topic}") >= expected[topic]
         assert "PoseArray.poses" in status.message and "Image" in status.message
+        # Parameters: a bad value is refused with a reason and not applied; a good one applies.
+        (bad,) = graph.node.set_parameters([Parameter("guidance_scale", value=-1.0)])
+        assert not bad.successful and "guidance_scale" in bad.reason
+        assert graph.node.get_parameter("guidance_scale").value != -1.0
+        (ro,) = graph.node.set_parameters([Parameter("device", value="cuda")])
+        assert not ro.successful and graph.node.cfg["device"] == "cpu"
+        (good,) = graph.node.set_parameters([Parameter("num_inference_steps", value=3)])
+        assert good.successful and graph.node.cfg["num_inference_steps"] == 3
     finally:
         graph.close()
 

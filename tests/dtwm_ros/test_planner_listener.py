@@ -1,0 +1,32 @@
+"""The downstream example says what a planner would act on."""
+
+import numpy as np
+
+from dtwm_msg_adapters.prediction import PlannerPrediction, msg_to_prediction, prediction_to_msg
+from dtwm_msg_adapters.types import ros_types
+from dtwm_ros.planner_listener import describe
+
+
+def _prediction(p_left: float) -> PlannerPrediction:
+    n = 36
+    visible = np.zeros((n, 2), bool)
+    visible[:, 0] = True
+    cent = np.zeros((n, 2, 2))
+    cent[:, 0] = [0.5, 0.25]
+    return PlannerPrediction(
+        stamp=100.0, period=1 / 30, release_probability=np.array([p_left, 0.0]),
+        release_probability_chunk2=np.array([0.2, 0.0]), in_contact=np.array([True, False]),
+        force=np.array([3.0, 0.0]), force_trend=np.array([-0.4, 0.0]),
+        contact_area=np.array([0.1, 0.0]), visible=visible, centroids=cent)
+
+
+def test_flags_a_likely_release_with_its_time_window():
+    text = describe(msg_to_prediction(prediction_to_msg(_prediction(0.8), types=ros_types())))
+    assert "left: in contact" in text and "right: not in contact" in text
+    assert "ACT: left hand likely to release (p=0.80)" in text
+    assert "t=100.033s and t=100.533s" in text  # predicted frames 1..16
+    assert "(x=0.25, y=0.50) in frame 36" in text
+
+
+def test_no_action_below_threshold():
+    assert "ACT" not in describe(_prediction(0.3), threshold=0.5)
