@@ -57,6 +57,20 @@ def main(argv=None) -> int:
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     rclpy.init()
     rec = PredictionRecorder(keep_frames=False)
+    # On --loop the stamps repeat every pass, so predictions are counted from the diagnostics
+    # arrays themselves (one per prediction), not by t_K.
+    from diagnostic_msgs.msg import DiagnosticArray
+
+    from dtwm_msg_adapters.diagnostics import read_diagnostics
+
+    per_prediction = []
+
+    def on_diag(msg):
+        statuses = read_diagnostics(msg)
+        if keys.DIAG_LEFT in statuses:
+            per_prediction.append(statuses[keys.DIAG_PREDICTOR])
+
+    rec.create_subscription(DiagnosticArray, keys.TOPIC_DIAGNOSTICS, on_diag, 50)
     ex = SingleThreadedExecutor()
     ex.add_node(rec)
     threading.Thread(target=ex.spin, daemon=True).start()
@@ -79,19 +93,18 @@ def main(argv=None) -> int:
         node.wait(30)
         ex.shutdown()
         rclpy.try_shutdown()
-    done = [r for r in rec.complete()]
-    lat = np.array([r.diagnostics[keys.DIAG_PREDICTOR].number(keys.DIAG_KEY_LATENCY) for r in done])
-    dropped = max((r.diagnostics[keys.DIAG_PREDICTOR].number(keys.DIAG_KEY_WINDOWS_DROPPED)
-                   for r in done), default=0)
+    lat = np.array([st.number(keys.DIAG_KEY_LATENCY) for st in per_prediction])
+    dropped = max((st.number(keys.DIAG_KEY_WINDOWS_DROPPED) for st in per_prediction), default=0)
     first = np.mean([k for t, k in rss if t <= 60]) / 1024
     last = np.mean([k for t, k in rss if t >= rss[-1][0] - 60]) / 1024
-    print(f"soak {args.minutes:g} min, {args.steps} steps: {len(done)} complete predictions")
+    print(f"soak {args.minutes:g} min, {args.steps} steps: {len(per_prediction)} predictions, "
+          f"{len(rec.complete())} distinct t_K received complete (36 frames + plan + diagnostics)")
     if len(lat):
         print(f"latency ms: median {np.median(lat):.0f}, p90 {np.percentile(lat, 90):.0f}, "
               f"max {lat.max():.0f}; windows dropped {dropped:.0f}")
     stages = {}
-    for r in done:
-        for key, value in r.diagnostics[keys.DIAG_PREDICTOR].values.items():
+    for st in per_prediction:
+        for key, value in st.values.items():
             if key.startswith("timing/"):
                 stages.setdefault(key[7:], []).append(float(value))
     if stages:

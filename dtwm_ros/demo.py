@@ -96,7 +96,7 @@ def _run_graph(bag: Path, args: argparse.Namespace):
         return recorder.complete(), stats
     finally:
         executor.shutdown(timeout_sec=5)
-        for n in list(executor.get_nodes()):
+        for n in (node, recorder):
             n.destroy_node()
         rclpy.try_shutdown()
 

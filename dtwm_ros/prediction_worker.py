@@ -187,8 +187,8 @@ class PredictionWorker(threading.Thread):
             self.last_error = None
             self._publish_diagnostics(window, summary)
         except Exception as err:  # noqa: BLE001 - one bad window must not stop the node
-            if self._stop_event.is_set():
-                return  # shutting down: the cancelled prediction is not an error
+            if self._stop_event.is_set() or not self.node.context.ok():
+                return  # shutting down: a cancelled prediction or a closed context is no error
             self.last_error = f"prediction failed: {type(err).__name__}: {err}"
             self.node.get_logger().error(self.last_error + "\n" + traceback.format_exc(limit=3))
             self._publish_diagnostics(window, None, errors=[self.last_error])

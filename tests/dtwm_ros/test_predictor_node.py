@@ -63,18 +63,20 @@ class Graph:
         self.node = PredictorNode(context=self.context, parameter_overrides=overrides)
         self.recorder = PredictionRecorder(context=self.context)
         self.executor = MultiThreadedExecutor(num_threads=3, context=self.context)
+        self.nodes = [self.node, self.recorder]
         self.executor.add_node(self.node)
         self.executor.add_node(self.recorder)
         self.thread = threading.Thread(target=self.executor.spin, daemon=True)
         self.thread.start()
 
     def add(self, node):
+        self.nodes.append(node)
         self.executor.add_node(node)
         return node
 
     def close(self):
         self.executor.shutdown(timeout_sec=5)
-        for n in list(self.executor.get_nodes()):
+        for n in self.nodes:  # the predictor's destroy_node stops (and joins) its model thread
             n.destroy_node()
         rclpy.try_shutdown(context=self.context)
         self.thread.join(timeout=10)
