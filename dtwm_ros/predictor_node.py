@@ -88,6 +88,7 @@ class PredictorNode(Node):
 
         self.types = msg_types.ros_types()
         self.window = StreamWindow(self._window_config())
+        self.task_from_topic = False
         self.bad_inputs: Counter[str] = Counter()
         self.last_bad: dict[str, str] = {}
         self._bad_log_time: dict[str, float] = {}
@@ -149,8 +150,10 @@ class PredictorNode(Node):
         for p in parameters:
             if p.name in self.cfg:
                 self.cfg[p.name] = p.value
-        if any(p.name in ("prediction_period", "sync_tolerance", "task") for p in parameters):
+        if any(p.name in ("prediction_period", "sync_tolerance") for p in parameters):
             self.window.config = self._window_config()
+        if any(p.name == "task" for p in parameters) and not self.task_from_topic:
+            self.window.set_task(self.cfg["task"])  # the fallback, until `task` is published
         self.worker.options_changed()
         return SetParametersResult(successful=True)
 
@@ -202,6 +205,7 @@ class PredictorNode(Node):
             self._note_refused(topic, stamp)
 
     def _on_task(self, msg: String) -> None:
+        self.task_from_topic = True
         self.window.set_task(msg.data)
 
     def _note_refused(self, topic: str, stamp: float) -> None:
