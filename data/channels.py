@@ -283,14 +283,8 @@ class ChannelStats:
     def load(cls, path: str | Path) -> "ChannelStats":
         """Read statistics written by :meth:`save`; errors name the file and the field."""
         path = Path(path)
-        try:
-            doc = json.loads(path.read_text())
-        except FileNotFoundError:
-            raise FileNotFoundError(
-                f"channel statistics {path} not found; write them with `dtwm stats`"
-            ) from None
-        except (OSError, ValueError) as exc:
-            raise ValueError(f"{path}: not readable channel statistics JSON ({exc})") from exc
+        doc = read_format_doc(path, STATS_FORMAT, "channel statistics JSON",
+                              f"channel statistics {path} not found; write them with `dtwm stats`")
         return cls._from_doc(doc, path)
 
     @classmethod

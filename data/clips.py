@@ -47,6 +47,7 @@ from . import keys
 from .channels import onhand_mask
 from .episode import Episode, EpisodeError, find_episodes, parse_episode_path, read_episode
 from .joints import fill_gaps
+from .jsondoc import read_format_doc
 from .skeleton import Pinhole, hand_centroids, region_positions, render_skeletons
 
 MANIFEST_FORMAT = "dtwm_clip_cache"
@@ -350,14 +351,8 @@ def build_clip_cache(corpus: str | Path, out: str | Path, config: ClipConfig | N
 def read_manifest(root: str | Path) -> dict:
     """The manifest of a clip cache; a clear error when it is missing or not ours."""
     path = Path(root) / keys.CLIP_MANIFEST
-    try:
-        doc = json.loads(path.read_text())
-    except FileNotFoundError:
-        raise FileNotFoundError(f"{path} not found: is {root} a clip cache? (`dtwm clips`)") from None
-    except (OSError, ValueError) as exc:
-        raise ValueError(f"{path}: not a readable manifest ({exc})") from exc
-    if not isinstance(doc, dict) or doc.get("format") != MANIFEST_FORMAT:
-        raise ValueError(f"{path}: field 'format' must be {MANIFEST_FORMAT!r}")
+    doc = read_format_doc(path, MANIFEST_FORMAT, "manifest",
+                          f"{path} not found: is {root} a clip cache? (`dtwm clips`)")
     for name in ("clips", "episodes", "skipped"):
         if not isinstance(doc.get(name), list):
             raise ValueError(f"{path}: field {name!r} missing or not a list")

@@ -40,6 +40,7 @@ import numpy as np
 
 from . import keys
 from .channels import pressure_contact
+from .jsondoc import read_format_doc
 
 LAST_OBS = keys.OBSERVED_K  # 12
 CHUNK_FRAMES = keys.CHUNK_LATENTS * keys.TEMPORAL_GROUP  # 16
@@ -340,14 +341,8 @@ class ReleasePredictor:
     def load(cls, path: str | Path) -> "ReleasePredictor":
         """Read a predictor written by :meth:`save`; errors name the file and the field."""
         path = Path(path)
-        try:
-            doc = json.loads(path.read_text())
-        except FileNotFoundError:
-            raise FileNotFoundError(f"release predictor {path} not found; fit it with `dtwm stats`") from None
-        except (OSError, ValueError) as exc:
-            raise ValueError(f"{path}: not a readable release predictor JSON ({exc})") from exc
-        if not isinstance(doc, dict) or doc.get("format") != PREDICTOR_FORMAT:
-            raise ValueError(f"{path}: field 'format' must be {PREDICTOR_FORMAT!r}")
+        doc = read_format_doc(path, PREDICTOR_FORMAT, "release predictor JSON",
+                              f"release predictor {path} not found; fit it with `dtwm stats`")
         if doc.get("input_features") != list(keys.RELEASE_FEATURES):
             raise ValueError(f"{path}: field 'input_features' must be {list(keys.RELEASE_FEATURES)}")
         try:
