@@ -23,6 +23,7 @@ from typing import Iterable
 import numpy as np
 
 from . import keys, maps
+from .jsondoc import read_format_doc
 
 STATS_FORMAT = "dtwm_channel_stats"
 STATS_VERSION = 1
