@@ -236,10 +236,31 @@ def trainable_state_dict(model: DTWMTransformer) -> dict[str, torch.Tensor]:
     return {n: params[n].detach() for n in _trainable_names(model)}
 
 
+_OBSERVED_KEY = "embedding.observed.weight"
+
+
+def upgrade_legacy_state(state: dict[str, torch.Tensor], names: set[str]
+                         ) -> dict[str, torch.Tensor]:
+    """Checkpoints written before the observed-frame embedding moved into the shared tactile
+    embedding: VT-WM's pathway-level ``observed.weight`` is renamed; the other variants had no
+    such term, and a zero one computes exactly what they computed."""
+    out = dict(state)
+    for n in names:
+        if not n.endswith(_OBSERVED_KEY) or n in out:
+            continue
+        prefix = n[: -len(_OBSERVED_KEY)]
+        if prefix + "observed.weight" in out:
+            out[n] = out.pop(prefix + "observed.weight")
+        elif prefix + "embedding.hand.weight" in out:  # (2, d), the observed term's shape
+            out[n] = torch.zeros_like(out[prefix + "embedding.hand.weight"])
+    return out
+
+
 def load_trainable_state_dict(model: DTWMTransformer, state: dict[str, torch.Tensor],
                               source: str = "checkpoint") -> None:
     """Copy a ``trainable_state_dict`` back; key or shape mismatches raise naming them."""
     names = set(_trainable_names(model))
+    state = upgrade_legacy_state(state, names)
     missing, unexpected = sorted(names - set(state)), sorted(set(state) - names)
     if missing or unexpected:
         raise ValueError(f"{source}: trained parameters do not match the model: missing "

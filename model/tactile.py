@@ -26,10 +26,12 @@ hand at (yH, xW) in the same units, so y = 0 is the top edge of the image and y 
 
 Parameter count of the tactile embedding (full size, d = 3072): per-hand maps 138 d + 147 d
 (no bias: the hand embedding already is a per-hand constant, a bias would duplicate it), frame
-embedding 49 d, hand embedding 2 d: (138 + 147 + 49 + 2) d = 336 d = 1,032,192
-(``embedding_parameter_count``). The paper's table gives 4,349,725 = 1415 d + 2845, not a
-multiple of d, so it counts components its text does not describe; the injector (47,232,000)
-and all other groups match it exactly.
+embedding 49 d, hand embedding 2 d, observed-frame embedding 2 d: (138 + 147 + 49 + 2 + 2) d =
+338 d = 1,038,336 (``embedding_parameter_count``). The paper's table gives 4,349,725 = 1415 d +
+2845, not a multiple of d, so it counts components its text does not describe; the injector
+(47,232,000) and all other groups match it exactly. The observed-frame term lives in the shared
+embedding because the paper's VT-WM figure is exactly its embedding plus its token encoder:
+with the term there, every variant's count differs from the paper's by the same 3,311,389.
 """
 
 from __future__ import annotations
@@ -169,7 +171,11 @@ def observed_latent_mask(num_latents: int, last_observed: torch.Tensor) -> torch
 
 # ------------------------------------------------------------------------------- modules
 class TactileEmbedding(nn.Module):
-    """e^h_t = W_h s^h_t + frame(t) + hand(h), averaged to latent frames."""
+    """e^h_t = W_h s^h_t + frame(t) + hand(h) + observed(t <= K), averaged to latent frames.
+
+    The observed-frame term is what VT-WM's tokens need to tell observation from future; the
+    footprint variants only ever inject observed frames, where it is a constant per width.
+    """
 
     def __init__(self, cfg: TactileConfig, dim: int):
         super().__init__()
@@ -177,6 +183,7 @@ class TactileEmbedding(nn.Module):
         self.hand_maps = nn.ModuleList([nn.Linear(n, dim, bias=False) for n in cfg.num_channels])
         self.frame = nn.Embedding(cfg.num_pixel_frames, dim)
         self.hand = nn.Embedding(2, dim)
+        self.observed = nn.Embedding(2, dim)
 
     def forward(self, readings: tuple[torch.Tensor, torch.Tensor], last_observed: torch.Tensor,
                 zero_reading: bool = False) -> torch.Tensor:
@@ -200,6 +207,7 @@ class TactileEmbedding(nn.Module):
             r = torch.where(keep.unsqueeze(-1), r, torch.zeros((), dtype=r.dtype, device=r.device))
             per_hand.append(lin(r) + self.hand.weight[h])  # (B, F, d)
         e = torch.stack(per_hand, dim=2) + self.frame(frames)[None, :, None]  # (B, F, 2, d)
+        e = e + self.observed(seen.long()).unsqueeze(2)  # (B, F, 1, d) over both hands
         return group_mean(e, g)
 
 
@@ -497,8 +505,8 @@ class FeelWorldPathway(FootprintPathway):
 class VTWMPathway(TactilePathway):
     """VT-WM: one token per latent frame and hand (2 T), appended to the video tokens.
 
-    token = x + MLP(x), x = e + observed(t <= m), MLP = LayerNorm, Linear, SiLU, Linear (zero
-    output layer); readings after K are 0 (the standardised mean). Tokens join the chunk of
+    token = x + MLP(x), x = e (whose observed-frame term marks t <= m), MLP = LayerNorm, Linear,
+    SiLU, Linear (zero output layer); readings after K are 0 (the standardised mean). Tokens join the chunk of
     their latent frame; nothing is injected per block.
     """
 
@@ -508,7 +516,6 @@ class VTWMPathway(TactilePathway):
         super().__init__(cfg, dim)
         self.injection_blocks = ()
         self.embedding = TactileEmbedding(cfg, dim)
-        self.observed = nn.Embedding(2, dim)
         self.encoder = nn.Sequential(nn.LayerNorm(dim), nn.Linear(dim, dim), nn.SiLU(),
                                      nn.Linear(dim, dim))
         nn.init.zeros_(self.encoder[3].weight)
@@ -518,9 +525,7 @@ class VTWMPathway(TactilePathway):
         if inputs is None:
             return None
         emb = self.embedding(inputs.readings, last_observed)[:, :num_latents]  # (B, T, 2, d)
-        seen = observed_latent_mask(num_latents, last_observed).long()  # (B, T)
-        x = emb + self.observed(seen).unsqueeze(2)
-        x = x + self.encoder(x)
+        x = emb + self.encoder(emb)
         b, t = x.shape[:2]
         frames = torch.arange(t, device=x.device).repeat_interleave(2)  # (2T,) (t, hand) order
         return TactileState(embedding=emb, footprint=None, grid_hw=tuple(grid_hw), extra={
@@ -534,8 +539,7 @@ class VTWMPathway(TactilePathway):
 
     def parameter_groups(self):
         return {"tactile_embedding": list(self.embedding.parameters()),
-                "tactile_tokens": list(self.observed.parameters())
-                + list(self.encoder.parameters())}
+                "tactile_tokens": list(self.encoder.parameters())}
 
 
 TACTILE_PATHWAYS: dict[str, type[TactilePathway]] = {
@@ -560,5 +564,5 @@ def build_tactile_pathway(cfg: TactileConfig, dim: int) -> TactilePathway:
 
 
 def embedding_parameter_count(cfg: TactileConfig, dim: int) -> int:
-    """Closed form of ``TactileEmbedding``'s size: (N_left + N_right + F + 2) * d."""
-    return (sum(cfg.num_channels) + cfg.num_pixel_frames + 2) * dim
+    """Closed form of ``TactileEmbedding``'s size: (N_left + N_right + F + 2 + 2) * d."""
+    return (sum(cfg.num_channels) + cfg.num_pixel_frames + 2 + 2) * dim

@@ -2,7 +2,7 @@
 
 At full size on the meta device (no memory) the counts must be the paper's: transformer
 5,001,016,512; patch embedding 1,821,696; injector 47,232,000; LoRA 164,261,888 over 306
-modules. The tactile embedding is 1,032,192 here against the paper's 4,349,725; see
+modules. The tactile embedding is 1,038,336 here against the paper's 4,349,725; see
 ``dtwm_model.tactile`` for why.
 """
 

@@ -190,3 +190,18 @@ def test_trainable_state_dict_round_trip():
     assert all(torch.equal(got[k], sd[k]) for k in sd)
     with pytest.raises(ValueError, match="missing"):
         load_trainable_state_dict(b, {k: v for k, v in list(sd.items())[1:]}, "ckpt.safetensors")
+
+
+@pytest.mark.parametrize("variant", ["dtwm", "vtwm"])
+def test_checkpoint_from_before_the_shared_observed_embedding_loads(variant):
+    """Old layout: no ``tactile.embedding.observed.weight``; VT-WM held ``tactile.observed``."""
+    cfg = dataclasses.replace(CFG, tactile=dataclasses.replace(CFG.tactile, variant=variant))
+    a = build_model(cfg)
+    sd = trainable_state_dict(a)
+    obs = sd.pop("tactile.embedding.observed.weight")
+    if variant == "vtwm":
+        sd["tactile.observed.weight"] = obs
+    b = build_model(cfg)
+    load_trainable_state_dict(b, sd)
+    got = b.tactile.embedding.observed.weight
+    assert torch.equal(got, obs) if variant == "vtwm" else torch.equal(got, torch.zeros_like(obs))

@@ -22,8 +22,8 @@ def test_full_size_counts_are_the_papers(full):
     assert c["patch_embedding"] == 1_821_696
     assert c["injector"] == 47_232_000
     assert c["lora"] == 164_261_888 and c["lora_modules"] == 306
-    # ours, (138 + 147 + 49 + 2) x 3072; the paper's 4,349,725 is under-specified
-    assert c["tactile_embedding"] == 336 * 3072
+    # ours, (138 + 147 + 49 + 2 + 2) x 3072; the paper's 4,349,725 is under-specified
+    assert c["tactile_embedding"] == 338 * 3072
     assert c["trainable"] == c["lora"] + c["patch_embedding"] + c["tactile_embedding"] + \
         c["injector"]
     assert full["paper"]["tactile_embedding"] == 4_349_725

@@ -172,7 +172,7 @@ def test_embedding_parameter_count_and_groups():
     cfg = TactileConfig()
     p = build_tactile_pathway(cfg, 3072)
     groups = {k: sum(x.numel() for x in v) for k, v in p.parameter_groups().items()}
-    assert groups["tactile_embedding"] == embedding_parameter_count(cfg, 3072) == 1_032_192
+    assert groups["tactile_embedding"] == embedding_parameter_count(cfg, 3072) == 1_038_336
     assert groups["injector"] == 5 * (2 * 3072 + 3072 * 3072 + 3072) == 47_232_000
     assert sum(groups.values()) == sum(x.numel() for x in p.parameters())
 
@@ -270,10 +270,11 @@ def test_vtwm_tokens_one_per_latent_frame_and_hand():
     extra = p.extra_tokens(st)
     assert extra.tokens.shape == (2, 2 * T, D)
     assert extra.latent_frame[0].tolist() == [t for t in range(T) for _ in range(2)]
-    # zero-initialised encoder output: token = embedding + observed-frame embedding
-    obs = p.observed.weight[(torch.arange(T) <= 3).long()]  # (T, d)
-    want = st.embedding[0] + obs[:, None]
-    assert torch.allclose(extra.tokens[0].reshape(T, 2, D), want, atol=1e-12)
+    # zero-initialised encoder output: token = embedding, whose observed-frame term differs
+    # between observed (t <= 3) and future latent frames
+    assert torch.allclose(extra.tokens[0].reshape(T, 2, D), st.embedding[0], atol=1e-12)
+    obs = p.embedding.observed.weight  # (2, d)
+    assert not torch.allclose(obs[0], obs[1])
 
 
 def test_variant_parameter_counts_at_full_width():
@@ -284,7 +285,24 @@ def test_variant_parameter_counts_at_full_width():
                 TactileConfig(variant=name), 3072).parameters())
     same = {counts[n] for n in ("dtwm", "control", "touchworld", "taxel_contact",
                                 "contact_bit", "pathway_off")}
-    assert same == {1_032_192 + 47_232_000}
+    assert same == {1_038_336 + 47_232_000}
     assert counts["feelworld"] - counts["touchworld"] == 5 * 3_073  # as in the paper
-    # VT-WM: embedding + observed-frame embedding (2 d) + LN/linear/SiLU/linear encoder
-    assert counts["vtwm"] == 1_032_192 + 2 * 3072 + 2 * 3072 + 2 * (3072 * 3072 + 3072)
+    # VT-WM: embedding (observed-frame term included) + LN/linear/SiLU/linear encoder
+    assert counts["vtwm"] == 1_038_336 + 2 * 3072 + 2 * (3072 * 3072 + 3072)
+
+
+def test_observed_frame_term_marks_observation_only():
+    """With zero readings the embedding is frame + hand + observed(t <= K): latent frames up
+    to m carry observed[1], later ones observed[0]."""
+    p = _pathway()
+    _randomize(p)
+    inp = _inputs(b=1)
+    zero = TactileInputs(readings=tuple(torch.zeros_like(r) for r in inp.readings),
+                         centroids=inp.centroids, valid=inp.valid)
+    m = 4
+    e = p.embedding(zero.readings, torch.tensor([m]))[0]  # (T, 2, d)
+    emb = p.embedding
+    frames = group_mean(emb.frame.weight[None, :49], 4)[0]  # (T, d)
+    for t in range(T):
+        want = frames[t][None] + emb.hand.weight + emb.observed.weight[int(t <= m)][None]
+        assert torch.allclose(e[t], want, atol=1e-10), t

@@ -256,16 +256,15 @@ def _full_counts() -> dict[str, dict[str, int]]:
 def test_full_size_differences_between_variants_and_the_shared_offset():
     """Paper (table "Each existing visual-tactile world model ..."): TouchWorld 51,581,725,
     VT-WM 23,236,381, FeelWorld 51,597,090; DTWM / control / the inputs = TouchWorld. Every
-    variant sits the same amount below the paper -- the paper's tactile embedding (4,349,725)
-    minus ours -- except for parameters VT-WM holds outside the embedding and its two-layer
-    encoder (its observed-frame embedding), which the paper's VT-WM figure does not add."""
+    variant, VT-WM included, sits the same amount below the paper: the paper's tactile
+    embedding (4,349,725) minus ours. So every difference between variants is the paper's."""
     from dtwm_model.commands.model_info import PAPER_COUNTS, PAPER_TACTILE
 
     c = _full_counts()
     paper = {**PAPER_TACTILE, "control": PAPER_TACTILE["dtwm"], "taxel_contact": PAPER_TACTILE["dtwm"],
              "contact_bit": PAPER_TACTILE["dtwm"], "pathway_off": PAPER_TACTILE["dtwm"]}
     shared = PAPER_COUNTS["tactile_embedding"] - c["dtwm"]["tactile_embedding"]
-    assert shared == 3_317_533
+    assert shared == 3_311_389
     for name in INJECTING:
         assert paper[name] - c[name]["total"] == shared, name
         assert c[name]["injector"] + c[name]["tactile_embedding"] == c[name]["total"]
@@ -276,12 +275,11 @@ def test_full_size_differences_between_variants_and_the_shared_offset():
     with torch.device("meta"):
         vt = build_tactile_pathway(TactileConfig(variant="vtwm"), D_FULL)
     assert sum(x.numel() for x in vt.encoder.parameters()) == encoder
-    extra = c["vtwm"]["total"] - c["vtwm"]["tactile_embedding"] - encoder
-    assert extra == sum(x.numel() for x in getattr(vt, "observed", torch.nn.Identity()).parameters())
-    assert paper["vtwm"] - c["vtwm"]["total"] == shared - extra
-    # so the TouchWorld - VT-WM difference is off by exactly that term and nothing else
-    gap = (paper["touchworld"] - paper["vtwm"]) - (c["touchworld"]["total"] - c["vtwm"]["total"])
-    assert gap == extra
+    assert c["vtwm"]["total"] == c["vtwm"]["tactile_embedding"] + encoder
+    assert paper["vtwm"] - c["vtwm"]["total"] == shared
+    for a in paper:
+        for b in paper:
+            assert paper[a] - paper[b] == c[a]["total"] - c[b]["total"], (a, b)
 
 
 def test_model_info_reports_the_same_counts_for_tiny_and_full_tactile():
