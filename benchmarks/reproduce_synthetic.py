@@ -531,14 +531,30 @@ def run_readme(s: Settings) -> str:
         "`summary.json` (split counts), `parameters.json` (tactile parameters per variant).", ""])
 
 
+def touch_strata(s: Settings, clips: Path, paths: list[Path], result: dict) -> list[str]:
+    """Adds the stratified gap and the pathways' weight norms to ``result``; returns markdown."""
+    import synthetic_strata as strata
+    from dtwm_eval.scores import ScoreTable
+
+    t = ScoreTable.read(paths)
+    col = result["metric"]["full"]
+    ids = sorted({r["clip_id"] for r in t.rows})
+    result["strata"] = strata.stratum_gaps(t, col, EVAL_SPLIT, strata.clip_strata(clips, ids))
+    usage = {f"{v} run {r}": strata.pathway_usage(run_dir(s, v, r)) for v, r in s.trained()
+             if (run_dir(s, v, r) / "model.safetensors").is_file()}
+    result["pathway_weight_norms"] = usage
+    return strata.strata_markdown(result["strata"], col, usage) if col else []
+
+
 def write_outputs(s: Settings, run: Runner, clips: Path, started: float) -> dict:
     paths = collect_scores(s)
     spec = table_spec(s)
     run.dtwm(["tables", "--scores", *[_rel(p) for p in paths], "--out", _rel(s.out / "tables"),
               "--spec", _rel(spec)], "tables", "the paper's table layouts")
     result = analyse(paths)
+    extra = touch_strata(s, clips, paths, result)
     (s.out / "claims.json").write_text(json.dumps(result, indent=2, default=float) + "\n")
-    (s.out / "claims.md").write_text(claims_markdown(s, result))
+    (s.out / "claims.md").write_text(claims_markdown(s, result) + "\n".join(extra) + "\n")
     copy_side_files(s, clips)
     (s.out / "parameters.json").write_text(json.dumps(parameters_doc(), indent=2) + "\n")
     (s.out / "README.md").write_text(run_readme(s))
