@@ -12,13 +12,14 @@ import sys
 
 import numpy as np
 import rclpy
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from trajectory_msgs.msg import JointTrajectory
 
 from dtwm_data import keys
 from dtwm_msg_adapters.prediction import PlannerPrediction, msg_to_prediction
 from dtwm_msg_adapters.types import MessageError
+
+from .spin import spin_node
 
 
 def describe(pred: PlannerPrediction, threshold: float = 0.5) -> str:
@@ -69,18 +70,7 @@ def main(args: list[str] | None = None) -> int:
                         help="release probability at which to flag an action (default 0.5)")
     user_args = rclpy.utilities.remove_ros_args(argv)[1:]
     opts = parser.parse_args(user_args)
-    rclpy.init(args=argv)
-    node = None
-    try:
-        node = PlannerListener(opts.threshold)
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return spin_node(argv, lambda: PlannerListener(opts.threshold))
 
 
 if __name__ == "__main__":

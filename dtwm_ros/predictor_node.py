@@ -14,7 +14,6 @@ import sys
 import time
 from collections import Counter
 
-import rclpy
 from rcl_interfaces.msg import (
     FloatingPointRange,
     IntegerRange,
@@ -22,7 +21,7 @@ from rcl_interfaces.msg import (
     SetParametersResult,
 )
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
-from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
+from rclpy.executors import MultiThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import (
     DurabilityPolicy,
@@ -47,6 +46,7 @@ from dtwm_msg_adapters.types import MessageError, stamp_to_sec
 
 from . import params as P
 from .prediction_worker import PredictionWorker
+from .spin import spin_node
 
 BAD_INPUT_LOG_PERIOD_S = 2.0
 
@@ -240,20 +240,8 @@ def main(args: list[str] | None = None) -> int:
     if "-h" in argv[1:] or "--help" in argv[1:]:
         print(USAGE)
         return 0
-    rclpy.init(args=argv)
-    node = None
-    try:
-        node = PredictorNode()
-        executor = MultiThreadedExecutor(num_threads=2)
-        executor.add_node(node)
-        executor.spin()
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    # two threads: the model runs on its own thread, the callbacks must not wait for it
+    return spin_node(argv, PredictorNode, lambda: MultiThreadedExecutor(num_threads=2))
 
 
 if __name__ == "__main__":
