@@ -92,3 +92,20 @@ def perturb_model(model, scale: float = 0.02, seed: int = 1) -> None:
     with torch.no_grad():
         for p in model.parameters():
             p.add_(torch.randn(p.shape, generator=g) * scale)
+
+
+def model_batch(cfg, b: int = 2, seed: int = 0, grid: tuple[int, int, int] = (13, 8, 12)):
+    """Random float64 transformer inputs for ``DTWMTransformer`` tests: x (B, C, T, H, W),
+    text (B, 5, text_dim) and TactileInputs of 49 pixel frames on the (T, H, W) latent grid."""
+    from dtwm_model.tactile import TactileInputs
+
+    t, h, w = grid
+    g = torch.Generator().manual_seed(seed)
+    x = torch.randn(b, cfg.in_channels, t, h, w, generator=g, dtype=torch.float64)
+    text = torch.randn(b, 5, cfg.transformer.text_dim, generator=g, dtype=torch.float64)
+    tac = TactileInputs(
+        readings=(torch.randn(b, 49, 138, generator=g, dtype=torch.float64),
+                  torch.randn(b, 49, 147, generator=g, dtype=torch.float64)),
+        centroids=torch.rand(b, t, 2, 2, generator=g, dtype=torch.float64),
+        valid=torch.ones(b, t, 2, dtype=torch.bool))
+    return x, text, tac

@@ -9,6 +9,8 @@ import pytest
 import torch
 from diffusers import WanTransformer3DModel
 
+from pipeline_factory import model_batch
+
 from dtwm_model.config import ModelConfig
 from dtwm_model.dtwm import DTWMTransformer
 from dtwm_model.tactile import TactileInputs
@@ -43,15 +45,7 @@ def trained(base):
 
 
 def _batch(b=2, seed=0):
-    g = torch.Generator().manual_seed(seed)
-    x = torch.randn(b, CFG.in_channels, T, H, W, generator=g, dtype=torch.float64)
-    text = torch.randn(b, 5, CFG.transformer.text_dim, generator=g, dtype=torch.float64)
-    tac = TactileInputs(
-        readings=(torch.randn(b, 49, 138, generator=g, dtype=torch.float64),
-                  torch.randn(b, 49, 147, generator=g, dtype=torch.float64)),
-        centroids=torch.rand(b, T, 2, 2, generator=g, dtype=torch.float64),
-        valid=torch.ones(b, T, 2, dtype=torch.bool))
-    return x, text, tac
+    return model_batch(CFG, b, seed, (T, H, W))
 
 
 def _clone(tac: TactileInputs) -> TactileInputs:

@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 import torch
 
-from pipeline_factory import FakeStore, make_sample, tiny_pipeline
+from pipeline_factory import FakeStore, make_sample, model_batch, tiny_pipeline
 
 from dtwm_data import keys
 from dtwm_model.config import ModelConfig, TactileConfig
@@ -47,15 +47,7 @@ def _fresh(variant: str, backbone) -> DTWMTransformer:
 
 
 def _batch(b=2, seed=0):
-    g = torch.Generator().manual_seed(seed)
-    x = torch.randn(b, CFG.in_channels, T, H, W, generator=g, dtype=torch.float64)
-    text = torch.randn(b, 5, CFG.transformer.text_dim, generator=g, dtype=torch.float64)
-    tac = TactileInputs(
-        readings=(torch.randn(b, 49, 138, generator=g, dtype=torch.float64),
-                  torch.randn(b, 49, 147, generator=g, dtype=torch.float64)),
-        centroids=torch.rand(b, T, 2, 2, generator=g, dtype=torch.float64),
-        valid=torch.ones(b, T, 2, dtype=torch.bool))
-    return x, text, tac
+    return model_batch(CFG, b, seed, (T, H, W))
 
 
 # ------------------------------------------------------------------- model-level properties
