@@ -344,18 +344,34 @@ def _interval(diff: np.ndarray):
     return stats.mean_difference_ci(diff)
 
 
+def seed_paired(table, a: str, b: str, split: str):
+    """(table with a's and b's rows of their common runs only, the common runs).
+
+    Run r of every variant starts from the same seed, and with a randomly initialised tiny
+    backbone the seed moves every model's score far more than the variant does. Averaging
+    DTWM over runs 1-3 against a variant trained once (run 1) would compare seeds, not
+    variants, so a difference uses only the runs both models have."""
+    from dtwm_eval.scores import ScoreTable
+
+    common = sorted(set(table.runs(a, split)) & set(table.runs(b, split)))
+    rows = [r for r in table.rows if r["model"] not in (a, b) or r["run"] in common]
+    return ScoreTable(rows), common
+
+
 def diff_claim(table, name: str, col: str | None, a: str, b: str, sign: int, split: str) -> dict:
-    """Clip-paired mean of a - b (per-clip scores averaged over runs) with its interval."""
+    """Clip-paired mean of a - b over their common runs (per-clip scores averaged over those
+    runs first), with its interval."""
     from dtwm_eval import stats
 
     if col is None or a not in table.models() or b not in table.models():
         return {"claim": name, "a": a, "b": b, "metric": col, "verdict": "not testable"}
+    table, runs = seed_paired(table, a, b, split)
     _, va, vb = stats.paired(table.per_clip(col, a, split), table.per_clip(col, b, split))
     ci = _interval(va - vb)
     return {"claim": name, "a": a, "b": b, "metric": col, "mean_a": float(va.mean()) if len(va) else None,
             "mean_b": float(vb.mean()) if len(vb) else None, "diff": ci.mean, "low": ci.low,
-            "high": ci.high, "n": ci.n, "expected": "a < b" if sign < 0 else "a > b",
-            "verdict": verdict(ci, sign)}
+            "high": ci.high, "n": ci.n, "runs": [str(r) for r in runs],
+            "expected": "a < b" if sign < 0 else "a > b", "verdict": verdict(ci, sign)}
 
 
 def horizon_claim(table, cols: dict, split: str) -> dict:
@@ -366,8 +382,9 @@ def horizon_claim(table, cols: dict, split: str) -> dict:
     from dtwm_eval import stats
 
     name = "gap grows over the horizon (later chunks vs the first)"
-    if cols["full"] is None or not table.has(cols["w16"]):
+    if cols["full"] is None or not table.has(cols["w16"]) or not {"control", "dtwm"} <= set(table.models()):
         return {"claim": name, "verdict": "not testable"}
+    table, runs = seed_paired(table, "control", "dtwm", split)
     per = {}
     for m in ("control", "dtwm"):
         full, w16 = table.per_clip(cols["full"], m, split), table.per_clip(cols["w16"], m, split)
@@ -382,7 +399,7 @@ def horizon_claim(table, cols: dict, split: str) -> dict:
     return {"claim": name, "a": "later gap", "b": "first-chunk gap", "metric": cols["full"],
             "gap_first_chunk": float(first.mean()), "gap_later": float(later.mean()), "ratio": ratio,
             "diff": ci.mean, "low": ci.low, "high": ci.high, "n": ci.n, "expected": "a > b",
-            "verdict": v}
+            "runs": [str(r) for r in runs], "verdict": v}
 
 
 def run_means(table, col: str | None, split: str) -> dict:
@@ -434,8 +451,11 @@ def claims_markdown(s: Settings, result: dict) -> str:
                   "not the claims.**", ""]
     lines += [f"Split `{result['split']}`, {result['clips']} clips; runs: DTWM and control {s.runs} each, "
               "every other variant 1; pathway_off = each DTWM checkpoint at lambda = 0. "
-              "Differences are clip-paired (per-clip scores averaged over a model's runs first), "
-              "95% bootstrap intervals (20,000 resamples, seed 0), as in the paper's protocol.", ""]
+              "Differences are clip-paired (per-clip scores averaged over runs first), 95% "
+              "bootstrap intervals (20,000 resamples, seed 0), as in the paper's protocol, and "
+              "seed-paired: each difference uses only the runs both models have (column *runs*; "
+              "run r of every variant starts from seed r - 1, and the seed of the randomly "
+              "initialised tiny backbone moves a score more than the variant does).", ""]
     if result["clips"] < 20:
         lines += [f"**Only {result['clips']} clips: the intervals below are not informative.**", ""]
     if random:
@@ -443,17 +463,18 @@ def claims_markdown(s: Settings, result: dict) -> str:
                   "evaluation suite's random-trunk stand-in (`*_random_backbone`): a random-feature "
                   "perceptual distance with LPIPS's calibrated head, *not* LPIPS. Rerun with "
                   "`--alexnet-weights` for LPIPS.", ""]
-    lines += ["| claim | A − B | metric | A | B | A − B [95% CI] | clips | verdict |",
-              "| --- | --- | --- | --- | --- | --- | --- | --- |"]
+    lines += ["| claim | A − B | metric | runs | A | B | A − B [95% CI] | clips | verdict |",
+              "| --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
     for c in result["claims"]:
         if "diff" not in c:
-            lines.append(f"| {c['claim']} | | {c.get('metric') or 'n/a'} | | | | | {c['verdict']} |")
+            lines.append(f"| {c['claim']} | | {c.get('metric') or 'n/a'} | | | | | | {c['verdict']} |")
             continue
         a = c.get("mean_a", c.get("gap_later"))
         b = c.get("mean_b", c.get("gap_first_chunk"))
         ci = f"{_fmt(c['diff'])} [{_fmt(c['low'])}, {_fmt(c['high'])}]"
-        lines.append(f"| {c['claim']} | {c['a']} − {c['b']} | {c['metric']} | {_fmt(a)} | {_fmt(b)} | "
-                     f"{ci} | {c['n']} | {c['verdict']} |")
+        runs = ", ".join(c.get("runs", [])) or "all"
+        lines.append(f"| {c['claim']} | {c['a']} − {c['b']} | {c['metric']} | {runs} | {_fmt(a)} | "
+                     f"{_fmt(b)} | {ci} | {c['n']} | {c['verdict']} |")
     hz = next((c for c in result["claims"] if c["claim"].startswith("gap grows")), {})
     if "ratio" in hz:
         lines += ["", f"Horizon: the per-frame gap (control − DTWM) is {_fmt(hz['gap_first_chunk'])} within the "
@@ -546,7 +567,8 @@ def touch_strata(s: Settings, clips: Path, paths: list[Path], result: dict) -> l
     return strata.strata_markdown(result["strata"], col, usage) if col else []
 
 
-def write_outputs(s: Settings, run: Runner, clips: Path, started: float) -> dict:
+def write_outputs(s: Settings, run: Runner, clips: Path, started: float,
+                  analysis_only: bool = False) -> dict:
     paths = collect_scores(s)
     spec = table_spec(s)
     run.dtwm(["tables", "--scores", *[_rel(p) for p in paths], "--out", _rel(s.out / "tables"),
@@ -556,11 +578,18 @@ def write_outputs(s: Settings, run: Runner, clips: Path, started: float) -> dict
     (s.out / "claims.json").write_text(json.dumps(result, indent=2, default=float) + "\n")
     (s.out / "claims.md").write_text(claims_markdown(s, result) + "\n".join(extra) + "\n")
     copy_side_files(s, clips)
-    (s.out / "parameters.json").write_text(json.dumps(parameters_doc(), indent=2) + "\n")
+    if not (analysis_only and (s.out / "parameters.json").is_file()):  # counts of the trained code
+        (s.out / "parameters.json").write_text(json.dumps(parameters_doc(), indent=2) + "\n")
     (s.out / "README.md").write_text(run_readme(s))
     manifest = {"settings": s.to_dict(), "versions": versions(), "timings_s": run.timings,
                 "wall_s": round(time.perf_counter() - started, 1),
                 "finished": time.strftime("%Y-%m-%dT%H:%M:%S")}
+    old = s.out / "manifest.json"
+    if analysis_only and old.is_file():  # the experiment's own wall time and versions stay
+        prev = json.loads(old.read_text())
+        manifest.update({k: prev[k] for k in ("versions", "wall_s", "finished") if k in prev})
+        manifest["analysis_rebuilt"] = {"at": time.strftime("%Y-%m-%dT%H:%M:%S"),
+                                        "git_commit": versions().get("git_commit")}
     (s.out / "manifest.json").write_text(json.dumps(manifest, indent=2) + "\n")
     return result
 
@@ -629,13 +658,14 @@ def main(argv: list[str] | None = None) -> int:
     s.out.mkdir(parents=True, exist_ok=True)
     s.work.mkdir(parents=True, exist_ok=True)
     run = Runner(s)
-    if not analysis_only:
-        run.record([], f"--- {time.strftime('%Y-%m-%dT%H:%M:%S')}: {s.steps()} steps, {s.runs} runs")
+    run.record([], f"--- {time.strftime('%Y-%m-%dT%H:%M:%S')}: " + (
+        "--analysis-only (scores, tables and claims rebuilt from the finished evaluations)"
+        if analysis_only else f"{s.steps()} steps, {s.runs} runs"))
     clips = s.work / "clips" if analysis_only else prepare_data(s, run)
     if not analysis_only:
         train_all(s, run, clips)
         eval_all(s, run, clips)
-    result = write_outputs(s, run, clips, started)
+    result = write_outputs(s, run, clips, started, analysis_only)
     print(f"\n{(s.out / 'claims.md').read_text()}")
     print(f"results: {s.out}; {len(result['claims'])} claims checked")
     return 0
