@@ -554,7 +554,7 @@ def run_readme(s: Settings) -> str:
 
 def touch_strata(s: Settings, clips: Path, paths: list[Path], result: dict) -> list[str]:
     """Adds the stratified gap and the pathways' weight norms to ``result``; returns markdown."""
-    import synthetic_strata as strata
+    import synthetic_diagnostics as strata
     from dtwm_eval.scores import ScoreTable
 
     t = ScoreTable.read(paths)
@@ -564,7 +564,15 @@ def touch_strata(s: Settings, clips: Path, paths: list[Path], result: dict) -> l
     usage = {f"{v} run {r}": strata.pathway_usage(run_dir(s, v, r)) for v, r in s.trained()
              if (run_dir(s, v, r) / "model.safetensors").is_file()}
     result["pathway_weight_norms"] = usage
-    return strata.strata_markdown(result["strata"], col, usage) if col else []
+    losses = {}
+    for v, r in s.trained():
+        a, b = run_dir(s, v, r) / "training_log.jsonl", run_dir(s, "dtwm", r) / "training_log.jsonl"
+        if v != "dtwm" and a.is_file() and b.is_file():
+            row = strata.paired_training_loss(a, b)
+            losses[f"{v} − dtwm, run {r}"] = row and {**row, "run": r}
+    result["training_loss_paired"] = losses
+    return ((strata.strata_markdown(result["strata"], col, usage) if col else [])
+            + strata.loss_markdown(losses))
 
 
 def write_outputs(s: Settings, run: Runner, clips: Path, started: float,

@@ -1,4 +1,4 @@
-"""The stratified analysis of the synthetic reproduction (benchmarks/synthetic_strata.py)."""
+"""The stratified analysis of the synthetic reproduction (benchmarks/synthetic_diagnostics.py)."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "benchmarks"))
-import synthetic_strata as strata  # noqa: E402
+import synthetic_diagnostics as strata  # noqa: E402
 from dtwm_eval.scores import ScoreTable  # noqa: E402
 
 CHANGE, STILL, RELEASE = strata.STRATA
@@ -53,3 +53,20 @@ def test_stratum_gaps_pair_clips_within_each_stratum():
     md = "\n".join(strata.strata_markdown(list(rows.values()), "lpips", {}))
     assert "| contact state changes in the predicted window | 3 |" in md
     assert strata.stratum_gaps(table, "lpips", "s", changes, a="missing") == []
+
+
+def test_paired_training_loss_uses_the_second_half_of_common_steps(tmp_path):
+    import json
+
+    def log(path, losses):
+        path.write_text("".join(json.dumps({"step": s, "loss": v}) + "\n" for s, v in losses))
+        return path
+
+    a = log(tmp_path / "a.jsonl", [(25, 9.0), (50, 1.0), (75, 1.0), (100, 2.0)])
+    b = log(tmp_path / "b.jsonl", [(25, 0.0), (50, 1.5), (75, 1.5), (100, 1.0), (125, 1.0)])
+    r = strata.paired_training_loss(a, b)  # common steps 25-100; second half: 75, 100
+    assert r["steps"] == [75, 100] and r["points"] == 2
+    assert r["mean_a"] == pytest.approx(1.5) and r["mean_b"] == pytest.approx(1.25)
+    assert r["diff"] == pytest.approx(0.25) and r["share_a_lower"] == pytest.approx(0.5)
+    md = "\n".join(strata.loss_markdown({"x − dtwm, run 1": {**r, "run": 1}}))
+    assert "| x − dtwm, run 1 | 1 | 75-100 | 1.5000 | 1.2500 | +0.2500 | 0.50 |" in md

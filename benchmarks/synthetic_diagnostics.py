@@ -1,5 +1,6 @@
-"""Where touch should matter: the DTWM - control gap split by what happens at the hands, and how
-far each trained pathway moved from its zero initialisation.
+"""Diagnostics of the synthetic reproduction: where touch should matter (the DTWM - control gap
+split by what happens at the hands), how far each trained pathway moved from its zero
+initialisation, and the seed-paired training loss (does touch fit the training clips better?).
 
 The synthetic world plants the touch effect in the contact events (the force trend sets the
 release hazard; a released hand moves away). A clip whose hands keep their contact state over
@@ -9,11 +10,18 @@ taken from the clip's own glove readings (frames 0-48; contact as ``dtwm_data.co
 defines it), i.e. from the ground-truth future: they explain where a gap comes from, they are
 not something a model could condition on.
 
-Used by ``reproduce_synthetic.py`` (``claims.md`` section "Where touch should matter").
+Runs of different variants with the same seed see the same clips, observation lengths,
+timesteps and noise at every step, so their logged training losses are paired step by step:
+their difference measures the variant, not the draw. A variant that fits its training clips
+better but predicts held-out clips worse is memorising what its extra input carries.
+
+Used by ``reproduce_synthetic.py`` (``claims.md`` sections "Where touch should matter" and
+"Training loss, seed-paired").
 """
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import numpy as np
@@ -81,6 +89,46 @@ def pathway_usage(checkpoint: Path) -> dict[str, float]:
     return out
 
 
+def read_losses(log: Path) -> dict[int, float]:
+    """step -> logged training loss (the trainer's mean over its recent window)."""
+    out = {}
+    for line in Path(log).read_text().splitlines():
+        if line.strip():
+            row = json.loads(line)
+            out[int(row["step"])] = float(row["loss"])
+    return out
+
+
+def paired_training_loss(log_a: Path, log_b: Path, from_fraction: float = 0.5) -> dict | None:
+    """Mean logged loss of two same-seed runs over the common steps in the last
+    ``1 - from_fraction`` of training, and of their difference (a - b)."""
+    a, b = read_losses(log_a), read_losses(log_b)
+    steps = sorted(set(a) & set(b))
+    if not steps:
+        return None
+    steps = [s for s in steps if s > from_fraction * steps[-1]]
+    da, db = np.array([a[s] for s in steps]), np.array([b[s] for s in steps])
+    return {"steps": [steps[0], steps[-1]], "points": len(steps), "mean_a": float(da.mean()),
+            "mean_b": float(db.mean()), "diff": float((da - db).mean()),
+            "share_a_lower": float((da < db).mean())}
+
+
+def loss_markdown(rows: dict[str, dict]) -> list[str]:
+    lines = ["", "## Training loss, seed-paired", "",
+             "Logged training loss (flow-matching MSE, window means) over the second half of "
+             "training, each variant against DTWM run for run (same seed: same clips, K, "
+             "timesteps and noise at every step).", "",
+             "| pair | run | steps | A | B | A − B | share of points A < B |",
+             "| --- | --- | --- | --- | --- | --- | --- |"]
+    for name, r in rows.items():
+        if r is None:
+            continue
+        lines.append(f"| {name} | {r['run']} | {r['steps'][0]}-{r['steps'][1]} | "
+                     f"{r['mean_a']:.4f} | {r['mean_b']:.4f} | {r['diff']:+.4f} | "
+                     f"{r['share_a_lower']:.2f} |")
+    return lines
+
+
 def strata_markdown(rows: list[dict], col: str, usage: dict[str, dict[str, float]]) -> list[str]:
     def f(v):
         return "n/a" if v is None else f"{v:+.4f}"
@@ -88,7 +136,7 @@ def strata_markdown(rows: list[dict], col: str, usage: dict[str, dict[str, float
     lines = ["", "## Where touch should matter", "",
              f"Gap control − DTWM in `{col}` (positive = DTWM better), clip-paired, within strata "
              "taken from each clip's ground-truth glove readings (see "
-             "`benchmarks/synthetic_strata.py`).", "",
+             "`benchmarks/synthetic_diagnostics.py`).", "",
              "| stratum | clips | control | DTWM | control − DTWM [95% CI] |",
              "| --- | --- | --- | --- | --- |"]
     for r in rows:
