@@ -546,7 +546,10 @@ def run_readme(s: Settings) -> str:
         f"weights and data/K/noise draws); evaluation noise {s.eval_seed} for every model; "
         "bootstrap 0;",
         "- `claims.md` / `claims.json`: the issue's claims with clip-paired intervals and verdicts;",
-        "- `tables/`: `dtwm tables --spec table_spec.json` on `scores/*.csv` (the paper's layouts);",
+        "- `tables/`: `dtwm tables --spec table_spec.json` on `scores/*.csv` (the paper's layouts; "
+        "models averaged over their runs); `tables_run1/`: the same on run 1 of every model;",
+        "- `NOTES.md` (written by hand after a run, when present): the reading of the results; "
+        "`followup/`: `benchmarks/synthetic_followup.py`'s checks, when run;",
         "- `scores/<model>_run<r>.csv`: per-clip scores of each evaluation;",
         "- `training_logs/`, `contact_table.md` (the corpus's planted contact/force statistics), "
         "`summary.json` (split counts), `parameters.json` (tactile parameters per variant).", ""])
@@ -581,6 +584,10 @@ def write_outputs(s: Settings, run: Runner, clips: Path, started: float,
     spec = table_spec(s)
     run.dtwm(["tables", "--scores", *[_rel(p) for p in paths], "--out", _rel(s.out / "tables"),
               "--spec", _rel(spec)], "tables", "the paper's table layouts")
+    first = [p for p in paths if p.stem.endswith("_run1")]
+    run.dtwm(["tables", "--scores", *[_rel(p) for p in first], "--out", _rel(s.out / "tables_run1"),
+              "--spec", _rel(spec)], "tables_run1",
+             "the same layouts on run 1 of every model (one seed: variants trained once compare fairly)")
     result = analyse(paths)
     extra = touch_strata(s, clips, paths, result)
     (s.out / "claims.json").write_text(json.dumps(result, indent=2, default=float) + "\n")
@@ -595,7 +602,7 @@ def write_outputs(s: Settings, run: Runner, clips: Path, started: float,
     old = s.out / "manifest.json"
     if analysis_only and old.is_file():  # the experiment's own wall time and versions stay
         prev = json.loads(old.read_text())
-        manifest.update({k: prev[k] for k in ("versions", "wall_s", "finished") if k in prev})
+        manifest.update({k: prev[k] for k in ("versions", "wall_s", "wall_note", "finished") if k in prev})
         manifest["analysis_rebuilt"] = {"at": time.strftime("%Y-%m-%dT%H:%M:%S"),
                                         "git_commit": versions().get("git_commit")}
     (s.out / "manifest.json").write_text(json.dumps(manifest, indent=2) + "\n")
