@@ -12,7 +12,11 @@ the main experiment does not cover, with the main experiment's sampler settings 
 - ``training_episodes``: on the 8 unseen clips of training episodes (the training tasks and
   scenes, clips not trained on): between the two, it separates recall from a scene shift;
 - ``sigma1.8``: on the held-out clips with the training footprint width (1.8 latent cells)
-  instead of the evaluation width (3.0), in case the wider evaluation footprint is what hurts.
+  instead of the evaluation width (3.0), in case the wider evaluation footprint is what hurts;
+- ``lambda0``: both pathways off at inference (DTWM's is the main run's pathway_off): does
+  injecting anything at inference hurt, or only DTWM's reading?
+- ``guidance6``: the paper's guidance 6.0 instead of the tiny checkpoint's 1.0 (a later
+  ``--set`` wins, so this overrides the common 1.0).
 
 Writes ``<out>/<condition>/<model>_run<r>.csv`` (per-clip scores), ``<out>/commands.sh`` and
 ``<out>/followup.md`` (clip-paired DTWM - control per condition and run, with the main
@@ -33,7 +37,9 @@ import numpy as np
 
 REPO = Path(__file__).resolve().parents[1]
 CONDITIONS = {"train": ("followup_train", []), "training_episodes": ("training_episodes", []),
-              "sigma1.8": ("session_heldout", ["--set", "footprint_sigma=1.8"])}
+              "sigma1.8": ("session_heldout", ["--set", "footprint_sigma=1.8"]),
+              "lambda0": ("session_heldout", ["--set", "tactile_scale=0"]),
+              "guidance6": ("session_heldout", ["--set", "guidance_scale=6.0"])}
 COMMON = ["--seed", "0", "--threads", "2", "--set", "guidance_scale=1.0", "--random-lpips-backbone"]
 METRIC = "lpips_random_backbone"
 
