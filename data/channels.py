@@ -289,9 +289,8 @@ class ChannelStats:
         return cls._from_doc(doc, path)
 
     @classmethod
-    def _from_doc(cls, doc, path: Path) -> "ChannelStats":
-        if not isinstance(doc, dict) or doc.get("format") != STATS_FORMAT:
-            raise ValueError(f"{path}: field 'format' must be {STATS_FORMAT!r}")
+    def _from_doc(cls, doc: dict, path: Path) -> "ChannelStats":
+        """``doc``: an object whose ``format`` ``read_format_doc`` has checked."""
         mean, std, count = {}, {}, {}
         hands = doc.get("hands")
         if not isinstance(hands, dict):

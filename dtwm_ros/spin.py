@@ -1,6 +1,7 @@
-"""The entry-point lifecycle every dtwm_ros executable shares (ros2/demos, jazzy branch):
-init, try spin, finally destroy_node + try_shutdown. ``rclpy.init`` as a context manager is
-rolling's idiom and breaks on Jazzy, hence the explicit form."""
+"""The entry-point lifecycle of the executables that just spin a node (``predictor``,
+``planner_listener``; ros2/demos, jazzy branch): init, try spin, finally destroy_node +
+try_shutdown. ``rclpy.init`` as a context manager is rolling's idiom and breaks on Jazzy, hence
+the explicit form. ``replay`` keeps its own loop: it stops when the bag is played out."""
 
 from __future__ import annotations
 

@@ -174,7 +174,7 @@ class TactileEmbedding(nn.Module):
     """e^h_t = W_h s^h_t + frame(t) + hand(h) + observed(t <= K), averaged to latent frames.
 
     The observed-frame term is what VT-WM's tokens need to tell observation from future; the
-    footprint variants only ever inject observed frames, where it is a constant per width.
+    footprint variants only ever inject observed frames, where it is a learned constant offset.
     """
 
     def __init__(self, cfg: TactileConfig, dim: int):
@@ -506,8 +506,8 @@ class VTWMPathway(TactilePathway):
     """VT-WM: one token per latent frame and hand (2 T), appended to the video tokens.
 
     token = x + MLP(x), x = e (whose observed-frame term marks t <= m), MLP = LayerNorm, Linear,
-    SiLU, Linear (zero output layer); readings after K are 0 (the standardised mean). Tokens join the chunk of
-    their latent frame; nothing is injected per block.
+    SiLU, Linear (zero output layer); readings after K are 0 (the standardised mean). Tokens
+    join the chunk of their latent frame; nothing is injected per block.
     """
 
     name = "vtwm"

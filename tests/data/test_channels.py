@@ -187,6 +187,10 @@ def test_stats_load_errors_name_file_and_field(tmp_path):
     bad.write_text(json.dumps(doc))
     with pytest.raises(ValueError, match=r"bad\.json.*std"):
         channels.ChannelStats.load(bad)
+    doc = {**stats.to_dict(), "format": "dtwm_clip_cache"}
+    bad.write_text(json.dumps(doc))
+    with pytest.raises(ValueError, match=r"bad\.json.*'format'"):
+        channels.ChannelStats.load(bad)
     with pytest.raises(FileNotFoundError, match="missing.json"):
         channels.ChannelStats.load(tmp_path / "missing.json")
     with pytest.raises(ValueError, match="no frames"):
