@@ -408,11 +408,8 @@ def run_means(table, col: str | None, split: str) -> dict:
     return {m: table.run_means(col, m, split) for m in table.models()}
 
 
-def analyse(score_files: list[Path], split: str = EVAL_SPLIT) -> dict:
-    """Every claim of the issue, from the per-clip score files."""
-    from dtwm_eval.scores import ScoreTable
-
-    t = ScoreTable.read(score_files)
+def analyse(t, split: str = EVAL_SPLIT) -> dict:
+    """Every claim of the issue, from the per-clip scores (a ``ScoreTable``)."""
     c = metric_names(t)
     full, hand = c["full"], c["hand"]
     claims = [
@@ -555,12 +552,11 @@ def run_readme(s: Settings) -> str:
         "`summary.json` (split counts), `parameters.json` (tactile parameters per variant).", ""])
 
 
-def touch_strata(s: Settings, clips: Path, paths: list[Path], result: dict) -> list[str]:
-    """Adds the stratified gap and the pathways' weight norms to ``result``; returns markdown."""
+def touch_strata(s: Settings, clips: Path, t, result: dict) -> list[str]:
+    """Adds the stratified gap, the pathways' weight norms and the seed-paired training loss to
+    ``result`` (``t``: the ``ScoreTable`` the claims used); returns markdown."""
     import synthetic_diagnostics as strata
-    from dtwm_eval.scores import ScoreTable
 
-    t = ScoreTable.read(paths)
     col = result["metric"]["full"]
     ids = sorted({r["clip_id"] for r in t.rows})
     result["strata"] = strata.stratum_gaps(t, col, EVAL_SPLIT, strata.clip_strata(clips, ids))
@@ -588,8 +584,11 @@ def write_outputs(s: Settings, run: Runner, clips: Path, started: float,
     run.dtwm(["tables", "--scores", *[_rel(p) for p in first], "--out", _rel(s.out / "tables_run1"),
               "--spec", _rel(spec)], "tables_run1",
              "the same layouts on run 1 of every model (one seed: variants trained once compare fairly)")
-    result = analyse(paths)
-    extra = touch_strata(s, clips, paths, result)
+    from dtwm_eval.scores import ScoreTable
+
+    table = ScoreTable.read(paths)
+    result = analyse(table)
+    extra = touch_strata(s, clips, table, result)
     (s.out / "claims.json").write_text(json.dumps(result, indent=2, default=float) + "\n")
     (s.out / "claims.md").write_text(claims_markdown(s, result) + "\n".join(extra) + "\n")
     copy_side_files(s, clips)

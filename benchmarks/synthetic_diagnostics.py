@@ -26,11 +26,14 @@ from pathlib import Path
 
 import numpy as np
 
+from dtwm_data import keys
+
 STRATA = ("contact state changes in the predicted window", "no contact change",
           "a hand in contact at frame 12 releases")
 
 
-def contact_strata(in_contact: np.ndarray, last_observed: int = 12) -> dict[str, bool]:
+def contact_strata(in_contact: np.ndarray, last_observed: int = keys.OBSERVED_K
+                   ) -> dict[str, bool]:
     """(F, 2) per-frame contact of one clip -> {stratum: bool}."""
     c = np.asarray(in_contact, dtype=bool)
     future = c[last_observed + 1:]  # (F - K - 1, 2)
@@ -41,18 +44,16 @@ def contact_strata(in_contact: np.ndarray, last_observed: int = 12) -> dict[str,
 
 def clip_strata(clips_root: Path, clip_ids) -> dict[str, dict[str, bool]]:
     """clip id -> {stratum: bool} from each clip's pressure grids."""
-    from dtwm_data import keys
     from dtwm_data.channels import pressure_contact
     from dtwm_data.clips import ClipStore
 
     store = ClipStore(clips_root)
-    k = keys.OBSERVED_K  # 12: the last observed frame
     out = {}
     for cid in clip_ids:
         if cid not in store:
             continue
         p = store.arrays(cid, [keys.CLIP_KEY_PRESSURE])[keys.CLIP_KEY_PRESSURE]  # (49, 2, 21, 21)
-        out[cid] = contact_strata(pressure_contact(np.asarray(p, np.float64)).in_contact, k)
+        out[cid] = contact_strata(pressure_contact(np.asarray(p, np.float64)).in_contact)
     return out
 
 

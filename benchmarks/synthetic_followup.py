@@ -26,7 +26,6 @@ experiment's held-out numbers beside them). Resumable: an evaluation with scores
 from __future__ import annotations
 
 import argparse
-import csv
 import shlex
 import shutil
 import subprocess
@@ -72,19 +71,21 @@ def evaluate(work: Path, out: Path, cond: str, model: str, run: int, limit: int)
 
 
 def read(path: Path) -> dict[str, float]:
-    with open(path, newline="") as f:
-        return {r["clip_id"]: float(r[METRIC]) for r in csv.DictReader(f)}
+    """clip id -> score of the one model / run a follow-up score file holds."""
+    from dtwm_eval.scores import ScoreTable
+
+    t = ScoreTable.read([path])
+    (model,) = t.models()
+    return t.per_clip(METRIC, model)
 
 
 def paired(a: dict[str, float], b: dict[str, float]) -> dict:
     from dtwm_eval import stats
 
-    ids = sorted(set(a) & set(b))
-    d = np.array([a[i] - b[i] for i in ids])
-    ci = stats.mean_difference_ci(d)
-    return {"n": ci.n, "dtwm": float(np.mean([a[i] for i in ids])),
-            "control": float(np.mean([b[i] for i in ids])), "diff": ci.mean, "low": ci.low,
-            "high": ci.high, "dtwm_better": float((d < 0).mean())}
+    _, va, vb = stats.paired(a, b)
+    ci = stats.mean_difference_ci(va - vb)
+    return {"n": ci.n, "dtwm": float(va.mean()), "control": float(vb.mean()), "diff": ci.mean,
+            "low": ci.low, "high": ci.high, "dtwm_better": float((va < vb).mean())}
 
 
 def report(work: Path, out: Path, runs: list[int]) -> str:
