@@ -552,30 +552,32 @@ def run_readme(s: Settings) -> str:
         "`summary.json` (split counts), `parameters.json` (tactile parameters per variant).", ""])
 
 
-def touch_strata(s: Settings, clips: Path, t, result: dict) -> list[str]:
+def diagnostics(s: Settings, clips: Path, t, result: dict) -> list[str]:
     """Adds the stratified gap, the pathways' weight norms and the seed-paired training loss to
     ``result`` (``t``: the ``ScoreTable`` the claims used); returns markdown."""
-    import synthetic_diagnostics as strata
+    import synthetic_diagnostics as diag
 
     col = result["metric"]["full"]
     ids = sorted({r["clip_id"] for r in t.rows})
-    result["strata"] = strata.stratum_gaps(t, col, EVAL_SPLIT, strata.clip_strata(clips, ids))
-    usage = {f"{v} run {r}": strata.pathway_usage(run_dir(s, v, r)) for v, r in s.trained()
+    result["strata"] = diag.stratum_gaps(t, col, EVAL_SPLIT, diag.clip_strata(clips, ids))
+    usage = {f"{v} run {r}": diag.pathway_usage(run_dir(s, v, r)) for v, r in s.trained()
              if (run_dir(s, v, r) / "model.safetensors").is_file()}
     result["pathway_weight_norms"] = usage
     losses = {}
     for v, r in s.trained():
         a, b = run_dir(s, v, r) / "training_log.jsonl", run_dir(s, "dtwm", r) / "training_log.jsonl"
         if v != "dtwm" and a.is_file() and b.is_file():
-            row = strata.paired_training_loss(a, b)
+            row = diag.paired_training_loss(a, b)
             losses[f"{v} − dtwm, run {r}"] = row and {**row, "run": r}
     result["training_loss_paired"] = losses
-    return ((strata.strata_markdown(result["strata"], col, usage) if col else [])
-            + strata.loss_markdown(losses))
+    return ((diag.strata_markdown(result["strata"], col, usage) if col else [])
+            + diag.loss_markdown(losses))
 
 
 def write_outputs(s: Settings, run: Runner, clips: Path, started: float,
                   analysis_only: bool = False) -> dict:
+    from dtwm_eval.scores import ScoreTable
+
     paths = collect_scores(s)
     spec = table_spec(s)
     run.dtwm(["tables", "--scores", *[_rel(p) for p in paths], "--out", _rel(s.out / "tables"),
@@ -584,11 +586,9 @@ def write_outputs(s: Settings, run: Runner, clips: Path, started: float,
     run.dtwm(["tables", "--scores", *[_rel(p) for p in first], "--out", _rel(s.out / "tables_run1"),
               "--spec", _rel(spec)], "tables_run1",
              "the same layouts on run 1 of every model (one seed: variants trained once compare fairly)")
-    from dtwm_eval.scores import ScoreTable
-
     table = ScoreTable.read(paths)
     result = analyse(table)
-    extra = touch_strata(s, clips, table, result)
+    extra = diagnostics(s, clips, table, result)
     (s.out / "claims.json").write_text(json.dumps(result, indent=2, default=float) + "\n")
     (s.out / "claims.md").write_text(claims_markdown(s, result) + "\n".join(extra) + "\n")
     copy_side_files(s, clips)

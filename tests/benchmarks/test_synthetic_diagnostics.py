@@ -1,4 +1,4 @@
-"""The stratified analysis of the synthetic reproduction (benchmarks/synthetic_diagnostics.py)."""
+"""Diagnostics of the synthetic reproduction (benchmarks/synthetic_diagnostics.py)."""
 
 from __future__ import annotations
 
@@ -9,10 +9,10 @@ import numpy as np
 import pytest
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "benchmarks"))
-import synthetic_diagnostics as strata  # noqa: E402
+import synthetic_diagnostics as diag  # noqa: E402
 from dtwm_eval.scores import ScoreTable  # noqa: E402
 
-CHANGE, STILL, RELEASE = strata.STRATA
+CHANGE, STILL, RELEASE = diag.STRATA
 
 
 def _contact(left, right):
@@ -21,15 +21,15 @@ def _contact(left, right):
 
 def test_contact_strata_from_the_future_frames_only():
     on, off = [True] * 49, [False] * 49
-    assert strata.contact_strata(_contact(on, off)) == {CHANGE: False, STILL: True, RELEASE: False}
+    assert diag.contact_strata(_contact(on, off)) == {CHANGE: False, STILL: True, RELEASE: False}
     # a change inside the observation (frame 5) is not a change of the predicted window
     early = [i != 5 for i in range(49)]
-    assert strata.contact_strata(_contact(early, off))[STILL]
+    assert diag.contact_strata(_contact(early, off))[STILL]
     let_go = [i < 30 for i in range(49)]
-    assert strata.contact_strata(_contact(let_go, off)) == {CHANGE: True, STILL: False,
+    assert diag.contact_strata(_contact(let_go, off)) == {CHANGE: True, STILL: False,
                                                             RELEASE: True}
     grasp = [i > 20 for i in range(49)]  # onset, not a release
-    assert strata.contact_strata(_contact(off, grasp)) == {CHANGE: True, STILL: False,
+    assert diag.contact_strata(_contact(off, grasp)) == {CHANGE: True, STILL: False,
                                                            RELEASE: False}
 
 
@@ -42,17 +42,17 @@ def test_stratum_gaps_pair_clips_within_each_stratum():
     control = [0.5, 0.5, 0.5, 0.3, 0.3, 0.3]
     dtwm = [0.4, 0.41, 0.39, 0.3, 0.3, 0.3]  # better only where the contact changes
     table = ScoreTable(_rows("control", control) + _rows("dtwm", dtwm))
-    changes = {f"c{i}": strata.contact_strata(_contact([True] * 49,
+    changes = {f"c{i}": diag.contact_strata(_contact([True] * 49,
                                                        [i < 3 and t < 30 for t in range(49)]))
                for i in range(6)}
-    rows = {r["stratum"]: r for r in strata.stratum_gaps(table, "lpips", "s", changes)}
+    rows = {r["stratum"]: r for r in diag.stratum_gaps(table, "lpips", "s", changes)}
     assert rows[CHANGE]["n"] == 3 and rows[CHANGE]["diff"] == pytest.approx(0.1)
     assert rows[CHANGE]["low"] > 0
     assert rows[STILL]["n"] == 3 and rows[STILL]["diff"] == pytest.approx(0.0)
     assert rows[RELEASE]["n"] == 3
-    md = "\n".join(strata.strata_markdown(list(rows.values()), "lpips", {}))
+    md = "\n".join(diag.strata_markdown(list(rows.values()), "lpips", {}))
     assert "| contact state changes in the predicted window | 3 |" in md
-    assert strata.stratum_gaps(table, "lpips", "s", changes, a="missing") == []
+    assert diag.stratum_gaps(table, "lpips", "s", changes, a="missing") == []
 
 
 def test_paired_training_loss_uses_the_second_half_of_common_steps(tmp_path):
@@ -64,9 +64,9 @@ def test_paired_training_loss_uses_the_second_half_of_common_steps(tmp_path):
 
     a = log(tmp_path / "a.jsonl", [(25, 9.0), (50, 1.0), (75, 1.0), (100, 2.0)])
     b = log(tmp_path / "b.jsonl", [(25, 0.0), (50, 1.5), (75, 1.5), (100, 1.0), (125, 1.0)])
-    r = strata.paired_training_loss(a, b)  # common steps 25-100; second half: 75, 100
+    r = diag.paired_training_loss(a, b)  # common steps 25-100; second half: 75, 100
     assert r["steps"] == [75, 100] and r["points"] == 2
     assert r["mean_a"] == pytest.approx(1.5) and r["mean_b"] == pytest.approx(1.25)
     assert r["diff"] == pytest.approx(0.25) and r["share_a_lower"] == pytest.approx(0.5)
-    md = "\n".join(strata.loss_markdown({"x − dtwm, run 1": {**r, "run": 1}}))
+    md = "\n".join(diag.loss_markdown({"x − dtwm, run 1": {**r, "run": 1}}))
     assert "| x − dtwm, run 1 | 1 | 75-100 | 1.5000 | 1.2500 | +0.2500 | 0.50 |" in md
