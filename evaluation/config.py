@@ -52,6 +52,40 @@ class HandMetricConfig:
 
 
 @dataclass
+class TrackMetricConfig:
+    """Settings of the metrics measured from the hand's frame-K position (``dtwm_eval.hand_tracks``).
+
+    Both videos are followed by the same dark-glove tracker (``dtwm_data.hand_track``, the one
+    the ROS node publishes), started at the ground-truth hand location of the last observed
+    frame K; nothing after K from the ground truth positions the search."""
+
+    crop_frac: float = 0.25
+    """Half-size of the tracker's search window as a share of the frame height / width."""
+    min_pixels: int = 8
+    """Fewer dark pixels than this in the search window: the hand is lost in that frame and its
+    position is held at the last estimate (at the start, the frame-K position), so a prediction
+    that draws no hand scores as one that does not move it."""
+    depart_px: float = 16.0
+    """A hand has departed (retracted, for a hand that released) once it is farther than this
+    from its frame-K position, in pixels of the scored frame (16 px = 5% of 320 rows)."""
+    hold_frames: int = 3
+    """...and stays farther for this many consecutive frames (or to the end of the window), so
+    one noisy estimate is not an onset."""
+    onset_tolerance: int = 4
+    """Onsets of prediction and ground truth agree when they differ by at most this many frames
+    (4 frames: one latent group, 133 ms at 30 Hz)."""
+
+    def __post_init__(self):
+        if not 0 < self.crop_frac <= 1:
+            raise ValueError(f"track.crop_frac must lie in (0, 1], got {self.crop_frac}")
+        if self.min_pixels < 1 or self.hold_frames < 1 or self.onset_tolerance < 0:
+            raise ValueError("track.min_pixels and track.hold_frames must be >= 1, "
+                             "track.onset_tolerance >= 0")
+        if self.depart_px <= 0:
+            raise ValueError(f"track.depart_px must be > 0, got {self.depart_px}")
+
+
+@dataclass
 class ScoreConfig:
     """What is scored for each clip and how (the paper's protocol unless stated)."""
 
@@ -75,6 +109,9 @@ class ScoreConfig:
     """Frames per LPIPS forward pass (memory bound, not a result-changing setting)."""
     hand: HandMetricConfig = field(default_factory=HandMetricConfig)
     """Hand-behaviour metric settings."""
+    track: TrackMetricConfig = field(default_factory=TrackMetricConfig)
+    """Settings of the metrics measured from the frame-K hand position (track error, release
+    timing); they need the scored window to start after frame 0."""
     blur_sigmas: tuple[float, ...] = ()
     """Blur sanity check: Gaussian widths applied to the prediction (the paper: 1, 2, 3);
     empty = not computed."""
@@ -90,6 +127,8 @@ class ScoreConfig:
         self.score_hw = tuple(int(v) for v in self.score_hw)
         if isinstance(self.hand, dict):
             self.hand = HandMetricConfig(**self.hand)
+        if isinstance(self.track, dict):
+            self.track = TrackMetricConfig(**self.track)
         if not 0 <= self.frame_start < self.frame_stop <= keys.CLIP_FRAMES:
             raise ValueError(
                 f"scored window [{self.frame_start}, {self.frame_stop}) must lie within "

@@ -7,6 +7,8 @@
   horizons ``<metric>_w8``, ``_w16``, ``_w24`` (first N scored frames);
 * ``lpips_hand`` - LPIPS on the enlarged skeleton crop (NaN without a usable skeleton);
 * the hand-behaviour metrics of :mod:`dtwm_eval.hand_metrics`;
+* ``hand_track_px``, ``release_timing_agree``, ``release_onset_err`` - measured from the hand's
+  frame-K position (:mod:`dtwm_eval.hand_tracks`; NaN when the window starts at frame 0);
 * ``sharp_pred``, ``sharp_gt``, ``sharpness_ratio``;
 * with ``blur_sigmas``: ``lpips_blur1``, ``psnr_blur1``, ``ssim_blur1``, ... (the prediction
   blurred; the ground truth untouched);
@@ -22,7 +24,7 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
-from . import hand_metrics, metrics
+from . import hand_metrics, hand_tracks, metrics
 from .config import ScoreConfig, blur_tag
 from .horizon import cumulative_means, window_column
 from .io import GroundTruthClip, PredictedClip
@@ -44,7 +46,7 @@ def metric_columns(config: ScoreConfig, lpips_suffix: str | None) -> list[str]:
             cols.append(col + lpips_suffix if m == "lpips" else col)
     if lpips_suffix is not None:
         cols.append("lpips_hand" + lpips_suffix)
-    cols += list(hand_metrics.HAND_METRICS) + list(_SHARP)
+    cols += list(hand_metrics.HAND_METRICS) + list(hand_tracks.TRACK_METRICS) + list(_SHARP)
     for s in config.blur_sigmas:
         tag = blur_tag(s)
         cols += [f"psnr_{tag}", f"ssim_{tag}"] + ([] if lpips_suffix is None else [f"lpips_{tag}{lpips_suffix}"])
@@ -144,8 +146,11 @@ class ClipScorer:
                 gc = hand_metrics.crop_resize(g, box, c.hand_crop_size)
                 row["lpips_hand" + self.lpips.suffix] = float(self.lpips(pc, gc).mean())
         if gt.centroids is None:
-            row.update({m: nan for m in hand_metrics.HAND_METRICS})
+            row.update({m: nan for m in (*hand_metrics.HAND_METRICS, *hand_tracks.TRACK_METRICS)})
             return
+        k = c.frame_start - 1  # the last observed frame: where both tracks start
+        row.update({m: nan for m in hand_tracks.TRACK_METRICS} if k < 0 else hand_tracks.track_scores(
+            p, g, gt.centroids[k], gt.centroid_valid[k], c.track, c.hand))
         row.update(
             hand_metrics.hand_behaviour(
                 p, g, gt.centroids[c.frame_start : c.frame_stop],

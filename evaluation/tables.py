@@ -48,6 +48,9 @@ METRICS = {
     "hand_area_ratio": Metric("area ratio", 3, "one"),
     "flow_mag_ratio": Metric("flow mag. ratio", 3, "one"),
     "sharpness_ratio": Metric("sharpness ratio", 3, "higher"),
+    "hand_track_px": Metric("track error from K (px)", 1, "lower"),
+    "release_timing_agree": Metric("release timing agreement", 3, "higher"),
+    "release_onset_err": Metric("onset error (frames)", 2, "lower"),
 }
 ARROW = {"lower": " ↓", "higher": " ↑", "one": " (ideal 1)"}
 

@@ -11,15 +11,19 @@ import numpy as np
 
 from . import stats
 from .hand_metrics import HAND_METRICS
+from .hand_tracks import TRACK_METRICS
 from .table_render import Cell, Table, bold_best, fmt
 from .tables import METRICS, Context, TableSkipped, _n_clips, _value_cells
 
 RADAR_METRICS = ("lpips", "lpips_hand", "hand_iou", "hand_centroid_px", "hand_dtw_px", "flow_dir")
-HAND_ROWS = ("hand_iou", "hand_centroid_px", "hand_area_ratio", "hand_dtw_px", "flow_dir", "flow_mag_ratio")
+HAND_ROWS = ("hand_iou", "hand_centroid_px", "hand_area_ratio", "hand_dtw_px", "flow_dir", "flow_mag_ratio",
+             "hand_track_px", "release_timing_agree", "release_onset_err")
 HAND_LABELS = {
     "hand_iou": "silhouette IoU ↑", "hand_centroid_px": "centroid distance (px) ↓",
     "hand_area_ratio": "silhouette area ratio (ideal 1)", "hand_dtw_px": "trajectory DTW (px) ↓",
     "flow_dir": "flow direction agreement ↑", "flow_mag_ratio": "flow magnitude ratio (ideal 1)",
+    "hand_track_px": "track error from the frame-K position (px) ↓",
+    "release_timing_agree": "release-timing agreement ↑", "release_onset_err": "departure onset error (frames) ↓",
 }
 
 
@@ -191,4 +195,4 @@ def sharpness_table(ctx: Context) -> Table:
     return t
 
 
-assert set(HAND_ROWS) == set(HAND_METRICS)
+assert set(HAND_ROWS) == set(HAND_METRICS) | set(TRACK_METRICS)

@@ -14,7 +14,8 @@ from ..lpips_metric import LPIPSMetric, LPIPSWeightsMissing
 from ..scoring import ClipScorer
 
 PAPER_BLUR_SIGMAS = (1.0, 2.0, 3.0)
-SUMMARY_METRICS = ("lpips", "lpips_hand", "psnr", "ssim", "hand_iou", "flow_dir", "sharpness_ratio")
+SUMMARY_METRICS = ("lpips", "lpips_hand", "psnr", "ssim", "hand_iou", "flow_dir", "hand_track_px",
+                   "release_timing_agree", "sharpness_ratio")
 
 
 def _window(text: str) -> tuple[int, int]:

@@ -44,6 +44,9 @@ def configure_parser(p: argparse.ArgumentParser) -> None:
     p.add_argument("--clips", type=Path, default=None,
                    help="clip cache whose split lists define table splits missing from the scores "
                         "(e.g. the ID/OOD tiers of a scored session_heldout)")
+    p.add_argument("--split-list", type=_pair, action="append", default=[], metavar="SPLIT=FILE",
+                   help="a plain clip list (one id per line) that defines a table split missing from "
+                        "the scores, e.g. a stratum written by dtwm_eval.strata; repeatable")
     p.add_argument("--no-figures", action="store_true", help="tables only")
 
 
@@ -86,6 +89,14 @@ def run(args) -> int:
     spec = spec_from_args(args)
     if args.clips is not None:
         scores = scores.with_splits(_split_lists(args.clips, [*spec.compare_splits, *spec.run_splits]))
+    if args.split_list:
+        lists = {}
+        for name, file in args.split_list:
+            if not Path(file).is_file():
+                print(f"error: --split-list {name}={file}: no such file", file=sys.stderr)
+                return 2
+            lists[name] = Path(file).read_text().split()
+        scores = scores.with_splits(lists)
     report = write_report(scores, spec, args.out, figures=not args.no_figures)
     print(f"{len(scores)} rows; models {scores.models()}; splits {scores.splits()}")
     for p in report.written:

@@ -1,0 +1,97 @@
+"""Hand metrics measured from the frame-K position, which a blurred or frozen forecast cannot win.
+
+The behaviour metrics of :mod:`dtwm_eval.hand_metrics` look inside a crop centred on the
+*ground-truth* hand of every frame, so even noise spread evenly over that crop has its centroid
+on the true hand. Here nothing after the last observed frame K positions the measurement:
+prediction and ground truth are followed by one tracker (``dtwm_data.hand_track.track_hands``,
+the estimator the ROS node publishes its predicted hand positions with), both started at the
+ground-truth hand location of frame K. A frame in which the tracker finds no glove holds the
+previous position, so a prediction that blurs the glove away scores like one that does not move
+the hand, never better.
+
+Columns (per clip, over the hands visible at frame K):
+
+* ``hand_track_px``: mean distance in pixels between the two tracked positions over the scored
+  frames (hand-position error from the frame-K position);
+* ``release_timing_agree``: share of hands whose departure onset agrees: both stay within
+  ``depart_px`` of their frame-K position over the window, or both leave it and the onset frames
+  differ by at most ``onset_tolerance``. For a hand holding an object at K, departing is
+  retracting after the release, which is the event the paper's argument says touch foresees;
+* ``release_onset_err``: mean |onset_pred - onset_gt| in frames, a hand that never departs
+  counted at one past the window (so "never" against "at the last frame" costs one frame).
+
+A frozen forecast (frame K repeated) never departs: it agrees only where the real hand stays.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from dtwm_data.hand_track import track_hands
+
+from .config import HandMetricConfig, TrackMetricConfig
+
+TRACK_METRICS = ("hand_track_px", "release_timing_agree", "release_onset_err")
+
+
+def held_track(frames: np.ndarray, start: np.ndarray, start_valid: np.ndarray,
+               cfg: TrackMetricConfig, dark_threshold: float) -> np.ndarray:
+    """(T, 2, 2) tracked (y, x) pixel positions of both hands, NaN for a hand not visible at K;
+    a frame where the glove is not found holds the previous position (frame K's at first)."""
+    h, w = frames.shape[1:3]
+    cent, vis = track_hands(frames, start, start_valid, crop_frac=cfg.crop_frac,
+                            min_pixels=cfg.min_pixels, dark_threshold=dark_threshold)
+    px = np.full((len(frames), 2, 2), np.nan)
+    scale = np.array([h, w], dtype=np.float64)
+    for hand in range(2):
+        if not start_valid[hand] or not np.isfinite(start[hand]).all():
+            continue
+        last = start[hand] * scale
+        for t in range(len(frames)):
+            if vis[t, hand]:
+                last = cent[t, hand] * scale
+            px[t, hand] = last
+    return px
+
+
+def departure_onset(track: np.ndarray, origin: np.ndarray, cfg: TrackMetricConfig) -> int | None:
+    """First frame index (0-based in the window) from which a (T, 2) pixel track stays farther
+    than ``depart_px`` from ``origin`` for ``hold_frames`` frames (or to the window's end)."""
+    away = np.linalg.norm(track - origin[None], axis=-1) > cfg.depart_px  # (T,)
+    n = len(away)
+    for t in np.flatnonzero(away):
+        if away[t:min(n, t + cfg.hold_frames)].all():
+            return int(t)
+    return None
+
+
+def track_scores(pred: np.ndarray, gt: np.ndarray, start: np.ndarray, start_valid: np.ndarray,
+                 cfg: TrackMetricConfig | None = None,
+                 hand_cfg: HandMetricConfig | None = None) -> dict[str, float]:
+    """The three columns for one clip.
+
+    ``pred``, ``gt``: (T, H, W, 3) uint8 scored frames (those after K); ``start`` (2, 2)
+    normalised (y, x) ground-truth hand locations at frame K and ``start_valid`` (2,) bool.
+    NaN when no hand is visible at K."""
+    cfg, hand_cfg = cfg or TrackMetricConfig(), hand_cfg or HandMetricConfig()
+    if pred.shape != gt.shape:
+        raise ValueError(f"track metrics: prediction {pred.shape} and ground truth {gt.shape} differ")
+    start = np.asarray(start, dtype=np.float64)
+    valid = np.asarray(start_valid, dtype=bool) & np.isfinite(start).all(axis=-1)
+    nan = {k: float("nan") for k in TRACK_METRICS}
+    if not valid.any():
+        return nan
+    tp = held_track(pred, start, valid, cfg, hand_cfg.dark_threshold)
+    tg = held_track(gt, start, valid, cfg, hand_cfg.dark_threshold)
+    origin = start * np.array(gt.shape[1:3], dtype=np.float64)
+    dist, agree, err = [], [], []
+    never = len(gt)  # "never departs" = one past the last window index
+    for hand in np.flatnonzero(valid):
+        dist.append(float(np.linalg.norm(tp[:, hand] - tg[:, hand], axis=-1).mean()))
+        op = departure_onset(tp[:, hand], origin[hand], cfg)
+        og = departure_onset(tg[:, hand], origin[hand], cfg)
+        a, b = never if op is None else op, never if og is None else og
+        agree.append(float((op is None) == (og is None) and abs(a - b) <= cfg.onset_tolerance))
+        err.append(float(abs(a - b)))
+    return {"hand_track_px": float(np.mean(dist)), "release_timing_agree": float(np.mean(agree)),
+            "release_onset_err": float(np.mean(err))}
