@@ -1,29 +1,37 @@
 """The paper's comparisons reproduced on the synthetic corpus, end to end, by one command.
 
-    python benchmarks/reproduce_synthetic.py --out docs/results/synthetic            # full
-    python benchmarks/reproduce_synthetic.py --out /tmp/smoke --budget-steps 20 --runs 1 \\
-        --episodes 10 --eval-clips 4 --sample-steps 4                                # smoke
+    python benchmarks/reproduce_synthetic.py --out docs/results/synthetic_v2 --budget-steps 4000
+    python benchmarks/reproduce_synthetic.py --out docs/results/synthetic_v2 --budget-steps 6000  # continues
+    python benchmarks/reproduce_synthetic.py --out /tmp/smoke --variants dtwm control --runs 1 \\
+        --budget-steps 20 --episodes 8 --eval-clips 4 --sample-steps 4                # smoke
 
 Stages (each one skipped when it already finished, so an interrupted run resumes where it
 stopped; a longer ``--budget-steps`` continues the trained runs from their checkpoints):
 
-1. ``dtwm synth`` -> ``dtwm clips`` -> ``dtwm splits`` -> ``dtwm stats`` under ``--work``;
-2. ``dtwm train`` with the tiny configuration on CPU: ``--runs`` runs of DTWM and of the
-   capacity-matched control, one run of each other variant (touchworld, vtwm, feelworld,
-   taxel_contact, contact_bit). Run r of every variant uses seed ``seed + r - 1`` for the
-   initial weights and for the data order / K / timestep / noise draws, so runs are paired
-   across variants (the paper's runs all start from one pretrained backbone);
+1. ``dtwm synth`` (``--synth-arg`` passes options of the world through) -> ``dtwm clips`` ->
+   ``dtwm splits`` -> ``dtwm stats`` under ``--work``;
+2. ``dtwm train`` with the tiny configuration on CPU, the same ``--budget-steps`` for every
+   variant: ``--runs`` runs (default 5) of DTWM and of the capacity-matched control,
+   ``--variant-runs`` (default 3) of touchworld, vtwm, feelworld, taxel_contact and
+   contact_bit. Run r of every variant uses seed ``seed + r - 1`` for the initial weights and
+   for the data order / K / timestep / noise draws, so runs are paired across variants (the
+   paper's runs all start from one pretrained backbone); runs are trained seed by seed, so an
+   interrupted experiment already holds complete, paired seeds;
 3. ``dtwm eval`` of every checkpoint on the held-out split (``session_heldout``, subsampled to
    ``--eval-clips`` by ``dtwm splits``); pathway_off is each DTWM checkpoint evaluated with
    ``--set tactile_scale=0``; every model uses evaluation seed 0 (the same noise per clip);
-4. ``dtwm tables`` on the per-clip scores (the paper's table layouts) and the claim checks
-   (clip-paired bootstrap intervals, ``dtwm_eval.stats``) into ``claims.md`` / ``claims.json``.
+   DTWM's evaluations also score the prediction blurred (sigma 3, the paper's PSNR/SSIM check);
+4. the touch strata of the held-out clips from their glove readings (``dtwm_eval.strata``:
+   ``strata.csv``), ``dtwm tables`` on the per-clip scores (the paper's layouts, on all clips and
+   per stratum) and the claims (``dtwm_eval.claims``: each in the paper's direction with its
+   sentence, seed-paired and clip-paired, on all clips and on the touch-relevant stratum), the
+   power of the DTWM - control comparison (``dtwm_eval.power``), into ``claims.{md,json}``.
 
-``--out`` receives only small, committable files: ``README.md`` (what was run), ``commands.sh``
-(every command, in order, exactly), ``manifest.json`` (settings, seeds, versions, timings),
-``scores/*.csv`` (per-clip scores), ``table_spec.json``, ``tables/``, ``claims.{md,json}``,
-``training_logs/``, ``contact_table.md`` (the planted contact/force statistics of the corpus)
-and ``parameters.json``. Corpus, clips, checkpoints and evaluation shards stay under ``--work``.
+``--out`` receives only small, committable files (what was run, every command, the manifest with
+the wall time per stage, per-clip scores, strata, tables, claims, training logs; the README lists
+them); corpus, clips and checkpoints stay under ``--work``. A hand-written ``SUPERSEDED.md`` in
+``--out`` heads the regenerated README and claims. ``--analysis-only`` rebuilds the analysis from
+``scores/`` (and ``strata.csv``) alone, with the settings recorded in ``manifest.json``.
 
 LPIPS needs torchvision's ImageNet AlexNet weights (``--alexnet-weights``); without them the
 scores use the eval suite's random-trunk stand-in (columns ``*_random_backbone``), which is a
@@ -36,7 +44,6 @@ import argparse
 import dataclasses
 import json
 import os
-import platform
 import shlex
 import shutil
 import subprocess
@@ -49,9 +56,13 @@ import numpy as np
 
 REPO = Path(__file__).resolve().parents[1]
 TRAINED_MANY = ("dtwm", "control")  # trained --runs times
-TRAINED_ONCE = ("touchworld", "vtwm", "feelworld", "taxel_contact", "contact_bit")
+TRAINED_ONCE = ("touchworld", "vtwm", "feelworld", "taxel_contact", "contact_bit")  # --variant-runs
 PATHWAY_OFF = "pathway_off"  # DTWM checkpoints evaluated with lambda = 0
+VARIANTS = (*TRAINED_MANY, *TRAINED_ONCE, PATHWAY_OFF)
 EVAL_SPLIT = "session_heldout"
+POWER_SEEDS = 5  # the issue's seeds of DTWM and control: the power section plans for at least these
+BLUR_SIGMA = 3.0  # the paper's widest blur of the PSNR/SSIM sanity check (claims: psnr_blur3)
+STRATUM_SPLITS = {"touch_relevant": "Touch-relevant clips", "nothing_happens": "Nothing happens"}
 LABELS = {
     "dtwm": "DTWM (ours)", "control": "Vision-only baseline (control)", "touchworld": "TouchWorld",
     "vtwm": "VT-WM", "feelworld": "FeelWorld", "taxel_contact": "per-taxel contact, no force",
@@ -65,19 +76,55 @@ class Settings:
     """Everything that determines the experiment (written to ``manifest.json``)."""
 
     out: Path
+    """Results folder (small, committable files only)."""
     work: Path
+    """Corpus, clips, checkpoints and evaluation shards."""
     episodes: int = 60
+    """Synthetic episodes."""
     seed: int = 0
-    budget_steps: int | None = None  # None: the tiny preset's max_steps
-    runs: int = 3
+    """Corpus and splits seed; run r of every variant uses seed + r - 1."""
+    budget_steps: int | None = None
+    """Optimizer steps per run, the same for every variant (None: the tiny preset's max_steps)."""
+    runs: int = 5
+    """Runs (seeds) of DTWM and of the control."""
+    variant_runs: int = 3
+    """Runs (seeds) of every other trained variant."""
+    variants: tuple[str, ...] = VARIANTS
+    """Models of the experiment (pathway_off needs dtwm: it is DTWM's checkpoints at lambda 0)."""
     batch_size: int = 2
+    """Clips per optimizer step (the paper's 2)."""
     eval_clips: int = 40
-    sample_steps: int | None = None  # None: the sampler preset (30, the paper's)
-    guidance: float | None = None  # None: the sampler preset (6.0)
+    """At most this many held-out clips evaluated (``dtwm splits --session-heldout-max-clips``)."""
+    sample_steps: int | None = None
+    """Sampling steps (None: the sampler preset's 30)."""
+    guidance: float | None = None
+    """Guidance scale (None: the checkpoint's sampler preset)."""
     eval_seed: int = 0
+    """Evaluation noise seed, the same for every model."""
     threads: int = 2
+    """CPU threads per command."""
     alexnet_weights: str | None = None
+    """alexnet-owt-7be5be79.pth for real LPIPS (None: found in the torch hub folder, or the
+    random-trunk stand-in)."""
     frames_per_episode: str = "150:400"
+    """Synthetic episode length LO:HI."""
+    synth_args: tuple[str, ...] = ()
+    """Further ``dtwm synth`` options, passed through (the world's own settings)."""
+    blur_check: bool = True
+    """DTWM's evaluations also score the prediction blurred with sigma 3."""
+
+    def __post_init__(self):
+        self.variants = tuple(self.variants)
+        self.synth_args = tuple(self.synth_args)
+        unknown = set(self.variants) - set(VARIANTS)
+        if unknown:
+            raise ValueError(f"unknown variants {sorted(unknown)}; known: {', '.join(VARIANTS)}")
+        if PATHWAY_OFF in self.variants and "dtwm" not in self.variants:
+            raise ValueError("pathway_off evaluates DTWM's checkpoints: add dtwm to --variants")
+        if self.runs < 1 or self.variant_runs < 1 or self.eval_clips < 2 or self.episodes < 4:
+            raise ValueError("need --runs >= 1, --variant-runs >= 1, --eval-clips >= 2, --episodes >= 4")
+        if self.budget_steps is not None and self.budget_steps < 1:
+            raise ValueError(f"--budget-steps must be >= 1, got {self.budget_steps}")
 
     def steps(self) -> int:
         if self.budget_steps is not None:
@@ -89,15 +136,20 @@ class Settings:
     def run_seed(self, run: int) -> int:
         return self.seed + run - 1
 
+    def runs_of(self, variant: str) -> int:
+        return self.runs if variant in TRAINED_MANY or variant == PATHWAY_OFF else self.variant_runs
+
     def trained(self) -> list[tuple[str, int]]:
-        """(variant, run) of every training run, in training order."""
-        many = [(v, r) for r in range(1, self.runs + 1) for v in TRAINED_MANY]
-        return many + [(v, 1) for v in TRAINED_ONCE]
+        """(variant, run) of every training run, seed by seed."""
+        wanted = [v for v in (*TRAINED_MANY, *TRAINED_ONCE) if v in self.variants]
+        top = max(self.runs, self.variant_runs)
+        return [(v, r) for r in range(1, top + 1) for v in wanted if r <= self.runs_of(v)]
 
     def evaluations(self) -> list[tuple[str, str, int, dict]]:
         """(model name, trained variant, run, sampler settings) of every evaluation."""
         ev = [(v, v, r, {}) for v, r in self.trained()]
-        ev += [(PATHWAY_OFF, "dtwm", r, {"tactile_scale": 0}) for r in range(1, self.runs + 1)]
+        if PATHWAY_OFF in self.variants:
+            ev += [(PATHWAY_OFF, "dtwm", r, {"tactile_scale": 0}) for r in range(1, self.runs + 1)]
         return ev
 
     def sampler_settings(self) -> dict:
@@ -111,7 +163,17 @@ class Settings:
     def to_dict(self) -> dict:
         d = {k: (_rel(v) if isinstance(v, Path) else v) for k, v in dataclasses.asdict(self).items()}
         d["budget_steps"] = self.steps()
+        d["variants"], d["synth_args"] = list(self.variants), list(self.synth_args)
         return d
+
+    @classmethod
+    def from_manifest(cls, path: Path, out: Path, work: Path) -> "Settings":
+        """The settings a finished experiment recorded (``--analysis-only``). Fields the first
+        driver did not record take what it did: other variants once, no blur check."""
+        d = json.loads(Path(path).read_text())["settings"]
+        d = {**{"variant_runs": 1, "blur_check": False}, **d, "out": out, "work": work}
+        known = {f.name for f in dataclasses.fields(cls)}
+        return cls(**{k: v for k, v in d.items() if k in known})
 
 
 def _rel(path: Path) -> str:
@@ -182,7 +244,7 @@ def prepare_data(s: Settings, run: Runner) -> Path:
     corpus, clips = s.work / "corpus", s.work / "clips"
     if not _done(s, "synth").exists():
         run.dtwm(["synth", "--out", _rel(corpus), "--episodes", str(s.episodes), "--seed", str(s.seed),
-                  "--frames-per-episode", s.frames_per_episode, "--overwrite"], "synth",
+                  "--frames-per-episode", s.frames_per_episode, *s.synth_args, "--overwrite"], "synth",
                  "synthetic corpus")
         _mark(s, "synth")
     if not _done(s, "clips").exists():
@@ -279,6 +341,8 @@ def eval_all(s: Settings, run: Runner, clips: Path) -> None:
             continue
         settings = {**s.sampler_settings(), **extra}
         sets = [a for k, v in settings.items() for a in ("--set", f"{k}={json.dumps(v)}")]
+        if s.blur_check and model == "dtwm":
+            sets += ["--blur-sigmas", str(BLUR_SIGMA)]
         run.dtwm(["eval", "--checkpoint", _rel(run_dir(s, variant, r)), "--clips", _rel(clips),
                   "--split", EVAL_SPLIT, "--out", _rel(out), "--model", model, "--run", str(r),
                   "--seed", str(s.eval_seed), "--threads", str(s.threads), *sets, *lp],
@@ -286,18 +350,24 @@ def eval_all(s: Settings, run: Runner, clips: Path) -> None:
         _mark(s, stage)
 
 
-def collect_scores(s: Settings) -> list[Path]:
-    """Copy every evaluation's per-clip ``scores.csv`` to ``<out>/scores/<model>_run<r>.csv``."""
+def collect_scores(s: Settings, analysis_only: bool = False) -> list[Path]:
+    """Copy every evaluation's per-clip ``scores.csv`` to ``<out>/scores/<model>_run<r>.csv``.
+
+    With ``analysis_only`` the score files already in ``<out>/scores`` stand for evaluations
+    whose work folder is gone (the committed per-clip CSVs are the experiment's record)."""
     dest = s.out / "scores"
-    if dest.exists():
+    if dest.exists() and not analysis_only:
         shutil.rmtree(dest)
-    dest.mkdir(parents=True)
+    dest.mkdir(parents=True, exist_ok=True)
     paths = []
     for model, _, r, _ in s.evaluations():
-        src = eval_dir(s, model, r) / "scores.csv"
-        if not src.is_file():
+        src, kept = eval_dir(s, model, r) / "scores.csv", dest / f"{model}_run{r}.csv"
+        if src.is_file():
+            paths.append(Path(shutil.copy(src, kept)))
+        elif analysis_only and kept.is_file():
+            paths.append(kept)
+        else:
             raise SystemExit(f"reproduce_synthetic: {src} missing (evaluation did not finish)")
-        paths.append(Path(shutil.copy(src, dest / f"{model}_run{r}.csv")))
     return paths
 
 
@@ -305,8 +375,8 @@ def table_spec(s: Settings) -> Path:
     """The TableSpec of our model names (the paper's layout, our variant names)."""
     spec = {
         "method": "dtwm", "baseline": "control", "others": ["touchworld", "vtwm", "feelworld"],
-        "labels": LABELS, "compare_splits": {EVAL_SPLIT: "Held-out sessions"},
-        "run_splits": {EVAL_SPLIT: "Held-out sessions"},
+        "labels": LABELS, "compare_splits": {EVAL_SPLIT: "Held-out sessions", **STRATUM_SPLITS},
+        "run_splits": {EVAL_SPLIT: "Held-out sessions", **STRATUM_SPLITS},
         "ablation": [["control", PATHWAY_OFF], ["contact_bit", "taxel_contact", "dtwm"]],
         "ablation_labels": {"control": "zeroed reading (vision-only baseline)",
                             "dtwm": "DTWM (ours, full reading)"},
@@ -316,200 +386,6 @@ def table_spec(s: Settings) -> Path:
     return path
 
 
-# -------------------------------------------------------------------------------- claims
-def metric_names(table) -> dict[str, str | None]:
-    """Column of the full-frame and hand-crop perceptual error and its horizon prefix."""
-    for suffix in ("", "_random_backbone"):
-        if table.has("lpips" + suffix):
-            return {"full": "lpips" + suffix, "hand": "lpips_hand" + suffix,
-                    "w16": "lpips_w16" + suffix, "suffix": suffix}
-    return {"full": None, "hand": None, "w16": None, "suffix": None}
-
-
-def verdict(ci, sign: int) -> str:
-    """``sign`` -1: the claim is 'A - B < 0'; +1: 'A - B > 0'."""
-    if not np.isfinite(ci.mean):
-        return "not testable"
-    right = ci.mean * sign > 0
-    if right and ci.excludes_zero():
-        return "reproduced"
-    if right:
-        return "same direction, interval includes zero"
-    return "opposite, interval excludes zero" if ci.excludes_zero() else "not reproduced"
-
-
-def _interval(diff: np.ndarray):
-    from dtwm_eval import stats
-
-    return stats.mean_difference_ci(diff)
-
-
-def seed_paired(table, a: str, b: str, split: str):
-    """(table with a's and b's rows of their common runs only, the common runs).
-
-    Run r of every variant starts from the same seed, and with a randomly initialised tiny
-    backbone the seed moves every model's score far more than the variant does. Averaging
-    DTWM over runs 1-3 against a variant trained once (run 1) would compare seeds, not
-    variants, so a difference uses only the runs both models have."""
-    from dtwm_eval.scores import ScoreTable
-
-    common = sorted(set(table.runs(a, split)) & set(table.runs(b, split)))
-    rows = [r for r in table.rows if r["model"] not in (a, b) or r["run"] in common]
-    return ScoreTable(rows), common
-
-
-def diff_claim(table, name: str, col: str | None, a: str, b: str, sign: int, split: str) -> dict:
-    """Clip-paired mean of a - b over their common runs (per-clip scores averaged over those
-    runs first), with its interval."""
-    from dtwm_eval import stats
-
-    if col is None or a not in table.models() or b not in table.models():
-        return {"claim": name, "a": a, "b": b, "metric": col, "verdict": "not testable"}
-    table, runs = seed_paired(table, a, b, split)
-    _, va, vb = stats.paired(table.per_clip(col, a, split), table.per_clip(col, b, split))
-    ci = _interval(va - vb)
-    return {"claim": name, "a": a, "b": b, "metric": col, "mean_a": float(va.mean()) if len(va) else None,
-            "mean_b": float(vb.mean()) if len(vb) else None, "diff": ci.mean, "low": ci.low,
-            "high": ci.high, "n": ci.n, "runs": [str(r) for r in runs],
-            "expected": "a < b" if sign < 0 else "a > b", "verdict": verdict(ci, sign)}
-
-
-def horizon_claim(table, cols: dict, split: str) -> dict:
-    """Per-frame gap (control - DTWM) after the first chunk minus the gap within it, per clip.
-
-    First chunk = the first 16 predicted frames (cumulative window w16); later = frames 17..36,
-    recovered from the cumulative means as (36 m_36 - 16 m_16) / 20."""
-    from dtwm_eval import stats
-
-    name = "gap grows over the horizon (later chunks vs the first)"
-    if cols["full"] is None or not table.has(cols["w16"]) or not {"control", "dtwm"} <= set(table.models()):
-        return {"claim": name, "verdict": "not testable"}
-    table, runs = seed_paired(table, "control", "dtwm", split)
-    per = {}
-    for m in ("control", "dtwm"):
-        full, w16 = table.per_clip(cols["full"], m, split), table.per_clip(cols["w16"], m, split)
-        per[m] = ({c: w16[c] for c in w16}, {c: (36 * full[c] - 16 * w16[c]) / 20 for c in full if c in w16})
-    ids, c1, d1 = stats.paired(per["control"][0], per["dtwm"][0])
-    _, c2, d2 = stats.paired({c: per["control"][1][c] for c in ids}, {c: per["dtwm"][1][c] for c in ids})
-    first, later = c1 - d1, c2 - d2
-    ci = _interval(later - first)
-    ratio = float(later.mean() / first.mean()) if first.mean() != 0 else float("nan")
-    # growth of a gap that favours the control is no support for the claim
-    v = verdict(ci, +1) if later.mean() > 0 else "not reproduced (DTWM not ahead after the first chunk)"
-    return {"claim": name, "a": "later gap", "b": "first-chunk gap", "metric": cols["full"],
-            "gap_first_chunk": float(first.mean()), "gap_later": float(later.mean()), "ratio": ratio,
-            "diff": ci.mean, "low": ci.low, "high": ci.high, "n": ci.n, "expected": "a > b",
-            "runs": [str(r) for r in runs], "verdict": v}
-
-
-def run_means(table, col: str | None, split: str) -> dict:
-    if col is None:
-        return {}
-    return {m: table.run_means(col, m, split) for m in table.models()}
-
-
-def analyse(t, split: str = EVAL_SPLIT) -> dict:
-    """Every claim of the issue, from the per-clip scores (a ``ScoreTable``)."""
-    c = metric_names(t)
-    full, hand = c["full"], c["hand"]
-    claims = [
-        diff_claim(t, "DTWM lower full-frame error than the control", full, "dtwm", "control", -1, split),
-        diff_claim(t, "DTWM lower hand-crop error than the control", hand, "dtwm", "control", -1, split),
-        horizon_claim(t, c, split),
-        diff_claim(t, "contact bit worse than per-taxel contact", full, "contact_bit", "taxel_contact", +1, split),
-        diff_claim(t, "per-taxel contact worse than the full reading", full, "taxel_contact", "dtwm", +1, split),
-        diff_claim(t, "pathway off worse than DTWM", full, PATHWAY_OFF, "dtwm", +1, split),
-        diff_claim(t, "pathway off better than the control", full, PATHWAY_OFF, "control", -1, split),
-    ]
-    claims += [diff_claim(t, f"DTWM lower full-frame error than {LABELS[o]}", full, "dtwm", o, -1, split)
-               for o in ("touchworld", "vtwm", "feelworld")]
-    claims += [diff_claim(t, "DTWM higher PSNR than the control (secondary, pixel metric)", "psnr",
-                          "dtwm", "control", +1, split)]
-    return {"metric": c, "split": split, "claims": claims, "run_means": run_means(t, full, split),
-            "clips": len({r["clip_id"] for r in t.rows})}
-
-
-# ------------------------------------------------------------------------------- writing
-def _fmt(v, digits=4) -> str:
-    """Signed fixed point; values too small for ``digits`` in scientific notation."""
-    if v is None or (isinstance(v, float) and not np.isfinite(v)):
-        return "n/a"
-    if not isinstance(v, float):
-        return str(v)
-    return f"{v:+.2e}" if 0 < abs(v) < 0.5 * 10.0 ** -digits else f"{v:+.{digits}f}"
-
-
-def claims_markdown(s: Settings, result: dict) -> str:
-    m = result["metric"]
-    random = m["suffix"] == "_random_backbone"
-    lines = [f"# Claims on the synthetic corpus ({s.steps()} training steps per run)", ""]
-    if s.steps() < 500:
-        lines += [f"**Smoke run: {s.steps()} steps per run. The numbers below test the pipeline, "
-                  "not the claims.**", ""]
-    lines += [f"Split `{result['split']}`, {result['clips']} clips; runs: DTWM and control {s.runs} each, "
-              "every other variant 1; pathway_off = each DTWM checkpoint at lambda = 0. "
-              "Differences are clip-paired (per-clip scores averaged over runs first), 95% "
-              "bootstrap intervals (20,000 resamples, seed 0), as in the paper's protocol, and "
-              "seed-paired: each difference uses only the runs both models have (column *runs*; "
-              "run r of every variant starts from seed r - 1, and the seed of the randomly "
-              "initialised tiny backbone moves a score more than the variant does).", ""]
-    if result["clips"] < 20:
-        lines += [f"**Only {result['clips']} clips: the intervals below are not informative.**", ""]
-    if random:
-        lines += ["**Metric caveat:** no ImageNet AlexNet weights were available, so `lpips*` here is the "
-                  "evaluation suite's random-trunk stand-in (`*_random_backbone`): a random-feature "
-                  "perceptual distance with LPIPS's calibrated head, *not* LPIPS. Rerun with "
-                  "`--alexnet-weights` for LPIPS.", ""]
-    lines += ["| claim | A − B | metric | runs | A | B | A − B [95% CI] | clips | verdict |",
-              "| --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
-    for c in result["claims"]:
-        if "diff" not in c:
-            lines.append(f"| {c['claim']} | | {c.get('metric') or 'n/a'} | | | | | | {c['verdict']} |")
-            continue
-        a = c.get("mean_a", c.get("gap_later"))
-        b = c.get("mean_b", c.get("gap_first_chunk"))
-        ci = f"{_fmt(c['diff'])} [{_fmt(c['low'])}, {_fmt(c['high'])}]"
-        runs = ", ".join(c.get("runs", [])) or "all"
-        lines.append(f"| {c['claim']} | {c['a']} − {c['b']} | {c['metric']} | {runs} | {_fmt(a)} | "
-                     f"{_fmt(b)} | {ci} | {c['n']} | {c['verdict']} |")
-    hz = next((c for c in result["claims"] if c["claim"].startswith("gap grows")), {})
-    if "ratio" in hz:
-        lines += ["", f"Horizon: the per-frame gap (control − DTWM) is {_fmt(hz['gap_first_chunk'])} within the "
-                  f"first chunk (predicted frames 1-16) and {_fmt(hz['gap_later'])} after it (17-36); "
-                  f"ratio {hz['ratio']:.2f} (the paper: about 4 on held-out episodes)."]
-    lines += ["", f"## Mean {m['full']} of each run", "", "| model | " + " | ".join(
-        f"run {r}" for r in range(1, s.runs + 1)) + " |", "| --- |" + " --- |" * s.runs]
-    for model, runs in result["run_means"].items():
-        cells = [_fmt(runs.get(str(r)), 4).lstrip("+") if str(r) in runs else "" for r in range(1, s.runs + 1)]
-        lines.append(f"| {LABELS.get(model, model)} | " + " | ".join(cells) + " |")
-    lines += ["", "Verdicts: *reproduced* = the interval excludes zero in the paper's direction; *same "
-              "direction, interval includes zero* = the sign agrees but the data cannot tell; *not "
-              "reproduced* = the sign disagrees; *opposite, interval excludes zero* = the synthetic "
-              "world contradicts the claim.", ""]
-    return "\n".join(lines)
-
-
-def parameters_doc() -> dict:
-    """Tactile parameters per variant at tiny and full size (meta device), with the paper's."""
-    from dtwm_model.commands.model_info import PAPER_TACTILE, tactile_by_variant
-    from dtwm_model.config import ModelConfig
-
-    doc = {cfg: tactile_by_variant(ModelConfig.preset(cfg)) for cfg in ("tiny", "full")}
-    return {**doc, "paper_full": PAPER_TACTILE}
-
-
-def versions() -> dict:
-    import diffusers
-    import torch
-
-    try:
-        commit = subprocess.run(["git", "rev-parse", "HEAD"], cwd=REPO, capture_output=True,
-                                text=True, check=True).stdout.strip()
-    except (OSError, subprocess.CalledProcessError):
-        commit = None
-    return {"python": platform.python_version(), "torch": torch.__version__,
-            "diffusers": diffusers.__version__, "numpy": np.__version__, "platform": platform.platform(),
-            "cpus": os.cpu_count(), "git_commit": commit}
 
 
 def copy_side_files(s: Settings, clips: Path) -> None:
@@ -523,89 +399,6 @@ def copy_side_files(s: Settings, clips: Path) -> None:
         if (clips / name).is_file():
             shutil.copy(clips / name, s.out / Path(name).name)
 
-
-def run_readme(s: Settings) -> str:
-    me = _rel(Path(__file__))
-    flags = (f"--out {_rel(s.out)} --work {_rel(s.work)} --episodes {s.episodes} --seed {s.seed} "
-             f"--budget-steps {s.steps()} --runs {s.runs} --batch-size {s.batch_size} "
-             f"--eval-clips {s.eval_clips} --threads {s.threads}")
-    if s.sample_steps is not None:
-        flags += f" --sample-steps {s.sample_steps}"
-    if s.guidance is not None:
-        flags += f" --guidance {s.guidance}"
-    return "\n".join([
-        f"# Synthetic-corpus reproduction ({s.steps()} steps per run)", "",
-        "Made by one command (resumable; rerunning skips what is finished):", "",
-        f"    python {me} {flags}", "",
-        "Every command it ran, in order and exactly, is in `commands.sh`; settings, seeds, versions "
-        "and stage timings in `manifest.json`.", "",
-        f"- seeds: corpus and splits {s.seed}; run r of every variant {s.seed} + r - 1 (initial "
-        f"weights and data/K/noise draws); evaluation noise {s.eval_seed} for every model; "
-        "bootstrap 0;",
-        "- `claims.md` / `claims.json`: the issue's claims with clip-paired intervals and verdicts;",
-        "- `tables/`: `dtwm tables --spec table_spec.json` on `scores/*.csv` (the paper's layouts; "
-        "models averaged over their runs); `tables_run1/`: the same on run 1 of every model;",
-        "- `NOTES.md` (written by hand after a run, when present): the reading of the results; "
-        "`followup/`: `benchmarks/synthetic_followup.py`'s checks, when run;",
-        "- `scores/<model>_run<r>.csv`: per-clip scores of each evaluation;",
-        "- `training_logs/`, `contact_table.md` (the corpus's planted contact/force statistics), "
-        "`summary.json` (split counts), `parameters.json` (tactile parameters per variant).", ""])
-
-
-def diagnostics(s: Settings, clips: Path, t, result: dict) -> list[str]:
-    """Adds the stratified gap, the pathways' weight norms and the seed-paired training loss to
-    ``result`` (``t``: the ``ScoreTable`` the claims used); returns markdown."""
-    import synthetic_diagnostics as diag
-
-    col = result["metric"]["full"]
-    ids = sorted({r["clip_id"] for r in t.rows})
-    result["strata"] = diag.stratum_gaps(t, col, EVAL_SPLIT, diag.clip_strata(clips, ids))
-    usage = {f"{v} run {r}": diag.pathway_usage(run_dir(s, v, r)) for v, r in s.trained()
-             if (run_dir(s, v, r) / "model.safetensors").is_file()}
-    result["pathway_weight_norms"] = usage
-    losses = {}
-    for v, r in s.trained():
-        a, b = run_dir(s, v, r) / "training_log.jsonl", run_dir(s, "dtwm", r) / "training_log.jsonl"
-        if v != "dtwm" and a.is_file() and b.is_file():
-            row = diag.paired_training_loss(a, b)
-            losses[f"{v} − dtwm, run {r}"] = row and {**row, "run": r}
-    result["training_loss_paired"] = losses
-    return ((diag.strata_markdown(result["strata"], col, usage) if col else [])
-            + diag.loss_markdown(losses))
-
-
-def write_outputs(s: Settings, run: Runner, clips: Path, started: float,
-                  analysis_only: bool = False) -> dict:
-    from dtwm_eval.scores import ScoreTable
-
-    paths = collect_scores(s)
-    spec = table_spec(s)
-    run.dtwm(["tables", "--scores", *[_rel(p) for p in paths], "--out", _rel(s.out / "tables"),
-              "--spec", _rel(spec)], "tables", "the paper's table layouts")
-    first = [p for p in paths if p.stem.endswith("_run1")]
-    run.dtwm(["tables", "--scores", *[_rel(p) for p in first], "--out", _rel(s.out / "tables_run1"),
-              "--spec", _rel(spec)], "tables_run1",
-             "the same layouts on run 1 of every model (one seed: variants trained once compare fairly)")
-    table = ScoreTable.read(paths)
-    result = analyse(table)
-    extra = diagnostics(s, clips, table, result)
-    (s.out / "claims.json").write_text(json.dumps(result, indent=2, default=float) + "\n")
-    (s.out / "claims.md").write_text(claims_markdown(s, result) + "\n".join(extra) + "\n")
-    copy_side_files(s, clips)
-    if not (analysis_only and (s.out / "parameters.json").is_file()):  # counts of the trained code
-        (s.out / "parameters.json").write_text(json.dumps(parameters_doc(), indent=2) + "\n")
-    (s.out / "README.md").write_text(run_readme(s))
-    manifest = {"settings": s.to_dict(), "versions": versions(), "timings_s": run.timings,
-                "wall_s": round(time.perf_counter() - started, 1),
-                "finished": time.strftime("%Y-%m-%dT%H:%M:%S")}
-    old = s.out / "manifest.json"
-    if analysis_only and old.is_file():  # the experiment's own wall time and versions stay
-        prev = json.loads(old.read_text())
-        manifest.update({k: prev[k] for k in ("versions", "wall_s", "wall_note", "finished") if k in prev})
-        manifest["analysis_rebuilt"] = {"at": time.strftime("%Y-%m-%dT%H:%M:%S"),
-                                        "git_commit": versions().get("git_commit")}
-    (s.out / "manifest.json").write_text(json.dumps(manifest, indent=2) + "\n")
-    return result
 
 
 # ---------------------------------------------------------------------------------- main
@@ -632,7 +425,126 @@ def seeded_train(argv: list[str]) -> int:
     return main(rest)
 
 
-def parse_args(argv: list[str] | None = None) -> tuple[Settings, bool]:
+
+
+# ------------------------------------------------------------------------------- analysis
+def held_out_strata(s: Settings, clips: Path, ids: list[str]) -> dict[str, str] | None:
+    """clip id -> stratum: from the clip cache's glove readings when it is there (written to
+    ``strata.csv`` and ``strata/``), else from a committed ``strata.csv``; None without either."""
+    from dtwm_eval import strata
+
+    path = s.out / "strata.csv"
+    if (clips / "manifest.json").is_file():
+        found = strata.clip_cache_strata(clips, ids)
+        if found:
+            strata.write_strata(path, found)
+    if not path.is_file():
+        return None
+    table = strata.read_strata(path)
+    strata.write_split_lists(s.out / "strata", table)
+    return table
+
+
+def diagnostics(s: Settings, table) -> tuple[dict, list[str]]:
+    """The pathways' weight norms (from checkpoints in the work folder) and the seed-paired
+    training loss of each variant against DTWM (from the training logs)."""
+    import synthetic_diagnostics as diag
+
+    usage = {f"{v} run {r}": diag.pathway_usage(run_dir(s, v, r)) for v, r in s.trained()
+             if (run_dir(s, v, r) / "model.safetensors").is_file()}
+
+    def log(v, r):
+        for p in (run_dir(s, v, r) / "training_log.jsonl", s.out / "training_logs" / f"{v}_run{r}.jsonl"):
+            if p.is_file():
+                return p
+        return None
+
+    losses = {}
+    for v, r in s.trained():
+        a, b = log(v, r), log("dtwm", r)
+        if v != "dtwm" and a and b:
+            row = diag.paired_training_loss(a, b)
+            losses[f"{v} − dtwm, run {r}"] = row and {**row, "run": r}
+    doc = {"pathway_weight_norms": usage, "training_loss_paired": losses}
+    return doc, diag.usage_markdown(usage) + diag.loss_markdown(losses)
+
+
+def write_claims(s: Settings, table, strata_table: dict | None, effects: tuple[float, ...]) -> dict:
+    import synthetic_report as report
+    from dtwm_eval.claims import analyse, column
+    from dtwm_eval.claims_report import claims_json, claims_markdown
+    from dtwm_eval.paper_claims import GROUPS
+    from dtwm_eval.strata import STRATA
+
+    result = analyse(table, GROUPS, strata_table, EVAL_SPLIT, gap_group="DTWM beats the control",
+                     gap_strata=STRATA)
+    col = column(table, "lpips")
+    extra, md_extra = diagnostics(s, table)
+    run_means = {m: table.run_means(col, m, EVAL_SPLIT) for m in table.models()} if col else {}
+    md = [*report.superseded(s.out), *report.claims_header(s, result["clips"], col, result["strata_counts"]),
+          *claims_markdown(result, LABELS)]
+    if col:
+        md += report.run_means_lines(run_means, col, max(s.runs, s.variant_runs), LABELS)
+    md += report.power_lines(table, effects, max(s.runs, POWER_SEEDS), strata_table) + md_extra
+    (s.out / "claims.md").write_text("\n".join(md) + "\n")
+    doc = {**claims_json(result), "primary_metric": col, "run_means": run_means, **extra}
+    (s.out / "claims.json").write_text(json.dumps(doc, indent=2, default=float) + "\n")
+    return result
+
+
+def readme_flags(s: Settings) -> str:
+    flags = (f"--out {_rel(s.out)} --work {_rel(s.work)} --episodes {s.episodes} --seed {s.seed} "
+             f"--budget-steps {s.steps()} --runs {s.runs} --variant-runs {s.variant_runs} "
+             f"--batch-size {s.batch_size} --eval-clips {s.eval_clips} --threads {s.threads}")
+    if tuple(s.variants) != VARIANTS:
+        flags += " --variants " + " ".join(s.variants)
+    flags += "".join(f" --synth-arg={shlex.quote(a)}" for a in s.synth_args)
+    if s.sample_steps is not None:
+        flags += f" --sample-steps {s.sample_steps}"
+    if s.guidance is not None:
+        flags += f" --guidance {s.guidance}"
+    return flags + ("" if s.blur_check else " --no-blur-check")
+
+
+def write_outputs(s: Settings, run: Runner, clips: Path, started: float, analysis_only: bool = False,
+                  effects: tuple[float, ...] = (0.05, 0.25)) -> dict:
+    import synthetic_report as report
+    from dtwm_eval.scores import ScoreTable
+
+    paths = collect_scores(s, analysis_only)
+    table = ScoreTable.read(paths)
+    strata_table = held_out_strata(s, clips, sorted({r["clip_id"] for r in table.rows}))
+    spec = table_spec(s)
+    lists = [a for name in STRATUM_SPLITS if strata_table
+             for a in ("--split-list", f"{name}={_rel(s.out / 'strata' / f'{name}.txt')}")]
+    run.dtwm(["tables", "--scores", *[_rel(p) for p in paths], "--out", _rel(s.out / "tables"),
+              "--spec", _rel(spec), *lists], "tables", "the paper's table layouts, all clips and per stratum")
+    first = [p for p in paths if p.stem.endswith("_run1")]
+    run.dtwm(["tables", "--scores", *[_rel(p) for p in first], "--out", _rel(s.out / "tables_run1"),
+              "--spec", _rel(spec), *lists], "tables_run1",
+             "the same layouts on run 1 of every model (one seed: variants trained once compare fairly)")
+    result = write_claims(s, table, strata_table, effects)
+    copy_side_files(s, clips)
+    if not (analysis_only and (s.out / "parameters.json").is_file()):  # counts of the trained code
+        (s.out / "parameters.json").write_text(json.dumps(report.parameters_doc(), indent=2) + "\n")
+    manifest = {"settings": s.to_dict(), "versions": report.versions(), "timings_s": run.timings,
+                "wall_s": round(time.perf_counter() - started, 1),
+                "finished": time.strftime("%Y-%m-%dT%H:%M:%S")}
+    old = s.out / "manifest.json"
+    if analysis_only and old.is_file():  # the experiment's own timings, wall time and versions stay
+        prev = json.loads(old.read_text())
+        keep = ("versions", "wall_s", "wall_note", "finished", "timings_s")
+        manifest.update({k: prev[k] for k in keep if k in prev})
+        manifest["analysis_rebuilt"] = {"at": time.strftime("%Y-%m-%dT%H:%M:%S"),
+                                        "git_commit": report.versions().get("git_commit")}
+    (s.out / "manifest.json").write_text(json.dumps(manifest, indent=2) + "\n")
+    (s.out / "README.md").write_text(report.run_readme(s, _rel(Path(__file__)), readme_flags(s),
+                                                       manifest["timings_s"], manifest.get("wall_note")))
+    return result
+
+
+# ---------------------------------------------------------------------------------- main
+def parse_args(argv: list[str] | None = None) -> tuple[Settings, bool, tuple[float, ...]]:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--out", type=Path, required=True, help="results folder (small files only)")
     p.add_argument("--work", type=Path, default=None,
@@ -640,48 +552,62 @@ def parse_args(argv: list[str] | None = None) -> tuple[Settings, bool]:
     p.add_argument("--episodes", type=int, default=60, help="synthetic episodes (default 60)")
     p.add_argument("--seed", type=int, default=0, help="corpus / splits seed; run r uses seed + r - 1")
     p.add_argument("--budget-steps", type=int, default=None,
-                   help="optimizer steps per run (default: the tiny preset's, 3000)")
-    p.add_argument("--runs", type=int, default=3, help="runs of DTWM and of the control (default 3)")
+                   help="optimizer steps per run, every variant (default: the tiny preset's)")
+    p.add_argument("--runs", type=int, default=5, help="runs of DTWM and of the control (default 5)")
+    p.add_argument("--variant-runs", type=int, default=3, help="runs of every other variant (default 3)")
+    p.add_argument("--variants", nargs="+", default=list(VARIANTS), choices=VARIANTS, metavar="V",
+                   help=f"models of the experiment (default all: {' '.join(VARIANTS)})")
     p.add_argument("--batch-size", type=int, default=2, help="clips per step (default 2, the paper's)")
-    p.add_argument("--eval-clips", type=int, default=40,
-                   help="at most this many held-out clips evaluated (default 40: all of them at 60 episodes)")
+    p.add_argument("--eval-clips", type=int, default=40, help="at most this many held-out clips evaluated")
     p.add_argument("--sample-steps", type=int, default=None, help="sampling steps (default 30)")
-    p.add_argument("--guidance", type=float, default=None, help="guidance scale (default 6.0)")
+    p.add_argument("--guidance", type=float, default=None, help="guidance scale (default: the checkpoint's)")
     p.add_argument("--threads", type=int, default=2, help="CPU threads per command (default 2)")
     p.add_argument("--alexnet-weights", default=None, help="alexnet-owt-7be5be79.pth for real LPIPS")
     p.add_argument("--frames-per-episode", default="150:400", help="synthetic episode length LO:HI")
+    p.add_argument("--synth-arg", action="append", default=[], metavar="ARG",
+                   help="an option passed to dtwm synth as is (repeatable, e.g. --synth-arg=--world=v2)")
+    p.add_argument("--no-blur-check", action="store_true", help="do not score DTWM's prediction blurred")
+    p.add_argument("--power-effects", type=float, nargs="+", default=[0.05, 0.25],
+                   help="effects (share of the control's mean) of the power section (default 0.05 0.25)")
     p.add_argument("--analysis-only", action="store_true",
-                   help="only rebuild scores/, tables/ and claims from finished evaluations")
+                   help="only rebuild strata, tables and claims from scores/ (settings from manifest.json)")
     a = p.parse_args(argv)
-    if a.runs < 1 or a.eval_clips < 2 or a.episodes < 4:
-        p.error("need --runs >= 1, --eval-clips >= 2, --episodes >= 4")
-    work = a.work or REPO / "benchmarks" / "out" / a.out.name
-    return Settings(out=a.out.resolve(), work=work.resolve(), episodes=a.episodes, seed=a.seed,
-                    budget_steps=a.budget_steps, runs=a.runs, batch_size=a.batch_size,
-                    eval_clips=a.eval_clips, sample_steps=a.sample_steps, guidance=a.guidance,
-                    threads=a.threads, alexnet_weights=a.alexnet_weights,
-                    frames_per_episode=a.frames_per_episode), a.analysis_only
+    out, work = a.out.resolve(), (a.work or REPO / "benchmarks" / "out" / a.out.name).resolve()
+    effects = tuple(a.power_effects)
+    try:
+        if a.analysis_only and (out / "manifest.json").is_file():
+            return Settings.from_manifest(out / "manifest.json", out, work), True, effects
+        s = Settings(out=out, work=work, episodes=a.episodes, seed=a.seed, budget_steps=a.budget_steps,
+                     runs=a.runs, variant_runs=a.variant_runs, variants=tuple(a.variants),
+                     batch_size=a.batch_size, eval_clips=a.eval_clips, sample_steps=a.sample_steps,
+                     guidance=a.guidance, threads=a.threads, alexnet_weights=a.alexnet_weights,
+                     frames_per_episode=a.frames_per_episode, synth_args=tuple(a.synth_arg),
+                     blur_check=not a.no_blur_check)
+    except ValueError as e:
+        p.error(str(e))
+    return s, a.analysis_only, effects
 
 
 def main(argv: list[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     if argv[:1] == ["seeded-train"]:
         return seeded_train(argv[1:])
-    s, analysis_only = parse_args(argv)
+    s, analysis_only, effects = parse_args(argv)
     started = time.perf_counter()
     s.out.mkdir(parents=True, exist_ok=True)
     s.work.mkdir(parents=True, exist_ok=True)
     run = Runner(s)
     run.record([], f"--- {time.strftime('%Y-%m-%dT%H:%M:%S')}: " + (
-        "--analysis-only (scores, tables and claims rebuilt from the finished evaluations)"
-        if analysis_only else f"{s.steps()} steps, {s.runs} runs"))
+        "--analysis-only (strata, tables and claims rebuilt from the per-clip scores)"
+        if analysis_only else f"{s.steps()} steps, {s.runs} runs of DTWM/control, {s.variant_runs} of the others"))
     clips = s.work / "clips" if analysis_only else prepare_data(s, run)
     if not analysis_only:
         train_all(s, run, clips)
         eval_all(s, run, clips)
-    result = write_outputs(s, run, clips, started, analysis_only)
+    result = write_outputs(s, run, clips, started, analysis_only, effects)
     print(f"\n{(s.out / 'claims.md').read_text()}")
-    print(f"results: {s.out}; {len(result['claims'])} claims checked")
+    n = sum(len(e["results"]) for g in result["groups"].values() for e in g)
+    print(f"results: {s.out}; {n} claim rows checked")
     return 0
 
 

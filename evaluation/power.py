@@ -99,8 +99,12 @@ def seed_clip_matrix(table: ScoreTable, metric: str, a: str, b: str, split=None
     return np.array(rows_d), np.array(rows_b), runs
 
 
-def estimate(table: ScoreTable, metric: str, a: str = "dtwm", b: str = "control", split=None) -> Pilot:
-    """Variance components of the seed-paired difference a - b on ``metric`` (two-way ANOVA)."""
+def estimate(table: ScoreTable, metric: str, a: str = "dtwm", b: str = "control", split=None,
+             clip_ids: set[str] | None = None) -> Pilot:
+    """Variance components of the seed-paired difference a - b on ``metric`` (two-way ANOVA),
+    over ``clip_ids`` only when given (a stratum)."""
+    if clip_ids is not None:
+        table = ScoreTable(r for r in table.rows if r["clip_id"] in clip_ids)
     d, base, runs = seed_clip_matrix(table, metric, a, b, split)
     n, r = d.shape if d.ndim == 2 else (0, 0)
     if n < 3:
@@ -119,19 +123,17 @@ def estimate(table: ScoreTable, metric: str, a: str = "dtwm", b: str = "control"
                  max(0.0, (ms_clip - ms_resid) / r), var_seed, float(ms_resid))
 
 
-def report(p: Pilot, effect: float, seeds: int, relative: bool) -> list[str]:
-    """Markdown lines: the pilot, the formula's inputs and the clips and seeds needed."""
-    delta = effect * abs(p.baseline_mean) if relative else effect
-    how = f"{effect:.1%} of the control's mean {p.baseline_mean:.4g}" if relative else "absolute"
-    n80 = p.clips_needed(delta, seeds, power=0.8)
-    return [
-        f"- `{p.metric}`: pilot of {p.clips} clips x {p.seeds} seeds; mean DTWM − control "
-        f"{p.mean_diff:+.4g}; var_clip {p.var_clip:.3g}, var_resid {p.var_resid:.3g}, var_seed "
-        f"{p.var_seed:.3g}",
-        f"  - effect delta = {delta:.4g} ({how}); with S = {seeds} seeds the 95% half-width is "
-        f"{p.half_width(p.clips, seeds):.3g} at the pilot's {p.clips} clips",
-        f"  - clips for half-width <= delta: **{p.clips_needed(delta, seeds)}**; for 80% power: "
-        f"**{n80}**",
-        f"  - seeds for the seed term alone (z sqrt(var_seed / S) <= delta): "
-        + (f"**{p.seeds_needed(delta)}**" if np.isfinite(p.var_seed) else "n/a (one seed)"),
-    ]
+def report(p: Pilot, effects: tuple[float, ...], seeds: int, relative: bool) -> list[str]:
+    """Markdown lines: the pilot's components, then per effect the clips and seeds needed."""
+    lines = [f"- `{p.metric}`: pilot of {p.clips} clips x {p.seeds} seeds; mean A − B {p.mean_diff:+.4g} "
+             f"(control mean {p.baseline_mean:.4g}); var_clip {p.var_clip:.3g}, var_resid "
+             f"{p.var_resid:.3g}, var_seed {p.var_seed:.3g}; with S = {seeds} seeds the 95% "
+             f"half-width at {p.clips} clips would be {p.half_width(p.clips, seeds):.3g}"]
+    for effect in effects:
+        delta = effect * abs(p.baseline_mean) if relative else effect
+        how = f"{effect:.0%} of the control's mean" if relative else "absolute"
+        seeds_text = f"{p.seeds_needed(delta)}" if np.isfinite(p.var_seed) else "n/a (one seed)"
+        lines.append(f"  - δ = {delta:.4g} ({how}): clips for half-width <= δ "
+                     f"**{p.clips_needed(delta, seeds)}**, for 80% power **{p.clips_needed(delta, seeds, power=0.8)}**; "
+                     f"seeds for the seed term alone **{seeds_text}**")
+    return lines

@@ -41,7 +41,7 @@ def run(args) -> int:
     lines = [f"# Power: {args.a} − {args.b}, planned {args.seeds} seeds per model", ""]
     for m in args.metrics:
         try:
-            lines += report(estimate(table, m, args.a, args.b, args.split), effect, args.seeds, relative)
+            lines += report(estimate(table, m, args.a, args.b, args.split), (effect,), args.seeds, relative)
         except ValueError as e:
             lines.append(f"- `{m}`: skipped ({e})")
     print("\n".join(lines))

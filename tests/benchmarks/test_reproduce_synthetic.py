@@ -1,0 +1,87 @@
+"""The experiment driver: its run plan, and its analysis end to end on synthetic per-clip CSVs."""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "benchmarks"))
+import reproduce_synthetic as rs  # noqa: E402
+from dtwm_eval.scores import write_scores  # noqa: E402
+from dtwm_eval.strata import write_strata  # noqa: E402
+
+
+def test_the_run_plan_is_the_issues(tmp_path):
+    s = rs.Settings(out=tmp_path / "o", work=tmp_path / "w")
+    trained = s.trained()
+    assert sum(v in rs.TRAINED_MANY for v, _ in trained) == 2 * 5
+    assert sum(v in rs.TRAINED_ONCE for v, _ in trained) == 5 * 3
+    assert trained[:7] == [(v, 1) for v in (*rs.TRAINED_MANY, *rs.TRAINED_ONCE)]  # seed by seed
+    off = [e for e in s.evaluations() if e[0] == rs.PATHWAY_OFF]
+    assert [e[2] for e in off] == [1, 2, 3, 4, 5] and off[0][3] == {"tactile_scale": 0}
+    small = rs.Settings(out=tmp_path / "o", work=tmp_path / "w", variants=("dtwm", "control"), runs=1)
+    assert [m for m, *_ in small.evaluations()] == ["dtwm", "control"]
+    with pytest.raises(ValueError, match="pathway_off evaluates DTWM"):
+        rs.Settings(out=tmp_path, work=tmp_path, variants=("control", "pathway_off"))
+    with pytest.raises(ValueError, match="unknown variants"):
+        rs.Settings(out=tmp_path, work=tmp_path, variants=("dtwm", "bogus"))
+
+
+MODELS = {"dtwm": 2, "control": 2, "touchworld": 1, "vtwm": 1, "feelworld": 1, "taxel_contact": 1,
+          "contact_bit": 1, "pathway_off": 2}
+
+
+def _write_run(out: Path, n: int = 24) -> None:
+    """A finished experiment's committed record: per-clip CSVs, strata and the manifest."""
+    rng = np.random.default_rng(0)
+    base = rng.normal(0.3, 0.03, n)
+    touch = np.arange(n) < 8
+    for model, runs in MODELS.items():
+        for r in range(1, runs + 1):
+            gain = 0.02 * touch if model == "dtwm" else 0.0  # DTWM ahead on touch clips only
+            v = base - gain + rng.normal(0, 0.002, n)
+            rows = [{"clip_id": f"ep/{i:03d}", "split": rs.EVAL_SPLIT, "model": model, "run": str(r),
+                     "frame_start": 13, "frame_stop": 49, "lpips_backbone": "random",
+                     "lpips_random_backbone": v[i], "lpips_w16_random_backbone": v[i],
+                     "lpips_hand_random_backbone": v[i], "psnr": 20 - 3 * v[i] - (model == "dtwm"),
+                     "ssim": 0.5 - v[i], "hand_iou": 1 - v[i], "hand_track_px": 30 * v[i],
+                     "release_timing_agree": 1 - v[i], "sharpness_ratio": 0.5 - v[i]} for i in range(n)]
+            write_scores(out / "scores" / f"{model}_run{r}.csv", rows)
+    events = {k: False for k in ("release_chunk1", "release_chunk2", "slip_chunk1", "slip_chunk2",
+                                 "contact_change", "slip_window")}
+    write_strata(out / "strata.csv", {f"ep/{i:03d}": {**events, "release_chunk1": bool(touch[i]),
+                                                      "stratum": "touch_relevant" if touch[i] else
+                                                      "nothing_happens"} for i in range(n)})
+    settings = rs.Settings(out=out, work=out, runs=2, variant_runs=1, budget_steps=600, eval_clips=24,
+                           blur_check=False).to_dict()
+    (out / "manifest.json").write_text(json.dumps({"settings": settings, "timings_s": {
+        "synth": 10.0, "train/dtwm/run1": 100.0, "train/dtwm/run2": 120.0, "eval/step600/dtwm/run1": 50.0},
+        "wall_s": 280.0}))
+    (out / "SUPERSEDED.md").write_text("> **SUPERSEDED** by the rerun: test note.\n")
+
+
+def test_analysis_only_rebuilds_claims_tables_and_readme_from_the_csvs(tmp_path, capsys):
+    out = tmp_path / "run"
+    _write_run(out)
+    assert rs.main(["--out", str(out), "--work", str(tmp_path / "gone"), "--analysis-only"]) == 0
+    claims = (out / "claims.md").read_text()
+    assert claims.startswith("> **SUPERSEDED** by the rerun")
+    assert (out / "README.md").read_text().startswith("> **SUPERSEDED** by the rerun")
+    doc = json.loads((out / "claims.json").read_text())
+    control = {e["key"]: e for e in doc["groups"]["DTWM beats the control"]}
+    psnr = {r["subset"]: r for r in control["control_psnr"]["results"]}
+    assert psnr["all clips"]["verdict"] == "agrees with the paper"  # the control's higher PSNR
+    lp = {r["subset"]: r for r in control["control_lpips"]["results"]}
+    assert lp["touch_relevant"]["verdict"] == "agrees with the paper" and lp["touch_relevant"]["n"] == 8
+    assert lp["all clips"]["runs"] == ["1", "2"]
+    assert control["control_track"]["quote"] in claims
+    assert "## Power of DTWM − control" in claims and "touch-relevant clips (8 of 24" in claims
+    assert "Touch-relevant clips (8 clips)" in (out / "tables" / "comparison.md").read_text()
+    readme = (out / "README.md").read_text()
+    assert "| train dtwm | 2 | 110 | 220 |" in readme and "--runs 2 --variant-runs 1" in readme
+    manifest = json.loads((out / "manifest.json").read_text())
+    assert manifest["settings"]["runs"] == 2 and manifest["wall_s"] == 280.0
