@@ -445,28 +445,11 @@ def held_out_strata(s: Settings, clips: Path, ids: list[str]) -> dict[str, str] 
     return table
 
 
-def diagnostics(s: Settings, table) -> tuple[dict, list[str]]:
-    """The pathways' weight norms (from checkpoints in the work folder) and the seed-paired
-    training loss of each variant against DTWM (from the training logs)."""
+def diagnostics(s: Settings) -> tuple[dict, list[str]]:
+    """Weight norms and seed-paired training losses (``synthetic_diagnostics.run_diagnostics``)."""
     import synthetic_diagnostics as diag
 
-    usage = {f"{v} run {r}": diag.pathway_usage(run_dir(s, v, r)) for v, r in s.trained()
-             if (run_dir(s, v, r) / "model.safetensors").is_file()}
-
-    def log(v, r):
-        for p in (run_dir(s, v, r) / "training_log.jsonl", s.out / "training_logs" / f"{v}_run{r}.jsonl"):
-            if p.is_file():
-                return p
-        return None
-
-    losses = {}
-    for v, r in s.trained():
-        a, b = log(v, r), log("dtwm", r)
-        if v != "dtwm" and a and b:
-            row = diag.paired_training_loss(a, b)
-            losses[f"{v} − dtwm, run {r}"] = row and {**row, "run": r}
-    doc = {"pathway_weight_norms": usage, "training_loss_paired": losses}
-    return doc, diag.usage_markdown(usage) + diag.loss_markdown(losses)
+    return diag.run_diagnostics(s.trained(), lambda v, r: run_dir(s, v, r), s.out / "training_logs")
 
 
 def write_claims(s: Settings, table, strata_table: dict | None, effects: tuple[float, ...]) -> dict:
@@ -479,7 +462,7 @@ def write_claims(s: Settings, table, strata_table: dict | None, effects: tuple[f
     result = analyse(table, GROUPS, strata_table, EVAL_SPLIT, gap_group="DTWM beats the control",
                      gap_strata=STRATA)
     col = column(table, "lpips")
-    extra, md_extra = diagnostics(s, table)
+    extra, md_extra = diagnostics(s)
     run_means = {m: table.run_means(col, m, EVAL_SPLIT) for m in table.models()} if col else {}
     md = [*report.superseded(s.out), *report.claims_header(s, result["clips"], col, result["strata_counts"]),
           *claims_markdown(result, LABELS)]

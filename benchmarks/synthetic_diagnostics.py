@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
+from typing import Callable
 
 import numpy as np
 
@@ -83,3 +84,27 @@ def usage_markdown(usage: dict[str, dict[str, float]]) -> list[str]:
         if v:
             lines.append(f"| {run} | {len(v)} | {np.mean(v):.4f} | {np.max(v):.4f} |")
     return lines
+
+
+def run_diagnostics(trained: list[tuple[str, int]], run_dir: Callable[[str, int], Path],
+                    logs: Path) -> tuple[dict, list[str]]:
+    """Weight norms of every checkpoint still in the work folder and the seed-paired training
+    loss of each variant against DTWM run for run (logs from the run folder, else from the
+    results folder's ``training_logs/<variant>_run<r>.jsonl``); (JSON, markdown lines)."""
+    usage = {f"{v} run {r}": pathway_usage(run_dir(v, r)) for v, r in trained
+             if (run_dir(v, r) / "model.safetensors").is_file()}
+
+    def log(v, r):
+        for p in (run_dir(v, r) / "training_log.jsonl", logs / f"{v}_run{r}.jsonl"):
+            if p.is_file():
+                return p
+        return None
+
+    losses = {}
+    for v, r in trained:
+        a, b = log(v, r), log("dtwm", r)
+        if v != "dtwm" and a and b:
+            row = paired_training_loss(a, b)
+            losses[f"{v} − dtwm, run {r}"] = row and {**row, "run": r}
+    doc = {"pathway_weight_norms": usage, "training_loss_paired": losses}
+    return doc, usage_markdown(usage) + loss_markdown(losses)

@@ -29,8 +29,11 @@ def claims_header(s, clips: int, metric: str | None, strata_counts: dict) -> lis
     if s.steps() < 500:
         lines += [f"**Smoke run: {s.steps()} steps per run. The numbers below test the pipeline, "
                   "not the claims.**", ""]
-    lines += [f"Split `session_heldout`, {clips} clips; runs: DTWM and control {s.runs} each, every "
-              f"other variant {s.variant_runs}; pathway_off = each DTWM checkpoint at lambda = 0. "
+    others = [v for v in s.variants if v not in ("dtwm", "control", "pathway_off")]
+    plan = (f"runs: {', '.join(v for v in ('dtwm', 'control') if v in s.variants)} {s.runs} each"
+            + (f", {', '.join(others)} {s.variant_runs} each" if others else "")
+            + ("; pathway_off = each DTWM checkpoint at lambda = 0" if "pathway_off" in s.variants else ""))
+    lines += [f"Split `session_heldout`, {clips} clips; {plan}. "
               "Each claim states the paper's direction and quotes the paper's sentence. Differences "
               "are seed-paired (only the runs both models have; run r of every variant starts from "
               "seed r - 1) and clip-paired (per-clip scores averaged over those runs first), with "

@@ -32,3 +32,19 @@ def test_usage_markdown_lists_each_run():
     md = "\n".join(diag.usage_markdown({"dtwm run 1": {"a": 1.0, "b": 3.0}, "empty run": {}}))
     assert "| dtwm run 1 | 2 | 2.0000 | 3.0000 |" in md and "empty run" not in md
     assert diag.usage_markdown({}) == []
+
+
+def test_run_diagnostics_falls_back_to_the_committed_logs(tmp_path):
+    import json
+
+    logs = tmp_path / "training_logs"
+    logs.mkdir()
+    for name, loss in (("dtwm_run1", 1.0), ("control_run1", 1.5)):
+        (logs / f"{name}.jsonl").write_text("".join(json.dumps({"step": s, "loss": loss}) + "\n"
+                                                     for s in (10, 20)))
+    doc, md = diag.run_diagnostics([("dtwm", 1), ("control", 1), ("vtwm", 1)],
+                                   lambda v, r: tmp_path / "gone" / v, logs)
+    assert doc["pathway_weight_norms"] == {}
+    assert list(doc["training_loss_paired"]) == ["control − dtwm, run 1"]  # vtwm has no log
+    assert doc["training_loss_paired"]["control − dtwm, run 1"]["diff"] == pytest.approx(0.5)
+    assert any("| control − dtwm, run 1 | 1 |" in line for line in md)
