@@ -59,8 +59,15 @@ class TrackMetricConfig:
     the ROS node publishes), started at the ground-truth hand location of the last observed
     frame K; nothing after K from the ground truth positions the search."""
 
-    crop_frac: float = 0.25
-    """Half-size of the tracker's search window as a share of the frame height / width."""
+    crop_frac: float = 0.15
+    """Half-size of the tracker's search window as a share of the frame height / width. With
+    the node's 0.25 the window takes in other dark pixels (the other glove, shadows)."""
+    dark_threshold: float = 40.0
+    """Grey level below which a pixel is glove, for the tracker. Chosen against the ground-truth
+    skeleton centroids of the 30 held-out clips of ``docs/results/synthetic`` (58 hands, frames
+    13-48; ``benchmarks/hand_track_check.py``): with 0.15 / 40 the tracked ground-truth hand stays
+    within 5.7 px (median over hands; 90th percentile 6.3 px) of the skeleton centroid, with the
+    node's 0.25 / 60-64 it drifts to 38 px; re-check it on gloves of another colour."""
     min_pixels: int = 8
     """Fewer dark pixels than this in the search window: the hand is lost in that frame and its
     position is held at the last estimate (at the start, the frame-K position), so a prediction
@@ -78,6 +85,8 @@ class TrackMetricConfig:
     def __post_init__(self):
         if not 0 < self.crop_frac <= 1:
             raise ValueError(f"track.crop_frac must lie in (0, 1], got {self.crop_frac}")
+        if not 0 < self.dark_threshold < 255:
+            raise ValueError(f"track.dark_threshold must lie in (0, 255), got {self.dark_threshold}")
         if self.min_pixels < 1 or self.hold_frames < 1 or self.onset_tolerance < 0:
             raise ValueError("track.min_pixels and track.hold_frames must be >= 1, "
                              "track.onset_tolerance >= 0")

@@ -4,8 +4,9 @@ The behaviour metrics of :mod:`dtwm_eval.hand_metrics` look inside a crop centre
 *ground-truth* hand of every frame, so even noise spread evenly over that crop has its centroid
 on the true hand. Here nothing after the last observed frame K positions the measurement:
 prediction and ground truth are followed by one tracker (``dtwm_data.hand_track.track_hands``,
-the estimator the ROS node publishes its predicted hand positions with), both started at the
-ground-truth hand location of frame K. A frame in which the tracker finds no glove holds the
+the estimator the ROS node publishes its predicted hand positions with, here with a tighter
+window and darker threshold, ``TrackMetricConfig``), both started at the ground-truth hand
+location of frame K. A frame in which the tracker finds no glove holds the
 previous position, so a prediction that blurs the glove away scores like one that does not move
 the hand, never better.
 
@@ -29,18 +30,18 @@ import numpy as np
 
 from dtwm_data.hand_track import track_hands
 
-from .config import HandMetricConfig, TrackMetricConfig
+from .config import TrackMetricConfig
 
 TRACK_METRICS = ("hand_track_px", "release_timing_agree", "release_onset_err")
 
 
 def held_track(frames: np.ndarray, start: np.ndarray, start_valid: np.ndarray,
-               cfg: TrackMetricConfig, dark_threshold: float) -> np.ndarray:
+               cfg: TrackMetricConfig) -> np.ndarray:
     """(T, 2, 2) tracked (y, x) pixel positions of both hands, NaN for a hand not visible at K;
     a frame where the glove is not found holds the previous position (frame K's at first)."""
     h, w = frames.shape[1:3]
     cent, vis = track_hands(frames, start, start_valid, crop_frac=cfg.crop_frac,
-                            min_pixels=cfg.min_pixels, dark_threshold=dark_threshold)
+                            min_pixels=cfg.min_pixels, dark_threshold=cfg.dark_threshold)
     px = np.full((len(frames), 2, 2), np.nan)
     scale = np.array([h, w], dtype=np.float64)
     for hand in range(2):
@@ -66,14 +67,13 @@ def departure_onset(track: np.ndarray, origin: np.ndarray, cfg: TrackMetricConfi
 
 
 def track_scores(pred: np.ndarray, gt: np.ndarray, start: np.ndarray, start_valid: np.ndarray,
-                 cfg: TrackMetricConfig | None = None,
-                 hand_cfg: HandMetricConfig | None = None) -> dict[str, float]:
+                 cfg: TrackMetricConfig | None = None) -> dict[str, float]:
     """The three columns for one clip.
 
     ``pred``, ``gt``: (T, H, W, 3) uint8 scored frames (those after K); ``start`` (2, 2)
     normalised (y, x) ground-truth hand locations at frame K and ``start_valid`` (2,) bool.
     NaN when no hand is visible at K."""
-    cfg, hand_cfg = cfg or TrackMetricConfig(), hand_cfg or HandMetricConfig()
+    cfg = cfg or TrackMetricConfig()
     if pred.shape != gt.shape:
         raise ValueError(f"track metrics: prediction {pred.shape} and ground truth {gt.shape} differ")
     start = np.asarray(start, dtype=np.float64)
@@ -81,8 +81,7 @@ def track_scores(pred: np.ndarray, gt: np.ndarray, start: np.ndarray, start_vali
     nan = {k: float("nan") for k in TRACK_METRICS}
     if not valid.any():
         return nan
-    tp = held_track(pred, start, valid, cfg, hand_cfg.dark_threshold)
-    tg = held_track(gt, start, valid, cfg, hand_cfg.dark_threshold)
+    tp, tg = held_track(pred, start, valid, cfg), held_track(gt, start, valid, cfg)
     origin = start * np.array(gt.shape[1:3], dtype=np.float64)
     dist, agree, err = [], [], []
     never = len(gt)  # "never departs" = one past the last window index

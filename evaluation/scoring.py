@@ -150,7 +150,7 @@ class ClipScorer:
             return
         k = c.frame_start - 1  # the last observed frame: where both tracks start
         row.update({m: nan for m in hand_tracks.TRACK_METRICS} if k < 0 else hand_tracks.track_scores(
-            p, g, gt.centroids[k], gt.centroid_valid[k], c.track, c.hand))
+            p, g, gt.centroids[k], gt.centroid_valid[k], c.track))
         row.update(
             hand_metrics.hand_behaviour(
                 p, g, gt.centroids[c.frame_start : c.frame_stop],

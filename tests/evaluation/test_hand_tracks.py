@@ -43,7 +43,7 @@ def test_a_frozen_forecast_misses_the_retraction():
     frozen = np.repeat(_frame(X0)[None], len(gt), axis=0)
     s = ht.track_scores(frozen, gt, START, VALID)
     # the real hand is 16 px away at window frame 13 and departs at 14 (> 16 px from then on)
-    assert ht.departure_onset(ht.held_track(gt, START, VALID, TrackMetricConfig(), 64)[:, 0],
+    assert ht.departure_onset(ht.held_track(gt, START, VALID, TrackMetricConfig())[:, 0],
                               START[0] * HW, TrackMetricConfig()) == 14
     assert s["release_timing_agree"] == 0.0
     assert s["release_onset_err"] == pytest.approx(24 - 14)
