@@ -111,3 +111,16 @@ def test_centred_box_stays_inside_the_image():
     assert hm.centred_box((2.0, 3.0), 20, (50, 60)) == (0, 20, 0, 20)
     assert hm.centred_box((49.0, 59.0), 20, (50, 60)) == (30, 50, 40, 60)
     assert hm.centred_box((25.0, 30.0), 100, (50, 60)) == (0, 50, 0, 60)
+
+
+def test_a_blurred_or_frozen_glove_loses_iou():
+    from dtwm_eval.metrics import gaussian_blur_frames
+
+    frames, cen, valid = _glove_clip(n=12)
+    cfg = HandMetricConfig(crop_size=48)
+    exact = hm.hand_behaviour(frames, frames, cen, valid, cfg)["hand_iou"]
+    blurred = hm.hand_behaviour(gaussian_blur_frames(frames, 4.0), frames, cen, valid, cfg)["hand_iou"]
+    still = np.repeat(frames[:1], len(frames), axis=0)
+    frozen = hm.hand_behaviour(still, frames, cen, valid, cfg)["hand_iou"]
+    assert exact == pytest.approx(1.0)
+    assert blurred < 0.9 and frozen < 0.6
