@@ -103,8 +103,8 @@ def stage_times(timings: dict[str, float]) -> list[str]:
         parts = key.split("/")
         if parts[0] == "train":
             groups[f"train {parts[1]}"].append(sec)
-        elif parts[0] == "eval":
-            groups[f"eval {parts[2]}"].append(sec)
+        elif parts[0] == "eval":  # eval/step<N>/<model>/run<r>: a larger budget evaluates again
+            groups[f"eval {parts[2]} ({parts[1]})"].append(sec)
         else:
             groups[parts[0]].append(sec)
     lines = ["| stage | runs | seconds per run | seconds |", "| --- | --- | --- | --- |"]
