@@ -121,9 +121,6 @@ TOPIC_DIAGNOSTICS = "/diagnostics"
 CAMERA_FRAME_ID = "chest_camera"  # optical frame of the head camera (REP 103 optical axes)
 PRESSURE_FRAME_ID = {"left": "left_glove", "right": "right_glove"}
 PRESSURE_ENCODING = "32FC1"
-DIAG_LEFT = "dtwm/left_hand"
-DIAG_RIGHT = "dtwm/right_hand"
-DIAG_PREDICTOR = "dtwm/predictor"
 
 # ------------------------------------------------------- clip cache layout, splits, statistics
 CLIP_DIR = "clips"  # clip folders: <cache>/clips/<scene>/<task>/<episode>/<NNN>/{video.mp4,arrays.npz}
@@ -143,21 +140,7 @@ RELEASE_PREDICTOR_FILES = {1: "release_predictor_chunk1.json", 2: "release_predi
 # per-hand columns of contact_stats.release_features(...), input of ReleasePredictor
 RELEASE_FEATURES = ("force", "contact_area", "trend", "in_contact")
 
-# ------------------------------------------------------- diagnostics keys (ROS contract)
-DIAG_HAND = {"left": DIAG_LEFT, "right": DIAG_RIGHT}
-DIAG_KEY_RELEASE = "release_probability"  # release within predicted frames 1-16
-DIAG_KEY_RELEASE_CHUNK2 = "release_probability_chunk2"  # release within frames 17-32
-DIAG_KEY_IN_CONTACT = "in_contact"  # 'true' / 'false'
-DIAG_KEY_FORCE = "force"
-DIAG_KEY_FORCE_TREND = "force_trend"
-DIAG_KEY_CONTACT_AREA = "contact_area"
-DIAG_HAND_KEYS = (DIAG_KEY_RELEASE, DIAG_KEY_RELEASE_CHUNK2, DIAG_KEY_IN_CONTACT, DIAG_KEY_FORCE,
-                  DIAG_KEY_FORCE_TREND, DIAG_KEY_CONTACT_AREA)
-DIAG_KEY_LATENCY = "latency_ms"  # window complete -> last predicted frame published
-DIAG_KEY_WINDOWS_DROPPED = "windows_dropped"
-DIAG_KEY_MODEL = "model"
-DIAG_KEY_DEVICE = "device"
-DIAG_PREDICTOR_KEYS = (DIAG_KEY_LATENCY, DIAG_KEY_WINDOWS_DROPPED, DIAG_KEY_MODEL, DIAG_KEY_DEVICE)
+# Diagnostics names and keys of the ROS contract: dtwm_msg_adapters.contract.
 RELEASE_CHUNK_FRAMES = 16  # predicted frames per release chunk (chunk c = frames 16(c-1)+1 .. 16c)
 
 # ------------------------------------------------------------------- skeleton / regions

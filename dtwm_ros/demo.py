@@ -71,12 +71,12 @@ def _run_graph(bag: Path, args: argparse.Namespace):
     spinner.start()
     deadline = time.monotonic() + args.timeout
     try:
-        while node.worker.predictor is None and node.worker.load_error is None:
+        while node.loop.bundle is None and node.loop.load_error is None:
             if time.monotonic() > deadline:
                 raise TimeoutError("model did not load in time")
             time.sleep(0.1)
-        if node.worker.load_error:
-            raise RuntimeError(node.worker.load_error)
+        if node.loop.load_error:
+            raise RuntimeError(node.loop.load_error)
         # The player runs as its own process, as `ros2 run dtwm_ros replay` would: in this
         # process it would compete with the predictor for the interpreter lock.
         replay = subprocess.run([sys.executable, "-m", "dtwm_ros.replay_node", str(bag),
@@ -86,11 +86,11 @@ def _run_graph(bag: Path, args: argparse.Namespace):
         if replay.returncode != 0:
             raise RuntimeError(f"replay failed:\n{replay.stdout}{replay.stderr}")
         # Let the last submitted window finish (the worker drops stale ones as it goes).
-        while (node.worker.busy or node.worker.has_pending) and time.monotonic() < deadline:
+        while node.loop.busy and time.monotonic() < deadline:
             time.sleep(0.1)
         time.sleep(0.5)  # last frames in flight to the recorder
-        stats = {"windows_dropped": node.worker.windows_dropped,
-                 "predictions_made": node.worker.predictions,
+        stats = {"windows_dropped": node.loop.windows_dropped,
+                 "predictions_made": node.loop.predictions,
                  "window_counters": node.window.counters(),
                  "replay_log": replay.stderr.strip().splitlines()[-1:]}
         return recorder.complete(), stats
@@ -106,6 +106,7 @@ def _write_outputs(out: Path, episode: Path, done: list, stats: dict) -> dict:
     from dtwm_data.channels import onhand_mask
     from dtwm_data.episode import read_episode
     from dtwm_model.commands.predict import contact_sheet, write_video
+    from dtwm_msg_adapters import contract as C
     import cv2
 
     ep = read_episode(episode)
@@ -131,9 +132,9 @@ def _write_outputs(out: Path, episode: Path, done: list, stats: dict) -> dict:
         diag = rec.diagnostics
         rows.append({
             "t_K": rec.t_k_ns / 1e9, "observed_frame": k,
-            "latency_ms": diag[keys.DIAG_PREDICTOR].number(keys.DIAG_KEY_LATENCY),
-            "hands": {hand: {key: diag[keys.DIAG_HAND[hand]].values[key]
-                             for key in keys.DIAG_HAND_KEYS} for hand in keys.HANDS},
+            "latency_ms": diag[C.DIAG_TASK_PREDICTOR].number(C.DIAG_KEY_LATENCY),
+            "hands": {hand: {key: diag[C.DIAG_TASK_HAND[hand]].values[key]
+                             for key in C.DIAG_HAND_KEYS} for hand in keys.HANDS},
             "video": f"{name}.mp4",
         })
     summary = {"predictions": rows, **stats,

@@ -73,6 +73,15 @@ PARAMS: tuple[ParamSpec, ...] = (
               "and a window needs 13 consecutive frames", 1, 100, read_only=True),
     ParamSpec("seed", 0, "random seed of the sampler's initial noise (per prediction)", 0,
               2**31 - 1),
+    ParamSpec("autostart", True, "configure and activate at start-up (no lifecycle manager "
+              "needed); false: wait in 'unconfigured' for ~/change_state", read_only=True),
+    ParamSpec("frames_mode", "burst", "burst: the predicted frames go out at once (planners); "
+              "paced: released one camera period apart (image viewers)",
+              choices=("burst", "paced")),
+    ParamSpec("clean_period", 5.0, "seconds of clean input after which a WARN returns to OK",
+              0.1, 3600.0),
+    ParamSpec("input_timeout", 1.0, "seconds of stamp or wall time without a message after "
+              "which an input stream is reported silent", 0.05, 3600.0),
 )
 SPECS = {p.name: p for p in PARAMS}
 
@@ -99,6 +108,16 @@ def check(name: str, value: Any) -> str | None:
     if spec.pattern is not None and not re.fullmatch(spec.pattern, value):
         return f"{name} must match {spec.pattern!r}, got {value!r}"
     return None
+
+
+def coerce(name: str, value: Any) -> Any:
+    """An integer given for a float parameter (``-p guidance_scale:=6``) as that float; any
+    other value unchanged (``check`` then judges it)."""
+    spec = SPECS.get(name)
+    if (spec is not None and isinstance(spec.default, float) and isinstance(value, int)
+            and not isinstance(value, bool)):
+        return float(value)
+    return value
 
 
 def defaults() -> dict[str, Any]:

@@ -27,11 +27,12 @@ def describe(pred: PlannerPrediction, threshold: float = 0.5) -> str:
     lines = [f"prediction at t_K={pred.stamp:.3f}s, {pred.num_frames} frames "
              f"({pred.num_frames * pred.period:.2f}s ahead)"]
     for h, hand in enumerate(keys.HANDS):
-        if pred.in_contact[h]:
-            state = (f"in contact (force {pred.force[h]:.2f}, area {pred.contact_area[h]:.0%}, "
-                     f"trend {pred.force_trend[h]:+.2f}); P(release) next 16 frames "
-                     f"{pred.release_probability[h]:.2f}, frames 17-32 "
-                     f"{pred.release_probability_chunk2[h]:.2f}")
+        c = pred.contact(hand)  # the record /diagnostics reports for this hand
+        if c.in_contact:
+            state = (f"in contact (force {c.force:.2f}, area {c.contact_area:.0%}, "
+                     f"trend {c.force_trend:+.2f}); P(release) next 16 frames "
+                     f"{c.release_probability:.2f}, frames 17-32 "
+                     f"{c.release_probability_chunk2:.2f}")
         else:
             state = "not in contact"
         where = ""

@@ -1,233 +1,261 @@
-"""``ros2 run dtwm_ros predictor``: the DTWM predictor node (wiring only).
+"""``ros2 run dtwm_ros predictor``: the DTWM predictor, a managed node (wiring only).
 
-Inputs are decoded by ``dtwm_msg_adapters`` and aligned by ``dtwm_data.window.StreamWindow``
-in the input callbacks (cheap, one mutually exclusive callback group). The model runs on its own
-thread (:class:`~dtwm_ros.prediction_worker.PredictionWorker`), which always takes the newest
-complete window and counts the ones it skipped, so a slow model never blocks the subscriptions
-and memory stays bounded. Topics, types, stamps and parameters follow
-``shared/spec/ros-interfaces.md``; see the README for the QoS choices.
+Lifecycle (docs/ros-interfaces.md, revision 2): *configure* loads the model (on the model
+thread of :class:`~dtwm_ros.prediction_loop.PredictionLoop`; the transition waits for it) and
+creates the publishers and subscriptions; *activate* starts predicting; *deactivate* stops all
+output and keeps the model; *cleanup* frees the model and its memory; *shutdown* exits. With
+``autostart`` (default true) the node configures and activates itself once it spins.
+
+Callback groups: the inputs (cheap decoding into the window), the 1 Hz diagnostics timer and
+the lifecycle/parameter services each have their own, so neither a model load nor a prediction
+can hold up the diagnostics. Inputs are decoded by ``dtwm_msg_adapters`` and aligned by
+``dtwm_data.window.StreamWindow``; faults go to :class:`~dtwm_ros.health.Health`.
 """
 
 from __future__ import annotations
 
+import os
 import sys
 import time
-from collections import Counter
 
-from rcl_interfaces.msg import (
-    FloatingPointRange,
-    IntegerRange,
-    ParameterDescriptor,
-    SetParametersResult,
-)
+from rcl_interfaces.msg import SetParametersResult
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.executors import MultiThreadedExecutor
-from rclpy.node import Node
-from rclpy.qos import (
-    DurabilityPolicy,
-    HistoryPolicy,
-    QoSProfile,
-    ReliabilityPolicy,
-)
+from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
+from rclpy.parameter import Parameter
 
 from diagnostic_msgs.msg import DiagnosticArray
-from geometry_msgs.msg import PoseArray
-from sensor_msgs.msg import Image
-from std_msgs.msg import String
-from trajectory_msgs.msg import JointTrajectory
 
 from dtwm_data import keys
 from dtwm_data.window import StreamWindow, WindowConfig
+from dtwm_msg_adapters import contract as C
 from dtwm_msg_adapters import types as msg_types
-from dtwm_msg_adapters.image import image_to_rgb
-from dtwm_msg_adapters.joints import read_joints
-from dtwm_msg_adapters.pressure import raster_to_grid
-from dtwm_msg_adapters.types import MessageError, stamp_to_sec
 
 from . import params as P
-from .prediction_worker import PredictionWorker
+from . import wiring as W
+from .health import Health
+from .outputs import FramePacer, build_outputs
+from .prediction_loop import LoopOptions, PredictionLoop
 from .spin import spin_node
+from .status import Reporter, predictor_state
 
-BAD_INPUT_LOG_PERIOD_S = 2.0
-
-
-def _descriptor(spec: P.ParamSpec) -> ParameterDescriptor:
-    desc = ParameterDescriptor(description=spec.description, read_only=spec.read_only)
-    if isinstance(spec.default, float) and spec.low is not None:
-        desc.floating_point_range = [FloatingPointRange(from_value=float(spec.low),
-                                                        to_value=float(spec.high))]
-    elif isinstance(spec.default, int) and spec.low is not None:
-        desc.integer_range = [IntegerRange(from_value=int(spec.low), to_value=int(spec.high),
-                                           step=1)]
-    if spec.choices:
-        desc.additional_constraints = f"one of {', '.join(spec.choices)}"
-    elif spec.pattern:
-        desc.additional_constraints = f"matches {spec.pattern}"
-    return desc
+DIAGNOSTICS_PERIOD_S = 1.0
+LOG_PERIOD_S = 10.0  # a fault that stays active is logged again at most this often
 
 
-class PredictorNode(Node):
+class PredictorNode(LifecycleNode):
     """Subscribes to camera, gloves, joints and task; publishes predictions and diagnostics."""
 
     def __init__(self, **node_kwargs):
         super().__init__("dtwm_predictor", **node_kwargs)
-        ckpt_spec = P.SPECS["checkpoint"]
-        checkpoint = self.declare_parameter(ckpt_spec.name, ckpt_spec.default,
-                                            _descriptor(ckpt_spec)).value
-        # The sampler parameters default to what the checkpoint was made to be sampled with.
-        defaults = P.checkpoint_defaults(checkpoint)
-        for spec in P.PARAMS:
-            if spec.name != "checkpoint":
-                self.declare_parameter(spec.name, defaults.get(spec.name, spec.default),
-                                       _descriptor(spec))
-        self.cfg = {spec.name: self.get_parameter(spec.name).value for spec in P.PARAMS}
+        W.coerce_overrides(self)
+        self.cfg = W.declare(self)
         bad = [r for r in (P.check(k, v) for k, v in self.cfg.items()) if r]
         if bad:
             raise ValueError("invalid parameters: " + "; ".join(bad))
+        self.add_pre_set_parameters_callback(W.coerce_parameters)
         self.add_on_set_parameters_callback(self._on_set_parameters)
+        self.add_post_set_parameters_callback(self._after_set_parameters)
 
         self.types = msg_types.ros_types()
+        self.health = Health(self.cfg["clean_period"])
+        self.reporter = Reporter(self.get_fully_qualified_name(), self.types, self.health)
         self.window = StreamWindow(self._window_config())
         self.task_from_topic = False
-        self.bad_inputs: Counter[str] = Counter()
-        self.last_bad: dict[str, str] = {}
-        self._bad_log_time: dict[str, float] = {}
-
-        self._make_publishers()
-        self.worker = PredictionWorker(self)
-        self._make_subscriptions()
-        self.worker.start()
+        self.lifecycle = "unconfigured"
+        self.arrivals: dict[str, float] = {}
+        self.last_window_at: float | None = None
+        self._log_times: dict[str, float] = {}
+        self.pub = {}
+        self.subs: list = []
+        self.pacer: FramePacer | None = None
+        self.loop = PredictionLoop(self._load_model, self._loop_options(), self._publish_result,
+                                   self._prediction_failed, self.get_logger().info)
+        self.inputs_group = MutuallyExclusiveCallbackGroup()
+        # Published in every lifecycle state, so a plain publisher, not a lifecycle one.
+        self.pub_diag = self.create_publisher(DiagnosticArray, keys.TOPIC_DIAGNOSTICS, 10)
+        self.create_timer(DIAGNOSTICS_PERIOD_S, self._tick,
+                          callback_group=MutuallyExclusiveCallbackGroup())
+        if self.cfg["autostart"]:
+            self._autostart = self.create_timer(0.0, self._start)
         self.get_logger().info(
             f"dtwm predictor up: checkpoint={self.cfg['checkpoint'] or '<bundled default>'} "
-            f"device={self.cfg['device']}; model loading in the background")
+            f"device={self.cfg['device']} autostart={self.cfg['autostart']}")
 
-    # ---------------------------------------------------------------- set-up
+    # ---------------------------------------------------------------- lifecycle
+    def _start(self) -> None:
+        self._autostart.cancel()
+        if self.trigger_configure() == TransitionCallbackReturn.SUCCESS:
+            self.trigger_activate()
+
+    def on_configure(self, state: LifecycleState) -> TransitionCallbackReturn:
+        self.lifecycle = "configuring"
+        self.loop.start_loading()
+        if not self.loop.wait_loaded():
+            self.get_logger().error(self.loop.load_error or "model load interrupted")
+            self.lifecycle = "unconfigured"
+            return TransitionCallbackReturn.FAILURE
+        self.pub = W.make_publishers(self)
+        self.subs = W.make_subscriptions(self, self.inputs_group)
+        self.pacer = FramePacer()
+        self.lifecycle = "inactive"
+        self.get_logger().info(f"model loaded ({self.loop.bundle.name} on {self.cfg['device']})")
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_activate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        self.lifecycle = "active"
+        self.arrivals.clear()
+        self.window.reset()
+        return super().on_activate(state)
+
+    def on_deactivate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        self.lifecycle = "inactive"
+        self.loop.pause()
+        if self.pacer is not None:
+            self.pacer.cancel()
+        return super().on_deactivate(state)
+
+    def on_cleanup(self, state: LifecycleState) -> TransitionCallbackReturn:
+        self._teardown()
+        self.lifecycle = "unconfigured"
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_shutdown(self, state: LifecycleState) -> TransitionCallbackReturn:
+        self.lifecycle = "shutting down"
+        self._teardown()
+        self.lifecycle = "finalized"
+        return TransitionCallbackReturn.SUCCESS
+
+    def _teardown(self) -> None:
+        if self.pacer is not None:
+            self.pacer.stop()
+            self.pacer = None
+        self.loop.unload()
+        self.reporter.forget()
+        for sub in self.subs:
+            self.destroy_subscription(sub)
+        for pub in self.pub.values():
+            self.destroy_lifecycle_publisher(pub)
+        self.subs, self.pub = [], {}
+
+    def _load_model(self):
+        return W.load_bundle(self.cfg, self.get_logger())
+
+    def destroy_node(self):
+        self.loop.stop(timeout=5.0)
+        if self.pacer is not None:
+            self.pacer.stop()
+        return super().destroy_node()
+
+    # --------------------------------------------------------------- parameters
     def _window_config(self) -> WindowConfig:
         tol = self.cfg["sync_tolerance"]
         return WindowConfig(observe_frames=self.cfg["observe_frames"],
                             prediction_period=self.cfg["prediction_period"],
                             sync_tolerance=tol if tol > 0 else None, task=self.cfg["task"])
 
-    def _make_publishers(self) -> None:
-        # Predicted frames are consumed as a burst of 36; keep them all for a reliable reader.
-        frames_qos = QoSProfile(depth=2 * keys.PREDICT_FRAMES,
-                                reliability=ReliabilityPolicy.RELIABLE)
-        self.pub_frames = self.create_publisher(Image, keys.TOPIC_PREDICTED_FRAMES, frames_qos)
-        self.pub_prediction = self.create_publisher(JointTrajectory, keys.TOPIC_PREDICTION, 10)
-        self.pub_diag = self.create_publisher(DiagnosticArray, keys.TOPIC_DIAGNOSTICS, 10)
+    def _loop_options(self) -> LoopOptions:
+        return LoopOptions(sampler={k: self.cfg[k] for k in P.SAMPLER_PARAMS},
+                           seed=self.cfg["seed"], predict_frames=self.cfg["predict_frames"])
 
-    def _make_subscriptions(self) -> None:
-        group = MutuallyExclusiveCallbackGroup()
-        reliability = (ReliabilityPolicy.BEST_EFFORT if self.cfg["camera_reliability"] ==
-                       "best_effort" else ReliabilityPolicy.RELIABLE)
-        # Keep-last camera queue, volatile (sensor-data style) with a short depth: the newest
-        # frames win, but a late executor does not break the 13 consecutive frames a window needs.
-        camera_qos = QoSProfile(depth=self.cfg["camera_depth"], history=HistoryPolicy.KEEP_LAST,
-                                reliability=reliability, durability=DurabilityPolicy.VOLATILE)
-        # Side streams are small (no fragmentation): best effort connects to any publisher.
-        side_qos = QoSProfile(depth=30, history=HistoryPolicy.KEEP_LAST,
-                              reliability=ReliabilityPolicy.BEST_EFFORT,
-                              durability=DurabilityPolicy.VOLATILE)
-        task_qos = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
-                              durability=DurabilityPolicy.TRANSIENT_LOCAL)
-        self.create_subscription(Image, keys.TOPIC_CAMERA, self._on_camera, camera_qos,
-                                 callback_group=group)
-        for hand in keys.HANDS:
-            self.create_subscription(Image, keys.TOPIC_PRESSURE[hand],
-                                     lambda m, h=hand: self._on_pressure(h, m), side_qos,
-                                     callback_group=group)
-            self.create_subscription(PoseArray, keys.TOPIC_JOINTS[hand],
-                                     lambda m, h=hand: self._on_joints(h, m), side_qos,
-                                     callback_group=group)
-        self.create_subscription(String, keys.TOPIC_TASK, self._on_task, task_qos,
-                                 callback_group=group)
-
-    # ------------------------------------------------------------- parameters
-    def _on_set_parameters(self, parameters) -> SetParametersResult:
+    def _on_set_parameters(self, parameters: list[Parameter]) -> SetParametersResult:
+        """Validate only: nothing is applied until every parameter of the call is accepted."""
         reasons = [r for r in (P.check(p.name, p.value) for p in parameters) if r]
-        if reasons:
-            return SetParametersResult(successful=False, reason="; ".join(reasons))
-        for p in parameters:
-            if p.name in self.cfg:
-                self.cfg[p.name] = p.value
-        if any(p.name in ("prediction_period", "sync_tolerance") for p in parameters):
+        return SetParametersResult(successful=not reasons, reason="; ".join(reasons))
+
+    def _after_set_parameters(self, parameters: list[Parameter]) -> None:
+        names = {p.name for p in parameters}
+        self.cfg.update({p.name: p.value for p in parameters if p.name in self.cfg})
+        if names & {"prediction_period", "sync_tolerance"}:
             self.window.config = self._window_config()
-        if any(p.name == "task" for p in parameters) and not self.task_from_topic:
+        if "task" in names and not self.task_from_topic:
             self.window.set_task(self.cfg["task"])  # the fallback, until `task` is published
-        self.worker.options_changed()
-        return SetParametersResult(successful=True)
+        if "clean_period" in names:
+            self.health.clean_s = self.cfg["clean_period"]
+        if names & set(P.SAMPLER_PARAMS + ("seed", "predict_frames")):
+            self.loop.set_options(self._loop_options())
 
-    # ---------------------------------------------------------------- inputs
-    def _bad(self, topic: str, err: Exception) -> None:
-        """Count and (rate-limited) log a message the node dropped; never raise."""
-        self.bad_inputs[topic] += 1
-        self.last_bad[topic] = str(err)
+    # ------------------------------------------------------------------- inputs
+    def fault(self, key: str, message: str, hand: str | None = None) -> None:
+        """Count a fault (never raises); log it when it is new, then at most every 10 s."""
+        fresh = self.health.report(key, message, hand=hand)
         now = time.monotonic()
-        if now - self._bad_log_time.get(topic, -1e9) >= BAD_INPUT_LOG_PERIOD_S:
-            self._bad_log_time[topic] = now
-            self.get_logger().warning(
-                f"dropped message on {topic} ({self.bad_inputs[topic]} so far): {err}")
-        self.worker.report_bad_input()
+        if fresh or now - self._log_times.get(key, -1e9) >= LOG_PERIOD_S:
+            self._log_times[key] = now
+            self.get_logger().warning(f"{message} ({self.health.counts()[key]} so far)")
 
-    def _on_camera(self, msg: Image) -> None:
-        try:
-            stamp = stamp_to_sec(msg.header.stamp)
-            rgb = image_to_rgb(msg, copy=True)
-        except (MessageError, ValueError) as err:
-            return self._bad(keys.TOPIC_CAMERA, err)
-        if not self.window.add_frame(stamp, rgb):
-            self._note_refused(keys.TOPIC_CAMERA, stamp)
-        window = self.window.poll()
-        if window is not None:
-            self.worker.submit(window)
+    def arrived(self, topic: str) -> None:
+        self.arrivals[topic] = time.monotonic()
 
-    def _on_pressure(self, hand: str, msg: Image) -> None:
-        topic = keys.TOPIC_PRESSURE[hand]
-        try:
-            grid = raster_to_grid(msg)
-        except (MessageError, ValueError) as err:
-            return self._bad(topic, err)
-        stamp = stamp_to_sec(msg.header.stamp)
-        if not self.window.add_pressure(hand, stamp, grid):
-            self._note_refused(topic, stamp)
+    def window_ready(self, window) -> None:
+        self.last_window_at = time.monotonic()
+        if self.lifecycle == "active":
+            self.loop.submit(window)
 
-    def _on_joints(self, hand: str, msg: PoseArray) -> None:
-        topic = keys.TOPIC_JOINTS[hand]
-        try:
-            reading = read_joints(msg)
-        except (MessageError, ValueError) as err:
-            return self._bad(topic, err)
-        if reading.joints is None and reading.reason not in ("", "empty"):
-            # NaN / out-of-range joints: kept as "not detected", but reported.
-            self._bad(topic, MessageError("PoseArray.poses", reading.reason))
-        stamp = stamp_to_sec(msg.header.stamp)
-        if not self.window.add_joints(hand, stamp, reading.joints):
-            self._note_refused(topic, stamp)
+    # ------------------------------------------------------------------ outputs
+    def _publish_result(self, result) -> None:
+        """Build every message first (raises before anything is out), then publish."""
+        if self.lifecycle != "active":
+            return
+        batch = build_outputs(result, self.types)
+        latency_ms = (time.monotonic() - result.t_ready) * 1000.0
+        self.reporter.prediction_done(result, latency_ms)
+        diag = self._diagnostics(result.window.t_K)
+        pub = self.pub
+        if self.cfg["frames_mode"] == "paced":
+            def release(i: int) -> None:
+                pub["frames"].publish(batch.frames[i])
+                for m in batch.frame_overlays[i]:
+                    pub["overlay"].publish(m)
+            self.pacer.schedule(release, len(batch.frames), batch.period)
+        else:
+            for frame, markers in zip(batch.frames, batch.frame_overlays):
+                pub["frames"].publish(frame)
+                for m in markers:
+                    pub["overlay"].publish(m)
+        pub["prediction"].publish(batch.planner)
+        for m in batch.camera_overlay:
+            pub["camera_overlay"].publish(m)
+        self.pub_diag.publish(diag)
 
-    def _on_task(self, msg: String) -> None:
-        self.task_from_topic = True
-        self.window.set_task(msg.data)
+    def _prediction_failed(self, message: str) -> None:
+        self.get_logger().error(message)
+        self.pub_diag.publish(self._diagnostics(self.get_clock().now().nanoseconds / 1e9))
 
-    def _note_refused(self, topic: str, stamp: float) -> None:
-        # The window refuses duplicates and stale stamps itself and counts them; a line in the
-        # log (rate-limited) makes a misbehaving publisher visible.
-        now = time.monotonic()
-        key = f"refused:{topic}"
-        if now - self._bad_log_time.get(key, -1e9) >= BAD_INPUT_LOG_PERIOD_S:
-            self._bad_log_time[key] = now
-            self.get_logger().info(f"{topic}: message stamped {stamp:.6f} not used "
-                                   "(duplicate or older than the buffer)")
+    def _tick(self) -> None:
+        """The 1 Hz diagnostics: silence, window counters, state. Never touches the model."""
+        if self.lifecycle == "active":
+            now = time.monotonic()
+            for topic in W.input_topics():
+                seen = self.arrivals.get(topic)
+                if seen is None or now - seen > self.cfg["input_timeout"]:
+                    what = "no message yet" if seen is None else f"silent for {now - seen:.1f} s"
+                    self.fault(f"silence/{topic}", f"{topic}: {what}",
+                               hand=W.hand_of_topic(topic))
+        self.health.observe_counters(self.window.counters())
+        for f in self.health.newly_cleared():
+            self.get_logger().info(f"clean again for {self.health.clean_s:g} s: {f.key} "
+                                   f"({f.count} in all)")
+        self.pub_diag.publish(self._diagnostics(self.get_clock().now().nanoseconds / 1e9))
 
-    def destroy_node(self):
-        self.worker.stop()
-        return super().destroy_node()
+    def _diagnostics(self, stamp):
+        loop = self.loop.snapshot()
+        recent = max(2.0 * self.cfg["prediction_period"], 2.0)
+        waiting = not self.loop.busy and (self.last_window_at is None
+                                          or time.monotonic() - self.last_window_at > recent)
+        return self.reporter.array(
+            stamp, state=predictor_state(self.lifecycle, loop["phase"], waiting), loop=loop,
+            device=self.cfg["device"], counters=self.window.counters(),
+            extra={"lifecycle": self.lifecycle, "rss_mib": W.rss_mib(),
+                   "frames_mode": self.cfg["frames_mode"]})
 
 
 USAGE = f"""usage: ros2 run dtwm_ros predictor [--ros-args -p NAME:=VALUE ... | --params-file FILE]
 
-The DTWM predictor node. Subscribes to {keys.TOPIC_CAMERA}, {keys.TOPIC_PRESSURE['left']},
-{keys.TOPIC_PRESSURE['right']}, {keys.TOPIC_JOINTS['left']}, {keys.TOPIC_JOINTS['right']} and
-{keys.TOPIC_TASK}; publishes {keys.TOPIC_PREDICTED_FRAMES}, {keys.TOPIC_PREDICTION} and
+The DTWM predictor, a managed (lifecycle) node. Subscribes to {keys.TOPIC_CAMERA},
+{keys.TOPIC_PRESSURE['left']}, {keys.TOPIC_PRESSURE['right']}, {keys.TOPIC_JOINTS['left']},
+{keys.TOPIC_JOINTS['right']} and {keys.TOPIC_TASK}; publishes {keys.TOPIC_PREDICTED_FRAMES},
+{keys.TOPIC_PREDICTION}, {C.TOPIC_OVERLAY_PREDICTED}, {C.TOPIC_OVERLAY_CAMERA} and
 {keys.TOPIC_DIAGNOSTICS}.
 
 parameters:
@@ -240,9 +268,11 @@ def main(args: list[str] | None = None) -> int:
     if "-h" in argv[1:] or "--help" in argv[1:]:
         print(USAGE)
         return 0
-    # two threads: the model runs on its own thread, the callbacks must not wait for it
-    return spin_node(argv, PredictorNode, lambda: MultiThreadedExecutor(num_threads=2))
+    # The lifecycle/parameter services, the inputs, the diagnostics timer: one thread each,
+    # plus one spare, so a configure that waits for the model never stops the diagnostics.
+    return spin_node(argv, PredictorNode, lambda: MultiThreadedExecutor(num_threads=4))
 
 
 if __name__ == "__main__":
+    os.environ.setdefault("PYTHONUNBUFFERED", "1")
     sys.exit(main())

@@ -1,29 +1,30 @@
 """``diagnostic_msgs/DiagnosticArray`` builders and a reader for the contract's statuses.
 
-One array per prediction, stamped ``t_K`` (the last observed frame), with
+Revision 2 of the contract (docs/ros-interfaces.md): status names are ``<node fqn>: <task>``
+(:func:`dtwm_msg_adapters.contract.status_name`), with
 
-- ``dtwm/left_hand``, ``dtwm/right_hand`` (:func:`hand_status`): keys ``release_probability``
+- ``... : left hand``, ``... : right hand`` (:func:`hand_status`): keys ``release_probability``
   (release within predicted frames 1-16), ``release_probability_chunk2`` (frames 17-32),
-  ``in_contact`` (``true``/``false``), ``force``, ``force_trend``, ``contact_area``; level OK,
-  WARN when the hand's data is missing or stale (the ``problems`` given, joined into the
-  message). ``hardware_id`` is the glove's frame id.
-- ``dtwm/predictor`` (:func:`predictor_status`): keys ``latency_ms``, ``windows_dropped``,
-  ``model``, ``device``; level ERROR when ``errors`` are given (e.g. the model failed), WARN when
-  only ``warnings`` are (inputs missing or malformed), else OK.
+  ``in_contact`` (``true``/``false``), ``force``, ``force_trend``, ``contact_area``, read from
+  one :class:`~dtwm_msg_adapters.contact.HandContact`; level OK, WARN when the hand's data is
+  missing, stale or implausible (the ``problems`` given, joined into the message).
+  ``hardware_id`` is the glove's frame id.
+- ``... : predictor`` (:func:`predictor_status`): keys ``latency_ms``, ``windows_dropped``,
+  ``model``, ``device``, ``state``; level ERROR when ``errors`` are given (e.g. the model
+  failed), WARN when only ``warnings`` are (inputs missing or malformed), else OK.
 
 Values are strings, as DiagnosticStatus requires: floats with 6 significant digits (``nan``
 when unknown), booleans ``true``/``false``, integers in decimal. Key names live in
-``dtwm_data.keys`` (``DIAG_*``).
+``dtwm_msg_adapters.contract`` (``DIAG_*``).
 """
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 from typing import Any, Iterable, Mapping, Sequence
 
-from dtwm_data import keys
-
+from . import contract as C
+from .contact import HandContact
 from .types import LEVELS, MessageError, MessageTypes, level_value, make_header
 
 _LEVEL_NAMES = {v: k for k, v in LEVELS.items()}
@@ -49,50 +50,47 @@ def _status(types: MessageTypes, name: str, level: str, message: str, hardware_i
                                   hardware_id=hardware_id, values=pairs)
 
 
-def hand_status(hand: str, *, types: MessageTypes, release_probability: float | None,
-                release_probability_chunk2: float | None, in_contact: bool | None,
-                force: float | None, force_trend: float | None, contact_area: float | None,
+def hand_status(node_fqn: str, contact: HandContact, *, types: MessageTypes,
                 problems: Sequence[str] = (), extra: Mapping[str, Any] | None = None):
-    """The ``dtwm/<hand>_hand`` status. ``problems``: descriptions of missing or stale data
-    (any -> WARN, joined into the message); ``extra``: further key/values appended after the
-    contract's keys. None values are written as ``nan``."""
-    if hand not in keys.HANDS:
-        raise ValueError(f"hand must be one of {keys.HANDS}, got {hand!r}")
-    for name, p in (("release_probability", release_probability),
-                    ("release_probability_chunk2", release_probability_chunk2)):
-        if p is not None and math.isfinite(p) and not 0.0 <= p <= 1.0:
-            raise ValueError(f"{hand} {name} must be in [0, 1], got {p}")
+    """The ``<node_fqn>: <hand> hand`` status of one contact record. ``problems``: descriptions
+    of missing, stale or implausible data (any -> WARN, joined into the message); ``extra``:
+    further key/values appended after the contract's keys. Unknown values are ``nan``."""
     values = {
-        keys.DIAG_KEY_RELEASE: release_probability,
-        keys.DIAG_KEY_RELEASE_CHUNK2: release_probability_chunk2,
-        keys.DIAG_KEY_IN_CONTACT: "nan" if in_contact is None else bool(in_contact),
-        keys.DIAG_KEY_FORCE: force,
-        keys.DIAG_KEY_FORCE_TREND: force_trend,
-        keys.DIAG_KEY_CONTACT_AREA: contact_area,
+        C.DIAG_KEY_RELEASE: contact.release_probability,
+        C.DIAG_KEY_RELEASE_CHUNK2: contact.release_probability_chunk2,
+        C.DIAG_KEY_IN_CONTACT: "nan" if contact.in_contact is None else contact.in_contact,
+        C.DIAG_KEY_FORCE: contact.force,
+        C.DIAG_KEY_FORCE_TREND: contact.force_trend,
+        C.DIAG_KEY_CONTACT_AREA: contact.contact_area,
         **(extra or {}),
     }
     problems = [p for p in problems if p]
-    return _status(types, keys.DIAG_HAND[hand], "warn" if problems else "ok",
-                   "; ".join(problems) if problems else "ok", keys.PRESSURE_FRAME_ID[hand], values)
+    return _status(types, C.status_name(node_fqn, C.DIAG_TASK_HAND[contact.hand]),
+                   "warn" if problems else "ok", "; ".join(problems) if problems else "ok",
+                   C.hand_hardware_id(contact.hand), values)
 
 
-def predictor_status(*, types: MessageTypes, latency_ms: float | None, windows_dropped: int,
-                     model: str, device: str, errors: Sequence[str] = (),
+def predictor_status(node_fqn: str, *, types: MessageTypes, state: str, latency_ms: float | None,
+                     windows_dropped: int, model: str, device: str, errors: Sequence[str] = (),
                      warnings: Sequence[str] = (), extra: Mapping[str, Any] | None = None):
-    """The ``dtwm/predictor`` status: ERROR with the ``errors`` as message when any, else WARN
-    with the ``warnings``, else OK."""
+    """The ``<node_fqn>: predictor`` status: ERROR with the ``errors`` as message when any, else
+    WARN with the ``warnings``, else OK with the state as message."""
+    if state not in C.STATES:
+        raise ValueError(f"state must be one of {C.STATES}, got {state!r}")
     errors = [e for e in errors if e]
     warnings = [w for w in warnings if w]
     level = "error" if errors else "warn" if warnings else "ok"
-    message = "; ".join(errors + warnings) if level != "ok" else "ok"
+    message = "; ".join(errors + warnings) if level != "ok" else state
     values = {
-        keys.DIAG_KEY_LATENCY: latency_ms,
-        keys.DIAG_KEY_WINDOWS_DROPPED: int(windows_dropped),
-        keys.DIAG_KEY_MODEL: str(model),
-        keys.DIAG_KEY_DEVICE: str(device),
+        C.DIAG_KEY_LATENCY: latency_ms,
+        C.DIAG_KEY_WINDOWS_DROPPED: int(windows_dropped),
+        C.DIAG_KEY_MODEL: str(model),
+        C.DIAG_KEY_DEVICE: str(device),
+        C.DIAG_KEY_STATE: state,
         **(extra or {}),
     }
-    return _status(types, keys.DIAG_PREDICTOR, level, message, "dtwm", values)
+    return _status(types, C.status_name(node_fqn, C.DIAG_TASK_PREDICTOR), level, message,
+                   C.PREDICTOR_HARDWARE_ID, values)
 
 
 def diagnostic_array(statuses: Iterable[Any], *, types: MessageTypes, stamp: Any):
@@ -133,6 +131,19 @@ class StatusReading:
             raise MessageError(f"DiagnosticStatus[{self.name}].values[{key}]",
                                f"expected 'true' or 'false', got {text!r}")
         return None if text == "nan" else text == "true"
+
+
+def by_task(statuses: Mapping[str, StatusReading], node_fqn: str | None = None
+            ) -> dict[str, StatusReading]:
+    """``{task: StatusReading}`` of one node's statuses (``node_fqn`` None: the only node in
+    ``statuses``; ValueError naming them when there are several)."""
+    nodes = {C.split_status_name(name)[0] for name in statuses}
+    if node_fqn is None:
+        if len(nodes) > 1:
+            raise ValueError(f"statuses of several nodes {sorted(nodes)}: name one")
+        node_fqn = next(iter(nodes), "")
+    return {C.split_status_name(name)[1]: st for name, st in statuses.items()
+            if C.split_status_name(name)[0] == node_fqn}
 
 
 def read_diagnostics(msg: Any) -> dict[str, StatusReading]:

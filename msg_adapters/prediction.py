@@ -55,12 +55,13 @@ Field by field:
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Sequence
 
 import numpy as np
 
 from dtwm_data import keys
 
+from .contact import HandContact
 from .types import (
     MessageError,
     MessageTypes,
@@ -77,6 +78,9 @@ HAND_SCALARS = (
     "release_probability", "release_probability_chunk2", "in_contact", "force", "force_trend",
     "contact_area", "pressure_missing", "joints_missing",
 )
+CONTACT_FIELDS = ("in_contact", "force", "force_trend", "contact_area", "release_probability",
+                  "release_probability_chunk2")
+"""The :class:`HandContact` fields a prediction carries per hand (arrays of shape (2,))."""
 HAND_SERIES = ("visible", "centroid_y", "centroid_x")
 CHANNELS = (CH_PERIOD,) + tuple(
     f"{h}/{c}" for h in keys.HANDS for c in HAND_SCALARS + HAND_SERIES
@@ -160,7 +164,10 @@ class PlannerPrediction:
             setattr(self, name, p)
         self.in_contact = _vec(self.in_contact, (2,), bool, "in_contact")
         for name in ("force", "force_trend", "contact_area"):
-            setattr(self, name, _vec(getattr(self, name), (2,), np.float64, name))
+            value = _vec(getattr(self, name), (2,), np.float64, name)
+            if np.isinf(value).any():  # NaN means unknown; an infinite force is a fault
+                raise ValueError(f"PlannerPrediction.{name} must be finite or NaN, got {value}")
+            setattr(self, name, value)
         for name in ("pressure_missing", "joints_missing"):
             setattr(self, name, _vec(getattr(self, name), (2,), np.int64, name))
         self._check_track(n)
@@ -203,6 +210,11 @@ class PlannerPrediction:
         stamps = self.frame_stamps
         return float(stamps[first]), float(stamps[last])
 
+    def contact(self, hand: str) -> HandContact:
+        """The hand's contact record at ``t_K`` (the one the diagnostics report)."""
+        h = keys.HANDS.index(hand)
+        return HandContact(hand=hand, **{name: getattr(self, name)[h] for name in CONTACT_FIELDS})
+
     def releases(self, threshold: float = 0.5) -> list[tuple[str, int, float, float, float]]:
         """Hands in contact whose release probability reaches ``threshold``, earliest chunk
         first: ``(hand, chunk, probability, first_stamp, last_stamp)``."""
@@ -217,6 +229,18 @@ class PlannerPrediction:
 
 
 # ---------------------------------------------------------------------------- building
+def contact_fields(contacts: Sequence[HandContact]) -> dict[str, np.ndarray]:
+    """:class:`PlannerPrediction`'s per-hand contact arrays from one record per hand (in
+    ``keys.HANDS`` order); an unknown contact state is written as not in contact."""
+    if [c.hand for c in contacts] != list(keys.HANDS):
+        raise ValueError(f"one HandContact per hand in order {keys.HANDS} expected, got "
+                         f"{[c.hand for c in contacts]}")
+    out = {name: np.array([getattr(c, name) for c in contacts], dtype=np.float64)
+           for name in CONTACT_FIELDS if name != "in_contact"}
+    out["in_contact"] = np.array([bool(c.in_contact) for c in contacts])
+    return out
+
+
 def _table(pred: PlannerPrediction) -> np.ndarray:
     """(N + 1, C) float64 positions, NaN where undefined; C = CHANNELS + extra."""
     n = pred.num_frames

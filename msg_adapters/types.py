@@ -61,6 +61,8 @@ _MESSAGES = (
     ("DiagnosticArray", "diagnostic_msgs", "DiagnosticArray"),
     ("JointTrajectory", "trajectory_msgs", "JointTrajectory"),
     ("JointTrajectoryPoint", "trajectory_msgs", "JointTrajectoryPoint"),
+    ("ColorRGBA", "std_msgs", "ColorRGBA"),
+    ("ImageMarker", "visualization_msgs", "ImageMarker"),
 )
 
 LEVELS = {"ok": 0, "warn": 1, "error": 2, "stale": 3}
@@ -107,6 +109,8 @@ class MessageTypes:
     DiagnosticArray: type
     JointTrajectory: type
     JointTrajectoryPoint: type
+    ColorRGBA: type
+    ImageMarker: type
 
     def __post_init__(self):
         if self.backend not in ("rclpy", "rosbags"):

@@ -24,6 +24,7 @@ from rclpy.executors import MultiThreadedExecutor  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
 
 from dtwm_data import keys  # noqa: E402
+from dtwm_msg_adapters import contract as C  # noqa: E402
 
 FAST_STEPS = 4  # denoising steps in these tests: the wiring, not the sampler, is under test
 
@@ -95,8 +96,8 @@ def _replay(bag, *extra: str) -> None:
 def replayed(episode_bag):
     graph = Graph(num_inference_steps=FAST_STEPS, prediction_period=0.8)
     try:
-        assert _wait(lambda: graph.node.worker.predictor is not None, 120), \
-            graph.node.worker.load_error
+        assert _wait(lambda: graph.node.loop.bundle is not None, 120), \
+            graph.node.loop.load_error
         _replay(episode_bag)
         _wait(lambda: len(graph.recorder.complete()) >= 2, 90)
         yield graph, episode_bag
@@ -113,7 +114,8 @@ def test_each_prediction_is_36_frames_one_plan_and_diagnostics(replayed):
     assert len(done) >= 2, f"only {len(done)} complete predictions"
     ep = read_bag_episode(bag, frames=False)
     camera_stamps = {int(s) for s in ep.stamps_ns[keys.TOPIC_CAMERA]}
-    h, w = graph.node.worker.predictor.cfg.height, graph.node.worker.predictor.cfg.width
+    cfg = graph.node.loop.bundle.predictor.cfg
+    h, w = cfg.height, cfg.width
     period = 1.0 / keys.FPS
     for rec in done:
         frames = rec.ordered_frames()
@@ -127,20 +129,27 @@ def test_each_prediction_is_36_frames_one_plan_and_diagnostics(replayed):
         np.testing.assert_array_equal(stamps, frame_offsets_ns(plan.period, keys.PREDICT_FRAMES))
         np.testing.assert_allclose(stamps, np.arange(1, 37) * period * 1e9, rtol=1e-4)
         assert rec.t_k_ns in camera_stamps  # t_K is the stamp of an observed frame
-        for status in (keys.DIAG_LEFT, keys.DIAG_RIGHT):
-            s = rec.diagnostics[status]
-            for key in (keys.DIAG_KEY_RELEASE, keys.DIAG_KEY_RELEASE_CHUNK2):
+        for hand in keys.HANDS:
+            s = rec.diagnostics[C.DIAG_TASK_HAND[hand]]
+            for key in (C.DIAG_KEY_RELEASE, C.DIAG_KEY_RELEASE_CHUNK2):
                 p = s.number(key)
-                assert 0.0 <= p <= 1.0, (status, key, p)
-            assert s.flag(keys.DIAG_KEY_IN_CONTACT) in (True, False)
-            assert math.isfinite(s.number(keys.DIAG_KEY_FORCE))
-        pred = rec.diagnostics[keys.DIAG_PREDICTOR]
-        assert pred.number(keys.DIAG_KEY_LATENCY) > 0
-        assert pred.values[keys.DIAG_KEY_MODEL] == "bundled-default"
-        assert pred.values[keys.DIAG_KEY_DEVICE] == "cpu"
+                assert 0.0 <= p <= 1.0, (hand, key, p)
+            assert s.flag(C.DIAG_KEY_IN_CONTACT) in (True, False)
+            assert math.isfinite(s.number(C.DIAG_KEY_FORCE))
+            # one contact record: the planner message says what the diagnostics say
+            c = plan.contact(hand)
+            assert s.flag(C.DIAG_KEY_IN_CONTACT) == c.in_contact
+            assert s.number(C.DIAG_KEY_FORCE) == pytest.approx(c.force, rel=1e-5)
+        pred = rec.diagnostics[C.DIAG_TASK_PREDICTOR]
+        assert pred.number(C.DIAG_KEY_LATENCY) > 0
+        assert pred.values[C.DIAG_KEY_MODEL] == "bundled-default"
+        assert pred.values[C.DIAG_KEY_DEVICE] == "cpu"
+        # the overlay: markers stamped like each predicted frame, and on the camera at t_K
+        assert set(rec.overlays) <= set(rec.frames)
+        assert rec.overlays, "no ImageMarker overlay for the predicted frames"
     # exactly one planner message and one diagnostics array per prediction
     assert len({r.t_k_ns for r in done}) == len(done)
-    assert graph.node.worker.predictions >= len(done)
+    assert graph.node.loop.predictions >= len(done)
 
 
 def _bad_messages(types, t0: float):
@@ -176,7 +185,7 @@ def test_malformed_inputs_leave_the_node_alive_and_reported(episode_bag):
 
     graph = Graph(num_inference_steps=FAST_STEPS, prediction_period=0.8)
     try:
-        assert _wait(lambda: graph.node.worker.predictor is not None, 120)
+        assert _wait(lambda: graph.node.loop.bundle is not None, 120)
         pub_node = graph.add(rclpy.create_node("bad_publisher", context=graph.context))
         pubs = {t: pub_node.create_publisher(PoseArray if "joints" in t else Image, t, 10)
                 for t in (keys.TOPIC_CAMERA, keys.TOPIC_PRESSURE["left"],
@@ -187,21 +196,23 @@ def test_malformed_inputs_leave_the_node_alive_and_reported(episode_bag):
                 pubs[topic].publish(m)
         expected = {keys.TOPIC_CAMERA: 2, keys.TOPIC_PRESSURE["left"]: 1,
                     keys.TOPIC_JOINTS["left"]: 1, keys.TOPIC_JOINTS["right"]: 1}
-        assert _wait(lambda: all(graph.node.bad_inputs[t] >= n for t, n in expected.items()), 10), \
-            dict(graph.node.bad_inputs)
+        counts = graph.node.health.counts
+        assert _wait(lambda: all(counts().get(f"dropped/{t}", 0) + counts().get(f"invalid/{t}", 0)
+                                 >= n for t, n in expected.items()), 10), counts()
         _replay(episode_bag)
         assert _wait(lambda: len(graph.recorder.complete()) >= 1, 90), "no prediction after bad input"
         # Stamps going back: the same bag again restarts the window, and predictions resume.
-        before = graph.node.worker.predictions
+        before = graph.node.loop.predictions
         _replay(episode_bag)
-        assert _wait(lambda: graph.node.worker.predictions > before, 90), "none after the jump back"
+        assert _wait(lambda: graph.node.loop.predictions > before, 90), "none after the jump back"
         assert graph.node.window.counters().get("restarts", 0) >= 1
-        rec = graph.recorder.complete()[-1]
-        status = rec.diagnostics[keys.DIAG_PREDICTOR]
-        assert status.level_name in ("warn", "error")
+        # the 1 Hz diagnostics count the jump back and keep every drop's count
+        assert _wait(lambda: "window/restarts" in graph.recorder.status_only[-1]["predictor"].values, 5)
+        status = graph.recorder.status_only[-1][C.DIAG_TASK_PREDICTOR]
+        assert status.number("window/restarts") >= 1
         for topic in expected:
-            assert status.number(f"dropped/{topic}") >= expected[topic]
-        assert "PoseArray.poses" in status.message and "Image" in status.message
+            assert (status.values.get(f"fault/dropped/{topic}")
+                    or status.values.get(f"fault/invalid/{topic}")), (topic, status.values)
         # Parameters: a bad value is refused with a reason and not applied; a good one applies.
         (bad,) = graph.node.set_parameters([Parameter("guidance_scale", value=-1.0)])
         assert not bad.successful and "guidance_scale" in bad.reason

@@ -1,0 +1,309 @@
+"""The ROS-free prediction loop: windows in, model on its own thread, results through a callback.
+
+:class:`PredictionLoop` owns the model thread of the predictor node, with no rclpy in sight, so
+it is tested without DDS. The node feeds it windows (``submit``) and turns each
+:class:`PredictionResult` into messages (``on_result``); everything the node needs to report
+(state, counts, errors) is read from :meth:`PredictionLoop.snapshot`.
+
+- **Newest window wins.** At most one window is pending; a newer one replaces it and the
+  replaced one is counted in ``windows_dropped``, so a slow model never queues stale work.
+- **Loading.** ``start_loading`` runs the ``load`` factory on the model thread. It is a daemon
+  thread: a Ctrl-C during a long load does not wait for it (the interpreter exits and the thread
+  with it), and ``wait_loaded`` returns as soon as ``stop`` is called.
+- **Sampler changes cancel.** A change to a sampler parameter (``set_options``) cancels the
+  running prediction between two denoising steps and runs the same window again with the new
+  values (unless a newer one is pending). A user who lowers ``num_inference_steps`` from 300 gets
+  a prediction at once instead of waiting out the old one (issue #14, item 13); the cancelled run
+  is counted in ``predictions_cancelled``.
+- **Failures.** A failing prediction (or a failing ``on_result``) is reported through
+  ``on_error`` and the next window is tried; nothing raises out of the thread.
+- **Unloading.** ``unload`` stops the thread and drops every reference to the model, then
+  returns the freed heap to the OS (``malloc_trim``) and empties the CUDA cache.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import gc
+import math
+import sys
+import threading
+import time
+from dataclasses import dataclass, field
+from typing import Any, Callable
+
+import numpy as np
+
+from dtwm_data import keys
+from dtwm_msg_adapters.contact import HandContact
+
+SWITCH_INTERVAL_S = 0.0002
+IDLE, LOADING, READY, PREDICTING, FAILED, STOPPED = (
+    "idle", "loading", "ready", "predicting", "failed", "stopped")
+
+
+@dataclass
+class ModelBundle:
+    """What ``load`` returns: the predictor facade and the release models by chunk."""
+
+    predictor: Any
+    """``dtwm_model.predictor.Predictor`` (or anything with ``predict`` and ``configure``)."""
+    release_models: dict = field(default_factory=dict)
+    """``{1: ReleasePredictor, 2: ReleasePredictor}``; a missing chunk gives NaN probabilities."""
+    name: str = ""
+    """Model name for the diagnostics."""
+
+
+@dataclass
+class PredictionResult:
+    """One finished prediction, ready to be turned into messages."""
+
+    window: Any
+    """The ``ObservedWindow`` predicted from."""
+    frames: np.ndarray
+    """(N, H, W, 3) uint8 predicted frames (N = ``predict_frames``)."""
+    contacts: tuple[HandContact, HandContact]
+    """Per-hand contact record at t_K (left, right)."""
+    contact_problems: dict[str, list[str]]
+    """Per hand: why its contact record is unknown (e.g. non-finite pressure features)."""
+    timings: dict[str, float]
+    """Seconds per model stage (``Prediction.timings``)."""
+    t_ready: float
+    """``time.monotonic()`` when the window was complete (for ``latency_ms``)."""
+
+
+def contact_records(window, release_models: dict) -> tuple[tuple[HandContact, ...], dict]:
+    """Per-hand :class:`HandContact` of an observed window, and per-hand problems. A hand whose
+    features are not all finite gets an unknown record, so nothing non-finite reaches a planner."""
+    from dtwm_data.contact_stats import release_features
+
+    feats = release_features(window.pressure)  # (2, 4): force, area, trend, in_contact
+    probs = {}
+    for chunk in (1, 2):
+        model = release_models.get(chunk)
+        probs[chunk] = (np.full(2, np.nan) if model is None
+                        else np.asarray(model.predict_proba(np.nan_to_num(feats)), np.float64))
+    records, problems = [], {hand: [] for hand in keys.HANDS}
+    for h, hand in enumerate(keys.HANDS):
+        force, area, trend, touching = feats[h]
+        if not np.isfinite(feats[h]).all():
+            problems[hand].append("non-finite pressure features: contact unknown")
+            records.append(HandContact.unknown(hand))
+            continue
+        # A hand not in contact at t_K holds nothing it could release: probability 0.
+        p1, p2 = ((float(probs[c][h]) if touching else 0.0) for c in (1, 2))
+        if not all(math.isnan(p) or 0.0 <= p <= 1.0 for p in (p1, p2)):
+            problems[hand].append(f"release predictor gave {p1}, {p2}: probability unknown")
+            p1 = p2 = math.nan
+        records.append(HandContact(hand=hand, in_contact=bool(touching), force=force,
+                                   force_trend=trend, contact_area=area,
+                                   release_probability=p1, release_probability_chunk2=p2))
+    return tuple(records), problems
+
+
+class _Cancel:
+    """``is_set()`` of either event: the loop stopping or this prediction cancelled."""
+
+    def __init__(self, *events: threading.Event):
+        self.events = events
+
+    def is_set(self) -> bool:
+        return any(e.is_set() for e in self.events)
+
+
+@dataclass
+class LoopOptions:
+    """What each prediction is run with (the node's sampler parameters and output size)."""
+
+    sampler: dict[str, Any]
+    """``Predictor.configure`` keyword arguments (num_inference_steps, guidance_scale, ...)."""
+    seed: int = 0
+    """Seed of the sampler's initial noise, per prediction."""
+    predict_frames: int = keys.PREDICT_FRAMES
+    """How many of the predicted frames are kept."""
+
+
+class PredictionLoop:
+    """The model thread; see the module docstring."""
+
+    def __init__(self, load: Callable[[], ModelBundle], options: LoopOptions,
+                 on_result: Callable[[PredictionResult], None],
+                 on_error: Callable[[str], None], log: Callable[[str], None] = print):
+        self._load_fn, self.on_result, self.on_error, self.log = load, on_result, on_error, log
+        self._options, self._applied = options, None
+        self.bundle: ModelBundle | None = None
+        self.phase = IDLE
+        self.load_error: str | None = None
+        self.last_error: str | None = None
+        self.predictions = self.windows_dropped = self.predictions_cancelled = 0
+        self.last_timings: dict[str, float] = {}
+        self._pending = None
+        self._cond = threading.Condition()
+        self._stop = threading.Event()
+        self._loaded = threading.Event()
+        self._cancel_current = threading.Event()
+        self._running_sampler: dict | None = None
+        self._thread: threading.Thread | None = None
+
+    # ------------------------------------------------------------------ control
+    def start_loading(self) -> None:
+        """Load the model on a new model thread, then serve windows on it."""
+        if self._thread is not None and self._thread.is_alive():
+            raise RuntimeError("the prediction loop is already running")
+        # The model issues thousands of short torch ops per prediction, each re-taking the GIL;
+        # with Python's default 5 ms switch interval a busy input thread makes every op wait up
+        # to 5 ms (measured 28.8 s instead of 1.7 s for 30 tiny-model steps under a looping
+        # 30 Hz replay). A short interval, for the whole process, avoids it.
+        if sys.getswitchinterval() > SWITCH_INTERVAL_S:
+            sys.setswitchinterval(SWITCH_INTERVAL_S)
+        self._stop.clear()
+        self._loaded.clear()
+        self.load_error, self.phase = None, LOADING
+        self._thread = threading.Thread(target=self._run, name="dtwm-model", daemon=True)
+        self._thread.start()
+
+    def wait_loaded(self, timeout: float | None = None) -> bool:
+        """Block until the model is loaded (True), failed to load or the loop stopped (False)."""
+        self._loaded.wait(timeout)
+        return self.bundle is not None and not self._stop.is_set()
+
+    def submit(self, window, t_ready: float | None = None) -> None:
+        """Queue ``window`` (replacing a pending one, counted as dropped)."""
+        with self._cond:
+            if self._pending is not None:
+                self.windows_dropped += 1
+            self._pending = (window, time.monotonic() if t_ready is None else t_ready)
+            self._cond.notify()
+
+    def set_options(self, options: LoopOptions) -> None:
+        """New options for the next prediction; a sampler change cancels the running one."""
+        with self._cond:
+            self._options = options
+            if self._running_sampler is not None and self._running_sampler != options.sampler:
+                self._cancel_current.set()
+            self._cond.notify()
+
+    def pause(self) -> None:
+        """Drop the pending window and cancel the running prediction (the model stays)."""
+        with self._cond:
+            self._pending = None
+            if self._running_sampler is not None:
+                self._cancel_current.set()
+
+    def stop(self, timeout: float = 10.0) -> None:
+        """Stop the thread. A thread still loading is not waited for (it cannot be interrupted
+        and is a daemon); a prediction is cancelled at its next denoising step."""
+        self._stop.set()
+        self._loaded.set()
+        with self._cond:
+            self._cond.notify_all()
+        thread = self._thread
+        if thread is not None and thread is not threading.current_thread():
+            thread.join(0.2 if self.phase == LOADING else timeout)
+        if self.phase != LOADING:
+            self.phase = STOPPED
+
+    def unload(self) -> None:
+        """Stop and free the model and its memory."""
+        self.stop()
+        with self._cond:
+            self.bundle, self._pending, self._applied = None, None, None
+        self.phase, self.load_error = IDLE, None
+        gc.collect()
+        _release_memory()
+
+    @property
+    def busy(self) -> bool:
+        """A prediction is running or a window is pending."""
+        return self.phase == PREDICTING or self._pending is not None
+
+    def snapshot(self) -> dict[str, Any]:
+        """Counts and state for the diagnostics (read from any thread)."""
+        return {"phase": self.phase, "predictions": self.predictions,
+                "windows_dropped": self.windows_dropped,
+                "predictions_cancelled": self.predictions_cancelled,
+                "load_error": self.load_error, "last_error": self.last_error,
+                "timings": dict(self.last_timings),
+                "model": self.bundle.name if self.bundle else ""}
+
+    # --------------------------------------------------------------------- thread
+    def _run(self) -> None:
+        try:
+            bundle = self._load_fn()
+        except Exception as err:  # noqa: BLE001 - reported, the node stays up
+            self.load_error, self.phase = f"model failed to load: {err}", FAILED
+            self._loaded.set()
+            return
+        if self._stop.is_set():
+            return
+        self.bundle, self.phase = bundle, READY
+        self._loaded.set()
+        while not self._stop.is_set():
+            with self._cond:
+                if self._pending is None:
+                    self._cond.wait(timeout=0.5)
+                item, self._pending = self._pending, None
+                options = self._options
+                if item is not None:
+                    self._running_sampler = dict(options.sampler)
+                    self._cancel_current.clear()
+            if item is None or self._stop.is_set():
+                continue
+            try:
+                self._predict(*item, options)
+            finally:
+                with self._cond:
+                    self._running_sampler = None
+                if self.phase == PREDICTING:
+                    self.phase = READY
+
+    def _predict(self, window, t_ready: float, options: LoopOptions) -> None:
+        from dtwm_model.sampler import SamplingCancelled
+        import torch
+
+        self.phase = PREDICTING
+        predictor = self.bundle.predictor
+        try:
+            if self._applied != options.sampler:
+                predictor.configure(**options.sampler)
+                self._applied = dict(options.sampler)
+            gen = torch.Generator().manual_seed(int(options.seed))
+            prediction = predictor.predict(window, generator=gen,
+                                           cancel=_Cancel(self._stop, self._cancel_current))
+            contacts, problems = contact_records(window, self.bundle.release_models)
+            result = PredictionResult(window=window,
+                                      frames=prediction.frames[: options.predict_frames],
+                                      contacts=contacts, contact_problems=problems,
+                                      timings=dict(prediction.timings), t_ready=t_ready)
+            self.last_timings = result.timings
+            self.on_result(result)
+            self.predictions += 1
+            self.last_error = None
+        except SamplingCancelled:
+            if self._stop.is_set():
+                return
+            self.predictions_cancelled += 1
+            self.log("sampler parameters changed: running prediction cancelled, restarted")
+            with self._cond:
+                if self._pending is None:  # nothing newer: predict this window again
+                    self._pending = (window, t_ready)
+        except Exception as err:  # noqa: BLE001 - one bad window must not stop the loop
+            if self._stop.is_set():
+                return
+            self.last_error = f"prediction failed: {type(err).__name__}: {err}"
+            self.on_error(self.last_error)
+
+
+def _release_memory() -> None:
+    """Give freed memory back: glibc keeps freed heap pages mapped, and torch caches CUDA blocks."""
+    try:
+        import torch
+
+        if torch.cuda.is_available():
+            torch.cuda.empty_cache()
+    except ImportError:
+        pass
+    try:
+        ctypes.CDLL("libc.so.6").malloc_trim(0)
+    except (OSError, AttributeError):
+        pass  # not glibc: the allocator keeps its pages, RSS stays higher

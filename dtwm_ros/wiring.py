@@ -1,0 +1,238 @@
+"""The predictor node's ROS wiring: parameters, publishers, subscriptions and input callbacks.
+
+Kept apart from the lifecycle in ``predictor_node.py`` so each file reads on its own. Inputs
+are decoded by ``dtwm_msg_adapters`` and go into the node's ``StreamWindow``; a message that
+cannot be used is dropped and reported through ``node.fault`` with the topic and field named
+(malformed payload, a zero or negative ``header.stamp``). QoS choices are in the README.
+"""
+
+from __future__ import annotations
+
+import os
+from typing import Any
+
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+from rclpy.parameter import Parameter
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+from geometry_msgs.msg import PoseArray
+from sensor_msgs.msg import Image
+from std_msgs.msg import String
+from trajectory_msgs.msg import JointTrajectory
+from visualization_msgs.msg import ImageMarker
+
+from dtwm_data import keys
+from dtwm_msg_adapters import contract as C
+from dtwm_msg_adapters.image import image_to_rgb
+from dtwm_msg_adapters.joints import read_joints
+from dtwm_msg_adapters.pressure import raster_to_grid
+from dtwm_msg_adapters.types import MessageError, stamp_to_ns
+
+from . import params as P
+from .prediction_loop import ModelBundle
+
+
+# ------------------------------------------------------------------------- parameters
+def descriptor(spec: P.ParamSpec) -> ParameterDescriptor:
+    """The ``ParameterDescriptor`` of a spec (ranges, choices, read-only)."""
+    desc = ParameterDescriptor(description=spec.description, read_only=spec.read_only)
+    if isinstance(spec.default, float) and spec.low is not None:
+        desc.floating_point_range = [FloatingPointRange(from_value=float(spec.low),
+                                                        to_value=float(spec.high))]
+    elif (isinstance(spec.default, int) and not isinstance(spec.default, bool)
+          and spec.low is not None):
+        desc.integer_range = [IntegerRange(from_value=int(spec.low), to_value=int(spec.high),
+                                           step=1)]
+    if spec.choices:
+        desc.additional_constraints = f"one of {', '.join(spec.choices)}"
+    elif spec.pattern:
+        desc.additional_constraints = f"matches {spec.pattern}"
+    return desc
+
+
+def coerce_overrides(node) -> None:
+    """``-p guidance_scale:=6`` arrives as an integer override, and declaring a float parameter
+    over it raises InvalidParameterTypeException. rclpy runs no pre-set callback at declaration,
+    so the overrides (rclpy's ``_parameter_overrides``, filled from the command line and the
+    params file) are converted here, before anything is declared."""
+    overrides = getattr(node, "_parameter_overrides", {})
+    for name, param in list(overrides.items()):
+        value = P.coerce(name, param.value)
+        if value is not param.value:
+            overrides[name] = Parameter(name, value=value)
+
+
+def coerce_parameters(parameters: list[Parameter]) -> list[Parameter]:
+    """Pre-set callback: the same conversion for ``ros2 param set`` at run time."""
+    out = []
+    for p in parameters:
+        value = P.coerce(p.name, p.value)
+        out.append(p if value is p.value else Parameter(p.name, value=value))
+    return out
+
+
+def declare(node) -> dict[str, Any]:
+    """Declare every parameter; returns ``{name: value}``."""
+    ckpt = P.SPECS["checkpoint"]
+    checkpoint = node.declare_parameter(ckpt.name, ckpt.default, descriptor(ckpt)).value
+    # The sampler parameters default to what the checkpoint was made to be sampled with.
+    defaults = P.checkpoint_defaults(checkpoint)
+    for spec in P.PARAMS:
+        if spec.name != "checkpoint":
+            node.declare_parameter(spec.name, defaults.get(spec.name, spec.default),
+                                   descriptor(spec))
+    return {spec.name: node.get_parameter(spec.name).value for spec in P.PARAMS}
+
+
+# --------------------------------------------------------------------------- publishers
+def make_publishers(node) -> dict[str, Any]:
+    """The lifecycle publishers (silent unless the node is active)."""
+    # Predicted frames are consumed as a burst of 36; keep them all for a reliable reader.
+    frames_qos = QoSProfile(depth=2 * keys.PREDICT_FRAMES, reliability=ReliabilityPolicy.RELIABLE)
+    # several markers per frame, a burst of frames: room for all of them
+    overlay_qos = QoSProfile(depth=8 * keys.PREDICT_FRAMES, reliability=ReliabilityPolicy.RELIABLE)
+    return {
+        "frames": node.create_lifecycle_publisher(Image, keys.TOPIC_PREDICTED_FRAMES, frames_qos),
+        "prediction": node.create_lifecycle_publisher(JointTrajectory, keys.TOPIC_PREDICTION, 10),
+        "overlay": node.create_lifecycle_publisher(ImageMarker, C.TOPIC_OVERLAY_PREDICTED,
+                                                   overlay_qos),
+        "camera_overlay": node.create_lifecycle_publisher(ImageMarker, C.TOPIC_OVERLAY_CAMERA,
+                                                          overlay_qos),
+    }
+
+
+# ------------------------------------------------------------------------------ inputs
+def input_topics() -> tuple[str, ...]:
+    """The stamped input topics whose silence is reported."""
+    return (keys.TOPIC_CAMERA, *keys.TOPIC_PRESSURE.values(), *keys.TOPIC_JOINTS.values())
+
+
+def hand_of_topic(topic: str) -> str | None:
+    return next((h for h in keys.HANDS
+                 if topic in (keys.TOPIC_PRESSURE[h], keys.TOPIC_JOINTS[h])), None)
+
+
+def _stamp(node, topic: str, msg, hand: str | None) -> float | None:
+    """``header.stamp`` in seconds, or None (reported) when it is zero or negative: an unset
+    stamp would align the message with nothing, or with the wrong frames."""
+    ns = stamp_to_ns(msg.header.stamp)
+    if ns > 0:
+        return ns / 1e9
+    what = "zero (unset)" if ns == 0 else f"negative ({ns / 1e9:.3f} s)"
+    node.fault(f"stamp/{topic}", f"{topic}: header.stamp is {what}; message dropped", hand)
+    return None
+
+
+def make_subscriptions(node, group) -> list:
+    """Subscriptions of the five stamped inputs and the task."""
+    reliability = (ReliabilityPolicy.BEST_EFFORT if node.cfg["camera_reliability"] ==
+                   "best_effort" else ReliabilityPolicy.RELIABLE)
+    # Keep-last camera queue, volatile (sensor-data style) with a short depth: the newest
+    # frames win, but a late executor does not break the 13 consecutive frames a window needs.
+    camera_qos = QoSProfile(depth=node.cfg["camera_depth"], history=HistoryPolicy.KEEP_LAST,
+                            reliability=reliability, durability=DurabilityPolicy.VOLATILE)
+    # Side streams are small (no fragmentation): best effort connects to any publisher.
+    side_qos = QoSProfile(depth=30, history=HistoryPolicy.KEEP_LAST,
+                          reliability=ReliabilityPolicy.BEST_EFFORT,
+                          durability=DurabilityPolicy.VOLATILE)
+    task_qos = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
+    subs = [node.create_subscription(Image, keys.TOPIC_CAMERA, lambda m: on_camera(node, m),
+                                     camera_qos, callback_group=group)]
+    for hand in keys.HANDS:
+        subs.append(node.create_subscription(
+            Image, keys.TOPIC_PRESSURE[hand], lambda m, h=hand: on_pressure(node, h, m),
+            side_qos, callback_group=group))
+        subs.append(node.create_subscription(
+            PoseArray, keys.TOPIC_JOINTS[hand], lambda m, h=hand: on_joints(node, h, m),
+            side_qos, callback_group=group))
+    subs.append(node.create_subscription(String, keys.TOPIC_TASK, lambda m: on_task(node, m),
+                                         task_qos, callback_group=group))
+    return subs
+
+
+def on_camera(node, msg: Image) -> None:
+    topic = keys.TOPIC_CAMERA
+    node.arrived(topic)
+    try:
+        rgb = image_to_rgb(msg, copy=True)
+    except (MessageError, ValueError) as err:
+        return node.fault(f"dropped/{topic}", f"{topic}: dropped: {err}")
+    stamp = _stamp(node, topic, msg, None)
+    if stamp is None:
+        return
+    node.window.add_frame(stamp, rgb)
+    window = node.window.poll()
+    if window is not None:
+        node.window_ready(window)
+
+
+def on_pressure(node, hand: str, msg: Image) -> None:
+    topic = keys.TOPIC_PRESSURE[hand]
+    node.arrived(topic)
+    try:
+        grid = raster_to_grid(msg)
+    except (MessageError, ValueError) as err:
+        return node.fault(f"dropped/{topic}", f"{topic}: dropped: {err}", hand)
+    stamp = _stamp(node, topic, msg, hand)
+    if stamp is not None:
+        node.window.add_pressure(hand, stamp, grid)
+
+
+def on_joints(node, hand: str, msg: PoseArray) -> None:
+    topic = keys.TOPIC_JOINTS[hand]
+    node.arrived(topic)
+    try:
+        reading = read_joints(msg)
+    except (MessageError, ValueError) as err:
+        return node.fault(f"dropped/{topic}", f"{topic}: dropped: {err}", hand)
+    if reading.joints is None and reading.reason not in ("", "empty"):
+        # NaN / out-of-range joints: kept as "not detected", but reported.
+        node.fault(f"invalid/{topic}", f"{topic}: PoseArray.poses: {reading.reason}; "
+                   "read as not detected", hand)
+    stamp = _stamp(node, topic, msg, hand)
+    if stamp is not None:
+        node.window.add_joints(hand, stamp, reading.joints)
+
+
+def on_task(node, msg: String) -> None:
+    node.task_from_topic = True
+    node.window.set_task(msg.data)
+
+
+# ---------------------------------------------------------------------------- the model
+def load_bundle(cfg: dict[str, Any], logger) -> ModelBundle:
+    """Load the predictor and its release models (runs on the model thread)."""
+    import torch
+
+    from dtwm_data.contact_stats import ReleasePredictor
+    from dtwm_model.predictor import Predictor, default_checkpoint
+
+    if not cfg["device"].startswith("cuda") and (os.cpu_count() or 1) > 1:
+        # Leave a core to the executor: on a small CPU a model using every core starves the
+        # input callbacks and depth-1 camera frames are lost.
+        torch.set_num_threads(max(1, (os.cpu_count() or 1) - 1))
+    kwargs = {k: cfg[k] for k in P.SAMPLER_PARAMS}
+    kwargs.update({k: cfg[k] for k in ("transformer_path", "vae_path", "text_encoder_path")
+                   if cfg[k]})
+    path = cfg["checkpoint"] or None
+    predictor = Predictor.from_checkpoint(path, device=cfg["device"], **kwargs)
+    folder = default_checkpoint() if path is None else path
+    release = {}
+    for chunk, name in keys.RELEASE_PREDICTOR_FILES.items():
+        try:
+            release[chunk] = ReleasePredictor.load(f"{folder}/{name}")
+        except (OSError, ValueError) as err:
+            logger.warning(f"release predictor chunk {chunk}: {err}")
+    return ModelBundle(predictor=predictor, release_models=release,
+                       name=cfg["checkpoint"] or "bundled-default")
+
+
+def rss_mib() -> float:
+    """Resident set size of this process, MiB (Linux /proc; NaN elsewhere)."""
+    try:
+        with open("/proc/self/statm") as f:
+            pages = int(f.read().split()[1])
+        return round(pages * os.sysconf("SC_PAGE_SIZE") / 2**20, 1)
+    except (OSError, ValueError):
+        return float("nan")

@@ -1,0 +1,74 @@
+"""The ROS contract's names that only the ROS side uses (docs/ros-interfaces.md, revision 2).
+
+Diagnostics: status names are ``<fully qualified node name>: <task>`` (diagnostic_updater's
+convention), so two predictors in two namespaces never share a name on the global
+``/diagnostics``; the tasks, keys and ``state`` values are below. The overlay topics carry
+``visualization_msgs/ImageMarker`` for the predicted frames and for the camera. Topics shared
+with the bag code still live in ``dtwm_data.keys`` (issue #15 moves them here).
+"""
+
+from __future__ import annotations
+
+from dtwm_data import keys
+
+# ----------------------------------------------------------------------- overlay topics
+TOPIC_OVERLAY_PREDICTED = "dtwm/predicted_frames/overlay"
+"""ImageMarkers of the predicted hand positions, one set per predicted frame (same stamp)."""
+TOPIC_OVERLAY_CAMERA = "dtwm/camera_overlay"
+"""ImageMarkers on the camera image at t_K: where each hand is and where it is predicted to go."""
+
+# -------------------------------------------------------------------------- diagnostics
+DIAG_TASK_HAND = {"left": "left hand", "right": "right hand"}
+DIAG_TASK_PREDICTOR = "predictor"
+DIAG_TASKS = (DIAG_TASK_HAND["left"], DIAG_TASK_HAND["right"], DIAG_TASK_PREDICTOR)
+PREDICTOR_HARDWARE_ID = "dtwm"
+"""``hardware_id`` of the predictor status; the hand statuses use the glove frame ids."""
+
+DIAG_KEY_RELEASE = "release_probability"  # release within predicted frames 1-16
+DIAG_KEY_RELEASE_CHUNK2 = "release_probability_chunk2"  # release within frames 17-32
+DIAG_KEY_IN_CONTACT = "in_contact"  # 'true' / 'false'
+DIAG_KEY_FORCE = "force"
+DIAG_KEY_FORCE_TREND = "force_trend"
+DIAG_KEY_CONTACT_AREA = "contact_area"
+DIAG_HAND_KEYS = (DIAG_KEY_RELEASE, DIAG_KEY_RELEASE_CHUNK2, DIAG_KEY_IN_CONTACT, DIAG_KEY_FORCE,
+                  DIAG_KEY_FORCE_TREND, DIAG_KEY_CONTACT_AREA)
+DIAG_KEY_LATENCY = "latency_ms"  # window complete -> last predicted frame published
+DIAG_KEY_WINDOWS_DROPPED = "windows_dropped"
+DIAG_KEY_MODEL = "model"
+DIAG_KEY_DEVICE = "device"
+DIAG_KEY_STATE = "state"
+DIAG_PREDICTOR_KEYS = (DIAG_KEY_LATENCY, DIAG_KEY_WINDOWS_DROPPED, DIAG_KEY_MODEL, DIAG_KEY_DEVICE,
+                       DIAG_KEY_STATE)
+
+# values of the predictor's `state` key
+STATE_UNCONFIGURED = "unconfigured"
+STATE_LOADING = "loading"
+STATE_WAITING = "waiting for input"
+STATE_PREDICTING = "predicting"
+STATE_INACTIVE = "inactive"
+STATE_FAILED = "failed"
+STATE_SHUTTING_DOWN = "shutting down"
+STATES = (STATE_UNCONFIGURED, STATE_LOADING, STATE_WAITING, STATE_PREDICTING, STATE_INACTIVE,
+          STATE_FAILED, STATE_SHUTTING_DOWN)
+
+NAME_SEPARATOR = ": "
+
+
+def status_name(node_fqn: str, task: str) -> str:
+    """``"/robot1/dtwm_predictor: left hand"`` from the node's fully qualified name and a task."""
+    if not node_fqn.startswith("/"):
+        raise ValueError(f"node name must be fully qualified (start with '/'), got {node_fqn!r}")
+    if task not in DIAG_TASKS:
+        raise ValueError(f"diagnostics task must be one of {DIAG_TASKS}, got {task!r}")
+    return f"{node_fqn}{NAME_SEPARATOR}{task}"
+
+
+def split_status_name(name: str) -> tuple[str, str]:
+    """``(node fqn, task)`` of a status name; ``("", name)`` for a name without a node."""
+    node, sep, task = name.rpartition(NAME_SEPARATOR)
+    return (node, task) if sep else ("", name)
+
+
+def hand_hardware_id(hand: str) -> str:
+    """``hardware_id`` of a hand's status: its glove's frame id."""
+    return keys.PRESSURE_FRAME_ID[hand]
