@@ -1,0 +1,62 @@
+"""One prediction's messages are all built before any is published; the frame pacer."""
+
+from __future__ import annotations
+
+import threading
+import time
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from dtwm_data import keys
+from dtwm_msg_adapters.contact import HandContact
+from dtwm_msg_adapters.types import ros_types, stamp_to_ns
+from dtwm_ros.outputs import FramePacer, build_outputs
+
+
+def _result(t_k: float, n: int = keys.PREDICT_FRAMES):
+    window = SimpleNamespace(
+        t_K=t_k, period=1 / 30, frames=np.zeros((13, 48, 64, 3), np.uint8),
+        joints=np.full((13, 2, 21, 3), np.nan), joints_valid=np.zeros((13, 2), bool),
+        pressure_missing=np.zeros((13, 2), bool), joints_missing=np.zeros((13, 2), bool),
+        stamps=np.arange(13) / 30)
+    contacts = (HandContact("left", True, 3.0, 0.1, 0.2, 0.5, 0.25), HandContact.unknown("right"))
+    return SimpleNamespace(window=window, frames=np.zeros((n, 32, 32, 3), np.uint8),
+                           contacts=contacts)
+
+
+def test_every_message_of_a_prediction_is_built():
+    batch = build_outputs(_result(1700000000.0), ros_types())
+    assert len(batch.frames) == len(batch.frame_overlays) == keys.PREDICT_FRAMES
+    t_k = stamp_to_ns(batch.planner.header.stamp)
+    assert t_k == 1_700_000_000_000_000_000
+    assert [stamp_to_ns(f.header.stamp) - t_k for f in batch.frames[:2]] == [33333333, 66666667]
+    assert batch.prediction.contact("left").release_probability == 0.5
+    assert batch.prediction.contact("right").in_contact is False  # unknown reads as no contact
+    assert np.isnan(batch.prediction.contact("right").force)
+
+
+def test_a_stamp_past_2038_fails_before_anything_is_published():
+    # t_K fits int32 seconds, frame 36 does not: the old node had sent 25 frames by then.
+    with pytest.raises(ValueError, match="does not fit builtin_interfaces/Time"):
+        build_outputs(_result(2**31 - 1.0), ros_types())
+
+
+def test_pacer_releases_one_period_apart_and_a_newer_schedule_wins():
+    pacer = FramePacer()
+    got, done = [], threading.Event()
+    try:
+        pacer.schedule(lambda i: got.append(("old", i, time.monotonic())), 100, 0.05)
+        time.sleep(0.12)
+        pacer.schedule(lambda i: (got.append(("new", i, time.monotonic())),
+                                  i == 3 and done.set()), 4, 0.05)
+        assert done.wait(3)
+    finally:
+        pacer.stop()
+    old = [g for g in got if g[0] == "old"]
+    new = [g for g in got if g[0] == "new"]
+    assert 2 <= len(old) <= 4  # cut short by the newer prediction
+    assert [g[1] for g in new] == [0, 1, 2, 3]
+    gaps = np.diff([g[2] for g in new])
+    assert (gaps > 0.03).all() and (gaps < 0.2).all()

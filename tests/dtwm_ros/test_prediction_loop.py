@@ -1,0 +1,184 @@
+"""The ROS-free prediction loop, without DDS: a fake predictor stands in for the model."""
+
+from __future__ import annotations
+
+import threading
+import time
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from dtwm_data import keys
+from dtwm_ros.prediction_loop import (
+    FAILED,
+    LoopOptions,
+    ModelBundle,
+    PredictionLoop,
+    contact_records,
+)
+
+
+class FakePredictor:
+    """Takes ``steps * step_s`` seconds per prediction, honouring ``cancel`` between steps."""
+
+    def __init__(self, step_s: float = 0.01, fail: bool = False):
+        self.step_s, self.fail = step_s, fail
+        self.steps = 1
+        self.configured: list[dict] = []
+        self.started = threading.Event()
+
+    def configure(self, **kw):
+        self.configured.append(kw)
+        self.steps = kw["num_inference_steps"]
+
+    def predict(self, window, generator=None, cancel=None):
+        from dtwm_model.sampler import SamplingCancelled
+
+        self.started.set()
+        if self.fail:
+            raise RuntimeError("boom")
+        for _ in range(self.steps):
+            if cancel is not None and cancel.is_set():
+                raise SamplingCancelled("cancelled")
+            time.sleep(self.step_s)
+        frames = np.full((keys.PREDICT_FRAMES, 8, 8, 3), window.tag, np.uint8)
+        return SimpleNamespace(frames=frames, timings={"total": self.steps * self.step_s})
+
+
+def _window(tag: int):
+    return SimpleNamespace(tag=tag, pressure=np.zeros((13, 2, 21, 21), np.float32))
+
+
+def _loop(predictor, steps=1, **kw):
+    results, errors = [], []
+    loop = PredictionLoop(lambda: ModelBundle(predictor, name="fake"),
+                          LoopOptions(sampler={"num_inference_steps": steps}, **kw),
+                          results.append, errors.append, log=lambda m: None)
+    return loop, results, errors
+
+
+def _wait(pred, timeout=10.0):
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline and not pred():
+        time.sleep(0.01)
+    return pred()
+
+
+def test_results_come_back_through_the_callback_and_newest_window_wins():
+    pred = FakePredictor(step_s=0.05)
+    loop, results, _ = _loop(pred, steps=4)
+    loop.start_loading()
+    assert loop.wait_loaded(5)
+    loop.submit(_window(1))
+    assert pred.started.wait(5)
+    for tag in (2, 3, 4):  # while 1 runs: 2 and 3 are replaced before they start
+        loop.submit(_window(tag))
+    assert _wait(lambda: len(results) == 2)
+    assert [int(r.frames[0, 0, 0, 0]) for r in results] == [1, 4]
+    assert loop.windows_dropped == 2 and loop.predictions == 2
+    assert results[0].frames.shape[0] == keys.PREDICT_FRAMES
+    assert [c.hand for c in results[0].contacts] == list(keys.HANDS)
+    loop.stop()
+
+
+def test_a_sampler_change_cancels_the_running_prediction_and_reruns_it():
+    pred = FakePredictor(step_s=0.05)
+    loop, results, _ = _loop(pred, steps=300)  # 15 s at the old setting
+    loop.start_loading()
+    assert loop.wait_loaded(5)
+    loop.submit(_window(7))
+    assert pred.started.wait(5)
+    t0 = time.monotonic()
+    loop.set_options(LoopOptions(sampler={"num_inference_steps": 2}))
+    assert _wait(lambda: len(results) == 1, 5)
+    assert time.monotonic() - t0 < 3.0  # not the 15 s the old prediction would have taken
+    assert loop.predictions_cancelled == 1
+    assert int(results[0].frames[0, 0, 0, 0]) == 7  # the same window, with the new setting
+    assert pred.configured[-1] == {"num_inference_steps": 2}
+    # the seed alone is not a sampler change: nothing is cancelled
+    loop.set_options(LoopOptions(sampler={"num_inference_steps": 2}, seed=5))
+    assert loop.predictions_cancelled == 1
+    loop.stop()
+
+
+def test_failures_are_reported_and_the_loop_goes_on():
+    loop, results, errors = _loop(FakePredictor(fail=True))
+    loop.start_loading()
+    assert loop.wait_loaded(5)
+    loop.submit(_window(1))
+    assert _wait(lambda: errors)
+    assert "prediction failed: RuntimeError: boom" in errors[0]
+    assert loop.snapshot()["last_error"] == errors[0] and not results
+    loop.stop()
+
+    def broken():
+        raise OSError("weights.safetensors: truncated")
+
+    bad = PredictionLoop(broken, LoopOptions(sampler={}), results.append, errors.append)
+    bad.start_loading()
+    assert not bad.wait_loaded(5)
+    assert bad.phase == FAILED and "truncated" in bad.load_error
+
+
+def test_stop_during_a_long_load_returns_at_once():
+    release = threading.Event()
+
+    def slow_load():
+        release.wait(30)
+        return ModelBundle(FakePredictor())
+
+    loop = PredictionLoop(slow_load, LoopOptions(sampler={}), print, print)
+    loop.start_loading()
+    waiter = threading.Thread(target=loop.wait_loaded)
+    waiter.start()
+    t0 = time.monotonic()
+    loop.stop()
+    waiter.join(2)
+    assert not waiter.is_alive() and time.monotonic() - t0 < 1.5
+    release.set()
+
+
+def test_unload_drops_the_model():
+    loop, _, _ = _loop(FakePredictor())
+    loop.start_loading()
+    assert loop.wait_loaded(5) and loop.bundle is not None
+    loop.unload()
+    assert loop.bundle is None and loop.phase == "idle"
+    loop.start_loading()  # configure again after cleanup
+    assert loop.wait_loaded(5)
+    loop.stop()
+
+
+class _Release:
+    def __init__(self, p):
+        self.p = p
+
+    def predict_proba(self, feats):
+        return np.full(len(feats), self.p)
+
+
+def test_contact_records_zero_release_without_contact_and_refuse_non_finite():
+    w = _window(0)
+    w.pressure[:, 0] = 0.5  # left hand pressing everywhere, right hand not
+    contacts, problems = contact_records(w, {1: _Release(0.75), 2: _Release(0.25)})
+    left, right = contacts
+    assert left.in_contact and left.release_probability == 0.75
+    assert left.release_probability_chunk2 == 0.25
+    assert right.in_contact is False and right.release_probability == 0.0
+    assert problems == {"left": [], "right": []}
+    w.pressure[-1, 1] = np.inf
+    contacts, problems = contact_records(w, {})
+    assert contacts[1].in_contact is None and np.isnan(contacts[1].force)
+    assert "non-finite" in problems["right"][0]
+    assert np.isnan(contacts[0].release_probability)  # no release model: unknown
+
+
+@pytest.mark.parametrize("p", [np.nan, 1.5])
+def test_a_broken_release_model_gives_unknown_not_a_bad_probability(p):
+    w = _window(0)
+    w.pressure[:, 0] = 0.5
+    contacts, problems = contact_records(w, {1: _Release(p)})
+    assert np.isnan(contacts[0].release_probability)
+    if not np.isnan(p):
+        assert "release predictor gave" in problems["left"][0]
