@@ -68,6 +68,7 @@ class PredictorNode(LifecycleNode):
         self._log_times: dict[str, float] = {}
         self.pub = {}
         self.subs: list = []
+        self.resolved_topics: dict[str, str] = {}
         self.pacer: FramePacer | None = None
         self.loop = PredictionLoop(self._load_model, self._loop_options(), self._publish_result,
                                    self._prediction_failed, self.get_logger().info)
@@ -230,7 +231,7 @@ class PredictorNode(LifecycleNode):
                 seen = self.arrivals.get(topic)
                 if seen is None or now - seen > self.cfg["input_timeout"]:
                     what = "no message yet" if seen is None else f"silent for {now - seen:.1f} s"
-                    self.fault(f"silence/{topic}", f"{topic}: {what}",
+                    self.fault(f"silence/{topic}", f"{W.resolved(self, topic)}: {what}",
                                hand=W.hand_of_topic(topic))
         self.health.observe_counters(self.window.counters())
         for f in self.health.newly_cleared():

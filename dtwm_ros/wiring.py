@@ -112,6 +112,11 @@ def hand_of_topic(topic: str) -> str | None:
                  if topic in (keys.TOPIC_PRESSURE[h], keys.TOPIC_JOINTS[h])), None)
 
 
+def resolved(node, topic: str) -> str:
+    """The topic's name after namespace and remapping (what the user sees in ``ros2 topic``)."""
+    return node.resolved_topics.get(topic, topic)
+
+
 def _stamp(node, topic: str, msg, hand: str | None) -> float | None:
     """``header.stamp`` in seconds, or None (reported) when it is zero or negative: an unset
     stamp would align the message with nothing, or with the wrong frames."""
@@ -119,7 +124,8 @@ def _stamp(node, topic: str, msg, hand: str | None) -> float | None:
     if ns > 0:
         return ns / 1e9
     what = "zero (unset)" if ns == 0 else f"negative ({ns / 1e9:.3f} s)"
-    node.fault(f"stamp/{topic}", f"{topic}: header.stamp is {what}; message dropped", hand)
+    node.fault(f"stamp/{topic}", f"{resolved(node, topic)}: header.stamp is {what}; message "
+               "dropped", hand)
     return None
 
 
@@ -148,6 +154,9 @@ def make_subscriptions(node, group) -> list:
             side_qos, callback_group=group))
     subs.append(node.create_subscription(String, keys.TOPIC_TASK, lambda m: on_task(node, m),
                                          task_qos, callback_group=group))
+    node.resolved_topics = {t: s.topic_name for t, s in zip(
+        (keys.TOPIC_CAMERA, keys.TOPIC_PRESSURE["left"], keys.TOPIC_JOINTS["left"],
+         keys.TOPIC_PRESSURE["right"], keys.TOPIC_JOINTS["right"], keys.TOPIC_TASK), subs)}
     return subs
 
 
@@ -157,7 +166,7 @@ def on_camera(node, msg: Image) -> None:
     try:
         rgb = image_to_rgb(msg, copy=True)
     except (MessageError, ValueError) as err:
-        return node.fault(f"dropped/{topic}", f"{topic}: dropped: {err}")
+        return node.fault(f"dropped/{topic}", f"{resolved(node, topic)}: dropped: {err}")
     stamp = _stamp(node, topic, msg, None)
     if stamp is None:
         return
@@ -173,7 +182,7 @@ def on_pressure(node, hand: str, msg: Image) -> None:
     try:
         grid = raster_to_grid(msg)
     except (MessageError, ValueError) as err:
-        return node.fault(f"dropped/{topic}", f"{topic}: dropped: {err}", hand)
+        return node.fault(f"dropped/{topic}", f"{resolved(node, topic)}: dropped: {err}", hand)
     stamp = _stamp(node, topic, msg, hand)
     if stamp is not None:
         node.window.add_pressure(hand, stamp, grid)
@@ -185,10 +194,10 @@ def on_joints(node, hand: str, msg: PoseArray) -> None:
     try:
         reading = read_joints(msg)
     except (MessageError, ValueError) as err:
-        return node.fault(f"dropped/{topic}", f"{topic}: dropped: {err}", hand)
+        return node.fault(f"dropped/{topic}", f"{resolved(node, topic)}: dropped: {err}", hand)
     if reading.joints is None and reading.reason not in ("", "empty"):
         # NaN / out-of-range joints: kept as "not detected", but reported.
-        node.fault(f"invalid/{topic}", f"{topic}: PoseArray.poses: {reading.reason}; "
+        node.fault(f"invalid/{topic}", f"{resolved(node, topic)}: PoseArray.poses: {reading.reason}; "
                    "read as not detected", hand)
     stamp = _stamp(node, topic, msg, hand)
     if stamp is not None:
