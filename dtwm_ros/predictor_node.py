@@ -97,7 +97,10 @@ class PredictorNode(LifecycleNode):
             self.lifecycle = "unconfigured"
             return TransitionCallbackReturn.FAILURE
         self.pub = W.make_publishers(self)
-        self.subs = W.make_subscriptions(self, self.inputs_group)
+        if not self.subs:
+            # Created once and kept: destroying a subscription while another executor thread
+            # waits on it raises InvalidHandle there; unconfigured, the callbacks ignore input.
+            self.subs = W.make_subscriptions(self, self.inputs_group)
         self.pacer = FramePacer()
         self.lifecycle = "inactive"
         self.get_logger().info(f"model loaded ({self.loop.bundle.name} on {self.cfg['device']})")
@@ -133,11 +136,10 @@ class PredictorNode(LifecycleNode):
             self.pacer = None
         self.loop.unload()
         self.reporter.forget()
-        for sub in self.subs:
-            self.destroy_subscription(sub)
+        self.window.reset()
         for pub in self.pub.values():
             self.destroy_lifecycle_publisher(pub)
-        self.subs, self.pub = [], {}
+        self.pub = {}
 
     def _load_model(self):
         return W.load_bundle(self.cfg, self.get_logger())
@@ -185,8 +187,10 @@ class PredictorNode(LifecycleNode):
             self._log_times[key] = now
             self.get_logger().warning(f"{message} ({self.health.counts()[key]} so far)")
 
-    def arrived(self, topic: str) -> None:
+    def accepting(self, topic: str) -> bool:
+        """Note the arrival; False when the node is not configured (input ignored)."""
         self.arrivals[topic] = time.monotonic()
+        return self.lifecycle in ("inactive", "active")
 
     def window_ready(self, window) -> None:
         self.last_window_at = time.monotonic()

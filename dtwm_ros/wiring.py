@@ -162,7 +162,8 @@ def make_subscriptions(node, group) -> list:
 
 def on_camera(node, msg: Image) -> None:
     topic = keys.TOPIC_CAMERA
-    node.arrived(topic)
+    if not node.accepting(topic):
+        return
     try:
         rgb = image_to_rgb(msg, copy=True)
     except (MessageError, ValueError) as err:
@@ -178,7 +179,8 @@ def on_camera(node, msg: Image) -> None:
 
 def on_pressure(node, hand: str, msg: Image) -> None:
     topic = keys.TOPIC_PRESSURE[hand]
-    node.arrived(topic)
+    if not node.accepting(topic):
+        return
     try:
         grid = raster_to_grid(msg)
     except (MessageError, ValueError) as err:
@@ -190,15 +192,16 @@ def on_pressure(node, hand: str, msg: Image) -> None:
 
 def on_joints(node, hand: str, msg: PoseArray) -> None:
     topic = keys.TOPIC_JOINTS[hand]
-    node.arrived(topic)
+    if not node.accepting(topic):
+        return
     try:
         reading = read_joints(msg)
     except (MessageError, ValueError) as err:
         return node.fault(f"dropped/{topic}", f"{resolved(node, topic)}: dropped: {err}", hand)
     if reading.joints is None and reading.reason not in ("", "empty"):
         # NaN / out-of-range joints: kept as "not detected", but reported.
-        node.fault(f"invalid/{topic}", f"{resolved(node, topic)}: PoseArray.poses: {reading.reason}; "
-                   "read as not detected", hand)
+        node.fault(f"invalid/{topic}", f"{resolved(node, topic)}: PoseArray.poses: "
+                   f"{reading.reason}; read as not detected", hand)
     stamp = _stamp(node, topic, msg, hand)
     if stamp is not None:
         node.window.add_joints(hand, stamp, reading.joints)

@@ -1,0 +1,100 @@
+"""Resident memory of the predictor through its lifecycle: does cleanup free the model?
+
+    python benchmarks/lifecycle_rss.py [--cycles 3] [--checkpoint DIR] [--device cpu]
+
+Builds the predictor node in this process with ``autostart:=false`` and drives it through
+configure -> activate -> deactivate -> cleanup ``--cycles`` times (the transitions the
+``~/change_state`` service runs), printing VmRSS after each step. The baseline is the process
+with torch and the model code (diffusers, transformers, peft) already imported -- a cleanup
+cannot unload a Python module, and the import alone is printed first -- so "vs base" is what
+the checkpoint itself costs; its parameter and buffer bytes are printed beside it. A weak
+reference to the predictor object shows whether anything still holds it after cleanup.
+"""
+
+from __future__ import annotations
+
+import argparse
+import gc
+import os
+import threading
+import time
+import weakref
+from pathlib import Path
+
+
+def rss_mib() -> float:
+    for line in Path("/proc/self/status").read_text().splitlines():
+        if line.startswith("VmRSS:"):
+            return int(line.split()[1]) / 1024
+    return float("nan")
+
+
+def _weight_mib(predictor) -> float:
+    modules = [predictor.model, predictor.codec, getattr(predictor.text, "encoder", None)]
+    tensors = [t for m in modules if m is not None for t in (*m.parameters(), *m.buffers())]
+    return sum(t.numel() * t.element_size() for t in tensors) / 2**20
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--cycles", type=int, default=3)
+    ap.add_argument("--checkpoint", default="", help="checkpoint folder (default: bundled)")
+    ap.add_argument("--device", default="cpu")
+    args = ap.parse_args(argv)
+    os.environ.setdefault("ROS_DOMAIN_ID", str(100 + os.getpid() % 100))
+
+    import rclpy
+    import torch  # noqa: F401 - the baseline includes torch
+
+    before_code = rss_mib()
+    import dtwm_model.predictor  # noqa: F401 - and the model code the first configure imports
+    from rclpy.executors import MultiThreadedExecutor
+    from rclpy.parameter import Parameter
+
+    from dtwm_ros.predictor_node import PredictorNode
+
+    rclpy.init()
+    node = PredictorNode(parameter_overrides=[
+        Parameter("autostart", value=False), Parameter("checkpoint", value=args.checkpoint),
+        Parameter("device", value=args.device)])
+    ex = MultiThreadedExecutor(num_threads=4)
+    ex.add_node(node)
+    threading.Thread(target=ex.spin, daemon=True).start()
+    gc.collect()
+    base = rss_mib()
+    print(f"importing the model code (diffusers, transformers, peft): "
+          f"+{rss_mib() - before_code:.1f} MiB, not counted below")
+    print(f"{'step':<40}{'RSS MiB':>10}{'vs base':>10}")
+    print(f"{'unconfigured (base)':<40}{base:>10.1f}{0.0:>10.1f}")
+    rows = []
+    try:
+        for cycle in range(1, args.cycles + 1):
+            for step in ("configure", "activate", "deactivate", "cleanup"):
+                t0 = time.perf_counter()
+                ret = getattr(node, f"trigger_{step}")()
+                took = time.perf_counter() - t0
+                if step == "configure":
+                    ref = weakref.ref(node.loop.bundle.predictor)
+                    weights = _weight_mib(node.loop.bundle.predictor)
+                gc.collect()
+                now = rss_mib()
+                rows.append((cycle, step, now))
+                print(f"{f'cycle {cycle} {step} ({ret.name}, {took:.1f} s)':<40}{now:>10.1f}"
+                      f"{now - base:>10.1f}")
+            print(f"  parameters + buffers {weights:.1f} MiB; predictor object alive after "
+                  f"cleanup: {ref() is not None}")
+    finally:
+        ex.shutdown(timeout_sec=5)
+        node.destroy_node()
+        rclpy.try_shutdown()
+    loaded = [r for c, s, r in rows if s == "configure"]
+    freed = [r for c, s, r in rows if s == "cleanup"]
+    print(f"model resident (configure - base), per cycle: "
+          f"{', '.join(f'{x - base:.1f}' for x in loaded)} MiB")
+    print(f"left after cleanup (cleanup - base), per cycle: "
+          f"{', '.join(f'{x - base:.1f}' for x in freed)} MiB")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

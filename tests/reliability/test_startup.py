@@ -1,0 +1,45 @@
+"""Start-up faults of the predictor executable: bad parameters, Ctrl-C while the model loads."""
+
+from __future__ import annotations
+
+import signal
+import time
+
+import pytest
+
+pytest.importorskip("rclpy")
+
+from harness import NodeProcess, wait_for  # noqa: E402
+
+
+@pytest.mark.parametrize("arg,named", [
+    ("guidance_scale:=-1.0", "guidance_scale out of range"),
+    ("num_inference_steps:=many", "num_inference_steps"),
+])
+def test_bad_start_up_parameters_exit_2_with_one_line(arg, named):
+    p = NodeProcess("dtwm_ros.predictor_node", "-p", arg)
+    rc = p.proc.wait(timeout=60)
+    p.close()
+    assert rc == 2, p.output
+    assert named in p.output and "cannot start" in p.output, p.output
+    assert "Traceback" not in p.output, p.output
+
+
+@pytest.mark.parametrize("presses", [1, 2])
+def test_ctrl_c_during_model_load_exits_at_once(presses):
+    p = NodeProcess("dtwm_ros.predictor_node")
+    try:
+        assert wait_for(lambda: p.saw("dtwm predictor up"), 60), p.output
+        time.sleep(0.3)  # the autostart timer has fired: configure is loading the model
+        assert not p.saw("model loaded"), "the model loaded before the interrupt; test is moot"
+        t0 = time.monotonic()
+        for _ in range(presses):
+            p.proc.send_signal(signal.SIGINT)
+            time.sleep(0.05)
+        rc = p.proc.wait(timeout=20)
+        took = time.monotonic() - t0
+    finally:
+        p.close()
+    assert rc == 0, p.output
+    assert "Traceback" not in p.output and "KeyboardInterrupt" not in p.output, p.output
+    assert took < 3.0, f"exit took {took:.1f} s"
