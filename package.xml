@@ -7,6 +7,7 @@
   <maintainer email="dtwm@example.org">dtwm_ros developers</maintainer>
   <license>Apache-2.0</license>
 
+  <!-- ROS packages the nodes import -->
   <exec_depend>rclpy</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>
@@ -17,6 +18,21 @@
   <exec_depend>builtin_interfaces</exec_depend>
   <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>ament_index_python</exec_depend>
+  <exec_depend>visualization_msgs</exec_depend>
+  <exec_depend>lifecycle_msgs</exec_depend>
+
+  <!-- Python libraries with a rosdep key (rosdistro rosdep/python.yaml) -->
+  <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-opencv</exec_depend>
+  <exec_depend>python3-yaml</exec_depend>
+  <exec_depend>python3-scipy</exec_depend>
+  <exec_depend>python3-sklearn</exec_depend>
+  <exec_depend>python3-skimage</exec_depend>
+  <exec_depend>python3-matplotlib</exec_depend>
+  <exec_depend>python3-tqdm</exec_depend>
+  <!-- No rosdep key (or none recent enough): pip-installed from requirements.txt, see the
+       README's colcon route: torch, torchvision, diffusers, transformers, peft, accelerate,
+       safetensors, sentencepiece, rosbags, lpips. -->
 
   <test_depend>python3-pytest</test_depend>
 

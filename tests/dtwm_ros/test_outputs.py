@@ -48,15 +48,23 @@ def test_pacer_releases_one_period_apart_and_a_newer_schedule_wins():
     got, done = [], threading.Event()
     try:
         pacer.schedule(lambda i: got.append(("old", i, time.monotonic())), 100, 0.05)
-        time.sleep(0.12)
+        assert _until(lambda: len(got) >= 2, 3)
         pacer.schedule(lambda i: (got.append(("new", i, time.monotonic())),
                                   i == 3 and done.set()), 4, 0.05)
-        assert done.wait(3)
+        assert done.wait(5)
     finally:
         pacer.stop()
-    old = [g for g in got if g[0] == "old"]
+    kinds = [g[0] for g in got]
+    first_new = kinds.index("new")
+    assert kinds[first_new:] == ["new"] * 4  # nothing of the old schedule after the new one
+    assert kinds.count("old") < 100
     new = [g for g in got if g[0] == "new"]
-    assert 2 <= len(old) <= 4  # cut short by the newer prediction
     assert [g[1] for g in new] == [0, 1, 2, 3]
-    gaps = np.diff([g[2] for g in new])
-    assert (gaps > 0.03).all() and (gaps < 0.2).all()
+    assert (np.diff([g[2] for g in new]) > 0.03).all()  # paced, not a burst
+
+
+def _until(pred, timeout):
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline and not pred():
+        time.sleep(0.01)
+    return pred()

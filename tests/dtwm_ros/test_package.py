@@ -41,12 +41,53 @@ def _run_help(path: str, env_extra: dict[str, str] | None = None) -> str:
     return out.stdout
 
 
-def test_package_xml_declares_ros_dependencies():
-    text = (ROOT / "package.xml").read_text()
-    assert '<package format="3">' in text
-    for dep in ("rclpy", "sensor_msgs", "geometry_msgs", "std_msgs", "diagnostic_msgs"):
-        assert f"<exec_depend>{dep}</exec_depend>" in text
-    assert "<build_type>ament_python</build_type>" in text
+# import name -> requirements.txt distribution, for the libraries without a rosdep key
+PIP_ONLY = {"torch": "torch", "torchvision": "torchvision", "diffusers": "diffusers",
+            "transformers": "transformers", "peft": "peft", "accelerate": "accelerate",
+            "safetensors": "safetensors", "sentencepiece": "sentencepiece",
+            "rosbags": "rosbags", "lpips": "lpips"}
+ROSDEP = {"numpy": "python3-numpy", "cv2": "python3-opencv", "yaml": "python3-yaml",
+          "scipy": "python3-scipy", "sklearn": "python3-sklearn", "skimage": "python3-skimage",
+          "matplotlib": "python3-matplotlib", "tqdm": "python3-tqdm"}
+SOURCES = ("dtwm_ros", "data", "model", "msg_adapters", "bags", "evaluation")
+
+
+def _third_party_imports() -> set[str]:
+    """Top-level modules the installed packages import that are neither stdlib nor ours."""
+    import ast
+
+    found = set()
+    for folder in SOURCES:
+        for path in (ROOT / folder).rglob("*.py"):
+            for node in ast.walk(ast.parse(path.read_text())):
+                if isinstance(node, ast.Import):
+                    found.update(a.name.split(".")[0] for a in node.names)
+                elif isinstance(node, ast.ImportFrom) and node.module and not node.level:
+                    found.add(node.module.split(".")[0])
+    return {m for m in found if m not in sys.stdlib_module_names and not m.startswith("dtwm_")}
+
+
+def test_package_xml_declares_every_runtime_dependency():
+    import xml.etree.ElementTree as ET
+
+    root = ET.parse(ROOT / "package.xml").getroot()
+    assert root.get("format") == "3"
+    deps = {e.text for e in root.iter("exec_depend")}
+    requirements = (ROOT / "requirements.txt").read_text()
+    missing = []
+    for module in sorted(_third_party_imports()):
+        if module in ROSDEP:
+            ok = ROSDEP[module] in deps
+        elif module in PIP_ONLY:
+            ok = PIP_ONLY[module] in requirements and PIP_ONLY[module] in (
+                ROOT / "package.xml").read_text()  # named in the pip-installed comment
+        else:  # a ROS package: its own name is the rosdep key
+            ok = module in deps
+        if not ok:
+            missing.append(module)
+    # deepspeed / pyarrow are optional (training offload, a data-loader fast path)
+    assert set(missing) <= {"deepspeed", "pyarrow"}, missing
+    assert root.find("export/build_type").text == "ament_python"
 
 
 @pytest.mark.parametrize("exe", EXECUTABLES)
