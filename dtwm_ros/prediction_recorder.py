@@ -80,7 +80,8 @@ class PredictionRecorder(Node):
         self.create_subscription(Image, keys.TOPIC_PREDICTED_FRAMES, self._on_frame, qos)
         self.create_subscription(JointTrajectory, keys.TOPIC_PREDICTION, self._on_planner, 10)
         self.create_subscription(DiagnosticArray, keys.TOPIC_DIAGNOSTICS, self._on_diag, 10)
-        marker_qos = QoSProfile(depth=8 * keys.PREDICT_FRAMES, reliability=ReliabilityPolicy.RELIABLE)
+        marker_qos = QoSProfile(depth=8 * keys.PREDICT_FRAMES,
+                                reliability=ReliabilityPolicy.RELIABLE)
         for topic in (C.TOPIC_OVERLAY_PREDICTED, C.TOPIC_OVERLAY_CAMERA):
             self.create_subscription(ImageMarker, topic, self._on_marker, marker_qos)
 

@@ -24,18 +24,10 @@ from rclpy.executors import MultiThreadedExecutor  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
 
 from dtwm_data import keys  # noqa: E402
+from waits import wait_for as _wait  # noqa: E402
 from dtwm_msg_adapters import contract as C  # noqa: E402
 
 FAST_STEPS = 4  # denoising steps in these tests: the wiring, not the sampler, is under test
-
-
-def _wait(pred, timeout: float, step: float = 0.05) -> bool:
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        if pred():
-            return True
-        time.sleep(step)
-    return bool(pred())
 
 
 @pytest.fixture(scope="module")

@@ -22,17 +22,9 @@ from pathlib import Path
 import numpy as np
 
 from dtwm_data import keys
+from waits import wait_for  # noqa: F401 - re-exported for the tests
 
 ROOT = Path(__file__).resolve().parents[2]
-
-
-def wait_for(pred, timeout: float, step: float = 0.05) -> bool:
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        if pred():
-            return True
-        time.sleep(step)
-    return bool(pred())
 
 
 class NodeProcess:
