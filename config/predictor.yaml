@@ -22,3 +22,7 @@
     camera_reliability: reliable   # reliable or best_effort (see README: QoS)
     camera_depth: 5             # camera keep-last depth
     seed: 0
+    autostart: true             # configure + activate at start (false: wait for ~/change_state)
+    frames_mode: burst          # burst (planners) or paced (one camera period apart, viewers)
+    clean_period: 5.0           # s of clean input after which a WARN returns to OK
+    input_timeout: 1.0          # s without a message after which a stream is reported silent

@@ -78,7 +78,9 @@ class PredictorNode(LifecycleNode):
         self.create_timer(DIAGNOSTICS_PERIOD_S, self._tick,
                           callback_group=MutuallyExclusiveCallbackGroup())
         if self.cfg["autostart"]:
-            self._autostart = self.create_timer(0.0, self._start)
+            # its own group: ~/get_state (default group) answers "configuring" during the load
+            self._autostart = self.create_timer(0.0, self._start,
+                                                callback_group=MutuallyExclusiveCallbackGroup())
         self.get_logger().info(
             f"dtwm predictor up: checkpoint={self.cfg['checkpoint'] or '<bundled default>'} "
             f"device={self.cfg['device']} autostart={self.cfg['autostart']}")
@@ -273,8 +275,8 @@ def main(args: list[str] | None = None) -> int:
     if "-h" in argv[1:] or "--help" in argv[1:]:
         print(USAGE)
         return 0
-    # The lifecycle/parameter services, the inputs, the diagnostics timer: one thread each,
-    # plus one spare, so a configure that waits for the model never stops the diagnostics.
+    # The lifecycle/parameter services, the inputs, the diagnostics timer and the autostart:
+    # one thread each, so a configure that waits for the model never stops the diagnostics.
     return spin_node(argv, PredictorNode, lambda: MultiThreadedExecutor(num_threads=4))
 
 

@@ -198,13 +198,10 @@ def test_malformed_inputs_leave_the_node_alive_and_reported(episode_bag):
         _replay(episode_bag)
         assert _wait(lambda: graph.node.loop.predictions > before, 90), "none after the jump back"
         assert graph.node.window.counters().get("restarts", 0) >= 1
-        # the 1 Hz diagnostics count the jump back and keep every drop's count
-        assert _wait(lambda: "window/restarts" in graph.recorder.status_only[-1]["predictor"].values, 5)
-        status = graph.recorder.status_only[-1][C.DIAG_TASK_PREDICTOR]
-        assert status.number("window/restarts") >= 1
-        for topic in expected:
-            assert (status.values.get(f"fault/dropped/{topic}")
-                    or status.values.get(f"fault/invalid/{topic}")), (topic, status.values)
+        # every drop is still counted after its WARN cleared (the diagnostics' fault/<key>;
+        # what /diagnostics says is tested on real processes in tests/reliability)
+        assert all(counts().get(f"dropped/{t}", 0) + counts().get(f"invalid/{t}", 0) >= n
+                   for t, n in expected.items())
         # Parameters: a bad value is refused with a reason and not applied; a good one applies.
         (bad,) = graph.node.set_parameters([Parameter("guidance_scale", value=-1.0)])
         assert not bad.successful and "guidance_scale" in bad.reason

@@ -111,6 +111,7 @@ class Injector:
         self.lock = threading.Lock()
         self.diagnostics: list[tuple[float, dict]] = []  # (arrival, {name: StatusReading})
         self.received: dict[str, list] = defaultdict(list)
+        self.arrived: dict[str, list[float]] = defaultdict(list)  # monotonic, per message
         self._pubs: dict[str, object] = {}
         self._streams: dict[str, threading.Event] = {}
         self.node.create_subscription(DiagnosticArray, "/diagnostics", self._on_diag, 50)
@@ -131,8 +132,11 @@ class Injector:
         from rclpy.qos import QoSProfile, ReliabilityPolicy
 
         qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
-        self.node.create_subscription(msg_type, topic,
-                                      lambda m, t=topic: self.received[t].append(m), qos)
+        def keep(msg, t=topic):
+            self.arrived[t].append(time.monotonic())
+            self.received[t].append(msg)
+
+        self.node.create_subscription(msg_type, topic, keep, qos)
 
     def status(self, name: str, since: float = 0.0):
         """The latest status ``name`` received after monotonic time ``since`` (or None)."""
@@ -206,7 +210,7 @@ class Injector:
                "activate": Transition.TRANSITION_ACTIVATE,
                "deactivate": Transition.TRANSITION_DEACTIVATE,
                "cleanup": Transition.TRANSITION_CLEANUP,
-               "shutdown": Transition.TRANSITION_INACTIVE_SHUTDOWN}
+               "shutdown": Transition.TRANSITION_UNCONFIGURED_SHUTDOWN}
         req = ChangeState.Request(transition=Transition(id=ids[transition]))
         return self.call(ChangeState, f"{node}/change_state", req, timeout).success
 

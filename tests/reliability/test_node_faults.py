@@ -259,6 +259,26 @@ def test_a_sampler_change_cancels_a_long_prediction(graph):
     assert b.saw("running prediction cancelled")
 
 
+def test_paced_frames_are_released_a_camera_period_apart(graph):
+    import time
+
+    from sensor_msgs.msg import Image
+
+    inj, _, _, _ = graph
+    topic = f"/rel_b/{keys.TOPIC_PREDICTED_FRAMES}"
+    inj.record(topic, Image)
+    assert wait_for(lambda: len(inj.arrived[topic]) >= 36, 30)
+    burst = np.diff(inj.arrived[topic][-30:])
+    assert inj.set_parameter(B, "frames_mode", "paced").successful
+    time.sleep(0.5)  # frames of a burst already in flight
+    n = len(inj.arrived[topic])
+    assert wait_for(lambda: len(inj.arrived[topic]) >= n + 20, 30)
+    paced = np.diff(inj.arrived[topic][n:])
+    assert inj.set_parameter(B, "frames_mode", "burst").successful
+    # a burst goes out back to back; paced frames about one camera period (1/30 s) apart
+    assert np.median(paced) > 0.02 > np.median(burst), (np.median(paced), np.median(burst))
+
+
 # -------------------------------------------------------------------------- lifecycle
 def test_lifecycle_round_trip_through_the_standard_services(graph):
     import time
