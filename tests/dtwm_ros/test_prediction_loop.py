@@ -182,3 +182,13 @@ def test_a_broken_release_model_gives_unknown_not_a_bad_probability(p):
     assert np.isnan(contacts[0].release_probability)
     if not np.isnan(p):
         assert "release predictor gave" in problems["left"][0]
+
+
+def test_the_loop_and_its_reporting_need_no_rclpy():
+    import subprocess
+    import sys
+
+    code = ("import sys; sys.modules['rclpy'] = None\n"  # any `import rclpy` now fails
+            "import dtwm_ros.prediction_loop, dtwm_ros.health, dtwm_ros.status, dtwm_ros.outputs\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert out.returncode == 0, out.stderr
