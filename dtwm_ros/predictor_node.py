@@ -95,7 +95,10 @@ class PredictorNode(LifecycleNode):
         self.lifecycle = "configuring"
         self.loop.start_loading()
         if not self.loop.wait_loaded():
-            self.get_logger().error(self.loop.load_error or "model load interrupted")
+            if self.loop.load_error:
+                self.get_logger().error(self.loop.load_error)
+            else:
+                self.get_logger().info("configure abandoned: the node is shutting down")
             self.lifecycle = "unconfigured"
             return TransitionCallbackReturn.FAILURE
         self.pub = W.make_publishers(self)

@@ -113,6 +113,7 @@ class Injector:
         self.received: dict[str, list] = defaultdict(list)
         self.arrived: dict[str, list[float]] = defaultdict(list)  # monotonic, per message
         self._pubs: dict[str, object] = {}
+        self._clients: dict[str, object] = {}
         self._streams: dict[str, threading.Event] = {}
         self.node.create_subscription(DiagnosticArray, "/diagnostics", self._on_diag, 50)
         self.executor = MultiThreadedExecutor(num_threads=2, context=self.context)
@@ -191,16 +192,16 @@ class Injector:
 
     # ---------------------------------------------------------------------- services
     def call(self, srv_type, name: str, request, timeout: float = 60.0):
-        client = self.node.create_client(srv_type, name)
-        try:
-            if not client.wait_for_service(timeout_sec=min(timeout, 30.0)):
-                raise TimeoutError(f"service {name} not available")
-            future = client.call_async(request)
-            if not wait_for(future.done, timeout):
-                raise TimeoutError(f"service {name} did not answer in {timeout} s")
-            return future.result()
-        finally:
-            self.node.destroy_client(client)
+        # one client per service, kept: each new client waits for discovery again
+        client = self._clients.get(name)
+        if client is None:
+            client = self._clients[name] = self.node.create_client(srv_type, name)
+        if not client.wait_for_service(timeout_sec=min(timeout, 30.0)):
+            raise TimeoutError(f"service {name} not available")
+        future = client.call_async(request)
+        if not wait_for(future.done, timeout):
+            raise TimeoutError(f"service {name} did not answer in {timeout} s")
+        return future.result()
 
     def change_state(self, node: str, transition: str, timeout: float = 120.0) -> bool:
         from lifecycle_msgs.msg import Transition

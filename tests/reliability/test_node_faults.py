@@ -11,6 +11,7 @@ report on ``/diagnostics``. Module-scoped: the processes start once (a start cos
 from __future__ import annotations
 
 import math
+import signal
 
 import numpy as np
 import pytest
@@ -61,6 +62,9 @@ def graph():
         yield inj, a, b, listener
     finally:
         inj.close()
+        for p in (listener, b, a):  # all at once: each takes a moment to tear down
+            if p.proc.poll() is None:
+                p.proc.send_signal(signal.SIGINT)
         for p in (listener, b, a):
             p.close()
 
@@ -284,6 +288,7 @@ def test_lifecycle_round_trip_through_the_standard_services(graph):
     import time
 
     inj, a, _, _ = graph
+    inj.pause("/rel_b")  # /rel_b idle: the two cores go to /rel_a's model load
     topic = f"/rel_a/{keys.TOPIC_PREDICTION}"
     assert inj.get_state(A) == "unconfigured"
     assert float(_predictor(inj, "rel_a").values["rss_mib"]) > 0  # figures: benchmarks/lifecycle_rss.py
