@@ -57,19 +57,18 @@ def main(argv=None) -> int:
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     rclpy.init()
     rec = PredictionRecorder(keep_frames=False)
-    # On --loop the stamps repeat every pass, so predictions are counted from the predictor
-    # status's own `predictions` count (the 1 Hz arrays repeat it), not by t_K.
+    # On --loop the stamps repeat every pass, so predictions are counted from the diagnostics
+    # arrays themselves (one per prediction), not by t_K.
     from diagnostic_msgs.msg import DiagnosticArray
 
-    from dtwm_msg_adapters import contract as C
-    from dtwm_msg_adapters.diagnostics import by_task, read_diagnostics
+    from dtwm_msg_adapters.diagnostics import read_diagnostics
 
     per_prediction = []
 
     def on_diag(msg):
-        st = by_task(read_diagnostics(msg)).get(C.DIAG_TASK_PREDICTOR)
-        if st is not None and st.number("predictions") > len(per_prediction):
-            per_prediction.append(st)
+        statuses = read_diagnostics(msg)
+        if keys.DIAG_LEFT in statuses:
+            per_prediction.append(statuses[keys.DIAG_PREDICTOR])
 
     rec.create_subscription(DiagnosticArray, keys.TOPIC_DIAGNOSTICS, on_diag, 50)
     ex = SingleThreadedExecutor()
@@ -94,8 +93,8 @@ def main(argv=None) -> int:
         node.wait(30)
         ex.shutdown()
         rclpy.try_shutdown()
-    lat = np.array([st.number(C.DIAG_KEY_LATENCY) for st in per_prediction])
-    dropped = max((st.number(C.DIAG_KEY_WINDOWS_DROPPED) for st in per_prediction), default=0)
+    lat = np.array([st.number(keys.DIAG_KEY_LATENCY) for st in per_prediction])
+    dropped = max((st.number(keys.DIAG_KEY_WINDOWS_DROPPED) for st in per_prediction), default=0)
     first = np.mean([k for t, k in rss if t <= 60]) / 1024
     last = np.mean([k for t, k in rss if t >= rss[-1][0] - 60]) / 1024
     print(f"soak {args.minutes:g} min, {args.steps} steps: {len(per_prediction)} predictions, "

@@ -62,6 +62,11 @@ class Reporter:
         n = len(w.stamps)
         for i, hand in enumerate(keys.HANDS):
             problems = list(result.contact_problems.get(hand, []))
+            # the window's per-hand pressure-quality flag (clipped, repaired, rejected, dead
+            # glove), where the data layer provides one
+            quality = getattr(w, "pressure_problems", None)
+            if callable(quality):
+                problems += list(quality(i))
             n_p, n_j = int(w.pressure_missing[:, i].sum()), int(w.joints_missing[:, i].sum())
             if n_p:
                 problems.append(f"no pressure reading for {n_p} of {n} frames")

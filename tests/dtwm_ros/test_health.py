@@ -84,3 +84,27 @@ def test_state_combines_lifecycle_and_loop():
     assert predictor_state("active", "ready", True) == C.STATE_WAITING
     assert predictor_state("active", "predicting", False) == C.STATE_PREDICTING
     assert predictor_state("active", "failed", False) == C.STATE_FAILED
+
+
+def test_the_windows_pressure_quality_flag_reaches_the_hand_status():
+    from types import SimpleNamespace
+
+    import numpy as np
+
+    from dtwm_msg_adapters.contact import HandContact
+
+    rep = Reporter("/n", ros_types(), Health(clean_s=1.0))
+    window = SimpleNamespace(
+        stamps=np.zeros(13), pressure_missing=np.zeros((13, 2), bool),
+        joints_missing=np.zeros((13, 2), bool),
+        pressure_problems=lambda h: ["dead glove (all on-hand cells NaN) in 4 of 13 frames"] if h
+        else [])
+    result = SimpleNamespace(window=window, contact_problems={},
+                             contacts=(HandContact.unknown("left"), HandContact.unknown("right")))
+    rep.prediction_done(result, latency_ms=5.0)
+    loop = {"phase": "ready", "predictions": 1, "windows_dropped": 0, "predictions_cancelled": 0,
+            "load_error": None, "last_error": None, "timings": {}, "model": "m"}
+    tasks = by_task(read_diagnostics(rep.array(0.0, state=C.STATE_PREDICTING, loop=loop,
+                                               device="cpu", counters={})))
+    assert tasks["left hand"].level_name == "ok"
+    assert tasks["right hand"].level_name == "warn" and "dead glove" in tasks["right hand"].message
