@@ -1,23 +1,39 @@
 """Event model of the synthetic corpus: when each hand reaches, grasps, holds and lets go, how
 hard it presses, how its fingers close, and the raw glove bytes that result.
 
-The world is built so that touch matters (paper, appendix "Contact and force dynamics of the
-corpus"). While a hand holds an object its force follows a chain of *regimes* -- steady,
-decaying or rising -- and the per-frame hazard of letting go grows with the magnitude of the
-force trend the hand has shown over its last 13 frames, measured as the paper measures it
-(:func:`trailing_trend`). So a hand whose force holds steady keeps its grasp, and one whose
-force decays or rises releases two to three times as often within the next 16 frames (about
-2.7x for either with the defaults, on the terciles of the observed trend). The pose is
-independent of the force (a light touch and a firm press look the same on camera), so the force
-trend is information the video alone does not carry. After a release the hand moves away
-(``synth_world``), so the future video depends on the trend.
+Touch decides the future here, and the frames cannot show it coming (issue #10: in the earlier,
+hazard-driven world an oracle given the force series gained 2% of the hand-motion error;
+``benchmarks/touch_oracle.py`` measures this world). A hand decides its grip when it closes on
+an object (the end of the onset ramp) and, while the grip stays steady, again once per
+decision period, a few frames after the period starts. The period is the clip length and starts
+where the clip cache starts its clips (``clips.plan_clips``), so every change of course falls
+inside the 13 observed frames of a clip in the evaluation layout and the trend is measurable by
+frame K = 12. A decision is one of:
 
-Timeline per hand: idle -> reach -> hold (onset ramp, regimes) -> release ramp -> retract ->
-idle -> ...; the first frame is always idle, so the corpus's first-frame baseline is contact free.
+- *steady*: the force holds (with a 1% wobble) until the next decision;
+- *slip* (a decaying force): the force decays exponentially; once it falls below a hidden
+  per-grasp share of the grip level the object slips out and falls to the table, and the hand
+  withdraws at once;
+- *place* (a rising force): the hand presses the object down; once the force passes a hidden
+  per-grasp multiple of the grip level the hand lets go, the object stays where it was put, and
+  the hand withdraws at once.
+
+So *when* a hand lets go follows from its force course (up to the hidden threshold), not from a
+random hazard. The choice at a decision depends neither on how long the hand has held nor on
+anything visible, and the pose never depends on the force (a light and a firm grip look the
+same on camera): the frames and the hand tracks do not foretell a release, the force does. A
+slip or a place ends within the period it was decided in. The one visible regularity: a grip
+whose onset ramp ends after frame K of its period is not decided before the next period, so it
+never changes course unobserved.
+
+Timeline per hand: idle -> reach -> hold (onset ramp, steady grip, maybe slip or place) ->
+release (let-go ramp and retract) -> idle -> ...; the first frame is always idle, so the
+corpus's first-frame baseline is contact free.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from functools import lru_cache
 
@@ -28,10 +44,11 @@ from .channels import layout
 
 # phase codes (HandEvents.phase)
 IDLE, REACH, HOLD, RELEASE = 0, 1, 2, 3
-# regime codes (HandEvents.regime); NONE outside contact
+# regime codes (HandEvents.regime); NONE outside contact. DECAY leads to a slip, RISE to a place.
 NONE, STEADY, DECAY, RISE, ONSET, LETGO = -1, 0, 1, 2, 3, 4
 REGIME_NAMES = {STEADY: "steady", DECAY: "decaying", RISE: "rising", ONSET: "onset",
                 LETGO: "release"}
+SLIP, PLACE = "slip", "place"  # GraspCycle.outcome
 GRASPS = ("pinch", "tripod", "power")
 DIGITS = ("thumb", "index", "middle", "ring", "little")  # closure order (OpenPose finger order)
 
@@ -45,66 +62,95 @@ _THUMB_ROWS = (6, 9)  # row 6 = thumb tip
 _PALM_ROWS = (13, 17)
 
 
+def _check_range(owner: str, name: str, lo, hi) -> None:
+    if not (0 < lo <= hi):
+        raise ValueError(f"{owner}.{name} must be 0 < lo <= hi, got {(lo, hi)}")
+
+
 @dataclass
 class ContactDynamics:
     """Parameters of the grasp/force/release process (the planted contact effect)."""
 
-    hazard_steady: float = 0.0024
-    """Per-frame probability of starting a release while the force holds steady."""
-    hazard_decaying: float = 0.026
-    """Per-frame release probability once a falling trend reaches ``trend_band[1]``."""
-    hazard_rising: float = 0.021
-    """Per-frame release probability once a rising trend reaches ``trend_band[1]``."""
-    trend_band: tuple[float, float] = (0.03, 0.08)
-    """|trend| up to which the hazard stays at ``hazard_steady``, and from which it is
-    ``hazard_decaying`` / ``hazard_rising`` (linear in between)."""
-    regime_weights: tuple[float, float, float] = (0.26, 0.37, 0.37)
-    """Probability of the next regime being steady, decaying, rising (mid-range press)."""
-    regime_frames: tuple[int, int] = (30, 60)
-    """Length range of a decaying or rising regime, frames (shorter when it meets a bound)."""
-    steady_frames: tuple[int, int] = (40, 90)
-    """Length range of a steady regime, frames."""
-    change_rate: tuple[float, float] = (0.018, 0.03)
-    """Per-frame log-rate of a decaying or rising press level; a regime that would cross
-    ``press_min``/``press_max`` ends there instead, so every change is clearly a change."""
+    decision_period: int = keys.CLIP_FRAMES
+    """Frames between two grip decisions of a holding hand; the periods start at frames 0,
+    ``decision_period``, ... (with the default, where the clip cache starts its clips)."""
+    decision_offset: tuple[int, int] = (0, 4)
+    """Range of the frame within a period at which its decided force course starts."""
+    fresh_latest: int = keys.OBSERVED_K
+    """A fresh grip whose onset ramp ends at most this many frames into its period is decided
+    at the end of the ramp (a grip can fail, or the object be set down, at once); one that ends
+    later holds steady until the next period's decision, so it never changes course out of
+    sight of the observation."""
+    regime_weights: tuple[float, float, float] = (0.5, 0.3, 0.2)
+    """Probability of a steady grip, a slip and a place at a decision."""
+    slip_rate: tuple[float, float] = (0.025, 0.05)
+    """Range of the per-frame log-rate at which the force of a slipping grip decays."""
+    slip_threshold: tuple[float, float] = (0.45, 0.55)
+    """Range of the hidden share of the grip level below which the object slips out."""
+    place_rate: tuple[float, float] = (0.02, 0.04)
+    """Range of the per-frame log-rate at which the force rises while placing."""
+    place_threshold: tuple[float, float] = (1.6, 1.8)
+    """Range of the hidden multiple of the grip level at which the hand lets go of a placed
+    object."""
     steady_jitter: float = 0.01
-    """Relative per-frame wobble of the press level in a steady regime."""
-    press_start: tuple[float, float] = (0.22, 0.9)
-    """Press level reached at the end of the onset ramp (light touch .. firm press)."""
+    """Relative per-frame wobble of the press level in a steady grip."""
+    press_start: tuple[float, float] = (0.36, 0.55)
+    """Grip level reached at the end of the onset ramp (light touch .. firm grip)."""
     press_min: float = 0.16
     """Lowest press level of a hold; keeps every footprint taxel clearly pressed."""
     press_max: float = 1.0
     """Highest press level of a hold."""
     onset_frames: tuple[int, int] = (3, 6)
-    """Frames from first touch to the starting press level."""
-    letgo_frames: int = 3
-    """Frames over which the press level falls to zero at a release."""
+    """Frames from first touch to the grip level."""
+    letgo_frames: int = 2
+    """Frames over which the press level falls to zero at a release (the hand moves at once)."""
     idle_frames: tuple[int, int] = (8, 36)
     """Frames a hand rests between grasps (the first idle period starts the episode)."""
     reach_frames: tuple[int, int] = (14, 27)
     """Frames from leaving the rest pose to touching the object."""
-    retract_frames: tuple[int, int] = (16, 27)
-    """Frames the hand takes to move back to rest after letting go."""
+    retract_frames: tuple[int, int] = (10, 16)
+    """Frames the hand takes to move back to rest, from the first frame of the release."""
 
     def __post_init__(self):
-        for name in ("regime_frames", "onset_frames", "idle_frames", "reach_frames",
-                     "retract_frames", "change_rate", "press_start", "steady_frames"):
-            lo, hi = getattr(self, name)
-            if not (0 < lo <= hi):
-                raise ValueError(f"ContactDynamics.{name} must be 0 < lo <= hi, got {(lo, hi)}")
-        for name in ("hazard_decaying", "hazard_rising"):
-            if not (0.0 <= self.hazard_steady <= getattr(self, name) < 1.0):
-                raise ValueError(f"ContactDynamics: need 0 <= hazard_steady <= {name} < 1")
-        if not (0 <= self.trend_band[0] < self.trend_band[1]):
-            raise ValueError(
-                f"ContactDynamics.trend_band must be 0 <= lo < hi, got {self.trend_band}")
+        own = "ContactDynamics"
+        for name in ("onset_frames", "idle_frames", "reach_frames", "retract_frames",
+                     "slip_rate", "place_rate", "press_start", "slip_threshold",
+                     "place_threshold"):
+            _check_range(own, name, *getattr(self, name))
+        lo, hi = self.decision_offset
+        if not (0 <= lo <= hi):
+            raise ValueError(f"{own}.decision_offset must be 0 <= lo <= hi, got {(lo, hi)}")
+        if hi > keys.OBSERVED_K - 4:
+            raise ValueError(f"{own}.decision_offset must end by frame {keys.OBSERVED_K - 4}, "
+                             f"so frame K sees four frames of the decided course; got {hi}")
+        if not (hi <= self.fresh_latest <= keys.OBSERVED_K):
+            raise ValueError(f"{own}.fresh_latest must be in [decision_offset[1], "
+                             f"{keys.OBSERVED_K}], got {self.fresh_latest}")
+        if self.slip_threshold[1] >= 1.0 or self.place_threshold[0] <= 1.0:
+            raise ValueError(f"{own}: slip_threshold must be < 1 and place_threshold > 1")
         w = self.regime_weights
         if len(w) != 3 or min(w) < 0 or sum(w) <= 0:
-            raise ValueError(f"ContactDynamics.regime_weights must be 3 weights >= 0, got {w}")
-        if not (0 < self.press_min < self.press_start[0] <= self.press_start[1] <= self.press_max):
-            raise ValueError("ContactDynamics: need 0 < press_min < press_start <= press_max")
+            raise ValueError(f"{own}.regime_weights must be 3 weights >= 0, got {w}")
+        if not (0 < self.press_min <= self.press_start[0] * self.slip_threshold[0]):
+            raise ValueError(f"{own}: a slip must end above press_min: need 0 < press_min <= "
+                             "press_start[0] * slip_threshold[0]")
+        if self.press_start[1] * self.place_threshold[1] > self.press_max:
+            raise ValueError(f"{own}: a place must end below press_max: need "
+                             "press_start[1] * place_threshold[1] <= press_max")
         if self.letgo_frames < 1:
-            raise ValueError("ContactDynamics.letgo_frames must be >= 1")
+            raise ValueError(f"{own}.letgo_frames must be >= 1")
+        longest = self.fresh_latest + self.letgo_frames + max(
+            course_frames(self.slip_rate[0], self.slip_threshold[0]),
+            course_frames(self.place_rate[0], self.place_threshold[1]))
+        if longest > self.decision_period:
+            raise ValueError(f"{own}: the slowest slip or place takes {longest} frames from the "
+                             f"period start, more than decision_period={self.decision_period}")
+
+
+def course_frames(rate: float, threshold: float) -> int:
+    """Frames a force course of per-frame log-rate ``rate`` takes to pass ``threshold`` times
+    its starting level (a share < 1 for a decay, a multiple > 1 for a rise)."""
+    return int(math.ceil(abs(math.log(threshold)) / rate))
 
 
 @dataclass
@@ -115,13 +161,21 @@ class GraspCycle:
     contact: int
     """First frame in contact (end of the reach)."""
     release: int | None
-    """First frame of the release ramp; None when the episode ends while holding."""
+    """First frame of the release (let-go ramp and retract); None when the episode ends
+    holding."""
     end: int
     """First frame after the retract (the next idle period starts here)."""
     grasp: str
     """One of GRASPS."""
     closure: np.ndarray
     """(5,) finger closure held during the grasp, DIGITS order."""
+    outcome: str | None = None
+    """SLIP (the object falls) or PLACE (it stays where it was put); None without a release."""
+    level: float = 0.0
+    """Grip level of the hold (press units), which a slip or a place starts from."""
+    threshold: float = float("nan")
+    """The hidden share (slip) or multiple (place) of ``level`` whose passing released the
+    object; NaN without a release."""
 
 
 @dataclass
@@ -129,7 +183,7 @@ class HandEvents:
     """Per-frame event state of one hand."""
 
     phase: np.ndarray
-    """(T,) int8 IDLE / REACH / HOLD / RELEASE (release ramp and retract)."""
+    """(T,) int8 IDLE / REACH / HOLD / RELEASE (let-go ramp and retract)."""
     regime: np.ndarray
     """(T,) int8 force regime while touching (STEADY, DECAY, RISE, ONSET, LETGO), else NONE."""
     press: np.ndarray
@@ -142,87 +196,51 @@ class HandEvents:
 
 
 # ----------------------------------------------------------------------------- timeline
-def _pick_regime(rng: np.random.Generator, press: float, dyn: ContactDynamics) -> int:
-    w = np.array(dyn.regime_weights, np.float64)  # steady, decay, rise
-    if press < 1.5 * dyn.press_min:
-        w[1] = 0.0  # too light to decay further
-    elif press > dyn.press_max / 1.5:
-        w[2] = 0.0  # too firm to rise further
-    return int(rng.choice([STEADY, DECAY, RISE], p=w / w.sum()))
+def _offset(rng, dyn: ContactDynamics) -> int:
+    return int(rng.integers(dyn.decision_offset[0], dyn.decision_offset[1] + 1))
 
 
-def trailing_trend(force: np.ndarray) -> np.ndarray:
-    """(T,) the paper's observed trend ending at each frame t: (mean of frames t-3..t minus mean of
-    frames t-12..t-9) / force at t; frames before 0 count as 0, force <= 0 gives 0."""
-    f = np.asarray(force, np.float64)
-    c = np.concatenate([np.zeros(13), np.cumsum(f)])  # c[13 + t] = sum(f[:t + 1])
-    t = np.arange(f.shape[0])
-    late = (c[13 + t] - c[9 + t]) / 4.0
-    early = (c[4 + t] - c[t]) / 4.0
-    with np.errstate(divide="ignore", invalid="ignore"):
-        out = np.where(f > 0, (late - early) / f, 0.0)
-    return out
+def _hold(rng, contact: int, T: int, dyn: ContactDynamics, regime: np.ndarray,
+          press: np.ndarray) -> tuple[int | None, str | None, float, float]:
+    """Fill the hold that starts at ``contact``; return (first release frame, outcome, grip
+    level, threshold), with (None, None) and a NaN threshold when the episode ends holding.
 
-
-def release_hazard(trend: np.ndarray, dyn: "ContactDynamics") -> np.ndarray:
-    """(T,) per-frame probability of starting a release given the (T,) trailing force trend."""
-    lo, hi = dyn.trend_band
-    ramp = np.clip((np.abs(trend) - lo) / (hi - lo), 0.0, 1.0)
-    top = np.where(trend < 0, dyn.hazard_decaying, dyn.hazard_rising)
-    return dyn.hazard_steady + (top - dyn.hazard_steady) * ramp
-
-
-def _hold(rng, t0: int, T: int, dyn: ContactDynamics, regime: np.ndarray,
-          press: np.ndarray) -> int | None:
-    """Fill the hold that starts at ``t0``; return the first release frame (None: not in T).
-
-    The force follows regimes; the release is drawn frame by frame from the hazard of the
-    trend the force has shown over the last 13 frames, so a steady grasp persists and a
-    changing one, in either direction, tends to end.
+    Onset ramp to the grip level; the first decision at the end of the ramp (or in the next
+    period, see ``ContactDynamics.fresh_latest``), then one per period while the grip stays
+    steady. A slip or a place runs its exponential course until it
+    passes its hidden threshold, and the release starts on the next frame.
     """
     onset = int(rng.integers(dyn.onset_frames[0], dyn.onset_frames[1] + 1))
     level = float(rng.uniform(*dyn.press_start))
-    segments = [(ONSET, onset, 0.0, level)]
-    t = t0
-    while t < T:
-        kind, length, a, b = segments.pop() if segments else _next_segment(rng, level, dyn)
-        stop = min(t + length, T)
-        k = np.arange(stop - t, dtype=np.float64)
-        if kind == ONSET:
-            press[t:stop] = b * (k + 1) / length  # linear ramp up from the first touch
-        elif kind == STEADY:
-            press[t:stop] = a * (1.0 + dyn.steady_jitter * rng.standard_normal(stop - t))
-        else:  # exponential approach to the end level over the regime
-            press[t:stop] = a * (b / a) ** ((k + 1) / length)
+    stop = min(contact + onset, T)
+    press[contact:stop] = level * np.arange(1, stop - contact + 1) / onset
+    regime[contact:stop] = ONSET
+    t = stop
+    P = dyn.decision_period
+    at = t if t % P <= dyn.fresh_latest else t // P * P + P + _offset(rng, dyn)
+    weights = np.divide(dyn.regime_weights, sum(dyn.regime_weights))
+    while (at := min(at, T)) < T:
+        press[t:at] = level * (1.0 + dyn.steady_jitter * rng.standard_normal(at - t))
+        regime[t:at] = STEADY
+        t = at
+        kind = int(rng.choice([STEADY, DECAY, RISE], p=weights))
+        if kind == STEADY:  # hold on until the next period's decision
+            at = (t // P + 1) * P + _offset(rng, dyn)
+            continue
+        if kind == DECAY:
+            rate, threshold = -rng.uniform(*dyn.slip_rate), rng.uniform(*dyn.slip_threshold)
+        else:
+            rate, threshold = rng.uniform(*dyn.place_rate), rng.uniform(*dyn.place_threshold)
+        n = course_frames(abs(rate), threshold)
+        stop = min(t + n, T)
+        press[t:stop] = level * np.exp(rate * np.arange(1, stop - t + 1))
         regime[t:stop] = kind
-        lo = max(0, t - 12)
-        hazard = release_hazard(trailing_trend(press[lo:stop]), dyn)[t - lo:]  # (stop - t,)
-        hits = np.flatnonzero(rng.random(stop - t) < hazard)
-        if hits.size:
-            r = t + int(hits[0]) + 1  # the release ramp starts after the frame that decided it
-            if r >= T:
-                return None
-            if r < stop:
-                press[r:stop], regime[r:stop] = 0.0, NONE
-            return r
-        level = float(press[stop - 1])
-        t = stop
-    return None
-
-
-def _next_segment(rng, level: float, dyn: ContactDynamics):
-    kind = _pick_regime(rng, level, dyn)
-    if kind == STEADY:
-        length = int(rng.integers(dyn.steady_frames[0], dyn.steady_frames[1] + 1))
-        return kind, length, level, level
-    length = int(rng.integers(dyn.regime_frames[0], dyn.regime_frames[1] + 1))
-    rate = float(rng.uniform(*dyn.change_rate)) * (1.0 if kind == RISE else -1.0)
-    bound = dyn.press_max if kind == RISE else dyn.press_min
-    end = level * np.exp(rate * length)
-    if (end - bound) * rate > 0:  # would overshoot: stop at the bound at the same rate
-        length = max(4, int(np.ceil(np.log(bound / level) / rate)))
-        end = level * np.exp(rate * length)
-    return kind, length, level, end
+        if t + n >= T:
+            return None, None, level, math.nan
+        return t + n, SLIP if kind == DECAY else PLACE, level, float(threshold)
+    press[t:T] = level * (1.0 + dyn.steady_jitter * rng.standard_normal(T - t))
+    regime[t:T] = STEADY
+    return None, None, level, math.nan
 
 
 def _grasp_closure(rng, grasp: str) -> np.ndarray:
@@ -261,7 +279,9 @@ def simulate_events(rng: np.random.Generator, num_frames: int,
         grasp = str(rng.choice(GRASPS, p=[0.35, 0.35, 0.3]))
         closure = _grasp_closure(rng, grasp)
         phase[t:contact] = REACH
-        release = _hold(rng, contact, T, dyn, regime, press) if contact < T else None
+        release, outcome, level, threshold = (
+            _hold(rng, contact, T, dyn, regime, press) if contact < T
+            else (None, None, 0.0, math.nan))
         if release is None:
             end = T
             phase[contact:] = HOLD
@@ -271,13 +291,17 @@ def simulate_events(rng: np.random.Generator, num_frames: int,
             last = press[release - 1]
             press[release:release + n] = last * (1.0 - np.arange(1, n + 1) / dyn.letgo_frames)
             regime[release:release + n] = LETGO
-            end = release + dyn.letgo_frames + int(rng.integers(*dyn.retract_frames))
+            end = release + int(rng.integers(dyn.retract_frames[0], dyn.retract_frames[1] + 1))
             phase[release:min(end, T)] = RELEASE
         cycle[t:min(end, T)] = len(cycles)
-        cycles.append(GraspCycle(t, contact, release, end, grasp, closure))
+        cycles.append(GraspCycle(t, contact, release, end, grasp, closure, outcome, level,
+                                 threshold))
         t = end + int(rng.integers(*dyn.idle_frames))
     closure_t = _closure_track(rng, T, cycles)
     return HandEvents(phase, regime, np.maximum(press, 0.0), closure_t, cycle, cycles)
+
+
+OPEN_FRAMES, RELAX_FRAMES = 5, 10  # after a release: the hand opens, then relaxes to rest
 
 
 def _closure_track(rng, T: int, cycles: list[GraspCycle]) -> np.ndarray:
@@ -293,8 +317,9 @@ def _closure_track(rng, T: int, cycles: list[GraspCycle]) -> np.ndarray:
         hold_end = cyc.release if cyc.release is not None else T
         out[cyc.contact:hold_end] = cyc.closure
         if cyc.release is not None:
-            seq += [(cyc.release, 8, cyc.closure, opened), (cyc.release + 8, 16, opened, rest)]
-            out[cyc.release + 24:] = rest
+            seq += [(cyc.release, OPEN_FRAMES, cyc.closure, opened),
+                    (cyc.release + OPEN_FRAMES, RELAX_FRAMES, opened, rest)]
+            out[cyc.release + OPEN_FRAMES + RELAX_FRAMES:] = rest
         for start, n, a, b in seq:
             stop = min(start + n, T)
             if stop > start:

@@ -20,7 +20,7 @@ import numpy as np
 
 from . import keys
 from .skeleton import Pinhole
-from .synth_events import HandEvents, min_jerk
+from .synth_events import SLIP, HandEvents, min_jerk
 
 SIDE = {"left": 1.0, "right": -1.0}  # thumb toward +x (left hand) or -x (right hand) in the image
 
@@ -297,10 +297,11 @@ class _MotionPlanner:
         self._carry_object(obj, cyc.contact, hold_end)
         if cyc.release is None:
             return T
+        if cyc.outcome == SLIP:
+            drop_object(rng, obj, hold_end)
+        # The hand withdraws from the first frame of the release, as it opens.
         let_go = self.wrist[hold_end - 1].copy()
-        settle = hold_end + 5  # the hand opens before it withdraws
-        self.wrist[hold_end:min(settle, T)] = let_go
-        _ramp(self.wrist, settle, T, let_go, self._rest(), max(1, cyc.end - settle))
+        _ramp(self.wrist, hold_end, T, let_go, self._rest(), max(1, cyc.end - hold_end))
         return min(cyc.end, T)
 
     def _carry_object(self, obj: SceneObject, start: int, stop: int) -> None:
@@ -312,6 +313,32 @@ class _MotionPlanner:
         obj.pos[start:stop] = px - self.sway[start:stop]
         obj.held[start:stop] = True
         obj.pos[stop:] = obj.pos[stop - 1]
+
+
+FALL_GRAVITY = 1.2  # px / frame^2 at 640x480: a 60 px drop takes 10 frames (1/3 s)
+FALL_DROP = (45.0, 85.0)  # px the object falls toward the camera (down the image)
+FALL_LOWEST = 385.0  # lands above the rest zone, so it never hides under a resting hand
+ROLL = {"ball": (20.0, 60.0), "bottle": (8.0, 25.0)}  # px a fallen object rolls on, by shape
+
+
+def drop_object(rng: np.random.Generator, obj: SceneObject, start: int) -> None:
+    """A slipped object falls from where the hand lost it (``obj.pos[start - 1]``), lands on the
+    table, rolls a little when it is round, and stays there."""
+    T = obj.pos.shape[0]
+    p0 = obj.pos[start - 1].copy()
+    drop = min(float(rng.uniform(*FALL_DROP)), max(0.0, FALL_LOWEST - p0[1]))
+    n_fall = max(1, int(np.ceil(np.sqrt(2.0 * drop / FALL_GRAVITY))))
+    tau = np.arange(1, n_fall + 1, dtype=np.float64)
+    y = p0[1] + np.minimum(0.5 * FALL_GRAVITY * tau**2, drop)
+    roll = float(rng.uniform(*ROLL.get(obj.shape, (0.0, 0.0)))) * rng.choice([-1.0, 1.0])
+    n_roll = 12
+    x_fall = p0[0] + 0.15 * roll * tau / n_fall  # a little sideways drift while falling
+    x_roll = x_fall[-1] + 0.85 * roll * (1.0 - (1.0 - np.arange(1, n_roll + 1) / n_roll) ** 2)
+    path = np.concatenate([np.stack([x_fall, y], -1),
+                           np.stack([x_roll, np.full(n_roll, y[-1])], -1)])  # (n, 2)
+    stop = min(start + len(path), T)
+    obj.pos[start:stop] = path[: stop - start]
+    obj.pos[stop:] = path[stop - start - 1] if stop > start else p0
 
 
 def plan_motion(rng: np.random.Generator, events: HandEvents, hand: str, cam: Pinhole,

@@ -293,8 +293,14 @@ def test_config_validation():
         synth.SynthConfig(frames=(300, 200))
     with pytest.raises(ValueError, match="episodes"):
         synth.SynthConfig(episodes=0)
-    with pytest.raises(ValueError, match="hazard"):
-        synth_events.ContactDynamics(hazard_steady=0.5, hazard_decaying=0.1)
+    with pytest.raises(ValueError, match="slip must end above press_min"):
+        synth_events.ContactDynamics(press_start=(0.2, 0.5))
+    with pytest.raises(ValueError, match="place must end below press_max"):
+        synth_events.ContactDynamics(place_threshold=(1.6, 2.5))
+    with pytest.raises(ValueError, match="slowest slip or place takes"):
+        synth_events.ContactDynamics(slip_rate=(0.01, 0.05))
+    with pytest.raises(ValueError, match="decision_offset must end by frame 8"):
+        synth_events.ContactDynamics(decision_offset=(0, 10))
 
 
 # ----------------------------------------------------------------------- the world model
@@ -332,16 +338,46 @@ def test_flexion_follows_finger_closure():
     assert set(geo.flexion_raw.tolist()) == FLEXION_RAW["left"]
 
 
-def test_hand_moves_away_after_release():
-    content = _episode(3)
+def test_hand_withdraws_at_once_after_release():
+    """A released hand moves from the first frame of the release (no pause), and within 1.2 s
+    (36 frames) it is far from where it let go."""
     cam = Pinhole.wilor_default()
-    moved = []
-    for i, hand in enumerate(keys.HANDS):
-        px = cam.project(content.joints[:, i, 0])  # (T, 2) wrist pixels
-        for cyc in content.events[hand].cycles:
-            if cyc.release is not None and cyc.end < len(px):
-                moved.append(np.hypot(*(px[cyc.end - 1] - px[cyc.release])))
-    assert moved and min(moved) > 40
+    early, moved = [], []
+    for seed in (3, 4):
+        content = _episode(seed)
+        for i, hand in enumerate(keys.HANDS):
+            px = cam.project(content.joints[:, i, 0])  # (T, 2) wrist pixels
+            for cyc in content.events[hand].cycles:
+                if cyc.release is not None and cyc.release + 36 < len(px):
+                    start = px[cyc.release - 1]
+                    early.append(np.hypot(*(px[cyc.release + 3] - start)))
+                    moved.append(np.hypot(*(px[cyc.release + 36] - start)))
+    assert len(moved) >= 4
+    assert min(early) > 3.0, early  # moving within 4 frames
+    assert min(moved) > 60.0, moved
+
+
+def test_slipped_object_falls_and_placed_object_stays():
+    outcomes = set()
+    for seed in range(4):
+        content = _episode(seed)
+        for hand in keys.HANDS:
+            for cyc in content.events[hand].cycles:
+                if cyc.release is None or cyc.release + 30 >= content.plan.num_frames:
+                    continue
+                held = [o for o in content.objects
+                        if o.hand == hand and o.held[cyc.release - 1]]
+                assert len(held) == 1
+                pos = held[0].pos
+                fall = pos[cyc.release + 30, 1] - pos[cyc.release - 1, 1]
+                if cyc.outcome == synth_events.SLIP:
+                    assert fall > 20.0, fall  # down the image, toward the camera
+                else:
+                    rest = slice(cyc.release, cyc.release + 30)
+                    assert not held[0].held[rest].any()
+                    assert np.allclose(pos[rest], pos[cyc.release - 1])
+                outcomes.add(cyc.outcome)
+    assert outcomes == {synth_events.SLIP, synth_events.PLACE}
 
 
 # ------------------------------------------------------------------- the planted effect
@@ -355,27 +391,53 @@ def _contact_series(grid: np.ndarray, hand: str) -> tuple[np.ndarray, np.ndarray
     return v.sum(axis=1), (v > 0.05).mean(axis=1) > 0.02
 
 
-def test_planted_effect_release_follows_force_trend():
-    """Release within 16 frames is >= 2x as likely for a decaying or a rising force as for a
-    steady one (terciles of the observed trend of hands in contact at frame 12)."""
-    rng = np.random.default_rng(123)
-    T, rows = 490, []
-    for _ in range(260):
-        raw = {}
+def _simulated_hands(n: int, T: int, seed: int):
+    rng = np.random.default_rng(seed)
+    for _ in range(n):
         ev = {h: synth_events.simulate_events(rng, T) for h in keys.HANDS}
         raw = {h: synth_events.tactile_raw(ev[h], h, rng) for h in keys.HANDS}
         mx = synth.episode_maxima(raw, per_hand=False)
         for h in keys.HANDS:
-            grid = synth.grids_from_raw(raw[h], h, mx.tactile[h], mx.bend[h])
-            force, contact = _contact_series(grid, h)
-            for c0 in range(0, T - 48, 49):
-                f, ct = force[c0:c0 + 49], contact[c0:c0 + 49]
-                if ct[12]:
-                    trend = (f[9:13].mean() - f[0:4].mean()) / f[12]
-                    rows.append((trend, not ct[13:29].all()))
+            yield ev[h], h, synth.grids_from_raw(raw[h], h, mx.tactile[h], mx.bend[h])
+
+
+def test_release_is_fixed_by_the_force_course():
+    """Every release is the frame after the force passed the grasp's hidden threshold, and
+    every change of course starts within the observed frames of a clip window (frames 0..12
+    of the 49-frame period): nothing is decided out of sight of the observation."""
+    dyn = synth_events.ContactDynamics()
+    n_release = 0
+    for ev, _, _ in _simulated_hands(40, 400, 11):
+        course = np.isin(ev.regime, (synth_events.DECAY, synth_events.RISE)).astype(np.int8)
+        starts = np.flatnonzero(np.diff(np.r_[0, course]) == 1)
+        assert np.all(starts % dyn.decision_period <= keys.OBSERVED_K), starts
+        for cyc in ev.cycles:
+            if cyc.release is None:
+                continue
+            n_release += 1
+            ratio = ev.press[cyc.release - 2:cyc.release] / cyc.level  # (2,)
+            if cyc.outcome == synth_events.SLIP:
+                assert ratio[0] >= cyc.threshold > ratio[1]
+            else:
+                assert ratio[0] <= cyc.threshold < ratio[1]
+            assert (ev.phase[cyc.release:cyc.release + 3] == synth_events.RELEASE).all()
+    assert n_release > 100
+
+
+def test_planted_effect_release_follows_force_trend():
+    """Measured as the paper does (terciles of the observed trend of hands in contact at frame
+    12, release within chunk 1): a steady grip persists, a decaying or rising one lets go. The
+    effect is far stronger than the corpus's 2.5x by design: here the force decides."""
+    T, rows = 490, []
+    for _, hand, grid in _simulated_hands(130, T, 123):
+        force, contact = _contact_series(grid, hand)
+        for c0 in range(0, T - 48, 49):
+            f, ct = force[c0:c0 + 49], contact[c0:c0 + 49]
+            if ct[12]:
+                trend = (f[9:13].mean() - f[0:4].mean()) / f[12]
+                rows.append((trend, not ct[13:29].all()))
     a = np.array(rows, np.float64)
-    assert len(a) > 2000
+    assert len(a) > 600
     group = np.digitize(a[:, 0], np.quantile(a[:, 0], [1 / 3, 2 / 3]))
     decaying, steady, rising = (a[group == g, 1].mean() for g in range(3))
-    assert decaying >= 2.0 * steady and rising >= 2.0 * steady, (decaying, steady, rising)
-    assert decaying <= 4.0 * steady and rising <= 4.0 * steady  # the paper's ballpark, not absurd
+    assert steady < 0.15 and decaying > 0.6 and rising > 0.3, (decaying, steady, rising)
