@@ -64,7 +64,7 @@ class OracleConfig:
     """GroupKFold folds, episodes as groups."""
     n_boot: int = 2000
     """Cluster-bootstrap draws over episodes for the 95% intervals."""
-    max_iter: int = 200
+    max_iter: int = 100
     """Boosting iterations of every regressor and classifier."""
     learning_rate: float = 0.08
     """Boosting learning rate."""
@@ -114,7 +114,7 @@ def _since(events: list[int], frames: np.ndarray) -> np.ndarray:
     return np.where(idx >= 0, frames - ev[np.maximum(idx, 0)], np.nan)
 
 
-def _vision(content: EpisodeContent, h: int, hand: str, centroid: np.ndarray,
+def _vision(content: EpisodeContent, hand: str, centroid: np.ndarray,
             starts: list[int]) -> np.ndarray:
     """(n, Fv) vision features of one hand's windows."""
     ev = content.events[hand]
@@ -168,7 +168,7 @@ def episode_windows(content: EpisodeContent, index: int, cam: Pinhole) -> HandWi
         rel = np.array([c.release for c in ev.cycles if c.release is not None], np.int64)
         after = rel[None, :] - k[:, None]  # (n, R) frames after K
         parts.append(HandWindows(
-            vision=_vision(content, h, hand, centroid[:, h], starts),
+            vision=_vision(content, hand, centroid[:, h], starts),
             touch=_touch(series, h),
             displacement=np.stack([centroid[k + d, h] - centroid[k, h] for d in HORIZONS], 1),
             holding=ev.phase[k] == HOLD,
@@ -180,6 +180,7 @@ def episode_windows(content: EpisodeContent, index: int, cam: Pinhole) -> HandWi
 
 
 def concat(parts: list[HandWindows]) -> HandWindows:
+    """The rows of ``parts``, in order."""
     return HandWindows(*(np.concatenate([getattr(p, f) for p in parts])
                          for f in HandWindows.__dataclass_fields__))
 

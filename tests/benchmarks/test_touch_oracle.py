@@ -9,7 +9,7 @@ import pytest
 from benchmarks import touch_oracle as oracle
 
 # 50 episodes, 3 folds and small boosters: about 15 s on 2 cores; the benchmark's defaults
-# (600 episodes, 5 folds, 200 iterations) give the committed figures.
+# (600 episodes, 5 folds, 100 iterations) give the committed figures.
 SMALL = oracle.OracleConfig(episodes=50, seed=3, n_splits=3, n_boot=200, max_iter=30,
                             max_leaf_nodes=15, learning_rate=0.15)
 
