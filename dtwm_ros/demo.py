@@ -17,7 +17,6 @@ import json
 import shutil
 import subprocess
 import sys
-import threading
 import time
 from pathlib import Path
 
@@ -57,6 +56,7 @@ def _run_graph(bag: Path, args: argparse.Namespace):
 
     from dtwm_ros.prediction_recorder import PredictionRecorder
     from dtwm_ros.predictor_node import PredictorNode
+    from dtwm_ros.spin import BackgroundSpin
 
     rclpy.init()
     params = [Parameter("num_inference_steps", value=args.steps),
@@ -67,8 +67,7 @@ def _run_graph(bag: Path, args: argparse.Namespace):
     executor = MultiThreadedExecutor(num_threads=3)
     for n in (node, recorder):
         executor.add_node(n)
-    spinner = threading.Thread(target=executor.spin, daemon=True)
-    spinner.start()
+    spinner = BackgroundSpin(executor)
     deadline = time.monotonic() + args.timeout
     try:
         while node.loop.bundle is None and node.loop.load_error is None:
@@ -95,7 +94,7 @@ def _run_graph(bag: Path, args: argparse.Namespace):
                  "replay_log": replay.stderr.strip().splitlines()[-1:]}
         return recorder.complete(), stats
     finally:
-        executor.shutdown(timeout_sec=5)
+        spinner.stop()
         for n in (node, recorder):
             n.destroy_node()
         rclpy.try_shutdown()

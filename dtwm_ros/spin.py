@@ -68,3 +68,38 @@ def _teardown(node: Node | None) -> None:
     finally:
         signal.signal(signal.SIGINT, previous)
 
+
+
+class BackgroundSpin:
+    """Spin ``executor`` on a daemon thread until :meth:`stop`, for the in-process graphs of the
+    demo and the tests.
+
+    ``Executor.spin`` in a thread is not safe to stop: ``Executor.shutdown(timeout)`` may time
+    out under load, and a thread still inside ``wait_for_ready_callbacks`` after its node and
+    context are destroyed busy-loops holding the interpreter lock (seen as a test run hung in
+    teardown, with the main thread starved in ``time.sleep``). Spinning in bounded
+    ``spin_once`` steps and joining the thread *before* the executor is shut down makes the
+    stop bounded by one step plus the callback in flight."""
+
+    def __init__(self, executor: Executor, step: float = 0.1):
+        import threading
+
+        self.executor = executor
+        self._step = step
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, name="background-spin", daemon=True)
+        self._thread.start()
+
+    def _run(self) -> None:
+        while not self._stop.is_set() and self.executor.context.ok():
+            try:
+                self.executor.spin_once(timeout_sec=self._step)
+            except ExternalShutdownException:
+                return
+
+    def stop(self, timeout: float = 10.0) -> bool:
+        """Stop spinning and shut the executor down; True when the thread ended in time."""
+        self._stop.set()
+        self._thread.join(timeout=timeout)
+        self.executor.shutdown(timeout_sec=timeout)
+        return not self._thread.is_alive()

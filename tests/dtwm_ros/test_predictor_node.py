@@ -23,6 +23,8 @@ rclpy = pytest.importorskip("rclpy")
 from rclpy.executors import MultiThreadedExecutor  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
 
+from dtwm_ros.spin import BackgroundSpin  # noqa: E402
+
 from dtwm_data import keys  # noqa: E402
 from waits import wait_for as _wait  # noqa: E402
 from dtwm_msg_adapters import contract as C  # noqa: E402
@@ -59,8 +61,7 @@ class Graph:
         self.nodes = [self.node, self.recorder]
         self.executor.add_node(self.node)
         self.executor.add_node(self.recorder)
-        self.thread = threading.Thread(target=self.executor.spin, daemon=True)
-        self.thread.start()
+        self.spinner = BackgroundSpin(self.executor)
 
     def add(self, node):
         self.nodes.append(node)
@@ -68,11 +69,10 @@ class Graph:
         return node
 
     def close(self):
-        self.executor.shutdown(timeout_sec=5)
+        self.spinner.stop()
         for n in self.nodes:  # the predictor's destroy_node stops (and joins) its model thread
             n.destroy_node()
         rclpy.try_shutdown(context=self.context)
-        self.thread.join(timeout=10)
 
 
 def _replay(bag, *extra: str) -> None:

@@ -100,6 +100,8 @@ class Injector:
         import rclpy
         from rclpy.executors import MultiThreadedExecutor
 
+        from dtwm_ros.spin import BackgroundSpin
+
         from diagnostic_msgs.msg import DiagnosticArray
 
         from dtwm_msg_adapters.types import ros_types
@@ -118,8 +120,7 @@ class Injector:
         self.node.create_subscription(DiagnosticArray, "/diagnostics", self._on_diag, 50)
         self.executor = MultiThreadedExecutor(num_threads=2, context=self.context)
         self.executor.add_node(self.node)
-        self._spin = threading.Thread(target=self.executor.spin, daemon=True)
-        self._spin.start()
+        self._spin = BackgroundSpin(self.executor)
 
     # ------------------------------------------------------------------- recording
     def _on_diag(self, msg) -> None:
@@ -240,6 +241,6 @@ class Injector:
 
         for ns in list(self._streams):
             self.pause(ns)
-        self.executor.shutdown(timeout_sec=5)
+        self._spin.stop()
         self.node.destroy_node()
         rclpy.try_shutdown(context=self.context)
