@@ -115,6 +115,9 @@ TOPIC_CAMERA = "camera/image_raw"
 TOPIC_PRESSURE = {"left": "glove/left/pressure", "right": "glove/right/pressure"}
 TOPIC_JOINTS = {"left": "hands/left/joints", "right": "hands/right/joints"}
 TOPIC_TASK = "task"
+MAX_TASK_CHARS = 2048  # longest task string accepted (on `task` and by the prompt encoder):
+# umt5 truncates prompts at 512 tokens (about 2,000 characters of English), so a longer task
+# can only be a mistake, and every distinct one costs an encoder pass and a cache entry
 TOPIC_PREDICTED_FRAMES = "dtwm/predicted_frames"
 TOPIC_PREDICTION = "dtwm/prediction"
 TOPIC_DIAGNOSTICS = "/diagnostics"

@@ -34,28 +34,46 @@ Rules (all times are stamp times):
   at most ``max_gap`` frames, a valid frame needed on both sides). With ``fill_from_history`` the
   last detection before the window (at most ``max_gap`` periods earlier) anchors the left side,
   as filling the whole episode does offline; nothing after ``t_K`` is ever used.
-- **Out of order, duplicates, jumps back.** Messages are inserted by stamp; a second message
-  with the same stamp (within ``duplicate_tolerance``) is dropped and counted. A camera stamp
-  more than ``reset_threshold`` behind the newest one (a bag on ``--loop``, a clock reset)
-  restarts the window: the camera buffer is cleared, so are side streams still on the old
-  timeline (newest stamp past the new camera stamp + ``reset_threshold``), the emission schedule
-  is reset, and ``restarts`` counted. A side stream that jumps back clears its own buffer
-  (``<stream>/restart``), so old and new messages with overlapping stamps never mix.
+- **Out of order, duplicates.** Messages are inserted by stamp; a second message with the same
+  stamp (within ``duplicate_tolerance``) is dropped and counted.
+- **Bad stamps, outliers, restarts** (:mod:`dtwm_data.timeline`). A non-finite stamp (the
+  adapters decode a ``nanosec`` outside [0, 1e9) as NaN) is dropped as ``invalid_stamp``. A
+  stamp within ``max(reset_threshold, 4 periods)`` of its stream's newest continues the
+  timeline. A farther one (ahead or behind) is *held*: ``outlier_confirm`` consecutive held
+  stamps that agree with each other make a new timeline and are inserted (nothing lost); held
+  stamps followed by one back on the old timeline are dropped as ``outlier_stamp`` -- a single
+  frame stamped 1000 s ahead never becomes the newest stamp. A confirmed timeline *behind* the
+  camera's (a bag on ``--loop``, a clock reset) restarts the window: the camera buffer is
+  cleared, so are side streams still on the old timeline, the emission schedule is reset, and
+  ``restarts`` counted (or ``camera/outlier_stamp`` when fewer than ``outlier_confirm`` frames
+  were discarded: a first frame stamped far off is an outlier, not a timeline). A side stream
+  whose confirmed timeline is behind clears its own buffer (``<stream>/restart``), so old and
+  new messages with overlapping stamps never mix. A confirmed timeline ahead (a stream resuming
+  after a pause) is counted as ``<stream>/jump_forward``.
+- **Pressure values** (:mod:`dtwm_data.pressure_quality`, the valid range from FORMAT.md): each
+  reading is kept, clipped (slightly outside [0, 1]), repaired (some on-hand cells NaN -> 0),
+  rejected (+-inf, or outside [-0.05, 1.5]) or dead (every on-hand cell NaN). A rejected or dead
+  reading is no reading: its slot is zeros on-hand with ``pressure_missing`` set, and
+  ``ObservedWindow.pressure_quality`` says why. On-hand values handed on are always finite.
+- **Task.** A task longer than ``keys.MAX_TASK_CHARS`` is refused (``task/too_long``).
 - **Memory.** Every buffer is a bounded sorted list (``camera_capacity`` frames,
   ``stream_capacity`` messages per side stream); the oldest entry is evicted first, and a message
   older than everything in a full buffer is dropped as ``too_old``.
 
-Counters (``counters()``): ``<stream>/received``, ``<stream>/duplicate``, ``<stream>/too_old``,
-``<stream>/evicted``, ``<stream>/invalid_stamp``, ``<stream>/restart`` (side streams),
-``restarts`` (camera), ``camera/shape_change``, ``windows_emitted``, ``frames_held``, and per
-emitted window slot ``pressure/<hand>/missing_slots``, ``joints/<hand>/missing_slots``,
-``joints/<hand>/filled_slots``. Streams: ``camera``, ``pressure/left``, ``pressure/right``,
-``joints/left``, ``joints/right``.
+Counters (``counters()``), all counts of messages unless said otherwise. Per stream (``camera``,
+``pressure/left``, ``pressure/right``, ``joints/left``, ``joints/right``): ``<stream>/received``,
+``<stream>/duplicate``, ``<stream>/too_old``, ``<stream>/evicted``, ``<stream>/invalid_stamp``,
+``<stream>/outlier_stamp``, ``<stream>/jump_forward``, ``<stream>/restart`` (side streams).
+Per glove (``pressure/<hand>/...``): ``clipped``, ``nan_cells`` (some on-hand cells NaN, set to
+0), ``nonfinite`` (+-inf cells: rejected), ``out_of_range`` (outside the clip band: rejected),
+``dead``. Others: ``restarts`` (camera), ``camera/shape_change``, ``task/too_long``,
+``windows_emitted``, ``frames_held``, and per emitted window slot
+``pressure/<hand>/missing_slots`` (no usable reading), ``joints/<hand>/missing_slots``,
+``joints/<hand>/filled_slots``.
 """
 
 from __future__ import annotations
 
-import bisect
 import math
 import threading
 from collections import Counter
@@ -67,6 +85,8 @@ import numpy as np
 from . import keys
 from .channels import layout
 from .joints import fill_gaps
+from .pressure_quality import PressureQuality, check_grid
+from .timeline import StampBuffer, TimelineGuard
 
 CAMERA = "camera"
 PRESSURE_STREAMS = {h: f"pressure/{h}" for h in keys.HANDS}
@@ -83,9 +103,10 @@ class ObservedWindow:
     frames: np.ndarray
     """(T, H, W, 3) uint8 RGB."""
     pressure: np.ndarray
-    """(T, 2, 21, 21) float32, NaN off-hand; a missing reading is zeros on-hand."""
+    """(T, 2, 21, 21) float32, NaN off-hand, finite on-hand; no usable reading = zeros on-hand."""
     pressure_missing: np.ndarray
-    """(T, 2) bool: no pressure message within the tolerance of the frame."""
+    """(T, 2) bool: no usable reading for the frame -- no message within the tolerance, or one
+    rejected or from a dead glove (``pressure_quality`` says which)."""
     joints: np.ndarray
     """(T, 2, 21, 3) float32 camera frame, metres; NaN where undetected (after gap filling)."""
     joints_valid: np.ndarray
@@ -102,6 +123,9 @@ class ObservedWindow:
     """(T,) bool: the slot repeats the previous frame (camera frame dropped); None = none."""
     joints_detected: np.ndarray | None = None
     """(T, 2) bool validity before gap filling; None = same as ``joints_valid``."""
+    pressure_quality: np.ndarray | None = None
+    """(T, 2) uint8 :class:`~dtwm_data.pressure_quality.PressureQuality` per slot and hand;
+    None = MISSING where ``pressure_missing``, else OK."""
 
     def __post_init__(self):
         t = int(np.shape(self.stamps)[0])
@@ -118,6 +142,23 @@ class ObservedWindow:
             self.frames_held = np.zeros(t, dtype=bool)
         if self.joints_detected is None:
             self.joints_detected = np.asarray(self.joints_valid, dtype=bool).copy()
+        if self.pressure_quality is None:
+            self.pressure_quality = np.where(self.pressure_missing, np.uint8(PressureQuality.MISSING),
+                                             np.uint8(PressureQuality.OK)).astype(np.uint8)
+        elif np.shape(self.pressure_quality) != (t, 2):
+            raise ValueError(f"ObservedWindow.pressure_quality must have shape {(t, 2)}, "
+                             f"got {np.shape(self.pressure_quality)}")
+
+    def hand_quality(self, hand: int) -> PressureQuality:
+        """The worst pressure quality of hand ``hand`` (0 left, 1 right) over the window."""
+        return PressureQuality(int(np.max(self.pressure_quality[:, hand])))
+
+    def pressure_problems(self, hand: int) -> list[str]:
+        """Human-readable counts of the hand's slots that were not OK, worst first, e.g.
+        ``["dead glove (all on-hand cells NaN) in 4 of 13 frames"]``."""
+        q = self.pressure_quality[:, hand]
+        return [f"{PressureQuality(v).label} in {int((q == v).sum())} of {len(q)} frames"
+                for v in sorted(set(q.tolist()) - {int(PressureQuality.OK)}, reverse=True)]
 
     @property
     def t_K(self) -> float:  # noqa: N802 - the paper's name
@@ -148,7 +189,11 @@ class WindowConfig:
     max_held_frames: int = 2
     """Dropped camera frames one window may bridge by repeating the previous frame."""
     reset_threshold: float = 0.5
-    """A stamp this many seconds behind its stream's newest restarts that stream."""
+    """Seconds (at least ``4`` periods) a stamp may lie before or after its stream's newest and
+    still continue that timeline; farther stamps are held as possible outliers."""
+    outlier_confirm: int = 3
+    """Consecutive, mutually consistent off-timeline stamps that make a new timeline (restart
+    on a jump back); fewer, followed by a stamp on the old timeline, are dropped as outliers."""
     duplicate_tolerance: float = 1e-6
     """Stamps closer than this are the same message."""
     camera_capacity: int = 32
@@ -182,61 +227,7 @@ class WindowConfig:
              "must exceed observe_frames")
         need(self.stream_capacity >= 2, "stream_capacity", "must be >= 2")
         need(self.max_gap >= 0, "max_gap", "must be >= 0")
-
-
-# ------------------------------------------------------------------------------ buffer
-class _Buffer:
-    """Entries sorted by stamp, at most ``capacity`` (oldest evicted first)."""
-
-    def __init__(self, name: str, capacity: int, counters: Counter, dup_tol: float):
-        self.name, self.capacity, self.counters, self.dup_tol = name, capacity, counters, dup_tol
-        self.stamps: list[float] = []
-        self.items: list[Any] = []
-
-    def __len__(self) -> int:
-        return len(self.stamps)
-
-    @property
-    def newest(self) -> float | None:
-        return self.stamps[-1] if self.stamps else None
-
-    def insert(self, stamp: float, item: Any) -> bool:
-        i = bisect.bisect_left(self.stamps, stamp)
-        near = [j for j in (i - 1, i) if 0 <= j < len(self.stamps)]
-        if any(abs(self.stamps[j] - stamp) <= self.dup_tol for j in near):
-            self.counters[f"{self.name}/duplicate"] += 1
-            return False
-        if len(self.stamps) >= self.capacity:
-            if i == 0:
-                self.counters[f"{self.name}/too_old"] += 1
-                return False
-            del self.stamps[0], self.items[0]
-            self.counters[f"{self.name}/evicted"] += 1
-            i -= 1
-        self.stamps.insert(i, stamp)
-        self.items.insert(i, item)
-        return True
-
-    def nearest(self, t: float, tol: float) -> Any | None:
-        i = bisect.bisect_left(self.stamps, t)
-        best, best_d = None, tol
-        for j in (i - 1, i):
-            if 0 <= j < len(self.stamps) and abs(self.stamps[j] - t) <= best_d:
-                best, best_d = self.items[j], abs(self.stamps[j] - t)
-        return best
-
-    def last_matching(self, before: float, after: float, pred) -> tuple[float, Any] | None:
-        """Newest entry with ``after <= stamp < before`` whose item satisfies ``pred``."""
-        j = bisect.bisect_left(self.stamps, before) - 1
-        while j >= 0 and self.stamps[j] >= after:
-            if pred(self.items[j]):
-                return self.stamps[j], self.items[j]
-            j -= 1
-        return None
-
-    def clear(self) -> None:
-        self.stamps.clear()
-        self.items.clear()
+        need(self.outlier_confirm >= 1, "outlier_confirm", "must be >= 1")
 
 
 # ------------------------------------------------------------------------------ window
@@ -264,10 +255,11 @@ class StreamWindow:
         self._counters: Counter = Counter()
         cap = {CAMERA: config.camera_capacity}
         self._buffers = {
-            s: _Buffer(s, cap.get(s, config.stream_capacity), self._counters,
+            s: StampBuffer(s, cap.get(s, config.stream_capacity), self._counters,
                        config.duplicate_tolerance)
             for s in STREAMS
         }
+        self._guards = {s: TimelineGuard(config.outlier_confirm) for s in STREAMS}
         self._onhand = {h: layout(h).onhand for h in keys.HANDS}
         self._frame_shape: tuple | None = None
         self._last_emit: float | None = None
@@ -278,27 +270,32 @@ class StreamWindow:
 
     # ---------------------------------------------------------------------- feeding
     def add_frame(self, stamp: float, rgb: np.ndarray) -> bool:
-        """A camera frame, (H, W, 3) uint8 RGB (kept by reference; do not modify it later)."""
+        """A camera frame, (H, W, 3) uint8 RGB (kept by reference; do not modify it later).
+        False: not used (invalid stamp, duplicate, too old, an outlier dropped)."""
         rgb = np.asarray(rgb)
         if rgb.ndim != 3 or rgb.shape[2] != 3 or rgb.dtype != np.uint8:
             raise ValueError(f"camera frame must be (H, W, 3) uint8, got {rgb.shape} {rgb.dtype}")
         with self._lock:
-            if not self._check_stamp(CAMERA, stamp):
-                return False
-            if self._frame_shape is not None and rgb.shape != self._frame_shape:
-                self._counters["camera/shape_change"] += 1
-                self._restart(float(stamp), count=False)
-            self._frame_shape = rgb.shape
-            return self._buffers[CAMERA].insert(float(stamp), rgb)
+            return self._admit(CAMERA, stamp, rgb)
 
     def add_pressure(self, hand: str, stamp: float, grid: np.ndarray) -> bool:
-        """One glove's (21, 21) pressure grid (off-hand cells are set to NaN)."""
+        """One glove's (21, 21) pressure grid (off-hand cells are set to NaN). Its values are
+        checked (:mod:`dtwm_data.pressure_quality`): clipped, repaired, or -- rejected or dead
+        -- kept only as the reason the frame has no reading; each class is counted."""
         _check_hand(hand)
         grid = np.asarray(grid, dtype=np.float32)
         if grid.shape != (keys.GRID_SIZE, keys.GRID_SIZE):
             raise ValueError(f"{hand} pressure grid must be (21, 21), got {grid.shape}")
-        grid = np.where(self._onhand[hand], grid, np.float32(np.nan))
-        return self._add_side(PRESSURE_STREAMS[hand], stamp, grid)
+        check = check_grid(grid, self._onhand[hand])
+        stream = PRESSURE_STREAMS[hand]
+        dead = check.quality == PressureQuality.DEAD
+        with self._lock:
+            for key, n in (("dead", dead), ("nonfinite", check.inf_cells),
+                           ("out_of_range", check.out_of_band), ("clipped", check.clipped),
+                           ("nan_cells", check.nan_cells and not dead)):
+                if n:
+                    self._counters[f"{stream}/{key}"] += 1  # messages, not cells
+            return self._admit(stream, stamp, (check.grid, check.quality))
 
     def add_joints(self, hand: str, stamp: float, joints: np.ndarray | None) -> bool:
         """One hand's (21, 3) joints, or None when the hand was not detected in that frame."""
@@ -309,49 +306,77 @@ class StreamWindow:
                 raise ValueError(f"{hand} joints must be (21, 3), got {joints.shape}")
             if not np.isfinite(joints).all():
                 joints = None
-        return self._add_side(JOINT_STREAMS[hand], stamp, joints)
-
-    def set_task(self, task: str) -> None:
         with self._lock:
-            self._task = str(task)
+            return self._admit(JOINT_STREAMS[hand], stamp, joints)
+
+    def set_task(self, task: str) -> bool:
+        """The task (name or instruction) for the next windows. A task longer than
+        ``keys.MAX_TASK_CHARS`` is refused (``task/too_long``): False, the previous one stays."""
+        task = str(task)
+        with self._lock:
+            if len(task) > keys.MAX_TASK_CHARS:
+                self._counters["task/too_long"] += 1
+                return False
+            self._task = task
+            return True
 
     def reset(self) -> None:
         """Forget all buffered data and the emission schedule (counters are kept)."""
         with self._lock:
-            for buf in self._buffers.values():
+            for s, buf in self._buffers.items():
                 buf.clear()
+                self._guards[s].clear()
             self._frame_shape, self._last_emit = None, None
 
-    def _add_side(self, stream: str, stamp: float, item: Any) -> bool:
-        with self._lock:
-            if not self._check_stamp(stream, stamp):
-                return False
-            return self._buffers[stream].insert(float(stamp), item)
-
-    def _check_stamp(self, stream: str, stamp: float) -> bool:
-        """Count the message; handle non-finite stamps and jumps back. Lock held."""
+    def _admit(self, stream: str, stamp: float, item: Any) -> bool:
+        """Count the message and put it on its stream's timeline (see the module docstring:
+        invalid stamps, outliers, restarts). Lock held."""
         self._counters[f"{stream}/received"] += 1
         if not math.isfinite(stamp):
             self._counters[f"{stream}/invalid_stamp"] += 1
             return False
+        stamp = float(stamp)
         buf = self._buffers[stream]
-        thr = self.config.reset_threshold
-        if buf.newest is not None and stamp < buf.newest - thr:
+        v = self._guards[stream].admit(buf.newest, stamp, item, self._threshold(self._period()))
+        if v.outliers:
+            self._counters[f"{stream}/outlier_stamp"] += v.outliers
+        if v.new_timeline == "back":
             if stream == CAMERA:
-                self._restart(stamp)
+                self._restart(v.insert[0][0])
             else:  # the whole buffer is the old timeline (its stamps may overlap the new one)
                 buf.clear()
                 self._counters[f"{stream}/restart"] += 1
-        return True
+        elif v.new_timeline == "forward":
+            self._counters[f"{stream}/jump_forward"] += 1
+        used = [self._insert(stream, s, it) for s, it in v.insert]
+        return v.held or any(s == stamp and ok for (s, _), ok in zip(v.insert, used))
+
+    def _insert(self, stream: str, stamp: float, item: Any) -> bool:
+        if stream == CAMERA:
+            if self._frame_shape is not None and item.shape != self._frame_shape:
+                self._counters["camera/shape_change"] += 1
+                self._restart(stamp, count=False)
+            self._frame_shape = item.shape
+        return self._buffers[stream].insert(stamp, item)
+
+    def _threshold(self, period: float) -> float:
+        return max(self.config.reset_threshold, 4.0 * period)
 
     def _restart(self, stamp: float, count: bool = True) -> None:
         """The camera timeline restarted at ``stamp``. Lock held."""
-        self._buffers[CAMERA].clear()
+        cam = self._buffers[CAMERA]
+        if count and len(cam) < self.config.outlier_confirm:
+            # what is discarded is too short to have been a timeline: outliers (e.g. a first
+            # frame stamped far in the future), not a restart
+            self._counters["camera/outlier_stamp"] += len(cam)
+            count = False
+        cam.clear()
+        thr = self._threshold(self._period())
         for s in SIDE_STREAMS:
             # a side stream still on the old timeline is dropped; one that already jumped back
             # (it holds only messages near the new camera stamp) is kept
             buf = self._buffers[s]
-            if buf.newest is not None and buf.newest > stamp + self.config.reset_threshold:
+            if buf.newest is not None and buf.newest > stamp + thr:
                 buf.clear()
         self._last_emit = None
         if count:
@@ -494,6 +519,7 @@ class StreamWindow:
         t = len(slots)
         pressure = np.empty((t, 2, keys.GRID_SIZE, keys.GRID_SIZE), dtype=np.float32)
         p_missing = np.zeros((t, 2), dtype=bool)
+        quality = np.zeros((t, 2), dtype=np.uint8)
         joints = np.full((t, 2, keys.NUM_JOINTS, 3), np.nan, dtype=np.float32)
         detected = np.zeros((t, 2), dtype=bool)
         j_missing = np.zeros((t, 2), dtype=bool)
@@ -502,11 +528,11 @@ class StreamWindow:
             pbuf, jbuf = self._buffers[PRESSURE_STREAMS[hand]], self._buffers[JOINT_STREAMS[hand]]
             zero = np.where(self._onhand[hand], np.float32(0), np.float32(np.nan))
             for i, stamp in enumerate(stamps):
-                grid = pbuf.nearest(stamp, tol)
+                grid, quality[i, h] = pbuf.nearest(stamp, tol) or (None, PressureQuality.MISSING)
                 p_missing[i, h] = grid is None
                 pressure[i, h] = zero if grid is None else grid
                 item = jbuf.nearest(stamp, tol)
-                if item is None and not self._has_within(jbuf, stamp, tol):
+                if item is None and not jbuf.has_within(stamp, tol):
                     j_missing[i, h] = True
                 elif item is not None:
                     joints[i, h], detected[i, h] = item, True
@@ -520,16 +546,10 @@ class StreamWindow:
         return ObservedWindow(
             frames=frames, pressure=pressure, pressure_missing=p_missing, joints=joints,
             joints_valid=valid, joints_missing=j_missing, stamps=stamps, period=period,
-            task=self._task, frames_held=held, joints_detected=detected,
+            task=self._task, frames_held=held, joints_detected=detected, pressure_quality=quality,
         )
 
-    @staticmethod
-    def _has_within(buf: _Buffer, t: float, tol: float) -> bool:
-        """A message (detected or not) stamped within ``tol`` of ``t``."""
-        i = bisect.bisect_left(buf.stamps, t - tol)
-        return i < len(buf.stamps) and buf.stamps[i] <= t + tol
-
-    def _fill(self, jbuf: _Buffer, stamps: np.ndarray, joints: np.ndarray, detected: np.ndarray,
+    def _fill(self, jbuf: StampBuffer, stamps: np.ndarray, joints: np.ndarray, detected: np.ndarray,
               period: float, tol: float) -> tuple[np.ndarray, np.ndarray]:
         """Gap-fill one hand's (T, 21, 3) joints, optionally anchored on the last detection
         before the window. Never looks past the window end. Lock held."""

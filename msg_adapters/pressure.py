@@ -4,6 +4,10 @@ The message is exactly one frame of the corpus's ``*_pressure_grid``: float32 va
 on the on-hand cells, NaN on the off-hand cells, row-major (row 0 = top of the raster), with
 ``header.frame_id`` the glove's frame (``keys.PRESSURE_FRAME_ID``). The float bits go through
 unchanged in both directions (NaN payloads included), so a bag round trip is byte-identical.
+
+Values are not judged here: a raster with +-inf, 1e30 or an all-NaN hand decodes as it is, and
+``dtwm_data.window.StreamWindow.add_pressure`` classifies it (``dtwm_data.pressure_quality``:
+clip, repair, reject or dead glove, each counted) -- the one place that knows the on-hand map.
 """
 
 from __future__ import annotations

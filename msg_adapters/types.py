@@ -26,11 +26,12 @@ is concentrated in :meth:`MessageTypes.make`:
 Reading the same fields: ``np.frombuffer`` on an ``array.array``, ``bytes`` or numpy array is
 zero-copy; anything else (a list) goes through ``np.asarray``.
 
-Stamps: ``builtin_interfaces/Time`` is (sec int32, nanosec uint32). Integer nanoseconds
-(:func:`stamp_to_ns` / :func:`ns_to_stamp`) are exact. Float seconds (:func:`stamp_to_sec` /
-:func:`sec_to_stamp`) round to the nearest nanosecond; for epoch-scale times a float64 has a
-resolution of ~0.24 us, and float -> stamp -> float returns the same float (the nanosecond
-rounding error is far below half an ulp).
+Stamps: ``builtin_interfaces/Time`` is (sec int32, nanosec uint32, nanosec < 1e9). Integer
+nanoseconds (:func:`stamp_to_ns` / :func:`ns_to_stamp`) are exact; a nanosec of 1e9 or more is
+refused (``stamp_to_ns`` raises, ``stamp_to_sec`` gives NaN), never read as extra seconds.
+Float seconds (:func:`stamp_to_sec` / :func:`sec_to_stamp`) round to the nearest nanosecond;
+for epoch-scale times a float64 has a resolution of ~0.24 us, and float -> stamp -> float
+returns the same float (the nanosecond rounding error is far below half an ulp).
 """
 
 from __future__ import annotations
@@ -197,15 +198,40 @@ def level_value(level: Any) -> int:
 
 
 # ------------------------------------------------------------------------------- stamps
-def stamp_to_ns(stamp: Any) -> int:
-    """``builtin_interfaces/Time`` (or a Header, via its ``stamp``) -> integer nanoseconds."""
+def stamp_error(stamp: Any) -> str | None:
+    """Why ``stamp`` (Time or Header) is not a valid ``builtin_interfaces/Time``, or None.
+
+    ``nanosec`` must be in [0, 1e9): a larger value is not "extra seconds" but a publisher bug
+    (REP 103 / builtin_interfaces define the field as the fraction of a second)."""
     stamp = getattr(stamp, "stamp", stamp)
+    nanosec = int(stamp.nanosec)
+    if not 0 <= nanosec < NS_PER_S:
+        return f"nanosec {nanosec} outside [0, {NS_PER_S})"
+    return None
+
+
+def stamp_to_ns(stamp: Any) -> int:
+    """``builtin_interfaces/Time`` (or a Header, via its ``stamp``) -> integer nanoseconds.
+
+    Raises:
+        MessageError: ``nanosec`` outside [0, 1e9) (field ``Time.nanosec``).
+    """
+    stamp = getattr(stamp, "stamp", stamp)
+    why = stamp_error(stamp)
+    if why:
+        raise MessageError("Time.nanosec", why)
     return int(stamp.sec) * NS_PER_S + int(stamp.nanosec)
 
 
 def stamp_to_sec(stamp: Any) -> float:
-    """``builtin_interfaces/Time`` (or a Header) -> float seconds (nearest float64)."""
+    """``builtin_interfaces/Time`` (or a Header) -> float seconds (nearest float64).
+
+    An invalid stamp (:func:`stamp_error`) gives NaN, never a wrong time: the callers hand the
+    value to ``dtwm_data.window.StreamWindow``, which drops and counts a non-finite stamp as
+    ``<stream>/invalid_stamp``, so no decode site can forget the check."""
     stamp = getattr(stamp, "stamp", stamp)
+    if stamp_error(stamp):
+        return math.nan
     return int(stamp.sec) + int(stamp.nanosec) / NS_PER_S
 
 
