@@ -1,117 +1,210 @@
-"""Soak the predictor node: replay a synthetic bag on --loop into it and measure.
+"""Soak the predictor node: replay a synthetic 30 Hz bag on --loop into it and measure.
 
-    python benchmarks/node_soak.py --minutes 5
+    python benchmarks/node_soak.py --minutes 10 --out docs/results/soak
 
-Starts ``predictor`` (bundled model) and ``replay BAG --loop`` as separate processes, records
-the outputs in this process, and prints: predictions, latency (window complete -> last frame
-published, from the node's own diagnostics) median / p90 / max, windows dropped, and the
-predictor process's resident memory: its peak (VmHWM) and how it evolved (first vs last minute),
-so a leak shows as growth rather than hiding in one number.
+Starts ``predictor`` (bundled model) and ``replay BAG --loop`` (rate 1: the bag's 30 Hz camera,
+two gloves and two hands) as separate processes, and in this process records every planner
+message (one per prediction: on ``--loop`` the stamps repeat each pass, so predictions are
+counted by message, not by ``t_K``) and every ``dtwm/predictor`` status. The predictor's
+resident memory is sampled every second from ``/proc/<pid>/status`` (VmRSS; VmHWM is the
+kernel's peak). Prints, and with ``--out`` writes (``summary.json``, ``rss.csv`` one row per
+second, ``summary.md``):
+
+- predictions, latency (window complete -> last frame published, the node's own figure)
+  median / p90 / max, windows dropped, messages dropped per topic, diagnostic levels seen;
+- RSS: first sample (after load), last, max, and the mean of the first and of the last minute,
+  so a leak shows as growth rather than hiding in one number.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import subprocess
 import sys
 import tempfile
 import threading
 import time
+from collections import Counter
 from pathlib import Path
 
 import numpy as np
 
 
-def _rss_kb(pid: int, field: str = "VmRSS") -> int:
+def _proc_kb(pid: int, field: str = "VmRSS") -> int:
     for line in Path(f"/proc/{pid}/status").read_text().splitlines():
         if line.startswith(field + ":"):
             return int(line.split()[1])
     return 0
 
 
+class _Listener:
+    """Planner messages and predictor statuses, counted as they arrive (executor thread)."""
+
+    def __init__(self, node, keys):
+        from diagnostic_msgs.msg import DiagnosticArray
+        from trajectory_msgs.msg import JointTrajectory
+
+        from dtwm_msg_adapters.diagnostics import read_diagnostics
+
+        self.keys, self.read = keys, read_diagnostics
+        self.plans = 0
+        self.levels: Counter = Counter()
+        self.latency: list[float] = []
+        self.last_values: dict = {}
+        self.messages: list[str] = []
+        node.create_subscription(JointTrajectory, keys.TOPIC_PREDICTION, self._on_plan, 50)
+        node.create_subscription(DiagnosticArray, keys.TOPIC_DIAGNOSTICS, self._on_diag, 50)
+
+    def _on_plan(self, _msg) -> None:
+        self.plans += 1
+
+    def _on_diag(self, msg) -> None:
+        statuses = self.read(msg)
+        st = statuses.get(self.keys.DIAG_PREDICTOR)
+        if st is None:
+            return
+        self.levels[int(st.level)] += 1
+        self.last_values = dict(st.values)
+        if st.level and st.message and st.message not in self.messages[-5:]:
+            self.messages.append(st.message)
+        if self.keys.DIAG_LEFT in statuses:  # a per-prediction array carries the latency
+            try:
+                lat = st.number(self.keys.DIAG_KEY_LATENCY)
+            except ValueError:  # MessageError: absent or not a number on this status
+                return
+            if np.isfinite(lat):
+                self.latency.append(lat)
+
+
+def _make_bag(frames: int) -> Path:
+    from dtwm_bags.convert import convert_episode
+    from dtwm_data.synth import SynthConfig, synthesize_corpus
+
+    work = Path(tempfile.mkdtemp(prefix="dtwm_soak_"))
+    (ep,) = synthesize_corpus(work / "corpus", config=SynthConfig(episodes=1, seed=5,
+                                                                 frames=(frames, frames)))
+    convert_episode(ep, work / "bag")
+    return work / "bag"
+
+
+def _sample(node, player, minutes: float) -> list[tuple[float, float]]:
+    """(seconds since start, RSS MiB) every second, until ``minutes`` pass or a process exits."""
+    rss, t0 = [], time.monotonic()
+    nxt = t0
+    while time.monotonic() - t0 < minutes * 60:
+        nxt += 1.0
+        time.sleep(max(0.0, nxt - time.monotonic()))
+        if node.poll() is not None or player.poll() is not None:
+            raise RuntimeError(f"a process exited early: predictor {node.returncode}, "
+                               f"replay {player.returncode}")
+        rss.append((round(time.monotonic() - t0, 2), _proc_kb(node.pid) / 1024))
+    return rss
+
+
+def _summary(args, listener, rss, peak_kib, bag) -> dict:
+    from dtwm_bags.reader import BagReader
+
+    with BagReader(bag) as b:
+        bag_s = b.duration_s
+    lat = np.array(listener.latency)
+    mib = np.array([m for _, m in rss])
+    first_min = mib[: min(60, len(mib))].mean()
+    last_min = mib[-min(60, len(mib)):].mean()
+    values = listener.last_values
+    dropped = {k: v for k, v in values.items() if k.startswith("dropped/")}
+    return {
+        "minutes": args.minutes, "steps": args.steps, "bag_frames": args.frames,
+        "camera_hz": round((args.frames - 1) / bag_s, 3) if bag_s else None,
+        "predictions": listener.plans, "latency_ms": None if not len(lat) else {
+            "median": float(np.median(lat)), "p90": float(np.percentile(lat, 90)),
+            "max": float(lat.max())},
+        "windows_dropped": values.get("windows_dropped"), "messages_dropped": dropped,
+        "window_restarts": values.get("window_restarts"),
+        "windows_emitted": values.get("windows_emitted"),
+        "diagnostic_levels": {["ok", "warn", "error", "stale"][k]: n
+                              for k, n in sorted(listener.levels.items())},
+        "non_ok_messages": listener.messages[:10],
+        "rss_mib": {"first": float(mib[0]), "last": float(mib[-1]), "max": float(mib.max()),
+                    "min": float(mib.min()), "mean_first_minute": float(first_min),
+                    "mean_last_minute": float(last_min),
+                    "growth_last_minus_first_minute": float(last_min - first_min),
+                    "peak_vmhwm": peak_kib / 1024, "samples": len(mib)},
+    }
+
+
+def _report(s: dict) -> str:
+    r, lat = s["rss_mib"], s["latency_ms"]
+    lines = [
+        f"soak {s['minutes']:g} min, camera {s['camera_hz']} Hz (bag of {s['bag_frames']} frames "
+        f"on --loop), steps {s['steps'] or 'checkpoint default'}",
+        f"predictions {s['predictions']}; windows emitted {s['windows_emitted']}, dropped "
+        f"{s['windows_dropped']}; window restarts (loop passes) {s['window_restarts']}",
+        f"messages dropped: {s['messages_dropped'] or 'none'}; diagnostic levels "
+        f"{s['diagnostic_levels']}",
+    ]
+    if lat:
+        lines.append(f"latency ms: median {lat['median']:.0f}, p90 {lat['p90']:.0f}, "
+                     f"max {lat['max']:.0f}")
+    lines.append(f"predictor RSS MiB: first {r['first']:.0f}, last {r['last']:.0f}, max "
+                 f"{r['max']:.0f} (VmHWM {r['peak_vmhwm']:.0f}); mean first minute "
+                 f"{r['mean_first_minute']:.0f}, last minute {r['mean_last_minute']:.0f} "
+                 f"(growth {r['growth_last_minus_first_minute']:+.1f}), {r['samples']} samples")
+    return "\n".join(lines)
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--minutes", type=float, default=5.0)
+    ap.add_argument("--minutes", type=float, default=10.0)
     ap.add_argument("--frames", type=int, default=150, help="frames of the looped episode")
-    ap.add_argument("--steps", type=int, default=30, help="denoising steps per prediction")
+    ap.add_argument("--steps", type=int, default=None,
+                    help="denoising steps per prediction (default: the checkpoint's)")
+    ap.add_argument("--load-wait", type=float, default=8.0, help="seconds for the model load")
+    ap.add_argument("--out", type=Path, default=None, help="folder for summary.json / rss.csv")
     args = ap.parse_args(argv)
     os.environ.setdefault("ROS_DOMAIN_ID", str(100 + os.getpid() % 100))
 
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
 
-    from dtwm_bags.convert import convert_episode
     from dtwm_data import keys
-    from dtwm_data.synth import SynthConfig, synthesize_corpus
-    from dtwm_ros.prediction_recorder import PredictionRecorder
 
-    work = Path(tempfile.mkdtemp(prefix="dtwm_soak_"))
-    (ep,) = synthesize_corpus(work / "corpus", config=SynthConfig(episodes=1, seed=5,
-                                                                 frames=(args.frames, args.frames)))
-    bag = work / "bag"
-    convert_episode(ep, bag)
+    bag = _make_bag(args.frames)
     py = sys.executable
-    node = subprocess.Popen([py, "-m", "dtwm_ros.predictor_node", "--ros-args", "-p",
-                             f"num_inference_steps:={args.steps}"],
+    extra = ["-p", f"num_inference_steps:={args.steps}"] if args.steps else []
+    node = subprocess.Popen([py, "-m", "dtwm_ros.predictor_node", "--ros-args", *extra],
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     rclpy.init()
-    rec = PredictionRecorder(keep_frames=False)
-    # On --loop the stamps repeat every pass, so predictions are counted from the diagnostics
-    # arrays themselves (one per prediction), not by t_K.
-    from diagnostic_msgs.msg import DiagnosticArray
-
-    from dtwm_msg_adapters.diagnostics import read_diagnostics
-
-    per_prediction = []
-
-    def on_diag(msg):
-        statuses = read_diagnostics(msg)
-        if keys.DIAG_LEFT in statuses:
-            per_prediction.append(statuses[keys.DIAG_PREDICTOR])
-
-    rec.create_subscription(DiagnosticArray, keys.TOPIC_DIAGNOSTICS, on_diag, 50)
+    me = rclpy.create_node("dtwm_soak_listener")
+    listener = _Listener(me, keys)
     ex = SingleThreadedExecutor()
-    ex.add_node(rec)
+    ex.add_node(me)
     threading.Thread(target=ex.spin, daemon=True).start()
-    time.sleep(8.0)  # model load
+    time.sleep(args.load_wait)
     player = subprocess.Popen([py, "-m", "dtwm_ros.replay_node", str(bag), "--loop"],
                               stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    rss, t0 = [], time.monotonic()
     try:
-        while time.monotonic() - t0 < args.minutes * 60:
-            time.sleep(5.0)
-            if node.poll() is not None:
-                print("predictor exited early", node.returncode)
-                return 1
-            rss.append((time.monotonic() - t0, _rss_kb(node.pid)))
-        peak = _rss_kb(node.pid, "VmHWM")
+        rss = _sample(node, player, args.minutes)
+        peak = _proc_kb(node.pid, "VmHWM")
     finally:
-        player.terminate()
-        node.terminate()
-        player.wait(10)
-        node.wait(30)
+        for proc in (player, node):
+            proc.terminate()
+            proc.wait(30)
         ex.shutdown()
+        me.destroy_node()
         rclpy.try_shutdown()
-    lat = np.array([st.number(keys.DIAG_KEY_LATENCY) for st in per_prediction])
-    dropped = max((st.number(keys.DIAG_KEY_WINDOWS_DROPPED) for st in per_prediction), default=0)
-    first = np.mean([k for t, k in rss if t <= 60]) / 1024
-    last = np.mean([k for t, k in rss if t >= rss[-1][0] - 60]) / 1024
-    print(f"soak {args.minutes:g} min, {args.steps} steps: {len(per_prediction)} predictions, "
-          f"{len(rec.complete())} distinct t_K received complete (36 frames + plan + diagnostics)")
-    if len(lat):
-        print(f"latency ms: median {np.median(lat):.0f}, p90 {np.percentile(lat, 90):.0f}, "
-              f"max {lat.max():.0f}; windows dropped {dropped:.0f}")
-    stages = {}
-    for st in per_prediction:
-        for key, value in st.values.items():
-            if key.startswith("timing/"):
-                stages.setdefault(key[7:], []).append(float(value))
-    if stages:
-        print("model stages, median ms: " + ", ".join(
-            f"{k} {np.median(v):.0f}" for k, v in stages.items()))
-    print(f"predictor RSS: peak {peak / 1024:.0f} MiB; mean first minute {first:.0f} MiB, "
-          f"last minute {last:.0f} MiB (growth {last - first:+.0f} MiB)")
+    summary = _summary(args, listener, rss, peak, bag)
+    text = _report(summary)
+    print(text)
+    if args.out:
+        args.out.mkdir(parents=True, exist_ok=True)
+        (args.out / "summary.json").write_text(json.dumps(summary, indent=1) + "\n")
+        (args.out / "rss.csv").write_text("t_s,rss_mib\n" + "".join(
+            f"{t:.2f},{m:.1f}\n" for t, m in rss))
+        (args.out / "summary.md").write_text(
+            f"# Node soak\n\n`python benchmarks/node_soak.py --minutes {args.minutes:g} --out "
+            f"{args.out}`\n\n```\n{text}\n```\n")
     return 0
 
 
