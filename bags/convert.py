@@ -152,6 +152,8 @@ class ConversionSummary:
     """Bytes on disk of the bag directory."""
     seconds: float = 0.0
     """Wall time the conversion took (episode decode included)."""
+    notes: list[str] = field(default_factory=list)
+    """What the reader noted about the episode (``Episode.notes``) and what was repaired."""
 
     @property
     def frames_per_second(self) -> float:
@@ -174,6 +176,7 @@ class ConversionSummary:
         ]
         lines += [f"  {t:<{width}}  {n}" for t, n in self.messages.items()]
         lines.append(f"  {'total':<{width}}  {sum(self.messages.values())}")
+        lines += ["notes:"] + [f"  {n}" for n in self.notes] if self.notes else ["notes:     none"]
         return "\n".join(lines)
 
 
@@ -237,7 +240,28 @@ def _check_episode(ep: Any) -> None:
         raise EpisodeError(ep.path, keys.JQ_PRESSURE, "non-finite timestamps", field=keys.KEY_TS)
 
 
-def _write_frames(w: _Writer, ep: Any, build: _Builders, progress: bool) -> None:
+def _accept(ep: Any, allow_repairs: bool) -> tuple[np.ndarray, list[str]]:
+    """The frame stamps to write and the notes to report; a defective episode is refused
+    unless ``allow_repairs`` (then its timestamps are regularised and the repair noted)."""
+    from dtwm_data.episode import EpisodeError, regular_timestamps, timestamp_problems
+
+    notes = list(getattr(ep, "notes", []))
+    defects = list(getattr(ep, "defects", notes))
+    for problem in (f"{keys.JQ_PRESSURE}: {p}" for p in timestamp_problems(ep.ts)):
+        if problem not in defects:  # an episode object that did not come from read_episode
+            notes.append(problem)
+            defects.append(problem)
+    if defects and not allow_repairs:
+        raise EpisodeError(ep.path, "episode", "refused, the bag would not be the recording: "
+                           + "; ".join(defects) + " (--allow-repairs writes it repaired)")
+    ts, n = regular_timestamps(ep.ts)
+    if n:
+        notes.append(f"{keys.JQ_PRESSURE}: {n} frame(s) re-stamped one period after their "
+                     f"predecessor (--allow-repairs)")
+    return ts, notes
+
+
+def _write_frames(w: _Writer, ep: Any, ts: np.ndarray, build: _Builders, progress: bool) -> None:
     from dtwm_data.episode import EpisodeError
 
     t = ep.num_frames
@@ -246,7 +270,7 @@ def _write_frames(w: _Writer, ep: Any, build: _Builders, progress: bool) -> None
     try:
         # One sequential decode from frame 0: exact frames (no seek), one frame in memory.
         for n, frame in enumerate(ep.iter_frames(0, t), 1):  # (480, 640, 3) uint8 RGB
-            _write_frame(w, ep, build, n - 1, frame)
+            _write_frame(w, ep, float(ts[n - 1]), build, n - 1, frame)
             bar.update(1)
     finally:
         bar.close()
@@ -254,8 +278,9 @@ def _write_frames(w: _Writer, ep: Any, build: _Builders, progress: bool) -> None
         raise EpisodeError(ep.path, keys.CHEST_VIDEO, f"decoded {n} frames where ts has {t}")
 
 
-def _write_frame(w: _Writer, ep: Any, build: _Builders, i: int, frame: np.ndarray) -> None:
-    time_ns = stamp_ns(float(ep.ts[i]))  # header.stamp and bag time alike
+def _write_frame(w: _Writer, ep: Any, ts: float, build: _Builders, i: int,
+                 frame: np.ndarray) -> None:
+    time_ns = stamp_ns(ts)  # header.stamp and bag time alike
     w.write(bag_topic(keys.TOPIC_CAMERA), time_ns, build.image(frame, time_ns))
     for h, hand in enumerate(keys.HANDS):
         w.write(bag_topic(keys.TOPIC_PRESSURE[hand]), time_ns,
@@ -274,6 +299,7 @@ def convert_episode(
     storage: str = "mcap",
     compression: str = "none",
     progress: bool = False,
+    allow_repairs: bool = False,
 ) -> ConversionSummary:
     """Write the episode folder ``episode`` as a new rosbag2 bag at ``out``.
 
@@ -283,9 +309,14 @@ def convert_episode(
         storage: ``mcap`` (default, as Jazzy's ``ros2 bag record``) or ``sqlite3``.
         compression: ``none`` or ``zstd`` (lossless either way).
         progress: show a tqdm bar.
+        allow_repairs: write an episode the reader had to repair (``Episode.defects``: grid
+            values, timestamps not strictly increasing or jumping); its timestamps are then
+            regularised (``dtwm_data.episode.regular_timestamps``). Every note is in the
+            summary either way.
 
     Raises:
-        dtwm_data.episode.EpisodeError: the episode is unreadable (names episode and file).
+        dtwm_data.episode.EpisodeError: the episode is unreadable (names episode and file), or
+            defective and ``allow_repairs`` is False (lists the defects).
         BagError: ``out`` exists or the bag cannot be written.
     """
     from rosbags.rosbag2 import WriterError
@@ -302,12 +333,13 @@ def convert_episode(
     t0 = time.perf_counter()
     ep = read_episode(Path(episode))
     _check_episode(ep)
+    ts, notes = _accept(ep, allow_repairs)
     build = _Builders(jazzy_typestore())
     w = None
     try:
         w = _Writer(out, storage, compression)
-        w.write(bag_topic(keys.TOPIC_TASK), stamp_ns(float(ep.ts[0])), build.string(ep.task))
-        _write_frames(w, ep, build, progress)
+        w.write(bag_topic(keys.TOPIC_TASK), stamp_ns(float(ts[0])), build.string(ep.task))
+        _write_frames(w, ep, ts, build, progress)
         w.close()
     except BaseException as exc:
         if w is not None:
@@ -321,7 +353,7 @@ def convert_episode(
     return ConversionSummary(
         episode=Path(ep.path), bag=out, storage=storage, compression=compression,
         frames=ep.num_frames, messages=dict(w.counts), duration_s=duration,
-        size_bytes=size, seconds=time.perf_counter() - t0,
+        size_bytes=size, seconds=time.perf_counter() - t0, notes=notes,
     )
 
 

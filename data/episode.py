@@ -25,8 +25,13 @@ import numpy as np
 from . import keys
 from .channels import layout
 from .joints import joint_rows_to_array
+from .pressure_quality import CLIP_BAND, VALID_RANGE, classify, clean
 
 _FOLDER_RE = re.compile(r"^(\d{8}_\d{6})_(\d{3})$")
+_RAW_NOT_LOADED = "raw not loaded"
+MAX_FRAME_GAP_S = 1.0
+"""Longest ``ts`` step between consecutive frames that is not a defect: the chest video is a
+constant 30 fps, one frame per ``ts`` row, so a longer step cannot be real time between them."""
 
 
 class EpisodeError(Exception):
@@ -125,7 +130,10 @@ def _scalar(value: np.ndarray) -> Any:
 
 
 def _hand_grid(data: dict, hand: str, episode: Path, notes: list[str]) -> np.ndarray:
-    """One hand's (T, 21, 21) grid: float32, NaN off-hand, on-hand NaN frames set to 0."""
+    """One hand's (T, 21, 21) grid: float32, NaN off-hand, finite on-hand. Values outside the
+    format's range are handled as the live window handles them (``dtwm_data.pressure_quality``):
+    NaN cells -> 0, slightly out of range -> clipped, a frame with +-inf or a value outside the
+    clip band -> its on-hand cells 0 (the reading is unusable); each repair is a note."""
     name = keys.KEY_GRID[hand]
     if name not in data:
         raise EpisodeError(episode, keys.PRESSURE_GRIDS, "key missing", field=name)
@@ -148,11 +156,27 @@ def _hand_grid(data: dict, hand: str, episode: Path, notes: list[str]) -> np.nda
     stray = int((finite & ~onhand).any(axis=0).sum())
     if stray:
         notes.append(f"{name}: {stray} off-hand cells carried values; set to NaN")
-    holes = int((~finite[:, onhand]).sum())
-    if holes:
-        notes.append(f"{name}: {holes} on-hand cell-frames were NaN; set to 0")
-    grid = np.where(onhand, np.nan_to_num(grid, nan=0.0), np.float32(np.nan))
-    return grid.astype(np.float32)
+    m = classify(grid, onhand)  # masks (T, 21, 21)
+    rejected = (m["inf"] | m["out_of_band"]).any(axis=(1, 2))  # (T,)
+    if m["nan"].any():
+        notes.append(f"{name}: {int(m['nan'].sum())} on-hand cell-frames were NaN; set to 0")
+    if rejected.any():
+        bad = grid[m["inf"] | m["out_of_band"]]
+        notes.append(f"{name}: {int(rejected.sum())} frames had +-inf or values outside "
+                     f"{list(CLIP_BAND)} ({int(np.isinf(bad).sum())} inf cells, finite range "
+                     f"{_finite_range(bad)}); their on-hand cells set to 0")
+    clip = m["clip"] & ~rejected[:, None, None]
+    if clip.any():
+        notes.append(f"{name}: {int(clip.sum())} on-hand cell-frames slightly outside "
+                     f"{list(VALID_RANGE)} (range {_finite_range(grid[clip])}); clipped")
+    grid = clean(grid, onhand)
+    grid[rejected] = np.where(onhand, np.float32(0), np.float32(np.nan))
+    return grid
+
+
+def _finite_range(values: np.ndarray) -> str:
+    v = values[np.isfinite(values)]
+    return f"[{v.min():.4g}, {v.max():.4g}]" if v.size else "none"
 
 
 def _read_grids(episode: Path, notes: list[str]) -> tuple[np.ndarray, dict[str, Any]]:
@@ -211,8 +235,7 @@ def _read_jq(episode: Path, notes: list[str], load_raw: bool):
             raise EpisodeError(episode, file, f"row {i}: missing or not a finite number",
                                field=keys.KEY_TS)
     ts = np.array([row[keys.KEY_TS] for row in rows], dtype=np.float64)
-    if ts.size > 1 and np.any(np.diff(ts) <= 0):
-        notes.append(f"{file}: timestamps not strictly increasing")
+    notes.extend(f"{file}: {problem}" for problem in timestamp_problems(ts))
     idx = [row.get(keys.KEY_FRAME_INDEX) for row in rows]
     if all(v is not None for v in idx) and idx != list(range(len(rows))):
         first = next(i for i, v in enumerate(idx) if v != i)
@@ -222,15 +245,43 @@ def _read_jq(episode: Path, notes: list[str], load_raw: bool):
     if load_raw and rows:
         hands = [_hand_vectors(rows, keys.KEY_SENSOR[h], keys.RAW_CHANNELS) for h in keys.HANDS]
         if any(h is None for h in hands):
-            notes.append(f"{file}: some rows lack a 256-value sensor vector; raw not loaded")
+            notes.append(f"{file}: some rows lack a 256-value sensor vector; {_RAW_NOT_LOADED}")
         else:
             raw64 = np.stack(hands, axis=1)  # (T, 2, 256)
             info = np.iinfo(np.int16)
             if np.all(np.isfinite(raw64)) and raw64.min() >= info.min and raw64.max() <= info.max:
                 raw = raw64.astype(np.int16)
             else:
-                notes.append(f"{file}: sensor values outside int16; raw not loaded")
+                notes.append(f"{file}: sensor values outside int16; {_RAW_NOT_LOADED}")
     return ts, raw, _quats(rows)
+
+
+def timestamp_problems(ts: np.ndarray, max_gap: float = MAX_FRAME_GAP_S) -> list[str]:
+    """What is wrong with a frame clock ``ts`` (T,): steps that are not forward (duplicates,
+    jumps back) and forward steps longer than ``max_gap`` seconds; [] when none."""
+    d = np.diff(np.asarray(ts, dtype=np.float64))
+    out = []
+    for bad, what in ((d <= 0, "not strictly increasing"), (d > max_gap, "jumps forward")):
+        if bad.any():
+            i = int(np.flatnonzero(bad)[0]) + 1
+            out.append(f"timestamps {what} at {int(bad.sum())} frame(s), first row {i} "
+                       f"({d[i - 1]:+.3f} s after row {i - 1})")
+    return out
+
+
+def regular_timestamps(ts: np.ndarray, period: float = 1.0 / keys.FPS,
+                       max_gap: float = MAX_FRAME_GAP_S) -> tuple[np.ndarray, int]:
+    """The repair of :func:`timestamp_problems`: every frame whose step from the (repaired)
+    previous frame is not in (0, ``max_gap``] is re-stamped one ``period`` after it, so a
+    single glitch moves one frame and a shifted tail keeps the video's own rate. Returns
+    (ts, frames re-stamped)."""
+    out = np.asarray(ts, dtype=np.float64).copy()
+    n = 0
+    for i in range(1, out.size):
+        if not 0 < out[i] - out[i - 1] <= max_gap:
+            out[i] = out[i - 1] + period
+            n += 1
+    return out, n
 
 
 def _read_wilor(episode: Path) -> tuple[np.ndarray, np.ndarray, int]:
@@ -329,7 +380,15 @@ class Episode:
     video_hw: tuple[int, int] | None = None
     """(H, W) of the chest video when it was checked, else None."""
     notes: list[str] = field(default_factory=list)
-    """Irregularities that were tolerated while reading."""
+    """Irregularities that were tolerated while reading, each naming its file: repairs of the
+    pressure grids, timestamp problems (:func:`timestamp_problems`), raw vectors not loaded."""
+
+    @property
+    def defects(self) -> list[str]:
+        """The notes about data a bag or clip carries (grid repairs, timestamps) -- what
+        ``dtwm bag`` refuses unless ``--allow-repairs``; the others (raw glove vectors not
+        loaded) concern data nothing downstream reads."""
+        return [n for n in self.notes if _RAW_NOT_LOADED not in n]
 
     @property
     def num_frames(self) -> int:

@@ -2,6 +2,10 @@
 
     dtwm bag --episode <root>/<Scene>/<task>/<YYYYMMDD_HHMMSS_mmm> --out episode_bag
     dtwm bag --episode DIR --out BAG --storage sqlite3 --compression zstd
+    dtwm bag --episode DIR --out BAG --allow-repairs   # write a repaired episode
+
+An episode whose grids or timestamps the reader had to repair is refused (exit 2, the
+defects listed) unless ``--allow-repairs``; the summary lists every note.
 
 The bag plays with ``ros2 bag play BAG`` or ``ros2 run dtwm_ros replay BAG``.
 """
@@ -24,6 +28,11 @@ def configure_parser(parser: argparse.ArgumentParser) -> None:
                         help="rosbag2 storage plugin (default: mcap, as ros2 bag record on Jazzy)")
     parser.add_argument("--compression", choices=COMPRESSIONS, default="none",
                         help="zstd: mcap chunk / sqlite3 per-message compression (lossless)")
+    parser.add_argument("--allow-repairs", action="store_true",
+                        help="write an episode the reader had to repair (grid values outside "
+                             "[0, 1] or non-finite, timestamps not increasing or jumping; "
+                             "timestamps are then regularised); without it such an episode is "
+                             "refused. The notes are printed either way")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
@@ -36,6 +45,7 @@ def run(args: argparse.Namespace) -> int:
         summary = convert_episode(
             args.episode, args.out, storage=args.storage, compression=args.compression,
             progress=not args.no_progress and sys.stderr.isatty(),
+            allow_repairs=args.allow_repairs,
         )
     except (EpisodeError, BagError) as exc:
         print(f"dtwm bag: error: {exc}", file=sys.stderr)

@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import json
 import shutil
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -243,3 +245,52 @@ def test_malformed_message_in_bag_names_topic_and_field(tmp_path):
         read_bag_episode(tmp_path / "bad")
     text = str(err.value)
     assert keys.TOPIC_PRESSURE["left"] in text and "Image.height" in text and "bad" in text
+
+
+def _shift_ts(episode: Path, row: int, delta: float) -> None:
+    """Set row ``row``'s ts to row ``row - 1``'s plus ``delta`` seconds."""
+    path = episode / keys.JQ_PRESSURE
+    rows = [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
+    rows[row][keys.KEY_TS] = rows[row - 1][keys.KEY_TS] + delta
+    path.write_text("".join(json.dumps(r) + "\n" for r in rows))
+
+
+@pytest.mark.parametrize("delta", [-5.0, 0.0])  # 5 s backwards, a duplicate stamp
+def test_broken_timestamps_are_refused_unless_allow_repairs(bag_episode, tmp_path, capsys, delta):
+    from dtwm_ros.cli import main
+
+    broken = tmp_path / "Home" / "open_a_spray_can" / bag_episode.name
+    shutil.copytree(bag_episode, broken)
+    _shift_ts(broken, 20, delta)
+    assert main(["bag", "--episode", str(broken), "--out", str(tmp_path / "b"),
+                 "--no-progress"]) == 2
+    err = capsys.readouterr().err
+    assert "not strictly increasing" in err and "--allow-repairs" in err
+    assert not (tmp_path / "b").exists()
+    assert main(["bag", "--episode", str(broken), "--out", str(tmp_path / "b"),
+                 "--no-progress", "--allow-repairs"]) == 0
+    out = capsys.readouterr().out
+    assert "not strictly increasing" in out and "1 frame(s) re-stamped" in out
+    with BagReader(tmp_path / "b") as r:
+        assert r.duration_s == pytest.approx((read_episode(broken).num_frames - 1) / 30,
+                                             abs=0.01)
+
+
+def test_inf_grid_cell_is_refused_then_written_as_zero(bag_episode, tmp_path):
+    from dtwm_data.channels import layout
+    from dtwm_data.episode import read_episode
+
+    broken = tmp_path / "Home" / "open_a_spray_can" / bag_episode.name
+    shutil.copytree(bag_episode, broken)
+    with np.load(broken / keys.PRESSURE_GRIDS) as npz:
+        data = {k: npz[k] for k in npz.files}
+    cell = tuple(np.argwhere(layout("left").onhand)[0])
+    data[keys.KEY_GRID["left"]][10][cell] = np.inf
+    np.savez(broken / keys.PRESSURE_GRIDS, **data)
+    with pytest.raises(EpisodeError, match=r"\+-inf"):
+        convert_episode(broken, tmp_path / "b")
+    summary = convert_episode(broken, tmp_path / "b", allow_repairs=True)
+    assert any("+-inf" in n for n in summary.notes)
+    grids = read_bag_episode(tmp_path / "b", frames=False).pressure[:, 0]  # (T, 21, 21)
+    assert grids[10][cell] == 0.0 and np.nanmax(grids) <= 1.0
+    np.testing.assert_array_equal(grids, read_episode(broken).pressure[:, 0])

@@ -214,3 +214,41 @@ def test_find_and_iterate_episodes(tmp_path):
     assert parse_episode_path(good[1])[2] == datetime(2024, 5, 1, 10, 17, 0, 500000)
     with pytest.raises(FileNotFoundError):
         find_episodes(tmp_path / "absent")
+
+
+# ---------------------------------------------------------------------- values, timestamps
+def test_grid_values_outside_the_range_are_repaired_and_noted_truthfully(tmp_path):
+    """+inf used to become 3.4e38 under a note saying "set to 0"; 7.0 and -0.5 passed."""
+    ep = write_episode(tmp_path)
+    with np.load(ep / keys.PRESSURE_GRIDS) as npz:
+        left = npz[keys.KEY_GRID["left"]].copy()
+    cells = [tuple(rc) for rc in np.argwhere(channels.layout("left").onhand)]
+    left[1][cells[0]], left[2][cells[1]], left[3][cells[2]] = np.inf, 7.0, -0.5
+    left[4][cells[3]], left[4][cells[4]] = 1.2, -0.02  # slightly out: clipped
+    left[5][cells[5]] = np.nan
+    rewrite_npz(ep, **{keys.KEY_GRID["left"]: left})
+    e = read_episode(ep)
+    on = e.pressure[:, 0][:, channels.layout("left").onhand]
+    assert np.isfinite(on).all() and on.min() >= 0.0 and on.max() <= 1.0
+    assert (e.pressure[1:4, 0][:, channels.layout("left").onhand] == 0).all()  # rejected frames
+    assert e.pressure[4, 0][cells[3]] == 1.0 and e.pressure[4, 0][cells[4]] == 0.0
+    text = " | ".join(e.notes)
+    assert "1 on-hand cell-frames were NaN; set to 0" in text
+    assert "3 frames had +-inf or values outside [-0.05, 1.5] (1 inf cells" in text
+    assert "2 on-hand cell-frames slightly outside [0.0, 1.0]" in text and "clipped" in text
+    assert e.defects == e.notes
+
+
+@pytest.mark.parametrize("change, what", [("dup", "not strictly increasing"),
+                                          ("back", "not strictly increasing"),
+                                          ("gap", "jumps forward")])
+def test_timestamp_defects_are_named(tmp_path, change, what):
+    from dtwm_data.episode import regular_timestamps, timestamp_problems
+
+    ts = 1700000000.0 + np.arange(9) / 30
+    ts[4] = {"dup": ts[3], "back": ts[3] - 5.0, "gap": ts[3] + 5.0}[change]
+    problems = timestamp_problems(ts)  # a lone frame 5 s off is also followed by a jump
+    assert any(what in p and "first row 4" in p for p in problems), problems
+    fixed, n = regular_timestamps(ts)
+    assert n == 1 and timestamp_problems(fixed) == []
+    np.testing.assert_allclose(fixed, 1700000000.0 + np.arange(9) / 30)
