@@ -6,6 +6,14 @@ encoded once per encoder and stored under ``<cache_dir>/<encoder id>/<sha256(pro
 the encoder itself is loaded lazily, only when a prompt is missing from the cache, so a
 deployment whose prompts are all cached never loads the 11 GB umt5-xxl at all.
 
+Bounds (issue #14): the in-memory cache is an LRU of ``memory_entries`` prompts; the disk
+cache is capped at ``disk_bytes`` over the whole cache folder, least recently used file
+evicted first (a disk hit refreshes the file's mtime); a prompt longer than
+``MAX_PROMPT_CHARS`` (the task cap ``keys.MAX_TASK_CHARS`` plus the instruction template) is
+refused with a ValueError. A cache folder that cannot be written (``$DTWM_CACHE`` or ``$HOME``
+read-only, a full disk) is not an error: a warning is logged once, ``disk_error`` says why,
+and prompts are cached in memory only; an unreadable cache file is a miss (re-encoded).
+
 Embeddings follow the Wan pipelines: tokens padded/truncated to ``max_length`` (512), the
 encoder's last hidden state kept for the real tokens and zeroed on padding.
 
@@ -19,15 +27,29 @@ from __future__ import annotations
 
 import hashlib
 import json
+import logging
 import os
 import re
+from collections import OrderedDict
 from pathlib import Path
 
 import torch
 
+from dtwm_data import keys
+
 from .pipeline_config import TextConfig, config_to_dict
 
-__all__ = ["WordHashTokenizer", "PromptEncoder", "default_cache_dir", "build_tiny_umt5"]
+__all__ = ["WordHashTokenizer", "PromptEncoder", "default_cache_dir", "build_tiny_umt5",
+           "MAX_PROMPT_CHARS"]
+
+log = logging.getLogger(__name__)
+
+MAX_PROMPT_CHARS = keys.MAX_TASK_CHARS + len(keys.INSTRUCTION_TEMPLATE)
+"""Longest prompt encoded: the longest accepted task inside the instruction template."""
+MEMORY_ENTRIES = 256
+"""Default in-memory LRU size: a corpus has a few hundred distinct prompts at most."""
+DISK_BYTES = 512 * 2**20
+"""Default disk cap: ~1,000 umt5-xxl prompts of 30 tokens (4096 x 4 bytes per token)."""
 
 _WORD = re.compile(r"[a-z0-9]+")
 
@@ -84,18 +106,26 @@ class PromptEncoder:
 
     ``encoder`` / ``tokenizer`` may be given (tests, the tiny model restored from a checkpoint);
     otherwise they load on first need: umt5 from ``cfg.encoder_path``, tiny from ``cfg.seed``.
+    ``memory_entries`` / ``disk_bytes`` bound the two caches (module docstring).
     """
 
     def __init__(self, cfg: TextConfig, encoder=None, tokenizer=None, device: str | torch.device = "cpu",
-                 cache_dir: str | Path | None = None, use_disk_cache: bool = True):
+                 cache_dir: str | Path | None = None, use_disk_cache: bool = True,
+                 memory_entries: int = MEMORY_ENTRIES, disk_bytes: int = DISK_BYTES):
+        if memory_entries < 1 or disk_bytes < 0:
+            raise ValueError(f"PromptEncoder: memory_entries must be >= 1 and disk_bytes >= 0, "
+                             f"got {memory_entries}, {disk_bytes}")
         self.cfg = cfg
         self.device = torch.device(device)
         self._encoder, self._tokenizer = encoder, tokenizer
         self.use_disk_cache = use_disk_cache
         self.cache_dir = Path(cache_dir or cfg.cache_dir or default_cache_dir())
-        self._memory: dict[str, torch.Tensor] = {}
+        self.memory_entries, self.disk_bytes = memory_entries, disk_bytes
+        self._memory: OrderedDict[str, torch.Tensor] = OrderedDict()
         self._id: str | None = None
         self.encoder_calls = 0  # prompts actually run through the encoder (cache misses)
+        self.disk_error: str | None = None
+        """Why the disk cache is not written (None while it works); memory caching goes on."""
 
     # ------------------------------------------------------------------------- identity
     @property
@@ -186,33 +216,87 @@ class PromptEncoder:
         lengths = mask.gt(0).sum(1).tolist()
         return [hidden[i, :n].clone() for i, n in enumerate(lengths)]  # real tokens only
 
+    def _remember(self, prompt: str, embeds: torch.Tensor) -> None:
+        self._memory[prompt] = embeds
+        self._memory.move_to_end(prompt)
+        while len(self._memory) > self.memory_entries:
+            self._memory.popitem(last=False)
+
     def _lookup(self, prompt: str) -> torch.Tensor | None:
         if prompt in self._memory:
+            self._memory.move_to_end(prompt)
             return self._memory[prompt]
         path = self._cache_path(prompt)
-        if self.use_disk_cache and path.is_file():
-            from safetensors.torch import load_file
+        if not (self.use_disk_cache and path.is_file()):
+            return None
+        from safetensors import SafetensorError
+        from safetensors.torch import load_file
 
-            data = load_file(str(path))
-            self._memory[prompt] = data["embeds"]
-            return data["embeds"]
-        return None
+        try:
+            embeds = load_file(str(path))["embeds"]
+        except (OSError, KeyError, SafetensorError) as exc:
+            log.warning("prompt cache file %s unreadable (%s); encoding the prompt again", path, exc)
+            return None
+        try:
+            os.utime(path)  # most recently used: evicted last
+        except OSError:
+            pass
+        self._remember(prompt, embeds)
+        return embeds
 
     def _store(self, prompt: str, embeds: torch.Tensor) -> None:
-        self._memory[prompt] = embeds
-        if not self.use_disk_cache:
+        self._remember(prompt, embeds)
+        if not self.use_disk_cache or self.disk_error is not None:
             return
+        path = self._cache_path(prompt)
+        try:
+            self._write(path, prompt, embeds)
+            self._evict(keep=path)
+        except OSError as exc:
+            self.disk_error = (f"prompt cache {self.cache_dir} not writable ({exc}); prompts are "
+                               f"cached in memory only")
+            log.warning(self.disk_error)
+
+    @staticmethod
+    def _write(path: Path, prompt: str, embeds: torch.Tensor) -> None:
         from safetensors.torch import save_file
 
-        path = self._cache_path(prompt)
         path.parent.mkdir(parents=True, exist_ok=True)
         tmp = path.with_suffix(f".tmp{os.getpid()}")
-        save_file({"embeds": embeds.contiguous()}, str(tmp), metadata={"prompt": prompt[:1000]})
-        os.replace(tmp, path)  # atomic: concurrent readers never see half a file
+        try:
+            save_file({"embeds": embeds.contiguous()}, str(tmp), metadata={"prompt": prompt[:1000]})
+            os.replace(tmp, path)  # atomic: concurrent readers never see half a file
+        finally:
+            tmp.unlink(missing_ok=True)
+
+    def _evict(self, keep: Path) -> None:
+        """Delete least recently used cache files until the folder holds ``disk_bytes``."""
+        files = []
+        for f in self.cache_dir.glob("*/*.safetensors"):
+            try:
+                st = f.stat()
+            except OSError:  # deleted meanwhile by another process
+                continue
+            files.append((st.st_mtime, st.st_size, f))
+        total = sum(size for _, size, _ in files)
+        for _, size, f in sorted(files, key=lambda x: x[0]):
+            if total <= self.disk_bytes:
+                break
+            if f != keep:
+                f.unlink(missing_ok=True)
+                total -= size
 
     def token_embeddings(self, prompts: list[str]) -> list[torch.Tensor]:
-        """Per prompt, the (n_tokens, dim) embeddings of its real tokens (cached)."""
+        """Per prompt, the (n_tokens, dim) embeddings of its real tokens (cached).
+
+        Raises:
+            ValueError: a prompt longer than ``MAX_PROMPT_CHARS``.
+        """
         prompts = [_clean(p) for p in prompts]
+        for p in prompts:
+            if len(p) > MAX_PROMPT_CHARS:
+                raise ValueError(f"prompt of {len(p)} characters refused: at most "
+                                 f"{MAX_PROMPT_CHARS} (task at most {keys.MAX_TASK_CHARS})")
         found = {p: self._lookup(p) for p in dict.fromkeys(prompts)}
         missing = [p for p, e in found.items() if e is None]
         if missing:

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import os
+
 import pytest
 import torch
 
@@ -78,3 +80,61 @@ def test_missing_umt5_folder_names_it(tmp_path):
     cfg = TextConfig(kind="umt5", encoder_path=str(tmp_path / "nope"))
     with pytest.raises(FileNotFoundError, match="nope.*encoder_path"):
         PromptEncoder(cfg, cache_dir=tmp_path)("bad detailed")
+
+
+# ------------------------------------------------------------------ bounds and faults (#14)
+def test_memory_cache_is_an_lru_of_bounded_size(tmp_path):
+    enc = PromptEncoder(tiny_cfg(), use_disk_cache=False, memory_entries=2)
+    enc(["alpha"]), enc(["beta"]), enc(["alpha"]), enc(["gamma"])  # beta is least recent
+    assert list(enc._memory) == ["alpha", "gamma"] and enc.encoder_calls == 3
+    enc(["alpha"])
+    assert enc.encoder_calls == 3
+    enc(["beta"])
+    assert enc.encoder_calls == 4 and len(enc._memory) == 2
+
+
+def test_disk_cache_is_capped_least_recently_used_first(tmp_path):
+    enc = PromptEncoder(tiny_cfg(), cache_dir=tmp_path)
+    enc(["one"])
+    size = next(tmp_path.rglob("*.safetensors")).stat().st_size
+    enc = PromptEncoder(tiny_cfg(), cache_dir=tmp_path, disk_bytes=int(2.5 * size))
+    for i, word in enumerate(["two", "three", "four", "five"]):
+        enc([word])
+        for k, f in enumerate(sorted(tmp_path.rglob("*.safetensors"), key=lambda f: f.stat().st_mtime)):
+            os.utime(f, (1e9 + k, 1e9 + k))  # mtimes in write order, whatever the clock resolution
+    files = list(tmp_path.rglob("*.safetensors"))
+    assert sum(f.stat().st_size for f in files) <= 2.5 * size and len(files) == 2
+    fresh = PromptEncoder(tiny_cfg(), cache_dir=tmp_path)
+    fresh(["four", "five"])
+    assert fresh.encoder_calls == 0  # the two most recent survived
+
+
+def test_unwritable_cache_falls_back_to_memory(tmp_path, caplog):
+    blocker = tmp_path / "not_a_dir"
+    blocker.write_text("")
+    enc = PromptEncoder(tiny_cfg(), cache_dir=blocker / "cache")  # mkdir fails: NotADirectory
+    out = enc(["pick up the cup"])
+    assert out.shape == (1, 16, 32) and enc.disk_error and "memory only" in enc.disk_error
+    assert "not writable" in caplog.text
+    enc(["pick up the cup"]), enc(["another task"])
+    assert enc.encoder_calls == 2
+
+
+def test_unreadable_cache_file_is_a_miss(tmp_path):
+    enc = PromptEncoder(tiny_cfg(), cache_dir=tmp_path)
+    ref = enc(["pour water"])
+    (f,) = tmp_path.rglob("*.safetensors")
+    f.write_bytes(f.read_bytes()[:20])  # truncated
+    fresh = PromptEncoder(tiny_cfg(), cache_dir=tmp_path)
+    torch.testing.assert_close(fresh(["pour water"]), ref)
+    assert fresh.encoder_calls == 1
+
+
+def test_over_long_prompt_is_refused():
+    from dtwm_model.text import MAX_PROMPT_CHARS
+
+    enc = PromptEncoder(tiny_cfg(), use_disk_cache=False)
+    with pytest.raises(ValueError, match=f"at most {MAX_PROMPT_CHARS}"):
+        enc(["word " * MAX_PROMPT_CHARS])
+    assert enc.encoder_calls == 0
+    assert enc([keys.instruction_for_task("x" * keys.MAX_TASK_CHARS)]).shape == (1, 16, 32)
