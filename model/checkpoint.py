@@ -12,6 +12,12 @@ Layout of a checkpoint folder::
     trainer_state.json        step, seconds, files (what wrote it)
     training_state/           optimizer.pt + lr_scheduler.pt (resume only; optional)
 
+Loading never unpickles: tensors come from safetensors, ``training_state/*.pt`` through
+``torch.load(weights_only=True)`` (plain containers of tensors and numbers; anything else --
+a crafted file that would run code -- is refused with the file named). Every read error names
+its file, and a ``config.json`` without the fields :func:`save_checkpoint` writes is refused
+rather than completed from the full preset's defaults.
+
 The frozen 5B backbone, the VAE and umt5-xxl never enter a checkpoint: they are rebuilt from
 the user's local files named in ``config.json`` (or passed to ``Predictor.from_checkpoint``).
 """
@@ -46,6 +52,8 @@ __all__ = [
     "read_codec_state",
     "read_text_state",
     "load_training_state",
+    "read_safetensors",
+    "read_state_file",
     "is_checkpoint",
     "CONFIG_FILE",
     "WEIGHTS_FILE",
@@ -60,12 +68,40 @@ def _save_tensors(tensors: dict[str, torch.Tensor], path: Path, metadata: dict |
     os.replace(tmp, path)
 
 
-def _load_tensors(path: Path) -> dict[str, torch.Tensor]:
+def read_safetensors(path: str | Path, device: str = "cpu") -> dict[str, torch.Tensor]:
+    """All tensors of one safetensors file.
+
+    Raises:
+        FileNotFoundError: ``path`` is missing (named).
+        ValueError: ``path`` is not a readable safetensors file (truncated, corrupt), named.
+    """
+    from safetensors import SafetensorError
     from safetensors.torch import load_file
 
+    path = Path(path)
     if not path.is_file():
         raise FileNotFoundError(f"checkpoint file missing: {path}")
-    return load_file(str(path))
+    try:
+        return load_file(str(path), device=device)
+    except (SafetensorError, OSError) as exc:
+        raise ValueError(f"{path}: not a readable safetensors file, truncated or corrupt "
+                         f"({exc})") from exc
+
+
+def read_state_file(path: str | Path) -> dict:
+    """A ``torch.save``-d state dict, loaded with ``weights_only=True`` (no code runs).
+
+    Raises:
+        ValueError: ``path`` is unreadable or holds anything but tensors, numbers, strings and
+            plain containers (e.g. a pickle payload), named.
+    """
+    import pickle
+
+    try:
+        return torch.load(path, map_location="cpu", weights_only=True)
+    except (pickle.UnpicklingError, RuntimeError, EOFError, OSError, ValueError) as exc:
+        raise ValueError(f"{path}: refused, not a plain state dict (loaded with weights_only=True, "
+                         f"so a file holding code cannot run it): {exc}") from exc
 
 
 def save_checkpoint(path: str | Path, model, cfg: DTWMConfig, stats: ChannelStats | None = None,
@@ -121,12 +157,29 @@ def _require(path: Path) -> Path:
     return path
 
 
+CONFIG_FIELDS = ("name", "model", "codec", "text", "train", "sampler", "height", "width")
+"""The top-level fields of a checkpoint's ``config.json`` (``DTWMConfig.to_dict``)."""
+
+
 def read_config(path: str | Path) -> DTWMConfig:
-    return DTWMConfig.from_json(_require(Path(path)) / CONFIG_FILE)
+    """The checkpoint's DTWMConfig. A ``config.json`` lacking any of ``CONFIG_FIELDS`` is
+    refused (an empty one would otherwise become the full preset)."""
+    f = _require(Path(path)) / CONFIG_FILE
+    try:
+        data = json.loads(f.read_text())
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise ValueError(f"{f}: not readable JSON ({exc})") from exc
+    if not isinstance(data, dict):
+        raise ValueError(f"{f}: expected a JSON object, got {type(data).__name__}")
+    missing = [k for k in CONFIG_FIELDS if k not in data]
+    if missing:
+        raise ValueError(f"{f}: field(s) {missing} missing; a checkpoint's config.json is "
+                         f"written whole by save_checkpoint (refusing to fill it in from a preset)")
+    return DTWMConfig.from_json(f)
 
 
 def read_trained_parameters(path: str | Path) -> dict[str, torch.Tensor]:
-    return _load_tensors(_require(Path(path)) / WEIGHTS_FILE)
+    return read_safetensors(_require(Path(path)) / WEIGHTS_FILE)
 
 
 def read_stats(path: str | Path) -> ChannelStats:
@@ -135,12 +188,12 @@ def read_stats(path: str | Path) -> ChannelStats:
 
 def read_codec_state(path: str | Path) -> dict[str, torch.Tensor] | None:
     f = _require(Path(path)) / CODEC_FILE
-    return _load_tensors(f) if f.is_file() else None
+    return read_safetensors(f) if f.is_file() else None
 
 
 def read_text_state(path: str | Path) -> dict[str, torch.Tensor] | None:
     f = _require(Path(path)) / TEXT_FILE
-    return _load_tensors(f) if f.is_file() else None
+    return read_safetensors(f) if f.is_file() else None
 
 
 def read_trainer_state(path: str | Path) -> dict:
@@ -158,7 +211,7 @@ def load_training_state(path: str | Path, optimizer=None, lr_scheduler=None) -> 
         if not f.is_file():
             raise FileNotFoundError(f"{f}: no optimizer state in this checkpoint; it cannot be resumed "
                                     f"(start a new run from it with --init instead)")
-        optimizer.load_state_dict(torch.load(f, map_location="cpu", weights_only=True))
+        optimizer.load_state_dict(read_state_file(f))
     if lr_scheduler is not None and (train_dir / "lr_scheduler.pt").is_file():
-        lr_scheduler.load_state_dict(torch.load(train_dir / "lr_scheduler.pt", weights_only=False))
+        lr_scheduler.load_state_dict(read_state_file(train_dir / "lr_scheduler.pt"))
     return info

@@ -29,6 +29,7 @@ VAE they are re-encoded per sample (its latents after m depend on the frames bef
 
 from __future__ import annotations
 
+import logging
 from dataclasses import dataclass, replace
 from pathlib import Path
 
@@ -42,6 +43,8 @@ from dtwm_data.skeleton import Pinhole, hand_centroids, latent_reduce, render_sk
 
 from .codec import VideoCodec, latent_frames
 from .tactile import TactileInputs
+
+log = logging.getLogger(__name__)
 
 __all__ = ["ModelInputs", "InputBuilder", "ClipEncoder", "inpaint_mask", "frames_to_tensor", "prompt_for_task"]
 
@@ -330,9 +333,52 @@ def _zero_after(r: torch.Tensor, k: int) -> torch.Tensor:
 
 
 # --------------------------------------------------------------------------- the cache
+_ENCODING_FORMAT = "dtwm_clip_encoding"
+
+
+def save_encoding(enc: ClipEncoding, path: Path) -> None:
+    """One ClipEncoding as safetensors (tensors and arrays; the prompt in the metadata), written
+    atomically. Safetensors, not ``torch.save``: reading it back can never execute code."""
+    from safetensors.torch import save_file
+
+    tensors, arrays = {}, []
+    for name, value in enc.__dict__.items():
+        if name == "readings":
+            tensors.update({f"readings.{h}": r for h, r in enumerate(value)})
+        elif isinstance(value, np.ndarray):
+            tensors[name] = torch.from_numpy(np.ascontiguousarray(value))
+            arrays.append(name)
+        elif isinstance(value, torch.Tensor):
+            tensors[name] = value
+    meta = {"format": _ENCODING_FORMAT, "prompt": enc.prompt, "numpy": ",".join(arrays)}
+    tmp = path.with_name(path.name + ".tmp")
+    save_file({k: v.detach().cpu().contiguous() for k, v in tensors.items()}, str(tmp), metadata=meta)
+    tmp.replace(path)
+
+
+def load_encoding(path: Path) -> ClipEncoding:
+    """The inverse of :func:`save_encoding`; errors name the file."""
+    from safetensors import SafetensorError, safe_open
+
+    try:
+        with safe_open(str(path), framework="pt") as f:
+            meta = f.metadata() or {}
+            tensors = {k: f.get_tensor(k) for k in f.keys()}
+    except (SafetensorError, OSError) as exc:
+        raise ValueError(f"{path}: unreadable clip encoding ({exc})") from exc
+    if meta.get("format") != _ENCODING_FORMAT:
+        raise ValueError(f"{path}: metadata 'format' must be {_ENCODING_FORMAT!r}")
+    arrays = set(filter(None, meta.get("numpy", "").split(",")))
+    readings = tuple(tensors.pop(f"readings.{h}") for h in range(2))
+    fields = {k: v.numpy() if k in arrays else v for k, v in tensors.items()}
+    return ClipEncoding(readings=readings, prompt=meta.get("prompt", ""),
+                        **{"skeleton": None, **fields})
+
+
 class ClipEncoder:
     """Per-clip ``ClipEncoding`` cache, optionally persisted under ``cache_dir``
-    (``<clip id with / -> __>.pt``). The codec is frozen, so each clip is encoded once.
+    (``<clip id with / -> __>.safetensors``, :func:`save_encoding`). The codec is frozen, so
+    each clip is encoded once.
 
     Kept in memory only for composable builders (PCA codec: a few hundred KB per clip); the Wan
     path's encodings carry the clip's pixels (tens of MB) and live on disk only."""
@@ -344,23 +390,27 @@ class ClipEncoder:
         self.misses = 0
 
     def _path(self, clip_id: str) -> Path | None:
-        return None if self.cache_dir is None else self.cache_dir / (clip_id.replace("/", "__") + ".pt")
+        if self.cache_dir is None:
+            return None
+        return self.cache_dir / (clip_id.replace("/", "__") + ".safetensors")
 
     def get(self, clip_id: str, load_sample) -> ClipEncoding:
         """The clip's encoding; ``load_sample()`` (-> ClipSample) runs only on a miss."""
         if clip_id in self._memory:
             return self._memory[clip_id]
         path = self._path(clip_id)
+        enc = None
         if self.enabled and path is not None and path.is_file():
-            enc = ClipEncoding(**torch.load(path, weights_only=False))
-        else:
+            try:
+                enc = load_encoding(path)
+            except ValueError as exc:  # corrupt or foreign: encode again, overwrite it
+                log.warning("%s; encoding the clip again", exc)
+        if enc is None:
             self.misses += 1
             enc = self.builder.encode_clip(load_sample())
             if self.enabled and path is not None:
                 path.parent.mkdir(parents=True, exist_ok=True)
-                tmp = path.with_suffix(".tmp")
-                torch.save(enc.__dict__, tmp)
-                tmp.replace(path)
+                save_encoding(enc, path)
         if self.enabled and self.builder.composable:
             self._memory[clip_id] = enc
         return enc

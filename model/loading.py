@@ -88,7 +88,10 @@ def safetensors_files(folder: str | Path) -> list[Path]:
     folder = Path(folder)
     indexes = sorted(folder.glob("*.safetensors.index.json"))
     if indexes:
-        weight_map = json.loads(indexes[0].read_text()).get("weight_map", {})
+        try:
+            weight_map = json.loads(indexes[0].read_text()).get("weight_map", {})
+        except (OSError, ValueError, AttributeError) as exc:
+            raise ValueError(f"{indexes[0]}: not a readable safetensors index ({exc})") from exc
         files = [folder / name for name in sorted(set(weight_map.values()))]
         absent = [f.name for f in files if not f.is_file()]
         if absent:
@@ -101,11 +104,13 @@ def safetensors_files(folder: str | Path) -> list[Path]:
 
 
 def load_original_state_dict(folder: str | Path) -> dict[str, torch.Tensor]:
-    from safetensors.torch import load_file
+    """Every tensor of the folder's safetensors files; a truncated or corrupt file is a
+    ValueError naming it."""
+    from .checkpoint import read_safetensors
 
     state: dict[str, torch.Tensor] = {}
     for path in safetensors_files(folder):
-        state.update(load_file(str(path), device="cpu"))
+        state.update(read_safetensors(path))
     return state
 
 

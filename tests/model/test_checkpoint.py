@@ -54,3 +54,41 @@ def test_missing_checkpoint_is_named(tmp_path):
     (tmp_path / "half" / ckpt.CONFIG_FILE).write_text("{}")
     with pytest.raises(FileNotFoundError, match="model.safetensors"):
         ckpt.read_trained_parameters(tmp_path / "half")
+
+
+# ------------------------------------------------------------------------- faults (#14)
+class _Payload:
+    """Unpickling this runs ``marker.touch()``: what a crafted ``.pt`` file could do."""
+
+    def __init__(self, marker):
+        self.marker = str(marker)
+
+    def __reduce__(self):
+        import pathlib
+
+        return (pathlib.Path.touch, (pathlib.Path(self.marker),))
+
+
+def test_pickle_payload_in_training_state_is_refused(tmp_path):
+    cfg, model, _, _, stats = tiny_pipeline()
+    opt = torch.optim.AdamW([p for p in model.parameters() if p.requires_grad], lr=1e-3)
+    sched = torch.optim.lr_scheduler.LambdaLR(opt, lambda step: 1.0)
+    ckpt.save_checkpoint(tmp_path, model, cfg, stats=stats, optimizer=opt, lr_scheduler=sched)
+    ckpt.load_training_state(tmp_path, opt, sched)  # the real files load with weights_only
+    marker = tmp_path / "pwned"
+    torch.save({"last_epoch": _Payload(marker)}, tmp_path / ckpt.TRAINING_DIR / "lr_scheduler.pt")
+    with pytest.raises(ValueError, match=r"lr_scheduler\.pt: refused"):
+        ckpt.load_training_state(tmp_path, opt, sched)
+    assert not marker.exists()
+
+
+def test_truncated_weights_and_empty_config_name_the_file(tmp_path):
+    cfg, model, codec, text, stats = tiny_pipeline()
+    ckpt.save_checkpoint(tmp_path, model, cfg, stats=stats, codec=codec, text=text)
+    weights = tmp_path / ckpt.WEIGHTS_FILE
+    weights.write_bytes(weights.read_bytes()[:100])
+    with pytest.raises(ValueError, match=rf"{weights}: not a readable safetensors file"):
+        ckpt.read_trained_parameters(tmp_path)
+    (tmp_path / ckpt.CONFIG_FILE).write_text("{}")
+    with pytest.raises(ValueError, match=r"config\.json: field\(s\) \['name', 'model'"):
+        ckpt.read_config(tmp_path)

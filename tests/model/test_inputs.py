@@ -115,7 +115,7 @@ def test_clip_encoder_cache_persists(pipe, tmp_path):
     cfg, builder = pipe
     sample = make_sample(8, clip_id="Home/t/ep/008")
     first = ClipEncoder(builder, tmp_path).get(sample.clip_id, lambda: sample)
-    assert (tmp_path / "Home__t__ep__008.pt").is_file()
+    assert (tmp_path / "Home__t__ep__008.safetensors").is_file()
 
     def fail():
         raise AssertionError("the cached clip was decoded again")
@@ -124,3 +124,30 @@ def test_clip_encoder_cache_persists(pipe, tmp_path):
     torch.testing.assert_close(again.latents, first.latents, rtol=0, atol=0)
     torch.testing.assert_close(again.skeleton, first.skeleton, rtol=0, atol=0)
     assert again.prompt == first.prompt
+    for name, value in first.__dict__.items():  # every field, numpy arrays as numpy
+        got = again.__dict__[name]
+        if isinstance(value, np.ndarray):
+            assert isinstance(got, np.ndarray)
+            np.testing.assert_array_equal(got, value)
+        elif isinstance(value, torch.Tensor):
+            torch.testing.assert_close(got, value, rtol=0, atol=0)
+        elif isinstance(value, tuple):
+            for g, v in zip(got, value):
+                torch.testing.assert_close(g, v, rtol=0, atol=0)
+        else:
+            assert got == value, name
+
+
+def test_clip_encoder_cache_never_unpickles(pipe, tmp_path, caplog):
+    """A cache file that is not a clip encoding (here a pickle) is never unpickled: it is
+    named in a warning, encoded again and overwritten."""
+    from dtwm_model.inputs import ClipEncoder, load_encoding
+
+    cfg, builder = pipe
+    sample = make_sample(8, clip_id="Home/t/ep/009")
+    bad = tmp_path / "Home__t__ep__009.safetensors"
+    torch.save({"latents": torch.zeros(1)}, bad)  # a pickle under the cache's name
+    enc = ClipEncoder(builder, tmp_path)
+    got = enc.get(sample.clip_id, lambda: sample)
+    assert enc.misses == 1 and "Home__t__ep__009.safetensors: unreadable clip encoding" in caplog.text
+    torch.testing.assert_close(load_encoding(bad).latents, got.latents, rtol=0, atol=0)

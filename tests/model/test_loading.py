@@ -205,3 +205,13 @@ def test_checkpoint_from_before_the_shared_observed_embedding_loads(variant):
     load_trainable_state_dict(b, sd)
     got = b.tactile.embedding.observed.weight
     assert torch.equal(got, obs) if variant == "vtwm" else torch.equal(got, torch.zeros_like(obs))
+
+
+def test_truncated_pretrained_shard_is_named(tmp_path):
+    from dtwm_model.loading import load_original_state_dict
+
+    _write_original(tmp_path, _reference_model(), shards=2)
+    shard = sorted(tmp_path.glob("*.safetensors"))[1]
+    shard.write_bytes(shard.read_bytes()[:64])
+    with pytest.raises(ValueError, match=rf"{shard.name}: not a readable safetensors file"):
+        load_original_state_dict(tmp_path)
