@@ -32,6 +32,7 @@ frame-12 force produces rare huge values that would dominate a linear model.
 from __future__ import annotations
 
 import json
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Iterable
@@ -51,6 +52,7 @@ TREND_LATE = (LAST_OBS - 3, LAST_OBS + 1)  # frames 9-12
 FORCE_CHANGE = (0.2, 0.5)
 COP_MOVE_CELLS = 2.0
 TREND_GROUPS = ("decaying", "steady", "rising")
+_BOUND = 1e6  # largest magnitude of a release predictor's parameters (see __post_init__)
 PREDICTOR_FORMAT = "dtwm_release_predictor"
 PREDICTOR_VERSION = 1
 
@@ -267,17 +269,25 @@ class ReleasePredictor:
     """Fit report: samples, positive rate, cross-validated AUC (what `dtwm stats` measured)."""
 
     def __post_init__(self):
+        # Bounds, not only finiteness: with finite features (the window guarantees them),
+        # |mean|, |coef|, |intercept| <= 1e6 and scale >= 1e-12 keep every logit finite, so a
+        # corrupt file can never turn into a NaN probability reported as OK.
         if self.chunk not in CHUNKS:
             raise ValueError(f"chunk must be one of {tuple(CHUNKS)}, got {self.chunk}")
         n = len(model_inputs(self.use_trend))
         for name in ("mean", "scale", "coef"):
             arr = np.asarray(getattr(self, name), dtype=np.float64)
-            if arr.shape != (n,) or not np.all(np.isfinite(arr)):
-                raise ValueError(f"ReleasePredictor.{name} must be {n} finite values, got {arr.shape}")
+            if arr.shape != (n,) or not np.all(np.isfinite(arr)) or np.abs(arr).max() > _BOUND:
+                raise ValueError(f"ReleasePredictor.{name} must be {n} finite values of magnitude "
+                                 f"<= {_BOUND:g}, got {arr.tolist() if arr.size <= 8 else arr.shape}")
             setattr(self, name, arr)
-        if np.any(self.scale <= 0):
-            raise ValueError("ReleasePredictor.scale must be > 0")
-        self.intercept = float(self.intercept)
+        if np.any(self.scale < 1e-12):
+            raise ValueError(f"ReleasePredictor.scale must be >= 1e-12, got {self.scale.tolist()}")
+        self.intercept, self.trend_clip = float(self.intercept), float(self.trend_clip)
+        if not (math.isfinite(self.intercept) and abs(self.intercept) <= _BOUND):
+            raise ValueError(f"ReleasePredictor.intercept must be finite, |.| <= {_BOUND:g}, got {self.intercept}")
+        if not (math.isfinite(self.trend_clip) and self.trend_clip > 0):
+            raise ValueError(f"ReleasePredictor.trend_clip must be a positive number, got {self.trend_clip}")
 
     @property
     def horizon(self) -> tuple[int, int]:
@@ -294,6 +304,8 @@ class ReleasePredictor:
         features = np.asarray(features, dtype=np.float64)
         if features.shape[-1] != len(keys.RELEASE_FEATURES):
             raise ValueError(f"features must end in {len(keys.RELEASE_FEATURES)}, got {features.shape}")
+        if not np.isfinite(features).all():
+            raise ValueError(f"release features must be finite, got {features.tolist()}")
         z = (design_matrix(features, self.use_trend, self.trend_clip) - self.mean) / self.scale
         logit = z @ self.coef + self.intercept
         return 1.0 / (1.0 + np.exp(-np.clip(logit, -50, 50)))
@@ -353,6 +365,19 @@ class ReleasePredictor:
             raise ValueError(f"{path}: field {exc.args[0]!r} missing") from None
         except (TypeError, ValueError) as exc:
             raise ValueError(f"{path}: {exc}") from exc
+
+
+def load_release_predictors(folder: str | Path) -> tuple[dict[int, ReleasePredictor], dict[int, str]]:
+    """Both chunks' predictors of a checkpoint folder: (predictors, errors) by chunk. A missing or
+    corrupt file is left out and its error (naming the file) returned, so a caller can report the
+    release probability as unavailable (WARN) instead of publishing NaN under an OK status."""
+    models, errors = {}, {}
+    for chunk, name in keys.RELEASE_PREDICTOR_FILES.items():
+        try:
+            models[chunk] = ReleasePredictor.load(Path(folder) / name)
+        except (OSError, ValueError) as exc:
+            errors[chunk] = str(exc)
+    return models, errors
 
 
 # ------------------------------------------------------------------------------ AUC

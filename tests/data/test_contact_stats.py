@@ -214,3 +214,27 @@ def test_planted_effect_in_the_synthetic_world():
     assert 1.5 * steady < c1["trend"]["release_rising"], c1["trend"]
     assert c1["auc"]["auc_full"] > c1["auc"]["auc_base"], c1["auc"]
     assert c1["auc"]["auc_gain_ci"][0] > 0, c1["auc"]  # the gain holds over episodes
+
+
+@pytest.mark.parametrize("field, value, match", [
+    ("intercept", float("nan"), "intercept must be finite"),
+    ("intercept", float("inf"), "intercept must be finite"),
+    ("trend_clip", float("nan"), "trend_clip must be a positive number"),
+    ("coef", [1e308, -1e308, 0.0, 0.0], "coef must be 4 finite values of magnitude"),
+    ("scale", [1e-300, 1.0, 1.0, 1.0], "scale must be >= 1e-12"),
+])
+def test_corrupt_release_predictor_file_is_refused_with_file_and_field(tmp_path, field, value,
+                                                                        match):
+    """Each of these loaded before and predicted NaN (reported as status OK by the node)."""
+    pred = cs.ReleasePredictor(chunk=1, use_trend=True, mean=np.zeros(4), scale=np.ones(4),
+                               coef=np.array([0.1, 1.0, 0.5, 0.5]), intercept=0.0)
+    path = pred.save(tmp_path / keys.RELEASE_PREDICTOR_FILES[1])
+    doc = json.loads(path.read_text())
+    doc[field] = value
+    path.write_text(json.dumps(doc))  # json writes NaN / Infinity literals, as a bad writer would
+    with pytest.raises(ValueError, match=rf"{path.name}: .*{match}"):
+        cs.ReleasePredictor.load(path)
+    models, errors = cs.load_release_predictors(tmp_path)
+    assert set(models) == set() and match in errors[1] and "dtwm stats" in errors[2]
+    with pytest.raises(ValueError, match="release features must be finite"):
+        pred.predict_proba(np.array([[np.nan, 0.1, 0.0, 1.0]]))
