@@ -337,7 +337,10 @@ class StreamWindow:
             return False
         stamp = float(stamp)
         buf = self._buffers[stream]
-        v = self._guards[stream].admit(buf.newest, stamp, item, self._threshold(self._period()))
+        thr = self.config.reset_threshold  # the common case needs no period (a median)
+        if buf.newest is not None and abs(stamp - buf.newest) > thr:
+            thr = self._threshold(self._period())
+        v = self._guards[stream].admit(buf.newest, stamp, item, thr)
         if v.outliers:
             self._counters[f"{stream}/outlier_stamp"] += v.outliers
         if v.new_timeline == "back":
@@ -370,8 +373,8 @@ class StreamWindow:
             # frame stamped far in the future), not a restart
             self._counters["camera/outlier_stamp"] += len(cam)
             count = False
+        thr = self._threshold(self._period())  # before the clear: the measured period
         cam.clear()
-        thr = self._threshold(self._period())
         for s in SIDE_STREAMS:
             # a side stream still on the old timeline is dropped; one that already jumped back
             # (it holds only messages near the new camera stamp) is kept
