@@ -44,8 +44,6 @@ from dtwm_data.skeleton import Pinhole, hand_centroids, latent_reduce, render_sk
 from .codec import VideoCodec, latent_frames
 from .tactile import TactileInputs
 
-log = logging.getLogger(__name__)
-
 __all__ = ["ModelInputs", "InputBuilder", "ClipEncoder", "inpaint_mask", "frames_to_tensor", "prompt_for_task"]
 
 
@@ -333,6 +331,7 @@ def _zero_after(r: torch.Tensor, k: int) -> torch.Tensor:
 
 
 # --------------------------------------------------------------------------- the cache
+log = logging.getLogger(__name__)
 _ENCODING_FORMAT = "dtwm_clip_encoding"
 
 
