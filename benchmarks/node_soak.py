@@ -12,7 +12,7 @@ second, ``summary.md``):
 
 - predictions, latency (window complete -> last frame published, the node's own figure)
   median / p90 / max, windows dropped, messages dropped per topic, diagnostic levels seen;
-- RSS: first sample (after load), last, max, and the mean of the first and of the last minute,
+- RSS from the first prediction on (warm): first sample, last, max, and the mean of the first and of the last minute,
   so a leak shows as growth rather than hiding in one number.
 """
 
@@ -39,6 +39,11 @@ def _proc_kb(pid: int, field: str = "VmRSS") -> int:
     return 0
 
 
+# Contract key names, the same in revisions 1 and 2 of the interfaces (the status *names*
+# changed: "dtwm/predictor" became "<node fqn>: predictor", so the status is found by suffix).
+KEY_LATENCY, KEY_PREDICTIONS = "latency_ms", "predictions"
+
+
 class _Listener:
     """Planner messages and predictor statuses, counted as they arrive (executor thread)."""
 
@@ -48,12 +53,13 @@ class _Listener:
 
         from dtwm_msg_adapters.diagnostics import read_diagnostics
 
-        self.keys, self.read = keys, read_diagnostics
+        self.read = read_diagnostics
         self.plans = 0
         self.levels: Counter = Counter()
         self.latency: list[float] = []
         self.last_values: dict = {}
         self.messages: list[str] = []
+        self._predictions = 0
         node.create_subscription(JointTrajectory, keys.TOPIC_PREDICTION, self._on_plan, 50)
         node.create_subscription(DiagnosticArray, keys.TOPIC_DIAGNOSTICS, self._on_diag, 50)
 
@@ -61,21 +67,20 @@ class _Listener:
         self.plans += 1
 
     def _on_diag(self, msg) -> None:
-        statuses = self.read(msg)
-        st = statuses.get(self.keys.DIAG_PREDICTOR)
+        st = next((st for name, st in self.read(msg).items() if name.endswith("predictor")), None)
         if st is None:
             return
         self.levels[int(st.level)] += 1
         self.last_values = dict(st.values)
         if st.level and st.message and st.message not in self.messages[-5:]:
             self.messages.append(st.message)
-        if self.keys.DIAG_LEFT in statuses:  # a per-prediction array carries the latency
-            try:
-                lat = st.number(self.keys.DIAG_KEY_LATENCY)
-            except ValueError:  # MessageError: absent or not a number on this status
-                return
-            if np.isfinite(lat):
-                self.latency.append(lat)
+        try:  # a status of a new prediction carries its latency
+            n, lat = int(st.number(KEY_PREDICTIONS)), st.number(KEY_LATENCY)
+        except ValueError:  # MessageError: absent or not a number on this status
+            return
+        if n > self._predictions and np.isfinite(lat):
+            self._predictions = n
+            self.latency.append(lat)
 
 
 def _make_bag(frames: int) -> Path:
@@ -87,6 +92,16 @@ def _make_bag(frames: int) -> Path:
                                                                  frames=(frames, frames)))
     convert_episode(ep, work / "bag")
     return work / "bag"
+
+
+def _wait_first_prediction(listener: _Listener, node, timeout: float) -> float:
+    """Seconds until the first planner message: the soak is measured warm, from then on."""
+    t0 = time.monotonic()
+    while listener.plans == 0:
+        if time.monotonic() - t0 > timeout or node.poll() is not None:
+            raise RuntimeError(f"no prediction within {timeout:.0f} s (predictor {node.returncode})")
+        time.sleep(0.2)
+    return time.monotonic() - t0
 
 
 def _sample(node, player, minutes: float) -> list[tuple[float, float]]:
@@ -103,6 +118,14 @@ def _sample(node, player, minutes: float) -> list[tuple[float, float]]:
     return rss
 
 
+def _number(text: str):
+    try:
+        value = float(text)
+    except (TypeError, ValueError):
+        return text
+    return int(value) if value.is_integer() else value
+
+
 def _summary(args, listener, rss, peak_kib, bag) -> dict:
     from dtwm_bags.reader import BagReader
 
@@ -112,7 +135,7 @@ def _summary(args, listener, rss, peak_kib, bag) -> dict:
     mib = np.array([m for _, m in rss])
     first_min = mib[: min(60, len(mib))].mean()
     last_min = mib[-min(60, len(mib)):].mean()
-    values = listener.last_values
+    values = {k: _number(v) for k, v in listener.last_values.items()}
     dropped = {k: v for k, v in values.items() if k.startswith("dropped/")}
     return {
         "minutes": args.minutes, "steps": args.steps, "bag_frames": args.frames,
@@ -185,7 +208,10 @@ def main(argv=None) -> int:
     player = subprocess.Popen([py, "-m", "dtwm_ros.replay_node", str(bag), "--loop"],
                               stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     try:
+        t_first = _wait_first_prediction(listener, node, timeout=180.0)
+        plans0 = listener.plans
         rss = _sample(node, player, args.minutes)
+        plans = listener.plans - plans0
         peak = _proc_kb(node.pid, "VmHWM")
     finally:
         for proc in (player, node):
@@ -195,6 +221,8 @@ def main(argv=None) -> int:
         me.destroy_node()
         rclpy.try_shutdown()
     summary = _summary(args, listener, rss, peak, bag)
+    summary["predictions"] = plans  # during the measured minutes (the warm-up one excluded)
+    summary["seconds_to_first_prediction"] = round(t_first, 1)
     text = _report(summary)
     print(text)
     if args.out:

@@ -66,3 +66,22 @@ def test_builder_rejects_wrong_shape_and_hand(types):
         pressure.grid_to_raster(np.zeros((20, 20), np.float32), "left", types=types)
     with pytest.raises(ValueError, match="hand must be one of"):
         pressure.grid_to_raster(np.zeros((21, 21), np.float32), "middle", types=types)
+
+
+def test_values_are_decoded_unjudged_for_the_window_to_classify(types):
+    """The adapter passes +-inf, huge values and an all-NaN hand through bit for bit; the
+    window (``dtwm_data.pressure_quality``) is where they are classified and counted."""
+    from dtwm_data.window import StreamWindow
+
+    grid = _grid("left")
+    onhand = layout("left").onhand
+    cells = [tuple(rc) for rc in np.argwhere(onhand)[:3]]
+    grid[cells[0]], grid[cells[1]], grid[cells[2]] = np.inf, -np.inf, 1e30
+    back = pressure.raster_to_grid(pressure.grid_to_raster(grid, "left", types=types))
+    assert back.tobytes() == grid.tobytes()
+    w = StreamWindow()
+    w.add_pressure("left", 1.0, back)
+    w.add_pressure("left", 2.0, np.full((21, 21), np.nan, np.float32))
+    c = w.counters()
+    assert c["pressure/left/nonfinite"] == 1 and c["pressure/left/out_of_range"] == 1
+    assert c["pressure/left/dead"] == 1
