@@ -100,14 +100,13 @@ class Verdict:
 class TimelineGuard:
     """Holds the stamps of one stream that are off its timeline until they are confirmed."""
 
-    def __init__(self, confirm: int):
-        if confirm < 1:
-            raise ValueError(f"confirm must be >= 1, got {confirm}")
-        self.confirm = confirm
+    def __init__(self):
         self.pending: list[tuple[float, Any]] = []
 
-    def admit(self, newest: float | None, stamp: float, item: Any, threshold: float) -> Verdict:
-        """Judge ``stamp`` against the timeline whose newest stamp is ``newest`` (None: empty)."""
+    def admit(self, newest: float | None, stamp: float, item: Any, threshold: float,
+              confirm: int) -> Verdict:
+        """Judge ``stamp`` against the timeline whose newest stamp is ``newest`` (None: empty);
+        ``confirm`` (>= 1) consistent off-timeline stamps make a new timeline."""
         v = Verdict()
         if newest is None or newest - threshold <= stamp <= newest + threshold:
             if newest is None:  # nothing to compare with: held stamps that agree are kept
@@ -121,7 +120,7 @@ class TimelineGuard:
         if self.pending and abs(stamp - self.pending[-1][0]) > threshold:
             v.outliers, self.pending = len(self.pending), []  # they agree with nothing
         self.pending.append((stamp, item))
-        if len(self.pending) < self.confirm:
+        if len(self.pending) < confirm:
             v.held = True
             return v
         v.insert, self.pending = sorted(self.pending, key=lambda p: p[0]), []

@@ -64,7 +64,7 @@ Counters (``counters()``), all counts of messages unless said otherwise. Per str
 ``pressure/left``, ``pressure/right``, ``joints/left``, ``joints/right``): ``<stream>/received``,
 ``<stream>/duplicate``, ``<stream>/too_old``, ``<stream>/evicted``, ``<stream>/invalid_stamp``,
 ``<stream>/outlier_stamp``, ``<stream>/jump_forward``, ``<stream>/restart`` (side streams).
-Per glove (``pressure/<hand>/...``): ``clipped``, ``nan_cells`` (some on-hand cells NaN, set to
+Per glove (``pressure/<hand>/...``, messages received with such values): ``clipped``, ``nan_cells`` (some on-hand cells NaN, set to
 0), ``nonfinite`` (+-inf cells: rejected), ``out_of_range`` (outside the clip band: rejected),
 ``dead``. Others: ``restarts`` (camera), ``camera/shape_change``, ``task/too_long``,
 ``windows_emitted``, ``frames_held``, and per emitted window slot
@@ -256,10 +256,10 @@ class StreamWindow:
         cap = {CAMERA: config.camera_capacity}
         self._buffers = {
             s: StampBuffer(s, cap.get(s, config.stream_capacity), self._counters,
-                       config.duplicate_tolerance)
+                           config.duplicate_tolerance)
             for s in STREAMS
         }
-        self._guards = {s: TimelineGuard(config.outlier_confirm) for s in STREAMS}
+        self._guards = {s: TimelineGuard() for s in STREAMS}
         self._onhand = {h: layout(h).onhand for h in keys.HANDS}
         self._frame_shape: tuple | None = None
         self._last_emit: float | None = None
@@ -340,7 +340,7 @@ class StreamWindow:
         thr = self.config.reset_threshold  # the common case needs no period (a median)
         if buf.newest is not None and abs(stamp - buf.newest) > thr:
             thr = self._threshold(self._period())
-        v = self._guards[stream].admit(buf.newest, stamp, item, thr)
+        v = self._guards[stream].admit(buf.newest, stamp, item, thr, self.config.outlier_confirm)
         if v.outliers:
             self._counters[f"{stream}/outlier_stamp"] += v.outliers
         if v.new_timeline == "back":
