@@ -138,3 +138,13 @@ def test_over_long_prompt_is_refused():
         enc(["word " * MAX_PROMPT_CHARS])
     assert enc.encoder_calls == 0
     assert enc([keys.instruction_for_task("x" * keys.MAX_TASK_CHARS)]).shape == (1, 16, 32)
+
+
+def test_unwritable_dtwm_cache_env_still_encodes(tmp_path, monkeypatch):
+    """The issue's set-up: ``DTWM_CACHE`` points somewhere that cannot be created."""
+    blocker = tmp_path / "file"
+    blocker.write_text("")
+    monkeypatch.setenv("DTWM_CACHE", str(blocker / "cache"))
+    enc = PromptEncoder(tiny_cfg())
+    assert enc([keys.instruction_for_task("pour_water")]).shape == (1, 16, 32)
+    assert enc.disk_error and str(blocker) in enc.disk_error
