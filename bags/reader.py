@@ -263,7 +263,7 @@ def read_bag_episode(path: Path | str, frames: bool = True) -> BagEpisode:
             if name == keys.TOPIC_TASK:
                 task = str(msg.data) if task is None else task
                 continue
-            stamp = stamp_to_ns(msg.header)
+            stamp = _decode(path, name, rec.bag_time_ns, stamp_to_ns, msg.header)  # bag time
             stamps[name].append(stamp)
             ids[name].add(str(msg.header.frame_id))
             if name == keys.TOPIC_CAMERA:

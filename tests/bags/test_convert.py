@@ -212,8 +212,9 @@ def test_cli_bad_episode_is_a_clear_error(tmp_path, capsys):
     assert not (tmp_path / "b").exists()
 
 
-def test_malformed_message_in_bag_names_topic_and_field(tmp_path):
-    """A bag whose left raster is 20x20: reading it back names the topic, time and field."""
+def _one_frame_bag(folder: Path, left_hw=(21, 21), camera_nanosec: int | None = None) -> Path:
+    """A one-frame bag of the converter's topics, with a left raster of ``left_hw`` and, when
+    given, a camera stamp whose nanosec field is ``camera_nanosec``."""
     from rosbags.rosbag2 import Writer
 
     from dtwm_bags.convert import offered_qos, topic_types
@@ -225,26 +226,40 @@ def test_malformed_message_in_bag_names_topic_and_field(tmp_path):
     store = jazzy_typestore()
     types = rosbags_types(store)
     t_ns = 1_700_000_000_000_000_000
+    camera = array_to_image(np.zeros((4, 4, 3), np.uint8), "rgb8", types=types, stamp=t_ns / 1e9)
+    if camera_nanosec is not None:
+        camera.header.stamp.nanosec = camera_nanosec
     msgs = {
-        bag_topic(keys.TOPIC_CAMERA): array_to_image(np.zeros((4, 4, 3), np.uint8), "rgb8",
-                                                     types=types, stamp=t_ns / 1e9),
+        bag_topic(keys.TOPIC_CAMERA): camera,
         bag_topic(keys.TOPIC_PRESSURE["left"]): array_to_image(
-            np.zeros((20, 20), np.float32), "32FC1", types=types, stamp=t_ns / 1e9),
+            np.zeros(left_hw, np.float32), "32FC1", types=types, stamp=t_ns / 1e9),
         bag_topic(keys.TOPIC_PRESSURE["right"]): array_to_image(
             np.zeros((21, 21), np.float32), "32FC1", types=types, stamp=t_ns / 1e9),
         **{bag_topic(keys.TOPIC_JOINTS[h]): joints_to_pose_array(None, types=types)
            for h in keys.HANDS},
     }
-    with Writer(tmp_path / "bad", version=9) as w:
+    with Writer(folder, version=9) as w:
         qos = offered_qos()
         for name, msgtype in topic_types().items():
             conn = w.add_connection(name, msgtype, typestore=store, offered_qos_profiles=[qos[name]])
             if name in msgs:
                 w.write(conn, t_ns, store.serialize_cdr(msgs[name], msgtype))
+    return folder
+
+
+def test_malformed_message_in_bag_names_topic_and_field(tmp_path):
+    """A bag whose left raster is 20x20: reading it back names the topic, time and field."""
     with pytest.raises(BagError) as err:
-        read_bag_episode(tmp_path / "bad")
+        read_bag_episode(_one_frame_bag(tmp_path / "bad", left_hw=(20, 20)))
     text = str(err.value)
     assert keys.TOPIC_PRESSURE["left"] in text and "Image.height" in text and "bad" in text
+
+
+def test_nanosec_of_1e9_in_a_bag_is_an_error_not_extra_seconds(tmp_path):
+    with pytest.raises(BagError) as err:
+        read_bag_episode(_one_frame_bag(tmp_path / "bad", camera_nanosec=1_500_000_000))
+    text = str(err.value)
+    assert keys.TOPIC_CAMERA in text and "Time.nanosec: nanosec 1500000000 outside" in text
 
 
 def _shift_ts(episode: Path, row: int, delta: float) -> None:
