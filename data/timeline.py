@@ -9,7 +9,8 @@ reset, a stream that resumed after a long pause -- and are then inserted, in ord
 lost. Held stamps followed by a stamp back on the old timeline were outliers (a frame stamped
 1000 s in the future, a stray zero stamp) and are dropped. So one bad stamp never becomes the
 "newest" stamp that would make every good stamp after it look like a jump back, and a genuine
-restart costs ``confirm - 1`` stamps of delay.
+restart costs ``confirm - 1`` stamps of delay. Held stamps must be distinct: a stream stuck on one
+stamp (all zeros) is a run of duplicates, not a new timeline.
 
 Pure Python; :class:`dtwm_data.window.StreamWindow` holds the lock.
 """
@@ -95,6 +96,8 @@ class Verdict:
     """Held stamps found to be outliers and dropped."""
     held: bool = False
     """The new stamp is held until later stamps confirm or refute it."""
+    duplicate: bool = False
+    """The new stamp repeats a held one: dropped (a stuck clock is not a timeline)."""
 
 
 class TimelineGuard:
@@ -104,9 +107,10 @@ class TimelineGuard:
         self.pending: list[tuple[float, Any]] = []
 
     def admit(self, newest: float | None, stamp: float, item: Any, threshold: float,
-              confirm: int) -> Verdict:
+              confirm: int, dup_tol: float = 0.0) -> Verdict:
         """Judge ``stamp`` against the timeline whose newest stamp is ``newest`` (None: empty);
-        ``confirm`` (>= 1) consistent off-timeline stamps make a new timeline."""
+        ``confirm`` (>= 1) distinct, consistent off-timeline stamps make a new timeline, and a
+        stamp within ``dup_tol`` of a held one is a duplicate."""
         v = Verdict()
         if newest is None or newest - threshold <= stamp <= newest + threshold:
             if newest is None:  # nothing to compare with: held stamps that agree are kept
@@ -116,6 +120,9 @@ class TimelineGuard:
                 v.outliers = len(self.pending)
             self.pending = []
             v.insert.append((stamp, item))
+            return v
+        if any(abs(stamp - p[0]) <= dup_tol for p in self.pending):
+            v.duplicate = True
             return v
         if self.pending and abs(stamp - self.pending[-1][0]) > threshold:
             v.outliers, self.pending = len(self.pending), []  # they agree with nothing

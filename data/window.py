@@ -39,8 +39,9 @@ Rules (all times are stamp times):
 - **Bad stamps, outliers, restarts** (:mod:`dtwm_data.timeline`). A non-finite stamp (the
   adapters decode a ``nanosec`` outside [0, 1e9) as NaN) is dropped as ``invalid_stamp``. A
   stamp within ``max(reset_threshold, 4 periods)`` of its stream's newest continues the
-  timeline. A farther one (ahead or behind) is *held*: ``outlier_confirm`` consecutive held
-  stamps that agree with each other make a new timeline and are inserted (nothing lost); held
+  timeline. A farther one (ahead or behind) is *held*: ``outlier_confirm`` consecutive,
+  distinct held stamps that agree with each other (a repeat of a held stamp is a
+  ``duplicate``) make a new timeline and are inserted (nothing lost); held
   stamps followed by one back on the old timeline are dropped as ``outlier_stamp`` -- a single
   frame stamped 1000 s ahead never becomes the newest stamp. A confirmed timeline *behind* the
   camera's (a bag on ``--loop``, a clock reset) restarts the window: the camera buffer is
@@ -340,7 +341,11 @@ class StreamWindow:
         thr = self.config.reset_threshold  # the common case needs no period (a median)
         if buf.newest is not None and abs(stamp - buf.newest) > thr:
             thr = self._threshold(self._period())
-        v = self._guards[stream].admit(buf.newest, stamp, item, thr, self.config.outlier_confirm)
+        v = self._guards[stream].admit(buf.newest, stamp, item, thr, self.config.outlier_confirm,
+                                       self.config.duplicate_tolerance)
+        if v.duplicate:
+            self._counters[f"{stream}/duplicate"] += 1
+            return False
         if v.outliers:
             self._counters[f"{stream}/outlier_stamp"] += v.outliers
         if v.new_timeline == "back":

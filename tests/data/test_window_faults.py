@@ -66,6 +66,19 @@ def test_a_genuine_forward_jump_is_kept_and_counted():
     assert later and frame_ids(later[0]) == list(range(100, 113))
 
 
+def test_a_run_of_zero_stamps_is_duplicates_not_a_new_timeline():
+    """A publisher stuck on stamp 0 for 2.5 s between good frames: one outlier, the rest
+    duplicates; the good timeline is never restarted."""
+    w = StreamWindow(prediction_period=0.3)
+    feed(w, messages(20))
+    for i in range(75):
+        assert not w.add_frame(0.0, frame(200)) or i == 0  # the first is held
+    after = feed(w, messages(20, t0=T0 + 20 * P, tag=20))
+    c = w.counters()
+    assert c["camera/outlier_stamp"] == 1 and c["camera/duplicate"] == 74
+    assert c.get("restarts", 0) == 0 and after and 200 not in frame_ids(after[-1])
+
+
 def test_two_outliers_in_a_row_that_disagree_are_both_dropped():
     w = StreamWindow(prediction_period=0.3, outlier_confirm=2)
     feed(w, messages(20))
