@@ -309,14 +309,12 @@ def convert_episode(
         storage: ``mcap`` (default, as Jazzy's ``ros2 bag record``) or ``sqlite3``.
         compression: ``none`` or ``zstd`` (lossless either way).
         progress: show a tqdm bar.
-        allow_repairs: write an episode the reader had to repair (``Episode.defects``: grid
-            values, timestamps not strictly increasing or jumping); its timestamps are then
-            regularised (``dtwm_data.episode.regular_timestamps``). Every note is in the
-            summary either way.
+        allow_repairs: write an episode with ``Episode.defects`` (grid repairs, bad timestamps,
+            then regularised by ``regular_timestamps``); notes are in the summary either way.
 
     Raises:
-        dtwm_data.episode.EpisodeError: the episode is unreadable (names episode and file), or
-            defective and ``allow_repairs`` is False (lists the defects).
+        dtwm_data.episode.EpisodeError: the episode is unreadable (names episode and file) or
+            defective without ``allow_repairs`` (lists the defects).
         BagError: ``out`` exists or the bag cannot be written.
     """
     from rosbags.rosbag2 import WriterError
