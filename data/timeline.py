@@ -113,9 +113,8 @@ class TimelineGuard:
         stamp within ``dup_tol`` of a held one is a duplicate."""
         v = Verdict()
         if newest is None or newest - threshold <= stamp <= newest + threshold:
-            if newest is None:  # nothing to compare with: held stamps that agree are kept
-                keep = [p for p in self.pending if abs(p[0] - stamp) <= threshold]
-                v.outliers, v.insert = len(self.pending) - len(keep), keep
+            if newest is None and self.pending and abs(stamp - self.pending[-1][0]) <= threshold:
+                v.insert = list(self.pending)  # nothing to compare with: they agree with stamp
             else:
                 v.outliers = len(self.pending)
             self.pending = []

@@ -48,7 +48,9 @@ Rules (all times are stamp times):
   cleared, so are side streams still on the old timeline, the emission schedule is reset, and
   ``restarts`` counted (or ``camera/outlier_stamp`` when fewer than ``outlier_confirm`` frames
   were discarded: a first frame stamped far off is an outlier, not a timeline). A side stream
-  whose confirmed timeline is behind clears its own buffer (``<stream>/restart``), so old and
+  that jumps back while the camera is still on the old timeline waits for the camera's restart
+  (up to 1 s of messages, held), which clears the side buffers on the old timeline; one whose
+  jump is confirmed on its own clears its own buffer (``<stream>/restart``). Either way old and
   new messages with overlapping stamps never mix. A confirmed timeline ahead (a stream resuming
   after a pause) is counted as ``<stream>/jump_forward``.
 - **Pressure values** (:mod:`dtwm_data.pressure_quality`, the valid range from FORMAT.md): each
@@ -338,10 +340,17 @@ class StreamWindow:
             return False
         stamp = float(stamp)
         buf = self._buffers[stream]
-        thr = self.config.reset_threshold  # the common case needs no period (a median)
-        if buf.newest is not None and abs(stamp - buf.newest) > thr:
-            thr = self._threshold(self._period())
-        v = self._guards[stream].admit(buf.newest, stamp, item, thr, self.config.outlier_confirm,
+        thr, confirm = self.config.reset_threshold, self.config.outlier_confirm
+        if buf.newest is not None and abs(stamp - buf.newest) > thr:  # else no median needed
+            period = self._period()
+            thr = self._threshold(period)
+            cam = self._buffers[CAMERA].newest
+            if stream != CAMERA and cam is not None and stamp < cam - thr:
+                # a side stream jumping back before the camera (a loop pass whose small
+                # messages arrive first) waits up to 1 s for the camera's restart, so the
+                # windows still due on the old timeline keep their readings
+                confirm += round(1.0 / period)
+        v = self._guards[stream].admit(buf.newest, stamp, item, thr, confirm,
                                        self.config.duplicate_tolerance)
         if v.duplicate:
             self._counters[f"{stream}/duplicate"] += 1

@@ -206,7 +206,8 @@ def test_jump_back_restarts_the_window(frame_last):
     second = feed(w, messages(40, tag=100, frame_last=frame_last))
     c = w.counters()
     assert c["restarts"] == 1
-    assert c.get("pressure/left/restart", 0) == (1 if frame_last else 0)
+    # side streams that jump back first wait for the camera's restart, which clears them
+    assert c.get("pressure/left/restart", 0) == 0
     assert first and second
     # the windows after the restart hold the new pass only, from its frame 0
     assert frame_ids(second[0]) == list(range(100, 113))

@@ -89,6 +89,19 @@ def test_two_outliers_in_a_row_that_disagree_are_both_dropped():
     assert all(not {250, 251} & set(frame_ids(win)) for win in wins)
 
 
+def test_a_side_stream_jumping_back_alone_restarts_after_waiting_for_the_camera():
+    """The glove's clock is reset while the camera's is not: after up to 1 s of messages held
+    (the camera might follow), the glove's own timeline restarts; its readings are then too
+    far from the frames to be used, and the windows say so."""
+    w = StreamWindow(prediction_period=0.3)
+    msgs = [(k, t - 100.0 if (k == "pressure" and h == "left" and i >= 20) else t, h, p, i)
+            for k, t, h, p, i in messages(80)]
+    wins = feed(w, msgs)
+    c = w.counters()
+    assert c["pressure/left/restart"] == 1 and c.get("restarts", 0) == 0
+    assert wins[-1].pressure_missing[:, 0].all() and not wins[-1].pressure_missing[:, 1].any()
+
+
 def test_outlier_on_a_side_stream_does_not_clear_its_buffer():
     w = StreamWindow(prediction_period=0.3)
     msgs = list(messages(30))
