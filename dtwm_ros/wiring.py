@@ -26,7 +26,7 @@ from dtwm_msg_adapters import contract as C
 from dtwm_msg_adapters.image import image_to_rgb
 from dtwm_msg_adapters.joints import read_joints
 from dtwm_msg_adapters.pressure import raster_to_grid
-from dtwm_msg_adapters.types import MessageError, stamp_to_ns
+from dtwm_msg_adapters.types import MessageError, stamp_to_ns, stamp_to_sec
 
 from . import params as P
 from .prediction_loop import ModelBundle
@@ -122,7 +122,10 @@ def _stamp(node, topic: str, msg, hand: str | None) -> float | None:
     stamp would align the message with nothing, or with the wrong frames."""
     ns = stamp_to_ns(msg.header.stamp)
     if ns > 0:
-        return ns / 1e9
+        # stamp_to_sec, not ns / 1e9: a stamp written from float seconds (every bag of
+        # `dtwm bag`) then comes back as that float, so t_K -> sec_to_ns is the camera's stamp
+        # exactly; ns / 1e9 is one ulp (238 ns) off for some stamps.
+        return stamp_to_sec(msg.header.stamp)
     what = "zero (unset)" if ns == 0 else f"negative ({ns / 1e9:.3f} s)"
     node.fault(f"stamp/{topic}", f"{resolved(node, topic)}: header.stamp is {what}; message "
                "dropped", hand)
