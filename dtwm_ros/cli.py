@@ -20,6 +20,7 @@ COMMANDS = {
     "score": ("dtwm_eval.commands.score", "score predicted clips against ground truth"),
     "eval": ("dtwm_eval.commands.eval", "predict and score a split"),
     "tables": ("dtwm_eval.commands.tables", "the paper's tables and figures from score files"),
+    "power": ("dtwm_eval.commands.power", "clips and seeds a DTWM - control comparison needs"),
 }
 
 

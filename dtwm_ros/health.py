@@ -28,6 +28,33 @@ INFO_SUFFIXES = ("/received", "/evicted", "/filled_slots")
 """Suffixes of such counters: messages received, buffer turnover, joint gaps filled as designed."""
 
 
+COUNTER_MEANINGS = {
+    "duplicate": "a message with a stamp already held (dropped)",
+    "too_old": "a message older than everything in the full buffer (dropped)",
+    "invalid_stamp": "a non-finite stamp or a nanosec outside [0, 1e9) (dropped)",
+    "outlier_stamp": "a stamp far off the stream's timeline (dropped, the window kept)",
+    "jump_forward": "the stream's stamps jumped ahead (kept: a pause ended)",
+    "restart": "the stream's stamps jumped back (its buffer restarted)",
+    "restarts": "the camera's stamps jumped back (the window restarted)",
+    "shape_change": "the camera's image size changed (the window restarted)",
+    "too_long": "a task longer than the cap (refused, the previous task kept)",
+    "missing_slots": "window frames without a usable reading",
+    "clipped": "readings slightly outside [0, 1] (clipped, used)",
+    "nan_cells": "readings with NaN on some on-hand cells (set to 0, used)",
+    "nonfinite": "readings with +-inf cells (rejected)",
+    "out_of_range": "readings outside [-0.05, 1.5] (rejected)",
+    "dead": "readings with every on-hand cell NaN: a dead glove (no reading)",
+}
+"""What a window counter's last path segment counts, for the log and the diagnostics (the
+window's documentation, ``dtwm_data.window``, is the reference)."""
+
+
+def describe_counter(key: str) -> str:
+    """``"camera/outlier_stamp: a stamp far off ..."``; the key alone when not known."""
+    meaning = COUNTER_MEANINGS.get(key.rsplit("/", 1)[-1])
+    return f"{key}: {meaning}" if meaning else key
+
+
 def is_fault_counter(key: str) -> bool:
     """Whether a growing window counter ``key`` is a fault."""
     return key not in INFO_COUNTERS and not key.endswith(INFO_SUFFIXES)
@@ -73,6 +100,15 @@ class Health:
             self._faults[key] = Fault(key, message, count, now, hand if hand else hand_of(key))
             return fresh
 
+    def report_once(self, key: str, message: str) -> bool:
+        """Report ``key`` only if it was never reported (a lasting condition, such as a prompt
+        cache gone memory-only, is one occurrence: it WARNs for ``clean_s``, then stays as a
+        count); True when it was reported now."""
+        with self._lock:
+            if key in self._faults:
+                return False
+        return self.report(key, message)
+
     def observe_counters(self, counters: dict[str, int]) -> list[str]:
         """Report every fault counter that grew since the last call; returns their keys."""
         grown = []
@@ -81,9 +117,15 @@ class Health:
             self._seen_counters[key] = value
             if value > before and is_fault_counter(key):
                 grown.append(key)
-                self.report(f"window/{key}", f"{key}: {value} so far (+{value - before})",
-                            n=value - before, hand=hand_of(key))
+                self.report(f"window/{key}", f"{describe_counter(key)}, {value} so far "
+                            f"(+{value - before})", n=value - before, hand=hand_of(key))
         return grown
+
+    def message(self, key: str) -> str:
+        """The latest message of fault ``key`` ("" when never reported)."""
+        with self._lock:
+            fault = self._faults.get(key)
+            return fault.message if fault else ""
 
     def active(self, hand: str | None = None, *, any_hand: bool = False) -> list[Fault]:
         """Active faults of ``hand`` (None: those of no hand; ``any_hand``: all), oldest key

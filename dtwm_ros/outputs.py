@@ -4,8 +4,9 @@ ROS-free (messages are built through a ``MessageTypes`` namespace). :func:`build
 a :class:`~dtwm_ros.prediction_loop.PredictionResult` into an :class:`OutputBatch`: the
 predicted frames, the planner message, and the ImageMarker overlays of the predicted frames and
 of the camera. Any failure (a stamp that does not fit ``builtin_interfaces/Time``, an invalid
-value) raises here, before the first message goes out, so a prediction is published whole or
-not at all (issue #14, item 5).
+value, a defined planner value that is not finite -- ``prediction_to_msg`` checks the assembled
+table) raises here, before the first message goes out, so a prediction is published whole or
+not at all, and nothing non-finite reaches a planner (issue #14, items 5 and 12).
 
 The hand positions come from the prediction: the observed skeleton is rendered once at t_K (the
 same render the input builder conditions the model on) to start the colour tracker on the
@@ -75,7 +76,10 @@ def build_outputs(result, types: MessageTypes) -> OutputBatch:
         stamp=window.t_K, period=window.period, num_frames=len(frames), visible=visible,
         centroids=centroids, observed_visible=start_valid, observed_centroids=start,
         pressure_missing=window.pressure_missing.sum(axis=0),
-        joints_missing=window.joints_missing.sum(axis=0), **contact_fields(result.contacts))
+        joints_missing=window.joints_missing.sum(axis=0),
+        pressure_quality=window.pressure_quality.max(axis=0),  # = ObservedWindow.hand_quality
+        release_model_missing=np.full(2, bool(result.release_errors)),
+        **contact_fields(result.contacts))
     t_k_ns = sec_to_ns(window.t_K)
     offsets = frame_offsets_ns(window.period, len(frames))
     period_ns = int(round(window.period * 1e9))

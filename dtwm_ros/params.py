@@ -35,6 +35,8 @@ class ParamSpec:
     """Allowed strings (or a regular expression in ``pattern``)."""
     pattern: str | None = None
     """Regular expression a string must match in full."""
+    max_length: int | None = None
+    """Longest string accepted (characters)."""
     read_only: bool = False
     """Fixed at start-up (changing it would need a new model or new subscriptions)."""
 
@@ -63,7 +65,9 @@ PARAMS: tuple[ParamSpec, ...] = (
               "pressure/joints filling its slot; 0 = half the observed frame period", 0.0, 1.0),
     ParamSpec("prediction_period", 1.0, "seconds of stamp time between prediction starts",
               0.01, 3600.0),
-    ParamSpec("task", "", "task name or instruction used until one arrives on `task`"),
+    ParamSpec("task", "", "task name or instruction used until one arrives on `task` (at most "
+              f"{keys.MAX_TASK_CHARS} characters, the prompt encoder's cap)",
+              max_length=keys.MAX_TASK_CHARS),
     ParamSpec("camera_reliability", "reliable", "camera subscription reliability (reliable: "
               "lossless from reliable publishers such as ros2 bag play and most drivers; "
               "best_effort: also connects to best-effort publishers, but Fast DDS drops fragments "
@@ -105,6 +109,9 @@ def check(name: str, value: Any) -> str | None:
             return f"{name} must be <= {spec.high}, got {value}"
     if spec.choices is not None and value not in spec.choices:
         return f"{name} must be one of {list(spec.choices)}, got {value!r}"
+    if spec.max_length is not None and len(value) > spec.max_length:
+        return (f"{name} must be at most {spec.max_length} characters, got {len(value)}: "
+                "refused, the previous value is kept")
     if spec.pattern is not None and not re.fullmatch(spec.pattern, value):
         return f"{name} must match {spec.pattern!r}, got {value!r}"
     return None

@@ -49,7 +49,10 @@ class ModelBundle:
     predictor: Any
     """``dtwm_model.predictor.Predictor`` (or anything with ``predict`` and ``configure``)."""
     release_models: dict = field(default_factory=dict)
-    """``{1: ReleasePredictor, 2: ReleasePredictor}``; a missing chunk gives NaN probabilities."""
+    """``{1: ReleasePredictor, 2: ReleasePredictor}``; a missing chunk's probability is unknown."""
+    release_errors: dict = field(default_factory=dict)
+    """``{chunk: why its predictor did not load}`` (names the file), from
+    ``dtwm_data.contact_stats.load_release_predictors``; each is a WARN on both hands."""
     name: str = ""
     """Model name for the diagnostics."""
 
@@ -70,11 +73,16 @@ class PredictionResult:
     """Seconds per model stage (``Prediction.timings``)."""
     t_ready: float
     """``time.monotonic()`` when the window was complete (for ``latency_ms``)."""
+    release_errors: dict = field(default_factory=dict)
+    """``ModelBundle.release_errors``: chunks whose release probability is unknown, and why."""
 
 
-def contact_records(window, release_models: dict) -> tuple[tuple[HandContact, ...], dict]:
+def contact_records(window, release_models: dict, release_errors: dict | None = None
+                    ) -> tuple[tuple[HandContact, ...], dict]:
     """Per-hand :class:`HandContact` of an observed window, and per-hand problems. A hand whose
-    features are not all finite gets an unknown record, so nothing non-finite reaches a planner."""
+    features are not all finite gets an unknown record, so nothing non-finite reaches a planner;
+    a chunk without a release model (``release_errors`` says why) leaves a hand in contact with
+    an unknown probability, and is a problem of both hands whether or not they touch."""
     from dtwm_data.contact_stats import release_features
 
     feats = release_features(window.pressure)  # (2, 4): force, area, trend, in_contact
@@ -83,7 +91,10 @@ def contact_records(window, release_models: dict) -> tuple[tuple[HandContact, ..
         model = release_models.get(chunk)
         probs[chunk] = (np.full(2, np.nan) if model is None
                         else np.asarray(model.predict_proba(np.nan_to_num(feats)), np.float64))
-    records, problems = [], {hand: [] for hand in keys.HANDS}
+    errors = release_errors or {}
+    missing = [f"release probability chunk {c} unknown: {errors[c]}"
+               for c in (1, 2) if c not in release_models and c in errors]
+    records, problems = [], {hand: list(missing) for hand in keys.HANDS}
     for h, hand in enumerate(keys.HANDS):
         force, area, trend, touching = feats[h]
         if not np.isfinite(feats[h]).all():
@@ -224,7 +235,14 @@ class PredictionLoop:
                 "predictions_cancelled": self.predictions_cancelled,
                 "load_error": self.load_error, "last_error": self.last_error,
                 "timings": dict(self.last_timings),
-                "model": self.bundle.name if self.bundle else ""}
+                "model": self.bundle.name if self.bundle else "",
+                "text_disk_error": self.text_disk_error}
+
+    @property
+    def text_disk_error(self) -> str | None:
+        """Why the model's prompt cache is memory-only (``PromptEncoder.disk_error``), or None."""
+        text = getattr(self.bundle.predictor, "text", None) if self.bundle else None
+        return getattr(text, "disk_error", None)
 
     # --------------------------------------------------------------------- thread
     def _run(self) -> None:
@@ -270,11 +288,14 @@ class PredictionLoop:
             gen = torch.Generator().manual_seed(int(options.seed))
             prediction = predictor.predict(window, generator=gen,
                                            cancel=_Cancel(self._stop, self._cancel_current))
-            contacts, problems = contact_records(window, self.bundle.release_models)
+            bundle = self.bundle
+            contacts, problems = contact_records(window, bundle.release_models,
+                                                 bundle.release_errors)
             result = PredictionResult(window=window,
                                       frames=prediction.frames[: options.predict_frames],
                                       contacts=contacts, contact_problems=problems,
-                                      timings=dict(prediction.timings), t_ready=t_ready)
+                                      timings=dict(prediction.timings), t_ready=t_ready,
+                                      release_errors=dict(bundle.release_errors))
             self.last_timings = result.timings
             self.on_result(result)
             self.predictions += 1

@@ -187,10 +187,14 @@ class PredictorNode(LifecycleNode):
     def fault(self, key: str, message: str, hand: str | None = None) -> None:
         """Count a fault (never raises); log it when it is new, then at most every 10 s."""
         fresh = self.health.report(key, message, hand=hand)
+        self.log_limited(key, f"{message} ({self.health.counts()[key]} so far)", fresh)
+
+    def log_limited(self, key: str, message: str, force: bool = False) -> None:
+        """Log a warning about ``key`` at most every 10 s (at once when ``force``)."""
         now = time.monotonic()
-        if fresh or now - self._log_times.get(key, -1e9) >= LOG_PERIOD_S:
+        if force or now - self._log_times.get(key, -1e9) >= LOG_PERIOD_S:
             self._log_times[key] = now
-            self.get_logger().warning(f"{message} ({self.health.counts()[key]} so far)")
+            self.get_logger().warning(message)
 
     def accepting(self, topic: str) -> bool:
         """Note the arrival; False when the node is not configured (input ignored)."""
@@ -242,7 +246,12 @@ class PredictorNode(LifecycleNode):
                     what = "no message yet" if seen is None else f"silent for {now - seen:.1f} s"
                     self.fault(f"silence/{topic}", f"{W.resolved(self, topic)}: {what}",
                                hand=W.hand_of_topic(topic))
-        self.health.observe_counters(self.window.counters())
+        for key in self.health.observe_counters(self.window.counters()):
+            # what the window dropped or repaired, and why (duplicate, invalid stamp, outlier ...)
+            self.log_limited(f"window/{key}", self.health.message(f"window/{key}"))
+        disk_error = self.loop.text_disk_error
+        if disk_error and self.health.report_once("text/disk_error", disk_error):
+            self.get_logger().warning(disk_error)
         for f in self.health.newly_cleared():
             self.get_logger().info(f"clean again for {self.health.clean_s:g} s: {f.key} "
                                    f"({f.count} in all)")

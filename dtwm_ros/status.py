@@ -6,9 +6,16 @@ and after each prediction (stamped t_K), so both say the same thing:
 - ``<node>: predictor``: ``state`` (loading / waiting for input / predicting / inactive / ...),
   ERROR while the model failed to load or the last prediction failed, WARN while an input
   fault is active (:mod:`dtwm_ros.health`), else OK. Values also carry every fault's running
-  count (``fault/<key>``), the window's counters (``window/<key>``) and the model timings.
+  count (``fault/<key>``), the window's counters (``window/<key>``), the model timings, and
+  ``text.disk_error`` (why the prompt cache is memory-only) for as long as it is so: the node
+  reports that once as the fault ``text/disk_error`` (a WARN that clears after the clean
+  period, as every fault does: prediction is unaffected), and the key stays as the record.
 - ``<node>: left hand`` / ``right hand``: the latest contact record (unknown before the first
-  prediction), WARN while a fault of that hand is active or its latest window lacked readings.
+  prediction), WARN while a fault of that hand is active or its latest window lacked readings,
+  had readings that were not OK (``ObservedWindow.pressure_problems``), or a release predictor
+  is missing (``release_model_missing`` true, the file and the reason in the message). Values
+  add ``pressure_quality`` (the window's worst ``PressureQuality`` code for the hand, as on the
+  planner message) and ``release_model_missing``.
 """
 
 from __future__ import annotations
@@ -53,6 +60,7 @@ class Reporter:
         self.node_fqn, self.types, self.health = node_fqn, types, health
         self.contacts: tuple[HandContact, ...] = tuple(HandContact.unknown(h) for h in keys.HANDS)
         self.window_problems: dict[str, list[str]] = {h: [] for h in keys.HANDS}
+        self.hand_values: dict[str, dict[str, Any]] = {h: {} for h in keys.HANDS}
         self.last_prediction_at: float | None = None
         self.latency_ms: float | None = None
 
@@ -60,13 +68,13 @@ class Reporter:
         """Keep the contact record and the window's data gaps of a published prediction."""
         w = result.window
         n = len(w.stamps)
+        missing_model = bool(getattr(result, "release_errors", None))
         for i, hand in enumerate(keys.HANDS):
             problems = list(result.contact_problems.get(hand, []))
-            # the window's per-hand pressure-quality flag (clipped, repaired, rejected, dead
-            # glove), where the data layer provides one
-            quality = getattr(w, "pressure_problems", None)
-            if callable(quality):
-                problems += list(quality(i))
+            # the window's per-hand pressure-quality flag (clipped, repaired, rejected, dead glove)
+            problems += list(w.pressure_problems(i))
+            self.hand_values[hand] = {"pressure_quality": int(w.hand_quality(i)),
+                                      "release_model_missing": missing_model}
             n_p, n_j = int(w.pressure_missing[:, i].sum()), int(w.joints_missing[:, i].sum())
             if n_p:
                 problems.append(f"no pressure reading for {n_p} of {n} frames")
@@ -88,7 +96,7 @@ class Reporter:
         for hand, contact in zip(keys.HANDS, self.contacts):
             problems = [f.message for f in self.health.active(hand)] + self.window_problems[hand]
             out.append(hand_status(self.node_fqn, contact, types=self.types, problems=problems,
-                                   extra={"prediction_age_s": age}))
+                                   extra={**self.hand_values[hand], "prediction_age_s": age}))
         return out
 
     def _predictor_status(self, state: str, loop: dict[str, Any], device: str,
@@ -98,6 +106,8 @@ class Reporter:
         values = {"predictions": loop["predictions"],
                   "predictions_cancelled": loop["predictions_cancelled"],
                   "clean_for_s": round(min(self.health.clean_for(), 1e9), 3), **extra}
+        if loop.get("text_disk_error"):
+            values["text.disk_error"] = loop["text_disk_error"]
         values.update({f"fault/{k}": n for k, n in self.health.counts().items()})
         values.update({f"timing/{k}_ms": round(v * 1000.0, 1)
                        for k, v in loop["timings"].items() if k in TIMINGS})

@@ -208,8 +208,18 @@ def on_joints(node, hand: str, msg: PoseArray) -> None:
 
 
 def on_task(node, msg: String) -> None:
-    node.task_from_topic = True
-    node.window.set_task(msg.data)
+    topic = keys.TOPIC_TASK
+    if node.window.set_task(msg.data):
+        node.task_from_topic = True
+        return
+    # counted by the window (task/too_long), reported from its counters at the next tick
+    node.log_limited(f"refused/{topic}", f"{resolved(node, topic)}: {task_refusal(msg.data)}")
+
+
+def task_refusal(task: str) -> str:
+    """The log line of a refused task."""
+    return (f"task of {len(task)} characters refused (at most {keys.MAX_TASK_CHARS}); the "
+            "previous task is kept")
 
 
 # ---------------------------------------------------------------------------- the model
@@ -217,7 +227,7 @@ def load_bundle(cfg: dict[str, Any], logger) -> ModelBundle:
     """Load the predictor and its release models (runs on the model thread)."""
     import torch
 
-    from dtwm_data.contact_stats import ReleasePredictor
+    from dtwm_data.contact_stats import load_release_predictors
     from dtwm_model.predictor import Predictor, default_checkpoint
 
     if not cfg["device"].startswith("cuda") and (os.cpu_count() or 1) > 1:
@@ -230,13 +240,11 @@ def load_bundle(cfg: dict[str, Any], logger) -> ModelBundle:
     path = cfg["checkpoint"] or None
     predictor = Predictor.from_checkpoint(path, device=cfg["device"], **kwargs)
     folder = default_checkpoint() if path is None else path
-    release = {}
-    for chunk, name in keys.RELEASE_PREDICTOR_FILES.items():
-        try:
-            release[chunk] = ReleasePredictor.load(f"{folder}/{name}")
-        except (OSError, ValueError) as err:
-            logger.warning(f"release predictor chunk {chunk}: {err}")
-    return ModelBundle(predictor=predictor, release_models=release,
+    release, errors = load_release_predictors(folder)
+    for chunk, err in errors.items():
+        logger.warning(f"release predictor chunk {chunk}: {err}; its probability is published "
+                       "as unknown (-1, release_model_missing)")
+    return ModelBundle(predictor=predictor, release_models=release, release_errors=errors,
                        name=cfg["checkpoint"] or "bundled-default")
 
 

@@ -7,7 +7,9 @@ Revision 2 of the contract (docs/ros-interfaces.md): status names are ``<node fq
   (release within predicted frames 1-16), ``release_probability_chunk2`` (frames 17-32),
   ``in_contact`` (``true``/``false``), ``force``, ``force_trend``, ``contact_area``, read from
   one :class:`~dtwm_msg_adapters.contact.HandContact`; level OK, WARN when the hand's data is
-  missing, stale or implausible (the ``problems`` given, joined into the message).
+  missing, stale or implausible (the ``problems`` given, joined into the message). An unknown
+  release probability is written ``-1`` (``prediction.RELEASE_UNKNOWN``, as on the planner
+  message), never ``nan``, so no reader parses a NaN out of it.
   ``hardware_id`` is the glove's frame id.
 - ``... : predictor`` (:func:`predictor_status`): keys ``latency_ms``, ``windows_dropped``,
   ``model``, ``device``, ``state``; level ERROR when ``errors`` are given (e.g. the model
@@ -20,11 +22,13 @@ when unknown), booleans ``true``/``false``, integers in decimal. Key names live 
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Any, Iterable, Mapping, Sequence
 
 from . import contract as C
 from .contact import HandContact
+from .prediction import RELEASE_UNKNOWN
 from .types import LEVELS, MessageError, MessageTypes, level_value, make_header
 
 _LEVEL_NAMES = {v: k for k, v in LEVELS.items()}
@@ -50,14 +54,18 @@ def _status(types: MessageTypes, name: str, level: str, message: str, hardware_i
                                   hardware_id=hardware_id, values=pairs)
 
 
+def _known(probability: float) -> float:
+    return RELEASE_UNKNOWN if math.isnan(probability) else probability
+
+
 def hand_status(node_fqn: str, contact: HandContact, *, types: MessageTypes,
                 problems: Sequence[str] = (), extra: Mapping[str, Any] | None = None):
     """The ``<node_fqn>: <hand> hand`` status of one contact record. ``problems``: descriptions
     of missing, stale or implausible data (any -> WARN, joined into the message); ``extra``:
     further key/values appended after the contract's keys. Unknown values are ``nan``."""
     values = {
-        C.DIAG_KEY_RELEASE: contact.release_probability,
-        C.DIAG_KEY_RELEASE_CHUNK2: contact.release_probability_chunk2,
+        C.DIAG_KEY_RELEASE: _known(contact.release_probability),
+        C.DIAG_KEY_RELEASE_CHUNK2: _known(contact.release_probability_chunk2),
         C.DIAG_KEY_IN_CONTACT: "nan" if contact.in_contact is None else contact.in_contact,
         C.DIAG_KEY_FORCE: contact.force,
         C.DIAG_KEY_FORCE_TREND: contact.force_trend,

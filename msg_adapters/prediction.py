@@ -40,7 +40,24 @@ Field by field:
     ``<hand>/force_trend`` (observed trend), ``<hand>/contact_area`` (share of taxels pressed):
     at ``t_K``, as in ``/diagnostics``;
   - ``<hand>/pressure_missing``, ``<hand>/joints_missing``: how many of the observed frames had
-    no reading (a planner should trust the probabilities less when these are high).
+    no reading (a planner should trust the probabilities less when these are high);
+  - ``<hand>/pressure_quality``: the worst pressure-quality code of the hand over the observed
+    window (``dtwm_data.pressure_quality.PressureQuality``): 0 ok, 1 values clipped into [0, 1],
+    2 NaN cells set to 0, 3 no reading for a frame, 4 a reading rejected (non-finite or out of
+    range), 5 dead glove (every on-hand cell NaN). From 3 on, some observed frames carried no
+    reading and were fed to the model as zeros: a planner should not act on ``in_contact`` = 0
+    alone then;
+  - ``<hand>/contact_known``: 1 when ``in_contact``, ``force``, ``force_trend`` and
+    ``contact_area`` were measured; 0 when the contact state is unknown, and those four are
+    then written as 0 (never NaN);
+  - ``<hand>/release_model_missing``: 1 when the release predictor of chunk 1 or 2 could not be
+    loaded with the checkpoint (the hand's diagnostics name the file and the reason), else 0.
+
+  **Unknown release probability.** A release probability that is not known -- its chunk's
+  predictor is missing or corrupt (``release_model_missing``), the predictor gave no valid
+  value, or the contact state is unknown -- is written as **-1** (:data:`RELEASE_UNKNOWN`), a
+  finite value outside [0, 1] that no threshold test passes; a hand not in contact at ``t_K``
+  holds nothing it could release and has probability 0.
 
   Per-frame channels, defined on points 1..N (and on point 0 when the observed value is known):
 
@@ -50,6 +67,15 @@ Field by field:
 
   ``<hand>`` is ``left`` or ``right``. Readers look channels up by name and keep unknown ones
   (:attr:`PlannerPrediction.extra`), so channels can be added without breaking them.
+
+**Nothing non-finite.** Every *defined* value is finite: the per-prediction channels on point
+0, the visibility on every point that has a track, a centroid wherever its hand is visible.
+NaN appears only where the layout above says a channel has no value at a point (a
+per-prediction channel on points 1..N, a centroid of a hand not visible, point 0's series when
+the observed position is unknown), and +-inf nowhere. :func:`prediction_to_msg` checks the
+assembled table and raises ``ValueError`` naming the channel and point otherwise, so such a
+message is never published (issue #14). :func:`msg_to_prediction` turns the wire's -1 and
+``contact_known`` = 0 back into NaN (unknown) on the Python side.
 """
 
 from __future__ import annotations
@@ -74,9 +100,12 @@ from .types import (
 )
 
 CH_PERIOD = "period"
+RELEASE_UNKNOWN = -1.0
+"""A release probability on the wire that is not known (see the module docstring)."""
 HAND_SCALARS = (
     "release_probability", "release_probability_chunk2", "in_contact", "force", "force_trend",
-    "contact_area", "pressure_missing", "joints_missing",
+    "contact_area", "pressure_missing", "joints_missing", "pressure_quality", "contact_known",
+    "release_model_missing",
 )
 CONTACT_FIELDS = ("in_contact", "force", "force_trend", "contact_area", "release_probability",
                   "release_probability_chunk2")
@@ -142,6 +171,10 @@ class PlannerPrediction:
     """(2,) int observed frames without a pressure reading."""
     joints_missing: np.ndarray = field(default_factory=lambda: np.zeros(2, np.int64))
     """(2,) int observed frames without a joints message."""
+    pressure_quality: np.ndarray = field(default_factory=lambda: np.zeros(2, np.int64))
+    """(2,) int worst ``PressureQuality`` code of each hand over the observed window."""
+    release_model_missing: np.ndarray = field(default_factory=lambda: np.zeros(2, bool))
+    """(2,) bool: a chunk's release predictor did not load (its probability is unknown)."""
     frame_id: str = keys.CAMERA_FRAME_ID
     """Camera frame the centroids refer to."""
     frame_offsets_ns: np.ndarray | None = None
@@ -168,8 +201,10 @@ class PlannerPrediction:
             if np.isinf(value).any():  # NaN means unknown; an infinite force is a fault
                 raise ValueError(f"PlannerPrediction.{name} must be finite or NaN, got {value}")
             setattr(self, name, value)
-        for name in ("pressure_missing", "joints_missing"):
+        for name in ("pressure_missing", "joints_missing", "pressure_quality"):
             setattr(self, name, _vec(getattr(self, name), (2,), np.int64, name))
+        self.release_model_missing = _vec(self.release_model_missing, (2,), bool,
+                                          "release_model_missing")
         self._check_track(n)
         if self.frame_offsets_ns is None:
             self.frame_offsets_ns = frame_offsets_ns(self.period, n)
@@ -191,6 +226,12 @@ class PlannerPrediction:
             self.observed_visible = _vec(self.observed_visible, (2,), bool, "observed_visible")
             obs = _vec(self.observed_centroids, (2, 2), np.float64, "observed_centroids")
             self.observed_centroids = np.where(self.observed_visible[:, None], obs, np.nan)
+
+    @property
+    def contact_known(self) -> np.ndarray:
+        """(2,) bool: the hand's contact values at t_K were measured (NaN = unknown; an
+        infinite value is no unknown but a fault, refused when the message is built)."""
+        return ~(np.isnan(self.force) | np.isnan(self.force_trend) | np.isnan(self.contact_area))
 
     @property
     def stamp_ns(self) -> int:
@@ -241,32 +282,66 @@ def contact_fields(contacts: Sequence[HandContact]) -> dict[str, np.ndarray]:
     return out
 
 
-def _table(pred: PlannerPrediction) -> np.ndarray:
-    """(N + 1, C) float64 positions, NaN where undefined; C = CHANNELS + extra."""
+def _point0(pred: PlannerPrediction, name: str) -> np.ndarray:
+    """(2,) wire values of a per-hand channel on point 0: unknowns as documented, never NaN."""
+    if name == "contact_known":
+        return pred.contact_known.astype(np.float64)
+    value = np.asarray(getattr(pred, name), dtype=np.float64)
+    if name.startswith("release_probability"):
+        return np.where(np.isnan(value), RELEASE_UNKNOWN, value)
+    if name in ("force", "force_trend", "contact_area"):
+        return np.where(pred.contact_known, value, 0.0)
+    return value
+
+
+def _table(pred: PlannerPrediction) -> tuple[np.ndarray, np.ndarray]:
+    """(N + 1, C) float64 positions, NaN where undefined, and the (N + 1, C) bool mask of the
+    defined cells; C = CHANNELS + extra."""
     n = pred.num_frames
     names = CHANNELS + tuple(pred.extra)
     col = {name: i for i, name in enumerate(names)}
     table = np.full((n + 1, len(names)), np.nan)  # (points, channels)
+    defined = np.zeros(table.shape, bool)
     table[0, col[CH_PERIOD]] = pred.period
+    defined[0, col[CH_PERIOD]] = True
     for h, hand in enumerate(keys.HANDS):
         for name in HAND_SCALARS:
-            table[0, col[f"{hand}/{name}"]] = getattr(pred, name)[h]
+            table[0, col[f"{hand}/{name}"]] = _point0(pred, name)[h]
+            defined[0, col[f"{hand}/{name}"]] = True
+        c_vis, c_y, c_x = (col[f"{hand}/{c}"] for c in HAND_SERIES)
         if pred.visible is not None:
-            table[1:, col[f"{hand}/visible"]] = pred.visible[:, h]
-            table[1:, col[f"{hand}/centroid_y"]] = pred.centroids[:, h, 0]
-            table[1:, col[f"{hand}/centroid_x"]] = pred.centroids[:, h, 1]
+            table[1:, c_vis] = pred.visible[:, h]
+            table[1:, c_y] = pred.centroids[:, h, 0]
+            table[1:, c_x] = pred.centroids[:, h, 1]
+            defined[1:, c_vis] = True
+            defined[1:, c_y] = defined[1:, c_x] = pred.visible[:, h]
         if pred.observed_visible is not None:
-            table[0, col[f"{hand}/visible"]] = pred.observed_visible[h]
-            table[0, col[f"{hand}/centroid_y"]] = pred.observed_centroids[h, 0]
-            table[0, col[f"{hand}/centroid_x"]] = pred.observed_centroids[h, 1]
+            table[0, c_vis] = pred.observed_visible[h]
+            table[0, c_y] = pred.observed_centroids[h, 0]
+            table[0, c_x] = pred.observed_centroids[h, 1]
+            defined[0, c_vis] = True
+            defined[0, c_y] = defined[0, c_x] = pred.observed_visible[h]
     for name, values in pred.extra.items():
         table[:, col[name]] = values
-    return table
+        defined[:, col[name]] = ~np.isnan(values)  # outside the schema: NaN is its own "none"
+    return table, defined
+
+
+def check_finite(names: Sequence[str], table: np.ndarray, defined: np.ndarray) -> None:
+    """Raise ``ValueError`` naming the first channel and point whose defined value is not
+    finite, or any +-inf (module docstring: nothing non-finite reaches a planner)."""
+    bad = (defined & ~np.isfinite(table)) | np.isinf(table)
+    if bad.any():
+        point, c = (int(i) for i in np.argwhere(bad)[0])
+        raise ValueError(f"planner message refused: {names[c]} at point {point} is "
+                         f"{table[point, c]} ({int(bad.sum())} non-finite value(s) in all)")
 
 
 def prediction_to_msg(pred: PlannerPrediction, *, types: MessageTypes):
-    """A :class:`PlannerPrediction` -> ``trajectory_msgs/JointTrajectory`` (layout above)."""
-    table = _table(pred)
+    """A :class:`PlannerPrediction` -> ``trajectory_msgs/JointTrajectory`` (layout above);
+    ``ValueError`` when a defined value is not finite (:func:`check_finite`)."""
+    table, defined = _table(pred)
+    check_finite(CHANNELS + tuple(pred.extra), table, defined)
     empty = np.empty(0, dtype=np.float64)
     offsets = np.concatenate([[0], pred.frame_offsets_ns])  # (N + 1,) incl. point 0 at t_K
     points = [
@@ -330,15 +405,24 @@ def msg_to_prediction(msg: Any) -> PlannerPrediction:
     has_track = vis.shape[0] > 1 and np.isfinite(vis[1:]).all()
     has_obs = bool(np.isfinite(vis[0]).all())
     contact = scalars("in_contact")
+    known = scalars("contact_known") > 0.5
+
+    def measured(name: str) -> np.ndarray:
+        return np.where(known, scalars(name), np.nan)
+
+    def probability(name: str) -> np.ndarray:
+        p = scalars(name)
+        return np.where(p < 0, np.nan, p)  # RELEASE_UNKNOWN -> unknown
+
     return PlannerPrediction(
         stamp=stamp_to_sec(msg.header.stamp),
         period=float(table[0, col[CH_PERIOD]]),
-        release_probability=scalars("release_probability"),
-        release_probability_chunk2=scalars("release_probability_chunk2"),
+        release_probability=probability("release_probability"),
+        release_probability_chunk2=probability("release_probability_chunk2"),
         in_contact=np.nan_to_num(contact) > 0.5,
-        force=scalars("force"),
-        force_trend=scalars("force_trend"),
-        contact_area=scalars("contact_area"),
+        force=measured("force"),
+        force_trend=measured("force_trend"),
+        contact_area=measured("contact_area"),
         num_frames=table.shape[0] - 1,
         visible=vis[1:] > 0.5 if has_track else None,
         centroids=yx[1:] if has_track else None,
@@ -346,6 +430,8 @@ def msg_to_prediction(msg: Any) -> PlannerPrediction:
         observed_centroids=yx[0] if has_obs else None,
         pressure_missing=np.nan_to_num(scalars("pressure_missing")).astype(np.int64),
         joints_missing=np.nan_to_num(scalars("joints_missing")).astype(np.int64),
+        pressure_quality=np.nan_to_num(scalars("pressure_quality")).astype(np.int64),
+        release_model_missing=scalars("release_model_missing") > 0.5,
         frame_id=str(msg.header.frame_id),
         frame_offsets_ns=offsets[1:],
         extra={n: table[:, i].copy() for n, i in col.items() if n not in CHANNELS},

@@ -98,7 +98,7 @@ def test_the_windows_pressure_quality_flag_reaches_the_hand_status():
         stamps=np.zeros(13), pressure_missing=np.zeros((13, 2), bool),
         joints_missing=np.zeros((13, 2), bool),
         pressure_problems=lambda h: ["dead glove (all on-hand cells NaN) in 4 of 13 frames"] if h
-        else [])
+        else [], hand_quality=lambda h: 5 if h else 0)
     result = SimpleNamespace(window=window, contact_problems={},
                              contacts=(HandContact.unknown("left"), HandContact.unknown("right")))
     rep.prediction_done(result, latency_ms=5.0)
@@ -108,3 +108,31 @@ def test_the_windows_pressure_quality_flag_reaches_the_hand_status():
                                                device="cpu", counters={})))
     assert tasks["left hand"].level_name == "ok"
     assert tasks["right hand"].level_name == "warn" and "dead glove" in tasks["right hand"].message
+    assert tasks["right hand"].values["pressure_quality"] == "5"  # the code, as on the planner
+    assert tasks["left hand"].values["pressure_quality"] == "0"
+
+
+def test_a_lasting_condition_is_reported_once_and_clears():
+    clock = Clock()
+    h = Health(clean_s=2.0, clock=clock)
+    assert h.report_once("text/disk_error", "prompt cache /x not writable")
+    assert not h.report_once("text/disk_error", "prompt cache /x not writable")  # no re-WARN
+    assert [f.key for f in h.active()] == ["text/disk_error"]
+    clock.t += 2.5
+    assert h.active() == [] and h.counts() == {"text/disk_error": 1}
+    assert not h.report_once("text/disk_error", "again")  # still not again
+
+
+def test_a_window_counter_says_what_was_dropped_and_why():
+    h = Health(clean_s=5.0, clock=Clock())
+    grown = h.observe_counters({"camera/invalid_stamp": 1, "camera/outlier_stamp": 2,
+                                "camera/duplicate": 3, "camera/some_new_counter": 1})
+    assert len(grown) == 4
+    assert h.message("window/camera/invalid_stamp") == (
+        "camera/invalid_stamp: a non-finite stamp or a nanosec outside [0, 1e9) (dropped), "
+        "1 so far (+1)")
+    assert "far off the stream's timeline (dropped, the window kept)" in h.message(
+        "window/camera/outlier_stamp")
+    assert "stamp already held" in h.message("window/camera/duplicate")
+    assert h.message("window/camera/some_new_counter").startswith("camera/some_new_counter, 1")
+    assert h.message("never/reported") == ""

@@ -20,10 +20,10 @@ def _result(t_k: float, n: int = keys.PREDICT_FRAMES):
         t_K=t_k, period=1 / 30, frames=np.zeros((13, 48, 64, 3), np.uint8),
         joints=np.full((13, 2, 21, 3), np.nan), joints_valid=np.zeros((13, 2), bool),
         pressure_missing=np.zeros((13, 2), bool), joints_missing=np.zeros((13, 2), bool),
-        stamps=np.arange(13) / 30)
+        pressure_quality=np.zeros((13, 2), np.uint8), stamps=np.arange(13) / 30)
     contacts = (HandContact("left", True, 3.0, 0.1, 0.2, 0.5, 0.25), HandContact.unknown("right"))
     return SimpleNamespace(window=window, frames=np.zeros((n, 32, 32, 3), np.uint8),
-                           contacts=contacts)
+                           contacts=contacts, release_errors={})
 
 
 def test_every_message_of_a_prediction_is_built():

@@ -64,3 +64,12 @@ def test_sampler_defaults_come_from_the_checkpoint(tmp_path):
         "num_inference_steps": 12, "guidance_scale": 6.0, "footprint_sigma": 3.0,
         "tactile_scale": 0.0}
     assert P.checkpoint_defaults(str(tmp_path / "missing")) == {}
+
+
+def test_an_over_long_task_parameter_is_refused_with_the_cap():
+    from dtwm_data import keys
+
+    assert P.check("task", "x" * keys.MAX_TASK_CHARS) is None
+    reason = P.check("task", "x" * (keys.MAX_TASK_CHARS + 1))
+    assert reason is not None and "task" in reason and str(keys.MAX_TASK_CHARS) in reason
+    assert str(keys.MAX_TASK_CHARS + 1) in reason  # the length given, so the user sees by how much

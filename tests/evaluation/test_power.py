@@ -63,3 +63,14 @@ def test_command_on_score_files(tmp_path, capsys):
     out = capsys.readouterr().out
     assert "`hand_track_px`: pilot of 20 clips x 3 seeds" in out
     assert "`hand_iou`: skipped (no column 'hand_iou' in the scores)" in out
+
+
+def test_dtwm_power_is_registered_in_the_cli(tmp_path, capsys):
+    from dtwm_ros.cli import main
+
+    path = tmp_path / "pilot.csv"
+    write_scores(path, [{**r, "frame_start": 13, "frame_stop": 49, "lpips_backbone": "none"}
+                        for r in _pilot(n=20, seeds=3).rows])
+    assert main(["power", "--scores", str(path), "--effect", "0.1", "--metrics",
+                 "hand_track_px"]) == 0
+    assert "`hand_track_px`: pilot of 20 clips x 3 seeds" in capsys.readouterr().out

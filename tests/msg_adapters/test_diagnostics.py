@@ -76,7 +76,7 @@ def test_hand_warns_when_data_missing_or_stale(types):
     got = _read(types, st)
     assert got.level_name == "warn"
     assert got.message == "pressure missing in 4 of 13 frames; stale: 2.0 s"
-    assert got.values["release_probability"] == "nan" and got.flag("in_contact") is None
+    assert got.values["release_probability"] == "-1" and got.flag("in_contact") is None  # unknown
     assert got.values["pressure_missing"] == "4"
 
 

@@ -33,7 +33,7 @@ def _assert_same(a: pr.PlannerPrediction, b: pr.PlannerPrediction):
     assert a.frame_id == b.frame_id
     for name in ("release_probability", "release_probability_chunk2", "in_contact", "force",
                  "force_trend", "contact_area", "pressure_missing", "joints_missing",
-                 "frame_offsets_ns", "visible", "centroids", "observed_visible",
+                 "pressure_quality", "release_model_missing", "contact_known", "frame_offsets_ns", "visible", "centroids", "observed_visible",
                  "observed_centroids"):
         x, y = getattr(a, name), getattr(b, name)
         assert (x is None) == (y is None), name
@@ -136,3 +136,43 @@ def test_malformed_messages_name_the_field(types):
         pr.msg_to_prediction(SimpleNamespace(header=msg.header, joint_names=names, points=pts))
     with pytest.raises(MessageError, match=r"JointTrajectory\.points: empty"):
         pr.msg_to_prediction(SimpleNamespace(header=msg.header, joint_names=names, points=[]))
+
+
+def test_unknowns_are_finite_flagged_values_on_the_wire_and_nan_when_read(types):
+    # right hand: contact unknown (no usable reading), release models missing, a dead glove
+    pred = _pred(release_probability=[np.nan, 0.0], release_probability_chunk2=[0.3, np.nan],
+                 in_contact=[True, False], force=[2.0, np.nan], force_trend=[0.1, np.nan],
+                 contact_area=[0.1, np.nan], pressure_quality=[0, 5],
+                 release_model_missing=[True, True])
+    msg = pr.prediction_to_msg(pred, types=types)
+    col = {n: i for i, n in enumerate(msg.joint_names)}
+    p0 = as_float64(msg.points[0].positions)
+    hand_channels = [c for c in msg.joint_names if c.startswith(("left/", "right/"))
+                     and c.split("/")[1] in pr.HAND_SCALARS]
+    assert np.isfinite([p0[col[c]] for c in hand_channels]).all()  # nothing NaN on point 0
+    assert p0[col["left/release_probability"]] == pr.RELEASE_UNKNOWN == -1.0
+    assert p0[col["right/release_probability_chunk2"]] == -1.0
+    assert p0[col["right/contact_known"]] == 0 and p0[col["right/force"]] == 0.0
+    assert p0[col["left/contact_known"]] == 1 and p0[col["left/force"]] == 2.0
+    assert p0[col["right/pressure_quality"]] == 5 and p0[col["left/release_model_missing"]] == 1
+    back = pr.msg_to_prediction(msg)
+    _assert_same(back, pred)  # -1 and contact_known 0 read back as unknown (NaN)
+    assert np.isnan(back.release_probability[0]) and np.isnan(back.force[1])
+    assert back.releases(0.0) == [("left", 2, 0.3, *back.chunk_interval(2))]  # no -1 "release"
+
+
+@pytest.mark.parametrize("where", ["force", "centroids", "extra"])
+def test_a_defined_value_that_is_not_finite_is_refused_before_a_message_exists(types, where):
+    pred = _pred()
+    if where == "force":
+        pred.force[0] = np.inf  # past the dataclass check: the assembled table is checked too
+        match = r"left/force at point 0 is inf"
+    elif where == "centroids":
+        i = int(np.flatnonzero(pred.visible[:, 1])[0])
+        pred.centroids[i, 1, 0] = np.nan  # visible, yet no position
+        match = rf"right/centroid_y at point {i + 1} is nan"
+    else:
+        pred.extra = {"debug/x": np.r_[np.inf, np.zeros(pred.num_frames)]}
+        match = r"debug/x at point 0 is inf"
+    with pytest.raises(ValueError, match=match):
+        pr.prediction_to_msg(pred, types=types)
