@@ -16,10 +16,15 @@ from rclpy.node import Node
 from trajectory_msgs.msg import JointTrajectory
 
 from dtwm_data import keys
+from dtwm_data.pressure_quality import PressureQuality
 from dtwm_msg_adapters.prediction import PlannerPrediction, msg_to_prediction
 from dtwm_msg_adapters.types import MessageError
 
 from .spin import spin_node
+
+
+def _probability(p: float) -> str:
+    return "unknown" if np.isnan(p) else f"{p:.2f}"
 
 
 def describe(pred: PlannerPrediction, threshold: float = 0.5) -> str:
@@ -28,13 +33,20 @@ def describe(pred: PlannerPrediction, threshold: float = 0.5) -> str:
              f"({pred.num_frames * pred.period:.2f}s ahead)"]
     for h, hand in enumerate(keys.HANDS):
         c = pred.contact(hand)  # the record /diagnostics reports for this hand
-        if c.in_contact:
+        if not pred.contact_known[h]:
+            state = "contact unknown (no usable pressure reading)"
+        elif c.in_contact:
             state = (f"in contact (force {c.force:.2f}, area {c.contact_area:.0%}, "
                      f"trend {c.force_trend:+.2f}); P(release) next 16 frames "
-                     f"{c.release_probability:.2f}, frames 17-32 "
-                     f"{c.release_probability_chunk2:.2f}")
+                     f"{_probability(c.release_probability)}, frames 17-32 "
+                     f"{_probability(c.release_probability_chunk2)}")
         else:
             state = "not in contact"
+        quality = PressureQuality(int(pred.pressure_quality[h]))
+        if quality != PressureQuality.OK:
+            state += f" [pressure: {quality.label}]"
+        if pred.release_model_missing[h]:
+            state += " [release model missing]"
         where = ""
         if pred.visible is not None and pred.visible[:, h].any():
             last = np.flatnonzero(pred.visible[:, h])[-1]

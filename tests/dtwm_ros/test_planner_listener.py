@@ -30,3 +30,14 @@ def test_flags_a_likely_release_with_its_time_window():
 
 def test_no_action_below_threshold():
     assert "ACT" not in describe(_prediction(0.3), threshold=0.5)
+
+
+def test_unknowns_and_flags_are_said_not_printed_as_numbers():
+    pred = _prediction(np.nan)
+    pred.force[1] = np.nan  # the right hand's contact is unknown
+    pred.pressure_quality[1] = 5
+    pred.release_model_missing[:] = True
+    text = describe(msg_to_prediction(prediction_to_msg(pred, types=ros_types())))
+    assert "P(release) next 16 frames unknown, frames 17-32 0.20" in text
+    assert "right: contact unknown (no usable pressure reading) [pressure: dead glove" in text
+    assert text.count("[release model missing]") == 2 and "ACT" not in text
