@@ -189,6 +189,7 @@ def test_the_loop_and_its_reporting_need_no_rclpy():
     import sys
 
     code = ("import sys; sys.modules['rclpy'] = None\n"  # any `import rclpy` now fails
-            "import dtwm_ros.prediction_loop, dtwm_ros.health, dtwm_ros.status, dtwm_ros.outputs\n")
+            "import dtwm_ros.prediction_loop, dtwm_ros.health, dtwm_ros.status, dtwm_ros.outputs\n"
+            "import dtwm_ros.params, dtwm_ros.cli\n")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
     assert out.returncode == 0, out.stderr
