@@ -44,3 +44,26 @@ def test_an_over_long_task_is_refused_logged_once_per_10_s_and_counted():
     assert health.counts() == {"window/task/too_long": 3}  # -> fault/window/task/too_long
     W.on_task(node, SimpleNamespace(data="wipe the table"))
     assert node.task_from_topic and len(node.logged) == 1
+
+
+def test_the_node_loads_a_checkpoint_whose_release_predictor_is_corrupt(tmp_path):
+    import shutil
+
+    import torch
+
+    from dtwm_ros import params as P
+
+    ckpt = tmp_path / "ckpt"
+    shutil.copytree(P.bundled_checkpoint(), ckpt)
+    bad = ckpt / keys.RELEASE_PREDICTOR_FILES[2]
+    bad.write_text(bad.read_text()[:40])  # truncated
+    cfg = {**P.defaults(), **P.checkpoint_defaults(str(ckpt)), "checkpoint": str(ckpt)}
+    warned: list[str] = []
+    threads = torch.get_num_threads()
+    try:
+        bundle = W.load_bundle(cfg, SimpleNamespace(warning=warned.append))
+    finally:
+        torch.set_num_threads(threads)  # load_bundle leaves a core to the executor
+    assert set(bundle.release_models) == {1} and set(bundle.release_errors) == {2}
+    assert str(bad) in bundle.release_errors[2]
+    assert len(warned) == 1 and str(bad) in warned[0] and "release_model_missing" in warned[0]
