@@ -68,7 +68,7 @@ class Reporter:
         """Keep the contact record and the window's data gaps of a published prediction."""
         w = result.window
         n = len(w.stamps)
-        missing_model = bool(getattr(result, "release_errors", None))
+        missing_model = bool(result.release_errors)
         for i, hand in enumerate(keys.HANDS):
             problems = list(result.contact_problems.get(hand, []))
             # the window's per-hand pressure-quality flag (clipped, repaired, rejected, dead glove)

@@ -99,7 +99,7 @@ def test_the_windows_pressure_quality_flag_reaches_the_hand_status():
         joints_missing=np.zeros((13, 2), bool),
         pressure_problems=lambda h: ["dead glove (all on-hand cells NaN) in 4 of 13 frames"] if h
         else [], hand_quality=lambda h: 5 if h else 0)
-    result = SimpleNamespace(window=window, contact_problems={},
+    result = SimpleNamespace(window=window, contact_problems={}, release_errors={},
                              contacts=(HandContact.unknown("left"), HandContact.unknown("right")))
     rep.prediction_done(result, latency_ms=5.0)
     loop = {"phase": "ready", "predictions": 1, "windows_dropped": 0, "predictions_cancelled": 0,
