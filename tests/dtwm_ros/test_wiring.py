@@ -1,0 +1,69 @@
+"""The node's input callbacks on a stand-in node (no DDS): a refused task is logged at most
+every 10 s and counted in the diagnostics."""
+
+from __future__ import annotations
+
+from types import SimpleNamespace
+
+from dtwm_data import keys
+from dtwm_data.window import StreamWindow, WindowConfig
+from dtwm_ros import wiring as W
+from dtwm_ros.health import Health
+from dtwm_ros.predictor_node import PredictorNode
+
+
+class StandIn:
+    """What ``on_task`` touches of a PredictorNode, with PredictorNode's own ``log_limited``."""
+
+    log_limited = PredictorNode.log_limited
+
+    def __init__(self):
+        self.window = StreamWindow(WindowConfig(task="pick up the cup"))
+        self.task_from_topic = False
+        self.resolved_topics = {keys.TOPIC_TASK: "/robot1/task"}
+        self._log_times: dict[str, float] = {}
+        self.logged: list[str] = []
+
+    def get_logger(self):
+        return SimpleNamespace(warning=self.logged.append)
+
+
+def test_an_over_long_task_is_refused_logged_once_per_10_s_and_counted():
+    node = StandIn()
+    too_long = "x" * (keys.MAX_TASK_CHARS + 1)
+    for _ in range(3):
+        W.on_task(node, SimpleNamespace(data=too_long))
+    assert len(node.logged) == 1  # rate-limited
+    line = node.logged[0]
+    assert line.startswith("/robot1/task: task of 2049 characters refused (at most 2048)")
+    assert "previous task is kept" in line
+    assert node.window.counters()["task/too_long"] == 3
+    assert not node.task_from_topic  # the `task` parameter still applies
+    health = Health(clean_s=5.0)
+    assert health.observe_counters(node.window.counters()) == ["task/too_long"]
+    assert health.counts() == {"window/task/too_long": 3}  # -> fault/window/task/too_long
+    W.on_task(node, SimpleNamespace(data="wipe the table"))
+    assert node.task_from_topic and len(node.logged) == 1
+
+
+def test_the_node_loads_a_checkpoint_whose_release_predictor_is_corrupt(tmp_path):
+    import shutil
+
+    import torch
+
+    from dtwm_ros import params as P
+
+    ckpt = tmp_path / "ckpt"
+    shutil.copytree(P.bundled_checkpoint(), ckpt)
+    bad = ckpt / keys.RELEASE_PREDICTOR_FILES[2]
+    bad.write_text(bad.read_text()[:40])  # truncated
+    cfg = {**P.defaults(), **P.checkpoint_defaults(str(ckpt)), "checkpoint": str(ckpt)}
+    warned: list[str] = []
+    threads = torch.get_num_threads()
+    try:
+        bundle = W.load_bundle(cfg, SimpleNamespace(warning=warned.append))
+    finally:
+        torch.set_num_threads(threads)  # load_bundle leaves a core to the executor
+    assert set(bundle.release_models) == {1} and set(bundle.release_errors) == {2}
+    assert str(bad) in bundle.release_errors[2]
+    assert len(warned) == 1 and str(bad) in warned[0] and "release_model_missing" in warned[0]
