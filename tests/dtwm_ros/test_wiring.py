@@ -67,3 +67,19 @@ def test_the_node_loads_a_checkpoint_whose_release_predictor_is_corrupt(tmp_path
     assert set(bundle.release_models) == {1} and set(bundle.release_errors) == {2}
     assert str(bad) in bundle.release_errors[2]
     assert len(warned) == 1 and str(bad) in warned[0] and "release_model_missing" in warned[0]
+
+
+def test_a_bag_written_stamp_comes_back_as_t_k_to_the_nanosecond(synth_episode):
+    """Every frame stamp of a synthetic episode, written the way ``dtwm bag`` writes it and
+    decoded by the camera callback, maps back (``sec_to_ns``, as the outputs stamp t_K) to the
+    same integer nanoseconds. ``ns / 1e9`` failed this for about one stamp in ten."""
+    from dtwm_data.episode import read_episode
+    from dtwm_msg_adapters.types import ns_to_stamp, ros_types, sec_to_ns
+
+    types = ros_types()
+    node = SimpleNamespace(fault=lambda *a: None)
+    ts = read_episode(synth_episode).ts
+    for t in ts:
+        ns = sec_to_ns(float(t))
+        msg = SimpleNamespace(header=SimpleNamespace(stamp=ns_to_stamp(ns, types)))
+        assert sec_to_ns(W._stamp(node, keys.TOPIC_CAMERA, msg, None)) == ns
