@@ -3,10 +3,12 @@
     python benchmarks/default_vs_trivial.py                       # bundled default, 6 unseen episodes
     python benchmarks/default_vs_trivial.py --checkpoint runs/tiny --episodes 10 --json out.json
 
-A fresh synthetic corpus (seed 1 by default; the default model trains on seed 0) gives held-out
-clips. Each is split at K = 12; the model predicts frames 13..48 at its resolution, resized
-bilinearly to the stored 320 x 432 as the evaluation protocol does; the trivial forecast repeats
-frame 12. Both are scored on the 36 predicted frames with ``dtwm_eval``'s estimators:
+A fresh synthetic corpus (seed 1 by default; the default model trains on seed 0, and its
+training-time check uses seed 1000) gives held-out clips from unseen episodes. Each is split at
+K = 12; the model predicts frames 13..48 at the stored 320 x 432: an anchored model (the tiny
+preset) adds its predicted change, upsampled, to frame 12 at that size; other models' frames are
+resized bilinearly as the evaluation protocol does. The trivial forecast repeats frame 12. Both
+are scored on the 36 predicted frames with ``dtwm_eval``'s estimators:
 
 * hand-position error: distance (px at 320 x 432) between the centroids of the dark glove
   silhouette in prediction and ground truth, inside a crop centred on the ground-truth hand
@@ -18,7 +20,11 @@ frame 12. Both are scored on the 36 predicted frames with ``dtwm_eval``'s estima
   (known before the prediction), which that noise cannot game;
 * MSE, PSNR and SSIM over full frames (``psnr_frames``, ``ssim_frames``).
 
-Prints per-metric means over clips for both and the paired model - trivial difference.
+Prints, for every metric, both means and the clip-paired margin model - held frame with its 95%
+bootstrap interval (20,000 resamples, ``dtwm_eval.stats``), and whether the four margins the
+issue asks for (PSNR, SSIM, IoU, hand_px_kcrop) exclude 0 in the model's favour. ``--out``
+writes ``per_clip.csv``, ``summary.json`` and a contact sheet of the clip whose true hands move
+most.
 """
 
 from __future__ import annotations
@@ -44,7 +50,10 @@ def parse_args(argv=None):
     p.add_argument("--steps", type=int, default=None, help="denoising steps (default: the checkpoint's)")
     p.add_argument("--guidance", type=float, default=None, help="guidance scale (default: the checkpoint's)")
     p.add_argument("--work", type=Path, default=None, help="corpus / clip folder (default: temporary)")
-    p.add_argument("--json", type=Path, default=None, help="write per-clip scores here")
+    p.add_argument("--json", type=Path, default=None, help="write per-clip scores here (JSON)")
+    p.add_argument("--out", type=Path, default=None,
+                   help="write per_clip.csv, summary.json and contact_sheet.png here "
+                        "(the committed ones: docs/results/default_model)")
     return p.parse_args(argv)
 
 
@@ -108,47 +117,109 @@ def score(pred: np.ndarray, gt: np.ndarray, centroids, valid, last, last_valid) 
             "psnr": float(np.mean(psnr[np.isfinite(psnr)])), "ssim": float(np.mean(ssim_frames(pred, gt)))}
 
 
-def evaluate(predictor, store, max_clips: int) -> list[dict]:
+METRICS = ("hand_px_kcrop", "hand_iou", "psnr", "ssim", "hand_px", "hand_area_ratio", "silhouette_share", "mse")
+LOWER = {"hand_px", "hand_px_kcrop", "mse"}
+GATES = ("psnr", "ssim", "hand_iou", "hand_px_kcrop")  # the issue's four margins
+
+
+def predict_frames(predictor, sample, k: int, hw) -> np.ndarray:
+    """The model's frames K+1.. at the clip's resolution ``hw``: an anchored model adds its
+    predicted change to frame K at ``hw``; others are resized bilinearly (the protocol's)."""
     from dtwm_eval.metrics import resize_frames
 
     from dtwm_model.predictor import window_from_clip
 
+    return resize_frames(predictor.predict(window_from_clip(sample, k), k, out_hw=hw).frames, hw)
+
+
+def evaluate(predictor, store, max_clips: int) -> list[dict]:
     rows = []
     k = keys.OBSERVED_K
     for clip_id in store.clip_ids[:max_clips]:
         s = store.load(clip_id)
         gt = np.asarray(s.video[k + 1:])
-        hw = gt.shape[1:3]
         t0 = time.perf_counter()
-        pred = resize_frames(predictor.predict(window_from_clip(s, k), k).frames, hw)
+        pred = predict_frames(predictor, s, k, gt.shape[1:3])
         seconds = time.perf_counter() - t0
         trivial = np.repeat(np.asarray(s.video[k:k + 1]), len(gt), axis=0)
         cen, ok = s.centroids[k + 1:], s.centroid_valid[k + 1:]
         last, last_ok = s.centroids[k], s.centroid_valid[k]
         rows.append({"clip_id": clip_id, "seconds": seconds, "model": score(pred, gt, cen, ok, last, last_ok),
                      "trivial": score(trivial, gt, cen, ok, last, last_ok)})
-        print(f"{clip_id}: hand {rows[-1]['model']['hand_px']:.1f} px vs trivial "
-              f"{rows[-1]['trivial']['hand_px']:.1f} px ({seconds:.1f} s)", flush=True)
+        print(f"{clip_id}: PSNR {rows[-1]['model']['psnr']:.2f} vs held {rows[-1]['trivial']['psnr']:.2f} dB, "
+              f"hand_px_kcrop {rows[-1]['model']['hand_px_kcrop']:.1f} vs {rows[-1]['trivial']['hand_px_kcrop']:.1f} "
+              f"({seconds:.1f} s)", flush=True)
     return rows
 
 
-def summarise(rows: list[dict]) -> str:
-    lines = [f"{'metric':<18}{'model':>10}{'trivial':>10}{'model-trivial':>15}  better",
-             "-" * 62]
-    lower = {"hand_px", "hand_px_kcrop", "mse"}
-    for m in ("hand_px", "hand_px_kcrop", "hand_iou", "hand_area_ratio", "silhouette_share", "mse", "psnr",
-              "ssim"):
-        a = np.array([r["model"][m] for r in rows], dtype=float)
-        b = np.array([r["trivial"][m] for r in rows], dtype=float)
-        ok = np.isfinite(a) & np.isfinite(b)
-        d = float(np.mean(a[ok] - b[ok])) if ok.any() else float("nan")
-        if m == "hand_area_ratio":  # ideal 1
-            better = "model" if abs(np.nanmean(a) - 1) < abs(np.nanmean(b) - 1) else "trivial"
+def comparison(rows: list[dict]) -> dict[str, dict]:
+    """Per metric: model and held-frame means and the clip-paired margin model - held with its
+    95% bootstrap interval (``dtwm_eval.stats``), over the clips where both are defined."""
+    from dtwm_eval.stats import paired_difference
+
+    out = {}
+    for m in METRICS:
+        a = {r["clip_id"]: float(r["model"][m]) for r in rows}
+        b = {r["clip_id"]: float(r["trivial"][m]) for r in rows}
+        ci = paired_difference(a, b)
+        better = ci.high < 0 if m in LOWER else ci.low > 0
+        out[m] = {"model": float(np.nanmean(list(a.values()))), "held": float(np.nanmean(list(b.values()))),
+                  "margin": ci.mean, "low": ci.low, "high": ci.high, "n": ci.n, "model_better": bool(better)}
+    return out
+
+
+def summarise(table: dict[str, dict]) -> str:
+    lines = [f"{'metric':<18}{'model':>10}{'held':>10}{'model - held [95% CI]':>32}  verdict", "-" * 82]
+    for m, r in table.items():
+        if m == "hand_area_ratio":  # ideal 1: no direction to test
+            verdict = "(ideal 1)"
+        elif r["model_better"]:
+            verdict = "model better"
+        elif (r["low"] > 0) if m in LOWER else (r["high"] < 0):
+            verdict = "HELD FRAME BETTER"
         else:
-            better = "model" if (d < 0) == (m in lower) else "trivial"
-        lines.append(f"{m:<18}{np.nanmean(a):>10.3f}{np.nanmean(b):>10.3f}{d:>15.3f}  {better}"
-                     f"  (n={int(ok.sum())})")
+            verdict = "not resolved (CI includes 0)"
+        ci = f"{r['margin']:+.3f} [{r['low']:+.3f}, {r['high']:+.3f}]"
+        lines.append(f"{m:<18}{r['model']:>10.3f}{r['held']:>10.3f}{ci:>32}  {verdict} (n={r['n']})")
     return "\n".join(lines)
+
+
+def write_results(out: Path, rows: list[dict], table: dict, meta: dict) -> None:
+    """``per_clip.csv`` (every metric for model and held frame per clip) and ``summary.json``."""
+    import csv
+
+    out.mkdir(parents=True, exist_ok=True)
+    with (out / "per_clip.csv").open("w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(["clip_id", "seconds"] + [f"{m}_{who}" for m in METRICS for who in ("model", "held")])
+        for r in rows:
+            w.writerow([r["clip_id"], f"{r['seconds']:.3f}"] +
+                       [f"{r[who][m]:.6g}" for m in METRICS for who in ("model", "trivial")])
+    (out / "summary.json").write_text(json.dumps({**meta, "comparison": table}, indent=1) + "\n")
+
+
+def write_contact_sheet(path: Path, predictor, store, rows: list[dict], size=(160, 216)) -> str:
+    """Contact sheet (observed | predicted | ground truth) of the clip whose ground-truth hands
+    move most between frame K and the last frame (chosen from the truth, not the scores)."""
+    import cv2
+
+    from dtwm_model.commands.predict import contact_sheet, _resize
+
+    k = keys.OBSERVED_K
+
+    def motion(clip_id):
+        s = store.load(clip_id, video=False)
+        ok = s.centroid_valid[k] & s.centroid_valid[-1]
+        return float(np.abs(s.centroids[-1] - s.centroids[k]).sum(-1)[ok].sum()) if ok.any() else 0.0
+
+    clip_id = max((r["clip_id"] for r in rows), key=motion)
+    s = store.load(clip_id)
+    pred = predict_frames(predictor, s, k, np.asarray(s.video).shape[1:3])
+    video = _resize(np.asarray(s.video), size)
+    sheet = contact_sheet(video[: k + 1], _resize(pred, size), video[k + 1:], np.asarray(s.pressure),
+                          np.asarray(s.onhand, bool), k)
+    cv2.imwrite(str(path), sheet[..., ::-1])
+    return clip_id
 
 
 def main(argv=None) -> int:
@@ -158,12 +229,25 @@ def main(argv=None) -> int:
     overrides = {k: v for k, v in {"num_inference_steps": args.steps, "guidance_scale": args.guidance}.items()
                  if v is not None}
     predictor = Predictor.from_checkpoint(args.checkpoint, **overrides)
+    steps = predictor.cfg.sampler.num_inference_steps
     with tempfile.TemporaryDirectory(prefix="dtwm_heldout_") as tmp:
         store = held_out_clips(args.work or Path(tmp), args.episodes, args.seed)
         print(f"{len(store)} held-out clips (synthetic seed {args.seed}); scoring "
-              f"{min(len(store), args.max_clips)} with {predictor.cfg.sampler.num_inference_steps} steps")
+              f"{min(len(store), args.max_clips)} with {steps} step(s), at the clips' "
+              f"{keys.CACHE_H}x{keys.CACHE_W}")
         rows = evaluate(predictor, store, args.max_clips)
-    print(summarise(rows))
+        table = comparison(rows)
+        print(summarise(table))
+        gates = [m for m in GATES if not table[m]["model_better"]]
+        print("all four margins (PSNR, SSIM, IoU, hand_px_kcrop) exclude 0 in the model's favour"
+              if not gates else f"NOT shown: {', '.join(gates)}")
+        if args.out:
+            meta = {"checkpoint": str(args.checkpoint or "bundled"), "seed": args.seed, "episodes": args.episodes,
+                    "clips": len(rows), "num_inference_steps": steps, "observed_k": keys.OBSERVED_K,
+                    "resolution": [keys.CACHE_H, keys.CACHE_W]}
+            write_results(args.out, rows, table, meta)
+            clip = write_contact_sheet(args.out / "contact_sheet.png", predictor, store, rows)
+            print(f"per-clip scores, summary and contact sheet ({clip}) -> {args.out}")
     if args.json:
         args.json.write_text(json.dumps(rows, indent=1) + "\n")
     return 0

@@ -231,17 +231,22 @@ class PCABlockCodec(VideoCodec):
 
     A latent cell is one ``block x block`` pixel patch of one temporal group: frame 0 alone
     (3 x b x b values), then each group of 4 frames (4 x 3 x b x b values). Each group kind
-    has its own PCA basis (``fit`` on training video), mean and per-component scale; encode
-    projects the centred block onto the top ``z_dim`` components divided by their standard
-    deviation (unit-variance latents, like the Wan VAE's latents_mean/std), decode is the
+    has its own PCA basis (``fit`` on training video), mean and scale; encode projects the
+    centred block onto the top ``z_dim`` components and divides by the scale, decode is the
     transpose plus the mean. All state lives in buffers so it saves with the checkpoint.
+
+    ``whiten=True`` scales each component to unit std (the PR-era default codec). With
+    ``whiten=False`` every component of a group kind shares one scale (latents of unit *mean*
+    variance), so the latent MSE is proportional to the pixel MSE: whitening gave the first
+    component, ~90 % of the pixel energy, 1/z of the training loss (model audit, section B).
     """
 
     groupwise = True
 
-    def __init__(self, z_dim: int = 32, block: int = 8, temporal_factor: int = 4):
+    def __init__(self, z_dim: int = 32, block: int = 8, temporal_factor: int = 4, whiten: bool = True):
         super().__init__()
         self.z_dim, self.spatial_factor, self.temporal_factor = z_dim, block, temporal_factor
+        self.whiten = whiten
         d0, d = 3 * block * block, temporal_factor * 3 * block * block
         if z_dim > d0:
             raise ValueError(f"PCABlockCodec: z_dim {z_dim} exceeds the frame-0 block size {d0}")
@@ -253,7 +258,8 @@ class PCABlockCodec(VideoCodec):
 
     @classmethod
     def from_config(cls, cfg: CodecConfig) -> "PCABlockCodec":
-        return cls(z_dim=cfg.z_dim, block=cfg.spatial_factor, temporal_factor=cfg.temporal_factor)
+        return cls(z_dim=cfg.z_dim, block=cfg.spatial_factor, temporal_factor=cfg.temporal_factor,
+                   whiten=cfg.pca_whiten)
 
     # -- block layout ------------------------------------------------------------------
     def _to_blocks(self, video: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
@@ -306,7 +312,9 @@ class PCABlockCodec(VideoCodec):
             getattr(self, f"{name}_mean").copy_(mean.float())
             getattr(self, f"{name}_basis").copy_(evecs[:, top].T.float())
             # floor keeps near-empty components from blowing up noise in decode
-            getattr(self, f"{name}_scale").copy_(evals[top].clamp_min(1e-6).sqrt().float())
+            var = evals[top].clamp_min(1e-6)
+            scale = var.sqrt() if self.whiten else var.mean().sqrt().expand_as(var)
+            getattr(self, f"{name}_scale").copy_(scale.float())
         self.fitted.fill_(True)
         return self
 

@@ -30,6 +30,7 @@ TACTILE_VARIANTS = (
     "contact_bit",
     "pathway_off",
 )
+PREDICTIONS = ("velocity", "x0_anchored")
 
 
 def _check(cond: bool, name: str, msg: str) -> None:
@@ -182,6 +183,11 @@ class ModelConfig:
     """Tactile pathway."""
     lora: LoRAConfig = field(default_factory=LoRAConfig)
     """Adapter."""
+    prediction: str = "velocity"
+    """What the output layer predicts. 'velocity' (the paper: eps - x0, flow matching from
+    Wan2.2) or 'x0_anchored': the clean latents minus the anchor, i.e. x0 = reference + output,
+    where the reference of every predicted frame encodes frame K repeated. Its output layer is
+    zero-initialised, so an untrained model predicts "hold frame K" exactly (``parameterisation``)."""
 
     def __post_init__(self) -> None:
         if isinstance(self.transformer, dict):
@@ -193,6 +199,8 @@ class ModelConfig:
         _check(self.latent_channels > 0, "ModelConfig.latent_channels", "must be positive")
         _check(self.mask_channels > 0, "ModelConfig.mask_channels", "must be positive")
         _check(self.chunk_latents > 0, "ModelConfig.chunk_latents", "must be positive")
+        _check(self.prediction in PREDICTIONS, "ModelConfig.prediction",
+               f"one of {PREDICTIONS}, got {self.prediction!r}")
         bad = [b for b in self.tactile.injection_blocks if b >= self.transformer.num_layers]
         _check(not bad, "ModelConfig.tactile.injection_blocks",
                f"{bad} outside the {self.transformer.num_layers} blocks")
@@ -285,13 +293,14 @@ def _tiny() -> ModelConfig:
     # d = 128 (2 heads x 64); 4 blocks; no pretrained base, so the transformer trains densely.
     return ModelConfig(
         name="tiny",
-        latent_channels=16,  # z of the tiny PCA block codec (pipeline_config.DTWMConfig.tiny)
+        latent_channels=64,  # z of the tiny PCA block codec (pipeline_config.DTWMConfig.tiny)
         transformer=TransformerConfig(
             num_layers=4, num_attention_heads=2, attention_head_dim=64, ffn_dim=256,
             text_dim=32, freq_dim=32, rope_max_seq_len=256,
         ),
         tactile=TactileConfig(injection_blocks=(0, 2)),
         lora=LoRAConfig(rank=0, alpha=1.0),
+        prediction="x0_anchored",
     )
 
 

@@ -38,7 +38,8 @@ Model::
                 observed_k,                       # int or (B,) long: last observed PIXEL frame K
                 tactile=None,                     # TactileInputs or None (None = no tactile residual)
                 observed_cache=None)              # ObservedCache from encode_observed, or None
-    -> Tensor (B, z, T, H, W)                     # velocity, dtype of hidden_states
+    -> Tensor (B, z, T, H, W)                     # velocity, or x0 - reference for
+                                                  # cfg.prediction 'x0_anchored' (parameterisation)
 
   * K must be a multiple of 4; m = K // 4; latent frames 0..m are the observed block. They always
     get timestep 0 (whatever ``timestep`` says for them); a (B,) ``timestep`` is the one timestep
@@ -104,6 +105,7 @@ from torch.utils.checkpoint import checkpoint
 from .attention import AttentionPlan, BlockCausalAttnProcessor, BlockCausalContext, \
     latent_chunk_index
 from .config import ModelConfig
+from .parameterisation import zero_output_layer
 from .tactile import TactileInputs, TactilePathway, TactileState, build_tactile_pathway
 
 
@@ -141,6 +143,8 @@ class DTWMTransformer(nn.Module):
         if transformer is None:
             transformer = WanTransformer3DModel(**cfg.diffusers_kwargs())
             zero_skeleton_channels(transformer, cfg)
+            if cfg.prediction == "x0_anchored":
+                zero_output_layer(transformer)
         _check_transformer(transformer, cfg)
         self.transformer = transformer
         self.tactile = tactile if tactile is not None else build_tactile_pathway(

@@ -9,6 +9,8 @@ last observed pixel frame (a multiple of 4) and m = K / 4 the last observed late
   generate) with frame 0 repeated 4 times (49 -> 52 frames), viewed as (13, 4) -> 4 channels x
   13 latent frames, inverted so 1 = known, broadcast to the latent grid; ``reference``: the
   codec encoding of the clip with every unknown frame zeroed (grey in [-1, 1]);
+  with ``anchored=True`` (x0_anchored models) every unknown frame is frame K instead, so the
+  reference is also the anchor of the prediction: "hold frame K" in latent form;
 * ``skeleton``: the hand skeletons rendered at the model resolution from the joints, black after
   frame K, encoded with the codec;
 * ``tactile`` (``TactileInputs``): per hand the standardised channels (``ChannelStats``) of every
@@ -43,7 +45,8 @@ from dtwm_data.skeleton import Pinhole, hand_centroids, latent_reduce, render_sk
 from .codec import VideoCodec, latent_frames
 from .tactile import TactileInputs
 
-__all__ = ["ModelInputs", "InputBuilder", "ClipEncoder", "inpaint_mask", "frames_to_tensor", "prompt_for_task"]
+__all__ = ["ModelInputs", "InputBuilder", "ClipEncoder", "inpaint_mask", "frames_to_tensor", "to_uint8",
+           "prompt_for_task"]
 
 
 # ------------------------------------------------------------------------------ helpers
@@ -171,14 +174,17 @@ class ClipEncoding:
     frames: np.ndarray | None = None  # (F, H, W, 3) uint8 model-resolution frames (non-composable)
     render: np.ndarray | None = None  # (F, H, W, 3) uint8 full render (non-composable)
     pressure: np.ndarray | None = None  # (F, 2, 21, 21) float32 after edit_pressure
+    holds: torch.Tensor | None = None  # (n, z, h, w): frame 4j held for a whole group (anchored)
 
 
 class InputBuilder:
     """Builds ``ModelInputs`` from ClipSamples (training) and ObservedWindows (inference)."""
 
     def __init__(self, codec: VideoCodec, stats: ChannelStats, hw: tuple[int, int],
-                 camera: Pinhole | None = None, pathway=None, num_frames: int = keys.CLIP_FRAMES):
+                 camera: Pinhole | None = None, pathway=None, num_frames: int = keys.CLIP_FRAMES,
+                 anchored: bool = False):
         self.codec, self.stats, self.hw = codec, stats, (int(hw[0]), int(hw[1]))
+        self.anchored = bool(anchored)
         self.camera = camera or Pinhole.wilor_default()
         self.pathway = pathway  # TactilePathway: data-side hooks (edit_pressure / edit_skeleton_video)
         self.num_frames = num_frames
@@ -239,10 +245,26 @@ class InputBuilder:
         dev = next(iter(self.codec.buffers()), torch.empty(0)).device
         return self.codec.encode(video[None].to(dev))[0].cpu()
 
-    def _compose(self, full: torch.Tensor, m: int, kind: str) -> torch.Tensor:
-        """Groupwise codecs: latents 0..m of ``full``, blank groups after."""
-        blank = self.blank_latents(kind).expand(-1, full.shape[1] - m - 1, -1, -1)
-        return torch.cat([full[:, : m + 1], blank], dim=1)
+    def _compose(self, full: torch.Tensor, m: int, kind: str, fill: torch.Tensor | None = None
+                 ) -> torch.Tensor:
+        """Groupwise codecs: latents 0..m of ``full``, then ``fill`` (z, h, w) or blank groups."""
+        after = self.blank_latents(kind) if fill is None else fill[:, None]
+        return torch.cat([full[:, : m + 1], after.expand(-1, full.shape[1] - m - 1, -1, -1)], dim=1)
+
+    def hold_latents(self, video: torch.Tensor) -> torch.Tensor:
+        """(3, F, H, W) -> (n, z, h, w): latent of a group holding frame 4j, j = 0..n-1 (the
+        possible K), so per-K anchors compose without running the codec (groupwise codecs)."""
+        g = self.codec.temporal_factor
+        starts = video[:, ::g]  # (3, n, H, W)
+        held = starts.permute(1, 0, 2, 3)[:, :, None].expand(-1, -1, 1 + g, -1, -1)  # (n,3,1+g,H,W)
+        dev = next(iter(self.codec.buffers()), torch.empty(0)).device
+        return self.codec.encode(held.to(dev))[:, :, 1].cpu()
+
+    @staticmethod
+    def _unknown_frames(video: torch.Tensor, k: int, anchored: bool) -> torch.Tensor:
+        """Frames after K replaced by frame K (anchored) or grey (0); (3, F, H, W)."""
+        known = torch.arange(video.shape[1]).view(1, -1, 1, 1) <= k
+        return torch.where(known, video, video[:, k:k + 1] if anchored else torch.zeros(()))
 
     # -------------------------------------------------------------------------- training
     def encode_clip(self, sample) -> ClipEncoding:
@@ -261,8 +283,9 @@ class InputBuilder:
             skeleton=self._encode(frames_to_tensor(render, self.hw)) if self.composable else None,
             readings=self.readings(pressure), centroids=cen, valid=ok,
             prompt=sample.instruction or keys.instruction_for_task(sample.task),
-            frames=_to_uint8(video) if keep else None, render=render if keep else None,
+            frames=to_uint8(video) if keep else None, render=render if keep else None,
             pressure=pressure if keep else None,
+            holds=self.hold_latents(video) if self.anchored and self.composable else None,
         )
 
     def training_inputs(self, enc: ClipEncoding, k: int) -> ModelInputs:
@@ -270,12 +293,14 @@ class InputBuilder:
         k = _check_k(k, self.num_frames)
         m = k // keys.TEMPORAL_GROUP
         if self.composable:
-            reference = self._compose(enc.latents, m, "grey")
+            if self.anchored and enc.holds is None:
+                raise ValueError("anchored inputs need ClipEncoding.holds: re-encode the clip "
+                                 "(a cache written by a builder without anchored=True)")
+            reference = self._compose(enc.latents, m, "grey", enc.holds[m] if self.anchored else None)
             skeleton = self._compose(enc.skeleton, m, "black")
         else:
             video = frames_to_tensor(enc.frames, self.hw)
-            known = torch.arange(self.num_frames).view(1, -1, 1, 1) <= k
-            reference = self._encode(torch.where(known, video, 0.0))
+            reference = self._encode(self._unknown_frames(video, k, self.anchored))
             render = enc.render.copy()
             render[k + 1:] = 0  # black after K
             skeleton = self._encode(frames_to_tensor(self._edit_skeleton(render, enc.pressure, k), self.hw))
@@ -300,8 +325,8 @@ class InputBuilder:
             raise ValueError(f"ObservedWindow.frames: {frames.shape[0]} frames, expected K + 1 = {k + 1}")
         m = k // keys.TEMPORAL_GROUP
         video = frames_to_tensor(frames, self.hw)  # (3, K+1, H, W)
-        pad = torch.zeros(3, self.num_frames - k - 1, *self.hw)
-        reference = self._encode(torch.cat([video, pad], dim=1))
+        pad = video[:, -1:].expand(-1, self.num_frames - k - 1, -1, -1)
+        reference = self._encode(self._unknown_frames(torch.cat([video, pad], dim=1), k, self.anchored))
         render = np.zeros((self.num_frames, *self.hw, 3), dtype=np.uint8)
         render[: k + 1] = self.render(window.joints, window.joints_valid)
         pressure = np.asarray(window.pressure, dtype=np.float32)
@@ -317,7 +342,7 @@ class InputBuilder:
                            observed_k=torch.tensor([k]), prompts=[prompt])
 
 
-def _to_uint8(video: torch.Tensor) -> np.ndarray:
+def to_uint8(video: torch.Tensor) -> np.ndarray:
     """(3, F, H, W) in [-1, 1] -> (F, H, W, 3) uint8."""
     x = ((video.permute(1, 2, 3, 0) + 1.0) * 127.5).round().clamp(0, 255)
     return x.to(torch.uint8).numpy()

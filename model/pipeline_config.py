@@ -38,6 +38,7 @@ WAN22_LATENTS_STD = (
     0.3971, 1.0600, 0.3943, 0.5537, 0.5444, 0.4089, 0.7468, 0.7744,
 )
 WAN_VAE_FILE = "Wan2.2_VAE.pth"
+TINY_SHIFT = 3.0  # flow-matching shift of the tiny preset, training and sampling alike
 DTYPES = ("float32", "bfloat16", "float16", "float64")
 
 
@@ -167,6 +168,9 @@ class CodecConfig(_JsonMixin):
     """Per-channel latent std (Wan VAE normalisation)."""
     fit_max_clips: int = 64
     """PCA codec: at most this many training clips feed the basis fit."""
+    pca_whiten: bool = True
+    """PCA codec: scale each component to unit std (True, the first bundled default) or all
+    components by one shared scale (False: latent MSE proportional to pixel MSE)."""
     dtype: str = "float32"
     """Codec compute dtype."""
 
@@ -287,6 +291,13 @@ class TrainConfig(_JsonMixin):
     """Share of training clips whose instruction is replaced by the negative prompt, so the
     model learns the branch classifier-free guidance contrasts with. 0 for the paper's
     finetune (Wan2.2 was pretrained with guidance); the tiny preset, trained from scratch, uses 0.1."""
+    ema_decay: float = 0.0
+    """Exponential moving average of the trained weights (diffusers ``EMAModel``, with its
+    warm-up min(decay, (1 + n) / (10 + n))); checkpoints then hold the averaged weights. 0 = off
+    (the paper's finetune); the tiny preset, trained from scratch, uses 0.999."""
+    eval_every: int = 0
+    """Steps between held-out checks against "hold frame K" in the training log (needs held-out
+    clips, ``Trainer(heldout=...)``); 0 = none."""
     cache_latents: bool = True
     """Encode each clip's video and skeleton once and reuse the latents (codec is frozen)."""
     num_workers: int = 0
@@ -316,6 +327,8 @@ class TrainConfig(_JsonMixin):
                "one of 'no', 'bf16', 'fp16'")
         _check(self.log_every > 0 and self.save_every > 0, f"{w}.save_every", "must be positive")
         _check(0.0 <= self.negative_prompt_prob <= 1.0, f"{w}.negative_prompt_prob", "must be in [0, 1]")
+        _check(0.0 <= self.ema_decay < 1.0, f"{w}.ema_decay", "must be in [0, 1)")
+        _check(self.eval_every >= 0, f"{w}.eval_every", "must be >= 0")
 
 
 # ------------------------------------------------------------------------------- sampling
@@ -416,26 +429,37 @@ class DTWMConfig(_JsonMixin):
 
     @classmethod
     def tiny(cls) -> "DTWMConfig":
-        """Same classes at toy size for 2 CPU cores: PCA block codec (8 x 8 blocks, 32 channels,
-        96 x 128 frames -> 12 x 16 latents -> 6 x 8 tokens), random 2-layer UMT5 (width = the
-        tiny transformer's text_dim) with a 32-token context, ~3000 steps. The loss Gaussian
-        width is halved with the latent grid (1.2 cells) so it covers the same image area.
+        """Same classes at toy size for 2 CPU cores, trained from scratch on the synthetic corpus.
 
-        Trained from scratch (no pretrained base), hence a larger learning rate (1e-3), 10 %
-        negative-prompt clips in training, and guidance 1.0 at inference by default: a tiny model
-        has no trained guidance behaviour for CFG 6 to amplify (``--guidance 6`` still works)."""
+        * Codec: unwhitened PCA blocks (8 x 8 pixels x 4 frames -> 64 numbers), 96 x 128 frames
+          -> 12 x 16 latents -> 6 x 8 tokens. Round trip at this resolution: +10.9 dB PSNR and
+          +0.30 SSIM over the held frame on held-out clips (``benchmarks/codec_vs_held.py``).
+        * Anchored x0 prediction (``parameterisation``): the output is the change from frame K,
+          zero at initialisation; shift 3 (a quarter of the draws below sigma 0.5, where detail
+          forms; the paper's 12 left 7.6 %); K in {8, 12, 16} (deployment uses 12); equal loss
+          weight on both predicted chunks (the pixel metrics average all 36 frames); EMA 0.999;
+          a held-out check every 250 steps. The mean (1 step) and sampled (20 steps) modes are
+          compared at the end of ``train_default`` and the better one is stored here.
+        * Random 2-layer UMT5 (width = the tiny transformer's text_dim) with a 32-token context.
+          The loss Gaussian width is halved with the latent grid (1.2 cells).
+
+        Larger learning rate (1e-3) than the paper's finetune, 10 % negative-prompt clips, and
+        guidance 1.0 at inference: a tiny model has no trained guidance behaviour for CFG 6 to
+        amplify (``--guidance 6`` still works)."""
         model = ModelConfig.preset("tiny")
         text_dim = model.transformer.text_dim
         return cls(
             name="tiny",
             model=model,
             codec=CodecConfig(kind="pca", z_dim=model.latent_channels,
-                              spatial_factor=8, dtype="float32"),
+                              spatial_factor=8, dtype="float32", pca_whiten=False),
             text=TextConfig(kind="tiny", max_length=32, dim=text_dim, vocab_size=1024, num_layers=2,
                             num_heads=2, d_kv=16, d_ff=64, dtype="float32"),
             train=TrainConfig(max_steps=3000, hand_sigma=1.2, log_every=25, save_every=500,
-                              learning_rate=1e-3, warmup_steps=100, negative_prompt_prob=0.1),
-            sampler=SamplerConfig(guidance_scale=1.0),
+                              learning_rate=1e-3, warmup_steps=100, negative_prompt_prob=0.1,
+                              shift=TINY_SHIFT, k_choices=(8, 12, 16), weight_later=1.0,
+                              ema_decay=0.999, eval_every=250),
+            sampler=SamplerConfig(guidance_scale=1.0, shift=TINY_SHIFT, num_inference_steps=1),
             height=96,
             width=128,
         )

@@ -26,7 +26,7 @@ import torch
 
 from dtwm_data import keys
 
-from .inputs import InputBuilder, prompt_for_task
+from .inputs import InputBuilder, frames_to_tensor, prompt_for_task, to_uint8
 from .pipeline_config import DTWMConfig, SamplerConfig
 from .sampler import DTWMSampler
 
@@ -60,7 +60,8 @@ def window_from_clip(sample, observed_k: int = keys.OBSERVED_K):
 @dataclass
 class Prediction:
     frames: np.ndarray
-    """(36, H, W, 3) uint8 RGB predicted frames K+1 .. 48 at the model resolution."""
+    """(36, H, W, 3) uint8 RGB predicted frames K+1 .. 48 at the model resolution (or the
+    ``out_hw`` of ``predict``)."""
     timings: dict[str, float] = field(default_factory=dict)
     """Seconds per stage: text, inputs, cache, denoise, decode, total (+ model_calls)."""
     observed_k: int = keys.OBSERVED_K
@@ -83,7 +84,8 @@ class Predictor:
         self.cfg, self.model, self.codec, self.text, self.stats = cfg, model, codec, text, stats
         self.device = torch.device(device)
         self.builder = InputBuilder(codec, stats, (cfg.height, cfg.width), pathway=model.tactile,
-                                    num_frames=keys.CLIP_FRAMES)
+                                    num_frames=keys.CLIP_FRAMES,
+                                    anchored=cfg.model.prediction == "x0_anchored")
         self.sampler = DTWMSampler(cfg.sampler, cfg.train.num_train_timesteps)
         self.apply_sampler_settings()
 
@@ -159,13 +161,33 @@ class Predictor:
         emb = self.text(prompts).to(self.device)
         return emb[:1], (emb[1:] if guided else None)
 
+    def anchored_frames(self, decoded: torch.Tensor, inputs, frame_k: np.ndarray, k: int,
+                        out_hw: tuple[int, int] | None = None) -> torch.Tensor:
+        """Pixel anchoring: frame K plus the decoded change, (3, F, H', W') in [-1, 1].
+
+        The change is dec(x0) - dec(anchor latents), so whatever the codec loses of frame K
+        (texture) cancels and a model predicting "no change" returns frame K exactly. With
+        ``out_hw`` the change is resized (bilinear) and added to frame K at that size, so a
+        forecast at the camera resolution keeps frame K's full detail."""
+        hw = tuple(out_hw) if out_hw is not None else (self.cfg.height, self.cfg.width)
+        base = self.codec.decode(inputs.reference.to(self.device))[0, :, k + 1:]
+        change = (decoded - base).float()
+        if hw != tuple(change.shape[-2:]):
+            change = torch.nn.functional.interpolate(
+                change.permute(1, 0, 2, 3), size=hw, mode="bilinear", align_corners=False).permute(1, 0, 2, 3)
+        held = frames_to_tensor(frame_k[None], hw).to(change.device)  # (3, 1, H', W')
+        return (held + change).clamp(-1.0, 1.0)
+
     @torch.no_grad()
     def predict(self, window, observed_k: int | None = None,
-                generator: torch.Generator | None = None, cancel=None) -> Prediction:
+                generator: torch.Generator | None = None, cancel=None,
+                out_hw: tuple[int, int] | None = None) -> Prediction:
         """Predict the frames after the window's last frame K (default ``sampler.observed_k``).
 
         ``cancel`` (a ``threading.Event``) stops sampling between steps with
-        ``dtwm_model.sampler.SamplingCancelled``."""
+        ``dtwm_model.sampler.SamplingCancelled``. ``out_hw``: the size of the returned frames
+        for an anchored model (frame K at that size plus the upsampled change; default the
+        model resolution); other models always return the model resolution."""
         k = self.cfg.sampler.observed_k if observed_k is None else int(observed_k)
         times: dict[str, float] = {}
         start = time.perf_counter()
@@ -181,9 +203,10 @@ class Predictor:
         _sync(self.device)
         times.update(out.timings)
         t = time.perf_counter()
-        video = self.codec.decode(out.latents.to(self.device))  # (1, 3, 49, H, W) in [-1, 1]
-        frames = ((video[0, :, k + 1:].permute(1, 2, 3, 0).float() + 1.0) * 127.5).round().clamp(0, 255)
-        frames = frames.to(torch.uint8).cpu().numpy()
+        video = self.codec.decode(out.latents.to(self.device))[0, :, k + 1:]  # (3, F, H, W) in [-1, 1]
+        if self.builder.anchored:
+            video = self.anchored_frames(video, inputs, np.asarray(window.frames)[k], k, out_hw)
+        frames = to_uint8(video.float().cpu())
         times["decode"] = time.perf_counter() - t
         times["total"] = time.perf_counter() - start
         return Prediction(frames=frames, timings=times, observed_k=k, prompt=prompt,

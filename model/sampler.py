@@ -14,6 +14,10 @@ Two savings are designed in:
   Euler step leaves them exactly clean.
 * **batched guidance** -- the conditional and the negative-prompt branch run as one batch of 2B.
 
+The model's output becomes a velocity in ``parameterisation`` (v-prediction as in the paper, or
+x0 anchored on frame K for the tiny preset). One step from sigma 1 (``num_inference_steps=1``)
+lands exactly on the model's x0 estimate, the conditional-mean prediction; more steps sample.
+
 ``use_kv_cache=False, batch_guidance=False`` is the naive reference (full forward per branch per
 step); ``benchmarks/sampler.py`` times both and checks they agree.
 """
@@ -26,6 +30,7 @@ from dataclasses import dataclass, field
 import torch
 
 from .inputs import ModelInputs
+from .parameterisation import velocity
 from .pipeline_config import SamplerConfig
 
 __all__ = ["DTWMSampler", "SamplerOutput", "make_scheduler"]
@@ -81,18 +86,21 @@ class DTWMSampler:
         k = inputs.observed_k
         return int(k[0]) if bool((k == k[0]).all()) else k
 
-    def _velocity(self, model, calls, caches, x: torch.Tensor, t: torch.Tensor) -> torch.Tensor:
+    def _velocity(self, model, calls, caches, x: torch.Tensor, t: torch.Tensor,
+                  anchor: torch.Tensor) -> torch.Tensor:
         outs = []
         for (inp, text), cache in zip(calls, caches):
             reps = inp.batch_size // x.shape[0]
             xin = inp.model_input(x.repeat(reps, 1, 1, 1, 1))
             tt = t.expand(inp.batch_size).to(x.device)
             outs.append(model(xin, tt, text, self._k(inp), tactile=inp.tactile, observed_cache=cache))
-        v = torch.cat(outs) if len(outs) > 1 else outs[0]
-        if len(v) == x.shape[0]:
-            return v.float()
-        cond, uncond = v.float().chunk(2)
-        return uncond + self.cfg.guidance_scale * (cond - uncond)
+        out = torch.cat(outs) if len(outs) > 1 else outs[0]
+        if len(out) != x.shape[0]:
+            # guidance on the raw output: x0 and v are affine in it, so this is guidance on v
+            cond, uncond = out.float().chunk(2)
+            out = uncond + self.cfg.guidance_scale * (cond - uncond)
+        sigma = t.float() / self.num_train_timesteps
+        return velocity(model.cfg.prediction, out.float(), x.float(), sigma, anchor)
 
     @torch.no_grad()
     def __call__(self, model, inputs: ModelInputs, prompt_embeds: torch.Tensor,
@@ -125,7 +133,7 @@ class DTWMSampler:
         for t in scheduler.timesteps:
             if cancel is not None and cancel.is_set():
                 raise SamplingCancelled("sampling cancelled")
-            v = self._velocity(model, calls, caches, x.to(dtype), t)
+            v = self._velocity(model, calls, caches, x.to(dtype), t, clean)
             timings["model_calls"] += len(calls)
             x = scheduler.step(v, t, x, return_dict=False)[0]
             x = torch.where(keep, clean, x)  # observed latents stay exactly clean

@@ -28,6 +28,7 @@ from pathlib import Path
 DEFAULT_EPISODES = 40
 DEFAULT_STEPS = 3000
 DEFAULT_BATCH = 2
+HELDOUT_SEED_OFFSET = 1000
 
 
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
@@ -38,10 +39,26 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
                    help=f"synthetic episodes (default {DEFAULT_EPISODES}, ~5 clips each)")
     p.add_argument("--batch-size", type=int, default=DEFAULT_BATCH, help=f"clips per step (default {DEFAULT_BATCH})")
     p.add_argument("--seed", type=int, default=0, help="corpus and training seed")
+    p.add_argument("--heldout-episodes", type=int, default=3,
+                   help=f"episodes of the held-out check corpus (seed {HELDOUT_SEED_OFFSET} + --seed)")
+    p.add_argument("--heldout-clips", type=int, default=8,
+                   help="held-out clips scored every eval_every steps (0: no check, the sampler "
+                        "mode stays the preset's)")
     p.add_argument("--work", type=Path, default=None, help="folder for the corpus and clip cache (default: temporary)")
     p.add_argument("--keep-work", action="store_true", help="keep --work when it is temporary")
     p.add_argument("--no-progress", action="store_true", help="no progress bars")
     return p.parse_args(argv)
+
+
+def heldout_clips(work: Path, episodes: int, seed: int) -> Path:
+    """Clips of a corpus with another seed for the held-out check during training (a seed the
+    benchmark does not use either: it synthesises its own, seed 1)."""
+    from dtwm_data.clips import build_clip_cache
+    from dtwm_data.synth import synthesize_corpus
+
+    synthesize_corpus(work / "heldout_corpus", episodes=episodes, seed=seed, overwrite=True)
+    build_clip_cache(work / "heldout_corpus", work / "heldout_clips", progress=False, overwrite=True)
+    return work / "heldout_clips"
 
 
 def prepare_clips(work: Path, episodes: int, seed: int, progress: bool) -> Path:
@@ -96,12 +113,15 @@ def train_default(args: argparse.Namespace) -> Path:
     start = time.perf_counter()
     try:
         clips = prepare_clips(work, args.episodes, args.seed, not args.no_progress)
+        heldout = heldout_clips(work, args.heldout_episodes, HELDOUT_SEED_OFFSET + args.seed) \
+            if args.heldout_clips > 0 else None
         prep = time.perf_counter() - start
         ns = argparse.Namespace(
             config="tiny", clips=clips, out=args.out, split="all", steps=args.steps,
             batch_size=args.batch_size, lr=None, seed=args.seed, log_every=None,
             save_every=max(args.steps, 1), resume=None, init=None, stats=None, transformer=None,
-            vae=None, text_encoder=None, latent_cache=None, max_clips=None, no_progress=args.no_progress)
+            vae=None, text_encoder=None, latent_cache=None, max_clips=None, no_progress=args.no_progress,
+            heldout=heldout, heldout_clips=args.heldout_clips)
         if (args.out / "training_log.jsonl").exists():
             (args.out / "training_log.jsonl").unlink()  # a fresh run, not a continuation
         trainer = build_trainer(ns)
@@ -115,6 +135,8 @@ def train_default(args: argparse.Namespace) -> Path:
             "steps": state.step, "batch_size": args.batch_size, "train_seconds": round(state.seconds, 1),
             "prepare_seconds": round(prep, 1), "total_seconds": round(time.perf_counter() - start, 1),
             "final_loss": float(sum(state.losses[-50:]) / max(len(state.losses[-50:]), 1)),
+            "heldout_check": trainer.last_check,
+            "sampler_steps": trainer.cfg.sampler.num_inference_steps,
             "release_predictors": release,
             "versions": _versions(),
         }

@@ -4,7 +4,10 @@ Objective (appendix "Model and training details"; the Wan / VideoX-Fun recipe): 
 timestep index is drawn uniformly from the 1000 training steps of a
 ``FlowMatchEulerDiscreteScheduler`` with shift 12 (so sigma is skewed towards noise), giving
 sigma s and timestep t = 1000 s; x_t = (1 - s) x0 + s eps and the model predicts the velocity
-eps - x0. Observed latents 0..m are fed clean (the model runs them at timestep 0).
+eps - x0 (``ModelConfig.prediction = 'velocity'``). An ``x0_anchored`` model (tiny preset) is
+trained on the clean latents instead: its estimate reference + output against x0, with the same
+weights (``parameterisation``). Observed latents 0..m are fed clean (the model runs them at
+timestep 0).
 
 Loss weights ("Loss weighting"): over latent frames 0 on the observed latents 0..m, 1 on the
 first predicted chunk m+1..m+C, 0.2 on the later ones; spatially x (1 + 5 H), H the maximum
@@ -32,6 +35,7 @@ import torch
 from dtwm_data import keys
 
 from .inputs import ClipEncoder, InputBuilder, ModelInputs
+from .parameterisation import predicted_x0
 from .pipeline_config import DTWMConfig, TrainConfig
 
 __all__ = [
@@ -96,10 +100,11 @@ def loss_weights(inputs: ModelInputs, cfg: TrainConfig, chunk: int = keys.CHUNK_
 class FlowMatchingObjective:
     """Draws (sigma, t, noise), builds x_t and returns the weighted velocity loss."""
 
-    def __init__(self, cfg: TrainConfig, chunk: int = keys.CHUNK_LATENTS, cell_offset: float = 0.5):
+    def __init__(self, cfg: TrainConfig, chunk: int = keys.CHUNK_LATENTS, cell_offset: float = 0.5,
+                 prediction: str = "velocity"):
         from diffusers import FlowMatchEulerDiscreteScheduler
 
-        self.cfg, self.chunk, self.cell_offset = cfg, chunk, cell_offset
+        self.cfg, self.chunk, self.cell_offset, self.prediction = cfg, chunk, cell_offset, prediction
         self.scheduler = FlowMatchEulerDiscreteScheduler(num_train_timesteps=cfg.num_train_timesteps,
                                                          shift=cfg.shift)
         self.sigmas = self.scheduler.sigmas[:-1].float() if len(self.scheduler.sigmas) > \
@@ -119,11 +124,15 @@ class FlowMatchingObjective:
         noise = torch.randn(x0.shape, generator=generator).to(x0.device, x0.dtype)
         s = sigma.to(x0.device, x0.dtype).view(b, 1, 1, 1, 1)
         noisy = (1.0 - s) * x0 + s * noise
-        target = noise - x0
-        pred = model(inputs.model_input(noisy), timestep.to(x0.device), text, inputs.observed_k,
-                     tactile=inputs.tactile)
+        out = model(inputs.model_input(noisy), timestep.to(x0.device), text, inputs.observed_k,
+                    tactile=inputs.tactile)
+        if self.prediction == "velocity":
+            pred, target = out.float(), (noise - x0).float()
+        else:  # the clean latents themselves: the loss is the latent (~pixel) error of x0
+            pred = predicted_x0(self.prediction, out.float(), noisy.float(), s.float(), inputs.reference.float())
+            target = x0.float()
         weight = loss_weights(inputs, self.cfg, self.chunk, self.cell_offset).to(pred.device)
-        err = (pred.float() - target.float()) ** 2
+        err = (pred - target) ** 2
         loss = (err * weight).sum() / (weight.sum() * err.shape[1]).clamp_min(1e-8)
         return loss, {"sigma": sigma.mean().item(), "k": inputs.observed_k.float().mean().item()}
 
@@ -160,6 +169,9 @@ def make_lr_scheduler(optimizer: torch.optim.Optimizer, cfg: TrainConfig):
     warm = max(cfg.warmup_steps, 0)
     return torch.optim.lr_scheduler.LambdaLR(
         optimizer, lambda step: 1.0 if warm == 0 else min(1.0, (step + 1) / warm))
+
+
+LIVE_WEIGHTS = "live_weights.safetensors"
 
 
 # ---------------------------------------------------------------------------------- log
@@ -205,7 +217,8 @@ class Trainer:
     """
 
     def __init__(self, cfg: DTWMConfig, model, builder: InputBuilder, text, store, clip_ids: list[str],
-                 out_dir: str | Path, accelerator=None, cache_dir: str | Path | None = None, stats=None):
+                 out_dir: str | Path, accelerator=None, cache_dir: str | Path | None = None, stats=None,
+                 heldout=None):
         from accelerate import Accelerator
 
         from .loading import trainable_parameter_groups
@@ -226,8 +239,16 @@ class Trainer:
         optimizer = make_optimizer(self.groups, self.tc, cpu_offload=offload)
         scheduler = make_lr_scheduler(optimizer, self.tc)
         self.model, self.optimizer, self.lr_scheduler = self.accelerator.prepare(model, optimizer, scheduler)
-        self.objective = FlowMatchingObjective(self.tc, cfg.model.chunk_latents, cfg.model.tactile.cell_offset)
+        self.objective = FlowMatchingObjective(self.tc, cfg.model.chunk_latents, cfg.model.tactile.cell_offset,
+                                               cfg.model.prediction)
         self.encoder = ClipEncoder(builder, cache_dir, enabled=self.tc.cache_latents)
+        self.ema = None
+        if self.tc.ema_decay > 0:
+            from diffusers.training_utils import EMAModel
+
+            self.ema = EMAModel(self._trained(), decay=self.tc.ema_decay)
+        self.heldout = heldout  # a HeldOutCheck (dtwm_model.heldout) or None
+        self.last_check: dict | None = None
         self.state = TrainerState()
         self.log = TrainingLog(self.out_dir / "training_log.jsonl")
         self._seed_streams(0)
@@ -290,6 +311,8 @@ class Trainer:
         self.optimizer.step()
         self.lr_scheduler.step()
         self.optimizer.zero_grad(set_to_none=True)
+        if self.ema is not None:
+            self.ema.step(self._trained())
         return float(loss.detach()), float(norm) if norm is not None else float("nan")
 
     def train(self, max_steps: int | None = None, progress: bool = True) -> TrainerState:
@@ -310,16 +333,79 @@ class Trainer:
                 recent = self.state.losses[-self.tc.log_every:]
                 self.log.write(step=step, loss=float(np.mean(recent)), last_loss=loss, grad_norm=norm,
                                lr=self.last_lr, seconds=round(self.state.seconds, 3))
+            if main and self.heldout is not None and self.tc.eval_every and \
+                    (step % self.tc.eval_every == 0 or step == total):
+                self.last_check = self.check_heldout()
+                self.log.write(step=step, heldout=self.last_check, seconds=round(self.state.seconds, 3))
             bar.update(1)
             bar.set_postfix(loss=f"{loss:.4f}")
             if step % self.tc.save_every == 0 and step < total:
                 self.save(self.out_dir / "checkpoints" / f"step-{step:06d}")
         bar.close()
+        if self.last_check is not None:
+            self.choose_sampler_mode(self.last_check)
         self.save(self.out_dir)
         return self.state
 
+    def choose_sampler_mode(self, check: dict) -> str:
+        """Store the sampler mode that scored better on the held-out check in the config the
+        checkpoint carries (the node and ``dtwm predict`` read their defaults from it)."""
+        import dataclasses
+
+        from .heldout import best_mode
+
+        mode = best_mode(check)
+        self.cfg.sampler = dataclasses.replace(self.cfg.sampler, num_inference_steps=check[mode]["steps"])
+        self.log.write(step=self.state.step, sampler_mode=mode, num_inference_steps=check[mode]["steps"])
+        return mode
+
+    # ------------------------------------------------------------------------- EMA / check
+    def _trained(self) -> list[torch.nn.Parameter]:
+        return [p for ps in self.groups.values() for p in ps]
+
+    def averaged(self):
+        """Context manager: the EMA weights in the model (checks, saving), then the live ones."""
+        import contextlib
+
+        @contextlib.contextmanager
+        def swap():
+            if self.ema is None:
+                yield
+                return
+            params = self._trained()
+            self.ema.store(params)
+            self.ema.copy_to(params)
+            try:
+                yield
+            finally:
+                self.ema.restore(params)
+
+        return swap()
+
+    def check_heldout(self) -> dict:
+        """The held-out check (``dtwm_model.heldout``) on the weights a checkpoint would hold."""
+        with self.averaged():
+            return self.heldout(self.cfg, self.raw_model, self.builder.codec, self.text, self.stats)
+
     # ----------------------------------------------------------------------- checkpoints
     def save(self, path: str | Path, training_state: bool = True) -> Path:
+        """Write a checkpoint (with the EMA weights when the recipe keeps an average; the live
+        weights then go to ``training_state/live_weights.safetensors`` for resuming)."""
+        path = Path(path)
+        with self.averaged():
+            self._save(path, training_state)
+        if self.ema is not None and training_state and self.accelerator.is_main_process:
+            from safetensors.torch import save_file
+
+            from .checkpoint import TRAINING_DIR
+            from .loading import trainable_state_dict
+
+            (path / TRAINING_DIR).mkdir(parents=True, exist_ok=True)
+            save_file(trainable_state_dict(self.accelerator.unwrap_model(self.model)),
+                      str(path / TRAINING_DIR / LIVE_WEIGHTS))
+        return path
+
+    def _save(self, path: Path, training_state: bool) -> Path:
         """Write a checkpoint. Under DeepSpeed the partitioned optimizer state is written by
         every rank through ``accelerator.save_state`` into ``training_state/accelerate``."""
         from .checkpoint import TRAINING_DIR, save_checkpoint
@@ -345,14 +431,23 @@ class Trainer:
         from .checkpoint import TRAINING_DIR, load_training_state, read_trained_parameters
         from .loading import load_trainable_state_dict
 
-        load_trainable_state_dict(self.accelerator.unwrap_model(self.model), read_trained_parameters(path),
-                                  source=str(path))
+        model = self.accelerator.unwrap_model(self.model)
+        load_trainable_state_dict(model, read_trained_parameters(path), source=str(path))
+        live = Path(path) / TRAINING_DIR / LIVE_WEIGHTS
+        if self.ema is not None:
+            from safetensors.torch import load_file
+
+            self.ema = type(self.ema)(self._trained(), decay=self.tc.ema_decay)  # average = saved
+            if live.is_file():
+                load_trainable_state_dict(model, load_file(str(live)), source=str(live))
         if self.deepspeed:
             self.accelerator.load_state(str(Path(path) / TRAINING_DIR / "accelerate"))
             info = load_training_state(path)
         else:
             info = load_training_state(path, self.optimizer, self.lr_scheduler)
         self.state.step, self.state.seconds = int(info["step"]), float(info.get("seconds", 0.0))
+        if self.ema is not None:
+            self.ema.optimization_step = self.state.step  # the decay's warm-up is behind us
         self.log.truncate_after(self.state.step)
         self._seed_streams(self.state.step)
         return self.state.step

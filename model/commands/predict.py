@@ -4,8 +4,9 @@
     dtwm predict --checkpoint runs/full --transformer Wan2.2-Fun-5B-InP/ --vae Wan2.2_VAE.pth \\
         --text-encoder umt5-xxl/ --device cuda --clips clips/ --split heldout_episodes --max-clips 8 --out preds/
 
-Per clip, under ``<out>/<clip id with '/' -> '__'>/``: ``predicted.mp4`` (the 36 predicted
-frames), ``clip.mp4`` (observed frames then predicted, at the model resolution),
+Per clip, under ``<out>/<clip id with '/' -> '__'>/``: ``predicted_frames.npz`` (the 36
+predicted frames, lossless: ``frames`` uint8 (36, H, W, 3) RGB and ``frame_index``),
+``predicted.mp4`` (the same frames, lossy), ``clip.mp4`` (observed frames then predicted, at the model resolution),
 ``contact_sheet.png`` (rows observed | predicted | ground truth, each frame with both hands'
 pressure grids beside it) and ``prediction.json`` (prompt, timings, MSE / PSNR against the
 ground truth at the model resolution). Without ``--checkpoint`` the bundled default is used.
@@ -25,6 +26,7 @@ import numpy as np
 from dtwm_data import keys
 
 TILE_PANEL = 0.5  # pressure panel width as a fraction of the frame height
+RAW_FILE = "predicted_frames.npz"
 
 
 def configure_parser(parser: argparse.ArgumentParser) -> None:
@@ -35,9 +37,11 @@ def configure_parser(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--max-clips", type=int, default=None, help="at most this many clips of --split")
     parser.add_argument("--out", required=True, type=Path, help="output folder")
     parser.add_argument("--k", type=int, default=keys.OBSERVED_K, help="last observed pixel frame K")
-    parser.add_argument("--steps", type=int, default=None, help="denoising steps (default 30)")
-    parser.add_argument("--guidance", type=float, default=None, help="guidance scale (default 6.0)")
-    parser.add_argument("--footprint-sigma", type=float, default=None, help="footprint width (default 3.0)")
+    parser.add_argument("--steps", type=int, default=None,
+                        help="denoising steps (default: the checkpoint's; 1 = the mean prediction)")
+    parser.add_argument("--guidance", type=float, default=None, help="guidance scale (default: the checkpoint's)")
+    parser.add_argument("--footprint-sigma", type=float, default=None,
+                        help="footprint width (default: the checkpoint's)")
     parser.add_argument("--tactile-scale", type=float, default=None, help="lambda; 0 disables the pathway")
     parser.add_argument("--seed", type=int, default=None, help="noise seed")
     parser.add_argument("--device", default="cpu", help="cpu | cuda | cuda:N")
@@ -117,6 +121,13 @@ def write_video(path: Path, frames: np.ndarray, fps: float = keys.FPS) -> None:
         writer.release()
 
 
+def write_raw(path: Path, frames: np.ndarray, observed_k: int) -> None:
+    """The predicted frames losslessly: npz with ``frames`` (F, H, W, 3) uint8 RGB and
+    ``frame_index`` (F,) (clip frame numbers K+1..), for scoring with anyone's own code."""
+    np.savez_compressed(path, frames=np.asarray(frames, dtype=np.uint8),
+                        frame_index=np.arange(observed_k + 1, observed_k + 1 + len(frames)))
+
+
 def _resize(frames: np.ndarray, hw: tuple[int, int]) -> np.ndarray:
     if frames.shape[1:3] == tuple(hw):
         return frames
@@ -143,13 +154,14 @@ def predict_clip(predictor, store, clip_id: str, out: Path, observed_k: int, col
     folder = out / clip_id.replace("/", "__")
     folder.mkdir(parents=True, exist_ok=True)
     write_video(folder / "predicted.mp4", pred.frames)
+    write_raw(folder / RAW_FILE, pred.frames, observed_k)
     write_video(folder / "clip.mp4", np.concatenate([video[: observed_k + 1], pred.frames]))
     sheet = contact_sheet(video[: observed_k + 1], pred.frames, truth, np.asarray(sample.pressure),
                           np.asarray(sample.onhand, bool), observed_k, columns)
     cv2.imwrite(str(folder / "contact_sheet.png"), sheet[..., ::-1])
     mse, db = psnr(pred.frames, truth)
     record = {"clip_id": clip_id, "prompt": pred.prompt, "observed_k": observed_k, "mse": mse, "psnr": db,
-              "timings": pred.timings, "files": ["predicted.mp4", "clip.mp4", "contact_sheet.png"]}
+              "timings": pred.timings, "files": [RAW_FILE, "predicted.mp4", "clip.mp4", "contact_sheet.png"]}
     (folder / "prediction.json").write_text(json.dumps(record, indent=2) + "\n")
     return record
 

@@ -54,6 +54,10 @@ def configure_parser(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--latent-cache", type=Path, default=None,
                         help="persist per-clip encodings here (default: memory only)")
     parser.add_argument("--max-clips", type=int, default=None, help="use at most this many training clips")
+    parser.add_argument("--heldout", type=Path, default=None,
+                        help="clip cache of unseen episodes for the held-out check against the held "
+                             "frame (every TrainConfig.eval_every steps; picks the sampler mode)")
+    parser.add_argument("--heldout-clips", type=int, default=8, help="clips of --heldout to score")
     parser.add_argument("--no-progress", action="store_true", help="no progress bars")
 
 
@@ -142,6 +146,18 @@ def fit_codec(cfg, store, ids: list[str], checkpoint: Path | None, progress: boo
     return codec.fit(videos())
 
 
+def heldout_check(path: Path | None, max_clips: int):
+    """A HeldOutCheck on the first ``max_clips`` clips of the clip cache ``path`` (or None)."""
+    if path is None:
+        return None
+    from dtwm_data.clips import ClipStore
+
+    from ..heldout import HeldOutCheck
+
+    store = ClipStore(path)
+    return HeldOutCheck([store.load(c) for c in store.clip_ids[:max_clips]])
+
+
 def build_trainer(args, cfg=None):
     """Everything ``run`` needs, as a ready ``Trainer`` (also used by ``train_default``)."""
     import torch
@@ -179,8 +195,10 @@ def build_trainer(args, cfg=None):
     if args.init is not None and args.resume is None:
         load_trainable_state_dict(model, read_trained_parameters(args.init), source=str(args.init))
     builder = InputBuilder(codec.to("cuda" if cuda else "cpu"), stats, (cfg.height, cfg.width),
-                           pathway=model.tactile)
-    trainer = Trainer(cfg, model, builder, text, store, ids, args.out, cache_dir=args.latent_cache, stats=stats)
+                           pathway=model.tactile, anchored=cfg.model.prediction == "x0_anchored")
+    heldout = heldout_check(getattr(args, "heldout", None), getattr(args, "heldout_clips", 8))
+    trainer = Trainer(cfg, model, builder, text, store, ids, args.out, cache_dir=args.latent_cache, stats=stats,
+                      heldout=heldout)
     if args.resume is not None:
         trainer.resume(args.resume)
     return trainer

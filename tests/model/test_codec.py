@@ -136,3 +136,38 @@ def test_wan_vae_loads_original_key_layout(tmp_path):
 def test_wan_vae_missing_file_names_it(tmp_path):
     with pytest.raises(FileNotFoundError, match="Wan2.2_VAE.pth.*vae_path"):
         build_codec(tiny_wan_cfg(vae_path=str(tmp_path / "Wan2.2_VAE.pth")))
+
+
+def test_unwhitened_pca_latent_error_is_pixel_error():
+    """One shared scale per group kind: latent distances are pixel distances up to that scale,
+    so a latent loss weighs every component by its share of the pixels."""
+    codec = PCABlockCodec(z_dim=16, block=8, whiten=False).fit(smooth_video(s) for s in range(12))
+    assert torch.all(codec.group_scale == codec.group_scale[0])
+    assert torch.all(codec.first_scale == codec.first_scale[0])
+    a = codec.encode(smooth_video(50)[None])
+    b = a + 0.01 * torch.randn(a.shape, generator=torch.Generator().manual_seed(0))
+    # groups only (latents 1..): decode is linear there with orthonormal rows
+    da, db = codec.decode(a), codec.decode(b)
+    pixel = ((da - db)[:, :, 1:] ** 2).sum()
+    latent = ((a - b)[:, :, 1:] ** 2).sum() * codec.group_scale[0] ** 2
+    torch.testing.assert_close(pixel, latent, rtol=1e-3, atol=0)
+
+
+def test_bundled_codec_round_trip_clears_the_floor(synth_corpus, synth_episode, tmp_path):
+    """The issue's target for the tiny preset's codec, on clips of the shared synthetic corpus:
+    the round trip of the true future beats the held frame K by >= 4 dB and >= 0.15 SSIM."""
+    import numpy as np
+
+    from dtwm_data.clips import ClipStore, build_clip_cache
+    from dtwm_model import checkpoint as ckpt
+    from dtwm_model.heldout import codec_round_trip
+    from dtwm_model.predictor import default_checkpoint
+
+    build_clip_cache(synth_corpus, tmp_path, episodes=[synth_episode], progress=False)
+    store = ClipStore(tmp_path)
+    cfg = ckpt.read_config(default_checkpoint())
+    codec = build_codec(cfg.codec, state=ckpt.read_codec_state(default_checkpoint()))
+    rows = [codec_round_trip(codec, store.load(c), (cfg.height, cfg.width)) for c in store.clip_ids[:4]]
+    psnr = np.mean([r["round_trip_psnr"] - r["held_psnr"] for r in rows])
+    ssim = np.mean([r["round_trip_ssim"] - r["held_ssim"] for r in rows])
+    assert psnr >= 4.0 and ssim >= 0.15, (psnr, ssim)

@@ -34,7 +34,7 @@ def run(setup, **kw):
 def test_shapes_determinism_and_clean_observed(setup):
     model, inputs, pos, neg = setup
     a, b = run(setup, seed=3), run(setup, seed=3)
-    assert a.latents.shape == inputs.reference.shape == (1, 16, 13, 12, 16)
+    assert a.latents.shape == inputs.reference.shape == (1, model.cfg.latent_channels, 13, 12, 16)
     torch.testing.assert_close(a.latents, b.latents, rtol=0, atol=0)
     assert not torch.allclose(a.latents, run(setup, seed=4).latents)
     torch.testing.assert_close(a.latents[:, :, :4], inputs.reference[:, :, :4], rtol=0, atol=0)

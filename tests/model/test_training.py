@@ -43,7 +43,7 @@ def test_loss_weight_peaks_at_six_on_a_hand():
     cfg, model, codec, text, stats = tiny_pipeline()
     builder = InputBuilder(codec, stats, (cfg.height, cfg.width))
     inp = builder.training_inputs(builder.encode_clip(make_sample(1)), 12)
-    w = loss_weights(inp, cfg.train)
+    w = loss_weights(inp, dataclasses.replace(cfg.train, weight_later=0.2))  # the paper's weights
     assert w.shape == (1, 1, 13, 12, 16)
     assert (w[:, :, :4] == 0).all()
     first, later = w[0, 0, 4:8], w[0, 0, 8:]
@@ -92,9 +92,48 @@ def test_flow_matching_objective_builds_x_t_and_velocity_target():
     target = noise - inp.latents
     ref = (w * target**2).sum() / (w.sum() * z)
     torch.testing.assert_close(loss, ref)
-    # shift 12 skews sigma towards noise
-    sig, ts = obj.sample_sigmas(4000, torch.Generator().manual_seed(0))
+    # the paper's shift 12 skews sigma towards noise; the tiny preset's 3 puts ~25 % below 0.5
+    sig, ts = FlowMatchingObjective(TrainConfig(shift=12.0)).sample_sigmas(4000, torch.Generator().manual_seed(0))
     assert sig.mean() > 0.8 and torch.allclose(ts, sig * 1000)
+    sig, _ = obj.sample_sigmas(4000, torch.Generator().manual_seed(0))
+    assert 0.2 < float((sig < 0.5).float().mean()) < 0.3
+
+
+def test_anchored_objective_scores_x0_against_the_anchor():
+    """x0_anchored: the loss is the weighted error of reference + output against the clean
+    latents, so a zero output (an untrained model) costs exactly the "hold frame K" error."""
+    cfg, model, codec, text, stats = tiny_pipeline()
+    builder = InputBuilder(codec, stats, (cfg.height, cfg.width), anchored=True)
+    inp = builder.training_inputs(builder.encode_clip(make_sample(2)), 12)
+    obj = FlowMatchingObjective(cfg.train, prediction="x0_anchored")
+    spy = SpyModel(cfg.model.latent_channels)
+    loss, _ = obj(spy, inp, torch.zeros(1, 32, 32), torch.Generator().manual_seed(5))
+    w = loss_weights(inp, cfg.train)
+    ref = (w * (inp.reference - inp.latents) ** 2).sum() / (w.sum() * cfg.model.latent_channels)
+    torch.testing.assert_close(loss, ref)
+    assert loss > 0  # the sample moves after K: holding frame K is not free
+
+
+def test_ema_checkpoint_heldout_check_and_sampler_choice(tmp_path):
+    """With an EMA the checkpoint holds the average (the live weights go to training_state);
+    the held-out check is logged and the better sampler mode is stored in the config."""
+    from dtwm_model import checkpoint as ckpt
+    from dtwm_model.heldout import HeldOutCheck
+
+    trainer, _ = _trainer(tmp_path / "run")
+    assert trainer.ema is not None
+    trainer.tc.eval_every = 2
+    trainer.heldout = HeldOutCheck([make_sample(7)], sampled_steps=2)
+    trainer.train(2, progress=False)
+    log = [json.loads(x) for x in (tmp_path / "run" / "training_log.jsonl").read_text().splitlines()]
+    check = next(r["heldout"] for r in log if "heldout" in r)
+    assert set(check) == {"n", "mean", "sampled"} and check["mean"]["steps"] == 1
+    assert check["mean"]["held_psnr"] == check["sampled"]["held_psnr"]
+    chosen = next(r for r in log if "sampler_mode" in r)
+    assert ckpt.read_config(tmp_path / "run").sampler.num_inference_steps == chosen["num_inference_steps"]
+    saved = ckpt.read_trained_parameters(tmp_path / "run")
+    live = trainer_state(trainer)
+    assert any(not torch.equal(saved[k], live[k]) for k in live)  # the average, not the live weights
 
 
 def test_warmup_then_constant():

@@ -1,0 +1,229 @@
+"""The running predictor node against "hold frame K", scored on what it published.
+
+    python benchmarks/online_vs_trivial.py                        # bundled default, 3 unseen episodes
+    python benchmarks/online_vs_trivial.py --episodes 4 --frames 450 --out docs/results/default_model/online
+
+The online counterpart of ``default_vs_trivial.py``, through topics only (the demo's
+machinery, nothing of the node imported):
+
+1. a fresh synthetic corpus (seed 1: episodes the default never saw) -> one rosbag2 per
+   episode (``dtwm_bags.convert``);
+2. the predictor executable in its own process (``python -m dtwm_ros.predictor_node``, its
+   sampler defaults from the checkpoint), a ``PredictionRecorder`` here, and each bag played by
+   the replay executable in a third process, one after another;
+3. every complete prediction (36 frames on ``dtwm/predicted_frames`` matched through the
+   planner message) is scored against the frames that actually followed frame K in the episode
+   (K = the camera frame whose stamp is the prediction's t_K).
+
+The node publishes at the model resolution, so the held frame is taken at that resolution too
+(frame K resized as the node resizes its input: what an untrained anchored node publishes), and
+both are upsampled bilinearly to the clip resolution 320 x 432, where the ground truth and the
+hand centroids (skeleton render, as the clip cache computes them) live. Metrics, intervals and
+files are those of ``default_vs_trivial.py``. Predictions of one episode are 1.2 s apart by
+default, so their 36-frame futures do not overlap; the intervals still treat predictions as
+independent, which predictions of one episode are not quite.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import signal
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from default_vs_trivial import GATES, comparison, score, summarise, write_results  # noqa: E402
+
+from dtwm_data import keys  # noqa: E402
+
+
+def parse_args(argv=None):
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("--checkpoint", default="", help="checkpoint folder (default: bundled)")
+    p.add_argument("--episodes", type=int, default=3, help="held-out synthetic episodes (one bag each)")
+    p.add_argument("--frames", type=int, default=400, help="frames per episode")
+    p.add_argument("--seed", type=int, default=1, help="corpus seed (the default trains on 0)")
+    p.add_argument("--prediction-period", type=float, default=1.2, help="node parameter prediction_period (s)")
+    p.add_argument("--timeout", type=float, default=900.0, help="give up after this many seconds")
+    p.add_argument("--work", type=Path, default=None, help="corpus / bag folder (default: temporary)")
+    p.add_argument("--out", type=Path, default=None, help="write per_clip.csv and summary.json here")
+    return p.parse_args(argv)
+
+
+# ------------------------------------------------------------------------------ the graph
+def make_bags(work: Path, episodes: int, frames: int, seed: int) -> list[tuple[Path, Path]]:
+    from dtwm_bags.convert import convert_episode
+    from dtwm_data.synth import SynthConfig, synthesize_corpus
+
+    eps = synthesize_corpus(work / "corpus", config=SynthConfig(episodes=episodes, seed=seed,
+                                                                 frames=(frames, frames)), overwrite=True)
+    out = []
+    for i, ep in enumerate(eps):
+        bag = work / f"bag_{i:02d}"
+        convert_episode(ep, bag)
+        out.append((ep, bag))
+    return out
+
+
+def start_predictor(checkpoint: str, period: float) -> subprocess.Popen:
+    cmd = [sys.executable, "-m", "dtwm_ros.predictor_node", "--ros-args",
+           "-p", f"prediction_period:={period}", "-p", f"checkpoint:={checkpoint}"]
+    return subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+
+
+def wait_until_loaded(recorder, deadline: float, quiet_s: float = 3.0) -> None:
+    """The node says "model loading" at most once a second until its model is up; wait for its
+    diagnostics publisher, then for ``quiet_s`` without that warning (bounded by ``deadline``)."""
+    while recorder.count_publishers(keys.TOPIC_DIAGNOSTICS) == 0:
+        if time.monotonic() > deadline:
+            raise TimeoutError("the predictor never advertised its diagnostics")
+        time.sleep(0.1)
+    last = time.monotonic()
+    while time.monotonic() - last < quiet_s:
+        if time.monotonic() > deadline:
+            raise TimeoutError("the model did not load in time")
+        with recorder.lock:
+            loading = [s for s in recorder.status_only if "model loading" in
+                       " ".join(r.message for r in s.values())]
+            recorder.status_only.clear()
+        if loading:
+            last = time.monotonic()
+        time.sleep(0.2)
+
+
+def play(bag: Path, recorder, deadline: float, settle_s: float = 4.0) -> list:
+    """Replay one bag; return the complete predictions it produced (the recorder is emptied:
+    episodes share stamps)."""
+    replay = subprocess.run([sys.executable, "-m", "dtwm_ros.replay_node", str(bag),
+                             "--wait-for-subscribers", "10", "--delay", "0.5"],
+                            capture_output=True, text=True, timeout=max(10.0, deadline - time.monotonic()))
+    if replay.returncode != 0:
+        raise RuntimeError(f"replay of {bag} failed:\n{replay.stdout}{replay.stderr}")
+    count, last = -1, time.monotonic()
+    while time.monotonic() - last < settle_s and time.monotonic() < deadline:
+        n = len(recorder.complete())
+        if n != count:
+            count, last = n, time.monotonic()
+        time.sleep(0.2)
+    done = recorder.complete()
+    with recorder.lock:
+        recorder.predictions.clear()
+        recorder._pending_frames.clear()
+    return done
+
+
+# ------------------------------------------------------------------------------- scoring
+class EpisodeTruth:
+    """Frames, stamps and skeleton-render hand centroids of one episode at the clip resolution."""
+
+    def __init__(self, episode: Path):
+        from dtwm_data.clips import ClipConfig
+        from dtwm_data.episode import read_episode
+        from dtwm_data.joints import fill_gaps
+        from dtwm_data.skeleton import Pinhole
+
+        self.ep = read_episode(episode)
+        self.ts_ns = np.round(self.ep.ts * 1e9).astype(np.int64)
+        self.frames = self.ep.read_frames(0, self.ep.num_frames)
+        self.hw = (keys.CACHE_H, keys.CACHE_W)
+        self.joints, self.valid = fill_gaps(self.ep.joints, self.ep.joints_valid, ClipConfig().max_gap)
+        self.camera = Pinhole.wilor_default()
+
+    def at(self, t_k_ns: int):
+        """(frame K, ground truth K+1..K+36 at 320 x 432, centroids, validity) or None near the end."""
+        from dtwm_data.skeleton import hand_centroids, render_skeletons
+
+        k = int(np.argmin(np.abs(self.ts_ns - t_k_ns)))
+        stop = k + 1 + keys.PREDICT_FRAMES
+        if stop > len(self.frames):
+            return None
+        sl = slice(k, stop)
+        render = render_skeletons(self.joints[sl], self.valid[sl], self.camera, self.hw)
+        cen, ok = hand_centroids(render)
+        big = [cv2.resize(f, self.hw[::-1], interpolation=cv2.INTER_AREA) for f in self.frames[sl]]
+        return k, np.stack(big), cen, ok
+
+
+def score_prediction(rec, truth: EpisodeTruth, name: str) -> dict | None:
+    from dtwm_eval.metrics import resize_frames
+
+    from dtwm_model.inputs import frames_to_tensor, to_uint8
+
+    got = truth.at(rec.t_k_ns)
+    if got is None:
+        return None
+    k, clip, cen, ok = got
+    pred = np.stack(rec.ordered_frames())  # (36, h, w, 3) at the model resolution
+    model_hw = pred.shape[1:3]
+    held = to_uint8(frames_to_tensor(truth.frames[k][None], model_hw))  # what the node sees
+    pred_up = resize_frames(pred, truth.hw)
+    held_up = np.repeat(resize_frames(held, truth.hw), len(pred), axis=0)
+    gt = clip[1:]
+    args = (gt, cen[1:], ok[1:], cen[0], ok[0])
+    return {"clip_id": f"{name}@{k}", "seconds": float("nan"),
+            "model": score(pred_up, *args), "trivial": score(held_up, *args)}
+
+
+def main(argv=None) -> int:
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+
+    from dtwm_ros.prediction_recorder import PredictionRecorder
+
+    args = parse_args(argv)
+    deadline = time.monotonic() + args.timeout
+    rows, node = [], None
+    with tempfile.TemporaryDirectory(prefix="dtwm_online_") as tmp:
+        work = args.work or Path(tmp)
+        bags = make_bags(work, args.episodes, args.frames, args.seed)
+        rclpy.init()
+        recorder = PredictionRecorder("dtwm_online_benchmark")
+        executor = SingleThreadedExecutor()
+        executor.add_node(recorder)
+        threading.Thread(target=executor.spin, daemon=True).start()
+        try:
+            node = start_predictor(args.checkpoint, args.prediction_period)
+            wait_until_loaded(recorder, deadline)
+            for i, (episode, bag) in enumerate(bags):
+                done = play(bag, recorder, deadline)
+                truth = EpisodeTruth(episode)
+                scored = [r for r in (score_prediction(p, truth, f"episode{i}") for p in done) if r]
+                rows += scored
+                print(f"{bag.name}: {len(done)} predictions recorded, {len(scored)} scored", flush=True)
+        finally:
+            if node is not None:
+                node.send_signal(signal.SIGINT)
+                try:
+                    node.wait(timeout=10)
+                except subprocess.TimeoutExpired:
+                    node.kill()
+            executor.shutdown(timeout_sec=5)
+            recorder.destroy_node()
+            rclpy.try_shutdown()
+    if not rows:
+        print("no prediction could be scored", file=sys.stderr)
+        return 1
+    table = comparison(rows)
+    print(f"{len(rows)} online predictions (seed {args.seed}, ROS_DOMAIN_ID "
+          f"{os.environ.get('ROS_DOMAIN_ID', '0')}); model and held frame at the model resolution, "
+          f"upsampled to {keys.CACHE_H}x{keys.CACHE_W}")
+    print(summarise(table))
+    gates = [m for m in GATES if not table[m]["model_better"]]
+    print("all four margins exclude 0 in the model's favour" if not gates else f"NOT shown: {', '.join(gates)}")
+    if args.out:
+        write_results(args.out, rows, table, {"checkpoint": args.checkpoint or "bundled", "seed": args.seed,
+                                              "episodes": args.episodes, "frames": args.frames,
+                                              "predictions": len(rows), "online": True})
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
