@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -68,26 +69,35 @@ def make_bags(work: Path, episodes: int, frames: int, seed: int) -> list[tuple[P
     out = []
     for i, ep in enumerate(eps):
         bag = work / f"bag_{i:02d}"
+        shutil.rmtree(bag, ignore_errors=True)  # ours, from an earlier run with the same --work
         convert_episode(ep, bag)
         out.append((ep, bag))
     return out
 
 
-def start_predictor(checkpoint: str, period: float) -> subprocess.Popen:
-    cmd = [sys.executable, "-m", "dtwm_ros.predictor_node", "--ros-args",
-           "-p", f"prediction_period:={period}", "-p", f"checkpoint:={checkpoint}"]
-    return subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+def start_predictor(checkpoint: str, period: float, log: Path) -> subprocess.Popen:
+    cmd = [sys.executable, "-m", "dtwm_ros.predictor_node", "--ros-args", "-p", f"prediction_period:={period}"]
+    if checkpoint:  # rcl refuses an empty override; unset means the bundled default
+        cmd += ["-p", f"checkpoint:={checkpoint}"]
+    return subprocess.Popen(cmd, stdout=log.open("w"), stderr=subprocess.STDOUT, text=True)
 
 
-def wait_until_loaded(recorder, deadline: float, quiet_s: float = 3.0) -> None:
+def _alive(node: subprocess.Popen, log: Path) -> None:
+    if node.poll() is not None:
+        raise RuntimeError(f"the predictor exited ({node.returncode}):\n{log.read_text()[-3000:]}")
+
+
+def wait_until_loaded(recorder, node, log: Path, deadline: float, quiet_s: float = 3.0) -> None:
     """The node says "model loading" at most once a second until its model is up; wait for its
     diagnostics publisher, then for ``quiet_s`` without that warning (bounded by ``deadline``)."""
     while recorder.count_publishers(keys.TOPIC_DIAGNOSTICS) == 0:
+        _alive(node, log)
         if time.monotonic() > deadline:
             raise TimeoutError("the predictor never advertised its diagnostics")
         time.sleep(0.1)
     last = time.monotonic()
     while time.monotonic() - last < quiet_s:
+        _alive(node, log)
         if time.monotonic() > deadline:
             raise TimeoutError("the model did not load in time")
         with recorder.lock:
@@ -99,9 +109,9 @@ def wait_until_loaded(recorder, deadline: float, quiet_s: float = 3.0) -> None:
         time.sleep(0.2)
 
 
-def play(bag: Path, recorder, deadline: float, settle_s: float = 4.0) -> list:
-    """Replay one bag; return the complete predictions it produced (the recorder is emptied:
-    episodes share stamps)."""
+def play(bag: Path, recorder, deadline: float, settle_s: float = 10.0) -> list:
+    """Replay one bag; return the complete predictions it produced once ``settle_s`` passed
+    without a new predicted frame (the recorder is then emptied: episodes share stamps)."""
     replay = subprocess.run([sys.executable, "-m", "dtwm_ros.replay_node", str(bag),
                              "--wait-for-subscribers", "10", "--delay", "0.5"],
                             capture_output=True, text=True, timeout=max(10.0, deadline - time.monotonic()))
@@ -109,14 +119,16 @@ def play(bag: Path, recorder, deadline: float, settle_s: float = 4.0) -> list:
         raise RuntimeError(f"replay of {bag} failed:\n{replay.stdout}{replay.stderr}")
     count, last = -1, time.monotonic()
     while time.monotonic() - last < settle_s and time.monotonic() < deadline:
-        n = len(recorder.complete())
+        with recorder.lock:
+            n = len(recorder.frame_stamps)
         if n != count:
             count, last = n, time.monotonic()
         time.sleep(0.2)
     done = recorder.complete()
     with recorder.lock:
         recorder.predictions.clear()
-        recorder._pending_frames.clear()
+        recorder._pending_frames.clear()  # the recorder has no reset; its state is plain dicts
+        recorder.frame_stamps.clear()
     return done
 
 
@@ -190,10 +202,12 @@ def main(argv=None) -> int:
         executor.add_node(recorder)
         threading.Thread(target=executor.spin, daemon=True).start()
         try:
-            node = start_predictor(args.checkpoint, args.prediction_period)
-            wait_until_loaded(recorder, deadline)
+            log = work / "predictor.log"
+            node = start_predictor(args.checkpoint, args.prediction_period, log)
+            wait_until_loaded(recorder, node, log, deadline)
             for i, (episode, bag) in enumerate(bags):
                 done = play(bag, recorder, deadline)
+                _alive(node, log)
                 truth = EpisodeTruth(episode)
                 scored = [r for r in (score_prediction(p, truth, f"episode{i}") for p in done) if r]
                 rows += scored

@@ -30,7 +30,8 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     p.add_argument("--frames", type=int, default=150, help="frames of the synthetic episode")
     p.add_argument("--seed", type=int, default=11, help="synthetic episode seed")
     p.add_argument("--checkpoint", default="", help="checkpoint folder (default: bundled)")
-    p.add_argument("--steps", type=int, default=30, help="denoising steps per prediction")
+    p.add_argument("--steps", type=int, default=None,
+                   help="denoising steps per prediction (default: the checkpoint's sampler config)")
     p.add_argument("--prediction-period", type=float, default=1.0,
                    help="seconds of stamp time between predictions")
     p.add_argument("--timeout", type=float, default=240.0, help="give up after this many seconds")
@@ -59,9 +60,10 @@ def _run_graph(bag: Path, args: argparse.Namespace):
     from dtwm_ros.predictor_node import PredictorNode
 
     rclpy.init()
-    params = [Parameter("num_inference_steps", value=args.steps),
-              Parameter("prediction_period", value=args.prediction_period),
+    params = [Parameter("prediction_period", value=args.prediction_period),
               Parameter("checkpoint", value=args.checkpoint)]
+    if args.steps is not None:
+        params.append(Parameter("num_inference_steps", value=args.steps))
     node = PredictorNode(parameter_overrides=params)
     recorder = PredictionRecorder()
     executor = MultiThreadedExecutor(num_threads=3)

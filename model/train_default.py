@@ -1,17 +1,25 @@
 """Train the bundled default model (``dtwm_model/default/``): tiny DTWM on a synthetic corpus, CPU.
 
-    python -m dtwm_model.train_default --out model/default            # ~20 minutes on 2 cores
+    python -m dtwm_model.train_default --out model/default            # <= 28 minutes on 2 cores
     python -m dtwm_model.train_default --out /tmp/smoke --steps 50 --episodes 4   # smoke run
 
 Pipeline: ``synthesize_corpus`` (seeded) -> clip cache -> ``dtwm stats`` over the clips (channel
 statistics, release predictors) -> PCA codec fitted on the clips' video and skeleton renders ->
-``Trainer`` on the tiny preset -> the checkpoint written to ``--out`` without optimizer state
-(small: ~5 MB of safetensors), with ``training_log.jsonl``, the release predictors the ROS node's
-diagnostics load, and ``provenance.json`` (command, corpus, steps, seconds, versions).
-The intermediate corpus and clip cache live under ``--work`` (a temporary folder by default).
+``Trainer`` on the tiny preset (anchored x0 prediction, shift 3, EMA 0.999, K in {8, 12, 16})
+-> the checkpoint written to ``--out`` without optimizer state (a few MB of safetensors), with
+``training_log.jsonl``, the release predictors the ROS node's diagnostics load, and
+``provenance.json`` (command, corpus, steps, seconds, the last held-out check, versions).
+
+A second small corpus (seed 1000 + ``--seed``) is the held-out check: every ``eval_every`` steps
+the training log gets the mean-prediction and sampled scores against "hold frame K" on its
+clips, and at the end the better mode's step count is stored in the checkpoint's sampler config
+(what the node and ``dtwm predict`` use by default). ``--max-minutes`` caps the whole run: on a
+CPU shared with other work training stops early (logged) rather than overrun. The corpora and
+clip caches live under ``--work`` (a temporary folder by default).
 
 The held-out comparison with the trivial forecast is ``benchmarks/default_vs_trivial.py`` (it
-synthesises its own corpus with another seed, so every evaluated episode is unseen).
+synthesises its own corpus with seed 1, so every evaluated episode is unseen by both the
+training and the check that chose the sampler mode).
 """
 
 from __future__ import annotations
@@ -27,8 +35,10 @@ from pathlib import Path
 
 DEFAULT_EPISODES = 40
 DEFAULT_STEPS = 3000
-DEFAULT_BATCH = 2
+DEFAULT_BATCH = 4
 HELDOUT_SEED_OFFSET = 1000
+DEFAULT_MINUTES = 28.0
+FINISH_RESERVE_S = 120.0
 
 
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
@@ -44,6 +54,10 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--heldout-clips", type=int, default=8,
                    help="held-out clips scored every eval_every steps (0: no check, the sampler "
                         "mode stays the preset's)")
+    p.add_argument("--max-minutes", type=float, default=DEFAULT_MINUTES,
+                   help=f"wall-clock budget of the whole run, preparation included (default "
+                        f"{DEFAULT_MINUTES:g}); training stops early, with its check and save, when "
+                        f"it would overrun (shared CPUs); 0 = no limit")
     p.add_argument("--work", type=Path, default=None, help="folder for the corpus and clip cache (default: temporary)")
     p.add_argument("--keep-work", action="store_true", help="keep --work when it is temporary")
     p.add_argument("--no-progress", action="store_true", help="no progress bars")
@@ -126,7 +140,10 @@ def train_default(args: argparse.Namespace) -> Path:
             (args.out / "training_log.jsonl").unlink()  # a fresh run, not a continuation
         trainer = build_trainer(ns)
         trainer.pre_encode(progress=not args.no_progress)
-        state = trainer.train(progress=not args.no_progress)
+        # the final check and save run after the budget is reached: keep FINISH_RESERVE_S for them
+        budget = None if args.max_minutes is None else \
+            max(60.0, args.max_minutes * 60 - (time.perf_counter() - start) - FINISH_RESERVE_S)
+        state = trainer.train(progress=not args.no_progress, max_seconds=budget)
         shutil.rmtree(args.out / TRAINING_DIR, ignore_errors=True)  # keep the packaged default small
         release = copy_release_predictors(clips, args.out)
         provenance = {
@@ -149,6 +166,8 @@ def train_default(args: argparse.Namespace) -> Path:
 
 def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
+    if not args.max_minutes:
+        args.max_minutes = None
     out = train_default(args)
     info = json.loads((out / "provenance.json").read_text())
     print(f"default model -> {out} ({info['steps']} steps, {info['total_seconds']:.0f} s, "

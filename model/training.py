@@ -315,17 +315,26 @@ class Trainer:
             self.ema.step(self._trained())
         return float(loss.detach()), float(norm) if norm is not None else float("nan")
 
-    def train(self, max_steps: int | None = None, progress: bool = True) -> TrainerState:
-        """Run until ``max_steps`` (default ``TrainConfig.max_steps``), logging and saving."""
+    def train(self, max_steps: int | None = None, progress: bool = True,
+              max_seconds: float | None = None) -> TrainerState:
+        """Run until ``max_steps`` (default ``TrainConfig.max_steps``), logging and saving.
+
+        ``max_seconds``: also stop once this much wall time has passed (a CPU shared with other
+        work slows steps unpredictably); the last step then runs the held-out check and saves
+        as a planned last step would."""
         from tqdm.auto import tqdm
 
         total = max_steps or self.tc.max_steps
         main = self.accelerator.is_main_process
         bar = tqdm(total=total, initial=self.state.step, desc="train", disable=not progress or not main)
+        stop_at = None if max_seconds is None else time.monotonic() + max_seconds
         while self.state.step < total:
             t0 = time.perf_counter()
             loss, norm = self.train_step()
             self.state.step += 1
+            if stop_at is not None and time.monotonic() >= stop_at and self.state.step < total:
+                total = self.state.step  # out of time: this step is the last
+                self.log.write(step=total, stopped="max_seconds", max_seconds=max_seconds)
             self.state.seconds += time.perf_counter() - t0
             self.state.losses.append(loss)
             step = self.state.step

@@ -53,6 +53,25 @@ def test_training_inputs_equal_window_inputs(pipe):
     assert train.prompts == infer.prompts == [keys.instruction_for_task("pour_water")]
 
 
+def test_anchored_reference_holds_frame_k_in_training_and_deployment(pipe):
+    """Anchored inputs: every predicted latent frame of the reference encodes frame K held,
+    identically whether composed from the cache (training) or encoded from the window."""
+    cfg, plain = pipe
+    builder = InputBuilder(plain.codec, plain.stats, plain.hw, pathway=plain.pathway, anchored=True)
+    sample = make_sample(3)
+    for k in (8, 12, 16):
+        train = builder.training_inputs(builder.encode_clip(sample), k)
+        infer = builder.window_inputs(window_from_clip(sample, k), k)
+        torch.testing.assert_close(train.reference, infer.reference, rtol=0, atol=1e-6)
+        held = sample.video.copy()
+        held[k + 1:] = held[k]
+        expected = builder.codec.encode(frames_to_tensor(held, builder.hw)[None])
+        torch.testing.assert_close(infer.reference, expected, rtol=0, atol=1e-6)
+        m = k // 4
+        torch.testing.assert_close(train.reference[:, :, : m + 1],
+                                   plain.training_inputs(plain.encode_clip(sample), k).reference[:, :, : m + 1])
+
+
 def test_composed_equals_direct_encoding(pipe):
     cfg, builder = pipe
     sample = make_sample(4)

@@ -86,3 +86,7 @@ def test_predict_command_writes_video_and_contact_sheet(checkpoint_dir, tmp_path
     # three rows of 96-px frames with a 16-px title bar each; 4 tiles of frame + 48-px panel + gap
     assert sheet.shape[0] == 3 * (96 + 16) and sheet.shape[1] == 4 * (128 + 48 + 4)
     assert np.isfinite(record["psnr"]) and (folder / "prediction.json").is_file()
+    raw = np.load(folder / "predicted_frames.npz")  # lossless: the exact published frames
+    again = p.predict(window_from_clip(sample, 12), 12).frames
+    assert raw["frames"].dtype == np.uint8 and np.array_equal(raw["frames"], again)
+    assert raw["frame_index"].tolist() == list(range(13, 49))
