@@ -23,7 +23,7 @@ test: $(STAMP)
 demo: $(STAMP)
 	$(BIN)/python -m dtwm_ros.demo --out demo_out
 
-# Retrain the bundled tiny checkpoint (model/default/) on a synthetic corpus, CPU, ~20 min.
+# Retrain the bundled tiny checkpoint (model/default/) on a synthetic corpus, CPU, <= 28 min (--max-minutes).
 train-default: $(STAMP)
 	$(BIN)/python -m dtwm_model.train_default --out model/default
 

@@ -54,6 +54,8 @@ def parse_args(argv=None):
     p.add_argument("--seed", type=int, default=1, help="corpus seed (the default trains on 0)")
     p.add_argument("--prediction-period", type=float, default=1.2, help="node parameter prediction_period (s)")
     p.add_argument("--timeout", type=float, default=900.0, help="give up after this many seconds")
+    p.add_argument("--settle", type=float, default=20.0,
+                   help="after a bag, wait until no predicted frame arrived for this long (s)")
     p.add_argument("--work", type=Path, default=None, help="corpus / bag folder (default: temporary)")
     p.add_argument("--out", type=Path, default=None, help="write per_clip.csv and summary.json here")
     return p.parse_args(argv)
@@ -87,29 +89,27 @@ def _alive(node: subprocess.Popen, log: Path) -> None:
         raise RuntimeError(f"the predictor exited ({node.returncode}):\n{log.read_text()[-3000:]}")
 
 
-def wait_until_loaded(recorder, node, log: Path, deadline: float, quiet_s: float = 3.0) -> None:
-    """The node says "model loading" at most once a second until its model is up; wait for its
-    diagnostics publisher, then for ``quiet_s`` without that warning (bounded by ``deadline``)."""
-    while recorder.count_publishers(keys.TOPIC_DIAGNOSTICS) == 0:
+def wait_until_loaded(recorder, node, log: Path, deadline: float) -> None:
+    """Wait (bounded by ``deadline``) until the node's 1 Hz status says its model is up: the
+    ``state`` of its predictor status is past unconfigured / loading (raise if it failed)."""
+    from dtwm_msg_adapters import contract as C
+
+    while True:
         _alive(node, log)
         if time.monotonic() > deadline:
-            raise TimeoutError("the predictor never advertised its diagnostics")
-        time.sleep(0.1)
-    last = time.monotonic()
-    while time.monotonic() - last < quiet_s:
-        _alive(node, log)
-        if time.monotonic() > deadline:
-            raise TimeoutError("the model did not load in time")
+            raise TimeoutError("the predictor's model did not load in time")
         with recorder.lock:
-            loading = [s for s in recorder.status_only if "model loading" in
-                       " ".join(r.message for r in s.values())]
-            recorder.status_only.clear()
-        if loading:
-            last = time.monotonic()
+            latest = recorder.status_only[-1] if recorder.status_only else {}
+        status = latest.get(C.DIAG_TASK_PREDICTOR)
+        state = status.values.get(C.DIAG_KEY_STATE) if status is not None else None
+        if state == C.STATE_FAILED:
+            raise RuntimeError(f"the predictor failed to load: {status.message}")
+        if state is not None and state not in (C.STATE_UNCONFIGURED, C.STATE_LOADING):
+            return
         time.sleep(0.2)
 
 
-def play(bag: Path, recorder, deadline: float, settle_s: float = 10.0) -> list:
+def play(bag: Path, recorder, deadline: float, settle_s: float) -> list:
     """Replay one bag; return the complete predictions it produced once ``settle_s`` passed
     without a new predicted frame (the recorder is then emptied: episodes share stamps)."""
     replay = subprocess.run([sys.executable, "-m", "dtwm_ros.replay_node", str(bag),
@@ -117,6 +117,7 @@ def play(bag: Path, recorder, deadline: float, settle_s: float = 10.0) -> list:
                             capture_output=True, text=True, timeout=max(10.0, deadline - time.monotonic()))
     if replay.returncode != 0:
         raise RuntimeError(f"replay of {bag} failed:\n{replay.stdout}{replay.stderr}")
+    print(f"{bag.name}: " + " ".join(replay.stderr.strip().splitlines()[-1:]), flush=True)
     count, last = -1, time.monotonic()
     while time.monotonic() - last < settle_s and time.monotonic() < deadline:
         with recorder.lock:
@@ -206,7 +207,7 @@ def main(argv=None) -> int:
             node = start_predictor(args.checkpoint, args.prediction_period, log)
             wait_until_loaded(recorder, node, log, deadline)
             for i, (episode, bag) in enumerate(bags):
-                done = play(bag, recorder, deadline)
+                done = play(bag, recorder, deadline, args.settle)
                 _alive(node, log)
                 truth = EpisodeTruth(episode)
                 scored = [r for r in (score_prediction(p, truth, f"episode{i}") for p in done) if r]

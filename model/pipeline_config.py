@@ -437,7 +437,11 @@ class DTWMConfig(_JsonMixin):
         * Anchored x0 prediction (``parameterisation``): the output is the change from frame K,
           zero at initialisation; shift 3 (a quarter of the draws below sigma 0.5, where detail
           forms; the paper's 12 left 7.6 %); K in {8, 12, 16} (deployment uses 12); equal loss
-          weight on both predicted chunks (the pixel metrics average all 36 frames); EMA 0.999;
+          weight on both predicted chunks (the pixel metrics average all 36 frames) and no extra
+          weight at the hands: that weight sits at the *future* hand positions, so it biases a
+          mean prediction towards dark hands wherever a hand may go, and it made background
+          errors count a sixth (pilot: the model beat the held frame near the hands and lost
+          twice the held frame's error on the background); EMA 0.999;
           a held-out check every 250 steps. The mean (1 step) and sampled (20 steps) modes are
           compared at the end of ``train_default`` and the better one is stored here.
         * Random 2-layer UMT5 (width = the tiny transformer's text_dim) with a 32-token context.
@@ -457,7 +461,7 @@ class DTWMConfig(_JsonMixin):
                             num_heads=2, d_kv=16, d_ff=64, dtype="float32"),
             train=TrainConfig(max_steps=3000, hand_sigma=1.2, log_every=25, save_every=500,
                               learning_rate=1e-3, warmup_steps=100, negative_prompt_prob=0.1,
-                              shift=TINY_SHIFT, k_choices=(8, 12, 16), weight_later=1.0,
+                              shift=TINY_SHIFT, k_choices=(8, 12, 16), weight_later=1.0, hand_weight=0.0,
                               ema_decay=0.999, eval_every=250),
             sampler=SamplerConfig(guidance_scale=1.0, shift=TINY_SHIFT, num_inference_steps=1),
             height=96,
