@@ -3,6 +3,8 @@ properties, the observed K/V cache, equivalence with the diffusers forward."""
 
 from __future__ import annotations
 
+import dataclasses
+
 import copy
 
 import pytest
@@ -17,7 +19,9 @@ from dtwm_model.tactile import TactileInputs
 
 T, H, W = 13, 8, 12  # latent grid; 4 x 6 tokens per latent frame
 HW = (H // 2) * (W // 2)
-CFG = ModelConfig.preset("tiny")
+# v-prediction (the paper's output): the tiny preset's x0_anchored output layer starts at zero,
+# which would make every output compared here zero (test_parameterisation covers that model)
+CFG = dataclasses.replace(ModelConfig.preset("tiny"), prediction="velocity")
 Z = CFG.latent_channels
 
 

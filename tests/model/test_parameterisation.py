@@ -51,3 +51,16 @@ def test_velocity_and_x0_agree():
         x0 = predicted_x0(kind, out, x_t, sigma, anchor)
         torch.testing.assert_close(x_t - s * velocity(kind, out, x_t, sigma, anchor), x0)
     torch.testing.assert_close(predicted_x0("x0_anchored", out, x_t, sigma, anchor), anchor + out)
+
+
+def test_fresh_anchored_transformer_outputs_zero():
+    from pipeline_factory import model_batch
+
+    from dtwm_model.config import ModelConfig
+    from dtwm_model.dtwm import DTWMTransformer
+
+    cfg = ModelConfig.preset("tiny")
+    model = DTWMTransformer(cfg).double().eval()
+    assert not model.transformer.proj_out.weight.any() and not model.transformer.proj_out.bias.any()
+    x, text, tac = model_batch(cfg, 1, 0, (13, 8, 12))
+    assert not model(x, 700.0, text, 12, tac).any()

@@ -25,7 +25,9 @@ from dtwm_model.tactile import (TACTILE_PATHWAYS, TactileInputs, TactilePathway,
 ALL = sorted(TACTILE_PATHWAYS)
 INJECTING = [v for v in ALL if v != "vtwm"]  # variants with a per-block projection
 DATA_EDITS = ["touchworld", "taxel_contact", "contact_bit"]  # variants with data-side hooks
-CFG = ModelConfig.preset("tiny")
+# v-prediction (the paper's output): an x0_anchored model's zero output layer would make every
+# output zero and cut the gradient to the pathway at initialisation, hiding what is tested here
+CFG = dataclasses.replace(ModelConfig.preset("tiny"), prediction="velocity")
 T, H, W = 13, 8, 12  # latent grid; 4 x 6 tokens per latent frame
 D_FULL = 3072
 
