@@ -1,6 +1,6 @@
 """The DTWM sampling loop, separate from the model and the scheduler (diffusers style).
 
-Deployment setting (appendix "Evaluation protocol"): flow-matching Euler
+Deployment setting of the full preset (appendix "Evaluation protocol"): flow-matching Euler
 (``FlowMatchEulerDiscreteScheduler``, shift 12), 30 steps, classifier-free guidance 6.0 against
 the negative prompt "bad detailed", observed latents held at their clean encodings with
 timestep 0 throughout, all predicted latents (36 pixel frames at K = 12) denoised in one pass.

@@ -2,7 +2,8 @@
 
 Objective (appendix "Model and training details"; the Wan / VideoX-Fun recipe): per clip, a
 timestep index is drawn uniformly from the 1000 training steps of a
-``FlowMatchEulerDiscreteScheduler`` with shift 12 (so sigma is skewed towards noise), giving
+``FlowMatchEulerDiscreteScheduler`` with ``TrainConfig.shift`` (the paper's 12 skews sigma towards
+noise; the tiny preset uses 3), giving
 sigma s and timestep t = 1000 s; x_t = (1 - s) x0 + s eps and the model predicts the velocity
 eps - x0 (``ModelConfig.prediction = 'velocity'``). An ``x0_anchored`` model (tiny preset) is
 trained on the clean latents instead: its estimate reference + output against x0, with the same
@@ -12,7 +13,8 @@ timestep 0).
 Loss weights ("Loss weighting"): over latent frames 0 on the observed latents 0..m, 1 on the
 first predicted chunk m+1..m+C, 0.2 on the later ones; spatially x (1 + 5 H), H the maximum
 over both hands of a unit-peak Gaussian (std 2.4 latent cells) at the ground-truth hand
-location of that latent frame. The loss is the weighted mean sum(w (v - v_hat)^2) / (z sum(w)),
+location of that latent frame (the tiny preset sets that hand weight to 0, see
+``DTWMConfig.tiny``). The loss is the weighted mean sum(w (v - v_hat)^2) / (z sum(w)),
 so the reweighting moves emphasis without changing the loss scale with K.
 
 Loop: AdamW (3e-5, betas (0.9, 0.999), eps 1e-8, wd 0.01) over the trainable groups only,
