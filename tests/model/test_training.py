@@ -43,7 +43,7 @@ def test_loss_weight_peaks_at_six_on_a_hand():
     cfg, model, codec, text, stats = tiny_pipeline()
     builder = InputBuilder(codec, stats, (cfg.height, cfg.width))
     inp = builder.training_inputs(builder.encode_clip(make_sample(1)), 12)
-    w = loss_weights(inp, dataclasses.replace(cfg.train, weight_later=0.2))  # the paper's weights
+    w = loss_weights(inp, dataclasses.replace(cfg.train, weight_later=0.2, hand_weight=5.0))  # the paper's
     assert w.shape == (1, 1, 13, 12, 16)
     assert (w[:, :, :4] == 0).all()
     first, later = w[0, 0, 4:8], w[0, 0, 8:]
