@@ -1,17 +1,25 @@
 """Train the bundled default model (``dtwm_model/default/``): tiny DTWM on a synthetic corpus, CPU.
 
-    python -m dtwm_model.train_default --out model/default            # ~20 minutes on 2 cores
+    python -m dtwm_model.train_default --out model/default            # <= 28 minutes on 2 cores
     python -m dtwm_model.train_default --out /tmp/smoke --steps 50 --episodes 4   # smoke run
 
 Pipeline: ``synthesize_corpus`` (seeded) -> clip cache -> ``dtwm stats`` over the clips (channel
 statistics, release predictors) -> PCA codec fitted on the clips' video and skeleton renders ->
-``Trainer`` on the tiny preset -> the checkpoint written to ``--out`` without optimizer state
-(small: ~5 MB of safetensors), with ``training_log.jsonl``, the release predictors the ROS node's
-diagnostics load, and ``provenance.json`` (command, corpus, steps, seconds, versions).
-The intermediate corpus and clip cache live under ``--work`` (a temporary folder by default).
+``Trainer`` on the tiny preset (anchored x0 prediction, shift 3, EMA 0.999, K in {8, 12, 16})
+-> the checkpoint written to ``--out`` without optimizer state (a few MB of safetensors), with
+``training_log.jsonl``, the release predictors the ROS node's diagnostics load, and
+``provenance.json`` (command, corpus, steps, seconds, the last held-out check, versions).
+
+A second small corpus (seed 1000 + ``--seed``) is the held-out check: every ``eval_every`` steps
+the training log gets the mean-prediction and sampled scores against "hold frame K" on its
+clips, and at the end the better mode's step count is stored in the checkpoint's sampler config
+(what the node and ``dtwm predict`` use by default). ``--max-minutes`` caps the whole run: on a
+CPU shared with other work training stops early (logged) rather than overrun. The corpora and
+clip caches live under ``--work`` (a temporary folder by default).
 
 The held-out comparison with the trivial forecast is ``benchmarks/default_vs_trivial.py`` (it
-synthesises its own corpus with another seed, so every evaluated episode is unseen).
+synthesises its own corpus with seed 1, so every evaluated episode is unseen by both the
+training and the check that chose the sampler mode).
 """
 
 from __future__ import annotations
@@ -27,7 +35,10 @@ from pathlib import Path
 
 DEFAULT_EPISODES = 40
 DEFAULT_STEPS = 3000
-DEFAULT_BATCH = 2
+DEFAULT_BATCH = 4
+HELDOUT_SEED_OFFSET = 1000
+DEFAULT_MINUTES = 28.0
+FINISH_RESERVE_S = 120.0
 
 
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
@@ -38,10 +49,30 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
                    help=f"synthetic episodes (default {DEFAULT_EPISODES}, ~5 clips each)")
     p.add_argument("--batch-size", type=int, default=DEFAULT_BATCH, help=f"clips per step (default {DEFAULT_BATCH})")
     p.add_argument("--seed", type=int, default=0, help="corpus and training seed")
+    p.add_argument("--heldout-episodes", type=int, default=3,
+                   help=f"episodes of the held-out check corpus (seed {HELDOUT_SEED_OFFSET} + --seed)")
+    p.add_argument("--heldout-clips", type=int, default=8,
+                   help="held-out clips scored every eval_every steps (0: no check, the sampler "
+                        "mode stays the preset's)")
+    p.add_argument("--max-minutes", type=float, default=DEFAULT_MINUTES,
+                   help=f"wall-clock budget of the whole run, preparation included (default "
+                        f"{DEFAULT_MINUTES:g}); training stops early, with its check and save, when "
+                        f"it would overrun (shared CPUs); 0 = no limit")
     p.add_argument("--work", type=Path, default=None, help="folder for the corpus and clip cache (default: temporary)")
     p.add_argument("--keep-work", action="store_true", help="keep --work when it is temporary")
     p.add_argument("--no-progress", action="store_true", help="no progress bars")
     return p.parse_args(argv)
+
+
+def heldout_clips(work: Path, episodes: int, seed: int) -> Path:
+    """Clips of a corpus with another seed for the held-out check during training (a seed the
+    benchmark does not use either: it synthesises its own, seed 1)."""
+    from dtwm_data.clips import build_clip_cache
+    from dtwm_data.synth import synthesize_corpus
+
+    synthesize_corpus(work / "heldout_corpus", episodes=episodes, seed=seed, overwrite=True)
+    build_clip_cache(work / "heldout_corpus", work / "heldout_clips", progress=False, overwrite=True)
+    return work / "heldout_clips"
 
 
 def prepare_clips(work: Path, episodes: int, seed: int, progress: bool) -> Path:
@@ -96,17 +127,23 @@ def train_default(args: argparse.Namespace) -> Path:
     start = time.perf_counter()
     try:
         clips = prepare_clips(work, args.episodes, args.seed, not args.no_progress)
+        heldout = heldout_clips(work, args.heldout_episodes, HELDOUT_SEED_OFFSET + args.seed) \
+            if args.heldout_clips > 0 else None
         prep = time.perf_counter() - start
         ns = argparse.Namespace(
             config="tiny", clips=clips, out=args.out, split="all", steps=args.steps,
             batch_size=args.batch_size, lr=None, seed=args.seed, log_every=None,
             save_every=max(args.steps, 1), resume=None, init=None, stats=None, transformer=None,
-            vae=None, text_encoder=None, latent_cache=None, max_clips=None, no_progress=args.no_progress)
+            vae=None, text_encoder=None, latent_cache=None, max_clips=None, no_progress=args.no_progress,
+            heldout=heldout, heldout_clips=args.heldout_clips)
         if (args.out / "training_log.jsonl").exists():
             (args.out / "training_log.jsonl").unlink()  # a fresh run, not a continuation
         trainer = build_trainer(ns)
         trainer.pre_encode(progress=not args.no_progress)
-        state = trainer.train(progress=not args.no_progress)
+        # the final check and save run after the budget is reached: keep FINISH_RESERVE_S for them
+        budget = None if args.max_minutes is None else \
+            max(60.0, args.max_minutes * 60 - (time.perf_counter() - start) - FINISH_RESERVE_S)
+        state = trainer.train(progress=not args.no_progress, max_seconds=budget)
         shutil.rmtree(args.out / TRAINING_DIR, ignore_errors=True)  # keep the packaged default small
         release = copy_release_predictors(clips, args.out)
         provenance = {
@@ -115,6 +152,8 @@ def train_default(args: argparse.Namespace) -> Path:
             "steps": state.step, "batch_size": args.batch_size, "train_seconds": round(state.seconds, 1),
             "prepare_seconds": round(prep, 1), "total_seconds": round(time.perf_counter() - start, 1),
             "final_loss": float(sum(state.losses[-50:]) / max(len(state.losses[-50:]), 1)),
+            "heldout_check": trainer.last_check,
+            "sampler_steps": trainer.cfg.sampler.num_inference_steps,
             "release_predictors": release,
             "versions": _versions(),
         }
@@ -127,6 +166,8 @@ def train_default(args: argparse.Namespace) -> Path:
 
 def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
+    if not args.max_minutes:
+        args.max_minutes = None
     out = train_default(args)
     info = json.loads((out / "provenance.json").read_text())
     print(f"default model -> {out} ({info['steps']} steps, {info['total_seconds']:.0f} s, "
