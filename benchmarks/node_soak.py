@@ -139,7 +139,7 @@ def _summary(args, listener, rss, peak_kib, bag) -> dict:
     dropped = {k: v for k, v in values.items() if k.startswith("dropped/")}
     return {
         "minutes": args.minutes, "steps": args.steps, "bag_frames": args.frames,
-        "camera_hz": round((args.frames - 1) / bag_s, 3) if bag_s else None,
+        "camera_hz": round(args.rate * (args.frames - 1) / bag_s, 3) if bag_s else None,
         "predictions": listener.plans, "latency_ms": None if not len(lat) else {
             "median": float(np.median(lat)), "p90": float(np.percentile(lat, 90)),
             "max": float(lat.max())},
@@ -185,6 +185,8 @@ def main(argv=None) -> int:
                     help="denoising steps per prediction (default: the checkpoint's)")
     ap.add_argument("--load-wait", type=float, default=8.0, help="seconds for the model load")
     ap.add_argument("--out", type=Path, default=None, help="folder for summary.json / rss.csv")
+    ap.add_argument("--rate", type=float, default=1.0,
+                    help="replay rate (2 = a flood: every stream at twice its recorded rate)")
     args = ap.parse_args(argv)
     os.environ.setdefault("ROS_DOMAIN_ID", str(100 + os.getpid() % 100))
 
@@ -205,7 +207,8 @@ def main(argv=None) -> int:
     ex.add_node(me)
     threading.Thread(target=ex.spin, daemon=True).start()
     time.sleep(args.load_wait)
-    player = subprocess.Popen([py, "-m", "dtwm_ros.replay_node", str(bag), "--loop"],
+    player = subprocess.Popen([py, "-m", "dtwm_ros.replay_node", str(bag), "--loop",
+                               "--rate", str(args.rate)],
                               stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     try:
         t_first = _wait_first_prediction(listener, node, timeout=180.0)
@@ -231,8 +234,8 @@ def main(argv=None) -> int:
         (args.out / "rss.csv").write_text("t_s,rss_mib\n" + "".join(
             f"{t:.2f},{m:.1f}\n" for t, m in rss))
         (args.out / "summary.md").write_text(
-            f"# Node soak\n\n`python benchmarks/node_soak.py --minutes {args.minutes:g} --out "
-            f"{args.out}`\n\n```\n{text}\n```\n")
+            f"# Node soak\n\n`python benchmarks/node_soak.py --minutes {args.minutes:g} --rate "
+            f"{args.rate:g} --out {args.out}`\n\n```\n{text}\n```\n")
     return 0
 
 

@@ -201,6 +201,15 @@ class PredictionLoop:
             if self._running_sampler is not None:
                 self._cancel_current.set()
 
+    def request_stop(self) -> None:
+        """Ask the loop to stop, without waiting or taking the loop's lock: safe from a
+        signal handler (rclpy runs context-shutdown callbacks in its SIGINT handler). A
+        configure blocked in :meth:`wait_loaded` returns at once, so a second Ctrl-C that cuts
+        the node's teardown short cannot leave an executor thread waiting for the load (the
+        interpreter joins those threads at exit). :meth:`stop` still joins the thread."""
+        self._stop.set()
+        self._loaded.set()
+
     def stop(self, timeout: float = 10.0) -> None:
         """Stop the thread. A thread still loading is not waited for (it cannot be interrupted
         and is a daemon); a prediction is cancelled at its next denoising step."""

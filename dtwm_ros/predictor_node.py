@@ -72,6 +72,9 @@ class PredictorNode(LifecycleNode):
         self.pacer: FramePacer | None = None
         self.loop = PredictionLoop(self._load_model, self._loop_options(), self._publish_result,
                                    self._prediction_failed, self.get_logger().info)
+        # Ctrl-C shuts the context down before teardown begins: stop the loop then, not only
+        # in destroy_node, which a second Ctrl-C may skip.
+        self.context.on_shutdown(self.loop.request_stop)
         self.inputs_group = MutuallyExclusiveCallbackGroup()
         # Published in every lifecycle state, so a plain publisher, not a lifecycle one.
         self.pub_diag = self.create_publisher(DiagnosticArray, keys.TOPIC_DIAGNOSTICS, 10)

@@ -139,6 +139,47 @@ def test_stop_during_a_long_load_returns_at_once():
     release.set()
 
 
+def test_request_stop_releases_a_configure_waiting_for_the_load():
+    """What the node registers on its context's shutdown (rclpy's SIGINT handler): a
+    configure blocked in wait_loaded returns at once, without the loop's lock or a join, so
+    a second Ctrl-C that skips the teardown cannot keep the process waiting for the load."""
+    release = threading.Event()
+
+    def slow_load():
+        release.wait(30)
+        return ModelBundle(FakePredictor())
+
+    loop = PredictionLoop(slow_load, LoopOptions(sampler={}), print, print)
+    loop.start_loading()
+    result = []
+    waiter = threading.Thread(target=lambda: result.append(loop.wait_loaded()))
+    waiter.start()
+    time.sleep(0.05)
+    loop.request_stop()
+    waiter.join(1.0)
+    assert result == [False]
+    release.set()
+    loop.stop()
+
+
+def test_the_node_stops_its_loop_when_its_context_shuts_down():
+    rclpy = pytest.importorskip("rclpy")
+    from rclpy.parameter import Parameter
+
+    from dtwm_ros.predictor_node import PredictorNode
+
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx)
+    node = PredictorNode(context=ctx,
+                         parameter_overrides=[Parameter("autostart", value=False)])
+    try:
+        assert not node.loop._stop.is_set()
+        ctx.shutdown()  # what rclpy's SIGINT handler does first
+        assert node.loop._stop.is_set() and node.loop._loaded.is_set()
+    finally:
+        node.destroy_node()
+
+
 def test_unload_drops_the_model():
     loop, _, _ = _loop(FakePredictor())
     loop.start_loading()
