@@ -23,13 +23,16 @@ import numpy as np
 
 from dtwm_data import keys
 
+try:
+    from benchmarks.default_vs_trivial import add_held_out_args, held_out_clips
+except ImportError:  # run as a script (python benchmarks/codec_vs_held.py)
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    from default_vs_trivial import add_held_out_args, held_out_clips
+
 
 def parse_args(argv=None):
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    p.add_argument("--checkpoint", type=Path, default=None, help="checkpoint (default: bundled)")
-    p.add_argument("--episodes", type=int, default=6, help="held-out synthetic episodes")
-    p.add_argument("--seed", type=int, default=1, help="corpus seed (the default trains on 0)")
-    p.add_argument("--max-clips", type=int, default=24, help="score at most this many clips")
+    add_held_out_args(p)
     p.add_argument("--work", type=Path, default=None, help="corpus / clip folder (default: temporary)")
     return p.parse_args(argv)
 
@@ -52,9 +55,6 @@ def main(argv=None) -> int:
     from dtwm_model.codec import build_codec
     from dtwm_model.heldout import codec_round_trip
     from dtwm_model.predictor import default_checkpoint
-
-    sys.path.insert(0, str(Path(__file__).resolve().parent))
-    from default_vs_trivial import held_out_clips
 
     args = parse_args(argv)
     path = args.checkpoint or default_checkpoint()

@@ -41,12 +41,17 @@ import numpy as np
 from dtwm_data import keys
 
 
-def parse_args(argv=None):
-    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+def add_held_out_args(p: argparse.ArgumentParser) -> None:
+    """The held-out set every 'against the held frame' benchmark scores on."""
     p.add_argument("--checkpoint", type=Path, default=None, help="checkpoint (default: bundled)")
     p.add_argument("--episodes", type=int, default=6, help="held-out synthetic episodes")
     p.add_argument("--seed", type=int, default=1, help="corpus seed (the default trains on 0)")
     p.add_argument("--max-clips", type=int, default=24, help="score at most this many clips")
+
+
+def parse_args(argv=None):
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    add_held_out_args(p)
     p.add_argument("--steps", type=int, default=None, help="denoising steps (default: the checkpoint's)")
     p.add_argument("--guidance", type=float, default=None, help="guidance scale (default: the checkpoint's)")
     p.add_argument("--work", type=Path, default=None, help="corpus / clip folder (default: temporary)")

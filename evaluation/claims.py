@@ -113,10 +113,9 @@ def check_claim(table: ScoreTable, c: Claim, subsets: dict[str, set[str] | None]
     paired, runs = seed_paired(table, c.a, c.b, split)
     ids, va, vb = stats.paired(paired.per_clip(col_a, c.a, split), paired.per_clip(col_b, c.b, split))
     out = []
-    for name, keep in subsets.items():
-        mask = np.array([keep is None or i in keep for i in ids], dtype=bool)
-        if mask.sum() < 2:
-            out.append(_not_testable(c, name, f"{int(mask.sum())} paired clips"))
+    for name, mask, untestable in _subset_masks(c, ids, subsets):
+        if untestable:
+            out.append(untestable)
             continue
         ci = stats.mean_difference_ci(va[mask] - vb[mask])
         out.append({"claim": c.key, "subset": name, "a": c.a, "b": c.b, "metric": col_a,
@@ -124,6 +123,17 @@ def check_claim(table: ScoreTable, c: Claim, subsets: dict[str, set[str] | None]
                     "mean_b": float(vb[mask].mean()), "diff": ci.mean, "low": ci.low,
                     "high": ci.high, "n": ci.n, "verdict": verdict(ci, c.sign)})
     return out
+
+
+def _subset_masks(c: Claim, ids, subsets: dict[str, set[str] | None]):
+    """(name, clip mask over ``ids``, None) per subset, or (name, None, a not-testable row)
+    where fewer than two paired clips fall in it."""
+    for name, keep in subsets.items():
+        mask = np.array([keep is None or i in keep for i in ids], dtype=bool)
+        if mask.sum() < 2:
+            yield name, None, _not_testable(c, name, f"{int(mask.sum())} paired clips")
+        else:
+            yield name, mask, None
 
 
 def horizon_rows(table: ScoreTable, c: Claim, subsets: dict[str, set[str] | None],
@@ -145,10 +155,9 @@ def horizon_rows(table: ScoreTable, c: Claim, subsets: dict[str, set[str] | None
     sgn = c.sign  # a gap in A's favour is positive
     gap1, gap2 = sgn * (ea - eb), sgn * (la - lb)
     out = []
-    for name, keep in subsets.items():
-        mask = np.array([keep is None or i in keep for i in ids], dtype=bool)
-        if mask.sum() < 2:
-            out.append(_not_testable(c, name, f"{int(mask.sum())} paired clips"))
+    for name, mask, untestable in _subset_masks(c, ids, subsets):
+        if untestable:
+            out.append(untestable)
             continue
         ci = stats.mean_difference_ci(gap2[mask] - gap1[mask])
         g1, g2 = float(gap1[mask].mean()), float(gap2[mask].mean())

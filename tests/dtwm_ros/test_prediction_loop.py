@@ -121,7 +121,8 @@ def test_failures_are_reported_and_the_loop_goes_on():
     assert bad.phase == FAILED and "truncated" in bad.load_error
 
 
-def test_stop_during_a_long_load_returns_at_once():
+def _loading_loop() -> tuple[PredictionLoop, threading.Event]:
+    """A loop whose model load lasts until the returned event is set (30 s at most)."""
     release = threading.Event()
 
     def slow_load():
@@ -130,6 +131,11 @@ def test_stop_during_a_long_load_returns_at_once():
 
     loop = PredictionLoop(slow_load, LoopOptions(sampler={}), print, print)
     loop.start_loading()
+    return loop, release
+
+
+def test_stop_during_a_long_load_returns_at_once():
+    loop, release = _loading_loop()
     waiter = threading.Thread(target=loop.wait_loaded)
     waiter.start()
     t0 = time.monotonic()
@@ -143,14 +149,7 @@ def test_request_stop_releases_a_configure_waiting_for_the_load():
     """What the node registers on its context's shutdown (rclpy's SIGINT handler): a
     configure blocked in wait_loaded returns at once, without the loop's lock or a join, so
     a second Ctrl-C that skips the teardown cannot keep the process waiting for the load."""
-    release = threading.Event()
-
-    def slow_load():
-        release.wait(30)
-        return ModelBundle(FakePredictor())
-
-    loop = PredictionLoop(slow_load, LoopOptions(sampler={}), print, print)
-    loop.start_loading()
+    loop, release = _loading_loop()
     result = []
     waiter = threading.Thread(target=lambda: result.append(loop.wait_loaded()))
     waiter.start()
