@@ -136,7 +136,8 @@ def _summary(args, listener, rss, peak_kib, bag) -> dict:
     first_min = mib[: min(60, len(mib))].mean()
     last_min = mib[-min(60, len(mib)):].mean()
     values = {k: _number(v) for k, v in listener.last_values.items()}
-    dropped = {k: v for k, v in values.items() if k.startswith("dropped/")}
+    # revision 2 names (fault/..., window/...) first, then the pre-lifecycle node's
+    dropped = {k: v for k, v in values.items() if k.startswith(("fault/dropped/", "dropped/"))}
     return {
         "minutes": args.minutes, "steps": args.steps, "bag_frames": args.frames,
         "camera_hz": round(args.rate * (args.frames - 1) / bag_s, 3) if bag_s else None,
@@ -144,8 +145,8 @@ def _summary(args, listener, rss, peak_kib, bag) -> dict:
             "median": float(np.median(lat)), "p90": float(np.percentile(lat, 90)),
             "max": float(lat.max())},
         "windows_dropped": values.get("windows_dropped"), "messages_dropped": dropped,
-        "window_restarts": values.get("window_restarts"),
-        "windows_emitted": values.get("windows_emitted"),
+        "window_restarts": values.get("window/restarts", values.get("window_restarts")),
+        "windows_emitted": values.get("window/windows_emitted", values.get("windows_emitted")),
         "diagnostic_levels": {["ok", "warn", "error", "stale"][k]: n
                               for k, n in sorted(listener.levels.items())},
         "non_ok_messages": listener.messages[:10],
