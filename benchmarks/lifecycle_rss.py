@@ -16,7 +16,6 @@ from __future__ import annotations
 import argparse
 import gc
 import os
-import threading
 import time
 import weakref
 from pathlib import Path
@@ -52,6 +51,7 @@ def main(argv=None) -> int:
     from rclpy.parameter import Parameter
 
     from dtwm_ros.predictor_node import PredictorNode
+    from dtwm_ros.spin import BackgroundSpin
 
     rclpy.init()
     node = PredictorNode(parameter_overrides=[
@@ -59,7 +59,7 @@ def main(argv=None) -> int:
         Parameter("device", value=args.device)])
     ex = MultiThreadedExecutor(num_threads=4)
     ex.add_node(node)
-    threading.Thread(target=ex.spin, daemon=True).start()
+    spinner = BackgroundSpin(ex)
     gc.collect()
     base = rss_mib()
     print(f"importing the model code (diffusers, transformers, peft): "
@@ -84,7 +84,7 @@ def main(argv=None) -> int:
             print(f"  parameters + buffers {weights:.1f} MiB; predictor object alive after "
                   f"cleanup: {ref() is not None}")
     finally:
-        ex.shutdown(timeout_sec=5)
+        spinner.stop()
         node.destroy_node()
         rclpy.try_shutdown()
     loaded = [r for c, s, r in rows if s == "configure"]

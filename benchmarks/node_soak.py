@@ -24,7 +24,6 @@ import os
 import subprocess
 import sys
 import tempfile
-import threading
 import time
 from collections import Counter
 from pathlib import Path
@@ -194,6 +193,8 @@ def main(argv=None) -> int:
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
 
+    from dtwm_ros.spin import BackgroundSpin
+
     from dtwm_data import keys
 
     bag = _make_bag(args.frames)
@@ -206,7 +207,7 @@ def main(argv=None) -> int:
     listener = _Listener(me, keys)
     ex = SingleThreadedExecutor()
     ex.add_node(me)
-    threading.Thread(target=ex.spin, daemon=True).start()
+    spinner = BackgroundSpin(ex)
     time.sleep(args.load_wait)
     player = subprocess.Popen([py, "-m", "dtwm_ros.replay_node", str(bag), "--loop",
                                "--rate", str(args.rate)],
@@ -221,7 +222,7 @@ def main(argv=None) -> int:
         for proc in (player, node):
             proc.terminate()
             proc.wait(30)
-        ex.shutdown()
+        spinner.stop()
         me.destroy_node()
         rclpy.try_shutdown()
     summary = _summary(args, listener, rss, peak, bag)

@@ -33,7 +33,6 @@ import signal
 import subprocess
 import sys
 import tempfile
-import threading
 import time
 from pathlib import Path
 
@@ -190,6 +189,7 @@ def main(argv=None) -> int:
     from rclpy.executors import SingleThreadedExecutor
 
     from dtwm_ros.prediction_recorder import PredictionRecorder
+    from dtwm_ros.spin import BackgroundSpin
 
     args = parse_args(argv)
     deadline = time.monotonic() + args.timeout
@@ -201,7 +201,7 @@ def main(argv=None) -> int:
         recorder = PredictionRecorder("dtwm_online_benchmark")
         executor = SingleThreadedExecutor()
         executor.add_node(recorder)
-        threading.Thread(target=executor.spin, daemon=True).start()
+        spinner = BackgroundSpin(executor)
         try:
             log = work / "predictor.log"
             node = start_predictor(args.checkpoint, args.prediction_period, log)
@@ -220,7 +220,7 @@ def main(argv=None) -> int:
                     node.wait(timeout=10)
                 except subprocess.TimeoutExpired:
                     node.kill()
-            executor.shutdown(timeout_sec=5)
+            spinner.stop()
             recorder.destroy_node()
             rclpy.try_shutdown()
     if not rows:
