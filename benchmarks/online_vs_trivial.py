@@ -76,8 +76,10 @@ def make_bags(work: Path, episodes: int, frames: int, seed: int) -> list[tuple[P
     return out
 
 
-def start_predictor(checkpoint: str, period: float, log: Path) -> subprocess.Popen:
-    cmd = [sys.executable, "-m", "dtwm_ros.predictor_node", "--ros-args", "-p", f"prediction_period:={period}"]
+def start_predictor(checkpoint: str, period: float, log: Path, extra: list[str] = ()) -> subprocess.Popen:
+    """The predictor executable; ``extra``: more ``--ros-args`` (e.g. ``["-p", "seed:=1"]``)."""
+    cmd = [sys.executable, "-m", "dtwm_ros.predictor_node", "--ros-args", "-p", f"prediction_period:={period}",
+           *extra]
     if checkpoint:  # rcl refuses an empty override; unset means the bundled default
         cmd += ["-p", f"checkpoint:={checkpoint}"]
     return subprocess.Popen(cmd, stdout=log.open("w"), stderr=subprocess.STDOUT, text=True)

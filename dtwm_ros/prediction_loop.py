@@ -70,7 +70,10 @@ class PredictionResult:
     contact_problems: dict[str, list[str]]
     """Per hand: why its contact record is unknown (e.g. non-finite pressure features)."""
     timings: dict[str, float]
-    """Seconds per model stage (``Prediction.timings``)."""
+    """Seconds per stage: ``window`` (camera frame arrival -> window submitted, from the node),
+    ``queue`` (submitted -> model started), the model's (``Prediction.timings``: inputs, text,
+    cache, step_<i>, denoise, decode, total) and ``contacts``; the node adds ``outputs``
+    (messages built) and ``publish``."""
     t_ready: float
     """``time.monotonic()`` when the window was complete (for ``latency_ms``)."""
     release_errors: dict = field(default_factory=dict)
@@ -178,12 +181,14 @@ class PredictionLoop:
         self._loaded.wait(timeout)
         return self.bundle is not None and not self._stop.is_set()
 
-    def submit(self, window, t_ready: float | None = None) -> None:
-        """Queue ``window`` (replacing a pending one, counted as dropped)."""
+    def submit(self, window, t_ready: float | None = None, timings: dict | None = None) -> None:
+        """Queue ``window`` (replacing a pending one, counted as dropped); ``timings``: stages
+        before the loop (seconds), carried into the result's."""
         with self._cond:
             if self._pending is not None:
                 self.windows_dropped += 1
-            self._pending = (window, time.monotonic() if t_ready is None else t_ready)
+            self._pending = (window, time.monotonic() if t_ready is None else t_ready,
+                             dict(timings or {}))
             self._cond.notify()
 
     def set_options(self, options: LoopOptions) -> None:
@@ -284,12 +289,13 @@ class PredictionLoop:
                 if self.phase == PREDICTING:
                     self.phase = READY
 
-    def _predict(self, window, t_ready: float, options: LoopOptions) -> None:
+    def _predict(self, window, t_ready: float, before: dict, options: LoopOptions) -> None:
         from dtwm_model.sampler import SamplingCancelled
         import torch
 
         self.phase = PREDICTING
         predictor = self.bundle.predictor
+        started = time.monotonic()
         try:
             if self._applied != options.sampler:
                 predictor.configure(**options.sampler)
@@ -298,12 +304,15 @@ class PredictionLoop:
             prediction = predictor.predict(window, generator=gen,
                                            cancel=_Cancel(self._stop, self._cancel_current))
             bundle = self.bundle
+            t_contacts = time.perf_counter()
             contacts, problems = contact_records(window, bundle.release_models,
                                                  bundle.release_errors)
+            timings = {**before, "queue": started - t_ready, **prediction.timings,
+                       "contacts": time.perf_counter() - t_contacts}
             result = PredictionResult(window=window,
                                       frames=prediction.frames[: options.predict_frames],
                                       contacts=contacts, contact_problems=problems,
-                                      timings=dict(prediction.timings), t_ready=t_ready,
+                                      timings=timings, t_ready=t_ready,
                                       release_errors=dict(bundle.release_errors))
             self.last_timings = result.timings
             self.on_result(result)
@@ -316,7 +325,7 @@ class PredictionLoop:
             self.log("sampler parameters changed: running prediction cancelled, restarted")
             with self._cond:
                 if self._pending is None:  # nothing newer: predict this window again
-                    self._pending = (window, t_ready)
+                    self._pending = (window, t_ready, before)
         except Exception as err:  # noqa: BLE001 - one bad window must not stop the loop
             if self._stop.is_set():
                 return

@@ -205,19 +205,21 @@ class PredictorNode(LifecycleNode):
         return self.lifecycle in ("inactive", "active")
 
     def window_ready(self, window) -> None:
-        self.last_window_at = time.monotonic()
+        self.last_window_at = now = time.monotonic()
         if self.lifecycle == "active":
-            self.loop.submit(window)
+            # the t_K camera frame arrived at the start of this callback (``accepting``)
+            arrived = self.arrivals.get(keys.TOPIC_CAMERA, now)
+            self.loop.submit(window, t_ready=now, timings={"window": now - arrived})
 
     # ------------------------------------------------------------------ outputs
     def _publish_result(self, result) -> None:
         """Build every message first (raises before anything is out), then publish."""
         if self.lifecycle != "active":
             return
+        t0 = time.perf_counter()
         batch = build_outputs(result, self.types)
-        latency_ms = (time.monotonic() - result.t_ready) * 1000.0
-        self.reporter.prediction_done(result, latency_ms)
-        diag = self._diagnostics(result.window.t_K)
+        t1 = time.perf_counter()
+        result.timings["outputs"] = t1 - t0
         pub = self.pub
         if self.cfg["frames_mode"] == "paced":
             def release(i: int) -> None:
@@ -233,7 +235,11 @@ class PredictorNode(LifecycleNode):
         pub["prediction"].publish(batch.planner)
         for m in batch.camera_overlay:
             pub["camera_overlay"].publish(m)
-        self.pub_diag.publish(diag)
+        result.timings["publish"] = time.perf_counter() - t1
+        # burst: the last frame is out now (the contract's latency); paced: frames follow
+        latency_ms = (time.monotonic() - result.t_ready) * 1000.0
+        self.reporter.prediction_done(result, latency_ms)
+        self.pub_diag.publish(self._diagnostics(result.window.t_K))
 
     def _prediction_failed(self, message: str) -> None:
         self.get_logger().error(message)

@@ -32,7 +32,16 @@ from dtwm_msg_adapters.types import MessageTypes
 from . import prediction_loop as L
 from .health import Health
 
-TIMINGS = ("text", "inputs", "cache", "denoise", "decode", "total")
+# Stages of one prediction in the order they run (``PredictionResult.timings``); each denoising
+# step is reported too, as ``timing/step_<i>_ms``.
+TIMINGS = ("window", "queue", "inputs", "text", "cache", "denoise", "decode", "contacts", "total",
+           "outputs", "publish")
+
+
+def timing_values(timings: dict[str, float]) -> dict[str, float]:
+    """``{"timing/<stage>_ms": ms}`` of the stages and steps in ``timings`` (seconds)."""
+    return {f"timing/{k}_ms": round(v * 1000.0, 1) for k, v in timings.items()
+            if k in TIMINGS or k.startswith("step_")}
 
 
 def predictor_state(lifecycle: str, phase: str, waiting: bool) -> str:
@@ -109,8 +118,7 @@ class Reporter:
         if loop.get("text_disk_error"):
             values["text.disk_error"] = loop["text_disk_error"]
         values.update({f"fault/{k}": n for k, n in self.health.counts().items()})
-        values.update({f"timing/{k}_ms": round(v * 1000.0, 1)
-                       for k, v in loop["timings"].items() if k in TIMINGS})
+        values.update(timing_values(loop["timings"]))
         return predictor_status(self.node_fqn, types=self.types, state=state,
                                 latency_ms=self.latency_ms,
                                 windows_dropped=loop["windows_dropped"],

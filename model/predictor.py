@@ -11,7 +11,10 @@ The facade the ROS node, the evaluation and ``dtwm predict`` use::
     prediction.frames                                      # (36, H, W, 3) uint8 RGB, model resolution
 
 Overrides (keyword arguments): ``num_inference_steps``, ``guidance_scale``, ``footprint_sigma``,
-``tactile_scale``, ``seed``, ``use_kv_cache``, ``batch_guidance`` (``SamplerConfig`` fields).
+``tactile_scale``, ``seed``, ``use_kv_cache``, ``batch_guidance`` (``SamplerConfig`` fields), and
+``weights``: ``"teacher"`` (the checkpoint's model) or ``"student"`` (its distilled few-step
+student, ``student.safetensors``, ``dtwm_model.distill``; guidance is folded into the student, so
+it runs one branch whatever ``guidance_scale`` says).
 """
 
 from __future__ import annotations
@@ -32,7 +35,9 @@ from .sampler import DTWMSampler
 
 __all__ = ["Predictor", "Prediction", "default_checkpoint", "prompt_for_task", "window_from_clip"]
 
-_OVERRIDES = {f.name for f in dataclasses.fields(SamplerConfig)} - {"negative_prompt", "shift", "observed_k"}
+_OVERRIDES = ({f.name for f in dataclasses.fields(SamplerConfig)} - {"negative_prompt", "shift", "observed_k"}
+              | {"weights"})
+WEIGHTS = ("teacher", "student")
 
 
 def default_checkpoint() -> Path:
@@ -63,7 +68,8 @@ class Prediction:
     """(36, H, W, 3) uint8 RGB predicted frames K+1 .. 48 at the model resolution (or the
     ``out_hw`` of ``predict``)."""
     timings: dict[str, float] = field(default_factory=dict)
-    """Seconds per stage: text, inputs, cache, denoise, decode, total (+ model_calls)."""
+    """Seconds per stage: inputs, text, cache, step_<i> (each denoising step), denoise (all
+    steps), decode, total (+ model_calls, a count)."""
     observed_k: int = keys.OBSERVED_K
     """Last observed pixel frame."""
     prompt: str = ""
@@ -86,8 +92,47 @@ class Predictor:
         self.builder = InputBuilder(codec, stats, (cfg.height, cfg.width), pathway=model.tactile,
                                     num_frames=keys.CLIP_FRAMES,
                                     anchored=cfg.model.prediction == "x0_anchored")
-        self.sampler = DTWMSampler(cfg.sampler, cfg.train.num_train_timesteps)
+        self.weights = "teacher"
+        self._states: dict[str, dict[str, torch.Tensor]] = {}
+        """Trained parameters per weight set, kept only while a student is loaded (CPU copies)."""
+        self.student_meta: dict | None = None
+        self.sampler = self._make_sampler()
         self.apply_sampler_settings()
+
+    def _make_sampler(self) -> DTWMSampler:
+        cfg = self.cfg.sampler
+        if self.weights == "student":  # guidance is folded into the student: one branch
+            cfg = dataclasses.replace(cfg, guidance_scale=1.0)
+        return DTWMSampler(cfg, self.cfg.train.num_train_timesteps)
+
+    def load_student(self, path: str | Path) -> dict:
+        """Keep the teacher's and the student's trained parameters (``path/student.safetensors``)
+        so ``configure(weights=...)`` can switch between them; returns the student's metadata."""
+        from .distill import read_student
+        from .loading import load_trainable_state_dict, trainable_state_dict
+
+        weights, meta = read_student(path)
+        teacher = {k: v.detach().cpu().clone() for k, v in trainable_state_dict(self.model).items()}
+        load_trainable_state_dict(self.model, weights, source=str(Path(path) / "student.safetensors"))
+        load_trainable_state_dict(self.model, teacher, source="teacher")  # both load: checked once
+        self._states = {"teacher": teacher, "student": weights}
+        self.student_meta = meta
+        return meta
+
+    def _use_weights(self, name: str) -> None:
+        from .loading import load_trainable_state_dict
+
+        if name not in WEIGHTS:
+            raise ValueError(f"weights must be one of {WEIGHTS}, got {name!r}")
+        if name == self.weights:
+            return
+        if name not in self._states:
+            raise ValueError("weights='student': this checkpoint has no distilled student "
+                             "(student.safetensors; make one with `dtwm distill`)")
+        dtype = next(self.model.parameters()).dtype
+        load_trainable_state_dict(self.model, {k: v.to(dtype) for k, v in self._states[name].items()},
+                                  source=name)
+        self.weights = name
 
     def apply_sampler_settings(self) -> None:
         """Push ``cfg.sampler``'s footprint width and tactile scale into the model."""
@@ -102,8 +147,10 @@ class Predictor:
         unknown = sorted(set(overrides) - _OVERRIDES)
         if unknown:
             raise TypeError(f"unknown predictor setting(s) {unknown}; choose from {sorted(_OVERRIDES)}")
+        if "weights" in overrides:
+            self._use_weights(overrides.pop("weights"))
         self.cfg.sampler = dataclasses.replace(self.cfg.sampler, **overrides)
-        self.sampler = DTWMSampler(self.cfg.sampler, self.cfg.train.num_train_timesteps)
+        self.sampler = self._make_sampler()
         self.apply_sampler_settings()
         return self
 
@@ -113,13 +160,15 @@ class Predictor:
                         transformer_path: str | Path | None = None, vae_path: str | Path | None = None,
                         text_encoder_path: str | Path | None = None, dtype: torch.dtype | None = None,
                         cache_dir: str | Path | None = None, random_backbone: bool = False,
-                        **overrides) -> "Predictor":
+                        student: bool | None = None, **overrides) -> "Predictor":
         """Load a checkpoint folder (None = the bundled default).
 
         LoRA checkpoints need the frozen backbone: ``transformer_path`` (the original-format
         Wan2.2-Fun-5B-InP folder), and for the full config ``vae_path`` (Wan2.2_VAE.pth) and
         ``text_encoder_path`` (umt5-xxl folder) unless ``config.json`` names them.
         ``random_backbone=True`` builds a random backbone instead (benchmarks and tests).
+        ``student``: also load the distilled student (None: when the folder has one; True: it
+        must); ``weights="student"`` then predicts with it.
         """
         from . import checkpoint as ckpt
         from .codec import build_codec
@@ -152,11 +201,19 @@ class Predictor:
                                   source=str(path / ckpt.WEIGHTS_FILE))
         model.to(device=device, dtype=dtype).eval().requires_grad_(False)
         predictor = cls(cfg, model, codec, text, ckpt.read_stats(path), device)
+        from .distill import has_student
+
+        if student or (student is None and has_student(path)):
+            predictor.load_student(path)
         return predictor.configure(**overrides) if overrides else predictor
 
     # ------------------------------------------------------------------------- predict
-    def prompt_embeddings(self, prompt: str) -> tuple[torch.Tensor, torch.Tensor | None]:
-        guided = self.cfg.sampler.guidance_scale != 1.0
+    def prompt_embeddings(self, prompt: str, guidance_scale: float | None = None
+                          ) -> tuple[torch.Tensor, torch.Tensor | None]:
+        """(conditional, negative or None) embeddings; the negative one only when guided
+        (``guidance_scale``, default the sampler's effective one)."""
+        scale = self.sampler.cfg.guidance_scale if guidance_scale is None else guidance_scale
+        guided = scale != 1.0
         prompts = [prompt, self.cfg.sampler.negative_prompt] if guided else [prompt]
         emb = self.text(prompts).to(self.device)
         return emb[:1], (emb[1:] if guided else None)

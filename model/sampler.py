@@ -51,7 +51,8 @@ class SamplerOutput:
     latents: torch.Tensor
     """(B, z, T, h, w) denoised latents (observed frames = their clean encodings)."""
     timings: dict[str, float] = field(default_factory=dict)
-    """Seconds: 'cache' (observed block), 'denoise' (all steps), 'model_calls' (count)."""
+    """Seconds: 'cache' (observed block), 'denoise' (all steps), 'step_<i>' (each step, 1-based),
+    'model_calls' (count)."""
 
 
 def _duplicate(inputs: ModelInputs) -> ModelInputs:
@@ -130,12 +131,16 @@ class DTWMSampler:
                                             text, self._k(inp), inp.tactile) for inp, text in calls]
         timings["cache"] = time.perf_counter() - t0
         t1 = time.perf_counter()
-        for t in scheduler.timesteps:
+        for i, t in enumerate(scheduler.timesteps, start=1):
             if cancel is not None and cancel.is_set():
                 raise SamplingCancelled("sampling cancelled")
+            ts = time.perf_counter()
             v = self._velocity(model, calls, caches, x.to(dtype), t, clean)
             timings["model_calls"] += len(calls)
             x = scheduler.step(v, t, x, return_dict=False)[0]
             x = torch.where(keep, clean, x)  # observed latents stay exactly clean
+            if x.device.type == "cuda":  # kernels run asynchronously: time the step, not its launch
+                torch.cuda.synchronize(x.device)
+            timings[f"step_{i}"] = time.perf_counter() - ts
         timings["denoise"] = time.perf_counter() - t1
         return SamplerOutput(latents=x, timings=timings)

@@ -82,6 +82,20 @@ def test_results_come_back_through_the_callback_and_newest_window_wins():
     loop.stop()
 
 
+def test_results_carry_the_stages_before_and_after_the_model():
+    loop, results, _ = _loop(FakePredictor(step_s=0.02), steps=2)
+    loop.start_loading()
+    assert loop.wait_loaded(5)
+    loop.submit(_window(1), t_ready=time.monotonic() - 0.5, timings={"window": 0.003})
+    assert _wait(lambda: len(results) == 1)
+    t = results[0].timings
+    assert t["window"] == 0.003  # from the node, carried through
+    assert t["queue"] >= 0.5  # t_ready was half a second before the model took the window
+    assert t["total"] == pytest.approx(0.04) and t["contacts"] >= 0.0  # the model's, then ours
+    assert loop.snapshot()["timings"] == t
+    loop.stop()
+
+
 def test_a_sampler_change_cancels_the_running_prediction_and_reruns_it():
     pred = FakePredictor(step_s=0.05)
     loop, results, _ = _loop(pred, steps=300)  # 15 s at the old setting

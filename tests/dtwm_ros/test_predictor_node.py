@@ -136,6 +136,13 @@ def test_each_prediction_is_36_frames_one_plan_and_diagnostics(replayed):
         assert pred.number(C.DIAG_KEY_LATENCY) > 0
         assert pred.values[C.DIAG_KEY_MODEL] == "bundled-default"
         assert pred.values[C.DIAG_KEY_DEVICE] == "cpu"
+        # the latency budget, stage by stage, on the status stamped t_K (ms, this prediction's)
+        n_steps = cfg.sampler.num_inference_steps
+        stages = ["window", "queue", "inputs", "cache", "decode", "outputs", "publish", "total"]
+        for stage in stages + [f"step_{i}" for i in range(1, n_steps + 1)]:
+            assert pred.number(f"timing/{stage}_ms") >= 0.0, stage
+        assert f"timing/step_{n_steps + 1}_ms" not in pred.values
+        assert pred.number(C.DIAG_KEY_LATENCY) >= pred.number("timing/publish_ms")
         # the overlay: markers stamped like each predicted frame, and on the camera at t_K
         assert set(rec.overlays) <= set(rec.frames)
         assert rec.overlays, "no ImageMarker overlay for the predicted frames"

@@ -137,3 +137,12 @@ def test_a_memory_only_prompt_cache_is_reported_with_its_reason():
                                               device="cpu", counters={})))["predictor"]
     assert pred.level_name == "warn" and "Read-only" in pred.message
     assert pred.values["text.disk_error"] == disk_error
+
+
+def test_stage_timings_are_milliseconds_with_every_denoising_step():
+    from dtwm_ros.status import timing_values
+
+    got = timing_values({"window": 0.002, "inputs": 0.1, "step_1": 0.05, "step_2": 0.0504,
+                         "publish": 0.01, "model_calls": 2, "unknown_stage": 1.0})
+    assert got == {"timing/window_ms": 2.0, "timing/inputs_ms": 100.0, "timing/step_1_ms": 50.0,
+                   "timing/step_2_ms": 50.4, "timing/publish_ms": 10.0}

@@ -1,0 +1,253 @@
+"""Online latency of the running predictor under a live 30 Hz replay, and the rate it sustains.
+
+    python benchmarks/online_latency.py --out docs/results/online_latency
+    python benchmarks/online_latency.py --periods 1.0 --episodes 1 --frames 120      # smoke
+
+Separate processes, as a robot runs them (``online_vs_trivial.py``'s machinery): held-out
+episodes of a fresh synthetic corpus (seed 1) -> one rosbag2 each (``dtwm bag``'s converter);
+for each ``prediction_period`` of the sweep a fresh predictor executable (bundled model, its
+checkpoint's sampler unless ``--param`` overrides), each bag replayed at 30 Hz by the replay
+executable, and this process listening. Measured here, on one clock:
+
+* **latency**: arrival of the camera frame stamped t_K (this process subscribes to the camera
+  too) -> arrival of that prediction's 36th frame (stamp t_K + its last offset on the planner
+  message; the first frame to arrive with that stamp: a later prediction can only repeat it
+  later). p50 / p90 / max over predictions;
+* **windows dropped**: the node's ``windows_dropped`` (a window replaced before the model took
+  it), and the share of stamp-time prediction starts (one per period) that produced nothing;
+* **stage timings**: the node's per-prediction ``timing/<stage>_ms`` diagnostics (window
+  assembly, queue, input building, observed-block cache, each denoising step, decode, messages
+  built, publishing), medians;
+* **sustained rate**: the shortest period with 0 windows dropped.
+
+Targets (issue #12, 2 cores): p90 < 0.6 s at the 1.0 s default period, 0 drops there, 0 drops
+at 0.5 s or shorter. The load average before and after each period is printed beside it (the
+machine is shared).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import signal
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from online_vs_trivial import make_bags, start_predictor, wait_until_loaded  # noqa: E402
+
+TARGET_P90_S, TARGET_PERIOD_S = 0.6, 0.5
+
+
+def parse_args(argv=None):
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("--checkpoint", default="", help="checkpoint folder (default: bundled)")
+    p.add_argument("--episodes", type=int, default=2, help="held-out synthetic episodes (one bag each)")
+    p.add_argument("--frames", type=int, default=450, help="frames per episode (30 Hz)")
+    p.add_argument("--seed", type=int, default=1, help="corpus seed (the default trains on 0)")
+    p.add_argument("--periods", type=float, nargs="+", default=[1.0, 0.5, 0.33, 0.25])
+    p.add_argument("--param", action="append", default=[], metavar="NAME:=VALUE",
+                   help="extra predictor parameter (e.g. num_inference_steps:=30)")
+    p.add_argument("--timeout", type=float, default=1200.0, help="give up after this many seconds")
+    p.add_argument("--settle", type=float, default=3.0, help="after a bag, wait this long for outputs (s)")
+    p.add_argument("--work", type=Path, default=None, help="corpus / bag folder (default: temporary)")
+    p.add_argument("--out", type=Path, default=None, help="write summary.json and summary.md here")
+    return p.parse_args(argv)
+
+
+class ArrivalListener:
+    """Arrival times (monotonic) of camera frames and predicted frames by stamp, planner
+    messages, and the node's per-prediction timings. Callbacks only store; nothing decodes."""
+
+    def __init__(self, node):
+        from diagnostic_msgs.msg import DiagnosticArray
+        from rclpy.qos import QoSProfile, ReliabilityPolicy
+        from sensor_msgs.msg import Image
+        from trajectory_msgs.msg import JointTrajectory
+
+        from dtwm_data import keys
+
+        self.lock = threading.Lock()
+        self.camera: dict[int, float] = {}
+        self.frames: dict[int, float] = {}
+        self.plans: list[tuple[int, int]] = []  # (t_K ns, last frame offset ns)
+        self.timings: list[dict[str, float]] = []
+        self.dropped = 0
+        self._seen_predictions = 0
+        reliable = QoSProfile(depth=2 * keys.PREDICT_FRAMES, reliability=ReliabilityPolicy.RELIABLE)
+        node.create_subscription(Image, keys.TOPIC_CAMERA, self._on_camera, QoSProfile(
+            depth=10, reliability=ReliabilityPolicy.RELIABLE))
+        node.create_subscription(Image, keys.TOPIC_PREDICTED_FRAMES, self._on_frame, reliable)
+        node.create_subscription(JointTrajectory, keys.TOPIC_PREDICTION, self._on_plan, 10)
+        node.create_subscription(DiagnosticArray, keys.TOPIC_DIAGNOSTICS, self._on_diag, 10)
+
+    @staticmethod
+    def _ns(msg) -> int:
+        return int(msg.header.stamp.sec) * 1_000_000_000 + int(msg.header.stamp.nanosec)
+
+    def _on_camera(self, msg) -> None:
+        now = time.monotonic()
+        with self.lock:
+            self.camera.setdefault(self._ns(msg), now)
+
+    def _on_frame(self, msg) -> None:
+        now = time.monotonic()
+        with self.lock:
+            self.frames.setdefault(self._ns(msg), now)
+
+    def _on_plan(self, msg) -> None:
+        from dtwm_msg_adapters.prediction import msg_to_prediction
+
+        pred = msg_to_prediction(msg)
+        with self.lock:
+            self.plans.append((self._ns(msg), int(pred.frame_offsets_ns[-1])))
+
+    def _on_diag(self, msg) -> None:
+        from dtwm_msg_adapters.diagnostics import read_diagnostics
+
+        st = next((s for name, s in read_diagnostics(msg).items() if name.endswith("predictor")), None)
+        if st is None:
+            return
+        values = dict(st.values)
+        with self.lock:
+            self.dropped = int(float(values.get("windows_dropped", self.dropped)))
+            n = int(float(values.get("predictions", 0)))
+            if n > self._seen_predictions:
+                self._seen_predictions = n
+                self.timings.append({k[len("timing/"):-len("_ms")]: float(v) for k, v in values.items()
+                                     if k.startswith("timing/")})
+
+    def reset(self) -> None:
+        with self.lock:
+            self.camera.clear(), self.frames.clear(), self.plans.clear(), self.timings.clear()
+            self.dropped, self._seen_predictions = 0, 0
+
+    def latencies(self) -> list[float]:
+        """Seconds from the t_K camera frame's arrival to the 36th frame's, per prediction."""
+        with self.lock:
+            out = []
+            for t_k, last in self.plans:
+                a, b = self.camera.get(t_k), self.frames.get(t_k + last)
+                if a is not None and b is not None:
+                    out.append(b - a)
+            return out
+
+
+def _load() -> float:
+    return os.getloadavg()[0]
+
+
+def stage_medians(timings: list[dict[str, float]]) -> dict[str, float]:
+    """Median ms per stage over predictions (stages first, then each denoising step)."""
+    if not timings:
+        return {}
+    names = sorted({k for t in timings for k in t}, key=lambda k: (k.startswith("step_"), k))
+    return {k: float(np.median([t[k] for t in timings if k in t])) for k in names}
+
+
+def run_period(args, period: float, bags, listener, work: Path, deadline: float) -> dict:
+    extra = [a for p in args.param for a in ("-p", p)]
+    log = work / f"predictor_{period:g}.log"
+    node = start_predictor(args.checkpoint, period, log, extra=extra)
+    try:
+        wait_until_loaded(listener.recorder, node, log, deadline)
+        listener.reset()
+        load_before, t0 = _load(), time.monotonic()
+        for bag in bags:
+            subprocess.run([sys.executable, "-m", "dtwm_ros.replay_node", str(bag),
+                            "--wait-for-subscribers", "10", "--delay", "0.5"], capture_output=True,
+                           text=True, timeout=max(10.0, deadline - time.monotonic()), check=True)
+        time.sleep(args.settle)
+        played = time.monotonic() - t0
+    finally:
+        node.send_signal(signal.SIGINT)
+        try:
+            node.wait(timeout=15)
+        except subprocess.TimeoutExpired:
+            node.kill()
+    lat = np.array(listener.latencies())
+    starts = int(sum(np.floor((args.frames - 13) / 30.0 / period) + 1 for _ in bags))
+    r = {"period_s": period, "predictions": len(listener.plans), "prediction_starts": starts,
+         "windows_dropped": listener.dropped, "load_before": round(load_before, 2),
+         "load_after": round(_load(), 2), "wall_s": round(played, 1),
+         "stages_ms": stage_medians(listener.timings)}
+    if len(lat):
+        r["latency_s"] = {"p50": float(np.median(lat)), "p90": float(np.percentile(lat, 90)),
+                          "max": float(lat.max()), "n": int(len(lat))}
+    return r
+
+
+def report(results: list[dict], params: list[str]) -> str:
+    lines = [f"predictor parameters: {' '.join(params) or 'checkpoint defaults'}",
+             f"{'period s':>9}{'preds':>7}{'starts':>7}{'dropped':>9}{'p50 s':>8}{'p90 s':>8}{'max s':>8}"
+             f"{'load':>12}"]
+    for r in results:
+        lat = r.get("latency_s", {})
+        lines.append(f"{r['period_s']:>9g}{r['predictions']:>7}{r['prediction_starts']:>7}"
+                     f"{r['windows_dropped']:>9}{lat.get('p50', float('nan')):>8.3f}"
+                     f"{lat.get('p90', float('nan')):>8.3f}{lat.get('max', float('nan')):>8.3f}"
+                     f"{r['load_before']:>6.2f}/{r['load_after']:<5.2f}")
+    first = results[0]
+    lines.append("stage medians (ms) at period %g: " % first["period_s"] + ", ".join(
+        f"{k} {v:.1f}" for k, v in first["stages_ms"].items()))
+    clean = [r["period_s"] for r in results if r["windows_dropped"] == 0 and r["predictions"]]
+    lines.append(f"shortest period with 0 windows dropped: {min(clean):g} s" if clean
+                 else "no period ran without dropped windows")
+    default = next((r for r in results if r["period_s"] == 1.0), None)
+    if default and "latency_s" in default:
+        lines.append(f"targets: p90 {default['latency_s']['p90']:.3f} s (< {TARGET_P90_S}), dropped at 1.0 s "
+                     f"{default['windows_dropped']} (0), sustained {min(clean) if clean else 'none'} "
+                     f"(<= {TARGET_PERIOD_S})")
+    return "\n".join(lines)
+
+
+def main(argv=None) -> int:
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+
+    from dtwm_ros.prediction_recorder import PredictionRecorder
+    from dtwm_ros.spin import BackgroundSpin
+
+    args = parse_args(argv)
+    os.environ.setdefault("ROS_DOMAIN_ID", str(100 + os.getpid() % 100))
+    deadline = time.monotonic() + args.timeout
+    results = []
+    with tempfile.TemporaryDirectory(prefix="dtwm_latency_") as tmp:
+        work = args.work or Path(tmp)
+        bags = [bag for _, bag in make_bags(work, args.episodes, args.frames, args.seed)]
+        rclpy.init()
+        recorder = PredictionRecorder("dtwm_latency_benchmark", keep_frames=False)
+        listener = ArrivalListener(recorder)
+        listener.recorder = recorder  # its 1 Hz statuses tell when the model is up
+        executor = SingleThreadedExecutor()
+        executor.add_node(recorder)
+        spinner = BackgroundSpin(executor)
+        try:
+            for period in args.periods:
+                results.append(run_period(args, period, bags, listener, work, deadline))
+                print(report(results[-1:], args.param).splitlines()[2], flush=True)
+        finally:
+            spinner.stop()
+            recorder.destroy_node()
+            rclpy.try_shutdown()
+    text = report(results, args.param)
+    print(text)
+    if args.out:
+        args.out.mkdir(parents=True, exist_ok=True)
+        meta = {"episodes": args.episodes, "frames": args.frames, "seed": args.seed, "params": args.param,
+                "cpu_count": os.cpu_count()}
+        (args.out / "summary.json").write_text(json.dumps({**meta, "results": results}, indent=1) + "\n")
+        cmd = "python benchmarks/online_latency.py " + " ".join(sys.argv[1:] if argv is None else argv)
+        (args.out / "summary.md").write_text(f"# Online latency\n\n`{cmd}`\n\n```\n{text}\n```\n")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
