@@ -40,7 +40,7 @@ from dtwm_data import keys  # noqa: E402
 
 METRICS = ("psnr", "ssim", "hand_iou", "hand_px_kcrop")
 LOWER = {"hand_px_kcrop"}
-REFERENCE = "teacher-30"
+REFERENCE_STEPS = 30
 
 
 def parse_args(argv=None):
@@ -48,19 +48,27 @@ def parse_args(argv=None):
     add_held_out_args(p)
     p.add_argument("--teacher-steps", type=int, nargs="+", default=[1, 2, 4, 8, 30])
     p.add_argument("--student-steps", type=int, nargs="+", default=[1, 2, 4])
+    p.add_argument("--reference-steps", type=int, default=REFERENCE_STEPS,
+                   help="teacher steps of the reference row the 'vs teacher' columns compare with")
     p.add_argument("--paper", action="store_true", help="add the paper's 30-step CFG-6 sampler as a row")
     p.add_argument("--work", type=Path, default=None, help="corpus / clip folder (default: temporary)")
     p.add_argument("--out", type=Path, default=None, help="write table.md, summary.json, per_clip.csv here")
     return p.parse_args(argv)
 
 
-def settings(predictor, teacher_steps, student_steps, paper: bool) -> dict[str, dict]:
+def reference_row(steps: int = REFERENCE_STEPS) -> str:
+    return f"teacher-{steps}"
+
+
+def settings(predictor, teacher_steps, student_steps, paper: bool,
+             reference_steps: int = REFERENCE_STEPS) -> dict[str, dict]:
     """Row name -> ``Predictor.configure`` arguments (guidance: the checkpoint's for the teacher)."""
     g = predictor.cfg.sampler.guidance_scale
     rows = {f"teacher-{n}": {"weights": "teacher", "num_inference_steps": n, "guidance_scale": g}
             for n in teacher_steps}
-    if REFERENCE not in rows:
-        rows[REFERENCE] = {"weights": "teacher", "num_inference_steps": 30, "guidance_scale": g}
+    if reference_row(reference_steps) not in rows:
+        rows[reference_row(reference_steps)] = {"weights": "teacher", "num_inference_steps": reference_steps,
+                                                "guidance_scale": g}
     if paper:
         rows["paper-30-cfg6"] = {"weights": "teacher", "num_inference_steps": 30, "guidance_scale": 6.0}
     if predictor.student_meta is not None:
@@ -71,8 +79,8 @@ def settings(predictor, teacher_steps, student_steps, paper: bool) -> dict[str, 
     return rows
 
 
-def measure(predictor, store, rows: dict[str, dict], max_clips: int) -> list[dict]:
-    """Per clip and row: seconds, scores against the truth and against the teacher's 30 steps."""
+def measure(predictor, store, rows: dict[str, dict], max_clips: int, reference: str) -> list[dict]:
+    """Per clip and row: seconds, scores against the truth and against the ``reference`` row."""
     import torch
 
     k = keys.OBSERVED_K
@@ -88,7 +96,7 @@ def measure(predictor, store, rows: dict[str, dict], max_clips: int) -> list[dic
             t0 = time.perf_counter()
             preds[name] = predict_frames(predictor, s, k, gt.shape[1:3])
             seconds[name] = time.perf_counter() - t0
-        ref = preds[REFERENCE]
+        ref = preds[reference]
         for name in rows:
             out.append({"clip_id": clip_id, "row": name, "seconds": seconds[name],
                         "truth": score(preds[name], gt, cen, ok, last, last_ok),
@@ -102,7 +110,7 @@ def _by_clip(records, row: str, against: str, metric: str) -> dict[str, float]:
     return {r["clip_id"]: float(r[against][metric]) for r in records if r["row"] == row}
 
 
-def table(records: list[dict], rows: list[str]) -> dict[str, dict]:
+def table(records: list[dict], rows: list[str], reference: str) -> dict[str, dict]:
     """Per row: means, each ground-truth metric's paired difference to the best row, seconds."""
     from dtwm_eval.stats import paired_difference
 
@@ -117,7 +125,7 @@ def table(records: list[dict], rows: list[str]) -> dict[str, dict]:
             out[r][m] = {"mean": means[r], "best": best, "diff": ci.mean, "low": ci.low, "high": ci.high,
                          "n": ci.n, "within_best": r == best or not worse,
                          "vs_teacher30": float(np.nanmean([v for v in vs_t.values() if np.isfinite(v)]))
-                         if r != REFERENCE else None}
+                         if r != reference else None}
     return out
 
 
@@ -163,14 +171,15 @@ def main(argv=None) -> int:
 
     args = parse_args(argv)
     predictor = Predictor.from_checkpoint(args.checkpoint)
-    rows = settings(predictor, args.teacher_steps, args.student_steps, args.paper)
+    rows = settings(predictor, args.teacher_steps, args.student_steps, args.paper, args.reference_steps)
+    reference = reference_row(args.reference_steps)
     with tempfile.TemporaryDirectory(prefix="dtwm_steps_") as tmp:
         store = held_out_clips(args.work or Path(tmp), args.episodes, args.seed)
         n = min(len(store), args.max_clips)
         print(f"{len(store)} held-out clips (synthetic seed {args.seed}); scoring {n} with rows "
               f"{', '.join(rows)}", flush=True)
-        records = measure(predictor, store, rows, args.max_clips)
-    tab = table(records, list(rows))
+        records = measure(predictor, store, rows, args.max_clips, reference)
+    tab = table(records, list(rows), reference)
     chosen = choose(tab)
     print(markdown(tab, chosen))
     print(f"fastest setting within the interval of the best on {', '.join(METRICS)}: {chosen}")

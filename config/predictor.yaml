@@ -7,6 +7,8 @@
     vae_path: ""                # full model: Wan2.2_VAE.pth
     text_encoder_path: ""       # full model: umt5-xxl folder (tokenizer + encoder)
     device: cpu                 # cpu, cuda, cuda:N
+    sampler: teacher            # teacher, student (distilled few-step, student.safetensors) or
+                                # paper (30 steps, guidance 6.0: one parameter away)
     # Sampler parameters default to the checkpoint's own sampler config (the full preset: the
     # paper's 30 steps, guidance 6.0, footprint 3.0, lambda 1.0; the bundled tiny model uses
     # guidance 1.0). Uncomment to override:

@@ -51,6 +51,11 @@ PARAMS: tuple[ParamSpec, ...] = (
               read_only=True),
     ParamSpec("device", "cpu", "torch device: cpu, cuda or cuda:N", pattern=r"cpu|cuda(:\d+)?",
               read_only=True),
+    ParamSpec("sampler", "teacher", "teacher: the checkpoint's model with num_inference_steps / "
+              "guidance_scale; student: its distilled few-step student (student.safetensors, "
+              "`dtwm distill`; guidance folded in, so guidance_scale is not used); paper: the "
+              "paper's sampler, 30 steps with guidance 6.0 on the teacher",
+              choices=("teacher", "student", "paper")),
     ParamSpec("num_inference_steps", 30, "flow-matching Euler steps per prediction", 1, 1000),
     ParamSpec("guidance_scale", 6.0, "classifier-free guidance scale (1 = no guidance)", 0.0, 50.0),
     ParamSpec("footprint_sigma", 3.0, "Gaussian footprint width in token cells (paper: 3.0 at "
@@ -147,6 +152,19 @@ def help_text() -> str:
 
 
 SAMPLER_PARAMS = ("num_inference_steps", "guidance_scale", "footprint_sigma", "tactile_scale")
+PAPER_SAMPLER = {"num_inference_steps": 30, "guidance_scale": 6.0}
+"""The paper's deployment sampler (appendix "Evaluation protocol"), what ``sampler: paper`` runs."""
+
+
+def sampler_settings(cfg: dict[str, Any]) -> dict[str, Any]:
+    """``Predictor.configure`` arguments of the node's sampler parameters (``sampler`` picks the
+    weights; ``paper`` overrides the step count and guidance)."""
+    out = {k: cfg[k] for k in SAMPLER_PARAMS}
+    mode = cfg.get("sampler", "teacher")
+    out["weights"] = "student" if mode == "student" else "teacher"
+    if mode == "paper":
+        out.update(PAPER_SAMPLER)
+    return out
 
 
 def bundled_checkpoint() -> Path:

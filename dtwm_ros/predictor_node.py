@@ -166,7 +166,7 @@ class PredictorNode(LifecycleNode):
                             sync_tolerance=tol if tol > 0 else None, task=self.cfg["task"])
 
     def _loop_options(self) -> LoopOptions:
-        return LoopOptions(sampler={k: self.cfg[k] for k in P.SAMPLER_PARAMS},
+        return LoopOptions(sampler=P.sampler_settings(self.cfg),
                            seed=self.cfg["seed"], predict_frames=self.cfg["predict_frames"])
 
     def _on_set_parameters(self, parameters: list[Parameter]) -> SetParametersResult:
@@ -183,7 +183,7 @@ class PredictorNode(LifecycleNode):
             self.window.set_task(self.cfg["task"])  # the fallback, until `task` is published
         if "clean_period" in names:
             self.health.clean_s = self.cfg["clean_period"]
-        if names & set(P.SAMPLER_PARAMS + ("seed", "predict_frames")):
+        if names & set(P.SAMPLER_PARAMS + ("sampler", "seed", "predict_frames")):
             self.loop.set_options(self._loop_options())
 
     # ------------------------------------------------------------------- inputs
