@@ -11,7 +11,8 @@ Two savings are designed in:
   timestep 0, so its keys and values are the same at every step. ``encode_observed`` computes
   them once per prompt branch; each step then runs only the predicted tokens against them
   (``DTWMTransformer`` docstring). The cached call returns zeros for the observed frames, so the
-  Euler step leaves them exactly clean.
+  Euler step leaves them exactly clean. A one-step prediction runs one full forward instead
+  (nothing would reuse the cache).
 * **batched guidance** -- the conditional and the negative-prompt branch run as one batch of 2B.
 
 The model's output becomes a velocity in ``parameterisation`` (v-prediction as in the paper, or
@@ -126,7 +127,9 @@ class DTWMSampler:
         timings = {"model_calls": 0}
         t0 = time.perf_counter()
         caches = [None] * len(calls)
-        if self.cfg.use_kv_cache:
+        # The cache pays only when a later step reuses it: with one step, the cached call plus the
+        # cache's own pass cost more than one full forward (measured 653 vs 483 ms, tiny model).
+        if self.cfg.use_kv_cache and len(scheduler.timesteps) > 1:
             caches = [model.encode_observed(inp.model_input(x.to(dtype).repeat(inp.batch_size // x.shape[0], 1, 1, 1, 1)),
                                             text, self._k(inp), inp.tactile) for inp, text in calls]
         timings["cache"] = time.perf_counter() - t0

@@ -80,3 +80,23 @@ def test_cancel_event_stops_sampling_between_steps(setup):
     never = _CountingEvent(10**6)
     out = DTWMSampler(SamplerConfig(num_inference_steps=4))(model, inputs, pos, neg, cancel=never)
     assert out.timings["model_calls"] == 4 and never.checks == 4
+
+
+def test_one_step_skips_the_cache_and_agrees_with_the_cached_path(setup, monkeypatch):
+    model, inputs, pos, neg = setup
+    cached = DTWMSampler(SamplerConfig(num_inference_steps=1, guidance_scale=1.0))
+    # the cached path, forced, as the reference for the one full forward
+    cache = model.encode_observed(inputs.model_input(inputs.reference), pos, 12, inputs.tactile)
+    t = torch.full((1,), 1000.0)
+    x = cached.initial_noise(inputs.reference.shape, torch.Generator().manual_seed(0), "cpu", torch.float32)
+    x = torch.where(inputs.observed_mask(), inputs.reference, x)
+    with torch.no_grad():
+        ref = model(inputs.model_input(x), t, pos, 12, tactile=inputs.tactile, observed_cache=cache)
+        full = model(inputs.model_input(x), t, pos, 12, tactile=inputs.tactile)
+    predicted = ~inputs.observed_mask().expand_as(ref)
+    torch.testing.assert_close(full[predicted], ref[predicted], rtol=1e-4, atol=1e-4)
+    calls = []
+    monkeypatch.setattr(type(model), "encode_observed", lambda *a, **k: calls.append(1))
+    out = cached(model, inputs, pos, None, generator=torch.Generator().manual_seed(0))
+    assert not calls and out.timings["model_calls"] == 1 and "step_1" in out.timings
+    assert out.timings["step_1"] <= out.timings["denoise"]
