@@ -5,9 +5,10 @@
 
 Separate processes, as a robot runs them (``online_vs_trivial.py``'s machinery): held-out
 episodes of a fresh synthetic corpus (seed 1) -> one rosbag2 each (``dtwm bag``'s converter);
-for each ``prediction_period`` of the sweep a fresh predictor executable (bundled model, its
-checkpoint's sampler unless ``--param`` overrides), each bag replayed at 30 Hz by the replay
-executable, and this process listening. Measured here, on one clock:
+one predictor executable (bundled model, its checkpoint's sampler unless ``--param``
+overrides), set to each ``prediction_period`` of the sweep in turn through its parameter
+service (as an operator would), each bag replayed at 30 Hz by the replay executable for each
+period, and this process listening. Measured here, on one clock:
 
 * **latency**: arrival of the camera frame stamped t_K (this process subscribes to the camera
   too) -> arrival of that prediction's 36th frame (stamp t_K + its last offset on the planner
@@ -124,10 +125,11 @@ class ArrivalListener:
                 self.timings.append({k[len("timing/"):-len("_ms")]: float(v) for k, v in values.items()
                                      if k.startswith("timing/")})
 
-    def reset(self) -> None:
+    def reset(self) -> int:
+        """Forget what was recorded; returns the node's windows_dropped so far (a running count)."""
         with self.lock:
             self.camera.clear(), self.frames.clear(), self.plans.clear(), self.timings.clear()
-            self.dropped, self._seen_predictions = 0, 0
+            return self.dropped
 
     def latencies(self) -> list[float]:
         """Seconds from the t_K camera frame's arrival to the 36th frame's, per prediction."""
@@ -152,30 +154,39 @@ def stage_medians(timings: list[dict[str, float]]) -> dict[str, float]:
     return {k: float(np.median([t[k] for t in timings if k in t])) for k in names}
 
 
-def run_period(args, period: float, bags, listener, work: Path, deadline: float) -> dict:
-    extra = [a for p in args.param for a in ("-p", p)]
-    log = work / f"predictor_{period:g}.log"
-    node = start_predictor(args.checkpoint, period, log, extra=extra)
-    try:
-        wait_until_loaded(listener.recorder, node, log, deadline)
-        listener.reset()
-        load_before, t0 = _load(), time.monotonic()
-        for bag in bags:
-            subprocess.run([sys.executable, "-m", "dtwm_ros.replay_node", str(bag),
-                            "--wait-for-subscribers", "10", "--delay", "0.5"], capture_output=True,
-                           text=True, timeout=max(10.0, deadline - time.monotonic()), check=True)
-        time.sleep(args.settle)
-        played = time.monotonic() - t0
-    finally:
-        node.send_signal(signal.SIGINT)
-        try:
-            node.wait(timeout=15)
-        except subprocess.TimeoutExpired:
-            node.kill()
+def set_period(node, period: float, deadline: float) -> None:
+    """``prediction_period`` of the running predictor, through its parameter service."""
+    from rclpy.parameter import Parameter
+    from rclpy.parameter_client import AsyncParameterClient
+
+    client = AsyncParameterClient(node, "dtwm_predictor")
+    if not client.wait_for_services(timeout_sec=max(1.0, deadline - time.monotonic())):
+        raise TimeoutError("the predictor's parameter services did not appear")
+    future = client.set_parameters([Parameter("prediction_period", value=float(period))])
+    while not future.done():
+        if time.monotonic() > deadline:
+            raise TimeoutError("setting prediction_period timed out")
+        time.sleep(0.05)
+    (result,) = future.result().results
+    if not result.successful:
+        raise RuntimeError(f"prediction_period:={period} refused: {result.reason}")
+
+
+def run_period(args, period: float, bags, listener, deadline: float) -> dict:
+    """Replay every bag at 30 Hz with the predictor at ``period``; what arrived, measured."""
+    set_period(listener.recorder, period, deadline)
+    dropped0 = listener.reset()
+    load_before, t0 = _load(), time.monotonic()
+    for bag in bags:
+        subprocess.run([sys.executable, "-m", "dtwm_ros.replay_node", str(bag),
+                        "--wait-for-subscribers", "10", "--delay", "0.5"], capture_output=True,
+                       text=True, timeout=max(10.0, deadline - time.monotonic()), check=True)
+    time.sleep(args.settle)
+    played = time.monotonic() - t0
     lat = np.array(listener.latencies())
     starts = int(sum(np.floor((args.frames - 13) / 30.0 / period) + 1 for _ in bags))
     r = {"period_s": period, "predictions": len(listener.plans), "prediction_starts": starts,
-         "windows_dropped": listener.dropped, "load_before": round(load_before, 2),
+         "windows_dropped": listener.dropped - dropped0, "load_before": round(load_before, 2),
          "load_after": round(_load(), 2), "wall_s": round(played, 1),
          "stages_ms": stage_medians(listener.timings)}
     if len(lat):
@@ -229,11 +240,20 @@ def main(argv=None) -> int:
         executor = SingleThreadedExecutor()
         executor.add_node(recorder)
         spinner = BackgroundSpin(executor)
+        log = work / "predictor.log"
+        extra = [a for p in args.param for a in ("-p", p)]
+        node = start_predictor(args.checkpoint, args.periods[0], log, extra=extra)
         try:
+            wait_until_loaded(recorder, node, log, deadline)
             for period in args.periods:
-                results.append(run_period(args, period, bags, listener, work, deadline))
+                results.append(run_period(args, period, bags, listener, deadline))
                 print(report(results[-1:], args.param).splitlines()[2], flush=True)
         finally:
+            node.send_signal(signal.SIGINT)
+            try:
+                node.wait(timeout=15)
+            except subprocess.TimeoutExpired:
+                node.kill()
             spinner.stop()
             recorder.destroy_node()
             rclpy.try_shutdown()
