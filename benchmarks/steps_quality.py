@@ -53,6 +53,11 @@ def parse_args(argv=None):
     p.add_argument("--paper", action="store_true", help="add the paper's 30-step CFG-6 sampler as a row")
     p.add_argument("--work", type=Path, default=None, help="corpus / clip folder (default: temporary)")
     p.add_argument("--out", type=Path, default=None, help="write table.md, summary.json, per_clip.csv here")
+    p.add_argument("--records", type=Path, default=None,
+                   help="append each clip's scores here as it is measured (JSON lines), and skip the "
+                        "clips already in it: a run cut short keeps what it measured")
+    p.add_argument("--table-only", action="store_true",
+                   help="measure nothing: build the table from --records")
     return p.parse_args(argv)
 
 
@@ -79,13 +84,18 @@ def settings(predictor, teacher_steps, student_steps, paper: bool,
     return rows
 
 
-def measure(predictor, store, rows: dict[str, dict], max_clips: int, reference: str) -> list[dict]:
-    """Per clip and row: seconds, scores against the truth and against the ``reference`` row."""
+def measure(predictor, store, rows: dict[str, dict], max_clips: int, reference: str,
+            records: Path | None = None) -> list[dict]:
+    """Per clip and row: seconds, scores against the truth and against the ``reference`` row;
+    with ``records``, clips already there are read back instead, new ones appended."""
     import torch
 
     k = keys.OBSERVED_K
-    out = []
+    out = read_records(records)
+    done = {r["clip_id"] for r in out}
     for clip_id in store.clip_ids[:max_clips]:
+        if clip_id in done:
+            continue
         s = store.load(clip_id)
         gt = np.asarray(s.video[k + 1:])
         cen, ok, last, last_ok = s.centroids[k + 1:], s.centroid_valid[k + 1:], s.centroids[k], s.centroid_valid[k]
@@ -101,9 +111,18 @@ def measure(predictor, store, rows: dict[str, dict], max_clips: int, reference: 
             out.append({"clip_id": clip_id, "row": name, "seconds": seconds[name],
                         "truth": score(preds[name], gt, cen, ok, last, last_ok),
                         "teacher30": score(preds[name], ref, cen, ok, last, last_ok)})
+        if records is not None:
+            with records.open("a") as f:
+                f.writelines(json.dumps(r) + "\n" for r in out[-len(rows):])
         print(f"{clip_id}: " + ", ".join(f"{n} {r['truth']['psnr']:.2f} dB {r['seconds']:.2f} s"
                                         for n, r in ((r["row"], r) for r in out[-len(rows):])), flush=True)
     return out
+
+
+def read_records(path: Path | None) -> list[dict]:
+    if path is None or not path.is_file():
+        return []
+    return [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
 
 
 def _by_clip(records, row: str, against: str, metric: str) -> dict[str, float]:
@@ -173,12 +192,15 @@ def main(argv=None) -> int:
     predictor = Predictor.from_checkpoint(args.checkpoint)
     rows = settings(predictor, args.teacher_steps, args.student_steps, args.paper, args.reference_steps)
     reference = reference_row(args.reference_steps)
-    with tempfile.TemporaryDirectory(prefix="dtwm_steps_") as tmp:
-        store = held_out_clips(args.work or Path(tmp), args.episodes, args.seed)
-        n = min(len(store), args.max_clips)
-        print(f"{len(store)} held-out clips (synthetic seed {args.seed}); scoring {n} with rows "
-              f"{', '.join(rows)}", flush=True)
-        records = measure(predictor, store, rows, args.max_clips, reference)
+    if args.table_only:
+        records = read_records(args.records)
+    else:
+        with tempfile.TemporaryDirectory(prefix="dtwm_steps_") as tmp:
+            store = held_out_clips(args.work or Path(tmp), args.episodes, args.seed)
+            print(f"{len(store)} held-out clips (synthetic seed {args.seed}); scoring "
+                  f"{min(len(store), args.max_clips)} with rows {', '.join(rows)}", flush=True)
+            records = measure(predictor, store, rows, args.max_clips, reference, args.records)
+    n = len({r["clip_id"] for r in records})
     tab = table(records, list(rows), reference)
     chosen = choose(tab)
     print(markdown(tab, chosen))
