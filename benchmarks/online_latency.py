@@ -15,11 +15,12 @@ period, and this process listening. Measured here, on one clock:
   message; the first frame to arrive with that stamp: a later prediction can only repeat it
   later). p50 / p90 / max over predictions;
 * **windows dropped**: the node's ``windows_dropped`` (a window replaced before the model took
-  it), and the share of stamp-time prediction starts (one per period) that produced nothing;
+  it), its ``window/windows_emitted`` and the stamp-time prediction starts (one per period):
+  under a starved CPU windows also fail to form (input callbacks late), which is a loss too;
 * **stage timings**: the node's per-prediction ``timing/<stage>_ms`` diagnostics (window
   assembly, queue, input building, observed-block cache, each denoising step, decode, messages
   built, publishing), medians;
-* **sustained rate**: the shortest period with 0 windows dropped.
+* **sustained rate**: the shortest period with 0 windows dropped and every start predicted.
 
 Targets (issue #12, 2 cores): p90 < 0.6 s at the 1.0 s default period, 0 drops there, 0 drops
 at 0.5 s or shorter. The load average before and after each period is printed beside it (the
@@ -80,7 +81,7 @@ class ArrivalListener:
         self.frames: dict[int, float] = {}
         self.plans: list[tuple[int, int]] = []  # (t_K ns, last frame offset ns)
         self.timings: list[dict[str, float]] = []
-        self.dropped = 0
+        self.dropped = self.emitted = 0
         self._seen_predictions = 0
         reliable = QoSProfile(depth=2 * keys.PREDICT_FRAMES, reliability=ReliabilityPolicy.RELIABLE)
         node.create_subscription(Image, keys.TOPIC_CAMERA, self._on_camera, QoSProfile(
@@ -119,17 +120,18 @@ class ArrivalListener:
         values = dict(st.values)
         with self.lock:
             self.dropped = int(float(values.get("windows_dropped", self.dropped)))
+            self.emitted = int(float(values.get("window/windows_emitted", self.emitted)))
             n = int(float(values.get("predictions", 0)))
             if n > self._seen_predictions:
                 self._seen_predictions = n
                 self.timings.append({k[len("timing/"):-len("_ms")]: float(v) for k, v in values.items()
                                      if k.startswith("timing/")})
 
-    def reset(self) -> int:
-        """Forget what was recorded; returns the node's windows_dropped so far (a running count)."""
+    def reset(self) -> tuple[int, int]:
+        """Forget what was recorded; returns the node's running counts (dropped, emitted)."""
         with self.lock:
             self.camera.clear(), self.frames.clear(), self.plans.clear(), self.timings.clear()
-            return self.dropped
+            return self.dropped, self.emitted
 
     def latencies(self) -> list[float]:
         """Seconds from the t_K camera frame's arrival to the 36th frame's, per prediction."""
@@ -175,7 +177,7 @@ def set_period(node, period: float, deadline: float) -> None:
 def run_period(args, period: float, bags, listener, deadline: float) -> dict:
     """Replay every bag at 30 Hz with the predictor at ``period``; what arrived, measured."""
     set_period(listener.recorder, period, deadline)
-    dropped0 = listener.reset()
+    dropped0, emitted0 = listener.reset()
     load_before, t0 = _load(), time.monotonic()
     for bag in bags:
         subprocess.run([sys.executable, "-m", "dtwm_ros.replay_node", str(bag),
@@ -186,6 +188,7 @@ def run_period(args, period: float, bags, listener, deadline: float) -> dict:
     lat = np.array(listener.latencies())
     starts = int(sum(np.floor((args.frames - 13) / 30.0 / period) + 1 for _ in bags))
     r = {"period_s": period, "predictions": len(listener.plans), "prediction_starts": starts,
+         "windows_emitted": listener.emitted - emitted0,
          "windows_dropped": listener.dropped - dropped0, "load_before": round(load_before, 2),
          "load_after": round(_load(), 2), "wall_s": round(played, 1),
          "stages_ms": stage_medians(listener.timings)}
@@ -195,27 +198,35 @@ def run_period(args, period: float, bags, listener, deadline: float) -> dict:
     return r
 
 
+def sustained(r: dict) -> bool:
+    """0 windows dropped, every start of the stamp timeline formed a window (90%: the count of
+    starts is estimated from the frame count) and every window became a prediction."""
+    return (r["windows_dropped"] == 0 and r["predictions"] >= 0.9 * r["prediction_starts"]
+            and r["predictions"] >= r.get("windows_emitted", 0))
+
+
 def report(results: list[dict], params: list[str]) -> str:
     lines = [f"predictor parameters: {' '.join(params) or 'checkpoint defaults'}",
-             f"{'period s':>9}{'preds':>7}{'starts':>7}{'dropped':>9}{'p50 s':>8}{'p90 s':>8}{'max s':>8}"
-             f"{'load':>12}"]
+             f"{'period s':>9}{'preds':>7}{'starts':>7}{'windows':>8}{'dropped':>9}{'p50 s':>8}"
+             f"{'p90 s':>8}{'max s':>8}{'load':>12}"]
     for r in results:
         lat = r.get("latency_s", {})
         lines.append(f"{r['period_s']:>9g}{r['predictions']:>7}{r['prediction_starts']:>7}"
-                     f"{r['windows_dropped']:>9}{lat.get('p50', float('nan')):>8.3f}"
+                     f"{r.get('windows_emitted', 0):>8}{r['windows_dropped']:>9}{lat.get('p50', float('nan')):>8.3f}"
                      f"{lat.get('p90', float('nan')):>8.3f}{lat.get('max', float('nan')):>8.3f}"
                      f"{r['load_before']:>6.2f}/{r['load_after']:<5.2f}")
     first = results[0]
     lines.append("stage medians (ms) at period %g: " % first["period_s"] + ", ".join(
         f"{k} {v:.1f}" for k, v in first["stages_ms"].items()))
-    clean = [r["period_s"] for r in results if r["windows_dropped"] == 0 and r["predictions"]]
-    lines.append(f"shortest period with 0 windows dropped: {min(clean):g} s" if clean
-                 else "no period ran without dropped windows")
+    clean = [r["period_s"] for r in results if sustained(r)]
+    lines.append(f"shortest period sustained (0 windows dropped, every start predicted): {min(clean):g} s"
+                 if clean else "no period sustained (0 windows dropped and every start predicted)")
     default = next((r for r in results if r["period_s"] == 1.0), None)
     if default and "latency_s" in default:
         lines.append(f"targets: p90 {default['latency_s']['p90']:.3f} s (< {TARGET_P90_S}), dropped at 1.0 s "
-                     f"{default['windows_dropped']} (0), sustained {min(clean) if clean else 'none'} "
-                     f"(<= {TARGET_PERIOD_S})")
+                     f"{default['windows_dropped']} of {default['prediction_starts']} starts, "
+                     f"{default['predictions']} predicted (0 dropped, all predicted), sustained "
+                     f"{min(clean) if clean else 'none'} (<= {TARGET_PERIOD_S})")
     return "\n".join(lines)
 
 

@@ -14,7 +14,7 @@ def _listener():
     lis = bench.ArrivalListener.__new__(bench.ArrivalListener)  # no ROS node: fields only
     lis.lock = threading.Lock()
     lis.camera, lis.frames, lis.plans, lis.timings = {}, {}, [], []
-    lis.dropped, lis._seen_predictions = 0, 0
+    lis.dropped, lis.emitted, lis._seen_predictions = 0, 0, 0
     return lis
 
 
@@ -37,12 +37,15 @@ def test_report_names_the_shortest_clean_period_and_the_targets():
          "latency_s": {"p50": 0.4, "p90": 0.5, "max": 0.7, "n": 9}},
         {"period_s": 0.5, "predictions": 18, "prediction_starts": 18, "windows_dropped": 0,
          "load_before": 1.0, "load_after": 1.2, "stages_ms": {}},
+        {"period_s": 0.33, "predictions": 3, "prediction_starts": 27, "windows_dropped": 0,
+         "load_before": 1.0, "load_after": 1.2, "stages_ms": {}},  # windows did not form: not sustained
         {"period_s": 0.25, "predictions": 20, "prediction_starts": 36, "windows_dropped": 7,
          "load_before": 1.0, "load_after": 1.2, "stages_ms": {}},
     ]
     text = bench.report(results, [])
-    assert "shortest period with 0 windows dropped: 0.5 s" in text
-    assert "targets: p90 0.500 s (< 0.6), dropped at 1.0 s 0 (0), sustained 0.5 (<= 0.5)" in text
+    assert "shortest period sustained (0 windows dropped, every start predicted): 0.5 s" in text
+    assert ("targets: p90 0.500 s (< 0.6), dropped at 1.0 s 0 of 9 starts, 9 predicted "
+            "(0 dropped, all predicted), sustained 0.5 (<= 0.5)") in text
     assert "inputs 110.0" in text
 
 
