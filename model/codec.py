@@ -337,6 +337,15 @@ class PCABlockCodec(VideoCodec):
         return self._from_blocks(first, rest).clamp(-1, 1)
 
 
+    def decode_difference(self, delta: torch.Tensor) -> torch.Tensor:
+        """Pixel change (B, 3, F, H, W) of a latent change ``delta`` (B, z, T, h, w), the linear
+        part of ``decode`` (no mean, no clamp), differentiable: the training loss in pixels."""
+        z = delta.permute(0, 2, 3, 4, 1)  # (B, T, h, w, z)
+        first = (z[:, 0] * self.first_scale) @ self.first_basis
+        rest = (z[:, 1:] * self.group_scale) @ self.group_basis
+        return self._from_blocks(first, rest)
+
+
 def build_codec(cfg: CodecConfig, state: dict[str, torch.Tensor] | None = None) -> VideoCodec:
     """Codec of a config: Wan VAE from ``cfg.vae_path`` (random init when None) or a PCA codec,
     optionally with saved ``state`` (PCA buffers from a checkpoint)."""

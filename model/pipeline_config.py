@@ -38,6 +38,7 @@ WAN22_LATENTS_STD = (
     0.3971, 1.0600, 0.3943, 0.5537, 0.5444, 0.4089, 0.7468, 0.7744,
 )
 WAN_VAE_FILE = "Wan2.2_VAE.pth"
+TRAIN_LOSSES = ("mse", "pixel_l1")
 TINY_SHIFT = 3.0  # flow-matching shift of the tiny preset, training and sampling alike
 DTYPES = ("float32", "bfloat16", "float16", "float64")
 
@@ -302,6 +303,17 @@ class TrainConfig(_JsonMixin):
     """Encode each clip's video and skeleton once and reuse the latents (codec is frozen)."""
     num_workers: int = 0
     """DataLoader workers."""
+    loss: str = "mse"
+    """What the predicted latents are scored with: ``mse``, the paper's squared latent error, or
+    ``pixel_l1``, the mean absolute error of the decoded pixels of the x0 estimate (PCA codec,
+    ``x0_anchored`` prediction only). Squared error is minimised by the conditional mean, which
+    averages "the hand stays" and "the hand moves" into a faded hand plus a ghost; absolute
+    error is minimised per pixel by the conditional median, which keeps a pixel dark only where
+    a hand is more likely than not -- a sharp silhouette (the tiny preset uses it)."""
+    mean_sigma_share: float = 0.0
+    """Share of training draws at sigma = 1 exactly, the input of the one-step mean prediction
+    (the tiny default's sampler mode); the rest follow the shifted schedule, so multi-step
+    sampling keeps working. 0 for the paper's recipe."""
 
     def __post_init__(self):
         w = "TrainConfig"
@@ -328,6 +340,8 @@ class TrainConfig(_JsonMixin):
         _check(self.log_every > 0 and self.save_every > 0, f"{w}.save_every", "must be positive")
         _check(0.0 <= self.negative_prompt_prob <= 1.0, f"{w}.negative_prompt_prob", "must be in [0, 1]")
         _check(0.0 <= self.ema_decay < 1.0, f"{w}.ema_decay", "must be in [0, 1)")
+        _check(self.loss in TRAIN_LOSSES, f"{w}.loss", f"one of {TRAIN_LOSSES}")
+        _check(0.0 <= self.mean_sigma_share <= 1.0, f"{w}.mean_sigma_share", "must be in [0, 1]")
         _check(self.eval_every >= 0, f"{w}.eval_every", "must be >= 0")
 
 
@@ -403,6 +417,9 @@ class DTWMConfig(_JsonMixin):
                f"must equal model.transformer.text_dim = {self.model.transformer.text_dim}")
         z = self.model.latent_channels
         _check(self.codec.z_dim == z, f"{w}.codec.z_dim", f"must equal model.latent_channels = {z}")
+        if self.train.loss == "pixel_l1":  # the pixel error of a latent error is linear only there
+            _check(self.codec.kind == "pca" and self.model.prediction == "x0_anchored", f"{w}.train.loss",
+                   "'pixel_l1' needs the PCA codec and x0_anchored prediction")
 
     @property
     def patch_hw(self) -> tuple[int, int]:

@@ -45,6 +45,7 @@ __all__ = [
     "temporal_weights",
     "hand_heatmap",
     "loss_weights",
+    "pixel_weights",
     "FlowMatchingObjective",
     "TrainingLog",
     "Trainer",
@@ -98,15 +99,26 @@ def loss_weights(inputs: ModelInputs, cfg: TrainConfig, chunk: int = keys.CHUNK_
     return (temporal[:, :, None, None] * (1.0 + cfg.hand_weight * heat))[:, None]
 
 
+def pixel_weights(weight: torch.Tensor, block: int, group: int) -> torch.Tensor:
+    """(B, 1, T, h, w) latent-cell weights -> (B, 1, F, H, W) on the pixels each cell decodes to
+    (latent 0 = frame 0, latent t > 0 = frames 4(t-1)+1 .. 4t)."""
+    frames = torch.cat([weight[:, :, :1], weight[:, :, 1:].repeat_interleave(group, dim=2)], dim=2)
+    return frames.repeat_interleave(block, dim=3).repeat_interleave(block, dim=4)
+
+
 # ---------------------------------------------------------------------------- objective
 class FlowMatchingObjective:
     """Draws (sigma, t, noise), builds x_t and returns the weighted velocity loss."""
 
     def __init__(self, cfg: TrainConfig, chunk: int = keys.CHUNK_LATENTS, cell_offset: float = 0.5,
-                 prediction: str = "velocity"):
+                 prediction: str = "velocity", codec=None):
         from diffusers import FlowMatchEulerDiscreteScheduler
 
         self.cfg, self.chunk, self.cell_offset, self.prediction = cfg, chunk, cell_offset, prediction
+        if cfg.loss == "pixel_l1" and (prediction == "velocity" or not hasattr(codec, "decode_difference")):
+            raise ValueError("TrainConfig.loss 'pixel_l1' needs x0 prediction and a linear codec "
+                             "(PCABlockCodec.decode_difference)")
+        self.codec = codec
         self.scheduler = FlowMatchEulerDiscreteScheduler(num_train_timesteps=cfg.num_train_timesteps,
                                                          shift=cfg.shift)
         self.sigmas = self.scheduler.sigmas[:-1].float() if len(self.scheduler.sigmas) > \
@@ -116,6 +128,9 @@ class FlowMatchingObjective:
         """(sigma (B,), timestep (B,) = 1000 sigma): an index uniform over the training steps."""
         idx = torch.randint(0, len(self.sigmas), (batch,), generator=generator)
         sigma = self.sigmas[idx]
+        if self.cfg.mean_sigma_share > 0:
+            at_one = torch.rand(batch, generator=generator) < self.cfg.mean_sigma_share
+            sigma = torch.where(at_one, torch.ones_like(sigma), sigma)
         return sigma, sigma * self.cfg.num_train_timesteps
 
     def __call__(self, model, inputs: ModelInputs, text: torch.Tensor, generator: torch.Generator
@@ -134,7 +149,11 @@ class FlowMatchingObjective:
             pred = predicted_x0(self.prediction, out.float(), noisy.float(), s.float(), inputs.reference.float())
             target = x0.float()
         weight = loss_weights(inputs, self.cfg, self.chunk, self.cell_offset).to(pred.device)
-        err = (pred - target) ** 2
+        if self.cfg.loss == "pixel_l1":
+            err = self.codec.decode_difference(pred - target).abs()  # (B, 3, F, H, W)
+            weight = pixel_weights(weight, self.codec.spatial_factor, self.codec.temporal_factor)
+        else:
+            err = (pred - target) ** 2
         loss = (err * weight).sum() / (weight.sum() * err.shape[1]).clamp_min(1e-8)
         return loss, {"sigma": sigma.mean().item(), "k": inputs.observed_k.float().mean().item()}
 
@@ -242,7 +261,7 @@ class Trainer:
         scheduler = make_lr_scheduler(optimizer, self.tc)
         self.model, self.optimizer, self.lr_scheduler = self.accelerator.prepare(model, optimizer, scheduler)
         self.objective = FlowMatchingObjective(self.tc, cfg.model.chunk_latents, cfg.model.tactile.cell_offset,
-                                               cfg.model.prediction)
+                                               cfg.model.prediction, codec=builder.codec)
         self.encoder = ClipEncoder(builder, cache_dir, enabled=self.tc.cache_latents)
         self.ema = None
         if self.tc.ema_decay > 0:

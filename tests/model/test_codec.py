@@ -171,3 +171,15 @@ def test_bundled_codec_round_trip_clears_the_floor(synth_corpus, synth_episode, 
     psnr = np.mean([r["round_trip_psnr"] - r["held_psnr"] for r in rows])
     ssim = np.mean([r["round_trip_ssim"] - r["held_ssim"] for r in rows])
     assert psnr >= 4.0 and ssim >= 0.15, (psnr, ssim)
+
+
+def test_decode_difference_is_the_linear_part_of_decode():
+    """The pixel loss decodes latent errors: decode(a) - decode(b) where nothing clamps."""
+    codec = PCABlockCodec(z_dim=16, block=8, whiten=False).fit(smooth_video(s) for s in range(12))
+    a = codec.encode(smooth_video(50)[None] * 0.5)
+    b = a + 0.01 * torch.randn(a.shape, generator=torch.Generator().manual_seed(0))
+    delta = (b - a).requires_grad_(True)
+    diff = codec.decode_difference(delta)
+    torch.testing.assert_close(diff, codec.decode(b) - codec.decode(a), rtol=0, atol=1e-5)
+    diff.abs().sum().backward()
+    assert delta.grad is not None and torch.isfinite(delta.grad).all()

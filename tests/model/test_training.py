@@ -15,7 +15,7 @@ from pipeline_factory import FakeStore, make_sample, tiny_pipeline
 from dtwm_data import keys
 from dtwm_model.inputs import InputBuilder
 from dtwm_model.pipeline_config import TrainConfig
-from dtwm_model.training import (FlowMatchingObjective, Trainer, hand_heatmap, loss_weights,
+from dtwm_model.training import (FlowMatchingObjective, Trainer, hand_heatmap, loss_weights, pixel_weights,
                                  make_lr_scheduler, make_optimizer, sample_observed_k,
                                  temporal_weights)
 
@@ -112,6 +112,36 @@ def test_anchored_objective_scores_x0_against_the_anchor():
     ref = (w * (inp.reference - inp.latents) ** 2).sum() / (w.sum() * cfg.model.latent_channels)
     torch.testing.assert_close(loss, ref)
     assert loss > 0  # the sample moves after K: holding frame K is not free
+
+
+def test_pixel_l1_objective_is_the_decoded_absolute_error():
+    """pixel_l1: the weighted mean absolute pixel error of the decoded x0 change; a zero output
+    costs exactly the held frame's pixel error of each predicted latent."""
+    cfg, model, codec, text, stats = tiny_pipeline()
+    builder = InputBuilder(codec, stats, (cfg.height, cfg.width), anchored=True)
+    inp = builder.training_inputs(builder.encode_clip(make_sample(2)), 12)
+    tc = dataclasses.replace(cfg.train, loss="pixel_l1")
+    obj = FlowMatchingObjective(tc, prediction="x0_anchored", codec=codec)
+    spy = SpyModel(cfg.model.latent_channels)
+    loss, _ = obj(spy, inp, torch.zeros(1, 32, 32), torch.Generator().manual_seed(5))
+    w = pixel_weights(loss_weights(inp, tc), codec.spatial_factor, codec.temporal_factor)
+    err = (codec.decode_difference(inp.reference - inp.latents)).abs()
+    assert w.shape[2:] == err.shape[2:]
+    torch.testing.assert_close(loss, (w * err).sum() / (w.sum() * 3))
+    assert loss > 0
+    with pytest.raises(ValueError, match="pixel_l1"):
+        FlowMatchingObjective(tc, prediction="velocity", codec=codec)
+
+
+def test_mean_sigma_share_puts_draws_at_sigma_one():
+    obj = FlowMatchingObjective(TrainConfig(shift=3.0, mean_sigma_share=0.5))
+    sig, ts = obj.sample_sigmas(4000, torch.Generator().manual_seed(0))
+    share = float((sig == 1.0).float().mean())
+    assert 0.45 < share < 0.56 and torch.allclose(ts, sig * 1000)
+    with pytest.raises(ValueError, match="mean_sigma_share"):
+        TrainConfig(mean_sigma_share=1.5)
+    with pytest.raises(ValueError, match="loss"):
+        TrainConfig(loss="l2")
 
 
 def test_ema_checkpoint_heldout_check_and_sampler_choice(tmp_path):
