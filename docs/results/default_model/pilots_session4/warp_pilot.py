@@ -12,7 +12,9 @@ import dtwm_model.dtwm as dtwm_mod
 from dtwm_model import parameterisation
 
 Z = 64
-USE_FLOW = len(sys.argv) > 4 and sys.argv[4] == "flow" or (sys.argv[1] == "eval" and sys.argv[3] == "flow")
+MODE = sys.argv[4] if sys.argv[1] == "train" and len(sys.argv) > 4 else (sys.argv[3] if len(sys.argv) > 3 else "noflow")
+USE_FLOW = MODE in ("flow", "pureflow")
+PURE = MODE == "pureflow"  # no free change term: the forecast is frame K warped, nothing else
 
 
 def widen(transformer):
@@ -60,7 +62,7 @@ def warp_x0(codec, out, reference, k):
         frames.append(F.grid_sample(frame_k, grid, mode="bilinear", padding_mode="border",
                                     align_corners=True)[:, :, None])
     warped = project(codec, torch.cat(frames, 2))
-    return warped + change
+    return warped if PURE else warped + change
 
 
 def objective(trainer):
