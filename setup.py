@@ -67,7 +67,7 @@ setup(
     package_dir=_package_dir(),
     package_data={
         "dtwm_data": ["maps/*.json", "tiers/*.json"],
-        "dtwm_model": ["configs/*.json", "default/*"],
+        "dtwm_model": ["default/*"],
         "dtwm_ros": ["config/*.yaml"],
     },
     data_files=[

@@ -32,6 +32,7 @@ import numpy as np
 
 from dtwm_bags.reader import BagError, BagReader, jazzy_typestore
 from dtwm_data import keys
+from dtwm_msg_adapters import contract as C
 
 STORAGES = ("mcap", "sqlite3")
 COMPRESSIONS = ("none", "zstd")
@@ -73,21 +74,21 @@ def offered_qos() -> dict[str, Any]:
       once ``ros2 bag play`` republishes it. Each subscriber still chooses loss-tolerance.
     - task: reliable, transient local, depth 1, so a late joiner still receives it.
     """
-    out = {bag_topic(keys.TOPIC_CAMERA): _qos("RELIABLE", "VOLATILE", 10)}
+    out = {bag_topic(C.TOPIC_CAMERA): _qos("RELIABLE", "VOLATILE", 10)}
     for hand in keys.HANDS:
-        out[bag_topic(keys.TOPIC_PRESSURE[hand])] = _qos("RELIABLE", "VOLATILE", 10)
+        out[bag_topic(C.TOPIC_PRESSURE[hand])] = _qos("RELIABLE", "VOLATILE", 10)
     for hand in keys.HANDS:
-        out[bag_topic(keys.TOPIC_JOINTS[hand])] = _qos("RELIABLE", "VOLATILE", 10)
-    out[bag_topic(keys.TOPIC_TASK)] = _qos("RELIABLE", "TRANSIENT_LOCAL", 1)
+        out[bag_topic(C.TOPIC_JOINTS[hand])] = _qos("RELIABLE", "VOLATILE", 10)
+    out[bag_topic(C.TOPIC_TASK)] = _qos("RELIABLE", "TRANSIENT_LOCAL", 1)
     return out
 
 
 def topic_types() -> dict[str, str]:
     """Stored topic name -> message type, in the order the bag lists them."""
-    out = {bag_topic(keys.TOPIC_CAMERA): MSGTYPE_IMAGE}
-    out.update({bag_topic(keys.TOPIC_PRESSURE[h]): MSGTYPE_IMAGE for h in keys.HANDS})
-    out.update({bag_topic(keys.TOPIC_JOINTS[h]): MSGTYPE_POSE_ARRAY for h in keys.HANDS})
-    out[bag_topic(keys.TOPIC_TASK)] = MSGTYPE_STRING
+    out = {bag_topic(C.TOPIC_CAMERA): MSGTYPE_IMAGE}
+    out.update({bag_topic(C.TOPIC_PRESSURE[h]): MSGTYPE_IMAGE for h in keys.HANDS})
+    out.update({bag_topic(C.TOPIC_JOINTS[h]): MSGTYPE_POSE_ARRAY for h in keys.HANDS})
+    out[bag_topic(C.TOPIC_TASK)] = MSGTYPE_STRING
     return out
 
 
@@ -108,19 +109,19 @@ class _Builders:
         from dtwm_msg_adapters.image import rgb_to_image
 
         return rgb_to_image(rgb, "rgb8", types=self.types, stamp=self.stamp(time_ns),
-                            frame_id=keys.CAMERA_FRAME_ID)
+                            frame_id=C.CAMERA_FRAME_ID)
 
     def raster(self, grid: np.ndarray, hand: str, time_ns: int) -> Any:
         from dtwm_msg_adapters.pressure import grid_to_raster
 
         return grid_to_raster(grid, hand, types=self.types, stamp=self.stamp(time_ns),
-                              frame_id=keys.PRESSURE_FRAME_ID[hand])
+                              frame_id=C.PRESSURE_FRAME_ID[hand])
 
     def poses(self, joints: np.ndarray | None, time_ns: int) -> Any:
         from dtwm_msg_adapters.joints import joints_to_pose_array
 
         return joints_to_pose_array(joints, types=self.types, stamp=self.stamp(time_ns),
-                                    frame_id=keys.CAMERA_FRAME_ID)
+                                    frame_id=C.CAMERA_FRAME_ID)
 
     def string(self, text: str) -> Any:
         return self.types.String(data=str(text))
@@ -281,14 +282,14 @@ def _write_frames(w: _Writer, ep: Any, ts: np.ndarray, build: _Builders, progres
 def _write_frame(w: _Writer, ep: Any, ts: float, build: _Builders, i: int,
                  frame: np.ndarray) -> None:
     time_ns = stamp_ns(ts)  # header.stamp and bag time alike
-    w.write(bag_topic(keys.TOPIC_CAMERA), time_ns, build.image(frame, time_ns))
+    w.write(bag_topic(C.TOPIC_CAMERA), time_ns, build.image(frame, time_ns))
     for h, hand in enumerate(keys.HANDS):
-        w.write(bag_topic(keys.TOPIC_PRESSURE[hand]), time_ns,
+        w.write(bag_topic(C.TOPIC_PRESSURE[hand]), time_ns,
                 build.raster(ep.pressure[i, h], hand, time_ns))
     for h, hand in enumerate(keys.HANDS):
         joints = ep.joints[i, h]  # (21, 3) float32, metres
         detected = bool(ep.joints_valid[i, h]) and bool(np.all(np.isfinite(joints)))
-        w.write(bag_topic(keys.TOPIC_JOINTS[hand]), time_ns,
+        w.write(bag_topic(C.TOPIC_JOINTS[hand]), time_ns,
                 build.poses(joints if detected else None, time_ns))
 
 
@@ -336,7 +337,7 @@ def convert_episode(
     w = None
     try:
         w = _Writer(out, storage, compression)
-        w.write(bag_topic(keys.TOPIC_TASK), stamp_ns(float(ts[0])), build.string(ep.task))
+        w.write(bag_topic(C.TOPIC_TASK), stamp_ns(float(ts[0])), build.string(ep.task))
         _write_frames(w, ep, ts, build, progress)
         w.close()
     except BaseException as exc:

@@ -24,6 +24,7 @@ import numpy as np
 
 from dtwm_bags.replay import NS_PER_S, normalize_topic, topic_selected
 from dtwm_data import keys
+from dtwm_msg_adapters import contract as C
 
 
 class BagError(RuntimeError):
@@ -260,22 +261,22 @@ def read_bag_episode(path: Path | str, frames: bool = True) -> BagEpisode:
         for rec, msg in bag.messages(wanted):
             name = normalize_topic(rec.topic)
             times[name].append(rec.bag_time_ns)
-            if name == keys.TOPIC_TASK:
+            if name == C.TOPIC_TASK:
                 task = str(msg.data) if task is None else task
                 continue
             stamp = _decode(path, name, rec.bag_time_ns, stamp_to_ns, msg.header)  # bag time
             stamps[name].append(stamp)
             ids[name].add(str(msg.header.frame_id))
-            if name == keys.TOPIC_CAMERA:
+            if name == C.TOPIC_CAMERA:
                 if frames:  # a copy: the message view would pin the whole serialized buffer
                     lists[name].append(
                         _decode(path, name, stamp, image_ad.image_to_rgb, msg, True))
-            elif name in keys.TOPIC_PRESSURE.values():
+            elif name in C.TOPIC_PRESSURE.values():
                 lists[name].append(_decode(path, name, stamp, pressure_ad.raster_to_grid, msg))
             else:
                 lists[name].append(_decode(path, name, stamp, joints_ad.pose_array_to_joints, msg))
-    counts = {t: len(v) for t, v in stamps.items() if t != keys.TOPIC_TASK}
-    if len(set(counts.values())) != 1 or not counts[keys.TOPIC_CAMERA]:
+    counts = {t: len(v) for t, v in stamps.items() if t != C.TOPIC_TASK}
+    if len(set(counts.values())) != 1 or not counts[C.TOPIC_CAMERA]:
         raise BagError(path, f"not one message per frame on every topic: {counts}")
     return _assemble(task, lists, stamps, times, ids, frames)
 
@@ -283,27 +284,27 @@ def read_bag_episode(path: Path | str, frames: bool = True) -> BagEpisode:
 def _episode_topics() -> list[str]:
     """The converter's topics, stamped ones first, ``task`` last."""
     return [
-        keys.TOPIC_CAMERA,
-        *(keys.TOPIC_PRESSURE[h] for h in keys.HANDS),
-        *(keys.TOPIC_JOINTS[h] for h in keys.HANDS),
-        keys.TOPIC_TASK,
+        C.TOPIC_CAMERA,
+        *(C.TOPIC_PRESSURE[h] for h in keys.HANDS),
+        *(C.TOPIC_JOINTS[h] for h in keys.HANDS),
+        C.TOPIC_TASK,
     ]
 
 
 def _assemble(task, lists, stamps, times, ids, frames: bool) -> BagEpisode:
     out = BagEpisode(task=task, frame_ids=ids)
     out.stamps_ns = {t: np.asarray(v, dtype=np.int64) for t, v in stamps.items()
-                     if t != keys.TOPIC_TASK}
+                     if t != C.TOPIC_TASK}
     out.bag_times_ns = {t: np.asarray(v, dtype=np.int64) for t, v in times.items()}
-    if frames and lists[keys.TOPIC_CAMERA]:
-        out.frames = np.stack(lists[keys.TOPIC_CAMERA])  # (T, H, W, 3)
+    if frames and lists[C.TOPIC_CAMERA]:
+        out.frames = np.stack(lists[C.TOPIC_CAMERA])  # (T, H, W, 3)
     out.pressure = np.stack(
-        [np.stack(lists[keys.TOPIC_PRESSURE[h]]) for h in keys.HANDS], axis=1
+        [np.stack(lists[C.TOPIC_PRESSURE[h]]) for h in keys.HANDS], axis=1
     ).astype(np.float32, copy=False)  # (T, 2, 21, 21)
     joints, valid = [], []
     for h in keys.HANDS:
         # pose_array_to_joints gives (21, 3) float64 or None ("not detected")
-        per = lists[keys.TOPIC_JOINTS[h]]
+        per = lists[C.TOPIC_JOINTS[h]]
         valid.append(np.array([j is not None for j in per], dtype=bool))
         joints.append(
             np.stack([np.full((keys.NUM_JOINTS, 3), np.nan) if j is None else j for j in per])

@@ -54,10 +54,10 @@ def main(argv=None) -> int:
     from dtwm_model import checkpoint as ckpt
     from dtwm_model.codec import build_codec
     from dtwm_model.heldout import codec_round_trip
-    from dtwm_model.predictor import default_checkpoint
+    from dtwm_model.checkpoint import bundled_checkpoint
 
     args = parse_args(argv)
-    path = args.checkpoint or default_checkpoint()
+    path = args.checkpoint or bundled_checkpoint()
     cfg = ckpt.read_config(path)
     codec = build_codec(cfg.codec, state=ckpt.read_codec_state(path))
     with tempfile.TemporaryDirectory(prefix="dtwm_codec_") as tmp:

@@ -132,7 +132,7 @@ def predict_frames(predictor, sample, k: int, hw) -> np.ndarray:
     predicted change to frame K at ``hw``; others are resized bilinearly (the protocol's)."""
     from dtwm_eval.metrics import resize_frames
 
-    from dtwm_model.predictor import window_from_clip
+    from dtwm_data.clip_window import window_from_clip
 
     return resize_frames(predictor.predict(window_from_clip(sample, k), k, out_hw=hw).frames, hw)
 

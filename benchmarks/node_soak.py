@@ -46,10 +46,11 @@ KEY_LATENCY, KEY_PREDICTIONS = "latency_ms", "predictions"
 class _Listener:
     """Planner messages and predictor statuses, counted as they arrive (executor thread)."""
 
-    def __init__(self, node, keys):
+    def __init__(self, node):
         from diagnostic_msgs.msg import DiagnosticArray
         from trajectory_msgs.msg import JointTrajectory
 
+        from dtwm_msg_adapters import contract as C
         from dtwm_msg_adapters.diagnostics import read_diagnostics
 
         self.read = read_diagnostics
@@ -59,8 +60,8 @@ class _Listener:
         self.last_values: dict = {}
         self.messages: list[str] = []
         self._predictions = 0
-        node.create_subscription(JointTrajectory, keys.TOPIC_PREDICTION, self._on_plan, 50)
-        node.create_subscription(DiagnosticArray, keys.TOPIC_DIAGNOSTICS, self._on_diag, 50)
+        node.create_subscription(JointTrajectory, C.TOPIC_PREDICTION, self._on_plan, 50)
+        node.create_subscription(DiagnosticArray, C.TOPIC_DIAGNOSTICS, self._on_diag, 50)
 
     def _on_plan(self, _msg) -> None:
         self.plans += 1
@@ -195,8 +196,6 @@ def main(argv=None) -> int:
 
     from dtwm_ros.spin import BackgroundSpin
 
-    from dtwm_data import keys
-
     bag = _make_bag(args.frames)
     py = sys.executable
     extra = ["-p", f"num_inference_steps:={args.steps}"] if args.steps else []
@@ -204,7 +203,7 @@ def main(argv=None) -> int:
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     rclpy.init()
     me = rclpy.create_node("dtwm_soak_listener")
-    listener = _Listener(me, keys)
+    listener = _Listener(me)
     ex = SingleThreadedExecutor()
     ex.add_node(me)
     spinner = BackgroundSpin(ex)

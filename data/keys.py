@@ -110,20 +110,11 @@ CLIP_KEY_CENTROID_VALID = "centroid_valid"  # (49, 2) bool
 CLIP_KEY_REGIONS = "regions"  # (49, 2, 6, 3) float32: (x_px, y_px, valid)
 CLIP_KEY_TIMESTAMPS = "timestamps"  # (49,) float64 epoch seconds
 
-# ------------------------------------------------------------------------------- ROS
-TOPIC_CAMERA = "camera/image_raw"
-TOPIC_PRESSURE = {"left": "glove/left/pressure", "right": "glove/right/pressure"}
-TOPIC_JOINTS = {"left": "hands/left/joints", "right": "hands/right/joints"}
-TOPIC_TASK = "task"
+# ------------------------------------------------------------------------------- task
+# (the ROS contract's topics, frame ids and diagnostics: dtwm_msg_adapters.contract)
 MAX_TASK_CHARS = 2048  # longest task string accepted (on `task` and by the prompt encoder):
 # umt5 truncates prompts at 512 tokens (about 2,000 characters of English), so a longer task
 # can only be a mistake, and every distinct one costs an encoder pass and a cache entry
-TOPIC_PREDICTED_FRAMES = "dtwm/predicted_frames"
-TOPIC_PREDICTION = "dtwm/prediction"
-TOPIC_DIAGNOSTICS = "/diagnostics"
-CAMERA_FRAME_ID = "chest_camera"  # optical frame of the head camera (REP 103 optical axes)
-PRESSURE_FRAME_ID = {"left": "left_glove", "right": "right_glove"}
-PRESSURE_ENCODING = "32FC1"
 
 # ------------------------------------------------------- clip cache layout, splits, statistics
 CLIP_DIR = "clips"  # clip folders: <cache>/clips/<scene>/<task>/<episode>/<NNN>/{video.mp4,arrays.npz}

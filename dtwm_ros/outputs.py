@@ -26,7 +26,7 @@ from typing import Any, Callable
 
 import numpy as np
 
-from dtwm_data import keys
+from dtwm_msg_adapters import contract as C
 from dtwm_data.hand_track import track_hands
 from dtwm_data.skeleton import Pinhole, hand_centroids, render_skeletons
 from dtwm_msg_adapters.image import rgb_to_image
@@ -88,12 +88,12 @@ def build_outputs(result, types: MessageTypes) -> OutputBatch:
     for i, (frame, off) in enumerate(zip(frames, offsets)):
         stamp = ns_to_stamp(t_k_ns + int(off), types)
         frame_msgs.append(rgb_to_image(np.ascontiguousarray(frame), "rgb8", types=types,
-                                       stamp=stamp, frame_id=keys.CAMERA_FRAME_ID))
-        overlays.append(hand_markers(types=types, stamp=stamp, frame_id=keys.CAMERA_FRAME_ID,
+                                       stamp=stamp, frame_id=C.CAMERA_FRAME_ID))
+        overlays.append(hand_markers(types=types, stamp=stamp, frame_id=C.CAMERA_FRAME_ID,
                                      hw=hw, centroids=pred.centroids[i], visible=visible[i],
                                      in_contact=in_contact, lifetime_ns=period_ns))
     camera = hand_markers(types=types, stamp=ns_to_stamp(t_k_ns, types),
-                          frame_id=keys.CAMERA_FRAME_ID, hw=window.frames.shape[1:3],
+                          frame_id=C.CAMERA_FRAME_ID, hw=window.frames.shape[1:3],
                           centroids=pred.observed_centroids, visible=start_valid,
                           in_contact=in_contact, lifetime_ns=period_ns * max(len(frames), 1),
                           trails=pred.centroids, trails_visible=visible)

@@ -7,11 +7,9 @@ Pure Python (no rclpy) so the rules are unit-tested without a ROS graph; the nod
 
 from __future__ import annotations
 
-import json
 import math
 import re
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any
 
 from dtwm_data import keys
@@ -149,32 +147,20 @@ def help_text() -> str:
 SAMPLER_PARAMS = ("num_inference_steps", "guidance_scale", "footprint_sigma", "tactile_scale")
 
 
-def bundled_checkpoint() -> Path:
-    """The bundled tiny checkpoint folder (``dtwm_model/default``), found without importing torch."""
-    from importlib import resources
-
-    return Path(str(resources.files("dtwm_model") / "default"))
-
-
 def checkpoint_defaults(checkpoint: str) -> dict[str, Any]:
-    """Defaults of the sampler parameters from a checkpoint's ``config.json``.
+    """Defaults of the sampler parameters: the checkpoint's own settings
+    (``dtwm_model.checkpoint.sampler_defaults``; empty = the bundled checkpoint).
 
     A checkpoint knows how it should be sampled (the full preset: the paper's 30 steps, guidance
     6.0, footprint 3.0, lambda 1; the bundled tiny model: guidance 1.0), so those values are the
     node's defaults; ``-p``/``--params-file`` still override them. Unreadable config -> {} (the
-    contract's defaults apply and the model thread reports the load error).
+    contract's defaults apply and the model thread reports the load error); a value outside a
+    parameter's range is left out.
     """
-    path = Path(checkpoint) if checkpoint else bundled_checkpoint()
+    from dtwm_model.checkpoint import sampler_defaults
+
     try:
-        cfg = json.loads((path / "config.json").read_text())
-        sampler, tactile = cfg["sampler"], cfg["model"]["tactile"]
-        out = {
-            "num_inference_steps": int(sampler["num_inference_steps"]),
-            "guidance_scale": float(sampler["guidance_scale"]),
-            "footprint_sigma": float(sampler.get("footprint_sigma") or tactile["sigma_eval"]),
-            "tactile_scale": float(tactile["scale"] if sampler.get("tactile_scale") is None
-                                   else sampler["tactile_scale"]),
-        }
-    except (OSError, ValueError, KeyError, TypeError):
+        out = sampler_defaults(checkpoint or None)
+    except (OSError, ValueError):
         return {}
     return {k: v for k, v in out.items() if check(k, v) is None}

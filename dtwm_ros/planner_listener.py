@@ -16,6 +16,7 @@ from rclpy.node import Node
 from trajectory_msgs.msg import JointTrajectory
 
 from dtwm_data import keys
+from dtwm_msg_adapters import contract as C
 from dtwm_data.pressure_quality import PressureQuality
 from dtwm_msg_adapters.prediction import PlannerPrediction, msg_to_prediction
 from dtwm_msg_adapters.types import MessageError
@@ -64,13 +65,13 @@ class PlannerListener(Node):
         super().__init__("dtwm_planner_listener")
         self.threshold = threshold
         self.received = 0
-        self.create_subscription(JointTrajectory, keys.TOPIC_PREDICTION, self._on_prediction, 10)
+        self.create_subscription(JointTrajectory, C.TOPIC_PREDICTION, self._on_prediction, 10)
 
     def _on_prediction(self, msg: JointTrajectory) -> None:
         try:
             pred = msg_to_prediction(msg)
         except (MessageError, ValueError) as err:
-            self.get_logger().warning(f"{keys.TOPIC_PREDICTION}: unreadable prediction: {err}")
+            self.get_logger().warning(f"{C.TOPIC_PREDICTION}: unreadable prediction: {err}")
             return
         self.received += 1
         print(describe(pred, self.threshold), flush=True)

@@ -77,9 +77,9 @@ class PredictionRecorder(Node):
         self.status_only: deque[dict] = deque(maxlen=STATUS_HISTORY)  # every array, by task
         self._pending_frames: dict[int, tuple] = {}  # frames not yet matched to a prediction
         qos = QoSProfile(depth=2 * keys.PREDICT_FRAMES, reliability=ReliabilityPolicy.RELIABLE)
-        self.create_subscription(Image, keys.TOPIC_PREDICTED_FRAMES, self._on_frame, qos)
-        self.create_subscription(JointTrajectory, keys.TOPIC_PREDICTION, self._on_planner, 10)
-        self.create_subscription(DiagnosticArray, keys.TOPIC_DIAGNOSTICS, self._on_diag, 10)
+        self.create_subscription(Image, C.TOPIC_PREDICTED_FRAMES, self._on_frame, qos)
+        self.create_subscription(JointTrajectory, C.TOPIC_PREDICTION, self._on_planner, 10)
+        self.create_subscription(DiagnosticArray, C.TOPIC_DIAGNOSTICS, self._on_diag, 10)
         marker_qos = QoSProfile(depth=8 * keys.PREDICT_FRAMES,
                                 reliability=ReliabilityPolicy.RELIABLE)
         for topic in (C.TOPIC_OVERLAY_PREDICTED, C.TOPIC_OVERLAY_CAMERA):

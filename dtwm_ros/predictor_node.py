@@ -26,7 +26,6 @@ from rclpy.parameter import Parameter
 
 from diagnostic_msgs.msg import DiagnosticArray
 
-from dtwm_data import keys
 from dtwm_data.window import StreamWindow, WindowConfig
 from dtwm_msg_adapters import contract as C
 from dtwm_msg_adapters import types as msg_types
@@ -77,7 +76,7 @@ class PredictorNode(LifecycleNode):
         self.context.on_shutdown(self.loop.request_stop)
         self.inputs_group = MutuallyExclusiveCallbackGroup()
         # Published in every lifecycle state, so a plain publisher, not a lifecycle one.
-        self.pub_diag = self.create_publisher(DiagnosticArray, keys.TOPIC_DIAGNOSTICS, 10)
+        self.pub_diag = self.create_publisher(DiagnosticArray, C.TOPIC_DIAGNOSTICS, 10)
         self.create_timer(DIAGNOSTICS_PERIOD_S, self._tick,
                           callback_group=MutuallyExclusiveCallbackGroup())
         if self.cfg["autostart"]:
@@ -274,11 +273,11 @@ class PredictorNode(LifecycleNode):
 
 USAGE = f"""usage: ros2 run dtwm_ros predictor [--ros-args -p NAME:=VALUE ... | --params-file FILE]
 
-The DTWM predictor, a managed (lifecycle) node. Subscribes to {keys.TOPIC_CAMERA},
-{keys.TOPIC_PRESSURE['left']}, {keys.TOPIC_PRESSURE['right']}, {keys.TOPIC_JOINTS['left']},
-{keys.TOPIC_JOINTS['right']} and {keys.TOPIC_TASK}; publishes {keys.TOPIC_PREDICTED_FRAMES},
-{keys.TOPIC_PREDICTION}, {C.TOPIC_OVERLAY_PREDICTED}, {C.TOPIC_OVERLAY_CAMERA} and
-{keys.TOPIC_DIAGNOSTICS}.
+The DTWM predictor, a managed (lifecycle) node. Subscribes to {C.TOPIC_CAMERA},
+{C.TOPIC_PRESSURE['left']}, {C.TOPIC_PRESSURE['right']}, {C.TOPIC_JOINTS['left']},
+{C.TOPIC_JOINTS['right']} and {C.TOPIC_TASK}; publishes {C.TOPIC_PREDICTED_FRAMES},
+{C.TOPIC_PREDICTION}, {C.TOPIC_OVERLAY_PREDICTED}, {C.TOPIC_OVERLAY_CAMERA} and
+{C.TOPIC_DIAGNOSTICS}.
 
 parameters:
 {P.help_text()}

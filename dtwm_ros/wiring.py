@@ -92,8 +92,8 @@ def make_publishers(node) -> dict[str, Any]:
     # several markers per frame, a burst of frames: room for all of them
     overlay_qos = QoSProfile(depth=8 * keys.PREDICT_FRAMES, reliability=ReliabilityPolicy.RELIABLE)
     return {
-        "frames": node.create_lifecycle_publisher(Image, keys.TOPIC_PREDICTED_FRAMES, frames_qos),
-        "prediction": node.create_lifecycle_publisher(JointTrajectory, keys.TOPIC_PREDICTION, 10),
+        "frames": node.create_lifecycle_publisher(Image, C.TOPIC_PREDICTED_FRAMES, frames_qos),
+        "prediction": node.create_lifecycle_publisher(JointTrajectory, C.TOPIC_PREDICTION, 10),
         "overlay": node.create_lifecycle_publisher(ImageMarker, C.TOPIC_OVERLAY_PREDICTED,
                                                    overlay_qos),
         "camera_overlay": node.create_lifecycle_publisher(ImageMarker, C.TOPIC_OVERLAY_CAMERA,
@@ -104,12 +104,12 @@ def make_publishers(node) -> dict[str, Any]:
 # ------------------------------------------------------------------------------ inputs
 def input_topics() -> tuple[str, ...]:
     """The stamped input topics whose silence is reported."""
-    return (keys.TOPIC_CAMERA, *keys.TOPIC_PRESSURE.values(), *keys.TOPIC_JOINTS.values())
+    return (C.TOPIC_CAMERA, *C.TOPIC_PRESSURE.values(), *C.TOPIC_JOINTS.values())
 
 
 def hand_of_topic(topic: str) -> str | None:
     return next((h for h in keys.HANDS
-                 if topic in (keys.TOPIC_PRESSURE[h], keys.TOPIC_JOINTS[h])), None)
+                 if topic in (C.TOPIC_PRESSURE[h], C.TOPIC_JOINTS[h])), None)
 
 
 def resolved(node, topic: str) -> str:
@@ -146,25 +146,25 @@ def make_subscriptions(node, group) -> list:
                           durability=DurabilityPolicy.VOLATILE)
     task_qos = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                           durability=DurabilityPolicy.TRANSIENT_LOCAL)
-    subs = [node.create_subscription(Image, keys.TOPIC_CAMERA, lambda m: on_camera(node, m),
+    subs = [node.create_subscription(Image, C.TOPIC_CAMERA, lambda m: on_camera(node, m),
                                      camera_qos, callback_group=group)]
     for hand in keys.HANDS:
         subs.append(node.create_subscription(
-            Image, keys.TOPIC_PRESSURE[hand], lambda m, h=hand: on_pressure(node, h, m),
+            Image, C.TOPIC_PRESSURE[hand], lambda m, h=hand: on_pressure(node, h, m),
             side_qos, callback_group=group))
         subs.append(node.create_subscription(
-            PoseArray, keys.TOPIC_JOINTS[hand], lambda m, h=hand: on_joints(node, h, m),
+            PoseArray, C.TOPIC_JOINTS[hand], lambda m, h=hand: on_joints(node, h, m),
             side_qos, callback_group=group))
-    subs.append(node.create_subscription(String, keys.TOPIC_TASK, lambda m: on_task(node, m),
+    subs.append(node.create_subscription(String, C.TOPIC_TASK, lambda m: on_task(node, m),
                                          task_qos, callback_group=group))
     node.resolved_topics = {t: s.topic_name for t, s in zip(
-        (keys.TOPIC_CAMERA, keys.TOPIC_PRESSURE["left"], keys.TOPIC_JOINTS["left"],
-         keys.TOPIC_PRESSURE["right"], keys.TOPIC_JOINTS["right"], keys.TOPIC_TASK), subs)}
+        (C.TOPIC_CAMERA, C.TOPIC_PRESSURE["left"], C.TOPIC_JOINTS["left"],
+         C.TOPIC_PRESSURE["right"], C.TOPIC_JOINTS["right"], C.TOPIC_TASK), subs)}
     return subs
 
 
 def on_camera(node, msg: Image) -> None:
-    topic = keys.TOPIC_CAMERA
+    topic = C.TOPIC_CAMERA
     if not node.accepting(topic):
         return
     try:
@@ -181,7 +181,7 @@ def on_camera(node, msg: Image) -> None:
 
 
 def on_pressure(node, hand: str, msg: Image) -> None:
-    topic = keys.TOPIC_PRESSURE[hand]
+    topic = C.TOPIC_PRESSURE[hand]
     if not node.accepting(topic):
         return
     try:
@@ -194,7 +194,7 @@ def on_pressure(node, hand: str, msg: Image) -> None:
 
 
 def on_joints(node, hand: str, msg: PoseArray) -> None:
-    topic = keys.TOPIC_JOINTS[hand]
+    topic = C.TOPIC_JOINTS[hand]
     if not node.accepting(topic):
         return
     try:
@@ -211,7 +211,7 @@ def on_joints(node, hand: str, msg: PoseArray) -> None:
 
 
 def on_task(node, msg: String) -> None:
-    topic = keys.TOPIC_TASK
+    topic = C.TOPIC_TASK
     if node.window.set_task(msg.data):
         node.task_from_topic = True
         return
@@ -231,7 +231,8 @@ def load_bundle(cfg: dict[str, Any], logger) -> ModelBundle:
     import torch
 
     from dtwm_data.contact_stats import load_release_predictors
-    from dtwm_model.predictor import Predictor, default_checkpoint
+    from dtwm_model.checkpoint import bundled_checkpoint
+    from dtwm_model.predictor import Predictor
 
     if not cfg["device"].startswith("cuda") and (os.cpu_count() or 1) > 1:
         # Leave a core to the executor: on a small CPU a model using every core starves the
@@ -242,7 +243,7 @@ def load_bundle(cfg: dict[str, Any], logger) -> ModelBundle:
                    if cfg[k]})
     path = cfg["checkpoint"] or None
     predictor = Predictor.from_checkpoint(path, device=cfg["device"], **kwargs)
-    folder = default_checkpoint() if path is None else path
+    folder = bundled_checkpoint() if path is None else path
     release, errors = load_release_predictors(folder)
     for chunk, err in errors.items():
         logger.warning(f"release predictor chunk {chunk}: {err}; its probability is published "

@@ -82,7 +82,7 @@ def merge_shards(out: Path) -> Path:
 def _predict(predictor, sample, job: EvalJob):
     import torch
 
-    from dtwm_model.predictor import window_from_clip
+    from dtwm_data.clip_window import window_from_clip
 
     window = window_from_clip(sample)
     generator = torch.Generator().manual_seed(clip_seed(job.seed, sample.clip_id))

@@ -1,6 +1,6 @@
-"""DTWM checkpoints: only what training changed, plus everything needed to rebuild the rest.
+"""DTWM checkpoints: the one module that knows a checkpoint folder's layout.
 
-Layout of a checkpoint folder::
+Only what training changed is stored, plus everything needed to rebuild the rest::
 
     config.json               DTWMConfig (model, codec, text, train, sampler, resolution)
     model.safetensors         trained parameters only (LoRA, patch embedding, tactile pathway;
@@ -11,6 +11,17 @@ Layout of a checkpoint folder::
     text_encoder.safetensors  tiny random UMT5 weights (umt5-xxl is loaded from its folder)
     trainer_state.json        step, seconds, files (what wrote it)
     training_state/           optimizer.pt + lr_scheduler.pt (resume only; optional)
+    training_log.jsonl        one JSON line per logged step and held-out check (``Trainer``)
+    release_predictor_chunk1.json, release_predictor_chunk2.json
+                              the corpus's release predictors (``dtwm stats``), which the ROS
+                              node's diagnostics load (optional; a missing one is reported)
+    provenance.json           how the bundled default was made (``train_default``: command,
+                              corpus, steps, seconds, the last held-out check, versions)
+
+``bundled_checkpoint()`` is the packaged default (``dtwm_model/default/``, every file above but
+``training_state/``). Importing this module needs no torch: the node's parameter defaults
+(``sampler_defaults``) and ``is_checkpoint`` are read without it; tensors are read and written
+through safetensors / torch imported inside the functions that need them.
 
 Loading never unpickles: tensors come from safetensors, ``training_state/*.pt`` through
 ``torch.load(weights_only=True)`` (plain containers of tensors and numbers; anything else --
@@ -27,24 +38,32 @@ from __future__ import annotations
 import json
 import os
 import shutil
+from importlib import resources
 from pathlib import Path
+from typing import Any
 
-import torch
-
+from dtwm_data import keys
 from dtwm_data.channels import ChannelStats
 
 from .pipeline_config import DTWMConfig
 
 CONFIG_FILE = "config.json"
 WEIGHTS_FILE = "model.safetensors"
-STATS_FILE = "channel_stats.json"
+STATS_FILE = keys.CHANNEL_STATS_FILE
 CODEC_FILE = "codec.safetensors"
 TEXT_FILE = "text_encoder.safetensors"
 STATE_FILE = "trainer_state.json"
 TRAINING_DIR = "training_state"
+TRAINING_LOG_FILE = "training_log.jsonl"
+RELEASE_PREDICTOR_FILES = keys.RELEASE_PREDICTOR_FILES
+PROVENANCE_FILE = "provenance.json"
 FORMAT = "dtwm_checkpoint"
 
 __all__ = [
+    "bundled_checkpoint",
+    "read_config_dict",
+    "sampler_settings",
+    "sampler_defaults",
     "save_checkpoint",
     "read_config",
     "read_trained_parameters",
@@ -58,6 +77,11 @@ __all__ = [
     "CONFIG_FILE",
     "WEIGHTS_FILE",
 ]
+
+
+def bundled_checkpoint() -> Path:
+    """The bundled tiny checkpoint folder (``dtwm_model/default/``)."""
+    return Path(str(resources.files("dtwm_model") / "default"))
 
 
 def _save_tensors(tensors: dict[str, torch.Tensor], path: Path, metadata: dict | None = None) -> None:
@@ -97,6 +121,8 @@ def read_state_file(path: str | Path) -> dict:
     """
     import pickle
 
+    import torch
+
     try:
         return torch.load(path, map_location="cpu", weights_only=True)
     except (pickle.UnpicklingError, RuntimeError, EOFError, OSError, ValueError) as exc:
@@ -112,6 +138,8 @@ def save_checkpoint(path: str | Path, model, cfg: DTWMConfig, stats: ChannelStat
     ``codec`` is saved only when it is a PCA codec, ``text`` (a PromptEncoder) only for the tiny
     encoder; ``optimizer``/``lr_scheduler`` go to ``training_state/`` for resuming.
     """
+    import torch
+
     from .codec import PCABlockCodec
     from .loading import trainable_state_dict
 
@@ -161,9 +189,10 @@ CONFIG_FIELDS = ("name", "model", "codec", "text", "train", "sampler", "height",
 """The top-level fields of a checkpoint's ``config.json`` (``DTWMConfig.to_dict``)."""
 
 
-def read_config(path: str | Path) -> DTWMConfig:
-    """The checkpoint's DTWMConfig. A ``config.json`` lacking any of ``CONFIG_FIELDS`` is
-    refused (an empty one would otherwise become the full preset)."""
+def read_config_dict(path: str | Path) -> dict[str, Any]:
+    """The checkpoint's ``config.json`` as plain JSON (no config classes, no torch). One
+    lacking any of ``CONFIG_FIELDS`` is refused (an empty one would otherwise become the full
+    preset). Errors name the file."""
     f = _require(Path(path)) / CONFIG_FILE
     try:
         data = json.loads(f.read_text())
@@ -175,7 +204,43 @@ def read_config(path: str | Path) -> DTWMConfig:
     if missing:
         raise ValueError(f"{f}: field(s) {missing} missing; a checkpoint's config.json is "
                          f"written whole by save_checkpoint (refusing to fill it in from a preset)")
-    return DTWMConfig.from_json(f)
+    return data
+
+
+def read_config(path: str | Path) -> DTWMConfig:
+    """The checkpoint's DTWMConfig (``read_config_dict``, then validated field by field)."""
+    data = read_config_dict(path)
+    try:
+        return DTWMConfig.from_dict(data)
+    except (ValueError, TypeError) as exc:
+        raise ValueError(f"{Path(path) / CONFIG_FILE}: {exc}") from exc
+
+
+def sampler_settings(config: dict[str, Any]) -> dict[str, Any]:
+    """How a checkpoint asks to be sampled, from its ``config.json`` dict: steps, guidance and
+    the tactile footprint width and lambda in use at inference, where the sampler's null
+    ``footprint_sigma`` / ``tactile_scale`` mean the model's ``TactileConfig.sigma_eval`` /
+    ``scale`` (``SamplerConfig``; ``Predictor.apply_sampler_settings`` applies the same rule
+    to the live model). Raises KeyError / TypeError / ValueError on a malformed dict."""
+    sampler, tactile = config["sampler"], config["model"]["tactile"]
+    sigma = sampler.get("footprint_sigma")
+    scale = sampler.get("tactile_scale")
+    return {
+        "num_inference_steps": int(sampler["num_inference_steps"]),
+        "guidance_scale": float(sampler["guidance_scale"]),
+        "footprint_sigma": float(tactile["sigma_eval"] if sigma is None else sigma),
+        "tactile_scale": float(tactile["scale"] if scale is None else scale),
+    }
+
+
+def sampler_defaults(path: str | Path | None = None) -> dict[str, Any]:
+    """``sampler_settings`` of the checkpoint at ``path`` (None = the bundled one). Raises
+    FileNotFoundError / ValueError naming the file when it cannot be read."""
+    folder = bundled_checkpoint() if path is None else Path(path)
+    try:
+        return sampler_settings(read_config_dict(folder))
+    except (KeyError, TypeError) as exc:
+        raise ValueError(f"{folder / CONFIG_FILE}: no sampler settings ({exc!r})") from exc
 
 
 def read_trained_parameters(path: str | Path) -> dict[str, torch.Tensor]:

@@ -4,7 +4,8 @@
 Wan2.2-TI2V-5B shape, 148 input channels, injection after blocks {0, 6, 12, 18, 24}, LoRA rank
 64 / scale 64). ``ModelConfig.preset("tiny")`` uses the same classes at a size that trains on two
 CPU cores. Every config round-trips through JSON (``to_json`` / ``from_json``) and is validated
-in ``__post_init__`` so a bad file fails when it is read, naming the field.
+in ``__post_init__`` so a bad file fails when it is read, naming the field (the shared base:
+``dtwm_data.config_base.ConfigBase``).
 
 The pipeline around the network (codec, text encoder, trainer, sampler) has its own configs in
 ``dtwm_model.pipeline_config``; this module only describes the network.
@@ -12,34 +13,20 @@ The pipeline around the network (codec, text encoder, trainer, sampler) has its 
 
 from __future__ import annotations
 
-import dataclasses
 import json
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from dtwm_data import keys
+from dtwm_data.config_base import ConfigBase
+from dtwm_data.config_base import check as _check
 
-TACTILE_VARIANTS = (
-    "dtwm",
-    "control",
-    "touchworld",
-    "vtwm",
-    "feelworld",
-    "taxel_contact",
-    "contact_bit",
-    "pathway_off",
-)
 PREDICTIONS = ("velocity", "x0_anchored")
 
 
-def _check(cond: bool, name: str, msg: str) -> None:
-    if not cond:
-        raise ValueError(f"{name}: {msg}")
-
-
 @dataclass
-class TransformerConfig:
+class TransformerConfig(ConfigBase):
     """Shape of the diffusers ``WanTransformer3DModel`` (input/output channels come from
     ``ModelConfig.latent_channels``)."""
 
@@ -88,11 +75,12 @@ class TransformerConfig:
 
 
 @dataclass
-class TactileConfig:
+class TactileConfig(ConfigBase):
     """The tactile pathway (paper section "Tactile conditioning at the hands")."""
 
     variant: str = "dtwm"
-    """Which pathway: one of ``TACTILE_VARIANTS`` (issue #6 adds the comparisons)."""
+    """Which pathway: a name registered in ``dtwm_model.variants`` (``variant_names()``: the
+    paper's ``dtwm`` and the comparisons of docs/VARIANTS.md, plus any ``register_pathway``)."""
     injection_blocks: tuple[int, ...] = (0, 6, 12, 18, 24)
     """Blocks after which the residual of eq. (2) is added (0-based)."""
     num_channels: tuple[int, int] = (keys.NUM_CHANNELS["left"], keys.NUM_CHANNELS["right"])
@@ -117,8 +105,10 @@ class TactileConfig:
     def __post_init__(self) -> None:
         self.injection_blocks = tuple(int(b) for b in self.injection_blocks)
         self.num_channels = tuple(int(c) for c in self.num_channels)
-        _check(self.variant in TACTILE_VARIANTS, "TactileConfig.variant",
-               f"{self.variant!r} is not one of {TACTILE_VARIANTS}")
+        from .variants.registry import variant_names
+
+        _check(self.variant in variant_names(), "TactileConfig.variant",
+               f"{self.variant!r} is not one of {variant_names()}")
         _check(len(set(self.injection_blocks)) == len(self.injection_blocks)
                and all(b >= 0 for b in self.injection_blocks),
                "TactileConfig.injection_blocks", f"need distinct non-negative block indices, got "
@@ -142,7 +132,7 @@ class TactileConfig:
 
 
 @dataclass
-class LoRAConfig:
+class LoRAConfig(ConfigBase):
     """Adapter on the transformer's nn.Linear modules (peft)."""
 
     rank: int = 64
@@ -165,7 +155,7 @@ class LoRAConfig:
 
 
 @dataclass
-class ModelConfig:
+class ModelConfig(ConfigBase):
     """The whole DTWM network."""
 
     name: str = "full"
@@ -231,52 +221,6 @@ class ModelConfig:
             qk_norm=t.qk_norm, eps=t.eps, image_dim=None, added_kv_proj_dim=None,
             rope_max_seq_len=t.rope_max_seq_len,
         )
-
-    # -------------------------------------------------------------------- JSON
-    def to_dict(self) -> dict[str, Any]:
-        d = dataclasses.asdict(self)
-        d["transformer"]["patch_size"] = list(self.transformer.patch_size)
-        d["tactile"]["injection_blocks"] = list(self.tactile.injection_blocks)
-        d["tactile"]["num_channels"] = list(self.tactile.num_channels)
-        return d
-
-    @classmethod
-    def from_dict(cls, data: dict[str, Any]) -> "ModelConfig":
-        known = {f.name for f in dataclasses.fields(cls)}
-        unknown = sorted(set(data) - known)
-        if unknown:
-            raise ValueError(f"ModelConfig: unknown field(s) {unknown}")
-        sub = {"transformer": TransformerConfig, "tactile": TactileConfig, "lora": LoRAConfig}
-        kwargs = dict(data)
-        for name, klass in sub.items():
-            if name in kwargs and isinstance(kwargs[name], dict):
-                fields = {f.name for f in dataclasses.fields(klass)}
-                extra = sorted(set(kwargs[name]) - fields)
-                if extra:
-                    raise ValueError(f"ModelConfig.{name}: unknown field(s) {extra}")
-                kwargs[name] = klass(**kwargs[name])
-        return cls(**kwargs)
-
-    def to_json(self, path: str | Path | None = None) -> str:
-        text = json.dumps(self.to_dict(), indent=2)
-        if path is not None:
-            Path(path).write_text(text + "\n")
-        return text
-
-    @classmethod
-    def from_json(cls, source: str | Path) -> "ModelConfig":
-        """Read from a JSON file path or a JSON string."""
-        text = str(source)
-        if not text.lstrip().startswith("{"):
-            path = Path(source)
-            if not path.is_file():
-                raise FileNotFoundError(f"model config {path} does not exist")
-            text = path.read_text()
-            try:
-                return cls.from_dict(json.loads(text))
-            except (ValueError, TypeError) as exc:
-                raise ValueError(f"{path}: {exc}") from exc
-        return cls.from_dict(json.loads(text))
 
     @classmethod
     def preset(cls, name: str) -> "ModelConfig":

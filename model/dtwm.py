@@ -36,7 +36,7 @@ Model::
                 timestep,                         # (B,) or (B, T) flow-matching timesteps in [0, 1000]
                 encoder_hidden_states,            # (B, L, text_dim) prompt embeddings
                 observed_k,                       # int or (B,) long: last observed PIXEL frame K
-                tactile=None,                     # TactileInputs or None (None = no tactile residual)
+                tactile=None,                     # TactileInputs, TactileState or None (no tactile residual)
                 observed_cache=None)              # ObservedCache from encode_observed, or None
     -> Tensor (B, z, T, H, W)                     # velocity, or x0 - reference for
                                                   # cfg.prediction 'x0_anchored' (parameterisation)
@@ -65,6 +65,15 @@ Observed-block K/V cache (sampling)::
   prompt) and pass the same ``encoder_hidden_states``, ``observed_k`` (one K for the batch) and
   ``tactile`` to both calls. Outputs equal the full forward within float tolerance.
 
+Tactile state once per prediction (sampling)::
+
+    state = model.prepare_tactile(tactile, hidden_states, observed_k)   # a TactileState
+    out = model(hidden_states, timestep, encoder_hidden_states, observed_k, tactile=state, ...)
+
+  The pathway's state (embedding, footprints, VT-WM's tokens) depends on the inputs, the grid
+  and K only, never on the noisy latents or the timestep, so ``tactile`` also takes the state
+  computed once; outputs are identical to passing the ``TactileInputs`` at every call.
+
 Lower-level entry (tests, diffusers-equivalence checks)::
 
     model.forward_frames(hidden_states, frame_timesteps (B, T), encoder_hidden_states,
@@ -74,8 +83,9 @@ Lower-level entry (tests, diffusers-equivalence checks)::
   (default ``latent_chunk_index``); with ``chunks`` all zero it equals diffusers'
   ``WanTransformer3DModel.forward`` with per-token timesteps.
 
-Tactile variants (``TactileConfig.variant``; ``dtwm_model.tactile.TACTILE_PATHWAYS``): dtwm,
-control, pathway_off, taxel_contact, contact_bit, touchworld, feelworld, vtwm. A variant only
+Tactile variants (``TactileConfig.variant``; registered plug-ins in ``dtwm_model.variants``,
+names from ``variant_names()``): dtwm, control, pathway_off, taxel_contact, contact_bit,
+touchworld, feelworld, vtwm. A variant only
 changes ``model.tactile``; VT-WM appends 2 T tokens (timestep 0, no rotary phase, their latent
 frame's chunk) that the wrapper drops at the output.
 
@@ -106,7 +116,8 @@ from .attention import AttentionPlan, BlockCausalAttnProcessor, BlockCausalConte
     latent_chunk_index
 from .config import ModelConfig
 from .parameterisation import zero_output_layer
-from .tactile import TactileInputs, TactilePathway, TactileState, build_tactile_pathway
+from .tactile import TactileInputs, TactilePathway, TactileState
+from .variants import build_tactile_pathway
 
 
 @dataclass
@@ -295,7 +306,7 @@ class DTWMTransformer(nn.Module):
                              f"{self.cfg.transformer.text_dim}), got {tuple(text.shape)}")
 
     def forward(self, hidden_states: torch.Tensor, timestep, encoder_hidden_states: torch.Tensor,
-                observed_k, tactile: TactileInputs | None = None,
+                observed_k, tactile: TactileInputs | TactileState | None = None,
                 observed_cache: ObservedCache | None = None) -> torch.Tensor:
         self._check_inputs(hidden_states, encoder_hidden_states)
         b, _, t, h, w = hidden_states.shape
@@ -308,7 +319,7 @@ class DTWMTransformer(nn.Module):
 
     def forward_frames(self, hidden_states: torch.Tensor, frame_timesteps: torch.Tensor,
                        encoder_hidden_states: torch.Tensor, last_observed: torch.Tensor,
-                       tactile: TactileInputs | None = None,
+                       tactile: TactileInputs | TactileState | None = None,
                        chunks: torch.Tensor | None = None) -> torch.Tensor:
         """The full forward with explicit per-frame timesteps (B, T) (not forced to 0) and,
         optionally, explicit chunk indices (B, T) (default: ``latent_chunk_index``)."""
@@ -327,12 +338,32 @@ class DTWMTransformer(nn.Module):
         n = tokens.num_video
         return self._head(hidden[:, :n], tokens.temb[:, :n], b, t, *grid)
 
+    def prepare_tactile(self, tactile: TactileInputs | None, hidden_states: torch.Tensor,
+                        observed_k) -> TactileState | None:
+        """The pathway's state for ``hidden_states``' batch and grid (its values are never
+        read), to pass as ``tactile`` to every call of one prediction."""
+        b, _, t, h, w = hidden_states.shape
+        _, p_h, p_w = self.transformer.config.patch_size
+        m = self._last_observed(observed_k, b, t)
+        return self._prepare(tactile, (h // p_h, w // p_w), t, m, b)
+
     def _prepare(self, tactile, grid, t, last_observed, b) -> TactileState | None:
         if tactile is None:
             return None
+        if isinstance(tactile, TactileState):
+            got = (tactile.embedding.shape[0], tactile.embedding.shape[1], tuple(tactile.grid_hw))
+            if got != (b, t, tuple(grid)) or tactile.last_observed is None \
+                    or not torch.equal(tactile.last_observed, last_observed):
+                raise ValueError(f"tactile state was prepared for (B, T, grid) = {got}, m = "
+                                 f"{tactile.last_observed}; this call has {(b, t, tuple(grid))}, "
+                                 f"m = {last_observed}")
+            return tactile
         if tactile.batch_size != b:
             raise ValueError(f"tactile batch {tactile.batch_size} != video batch {b}")
-        return self.tactile.prepare(tactile, grid, t, last_observed)
+        state = self.tactile.prepare(tactile, grid, t, last_observed)
+        if state is not None:
+            state.last_observed = last_observed
+        return state
 
     # ------------------------------------------------------------ observed cache
     @staticmethod
@@ -343,7 +374,8 @@ class DTWMTransformer(nn.Module):
         return int(m[0])
 
     def encode_observed(self, hidden_states: torch.Tensor, encoder_hidden_states: torch.Tensor,
-                        observed_k, tactile: TactileInputs | None = None) -> ObservedCache:
+                        observed_k, tactile: TactileInputs | TactileState | None = None
+                        ) -> ObservedCache:
         """Run the observed block (latents 0..m, timestep 0) once and keep each layer's keys
         and values. Only frames 0..m of ``hidden_states`` are read."""
         self._check_inputs(hidden_states, encoder_hidden_states)

@@ -51,7 +51,9 @@ class HeldOutCheck:
         """{mode: {psnr, ssim, held_psnr, held_ssim, steps}} means over the clips, plus n."""
         from dtwm_eval.metrics import ssim_frames
 
-        from .predictor import Predictor, window_from_clip
+        from dtwm_data.clip_window import window_from_clip
+
+        from .predictor import Predictor
 
         was_training = model.training
         model.eval()

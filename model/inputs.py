@@ -115,13 +115,6 @@ class ModelInputs:
     def batch_size(self) -> int:
         return int(self.mask.shape[0])
 
-    @property
-    def observed_latents(self) -> torch.Tensor:
-        """Clean latents of the observed frames (the reference latents: the same encoding of
-        frames 0..K), zero elsewhere; (B, z, T, h, w)."""
-        keep = self.observed_mask().to(self.reference.dtype)
-        return self.reference * keep
-
     def observed_mask(self) -> torch.Tensor:
         """(B, 1, T, 1, 1) bool, True on latent frames 0..m."""
         t = torch.arange(self.reference.shape[2], device=self.reference.device)

@@ -1,7 +1,8 @@
 """Typed configs of everything around the transformer: codec, text encoder, training, sampling.
 
 ``DTWMConfig`` composes the core ``ModelConfig`` (transformer, tactile pathway, LoRA; see
-``config.py``) with the four configs here into the one object a checkpoint stores as JSON.
+``config.py``) with the four configs here into the one object a checkpoint stores as JSON (validation and
+the JSON round trip: ``dtwm_data.config_base.ConfigBase``).
 Numbers are the paper's (Method; appendix "Model and training details", Table "One recipe";
 appendix "Evaluation protocol"). Two presets: ``full`` (Wan2.2-Fun-5B-InP, Wan2.2 VAE,
 umt5-xxl, 384 x 512) and ``tiny`` (same classes at toy width, a PCA block codec and a random
@@ -10,14 +11,12 @@ UMT5 with a word-hash tokenizer, 96 x 128) that trains on two CPU cores.
 
 from __future__ import annotations
 
-import dataclasses
-import json
-import typing
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
 
 from dtwm_data import keys
+from dtwm_data.config_base import ConfigBase
+from dtwm_data.config_base import check as _check
 
 from .config import ModelConfig
 
@@ -42,100 +41,9 @@ TINY_SHIFT = 3.0  # flow-matching shift of the tiny preset, training and samplin
 DTYPES = ("float32", "bfloat16", "float16", "float64")
 
 
-# ------------------------------------------------------------------------------ JSON helpers
-def config_to_dict(cfg: Any) -> Any:
-    """Dataclass (nested) -> plain JSON types; tuples become lists. Uses ``to_dict`` when the
-    object defines one (so the core ModelConfig keeps its own serialisation)."""
-    if dataclasses.is_dataclass(cfg) and not isinstance(cfg, type):
-        own = getattr(cfg, "to_dict", None)
-        if own is not None and type(cfg).__module__ != __name__:
-            return own()
-        return {f.name: config_to_dict(getattr(cfg, f.name)) for f in dataclasses.fields(cfg)}
-    if isinstance(cfg, (list, tuple)):
-        return [config_to_dict(v) for v in cfg]
-    if isinstance(cfg, dict):
-        return {k: config_to_dict(v) for k, v in cfg.items()}
-    return cfg
-
-
-def config_from_dict(cls: type, data: dict, where: str | None = None) -> Any:
-    """Plain dict -> dataclass ``cls``; unknown fields are an error naming them and ``where``.
-
-    Nested dataclass fields recurse (or use the nested class's own ``from_dict``); list values
-    of tuple-typed fields become tuples so a round trip compares equal.
-    """
-    where = where or cls.__name__
-    if not isinstance(data, dict):
-        raise ValueError(f"{where}: expected a JSON object, got {type(data).__name__}")
-    names = {f.name for f in dataclasses.fields(cls)}
-    unknown = sorted(set(data) - names)
-    if unknown:
-        raise ValueError(f"{where}: unknown field(s) {unknown}; known: {sorted(names)}")
-    hints = typing.get_type_hints(cls)
-    kwargs = {}
-    for name, value in data.items():
-        kwargs[name] = _coerce(hints[name], value, f"{where}.{name}")
-    return cls(**kwargs)
-
-
-def _coerce(tp: Any, value: Any, where: str) -> Any:
-    if dataclasses.is_dataclass(tp):
-        own = tp.__dict__.get("from_dict")
-        if own is not None and tp.__module__ != __name__:
-            return tp.from_dict(value)
-        return config_from_dict(tp, value, where)
-    origin = typing.get_origin(tp)
-    if origin is tuple and isinstance(value, list):
-        return tuple(value)
-    if origin in (typing.Union, getattr(__import__("types"), "UnionType", None)):
-        if isinstance(value, list) and any(typing.get_origin(a) is tuple for a in typing.get_args(tp)):
-            return tuple(value)
-    return value
-
-
-class _JsonMixin:
-    """``to_dict`` / ``from_dict`` / ``to_json`` / ``from_json`` for the configs below."""
-
-    def to_dict(self) -> dict:
-        return {f.name: config_to_dict(getattr(self, f.name)) for f in dataclasses.fields(self)}
-
-    @classmethod
-    def from_dict(cls, data: dict):
-        return config_from_dict(cls, data)
-
-    def to_json(self, path: str | Path | None = None) -> str:
-        text = json.dumps(self.to_dict(), indent=2)
-        if path is not None:
-            Path(path).write_text(text + "\n")
-        return text
-
-    @classmethod
-    def from_json(cls, source: str | Path):
-        """Load from a JSON file path or a JSON string; errors name the file."""
-        text = str(source)
-        path = Path(text) if not text.lstrip().startswith("{") else None
-        if path is not None:
-            if not path.is_file():
-                raise FileNotFoundError(f"config file not found: {path}")
-            text = path.read_text()
-        try:
-            data = json.loads(text)
-        except json.JSONDecodeError as exc:
-            raise ValueError(f"{path or 'config JSON'}: not valid JSON ({exc})") from exc
-        try:
-            return cls.from_dict(data)
-        except (ValueError, TypeError) as exc:
-            raise ValueError(f"{path or 'config JSON'}: {exc}") from exc
-
-
-def _check(cond: bool, where: str, msg: str) -> None:
-    if not cond:
-        raise ValueError(f"{where}: {msg}")
-
-
 # ---------------------------------------------------------------------------------- codec
 @dataclass
-class CodecConfig(_JsonMixin):
+class CodecConfig(ConfigBase):
     """The video autoencoder: the Wan2.2 VAE (``kind='wan'``) or the tiny PCA block codec."""
 
     kind: str = "wan"
@@ -197,7 +105,7 @@ class CodecConfig(_JsonMixin):
 
 # ----------------------------------------------------------------------------------- text
 @dataclass
-class TextConfig(_JsonMixin):
+class TextConfig(ConfigBase):
     """The frozen text encoder: umt5-xxl (``kind='umt5'``) or a tiny random UMT5."""
 
     kind: str = "umt5"
@@ -242,7 +150,7 @@ class TextConfig(_JsonMixin):
 
 # ------------------------------------------------------------------------------- training
 @dataclass
-class TrainConfig(_JsonMixin):
+class TrainConfig(ConfigBase):
     """The training recipe (paper Table "One recipe for every model")."""
 
     learning_rate: float = 3e-5
@@ -333,7 +241,7 @@ class TrainConfig(_JsonMixin):
 
 # ------------------------------------------------------------------------------- sampling
 @dataclass
-class SamplerConfig(_JsonMixin):
+class SamplerConfig(ConfigBase):
     """Inference (paper appendix "Evaluation protocol", deployment setting and sampling)."""
 
     num_inference_steps: int = 30
@@ -374,7 +282,7 @@ class SamplerConfig(_JsonMixin):
 
 # ------------------------------------------------------------------------------- complete
 @dataclass
-class DTWMConfig(_JsonMixin):
+class DTWMConfig(ConfigBase):
     """Everything a checkpoint needs to rebuild the pipeline: model + codec + text + recipes."""
 
     name: str = "full"

@@ -30,31 +30,9 @@ from .inputs import InputBuilder, frames_to_tensor, prompt_for_task, to_uint8
 from .pipeline_config import DTWMConfig, SamplerConfig
 from .sampler import DTWMSampler
 
-__all__ = ["Predictor", "Prediction", "default_checkpoint", "prompt_for_task", "window_from_clip"]
+__all__ = ["Predictor", "Prediction", "prompt_for_task"]
 
 _OVERRIDES = {f.name for f in dataclasses.fields(SamplerConfig)} - {"negative_prompt", "shift", "observed_k"}
-
-
-def default_checkpoint() -> Path:
-    """The bundled tiny checkpoint (``dtwm_model/default/``)."""
-    return Path(__file__).resolve().parent / "default"
-
-
-def window_from_clip(sample, observed_k: int = keys.OBSERVED_K):
-    """The first K + 1 frames of a ClipSample as an ObservedWindow (evaluation, ``dtwm predict``)."""
-    from dtwm_data.window import ObservedWindow
-
-    n = observed_k + 1
-    pressure = np.asarray(sample.pressure[:n], dtype=np.float32).copy()
-    pressure[:, ~np.asarray(sample.onhand, dtype=bool)] = np.nan  # window convention: NaN off-hand
-    stamps = np.asarray(sample.timestamps[:n], dtype=np.float64)
-    period = float(np.median(np.diff(stamps))) if n > 1 else 1.0 / keys.FPS
-    return ObservedWindow(
-        frames=np.asarray(sample.video[:n]), pressure=pressure,
-        pressure_missing=np.zeros((n, 2), dtype=bool), joints=np.asarray(sample.joints[:n]),
-        joints_valid=np.asarray(sample.joints_valid[:n]), joints_missing=np.zeros((n, 2), dtype=bool),
-        stamps=stamps, period=period, task=sample.instruction or sample.task,
-    )
 
 
 @dataclass
@@ -126,7 +104,7 @@ class Predictor:
         from .loading import apply_lora, build_model, load_trainable_state_dict
         from .text import PromptEncoder, build_tiny_umt5
 
-        path = Path(path) if path is not None else default_checkpoint()
+        path = Path(path) if path is not None else ckpt.bundled_checkpoint()
         cfg = ckpt.read_config(path)
         device = torch.device(device)
         dtype = dtype or (torch.bfloat16 if device.type == "cuda" else torch.float32)

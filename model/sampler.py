@@ -51,7 +51,7 @@ class SamplerOutput:
     latents: torch.Tensor
     """(B, z, T, h, w) denoised latents (observed frames = their clean encodings)."""
     timings: dict[str, float] = field(default_factory=dict)
-    """Seconds: 'cache' (observed block), 'denoise' (all steps), 'model_calls' (count)."""
+    """Seconds: 'cache' (tactile state and observed block), 'denoise' (all steps), 'model_calls' (count)."""
 
 
 def _duplicate(inputs: ModelInputs) -> ModelInputs:
@@ -86,14 +86,14 @@ class DTWMSampler:
         k = inputs.observed_k
         return int(k[0]) if bool((k == k[0]).all()) else k
 
-    def _velocity(self, model, calls, caches, x: torch.Tensor, t: torch.Tensor,
+    def _velocity(self, model, calls, caches, states, x: torch.Tensor, t: torch.Tensor,
                   anchor: torch.Tensor) -> torch.Tensor:
         outs = []
-        for (inp, text), cache in zip(calls, caches):
+        for (inp, text), cache, state in zip(calls, caches, states):
             reps = inp.batch_size // x.shape[0]
             xin = inp.model_input(x.repeat(reps, 1, 1, 1, 1))
             tt = t.expand(inp.batch_size).to(x.device)
-            outs.append(model(xin, tt, text, self._k(inp), tactile=inp.tactile, observed_cache=cache))
+            outs.append(model(xin, tt, text, self._k(inp), tactile=state, observed_cache=cache))
         out = torch.cat(outs) if len(outs) > 1 else outs[0]
         if len(out) != x.shape[0]:
             # guidance on the raw output: x0 and v are affine in it, so this is guidance on v
@@ -124,16 +124,19 @@ class DTWMSampler:
         x = torch.where(keep, clean, x)
         timings = {"model_calls": 0}
         t0 = time.perf_counter()
+        # The tactile state depends on the inputs and K, never on the noisy latents or the
+        # step: prepared once per branch for the whole prediction.
+        states = [model.prepare_tactile(inp.tactile, inp.reference, self._k(inp)) for inp, _ in calls]
         caches = [None] * len(calls)
         if self.cfg.use_kv_cache:
             caches = [model.encode_observed(inp.model_input(x.to(dtype).repeat(inp.batch_size // x.shape[0], 1, 1, 1, 1)),
-                                            text, self._k(inp), inp.tactile) for inp, text in calls]
+                                            text, self._k(inp), state) for (inp, text), state in zip(calls, states)]
         timings["cache"] = time.perf_counter() - t0
         t1 = time.perf_counter()
         for t in scheduler.timesteps:
             if cancel is not None and cancel.is_set():
                 raise SamplingCancelled("sampling cancelled")
-            v = self._velocity(model, calls, caches, x.to(dtype), t, clean)
+            v = self._velocity(model, calls, caches, states, x.to(dtype), t, clean)
             timings["model_calls"] += len(calls)
             x = scheduler.step(v, t, x, return_dict=False)[0]
             x = torch.where(keep, clean, x)  # observed latents stay exactly clean

@@ -9,10 +9,12 @@ Paper section "Tactile conditioning at the hands":
 * injector   eq. (2): after each injection block l,
   u <- u + lambda * sum_h g^h_t(p) (W_l LN_l(e^h_t) + b_l), with W_l and b_l zero-initialised.
 
-Interface (``TactilePathway``) shared by every variant of issue #6, so the wrapper
-(``dtwm_model.dtwm.DTWMTransformer``) never needs to know which one it runs::
+This module holds what the variants share: the interface (``TactilePathway``), the inputs and
+state, the footprint, the embedding and the injector block. The variants themselves are
+plug-ins, one module each, in ``dtwm_model.variants`` (registry, names, how to add one); the
+wrapper (``dtwm_model.dtwm.DTWMTransformer``) never needs to know which one it runs::
 
-    state = pathway.prepare(inputs, grid_hw, num_latents, last_observed)   # once per forward
+    state = pathway.prepare(inputs, grid_hw, num_latents, last_observed)   # once per prediction
     hidden = pathway.inject(block_index, hidden, state, first_frame)       # after listed blocks
     extra = pathway.extra_tokens(state)                                     # appended tokens or None
     Pathway.edit_pressure(pressure, onhand) / Pathway.edit_skeleton_video(video, pressure, k)
@@ -36,7 +38,7 @@ with the term there, every variant's count differs from the paper's by the same 
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from typing import Any, ClassVar
 
 import numpy as np
@@ -101,16 +103,20 @@ class TactileInputs:
 
 @dataclass
 class TactileState:
-    """What ``prepare`` computed for one forward.
+    """What ``prepare`` computed for one batch: it depends on the inputs, the grid and m only,
+    so a sampler computes it once per prediction (``DTWMTransformer.prepare_tactile``) and
+    passes it to every denoising step in place of the ``TactileInputs``.
 
     ``embedding``: (B, T, 2, d) per latent frame and hand; ``footprint``: (B, T, 2, H*W)
-    gated and normalised (zero after m); ``grid_hw``; ``extra``: variant-specific tensors.
+    gated and normalised (zero after m); ``grid_hw``; ``extra``: variant-specific tensors;
+    ``last_observed``: (B,) m it was prepared for (set by the wrapper, checked on reuse).
     """
 
     embedding: torch.Tensor
     footprint: torch.Tensor | None
     grid_hw: tuple[int, int]
     extra: dict[str, Any] = field(default_factory=dict)
+    last_observed: torch.Tensor | None = None
 
 
 @dataclass
@@ -235,7 +241,8 @@ class InjectorBlock(nn.Module):
 
 # ------------------------------------------------------------------------------ interface
 class TactilePathway(nn.Module):
-    """Base class of every tactile mechanism. Subclasses set ``name`` and override hooks.
+    """Base class of every tactile mechanism. Subclasses override the hooks and are registered
+    with ``dtwm_model.variants.register_pathway(name)``, which sets ``name``.
 
     ``injection_blocks``: blocks after which ``inject`` is called. ``scale``: lambda buffer
     (not persistent, so a checkpoint never overrides the configured value). ``sigma``: the
@@ -285,7 +292,7 @@ class TactilePathway(nn.Module):
         return None
 
     # ----- data-side hooks (numpy, one clip). Static, so a data loader can call them on the
-    # class (``TACTILE_PATHWAYS[variant].edit_pressure(...)``) without building the module.
+    # class (``pathway_class(variant).edit_pressure(...)``) without building the module.
     @staticmethod
     def edit_pressure(pressure: np.ndarray, onhand: np.ndarray) -> np.ndarray:
         """pressure (F, 2, 21, 21) normalised grids (off-hand 0 or NaN) and onhand (2, 21, 21)
@@ -304,263 +311,6 @@ class TactilePathway(nn.Module):
     def parameter_groups(self) -> dict[str, list[nn.Parameter]]:
         """Named groups of this pathway's parameters (e.g. tactile_embedding, injector)."""
         return {"tactile": list(self.parameters())}
-
-
-class FootprintPathway(TactilePathway):
-    """DTWM: per-hand embedding, Gaussian footprint at the hand, zero-initialised injector."""
-
-    name = "dtwm"
-    zero_reading: ClassVar[bool] = False
-
-    def __init__(self, cfg: TactileConfig, dim: int):
-        super().__init__(cfg, dim)
-        self.embedding = TactileEmbedding(cfg, dim)
-        self.injector = nn.ModuleDict({str(b): InjectorBlock(dim) for b in self.injection_blocks})
-
-    def footprint(self, inputs: TactileInputs, grid_hw: tuple[int, int], num_latents: int,
-                  valid: torch.Tensor) -> torch.Tensor:
-        """(B, T, 2, H*W) unit-mass footprints; ``valid`` already gated by t <= m."""
-        return gaussian_footprint(inputs.centroids[:, :num_latents], grid_hw, self.sigma,
-                                  valid=valid, eps=self.cfg.footprint_eps,
-                                  cell_offset=self.cfg.cell_offset)
-
-    def prepare(self, inputs, grid_hw, num_latents, last_observed):
-        if inputs is None:
-            return None
-        if inputs.centroids.shape[1] < num_latents:
-            raise ValueError(f"TactileInputs.centroids cover {inputs.centroids.shape[1]} latent "
-                             f"frames, the video has {num_latents}")
-        emb = self.embedding(inputs.readings, last_observed, zero_reading=self.zero_reading)
-        emb = emb[:, :num_latents]  # (B, T, 2, d)
-        seen = observed_latent_mask(num_latents, last_observed)  # (B, T)
-        valid = inputs.valid[:, :num_latents].bool() & seen.unsqueeze(-1)  # (B, T, 2)
-        fp = self.footprint(inputs, grid_hw, num_latents, valid).to(emb.dtype)
-        return TactileState(embedding=emb, footprint=fp, grid_hw=tuple(grid_hw))
-
-    def residual(self, block_index: int, state: TactileState, first: int, count: int
-                 ) -> torch.Tensor:
-        """(B, count * H * W, d) residual for latent frames first .. first + count - 1."""
-        e = state.embedding[:, first:first + count]  # (B, n, 2, d)
-        g = state.footprint[:, first:first + count]  # (B, n, 2, HW)
-        p = self.injector[str(block_index)](e)  # (B, n, 2, d)
-        r = torch.einsum("bthp,bthd->btpd", g.to(p.dtype), p)  # (B, n, HW, d)
-        return r.reshape(r.shape[0], -1, r.shape[-1])  # (B, n*HW, d)
-
-    def inject(self, block_index, hidden, state, first_frame=0):
-        if state is None or block_index not in self.injection_blocks:
-            return hidden
-        hw = state.grid_hw[0] * state.grid_hw[1]
-        if hidden.shape[1] % hw:
-            raise ValueError(f"inject: {hidden.shape[1]} tokens is not a whole number of "
-                             f"{state.grid_hw} latent frames")
-        count = hidden.shape[1] // hw
-        r = self.residual(block_index, state, first_frame, count)
-        return hidden + (self.scale * r).to(hidden.dtype)
-
-    def parameter_groups(self):
-        return {"tactile_embedding": list(self.embedding.parameters()),
-                "injector": list(self.injector.parameters())}
-
-
-class ControlPathway(FootprintPathway):
-    """Capacity-matched control: the reading is zeroed before the embedding; frame and hand
-    terms still trained at the hands, so parameter counts equal DTWM's."""
-
-    name = "control"
-    zero_reading = True
-
-
-class PathwayOff(FootprintPathway):
-    """A DTWM checkpoint evaluated with lambda = 0 (forced whatever the config says)."""
-
-    name = "pathway_off"
-
-    def __init__(self, cfg: TactileConfig, dim: int):
-        super().__init__(replace(cfg, scale=0.0), dim)
-
-
-# --------------------------------------------------------------- issue #6 variants
-# Appendix "Other visual-tactile world models" and "Training schedules and variants".
-CONTACT_VALUE = 1.0  # the "constant" the ablated inputs write (unspecified in the paper)
-
-
-def _pressure_cells(hand: str) -> tuple[np.ndarray, np.ndarray]:
-    """(21, 21) bool masks of the hand's pressure-taxel cells and flexion cells."""
-    from dtwm_data.channels import layout
-
-    lay = layout(hand)
-    ch = lay.channel_of_cell
-    flex = lay.onhand & lay.flexion[np.clip(ch, 0, None)]
-    return lay.onhand & ~flex, flex
-
-
-class TaxelContactPathway(FootprintPathway):
-    """DTWM fed per-taxel contact: each pressure taxel > 0.05 becomes ``CONTACT_VALUE``, else
-    0; flexion cells unchanged (only the force magnitude is removed)."""
-
-    name = "taxel_contact"
-
-    @staticmethod
-    def edit_pressure(pressure: np.ndarray, onhand: np.ndarray) -> np.ndarray:
-        from dtwm_data import keys
-
-        out = np.array(pressure, dtype=np.float32, copy=True)
-        for h, hand in enumerate(keys.HANDS):
-            taxel, _ = _pressure_cells(hand)
-            taxel = taxel & np.asarray(onhand[h], dtype=bool)
-            grid = out[:, h]  # (F, 21, 21) view
-            pressed = np.nan_to_num(grid) > keys.CONTACT_TAXEL_THRESHOLD
-            grid[:, taxel] = np.where(pressed[:, taxel], CONTACT_VALUE, 0.0)
-        return out
-
-
-class ContactBitPathway(FootprintPathway):
-    """DTWM fed one contact bit per hand and frame: every on-hand cell is ``CONTACT_VALUE``
-    when more than 2 % of the hand's pressure taxels exceed 0.05, else 0."""
-
-    name = "contact_bit"
-
-    @staticmethod
-    def edit_pressure(pressure: np.ndarray, onhand: np.ndarray) -> np.ndarray:
-        from dtwm_data import keys
-        from dtwm_data.channels import hand_contact
-
-        out = np.array(pressure, dtype=np.float32, copy=True)
-        for h, hand in enumerate(keys.HANDS):
-            # the data layer's definition: share of (deduplicated) pressure taxels > 0.05
-            bit = hand_contact(np.nan_to_num(out[:, h]), hand).in_contact  # (F,)
-            cells = np.asarray(onhand[h], dtype=bool)
-            out[:, h][:, cells] = np.where(bit[:, None], CONTACT_VALUE, 0.0)
-        return out
-
-
-def draw_tactile_panels(video: np.ndarray, pressure: np.ndarray, observed_k: int,
-                        model_height: int = 384) -> np.ndarray:
-    """TouchWorld's panels: each hand's 21 x 21 grid clipped to [0, 1] in grayscale at 4 px
-    per cell (84 x 84, off-hand black) inside a 1 px grey frame whose outer corner is 6 px from
-    the top-left (left hand) / top-right (right hand) corner, on frames 0..K. Sizes are the
-    paper's at 384 rows and scale with the video height."""
-    out = np.array(video, copy=True)  # (F, H, W, 3) uint8
-    f, h, w = out.shape[:3]
-    s = h / model_height
-    cell, margin, border = max(1, round(4 * s)), max(0, round(6 * s)), 1
-    size = 21 * cell
-    for hand in range(2):
-        x0 = margin + border if hand == 0 else w - margin - border - size
-        y0 = margin + border
-        if x0 - border < 0 or x0 + size + border > w or y0 + size + border > h:
-            raise ValueError(f"skeleton video {h}x{w} too small for {size}px tactile panels")
-        for t in range(min(f, observed_k + 1)):
-            grid = np.clip(np.nan_to_num(pressure[t, hand].astype(np.float32)), 0.0, 1.0)
-            panel = np.round(grid * 255).astype(np.uint8).repeat(cell, 0).repeat(cell, 1)
-            out[t, y0 - border:y0 + size + border, x0 - border:x0 + size + border] = 128
-            out[t, y0:y0 + size, x0:x0 + size] = panel[..., None]
-    return out
-
-
-class TouchWorldPathway(ControlPathway):
-    """The control (zeroed reading in the residual pathway) plus the grids drawn as panels in
-    the hand-skeleton stream, which reaches the model through the widened patch embedding."""
-
-    name = "touchworld"
-
-    @staticmethod
-    def edit_skeleton_video(video, pressure, observed_k):
-        return draw_tactile_panels(video, pressure, observed_k)
-
-
-class GatedInjectorBlock(InjectorBlock):
-    """FeelWorld: the projected feature scaled by sigmoid(w^T LN(e) + c) (d + 1 parameters)."""
-
-    def __init__(self, dim: int):
-        super().__init__(dim)
-        self.gate = nn.Linear(dim, 1)
-        nn.init.zeros_(self.gate.weight)
-        nn.init.zeros_(self.gate.bias)
-
-    def forward(self, e: torch.Tensor) -> torch.Tensor:
-        n = self.norm(e)
-        return torch.sigmoid(self.gate(n)) * self.proj(n)
-
-
-class FeelWorldPathway(FootprintPathway):
-    """One global feature per hand: a uniform footprint over the token grid (still zero for an
-    undetected hand and after m) and a learned gate per injection block."""
-
-    name = "feelworld"
-
-    def __init__(self, cfg: TactileConfig, dim: int):
-        super().__init__(cfg, dim)
-        self.injector = nn.ModuleDict({str(b): GatedInjectorBlock(dim)
-                                       for b in self.injection_blocks})
-
-    def footprint(self, inputs, grid_hw, num_latents, valid):
-        v = valid.to(inputs.centroids.dtype if inputs.centroids.is_floating_point()
-                     else torch.float32).unsqueeze(-1)  # (B, T, 2, 1)
-        hw = grid_hw[0] * grid_hw[1]
-        g = v.expand(*v.shape[:3], hw)  # (B, T, 2, HW)
-        return g / (g.sum(-1, keepdim=True) + self.cfg.footprint_eps)
-
-
-class VTWMPathway(TactilePathway):
-    """VT-WM: one token per latent frame and hand (2 T), appended to the video tokens.
-
-    token = x + MLP(x), x = e (whose observed-frame term marks t <= m), MLP = LayerNorm, Linear,
-    SiLU, Linear (zero output layer); readings after K are 0 (the standardised mean). Tokens
-    join the chunk of their latent frame; nothing is injected per block.
-    """
-
-    name = "vtwm"
-
-    def __init__(self, cfg: TactileConfig, dim: int):
-        super().__init__(cfg, dim)
-        self.injection_blocks = ()
-        self.embedding = TactileEmbedding(cfg, dim)
-        self.encoder = nn.Sequential(nn.LayerNorm(dim), nn.Linear(dim, dim), nn.SiLU(),
-                                     nn.Linear(dim, dim))
-        nn.init.zeros_(self.encoder[3].weight)
-        nn.init.zeros_(self.encoder[3].bias)
-
-    def prepare(self, inputs, grid_hw, num_latents, last_observed):
-        if inputs is None:
-            return None
-        emb = self.embedding(inputs.readings, last_observed)[:, :num_latents]  # (B, T, 2, d)
-        x = emb + self.encoder(emb)
-        b, t = x.shape[:2]
-        frames = torch.arange(t, device=x.device).repeat_interleave(2)  # (2T,) (t, hand) order
-        return TactileState(embedding=emb, footprint=None, grid_hw=tuple(grid_hw), extra={
-            "tokens": x.reshape(b, t * 2, -1),  # (B, 2T, d)
-            "latent_frame": frames.unsqueeze(0).expand(b, -1)})
-
-    def extra_tokens(self, state):
-        if state is None:
-            return None
-        return ExtraTokens(state.extra["tokens"], state.extra["latent_frame"])
-
-    def parameter_groups(self):
-        return {"tactile_embedding": list(self.embedding.parameters()),
-                "tactile_tokens": list(self.encoder.parameters())}
-
-
-TACTILE_PATHWAYS: dict[str, type[TactilePathway]] = {
-    cls.name: cls for cls in (FootprintPathway, ControlPathway, PathwayOff, TaxelContactPathway,
-                              ContactBitPathway, TouchWorldPathway, FeelWorldPathway,
-                              VTWMPathway)
-}
-
-
-def register_pathway(cls: type[TactilePathway]) -> type[TactilePathway]:
-    """Class decorator adding a variant to ``TACTILE_PATHWAYS`` under ``cls.name``."""
-    TACTILE_PATHWAYS[cls.name] = cls
-    return cls
-
-
-def build_tactile_pathway(cfg: TactileConfig, dim: int) -> TactilePathway:
-    if cfg.variant not in TACTILE_PATHWAYS:
-        raise NotImplementedError(
-            f"tactile variant {cfg.variant!r} is not implemented yet (have "
-            f"{sorted(TACTILE_PATHWAYS)})")
-    return TACTILE_PATHWAYS[cfg.variant](cfg, dim)
 
 
 def embedding_parameter_count(cfg: TactileConfig, dim: int) -> int:

@@ -36,8 +36,9 @@ from pathlib import Path
 import torch
 
 from dtwm_data import keys
+from dtwm_data.config_base import config_to_dict
 
-from .pipeline_config import TextConfig, config_to_dict
+from .pipeline_config import TextConfig
 
 __all__ = ["WordHashTokenizer", "PromptEncoder", "default_cache_dir", "build_tiny_umt5",
            "MAX_PROMPT_CHARS"]

@@ -76,10 +76,10 @@ def heldout_clips(work: Path, episodes: int, seed: int) -> Path:
 
 
 def prepare_clips(work: Path, episodes: int, seed: int, progress: bool) -> Path:
-    """Synthetic corpus -> clip cache -> ``dtwm stats`` over every clip, written into the clip
+    """Synthetic corpus -> clip cache -> the corpus statistics of every clip, written into the clip
     folder (``channel_stats.json``, the contact table, ``release_predictor_chunk{1,2}.json``)."""
     from dtwm_data.clips import build_clip_cache
-    from dtwm_data.commands import stats as stats_command
+    from dtwm_data.corpus_stats import stats_from_clips
     from dtwm_data.synth import synthesize_corpus
 
     corpus, clips = work / "corpus", work / "clips"
@@ -87,11 +87,7 @@ def prepare_clips(work: Path, episodes: int, seed: int, progress: bool) -> Path:
     report = build_clip_cache(corpus, clips, progress=progress, overwrite=True)
     if report.skipped:
         print(f"note: {len(report.skipped)} synthetic episode(s) skipped: {report.skipped}", file=sys.stderr)
-    parser = argparse.ArgumentParser()
-    stats_command.configure_parser(parser)
-    argv = ["--clips", str(clips), "--out", str(clips), "--split", "all", "--n-boot", "200",
-            "--seed", str(seed)] + (["--no-progress"] if not progress else [])
-    stats_command.run(parser.parse_args(argv))
+    stats_from_clips(clips, clips, split="all", n_boot=200, seed=seed, progress=progress)
     return clips
 
 

@@ -36,6 +36,7 @@ import torch
 
 from dtwm_data import keys
 
+from .checkpoint import TRAINING_LOG_FILE
 from .inputs import ClipEncoder, InputBuilder, ModelInputs
 from .parameterisation import predicted_x0
 from .pipeline_config import DTWMConfig, TrainConfig
@@ -252,7 +253,7 @@ class Trainer:
         self.heldout = heldout  # a HeldOutCheck (dtwm_model.heldout) or None
         self.last_check: dict | None = None
         self.state = TrainerState()
-        self.log = TrainingLog(self.out_dir / "training_log.jsonl")
+        self.log = TrainingLog(self.out_dir / TRAINING_LOG_FILE)
         self._seed_streams(0)
 
     # ------------------------------------------------------------------------ randomness

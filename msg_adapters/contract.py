@@ -1,15 +1,25 @@
-"""The ROS contract's names that only the ROS side uses (docs/ros-interfaces.md, revision 2).
+"""The ROS contract's names (docs/ros-interfaces.md, revision 2): topics, frame ids, encodings,
+diagnostics. Only the ROS side (``dtwm_msg_adapters``, ``dtwm_bags``, ``dtwm_ros``) uses them.
 
 Diagnostics: status names are ``<fully qualified node name>: <task>`` (diagnostic_updater's
 convention), so two predictors in two namespaces never share a name on the global
 ``/diagnostics``; the tasks, keys and ``state`` values are below. The overlay topics carry
-``visualization_msgs/ImageMarker`` for the predicted frames and for the camera. Topics shared
-with the bag code still live in ``dtwm_data.keys`` (issue #15 moves them here).
+``visualization_msgs/ImageMarker`` for the predicted frames and for the camera.
 """
 
 from __future__ import annotations
 
-from dtwm_data import keys
+# --------------------------------------------------------------------- streams and frames
+TOPIC_CAMERA = "camera/image_raw"
+TOPIC_PRESSURE = {"left": "glove/left/pressure", "right": "glove/right/pressure"}
+TOPIC_JOINTS = {"left": "hands/left/joints", "right": "hands/right/joints"}
+TOPIC_TASK = "task"
+TOPIC_PREDICTED_FRAMES = "dtwm/predicted_frames"
+TOPIC_PREDICTION = "dtwm/prediction"
+TOPIC_DIAGNOSTICS = "/diagnostics"
+CAMERA_FRAME_ID = "chest_camera"  # optical frame of the head camera (REP 103 optical axes)
+PRESSURE_FRAME_ID = {"left": "left_glove", "right": "right_glove"}
+PRESSURE_ENCODING = "32FC1"
 
 # ----------------------------------------------------------------------- overlay topics
 TOPIC_OVERLAY_PREDICTED = "dtwm/predicted_frames/overlay"
@@ -71,4 +81,4 @@ def split_status_name(name: str) -> tuple[str, str]:
 
 def hand_hardware_id(hand: str) -> str:
     """``hardware_id`` of a hand's status: its glove's frame id."""
-    return keys.PRESSURE_FRAME_ID[hand]
+    return PRESSURE_FRAME_ID[hand]

@@ -1,6 +1,6 @@
 """Hand joints (``geometry_msgs/PoseArray``) <-> (21, 3) arrays.
 
-The message: ``header.frame_id`` the camera frame (``keys.CAMERA_FRAME_ID``), ``poses`` the 21
+The message: ``header.frame_id`` the camera frame (``C.CAMERA_FRAME_ID``), ``poses`` the 21
 joints in OpenPose order (wrist first, fingertips 4/8/12/16/20), ``position`` in metres in that
 frame, ``orientation`` unused (written as the identity). An empty ``poses`` means the hand was
 not detected.
@@ -20,6 +20,7 @@ from typing import Any
 import numpy as np
 
 from dtwm_data import keys
+from . import contract as C
 
 from .types import MessageError, MessageTypes, make_header
 
@@ -84,7 +85,7 @@ def pose_array_to_joints(msg: Any) -> np.ndarray | None:
 
 
 def joints_to_pose_array(joints: np.ndarray | None, *, types: MessageTypes, stamp: Any = 0.0,
-                         frame_id: str = keys.CAMERA_FRAME_ID):
+                         frame_id: str = C.CAMERA_FRAME_ID):
     """(21, 3) joints -> PoseArray; None, or any non-finite value, -> an empty PoseArray
     ("not detected")."""
     poses = []

@@ -25,7 +25,7 @@ stamp; everything derived from them that a planner needs is in this message.
 Field by field:
 
 - ``header.stamp``: ``t_K``, the stamp of the last observed frame. ``header.frame_id``: the
-  camera optical frame (``keys.CAMERA_FRAME_ID``); centroids are normalised image coordinates of
+  camera optical frame (``C.CAMERA_FRAME_ID``); centroids are normalised image coordinates of
   that camera.
 - ``points[0]``: ``time_from_start`` 0, the state at ``t_K`` and the per-prediction scalars.
   ``points[i]``, i = 1..N (N = ``predict_frames``, 36): predicted frame i, ``time_from_start``
@@ -86,6 +86,7 @@ from typing import Any, Sequence
 import numpy as np
 
 from dtwm_data import keys
+from . import contract as C
 
 from .contact import HandContact
 from .types import (
@@ -175,7 +176,7 @@ class PlannerPrediction:
     """(2,) int worst ``PressureQuality`` code of each hand over the observed window."""
     release_model_missing: np.ndarray = field(default_factory=lambda: np.zeros(2, bool))
     """(2,) bool: a chunk's release predictor did not load (its probability is unknown)."""
-    frame_id: str = keys.CAMERA_FRAME_ID
+    frame_id: str = C.CAMERA_FRAME_ID
     """Camera frame the centroids refer to."""
     frame_offsets_ns: np.ndarray | None = None
     """(N,) int64 offsets of the predicted frames from t_K; None = :func:`frame_offsets_ns`."""

@@ -2,7 +2,7 @@
 
 The message is exactly one frame of the corpus's ``*_pressure_grid``: float32 values in [0, 1]
 on the on-hand cells, NaN on the off-hand cells, row-major (row 0 = top of the raster), with
-``header.frame_id`` the glove's frame (``keys.PRESSURE_FRAME_ID``). The float bits go through
+``header.frame_id`` the glove's frame (``C.PRESSURE_FRAME_ID``). The float bits go through
 unchanged in both directions (NaN payloads included), so a bag round trip is byte-identical.
 
 Values are not judged here: a raster with +-inf, 1e30 or an all-NaN hand decodes as it is, and
@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 
 from dtwm_data import keys
+from . import contract as C
 
 from .image import array_to_image, image_to_array
 from .types import MessageError, MessageTypes
@@ -30,10 +31,10 @@ def raster_to_grid(msg: Any, copy: bool = True) -> np.ndarray:
     Raises:
         MessageError: encoding not 32FC1, size not 21x21, or a bad step / data length.
     """
-    if str(msg.encoding) != keys.PRESSURE_ENCODING:
+    if str(msg.encoding) != C.PRESSURE_ENCODING:
         raise MessageError(
             "Image.encoding",
-            f"{str(msg.encoding)!r} != {keys.PRESSURE_ENCODING!r} (pressure raster)",
+            f"{str(msg.encoding)!r} != {C.PRESSURE_ENCODING!r} (pressure raster)",
         )
     for field, value in (("height", msg.height), ("width", msg.width)):
         if int(value) != keys.GRID_SIZE:
@@ -49,7 +50,7 @@ def grid_to_raster(grid: np.ndarray, hand: str, *, types: MessageTypes, stamp: A
                    frame_id: str | None = None, bigendian: bool | None = None):
     """A (21, 21) grid of ``hand`` -> pressure raster Image (32FC1, no row padding).
 
-    ``frame_id`` defaults to the glove's frame ``keys.PRESSURE_FRAME_ID[hand]``; ``bigendian``
+    ``frame_id`` defaults to the glove's frame ``C.PRESSURE_FRAME_ID[hand]``; ``bigendian``
     None writes this machine's byte order.
     """
     if hand not in keys.HANDS:
@@ -61,9 +62,9 @@ def grid_to_raster(grid: np.ndarray, hand: str, *, types: MessageTypes, stamp: A
         grid = grid.astype(np.float32)
     return array_to_image(
         grid,
-        keys.PRESSURE_ENCODING,
+        C.PRESSURE_ENCODING,
         types=types,
         stamp=stamp,
-        frame_id=keys.PRESSURE_FRAME_ID[hand] if frame_id is None else frame_id,
+        frame_id=C.PRESSURE_FRAME_ID[hand] if frame_id is None else frame_id,
         bigendian=bigendian,
     )

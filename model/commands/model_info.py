@@ -86,10 +86,10 @@ def tactile_by_variant(cfg) -> dict[str, int]:
 
     import torch
 
-    from ..tactile import TACTILE_PATHWAYS, build_tactile_pathway
+    from ..variants import build_tactile_pathway, variant_names
 
     out = {}
-    for name in TACTILE_PATHWAYS:
+    for name in variant_names():
         with torch.device("meta"):
             p = build_tactile_pathway(dataclasses.replace(cfg.tactile, variant=name),
                                       cfg.transformer.inner_dim)

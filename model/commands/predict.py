@@ -144,7 +144,7 @@ def psnr(a: np.ndarray, b: np.ndarray) -> tuple[float, float]:
 # ------------------------------------------------------------------------------ command
 def predict_clip(predictor, store, clip_id: str, out: Path, observed_k: int, columns: int) -> dict:
     """Predict one clip and write its files; returns the record of ``prediction.json``."""
-    from ..predictor import window_from_clip
+    from dtwm_data.clip_window import window_from_clip
 
     sample = store.load(clip_id)
     pred = predictor.predict(window_from_clip(sample, observed_k), observed_k)

@@ -30,8 +30,9 @@ def configure_parser(parser: argparse.ArgumentParser) -> None:
                         help="tiny | full | path to a DTWMConfig JSON (default: the --resume "
                              "checkpoint's config, else tiny)")
     parser.add_argument("--variant", default=None,
-                        help="tactile pathway variant (dtwm, control, touchworld, vtwm, feelworld, "
-                             "taxel_contact, contact_bit, pathway_off); default: the config's")
+                        help="tactile pathway variant: a name registered in dtwm_model.variants "
+                             "(docs/VARIANTS.md; `dtwm model-info` counts each); default: the "
+                             "config's")
     parser.add_argument("--clips", required=True, type=Path, help="clip cache written by `dtwm clips`")
     parser.add_argument("--out", required=True, type=Path, help="run folder (final checkpoint + log)")
     parser.add_argument("--split", default=keys.SPLIT_TRAIN,

@@ -13,15 +13,16 @@ import yaml
 from dtwm_bags.convert import bag_topic, convert_episode, stamp_ns
 from dtwm_bags.reader import BagError, BagReader, read_bag_episode
 from dtwm_data import keys
+from dtwm_msg_adapters import contract as C
 from dtwm_data.episode import EpisodeError, read_episode
 from dtwm_msg_adapters.joints import pose_array_to_joints
 
 STORAGES = ("mcap", "sqlite3")
 SPEC_TYPES = {
-    keys.TOPIC_CAMERA: "sensor_msgs/msg/Image",
-    **{keys.TOPIC_PRESSURE[h]: "sensor_msgs/msg/Image" for h in keys.HANDS},
-    **{keys.TOPIC_JOINTS[h]: "geometry_msgs/msg/PoseArray" for h in keys.HANDS},
-    keys.TOPIC_TASK: "std_msgs/msg/String",
+    C.TOPIC_CAMERA: "sensor_msgs/msg/Image",
+    **{C.TOPIC_PRESSURE[h]: "sensor_msgs/msg/Image" for h in keys.HANDS},
+    **{C.TOPIC_JOINTS[h]: "geometry_msgs/msg/PoseArray" for h in keys.HANDS},
+    C.TOPIC_TASK: "std_msgs/msg/String",
 }
 
 
@@ -59,7 +60,7 @@ def test_joints_float64_exact_and_empty_when_undetected(episode_bags, episode, s
     bag, _ = episode_bags[storage]
     for h, hand in enumerate(keys.HANDS):
         with BagReader(bag) as r:
-            msgs = [m for _, m in r.messages([keys.TOPIC_JOINTS[hand]])]
+            msgs = [m for _, m in r.messages([C.TOPIC_JOINTS[hand]])]
         assert len(msgs) == episode.num_frames
         for i, msg in enumerate(msgs):
             if not episode.joints_valid[i, h]:
@@ -80,7 +81,7 @@ def test_bag_time_equals_header_stamp(episode_bags, episode, storage):
     back = read_bag_episode(bag, frames=False)
     want = np.array([stamp_ns(t) for t in episode.ts], dtype=np.int64)
     for topic in SPEC_TYPES:
-        if topic == keys.TOPIC_TASK:
+        if topic == C.TOPIC_TASK:
             continue
         np.testing.assert_array_equal(back.stamps_ns[topic], want, err_msg=topic)
         np.testing.assert_array_equal(back.bag_times_ns[topic], want, err_msg=topic)
@@ -90,7 +91,7 @@ def test_bag_time_equals_header_stamp(episode_bags, episode, storage):
                  if rec.msgtype != "std_msgs/msg/String"]
     assert len(pairs) == 5 * episode.num_frames
     assert all(s.sec * 10**9 + s.nanosec == t for t, s in pairs)
-    assert back.bag_times_ns[keys.TOPIC_TASK].tolist() == [want[0]]
+    assert back.bag_times_ns[C.TOPIC_TASK].tolist() == [want[0]]
     assert abs(want[0] / 1e9 - episode.ts[0]) < 1e-6
 
 
@@ -106,18 +107,18 @@ def test_topics_types_counts_and_frame_ids(episode_bags, episode, storage):
             info = r.topic(name)
             assert info.msgtype == msgtype
             assert info.serialization_format == "cdr"
-            assert info.count == (1 if name == keys.TOPIC_TASK else t)
+            assert info.count == (1 if name == C.TOPIC_TASK else t)
         assert r.message_count == 5 * t + 1
-    assert summary.messages == {bag_topic(n): (1 if n == keys.TOPIC_TASK else t) for n in SPEC_TYPES}
+    assert summary.messages == {bag_topic(n): (1 if n == C.TOPIC_TASK else t) for n in SPEC_TYPES}
     assert summary.frames == t and summary.size_bytes > t * keys.CAMERA_H * keys.CAMERA_W * 3
     back = read_bag_episode(bag, frames=False)
-    assert back.frame_ids[keys.TOPIC_CAMERA] == {keys.CAMERA_FRAME_ID}
+    assert back.frame_ids[C.TOPIC_CAMERA] == {C.CAMERA_FRAME_ID}
     for hand in keys.HANDS:
-        assert back.frame_ids[keys.TOPIC_PRESSURE[hand]] == {keys.PRESSURE_FRAME_ID[hand]}
-        assert back.frame_ids[keys.TOPIC_JOINTS[hand]] == {keys.CAMERA_FRAME_ID}
+        assert back.frame_ids[C.TOPIC_PRESSURE[hand]] == {C.PRESSURE_FRAME_ID[hand]}
+        assert back.frame_ids[C.TOPIC_JOINTS[hand]] == {C.CAMERA_FRAME_ID}
     with BagReader(bag) as r:
-        img = next(m for _, m in r.messages([keys.TOPIC_PRESSURE["left"]]))
-    assert (img.encoding, img.height, img.width) == (keys.PRESSURE_ENCODING, 21, 21)
+        img = next(m for _, m in r.messages([C.TOPIC_PRESSURE["left"]]))
+    assert (img.encoding, img.height, img.width) == (C.PRESSURE_ENCODING, 21, 21)
 
 
 @pytest.mark.parametrize("storage", STORAGES)
@@ -130,13 +131,13 @@ def test_offered_qos_metadata_parses(episode_bags, storage):
         (profile,) = by_topic[bag_topic(name)]["topic_metadata"]["offered_qos_profiles"]
         assert profile["reliability"] == "reliable"
         assert profile["history"] == "keep_last" and profile["depth"] >= 1
-        want = "transient_local" if name == keys.TOPIC_TASK else "volatile"
+        want = "transient_local" if name == C.TOPIC_TASK else "volatile"
         assert profile["durability"] == want, name
         assert set(profile["deadline"]) == {"sec", "nsec"}
     # the storage's own copy (mcap channel metadata / sqlite3 topics table), as rosbags parses it
     with BagReader(bag) as r:
-        assert r.topic(keys.TOPIC_TASK).transient_local
-        assert not r.topic(keys.TOPIC_CAMERA).transient_local
+        assert r.topic(C.TOPIC_TASK).transient_local
+        assert not r.topic(C.TOPIC_CAMERA).transient_local
         assert all(len(t.qos) == 1 for t in r.topics.values())
 
 
@@ -230,12 +231,12 @@ def _one_frame_bag(folder: Path, left_hw=(21, 21), camera_nanosec: int | None = 
     if camera_nanosec is not None:
         camera.header.stamp.nanosec = camera_nanosec
     msgs = {
-        bag_topic(keys.TOPIC_CAMERA): camera,
-        bag_topic(keys.TOPIC_PRESSURE["left"]): array_to_image(
+        bag_topic(C.TOPIC_CAMERA): camera,
+        bag_topic(C.TOPIC_PRESSURE["left"]): array_to_image(
             np.zeros(left_hw, np.float32), "32FC1", types=types, stamp=t_ns / 1e9),
-        bag_topic(keys.TOPIC_PRESSURE["right"]): array_to_image(
+        bag_topic(C.TOPIC_PRESSURE["right"]): array_to_image(
             np.zeros((21, 21), np.float32), "32FC1", types=types, stamp=t_ns / 1e9),
-        **{bag_topic(keys.TOPIC_JOINTS[h]): joints_to_pose_array(None, types=types)
+        **{bag_topic(C.TOPIC_JOINTS[h]): joints_to_pose_array(None, types=types)
            for h in keys.HANDS},
     }
     with Writer(folder, version=9) as w:
@@ -252,14 +253,14 @@ def test_malformed_message_in_bag_names_topic_and_field(tmp_path):
     with pytest.raises(BagError) as err:
         read_bag_episode(_one_frame_bag(tmp_path / "bad", left_hw=(20, 20)))
     text = str(err.value)
-    assert keys.TOPIC_PRESSURE["left"] in text and "Image.height" in text and "bad" in text
+    assert C.TOPIC_PRESSURE["left"] in text and "Image.height" in text and "bad" in text
 
 
 def test_nanosec_of_1e9_in_a_bag_is_an_error_not_extra_seconds(tmp_path):
     with pytest.raises(BagError) as err:
         read_bag_episode(_one_frame_bag(tmp_path / "bad", camera_nanosec=1_500_000_000))
     text = str(err.value)
-    assert keys.TOPIC_CAMERA in text and "Time.nanosec: nanosec 1500000000 outside" in text
+    assert C.TOPIC_CAMERA in text and "Time.nanosec: nanosec 1500000000 outside" in text
 
 
 def _shift_ts(episode: Path, row: int, delta: float) -> None:

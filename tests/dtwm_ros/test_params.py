@@ -1,6 +1,7 @@
 """The predictor node's parameter rules (pure; the node runs them in its set-parameters
 callback)."""
 
+from dtwm_model.checkpoint import bundled_checkpoint
 from dtwm_ros import params as P
 
 
@@ -52,9 +53,11 @@ def test_ints_are_accepted_for_float_parameters_but_not_bools():
 
 def test_sampler_defaults_come_from_the_checkpoint(tmp_path):
     import json
+    import shutil
 
     bundled = P.checkpoint_defaults("")
-    cfg = json.loads((P.bundled_checkpoint() / "config.json").read_text())
+    shutil.copytree(bundled_checkpoint(), tmp_path, dirs_exist_ok=True)
+    cfg = json.loads((bundled_checkpoint() / "config.json").read_text())
     assert bundled["guidance_scale"] == cfg["sampler"]["guidance_scale"]
     assert bundled["num_inference_steps"] == cfg["sampler"]["num_inference_steps"]
     assert bundled["footprint_sigma"] == cfg["model"]["tactile"]["sigma_eval"] == 3.0
@@ -73,3 +76,13 @@ def test_an_over_long_task_parameter_is_refused_with_the_cap():
     reason = P.check("task", "x" * (keys.MAX_TASK_CHARS + 1))
     assert reason is not None and "task" in reason and str(keys.MAX_TASK_CHARS) in reason
     assert str(keys.MAX_TASK_CHARS + 1) in reason  # the length given, so the user sees by how much
+
+
+def test_checkpoint_defaults_are_read_without_torch():
+    """``dtwm --help`` and the parameter listing must not pay for importing torch."""
+    import subprocess
+    import sys
+
+    code = ("import sys; from dtwm_ros import params as P; d = P.checkpoint_defaults(''); "
+            "assert d and 'torch' not in sys.modules, (d, 'torch' in sys.modules)")
+    subprocess.run([sys.executable, "-c", code], check=True, timeout=60)

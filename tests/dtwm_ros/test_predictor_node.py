@@ -105,7 +105,7 @@ def test_each_prediction_is_36_frames_one_plan_and_diagnostics(replayed):
     done = graph.recorder.complete()
     assert len(done) >= 2, f"only {len(done)} complete predictions"
     ep = read_bag_episode(bag, frames=False)
-    camera_stamps = {int(s) for s in ep.stamps_ns[keys.TOPIC_CAMERA]}
+    camera_stamps = {int(s) for s in ep.stamps_ns[C.TOPIC_CAMERA]}
     cfg = graph.node.loop.bundle.predictor.cfg
     h, w = cfg.height, cfg.width
     period = 1.0 / keys.FPS
@@ -160,12 +160,12 @@ def _bad_messages(types, t0: float):
     nan_joints = joints_to_pose_array(None, types=types, stamp=t0)
     nan_joints.poses = joints_to_pose_array(np.ones((21, 3)), types=types, stamp=t0).poses
     nan_joints.poses[3].position.x = float("nan")
-    nan_joints.header = make_header(t0, keys.CAMERA_FRAME_ID, types)
+    nan_joints.header = make_header(t0, C.CAMERA_FRAME_ID, types)
     return {
-        keys.TOPIC_CAMERA: [wrong_enc, short],
-        keys.TOPIC_PRESSURE["left"]: [raster20],
-        keys.TOPIC_JOINTS["left"]: [five],
-        keys.TOPIC_JOINTS["right"]: [nan_joints],
+        C.TOPIC_CAMERA: [wrong_enc, short],
+        C.TOPIC_PRESSURE["left"]: [raster20],
+        C.TOPIC_JOINTS["left"]: [five],
+        C.TOPIC_JOINTS["right"]: [nan_joints],
     }
 
 
@@ -180,14 +180,14 @@ def test_malformed_inputs_leave_the_node_alive_and_reported(episode_bag):
         assert _wait(lambda: graph.node.loop.bundle is not None, 120)
         pub_node = graph.add(rclpy.create_node("bad_publisher", context=graph.context))
         pubs = {t: pub_node.create_publisher(PoseArray if "joints" in t else Image, t, 10)
-                for t in (keys.TOPIC_CAMERA, keys.TOPIC_PRESSURE["left"],
-                          keys.TOPIC_JOINTS["left"], keys.TOPIC_JOINTS["right"])}
+                for t in (C.TOPIC_CAMERA, C.TOPIC_PRESSURE["left"],
+                          C.TOPIC_JOINTS["left"], C.TOPIC_JOINTS["right"])}
         assert _wait(lambda: all(p.get_subscription_count() for p in pubs.values()), 10)
         for topic, msgs in _bad_messages(ros_types(), 1.0e9).items():
             for m in msgs:
                 pubs[topic].publish(m)
-        expected = {keys.TOPIC_CAMERA: 2, keys.TOPIC_PRESSURE["left"]: 1,
-                    keys.TOPIC_JOINTS["left"]: 1, keys.TOPIC_JOINTS["right"]: 1}
+        expected = {C.TOPIC_CAMERA: 2, C.TOPIC_PRESSURE["left"]: 1,
+                    C.TOPIC_JOINTS["left"]: 1, C.TOPIC_JOINTS["right"]: 1}
         counts = graph.node.health.counts
         assert _wait(lambda: all(counts().get(f"dropped/{t}", 0) + counts().get(f"invalid/{t}", 0)
                                  >= n for t, n in expected.items()), 10), counts()

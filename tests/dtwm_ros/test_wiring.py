@@ -6,6 +6,7 @@ from __future__ import annotations
 from types import SimpleNamespace
 
 from dtwm_data import keys
+from dtwm_msg_adapters import contract as C
 from dtwm_data.window import StreamWindow, WindowConfig
 from dtwm_ros import wiring as W
 from dtwm_ros.health import Health
@@ -20,7 +21,7 @@ class StandIn:
     def __init__(self):
         self.window = StreamWindow(WindowConfig(task="pick up the cup"))
         self.task_from_topic = False
-        self.resolved_topics = {keys.TOPIC_TASK: "/robot1/task"}
+        self.resolved_topics = {C.TOPIC_TASK: "/robot1/task"}
         self._log_times: dict[str, float] = {}
         self.logged: list[str] = []
 
@@ -54,7 +55,9 @@ def test_the_node_loads_a_checkpoint_whose_release_predictor_is_corrupt(tmp_path
     from dtwm_ros import params as P
 
     ckpt = tmp_path / "ckpt"
-    shutil.copytree(P.bundled_checkpoint(), ckpt)
+    from dtwm_model.checkpoint import bundled_checkpoint
+
+    shutil.copytree(bundled_checkpoint(), ckpt)
     bad = ckpt / keys.RELEASE_PREDICTOR_FILES[2]
     bad.write_text(bad.read_text()[:40])  # truncated
     cfg = {**P.defaults(), **P.checkpoint_defaults(str(ckpt)), "checkpoint": str(ckpt)}
@@ -82,4 +85,4 @@ def test_a_bag_written_stamp_comes_back_as_t_k_to_the_nanosecond(synth_episode):
     for t in ts:
         ns = sec_to_ns(float(t))
         msg = SimpleNamespace(header=SimpleNamespace(stamp=ns_to_stamp(ns, types)))
-        assert sec_to_ns(W._stamp(node, keys.TOPIC_CAMERA, msg, None)) == ns
+        assert sec_to_ns(W._stamp(node, C.TOPIC_CAMERA, msg, None)) == ns

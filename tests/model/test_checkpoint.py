@@ -92,3 +92,30 @@ def test_truncated_weights_and_empty_config_name_the_file(tmp_path):
     (tmp_path / ckpt.CONFIG_FILE).write_text("{}")
     with pytest.raises(ValueError, match=r"config\.json: field\(s\) \['name', 'model'"):
         ckpt.read_config(tmp_path)
+
+
+def test_the_layout_names_every_file_of_the_bundled_checkpoint():
+    """The module docstring is the layout: every file the bundled default carries is in it."""
+    folder = ckpt.bundled_checkpoint()
+    files = sorted(p.name for p in folder.iterdir() if not p.name.startswith("."))
+    assert ckpt.CONFIG_FILE in files and ckpt.WEIGHTS_FILE in files
+    missing = [f for f in files if f not in ckpt.__doc__]
+    assert not missing, f"checkpoint layout docstring omits {missing}"
+
+
+def test_the_bundled_config_round_trips_unchanged():
+    """Every field name and JSON key of an existing checkpoint survives load + save."""
+    import json
+
+    def kept(old, new, where="config"):  # every key of ``old`` in ``new`` with its value
+        if isinstance(old, dict):
+            assert isinstance(new, dict), where
+            for k, v in old.items():
+                assert k in new, f"{where}.{k} lost"
+                kept(v, new[k], f"{where}.{k}")
+        else:
+            assert old == new, where
+
+    raw = json.loads((ckpt.bundled_checkpoint() / ckpt.CONFIG_FILE).read_text())
+    kept(raw, ckpt.read_config(ckpt.bundled_checkpoint()).to_dict())
+    assert ckpt.read_config_dict(ckpt.bundled_checkpoint()) == raw

@@ -161,12 +161,11 @@ def test_bundled_codec_round_trip_clears_the_floor(synth_corpus, synth_episode, 
     from dtwm_data.clips import ClipStore, build_clip_cache
     from dtwm_model import checkpoint as ckpt
     from dtwm_model.heldout import codec_round_trip
-    from dtwm_model.predictor import default_checkpoint
 
     build_clip_cache(synth_corpus, tmp_path, episodes=[synth_episode], progress=False)
     store = ClipStore(tmp_path)
-    cfg = ckpt.read_config(default_checkpoint())
-    codec = build_codec(cfg.codec, state=ckpt.read_codec_state(default_checkpoint()))
+    cfg = ckpt.read_config(ckpt.bundled_checkpoint())
+    codec = build_codec(cfg.codec, state=ckpt.read_codec_state(ckpt.bundled_checkpoint()))
     rows = [codec_round_trip(codec, store.load(c), (cfg.height, cfg.width)) for c in store.clip_ids[:4]]
     psnr = np.mean([r["round_trip_psnr"] - r["held_psnr"] for r in rows])
     ssim = np.mean([r["round_trip_ssim"] - r["held_ssim"] for r in rows])

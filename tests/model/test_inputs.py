@@ -10,7 +10,7 @@ from pipeline_factory import make_sample, tiny_pipeline
 
 from dtwm_data import keys
 from dtwm_model.inputs import InputBuilder, frames_to_tensor, inpaint_mask
-from dtwm_model.predictor import window_from_clip
+from dtwm_data.clip_window import window_from_clip
 
 
 @pytest.fixture(scope="module")

@@ -10,7 +10,8 @@ from pipeline_factory import make_sample, perturb_model, tiny_pipeline
 from dtwm_data import keys
 from dtwm_model.inputs import frames_to_tensor, to_uint8
 from dtwm_model.parameterisation import predicted_x0, velocity
-from dtwm_model.predictor import Predictor, window_from_clip
+from dtwm_data.clip_window import window_from_clip
+from dtwm_model.predictor import Predictor
 
 
 def _held(sample, hw):

@@ -9,7 +9,8 @@ from pipeline_factory import make_sample, perturb_model, tiny_pipeline
 
 from dtwm_data import keys
 from dtwm_model import checkpoint as ckpt
-from dtwm_model.predictor import Predictor, default_checkpoint, window_from_clip
+from dtwm_data.clip_window import window_from_clip
+from dtwm_model.predictor import Predictor
 
 
 @pytest.fixture(scope="module")
@@ -62,7 +63,7 @@ def test_lora_checkpoint_needs_the_backbone(checkpoint_dir, tmp_path):
     assert p.predict(window_from_clip(make_sample(2))).frames.shape[0] == keys.PREDICT_FRAMES
 
 
-@pytest.mark.skipif(not ckpt.is_checkpoint(default_checkpoint()), reason="bundled default not trained yet")
+@pytest.mark.skipif(not ckpt.is_checkpoint(ckpt.bundled_checkpoint()), reason="bundled default not trained yet")
 def test_bundled_default_loads(tmp_path):
     p = Predictor.from_checkpoint(None, num_inference_steps=2, cache_dir=tmp_path)
     assert p.predict(window_from_clip(make_sample(0))).frames.shape == (keys.PREDICT_FRAMES, p.cfg.height, p.cfg.width, 3)

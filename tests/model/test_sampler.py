@@ -10,7 +10,7 @@ from pipeline_factory import make_sample, perturb_model, tiny_pipeline
 
 from dtwm_model.inputs import InputBuilder
 from dtwm_model.pipeline_config import SamplerConfig
-from dtwm_model.predictor import window_from_clip
+from dtwm_data.clip_window import window_from_clip
 from dtwm_model.sampler import DTWMSampler
 
 
@@ -80,3 +80,33 @@ def test_cancel_event_stops_sampling_between_steps(setup):
     never = _CountingEvent(10**6)
     out = DTWMSampler(SamplerConfig(num_inference_steps=4))(model, inputs, pos, neg, cancel=never)
     assert out.timings["model_calls"] == 4 and never.checks == 4
+
+
+@pytest.mark.parametrize("kw", [dict(use_kv_cache=True, batch_guidance=True),
+                                dict(use_kv_cache=False, batch_guidance=False)])
+def test_tactile_state_is_prepared_once_per_prediction(setup, monkeypatch, kw):
+    """The pathway's state is prepared once per guidance branch, not at every step, and the
+    result is identical to preparing it inside every model call (the former behaviour)."""
+    model = setup[0]
+    calls = []
+    prepare = model.tactile.prepare
+    monkeypatch.setattr(model.tactile, "prepare", lambda *a, **k: calls.append(1) or prepare(*a, **k))
+    once = run(setup, seed=5, **kw)
+    branches = 1 if kw["batch_guidance"] else 2
+    assert len(calls) == branches
+    calls.clear()
+    # hand the raw TactileInputs through: every model call prepares its own state again
+    monkeypatch.setattr(model, "prepare_tactile", lambda tactile, *a: tactile)
+    every = run(setup, seed=5, **kw)
+    assert len(calls) == branches * (4 + int(kw["use_kv_cache"])) > branches
+    torch.testing.assert_close(once.latents, every.latents, rtol=0, atol=0)
+
+
+def test_a_prepared_state_is_refused_for_another_k(setup):
+    model, inputs, pos, _ = setup
+    x = inputs.model_input(inputs.reference)
+    state = model.prepare_tactile(inputs.tactile, x, 12)
+    with torch.no_grad():
+        model(x, torch.tensor([500.0]), pos, 12, tactile=state)
+        with pytest.raises(ValueError, match="tactile state was prepared for"):
+            model(x, torch.tensor([500.0]), pos, 8, tactile=state)

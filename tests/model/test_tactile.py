@@ -9,9 +9,12 @@ import torch
 
 import numpy as np
 from dtwm_model.config import TactileConfig
-from dtwm_model.tactile import (ControlPathway, FootprintPathway, PathwayOff, TactileInputs,
-                                build_tactile_pathway, embedding_parameter_count,
-                                gaussian_footprint, group_mean)
+from dtwm_model.tactile import (TactileInputs, embedding_parameter_count, gaussian_footprint,
+                                group_mean)
+from dtwm_model.variants import build_tactile_pathway
+from dtwm_model.variants.control import ControlPathway
+from dtwm_model.variants.dtwm import FootprintPathway
+from dtwm_model.variants.pathway_off import PathwayOff
 
 D = 16
 GRID = (6, 8)
@@ -190,61 +193,10 @@ def test_bad_inputs_are_named():
 
 
 # ------------------------------------------------------------------ issue #6 variants
-from dtwm_data import keys  # noqa: E402
-from dtwm_data.channels import layout, onhand_mask, pressure_contact  # noqa: E402
-from dtwm_model.tactile import (TACTILE_PATHWAYS, CONTACT_VALUE, FeelWorldPathway,  # noqa: E402
-                                TouchWorldPathway, VTWMPathway, draw_tactile_panels)
-
-
-def _grids(f=9, seed=0):
-    rng = np.random.default_rng(seed)
-    onhand = onhand_mask()
-    p = rng.uniform(0, 0.12, size=(f, 2, 21, 21)).astype(np.float32)
-    return np.where(onhand[None], p, 0.0).astype(np.float32), onhand
-
-
-def _flex(hand):
-    lay = layout(hand)
-    return lay.onhand & lay.flexion[np.clip(lay.channel_of_cell, 0, None)]
-
-
-
-def test_taxel_contact_thresholds_pressure_keeps_flexion():
-    p, onhand = _grids()
-    out = TACTILE_PATHWAYS["taxel_contact"].edit_pressure(p, onhand)
-    for h, hand in enumerate(keys.HANDS):
-        flex = _flex(hand)
-        taxel = onhand[h] & ~flex
-        assert np.array_equal(out[:, h][:, flex], p[:, h][:, flex])
-        want = np.where(p[:, h][:, taxel] > keys.CONTACT_TAXEL_THRESHOLD, CONTACT_VALUE, 0.0)
-        assert np.array_equal(out[:, h][:, taxel], want)
-        assert np.array_equal(out[:, h][:, ~onhand[h]], p[:, h][:, ~onhand[h]])
-
-
-def test_contact_bit_is_the_data_layers_in_contact():
-    p, onhand = _grids(f=12)
-    p[:4] *= 0.3  # some frames out of contact
-    out = TACTILE_PATHWAYS["contact_bit"].edit_pressure(p, onhand)
-    contact = pressure_contact(p).in_contact  # (F, 2)
-    assert contact.any() and not contact.all()
-    for h in range(2):
-        cells = out[:, h][:, onhand[h]]  # (F, 217)
-        assert np.array_equal(cells, np.where(contact[:, h:h + 1], CONTACT_VALUE, 0.0)
-                              .repeat(cells.shape[1], 1))
-
-
-def test_touchworld_panels_at_model_resolution():
-    p, _ = _grids(f=20)
-    video = np.zeros((20, keys.MODEL_H, keys.MODEL_W, 3), np.uint8)
-    out = TouchWorldPathway.edit_skeleton_video(video, p, 12)
-    assert out.shape == video.shape and not out[13:].any()  # blank after K
-    r, c = 7, 11
-    for h, x0 in ((0, 7), (1, keys.MODEL_W - 7 - 84)):
-        want = np.round(np.clip(p[5, h, r, c], 0, 1) * 255)
-        assert (out[5, 7 + 4 * r:7 + 4 * r + 4, x0 + 4 * c:x0 + 4 * c + 4] == want).all()
-        assert (out[5, 6, x0 - 1:x0 + 85] == 128).all()  # grey frame, 6 px from the top
-        assert not out[5, :6].any()
-    assert np.array_equal(draw_tactile_panels(video[:2, :192, :256], p[:2], 1)[1, 3, 3], [128] * 3)
+# (their data-side rewrites are tested in tests/data/test_tactile_edits.py)
+from dtwm_model.variants import variant_names  # noqa: E402
+from dtwm_model.variants.feelworld import FeelWorldPathway  # noqa: E402
+from dtwm_model.variants.vtwm import VTWMPathway  # noqa: E402
 
 
 def test_feelworld_uniform_footprint_and_gate():
@@ -279,7 +231,7 @@ def test_vtwm_tokens_one_per_latent_frame_and_hand():
 
 def test_variant_parameter_counts_at_full_width():
     counts = {}
-    for name in TACTILE_PATHWAYS:
+    for name in variant_names():
         with torch.device("meta"):
             counts[name] = sum(x.numel() for x in build_tactile_pathway(
                 TactileConfig(variant=name), 3072).parameters())
@@ -306,3 +258,16 @@ def test_observed_frame_term_marks_observation_only():
     for t in range(T):
         want = frames[t][None] + emb.hand.weight + emb.observed.weight[int(t <= m)][None]
         assert torch.allclose(e[t], want, atol=1e-10), t
+
+
+def test_inject_skips_frames_after_m_where_the_residual_is_exactly_zero():
+    """A run of tokens after every sample's last observed frame gets nothing: its footprint
+    is zero (validity gated at m), so the skipped residual is exactly zero."""
+    p = _pathway()
+    _randomize(p)
+    st = p.prepare(_inputs(), GRID, T, torch.tensor([3, 2]))
+    hw = GRID[0] * GRID[1]
+    hidden = torch.randn(2, (T - 4) * hw, D, dtype=torch.float64)
+    assert torch.equal(p.residual(0, st, 4, T - 4), torch.zeros_like(hidden))
+    assert p.inject(0, hidden, st, first_frame=4) is hidden
+    assert not torch.equal(p.inject(0, hidden[:, :hw], st, first_frame=3), hidden[:, :hw])

@@ -19,10 +19,11 @@ from pipeline_factory import FakeStore, make_sample, model_batch, tiny_pipeline
 from dtwm_data import keys
 from dtwm_model.config import ModelConfig, TactileConfig
 from dtwm_model.dtwm import DTWMTransformer
-from dtwm_model.tactile import (TACTILE_PATHWAYS, TactileInputs, TactilePathway, VTWMPathway,
-                                build_tactile_pathway)
+from dtwm_model.tactile import TactileInputs, TactilePathway
+from dtwm_model.variants import build_tactile_pathway, pathway_class, register_pathway, variant_names
+from dtwm_model.variants.vtwm import VTWMPathway
 
-ALL = sorted(TACTILE_PATHWAYS)
+ALL = sorted(variant_names())
 INJECTING = [v for v in ALL if v != "vtwm"]  # variants with a per-block projection
 DATA_EDITS = ["touchworld", "taxel_contact", "contact_bit"]  # variants with data-side hooks
 # v-prediction (the paper's output): an x0_anchored model's zero output layer would make every
@@ -114,7 +115,7 @@ def _builder(pipe, variant: str):
 @pytest.mark.parametrize("variant", DATA_EDITS)
 def test_variant_inputs_equal_in_training_and_deployment(variant, pipe):
     """The training path and the ObservedWindow path apply the same data-side edits."""
-    from dtwm_model.predictor import window_from_clip
+    from dtwm_data.clip_window import window_from_clip
 
     builder = _builder(pipe, variant)
     sample = make_sample(3)
@@ -150,7 +151,7 @@ def test_variant_edits_reach_the_model_inputs(pipe):
         b = _builder(pipe, variant)
         got = b.training_inputs(b.encode_clip(sample), 12)
         assert torch.equal(got.skeleton, ref.skeleton)
-        edited = TACTILE_PATHWAYS[variant].edit_pressure(sample.pressure.astype(np.float32), sample.onhand)
+        edited = pathway_class(variant).edit_pressure(sample.pressure.astype(np.float32), sample.onhand)
         want = stats.standardize_pressure(edited)
         for h, hand in enumerate(keys.HANDS):
             assert not torch.equal(got.tactile.readings[h], ref.tactile.readings[h])
@@ -192,7 +193,7 @@ def test_variant_config_trains_and_reloads_as_the_same_variant(variant, tmp_path
     from dtwm_model.training import Trainer
 
     cfg, model, codec, text, stats = _variant_pipeline(variant, tmp_path)
-    assert type(model.tactile) is TACTILE_PATHWAYS[variant]
+    assert type(model.tactile) is pathway_class(variant)
     store = FakeStore([make_sample(0, clip_id="Home/t/ep/000")])
     builder = InputBuilder(codec, stats, (cfg.height, cfg.width), pathway=model.tactile)
     before = {k: v.clone() for k, v in trainable_state_dict(model).items() if k.startswith("tactile.")}
@@ -202,7 +203,7 @@ def test_variant_config_trains_and_reloads_as_the_same_variant(variant, tmp_path
     assert any(not torch.equal(before[k], after[k]) for k in before)  # the pathway trained
     assert ckpt.read_config(tmp_path / "run").model.tactile.variant == variant
     p = Predictor.from_checkpoint(tmp_path / "run", num_inference_steps=1, cache_dir=tmp_path)
-    assert type(p.model.tactile) is TACTILE_PATHWAYS[variant]
+    assert type(p.model.tactile) is pathway_class(variant)
     assert p.builder.pathway is p.model.tactile
     for k, v in trainable_state_dict(p.model).items():
         torch.testing.assert_close(v, after[k], rtol=0, atol=0)
@@ -216,7 +217,8 @@ def test_pathway_off_by_config_equals_dtwm_at_lambda_zero(tmp_path):
     from pipeline_factory import perturb_model
 
     from dtwm_model import checkpoint as ckpt
-    from dtwm_model.predictor import Predictor, window_from_clip
+    from dtwm_data.clip_window import window_from_clip
+    from dtwm_model.predictor import Predictor
 
     cfg, model, codec, text, stats = tiny_pipeline()
     perturb_model(model)
@@ -295,7 +297,7 @@ def test_data_hooks_are_static_and_identity_for_dtwm():
     video = np.zeros((5, 96, 128, 3), np.uint8)
     onhand = np.ones((2, 21, 21), bool)
     for name in ("dtwm", "control", "vtwm", "feelworld", "pathway_off"):
-        cls = TACTILE_PATHWAYS[name]
+        cls = pathway_class(name)
         assert cls.edit_pressure is TactilePathway.edit_pressure
         assert cls.edit_skeleton_video is TactilePathway.edit_skeleton_video
         assert cls.edit_pressure(p, onhand) is p and cls.edit_skeleton_video(video, p, 4) is video
@@ -315,3 +317,54 @@ def test_train_cli_variant_flag_selects_the_pathway():
     with pytest.raises(ValueError, match="variant"):
         resolve_config(parser.parse_args(["--config", "tiny", "--clips", "x", "--out", "y",
                                           "--variant", "nonsense"]))
+
+
+# ------------------------------------------------------------------- a plug-in variant
+@pytest.fixture
+def doubled_variant():
+    """A variant defined here, outside the package: DTWM with its residual doubled."""
+    from dtwm_model.variants import registry
+    from dtwm_model.variants.dtwm import FootprintPathway
+
+    @register_pathway("test_doubled")
+    class Doubled(FootprintPathway):
+        def residual(self, block_index, state, first, count):
+            return 2.0 * super().residual(block_index, state, first, count)
+
+    yield Doubled
+    registry._PATHWAYS.pop("test_doubled")
+
+
+def test_a_registered_variant_validates_trains_saves_and_predicts(doubled_variant, tmp_path):
+    """register_pathway end to end: the config accepts the new name, the model builds it, one
+    training step moves its parameters, and the saved checkpoint predicts with it."""
+    from dtwm_model.inputs import InputBuilder
+    from dtwm_model.predictor import Predictor
+    from dtwm_model.training import Trainer
+    from dtwm_data.clip_window import window_from_clip
+
+    assert "test_doubled" in variant_names() and doubled_variant.name == "test_doubled"
+    cfg, model, codec, text, stats = _variant_pipeline("test_doubled", tmp_path)
+    assert type(model.tactile) is doubled_variant
+    store = FakeStore([make_sample(0, clip_id="Home/t/ep/000")])
+    builder = InputBuilder(codec, stats, (cfg.height, cfg.width), pathway=model.tactile)
+    before = [p.detach().clone() for p in model.tactile.parameters()]
+    Trainer(cfg, model, builder, text, store, store.clip_ids, tmp_path / "run",
+            stats=stats).train(1, progress=False)
+    assert any(not torch.equal(a, b.detach()) for a, b in zip(before, model.tactile.parameters()))
+    p = Predictor.from_checkpoint(tmp_path / "run", num_inference_steps=1, cache_dir=tmp_path)
+    assert type(p.model.tactile) is doubled_variant
+    frames = p.predict(window_from_clip(make_sample(1))).frames
+    assert frames.shape[0] == keys.PREDICT_FRAMES and frames.dtype == np.uint8
+
+
+def test_register_pathway_refuses_a_taken_name():
+    from dtwm_model.variants.dtwm import FootprintPathway
+
+    with pytest.raises(ValueError, match="already"):
+        @register_pathway("dtwm")
+        class Other(FootprintPathway):
+            pass
+    assert pathway_class("dtwm") is not Other
+    with pytest.raises(KeyError, match="not registered"):
+        pathway_class("nonsense")

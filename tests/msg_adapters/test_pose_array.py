@@ -7,7 +7,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from dtwm_data import keys
+from dtwm_msg_adapters import contract as C
 from dtwm_msg_adapters import joints as ja
 from dtwm_msg_adapters.types import MessageError, stamp_to_sec
 
@@ -19,7 +19,7 @@ def _joints(seed=0):
 def test_round_trip_exact(types, wire):
     j = _joints()
     msg = ja.joints_to_pose_array(j, types=types, stamp=1700000000.5)
-    assert msg.header.frame_id == keys.CAMERA_FRAME_ID and len(msg.poses) == 21
+    assert msg.header.frame_id == C.CAMERA_FRAME_ID and len(msg.poses) == 21
     assert msg.poses[0].orientation.w == 1.0
     for decoded in [msg, *wire(msg)]:
         got = ja.read_joints(decoded)

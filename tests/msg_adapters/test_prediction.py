@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from dtwm_data import keys
+from dtwm_msg_adapters import contract as C
 from dtwm_msg_adapters import prediction as pr
 from dtwm_msg_adapters.types import MessageError, as_float64, stamp_to_ns
 
@@ -63,7 +64,7 @@ def test_times_match_the_predicted_frame_stamps(types):
     pred = _pred()
     msg = pr.prediction_to_msg(pred, types=types)
     base = stamp_to_ns(msg.header.stamp)
-    assert msg.header.frame_id == keys.CAMERA_FRAME_ID
+    assert msg.header.frame_id == C.CAMERA_FRAME_ID
     times = [base + stamp_to_ns(p.time_from_start) for p in msg.points]
     assert times[0] == base
     expect = pr.predicted_frame_stamps_ns(T_K, pred.period)

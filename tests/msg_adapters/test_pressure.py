@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from dtwm_data import keys
+from dtwm_msg_adapters import contract as C
 from dtwm_data.channels import layout
 from dtwm_msg_adapters import pressure
 from dtwm_msg_adapters.types import MessageError
@@ -27,7 +28,7 @@ def test_round_trip_is_byte_identical(types, wire, hand, bigendian):
     msg = pressure.grid_to_raster(grid, hand, types=types, stamp=1700000000.125,
                                   bigendian=bigendian)
     assert (msg.encoding, msg.height, msg.width, msg.step) == ("32FC1", 21, 21, 84)
-    assert msg.header.frame_id == keys.PRESSURE_FRAME_ID[hand]
+    assert msg.header.frame_id == C.PRESSURE_FRAME_ID[hand]
     for decoded in [msg, *wire(msg)]:
         out = pressure.raster_to_grid(decoded)
         assert out.shape == (21, 21) and out.dtype == np.float32 and out.dtype.isnative

@@ -22,6 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from dtwm_data import keys
+from dtwm_msg_adapters import contract as C
 from waits import wait_for  # noqa: F401 - re-exported for the tests
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -75,7 +76,7 @@ def camera_msg(types, stamp: float, value: int = 80):
     from dtwm_msg_adapters.image import rgb_to_image
 
     rgb = np.full((48, 64, 3), value, np.uint8)
-    return rgb_to_image(rgb, "rgb8", types=types, stamp=stamp, frame_id=keys.CAMERA_FRAME_ID)
+    return rgb_to_image(rgb, "rgb8", types=types, stamp=stamp, frame_id=C.CAMERA_FRAME_ID)
 
 
 def pressure_msg(types, hand: str, stamp: float, level: float = 0.0):
@@ -166,7 +167,7 @@ class Injector:
     def publish(self, topic: str, msg) -> None:
         self.publisher(topic, type(msg)).publish(msg)
 
-    def stream(self, ns: str, camera_topic: str = keys.TOPIC_CAMERA, rate: float = 30.0,
+    def stream(self, ns: str, camera_topic: str = C.TOPIC_CAMERA, rate: float = 30.0,
                t0: float = 1.7e9, stamps=None) -> None:
         """Publish clean input into ``ns`` at ``rate`` Hz on a thread until :meth:`pause`.
         ``stamps(i)`` overrides the camera stamp of frame i (jitter, other rates)."""
@@ -178,9 +179,9 @@ class Injector:
                 t = stamps(i) if stamps else t0 + i / rate
                 self.publish(f"{ns}/{camera_topic}", camera_msg(self.types, t))
                 for hand in keys.HANDS:
-                    self.publish(f"{ns}/{keys.TOPIC_PRESSURE[hand]}",
+                    self.publish(f"{ns}/{C.TOPIC_PRESSURE[hand]}",
                                  pressure_msg(self.types, hand, t))
-                    self.publish(f"{ns}/{keys.TOPIC_JOINTS[hand]}", joints_msg(self.types, t))
+                    self.publish(f"{ns}/{C.TOPIC_JOINTS[hand]}", joints_msg(self.types, t))
                 i += 1
                 stop.wait(max(0.0, start + i / rate - time.monotonic()))
 

@@ -18,7 +18,6 @@ import pytest
 
 pytest.importorskip("rclpy")
 
-from dtwm_data import keys  # noqa: E402
 from dtwm_msg_adapters import contract as C  # noqa: E402
 
 from harness import (  # noqa: E402
@@ -53,12 +52,12 @@ def graph():
         from trajectory_msgs.msg import JointTrajectory
 
         for ns in ("rel_a", "rel_b"):
-            inj.record(f"/{ns}/{keys.TOPIC_PREDICTION}", JointTrajectory)
+            inj.record(f"/{ns}/{C.TOPIC_PREDICTION}", JointTrajectory)
         assert wait_for(lambda: inj.status(predictor_name("rel_b", "predictor")) is not None
                         and inj.status(predictor_name("rel_b", "predictor")).values["state"]
                         not in (C.STATE_LOADING, C.STATE_UNCONFIGURED), 150), b.output
         inj.stream("/rel_b", camera_topic=CAMERA_B)
-        assert wait_for(lambda: inj.received[f"/rel_b/{keys.TOPIC_PREDICTION}"], 60), b.output
+        assert wait_for(lambda: inj.received[f"/rel_b/{C.TOPIC_PREDICTION}"], 60), b.output
         yield inj, a, b, listener
     finally:
         inj.close()
@@ -101,7 +100,7 @@ def test_params_file_an_int_for_a_float_and_a_remap(graph):
     assert inj.get_parameter(B, "camera_depth") == 5  # from config/predictor.yaml
     assert "Traceback" not in b.output
     # predictions came from the remapped camera topic
-    assert inj.received[f"/rel_b/{keys.TOPIC_PREDICTION}"]
+    assert inj.received[f"/rel_b/{C.TOPIC_PREDICTION}"]
     res = inj.set_parameter(B, "prediction_period", 1)  # an int at run time too
     assert res.successful, res.reason
     assert inj.get_parameter(B, "prediction_period") == 1.0
@@ -130,15 +129,15 @@ def _bad_messages(types, t: float) -> dict[str, list]:
     five.poses = five.poses[:5]
     nan = joints_to_pose_array(np.ones((21, 3)), types=types, stamp=t)
     nan.poses[3].position.x = math.nan
-    return {CAMERA_B: [wrong_enc, short], keys.TOPIC_PRESSURE["left"]: [raster20],
-            keys.TOPIC_JOINTS["left"]: [five], keys.TOPIC_JOINTS["right"]: [nan]}
+    return {CAMERA_B: [wrong_enc, short], C.TOPIC_PRESSURE["left"]: [raster20],
+            C.TOPIC_JOINTS["left"]: [five], C.TOPIC_JOINTS["right"]: [nan]}
 
 
 MALFORMED = {  # fault key -> what the message must name
-    f"dropped/{keys.TOPIC_CAMERA}": "Image",
-    f"dropped/{keys.TOPIC_PRESSURE['left']}": "Image",
-    f"dropped/{keys.TOPIC_JOINTS['left']}": "PoseArray.poses",
-    f"invalid/{keys.TOPIC_JOINTS['right']}": "PoseArray.poses",
+    f"dropped/{C.TOPIC_CAMERA}": "Image",
+    f"dropped/{C.TOPIC_PRESSURE['left']}": "Image",
+    f"dropped/{C.TOPIC_JOINTS['left']}": "PoseArray.poses",
+    f"invalid/{C.TOPIC_JOINTS['right']}": "PoseArray.poses",
 }
 
 
@@ -160,7 +159,7 @@ def test_malformed_messages_of_each_input_are_named_counted_and_clear(graph):
     assert st.level_name == "warn"
     for key, field in MALFORMED.items():
         assert field in st.message, (key, st.message)
-    assert int(st.values[f"fault/dropped/{keys.TOPIC_CAMERA}"]) >= 2
+    assert int(st.values[f"fault/dropped/{C.TOPIC_CAMERA}"]) >= 2
     left = inj.status(predictor_name("rel_b", "left hand"), t0)
     assert left.level_name == "warn" and "glove/left/pressure" in left.message
     # item 1: WARN returns to OK once the input has been clean for clean_period
@@ -176,8 +175,8 @@ def test_zero_and_negative_stamps_are_dropped_and_reported(graph, kind):
     inj, _, _, _ = graph
     t0 = time.monotonic()
     stamp = 0.0 if kind == "zero" else -5.0
-    inj.publish(f"/rel_b/{keys.TOPIC_PRESSURE['right']}", pressure_msg(inj.types, "right", stamp))
-    key = f"fault/stamp/{keys.TOPIC_PRESSURE['right']}"
+    inj.publish(f"/rel_b/{C.TOPIC_PRESSURE['right']}", pressure_msg(inj.types, "right", stamp))
+    key = f"fault/stamp/{C.TOPIC_PRESSURE['right']}"
     assert wait_for(lambda: (st := _predictor(inj, since=t0)) is not None and key in st.values
                     and kind in st.message, 5), _predictor(inj).message
     right = inj.status(predictor_name("rel_b", "right hand"), t0)
@@ -226,7 +225,7 @@ def test_jittered_stamps_and_other_camera_rates_still_predict(graph, rate, jitte
     def stamps(i):
         return t0 + i / rate + (rng.uniform(-jitter, jitter) if jitter else 0.0)
 
-    topic = f"/rel_b/{keys.TOPIC_PREDICTION}"
+    topic = f"/rel_b/{C.TOPIC_PREDICTION}"
     inj.pause("/rel_b")
     inj.stream("/rel_b", camera_topic=CAMERA_B, rate=rate, stamps=stamps)
     assert wait_for(lambda: any(_period(m) is not None and abs(_period(m) - 1 / rate) < 2e-3
@@ -250,7 +249,7 @@ def test_a_sampler_change_cancels_a_long_prediction(graph):
     import time
 
     inj, _, b, _ = graph
-    topic = f"/rel_b/{keys.TOPIC_PREDICTION}"
+    topic = f"/rel_b/{C.TOPIC_PREDICTION}"
     assert inj.set_parameter(B, "num_inference_steps", 1000).successful
     assert wait_for(lambda: _predictor(inj).values["state"] == C.STATE_PREDICTING, 10)
     time.sleep(1.0)  # a 1000-step prediction has started and would take minutes
@@ -269,7 +268,7 @@ def test_paced_frames_are_released_a_camera_period_apart(graph):
     from sensor_msgs.msg import Image
 
     inj, _, _, _ = graph
-    topic = f"/rel_b/{keys.TOPIC_PREDICTED_FRAMES}"
+    topic = f"/rel_b/{C.TOPIC_PREDICTED_FRAMES}"
     inj.record(topic, Image)
     assert wait_for(lambda: len(inj.arrived[topic]) >= 36, 30)
     burst = np.diff(inj.arrived[topic][-30:])
@@ -289,7 +288,7 @@ def test_lifecycle_round_trip_through_the_standard_services(graph):
 
     inj, a, _, _ = graph
     inj.pause("/rel_b")  # /rel_b idle: the two cores go to /rel_a's model load
-    topic = f"/rel_a/{keys.TOPIC_PREDICTION}"
+    topic = f"/rel_a/{C.TOPIC_PREDICTION}"
     assert inj.get_state(A) == "unconfigured"
     assert float(_predictor(inj, "rel_a").values["rss_mib"]) > 0  # figures: benchmarks/lifecycle_rss.py
     assert inj.change_state(A, "configure")
