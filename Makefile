@@ -5,7 +5,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.dtwm-installed
 export PYTHONDONTWRITEBYTECODE := 1
 
-.PHONY: venv test demo train-default clean
+.PHONY: venv test test-fast demo train-default clean
 
 $(STAMP): requirements.txt requirements-dev.txt setup.py setup.cfg package.xml $(wildcard scripts/* config/*.yaml)
 	test -x $(BIN)/python || $(PY) -m venv $(VENV)
@@ -19,6 +19,10 @@ venv: $(STAMP)
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -q tests
+
+# The half without DDS and without models (markers set in tests/conftest.py): seconds.
+test-fast: $(STAMP)
+	$(BIN)/python -m pytest -q -m "not ros and not slow" tests
 
 demo: $(STAMP)
 	$(BIN)/python -m dtwm_ros.demo --out demo_out

@@ -30,7 +30,8 @@ from typing import Any
 
 import numpy as np
 
-from dtwm_bags.reader import BagError, BagReader, jazzy_typestore
+from dtwm_bags.reader import BagError, BagReader
+from dtwm_msg_adapters.types import jazzy_typestore
 from dtwm_data import keys
 from dtwm_msg_adapters import contract as C
 

@@ -25,6 +25,7 @@ import numpy as np
 from dtwm_bags.replay import NS_PER_S, normalize_topic, topic_selected
 from dtwm_data import keys
 from dtwm_msg_adapters import contract as C
+from dtwm_msg_adapters.types import jazzy_typestore
 
 
 class BagError(RuntimeError):
@@ -36,17 +37,6 @@ class BagError(RuntimeError):
         super().__init__(f"{self.bag}: {reason}")
 
 
-def jazzy_typestore():
-    """The rosbags typestore of ROS 2 Jazzy's message definitions (cached: it is immutable)."""
-    global _TYPESTORE
-    if _TYPESTORE is None:
-        from rosbags.typesys import Stores, get_typestore
-
-        _TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
-    return _TYPESTORE
-
-
-_TYPESTORE = None
 
 
 @dataclass(frozen=True)

@@ -16,7 +16,6 @@ import tempfile
 import time
 from pathlib import Path
 
-import cv2
 import numpy as np
 
 from dtwm_data import channels, keys, maps
@@ -24,6 +23,7 @@ from dtwm_data.episode import read_episode
 from dtwm_data.joints import fill_gaps
 from dtwm_data.skeleton import (Pinhole, hand_centroids, latent_reduce, region_positions,
                                 render_skeletons)
+from dtwm_data.video_io import write_video
 
 
 def _timed(fn, repeat):
@@ -61,12 +61,8 @@ def _write_episode(root: Path, t: int, rng) -> Path:
         for i in range(t):
             row = {"left_pos": joints[i, 0].tolist(), "right_pos": joints[i, 1].tolist()}
             f.write(json.dumps(row) + "\n")
-    writer = cv2.VideoWriter(str(ep / keys.CHEST_VIDEO), cv2.VideoWriter_fourcc(*"mp4v"), 30.0,
-                             (keys.CAMERA_W, keys.CAMERA_H))
-    for i in range(t):
-        frame = np.full((keys.CAMERA_H, keys.CAMERA_W, 3), i % 255, dtype=np.uint8)
-        writer.write(frame)
-    writer.release()
+    write_video(ep / keys.CHEST_VIDEO, (np.full((keys.CAMERA_H, keys.CAMERA_W, 3), i % 255, np.uint8)
+                                        for i in range(t)), 30.0, hw=(keys.CAMERA_H, keys.CAMERA_W))
     return ep
 
 

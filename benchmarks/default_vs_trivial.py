@@ -82,33 +82,10 @@ def silhouette_share(pred, centroids, valid, cfg) -> float:
     return float(np.mean(hits)) if hits else float("nan")
 
 
-def hand_px_observed_crop(pred, gt, centroids, valid, last, last_valid, size: int = 160) -> float:
-    """Silhouette-centroid distance in crops centred on each hand's location at frame K (known
-    before the prediction), not on the ground truth: noise then centres on the last observed
-    position -- where the trivial forecast's hand is -- so only real motion lowers it."""
-    from dtwm_eval.config import HandMetricConfig
-    from dtwm_eval.hand_metrics import centred_box, mask_centroid, silhouette
-
-    thr, (h, w) = HandMetricConfig().dark_threshold, gt.shape[1:3]
-    dist = []
-    for hand in range(2):
-        if not last_valid[hand]:
-            continue
-        box = centred_box((last[hand, 0] * h - 0.5, last[hand, 1] * w - 0.5), size, (h, w))
-        y0, y1, x0, x1 = box
-        for t in range(len(gt)):
-            if not valid[t, hand]:
-                continue
-            cp = mask_centroid(silhouette(pred[t, y0:y1, x0:x1], thr), box)
-            cg = mask_centroid(silhouette(gt[t, y0:y1, x0:x1], thr), box)
-            if cp is not None and cg is not None:
-                dist.append(float(np.linalg.norm(cp - cg)))
-    return float(np.mean(dist)) if dist else float("nan")
-
-
 def score(pred: np.ndarray, gt: np.ndarray, centroids, valid, last, last_valid) -> dict[str, float]:
     from dtwm_eval.config import HandMetricConfig
     from dtwm_eval.hand_metrics import hand_behaviour
+    from dtwm_eval.hand_tracks import observed_crop_centroid_px
     from dtwm_eval.metrics import psnr_frames, ssim_frames
 
     cfg = HandMetricConfig()
@@ -117,7 +94,7 @@ def score(pred: np.ndarray, gt: np.ndarray, centroids, valid, last, last_valid) 
     psnr = psnr_frames(pred, gt)
     return {"hand_px": hand["hand_centroid_px"], "hand_iou": hand["hand_iou"],
             "hand_area_ratio": hand["hand_area_ratio"],
-            "hand_px_kcrop": hand_px_observed_crop(pred, gt, centroids, valid, last, last_valid),
+            "hand_px_kcrop": observed_crop_centroid_px(pred, gt, centroids, valid, last, last_valid),
             "silhouette_share": silhouette_share(pred, centroids, valid, cfg), "mse": mse,
             "psnr": float(np.mean(psnr[np.isfinite(psnr)])), "ssim": float(np.mean(ssim_frames(pred, gt)))}
 
@@ -208,7 +185,8 @@ def write_contact_sheet(path: Path, predictor, store, rows: list[dict], size=(16
     move most between frame K and the last frame (chosen from the truth, not the scores)."""
     import cv2
 
-    from dtwm_model.commands.predict import contact_sheet, _resize
+    from dtwm_data.contact_sheet import contact_sheet
+    from dtwm_data.video_io import resize_frames
 
     k = keys.OBSERVED_K
 
@@ -220,8 +198,8 @@ def write_contact_sheet(path: Path, predictor, store, rows: list[dict], size=(16
     clip_id = max((r["clip_id"] for r in rows), key=motion)
     s = store.load(clip_id)
     pred = predict_frames(predictor, s, k, np.asarray(s.video).shape[1:3])
-    video = _resize(np.asarray(s.video), size)
-    sheet = contact_sheet(video[: k + 1], _resize(pred, size), video[k + 1:], np.asarray(s.pressure),
+    video = resize_frames(np.asarray(s.video), size)
+    sheet = contact_sheet(video[: k + 1], resize_frames(pred, size), video[k + 1:], np.asarray(s.pressure),
                           np.asarray(s.onhand, bool), k)
     cv2.imwrite(str(path), sheet[..., ::-1])
     return clip_id

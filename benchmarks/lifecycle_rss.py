@@ -18,14 +18,6 @@ import gc
 import os
 import time
 import weakref
-from pathlib import Path
-
-
-def rss_mib() -> float:
-    for line in Path("/proc/self/status").read_text().splitlines():
-        if line.startswith("VmRSS:"):
-            return int(line.split()[1]) / 1024
-    return float("nan")
 
 
 def _weight_mib(predictor) -> float:
@@ -44,6 +36,8 @@ def main(argv=None) -> int:
 
     import rclpy
     import torch  # noqa: F401 - the baseline includes torch
+
+    from dtwm_ros.wiring import rss_mib  # the node's own reading (the baseline includes wiring)
 
     before_code = rss_mib()
     import dtwm_model.predictor  # noqa: F401 - and the model code the first configure imports

@@ -1,8 +1,8 @@
 """The paper's comparisons reproduced on the synthetic corpus, end to end, by one command.
 
-    python benchmarks/reproduce_synthetic.py --out docs/results/synthetic_v2 --budget-steps 4000
-    python benchmarks/reproduce_synthetic.py --out docs/results/synthetic_v2 --budget-steps 6000  # continues
-    python benchmarks/reproduce_synthetic.py --out /tmp/smoke --variants dtwm control --runs 1 \\
+    python -m benchmarks.reproduce_synthetic --out docs/results/synthetic_v2 --budget-steps 4000
+    python -m benchmarks.reproduce_synthetic --out docs/results/synthetic_v2 --budget-steps 6000  # continues
+    python -m benchmarks.reproduce_synthetic --out /tmp/smoke --variants dtwm control --runs 1 \\
         --budget-steps 20 --episodes 8 --eval-clips 4 --sample-steps 4                # smoke
 
 Stages (each one skipped when it already finished, so an interrupted run resumes where it
@@ -55,6 +55,7 @@ from pathlib import Path
 import numpy as np
 
 REPO = Path(__file__).resolve().parents[1]
+MODULE = "benchmarks.reproduce_synthetic"  # run from the repository root: python -m MODULE
 TRAINED_MANY = ("dtwm", "control")  # trained --runs times
 TRAINED_ONCE = ("touchworld", "vtwm", "feelworld", "taxel_contact", "contact_bit")  # --variant-runs
 PATHWAY_OFF = "pathway_off"  # DTWM checkpoints evaluated with lambda = 0
@@ -211,8 +212,7 @@ class Runner:
 
     def train(self, init_seed: int, args: list[str], key: str, note: str = "") -> None:
         """``dtwm train`` with the initial weights seeded (see ``seeded_train``)."""
-        me = _rel(Path(__file__))
-        cmd = [me, "seeded-train", "--init-seed", str(init_seed), "--", *args]
+        cmd = ["-m", MODULE, "seeded-train", "--init-seed", str(init_seed), "--", *args]
         self._run([sys.executable, *cmd], ["python", *cmd], key, note)
 
     def _run(self, argv: list[str], shown: list[str], key: str, note: str) -> None:
@@ -447,13 +447,13 @@ def held_out_strata(s: Settings, clips: Path, ids: list[str]) -> dict[str, str] 
 
 def diagnostics(s: Settings) -> tuple[dict, list[str]]:
     """Weight norms and seed-paired training losses (``synthetic_diagnostics.run_diagnostics``)."""
-    import synthetic_diagnostics as diag
+    from benchmarks import synthetic_diagnostics as diag
 
     return diag.run_diagnostics(s.trained(), lambda v, r: run_dir(s, v, r), s.out / "training_logs")
 
 
 def write_claims(s: Settings, table, strata_table: dict | None, effects: tuple[float, ...]) -> dict:
-    import synthetic_report as report
+    from benchmarks import synthetic_report as report
     from dtwm_eval.claims import analyse, column
     from dtwm_eval.claims_report import claims_json, claims_markdown
     from dtwm_eval.paper_claims import GROUPS
@@ -491,7 +491,7 @@ def readme_flags(s: Settings) -> str:
 
 def write_outputs(s: Settings, run: Runner, clips: Path, started: float, analysis_only: bool = False,
                   effects: tuple[float, ...] = (0.05, 0.25)) -> dict:
-    import synthetic_report as report
+    from benchmarks import synthetic_report as report
     from dtwm_eval.scores import ScoreTable
 
     paths = collect_scores(s, analysis_only)
@@ -521,7 +521,7 @@ def write_outputs(s: Settings, run: Runner, clips: Path, started: float, analysi
         manifest["analysis_rebuilt"] = {"at": time.strftime("%Y-%m-%dT%H:%M:%S"),
                                         "git_commit": report.versions().get("git_commit")}
     (s.out / "manifest.json").write_text(json.dumps(manifest, indent=2) + "\n")
-    (s.out / "README.md").write_text(report.run_readme(s, _rel(Path(__file__)), readme_flags(s),
+    (s.out / "README.md").write_text(report.run_readme(s, f"-m {MODULE}", readme_flags(s),
                                                        manifest["timings_s"], manifest.get("wall_note")))
     return result
 

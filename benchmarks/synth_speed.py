@@ -14,9 +14,9 @@ import tempfile
 import time
 from pathlib import Path
 
-import cv2
 
 from dtwm_data import keys
+from dtwm_data.video_io import open_writer
 from dtwm_data.synth import (
     SynthConfig, plan_corpus, simulate_episode, synthesize_corpus, write_episode,
 )
@@ -55,10 +55,9 @@ def stage_timing() -> None:
         frames = [renderer.frame(i) for i in range(plan.num_frames)]
         t["draw 300 chest frames"] = time.perf_counter() - s
         s = time.perf_counter()
-        w = cv2.VideoWriter(str(Path(tmp) / "x.mp4"), cv2.VideoWriter_fourcc(*cfg.codec), keys.FPS,
-                            (keys.CAMERA_W, keys.CAMERA_H))
+        w = open_writer(Path(tmp) / "x.mp4", (keys.CAMERA_H, keys.CAMERA_W), keys.FPS, cfg.codec)
         for f in frames:
-            w.write(f)
+            w.write(f)  # the renderer draws BGR, what the writer takes
         w.release()
         t["encode 300 chest frames (mp4v)"] = time.perf_counter() - s
     for k, v in t.items():

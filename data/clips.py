@@ -49,6 +49,7 @@ from .episode import Episode, EpisodeError, find_episodes, parse_episode_path, r
 from .joints import fill_gaps
 from .jsondoc import read_format_doc
 from .skeleton import Pinhole, hand_centroids, region_positions, render_skeletons
+from .video_io import read_video, write_video
 
 MANIFEST_FORMAT = "dtwm_clip_cache"
 MANIFEST_VERSION = 1
@@ -123,18 +124,8 @@ def clip_id(episode_id: str, index: int) -> str:
 
 # ------------------------------------------------------------------------------ writing
 def _write_video(path: Path, frames: Sequence[np.ndarray], config: ClipConfig) -> None:
-    """RGB frames (H, W, 3) at cache size -> compressed mp4 (OpenCV writes BGR)."""
-    writer = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*config.fourcc), config.fps,
-                             (config.cache_w, config.cache_h))
-    if not writer.isOpened():
-        raise OSError(f"{path}: OpenCV cannot open a {config.fourcc!r} video writer")
-    try:
-        for f in frames:
-            writer.write(cv2.cvtColor(f, cv2.COLOR_RGB2BGR))
-    finally:
-        writer.release()
-    if not path.is_file() or path.stat().st_size == 0:
-        raise OSError(f"{path}: video writer produced no file")
+    """RGB frames (H, W, 3) at cache size -> compressed mp4."""
+    write_video(path, frames, config.fps, config.fourcc, (config.cache_h, config.cache_w))
 
 
 def _resize(frame: np.ndarray, config: ClipConfig) -> np.ndarray:
@@ -395,21 +386,12 @@ class ClipSample:
 def read_clip_video(path: str | Path, clip: str = "?", expect: tuple[int, int, int] | None = None) -> np.ndarray:
     """Decode a cached clip video -> (T, H, W, 3) uint8 RGB; ``expect`` = (T, H, W) is checked."""
     path = Path(path)
-    if not path.is_file():
-        raise ClipError(clip, path, "file is missing")
-    cap = cv2.VideoCapture(str(path))
-    frames = []
     try:
-        while True:
-            ok, f = cap.read()
-            if not ok:
-                break
-            frames.append(cv2.cvtColor(f, cv2.COLOR_BGR2RGB))
-    finally:
-        cap.release()
-    if not frames:
-        raise ClipError(clip, path, "no decodable frame")
-    video = np.stack(frames)
+        video = read_video(path)
+    except FileNotFoundError:
+        raise ClipError(clip, path, "file is missing") from None
+    except ValueError:
+        raise ClipError(clip, path, "no decodable frame") from None
     if expect is not None and video.shape[:3] != tuple(expect):
         raise ClipError(clip, path, f"expected {expect} frames x H x W, decoded {video.shape[:3]}")
     return video

@@ -407,10 +407,6 @@ class Episode:
     def instruction(self) -> str:
         return keys.instruction_for_task(self.task)
 
-    @property
-    def video_path(self) -> Path:
-        return self.path / keys.CHEST_VIDEO
-
     def count_frames(self) -> int:
         """Decodable chest-video frames, by decoding (see :func:`count_video_frames`)."""
         return count_video_frames(self.path)

@@ -53,7 +53,6 @@ from datetime import datetime, timedelta, timezone
 from pathlib import Path
 from typing import Iterable
 
-import cv2
 import numpy as np
 
 from . import keys, maps
@@ -63,6 +62,7 @@ from .synth_events import HOLD, ContactDynamics, HandEvents, simulate_events, ta
 from .synth_world import (
     FrameRenderer, HandMotion, SceneObject, head_sway, make_objects, plan_motion, scene_background,
 )
+from .video_io import open_writer
 
 SYNTH_INFO = "synth_info.json"  # provenance, inside Home/metadata/ (readers skip that folder)
 TASKS = {
@@ -385,17 +385,10 @@ def write_manual_contact(path: Path, events: dict[str, HandEvents], rng) -> None
     path.write_text(json.dumps(doc, indent=1))
 
 
-def _open_writer(path: Path, codec: str, hw: tuple[int, int]) -> cv2.VideoWriter:
-    writer = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*codec), keys.FPS, (hw[1], hw[0]))
-    if not writer.isOpened():
-        raise RuntimeError(f"{path}: OpenCV cannot write FourCC {codec!r} here (try 'mp4v')")
-    return writer
-
-
 def write_videos(folder: Path, renderer: FrameRenderer, T: int, config: SynthConfig) -> None:
     """chest.mp4 at 640x480 and the two small wrist videos, frame by frame."""
-    chest = _open_writer(folder / keys.CHEST_VIDEO, config.codec, (keys.CAMERA_H, keys.CAMERA_W))
-    wrists = {h: _open_writer(folder / name, config.codec, config.wrist_hw)
+    chest = open_writer(folder / keys.CHEST_VIDEO, (keys.CAMERA_H, keys.CAMERA_W), keys.FPS, config.codec)
+    wrists = {h: open_writer(folder / name, config.wrist_hw, keys.FPS, config.codec)
               for h, name in (("left", keys.LEFT_WRIST_VIDEO), ("right", keys.RIGHT_WRIST_VIDEO))}
     buf = np.empty((keys.CAMERA_H, keys.CAMERA_W, 3), np.uint8)
     try:

@@ -46,8 +46,6 @@ from .channels import layout
 IDLE, REACH, HOLD, RELEASE = 0, 1, 2, 3
 # regime codes (HandEvents.regime); NONE outside contact. DECAY leads to a slip, RISE to a place.
 NONE, STEADY, DECAY, RISE, ONSET, LETGO = -1, 0, 1, 2, 3, 4
-REGIME_NAMES = {STEADY: "steady", DECAY: "decaying", RISE: "rising", ONSET: "onset",
-                LETGO: "release"}
 SLIP, PLACE = "slip", "place"  # GraspCycle.outcome
 GRASPS = ("pinch", "tripod", "power")
 DIGITS = ("thumb", "index", "middle", "ring", "little")  # closure order (OpenPose finger order)

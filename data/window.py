@@ -410,10 +410,6 @@ class StreamWindow:
         with self._lock:
             return {s: len(b) for s, b in self._buffers.items()}
 
-    def newest_stamps(self) -> dict[str, float | None]:
-        with self._lock:
-            return {s: b.newest for s, b in self._buffers.items()}
-
     def silence(self, now: float | None = None) -> dict[str, float | None]:
         """Seconds of stamp time since each stream's newest message (None: nothing buffered);
         ``now`` defaults to the newest stamp on any stream."""

@@ -106,9 +106,9 @@ def _write_outputs(out: Path, episode: Path, done: list, stats: dict) -> dict:
     from dtwm_data import keys
     from dtwm_data.channels import onhand_mask
     from dtwm_data.episode import read_episode
-    from dtwm_model.commands.predict import contact_sheet, write_video
+    from dtwm_data.contact_sheet import contact_sheet, write_png
+    from dtwm_data.video_io import resize_frames, write_video
     from dtwm_msg_adapters import contract as C
-    import cv2
 
     ep = read_episode(episode)
     ts_ns = np.round(ep.ts * 1e9).astype(np.int64)
@@ -120,16 +120,14 @@ def _write_outputs(out: Path, episode: Path, done: list, stats: dict) -> dict:
         pred = np.stack(rec.ordered_frames())  # (36, H, W, 3)
         h, w = pred.shape[1:3]
         lo = k - keys.OBSERVED_K
-        clip = [cv2.resize(f, (w, h), interpolation=cv2.INTER_AREA)
-                for f in all_frames[max(lo, 0):k + 1 + keys.PREDICT_FRAMES]]
+        clip = resize_frames(all_frames[max(lo, 0):k + 1 + keys.PREDICT_FRAMES], (h, w))
         name = f"prediction_{i:02d}"
         write_video(out / f"{name}.mp4", pred)
         if lo >= 0 and len(clip) == keys.CLIP_FRAMES:
-            clip = np.stack(clip)
             pressure = ep.pressure[lo:lo + keys.CLIP_FRAMES]
             sheet = contact_sheet(clip[:keys.OBSERVE_FRAMES], pred, clip[keys.OBSERVE_FRAMES:],
                                   pressure, onhand, keys.OBSERVED_K)
-            cv2.imwrite(str(out / f"{name}_contact_sheet.png"), sheet[..., ::-1])
+            write_png(out / f"{name}_contact_sheet.png", sheet)
         diag = rec.diagnostics
         rows.append({
             "t_K": rec.t_k_ns / 1e9, "observed_frame": k,

@@ -139,10 +139,6 @@ class PredictionRecorder(Node):
                 if stamp in self.markers:
                     rec.overlays.setdefault(stamp, []).extend(self.markers.pop(stamp))
 
-    def frame_meta(self) -> list[tuple]:
-        with self.lock:
-            return list(self._pending_frames.values())
-
     def complete(self) -> list[RecordedPrediction]:
         with self.lock:
             return [r for _, r in sorted(self.predictions.items()) if r.complete]

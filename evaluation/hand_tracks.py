@@ -22,6 +22,9 @@ Columns (per clip, over the hands visible at frame K):
   counted at one past the window (so "never" against "at the last frame" costs one frame).
 
 A frozen forecast (frame K repeated) never departs: it agrees only where the real hand stays.
+
+``observed_crop_centroid_px`` is the lighter variant the default-vs-trivial benchmark gates on:
+silhouette centroids in crops centred on each hand's frame-K position (no tracker).
 """
 
 from __future__ import annotations
@@ -94,3 +97,33 @@ def track_scores(pred: np.ndarray, gt: np.ndarray, start: np.ndarray, start_vali
         err.append(float(abs(a - b)))
     return {"hand_track_px": float(np.mean(dist)), "release_timing_agree": float(np.mean(agree)),
             "release_onset_err": float(np.mean(err))}
+
+
+def observed_crop_centroid_px(pred: np.ndarray, gt: np.ndarray, centroids: np.ndarray,
+                              valid: np.ndarray, last: np.ndarray, last_valid: np.ndarray,
+                              size: int = 160) -> float:
+    """Silhouette-centroid distance in crops centred on each hand's location at frame K (known
+    before the prediction), not on the ground truth: noise then centres on the last observed
+    position -- where the trivial forecast's hand is -- so only real motion lowers it.
+
+    ``pred``, ``gt`` (T, H, W, 3) uint8 frames after K; ``centroids`` (T, 2, 2) / ``valid``
+    (T, 2) the ground-truth hands (only which frames count); ``last`` (2, 2) normalised (y, x)
+    at frame K with ``last_valid`` (2,). NaN when nothing is measurable."""
+    from .config import HandMetricConfig
+    from .hand_metrics import centred_box, mask_centroid, silhouette
+
+    thr, (h, w) = HandMetricConfig().dark_threshold, gt.shape[1:3]
+    dist = []
+    for hand in range(2):
+        if not last_valid[hand]:
+            continue
+        box = centred_box((last[hand, 0] * h - 0.5, last[hand, 1] * w - 0.5), size, (h, w))
+        y0, y1, x0, x1 = box
+        for t in range(len(gt)):
+            if not valid[t, hand]:
+                continue
+            cp = mask_centroid(silhouette(pred[t, y0:y1, x0:x1], thr), box)
+            cg = mask_centroid(silhouette(gt[t, y0:y1, x0:x1], thr), box)
+            if cp is not None and cg is not None:
+                dist.append(float(np.linalg.norm(cp - cg)))
+    return float(np.mean(dist)) if dist else float("nan")

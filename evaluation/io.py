@@ -26,10 +26,10 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Protocol, Sequence
 
-import cv2
 import numpy as np
 
 from dtwm_data import keys
+from dtwm_data.video_io import read_video
 
 PRED_SUFFIXES = (".npz", ".mp4")
 
@@ -98,23 +98,6 @@ class GroundTruthClip:
 
 
 # ----------------------------------------------------------------------------- video io
-def read_video(path: str | Path) -> np.ndarray:
-    """All frames of a video file as (N, H, W, 3) uint8 RGB."""
-    cap = cv2.VideoCapture(str(path))
-    if not cap.isOpened():
-        raise ValueError(f"{path}: cannot open video")
-    frames = []
-    while True:
-        ok, frame = cap.read()
-        if not ok:
-            break
-        frames.append(cv2.cvtColor(frame, cv2.COLOR_BGR2RGB))
-    cap.release()
-    if not frames:
-        raise ValueError(f"{path}: no decodable frames")
-    return np.stack(frames)
-
-
 def _open_npz(path: Path):
     """np.load of an npz file; a damaged or foreign file raises ValueError naming it."""
     try:

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 from typing import Iterable, Mapping, Sequence
 
 import numpy as np
-from scipy.stats import norm
+from scipy.stats import bootstrap, norm
 
 BOOTSTRAP_RESAMPLES = 20_000
 BOOTSTRAP_SEED = 0
@@ -54,20 +54,21 @@ def bootstrap_ci(
     level: float = LEVEL,
     chunk: int = 1000,
 ) -> Interval:
-    """Percentile bootstrap of the mean: resample the clips with replacement ``resamples``
-    times with ``numpy.random.default_rng(seed)``; NaN entries are dropped first."""
+    """Percentile bootstrap of the mean (``scipy.stats.bootstrap``, method 'percentile'):
+    ``resamples`` resamples of the clips with replacement, drawn ``chunk`` at a time from
+    ``numpy.random.default_rng(seed)``; NaN entries are dropped first. One clip gives the
+    degenerate interval [x, x] (scipy needs two)."""
     d = _finite(diff)
     n = len(d)
     if n == 0:
         return Interval(float("nan"), float("nan"), float("nan"), 0, "bootstrap")
-    rng = np.random.default_rng(seed)
-    means = np.empty(resamples, dtype=np.float64)
-    for s in range(0, resamples, chunk):
-        k = min(chunk, resamples - s)
-        means[s : s + k] = d[rng.integers(0, n, size=(k, n))].mean(axis=1)  # (k, n) -> (k,)
-    tail = 100.0 * (1.0 - level) / 2.0
-    low, high = np.percentile(means, [tail, 100.0 - tail])
-    return Interval(float(d.mean()), float(low), float(high), n, "bootstrap")
+    m = float(d.mean())
+    if n == 1:
+        return Interval(m, m, m, 1, "bootstrap")
+    res = bootstrap((d,), np.mean, n_resamples=resamples, batch=chunk, vectorized=True,
+                    confidence_level=level, method="percentile", rng=np.random.default_rng(seed))
+    ci = res.confidence_interval
+    return Interval(m, float(ci.low), float(ci.high), n, "bootstrap")
 
 
 def normal_ci(diff: Sequence[float] | np.ndarray, level: float = LEVEL) -> Interval:

@@ -74,20 +74,14 @@ class MessageError(ValueError):
     """A message that does not have the layout the contract fixes.
 
     ``str(err)`` is ``"<field>: <reason>"`` (e.g. ``"Image.data: length 100 != height*step =
-    1228800"``), prefixed with ``"<topic>: "`` when a topic is known, so a log line says which
-    topic and which field are wrong.
+    1228800"``); the adapters do not know the topic, so the node's input callbacks
+    (``dtwm_ros.wiring``) prefix it, and a log line says which topic and which field are wrong.
     """
 
-    def __init__(self, field: str, reason: str, topic: str | None = None):
+    def __init__(self, field: str, reason: str):
         self.field = field
         self.reason = reason
-        self.topic = topic
-        text = f"{field}: {reason}"
-        super().__init__(f"{topic}: {text}" if topic else text)
-
-    def with_topic(self, topic: str) -> "MessageError":
-        """The same error naming ``topic`` (for the node's log and diagnostics)."""
-        return MessageError(self.field, self.reason, topic)
+        super().__init__(f"{field}: {reason}")
 
 
 @dataclass(frozen=True)
@@ -156,13 +150,15 @@ def ros_types() -> MessageTypes:
 def rosbags_types(typestore: Any = None) -> MessageTypes:
     """The message classes of a rosbags ``typestore`` (default: ``Stores.ROS2_JAZZY``)."""
     if typestore is None:
-        typestore = _jazzy_typestore()
+        typestore = jazzy_typestore()
     classes = {attr: typestore.types[f"{pkg}/msg/{name}"] for attr, pkg, name in _MESSAGES}
     return MessageTypes(backend="rosbags", **classes)
 
 
 @lru_cache(maxsize=1)
-def _jazzy_typestore():
+def jazzy_typestore():
+    """The rosbags typestore of ROS 2 Jazzy's message definitions, built once (it is
+    immutable); the one the adapters, the bag writer and the bag reader share."""
     from rosbags.typesys import Stores, get_typestore
 
     return get_typestore(Stores.ROS2_JAZZY)

@@ -51,3 +51,34 @@ def synth_corpus(tmp_path_factory):
 def synth_episode(synth_corpus):
     """The first (earliest) episode folder of ``synth_corpus`` (Home scene)."""
     return _synth_episode_dirs(synth_corpus)[0]
+
+
+# ------------------------------------------------------------------------------ markers
+# `ros`: the test starts a DDS participant (rclpy). `slow`: it builds, trains or samples a
+# model, runs a benchmark, or needs the session's synthetic corpus (video rendering).
+# `make test-fast` runs the rest (-m "not ros and not slow"); `make test` runs everything.
+SLOW_FOLDERS = ("model", "benchmarks", "reliability")
+SLOW_MODULES = ("evaluation/test_eval.py", "evaluation/test_commands.py",
+                "evaluation/test_lpips_metric.py", "dtwm_ros/test_package.py",
+                "dtwm_ros/test_prediction_loop.py", "bags/test_convert.py", "test_layers.py")
+SLOW_FIXTURES = {"synth_corpus", "synth_episode"}
+ROS_FOLDERS = ("reliability",)
+
+
+def _marks(item) -> set[str]:
+    rel = item.path.relative_to(item.config.rootpath / "tests").as_posix()
+    folder = rel.split("/")[0]
+    out = set()
+    uses = set(getattr(item, "fixturenames", ()))
+    if folder in ROS_FOLDERS or "ros_domain_id" in uses \
+            or getattr(item.module, "rclpy", None) is not None:
+        out.add("ros")
+    if folder in SLOW_FOLDERS or rel in SLOW_MODULES or uses & SLOW_FIXTURES:
+        out.add("slow")
+    return out
+
+
+def pytest_collection_modifyitems(config, items):
+    for item in items:
+        for name in _marks(item):
+            item.add_marker(getattr(pytest.mark, name))

@@ -20,12 +20,10 @@ import math
 import sys
 from pathlib import Path
 
-import cv2
 import numpy as np
 
 from dtwm_data import keys
 
-TILE_PANEL = 0.5  # pressure panel width as a fraction of the frame height
 RAW_FILE = "predicted_frames.npz"
 
 
@@ -52,87 +50,11 @@ def configure_parser(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
-# ------------------------------------------------------------------------------ drawing
-def pressure_panel(pressure: np.ndarray | None, onhand: np.ndarray, height: int) -> np.ndarray:
-    """(2, 21, 21) normalised grids -> (height, height // 2 ... ) RGB panel: left hand above
-    right, inferno colours, off-hand cells dark grey; None -> an empty (dark) panel."""
-    side = height // 2
-    panel = np.full((2 * side, side, 3), 24, np.uint8)
-    if pressure is None:
-        return panel
-    for h in range(2):
-        grid = np.clip(np.nan_to_num(pressure[h].astype(np.float32)), 0, 1)
-        img = cv2.applyColorMap((grid * 255).astype(np.uint8), cv2.COLORMAP_INFERNO)[..., ::-1]
-        img[~onhand[h]] = 60
-        panel[h * side:(h + 1) * side] = cv2.resize(img, (side, side), interpolation=cv2.INTER_NEAREST)
-    return panel
-
-
-def _label(img: np.ndarray, text: str, org=(3, 12), scale: float = 0.35) -> None:
-    cv2.putText(img, text, org, cv2.FONT_HERSHEY_SIMPLEX, scale, (0, 0, 0), 2, cv2.LINE_AA)
-    cv2.putText(img, text, org, cv2.FONT_HERSHEY_SIMPLEX, scale, (255, 255, 255), 1, cv2.LINE_AA)
-
-
-def _tile(frame: np.ndarray, pressure, onhand, index: int) -> np.ndarray:
-    frame = frame.copy()
-    _label(frame, f"{index}")
-    panel = pressure_panel(pressure, onhand, frame.shape[0])
-    panel = np.pad(panel, ((0, frame.shape[0] - panel.shape[0]), (0, 0), (0, 0)))
-    return np.concatenate([frame, panel, np.zeros((frame.shape[0], 4, 3), np.uint8)], axis=1)
-
-
-def contact_sheet(observed: np.ndarray, predicted: np.ndarray, truth: np.ndarray, pressure: np.ndarray,
-                  onhand: np.ndarray, observed_k: int, columns: int = 6) -> np.ndarray:
-    """Rows observed | predicted | ground truth (uint8 RGB).
-
-    ``observed`` (K+1, H, W, 3), ``predicted`` / ``truth`` (49-K-1, H, W, 3) at one resolution,
-    ``pressure`` (49, 2, 21, 21). Observed and ground-truth frames carry their own pressure grids;
-    the predicted row's panels stay dark (the model predicts video, not touch).
-    """
-    onhand = np.asarray(onhand, dtype=bool)
-    if onhand.shape != (2, keys.GRID_SIZE, keys.GRID_SIZE):
-        raise ValueError(f"contact_sheet: onhand must be (2, 21, 21) (channels.onhand_mask()), got {onhand.shape}")
-    obs_idx = np.unique(np.linspace(0, observed_k, columns).round().astype(int))
-    fut_idx = np.unique(np.linspace(observed_k + 1, keys.CLIP_FRAMES - 1, columns).round().astype(int))
-    rows = []
-    for name, frames, idx, first, with_p in (("observed", observed, obs_idx, 0, True),
-                                             ("predicted", predicted, fut_idx, observed_k + 1, False),
-                                             ("ground truth", truth, fut_idx, observed_k + 1, True)):
-        tiles = [_tile(frames[i - first], pressure[i] if with_p else None, onhand, i) for i in idx]
-        row = np.concatenate(tiles, axis=1)
-        bar = np.zeros((16, row.shape[1], 3), np.uint8)
-        _label(bar, name, org=(3, 12), scale=0.4)
-        rows.append(np.concatenate([bar, row], axis=0))
-    width = max(r.shape[1] for r in rows)
-    rows = [np.pad(r, ((0, 0), (0, width - r.shape[1]), (0, 0))) for r in rows]
-    return np.concatenate(rows, axis=0)
-
-
-def write_video(path: Path, frames: np.ndarray, fps: float = keys.FPS) -> None:
-    """(T, H, W, 3) uint8 RGB -> mp4 (MPEG-4 Part 2, what OpenCV wheels write)."""
-    h, w = frames.shape[1:3]
-    writer = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"mp4v"), fps, (w, h))
-    if not writer.isOpened():
-        raise OSError(f"{path}: cannot open a video writer")
-    try:
-        for f in frames:
-            writer.write(np.ascontiguousarray(f[..., ::-1]))
-    finally:
-        writer.release()
-
-
 def write_raw(path: Path, frames: np.ndarray, observed_k: int) -> None:
     """The predicted frames losslessly: npz with ``frames`` (F, H, W, 3) uint8 RGB and
     ``frame_index`` (F,) (clip frame numbers K+1..), for scoring with anyone's own code."""
     np.savez_compressed(path, frames=np.asarray(frames, dtype=np.uint8),
                         frame_index=np.arange(observed_k + 1, observed_k + 1 + len(frames)))
-
-
-def _resize(frames: np.ndarray, hw: tuple[int, int]) -> np.ndarray:
-    if frames.shape[1:3] == tuple(hw):
-        return frames
-    interp = cv2.INTER_AREA if frames.shape[1] > hw[0] else cv2.INTER_LINEAR
-    return np.stack([cv2.resize(f, (hw[1], hw[0]), interpolation=interp) for f in frames])
 
 
 def psnr(a: np.ndarray, b: np.ndarray) -> tuple[float, float]:
@@ -145,11 +67,13 @@ def psnr(a: np.ndarray, b: np.ndarray) -> tuple[float, float]:
 def predict_clip(predictor, store, clip_id: str, out: Path, observed_k: int, columns: int) -> dict:
     """Predict one clip and write its files; returns the record of ``prediction.json``."""
     from dtwm_data.clip_window import window_from_clip
+    from dtwm_data.contact_sheet import contact_sheet, write_png
+    from dtwm_data.video_io import resize_frames, write_video
 
     sample = store.load(clip_id)
     pred = predictor.predict(window_from_clip(sample, observed_k), observed_k)
     hw = pred.frames.shape[1:3]
-    video = _resize(np.asarray(sample.video), hw)
+    video = resize_frames(np.asarray(sample.video), hw)
     truth = video[observed_k + 1:]
     folder = out / clip_id.replace("/", "__")
     folder.mkdir(parents=True, exist_ok=True)
@@ -158,7 +82,7 @@ def predict_clip(predictor, store, clip_id: str, out: Path, observed_k: int, col
     write_video(folder / "clip.mp4", np.concatenate([video[: observed_k + 1], pred.frames]))
     sheet = contact_sheet(video[: observed_k + 1], pred.frames, truth, np.asarray(sample.pressure),
                           np.asarray(sample.onhand, bool), observed_k, columns)
-    cv2.imwrite(str(folder / "contact_sheet.png"), sheet[..., ::-1])
+    write_png(folder / "contact_sheet.png", sheet)
     mse, db = psnr(pred.frames, truth)
     record = {"clip_id": clip_id, "prompt": pred.prompt, "observed_k": observed_k, "mse": mse, "psnr": db,
               "timings": pred.timings, "files": [RAW_FILE, "predicted.mp4", "clip.mp4", "contact_sheet.png"]}

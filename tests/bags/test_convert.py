@@ -219,7 +219,7 @@ def _one_frame_bag(folder: Path, left_hw=(21, 21), camera_nanosec: int | None = 
     from rosbags.rosbag2 import Writer
 
     from dtwm_bags.convert import offered_qos, topic_types
-    from dtwm_bags.reader import jazzy_typestore
+    from dtwm_msg_adapters.types import jazzy_typestore
     from dtwm_msg_adapters.image import array_to_image
     from dtwm_msg_adapters.joints import joints_to_pose_array
     from dtwm_msg_adapters.types import rosbags_types

@@ -3,16 +3,13 @@
 from __future__ import annotations
 
 import json
-import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "benchmarks"))
-import reproduce_synthetic as rs  # noqa: E402
-from dtwm_eval.scores import write_scores  # noqa: E402
-from dtwm_eval.strata import write_strata  # noqa: E402
+from benchmarks import reproduce_synthetic as rs
+from dtwm_eval.scores import write_scores
+from dtwm_eval.strata import write_strata
 
 
 def test_the_run_plan_is_the_issues(tmp_path):

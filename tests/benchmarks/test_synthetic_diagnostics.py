@@ -2,13 +2,10 @@
 
 from __future__ import annotations
 
-import sys
-from pathlib import Path
 
 import pytest
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "benchmarks"))
-import synthetic_diagnostics as diag  # noqa: E402
+from benchmarks import synthetic_diagnostics as diag
 
 
 def test_paired_training_loss_uses_the_second_half_of_common_steps(tmp_path):

@@ -57,3 +57,29 @@ def test_run_pairings_and_std_reproduce_the_paper_tables():
 
 def test_win_share():
     assert stats.win_share({"a": 2.0, "b": 1.0, "c": 5.0}, {"a": 1.0, "b": 1.0, "c": 4.0}, True) == pytest.approx(2 / 3)
+
+
+def _hand_written_bootstrap(d, resamples, seed, level, chunk=1000):
+    """The percentile bootstrap bootstrap_ci computed before it used scipy (the reference)."""
+    rng = np.random.default_rng(seed)
+    means = np.empty(resamples)
+    for s in range(0, resamples, chunk):
+        k = min(chunk, resamples - s)
+        means[s:s + k] = d[rng.integers(0, len(d), size=(k, len(d)))].mean(axis=1)
+    tail = 100.0 * (1.0 - level) / 2.0
+    return np.percentile(means, [tail, 100.0 - tail])
+
+
+@pytest.mark.parametrize("n, resamples, seed, level", [(2, 500, 0, 0.95), (37, 20_000, 3, 0.95),
+                                                       (400, 2_500, 1, 0.9)])
+def test_bootstrap_ci_equals_the_hand_written_percentile_bootstrap(n, resamples, seed, level):
+    d = np.random.default_rng(n).normal(0.3, 1.0, n)
+    got = stats.bootstrap_ci(d, resamples=resamples, seed=seed, level=level)
+    low, high = _hand_written_bootstrap(d, resamples, seed, level)
+    assert abs(got.low - low) < 1e-12 and abs(got.high - high) < 1e-12
+    assert got.n == n and got.mean == pytest.approx(d.mean(), abs=1e-15)
+
+
+def test_bootstrap_ci_of_one_clip_is_that_clip():
+    got = stats.bootstrap_ci([0.25, float("nan")])
+    assert (got.mean, got.low, got.high, got.n) == (0.25, 0.25, 0.25, 1)

@@ -361,10 +361,11 @@ def test_a_registered_variant_validates_trains_saves_and_predicts(doubled_varian
 def test_register_pathway_refuses_a_taken_name():
     from dtwm_model.variants.dtwm import FootprintPathway
 
+    class Other(FootprintPathway):
+        pass
+
     with pytest.raises(ValueError, match="already"):
-        @register_pathway("dtwm")
-        class Other(FootprintPathway):
-            pass
-    assert pathway_class("dtwm") is not Other
+        register_pathway("dtwm")(Other)
+    assert pathway_class("dtwm") is FootprintPathway
     with pytest.raises(KeyError, match="not registered"):
         pathway_class("nonsense")

@@ -35,9 +35,9 @@ def _rclpy_class(typename: str):
 def wire():
     from rclpy.serialization import deserialize_message, serialize_message
 
-    from dtwm_msg_adapters.types import _jazzy_typestore
+    from dtwm_msg_adapters.types import jazzy_typestore
 
-    store = _jazzy_typestore()
+    store = jazzy_typestore()
 
     def trip(msg) -> list:
         """[msg decoded by rclpy, msg decoded by rosbags]."""

@@ -177,7 +177,7 @@ def test_errors_name_the_field():
     except MessageError as exc:
         err = exc
     assert isinstance(err, ValueError) and err.field == "Image.data"
-    assert str(err.with_topic("camera/image_raw")).startswith("camera/image_raw: Image.data:")
+    assert str(err).startswith("Image.data:")
 
 
 def test_builder_rejects_bad_arrays(types):

@@ -58,8 +58,7 @@ def test_levels_per_backend():
 def test_message_error():
     err = T.MessageError("Image.step", "too small")
     assert isinstance(err, ValueError) and str(err) == "Image.step: too small"
-    topic = "glove/left/pressure"
-    assert str(err.with_topic(topic)) == f"{topic}: Image.step: too small"
+    assert (err.field, err.reason) == ("Image.step", "too small")
 
 
 def test_make_sets_float64_arrays(types):
