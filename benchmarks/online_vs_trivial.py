@@ -140,26 +140,23 @@ class EpisodeTruth:
         from dtwm_data.clips import ClipConfig
         from dtwm_data.episode import read_episode
         from dtwm_data.joints import fill_gaps
-        from dtwm_data.skeleton import Pinhole
 
         self.ep = read_episode(episode)
         self.ts_ns = np.round(self.ep.ts * 1e9).astype(np.int64)
         self.frames = self.ep.read_frames(0, self.ep.num_frames)
         self.hw = (keys.CACHE_H, keys.CACHE_W)
         self.joints, self.valid = fill_gaps(self.ep.joints, self.ep.joints_valid, ClipConfig().max_gap)
-        self.camera = Pinhole.wilor_default()
 
     def at(self, t_k_ns: int):
         """(frame K, ground truth K+1..K+36 at 320 x 432, centroids, validity) or None near the end."""
-        from dtwm_data.skeleton import hand_centroids, render_skeletons
+        from dtwm_data.skeleton import skeleton_centroids
 
         k = int(np.argmin(np.abs(self.ts_ns - t_k_ns)))
         stop = k + 1 + keys.PREDICT_FRAMES
         if stop > len(self.frames):
             return None
         sl = slice(k, stop)
-        render = render_skeletons(self.joints[sl], self.valid[sl], self.camera, self.hw)
-        cen, ok = hand_centroids(render)
+        cen, ok = skeleton_centroids(self.joints[sl], self.valid[sl], self.frames.shape[1:3], self.hw)
         big = [cv2.resize(f, self.hw[::-1], interpolation=cv2.INTER_AREA) for f in self.frames[sl]]
         return k, np.stack(big), cen, ok
 

@@ -176,6 +176,19 @@ def hand_masks(render: np.ndarray, dominance: int = 128) -> np.ndarray:
     return np.stack([m.reshape(lead + (h, w)) for m in masks], axis=-3)
 
 
+def skeleton_centroids(joints: np.ndarray, valid: np.ndarray, frame_hw: tuple[int, int],
+                       out_hw: tuple[int, int]) -> tuple[np.ndarray, np.ndarray]:
+    """Hand centroids of the rendered skeletons, the way the node places a hand at frame K.
+
+    joints (T, 2, 21, 3) camera-frame, valid (T, 2); ``frame_hw`` the camera image the joints
+    were estimated on, whose WiLoR full-image intrinsics (``Pinhole.wilor_default``) project
+    them (the one intrinsics choice: a camera of another size gets its own focal length);
+    ``out_hw`` the render size. Returns ((T, 2, 2) normalised (y, x), (T, 2) bool).
+    """
+    cam = Pinhole.wilor_default(width=int(frame_hw[1]), height=int(frame_hw[0]))
+    return hand_centroids(render_skeletons(joints, valid, cam, out_hw))
+
+
 def hand_centroids(render: np.ndarray, min_pixels: int = keys.MIN_HAND_PIXELS,
                    dominance: int = 128) -> tuple[np.ndarray, np.ndarray]:
     """Each hand's colour centroid in a (T, H, W, 3) render (see :func:`hand_masks`).

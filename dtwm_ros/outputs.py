@@ -28,7 +28,7 @@ import numpy as np
 
 from dtwm_msg_adapters import contract as C
 from dtwm_data.hand_track import track_hands
-from dtwm_data.skeleton import Pinhole, hand_centroids, render_skeletons
+from dtwm_data.skeleton import skeleton_centroids
 from dtwm_msg_adapters.image import rgb_to_image
 from dtwm_msg_adapters.overlay import hand_markers
 from dtwm_msg_adapters.prediction import (
@@ -60,9 +60,8 @@ class OutputBatch:
 
 def _observed_centroids(window, hw: tuple[int, int]) -> tuple[np.ndarray, np.ndarray]:
     """(2, 2) normalised centroids and (2,) visibility of the observed skeleton at t_K."""
-    cam = Pinhole.wilor_default(window.frames.shape[2], window.frames.shape[1])
-    render = render_skeletons(window.joints[-1:], window.joints_valid[-1:], cam, out_hw=hw)
-    start, start_valid = hand_centroids(render)  # (1, 2, 2), (1, 2)
+    start, start_valid = skeleton_centroids(window.joints[-1:], window.joints_valid[-1:],
+                                            window.frames.shape[1:3], hw)  # (1, 2, 2), (1, 2)
     return start[0], start_valid[0]
 
 

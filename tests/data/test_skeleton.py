@@ -196,3 +196,24 @@ def test_regions_land_on_the_render():
             x, y, ok = reg[0, h, k]
             assert ok == 1
             assert m[0, h, int(y), int(x)], "region point falls on its hand's pixels"
+
+
+def test_skeleton_centroids_do_not_depend_on_the_camera_resolution():
+    """WiLoR's intrinsics scale with the camera image, so the same joints land at the same
+    normalised place whatever size the camera publishes (a fixed 640 x 480 camera would not)."""
+    from dtwm_data.skeleton import skeleton_centroids
+
+    rng = np.random.default_rng(0)
+    z = 0.5
+    joints = np.zeros((1, 2, 21, 3))
+    for hand, dx in ((0, -0.004), (1, 0.003)):
+        joints[0, hand, :, 0] = (dx + rng.uniform(-4e-4, 4e-4, 21)) * z
+        joints[0, hand, :, 1] = (0.002 + rng.uniform(-4e-4, 4e-4, 21)) * z
+        joints[0, hand, :, 2] = z
+    valid = np.ones((1, 2), bool)
+    small, ok_small = skeleton_centroids(joints, valid, (480, 640), (96, 128))
+    large, ok_large = skeleton_centroids(joints, valid, (960, 1280), (96, 128))
+    assert ok_small.all() and ok_large.all()
+    np.testing.assert_allclose(small, large, atol=0.02)
+    f = 5000 / 256 * 640  # left hand: 0.004 z left of the axis -> x = 0.5 - f 0.004 / 640
+    assert abs(small[0, 0, 1] - (0.5 - f * 0.004 / 640)) < 0.03 and small[0, 1, 1] > 0.5
