@@ -2,21 +2,21 @@
 
 Every number that the paper fixes is the default here; the numbers the paper leaves open (the
 hand crop size, the darkness threshold of the glove silhouette, the optical-flow settings) are
-fields with a documented choice, so a run's settings can be written next to its scores.
+fields with a documented choice, so a run's settings can be written next to its scores
+(``to_json`` / ``from_json``: ``dtwm_data.config_base.ConfigBase``).
 """
 
 from __future__ import annotations
 
-import dataclasses
-import json
 from dataclasses import dataclass, field
 from pathlib import Path
 
 from dtwm_data import keys
+from dtwm_data.config_base import ConfigBase
 
 
 @dataclass
-class HandMetricConfig:
+class HandMetricConfig(ConfigBase):
     """Settings of the hand-behaviour metrics (appendix "Hand-behavior metrics")."""
 
     crop_size: int = 96
@@ -52,7 +52,7 @@ class HandMetricConfig:
 
 
 @dataclass
-class TrackMetricConfig:
+class TrackMetricConfig(ConfigBase):
     """Settings of the metrics measured from the hand's frame-K position (``dtwm_eval.hand_tracks``).
 
     Both videos are followed by the same dark-glove tracker (``dtwm_data.hand_track``, the one
@@ -95,7 +95,7 @@ class TrackMetricConfig:
 
 
 @dataclass
-class ScoreConfig:
+class ScoreConfig(ConfigBase):
     """What is scored for each clip and how (the paper's protocol unless stated)."""
 
     frame_start: int = keys.OBSERVE_FRAMES
@@ -159,19 +159,8 @@ class ScoreConfig:
     def num_frames(self) -> int:
         return self.frame_stop - self.frame_start
 
-    def to_dict(self) -> dict:
-        return dataclasses.asdict(self)
-
     def save(self, path: str | Path) -> None:
-        Path(path).write_text(json.dumps(self.to_dict(), indent=2) + "\n")
-
-    @classmethod
-    def from_dict(cls, d: dict) -> "ScoreConfig":
-        known = {f.name for f in dataclasses.fields(cls)}
-        unknown = set(d) - known
-        if unknown:
-            raise ValueError(f"unknown ScoreConfig fields {sorted(unknown)}")
-        return cls(**d)
+        self.to_json(path)
 
 
 def blur_tag(sigma: float) -> str:

@@ -59,8 +59,15 @@ def synth_episode(synth_corpus):
 # `make test-fast` runs the rest (-m "not ros and not slow"); `make test` runs everything.
 SLOW_FOLDERS = ("model", "benchmarks", "reliability")
 SLOW_MODULES = ("evaluation/test_eval.py", "evaluation/test_commands.py",
-                "evaluation/test_lpips_metric.py", "dtwm_ros/test_package.py",
-                "dtwm_ros/test_prediction_loop.py", "bags/test_convert.py", "test_layers.py")
+                "evaluation/test_lpips_metric.py", "evaluation/test_scoring.py",
+                "dtwm_ros/test_package.py", "dtwm_ros/test_prediction_loop.py",
+                "bags/test_convert.py", "data/test_synth.py", "data/test_clips.py", "test_layers.py")
+# single tests over about a second on two free cores (pytest --durations)
+SLOW_TESTS = ("data/test_window.py::test_memory_is_bounded_over_100k_messages",
+              "data/test_contact_stats.py::test_planted_effect_in_the_synthetic_world",
+              "evaluation/test_tables.py::test_report_writes_every_table_and_figure",
+              "evaluation/test_stats.py::test_bootstrap_agrees_with_the_normal_approximation_on_many_clips",
+              "bags/test_replay.py::test_schedule_of_a_real_bag")
 SLOW_FIXTURES = {"synth_corpus", "synth_episode"}
 ROS_FOLDERS = ("reliability",)
 
@@ -73,7 +80,8 @@ def _marks(item) -> set[str]:
     if folder in ROS_FOLDERS or "ros_domain_id" in uses \
             or getattr(item.module, "rclpy", None) is not None:
         out.add("ros")
-    if folder in SLOW_FOLDERS or rel in SLOW_MODULES or uses & SLOW_FIXTURES:
+    test = f"{rel}::{item.originalname}"
+    if folder in SLOW_FOLDERS or rel in SLOW_MODULES or test in SLOW_TESTS or uses & SLOW_FIXTURES:
         out.add("slow")
     return out
 
