@@ -26,7 +26,7 @@ def background(video, k):
     return bg
 
 
-def rigid(video, cen, ok, mode):
+def rigid(video, cen, ok, mode, given=None):
     H, W = video.shape[1:3]
     fk = video[k]
     bg = background(video, k)
@@ -51,6 +51,8 @@ def rigid(video, cen, ok, mode):
             d = (0, 0)
             if mode == "true" and ok[t, h] and ok[k, h]:
                 d = (int(round((cen[t, h, 0] - cen[k, h, 0]) * H)), int(round((cen[t, h, 1] - cen[k, h, 1]) * W)))
+            if mode == "given":
+                d = (int(round(given[t - k - 1, h, 0] * H)), int(round(given[t - k - 1, h, 1] * W)))
             if mode == "velocity" and ok[k, h] and ok[k - 4, h]:
                 vel = (cen[k, h] - cen[k - 4, h]) / 4.0  # per frame, observed frames only
                 d = (int(round(vel[0] * (t - k) * H)), int(round(vel[1] * (t - k) * W)))
@@ -62,7 +64,7 @@ def rigid(video, cen, ok, mode):
     return np.stack(out)
 
 
-for mode in sys.argv[1:] or ("zero", "true", "velocity"):
+for mode in (sys.argv[1:] or ("zero", "true", "velocity")) if __name__ == "__main__" else ():
     rows = []
     for cid in store.clip_ids[:24]:
         s = store.load(cid)
