@@ -110,7 +110,8 @@ def evaluate(out, max_clips=24):
     sys.path.insert(0, "/work/main/benchmarks")
     from default_vs_trivial import score, comparison, summarise
     from dtwm_data.clips import ClipStore
-    from dtwm_model.predictor import Predictor, window_from_clip
+    from dtwm_data.clip_window import window_from_clip
+    from dtwm_model.predictor import Predictor
     from dtwm_model.inputs import to_uint8
     from dtwm_eval.metrics import resize_frames
 
