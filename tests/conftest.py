@@ -51,3 +51,42 @@ def synth_corpus(tmp_path_factory):
 def synth_episode(synth_corpus):
     """The first (earliest) episode folder of ``synth_corpus`` (Home scene)."""
     return _synth_episode_dirs(synth_corpus)[0]
+
+
+# ------------------------------------------------------------------------------ markers
+# `ros`: the test starts a DDS participant (rclpy). `slow`: it builds, trains or samples a
+# model, runs a benchmark, or needs the session's synthetic corpus (video rendering).
+# `make test-fast` runs the rest (-m "not ros and not slow"); `make test` runs everything.
+SLOW_FOLDERS = ("model", "benchmarks", "reliability")
+SLOW_MODULES = ("evaluation/test_eval.py", "evaluation/test_commands.py",
+                "evaluation/test_lpips_metric.py", "evaluation/test_scoring.py",
+                "dtwm_ros/test_package.py", "dtwm_ros/test_prediction_loop.py",
+                "bags/test_convert.py", "data/test_synth.py", "data/test_clips.py", "test_layers.py")
+# single tests over about a second on two free cores (pytest --durations)
+SLOW_TESTS = ("data/test_window.py::test_memory_is_bounded_over_100k_messages",
+              "data/test_contact_stats.py::test_planted_effect_in_the_synthetic_world",
+              "evaluation/test_tables.py::test_report_writes_every_table_and_figure",
+              "evaluation/test_stats.py::test_bootstrap_agrees_with_the_normal_approximation_on_many_clips",
+              "bags/test_replay.py::test_schedule_of_a_real_bag")
+SLOW_FIXTURES = {"synth_corpus", "synth_episode"}
+ROS_FOLDERS = ("reliability",)
+
+
+def _marks(item) -> set[str]:
+    rel = item.path.relative_to(item.config.rootpath / "tests").as_posix()
+    folder = rel.split("/")[0]
+    out = set()
+    uses = set(getattr(item, "fixturenames", ()))
+    if folder in ROS_FOLDERS or "ros_domain_id" in uses \
+            or getattr(item.module, "rclpy", None) is not None:
+        out.add("ros")
+    test = f"{rel}::{item.originalname}"
+    if folder in SLOW_FOLDERS or rel in SLOW_MODULES or test in SLOW_TESTS or uses & SLOW_FIXTURES:
+        out.add("slow")
+    return out
+
+
+def pytest_collection_modifyitems(config, items):
+    for item in items:
+        for name in _marks(item):
+            item.add_marker(getattr(pytest.mark, name))
