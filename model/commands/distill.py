@@ -65,7 +65,7 @@ def prepare_out(src: Path, out: Path) -> None:
 def training_windows(clips: Path, split: str, max_windows: int, observed_k: int) -> list:
     from dtwm_data.clips import ClipStore
 
-    from ..predictor import window_from_clip
+    from dtwm_data.clip_window import window_from_clip
     from .train import training_clip_ids
 
     store = ClipStore(clips)

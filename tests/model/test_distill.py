@@ -17,7 +17,8 @@ from dtwm_model.distill import (
     read_student,
     student_sigmas,
 )
-from dtwm_model.predictor import Predictor, window_from_clip
+from dtwm_data.clip_window import window_from_clip
+from dtwm_model.predictor import Predictor
 
 
 def _predictor(seed=0):
