@@ -75,6 +75,7 @@ class ArrivalListener:
         from trajectory_msgs.msg import JointTrajectory
 
         from dtwm_data import keys
+        from dtwm_msg_adapters import contract as C
 
         self.lock = threading.Lock()
         self.camera: dict[int, float] = {}
@@ -84,11 +85,11 @@ class ArrivalListener:
         self.dropped = self.emitted = 0
         self._seen_predictions = 0
         reliable = QoSProfile(depth=2 * keys.PREDICT_FRAMES, reliability=ReliabilityPolicy.RELIABLE)
-        node.create_subscription(Image, keys.TOPIC_CAMERA, self._on_camera, QoSProfile(
+        node.create_subscription(Image, C.TOPIC_CAMERA, self._on_camera, QoSProfile(
             depth=10, reliability=ReliabilityPolicy.RELIABLE))
-        node.create_subscription(Image, keys.TOPIC_PREDICTED_FRAMES, self._on_frame, reliable)
-        node.create_subscription(JointTrajectory, keys.TOPIC_PREDICTION, self._on_plan, 10)
-        node.create_subscription(DiagnosticArray, keys.TOPIC_DIAGNOSTICS, self._on_diag, 10)
+        node.create_subscription(Image, C.TOPIC_PREDICTED_FRAMES, self._on_frame, reliable)
+        node.create_subscription(JointTrajectory, C.TOPIC_PREDICTION, self._on_plan, 10)
+        node.create_subscription(DiagnosticArray, C.TOPIC_DIAGNOSTICS, self._on_diag, 10)
 
     @staticmethod
     def _ns(msg) -> int:

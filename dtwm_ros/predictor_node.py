@@ -207,7 +207,7 @@ class PredictorNode(LifecycleNode):
         self.last_window_at = now = time.monotonic()
         if self.lifecycle == "active":
             # the t_K camera frame arrived at the start of this callback (``accepting``)
-            arrived = self.arrivals.get(keys.TOPIC_CAMERA, now)
+            arrived = self.arrivals.get(C.TOPIC_CAMERA, now)
             self.loop.submit(window, t_ready=now, timings={"window": now - arrived})
 
     # ------------------------------------------------------------------ outputs
