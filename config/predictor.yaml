@@ -26,3 +26,7 @@
     frames_mode: burst          # burst (planners) or paced (one camera period apart, viewers)
     clean_period: 5.0           # s of clean input after which a WARN returns to OK
     input_timeout: 1.0          # s without a message after which a stream is reported silent
+    num_samples: 1              # samples per window; above 1 the spread is published
+    self_evaluation: true       # score each prediction against the frames that follow (dtwm/self_evaluation)
+    self_evaluation_window: 30.0   # s of stamp time the running self-evaluation figures cover
+    self_evaluation_max_pending: 8 # predictions waiting for their frames at most

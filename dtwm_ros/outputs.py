@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import threading
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any, Callable
 
 import numpy as np
@@ -38,6 +38,8 @@ from dtwm_msg_adapters.prediction import (
     prediction_to_msg,
 )
 from dtwm_msg_adapters.types import MessageTypes, ns_to_stamp, sec_to_ns
+
+from .spread_outputs import SpreadOutputs, spread_outputs
 
 
 @dataclass
@@ -56,6 +58,8 @@ class OutputBatch:
     """What the planner message says, decoded (for the log and the tests)."""
     period: float
     """Observed camera frame period, seconds (the pacer's interval)."""
+    spread: SpreadOutputs = field(default_factory=SpreadOutputs)
+    """Spread image and summary of a multi-sample prediction (``dtwm_ros.spread_outputs``)."""
 
 
 def _observed_centroids(window, hw: tuple[int, int]) -> tuple[np.ndarray, np.ndarray]:
@@ -72,6 +76,9 @@ def build_outputs(result, types: MessageTypes) -> OutputBatch:
     hw = frames.shape[1:3]
     start, start_valid = _observed_centroids(window, hw)
     centroids, visible = track_hands(frames, start, start_valid)
+    t_k_ns = sec_to_ns(window.t_K)
+    spread = spread_outputs(getattr(result, "samples", None), start, start_valid,
+                            ns_to_stamp(t_k_ns, types), types)
     pred = PlannerPrediction(
         stamp=window.t_K, period=window.period, num_frames=len(frames), visible=visible,
         centroids=centroids, observed_visible=start_valid, observed_centroids=start,
@@ -79,8 +86,7 @@ def build_outputs(result, types: MessageTypes) -> OutputBatch:
         joints_missing=window.joints_missing.sum(axis=0),
         pressure_quality=window.pressure_quality.max(axis=0),  # = ObservedWindow.hand_quality
         release_model_missing=np.full(2, bool(result.release_errors)),
-        **contact_fields(result.contacts))
-    t_k_ns = sec_to_ns(window.t_K)
+        extra=spread.channels, **contact_fields(result.contacts))
     offsets = frame_offsets_ns(window.period, len(frames))
     period_ns = int(round(window.period * 1e9))
     in_contact = [c.in_contact for c in result.contacts]
@@ -99,7 +105,7 @@ def build_outputs(result, types: MessageTypes) -> OutputBatch:
                           trails=pred.centroids, trails_visible=visible)
     return OutputBatch(frames=frame_msgs, frame_overlays=overlays,
                        planner=prediction_to_msg(pred, types=types), camera_overlay=camera,
-                       prediction=pred, period=window.period)
+                       prediction=pred, period=window.period, spread=spread)
 
 
 class FramePacer:

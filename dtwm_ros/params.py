@@ -86,6 +86,15 @@ PARAMS: tuple[ParamSpec, ...] = (
               0.1, 3600.0),
     ParamSpec("input_timeout", 1.0, "seconds of stamp or wall time without a message after "
               "which an input stream is reported silent", 0.05, 3600.0),
+    ParamSpec("num_samples", 1, "samples per window (different noise, one batched forward); "
+              "above 1 the spread is published (dtwm/prediction_spread, position_spread_px)",
+              1, 16),
+    ParamSpec("self_evaluation", True, "score each prediction against the camera frames it "
+              "predicted, and frame K held, off the prediction path (dtwm/self_evaluation)"),
+    ParamSpec("self_evaluation_window", 30.0, "seconds of stamp time the running "
+              "self-evaluation figures are over", 1.0, 3600.0),
+    ParamSpec("self_evaluation_max_pending", 8, "most predictions waiting for their frames; "
+              "beyond it the oldest is dropped and counted", 1, 64),
 )
 SPECS = {p.name: p for p in PARAMS}
 

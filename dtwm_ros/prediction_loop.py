@@ -75,6 +75,8 @@ class PredictionResult:
     """``time.monotonic()`` when the window was complete (for ``latency_ms``)."""
     release_errors: dict = field(default_factory=dict)
     """``ModelBundle.release_errors``: chunks whose release probability is unknown, and why."""
+    samples: np.ndarray | None = None
+    """(S, N, H, W, 3) uint8 every sample when ``num_samples`` S > 1 (``frames`` = the first)."""
 
 
 def contact_records(window, release_models: dict, release_errors: dict | None = None
@@ -132,6 +134,8 @@ class LoopOptions:
     """Seed of the sampler's initial noise, per prediction."""
     predict_frames: int = keys.PREDICT_FRAMES
     """How many of the predicted frames are kept."""
+    num_samples: int = 1
+    """Samples drawn per window in one batched forward (the spread is published above 1)."""
 
 
 class PredictionLoop:
@@ -296,7 +300,8 @@ class PredictionLoop:
                 self._applied = dict(options.sampler)
             gen = torch.Generator().manual_seed(int(options.seed))
             prediction = predictor.predict(window, generator=gen,
-                                           cancel=_Cancel(self._stop, self._cancel_current))
+                                           cancel=_Cancel(self._stop, self._cancel_current),
+                                           num_samples=options.num_samples)
             bundle = self.bundle
             contacts, problems = contact_records(window, bundle.release_models,
                                                  bundle.release_errors)
@@ -304,7 +309,9 @@ class PredictionLoop:
                                       frames=prediction.frames[: options.predict_frames],
                                       contacts=contacts, contact_problems=problems,
                                       timings=dict(prediction.timings), t_ready=t_ready,
-                                      release_errors=dict(bundle.release_errors))
+                                      release_errors=dict(bundle.release_errors),
+                                      samples=None if prediction.samples is None else
+                                      prediction.samples[:, : options.predict_frames])
             self.last_timings = result.timings
             self.on_result(result)
             self.predictions += 1

@@ -32,6 +32,7 @@ from dtwm_msg_adapters import contract as C
 from dtwm_msg_adapters import types as msg_types
 
 from . import params as P
+from . import self_eval_node as SE
 from . import wiring as W
 from .health import Health
 from .outputs import FramePacer, build_outputs
@@ -75,6 +76,7 @@ class PredictorNode(LifecycleNode):
         # Ctrl-C shuts the context down before teardown begins: stop the loop then, not only
         # in destroy_node, which a second Ctrl-C may skip.
         self.context.on_shutdown(self.loop.request_stop)
+        self.self_eval = SE.make(self)
         self.inputs_group = MutuallyExclusiveCallbackGroup()
         # Published in every lifecycle state, so a plain publisher, not a lifecycle one.
         self.pub_diag = self.create_publisher(DiagnosticArray, keys.TOPIC_DIAGNOSTICS, 10)
@@ -104,7 +106,8 @@ class PredictorNode(LifecycleNode):
                 self.get_logger().info("configure abandoned: the node is shutting down")
             self.lifecycle = "unconfigured"
             return TransitionCallbackReturn.FAILURE
-        self.pub = W.make_publishers(self)
+        self.pub = {**W.make_publishers(self), **SE.make_publishers(self)}
+        self.self_eval.start()
         if not self.subs:
             # Created once and kept: destroying a subscription while another executor thread
             # waits on it raises InvalidHandle there; unconfigured, the callbacks ignore input.
@@ -143,6 +146,8 @@ class PredictorNode(LifecycleNode):
             self.pacer.stop()
             self.pacer = None
         self.loop.unload()
+        self.self_eval.stop()
+        self.self_eval.reset()
         self.reporter.forget()
         self.window.reset()
         for pub in self.pub.values():
@@ -154,6 +159,7 @@ class PredictorNode(LifecycleNode):
 
     def destroy_node(self):
         self.loop.stop(timeout=5.0)
+        self.self_eval.stop()
         if self.pacer is not None:
             self.pacer.stop()
         return super().destroy_node()
@@ -167,7 +173,8 @@ class PredictorNode(LifecycleNode):
 
     def _loop_options(self) -> LoopOptions:
         return LoopOptions(sampler={k: self.cfg[k] for k in P.SAMPLER_PARAMS},
-                           seed=self.cfg["seed"], predict_frames=self.cfg["predict_frames"])
+                           seed=self.cfg["seed"], predict_frames=self.cfg["predict_frames"],
+                           num_samples=self.cfg["num_samples"])
 
     def _on_set_parameters(self, parameters: list[Parameter]) -> SetParametersResult:
         """Validate only: nothing is applied until every parameter of the call is accepted."""
@@ -183,8 +190,9 @@ class PredictorNode(LifecycleNode):
             self.window.set_task(self.cfg["task"])  # the fallback, until `task` is published
         if "clean_period" in names:
             self.health.clean_s = self.cfg["clean_period"]
-        if names & set(P.SAMPLER_PARAMS + ("seed", "predict_frames")):
+        if names & set(P.SAMPLER_PARAMS + ("seed", "predict_frames", "num_samples")):
             self.loop.set_options(self._loop_options())
+        SE.after_set(self, names)
 
     # ------------------------------------------------------------------- inputs
     def fault(self, key: str, message: str, hand: str | None = None) -> None:
@@ -234,6 +242,7 @@ class PredictorNode(LifecycleNode):
         for m in batch.camera_overlay:
             pub["camera_overlay"].publish(m)
         self.pub_diag.publish(diag)
+        SE.after_publish(self, result, batch)
 
     def _prediction_failed(self, message: str) -> None:
         self.get_logger().error(message)
@@ -265,11 +274,13 @@ class PredictorNode(LifecycleNode):
         recent = max(2.0 * self.cfg["prediction_period"], 2.0)
         waiting = not self.loop.busy and (self.last_window_at is None
                                           or time.monotonic() - self.last_window_at > recent)
-        return self.reporter.array(
+        array = self.reporter.array(
             stamp, state=predictor_state(self.lifecycle, loop["phase"], waiting), loop=loop,
             device=self.cfg["device"], counters=self.window.counters(),
             extra={"lifecycle": self.lifecycle, "rss_mib": W.rss_mib(),
                    "frames_mode": self.cfg["frames_mode"]})
+        array.status.append(SE.status(self))
+        return array
 
 
 USAGE = f"""usage: ros2 run dtwm_ros predictor [--ros-args -p NAME:=VALUE ... | --params-file FILE]
@@ -277,8 +288,8 @@ USAGE = f"""usage: ros2 run dtwm_ros predictor [--ros-args -p NAME:=VALUE ... | 
 The DTWM predictor, a managed (lifecycle) node. Subscribes to {keys.TOPIC_CAMERA},
 {keys.TOPIC_PRESSURE['left']}, {keys.TOPIC_PRESSURE['right']}, {keys.TOPIC_JOINTS['left']},
 {keys.TOPIC_JOINTS['right']} and {keys.TOPIC_TASK}; publishes {keys.TOPIC_PREDICTED_FRAMES},
-{keys.TOPIC_PREDICTION}, {C.TOPIC_OVERLAY_PREDICTED}, {C.TOPIC_OVERLAY_CAMERA} and
-{keys.TOPIC_DIAGNOSTICS}.
+{keys.TOPIC_PREDICTION}, {C.TOPIC_OVERLAY_PREDICTED}, {C.TOPIC_OVERLAY_CAMERA},
+{C.TOPIC_SELF_EVALUATION}, {C.TOPIC_PREDICTION_SPREAD} and {keys.TOPIC_DIAGNOSTICS}.
 
 parameters:
 {P.help_text()}

@@ -175,6 +175,8 @@ def on_camera(node, msg: Image) -> None:
     if stamp is None:
         return
     node.window.add_frame(stamp, rgb)
+    if node.cfg["self_evaluation"]:
+        node.self_eval.frame(stamp, rgb)  # kept by reference; scored on its own thread
     window = node.window.poll()
     if window is not None:
         node.window_ready(window)
@@ -208,6 +210,8 @@ def on_joints(node, hand: str, msg: PoseArray) -> None:
     stamp = _stamp(node, topic, msg, hand)
     if stamp is not None:
         node.window.add_joints(hand, stamp, reading.joints)
+        if node.cfg["self_evaluation"]:
+            node.self_eval.joints(hand, stamp, reading.joints)
 
 
 def on_task(node, msg: String) -> None:

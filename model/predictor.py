@@ -70,6 +70,9 @@ class Prediction:
     """Instruction the prediction was conditioned on."""
     latents: torch.Tensor | None = None
     """(z, T, h, w) final latents (CPU float32)."""
+    samples: np.ndarray | None = None
+    """(S, 36, H, W, 3) uint8 every sample of ``predict(num_samples=S)`` (``frames`` is the
+    first); None for one sample."""
 
 
 def _sync(device: torch.device) -> None:
@@ -181,13 +184,15 @@ class Predictor:
     @torch.no_grad()
     def predict(self, window, observed_k: int | None = None,
                 generator: torch.Generator | None = None, cancel=None,
-                out_hw: tuple[int, int] | None = None) -> Prediction:
+                out_hw: tuple[int, int] | None = None, num_samples: int = 1) -> Prediction:
         """Predict the frames after the window's last frame K (default ``sampler.observed_k``).
 
         ``cancel`` (a ``threading.Event``) stops sampling between steps with
         ``dtwm_model.sampler.SamplingCancelled``. ``out_hw``: the size of the returned frames
         for an anchored model (frame K at that size plus the upsampled change; default the
-        model resolution); other models always return the model resolution."""
+        model resolution); other models always return the model resolution. ``num_samples``
+        S > 1 draws S samples from different noise in one batched forward per step
+        (``Prediction.samples``)."""
         k = self.cfg.sampler.observed_k if observed_k is None else int(observed_k)
         times: dict[str, float] = {}
         start = time.perf_counter()
@@ -199,15 +204,21 @@ class Predictor:
         t = time.perf_counter()
         pos, neg = self.prompt_embeddings(prompt)
         times["text"] = time.perf_counter() - t
-        out = self.sampler(self.model, inputs, pos, neg, generator=generator, cancel=cancel)
+        n = int(num_samples)
+        batch = inputs if n == 1 else type(inputs).cat([inputs] * n)  # noise differs per row
+        out = self.sampler(self.model, batch, pos.repeat(n, 1, 1),
+                           None if neg is None else neg.repeat(n, 1, 1), generator=generator, cancel=cancel)
         _sync(self.device)
         times.update(out.timings)
         t = time.perf_counter()
-        video = self.codec.decode(out.latents.to(self.device))[0, :, k + 1:]  # (3, F, H, W) in [-1, 1]
-        if self.builder.anchored:
-            video = self.anchored_frames(video, inputs, np.asarray(window.frames)[k], k, out_hw)
-        frames = to_uint8(video.float().cpu())
+        decoded = self.codec.decode(out.latents.to(self.device))[:, :, k + 1:]  # (S, 3, F, H, W) in [-1, 1]
+        samples = []
+        for video in decoded:
+            if self.builder.anchored:
+                video = self.anchored_frames(video, inputs, np.asarray(window.frames)[k], k, out_hw)
+            samples.append(to_uint8(video.float().cpu()))
         times["decode"] = time.perf_counter() - t
         times["total"] = time.perf_counter() - start
-        return Prediction(frames=frames, timings=times, observed_k=k, prompt=prompt,
-                          latents=out.latents[0].float().cpu())
+        return Prediction(frames=samples[0], timings=times, observed_k=k, prompt=prompt,
+                          latents=out.latents[0].float().cpu(),
+                          samples=np.stack(samples) if n > 1 else None)

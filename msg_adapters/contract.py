@@ -17,10 +17,18 @@ TOPIC_OVERLAY_PREDICTED = "dtwm/predicted_frames/overlay"
 TOPIC_OVERLAY_CAMERA = "dtwm/camera_overlay"
 """ImageMarkers on the camera image at t_K: where each hand is and where it is predicted to go."""
 
+# ------------------------------------------------ self-evaluation and spread (extension)
+TOPIC_SELF_EVALUATION = "dtwm/self_evaluation"
+"""DiagnosticArray stamped t_K of each scored prediction: its ``self_evaluation`` status."""
+TOPIC_PREDICTION_SPREAD = "dtwm/prediction_spread"
+"""mono8 Image stamped t_K: per-pixel spread of the samples (``num_samples`` > 1)."""
+
 # -------------------------------------------------------------------------- diagnostics
 DIAG_TASK_HAND = {"left": "left hand", "right": "right hand"}
 DIAG_TASK_PREDICTOR = "predictor"
-DIAG_TASKS = (DIAG_TASK_HAND["left"], DIAG_TASK_HAND["right"], DIAG_TASK_PREDICTOR)
+DIAG_TASK_SELF_EVAL = "self_evaluation"  # an extension of the contract (docs/ros-interfaces.md)
+DIAG_TASKS = (DIAG_TASK_HAND["left"], DIAG_TASK_HAND["right"], DIAG_TASK_PREDICTOR,
+              DIAG_TASK_SELF_EVAL)
 PREDICTOR_HARDWARE_ID = "dtwm"
 """``hardware_id`` of the predictor status; the hand statuses use the glove frame ids."""
 

@@ -1,0 +1,136 @@
+"""The predictor's online self-evaluation off the prediction path (ROS-free wiring).
+
+:class:`SelfEvaluation` wraps :class:`dtwm_eval.online.OnlineEvaluator` in a worker thread:
+
+- the input callbacks hand it every camera frame and joints message (``frame``, ``joints``:
+  an append under a lock, no copy, no resize), and the model thread every published prediction
+  (``prediction``: a few references, after the messages are out);
+- the worker matches, resizes and scores, outside the lock, and hands each
+  :class:`~dtwm_eval.online_scores.Scored` to ``on_scored`` (the node publishes it);
+- its thread runs at the lowest CPU priority (``nice`` 19, Linux), so on a loaded CPU the
+  model and the input callbacks go first; ``benchmarks/spread_vs_error.py --self-eval`` and the
+  node test report the loop's latency with and without it.
+
+``snapshot`` gives the counters, the newest scores and the running figures for the 1 Hz status.
+"""
+
+from __future__ import annotations
+
+import os
+import threading
+from typing import Any, Callable
+
+import numpy as np
+
+from dtwm_eval.online import OnlineEvaluator, PendingPrediction, SelfEvalConfig
+from dtwm_eval.online_scores import Scored
+
+POLL_S = 0.1
+
+
+def held_frame(frame_k: np.ndarray, hw: tuple[int, int]) -> np.ndarray:
+    """Frame K as the model sees it at its resolution ``hw``: what an anchored model that
+    predicts no change publishes, i.e. the held-frame forecast."""
+    from dtwm_model.inputs import frames_to_tensor, to_uint8
+
+    return to_uint8(frames_to_tensor(np.asarray(frame_k)[None], hw))[0]
+
+
+def pending_from(result, stamps_ns: np.ndarray, extra: dict[str, float]) -> PendingPrediction:
+    """The record of a published prediction (``PredictionResult``), frame K kept at camera
+    resolution until the worker reduces it."""
+    w = result.window
+    return PendingPrediction(t_k=float(w.t_K), stamps_ns=np.asarray(stamps_ns, np.int64),
+                             frames=result.frames, held=np.asarray(w.frames[-1]),
+                             start_joints=np.asarray(w.joints[-1]),
+                             start_valid=np.asarray(w.joints_valid[-1], bool),
+                             period=float(w.period), camera_hw=tuple(w.frames.shape[1:3]),
+                             extra=dict(extra))
+
+
+class SelfEvaluation:
+    """See the module docstring."""
+
+    def __init__(self, cfg: SelfEvalConfig, on_scored: Callable[[Scored], None],
+                 on_error: Callable[[str], None] = print):
+        self.evaluator = OnlineEvaluator(cfg)
+        self.on_scored, self.on_error = on_scored, on_error
+        self._lock = threading.Lock()
+        self._wake = threading.Event()
+        self._stop = threading.Event()
+        self._thread: threading.Thread | None = None
+
+    # ------------------------------------------------------------------ inputs
+    def frame(self, stamp: float, rgb: np.ndarray) -> None:
+        with self._lock:
+            self.evaluator.add_frame(stamp, rgb)
+
+    def joints(self, hand: str, stamp: float, joints: np.ndarray | None) -> None:
+        with self._lock:
+            self.evaluator.add_joints(hand, stamp, joints)
+
+    def prediction(self, pending: PendingPrediction) -> None:
+        with self._lock:
+            self.evaluator.add_prediction(pending)
+        self._wake.set()
+
+    # ----------------------------------------------------------------- control
+    def start(self) -> None:
+        if self._thread is not None and self._thread.is_alive():
+            return
+        self._stop.clear()
+        self._thread = threading.Thread(target=self._run, name="dtwm-self-eval", daemon=True)
+        self._thread.start()
+
+    def stop(self, timeout: float = 5.0) -> None:
+        self._stop.set()
+        self._wake.set()
+        if self._thread is not None:
+            self._thread.join(timeout)
+        self._thread = None
+
+    def reset(self) -> None:
+        with self._lock:
+            self.evaluator.reset()
+
+    def reconfigure(self, cfg: SelfEvalConfig) -> None:
+        """New settings; the running figures start over (their window may have changed)."""
+        with self._lock:
+            old = self.evaluator
+            self.evaluator = OnlineEvaluator(cfg, old.clock)
+            self.evaluator.dropped, self.evaluator.scored = old.dropped, old.scored
+
+    def snapshot(self) -> dict[str, Any]:
+        """Counters, newest scores, running figures and the latest drop (any thread)."""
+        with self._lock:
+            ev = self.evaluator
+            return {"counters": ev.counters(), "last": ev.last,
+                    "summary": ev.running.summary(), "window_s": ev.cfg.window_s,
+                    "last_drop": ev.last_drop}
+
+    # ------------------------------------------------------------------ worker
+    def _run(self) -> None:
+        try:  # the lowest priority for this thread only (Linux: a thread is a task)
+            os.setpriority(os.PRIO_PROCESS, threading.get_native_id(), 19)
+        except (AttributeError, OSError):
+            pass
+        while not self._stop.is_set():
+            self._wake.wait(POLL_S)
+            self._wake.clear()
+            with self._lock:
+                evaluator = self.evaluator
+                ready = evaluator.take_ready()
+            for p in ready:
+                if self._stop.is_set():
+                    return
+                p.held = held_frame(p.held, p.frames.shape[1:3])
+                item = evaluator.score_or_count(p)
+                if item is None:
+                    self.on_error(evaluator.last_drop)
+                    continue
+                with self._lock:
+                    evaluator.record(item)
+                try:
+                    self.on_scored(item)
+                except Exception as err:  # noqa: BLE001 - publishing must not kill the worker
+                    self.on_error(f"self-evaluation: publishing t_K={item.t_k:.3f} failed: {err}")

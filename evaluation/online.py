@@ -1,0 +1,294 @@
+"""Online self-evaluation: keep each prediction until the frames it predicted arrive, then score.
+
+ROS-free and single-threaded (the node runs it on a worker thread, ``dtwm_ros.self_evaluation``).
+:class:`OnlineEvaluator` holds each published prediction (its frames, frame K, and the observed
+skeleton at K) with the stamps of its predicted frames. Camera frames (``add_frame``) and hand
+joints (``add_joints``) are matched to those stamps by ``header.stamp`` within the sync
+tolerance; both are kept for the last ``history_frames`` camera frames, because a prediction
+is published after its first predicted frames have arrived. Once every predicted frame has its
+camera frame (and the joints streams have caught
+up, or ``joints_grace_s`` passed), :meth:`OnlineEvaluator.poll` scores the model's frames and
+frame K held, with the functions offline scoring uses (``dtwm_eval.online_scores``), at the
+evaluation resolution (320 x 432, where the metric settings are defined): predictions and frame
+K are upsampled bilinearly (``resize_frames``), camera frames reduced with area averaging, the
+ground-truth hand locations are the skeleton render of the matched joints (as the clip cache
+computes them).
+
+Memory is bounded. At most ``max_pending`` predictions wait (a new one pushes out the oldest);
+a prediction is dropped when a camera frame later than its last predicted stamp arrives while
+one of its frames is still missing (``missing_frames``), or when it has waited ``max_age_s`` of
+wall time (the camera stopped: ``expired``). Every drop is counted with its reason.
+"""
+
+from __future__ import annotations
+
+import time
+from collections import deque
+from dataclasses import dataclass, field
+from typing import Callable
+
+import cv2
+import numpy as np
+
+from dtwm_data import keys
+
+from .config import HandMetricConfig, TrackMetricConfig
+from .online_scores import RunningFigures, Scored, forecast_scores, skill
+
+DROP_REASONS = ("pending_cap", "missing_frames", "expired", "failed")
+
+
+@dataclass
+class SelfEvalConfig:
+    """Settings of the online self-evaluation."""
+
+    max_pending: int = 8
+    """Most predictions waiting for their frames; a new one beyond it drops the oldest
+    (``pending_cap``). Predictions 1 s apart with 1.2 s horizons need 2-3."""
+    max_age_s: float = 10.0
+    """Wall-clock seconds after which a prediction still waiting is dropped (``expired``)."""
+    window_s: float = 30.0
+    """Running figures are over the predictions whose t_K lies within this many seconds of the
+    newest scored one (stamp time)."""
+    sync_tolerance: float | None = None
+    """Most |stamp difference| (s) between a predicted frame's stamp and the camera frame (or
+    joints) matched to it; None = half the prediction's frame period."""
+    joints_grace_s: float = 0.5
+    """Wall seconds to wait for the joints of the last predicted frame once every camera frame
+    is in; after that, frames without joints score without a ground-truth hand location."""
+    history_frames: int = 90
+    """Recent camera frames kept to match from (3 s at 30 Hz): a prediction is published after
+    its first frames have arrived, so its latency must stay below this span."""
+    score_hw: tuple[int, int] = (keys.CACHE_H, keys.CACHE_W)
+    """Resolution the scores are computed at (the evaluation protocol's)."""
+    hand: HandMetricConfig = field(default_factory=HandMetricConfig)
+    """Silhouette-IoU settings (``dtwm_eval.config``)."""
+    track: TrackMetricConfig = field(default_factory=TrackMetricConfig)
+    """Hand-position-error settings (``dtwm_eval.config``)."""
+
+    def __post_init__(self):
+        if int(self.max_pending) < 1:
+            raise ValueError(f"self_evaluation.max_pending must be >= 1, got {self.max_pending}")
+        for name in ("max_age_s", "window_s"):
+            if not float(getattr(self, name)) > 0:
+                raise ValueError(f"self_evaluation.{name} must be > 0, got {getattr(self, name)}")
+        if self.sync_tolerance is not None and not float(self.sync_tolerance) > 0:
+            raise ValueError(f"self_evaluation.sync_tolerance must be > 0 or None, got "
+                             f"{self.sync_tolerance}")
+        if float(self.joints_grace_s) < 0:
+            raise ValueError(f"self_evaluation.joints_grace_s must be >= 0, got "
+                             f"{self.joints_grace_s}")
+        if int(self.history_frames) < 1:
+            raise ValueError(f"self_evaluation.history_frames must be >= 1, got "
+                             f"{self.history_frames}")
+        if len(self.score_hw) != 2 or min(self.score_hw) < 8:
+            raise ValueError(f"self_evaluation.score_hw must be (H, W) >= 8, got {self.score_hw}")
+
+
+@dataclass
+class PendingPrediction:
+    """A published prediction waiting for the frames it predicted."""
+
+    t_k: float
+    """Stamp of frame K, float seconds."""
+    stamps_ns: np.ndarray
+    """(N,) int64 stamps of the predicted frames (as published)."""
+    frames: np.ndarray
+    """(N, h, w, 3) uint8 predicted frames (model resolution)."""
+    held: np.ndarray
+    """(h', w', 3) uint8 frame K as the model saw it (the held-frame forecast)."""
+    start_joints: np.ndarray
+    """(2, 21, 3) observed joints at K (camera frame, metres)."""
+    start_valid: np.ndarray
+    """(2,) bool: the hand's joints at K are valid."""
+    period: float
+    """Observed frame period, seconds."""
+    camera_hw: tuple[int, int] = (keys.CAMERA_H, keys.CAMERA_W)
+    """Size of the camera images the joints were projected for (the intrinsics' image size)."""
+    extra: dict[str, float] = field(default_factory=dict)
+    """Figures published with the prediction (its sample spread), kept with its scores."""
+    gt: list = field(default_factory=list)
+    joints: np.ndarray | None = None
+    joints_valid: np.ndarray | None = None
+    gap: np.ndarray | None = None
+    added_at: float = 0.0
+    complete_at: float | None = None
+
+    def __post_init__(self):
+        n = len(self.stamps_ns)
+        if len(self.frames) != n:
+            raise ValueError(f"prediction at t_K={self.t_k}: {len(self.frames)} frames for "
+                             f"{n} stamps")
+        self.gt = [None] * n
+        self.gap = np.full(n, np.inf)  # |stamp difference| of the matched camera frame
+        self.joints = np.zeros((n, 2, keys.NUM_JOINTS, 3), np.float32)
+        self.joints_valid = np.zeros((n, 2), bool)
+        self._joint_gap = np.full((n, 2), np.inf)
+
+    def slot(self, stamp_ns: int, tol_ns: float) -> int | None:
+        """Index of the predicted frame whose stamp is nearest ``stamp_ns``, within ``tol_ns``."""
+        if not self.stamps_ns[0] - tol_ns <= stamp_ns <= self.stamps_ns[-1] + tol_ns:
+            return None
+        i = int(np.argmin(np.abs(self.stamps_ns - stamp_ns)))
+        return i if abs(int(self.stamps_ns[i]) - stamp_ns) <= tol_ns else None
+
+    def set_joints(self, i: int, hand: int, gap: float, joints: np.ndarray | None) -> None:
+        if gap < self._joint_gap[i, hand]:
+            self._joint_gap[i, hand] = gap
+            self.joints_valid[i, hand] = joints is not None
+            if joints is not None:
+                self.joints[i, hand] = joints
+
+    @property
+    def complete(self) -> bool:
+        return all(g is not None for g in self.gt)
+
+
+class OnlineEvaluator:
+    """See the module docstring. ``clock``: wall time (``time.monotonic``) for ages.
+
+    Not thread-safe by itself: ``dtwm_ros.self_evaluation`` calls the cheap ``add_*`` methods
+    and :meth:`take_ready` under one lock and :meth:`score` outside it."""
+
+    def __init__(self, cfg: SelfEvalConfig | None = None,
+                 clock: Callable[[], float] = time.monotonic):
+        self.cfg = cfg or SelfEvalConfig()
+        self.clock = clock
+        self.pending: list[PendingPrediction] = []
+        self.running = RunningFigures(self.cfg.window_s)
+        self.dropped = {r: 0 for r in DROP_REASONS}
+        self.last_drop: str = ""
+        self.scored = self.frames_matched = 0
+        self.last: Scored | None = None
+        # Recent camera frames (as received, not copied) and joints: a prediction is published
+        # after the first of its frames have arrived, so they are matched from here.
+        self._frames: deque = deque(maxlen=self.cfg.history_frames)
+        self._joints = {h: deque(maxlen=2 * self.cfg.history_frames) for h in keys.HANDS}
+        self._newest_frame = -np.inf
+
+    # ------------------------------------------------------------------------ input
+    def _tol_ns(self, p: PendingPrediction) -> float:
+        tol = self.cfg.sync_tolerance if self.cfg.sync_tolerance else p.period / 2.0
+        return tol * 1e9
+
+    def add_prediction(self, p: PendingPrediction) -> None:
+        p.added_at = self.clock()
+        while len(self.pending) >= self.cfg.max_pending:
+            self._drop(self.pending[0], "pending_cap",
+                       f"more than {self.cfg.max_pending} predictions waiting")
+        self.pending.append(p)
+
+    def add_frame(self, stamp: float, rgb: np.ndarray) -> None:
+        """A camera frame (RGB uint8, any size; kept by reference, not copied)."""
+        self._frames.append((int(round(stamp * 1e9)), rgb))
+        self._newest_frame = max(self._newest_frame, stamp)
+
+    def add_joints(self, hand: str, stamp: float, joints: np.ndarray | None) -> None:
+        """A hand's joints (21, 3), or None for "not detected"."""
+        self._joints[hand].append((int(round(stamp * 1e9)), joints))
+
+    # --------------------------------------------------------------------- matching
+    def _match(self, p: PendingPrediction) -> None:
+        """Fill the prediction's slots from the recent frames and joints."""
+        tol = self._tol_ns(p)
+        for stamp_ns, rgb in self._frames:
+            i = p.slot(stamp_ns, tol)
+            if i is not None and abs(int(p.stamps_ns[i]) - stamp_ns) < p.gap[i]:
+                if p.gt[i] is None:
+                    self.frames_matched += 1
+                p.gt[i], p.gap[i] = rgb, abs(int(p.stamps_ns[i]) - stamp_ns)
+        for h, hand in enumerate(keys.HANDS):
+            for stamp_ns, joints in self._joints[hand]:
+                i = p.slot(stamp_ns, tol)
+                if i is not None:
+                    p.set_joints(i, h, abs(int(p.stamps_ns[i]) - stamp_ns), joints)
+
+    def _joints_caught_up(self, p: PendingPrediction) -> bool:
+        last = int(p.stamps_ns[-1]) - self._tol_ns(p)
+        return all(q and q[-1][0] >= last for q in self._joints.values())
+
+    def take_ready(self) -> list[PendingPrediction]:
+        """Match, drop what cannot complete, and hand out (and forget) the predictions whose
+        frames are all in, oldest first; score them with :meth:`score`."""
+        now, ready = self.clock(), []
+        for p in list(self.pending):
+            self._match(p)
+            if p.complete:
+                p.complete_at = now if p.complete_at is None else p.complete_at
+                if self._joints_caught_up(p) or now - p.complete_at >= self.cfg.joints_grace_s:
+                    self.pending.remove(p)
+                    ready.append(p)
+            elif self._newest_frame * 1e9 > int(p.stamps_ns[-1]) + self._tol_ns(p):
+                missing = sum(g is None for g in p.gt)
+                self._drop(p, "missing_frames", f"{missing} of {len(p.gt)} predicted frames "
+                           f"never arrived on the camera (t_K={p.t_k:.3f})")
+            elif now - p.added_at > self.cfg.max_age_s:
+                self._drop(p, "expired", f"prediction at t_K={p.t_k:.3f} waited more than "
+                           f"{self.cfg.max_age_s:g} s for its frames")
+        return ready
+
+    def record(self, item: Scored) -> None:
+        """Count a scored prediction into the running figures."""
+        self.running.add(item)
+        self.scored += 1
+        self.last = item
+
+    def poll(self) -> list[Scored]:
+        """:meth:`take_ready`, :meth:`score` and :meth:`record` in one (single-threaded use)."""
+        out = []
+        for p in self.take_ready():
+            item = self.score_or_count(p)
+            if item is not None:
+                self.record(item)
+                out.append(item)
+        return out
+
+    def score_or_count(self, p: PendingPrediction) -> Scored | None:
+        """:meth:`score`, or None with the failure counted (a bad frame must not stop the
+        node)."""
+        try:
+            return self.score(p)
+        except (ValueError, cv2.error) as err:
+            self._count_drop("failed", f"scoring t_K={p.t_k:.3f} failed: {err}")
+            return None
+
+    def score(self, p: PendingPrediction) -> Scored:
+        """The model's and the held frame's scores of a complete prediction (no state
+        changes: safe outside the caller's lock)."""
+        from dtwm_data.skeleton import Pinhole, hand_centroids, render_skeletons
+
+        from .metrics import resize_frames
+
+        hw = self.cfg.score_hw
+        gt = np.stack([cv2.resize(np.asarray(f), (hw[1], hw[0]), interpolation=cv2.INTER_AREA)
+                       for f in p.gt])
+        cam = Pinhole.wilor_default(p.camera_hw[1], p.camera_hw[0])
+        cen, ok = hand_centroids(render_skeletons(p.joints, p.joints_valid, cam, out_hw=hw))
+        start, start_ok = hand_centroids(render_skeletons(
+            p.start_joints[None], p.start_valid[None], cam, out_hw=hw))
+        pred = resize_frames(p.frames, hw)
+        held = np.repeat(resize_frames(p.held[None], hw), len(gt), axis=0)
+        args = (gt, cen, ok, start[0], start_ok[0], self.cfg.hand, self.cfg.track)
+        model, hold = forecast_scores(pred, *args), forecast_scores(held, *args)
+        return Scored(t_k=p.t_k, model=model, held=hold, skill=skill(model, hold),
+                      extra=dict(p.extra))
+
+    # ------------------------------------------------------------------- bookkeeping
+    def _drop(self, p: PendingPrediction, reason: str, message: str) -> None:
+        self.pending.remove(p)
+        self._count_drop(reason, message)
+
+    def _count_drop(self, reason: str, message: str) -> None:
+        self.dropped[reason] += 1
+        self.last_drop = message
+
+    def reset(self) -> None:
+        """Forget waiting predictions and running figures (the model was unloaded)."""
+        self.pending.clear()
+        self.running.clear()
+        self.last = None
+
+    def counters(self) -> dict[str, int]:
+        return {"scored": self.scored, "pending": len(self.pending),
+                "frames_matched": self.frames_matched,
+                **{f"dropped/{k}": v for k, v in self.dropped.items()}}

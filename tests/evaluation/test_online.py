@@ -1,0 +1,202 @@
+"""Online self-evaluation (``dtwm_eval.online``): matching by stamp, bounded memory, scores that
+agree with offline scoring by the evaluation library on the same frames."""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+import pytest
+
+from dtwm_data import keys
+from dtwm_eval.online import OnlineEvaluator, PendingPrediction, SelfEvalConfig
+from dtwm_eval.online_scores import (
+    METRICS,
+    Figure,
+    RunningFigures,
+    Scored,
+    skill,
+    worse_than_held,
+)
+
+K = 12
+N = keys.PREDICT_FRAMES
+MODEL_HW = (96, 128)
+
+
+@pytest.fixture(scope="module")
+def episode(tmp_path_factory):
+    from dtwm_data.episode import read_episode
+    from dtwm_data.synth import SynthConfig, synthesize_corpus
+
+    (path,) = synthesize_corpus(tmp_path_factory.mktemp("online") / "corpus",
+                                config=SynthConfig(episodes=1, seed=5, frames=(K + 1 + N, K + 1 + N)))
+    ep = read_episode(path)
+    return ep.read_frames(0, ep.num_frames), ep.joints, ep.joints_valid, ep.ts
+
+
+def small(frames, hw=MODEL_HW):
+    return np.stack([cv2.resize(f, (hw[1], hw[0]), interpolation=cv2.INTER_AREA) for f in frames])
+
+
+def pending(episode, forecast, k=K, n=N, extra=None):
+    frames, joints, valid, ts = episode
+    stamps = np.round(ts[k + 1:k + 1 + n] * 1e9).astype(np.int64)
+    return PendingPrediction(t_k=float(ts[k]), stamps_ns=stamps, frames=forecast,
+                             held=small(frames[k:k + 1])[0], start_joints=joints[k],
+                             start_valid=valid[k], period=float(np.median(np.diff(ts))),
+                             extra=extra or {})
+
+
+def feed(ev, episode, lo, hi, joints=True):
+    frames, j, valid, ts = episode
+    for t in range(lo, hi):
+        ev.add_frame(float(ts[t]), frames[t])
+        if joints:
+            for h, hand in enumerate(keys.HANDS):
+                ev.add_joints(hand, float(ts[t]), j[t, h] if valid[t, h] else None)
+
+
+def offline_scores(forecast, episode, k=K):
+    """The evaluation library on the same frames, composed here independently."""
+    from dtwm_data.skeleton import Pinhole, hand_centroids, render_skeletons
+    from dtwm_eval.config import HandMetricConfig, TrackMetricConfig
+    from dtwm_eval.hand_metrics import hand_behaviour
+    from dtwm_eval.hand_tracks import track_scores
+    from dtwm_eval.metrics import psnr_frames, resize_frames, ssim_frames
+
+    frames, joints, valid, _ = episode
+    hw = (keys.CACHE_H, keys.CACHE_W)
+    gt = small(frames[k + 1:k + 1 + N], hw)
+    render = render_skeletons(joints[k:k + 1 + N], valid[k:k + 1 + N], Pinhole.wilor_default(), hw)
+    cen, ok = hand_centroids(render)
+    pred = resize_frames(forecast, hw)
+    out = {"psnr": float(np.mean(psnr_frames(pred, gt))), "ssim": float(np.mean(ssim_frames(pred, gt)))}
+    for h, hand in enumerate(keys.HANDS):
+        only = np.zeros_like(ok)
+        only[:, h] = ok[:, h]
+        out[f"{hand}/hand_iou"] = hand_behaviour(pred, gt, cen[1:], only[1:], HandMetricConfig())["hand_iou"]
+        out[f"{hand}/hand_track_px"] = track_scores(pred, gt, cen[0], only[0], TrackMetricConfig())["hand_track_px"]
+    return out
+
+
+def test_scores_agree_with_offline_scoring_and_skill_is_positive_when_the_model_is_better(episode):
+    frames = episode[0]
+    truth = small(frames[K + 1:K + 1 + N])  # a perfect forecast at the model resolution
+    ev = OnlineEvaluator(SelfEvalConfig())
+    feed(ev, episode, 0, K + 6)  # published after its first frames arrived
+    ev.add_prediction(pending(episode, truth, extra={"spread/pixel": 1.5}))
+    feed(ev, episode, K + 6, K + 1 + N)
+    (scored,) = ev.poll()
+    held = np.repeat(small(frames[K:K + 1]), N, axis=0)
+    want_model, want_held = offline_scores(truth, episode), offline_scores(held, episode)
+    for name in METRICS:
+        np.testing.assert_allclose(scored.model[name], want_model[name], rtol=1e-12, equal_nan=True)
+        np.testing.assert_allclose(scored.held[name], want_held[name], rtol=1e-12, equal_nan=True)
+    assert np.isfinite([scored.model["psnr"], scored.model["left/hand_track_px"]]).all()
+    # positive = model better, for higher-is-better scores and for pixel errors alike
+    assert scored.skill["psnr"] > 0 and scored.skill["ssim"] > 0
+    assert scored.skill["psnr"] == pytest.approx(scored.model["psnr"] - scored.held["psnr"])
+    assert scored.extra == {"spread/pixel": 1.5}
+    assert ev.counters()["scored"] == 1 and ev.counters()["pending"] == 0
+    summary = ev.running.summary()
+    assert summary["psnr"].n == 1 and summary["psnr"].beat == 1.0
+
+
+def test_skill_sign_for_errors():
+    s = skill({"psnr": 20.0, "left/hand_track_px": 4.0}, {"psnr": 21.0, "left/hand_track_px": 6.0})
+    assert s == {"psnr": -1.0, "left/hand_track_px": 2.0}
+
+
+def _tiny(episode, k, n=4):
+    return pending(episode, np.zeros((n,) + MODEL_HW + (3,), np.uint8), k=k, n=n)
+
+
+def test_pending_cap_drops_the_oldest_and_counts_it(episode):
+    ev = OnlineEvaluator(SelfEvalConfig(max_pending=2))
+    for k in (12, 13, 14):
+        ev.add_prediction(_tiny(episode, k))
+    assert [p.t_k for p in ev.pending] == [float(episode[3][13]), float(episode[3][14])]
+    assert ev.dropped["pending_cap"] == 1 and "more than 2" in ev.last_drop
+
+
+def test_a_frame_that_never_arrives_drops_the_prediction_when_a_later_one_does(episode):
+    ev = OnlineEvaluator(SelfEvalConfig())
+    ev.add_prediction(_tiny(episode, K))
+    feed(ev, episode, K + 1, K + 3, joints=False)
+    feed(ev, episode, K + 4, K + 7, joints=False)  # frame K + 3 lost
+    assert ev.poll() == []
+    assert ev.dropped["missing_frames"] == 1 and ev.pending == []
+    assert "1 of 4 predicted frames never arrived" in ev.last_drop
+    assert f"t_K={episode[3][K]:.3f}" in ev.last_drop
+
+
+def test_stamps_outside_the_tolerance_match_nothing(episode):
+    frames, _, _, ts = episode
+    ev = OnlineEvaluator(SelfEvalConfig(sync_tolerance=0.005))
+    ev.add_prediction(_tiny(episode, K))
+    for t in range(K + 1, K + 8):  # every frame 12 ms late: beyond 5 ms
+        ev.add_frame(float(ts[t]) + 0.012, frames[t])
+    assert ev.poll() == [] and ev.frames_matched == 0
+    assert ev.dropped["missing_frames"] == 1
+
+
+def test_a_prediction_whose_frames_stop_coming_expires(episode):
+    now = [0.0]
+    ev = OnlineEvaluator(SelfEvalConfig(max_age_s=2.0), clock=lambda: now[0])
+    ev.add_prediction(_tiny(episode, K))
+    feed(ev, episode, K + 1, K + 3, joints=False)  # then the camera stops
+    now[0] = 1.0
+    assert ev.poll() == [] and len(ev.pending) == 1
+    now[0] = 2.5
+    assert ev.poll() == [] and ev.pending == [] and ev.dropped["expired"] == 1
+
+
+def test_the_frame_history_is_bounded(episode):
+    frames, _, _, ts = episode
+    ev = OnlineEvaluator(SelfEvalConfig(history_frames=5))
+    for t in range(20):
+        ev.add_frame(float(ts[t]), frames[t])
+        ev.add_joints("left", float(ts[t]), None)
+    assert len(ev._frames) == 5 and len(ev._joints["left"]) == 10
+
+
+def test_joints_late_wait_for_the_grace_period(episode):
+    now = [0.0]
+    ev = OnlineEvaluator(SelfEvalConfig(joints_grace_s=0.5), clock=lambda: now[0])
+    ev.add_prediction(_tiny(episode, K))
+    feed(ev, episode, K + 1, K + 5, joints=False)
+    assert ev.take_ready() == []  # every frame in, no joints yet
+    now[0] = 0.6
+    (p,) = ev.take_ready()
+    assert not p.joints_valid.any()
+
+
+def _scored(t_k, psnr_skill):
+    return Scored(t_k=t_k, model={"psnr": 20.0 + psnr_skill}, held={"psnr": 20.0},
+                  skill={"psnr": psnr_skill})
+
+
+def test_running_figures_cover_the_window_in_stamp_time():
+    run = RunningFigures(window_s=30.0)
+    for t, s in ((0.0, 1.0), (10.0, -1.0), (35.0, -2.0), (36.0, 0.0)):
+        run.add(_scored(t, s))
+    fig = run.summary()["psnr"]
+    assert len(run) == 3  # t_K 0 fell out of [6, 36]
+    assert fig.n == 3 and fig.skill == pytest.approx(-1.0)
+    assert fig.beat == 0.0  # a tie is no win
+    assert fig.model == pytest.approx(19.0) and fig.held == 20.0
+    assert run.summary()["left/hand_iou"].n == 0
+
+
+def test_worse_than_held_needs_enough_predictions():
+    fig = {"psnr": Figure(model=19.0, held=20.0, skill=-1.0, beat=0.0, n=2)}
+    assert worse_than_held(fig, min_n=3) == []
+    fig["psnr"].n = 3
+    assert worse_than_held(fig, min_n=3) == ["psnr"]
+
+
+def test_config_is_validated():
+    with pytest.raises(ValueError, match="max_pending"):
+        SelfEvalConfig(max_pending=0)
+    with pytest.raises(ValueError, match="window_s"):
+        SelfEvalConfig(window_s=0.0)
