@@ -2,7 +2,9 @@
 
 Subscribes to ``dtwm/prediction`` and prints, per prediction, what a planner would act on:
 which hand is in contact, how likely it is to let go and when, and where each hand is
-predicted to be at the end of the prediction.
+predicted to be at the end of the prediction. From ``dtwm/self_evaluation`` it adds how good
+the predictions currently are (the running skill against holding frame K, positive = model
+better) and warns when the model is currently worse than holding the frame.
 """
 
 from __future__ import annotations
@@ -15,9 +17,15 @@ import rclpy
 from rclpy.node import Node
 from trajectory_msgs.msg import JointTrajectory
 
+from diagnostic_msgs.msg import DiagnosticArray
+
 from dtwm_data import keys
 from dtwm_data.pressure_quality import PressureQuality
+from dtwm_eval.online_scores import GATE_METRICS
+from dtwm_msg_adapters import contract as C
+from dtwm_msg_adapters.diagnostics import read_diagnostics
 from dtwm_msg_adapters.prediction import PlannerPrediction, msg_to_prediction
+from dtwm_msg_adapters.self_evaluation import SelfEvaluationReading, find_self_evaluation
 from dtwm_msg_adapters.types import MessageError
 
 from .spin import spin_node
@@ -59,12 +67,42 @@ def describe(pred: PlannerPrediction, threshold: float = 0.5) -> str:
     return "\n".join(lines)
 
 
+def currently_worse(reading: SelfEvaluationReading, min_n: int = 3) -> list[str]:
+    """Gate metrics whose running skill is negative over at least ``min_n`` predictions."""
+    return [m for m in GATE_METRICS
+            if reading.count(f"recent/n/{m}") >= min_n and reading.recent(m) < 0]
+
+
+def describe_skill(reading: SelfEvaluationReading, min_n: int = 3) -> str:
+    """The running skill of the gate metrics, and a WARNING line when the model is currently
+    worse than holding frame K on any of them (over at least ``min_n`` predictions)."""
+    parts = []
+    for m in GATE_METRICS:
+        skill, n = reading.recent(m), reading.count(f"recent/n/{m}")
+        parts.append(f"{m} not scored yet" if n == 0 or np.isnan(skill) else
+                     f"{m} {skill:+.2f} (beat held {reading.recent(m, 'beat'):.0%} of {n})")
+    lines = [f"  self-evaluation, last {reading.count('window_s')} s (skill = model - held "
+             f"frame, + = model better): " + "; ".join(parts)]
+    worse = currently_worse(reading, min_n)
+    if worse:
+        lines.append(f"  WARNING: model currently worse than holding frame K on "
+                     f"{', '.join(worse)}: fall back")
+    return "\n".join(lines)
+
+
 class PlannerListener(Node):
     def __init__(self, threshold: float):
         super().__init__("dtwm_planner_listener")
         self.threshold = threshold
         self.received = 0
+        self.skill: SelfEvaluationReading | None = None
         self.create_subscription(JointTrajectory, keys.TOPIC_PREDICTION, self._on_prediction, 10)
+        self.create_subscription(DiagnosticArray, C.TOPIC_SELF_EVALUATION, self._on_skill, 10)
+
+    def _on_skill(self, msg: DiagnosticArray) -> None:
+        reading = find_self_evaluation(read_diagnostics(msg))
+        if reading is not None:
+            self.skill = reading
 
     def _on_prediction(self, msg: JointTrajectory) -> None:
         try:
@@ -73,7 +111,17 @@ class PlannerListener(Node):
             self.get_logger().warning(f"{keys.TOPIC_PREDICTION}: unreadable prediction: {err}")
             return
         self.received += 1
-        print(describe(pred, self.threshold), flush=True)
+        text = describe(pred, self.threshold)
+        if self.skill is not None:
+            try:
+                text += "\n" + describe_skill(self.skill)
+                worse = currently_worse(self.skill)
+                if worse:
+                    self.get_logger().warning(
+                        f"model currently worse than holding frame K on {', '.join(worse)}")
+            except MessageError as err:
+                self.get_logger().warning(f"{C.TOPIC_SELF_EVALUATION}: unreadable: {err}")
+        print(text, flush=True)
 
 
 def main(args: list[str] | None = None) -> int:

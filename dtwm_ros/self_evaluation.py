@@ -5,7 +5,8 @@
 - the input callbacks hand it every camera frame and joints message (``frame``, ``joints``:
   an append under a lock, no copy, no resize), and the model thread every published prediction
   (``prediction``: a few references, after the messages are out);
-- the worker matches, resizes and scores, outside the lock, and hands each
+- the worker reduces the new frames to the scoring resolution, matches and scores, the heavy
+  parts outside the lock, and hands each
   :class:`~dtwm_eval.online_scores.Scored` to ``on_scored`` (the node publishes it);
 - its thread runs at the lowest CPU priority (``nice`` 19, Linux), so on a loaded CPU the
   model and the input callbacks go first; ``benchmarks/spread_vs_error.py --self-eval`` and the
@@ -119,6 +120,10 @@ class SelfEvaluation:
             self._wake.clear()
             with self._lock:
                 evaluator = self.evaluator
+                intake = evaluator.take_intake()
+            reduced = evaluator.reduce(intake)  # the resizing, outside the lock
+            with self._lock:
+                evaluator.store(reduced)
                 ready = evaluator.take_ready()
             for p in ready:
                 if self._stop.is_set():

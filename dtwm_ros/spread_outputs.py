@@ -21,8 +21,8 @@ from typing import Any
 import numpy as np
 
 from dtwm_data import keys
-from dtwm_data.hand_track import track_hands
-from dtwm_eval.spread import pixel_spread, position_spread, spread_image, summary
+from dtwm_eval.spread import (pixel_spread, position_spread, sample_tracks, spread_image,
+                              summary)
 from dtwm_msg_adapters.image import array_to_image
 
 CHANNEL = "position_spread_px"
@@ -44,9 +44,7 @@ def spread_outputs(samples: np.ndarray | None, start: np.ndarray, start_valid: n
     tracker's start at t_K (as for the published hand track)."""
     if samples is None or len(samples) < 2:
         return SpreadOutputs()
-    tracks = [track_hands(s, start, start_valid) for s in samples]
-    cen = np.stack([c for c, _ in tracks])  # (S, N, 2, 2)
-    vis = np.stack([v for _, v in tracks])  # (S, N, 2)
+    cen, vis = sample_tracks(samples, start, start_valid)  # (S, N, 2, 2), (S, N, 2)
     pos = position_spread(cen, vis, samples.shape[2:4])  # (N, 2)
     channels = {f"{hand}/{CHANNEL}": np.concatenate([[np.nan], pos[:, h]])
                 for h, hand in enumerate(keys.HANDS)}

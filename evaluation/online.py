@@ -35,7 +35,11 @@ from dtwm_data import keys
 from .config import HandMetricConfig, TrackMetricConfig
 from .online_scores import RunningFigures, Scored, forecast_scores, skill
 
-DROP_REASONS = ("pending_cap", "missing_frames", "expired", "failed")
+DROP_REASONS = ("pending_cap", "missing_frames", "expired", "failed", "time_jump")
+JUMP_BACK_S = 1.0
+"""A camera stamp this far before the newest one is a restart of stamp time (a looping bag, a
+reset simulation clock): waiting predictions are dropped (``time_jump``) and the history and
+running figures start over, since stamps no longer say what came after what."""
 
 
 @dataclass
@@ -56,9 +60,10 @@ class SelfEvalConfig:
     joints_grace_s: float = 0.5
     """Wall seconds to wait for the joints of the last predicted frame once every camera frame
     is in; after that, frames without joints score without a ground-truth hand location."""
-    history_frames: int = 90
-    """Recent camera frames kept to match from (3 s at 30 Hz): a prediction is published after
-    its first frames have arrived, so its latency must stay below this span."""
+    history_frames: int = 120
+    """Recent camera frames kept to match from (4 s at 30 Hz, 50 MB at 320 x 432): a prediction
+    is published after its first frames have arrived, so from window to publish it may take
+    up to this span minus its horizon (2.8 s at 36 frames) and still be scored."""
     score_hw: tuple[int, int] = (keys.CACHE_H, keys.CACHE_W)
     """Resolution the scores are computed at (the evaluation protocol's)."""
     hand: HandMetricConfig = field(default_factory=HandMetricConfig)
@@ -160,8 +165,10 @@ class OnlineEvaluator:
         self.last_drop: str = ""
         self.scored = self.frames_matched = 0
         self.last: Scored | None = None
-        # Recent camera frames (as received, not copied) and joints: a prediction is published
-        # after the first of its frames have arrived, so they are matched from here.
+        # Recent camera frames (reduced to score_hw) and joints: a prediction is published
+        # after the first of its frames have arrived, so they are matched from here. New
+        # frames wait in the intake as received (not copied) until the worker reduces them.
+        self._intake: deque = deque(maxlen=self.cfg.history_frames)
         self._frames: deque = deque(maxlen=self.cfg.history_frames)
         self._joints = {h: deque(maxlen=2 * self.cfg.history_frames) for h in keys.HANDS}
         self._newest_frame = -np.inf
@@ -179,9 +186,28 @@ class OnlineEvaluator:
         self.pending.append(p)
 
     def add_frame(self, stamp: float, rgb: np.ndarray) -> None:
-        """A camera frame (RGB uint8, any size; kept by reference, not copied)."""
-        self._frames.append((int(round(stamp * 1e9)), rgb))
-        self._newest_frame = max(self._newest_frame, stamp)
+        """A camera frame (RGB uint8, any size; kept by reference until reduced)."""
+        self._intake.append((int(round(stamp * 1e9)), rgb))
+
+    def take_intake(self) -> list:
+        """The frames received since the last call, to :meth:`reduce` (outside a lock)."""
+        items = list(self._intake)
+        self._intake.clear()
+        return items
+
+    def reduce(self, items: list) -> list:
+        """Camera frames reduced to ``score_hw`` by area averaging (no state changes)."""
+        h, w = self.cfg.score_hw
+        return [(s, cv2.resize(np.asarray(f), (w, h), interpolation=cv2.INTER_AREA))
+                for s, f in items]
+
+    def store(self, reduced: list) -> None:
+        """Reduced frames into the history the predictions are matched from."""
+        for stamp_ns, frame in reduced:
+            if stamp_ns / 1e9 < self._newest_frame - JUMP_BACK_S:
+                self._restart(stamp_ns / 1e9)
+            self._frames.append((stamp_ns, frame))
+            self._newest_frame = max(self._newest_frame, stamp_ns / 1e9)
 
     def add_joints(self, hand: str, stamp: float, joints: np.ndarray | None) -> None:
         """A hand's joints (21, 3), or None for "not detected"."""
@@ -234,7 +260,9 @@ class OnlineEvaluator:
         self.last = item
 
     def poll(self) -> list[Scored]:
-        """:meth:`take_ready`, :meth:`score` and :meth:`record` in one (single-threaded use)."""
+        """Intake, :meth:`take_ready`, :meth:`score` and :meth:`record` in one
+        (single-threaded use)."""
+        self.store(self.reduce(self.take_intake()))
         out = []
         for p in self.take_ready():
             item = self.score_or_count(p)
@@ -260,8 +288,7 @@ class OnlineEvaluator:
         from .metrics import resize_frames
 
         hw = self.cfg.score_hw
-        gt = np.stack([cv2.resize(np.asarray(f), (hw[1], hw[0]), interpolation=cv2.INTER_AREA)
-                       for f in p.gt])
+        gt = np.stack(p.gt)
         cam = Pinhole.wilor_default(p.camera_hw[1], p.camera_hw[0])
         cen, ok = hand_centroids(render_skeletons(p.joints, p.joints_valid, cam, out_hw=hw))
         start, start_ok = hand_centroids(render_skeletons(
@@ -282,10 +309,21 @@ class OnlineEvaluator:
         self.dropped[reason] += 1
         self.last_drop = message
 
+    def _restart(self, stamp: float) -> None:
+        for p in list(self.pending):
+            self._drop(p, "time_jump", f"camera stamps jumped back from "
+                       f"{self._newest_frame:.3f} to {stamp:.3f} s: evaluation restarted")
+        self.running.clear()
+        self._frames.clear()
+        self._newest_frame = -np.inf
+
     def reset(self) -> None:
         """Forget waiting predictions and running figures (the model was unloaded)."""
         self.pending.clear()
         self.running.clear()
+        self._intake.clear()
+        self._frames.clear()
+        self._newest_frame = -np.inf
         self.last = None
 
     def counters(self) -> dict[str, int]:

@@ -56,6 +56,17 @@ def position_spread(centroids: np.ndarray, visible: np.ndarray, hw: tuple[int, i
     return np.where(count >= 2, np.sqrt(sq / np.maximum(count, 1)), np.nan)
 
 
+def sample_tracks(samples: np.ndarray, start: np.ndarray, start_valid: np.ndarray
+                  ) -> tuple[np.ndarray, np.ndarray]:
+    """Each sample's hand track from the t_K position, with the tracker the node publishes
+    its predicted hand positions with (``dtwm_data.hand_track``): centroids (S, N, 2, 2)
+    normalised (y, x) and visibility (S, N, 2)."""
+    from dtwm_data.hand_track import track_hands
+
+    tracks = [track_hands(s, start, start_valid) for s in samples]
+    return np.stack([c for c, _ in tracks]), np.stack([v for _, v in tracks])
+
+
 def summary(samples: np.ndarray, centroids: np.ndarray, visible: np.ndarray
             ) -> dict[str, float]:
     """Per-prediction figures: ``spread/pixel`` (mean pixel spread, grey levels) and

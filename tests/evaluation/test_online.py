@@ -6,6 +6,7 @@ from __future__ import annotations
 import cv2
 import numpy as np
 import pytest
+from online_reference import offline_scores
 
 from dtwm_data import keys
 from dtwm_eval.online import OnlineEvaluator, PendingPrediction, SelfEvalConfig
@@ -56,27 +57,10 @@ def feed(ev, episode, lo, hi, joints=True):
                 ev.add_joints(hand, float(ts[t]), j[t, h] if valid[t, h] else None)
 
 
-def offline_scores(forecast, episode, k=K):
-    """The evaluation library on the same frames, composed here independently."""
-    from dtwm_data.skeleton import Pinhole, hand_centroids, render_skeletons
-    from dtwm_eval.config import HandMetricConfig, TrackMetricConfig
-    from dtwm_eval.hand_metrics import hand_behaviour
-    from dtwm_eval.hand_tracks import track_scores
-    from dtwm_eval.metrics import psnr_frames, resize_frames, ssim_frames
-
+def offline(forecast, episode, k=K):
     frames, joints, valid, _ = episode
-    hw = (keys.CACHE_H, keys.CACHE_W)
-    gt = small(frames[k + 1:k + 1 + N], hw)
-    render = render_skeletons(joints[k:k + 1 + N], valid[k:k + 1 + N], Pinhole.wilor_default(), hw)
-    cen, ok = hand_centroids(render)
-    pred = resize_frames(forecast, hw)
-    out = {"psnr": float(np.mean(psnr_frames(pred, gt))), "ssim": float(np.mean(ssim_frames(pred, gt)))}
-    for h, hand in enumerate(keys.HANDS):
-        only = np.zeros_like(ok)
-        only[:, h] = ok[:, h]
-        out[f"{hand}/hand_iou"] = hand_behaviour(pred, gt, cen[1:], only[1:], HandMetricConfig())["hand_iou"]
-        out[f"{hand}/hand_track_px"] = track_scores(pred, gt, cen[0], only[0], TrackMetricConfig())["hand_track_px"]
-    return out
+    return offline_scores(forecast, frames[k + 1:k + 1 + N], joints[k:k + 1 + N],
+                          valid[k:k + 1 + N])
 
 
 def test_scores_agree_with_offline_scoring_and_skill_is_positive_when_the_model_is_better(episode):
@@ -88,7 +72,7 @@ def test_scores_agree_with_offline_scoring_and_skill_is_positive_when_the_model_
     feed(ev, episode, K + 6, K + 1 + N)
     (scored,) = ev.poll()
     held = np.repeat(small(frames[K:K + 1]), N, axis=0)
-    want_model, want_held = offline_scores(truth, episode), offline_scores(held, episode)
+    want_model, want_held = offline(truth, episode), offline(held, episode)
     for name in METRICS:
         np.testing.assert_allclose(scored.model[name], want_model[name], rtol=1e-12, equal_nan=True)
         np.testing.assert_allclose(scored.held[name], want_held[name], rtol=1e-12, equal_nan=True)
@@ -157,7 +141,15 @@ def test_the_frame_history_is_bounded(episode):
     for t in range(20):
         ev.add_frame(float(ts[t]), frames[t])
         ev.add_joints("left", float(ts[t]), None)
-    assert len(ev._frames) == 5 and len(ev._joints["left"]) == 10
+    assert len(ev._intake) == 5 and len(ev._joints["left"]) == 10  # raw frames wait here
+    ev.poll()
+    assert len(ev._intake) == 0 and len(ev._frames) == 5
+    assert ev._frames[0][1].shape == (keys.CACHE_H, keys.CACHE_W, 3)  # kept reduced
+
+
+def _ready(ev):
+    ev.store(ev.reduce(ev.take_intake()))
+    return ev.take_ready()
 
 
 def test_joints_late_wait_for_the_grace_period(episode):
@@ -165,9 +157,9 @@ def test_joints_late_wait_for_the_grace_period(episode):
     ev = OnlineEvaluator(SelfEvalConfig(joints_grace_s=0.5), clock=lambda: now[0])
     ev.add_prediction(_tiny(episode, K))
     feed(ev, episode, K + 1, K + 5, joints=False)
-    assert ev.take_ready() == []  # every frame in, no joints yet
+    assert _ready(ev) == []  # every frame in, no joints yet
     now[0] = 0.6
-    (p,) = ev.take_ready()
+    (p,) = _ready(ev)
     assert not p.joints_valid.any()
 
 
@@ -200,3 +192,15 @@ def test_config_is_validated():
         SelfEvalConfig(max_pending=0)
     with pytest.raises(ValueError, match="window_s"):
         SelfEvalConfig(window_s=0.0)
+
+
+def test_stamps_jumping_back_restart_the_evaluation(episode):
+    ev = OnlineEvaluator(SelfEvalConfig())
+    ev.running.add(_scored(50.0, 1.0))
+    feed(ev, episode, 20, 49, joints=False)
+    ev.poll()
+    ev.add_prediction(_tiny(episode, K))  # t_K before the newest frame: a looping bag
+    feed(ev, episode, 0, 5, joints=False)
+    ev.poll()
+    assert ev.dropped["time_jump"] == 1 and len(ev.running) == 0
+    assert "jumped back" in ev.last_drop
