@@ -14,7 +14,8 @@ prediction. Per window:
   mean (px at the model resolution; the tracker the node publishes positions with);
 * realised error of the published sample against the ground truth, scored as the node's
   self-evaluation scores (``dtwm_eval.online_scores.forecast_scores`` at 320 x 432): pixel
-  MSE, and per hand the position error from the frame-K position (``hand_track_px``).
+  MSE, and per hand the position error from the frame-K position (``hand_track_px``); and,
+  as a control, the MSE of holding frame K (how much the window's scene changes).
 
 Prints, per sampler setting (``--steps``; the checkpoint's own is 1, the mean prediction), the
 Spearman correlation of spread and error (pixel; per hand over the windows where the hand is
@@ -41,8 +42,11 @@ from default_vs_trivial import add_held_out_args, held_out_clips  # noqa: E402
 
 from dtwm_data import keys  # noqa: E402
 
-PAIRS = (("pixel", "spread/pixel", "mse"),) + tuple(
+PAIRS = (("pixel", "spread/pixel", "mse"), ("pixel_vs_held", "spread/pixel", "held_mse")) + tuple(
     (hand, f"spread/{hand}/position_px", f"{hand}/hand_track_px") for hand in keys.HANDS)
+"""(name, spread column, error column). ``pixel_vs_held``: the spread against the error of
+holding frame K, i.e. how much the scene changes; a spread that correlates with that as much as
+with the model's own error says "this window moves", not "this prediction is unsure"."""
 
 
 def parse_args(argv=None):
@@ -80,6 +84,7 @@ def window_rows(predictor, store, max_clips: int, samples: int, seed: int = 0) -
         err = forecast_scores(pred, gt, s.centroids[k + 1:], s.centroid_valid[k + 1:], start,
                               start_ok)
         err["mse"] = float(np.mean((pred.astype(np.float64) - gt) ** 2))
+        err["held_mse"] = float(np.mean((np.asarray(s.video[k], np.float64)[None] - gt) ** 2))
         rows.append({"clip_id": clip_id, **summary(out.samples, cen, vis), **err})
     return rows
 
@@ -136,9 +141,14 @@ def report(result: dict) -> str:
     lines = [f"steps {result['steps']}: mean spread " + ", ".join(
         f"{k} {v:.3f}" for k, v in result["mean_spread"].items())]
     for name, c in result["correlation"].items():
-        what = "pixel spread vs MSE" if name == "pixel" else f"{name} position spread vs hand_track_px"
-        verdict = ("predicts error" if c["low"] > 0 else "does NOT predict error (CI includes 0)"
-                   if np.isfinite(c["rho"]) else c.get("note", ""))
+        what = {"pixel": "pixel spread vs MSE", "pixel_vs_held": "pixel spread vs held-frame MSE"
+                }.get(name, f"{name} position spread vs hand_track_px")
+        if not np.isfinite(c["rho"]):
+            verdict = c.get("note", "")
+        elif not np.isfinite(c["low"]):
+            verdict = "interval undefined (too few distinct resamples)"
+        else:
+            verdict = "predicts error" if c["low"] > 0 else "does NOT predict error (CI includes 0)"
         lines.append(f"  {what:<44} Spearman {c['rho']:+.3f} [{c['low']:+.3f}, {c['high']:+.3f}]"
                      f" n={c['n']}  {verdict}")
     lines.append("  seconds per prediction by S: " + ", ".join(

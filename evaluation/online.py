@@ -298,7 +298,8 @@ class OnlineEvaluator:
         args = (gt, cen, ok, start[0], start_ok[0], self.cfg.hand, self.cfg.track)
         model, hold = forecast_scores(pred, *args), forecast_scores(held, *args)
         return Scored(t_k=p.t_k, model=model, held=hold, skill=skill(model, hold),
-                      extra=dict(p.extra))
+                      extra=dict(p.extra),
+                      hands_located=np.concatenate([p.start_valid[None], p.joints_valid]))
 
     # ------------------------------------------------------------------- bookkeeping
     def _drop(self, p: PendingPrediction, reason: str, message: str) -> None:

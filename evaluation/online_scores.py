@@ -92,6 +92,9 @@ class Scored:
     """:func:`skill` of the two (positive = model better)."""
     extra: dict[str, float] = field(default_factory=dict)
     """Figures the prediction came with (its sample spread), reported beside its scores."""
+    hands_located: np.ndarray | None = None
+    """(N + 1, 2) bool: frame K and each predicted frame with the hand's joints received and
+    valid, i.e. where a ground-truth hand location was known to the scoring."""
 
 
 @dataclass

@@ -42,7 +42,8 @@ def status_values(*, counters: Mapping[str, int], last, summary: Mapping[str, An
     (or is None), ``summary`` maps a metric to an object with :data:`FIGURES` attributes."""
     values: dict[str, Any] = {k: int(v) for k, v in counters.items()}
     values["window_s"] = float(window_s)
-    values["last/t_K"] = None if last is None else float(last.t_k)
+    # stamps need all their digits, not the 6 significant ones of a float value
+    values["last/t_K"] = None if last is None else f"{float(last.t_k):.9f}"
     for m in metrics:
         for who in WHO:
             values[f"last/{who}/{m}"] = None if last is None else getattr(last, who).get(m)
@@ -97,6 +98,11 @@ class SelfEvaluationReading:
     def count(self, key: str) -> int:
         value = self._number(key)
         return 0 if math.isnan(value) else int(value)
+
+    @property
+    def t_k(self) -> float:
+        """Stamp of frame K of the newest scored prediction (NaN before the first)."""
+        return self._number("last/t_K")
 
     @property
     def warns(self) -> bool:

@@ -90,3 +90,20 @@ def test_predict_command_writes_video_and_contact_sheet(checkpoint_dir, tmp_path
     again = p.predict(window_from_clip(sample, 12), 12).frames
     assert raw["frames"].dtype == np.uint8 and np.array_equal(raw["frames"], again)
     assert raw["frame_index"].tolist() == list(range(13, 49))
+
+
+def test_several_samples_come_from_one_batched_call_with_different_noise(checkpoint_dir, tmp_path):
+    import torch
+
+    p = Predictor.from_checkpoint(checkpoint_dir, num_inference_steps=2, guidance_scale=2.0,
+                                  cache_dir=tmp_path)
+    window = window_from_clip(make_sample(0))
+    one = p.predict(window, generator=torch.Generator().manual_seed(5))
+    three = p.predict(window, generator=torch.Generator().manual_seed(5), num_samples=3)
+    assert one.samples is None
+    assert three.samples.shape == (3, keys.PREDICT_FRAMES, 96, 128, 3)
+    assert three.timings["model_calls"] == 2  # one batched call per step (guidance batched too)
+    assert np.array_equal(three.frames, three.samples[0])
+    # the first row of the batch draws the same noise as a single sample
+    assert np.abs(three.samples[0].astype(int) - one.frames).max() <= 1
+    assert not np.array_equal(three.samples[1], three.samples[2])

@@ -33,4 +33,9 @@ def test_the_newest_scores_and_its_spread_are_published():
                   skill={m: -1.0 for m in METRICS}, extra={"spread/pixel": 3.25})
     r = _reading(last, {})
     assert r.last("psnr", "held") == 2.0 and r.last("right/hand_track_px") == -1.0
-    assert r.status.values["last/t_K"] == "12.5" and r.status.values["last/spread/pixel"] == "3.25"
+    assert r.status.values["last/t_K"] == "12.500000000" and r.status.values["last/spread/pixel"] == "3.25"
+
+
+def test_the_stamp_keeps_its_digits():
+    last = Scored(t_k=1745350562.005486, model={}, held={}, skill={})
+    assert _reading(last, {}).t_k == 1745350562.005486

@@ -1,0 +1,82 @@
+"""The self-evaluation worker and the spread outputs, without a ROS graph."""
+
+from __future__ import annotations
+
+import threading
+
+import numpy as np
+
+from dtwm_eval.online import PendingPrediction, SelfEvalConfig
+from waits import wait_for
+
+
+def test_the_self_evaluation_and_spread_modules_need_no_rclpy():
+    import subprocess
+    import sys
+
+    code = ("import sys; sys.modules['rclpy'] = None\n"
+            "import dtwm_ros.self_evaluation, dtwm_ros.spread_outputs\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert out.returncode == 0, out.stderr
+
+
+def _pending(n=4, period=1 / 30):
+    stamps = np.round((10.0 + period * np.arange(1, n + 1)) * 1e9).astype(np.int64)
+    return PendingPrediction(t_k=10.0, stamps_ns=stamps,
+                             frames=np.full((n, 96, 128, 3), 90, np.uint8),
+                             held=np.full((48, 64, 3), 80, np.uint8),
+                             start_joints=np.zeros((2, 21, 3), np.float32),
+                             start_valid=np.zeros(2, bool), period=period, camera_hw=(48, 64))
+
+
+def test_the_worker_scores_off_the_callers_thread_and_reports():
+    from dtwm_ros.self_evaluation import SelfEvaluation
+
+    got, threads = [], []
+
+    def on_scored(item):
+        threads.append(threading.current_thread().name)
+        got.append(item)
+
+    se = SelfEvaluation(SelfEvalConfig(joints_grace_s=0.0), on_scored)
+    se.start()
+    try:
+        p = _pending()
+        se.prediction(p)
+        for s in p.stamps_ns:
+            se.frame(s / 1e9, np.full((48, 64, 3), 100, np.uint8))
+        assert wait_for(lambda: got, 60)
+    finally:
+        se.stop()
+    assert threads == ["dtwm-self-eval"]
+    (item,) = got
+    # frames of 90 are closer to the truth (100) than frame K held (80): the model wins
+    assert item.skill["psnr"] > 0 and item.model["psnr"] > item.held["psnr"]
+    snap = se.snapshot()
+    assert snap["counters"]["scored"] == 1 and snap["last"] is item
+    assert snap["summary"]["psnr"].beat == 1.0
+
+
+def test_spread_outputs_of_identical_samples_are_zero_and_one_sample_adds_nothing():
+    from dtwm_msg_adapters.types import ros_types
+    from dtwm_ros.spread_outputs import spread_outputs
+
+    frames = np.full((3, 96, 128, 3), 200, np.uint8)
+    frames[:, 40:60, 50:70] = 10  # a dark glove
+    start, valid = np.array([[50 / 96, 60 / 128], [0.5, 0.5]]), np.array([True, False])
+    assert spread_outputs(frames[None], start, valid, 1.0, ros_types()).image is None
+    out = spread_outputs(np.stack([frames, frames]), start, valid, 1.0, ros_types())
+    assert out.image.encoding == "mono8" and not any(out.image.data)
+    left, right = out.channels["left/position_spread_px"], out.channels["right/position_spread_px"]
+    assert np.isnan(left[0]) and np.all(left[1:] == 0) and np.isnan(right).all()
+    assert out.summary["spread/pixel"] == 0.0
+
+
+def test_spread_image_scale():
+    from dtwm_eval.spread import SPREAD_IMAGE_GAIN, pixel_spread, spread_image
+
+    a = np.zeros((2, 1, 2, 2, 3), np.uint8)
+    a[1] = 20  # two samples 20 grey levels apart: std 10
+    spread = pixel_spread(a)
+    np.testing.assert_allclose(spread, 10.0)
+    assert (spread_image(spread) == 10 * SPREAD_IMAGE_GAIN).all()
