@@ -299,9 +299,11 @@ class PredictionLoop:
                 predictor.configure(**options.sampler)
                 self._applied = dict(options.sampler)
             gen = torch.Generator().manual_seed(int(options.seed))
+            # num_samples only when asked for: a predictor without samples still serves S = 1
+            extra = {"num_samples": options.num_samples} if options.num_samples > 1 else {}
             prediction = predictor.predict(window, generator=gen,
                                            cancel=_Cancel(self._stop, self._cancel_current),
-                                           num_samples=options.num_samples)
+                                           **extra)
             bundle = self.bundle
             contacts, problems = contact_records(window, bundle.release_models,
                                                  bundle.release_errors)
@@ -310,8 +312,7 @@ class PredictionLoop:
                                       contacts=contacts, contact_problems=problems,
                                       timings=dict(prediction.timings), t_ready=t_ready,
                                       release_errors=dict(bundle.release_errors),
-                                      samples=None if prediction.samples is None else
-                                      prediction.samples[:, : options.predict_frames])
+                                      samples=_samples(prediction, options.predict_frames))
             self.last_timings = result.timings
             self.on_result(result)
             self.predictions += 1
@@ -329,6 +330,11 @@ class PredictionLoop:
                 return
             self.last_error = f"prediction failed: {type(err).__name__}: {err}"
             self.on_error(self.last_error)
+
+
+def _samples(prediction, n: int) -> np.ndarray | None:
+    samples = getattr(prediction, "samples", None)
+    return None if samples is None else samples[:, :n]
 
 
 def _release_memory() -> None:

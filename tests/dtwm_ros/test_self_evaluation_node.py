@@ -125,16 +125,16 @@ def test_the_nodes_self_evaluation_agrees_with_offline_scoring_of_the_bag(replay
         t_k = reading.t_k
         assert msg.header.stamp.sec == int(t_k)  # stamped t_K of the prediction it scores
         model, held = offline[t_k]
-        for m in METRICS:  # the message carries 6 significant digits
-            np.testing.assert_allclose(reading.last(m, "model"), model[m], rtol=2e-6, equal_nan=True)
-            np.testing.assert_allclose(reading.last(m, "held"), held[m], rtol=2e-6, equal_nan=True)
+        for m in METRICS:  # 6 significant digits on the wire: rounding <= 5e-6 relative
+            np.testing.assert_allclose(reading.last(m, "model"), model[m], rtol=5e-6, equal_nan=True)
+            np.testing.assert_allclose(reading.last(m, "held"), held[m], rtol=5e-6, equal_nan=True)
     final = find_self_evaluation(read_diagnostics(messages[-1]))
     want = summarise([type(items[0])(t_k=t, model=a, held=b, skill=skill(a, b))
                       for t, (a, b) in offline.items()])
     for m in METRICS:
-        np.testing.assert_allclose(final.recent(m), want[m].skill, rtol=2e-6, atol=1e-9,
+        np.testing.assert_allclose(final.recent(m), want[m].skill, rtol=5e-6, atol=1e-9,
                                    equal_nan=True)
-        np.testing.assert_allclose(final.recent(m, "beat"), want[m].beat, rtol=2e-6, equal_nan=True)
+        np.testing.assert_allclose(final.recent(m, "beat"), want[m].beat, rtol=5e-6, equal_nan=True)
         assert final.count(f"recent/n/{m}") == want[m].n
     # the 1 Hz diagnostics carry the same status
     assert graph.node._diagnostics(0.0).status[-1].name.endswith(C.DIAG_TASK_SELF_EVAL)
