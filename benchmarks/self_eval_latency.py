@@ -38,6 +38,7 @@ class _Latencies:
 
         self.rows: list[tuple[float, bool]] = []
         self.scored = 0
+        self.counters: dict[str, str] = {}
         self._seen = 0
         node.create_subscription(DiagnosticArray, "/diagnostics", self._on_diag, 50)
 
@@ -52,6 +53,8 @@ class _Latencies:
         try:
             n, lat = int(pred.number("predictions")), pred.number(C.DIAG_KEY_LATENCY)
             self.scored = max(self.scored, int(float(ev.values.get("scored", "0"))))
+            self.counters = {k: v for k, v in ev.values.items()
+                             if k.startswith("dropped/") or k in ("scored", "frames_matched")}
         except ValueError:
             return
         if n > self._seen and np.isfinite(lat):  # a new prediction's latency
@@ -102,7 +105,8 @@ def run(args) -> dict:
     try:
         client.wait_for_services(timeout_sec=60.0)
         time.sleep(args.load_wait)
-        player = subprocess.Popen([py, "-m", "dtwm_ros.replay_node", str(bag), "--loop"],
+        player = subprocess.Popen([py, "-m", "dtwm_ros.replay_node", str(bag), "--loop",
+                                   "--rate", str(args.rate)],
                                   stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
         state, end = True, time.monotonic() + 60.0 * args.minutes
         while time.monotonic() < end and node.poll() is None:
@@ -123,7 +127,7 @@ def run(args) -> dict:
     if len(on) < 3 or len(off) < 3:
         raise SystemExit(f"too few predictions ({len(on)} on, {len(off)} off)")
     return {**_difference(on, off), "scored": rec.scored, "minutes": args.minutes,
-            "switch_s": args.switch}
+            "switch_s": args.switch, "rate": args.rate, "self_evaluation": rec.counters}
 
 
 def main(argv=None) -> int:
@@ -132,6 +136,7 @@ def main(argv=None) -> int:
     ap.add_argument("--switch", type=float, default=20.0, help="seconds between flips")
     ap.add_argument("--frames", type=int, default=300, help="frames of the looped episode")
     ap.add_argument("--load-wait", type=float, default=8.0)
+    ap.add_argument("--rate", type=float, default=1.0, help="replay rate (1 = 30 Hz)")
     ap.add_argument("--warmup", type=int, default=3, help="first predictions left out")
     ap.add_argument("--out", type=Path, default=None)
     args = ap.parse_args(argv)
@@ -141,14 +146,16 @@ def main(argv=None) -> int:
             f"(p90 {r['p90_on_ms']:.0f}, n={r['n_on']}); off: median {r['median_off_ms']:.0f} ms "
             f"(p90 {r['p90_off_ms']:.0f}, n={r['n_off']})\n"
             f"on - off: {r['difference_ms']:+.0f} ms [{r['low_ms']:+.0f}, {r['high_ms']:+.0f}] "
-            f"(95% bootstrap of the difference of medians); {r['scored']} predictions scored")
+            f"(95% bootstrap of the difference of medians); {r['scored']} predictions scored; "
+            f"self-evaluation counters at the end: {r['self_evaluation']}")
     print(text)
     if args.out:
         args.out.mkdir(parents=True, exist_ok=True)
         (args.out / "summary.json").write_text(json.dumps(r, indent=1) + "\n")
         (args.out / "README.md").write_text(
             f"# Self-evaluation on / off: the node's latency\n\n`python benchmarks/"
-            f"self_eval_latency.py --minutes {args.minutes:g} --switch {args.switch:g} --out "
+            f"self_eval_latency.py --minutes {args.minutes:g} --switch {args.switch:g} --rate "
+            f"{args.rate:g} --out "
             f"{args.out}`\n\n```\n{text}\n```\n")
     return 0
 

@@ -60,6 +60,7 @@ class SelfEvaluation:
         self._wake = threading.Event()
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
+        self._in_hand = 0  # predictions taken from the evaluator and not yet recorded
 
     # ------------------------------------------------------------------ inputs
     def frame(self, stamp: float, rgb: np.ndarray) -> None:
@@ -101,6 +102,12 @@ class SelfEvaluation:
             self.evaluator = OnlineEvaluator(cfg, old.clock)
             self.evaluator.dropped, self.evaluator.scored = old.dropped, old.scored
 
+    @property
+    def idle(self) -> bool:
+        """Nothing waiting for frames and nothing being scored."""
+        with self._lock:
+            return not self.evaluator.pending and self._in_hand == 0
+
     def snapshot(self) -> dict[str, Any]:
         """Counters, newest scores, running figures and the latest drop (any thread)."""
         with self._lock:
@@ -125,16 +132,23 @@ class SelfEvaluation:
             with self._lock:
                 evaluator.store(reduced)
                 ready = evaluator.take_ready()
+                self._in_hand = len(ready)
             for p in ready:
                 if self._stop.is_set():
                     return
-                p.held = held_frame(p.held, p.frames.shape[1:3])
-                item = evaluator.score_or_count(p)
+                try:
+                    p.held = held_frame(p.held, p.frames.shape[1:3])
+                    item = evaluator.score_or_count(p)
+                except Exception as err:  # noqa: BLE001 - the worker must outlive a bad record
+                    item = None
+                    evaluator.count_drop("failed", f"scoring t_K={p.t_k:.3f} failed: {err}")
+                with self._lock:
+                    self._in_hand -= 1
+                    if item is not None:
+                        evaluator.record(item)
                 if item is None:
                     self.on_error(evaluator.last_drop)
                     continue
-                with self._lock:
-                    evaluator.record(item)
                 try:
                     self.on_scored(item)
                 except Exception as err:  # noqa: BLE001 - publishing must not kill the worker

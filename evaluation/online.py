@@ -277,7 +277,7 @@ class OnlineEvaluator:
         try:
             return self.score(p)
         except (ValueError, cv2.error) as err:
-            self._count_drop("failed", f"scoring t_K={p.t_k:.3f} failed: {err}")
+            self.count_drop("failed", f"scoring t_K={p.t_k:.3f} failed: {err}")
             return None
 
     def score(self, p: PendingPrediction) -> Scored:
@@ -304,9 +304,10 @@ class OnlineEvaluator:
     # ------------------------------------------------------------------- bookkeeping
     def _drop(self, p: PendingPrediction, reason: str, message: str) -> None:
         self.pending.remove(p)
-        self._count_drop(reason, message)
+        self.count_drop(reason, message)
 
-    def _count_drop(self, reason: str, message: str) -> None:
+    def count_drop(self, reason: str, message: str) -> None:
+        """Count a prediction given up for ``reason`` (one of :data:`DROP_REASONS`)."""
         self.dropped[reason] += 1
         self.last_drop = message
 

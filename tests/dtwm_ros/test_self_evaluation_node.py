@@ -67,7 +67,9 @@ def replayed(heldout_bag):
         # one of whose 36 frames never arrives is dropped, by design)
         _replay(heldout_bag, "--rate", "0.5")
         wait_for(lambda: len(listener.scored) >= 3, 90)
-        wait_for(lambda: not graph.node.self_eval.evaluator.pending, 30)
+        se = graph.node.self_eval
+        # every prediction scored (or dropped) and its message in
+        wait_for(lambda: se.idle and len(listener.scored) == se.evaluator.scored, 30)
         yield graph, listener, heldout_bag
     finally:
         graph.close()
@@ -119,7 +121,9 @@ def test_the_nodes_self_evaluation_agrees_with_offline_scoring_of_the_bag(replay
     # what a planner reads: each message's newest scores and the running figures
     with listener.lock:
         messages = list(listener.scored)
-    assert len(messages) == len(items)
+    readings = [find_self_evaluation(read_diagnostics(m)) for m in messages]
+    assert len(messages) == len(items), (ev.counters(), [i.t_k for i in items],
+                                         [(r.t_k, r.count("recent/n/psnr")) for r in readings])
     for msg in messages:
         reading = find_self_evaluation(read_diagnostics(msg))
         t_k = reading.t_k
