@@ -19,6 +19,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import signal
 import subprocess
 import sys
 import time
@@ -71,6 +72,18 @@ def _set(client, value: bool) -> None:
         time.sleep(0.05)
 
 
+def _stop(proc) -> None:
+    """Ctrl-C, then a kill if it has not exited within a minute (a loaded machine)."""
+    if proc is None or proc.poll() is not None:
+        return
+    proc.send_signal(signal.SIGINT)
+    try:
+        proc.wait(60)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        proc.wait(10)
+
+
 def _difference(on: np.ndarray, off: np.ndarray) -> dict:
     from scipy.stats import bootstrap
 
@@ -115,9 +128,7 @@ def run(args) -> dict:
             _set(client, state)
     finally:
         for proc in (player, node):
-            if proc is not None:
-                proc.terminate()
-                proc.wait(30)
+            _stop(proc)
         spinner.stop()
         me.destroy_node()
         rclpy.try_shutdown()
