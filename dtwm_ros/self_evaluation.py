@@ -9,8 +9,8 @@
   parts outside the lock, and hands each
   :class:`~dtwm_eval.online_scores.Scored` to ``on_scored`` (the node publishes it);
 - its thread runs at the lowest CPU priority (``nice`` 19, Linux), so on a loaded CPU the
-  model and the input callbacks go first; ``benchmarks/spread_vs_error.py --self-eval`` and the
-  node test report the loop's latency with and without it.
+  model and the input callbacks go first; ``benchmarks/self_eval_latency.py`` measures the
+  node's latency with it switched on and off.
 
 ``snapshot`` gives the counters, the newest scores and the running figures for the 1 Hz status.
 """
