@@ -40,8 +40,8 @@ ONLY_IN = {
 }
 ONLY_FROM = {("dtwm_model", "dtwm_eval"): {"dtwm_eval.metrics"}}
 ROS_NODE_MODULES = {f"dtwm_ros.{m}" for m in (
-    "predictor_node", "wiring", "replay_node", "planner_listener", "prediction_recorder", "spin",
-    "demo")}
+    "predictor_node", "wiring", "self_eval_node", "replay_node", "planner_listener",
+    "prediction_recorder", "spin", "demo")}
 
 
 def _modules():
