@@ -41,7 +41,6 @@ def parse_args(argv=None):
 
 
 def build(args):
-    from dtwm_model.dtwm import DTWMTransformer
     from dtwm_model.pipeline_config import DTWMConfig
 
     cfg = DTWMConfig.preset(args.config)
@@ -52,7 +51,14 @@ def build(args):
             tactile=dataclasses.replace(cfg.model.tactile, injection_blocks=blocks))
     device = torch.device(args.device)
     dtype = getattr(torch, args.dtype) if args.dtype else (torch.bfloat16 if device.type == "cuda" else torch.float32)
-    torch.manual_seed(args.seed)
+    return cfg, random_model(cfg, device, dtype, args.seed), device, dtype
+
+
+def random_model(cfg, device: torch.device, dtype: torch.dtype, seed: int = 0):
+    """A ``DTWMTransformer`` of ``cfg`` with random weights, built on ``device`` in ``dtype``."""
+    from dtwm_model.dtwm import DTWMTransformer
+
+    torch.manual_seed(seed)
     default = torch.get_default_dtype()
     torch.set_default_dtype(dtype)  # initialise directly in the target dtype (5B parameters)
     try:
@@ -64,7 +70,7 @@ def build(args):
         for name, p in model.named_parameters():
             if name.startswith("tactile.") or "patch_embedding" in name:
                 p.add_(torch.randn_like(p) * 0.02)
-    return cfg, model.eval().requires_grad_(False), device, dtype
+    return model.eval().requires_grad_(False)
 
 
 def random_inputs(cfg, device, generator):
