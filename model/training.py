@@ -19,9 +19,17 @@ so the reweighting moves emphasis without changing the loss scale with K.
 
 Loop: AdamW (3e-5, betas (0.9, 0.999), eps 1e-8, wd 0.01) over the trainable groups only,
 100-step linear warmup then constant, global-norm clip 1.0, bf16 autocast and gradient
-checkpointing on GPU, through ``accelerate`` (single process on CPU; ``config/`` ships the
-paper's 2-GPU DeepSpeed ZeRO-2 CPU-offload setup). K is drawn uniformly from
-``TrainConfig.k_choices`` per clip.
+checkpointing on GPU, through ``accelerate`` (``config/`` ships the paper's 2-GPU DeepSpeed
+ZeRO-2 CPU-offload setup). K is drawn uniformly from ``TrainConfig.k_choices`` per clip.
+
+Several processes (``accelerate launch --num_processes N``; gloo on CPU, NCCL on GPU): the model
+is wrapped in DDP, so every backward averages the gradients over the processes; each process
+draws its clips from its own disjoint share of the clip list (every N-th clip from its index)
+and its K, timestep and noise from a stream seeded by (seed, process, step); ``batch_size`` is
+per process, so one step sees N x batch_size clips. The learning-rate schedule counts optimizer
+steps (it is kept out of ``accelerator.prepare``, whose scheduler wrapper would step it N
+times per step). The logged loss is the mean over the processes; only the main process writes
+the log and the checkpoint; a ``max_seconds`` stop is agreed by all processes.
 """
 
 from __future__ import annotations
@@ -50,6 +58,7 @@ __all__ = [
     "Trainer",
     "make_optimizer",
     "make_lr_scheduler",
+    "rank_share",
 ]
 
 
@@ -176,6 +185,20 @@ def make_lr_scheduler(optimizer: torch.optim.Optimizer, cfg: TrainConfig):
 LIVE_WEIGHTS = "live_weights.safetensors"
 
 
+def rank_share(clip_ids: list[str], index: int, count: int) -> list[str]:
+    """The clips process ``index`` of ``count`` draws from: every count-th from ``index``
+    (disjoint shares); all clips, with a warning, when there are fewer clips than processes."""
+    if count <= 1:
+        return list(clip_ids)
+    if len(clip_ids) < count:
+        import warnings
+
+        warnings.warn(f"{len(clip_ids)} training clips for {count} processes: every process "
+                      f"draws from all of them", stacklevel=2)
+        return list(clip_ids)
+    return list(clip_ids[index::count])
+
+
 # ---------------------------------------------------------------------------------- log
 class TrainingLog:
     """Appends one JSON object per logged step (step, loss, lr, seconds, ...) to a JSONL file."""
@@ -239,8 +262,15 @@ class Trainer:
         self.raw_model = model
         self.deepspeed, offload = _deepspeed_offload(self.accelerator)
         optimizer = make_optimizer(self.groups, self.tc, cpu_offload=offload)
-        scheduler = make_lr_scheduler(optimizer, self.tc)
-        self.model, self.optimizer, self.lr_scheduler = self.accelerator.prepare(model, optimizer, scheduler)
+        self.model, self.optimizer = self.accelerator.prepare(model, optimizer)
+        # on the prepared optimizer (under DeepSpeed: its wrapper's param groups), stepped once
+        # per optimizer step whatever the number of processes
+        self.lr_scheduler = make_lr_scheduler(self.optimizer, self.tc)
+        if self.deepspeed:
+            self.accelerator.register_for_checkpointing(self.lr_scheduler)
+        self.rank_clip_ids = rank_share(self.clip_ids, self.accelerator.process_index,
+                                        self.accelerator.num_processes)
+        self.last_batch_ids: list[str] = []
         self.objective = FlowMatchingObjective(self.tc, cfg.model.chunk_latents, cfg.model.tactile.cell_offset,
                                                cfg.model.prediction)
         self.encoder = ClipEncoder(builder, cache_dir, enabled=self.tc.cache_latents)
@@ -268,7 +298,10 @@ class Trainer:
         return self.encoder.get(clip_id, lambda: self.store.load(clip_id))
 
     def next_batch(self) -> ModelInputs:
-        ids = [self.clip_ids[int(i)] for i in self.rng.integers(len(self.clip_ids), size=self.tc.batch_size)]
+        """``batch_size`` clips drawn from this process's share, each with its K."""
+        share = self.rank_clip_ids
+        ids = [share[int(i)] for i in self.rng.integers(len(share), size=self.tc.batch_size)]
+        self.last_batch_ids = ids
         items = [self.builder.training_inputs(self.encoding(c), sample_observed_k(self.rng, self.tc.k_choices))
                  for c in ids]
         batch = ModelInputs.cat(items)
@@ -287,7 +320,7 @@ class Trainer:
             self.text.release()
         if not (self.builder.composable and self.tc.cache_latents):
             return
-        for c in tqdm(self.clip_ids, desc="encode clips", disable=not progress or
+        for c in tqdm(self.rank_clip_ids, desc="encode clips", disable=not progress or
                       not self.accelerator.is_local_main_process):
             self.encoding(c)
 
@@ -300,13 +333,26 @@ class Trainer:
 
     # ----------------------------------------------------------------------------- step
     def train_step(self) -> tuple[float, float]:
-        """One optimizer step; returns (loss, grad norm)."""
+        """One optimizer step; returns (loss averaged over the processes, grad norm)."""
+        loss = self.compute_gradients()
+        norm = self.apply_update()
+        if self.accelerator.num_processes > 1:
+            loss = self.accelerator.reduce(loss, "mean")
+        return float(loss), norm
+
+    def compute_gradients(self) -> torch.Tensor:
+        """Draw a batch, run the loss and its backward (all-reduced across processes unless
+        inside ``accelerator.no_sync``); returns the detached local loss."""
         self.model.train()
         batch = self.next_batch()
         text = self.text(batch.prompts).to(self.accelerator.device)
         with self.accelerator.autocast():
             loss, _ = self.objective(self.model, batch, text, self.generator)
         self.accelerator.backward(loss)
+        return loss.detach()
+
+    def apply_update(self) -> float:
+        """Clip, step the optimizer, the schedule and the EMA; returns the gradient norm."""
         norm = self.accelerator.clip_grad_norm_(
             [p for ps in self.groups.values() for p in ps], self.tc.max_grad_norm)
         self.last_lr = self.lr_scheduler.get_last_lr()[0]  # the rate this step uses
@@ -315,7 +361,17 @@ class Trainer:
         self.optimizer.zero_grad(set_to_none=True)
         if self.ema is not None:
             self.ema.step(self._trained())
-        return float(loss.detach()), float(norm) if norm is not None else float("nan")
+        return float(norm) if norm is not None else float("nan")
+
+    def _out_of_time(self, stop_at: float | None) -> bool:
+        """Whether the ``max_seconds`` budget is spent, agreed across processes (one process
+        stopping alone would leave the others waiting in the next all-reduce)."""
+        if stop_at is None:
+            return False
+        late = torch.tensor(float(time.monotonic() >= stop_at), device=self.accelerator.device)
+        if self.accelerator.num_processes > 1:
+            late = self.accelerator.reduce(late, "max")
+        return bool(late.item() > 0)
 
     def train(self, max_steps: int | None = None, progress: bool = True,
               max_seconds: float | None = None) -> TrainerState:
@@ -334,9 +390,10 @@ class Trainer:
             t0 = time.perf_counter()
             loss, norm = self.train_step()
             self.state.step += 1
-            if stop_at is not None and time.monotonic() >= stop_at and self.state.step < total:
+            if self.state.step < total and self._out_of_time(stop_at):
                 total = self.state.step  # out of time: this step is the last
-                self.log.write(step=total, stopped="max_seconds", max_seconds=max_seconds)
+                if main:
+                    self.log.write(step=total, stopped="max_seconds", max_seconds=max_seconds)
             self.state.seconds += time.perf_counter() - t0
             self.state.losses.append(loss)
             step = self.state.step
@@ -459,6 +516,8 @@ class Trainer:
         self.state.step, self.state.seconds = int(info["step"]), float(info.get("seconds", 0.0))
         if self.ema is not None:
             self.ema.optimization_step = self.state.step  # the decay's warm-up is behind us
-        self.log.truncate_after(self.state.step)
+        if self.accelerator.is_main_process:
+            self.log.truncate_after(self.state.step)
+        self.accelerator.wait_for_everyone()
         self._seed_streams(self.state.step)
         return self.state.step

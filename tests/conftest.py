@@ -12,6 +12,11 @@ os.environ.setdefault("ROS_DOMAIN_ID", str(1 + os.getpid() % 200))
 os.environ.setdefault("OMP_NUM_THREADS", "2")
 
 
+def pytest_configure(config):
+    config.addinivalue_line("markers", "slow: launches processes (accelerate) and takes over ~20 s "
+                                       "of CPU; the suite runs it, -m 'not slow' leaves it out")
+
+
 @pytest.fixture(scope="session")
 def ros_domain_id() -> int:
     return int(os.environ["ROS_DOMAIN_ID"])
