@@ -1,9 +1,12 @@
 """``dtwm eval --checkpoint C --clips DIR --split S --out DIR``: predict and score a split.
 
-Sharded across processes with accelerate (``accelerate launch -m dtwm_ros.cli eval ...`` or
-``accelerate launch $(which dtwm) eval ...``): each process takes every N-th clip and writes
-``<out>/shards/rank<i>.csv``; rerunning resumes (clips already in a shard are skipped); the
-main process merges everything into ``<out>/scores.csv`` at the end. ``--save-predictions``
+Sharded across processes with accelerate (``accelerate launch --multi_gpu --num_processes N
+-m dtwm_ros.cli eval ...``; on a machine without CUDA the processes join over gloo on the CPU):
+each process takes every N-th clip and writes ``<out>/shards/rank<i>.csv``; rerunning resumes
+(clips already in a shard are skipped); the main process merges everything into
+``<out>/scores.csv`` at the end and prints the summary of every process's rows. A clip's
+prediction and scores do not depend on the number of processes (its noise seed derives from
+its id; ``tests/evaluation/test_eval_sharded.py``). ``--save-predictions``
 also keeps the frames as ``<out>/predictions/<clip_id>.npz`` (the format ``dtwm score`` reads).
 """
 
@@ -64,9 +67,14 @@ def _load_predictor(args, device):
 
 
 def run(args) -> int:
+    import torch
     from accelerate import PartialState
+    from accelerate.utils import gather_object
 
-    state = PartialState()
+    # without cpu=True a process group on a machine without CUDA is not formed at all: each
+    # process would think it is alone and score every clip
+    on_cpu = (args.device or "").startswith("cpu") or not torch.cuda.is_available()
+    state = PartialState(cpu=on_cpu)
     device = args.device or str(state.device)
     source = ClipCacheGroundTruth(args.clips)
     ids = source.clip_ids(args.split)[: args.limit]
@@ -80,7 +88,7 @@ def run(args) -> int:
     if state.is_main_process:
         print(f"{len(ids)} clips in {args.split}; {len(done)} rows already scored; "
               f"{state.num_processes} process(es)", file=sys.stderr)
-    rows, failed = [], {}
+    rows, failed, scorer = [], {}, None
     if mine:
         predictor = _load_predictor(args, device)
         scorer = build_scorer(args, device=device)
@@ -88,10 +96,13 @@ def run(args) -> int:
             rows, failed = evaluate_clips(source, mine, predictor, scorer, writer, job,
                                           position=state.process_index)
     state.wait_for_everyone()
+    if state.num_processes > 1:  # the summary covers every process's clips
+        rows = [r for part in gather_object([rows]) for r in part]
+        failed = {c: why for part in gather_object([failed]) for c, why in part.items()}
     if not state.is_main_process:
         return 1 if failed else 0
     merged = merge_shards(args.out) if (args.out / "shards").is_dir() else args.out / "scores.csv"
-    if mine:
+    if mine and scorer is not None:
         write_config(args.out / "scores.config.json", scorer,
                      {"checkpoint": args.checkpoint, "clips": str(args.clips), "split": args.split,
                       "model": model, "run": args.run, "seed": args.seed, "settings": dict(args.settings)})

@@ -12,9 +12,59 @@ import pytest
 from dtwm_eval.config import HandMetricConfig, ScoreConfig
 from dtwm_eval.lpips_metric import LPIPSMetric
 from dtwm_eval.synthetic import synthetic_pair
-from eval_factory import make_rows
+from eval_factory import SPLIT, make_rows
 
 SMALL_HW = (64, 96)
+
+
+@pytest.fixture(scope="session")
+def clip_cache(tmp_path_factory):
+    """(root, clip ids): a 3-clip cache of one synthetic episode with a ``heldout_episodes``
+    split, and ``root/score.json``, a small ScoreConfig."""
+    import json
+
+    from dtwm_data import keys
+    from dtwm_data.clips import ClipStore, build_clip_cache
+    from dtwm_data.synth import SynthConfig, synthesize_corpus
+
+    root = tmp_path_factory.mktemp("eval")
+    synthesize_corpus(root / "corpus", config=SynthConfig(episodes=1, frames=(150, 150)))
+    build_clip_cache(root / "corpus", root / "cache", progress=False)
+    ids = ClipStore(root / "cache").clip_ids
+    assert len(ids) == 3
+    (root / "cache" / keys.SPLITS_DIR).mkdir()
+    (root / "cache" / keys.SPLITS_DIR / f"{SPLIT}.txt").write_text("\n".join(ids) + "\n")
+    (root / "score.json").write_text(json.dumps({"score_hw": [160, 216], "hand": {"crop_size": 48}}))
+    return root, ids
+
+
+@pytest.fixture(scope="session")
+def tiny_eval_checkpoint(clip_cache, tmp_path_factory):
+    """A random tiny checkpoint whose PCA codec is fitted on the clip cache."""
+    import numpy as np
+
+    from dtwm_data import keys
+    from dtwm_data.channels import ChannelStats, layout
+    from dtwm_data.clips import ClipStore
+    from dtwm_model import checkpoint as ckpt
+    from dtwm_model.codec import build_codec
+    from dtwm_model.inputs import frames_to_tensor
+    from dtwm_model.loading import apply_lora, build_model
+    from dtwm_model.pipeline_config import DTWMConfig
+    from dtwm_model.text import PromptEncoder
+
+    root, ids = clip_cache
+    cfg = DTWMConfig.tiny()
+    model = apply_lora(build_model(cfg.model))
+    codec = build_codec(cfg.codec)
+    store = ClipStore(root / "cache")
+    codec.fit(frames_to_tensor(store[c].video, (cfg.height, cfg.width)) for c in ids)
+    stats = ChannelStats(mean={h: np.full(layout(h).num_channels, 0.4) for h in keys.HANDS},
+                         std={h: np.full(layout(h).num_channels, 0.3) for h in keys.HANDS})
+    text = PromptEncoder(cfg.text, use_disk_cache=False)
+    path = tmp_path_factory.mktemp("tiny_ckpt") / "tiny"
+    ckpt.save_checkpoint(path, model, cfg, stats=stats, codec=codec, text=text)
+    return path
 
 
 @pytest.fixture(scope="session")

@@ -9,6 +9,9 @@ PAPER_RUNS = {  # table 'Individual runs', held-out episodes: control and DTWM, 
     "dtwm": [0.4777, 0.4571, 0.4612],
 }
 
+SPLIT = "heldout_episodes"
+"""The split name of the evaluation tests' clip cache (``conftest.clip_cache``)."""
+
 
 def make_rows(n_clips: int = 40, seed: int = 0) -> list[dict]:
     """Score rows of several models and splits with known per-run means (LPIPS columns use the

@@ -23,23 +23,7 @@ from dtwm_eval.scores import ScoreTable, ScoreWriter
 from dtwm_eval.scoring import ClipScorer
 from dtwm_ros.cli import main
 
-SPLIT = "heldout_episodes"
-
-
-@pytest.fixture(scope="module")
-def clip_cache(tmp_path_factory):
-    from dtwm_data.clips import ClipStore, build_clip_cache
-    from dtwm_data.synth import SynthConfig, synthesize_corpus
-
-    root = tmp_path_factory.mktemp("eval")
-    synthesize_corpus(root / "corpus", config=SynthConfig(episodes=1, frames=(150, 150)))
-    build_clip_cache(root / "corpus", root / "cache", progress=False)
-    ids = ClipStore(root / "cache").clip_ids
-    assert len(ids) == 3
-    (root / "cache" / keys.SPLITS_DIR).mkdir()
-    (root / "cache" / keys.SPLITS_DIR / f"{SPLIT}.txt").write_text("\n".join(ids) + "\n")
-    (root / "score.json").write_text(json.dumps({"score_hw": [160, 216], "hand": {"crop_size": 48}}))
-    return root, ids
+from eval_factory import SPLIT
 
 
 @dataclass
@@ -99,31 +83,14 @@ def test_sharded_loop_resumes_and_merges(clip_cache, tmp_path, monkeypatch):
     assert rc == 0
 
 
-def test_eval_with_the_real_predictor(clip_cache, tmp_path):
+def test_eval_with_the_real_predictor(clip_cache, tiny_eval_checkpoint, tmp_path):
     pytest.importorskip("dtwm_model.predictor", reason="the model's predictor is not available")
-    from dtwm_model import checkpoint as ckpt
-    from dtwm_model.codec import build_codec
-    from dtwm_model.inputs import frames_to_tensor
-    from dtwm_model.loading import apply_lora, build_model
     from dtwm_model.pipeline_config import DTWMConfig
-    from dtwm_model.text import PromptEncoder
-
-    from dtwm_data.channels import ChannelStats, layout
-    from dtwm_data.clips import ClipStore
 
     root, ids = clip_cache
     cfg = DTWMConfig.tiny()
-    model = apply_lora(build_model(cfg.model))
-    codec = build_codec(cfg.codec)
-    store = ClipStore(root / "cache")
-    codec.fit(frames_to_tensor(store[c].video, (cfg.height, cfg.width)) for c in ids)
-    stats = ChannelStats(mean={h: np.full(layout(h).num_channels, 0.4) for h in keys.HANDS},
-                         std={h: np.full(layout(h).num_channels, 0.3) for h in keys.HANDS})
-    text = PromptEncoder(cfg.text, use_disk_cache=False)
-    ckpt.save_checkpoint(tmp_path / "tiny", model, cfg, stats=stats, codec=codec, text=text)
-
     out = tmp_path / "eval"
-    argv = ["eval", "--checkpoint", str(tmp_path / "tiny"), "--clips", str(root / "cache"), "--split", SPLIT,
+    argv = ["eval", "--checkpoint", str(tiny_eval_checkpoint), "--clips", str(root / "cache"), "--split", SPLIT,
             "--out", str(out), "--model", "tiny", "--set", "num_inference_steps=2", "--limit", "2",
             "--prompt-cache", str(tmp_path / "prompts"), "--random-lpips-backbone", "--device", "cpu",
             "--score-config", str(root / "score.json"), "--save-predictions"]
