@@ -7,6 +7,13 @@
     accelerate launch --config_file config/accelerate_zero2.yaml -m dtwm_model.commands.train \\
         --config full --clips clips/ --out runs/full --transformer ... --vae ... --text-encoder ...
     dtwm train --resume runs/tiny --clips clips/ --out runs/tiny --steps 6000
+    # data-parallel on 2 processes (DDP; gloo on a machine without CUDA, NCCL with GPUs):
+    accelerate launch --multi_gpu --num_processes 2 -m dtwm_model.commands.train \
+        --config tiny --clips clips/ --out runs/tiny2
+
+``accelerate launch --cpu`` starts one process whatever ``--num_processes`` says (accelerate
+1.15: its multi-CPU launcher is mpirun with a hostfile); ``--multi_gpu`` is its torchrun
+launcher, and without CUDA the processes join over gloo. ``--batch-size`` is per process.
 
 Writes ``<out>/`` as a checkpoint (``dtwm_model.checkpoint``) at the end, intermediate ones
 under ``<out>/checkpoints/step-NNNNNN/``, and ``<out>/training_log.jsonl`` (step, loss, lr,
