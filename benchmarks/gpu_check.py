@@ -194,9 +194,14 @@ class Report:
             torch.cuda.reset_peak_memory_stats(self.device)
         t0 = time.perf_counter()
         result = None
+        self.current = name
         try:
             result = fn()
             entry["result"] = result
+        except KeyboardInterrupt:  # the .sh's hard stop (SIGINT): keep what was measured
+            entry = {"status": "interrupted", "partial": self.doc["sections"].get(name, {}).get("partial")}
+            self._record(name, entry)
+            raise
         except Exception as exc:  # one section's failure must not cost the others
             entry = {"status": "error", "error": f"{type(exc).__name__}: {exc}",
                      "traceback": traceback.format_exc(limit=6)[-3000:]}
@@ -207,6 +212,11 @@ class Report:
             entry["peak_memory_gib"] = torch.cuda.max_memory_allocated(self.device) / 2**30
         self._record(name, entry)
         return result
+
+    def partial(self, result: dict) -> None:
+        """Write what the running section measured so far (a long compile may be cut short)."""
+        self.doc["sections"][self.current] = {"status": "running", "partial": result}
+        self.write()
 
     def _record(self, name: str, entry: dict) -> None:
         self.doc["sections"][name] = entry
@@ -232,6 +242,8 @@ class Bench:
     model: object = None
     inputs: object = None
     text: torch.Tensor | None = None
+    partial: object = lambda result: None
+    """Called with a section's results so far (``Report.partial``)."""
 
     def sampler_cfg(self, steps: int, guidance: float, cached: bool, batched: bool):
         return dataclasses.replace(self.cfg.sampler, num_inference_steps=steps, guidance_scale=guidance,
@@ -490,12 +502,13 @@ def section_compile(b: Bench) -> dict:
     _compile_blocks(b.model, b.args.compile_backend, True)
     try:
         out["compiled_forward"] = _first_and_steady(b, call)
+        out["forward_speedup"] = out["eager_forward"]["seconds"] / out["compiled_forward"]["seconds"]
+        b.partial(out)
         if b.clock.left() > 0:
             out["compiled_prediction"] = _first_and_steady(b, lambda: b.predict(b.model, scfg))
             out["compiled_prediction"]["steps"] = b.args.steps
         else:
             out["compiled_prediction"] = {"skipped": "section budget spent"}
-        out["forward_speedup"] = out["eager_forward"]["seconds"] / out["compiled_forward"]["seconds"]
     finally:
         _compile_blocks(b.model, b.args.compile_backend, False)
         torch._dynamo.reset()
@@ -540,12 +553,16 @@ def main(argv=None) -> int:
                 getattr(args, k) is not None for k in ("layers", "heads", "head_dim", "ffn_dim",
                                                        "text_dim", "text_len", "vae_dim", "frame_hw"))}
     report = Report(args.out, meta, device, clock)
-    bench = Bench(args, cfg, device, dtype, clock)
+    bench = Bench(args, cfg, device, dtype, clock, partial=report.partial)
     if report.run("build", lambda: section_build(bench), args.budget, always=True) is None:
         return 1
-    for name in SECTIONS[1:]:
-        if name in args.sections:
-            report.run(name, lambda: RUNNERS[name](bench), SHARES[name] * args.budget)
+    try:
+        for name in SECTIONS[1:]:
+            if name in args.sections:
+                report.run(name, lambda: RUNNERS[name](bench), SHARES[name] * args.budget)
+    except KeyboardInterrupt:
+        print("[gpu_check] interrupted; the JSON holds every finished section", file=sys.stderr)
+        return 130
     peaks = [e["peak_memory_gib"] for e in report.doc["sections"].values() if "peak_memory_gib" in e]
     report.doc["meta"]["peak_memory_gib"] = max(peaks) if peaks else None
     report.doc["meta"]["finished_utc"] = time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())

@@ -61,8 +61,10 @@ def write_markdown(doc: dict, path: Path) -> None:
              f"{_num(meta.get('peak_memory_gib'), '.2f') or 'n/a'} GiB.", "", HEADER.rstrip("\n")]
     for section, entry in doc["sections"].items():
         if entry["status"] != "ok":
-            lines.append(f"| {section} | | | | | | | {entry['status']}: "
-                         f"{entry.get('error') or entry.get('reason')} |")
+            why = entry.get("error") or entry.get("reason") or "partial results in the rows below"
+            lines.append(f"| {section} | | | | | | | {entry['status']}: {why} |")
+            if entry.get("partial"):  # a section cut short keeps the rows it measured
+                lines += _rows(section, entry["partial"], entry.get("peak_memory_gib"))
             continue
         lines += _rows(section, entry["result"], entry.get("peak_memory_gib"))
     Path(path).write_text("\n".join(lines) + "\n")

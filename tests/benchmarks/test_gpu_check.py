@@ -108,3 +108,16 @@ def test_a_spent_budget_skips_instead_of_overrunning(tmp_path):
                           "--sections", "sampler"])
     doc = json.loads((tmp_path / "gpu_check.json").read_text())
     assert doc["sections"]["sampler"]["status"] == "skipped" and rc == 0
+
+
+def test_an_interrupted_section_keeps_its_partial_rows(tmp_path, monkeypatch):
+    def cut_short(bench):
+        bench.partial({"compiled_forward": {"seconds": 0.5, "repeats": 1}})
+        raise KeyboardInterrupt  # what the .sh's hard stop (SIGINT) raises
+
+    monkeypatch.setitem(gc.RUNNERS, "compile", cut_short)
+    rc = gc.main(SMALL + ["--frame-hw", "32x32", "--out", str(tmp_path), "--sections", "compile"])
+    doc = json.loads((tmp_path / "gpu_check.json").read_text())
+    assert rc == 130 and doc["sections"]["compile"]["status"] == "interrupted"
+    assert doc["sections"]["compile"]["partial"]["compiled_forward"]["seconds"] == 0.5
+    assert "| compile | compiled_forward | 0.5000 |" in (tmp_path / "gpu_check.md").read_text()
