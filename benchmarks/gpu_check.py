@@ -83,6 +83,8 @@ def parse_args(argv=None):
     p.add_argument("--steps", type=int, default=30, help="steps of the reference prediction (paper: 30)")
     p.add_argument("--guidance", type=float, default=6.0, help="CFG scale (paper: 6.0)")
     p.add_argument("--few-steps", type=int, nargs="+", default=[1, 2, 4], help="few-step path steps")
+    p.add_argument("--e2e", nargs="+", default=None, metavar="SETTING",
+                   help="window-to-frames settings to run (default all: paper_30_steps_cfg, few_step_1, few_step_4)")
     p.add_argument("--repeats", type=int, default=3, help="timed calls per measurement, at most")
     p.add_argument("--budget", type=float, default=540.0, help="seconds for the whole run")
     p.add_argument("--sections", nargs="+", default=list(SECTIONS), choices=SECTIONS)
@@ -441,6 +443,8 @@ E2E_SETTINGS = {"paper_30_steps_cfg": None, "few_step_1": 1, "few_step_4": 4}
 def section_e2e(b: Bench) -> dict:
     predictor, window, out = e2e_predictor(b), random_window(b.cfg), {}
     for name, steps in E2E_SETTINGS.items():
+        if b.args.e2e is not None and name not in b.args.e2e:
+            continue
         if b.clock.left() <= 0:
             out[name] = {"skipped": "section budget spent"}
             continue

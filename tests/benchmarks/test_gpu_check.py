@@ -64,7 +64,9 @@ def test_full_size_deployment_layout_and_floor():
 @pytest.fixture(scope="module")
 def smoke(tmp_path_factory):
     out = tmp_path_factory.mktemp("gpu_check")
-    rc = gc.main(SMALL + ["--frame-hw", "32x32", "--out", str(out)])
+    # 4 steps and one window-to-frames setting keep the smoke run to seconds of CPU
+    rc = gc.main(SMALL + ["--frame-hw", "32x32", "--steps", "4", "--e2e", "paper_30_steps_cfg",
+                          "--out", str(out)])
     return rc, json.loads((out / "gpu_check.json").read_text()), (out / "gpu_check.md").read_text()
 
 
@@ -79,11 +81,12 @@ def test_smoke_run_answers_every_section(smoke):
     # the restriction reaches the model's attention: CPU has no memory-efficient kernel
     assert sdpa["MATH"]["available"] and not sdpa["EFFICIENT_ATTENTION"]["available"]
     sampler = sections["sampler"]["result"]
-    assert sampler["naive"]["model_calls"] == 60 and sampler["cached_batched"]["model_calls"] == 30
+    assert sampler["naive"]["model_calls"] == 8 and sampler["cached_batched"]["model_calls"] == 4
     assert all(sampler[v]["max_abs_diff_vs_naive"] < 1e-3 for v in gc.SAMPLER_VARIANTS)
     few = sections["few_step"]["result"]
     assert few["model"].startswith("random model") and few["steps_2"]["model_calls"] == 2
     e2e = sections["e2e"]["result"]["paper_30_steps_cfg"]
+    assert e2e["stages"]["model_calls"] == 4 and list(sections["e2e"]["result"]) == ["paper_30_steps_cfg"]
     assert e2e["frames"] == [keys.PREDICT_FRAMES, 32, 32, 3] and e2e["stages"]["decode"] > 0
     comp = sections["compile"]["result"]
     assert comp["compiled_forward"]["compile_seconds"] >= 0 and "compiled_prediction" in comp
