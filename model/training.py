@@ -197,6 +197,18 @@ def _deepspeed_offload(accelerator) -> tuple[bool, bool]:
 
 
 
+def _warn_if_deepspeed_dropped(running: bool) -> None:
+    """Say so when the launcher asked for DeepSpeed (``ACCELERATE_USE_DEEPSPEED``) and this
+    accelerator runs without it: on a machine without CUDA, ``Accelerator(cpu=True)`` leaves
+    DeepSpeed out and trains with plain DDP."""
+    import os
+    import warnings
+
+    if not running and os.environ.get("ACCELERATE_USE_DEEPSPEED", "false").lower() == "true":
+        warnings.warn("the launcher asked for DeepSpeed, but this accelerator runs without it (no CUDA: "
+                      "Accelerator(cpu=True)); training goes on without ZeRO", stacklevel=3)
+
+
 def make_lr_scheduler(optimizer: torch.optim.Optimizer, cfg: TrainConfig):
     """Linear warmup over ``warmup_steps`` optimizer steps, then constant."""
     warm = max(cfg.warmup_steps, 0)
@@ -283,6 +295,7 @@ class Trainer:
         self.groups = trainable_parameter_groups(model)
         self.raw_model = model
         self.deepspeed, offload = _deepspeed_offload(self.accelerator)
+        _warn_if_deepspeed_dropped(self.deepspeed)
         optimizer = make_optimizer(self.groups, self.tc, cpu_offload=offload)
         self.model, self.optimizer = self.accelerator.prepare(model, optimizer)
         # on the prepared optimizer (under DeepSpeed: its wrapper's param groups), stepped once

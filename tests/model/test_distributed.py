@@ -92,3 +92,22 @@ def test_checkpoint_written_once_and_resumed(launched):
     # the schedule counts optimizer steps, not steps x processes
     tc = DTWMConfig.tiny().train
     assert [r["lr"] for r in steps] == pytest.approx([tc.learning_rate * s / tc.warmup_steps for s in (1, 2, 3)])
+
+
+def test_a_deepspeed_launch_on_cpu_says_it_trains_without_zero(tmp_path, monkeypatch):
+    import dataclasses as dc
+
+    from pipeline_factory import FakeStore, make_sample, tiny_pipeline
+
+    from dtwm_model.inputs import InputBuilder
+    from dtwm_model.training import Trainer
+
+    monkeypatch.setenv("ACCELERATE_USE_DEEPSPEED", "true")
+    samples = [make_sample(0)]
+    cfg, model, codec, text, stats = tiny_pipeline(samples=samples)
+    cfg.train = dc.replace(cfg.train, batch_size=1)
+    builder = InputBuilder(codec, stats, (cfg.height, cfg.width), pathway=model.tactile)
+    store = FakeStore(samples)
+    with pytest.warns(UserWarning, match="without ZeRO"):
+        trainer = Trainer(cfg, model, builder, text, store, store.clip_ids, tmp_path, stats=stats)
+    assert not trainer.deepspeed
