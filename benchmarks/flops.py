@@ -117,7 +117,10 @@ def forward_flops(cfg, observed_k: int, mode: str = "full", batch: int = 1,
         injections = len([b for b in mc.tactile.injection_blocks if b < tc.num_layers])
         # the injector maps the two hands' embeddings of each latent frame (not each token),
         # then spreads them over the tokens through the footprint (a sum over the two hands)
-        parts["tactile_injector"] = injections * (2 * frames * 2 * d * d + 2 * s * 2 * d)
+        # a cached step runs the predicted frames alone, where the footprint is exactly zero
+        # after K: the pathway skips them (``inject``'s ``last_injected``)
+        parts["tactile_injector"] = 0 if mode == "cached" else \
+            injections * (2 * frames * 2 * d * d + 2 * s * 2 * d)
         parts["tactile_embedding"] = 2 * keys.CLIP_FRAMES * sum(mc.tactile.num_channels) * d
     parts = {k: float(v * batch) for k, v in parts.items()}
     parts["total"] = sum(parts.values())

@@ -4,6 +4,7 @@ the analytic FLOP model of benchmarks/flops.py against torch's FlopCounterMode."
 from __future__ import annotations
 
 import json
+import time
 
 import pytest
 import torch
@@ -106,7 +107,15 @@ def test_a_failing_section_is_recorded_and_the_rest_run(tmp_path, monkeypatch):
     assert doc["sections"]["few_step"]["status"] == "ok"
 
 
-def test_a_spent_budget_skips_instead_of_overrunning(tmp_path):
+def test_a_spent_budget_skips_instead_of_overrunning(tmp_path, monkeypatch):
+    build = gc.section_build
+
+    def slow_build(bench):  # the build outlasts the budget however fast this machine is
+        out = build(bench)
+        time.sleep(0.05)
+        return out
+
+    monkeypatch.setattr(gc, "section_build", slow_build)
     rc = gc.main(SMALL + ["--frame-hw", "32x32", "--out", str(tmp_path), "--budget", "0.01",
                           "--sections", "sampler"])
     doc = json.loads((tmp_path / "gpu_check.json").read_text())
