@@ -78,6 +78,8 @@ class PredictionResult:
     """``time.monotonic()`` when the window was complete (for ``latency_ms``)."""
     release_errors: dict = field(default_factory=dict)
     """``ModelBundle.release_errors``: chunks whose release probability is unknown, and why."""
+    samples: np.ndarray | None = None
+    """(S, N, H, W, 3) uint8 every sample when ``num_samples`` S > 1 (``frames`` = the first)."""
 
 
 def contact_records(window, release_models: dict, release_errors: dict | None = None
@@ -135,6 +137,8 @@ class LoopOptions:
     """Seed of the sampler's initial noise, per prediction."""
     predict_frames: int = keys.PREDICT_FRAMES
     """How many of the predicted frames are kept."""
+    num_samples: int = 1
+    """Samples drawn per window in one batched forward (the spread is published above 1)."""
 
 
 class PredictionLoop:
@@ -301,8 +305,11 @@ class PredictionLoop:
                 predictor.configure(**options.sampler)
                 self._applied = dict(options.sampler)
             gen = torch.Generator().manual_seed(int(options.seed))
+            # num_samples only when asked for: a predictor without samples still serves S = 1
+            extra = {"num_samples": options.num_samples} if options.num_samples > 1 else {}
             prediction = predictor.predict(window, generator=gen,
-                                           cancel=_Cancel(self._stop, self._cancel_current))
+                                           cancel=_Cancel(self._stop, self._cancel_current),
+                                           **extra)
             bundle = self.bundle
             t_contacts = time.perf_counter()
             contacts, problems = contact_records(window, bundle.release_models,
@@ -313,7 +320,8 @@ class PredictionLoop:
                                       frames=prediction.frames[: options.predict_frames],
                                       contacts=contacts, contact_problems=problems,
                                       timings=timings, t_ready=t_ready,
-                                      release_errors=dict(bundle.release_errors))
+                                      release_errors=dict(bundle.release_errors),
+                                      samples=_samples(prediction, options.predict_frames))
             self.last_timings = result.timings
             self.on_result(result)
             self.predictions += 1
@@ -331,6 +339,11 @@ class PredictionLoop:
                 return
             self.last_error = f"prediction failed: {type(err).__name__}: {err}"
             self.on_error(self.last_error)
+
+
+def _samples(prediction, n: int) -> np.ndarray | None:
+    samples = getattr(prediction, "samples", None)
+    return None if samples is None else samples[:, :n]
 
 
 def _release_memory() -> None:

@@ -31,6 +31,7 @@ from dtwm_msg_adapters import contract as C
 from dtwm_msg_adapters import types as msg_types
 
 from . import params as P
+from . import self_eval_node as SE
 from . import wiring as W
 from .health import Health
 from .outputs import FramePacer, build_outputs
@@ -74,6 +75,7 @@ class PredictorNode(LifecycleNode):
         # Ctrl-C shuts the context down before teardown begins: stop the loop then, not only
         # in destroy_node, which a second Ctrl-C may skip.
         self.context.on_shutdown(self.loop.request_stop)
+        self.self_eval = SE.make(self)
         self.inputs_group = MutuallyExclusiveCallbackGroup()
         # Published in every lifecycle state, so a plain publisher, not a lifecycle one.
         self.pub_diag = self.create_publisher(DiagnosticArray, C.TOPIC_DIAGNOSTICS, 10)
@@ -103,7 +105,8 @@ class PredictorNode(LifecycleNode):
                 self.get_logger().info("configure abandoned: the node is shutting down")
             self.lifecycle = "unconfigured"
             return TransitionCallbackReturn.FAILURE
-        self.pub = W.make_publishers(self)
+        self.pub = {**W.make_publishers(self), **SE.make_publishers(self)}
+        self.self_eval.start()
         if not self.subs:
             # Created once and kept: destroying a subscription while another executor thread
             # waits on it raises InvalidHandle there; unconfigured, the callbacks ignore input.
@@ -142,6 +145,8 @@ class PredictorNode(LifecycleNode):
             self.pacer.stop()
             self.pacer = None
         self.loop.unload()
+        self.self_eval.stop()
+        self.self_eval.reset()
         self.reporter.forget()
         self.window.reset()
         for pub in self.pub.values():
@@ -153,6 +158,7 @@ class PredictorNode(LifecycleNode):
 
     def destroy_node(self):
         self.loop.stop(timeout=5.0)
+        self.self_eval.stop()
         if self.pacer is not None:
             self.pacer.stop()
         return super().destroy_node()
@@ -166,7 +172,8 @@ class PredictorNode(LifecycleNode):
 
     def _loop_options(self) -> LoopOptions:
         return LoopOptions(sampler=P.sampler_settings(self.cfg),
-                           seed=self.cfg["seed"], predict_frames=self.cfg["predict_frames"])
+                           seed=self.cfg["seed"], predict_frames=self.cfg["predict_frames"],
+                           num_samples=self.cfg["num_samples"])
 
     def _on_set_parameters(self, parameters: list[Parameter]) -> SetParametersResult:
         """Validate only: nothing is applied until every parameter of the call is accepted."""
@@ -182,8 +189,9 @@ class PredictorNode(LifecycleNode):
             self.window.set_task(self.cfg["task"])  # the fallback, until `task` is published
         if "clean_period" in names:
             self.health.clean_s = self.cfg["clean_period"]
-        if names & set(P.SAMPLER_PARAMS + ("sampler", "seed", "predict_frames")):
+        if names & set(P.SAMPLER_PARAMS + ("sampler", "seed", "predict_frames", "num_samples")):
             self.loop.set_options(self._loop_options())
+        SE.after_set(self, names)
 
     # ------------------------------------------------------------------- inputs
     def fault(self, key: str, message: str, hand: str | None = None) -> None:
@@ -239,6 +247,7 @@ class PredictorNode(LifecycleNode):
         latency_ms = (time.monotonic() - result.t_ready) * 1000.0
         self.reporter.prediction_done(result, latency_ms)
         self.pub_diag.publish(self._diagnostics(result.window.t_K))
+        SE.after_publish(self, result, batch)
 
     def _prediction_failed(self, message: str) -> None:
         self.get_logger().error(message)
@@ -270,11 +279,13 @@ class PredictorNode(LifecycleNode):
         recent = max(2.0 * self.cfg["prediction_period"], 2.0)
         waiting = not self.loop.busy and (self.last_window_at is None
                                           or time.monotonic() - self.last_window_at > recent)
-        return self.reporter.array(
+        array = self.reporter.array(
             stamp, state=predictor_state(self.lifecycle, loop["phase"], waiting), loop=loop,
             device=self.cfg["device"], counters=self.window.counters(),
             extra={"lifecycle": self.lifecycle, "rss_mib": W.rss_mib(),
                    "frames_mode": self.cfg["frames_mode"]})
+        array.status.append(SE.status(self))
+        return array
 
 
 USAGE = f"""usage: ros2 run dtwm_ros predictor [--ros-args -p NAME:=VALUE ... | --params-file FILE]
@@ -282,8 +293,8 @@ USAGE = f"""usage: ros2 run dtwm_ros predictor [--ros-args -p NAME:=VALUE ... | 
 The DTWM predictor, a managed (lifecycle) node. Subscribes to {C.TOPIC_CAMERA},
 {C.TOPIC_PRESSURE['left']}, {C.TOPIC_PRESSURE['right']}, {C.TOPIC_JOINTS['left']},
 {C.TOPIC_JOINTS['right']} and {C.TOPIC_TASK}; publishes {C.TOPIC_PREDICTED_FRAMES},
-{C.TOPIC_PREDICTION}, {C.TOPIC_OVERLAY_PREDICTED}, {C.TOPIC_OVERLAY_CAMERA} and
-{C.TOPIC_DIAGNOSTICS}.
+{C.TOPIC_PREDICTION}, {C.TOPIC_OVERLAY_PREDICTED}, {C.TOPIC_OVERLAY_CAMERA},
+{C.TOPIC_SELF_EVALUATION}, {C.TOPIC_PREDICTION_SPREAD} and {C.TOPIC_DIAGNOSTICS}.
 
 parameters:
 {P.help_text()}
