@@ -171,7 +171,7 @@ class PredictorNode(LifecycleNode):
                             sync_tolerance=tol if tol > 0 else None, task=self.cfg["task"])
 
     def _loop_options(self) -> LoopOptions:
-        return LoopOptions(sampler={k: self.cfg[k] for k in P.SAMPLER_PARAMS},
+        return LoopOptions(sampler=P.sampler_settings(self.cfg),
                            seed=self.cfg["seed"], predict_frames=self.cfg["predict_frames"],
                            num_samples=self.cfg["num_samples"])
 
@@ -189,7 +189,7 @@ class PredictorNode(LifecycleNode):
             self.window.set_task(self.cfg["task"])  # the fallback, until `task` is published
         if "clean_period" in names:
             self.health.clean_s = self.cfg["clean_period"]
-        if names & set(P.SAMPLER_PARAMS + ("seed", "predict_frames", "num_samples")):
+        if names & set(P.SAMPLER_PARAMS + ("sampler", "seed", "predict_frames", "num_samples")):
             self.loop.set_options(self._loop_options())
         SE.after_set(self, names)
 
@@ -212,19 +212,21 @@ class PredictorNode(LifecycleNode):
         return self.lifecycle in ("inactive", "active")
 
     def window_ready(self, window) -> None:
-        self.last_window_at = time.monotonic()
+        self.last_window_at = now = time.monotonic()
         if self.lifecycle == "active":
-            self.loop.submit(window)
+            # the t_K camera frame arrived at the start of this callback (``accepting``)
+            arrived = self.arrivals.get(C.TOPIC_CAMERA, now)
+            self.loop.submit(window, t_ready=now, timings={"window": now - arrived})
 
     # ------------------------------------------------------------------ outputs
     def _publish_result(self, result) -> None:
         """Build every message first (raises before anything is out), then publish."""
         if self.lifecycle != "active":
             return
+        t0 = time.perf_counter()
         batch = build_outputs(result, self.types)
-        latency_ms = (time.monotonic() - result.t_ready) * 1000.0
-        self.reporter.prediction_done(result, latency_ms)
-        diag = self._diagnostics(result.window.t_K)
+        t1 = time.perf_counter()
+        result.timings["outputs"] = t1 - t0
         pub = self.pub
         if self.cfg["frames_mode"] == "paced":
             def release(i: int) -> None:
@@ -240,7 +242,11 @@ class PredictorNode(LifecycleNode):
         pub["prediction"].publish(batch.planner)
         for m in batch.camera_overlay:
             pub["camera_overlay"].publish(m)
-        self.pub_diag.publish(diag)
+        result.timings["publish"] = time.perf_counter() - t1
+        # burst: the last frame is out now (the contract's latency); paced: frames follow
+        latency_ms = (time.monotonic() - result.t_ready) * 1000.0
+        self.reporter.prediction_done(result, latency_ms)
+        self.pub_diag.publish(self._diagnostics(result.window.t_K))
         SE.after_publish(self, result, batch)
 
     def _prediction_failed(self, message: str) -> None:

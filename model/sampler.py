@@ -11,7 +11,8 @@ Two savings are designed in:
   timestep 0, so its keys and values are the same at every step. ``encode_observed`` computes
   them once per prompt branch; each step then runs only the predicted tokens against them
   (``DTWMTransformer`` docstring). The cached call returns zeros for the observed frames, so the
-  Euler step leaves them exactly clean.
+  Euler step leaves them exactly clean. A one-step prediction runs one full forward instead
+  (nothing would reuse the cache).
 * **batched guidance** -- the conditional and the negative-prompt branch run as one batch of 2B.
 
 The model's output becomes a velocity in ``parameterisation`` (v-prediction as in the paper, or
@@ -51,7 +52,8 @@ class SamplerOutput:
     latents: torch.Tensor
     """(B, z, T, h, w) denoised latents (observed frames = their clean encodings)."""
     timings: dict[str, float] = field(default_factory=dict)
-    """Seconds: 'cache' (tactile state and observed block), 'denoise' (all steps), 'model_calls' (count)."""
+    """Seconds: 'cache' (tactile state and observed block), 'denoise' (all steps), 'step_<i>'
+    (each step, 1-based), 'model_calls' (count)."""
 
 
 def _duplicate(inputs: ModelInputs) -> ModelInputs:
@@ -128,17 +130,23 @@ class DTWMSampler:
         # step: prepared once per branch for the whole prediction.
         states = [model.prepare_tactile(inp.tactile, inp.reference, self._k(inp)) for inp, _ in calls]
         caches = [None] * len(calls)
-        if self.cfg.use_kv_cache:
+        # The cache pays only when a later step reuses it: with one step, the cached call plus the
+        # cache's own pass cost more than one full forward (measured 653 vs 483 ms, tiny model).
+        if self.cfg.use_kv_cache and len(scheduler.timesteps) > 1:
             caches = [model.encode_observed(inp.model_input(x.to(dtype).repeat(inp.batch_size // x.shape[0], 1, 1, 1, 1)),
                                             text, self._k(inp), state) for (inp, text), state in zip(calls, states)]
         timings["cache"] = time.perf_counter() - t0
         t1 = time.perf_counter()
-        for t in scheduler.timesteps:
+        for i, t in enumerate(scheduler.timesteps, start=1):
             if cancel is not None and cancel.is_set():
                 raise SamplingCancelled("sampling cancelled")
+            ts = time.perf_counter()
             v = self._velocity(model, calls, caches, states, x.to(dtype), t, clean)
             timings["model_calls"] += len(calls)
             x = scheduler.step(v, t, x, return_dict=False)[0]
             x = torch.where(keep, clean, x)  # observed latents stay exactly clean
+            if x.device.type == "cuda":  # kernels run asynchronously: time the step, not its launch
+                torch.cuda.synchronize(x.device)
+            timings[f"step_{i}"] = time.perf_counter() - ts
         timings["denoise"] = time.perf_counter() - t1
         return SamplerOutput(latents=x, timings=timings)
