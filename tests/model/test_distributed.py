@@ -97,6 +97,9 @@ def test_checkpoint_written_once_and_resumed(launched):
 def test_a_deepspeed_launch_on_cpu_says_it_trains_without_zero(tmp_path, monkeypatch):
     import dataclasses as dc
 
+    # accelerate refuses ACCELERATE_USE_DEEPSPEED without the package (requirements-deepspeed.txt)
+    pytest.importorskip("deepspeed", reason="deepspeed is optional: pip install -r requirements-deepspeed.txt")
+
     from pipeline_factory import FakeStore, make_sample, tiny_pipeline
 
     from dtwm_model.inputs import InputBuilder
