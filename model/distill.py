@@ -34,11 +34,13 @@ import copy
 import dataclasses
 import json
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 import torch
+
+from .training import TrainerState
 
 __all__ = ["DistillConfig", "Distiller", "STUDENT_FILE", "STUDENT_META", "has_student",
            "read_student", "student_sigmas"]
@@ -146,13 +148,6 @@ class _Target:
     """(1, z, T, h, w) the teacher's result from that noise."""
 
 
-@dataclass
-class _State:
-    step: int = 0
-    seconds: float = 0.0
-    losses: list[float] = field(default_factory=list)
-
-
 class Distiller:
     """Distils ``predictor``'s model (the teacher) into a student over ``windows``.
 
@@ -174,7 +169,7 @@ class Distiller:
         self.sigmas = student_sigmas(cfg.student_steps, predictor.cfg.sampler.shift,
                                      predictor.cfg.train.num_train_timesteps)
         self.targets: list[_Target] = []
-        self.state = _State()
+        self.state = TrainerState()
 
     # ----------------------------------------------------------------------- targets
     @torch.no_grad()
@@ -246,7 +241,7 @@ class Distiller:
         self.optimizer.step()
         return float(loss.detach())
 
-    def train(self, max_seconds: float | None = None, progress: bool = True) -> _State:
+    def train(self, max_seconds: float | None = None, progress: bool = True) -> TrainerState:
         """Optimise to ``max_steps`` (or until ``max_seconds`` pass), saving on the way."""
         from tqdm.auto import tqdm
 
@@ -298,6 +293,6 @@ class Distiller:
         opt = self.out / STATE_DIR / "optimizer.pt"
         if opt.is_file():
             self.optimizer.load_state_dict(read_state_file(opt))
-        self.state = _State(step=int(meta["step"]), seconds=float(meta.get("seconds", 0.0)),
+        self.state = TrainerState(step=int(meta["step"]), seconds=float(meta.get("seconds", 0.0)),
                             losses=list(meta.get("losses", [])))
         return self.state.step
