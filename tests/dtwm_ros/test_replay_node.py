@@ -132,10 +132,15 @@ def stop(proc: subprocess.Popen) -> str:
     return out
 
 
-def test_replay_publishes_every_message_with_original_bytes(bag, ros_context):
+def test_replay_publishes_every_message_with_original_bytes(bag, ros_context, tmp_path):
     want = bag_records(bag)
     rx = Receiver(ros_context, bag)
-    proc = start_replay(bag, "--rate", "2", "--clock", "100")
+    # A reliable writer keeping the last 10 frames overwrites unacknowledged ones when the
+    # receiving process is starved (the full suite on 2 cores: 44-46 of 49 arrived); a history
+    # deeper than the bag tests delivery and bytes, not the machine's load.
+    overrides = tmp_path / "qos.yaml"
+    overrides.write_text("/camera/image_raw:\n  depth: 100\n")
+    proc = start_replay(bag, "--rate", "2", "--clock", "100", "--qos-profile-overrides-path", str(overrides))
     offered = {}
     try:
         def done():
