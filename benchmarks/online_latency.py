@@ -32,7 +32,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import signal
 import subprocess
 import sys
 import tempfile
@@ -43,7 +42,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from online_vs_trivial import make_bags, start_predictor, wait_until_loaded  # noqa: E402
+from online_vs_trivial import make_bags, start_predictor, stop_process, wait_until_loaded  # noqa: E402
 
 TARGET_P90_S, TARGET_PERIOD_S = 0.6, 0.5
 
@@ -261,11 +260,7 @@ def main(argv=None) -> int:
                 results.append(run_period(args, period, bags, listener, deadline))
                 print(report(results[-1:], args.param).splitlines()[2], flush=True)
         finally:
-            node.send_signal(signal.SIGINT)
-            try:
-                node.wait(timeout=15)
-            except subprocess.TimeoutExpired:
-                node.kill()
+            stop_process(node, timeout=15)
             spinner.stop()
             recorder.destroy_node()
             rclpy.try_shutdown()

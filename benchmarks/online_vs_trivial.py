@@ -85,6 +85,18 @@ def start_predictor(checkpoint: str, period: float, log: Path, extra: list[str] 
     return subprocess.Popen(cmd, stdout=log.open("w"), stderr=subprocess.STDOUT, text=True)
 
 
+def stop_process(node: subprocess.Popen | None, timeout: float) -> None:
+    """Ctrl-C a node process (its clean shutdown path); kill it if it has not exited in ``timeout`` s."""
+    if node is None or node.poll() is not None:
+        return
+    node.send_signal(signal.SIGINT)
+    try:
+        node.wait(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        node.kill()
+        node.wait(10)
+
+
 def _alive(node: subprocess.Popen, log: Path) -> None:
     if node.poll() is not None:
         raise RuntimeError(f"the predictor exited ({node.returncode}):\n{log.read_text()[-3000:]}")
@@ -213,12 +225,7 @@ def main(argv=None) -> int:
                 rows += scored
                 print(f"{bag.name}: {len(done)} predictions recorded, {len(scored)} scored", flush=True)
         finally:
-            if node is not None:
-                node.send_signal(signal.SIGINT)
-                try:
-                    node.wait(timeout=10)
-                except subprocess.TimeoutExpired:
-                    node.kill()
+            stop_process(node, timeout=10)
             spinner.stop()
             recorder.destroy_node()
             rclpy.try_shutdown()

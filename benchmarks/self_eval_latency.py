@@ -19,7 +19,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import signal
 import subprocess
 import sys
 import time
@@ -29,6 +28,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from node_soak import _make_bag  # noqa: E402
+from online_vs_trivial import stop_process  # noqa: E402
 
 
 class _Latencies:
@@ -70,18 +70,6 @@ def _set(client, value: bool) -> None:
     t0 = time.monotonic()
     while not future.done() and time.monotonic() - t0 < 10:
         time.sleep(0.05)
-
-
-def _stop(proc) -> None:
-    """Ctrl-C, then a kill if it has not exited within a minute (a loaded machine)."""
-    if proc is None or proc.poll() is not None:
-        return
-    proc.send_signal(signal.SIGINT)
-    try:
-        proc.wait(60)
-    except subprocess.TimeoutExpired:
-        proc.kill()
-        proc.wait(10)
 
 
 def _difference(on: np.ndarray, off: np.ndarray) -> dict:
@@ -128,7 +116,7 @@ def run(args) -> dict:
             _set(client, state)
     finally:
         for proc in (player, node):
-            _stop(proc)
+            stop_process(proc, timeout=60)  # a loaded machine may take most of a minute
         spinner.stop()
         me.destroy_node()
         rclpy.try_shutdown()

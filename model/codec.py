@@ -331,19 +331,19 @@ class PCABlockCodec(VideoCodec):
     def decode(self, latents: torch.Tensor) -> torch.Tensor:
         if latents.ndim != 5 or latents.shape[1] != self.z_dim:
             raise ValueError(f"PCABlockCodec.decode expects (B, {self.z_dim}, T, h, w), got {tuple(latents.shape)}")
-        z = latents.float().permute(0, 2, 3, 4, 1)  # (B, T, h, w, z)
-        first = (z[:, 0] * self.first_scale) @ self.first_basis + self.first_mean
-        rest = (z[:, 1:] * self.group_scale) @ self.group_basis + self.group_mean
-        return self._from_blocks(first, rest).clamp(-1, 1)
+        first, rest = self._unproject(latents.float())
+        return self._from_blocks(first + self.first_mean, rest + self.group_mean).clamp(-1, 1)
 
 
     def decode_difference(self, delta: torch.Tensor) -> torch.Tensor:
         """Pixel change (B, 3, F, H, W) of a latent change ``delta`` (B, z, T, h, w), the linear
         part of ``decode`` (no mean, no clamp), differentiable: the training loss in pixels."""
-        z = delta.permute(0, 2, 3, 4, 1)  # (B, T, h, w, z)
-        first = (z[:, 0] * self.first_scale) @ self.first_basis
-        rest = (z[:, 1:] * self.group_scale) @ self.group_basis
-        return self._from_blocks(first, rest)
+        return self._from_blocks(*self._unproject(delta))
+
+    def _unproject(self, latents: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """(B, z, T, h, w) -> centred blocks: first (B, h, w, D0), groups (B, k, h, w, D)."""
+        z = latents.permute(0, 2, 3, 4, 1)  # (B, T, h, w, z)
+        return (z[:, 0] * self.first_scale) @ self.first_basis, (z[:, 1:] * self.group_scale) @ self.group_basis
 
 
 def build_codec(cfg: CodecConfig, state: dict[str, torch.Tensor] | None = None) -> VideoCodec:

@@ -40,6 +40,8 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from dtwm_data.config_base import ConfigBase
+
 from .training import TrainerState
 
 __all__ = ["DistillConfig", "Distiller", "STUDENT_FILE", "STUDENT_META", "has_student",
@@ -51,7 +53,7 @@ STATE_DIR = "distill_state"
 
 
 @dataclass
-class DistillConfig:
+class DistillConfig(ConfigBase):
     """How a student is distilled (stored in ``student.json``)."""
 
     teacher_steps: int = 30
@@ -91,17 +93,6 @@ class DistillConfig:
         bad = [k for k, ok in checks.items() if not ok]
         if bad:
             raise ValueError(f"DistillConfig: invalid {', '.join(f'{k}={getattr(self, k)!r}' for k in bad)}")
-
-    def to_dict(self) -> dict:
-        return {**dataclasses.asdict(self), "student_steps": list(self.student_steps)}
-
-    @classmethod
-    def from_dict(cls, data: dict) -> "DistillConfig":
-        names = {f.name for f in dataclasses.fields(cls)}
-        unknown = sorted(set(data) - names)
-        if unknown:
-            raise ValueError(f"DistillConfig: unknown field(s) {unknown}")
-        return cls(**data)
 
 
 def student_sigmas(steps: tuple[int, ...], shift: float, num_train_timesteps: int = 1000) -> torch.Tensor:

@@ -32,17 +32,20 @@ from dtwm_msg_adapters import contract as C  # noqa: E402
 FAST_STEPS = 4  # denoising steps in these tests: the wiring, not the sampler, is under test
 
 
-@pytest.fixture(scope="module")
-def episode_bag(tmp_path_factory):
+def synthetic_bag(root, seed: int, frames: int):
+    """A bag of one synthetic episode of ``frames`` frames (corpus ``seed``) under ``root``."""
     from dtwm_bags.convert import convert_episode
     from dtwm_data.synth import SynthConfig, synthesize_corpus
 
-    root = tmp_path_factory.mktemp("node_corpus")
-    (ep,) = synthesize_corpus(root / "egotouch", config=SynthConfig(episodes=1, seed=3,
-                                                                   frames=(75, 75)))
-    bag = root / "episode_bag"
-    convert_episode(ep, bag)
-    return bag
+    (ep,) = synthesize_corpus(root / "egotouch", config=SynthConfig(episodes=1, seed=seed,
+                                                                   frames=(frames, frames)))
+    convert_episode(ep, root / "episode_bag")
+    return root / "episode_bag"
+
+
+@pytest.fixture(scope="module")
+def episode_bag(tmp_path_factory):
+    return synthetic_bag(tmp_path_factory.mktemp("node_corpus"), seed=3, frames=75)
 
 
 class Graph:

@@ -19,21 +19,13 @@ from waits import wait_for  # noqa: E402
 from dtwm_data import keys  # noqa: E402
 from dtwm_msg_adapters import contract as C  # noqa: E402
 
-from test_predictor_node import Graph, _replay  # noqa: E402
+from test_predictor_node import Graph, _replay, synthetic_bag  # noqa: E402
 
 
 @pytest.fixture(scope="module")
 def heldout_bag(tmp_path_factory):
-    from dtwm_bags.convert import convert_episode
-    from dtwm_data.synth import SynthConfig, synthesize_corpus
-
-    root = tmp_path_factory.mktemp("self_eval")
     # seed 1: an episode the bundled default never saw (it trains on seed 0)
-    (ep,) = synthesize_corpus(root / "egotouch", config=SynthConfig(episodes=1, seed=1,
-                                                                   frames=(130, 130)))
-    bag = root / "bag"
-    convert_episode(ep, bag)
-    return bag
+    return synthetic_bag(tmp_path_factory.mktemp("self_eval"), seed=1, frames=130)
 
 
 class Listener:
