@@ -71,6 +71,22 @@ class NodeProcess:
             self.interrupt()
 
 
+def resend_until(send, pred, timeout: float = 20.0, every: float = 2.0) -> bool:
+    """Call ``send()``, then again each ``every`` s until ``pred()`` or ``timeout``.
+
+    For fault injections whose every repeat is one more of the same fault: on a starved
+    2-core CI machine one burst was once not delivered within 5 s (the node reported the
+    topic silent), and a repeat cannot make a fault appear that the node does not report.
+    """
+    deadline = time.monotonic() + timeout
+    while True:
+        send()
+        if wait_for(pred, min(every, max(0.0, deadline - time.monotonic()))):
+            return True
+        if time.monotonic() >= deadline:
+            return bool(pred())
+
+
 # ---------------------------------------------------------------------------- messages
 def camera_msg(types, stamp: float, value: int = 80):
     from dtwm_msg_adapters.image import rgb_to_image

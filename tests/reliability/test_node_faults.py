@@ -26,6 +26,7 @@ from harness import (  # noqa: E402
     camera_msg,
     joints_msg,
     pressure_msg,
+    resend_until,
     wait_for,
 )
 
@@ -146,15 +147,16 @@ def test_malformed_messages_of_each_input_are_named_counted_and_clear(graph):
 
     inj, _, b, _ = graph
     t0 = time.monotonic()
-    for topic, msgs in _bad_messages(inj.types, 1.0e9).items():
-        for m in msgs:
-            inj.publish(f"/rel_b/{topic}", m)
+    def send():
+        for topic, msgs in _bad_messages(inj.types, 1.0e9).items():
+            for m in msgs:
+                inj.publish(f"/rel_b/{topic}", m)
 
     def reported():
         st = _predictor(inj, since=t0)
         return st is not None and all(f"fault/{k}" in st.values for k in MALFORMED)
 
-    assert wait_for(reported, 5), _predictor(inj).values
+    assert resend_until(send, reported), _predictor(inj).values
     st = _predictor(inj, since=t0)
     assert st.level_name == "warn"
     for key, field in MALFORMED.items():
@@ -175,10 +177,12 @@ def test_zero_and_negative_stamps_are_dropped_and_reported(graph, kind):
     inj, _, _, _ = graph
     t0 = time.monotonic()
     stamp = 0.0 if kind == "zero" else -5.0
-    inj.publish(f"/rel_b/{C.TOPIC_PRESSURE['right']}", pressure_msg(inj.types, "right", stamp))
     key = f"fault/stamp/{C.TOPIC_PRESSURE['right']}"
-    assert wait_for(lambda: (st := _predictor(inj, since=t0)) is not None and key in st.values
-                    and kind in st.message, 5), _predictor(inj).message
+    assert resend_until(
+        lambda: inj.publish(f"/rel_b/{C.TOPIC_PRESSURE['right']}",
+                            pressure_msg(inj.types, "right", stamp)),
+        lambda: (st := _predictor(inj, since=t0)) is not None and key in st.values
+        and kind in st.message), _predictor(inj).message
     right = inj.status(predictor_name("rel_b", "right hand"), t0)
     assert right.level_name == "warn"
 
@@ -191,11 +195,17 @@ def test_duplicated_stamps_are_reported(graph):
     before = _predictor(inj).values.get("window/camera/duplicate", "0")
     inj.pause("/rel_b")
     t = 1.80e9
-    for _ in range(3):  # the same frame three times
-        inj.publish(f"/rel_b/{CAMERA_B}", camera_msg(inj.types, t))
-    assert wait_for(lambda: (st := _predictor(inj, since=t0)) is not None
-                    and int(st.values.get("window/camera/duplicate", 0)) >= int(before) + 2
-                    and "camera/duplicate" in st.message, 5), _predictor(inj).message
+
+    def counted():
+        st = _predictor(inj, since=t0)
+        return (st is not None and "camera/duplicate" in st.message
+                and int(st.values.get("window/camera/duplicate", 0)) >= int(before) + 2)
+
+    def send():  # the same frame three times
+        for _ in range(3):
+            inj.publish(f"/rel_b/{CAMERA_B}", camera_msg(inj.types, t))
+
+    assert resend_until(send, counted), _predictor(inj).message
     inj.stream("/rel_b", camera_topic=CAMERA_B, t0=1.81e9)
 
 
