@@ -461,13 +461,15 @@ def _check_count(episode: Path, file: str, n: int, num_frames: int) -> None:
 
 
 def read_episode(path: str | Path, *, check_video: bool = True, full_video_check: bool = False,
-                 load_raw: bool = True) -> Episode:
+                 load_raw: bool = True, require_video: bool = True) -> Episode:
     """Read one episode folder; raises :class:`EpisodeError` on any unusable file.
 
     ``check_video`` verifies that the chest video has as many frames as the grids: cheaply
     (container count, last frame decodes, nothing after it), falling back to decoding every
     frame when that disagrees; ``full_video_check`` always decodes every frame. ``load_raw``
-    False skips the raw glove vectors.
+    False skips the raw glove vectors. ``require_video`` False (with ``check_video`` False)
+    reads an episode without its chest video (the hand and glove streams only, e.g. a
+    ``video=False`` synthetic corpus for the motion layer).
     """
     path = Path(path)
     if not path.is_dir():
@@ -483,7 +485,7 @@ def read_episode(path: str | Path, *, check_video: bool = True, full_video_check
     hw = None
     if check_video or full_video_check:
         _, hw = _check_video(path, t, full_video_check)
-    elif not (path / keys.CHEST_VIDEO).is_file():
+    elif require_video and not (path / keys.CHEST_VIDEO).is_file():
         raise EpisodeError(path, keys.CHEST_VIDEO, "file is missing")
     return Episode(path=path, scene=scene, task=task, start_time=start, ts=ts, pressure=pressure,
                    raw=raw, joints=joints, joints_valid=valid, quat=quat, grid_meta=meta,

@@ -15,6 +15,7 @@ COMMANDS = {
     "stats": ("dtwm_data.commands.stats", "channel statistics and the contact/force analysis"),
     "bag": ("dtwm_bags.commands.bag", "convert an EgoTouch episode to a rosbag2 bag"),
     "train": ("dtwm_model.commands.train", "train DTWM (accelerate)"),
+    "train-motion": ("dtwm_model.commands.train_motion", "fit a checkpoint's motion layer (hands, camera)"),
     "distill": ("dtwm_model.commands.distill", "distil the multi-step sampler into a few-step student"),
     "predict": ("dtwm_model.commands.predict", "predict clips and write video + contact sheet"),
     "model-info": ("dtwm_model.commands.model_info", "parameter counts per group, as JSON"),

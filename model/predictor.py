@@ -14,7 +14,10 @@ Overrides (keyword arguments): ``num_inference_steps``, ``guidance_scale``, ``fo
 ``tactile_scale``, ``seed``, ``use_kv_cache``, ``batch_guidance`` (``SamplerConfig`` fields), and
 ``weights``: ``"teacher"`` (the checkpoint's model) or ``"student"`` (its distilled few-step
 student, ``student.safetensors``, ``dtwm_model.distill``; guidance is folded into the student, so
-it runs one branch whatever ``guidance_scale`` says).
+it runs one branch whatever ``guidance_scale`` says), and ``motion``: whether the checkpoint's
+motion layer (``motion.safetensors``, ``dtwm_model.motion``: hands and camera moved as wholes,
+the transformer's frames blended in away from the hands) shapes the output (default: when the
+checkpoint has one).
 """
 
 from __future__ import annotations
@@ -36,7 +39,7 @@ from .sampler import DTWMSampler
 __all__ = ["Predictor", "Prediction", "prompt_for_task"]
 
 _OVERRIDES = ({f.name for f in dataclasses.fields(SamplerConfig)} - {"negative_prompt", "shift", "observed_k"}
-              | {"weights"})
+              | {"weights", "motion"})
 WEIGHTS = ("teacher", "student")
 
 
@@ -77,6 +80,9 @@ class Predictor:
         self._states: dict[str, dict[str, torch.Tensor]] = {}
         """Trained parameters per weight set, kept only while a student is loaded (CPU copies)."""
         self.student_meta: dict | None = None
+        self.motion_layer = None
+        """The checkpoint's motion layer (``dtwm_model.motion.MotionLayer``) or None."""
+        self.use_motion = False
         self.sampler = self._make_sampler()
         self.apply_sampler_settings()
 
@@ -130,6 +136,12 @@ class Predictor:
             raise TypeError(f"unknown predictor setting(s) {unknown}; choose from {sorted(_OVERRIDES)}")
         if "weights" in overrides:
             self._use_weights(overrides.pop("weights"))
+        if "motion" in overrides:
+            use = bool(overrides.pop("motion"))
+            if use and self.motion_layer is None:
+                raise ValueError("motion=True: this checkpoint has no motion layer (motion.safetensors; "
+                                 "make one with `dtwm train-motion`)")
+            self.use_motion = use
         self.cfg.sampler = dataclasses.replace(self.cfg.sampler, **overrides)
         self.sampler = self._make_sampler()
         self.apply_sampler_settings()
@@ -186,6 +198,11 @@ class Predictor:
 
         if student or (student is None and has_student(path)):
             predictor.load_student(path)
+        from .motion import MotionLayer, has_motion
+
+        if has_motion(path) and predictor.builder.anchored:
+            predictor.motion_layer = MotionLayer.load(path)
+            predictor.use_motion = True
         return predictor.configure(**overrides) if overrides else predictor
 
     # ------------------------------------------------------------------------- predict
@@ -215,6 +232,36 @@ class Predictor:
                 change.permute(1, 0, 2, 3), size=hw, mode="bilinear", align_corners=False).permute(1, 0, 2, 3)
         held = frames_to_tensor(frame_k[None], hw).to(change.device)  # (3, 1, H', W')
         return (held + change).clamp(-1.0, 1.0)
+
+    @torch.no_grad()
+    def motion_frames(self, window, k: int, model_frames: torch.Tensor) -> torch.Tensor:
+        """The motion layer's output (3, F, H, W) at the size of ``model_frames`` (the
+        transformer's anchored frames, blended in away from the hands)."""
+        from dtwm_data.motion_features import hand_features, hand_tracks
+
+        from .motion import grey, hand_masks, layered_frames, phase_shifts
+
+        layer, cfg = self.motion_layer, self.motion_layer.cfg
+        n = model_frames.shape[1]
+        hw = tuple(model_frames.shape[-2:])
+        video = frames_to_tensor(np.asarray(window.frames)[: k + 1], hw)  # (3, K+1, H, W)
+        cen, ok = hand_tracks(np.asarray(window.joints)[: k + 1], np.asarray(window.joints_valid)[: k + 1])
+        hands = torch.zeros(2, cfg.horizon, 2)
+        if k >= cfg.history - 1:  # fewer observed frames than the head reads: hands held
+            for h in range(2):
+                if ok[k, h]:
+                    x = hand_features(cen, ok, np.asarray(window.joints), np.asarray(window.pressure),
+                                      k, h, cfg.history, cfg.touch)
+                    hands[h] = layer.hands(torch.from_numpy(x)[None])[0]
+        camera, spread = torch.zeros(cfg.horizon, 2), torch.zeros(cfg.horizon, 2)
+        if k >= cfg.camera_past:
+            past = phase_shifts(grey(video), k, range(k - cfg.camera_past, k))
+            if float(past.abs().max()) <= cfg.camera_max_shift:  # else a failed measurement: held
+                camera, spread = layer.camera(past), layer.camera.spread
+        pick = torch.clamp(torch.arange(n), max=cfg.horizon - 1)  # beyond the horizon: its last
+        masks = hand_masks(video[:, k], cen[k], ok[k], cfg)
+        return layered_frames(video, k, masks, hands[:, pick], camera[pick], spread[pick], cfg,
+                              model_frames)
 
     @torch.no_grad()
     def predict(self, window, observed_k: int | None = None,
@@ -251,8 +298,13 @@ class Predictor:
         for video in decoded:
             if self.builder.anchored:
                 video = self.anchored_frames(video, inputs, np.asarray(window.frames)[k], k, out_hw)
-            samples.append(to_uint8(video.float().cpu()))
+            samples.append(video.float().cpu())
         times["decode"] = time.perf_counter() - t
+        if self.use_motion:
+            t = time.perf_counter()
+            samples = [self.motion_frames(window, k, video) for video in samples]
+            times["motion"] = time.perf_counter() - t
+        samples = [to_uint8(video) for video in samples]
         times["total"] = time.perf_counter() - start
         return Prediction(frames=samples[0], timings=times, observed_k=k, prompt=prompt,
                           latents=out.latents[0].float().cpu(),

@@ -6,7 +6,9 @@
 Pipeline: ``synthesize_corpus`` (seeded) -> clip cache -> ``dtwm stats`` over the clips (channel
 statistics, release predictors) -> PCA codec fitted on the clips' video and skeleton renders ->
 ``Trainer`` on the tiny preset (anchored x0 prediction, shift 3, EMA 0.999, K in {8, 12, 16})
--> the checkpoint written to ``--out`` without optimizer state (a few MB of safetensors), with
+-> the motion layer (``dtwm_model.motion``: the hand head on ``--motion-episodes`` video-free
+synthetic episodes, the camera forecast on the clips' videos) -> the checkpoint written to
+``--out`` without optimizer state (a few MB of safetensors), with
 ``training_log.jsonl``, the release predictors the ROS node's diagnostics load, and
 ``provenance.json`` (command, corpus, steps, seconds, the last held-out check, versions).
 
@@ -38,7 +40,9 @@ DEFAULT_STEPS = 3000
 DEFAULT_BATCH = 4
 HELDOUT_SEED_OFFSET = 1000
 DEFAULT_MINUTES = 28.0
+DEFAULT_MOTION_EPISODES = 600
 FINISH_RESERVE_S = 120.0
+MOTION_RESERVE_S = 240.0  # the motion layer after training: corpus, hand head, camera fit
 
 
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
@@ -58,6 +62,9 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
                    help=f"wall-clock budget of the whole run, preparation included (default "
                         f"{DEFAULT_MINUTES:g}); training stops early, with its check and save, when "
                         f"it would overrun (shared CPUs); 0 = no limit")
+    p.add_argument("--motion-episodes", type=int, default=DEFAULT_MOTION_EPISODES,
+                   help=f"video-free synthetic episodes the hand head of the motion layer learns from "
+                        f"(default {DEFAULT_MOTION_EPISODES}; 0: no motion layer)")
     p.add_argument("--work", type=Path, default=None, help="folder for the corpus and clip cache (default: temporary)")
     p.add_argument("--keep-work", action="store_true", help="keep --work when it is temporary")
     p.add_argument("--no-progress", action="store_true", help="no progress bars")
@@ -113,6 +120,17 @@ def _versions() -> dict:
             "diffusers": diffusers.__version__, "transformers": transformers.__version__}
 
 
+def add_motion_layer(args: argparse.Namespace, work: Path, clips: Path) -> dict:
+    """The motion layer into ``--out`` (its figures, for the provenance); ~2-3 minutes."""
+    from .commands.train_motion import MOTION_SEED_OFFSET, synthetic_motion_corpus
+    from .motion_training import train_motion
+
+    corpus = synthetic_motion_corpus(work / "motion_corpus", args.motion_episodes, args.seed)
+    label = f"synthetic, {args.motion_episodes} video-free episodes, seed {MOTION_SEED_OFFSET + args.seed}"
+    return train_motion(args.out, corpus, clips, seed=args.seed, corpus_label=label,
+                        log=None if args.no_progress else print)
+
+
 def train_default(args: argparse.Namespace) -> Path:
     from .checkpoint import TRAINING_DIR
     from .commands.train import build_trainer
@@ -138,10 +156,12 @@ def train_default(args: argparse.Namespace) -> Path:
         trainer.pre_encode(progress=not args.no_progress)
         # the final check and save run after the budget is reached: keep FINISH_RESERVE_S for them
         budget = None if args.max_minutes is None else \
-            max(60.0, args.max_minutes * 60 - (time.perf_counter() - start) - FINISH_RESERVE_S)
+            max(60.0, args.max_minutes * 60 - (time.perf_counter() - start) - FINISH_RESERVE_S
+                - (MOTION_RESERVE_S if args.motion_episodes > 0 else 0.0))
         state = trainer.train(progress=not args.no_progress, max_seconds=budget)
         shutil.rmtree(args.out / TRAINING_DIR, ignore_errors=True)  # keep the packaged default small
         release = copy_release_predictors(clips, args.out)
+        motion = add_motion_layer(args, work, clips) if args.motion_episodes > 0 else None
         provenance = {
             "command": "python -m dtwm_model.train_default " + " ".join(sys.argv[1:]),
             "corpus": {"synthetic_episodes": args.episodes, "seed": args.seed, "clips": len(trainer.clip_ids)},
@@ -151,6 +171,7 @@ def train_default(args: argparse.Namespace) -> Path:
             "heldout_check": trainer.last_check,
             "sampler_steps": trainer.cfg.sampler.num_inference_steps,
             "release_predictors": release,
+            "motion_layer": motion,
             "versions": _versions(),
         }
         (args.out / "provenance.json").write_text(json.dumps(provenance, indent=2) + "\n")

@@ -1,0 +1,112 @@
+"""What the hand motion head reads, and its training windows (numpy; issue #10).
+
+Per hand and frame K, from streams every window has (the node's ``ObservedWindow``, a clip, an
+episode): the hand's image track (centroid of its rendered skeleton, as the node places a hand)
+over the last ``history`` frames relative to frame K, the pose at K (joints relative to the
+wrist, wrist depth), the position at K, which hand; with ``touch`` also the glove: mean on-hand
+pressure and contact area per frame, their 4-frame trend and the peak. The target is the track's
+displacement from frame K at each of the next ``horizon`` frames.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from . import keys
+from .channels import onhand_mask
+from .skeleton import Pinhole, hand_centroids, render_skeletons
+
+TRACK_HW = (96, 128)
+"""Render size of the skeletons whose centroids are the hand tracks (the model's resolution)."""
+CONTACT_LEVEL = 0.05
+"""Normalised pressure above which a cell counts as in contact."""
+
+
+def hand_tracks(joints: np.ndarray, valid: np.ndarray, camera: Pinhole | None = None
+                ) -> tuple[np.ndarray, np.ndarray]:
+    """(T, 2, 21, 3) joints, (T, 2) valid -> centroids (T, 2, 2) normalised (y, x), valid (T, 2)."""
+    cam = camera or Pinhole.wilor_default()
+    return hand_centroids(render_skeletons(joints, valid, cam, TRACK_HW))
+
+
+def feature_size(history: int, touch: bool) -> int:
+    base = history * 3 + keys.NUM_JOINTS * 3 + 1 + 2 + 1
+    return base + (2 * history + 3 if touch else 0)
+
+
+def hand_features(cen: np.ndarray, ok: np.ndarray, joints: np.ndarray, pressure: np.ndarray,
+                  k: int, hand: int, history: int, touch: bool) -> np.ndarray:
+    """One hand's features at frame K (needs frames K-history+1 .. K); (feature_size,) float32."""
+    if k < history - 1:
+        raise ValueError(f"hand features need {history} frames up to K, got K = {k}")
+    sl = slice(k - history + 1, k + 1)
+    v = ok[sl, hand]
+    rel = np.where(v[:, None], cen[sl, hand] - cen[k, hand], 0.0) * 10.0
+    pose = np.nan_to_num(joints[k, hand] - joints[k, hand, :1]).reshape(-1) * 10.0
+    depth = np.nan_to_num(joints[k, hand, 0, 2:3])
+    parts = [rel.reshape(-1), v.astype(np.float32), pose, depth, cen[k, hand], [float(hand)]]
+    if touch:
+        on = onhand_mask()[hand]
+        p = np.nan_to_num(np.asarray(pressure[sl, hand], np.float32))[:, on]
+        force, area = p.mean(1), (p > CONTACT_LEVEL).mean(1)
+        parts += [force * 5.0, area * 5.0, [force[-1] - force[-5], area[-1] - area[-5], force.max() * 5.0]]
+    return np.concatenate([np.asarray(x, np.float32).reshape(-1) for x in parts])
+
+
+@dataclass
+class HandStream:
+    """One episode's (or clip's) streams, as the features read them."""
+
+    centroids: np.ndarray
+    """(T, 2, 2) normalised (y, x) hand track."""
+    valid: np.ndarray
+    """(T, 2) bool."""
+    joints: np.ndarray
+    """(T, 2, 21, 3) camera-frame metres (gap-filled)."""
+    pressure: np.ndarray
+    """(T, 2, 21, 21) normalised pressure (NaN or 0 off-hand)."""
+
+
+def stream_from_arrays(joints: np.ndarray, valid: np.ndarray, pressure: np.ndarray) -> HandStream:
+    cen, ok = hand_tracks(joints, valid)
+    return HandStream(cen, ok, np.asarray(joints, np.float32),
+                      np.nan_to_num(np.asarray(pressure, np.float32)).astype(np.float16))
+
+
+def corpus_streams(corpus: str | Path) -> list[HandStream]:
+    """Every episode of a corpus (EgoTouch layout; the chest video is not needed)."""
+    from .episode import find_episodes, read_episode
+    from .joints import fill_gaps
+
+    out = []
+    for path in find_episodes(corpus):
+        ep = read_episode(path, check_video=False, load_raw=False, require_video=False)
+        joints, valid = fill_gaps(ep.joints, ep.joints_valid, keys.MAX_INTERP_GAP)
+        out.append(stream_from_arrays(joints, valid, ep.pressure))
+    return out
+
+
+def hand_windows(streams: list[HandStream], history: int, horizon: int, touch: bool,
+                 stride: int = 3) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Every ``stride``-th frame K of every stream, per hand valid at K -> features (N, F),
+    targets (N, horizon, 2) normalised displacement from K (0 where unknown), mask (N, horizon)."""
+    xs, ys, ms = [], [], []
+    for s in streams:
+        t_len = s.centroids.shape[0]
+        for k in range(history - 1, t_len - 1, stride):
+            fut = np.arange(k + 1, k + 1 + horizon)
+            inside = fut < t_len
+            fut = np.minimum(fut, t_len - 1)
+            for h in range(2):
+                if not s.valid[k, h]:
+                    continue
+                m = inside & s.valid[fut, h]
+                ys.append(np.where(m[:, None], s.centroids[fut, h] - s.centroids[k, h], 0.0))
+                ms.append(m)
+                xs.append(hand_features(s.centroids, s.valid, s.joints, s.pressure, k, h, history, touch))
+    if not xs:
+        raise ValueError("no hand window: every stream is shorter than the history or has no valid hand")
+    return (np.stack(xs).astype(np.float32), np.stack(ys).astype(np.float32), np.stack(ms))

@@ -1,0 +1,69 @@
+"""``dtwm train-motion``: fit a checkpoint's motion layer (hands and camera, ``dtwm_model.motion``).
+
+    dtwm train-motion --checkpoint runs/tiny --corpus corpus/ --clips clips/
+    dtwm train-motion --checkpoint runs/tiny --synthetic 600 --clips clips/   # video-free synthetic hands
+    dtwm train-motion --checkpoint runs/tiny --corpus corpus/ --clips clips/ --no-touch   # ablation
+
+The hand head learns from every episode of ``--corpus`` (EgoTouch layout; only the joints and
+glove streams are read, so a ``video=False`` synthetic corpus serves) or of a video-free
+synthetic corpus of ``--synthetic`` episodes written to a temporary folder; the camera forecast
+from the clip videos of ``--clips``. Writes ``motion.safetensors`` and ``motion.json`` (config
+and held-out figures) into the checkpoint folder, which ``Predictor`` then uses.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import tempfile
+from pathlib import Path
+
+MOTION_SEED_OFFSET = 5000
+"""The video-free synthetic corpus of ``--synthetic`` uses seed MOTION_SEED_OFFSET + --seed (the
+training corpus of the default uses --seed, its held-out checks 1 and 1000 + --seed)."""
+
+
+def configure_parser(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--checkpoint", required=True, type=Path, help="checkpoint folder to add the layer to")
+    src = parser.add_mutually_exclusive_group(required=True)
+    src.add_argument("--corpus", type=Path, help="episodes whose hand tracks train the hand head")
+    src.add_argument("--synthetic", type=int, metavar="N",
+                     help="train the hand head on N video-free synthetic episodes instead")
+    parser.add_argument("--clips", required=True, type=Path, help="clip cache whose videos fit the camera forecast")
+    parser.add_argument("--steps", type=int, default=4000, help="hand head optimizer steps (default 4000)")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--no-touch", action="store_true", help="the hand head does not read the glove (ablation)")
+
+
+def synthetic_motion_corpus(root: Path, episodes: int, seed: int) -> Path:
+    from dtwm_data.synth import SynthConfig, synthesize_corpus
+
+    synthesize_corpus(root, config=SynthConfig(episodes=episodes, seed=MOTION_SEED_OFFSET + seed,
+                                               video=False), overwrite=True)
+    return root
+
+
+def run(args: argparse.Namespace) -> int:
+    from ..checkpoint import is_checkpoint
+    from ..motion import MotionConfig
+    from ..motion_training import train_motion
+
+    if not is_checkpoint(args.checkpoint):
+        print(f"dtwm train-motion: {args.checkpoint}: not a checkpoint folder (no config.json)", file=sys.stderr)
+        return 2
+    cfg = MotionConfig(touch=not args.no_touch)
+    with tempfile.TemporaryDirectory(prefix="dtwm_motion_") as tmp:
+        corpus = args.corpus or synthetic_motion_corpus(Path(tmp) / "corpus", args.synthetic, args.seed)
+        label = (f"synthetic, {args.synthetic} video-free episodes, seed {MOTION_SEED_OFFSET + args.seed}"
+                 if args.synthetic else None)
+        figures = train_motion(args.checkpoint, corpus, args.clips, cfg, steps=args.steps, seed=args.seed,
+                               corpus_label=label)
+    print(json.dumps(figures, indent=1))
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="dtwm train-motion", description=__doc__.split("\n\n")[0])
+    configure_parser(parser)
+    return run(parser.parse_args(argv))

@@ -1,0 +1,316 @@
+"""The motion layer: where each hand and the camera go next, and the frames that follow from it.
+
+Issue #10 measured why the tiny transformer alone cannot beat "hold frame K": under any
+per-pixel loss a thin finger that may move a few pixels is erased, and most of the held frame's
+error is the head's sway, which a 96x128 latent model does not resolve. The motion layer adds
+what a shape-preserving forecast needs, in three learned parts:
+
+* ``HandMotionHead``: per hand, an MLP from the observed hand track, pose and glove pressure
+  (``dtwm_data.motion_features``) to the hand's image displacement at each of the 36 predicted
+  frames; trained on the hand tracks of many episodes (``dtwm_model.motion_training``);
+* ``CameraMotion``: a linear predictor of the scene's global shift (ego-motion) at each predicted
+  frame from the shifts of the observed frames relative to frame K (phase correlation), with the
+  residual spread of each horizon, both fitted on the training clips;
+* ``layered_frames``: frame K with each hand's pixels (dark pixels in a box around its frame-K
+  position) lifted out and the hole filled from earlier frames, the background shifted by the
+  camera forecast and blurred by its uncertainty (the expected frame under that uncertainty),
+  blended with the transformer's own frames away from the hands, and the hands pasted back
+  whole at their predicted places.
+
+Every part starts at zero (zero-initialised output layer, zero camera map), so an untrained
+motion layer returns frame K exactly and the forecast is anchored on what is seen. Pure torch.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+import torch
+import torch.nn.functional as F
+
+from dtwm_data import keys
+from dtwm_data.config_base import ConfigBase, check
+
+MOTION_FILE = "motion.safetensors"
+MOTION_CONFIG = "motion.json"
+
+
+@dataclass
+class MotionConfig(ConfigBase):
+    """The motion layer of a checkpoint (``motion.json``)."""
+
+    history: int = 13
+    """Observed frames each hand's features read (K-12 .. K)."""
+    horizon: int = keys.PREDICT_FRAMES
+    """Predicted frames."""
+    hidden: int = 256
+    """Width of the hand head's two hidden layers."""
+    touch: bool = True
+    """Whether the hand head reads the glove (False: the vision-only ablation)."""
+    camera_past: int = 12
+    """Observed frames before K whose shift relative to K the camera forecast reads."""
+    camera_max_shift: float = 0.03
+    """A measured shift larger than this share of the frame is a failed measurement (the
+    correlation locked onto a moving hand or object): such training windows are dropped, and
+    at prediction the camera is then held."""
+    hand_box: float = 0.1875
+    """Half side of the box around a hand's frame-K position that holds its pixels, as a share
+    of the frame height (60 px at 320 rows)."""
+    hand_max_luma: float = 64.0
+    """A pixel in the box belongs to the hand when its mean RGB is below this (the gloves are
+    dark; the evaluation's silhouette threshold)."""
+    guard: float = 0.028
+    """Side of the square that dilates the hand regions (at frame K and where predicted) before
+    the transformer's frames are blended in, as a share of the frame height."""
+    camera_blur: float = 0.5
+    """Gaussian blur of the shifted background, in units of the camera forecast's residual spread
+    at each horizon (0: sharp)."""
+    model_blend: float = 0.5
+    """Share of the transformer's frames in the output away from the hands (0: the layered frames
+    only)."""
+
+    def __post_init__(self):
+        w = "MotionConfig"
+        check(self.history >= 5, f"{w}.history", f"must be >= 5, got {self.history}")
+        check(self.horizon >= 1, f"{w}.horizon", f"must be >= 1, got {self.horizon}")
+        check(self.hidden >= 1, f"{w}.hidden", f"must be >= 1, got {self.hidden}")
+        check(self.camera_past >= 1, f"{w}.camera_past", f"must be >= 1, got {self.camera_past}")
+        check(0.0 < self.camera_max_shift <= 0.5, f"{w}.camera_max_shift",
+              f"must lie in (0, 0.5], got {self.camera_max_shift}")
+        check(0.0 < self.hand_box <= 1.0, f"{w}.hand_box", f"must lie in (0, 1], got {self.hand_box}")
+        check(0.0 < self.hand_max_luma < 255.0, f"{w}.hand_max_luma",
+              f"must lie in (0, 255), got {self.hand_max_luma}")
+        check(0.0 <= self.guard <= 0.5, f"{w}.guard", f"must lie in [0, 0.5], got {self.guard}")
+        check(self.camera_blur >= 0.0, f"{w}.camera_blur", f"must be >= 0, got {self.camera_blur}")
+        check(0.0 <= self.model_blend <= 1.0, f"{w}.model_blend",
+              f"must lie in [0, 1], got {self.model_blend}")
+
+
+class HandMotionHead(torch.nn.Module):
+    """(N, features) -> (N, horizon, 2) normalised (dy, dx) displacement from frame K."""
+
+    def __init__(self, num_features: int, cfg: MotionConfig):
+        super().__init__()
+        self.cfg = cfg
+        self.register_buffer("mean", torch.zeros(num_features))
+        self.register_buffer("std", torch.ones(num_features))
+        self.net = torch.nn.Sequential(
+            torch.nn.Linear(num_features, cfg.hidden), torch.nn.GELU(),
+            torch.nn.Linear(cfg.hidden, cfg.hidden), torch.nn.GELU(),
+            torch.nn.Linear(cfg.hidden, cfg.horizon * 2))
+        torch.nn.init.zeros_(self.net[-1].weight)  # untrained: no motion (the held frame)
+        torch.nn.init.zeros_(self.net[-1].bias)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return self.net((x - self.mean) / self.std).view(x.shape[0], self.cfg.horizon, 2)
+
+
+class CameraMotion(torch.nn.Module):
+    """Past shifts (camera_past, 2) relative to frame K -> future shifts (horizon, 2), same
+    units, with the fitted residual spread (horizon, 2). One linear map per axis, no bias: a
+    shift measured in any unit forecasts in that unit."""
+
+    def __init__(self, cfg: MotionConfig):
+        super().__init__()
+        self.register_buffer("weight", torch.zeros(cfg.camera_past, cfg.horizon))
+        self.register_buffer("spread", torch.zeros(cfg.horizon, 2))
+
+    def forward(self, past: torch.Tensor) -> torch.Tensor:
+        return (past.T.to(self.weight) @ self.weight).T  # (horizon, 2)
+
+
+# ------------------------------------------------------------------------ measurement
+def _hann(h: int, w: int, device) -> torch.Tensor:
+    return torch.outer(torch.hann_window(h, periodic=False, device=device),
+                       torch.hann_window(w, periodic=False, device=device))
+
+
+def _subpixel(r: torch.Tensor, i: int, axis: int) -> float:
+    n = r.shape[axis]
+    a, b, c = (float(r.select(axis, (i + d) % n)) for d in (-1, 0, 1))
+    den = a - 2 * b + c
+    return 0.0 if abs(den) < 1e-12 else 0.5 * (a - c) / den
+
+
+def phase_shifts(frames: torch.Tensor, ref: int, others: range) -> torch.Tensor:
+    """Global shift of each frame in ``others`` relative to frame ``ref`` by phase correlation.
+
+    frames (F, H, W) float grey; returns (len(others), 2) normalised (dy, dx): content at
+    (y, x) in frame ``ref`` sits near (y + dy * H, x + dx * W) in the other frame.
+    """
+    f, h, w = frames.shape
+    win = _hann(h, w, frames.device)
+    spec = torch.fft.rfft2(frames * win)
+    out = torch.zeros(len(others), 2)
+    for n, j in enumerate(others):
+        cross = spec[j] * spec[ref].conj()
+        r = torch.fft.irfft2(cross / cross.abs().clamp_min(1e-9), s=(h, w))
+        i = int(torch.argmax(r))
+        iy, ix = divmod(i, w)
+        dy = iy + _subpixel(r[:, ix], iy, 0)
+        dx = ix + _subpixel(r[iy], ix, 0)
+        out[n, 0] = (dy if dy <= h / 2 else dy - h) / h
+        out[n, 1] = (dx if dx <= w / 2 else dx - w) / w
+    return out
+
+
+def grey(video: torch.Tensor) -> torch.Tensor:
+    """(3, F, H, W) in [-1, 1] -> (F, H, W) grey."""
+    return video.mean(0)
+
+
+# ------------------------------------------------------------------------ composition
+def hand_masks(frame: torch.Tensor, centroids, valid, cfg: MotionConfig) -> list[torch.Tensor]:
+    """Frame K (3, H, W) in [-1, 1] -> per hand a (H, W) bool mask of its dark pixels inside
+    the box around its normalised (y, x) centroid; empty where the hand is not valid."""
+    _, h, w = frame.shape
+    dark = (frame.mean(0) + 1.0) * 127.5 < cfg.hand_max_luma
+    half = cfg.hand_box * h
+    masks = []
+    for (cy, cx), ok in zip(centroids, valid):
+        m = torch.zeros(h, w, dtype=torch.bool, device=frame.device)
+        if ok:
+            y0, y1 = int(max(0, cy * h - half)), int(min(h, cy * h + half))
+            x0, x1 = int(max(0, cx * w - half)), int(min(w, cx * w + half))
+            m[y0:y1, x0:x1] = dark[y0:y1, x0:x1]
+        masks.append(m)
+    return masks
+
+
+def fill_behind(video: torch.Tensor, k: int, hole: torch.Tensor, cfg: MotionConfig) -> torch.Tensor:
+    """Frame K with the ``hole`` pixels taken from the latest earlier frame where they were not
+    dark (the background a hand uncovers); pixels never seen uncovered keep frame K."""
+    base = video[:, k].clone()
+    todo = hole.clone()
+    for j in range(k - 1, -1, -1):
+        if not todo.any():
+            break
+        ok = todo & ((video[:, j].mean(0) + 1.0) * 127.5 >= cfg.hand_max_luma)
+        base[:, ok] = video[:, j][:, ok]
+        todo &= ~ok
+    return base
+
+
+def shift_frame(frame: torch.Tensor, dy: float, dx: float) -> torch.Tensor:
+    """(3, H, W) moved by normalised (dy, dx), bilinear, borders repeated."""
+    if dy == 0.0 and dx == 0.0:
+        return frame
+    theta = torch.tensor([[[1.0, 0.0, -2.0 * dx], [0.0, 1.0, -2.0 * dy]]], dtype=frame.dtype,
+                         device=frame.device)
+    grid = F.affine_grid(theta, (1, *frame.shape), align_corners=False)
+    return F.grid_sample(frame[None], grid, mode="bilinear", padding_mode="border",
+                         align_corners=False)[0]
+
+
+def blur(frame: torch.Tensor, sigma: float) -> torch.Tensor:
+    """Separable Gaussian blur of (3, H, W), sigma in pixels (below 0.3: unchanged)."""
+    if sigma < 0.3:
+        return frame
+    r = max(1, int(3 * sigma + 0.5))
+    x = torch.arange(-r, r + 1, dtype=frame.dtype, device=frame.device)
+    g = torch.exp(-0.5 * (x / sigma) ** 2)
+    g = g / g.sum()
+    pad = F.pad(frame[None], (r, r, r, r), mode="replicate")
+    out = F.conv2d(pad, g.view(1, 1, 1, -1).expand(3, 1, 1, -1), groups=3)
+    return F.conv2d(out, g.view(1, 1, -1, 1).expand(3, 1, -1, 1), groups=3)[0]
+
+
+def _paste(frame: torch.Tensor, src: torch.Tensor, mask: torch.Tensor, dy: int, dx: int
+           ) -> torch.Tensor:
+    ys, xs = torch.nonzero(mask, as_tuple=True)
+    ny, nx = ys + dy, xs + dx
+    keep = (ny >= 0) & (ny < frame.shape[1]) & (nx >= 0) & (nx < frame.shape[2])
+    frame[:, ny[keep], nx[keep]] = src[:, ys[keep], xs[keep]]
+    return frame
+
+
+def _dilate(mask: torch.Tensor, side: int) -> torch.Tensor:
+    if side <= 1:
+        return mask
+    m = mask[None, None].float()
+    return F.max_pool2d(m, side, stride=1, padding=side // 2)[0, 0, : mask.shape[0], : mask.shape[1]] > 0
+
+
+def layered_frames(video: torch.Tensor, k: int, masks: list[torch.Tensor], hand_shift: torch.Tensor,
+                   camera_shift: torch.Tensor, camera_spread: torch.Tensor, cfg: MotionConfig,
+                   model_frames: torch.Tensor | None = None) -> torch.Tensor:
+    """The motion layer's frames (3, horizon, H, W) in [-1, 1].
+
+    video (3, >= K+1, H, W) observed frames; masks per hand at frame K; hand_shift (2, horizon,
+    2) and camera_shift (horizon, 2) normalised (dy, dx) from frame K; camera_spread (horizon,
+    2) the forecast's residual spread; model_frames (3, horizon, H, W) the transformer's frames
+    at the same size, blended in with ``cfg.model_blend`` away from the hands.
+    """
+    _, _, h, w = video.shape
+    frame_k = video[:, k]
+    hole = torch.zeros(h, w, dtype=torch.bool, device=video.device)
+    for m in masks:
+        hole |= m
+    base = fill_behind(video, k, hole, cfg) if hole.any() else frame_k
+    side = int(round(cfg.guard * h)) | 1
+    out = []
+    for t in range(hand_shift.shape[1]):
+        frame = shift_frame(base, float(camera_shift[t, 0]), float(camera_shift[t, 1]))
+        sigma = cfg.camera_blur * float(camera_spread[t, 0] * h + camera_spread[t, 1] * w) / 2
+        frame = blur(frame, sigma)
+        moved = [(int(round(float(hand_shift[i, t, 0]) * h)), int(round(float(hand_shift[i, t, 1]) * w)))
+                 for i in range(len(masks))]
+        if model_frames is not None and cfg.model_blend > 0:
+            guard = hole.clone()
+            for m, (dy, dx) in zip(masks, moved):
+                guard |= _paste(torch.zeros(1, h, w, device=video.device), torch.ones(1, h, w, device=video.device),
+                                m, dy, dx)[0] > 0
+            free = ~_dilate(guard, side)
+            mixed = (1 - cfg.model_blend) * frame + cfg.model_blend * model_frames[:, t]
+            frame = torch.where(free[None], mixed, frame)
+        else:
+            frame = frame.clone()
+        for m, (dy, dx) in zip(masks, moved):
+            if m.any():
+                frame = _paste(frame, frame_k, m, dy, dx)
+        out.append(frame)
+    return torch.stack(out, dim=1)
+
+
+# ------------------------------------------------------------------------ the layer
+class MotionLayer(torch.nn.Module):
+    """Hand head + camera forecast of one checkpoint (``motion.safetensors`` + ``motion.json``)."""
+
+    def __init__(self, cfg: MotionConfig, num_features: int):
+        super().__init__()
+        self.cfg = cfg
+        self.num_features = int(num_features)
+        self.hands = HandMotionHead(self.num_features, cfg)
+        self.camera = CameraMotion(cfg)
+
+    def save(self, folder: str | Path, meta: dict | None = None) -> None:
+        from .checkpoint import _save_tensors
+
+        folder = Path(folder)
+        doc = {"config": self.cfg.to_dict(), "num_features": self.num_features, **(meta or {})}
+        (folder / MOTION_CONFIG).write_text(json.dumps(doc, indent=2) + "\n")
+        _save_tensors(self.state_dict(), folder / MOTION_FILE)
+
+    @classmethod
+    def load(cls, folder: str | Path) -> "MotionLayer":
+        from .checkpoint import read_safetensors
+
+        folder = Path(folder)
+        path = folder / MOTION_CONFIG
+        try:
+            doc = json.loads(path.read_text())
+            layer = cls(MotionConfig.from_dict(doc["config"]), int(doc["num_features"]))
+        except (OSError, ValueError, KeyError, TypeError) as exc:
+            raise ValueError(f"{path}: unreadable motion layer config ({exc})") from exc
+        state = read_safetensors(folder / MOTION_FILE)
+        try:
+            layer.load_state_dict(state)
+        except RuntimeError as exc:
+            raise ValueError(f"{folder / MOTION_FILE}: does not match {path} ({exc})") from exc
+        return layer.eval().requires_grad_(False)
+
+
+def has_motion(folder: str | Path) -> bool:
+    return (Path(folder) / MOTION_FILE).is_file() and (Path(folder) / MOTION_CONFIG).is_file()

@@ -1,0 +1,140 @@
+"""Fitting the motion layer (``dtwm_model.motion``) of a checkpoint.
+
+* The hand head learns from hand-track windows (``dtwm_data.motion_features.hand_windows``) of
+  a corpus's episodes: squared error of the displacement, so under doubt it predicts the mean
+  (a small move, which costs little) rather than a confident wrong one. One tenth of the
+  episodes is held out and the fit reports its error against predicting no motion.
+* The camera forecast is a ridge regression from the observed frames' global shifts to the
+  future ones, on windows measured in the training clips (every frame phase-correlated with
+  the window's frame K, as at prediction); its residual spread per horizon is kept for the
+  blur.
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from .motion import MotionConfig, MotionLayer, grey, phase_shifts
+
+
+def _split(n: int, seed: int, share: float = 0.1) -> tuple[np.ndarray, np.ndarray]:
+    order = np.random.default_rng(seed).permutation(n)
+    cut = max(1, int(round(n * share))) if n > 1 else 0
+    return order[cut:], order[:cut]
+
+
+def fit_hand_head(layer: MotionLayer, streams: list, steps: int = 4000, seed: int = 0,
+                  batch: int = 512, lr: float = 1e-3, log=print) -> dict:
+    """Train ``layer.hands`` on ``streams`` (one per episode); returns held-out figures."""
+    from dtwm_data.motion_features import hand_windows
+
+    cfg = layer.cfg
+    train_idx, val_idx = _split(len(streams), seed)
+    x, y, m = hand_windows([streams[i] for i in train_idx], cfg.history, cfg.horizon, cfg.touch)
+    x, y, m = torch.from_numpy(x), torch.from_numpy(y), torch.from_numpy(m).float()[..., None]
+    head = layer.hands
+    head.mean.copy_(x.mean(0))
+    head.std.copy_(x.std(0) + 1e-3)
+    torch.manual_seed(seed)
+    opt = torch.optim.AdamW(head.net.parameters(), lr, weight_decay=0.01)
+    sched = torch.optim.lr_scheduler.CosineAnnealingLR(opt, max(steps, 1))
+    head.train()
+    t0 = time.perf_counter()
+    for step in range(steps):
+        idx = torch.randint(0, len(x), (min(batch, len(x)),))
+        err = ((head(x[idx]) - y[idx]) * 10.0) ** 2 * m[idx]  # x10: errors near 1, not 0.01
+        loss = err.sum() / m[idx].sum().clamp_min(1.0)
+        opt.zero_grad()
+        loss.backward()
+        opt.step()
+        sched.step()
+        if log and (step % 1000 == 0 or step == steps - 1):
+            log(f"hand head step {step}: loss {loss.item():.4f}")
+    head.eval()
+    figures = {"train_windows": int(len(x)), "train_episodes": int(len(train_idx)),
+               "steps": steps, "seconds": round(time.perf_counter() - t0, 1)}
+    if len(val_idx):
+        xv, yv, mv = hand_windows([streams[i] for i in val_idx], cfg.history, cfg.horizon, cfg.touch,
+                                  stride=12)
+        xv, yv, mv = torch.from_numpy(xv), torch.from_numpy(yv), torch.from_numpy(mv).float()[..., None]
+        with torch.no_grad():
+            pred = head(xv)
+        px = 1.0 / mv.sum().clamp_min(1.0)
+        figures.update(heldout_windows=int(len(xv)), heldout_episodes=int(len(val_idx)),
+                       heldout_mse_no_motion=float((yv ** 2 * mv).sum() * px),
+                       heldout_mse=float(((pred - yv) ** 2 * mv).sum() * px))
+    return figures
+
+
+def camera_windows(store, cfg: MotionConfig, stride: int = 6, max_episodes: int | None = None
+                   ) -> tuple[np.ndarray, np.ndarray]:
+    """Measured camera windows of a clip store: per episode (its consecutive clips joined) and
+    every ``stride``-th frame K, the global shift of frames K-camera_past .. K-1 (past) and
+    K+1 .. K+horizon (future) relative to frame K, normalised, each axis a row:
+    (2 N, camera_past), (2 N, horizon). Measured at half the clips' size, as at prediction
+    (relative to frame K, not chained: chained steps drift). Windows with a shift beyond
+    ``cfg.camera_max_shift`` are dropped (a failed measurement)."""
+    from .inputs import frames_to_tensor
+
+    by_episode: dict[str, list] = {}
+    for cid in store.clip_ids:
+        meta = store.meta(cid)
+        by_episode.setdefault(meta["episode"], []).append((int(meta["start_frame"]), cid))
+    past, fut = [], []
+    p, n = cfg.camera_past, cfg.horizon
+    for clips in list(by_episode.values())[:max_episodes]:
+        clips.sort()
+        video = np.concatenate([np.asarray(store.read_video(cid)) for _, cid in clips])
+        g = grey(frames_to_tensor(video, (video.shape[1] // 2, video.shape[2] // 2)))
+        for k in range(p, len(g) - n, stride):
+            span = g[k - p:k + n + 1]
+            shifts = phase_shifts(span, p, [j for j in range(len(span)) if j != p]).numpy()
+            if np.abs(shifts).max() > cfg.camera_max_shift:
+                continue  # a failed measurement somewhere in the window
+            past += [shifts[:p, 0], shifts[:p, 1]]
+            fut += [shifts[p:, 0], shifts[p:, 1]]
+    if not past:
+        raise ValueError("no camera window: every episode is shorter than camera_past + horizon + 1")
+    return np.asarray(past), np.asarray(fut)
+
+
+def fit_camera(layer: MotionLayer, past: np.ndarray, fut: np.ndarray, ridge: float = 1e-3) -> dict:
+    """Ridge fit of ``layer.camera`` (one map for both axes) on measured windows."""
+    x, y = past, fut
+    scale = max(float(np.mean(x ** 2)), 1e-12)  # the ridge in the data's own units
+    w = np.linalg.solve(x.T @ x + ridge * scale * len(x) * np.eye(x.shape[1]), x.T @ y)
+    resid = (x @ w - y).reshape(-1, 2, y.shape[1])  # rows alternate dy, dx
+    layer.camera.weight.copy_(torch.from_numpy(w).float())
+    layer.camera.spread.copy_(torch.from_numpy(np.sqrt((resid ** 2).mean(0)).T.copy()).float())
+    return {"windows": int(len(x) // 2), "mse_no_motion": float((y ** 2).mean()),
+            "mse": float(((x @ w - y) ** 2).mean())}
+
+
+def train_motion(folder: str | Path, corpus: str | Path, clips: str | Path,
+                 cfg: MotionConfig | None = None, steps: int = 4000, seed: int = 0, log=print,
+                 corpus_label: str | None = None) -> dict:
+    """Fit a motion layer (hands from ``corpus``'s episodes, camera from ``clips``) and save it
+    into the checkpoint ``folder``; returns the figures also stored in ``motion.json``."""
+    from dtwm_data.clips import ClipStore
+    from dtwm_data.motion_features import corpus_streams, feature_size
+
+    cfg = cfg or MotionConfig()
+    layer = MotionLayer(cfg, feature_size(cfg.history, cfg.touch))
+    t0 = time.perf_counter()
+    streams = corpus_streams(corpus)
+    if not streams:
+        raise ValueError(f"{corpus}: no episode to train the hand head on")
+    hands = fit_hand_head(layer, streams, steps=steps, seed=seed, log=log)
+    camera = fit_camera(layer, *camera_windows(ClipStore(clips), cfg))
+    figures = {"hands": hands, "camera": camera, "corpus": corpus_label or str(corpus), "clips": str(clips),
+               "seed": seed, "seconds": round(time.perf_counter() - t0, 1)}
+    if log:
+        log(f"motion layer: hand head held-out MSE {hands.get('heldout_mse', float('nan')):.3e} vs "
+            f"{hands.get('heldout_mse_no_motion', float('nan')):.3e} without motion; camera MSE "
+            f"{camera['mse']:.3e} vs {camera['mse_no_motion']:.3e}")
+    layer.save(folder, {"figures": figures})
+    return figures
