@@ -15,9 +15,10 @@ machinery, nothing of the node imported):
    planner message) is scored against the frames that actually followed frame K in the episode
    (K = the camera frame whose stamp is the prediction's t_K).
 
-The node publishes at the model resolution, so the held frame is taken at that resolution too
-(frame K resized as the node resizes its input: what an untrained anchored node publishes), and
-both are upsampled bilinearly to the clip resolution 320 x 432, where the ground truth and the
+The held frame is taken at the resolution the node publishes (``--frames-size model``, the
+default: frame K resized as the node resizes its input, what an untrained anchored node
+publishes; ``camera``: frame K as the camera gave it), and both are resized bilinearly to the
+clip resolution 320 x 432, where the ground truth and the
 hand centroids (skeleton render, as the clip cache computes them) live. Metrics, intervals and
 files are those of ``default_vs_trivial.py``. Predictions of one episode are 1.2 s apart by
 default, so their 36-frame futures do not overlap; the intervals still treat predictions as
@@ -49,6 +50,8 @@ def parse_args(argv=None):
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--checkpoint", default="", help="checkpoint folder (default: bundled)")
     p.add_argument("--episodes", type=int, default=3, help="held-out synthetic episodes (one bag each)")
+    p.add_argument("--frames-size", choices=("model", "camera"), default="model",
+                   help="node parameter frames_size: the model resolution (default) or the camera's")
     p.add_argument("--frames", type=int, default=400, help="frames per episode")
     p.add_argument("--seed", type=int, default=1, help="corpus seed (the default trains on 0)")
     p.add_argument("--prediction-period", type=float, default=1.2, help="node parameter prediction_period (s)")
@@ -215,7 +218,8 @@ def main(argv=None) -> int:
         spinner = BackgroundSpin(executor)
         try:
             log = work / "predictor.log"
-            node = start_predictor(args.checkpoint, args.prediction_period, log)
+            node = start_predictor(args.checkpoint, args.prediction_period, log,
+                                   ["-p", f"frames_size:={args.frames_size}"])
             wait_until_loaded(recorder, node, log, deadline)
             for i, (episode, bag) in enumerate(bags):
                 done = play(bag, recorder, deadline, args.settle)
@@ -234,15 +238,16 @@ def main(argv=None) -> int:
         return 1
     table = comparison(rows)
     print(f"{len(rows)} online predictions (seed {args.seed}, ROS_DOMAIN_ID "
-          f"{os.environ.get('ROS_DOMAIN_ID', '0')}); model and held frame at the model resolution, "
-          f"upsampled to {keys.CACHE_H}x{keys.CACHE_W}")
+          f"{os.environ.get('ROS_DOMAIN_ID', '0')}); model and held frame at the published resolution "
+          f"(frames_size {args.frames_size}), resized to {keys.CACHE_H}x{keys.CACHE_W}")
     print(summarise(table))
     gates = [m for m in GATES if not table[m]["model_better"]]
     print("all four margins exclude 0 in the model's favour" if not gates else f"NOT shown: {', '.join(gates)}")
     if args.out:
         write_results(args.out, rows, table, {"checkpoint": args.checkpoint or "bundled", "seed": args.seed,
                                               "episodes": args.episodes, "frames": args.frames,
-                                              "predictions": len(rows), "online": True})
+                                              "predictions": len(rows), "online": True,
+                                              "frames_size": args.frames_size})
     return 0
 
 

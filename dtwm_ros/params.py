@@ -85,6 +85,10 @@ PARAMS: tuple[ParamSpec, ...] = (
     ParamSpec("frames_mode", "burst", "burst: the predicted frames go out at once (planners); "
               "paced: released one camera period apart (image viewers)",
               choices=("burst", "paced")),
+    ParamSpec("frames_size", "model", "model: predicted frames at the model resolution (96x128 "
+              "for the bundled model; least time); camera: at the camera's resolution, frame K's "
+              "full detail with the predicted change and motion (anchored models; others are "
+              "published at the model resolution)", choices=("model", "camera")),
     ParamSpec("clean_period", 5.0, "seconds of clean input after which a WARN returns to OK",
               0.1, 3600.0),
     ParamSpec("input_timeout", 1.0, "seconds of stamp or wall time without a message after "

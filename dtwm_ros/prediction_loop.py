@@ -139,6 +139,8 @@ class LoopOptions:
     """How many of the predicted frames are kept."""
     num_samples: int = 1
     """Samples drawn per window in one batched forward (the spread is published above 1)."""
+    frames_size: str = "model"
+    """"model" (the model resolution) or "camera" (the observed frames' size)."""
 
 
 class PredictionLoop:
@@ -307,6 +309,8 @@ class PredictionLoop:
             gen = torch.Generator().manual_seed(int(options.seed))
             # num_samples only when asked for: a predictor without samples still serves S = 1
             extra = {"num_samples": options.num_samples} if options.num_samples > 1 else {}
+            if options.frames_size == "camera":
+                extra["out_hw"] = tuple(np.asarray(window.frames).shape[1:3])
             prediction = predictor.predict(window, generator=gen,
                                            cancel=_Cancel(self._stop, self._cancel_current),
                                            **extra)

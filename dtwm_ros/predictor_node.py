@@ -173,7 +173,7 @@ class PredictorNode(LifecycleNode):
     def _loop_options(self) -> LoopOptions:
         return LoopOptions(sampler=P.sampler_settings(self.cfg),
                            seed=self.cfg["seed"], predict_frames=self.cfg["predict_frames"],
-                           num_samples=self.cfg["num_samples"])
+                           num_samples=self.cfg["num_samples"], frames_size=self.cfg["frames_size"])
 
     def _on_set_parameters(self, parameters: list[Parameter]) -> SetParametersResult:
         """Validate only: nothing is applied until every parameter of the call is accepted."""
@@ -189,7 +189,7 @@ class PredictorNode(LifecycleNode):
             self.window.set_task(self.cfg["task"])  # the fallback, until `task` is published
         if "clean_period" in names:
             self.health.clean_s = self.cfg["clean_period"]
-        if names & set(P.SAMPLER_PARAMS + ("sampler", "seed", "predict_frames", "num_samples")):
+        if names & set(P.SAMPLER_PARAMS + ("sampler", "seed", "predict_frames", "num_samples", "frames_size")):
             self.loop.set_options(self._loop_options())
         SE.after_set(self, names)
 

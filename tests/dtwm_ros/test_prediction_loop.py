@@ -32,9 +32,10 @@ class FakePredictor:
         self.configured.append(kw)
         self.steps = kw["num_inference_steps"]
 
-    def predict(self, window, generator=None, cancel=None):
+    def predict(self, window, generator=None, cancel=None, out_hw=None):
         from dtwm_model.sampler import SamplingCancelled
 
+        self.out_hw = out_hw
         self.started.set()
         if self.fail:
             raise RuntimeError("boom")
@@ -47,7 +48,8 @@ class FakePredictor:
 
 
 def _window(tag: int):
-    return SimpleNamespace(tag=tag, pressure=np.zeros((13, 2, 21, 21), np.float32))
+    return SimpleNamespace(tag=tag, pressure=np.zeros((13, 2, 21, 21), np.float32),
+                           frames=np.zeros((13, 48, 64, 3), np.uint8))
 
 
 def _loop(predictor, steps=1, **kw):
@@ -79,6 +81,18 @@ def test_results_come_back_through_the_callback_and_newest_window_wins():
     assert loop.windows_dropped == 2 and loop.predictions == 2
     assert results[0].frames.shape[0] == keys.PREDICT_FRAMES
     assert [c.hand for c in results[0].contacts] == list(keys.HANDS)
+    loop.stop()
+
+
+@pytest.mark.parametrize("size,expect", [("model", None), ("camera", (48, 64))])
+def test_frames_size_camera_asks_for_the_observed_frames_size(size, expect):
+    pred = FakePredictor()
+    loop, results, _ = _loop(pred, frames_size=size)
+    loop.start_loading()
+    assert loop.wait_loaded(5)
+    loop.submit(_window(1))
+    assert _wait(lambda: len(results) == 1)
+    assert pred.out_hw == expect
     loop.stop()
 
 
