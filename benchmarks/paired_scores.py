@@ -38,7 +38,10 @@ def main(argv=None) -> int:
     args = p.parse_args(argv)
     rows = [json.load(open(f)) for f in (args.a, args.b)]
     table = paired(*rows)
-    text = summarise(table).replace("model - held", f"{args.names[0]} - {args.names[1]}")
+    head, *body = summarise(table).split("\n")
+    a, b = args.names
+    head = f"{'metric':<18}{a:>10}{b:>10}{a + ' - ' + b + ' [95% CI]':>32}  verdict"
+    text = "\n".join([head, *body])
     print(f"{args.names[0]} ({args.a}) against {args.names[1]} ({args.b}), clip-paired")
     print(text.replace("HELD FRAME BETTER", f"{args.names[1].upper()} BETTER").replace(
         "model better", f"{args.names[0]} better"))

@@ -283,8 +283,9 @@ def layered_frames(video: torch.Tensor, k: int, masks: list[torch.Tensor], hand_
         for t, ny, nx, _, _ in moved:
             guard[t, ny, nx] = True
         side = int(round(cfg.guard * h)) | 1
-        if side > 1:
-            guard = F.max_pool2d(guard[:, None].float(), side, stride=1, padding=side // 2)[:, 0] > 0
+        if side > 1:  # a square dilation as two 1-D passes: 2 side instead of side^2 per pixel
+            g = F.max_pool2d(guard[:, None].float(), (1, side), stride=1, padding=(0, side // 2))
+            guard = F.max_pool2d(g, (side, 1), stride=1, padding=(side // 2, 0))[:, 0] > 0
         mixed = (1 - cfg.model_blend) * out + cfg.model_blend * model_frames.permute(1, 0, 2, 3)
         out = torch.where(guard[:, None], out, mixed)
     for t, ny, nx, sy, sx in moved:  # hands last, whole, over everything

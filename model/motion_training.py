@@ -21,6 +21,20 @@ import torch
 from .motion import MotionConfig, MotionLayer, grey, phase_shifts
 
 
+MOTION_SEED_OFFSET = 5000
+"""A video-free synthetic motion corpus uses seed MOTION_SEED_OFFSET + seed (the default's training
+corpus uses the seed itself, its held-out checks 1 and 1000 + seed)."""
+
+
+def synthetic_motion_corpus(root: Path, episodes: int, seed: int) -> Path:
+    """Write ``episodes`` video-free synthetic episodes (joints and glove streams) to ``root``."""
+    from dtwm_data.synth import SynthConfig, synthesize_corpus
+
+    synthesize_corpus(root, config=SynthConfig(episodes=episodes, seed=MOTION_SEED_OFFSET + seed,
+                                               video=False), overwrite=True)
+    return root
+
+
 def _split(n: int, seed: int, share: float = 0.1) -> tuple[np.ndarray, np.ndarray]:
     order = np.random.default_rng(seed).permutation(n)
     cut = max(1, int(round(n * share))) if n > 1 else 0

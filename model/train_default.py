@@ -122,8 +122,7 @@ def _versions() -> dict:
 
 def add_motion_layer(args: argparse.Namespace, work: Path, clips: Path) -> dict:
     """The motion layer into ``--out`` (its figures, for the provenance); ~2-3 minutes."""
-    from .commands.train_motion import MOTION_SEED_OFFSET, synthetic_motion_corpus
-    from .motion_training import train_motion
+    from .motion_training import MOTION_SEED_OFFSET, synthetic_motion_corpus, train_motion
 
     corpus = synthetic_motion_corpus(work / "motion_corpus", args.motion_episodes, args.seed)
     label = f"synthetic, {args.motion_episodes} video-free episodes, seed {MOTION_SEED_OFFSET + args.seed}"

@@ -19,10 +19,6 @@ import sys
 import tempfile
 from pathlib import Path
 
-MOTION_SEED_OFFSET = 5000
-"""The video-free synthetic corpus of ``--synthetic`` uses seed MOTION_SEED_OFFSET + --seed (the
-training corpus of the default uses --seed, its held-out checks 1 and 1000 + --seed)."""
-
 
 def configure_parser(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--checkpoint", required=True, type=Path, help="checkpoint folder to add the layer to")
@@ -36,18 +32,10 @@ def configure_parser(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--no-touch", action="store_true", help="the hand head does not read the glove (ablation)")
 
 
-def synthetic_motion_corpus(root: Path, episodes: int, seed: int) -> Path:
-    from dtwm_data.synth import SynthConfig, synthesize_corpus
-
-    synthesize_corpus(root, config=SynthConfig(episodes=episodes, seed=MOTION_SEED_OFFSET + seed,
-                                               video=False), overwrite=True)
-    return root
-
-
 def run(args: argparse.Namespace) -> int:
     from ..checkpoint import is_checkpoint
     from ..motion import MotionConfig
-    from ..motion_training import train_motion
+    from ..motion_training import MOTION_SEED_OFFSET, synthetic_motion_corpus, train_motion
 
     if not is_checkpoint(args.checkpoint):
         print(f"dtwm train-motion: {args.checkpoint}: not a checkpoint folder (no config.json)", file=sys.stderr)
