@@ -228,8 +228,13 @@ def blur(frame: torch.Tensor, sigma: float) -> torch.Tensor:
 def blur_frames(frames: torch.Tensor, sigmas: torch.Tensor) -> torch.Tensor:
     """(T, 3, H, W) each blurred by its own sigma (T,) in pixels, one batched FFT; the frames
     are padded by repetition first so the transform's wrap-around never reaches them."""
-    if float(sigmas.max()) < 0.3:
+    wide = sigmas >= 0.3  # the rest stay sharp (a blur below 0.3 px is not visible)
+    if not bool(wide.any()):
         return frames
+    if not bool(wide.all()):
+        out = frames.clone()
+        out[wide] = blur_frames(frames[wide], sigmas[wide])
+        return out
     _, _, h, w = frames.shape
     r = int(3 * float(sigmas.max()) + 1)
     pad = F.pad(frames, (r, r, r, r), mode="replicate")
