@@ -34,7 +34,7 @@ from .health import Health
 
 # Stages of one prediction in the order they run (``PredictionResult.timings``); each denoising
 # step is reported too, as ``timing/step_<i>_ms``.
-TIMINGS = ("window", "queue", "inputs", "text", "cache", "denoise", "decode", "contacts", "total",
+TIMINGS = ("window", "queue", "inputs", "text", "cache", "denoise", "decode", "motion", "contacts", "total",
            "outputs", "publish")
 
 
