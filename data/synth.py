@@ -534,6 +534,13 @@ def _write_corpus_files(root: Path, plans: list[EpisodePlan], config: SynthConfi
     (meta / SYNTH_INFO).write_text(json.dumps(info, indent=1, default=str))
 
 
+def written_frames(episode: str | Path) -> int:
+    """Frames of an episode folder :func:`synthesize_corpus` wrote: the rows of its glove
+    stream (one JSON line per frame, with or without video)."""
+    with open(Path(episode) / keys.JQ_PRESSURE, "rb") as fh:
+        return sum(1 for _ in fh)
+
+
 def synthesize_corpus(out: str | Path, episodes: int | None = None, seed: int | None = None, *,
                       config: SynthConfig | None = None, progress: bool = False,
                       overwrite: bool = False) -> list[Path]:

@@ -6,6 +6,8 @@ one value per frame; averaging over the scored window happens in :mod:`dtwm_eval
 
 from __future__ import annotations
 
+import math
+
 import cv2
 import numpy as np
 from skimage.metrics import structural_similarity
@@ -31,20 +33,35 @@ def resize_frames(frames: np.ndarray, hw: tuple[int, int]) -> np.ndarray:
     return out
 
 
-def psnr_frames(pred: np.ndarray, gt: np.ndarray) -> np.ndarray:
-    """Per-frame PSNR = 10 log10(255^2 / MSE) over all RGB pixels of the frame (dB).
-
-    Identical frames give +inf, as scikit-image's ``peak_signal_noise_ratio`` does.
-    """
+def _squared_errors(pred: np.ndarray, gt: np.ndarray) -> tuple[np.ndarray, int]:
+    """Per-frame sums of squared errors over all RGB pixels (exact integers, (T,) int64) and
+    the number of values per frame."""
     _check_pair(pred, gt)
     if pred.ndim == 3:
         pred, gt = pred[None], gt[None]
     # exact integer squared error: uint8 differences fit int16, their squares int32
     diff = pred.astype(np.int16) - gt.astype(np.int16)
     sq = np.square(diff, dtype=np.int32).reshape(len(diff), -1)  # (T, H*W*3)
-    mse = sq.sum(axis=1, dtype=np.int64) / sq.shape[1]  # (T,)
+    return sq.sum(axis=1, dtype=np.int64), sq.shape[1]
+
+
+def psnr_frames(pred: np.ndarray, gt: np.ndarray) -> np.ndarray:
+    """Per-frame PSNR = 10 log10(255^2 / MSE) over all RGB pixels of the frame (dB).
+
+    Identical frames give +inf, as scikit-image's ``peak_signal_noise_ratio`` does.
+    """
+    sums, n = _squared_errors(pred, gt)
     with np.errstate(divide="ignore"):
-        return 10.0 * np.log10(_MAX * _MAX / mse)
+        return 10.0 * np.log10(_MAX * _MAX / (sums / n))
+
+
+def clip_mse_psnr(pred: np.ndarray, gt: np.ndarray) -> tuple[float, float]:
+    """(MSE, PSNR in dB) of a whole clip: the squared error pooled over every frame and pixel
+    (``dtwm predict``'s per-clip figure; the paper's PSNR is the mean of :func:`psnr_frames`).
+    Identical clips give PSNR +inf."""
+    sums, n = _squared_errors(pred, gt)
+    mse = float(sums.sum() / (n * len(sums)))
+    return mse, (float("inf") if mse == 0 else 10 * math.log10(_MAX * _MAX / mse))
 
 
 def gray_mean(frames: np.ndarray) -> np.ndarray:

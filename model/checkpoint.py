@@ -74,6 +74,7 @@ __all__ = [
     "read_safetensors",
     "read_state_file",
     "is_checkpoint",
+    "copy_checkpoint",
     "CONFIG_FILE",
     "WEIGHTS_FILE",
 ]
@@ -170,6 +171,20 @@ def save_checkpoint(path: str | Path, model, cfg: DTWMConfig, stats: ChannelStat
     state = {"format": FORMAT, "step": int(step), "seconds": float(seconds), "files": files}
     (path / STATE_FILE).write_text(json.dumps(state, indent=2) + "\n")
     return path
+
+
+def copy_checkpoint(src: str | Path, out: str | Path) -> None:
+    """Copy the checkpoint ``src`` into ``out`` (its training state excepted) unless ``out``
+    already is a checkpoint (``dtwm distill``: the student goes beside the teacher)."""
+    src, out = Path(src), Path(out)
+    if is_checkpoint(out):
+        return
+    out.mkdir(parents=True, exist_ok=True)
+    for f in src.iterdir():
+        if f.is_file():
+            shutil.copy2(f, out / f.name)
+        elif f.name != TRAINING_DIR:
+            shutil.copytree(f, out / f.name, dirs_exist_ok=True)
 
 
 def is_checkpoint(path: str | Path) -> bool:

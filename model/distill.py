@@ -45,7 +45,7 @@ from dtwm_data.config_base import ConfigBase
 from .training import TrainerState
 
 __all__ = ["DistillConfig", "Distiller", "STUDENT_FILE", "STUDENT_META", "has_student",
-           "read_student", "student_sigmas"]
+           "read_student", "resume_mismatch", "student_sigmas", "training_windows"]
 
 STUDENT_FILE = "student.safetensors"
 STUDENT_META = "student.json"
@@ -125,6 +125,35 @@ def read_student(path: str | Path) -> tuple[dict[str, torch.Tensor], dict]:
     except (OSError, ValueError, KeyError, TypeError) as exc:
         raise ValueError(f"{meta_path}: unreadable student metadata ({exc})") from exc
     return weights, meta
+
+
+def resume_mismatch(out: str | Path, cfg: DistillConfig) -> str | None:
+    """Why the student in ``out`` cannot be resumed with ``cfg`` (None when it can, or when
+    there is none): the cached teacher targets were made with its teacher steps, guidance,
+    seed and draws, which must not change."""
+    if not (Path(out) / STUDENT_META).is_file():
+        return None
+    _, meta = read_student(out)
+    old = DistillConfig.from_dict(meta["config"])
+    if (old.teacher_steps, old.guidance_scale, old.seed, old.draws_per_window) == \
+            (cfg.teacher_steps, cfg.guidance_scale, cfg.seed, cfg.draws_per_window):
+        return None
+    return (f"{out}: resuming a student distilled with teacher_steps={old.teacher_steps}, "
+            f"guidance={old.guidance_scale}, seed={old.seed}, draws={old.draws_per_window}; "
+            f"pass the same values or a new --out")
+
+
+def training_windows(clips: str | Path, split: str, max_windows: int, observed_k: int) -> list:
+    """The observed windows (K = ``observed_k``) of the first ``max_windows`` clips of ``split``
+    of the clip cache ``clips``: what the teacher's targets are made from."""
+    from dtwm_data.clip_window import window_from_clip
+    from dtwm_data.clips import ClipStore
+
+    from .build import training_clip_ids
+
+    store = ClipStore(clips)
+    ids = training_clip_ids(store, split, max_windows)
+    return [window_from_clip(store.load(c), observed_k) for c in ids]
 
 
 @dataclass

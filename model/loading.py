@@ -10,10 +10,14 @@ so the extended model equals the pretrained one at initialisation.
 Trained parameters (appendix "Trained parameters"): LoRA (peft) on every ``nn.Linear`` of the
 transformer (306 at full size), dense patch embedding and tactile pathway, the rest frozen.
 ``LoRAConfig(rank=0)`` instead trains the whole transformer densely (the tiny preset).
+
+Parameter counts per group (``parameter_counts``) and the ``dtwm model-info`` document
+(``model_info``, with the paper's figures beside ours) are here too.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from pathlib import Path
 
@@ -23,7 +27,7 @@ from diffusers import WanTransformer3DModel
 from diffusers.loaders.single_file_utils import convert_wan_transformer_to_diffusers
 from torch import nn
 
-from .config import LoRAConfig, ModelConfig
+from .config import LoRAConfig, ModelConfig, load_model_config
 from .dtwm import DTWMTransformer
 
 WAN_CONFIG = "config.json"
@@ -296,3 +300,69 @@ def parameter_counts(model: DTWMTransformer) -> dict[str, int]:
     counts["trainable"] = sum(p.numel() for ps in trainable_parameter_groups(model).values()
                               for p in ps)
     return counts
+
+
+# Figures of the paper's Table "One recipe for every model" (appendix "Model and training
+# details"), printed beside ours so a mismatch is visible at a glance.
+PAPER_COUNTS = {
+    "transformer": 5_001_016_512,
+    "patch_embedding": 1_821_696,
+    "tactile_embedding": 4_349_725,
+    "injector": 47_232_000,
+    "lora": 164_261_888,
+    "lora_modules": 306,
+    "trainable": 217_665_309,
+}
+
+
+# Table "Each existing visual-tactile world model ..." (appendix "Other visual-tactile world
+# models"); DTWM / control / the ablated inputs share 4,349,725 + 47,232,000.
+PAPER_TACTILE = {
+    "dtwm": 51_581_725,
+    "touchworld": 51_581_725,
+    "vtwm": 23_236_381,
+    "feelworld": 51_597_090,
+}
+
+
+def model_info(config: str = "full", device: str = "meta", variant: str | None = None,
+               lora: bool = True) -> dict:
+    """The JSON document ``dtwm model-info`` prints: parameter counts per group of the model
+    ``config`` (a preset name or a JSON file) built on ``device``, beside the paper's."""
+    cfg = load_model_config(config)
+    if variant is not None:
+        cfg = dataclasses.replace(cfg, tactile=dataclasses.replace(cfg.tactile, variant=variant))
+    model = build_model(cfg, device=device)
+    if lora:
+        apply_lora(model, cfg.lora)
+    counts = parameter_counts(model)
+    total = counts["transformer"] + counts["lora"] + counts["tactile_total"]
+    doc = {
+        "config": cfg.name,
+        "variant": cfg.tactile.variant,
+        "device": device,
+        "lora_rank": cfg.lora.rank,
+        "counts": counts,
+        "total": total,
+        # The paper's "4.35 %" divides by the transformer alone; so does this.
+        "trainable_fraction_of_transformer": counts["trainable"] / counts["transformer"],
+    }
+    doc["tactile_by_variant"] = tactile_by_variant(cfg)
+    if cfg.name == "full":
+        doc["paper"] = PAPER_COUNTS
+        doc["paper_tactile_by_variant"] = PAPER_TACTILE
+    return doc
+
+
+def tactile_by_variant(cfg) -> dict[str, int]:
+    """Tactile parameters (embedding + injector or token encoder) of every implemented
+    variant at this config's width, built on the meta device."""
+    from .variants import build_tactile_pathway, variant_names
+
+    out = {}
+    for name in variant_names():
+        with torch.device("meta"):
+            p = build_tactile_pathway(dataclasses.replace(cfg.tactile, variant=name),
+                                      cfg.transformer.inner_dim)
+        out[name] = sum(x.numel() for x in p.parameters())
+    return out

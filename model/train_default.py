@@ -133,7 +133,7 @@ def add_motion_layer(args: argparse.Namespace, work: Path, clips: Path) -> dict:
 
 def train_default(args: argparse.Namespace) -> Path:
     from .checkpoint import TRAINING_DIR
-    from .commands.train import build_trainer
+    from .build import build_trainer
 
     temporary = args.work is None
     work = Path(tempfile.mkdtemp(prefix="dtwm_default_")) if temporary else args.work

@@ -35,8 +35,9 @@ MAY_IMPORT = {
 # Narrower rules inside a package: (importer, imported package) -> modules allowed to do it.
 ONLY_IN = {
     ("dtwm_eval", "dtwm_model"): {"dtwm_eval.evaluate", "dtwm_eval.commands.eval"},
-    # the held-out check during training scores with the paper's pixel metrics
-    ("dtwm_model", "dtwm_eval"): {"dtwm_model.heldout"},
+    # the held-out check during training and ``dtwm predict``'s per-clip figure score with the
+    # paper's pixel metrics
+    ("dtwm_model", "dtwm_eval"): {"dtwm_model.heldout", "dtwm_model.prediction_io"},
 }
 ONLY_FROM = {("dtwm_model", "dtwm_eval"): {"dtwm_eval.metrics"}}
 ROS_NODE_MODULES = {f"dtwm_ros.{m}" for m in (

@@ -39,7 +39,7 @@ def configure_parser(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from dtwm_data.synth import SynthConfig, synthesize_corpus
+    from dtwm_data.synth import SynthConfig, synthesize_corpus, written_frames
 
     workers = args.workers or min(os.cpu_count() or 1, 8, args.episodes)
     try:
@@ -55,16 +55,10 @@ def run(args: argparse.Namespace) -> int:
     except (FileExistsError, RuntimeError) as exc:
         print(f"dtwm synth: {exc}", file=sys.stderr)
         return 1
-    frames = sum(_count_frames(p) for p in paths)
+    frames = sum(written_frames(p) for p in paths)
     scenes = sorted({p.parent.parent.name for p in paths})
     tasks = sorted({p.parent.name for p in paths})
     print(f"wrote {len(paths)} episodes ({frames} frames; scenes {', '.join(scenes)}; "
           f"{len(tasks)} tasks) to {args.out} in {time.perf_counter() - start:.1f} s")
     return 0
 
-
-def _count_frames(episode) -> int:
-    from dtwm_data import keys
-
-    with open(episode / keys.JQ_PRESSURE, "rb") as fh:
-        return sum(1 for _ in fh)

@@ -14,7 +14,6 @@ already has a student resumes it (weights, optimizer, step, cached teacher targe
 from __future__ import annotations
 
 import argparse
-import shutil
 import sys
 from pathlib import Path
 
@@ -48,51 +47,20 @@ def configure_parser(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--no-progress", action="store_true")
 
 
-def prepare_out(src: Path, out: Path) -> None:
-    """Copy the teacher checkpoint into ``out`` unless ``out`` already is a checkpoint."""
-    from ..checkpoint import TRAINING_DIR, is_checkpoint
-
-    if is_checkpoint(out):
-        return
-    out.mkdir(parents=True, exist_ok=True)
-    for f in src.iterdir():
-        if f.is_file():
-            shutil.copy2(f, out / f.name)
-        elif f.name != TRAINING_DIR:
-            shutil.copytree(f, out / f.name, dirs_exist_ok=True)
-
-
-def training_windows(clips: Path, split: str, max_windows: int, observed_k: int) -> list:
-    from dtwm_data.clips import ClipStore
-
-    from dtwm_data.clip_window import window_from_clip
-    from .train import training_clip_ids
-
-    store = ClipStore(clips)
-    ids = training_clip_ids(store, split, max_windows)
-    return [window_from_clip(store.load(c), observed_k) for c in ids]
-
-
 def run(args: argparse.Namespace) -> int:
-    from ..distill import DistillConfig, Distiller, read_student
-    from ..predictor import Predictor, default_checkpoint
+    from ..checkpoint import bundled_checkpoint, copy_checkpoint
+    from ..distill import DistillConfig, Distiller, resume_mismatch, training_windows
+    from ..predictor import Predictor
 
-    src = args.checkpoint or default_checkpoint()
-    prepare_out(src, args.out)
+    copy_checkpoint(args.checkpoint or bundled_checkpoint(), args.out)
     cfg = DistillConfig(teacher_steps=args.teacher_steps, guidance_scale=args.guidance,
                         draws_per_window=args.draws, max_steps=args.steps,
                         batch_size=args.batch_size, learning_rate=args.lr,
                         save_every=args.save_every, seed=args.seed)
-    if (args.out / "student.json").is_file():
-        _, meta = read_student(args.out)
-        old = DistillConfig.from_dict(meta["config"])
-        # what the cached targets were made with must not change on resume
-        if (old.teacher_steps, old.guidance_scale, old.seed, old.draws_per_window) != \
-                (cfg.teacher_steps, cfg.guidance_scale, cfg.seed, cfg.draws_per_window):
-            print(f"{args.out}: resuming a student distilled with teacher_steps={old.teacher_steps}, "
-                  f"guidance={old.guidance_scale}, seed={old.seed}, draws={old.draws_per_window}; "
-                  f"pass the same values or a new --out", file=sys.stderr)
-            return 2
+    mismatch = resume_mismatch(args.out, cfg)
+    if mismatch:
+        print(mismatch, file=sys.stderr)
+        return 2
     teacher = Predictor.from_checkpoint(args.out, device=args.device, student=False, weights="teacher")
     windows = training_windows(args.clips, args.split, args.max_windows, teacher.cfg.sampler.observed_k)
     distiller = Distiller(teacher, windows, cfg, args.out)

@@ -9,22 +9,17 @@ predicted frames, lossless: ``frames`` uint8 (36, H, W, 3) RGB and ``frame_index
 ``predicted.mp4`` (the same frames, lossy), ``clip.mp4`` (observed frames then predicted, at the model resolution),
 ``contact_sheet.png`` (rows observed | predicted | ground truth, each frame with both hands'
 pressure grids beside it) and ``prediction.json`` (prompt, timings, MSE / PSNR against the
-ground truth at the model resolution). Without ``--checkpoint`` the bundled default is used.
+ground truth at the model resolution; ``dtwm_model.prediction_io``). Without ``--checkpoint``
+the bundled default is used.
 """
 
 from __future__ import annotations
 
 import argparse
-import json
-import math
 import sys
 from pathlib import Path
 
-import numpy as np
-
 from dtwm_data import keys
-
-RAW_FILE = "predicted_frames.npz"
 
 
 def configure_parser(parser: argparse.ArgumentParser) -> None:
@@ -50,46 +45,6 @@ def configure_parser(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
-def write_raw(path: Path, frames: np.ndarray, observed_k: int) -> None:
-    """The predicted frames losslessly: npz with ``frames`` (F, H, W, 3) uint8 RGB and
-    ``frame_index`` (F,) (clip frame numbers K+1..), for scoring with anyone's own code."""
-    np.savez_compressed(path, frames=np.asarray(frames, dtype=np.uint8),
-                        frame_index=np.arange(observed_k + 1, observed_k + 1 + len(frames)))
-
-
-def psnr(a: np.ndarray, b: np.ndarray) -> tuple[float, float]:
-    """(MSE, PSNR in dB) over uint8 RGB frames."""
-    mse = float(np.mean((a.astype(np.float64) - b.astype(np.float64)) ** 2))
-    return mse, (float("inf") if mse == 0 else 10 * math.log10(255.0**2 / mse))
-
-
-# ------------------------------------------------------------------------------ command
-def predict_clip(predictor, store, clip_id: str, out: Path, observed_k: int, columns: int) -> dict:
-    """Predict one clip and write its files; returns the record of ``prediction.json``."""
-    from dtwm_data.clip_window import window_from_clip
-    from dtwm_data.contact_sheet import contact_sheet, write_png
-    from dtwm_data.video_io import resize_frames, write_video
-
-    sample = store.load(clip_id)
-    pred = predictor.predict(window_from_clip(sample, observed_k), observed_k)
-    hw = pred.frames.shape[1:3]
-    video = resize_frames(np.asarray(sample.video), hw)
-    truth = video[observed_k + 1:]
-    folder = out / clip_id.replace("/", "__")
-    folder.mkdir(parents=True, exist_ok=True)
-    write_video(folder / "predicted.mp4", pred.frames)
-    write_raw(folder / RAW_FILE, pred.frames, observed_k)
-    write_video(folder / "clip.mp4", np.concatenate([video[: observed_k + 1], pred.frames]))
-    sheet = contact_sheet(video[: observed_k + 1], pred.frames, truth, np.asarray(sample.pressure),
-                          np.asarray(sample.onhand, bool), observed_k, columns)
-    write_png(folder / "contact_sheet.png", sheet)
-    mse, db = psnr(pred.frames, truth)
-    record = {"clip_id": clip_id, "prompt": pred.prompt, "observed_k": observed_k, "mse": mse, "psnr": db,
-              "timings": pred.timings, "files": [RAW_FILE, "predicted.mp4", "clip.mp4", "contact_sheet.png"]}
-    (folder / "prediction.json").write_text(json.dumps(record, indent=2) + "\n")
-    return record
-
-
 def _clip_ids(store, args) -> list[str]:
     ids = list(args.clip_id)
     if args.split:
@@ -104,6 +59,7 @@ def run(args: argparse.Namespace) -> int:
 
     from dtwm_data.clips import ClipError, ClipStore
 
+    from ..prediction_io import predict_clip
     from ..predictor import Predictor
 
     overrides = {k: v for k, v in {"num_inference_steps": args.steps, "guidance_scale": args.guidance,

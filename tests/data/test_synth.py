@@ -83,6 +83,7 @@ def test_jq_pressure_rows(synth_episode):
     assert np.allclose(np.diff(ts), 1.0 / 30.0, atol=2e-6)
     assert abs(ts[0] - _start_s(synth_episode)) < 1.0
     assert [r["frame_index"] for r in rows] == list(range(len(rows)))
+    assert synth.written_frames(synth_episode) == len(rows)
     raw = np.array([r["sensor_left"] + r["sensor_right"] for r in rows])
     assert raw.shape == (len(rows), 512) and raw.dtype.kind == "i"
     assert raw.min() >= 0 and 60 <= raw.max() <= 135
@@ -274,13 +275,14 @@ def test_refuses_to_overwrite_foreign_folders(tmp_path):
     assert (tmp_path / "mine.txt").read_text() == "keep me"
 
 
-def test_cli(tmp_path):
+def test_cli(tmp_path, capsys):
     from dtwm_ros.cli import main
 
     out = tmp_path / "corpus"
     args = ["synth", "--out", str(out), "--episodes", "1", "--frames-per-episode", "60",
             "--workers", "1", "--no-video"]
     assert main(args) == 0
+    assert "wrote 1 episodes (60 frames;" in capsys.readouterr().out
     (ep,) = _episodes(out)
     assert len(_rows(ep / keys.JQ_PRESSURE)) == 60 and not (ep / keys.CHEST_VIDEO).exists()
     assert main(args) == 1  # not empty

@@ -34,6 +34,18 @@ def test_psnr_of_identical_frames_is_infinite(fixed_images):
     assert np.isinf(metrics.psnr_frames(gt, gt)).all()
 
 
+def test_clip_psnr_pools_the_squared_error_over_every_frame(fixed_images):
+    pred, gt = fixed_images
+    mse, db = metrics.clip_mse_psnr(pred, gt)
+    assert mse == np.mean((pred.astype(np.float64) - gt.astype(np.float64)) ** 2)
+    assert db == 10 * np.log10(255.0**2 / mse)
+    # pooled, not the mean of the per-frame figures (frames with different errors differ)
+    half = pred.copy()
+    half[:2] = gt[:2]
+    assert metrics.clip_mse_psnr(half, gt)[1] != pytest.approx(np.mean(metrics.psnr_frames(half[2:], gt[2:])))
+    assert metrics.clip_mse_psnr(gt, gt) == (0.0, float("inf"))
+
+
 def test_ssim_equals_skimage_on_channel_mean(fixed_images):
     pred, gt = fixed_images
     ours = metrics.ssim_frames(pred, gt)

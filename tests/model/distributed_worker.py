@@ -11,6 +11,7 @@ Each process writes ``OUT/rank<i>.json`` with its clip ids and the differences m
 
 from __future__ import annotations
 
+import argparse
 import copy
 import json
 import sys
@@ -18,6 +19,7 @@ from pathlib import Path
 
 import torch
 
+from dtwm_model.build import build_trainer
 from dtwm_model.commands import train as train_cmd
 
 
@@ -26,11 +28,11 @@ def _flat(tensors) -> torch.Tensor:
 
 
 def gradient_check(clips: Path, config: Path, out: Path) -> dict:
-    parser = train_cmd.argparse.ArgumentParser()
+    parser = argparse.ArgumentParser()
     train_cmd.configure_parser(parser)
     args = parser.parse_args(["--clips", str(clips), "--config", str(config), "--split", "all",
                               "--out", str(out / "grad_run"), "--no-progress"])
-    trainer = train_cmd.build_trainer(args)
+    trainer = build_trainer(args)
     acc, params = trainer.accelerator, trainer._trained()
     streams = copy.deepcopy(trainer.rng), trainer.generator.get_state()
     with acc.no_sync(trainer.model):

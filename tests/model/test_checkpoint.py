@@ -119,3 +119,27 @@ def test_the_bundled_config_round_trips_unchanged():
     raw = json.loads((ckpt.bundled_checkpoint() / ckpt.CONFIG_FILE).read_text())
     kept(raw, ckpt.read_config(ckpt.bundled_checkpoint()).to_dict())
     assert ckpt.read_config_dict(ckpt.bundled_checkpoint()) == raw
+
+
+def test_copy_checkpoint_copies_all_but_the_training_state_and_never_overwrites(tmp_path):
+    src = tmp_path / "src"
+    cfg, model, codec, text, stats = tiny_pipeline()
+    ckpt.save_checkpoint(src, model, cfg, stats=stats, codec=codec, text=text)
+    (src / ckpt.TRAINING_DIR).mkdir(exist_ok=True)
+    (src / ckpt.TRAINING_DIR / "optimizer.pt").write_bytes(b"x")
+    (src / "extra").mkdir()
+    (src / "extra" / "note.txt").write_text("kept")
+    out = tmp_path / "out"
+    ckpt.copy_checkpoint(src, out)
+    assert ckpt.is_checkpoint(out) and not (out / ckpt.TRAINING_DIR).exists()
+    assert (out / "extra" / "note.txt").read_text() == "kept"
+    assert (out / ckpt.WEIGHTS_FILE).read_bytes() == (src / ckpt.WEIGHTS_FILE).read_bytes()
+    (out / ckpt.WEIGHTS_FILE).write_bytes(b"student run")  # out is a checkpoint now: left alone
+    ckpt.copy_checkpoint(src, out)
+    assert (out / ckpt.WEIGHTS_FILE).read_bytes() == b"student run"
+
+
+def test_the_bundled_checkpoint_copies_into_a_new_folder(tmp_path):
+    """What ``dtwm distill`` without --checkpoint starts from."""
+    ckpt.copy_checkpoint(ckpt.bundled_checkpoint(), tmp_path / "d")
+    assert ckpt.read_config(tmp_path / "d") == ckpt.read_config(ckpt.bundled_checkpoint())

@@ -15,6 +15,7 @@ from dtwm_model.distill import (
     DistillConfig,
     Distiller,
     read_student,
+    resume_mismatch,
     student_sigmas,
 )
 from dtwm_data.clip_window import window_from_clip
@@ -79,6 +80,11 @@ def test_one_step_distillation_learns_saves_and_resumes(tmp_path, monkeypatch):
     assert (tmp_path / STUDENT_FILE).is_file() and (tmp_path / STUDENT_META).is_file()
     weights, meta = read_student(tmp_path)
     assert meta["step"] == 6 and len(meta["losses"]) == 6
+    # the cached targets fix teacher steps, guidance, seed and draws; the rest may change
+    assert resume_mismatch(tmp_path, DistillConfig(**{**cfg.to_dict(), "max_steps": 9, "learning_rate": 1e-3})) is None
+    why = resume_mismatch(tmp_path, DistillConfig(**{**cfg.to_dict(), "seed": 5}))
+    assert why is not None and "seed=0" in why and "new --out" in why
+    assert resume_mismatch(tmp_path / "fresh", cfg) is None
     # resume: same step, same weights, cached targets (the teacher is not run again)
     d2 = Distiller(teacher, windows, DistillConfig(**{**cfg.to_dict(), "max_steps": 7}), tmp_path)
     assert d2.resume() == 6

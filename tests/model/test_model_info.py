@@ -9,11 +9,12 @@ import pytest
 
 from dtwm_model.commands import model_info as cmd
 from dtwm_model.config import ModelConfig
+from dtwm_model.loading import model_info
 
 
 @pytest.fixture(scope="module")
 def full():
-    return cmd.model_info("full", "meta")
+    return model_info("full", "meta")
 
 
 def test_full_size_counts_are_the_papers(full):

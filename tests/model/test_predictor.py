@@ -74,7 +74,7 @@ def test_predict_command_writes_video_and_contact_sheet(checkpoint_dir, tmp_path
 
     from pipeline_factory import FakeStore
 
-    from dtwm_model.commands.predict import predict_clip
+    from dtwm_model.prediction_io import predict_clip
 
     p = Predictor.from_checkpoint(checkpoint_dir, num_inference_steps=2, cache_dir=tmp_path)
     sample = make_sample(0, clip_id="Home/pour/ep/000")

@@ -169,7 +169,7 @@ def test_variant_edits_reach_the_model_inputs(pipe):
 def _variant_pipeline(variant: str, tmp_path):
     """The tiny DTWMConfig with ``variant`` written to JSON and read back the way ``dtwm train
     --config PATH`` does, then the model built from it."""
-    from dtwm_model.commands.train import resolve_config
+    from dtwm_model.build import resolve_config
     from dtwm_model.loading import apply_lora, build_model
 
     cfg0, _, codec, text, stats = tiny_pipeline()
@@ -254,7 +254,7 @@ def test_full_size_differences_between_variants_and_the_shared_offset():
     VT-WM 23,236,381, FeelWorld 51,597,090; DTWM / control / the inputs = TouchWorld. Every
     variant, VT-WM included, sits the same amount below the paper: the paper's tactile
     embedding (4,349,725) minus ours. So every difference between variants is the paper's."""
-    from dtwm_model.commands.model_info import PAPER_COUNTS, PAPER_TACTILE
+    from dtwm_model.loading import PAPER_COUNTS, PAPER_TACTILE
 
     c = _full_counts()
     paper = {**PAPER_TACTILE, "control": PAPER_TACTILE["dtwm"], "taxel_contact": PAPER_TACTILE["dtwm"],
@@ -279,7 +279,7 @@ def test_full_size_differences_between_variants_and_the_shared_offset():
 
 
 def test_model_info_reports_the_same_counts_for_tiny_and_full_tactile():
-    from dtwm_model.commands.model_info import tactile_by_variant
+    from dtwm_model.loading import tactile_by_variant
 
     full = _full_counts()
     assert tactile_by_variant(ModelConfig.preset("full")) == {k: v["total"] for k, v in full.items()}
@@ -306,7 +306,8 @@ def test_data_hooks_are_static_and_identity_for_dtwm():
 def test_train_cli_variant_flag_selects_the_pathway():
     import argparse
 
-    from dtwm_model.commands.train import configure_parser, resolve_config
+    from dtwm_model.build import resolve_config
+    from dtwm_model.commands.train import configure_parser
 
     parser = argparse.ArgumentParser()
     configure_parser(parser)
