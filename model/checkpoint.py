@@ -45,7 +45,7 @@ from typing import Any
 from dtwm_data import keys
 from dtwm_data.channels import ChannelStats
 
-from .pipeline_config import DTWMConfig
+from .pipeline_config import DTWMConfig, SamplerConfig
 
 CONFIG_FILE = "config.json"
 WEIGHTS_FILE = "model.safetensors"
@@ -233,28 +233,22 @@ def read_config(path: str | Path) -> DTWMConfig:
 
 def sampler_settings(config: dict[str, Any]) -> dict[str, Any]:
     """How a checkpoint asks to be sampled, from its ``config.json`` dict: steps, guidance and
-    the tactile footprint width and lambda in use at inference, where the sampler's null
-    ``footprint_sigma`` / ``tactile_scale`` mean the model's ``TactileConfig.sigma_eval`` /
-    ``scale`` (``SamplerConfig``; ``Predictor.apply_sampler_settings`` applies the same rule
-    to the live model). Raises KeyError / TypeError / ValueError on a malformed dict."""
-    sampler, tactile = config["sampler"], config["model"]["tactile"]
-    sigma = sampler.get("footprint_sigma")
-    scale = sampler.get("tactile_scale")
-    return {
-        "num_inference_steps": int(sampler["num_inference_steps"]),
-        "guidance_scale": float(sampler["guidance_scale"]),
-        "footprint_sigma": float(tactile["sigma_eval"] if sigma is None else sigma),
-        "tactile_scale": float(tactile["scale"] if scale is None else scale),
-    }
+    the tactile footprint width and lambda in use at inference
+    (``SamplerConfig.inference_settings``). Raises KeyError / TypeError / ValueError on a
+    malformed dict."""
+    tactile = config["model"]["tactile"]
+    return SamplerConfig.from_dict(config["sampler"]).inference_settings(tactile["sigma_eval"],
+                                                                         tactile["scale"])
 
 
 def sampler_defaults(path: str | Path | None = None) -> dict[str, Any]:
     """``sampler_settings`` of the checkpoint at ``path`` (None = the bundled one). Raises
     FileNotFoundError / ValueError naming the file when it cannot be read."""
     folder = bundled_checkpoint() if path is None else Path(path)
+    config = read_config_dict(folder)
     try:
-        return sampler_settings(read_config_dict(folder))
-    except (KeyError, TypeError) as exc:
+        return sampler_settings(config)
+    except (KeyError, TypeError, ValueError) as exc:
         raise ValueError(f"{folder / CONFIG_FILE}: no sampler settings ({exc!r})") from exc
 
 

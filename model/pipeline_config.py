@@ -293,6 +293,19 @@ class SamplerConfig(ConfigBase):
         _check(self.tactile_scale is None or self.tactile_scale >= 0, f"{w}.tactile_scale",
                "must be >= 0 (or null)")
 
+    def inference_settings(self, sigma_eval: float, scale: float) -> dict[str, int | float]:
+        """The four settings a prediction runs with, where the model's tactile pathway has
+        ``sigma_eval`` / ``scale`` (``TactileConfig``): steps, guidance, and the footprint width
+        and lambda, a null one meaning the model's own. The one home of that rule: a checkpoint's
+        sampler defaults (``checkpoint.sampler_settings``, the node's parameter defaults) and
+        ``Predictor.apply_sampler_settings`` (the live model) both come from here."""
+        return {
+            "num_inference_steps": int(self.num_inference_steps),
+            "guidance_scale": float(self.guidance_scale),
+            "footprint_sigma": float(sigma_eval if self.footprint_sigma is None else self.footprint_sigma),
+            "tactile_scale": float(scale if self.tactile_scale is None else self.tactile_scale),
+        }
+
 
 # ------------------------------------------------------------------------------- complete
 @dataclass

@@ -122,12 +122,13 @@ class Predictor:
         self.weights = name
 
     def apply_sampler_settings(self) -> None:
-        """Push ``cfg.sampler``'s footprint width and tactile scale into the model."""
-        s = self.cfg.sampler
-        self.model.tactile.set_sigma(s.footprint_sigma)
-        # None keeps the pathway's own scale (a pathway_off checkpoint stays off).
-        self.model.tactile.set_scale(self.model.tactile.cfg.scale if s.tactile_scale is None
-                                     else s.tactile_scale)
+        """Push ``cfg.sampler``'s footprint width and tactile scale into the model (the rule:
+        ``SamplerConfig.inference_settings``)."""
+        s, tactile = self.cfg.sampler, self.model.tactile
+        # A null width stays null for the pathway: sigma_eval in eval() (what the rule says),
+        # sigma_train in train() (a distilled student trains from this model).
+        tactile.set_sigma(s.footprint_sigma)
+        tactile.set_scale(s.inference_settings(tactile.cfg.sigma_eval, tactile.cfg.scale)["tactile_scale"])
 
     def configure(self, **overrides) -> "Predictor":
         """Change sampler settings in place (same names as ``from_checkpoint``'s overrides)."""

@@ -70,3 +70,12 @@ def test_every_field_has_a_docstring():
                     nxt = body[i + 1] if i + 1 < len(body) else None
                     assert isinstance(nxt, ast.Expr) and isinstance(nxt.value, ast.Constant), \
                         f"{node.name}.{item.target.id} has no docstring"
+
+
+def test_inference_settings_resolve_null_to_the_models_own():
+    s = SamplerConfig(num_inference_steps=4, guidance_scale=2.0)
+    assert s.inference_settings(3.0, 1.0) == {"num_inference_steps": 4, "guidance_scale": 2.0,
+                                              "footprint_sigma": 3.0, "tactile_scale": 1.0}
+    set_ = SamplerConfig(footprint_sigma=1.5, tactile_scale=0.0)
+    got = set_.inference_settings(3.0, 1.0)
+    assert (got["footprint_sigma"], got["tactile_scale"]) == (1.5, 0.0)  # 0 disables, not "unset"

@@ -46,6 +46,29 @@ def test_overrides_reach_the_model(checkpoint_dir, tmp_path):
         Predictor.from_checkpoint(checkpoint_dir, cache_dir=tmp_path, num_steps=3)
 
 
+def test_the_live_model_runs_the_sampler_defaults_the_node_reads(checkpoint_dir, tmp_path):
+    """One rule, two readers: the checkpoint's sampler defaults (torch-free, the node's
+    parameters) are what a loaded predictor's model runs with, nulls resolved the same way."""
+    import dataclasses
+
+    cfg = ckpt.read_config(checkpoint_dir)
+    assert cfg.sampler.footprint_sigma is None and cfg.sampler.tactile_scale is None
+    cfg.model.tactile = dataclasses.replace(cfg.model.tactile, scale=0.5, sigma_eval=2.5)
+    given = dataclasses.replace(cfg.sampler, footprint_sigma=1.5, tactile_scale=0.25)
+    for folder, sampler in (("nulls", cfg.sampler), ("set", given)):
+        cfg.sampler = sampler
+        _, model, codec, text, stats = tiny_pipeline()
+        ckpt.save_checkpoint(tmp_path / folder, model, cfg, stats=stats, codec=codec, text=text)
+        defaults = ckpt.sampler_defaults(tmp_path / folder)
+        p = Predictor.from_checkpoint(tmp_path / folder, cache_dir=tmp_path)
+        assert p.model.tactile.sigma == defaults["footprint_sigma"]
+        assert float(p.model.tactile.scale) == defaults["tactile_scale"]
+        assert (p.cfg.sampler.num_inference_steps, p.cfg.sampler.guidance_scale) == \
+            (defaults["num_inference_steps"], defaults["guidance_scale"])
+    assert ckpt.sampler_defaults(tmp_path / "nulls")["tactile_scale"] == 0.5
+    assert ckpt.sampler_defaults(tmp_path / "set")["footprint_sigma"] == 1.5
+
+
 def test_lora_checkpoint_needs_the_backbone(checkpoint_dir, tmp_path):
     import dataclasses
 
