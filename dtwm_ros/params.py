@@ -163,7 +163,7 @@ PAPER_SAMPLER = {"num_inference_steps": 30, "guidance_scale": 6.0}
 """The paper's deployment sampler (appendix "Evaluation protocol"), what ``sampler: paper`` runs."""
 
 
-def sampler_settings(cfg: dict[str, Any]) -> dict[str, Any]:
+def predictor_settings(cfg: dict[str, Any]) -> dict[str, Any]:
     """``Predictor.configure`` arguments of the node's sampler parameters (``sampler`` picks the
     weights; ``paper`` overrides the step count and guidance)."""
     out = {k: cfg[k] for k in SAMPLER_PARAMS}

@@ -171,7 +171,7 @@ class PredictorNode(LifecycleNode):
                             sync_tolerance=tol if tol > 0 else None, task=self.cfg["task"])
 
     def _loop_options(self) -> LoopOptions:
-        return LoopOptions(sampler=P.sampler_settings(self.cfg),
+        return LoopOptions(sampler=P.predictor_settings(self.cfg),
                            seed=self.cfg["seed"], predict_frames=self.cfg["predict_frames"],
                            num_samples=self.cfg["num_samples"])
 

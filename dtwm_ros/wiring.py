@@ -242,7 +242,7 @@ def load_bundle(cfg: dict[str, Any], logger) -> ModelBundle:
         # Leave a core to the executor: on a small CPU a model using every core starves the
         # input callbacks and depth-1 camera frames are lost.
         torch.set_num_threads(max(1, (os.cpu_count() or 1) - 1))
-    kwargs = P.sampler_settings(cfg)
+    kwargs = P.predictor_settings(cfg)
     kwargs.update({k: cfg[k] for k in ("transformer_path", "vae_path", "text_encoder_path")
                    if cfg[k]})
     path = cfg["checkpoint"] or None

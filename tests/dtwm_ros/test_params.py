@@ -80,12 +80,12 @@ def test_an_over_long_task_parameter_is_refused_with_the_cap():
 
 def test_the_paper_sampler_is_one_parameter_away():
     cfg = {**P.defaults(), "num_inference_steps": 1, "guidance_scale": 1.0}
-    assert P.sampler_settings(cfg) == {"num_inference_steps": 1, "guidance_scale": 1.0,
+    assert P.predictor_settings(cfg) == {"num_inference_steps": 1, "guidance_scale": 1.0,
                                        "footprint_sigma": cfg["footprint_sigma"],
                                        "tactile_scale": cfg["tactile_scale"], "weights": "teacher"}
-    paper = P.sampler_settings({**cfg, "sampler": "paper"})
+    paper = P.predictor_settings({**cfg, "sampler": "paper"})
     assert (paper["num_inference_steps"], paper["guidance_scale"], paper["weights"]) == (30, 6.0, "teacher")
-    student = P.sampler_settings({**cfg, "sampler": "student"})
+    student = P.predictor_settings({**cfg, "sampler": "student"})
     assert (student["num_inference_steps"], student["weights"]) == (1, "student")
     assert P.check("sampler", "pupil") is not None and P.check("sampler", "paper") is None
 
