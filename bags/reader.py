@@ -37,8 +37,6 @@ class BagError(RuntimeError):
         super().__init__(f"{self.bag}: {reason}")
 
 
-
-
 @dataclass(frozen=True)
 class BagTopic:
     """One topic of a bag as ``ros2 bag info`` lists it."""

@@ -13,7 +13,6 @@ vector ``(..., N)``.
 
 from __future__ import annotations
 
-import json
 from collections import Counter
 from dataclasses import dataclass, field
 from functools import lru_cache
@@ -23,7 +22,7 @@ from typing import Iterable
 import numpy as np
 
 from . import keys, maps
-from .jsondoc import read_format_doc
+from .jsondoc import read_format_doc, write_format_doc
 
 STATS_FORMAT = "dtwm_channel_stats"
 STATS_VERSION = 1
@@ -275,10 +274,7 @@ class ChannelStats:
 
     def save(self, path: str | Path) -> Path:
         """Write the statistics as JSON (with counts, raw indices and hands) and return the path."""
-        path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        path.write_text(json.dumps(self.to_dict(), indent=1))
-        return path
+        return write_format_doc(path, self.to_dict())
 
     @classmethod
     def load(cls, path: str | Path) -> "ChannelStats":

@@ -41,7 +41,7 @@ import numpy as np
 
 from . import keys
 from .channels import pressure_contact
-from .jsondoc import read_format_doc
+from .jsondoc import read_format_doc, write_format_doc
 
 LAST_OBS = keys.OBSERVED_K  # 12
 CHUNK_FRAMES = keys.CHUNK_LATENTS * keys.TEMPORAL_GROUP  # 16
@@ -344,10 +344,7 @@ class ReleasePredictor:
         }
 
     def save(self, path: str | Path) -> Path:
-        path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        path.write_text(json.dumps(self.to_dict(), indent=1) + "\n")
-        return path
+        return write_format_doc(path, self.to_dict())
 
     @classmethod
     def load(cls, path: str | Path) -> "ReleasePredictor":

@@ -1,4 +1,4 @@
-"""Reading the package's own JSON documents (manifest, channel statistics, release predictor).
+"""The package's own JSON documents (manifest, channel statistics, release predictor).
 
 Each carries a ``format`` field; a missing file, unreadable JSON or a foreign format gives an
 error that names the file (and the field), and the hint says which command writes it.
@@ -27,3 +27,12 @@ def read_format_doc(path: str | Path, fmt: str, what: str, missing: str) -> dict
     if not isinstance(doc, dict) or doc.get("format") != fmt:
         raise ValueError(f"{path}: field 'format' must be {fmt!r}")
     return doc
+
+
+def write_format_doc(path: str | Path, doc: dict) -> Path:
+    """Write ``doc`` (with its ``format`` field) as indented JSON to ``path``, creating the
+    folder; returns the path. :func:`read_format_doc` reads it back."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(doc, indent=1) + "\n")
+    return path

@@ -163,14 +163,23 @@ def make_subscriptions(node, group) -> list:
     return subs
 
 
+def _decoded(node, topic: str, msg, hand: str | None, decode):
+    """``decode(msg)``, or None: while the node ignores input, or when the message does not
+    decode (reported as dropped)."""
+    if not node.accepting(topic):
+        return None
+    try:
+        return decode(msg)
+    except (MessageError, ValueError) as err:
+        node.fault(f"dropped/{topic}", f"{resolved(node, topic)}: dropped: {err}", hand)
+        return None
+
+
 def on_camera(node, msg: Image) -> None:
     topic = C.TOPIC_CAMERA
-    if not node.accepting(topic):
+    rgb = _decoded(node, topic, msg, None, lambda m: image_to_rgb(m, copy=True))
+    if rgb is None:
         return
-    try:
-        rgb = image_to_rgb(msg, copy=True)
-    except (MessageError, ValueError) as err:
-        return node.fault(f"dropped/{topic}", f"{resolved(node, topic)}: dropped: {err}")
     stamp = _stamp(node, topic, msg, None)
     if stamp is None:
         return
@@ -184,12 +193,9 @@ def on_camera(node, msg: Image) -> None:
 
 def on_pressure(node, hand: str, msg: Image) -> None:
     topic = C.TOPIC_PRESSURE[hand]
-    if not node.accepting(topic):
+    grid = _decoded(node, topic, msg, hand, raster_to_grid)
+    if grid is None:
         return
-    try:
-        grid = raster_to_grid(msg)
-    except (MessageError, ValueError) as err:
-        return node.fault(f"dropped/{topic}", f"{resolved(node, topic)}: dropped: {err}", hand)
     stamp = _stamp(node, topic, msg, hand)
     if stamp is not None:
         node.window.add_pressure(hand, stamp, grid)
@@ -197,12 +203,9 @@ def on_pressure(node, hand: str, msg: Image) -> None:
 
 def on_joints(node, hand: str, msg: PoseArray) -> None:
     topic = C.TOPIC_JOINTS[hand]
-    if not node.accepting(topic):
+    reading = _decoded(node, topic, msg, hand, read_joints)
+    if reading is None:
         return
-    try:
-        reading = read_joints(msg)
-    except (MessageError, ValueError) as err:
-        return node.fault(f"dropped/{topic}", f"{resolved(node, topic)}: dropped: {err}", hand)
     if reading.joints is None and reading.reason not in ("", "empty"):
         # NaN / out-of-range joints: kept as "not detected", but reported.
         node.fault(f"invalid/{topic}", f"{resolved(node, topic)}: PoseArray.poses: "

@@ -112,28 +112,26 @@ def check_claim(table: ScoreTable, c: Claim, subsets: dict[str, set[str] | None]
         return [_not_testable(c, s, why) for s in subsets]
     paired, runs = seed_paired(table, c.a, c.b, split)
     ids, va, vb = stats.paired(paired.per_clip(col_a, c.a, split), paired.per_clip(col_b, c.b, split))
-    out = []
-    for name, mask, untestable in _subset_masks(c, ids, subsets):
-        if untestable:
-            out.append(untestable)
-            continue
+
+    def row(name: str, mask: np.ndarray) -> dict:
         ci = stats.mean_difference_ci(va[mask] - vb[mask])
-        out.append({"claim": c.key, "subset": name, "a": c.a, "b": c.b, "metric": col_a,
-                    "metric_b": col_b, "runs": runs, "mean_a": float(va[mask].mean()),
-                    "mean_b": float(vb[mask].mean()), "diff": ci.mean, "low": ci.low,
-                    "high": ci.high, "n": ci.n, "verdict": verdict(ci, c.sign)})
-    return out
+        return {"claim": c.key, "subset": name, "a": c.a, "b": c.b, "metric": col_a,
+                "metric_b": col_b, "runs": runs, "mean_a": float(va[mask].mean()),
+                "mean_b": float(vb[mask].mean()), "diff": ci.mean, "low": ci.low,
+                "high": ci.high, "n": ci.n, "verdict": verdict(ci, c.sign)}
+
+    return _rows_by_subset(c, ids, subsets, row)
 
 
-def _subset_masks(c: Claim, ids, subsets: dict[str, set[str] | None]):
-    """(name, clip mask over ``ids``, None) per subset, or (name, None, a not-testable row)
-    where fewer than two paired clips fall in it."""
+def _rows_by_subset(c: Claim, ids, subsets: dict[str, set[str] | None], row) -> list[dict]:
+    """``row(name, clip mask over ids)`` per subset, or a not-testable row where fewer than two
+    paired clips fall in it."""
+    out = []
     for name, keep in subsets.items():
         mask = np.array([keep is None or i in keep for i in ids], dtype=bool)
-        if mask.sum() < 2:
-            yield name, None, _not_testable(c, name, f"{int(mask.sum())} paired clips")
-        else:
-            yield name, mask, None
+        out.append(_not_testable(c, name, f"{int(mask.sum())} paired clips") if mask.sum() < 2
+                   else row(name, mask))
+    return out
 
 
 def horizon_rows(table: ScoreTable, c: Claim, subsets: dict[str, set[str] | None],
@@ -154,20 +152,18 @@ def horizon_rows(table: ScoreTable, c: Claim, subsets: dict[str, set[str] | None
     _, la, lb = stats.paired({k: late[c.a][k] for k in ids}, {k: late[c.b][k] for k in ids})
     sgn = c.sign  # a gap in A's favour is positive
     gap1, gap2 = sgn * (ea - eb), sgn * (la - lb)
-    out = []
-    for name, mask, untestable in _subset_masks(c, ids, subsets):
-        if untestable:
-            out.append(untestable)
-            continue
+
+    def row(name: str, mask: np.ndarray) -> dict:
         ci = stats.mean_difference_ci(gap2[mask] - gap1[mask])
         g1, g2 = float(gap1[mask].mean()), float(gap2[mask].mean())
         # growth of a gap in B's favour does not support the claim, whatever its interval
         v = verdict(ci, +1) if g2 > 0 else f"not supported: {c.a} not ahead after the first chunk"
-        out.append({"claim": c.key, "subset": name, "a": "later gap", "b": "first-chunk gap",
-                    "metric": full, "runs": runs, "mean_a": g2, "mean_b": g1,
-                    "ratio": g2 / g1 if g1 != 0 else float("nan"), "diff": ci.mean,
-                    "low": ci.low, "high": ci.high, "n": ci.n, "verdict": v})
-    return out
+        return {"claim": c.key, "subset": name, "a": "later gap", "b": "first-chunk gap",
+                "metric": full, "runs": runs, "mean_a": g2, "mean_b": g1,
+                "ratio": g2 / g1 if g1 != 0 else float("nan"), "diff": ci.mean,
+                "low": ci.low, "high": ci.high, "n": ci.n, "verdict": v}
+
+    return _rows_by_subset(c, ids, subsets, row)
 
 
 def subsets_of(strata: dict[str, str] | None, names: tuple[str, ...]) -> dict[str, set[str] | None]:

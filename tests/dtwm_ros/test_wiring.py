@@ -86,3 +86,38 @@ def test_a_bag_written_stamp_comes_back_as_t_k_to_the_nanosecond(synth_episode):
         ns = sec_to_ns(float(t))
         msg = SimpleNamespace(header=SimpleNamespace(stamp=ns_to_stamp(ns, types)))
         assert sec_to_ns(W._stamp(node, C.TOPIC_CAMERA, msg, None)) == ns
+
+
+class InputStandIn:
+    """What the stamped-input callbacks touch: the arrival gate, the fault register, the window."""
+
+    def __init__(self, accepting: bool = True):
+        self.is_accepting, self.faults, self.added = accepting, [], []
+        self.resolved_topics = {}
+        self.window = SimpleNamespace(add_pressure=lambda *a: self.added.append(a))
+
+    def accepting(self, topic: str) -> bool:
+        return self.is_accepting
+
+    def fault(self, key: str, message: str, hand: str | None = None) -> None:
+        self.faults.append((key, message, hand))
+
+
+def test_a_message_that_does_not_decode_is_dropped_and_reported_per_hand(monkeypatch):
+    msg = SimpleNamespace(header=SimpleNamespace(stamp=SimpleNamespace(sec=2, nanosec=0)))
+    topic = C.TOPIC_PRESSURE["right"]
+
+    def bad(m):
+        raise ValueError("Image.encoding: 8UC1, expected 32FC1")
+
+    monkeypatch.setattr(W, "raster_to_grid", bad)
+    node = InputStandIn()
+    W.on_pressure(node, "right", msg)
+    assert node.faults == [(f"dropped/{topic}", f"{topic}: dropped: Image.encoding: 8UC1, expected 32FC1",
+                            "right")] and not node.added
+    monkeypatch.setattr(W, "raster_to_grid", lambda m: "grid")
+    W.on_pressure(node, "right", msg)
+    assert node.added == [("right", 2.0, "grid")] and len(node.faults) == 1
+    idle = InputStandIn(accepting=False)  # unconfigured: ignored, nothing reported
+    W.on_pressure(idle, "right", msg)
+    assert not idle.faults and not idle.added

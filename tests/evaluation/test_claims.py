@@ -103,3 +103,13 @@ def test_quotes_are_verbatim_from_the_paper():
     for c in pc.ALL_CLAIMS:
         for part in c.quote.split(" [...] "):
             assert part in text, f"{c.key}: not in the paper: {part[:60]}"
+
+
+def test_a_subset_of_fewer_than_two_paired_clips_is_not_testable(table):
+    subsets = {cl.ALL: None, "one": {"c03"}, "none": set()}
+    rows = {r["subset"]: r for r in cl.check_claim(table, pc.CONTROL[0], subsets, "s")}
+    assert rows["one"]["verdict"] == "not testable: 1 paired clips"
+    assert rows["none"]["verdict"] == "not testable: 0 paired clips"
+    assert rows[cl.ALL]["n"] == N
+    gaps = {r["subset"]: r for r in cl.horizon_rows(table, pc.HORIZON, subsets, "s")}
+    assert gaps["one"]["verdict"] == "not testable: 1 paired clips" and gaps[cl.ALL]["n"] == N
