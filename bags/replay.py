@@ -29,6 +29,8 @@ from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass
 from typing import Protocol
 
+from dtwm_data.config_base import ConfigBase
+
 NS_PER_S = 1_000_000_000
 
 
@@ -45,7 +47,7 @@ class Record(Protocol):
 
 
 @dataclass
-class ReplayConfig:
+class ReplayConfig(ConfigBase):
     """Options of one playback, as ``ros2 bag play`` names them."""
 
     rate: float = 1.0

@@ -54,6 +54,8 @@ from pathlib import Path
 
 import numpy as np
 
+from dtwm_data.config_base import ConfigBase
+
 REPO = Path(__file__).resolve().parents[1]
 MODULE = "benchmarks.reproduce_synthetic"  # run from the repository root: python -m MODULE
 TRAINED_MANY = ("dtwm", "control")  # trained --runs times
@@ -73,7 +75,7 @@ LABELS = {
 
 # ------------------------------------------------------------------------------ settings
 @dataclass
-class Settings:
+class Settings(ConfigBase):
     """Everything that determines the experiment (written to ``manifest.json``)."""
 
     out: Path
@@ -162,9 +164,9 @@ class Settings:
         return s
 
     def to_dict(self) -> dict:
-        d = {k: (_rel(v) if isinstance(v, Path) else v) for k, v in dataclasses.asdict(self).items()}
+        """ConfigBase's, with repository paths relative and the step budget in effect."""
+        d = {k: (_rel(v) if isinstance(v, Path) else v) for k, v in super().to_dict().items()}
         d["budget_steps"] = self.steps()
-        d["variants"], d["synth_args"] = list(self.variants), list(self.synth_args)
         return d
 
     @classmethod

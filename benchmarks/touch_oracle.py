@@ -30,13 +30,14 @@ from __future__ import annotations
 import argparse
 import json
 import time
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from dtwm_data import keys
 from dtwm_data.clips import plan_clips
+from dtwm_data.config_base import ConfigBase, check
 from dtwm_data.contact_stats import (ContactSeries, episode_bootstrap_weights, observed_trend,
                                      weighted_auc)
 from dtwm_data.skeleton import Pinhole
@@ -51,7 +52,7 @@ SUBSETS = ("all", "holding")  # every hand-window; hands holding an object at K
 
 
 @dataclass
-class OracleConfig:
+class OracleConfig(ConfigBase):
     """What the oracle is run on and how hard it tries."""
 
     episodes: int = 600
@@ -72,16 +73,17 @@ class OracleConfig:
     """Leaves per boosted tree."""
 
     def __post_init__(self):
-        if self.episodes < 2 * self.n_splits:
-            raise ValueError(f"OracleConfig.episodes must be >= 2 * n_splits = "
-                             f"{2 * self.n_splits}, got {self.episodes}")
-        if (self.n_splits < 2 or self.n_boot < 100 or self.max_iter < 1
-                or self.max_leaf_nodes < 2):
-            raise ValueError("OracleConfig: need n_splits >= 2, n_boot >= 100, max_iter >= 1, "
-                             "max_leaf_nodes >= 2")
-        if not (0.0 < self.learning_rate <= 1.0):
-            raise ValueError(f"OracleConfig.learning_rate must be in (0, 1], got "
-                             f"{self.learning_rate}")
+        self.frames = tuple(self.frames)
+        rules = {
+            "episodes": (self.episodes >= 2 * self.n_splits, f"must be >= 2 * n_splits = {2 * self.n_splits}"),
+            "n_splits": (self.n_splits >= 2, "must be >= 2"),
+            "n_boot": (self.n_boot >= 100, "must be >= 100"),
+            "max_iter": (self.max_iter >= 1, "must be >= 1"),
+            "learning_rate": (0.0 < self.learning_rate <= 1.0, "must be in (0, 1]"),
+            "max_leaf_nodes": (self.max_leaf_nodes >= 2, "must be >= 2"),
+        }
+        for name, (ok, rule) in rules.items():
+            check(ok, f"OracleConfig.{name}", f"{rule}, got {getattr(self, name)!r}")
 
 
 @dataclass
@@ -359,7 +361,7 @@ def run(config: OracleConfig) -> dict:
     windows = collect(config)
     t1 = time.perf_counter()
     result = evaluate(windows, config)
-    result["config"] = asdict(config)
+    result["config"] = config.to_dict()
     result["seconds"] = {"simulate": round(t1 - t0, 1),
                          "fit_and_bootstrap": round(time.perf_counter() - t1, 1)}
     result["targets"] = targets(result)

@@ -35,7 +35,7 @@ import json
 import shutil
 import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 from datetime import datetime
 from pathlib import Path
 from typing import Iterator, Sequence
@@ -45,6 +45,7 @@ import numpy as np
 
 from . import keys
 from .channels import onhand_mask
+from .config_base import ConfigBase, check
 from .episode import Episode, EpisodeError, find_episodes, parse_episode_path, read_episode
 from .joints import fill_gaps
 from .jsondoc import read_format_doc
@@ -68,7 +69,7 @@ class ClipError(Exception):
 
 # ------------------------------------------------------------------------------ config
 @dataclass
-class ClipConfig:
+class ClipConfig(ConfigBase):
     """How clips are cut and stored."""
 
     clip_frames: int = keys.CLIP_FRAMES
@@ -90,14 +91,13 @@ class ClipConfig:
     ~25% more clips/s, slight aliasing)."""
 
     def __post_init__(self):
-        if self.clip_frames < 1 or self.cache_h < 8 or self.cache_w < 8:
-            raise ValueError(f"invalid clip geometry {self.clip_frames} x {self.cache_h} x {self.cache_w}")
-        if len(self.fourcc) != 4:
-            raise ValueError(f"fourcc must be 4 characters, got {self.fourcc!r}")
-        if self.interpolation not in _INTERPOLATION:
-            raise ValueError(f"interpolation must be one of {sorted(_INTERPOLATION)}, got {self.interpolation!r}")
-        if self.max_gap < 0 or self.fps <= 0:
-            raise ValueError("max_gap must be >= 0 and fps > 0")
+        rules = {"clip_frames": (self.clip_frames >= 1, "must be >= 1"),
+                 "cache_h": (self.cache_h >= 8, "must be >= 8"), "cache_w": (self.cache_w >= 8, "must be >= 8"),
+                 "fourcc": (len(self.fourcc) == 4, "must be 4 characters"),
+                 "interpolation": (self.interpolation in _INTERPOLATION, f"must be one of {sorted(_INTERPOLATION)}"),
+                 "max_gap": (self.max_gap >= 0, "must be >= 0"), "fps": (self.fps > 0, "must be positive")}
+        for name, (ok, rule) in rules.items():
+            check(ok, f"ClipConfig.{name}", f"{rule}, got {getattr(self, name)!r}")
 
     @property
     def cache_hw(self) -> tuple[int, int]:
@@ -105,9 +105,7 @@ class ClipConfig:
 
     def fingerprint(self) -> dict:
         """What makes two caches interchangeable (an episode written otherwise is redone)."""
-        d = asdict(self)
-        d["camera"] = None if self.camera is None else asdict(self.camera)
-        return d
+        return self.to_dict()
 
 
 def plan_clips(num_frames: int, clip_frames: int = keys.CLIP_FRAMES) -> list[int]:

@@ -41,6 +41,7 @@ import numpy as np
 
 from . import keys
 from .channels import pressure_contact
+from .config_base import ConfigBase, check
 from .jsondoc import read_format_doc, write_format_doc
 
 LAST_OBS = keys.OBSERVED_K  # 12
@@ -433,7 +434,7 @@ def episode_bootstrap_weights(groups: np.ndarray, n_boot: int, rng: np.random.Ge
 
 
 @dataclass
-class StatsConfig:
+class StatsConfig(ConfigBase):
     """Settings of the contact/force analysis."""
 
     n_splits: int = 5
@@ -452,10 +453,12 @@ class StatsConfig:
     """Force bins for the within-force-level ratios (the paper: fifths)."""
 
     def __post_init__(self):
-        if self.n_splits < 2 or self.n_boot < 1 or not 0 < self.ci < 1:
-            raise ValueError("n_splits >= 2, n_boot >= 1 and 0 < ci < 1 are required")
-        if self.trend_clip <= 0 or self.C <= 0 or self.force_bins < 1:
-            raise ValueError("trend_clip, C and force_bins must be positive")
+        rules = {"n_splits": (self.n_splits >= 2, "must be >= 2"), "n_boot": (self.n_boot >= 1, "must be >= 1"),
+                 "ci": (0 < self.ci < 1, "must be in (0, 1)"), "C": (self.C > 0, "must be positive"),
+                 "trend_clip": (self.trend_clip > 0, "must be positive"),
+                 "force_bins": (self.force_bins >= 1, "must be >= 1")}
+        for name, (ok, rule) in rules.items():
+            check(ok, f"StatsConfig.{name}", f"{rule}, got {getattr(self, name)!r}")
 
 
 def release_auc(series: ContactSeries, chunk: int, config: StatsConfig) -> dict:

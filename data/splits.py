@@ -30,7 +30,7 @@ import json
 import math
 import zlib
 from collections import Counter, defaultdict
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 from datetime import datetime
 from importlib import resources
 from pathlib import Path
@@ -39,6 +39,7 @@ from typing import Iterable, Mapping, Sequence
 import numpy as np
 
 from . import keys
+from .config_base import ConfigBase, check
 
 _PURPOSE = {"sessions": 1, "eval_episode": 2, "training_episodes": 3, "session_subsample": 4}
 
@@ -88,7 +89,7 @@ def episodes_from_manifest(manifest: Mapping) -> list[EpisodeRecord]:
 
 # ------------------------------------------------------------------------------- config
 @dataclass
-class SplitConfig:
+class SplitConfig(ConfigBase):
     """How the held-out material is chosen. Defaults follow the paper where it says."""
 
     seed: int = 0
@@ -122,25 +123,26 @@ class SplitConfig:
     (so at least one clip stays in training)."""
 
     def __post_init__(self):
-        if self.session_gap_s < 0:
-            raise ValueError(f"session_gap_s must be >= 0, got {self.session_gap_s}")
-        if not 0.0 <= self.heldout_fraction < 1.0:
-            raise ValueError(f"heldout_fraction must be in [0, 1), got {self.heldout_fraction}")
-        for name in ("heldout_sessions", "session_heldout_max_clips"):
-            value = getattr(self, name)
-            if value is not None and value < 0:
-                raise ValueError(f"{name} must be >= 0, got {value}")
-        if self.eval_episodes_per_session < 1:
-            raise ValueError("eval_episodes_per_session must be >= 1")
-        if self.training_episode_count is not None and self.training_episode_count < 0:
-            raise ValueError(f"training_episode_count must be >= 0, got {self.training_episode_count}")
-        if not 0.0 <= self.training_episode_fraction <= 1.0 or self.training_episode_clips < 1:
-            raise ValueError("training_episode_fraction must be in [0, 1] and training_episode_clips >= 1")
-        if self.training_episode_gap < 0:
-            raise ValueError("training_episode_gap must be >= 0")
-        if self.long_episode_min_clips is not None and self.long_episode_min_clips < self.training_episode_gap + 2:
-            raise ValueError("long_episode_min_clips must leave one training clip, the gap and one "
-                             f"evaluation clip (>= {self.training_episode_gap + 2})")
+        def count(v) -> bool:  # an optional count
+            return v is None or v >= 0
+
+        rules = {
+            "session_gap_s": (self.session_gap_s >= 0, "must be >= 0"),
+            "heldout_fraction": (0.0 <= self.heldout_fraction < 1.0, "must be in [0, 1)"),
+            "heldout_sessions": (count(self.heldout_sessions), "must be >= 0 (or None)"),
+            "session_heldout_max_clips": (count(self.session_heldout_max_clips), "must be >= 0 (or None)"),
+            "eval_episodes_per_session": (self.eval_episodes_per_session >= 1, "must be >= 1"),
+            "training_episode_count": (count(self.training_episode_count), "must be >= 0 (or None)"),
+            "training_episode_fraction": (0.0 <= self.training_episode_fraction <= 1.0, "must be in [0, 1]"),
+            "training_episode_clips": (self.training_episode_clips >= 1, "must be >= 1"),
+            "training_episode_gap": (self.training_episode_gap >= 0, "must be >= 0"),
+            "long_episode_min_clips": (
+                self.long_episode_min_clips is None or self.long_episode_min_clips >= self.training_episode_gap + 2,
+                f"must leave one training clip, the gap and one evaluation clip "
+                f"(>= {self.training_episode_gap + 2})"),
+        }
+        for name, (ok, rule) in rules.items():
+            check(ok, f"SplitConfig.{name}", f"{rule}, got {getattr(self, name)!r}")
         if self.heldout_scenes is not None:
             self.heldout_scenes = tuple(self.heldout_scenes)
         self.heldout_episodes = tuple(self.heldout_episodes)
@@ -284,7 +286,7 @@ class SplitResult:
         return {name: len(ids) for name, ids in self.lists.items()}
 
     def summary(self) -> dict:
-        cfg = asdict(self.config)
+        cfg = self.config.to_dict()
         return {
             "config": cfg,
             "counts": self.counts(),

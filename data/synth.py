@@ -48,7 +48,7 @@ import json
 import math
 import shutil
 from concurrent.futures import ProcessPoolExecutor
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 from datetime import datetime, timedelta, timezone
 from pathlib import Path
 from typing import Iterable
@@ -56,6 +56,7 @@ from typing import Iterable
 import numpy as np
 
 from . import keys, maps
+from .config_base import ConfigBase, check
 from .channels import layout
 from .skeleton import Pinhole
 from .synth_events import HOLD, ContactDynamics, HandEvents, simulate_events, tactile_raw
@@ -79,7 +80,7 @@ PRESENT, MISSING_NULL, MISSING_NAN, MISSING_ZERO = 0, 1, 2, 3
 
 
 @dataclass
-class SynthConfig:
+class SynthConfig(ConfigBase):
     """What ``dtwm synth`` writes."""
 
     episodes: int = 20
@@ -103,21 +104,18 @@ class SynthConfig:
     """Grasp, force and release process (the planted contact effect)."""
 
     def __post_init__(self):
-        if self.episodes < 1:
-            raise ValueError(f"SynthConfig.episodes must be >= 1, got {self.episodes}")
-        lo, hi = self.frames
-        if not (keys.CLIP_FRAMES <= lo <= hi):
-            raise ValueError(
-                f"SynthConfig.frames must be {keys.CLIP_FRAMES} <= lo <= hi, got {self.frames}")
-        if len(self.codec) != 4:
-            raise ValueError(f"SynthConfig.codec must be a 4-character FourCC, got {self.codec!r}")
-        if not (0.0 <= self.hamer_missing_share <= 1.0):
-            raise ValueError("SynthConfig.hamer_missing_share must be in [0, 1]")
-        if self.workers < 1:
-            raise ValueError(f"SynthConfig.workers must be >= 1, got {self.workers}")
-        h, w = self.wrist_hw
-        if h < 8 or w < 8 or h % 2 or w % 2:
-            raise ValueError(f"SynthConfig.wrist_hw must be even and >= 8, got {self.wrist_hw}")
+        self.frames, self.wrist_hw = tuple(self.frames), tuple(self.wrist_hw)
+        (lo, hi), (h, w) = self.frames, self.wrist_hw
+        rules = {
+            "episodes": (self.episodes >= 1, "must be >= 1"),
+            "frames": (keys.CLIP_FRAMES <= lo <= hi, f"must be {keys.CLIP_FRAMES} <= lo <= hi"),
+            "codec": (len(self.codec) == 4, "must be a 4-character FourCC"),
+            "hamer_missing_share": (0.0 <= self.hamer_missing_share <= 1.0, "must be in [0, 1]"),
+            "workers": (self.workers >= 1, "must be >= 1"),
+            "wrist_hw": (h >= 8 and w >= 8 and not h % 2 and not w % 2, "must be even and >= 8"),
+        }
+        for name, (ok, rule) in rules.items():
+            check(ok, f"SynthConfig.{name}", f"{rule}, got {getattr(self, name)!r}")
 
 
 @dataclass(frozen=True)
@@ -529,7 +527,7 @@ def _write_corpus_files(root: Path, plans: list[EpisodePlan], config: SynthConfi
     for p in plans:
         sessions.setdefault(str(p.session), []).append(str(p.relpath))
     (meta / "sessions" / "sessions.json").write_text(json.dumps(sessions, indent=1))
-    info = {k: v for k, v in asdict(config).items() if k not in ("workers",)}
+    info = {k: v for k, v in config.to_dict().items() if k not in ("workers",)}
     info["generator"] = "dtwm_data.synth"
     (meta / SYNTH_INFO).write_text(json.dumps(info, indent=1, default=str))
 

@@ -41,6 +41,7 @@ import numpy as np
 
 from . import keys
 from .channels import layout
+from .config_base import ConfigBase
 
 # phase codes (HandEvents.phase)
 IDLE, REACH, HOLD, RELEASE = 0, 1, 2, 3
@@ -66,7 +67,7 @@ def _check_range(owner: str, name: str, lo, hi) -> None:
 
 
 @dataclass
-class ContactDynamics:
+class ContactDynamics(ConfigBase):
     """Parameters of the grasp/force/release process (the planted contact effect)."""
 
     decision_period: int = keys.CLIP_FRAMES

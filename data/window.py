@@ -87,6 +87,7 @@ import numpy as np
 
 from . import keys
 from .channels import layout
+from .config_base import ConfigBase, check
 from .joints import fill_gaps
 from .pressure_quality import PressureQuality, check_grid
 from .timeline import StampBuffer, TimelineGuard
@@ -176,7 +177,7 @@ class ObservedWindow:
 
 # ------------------------------------------------------------------------------ config
 @dataclass
-class WindowConfig:
+class WindowConfig(ConfigBase):
     """Alignment and buffering parameters of :class:`StreamWindow`."""
 
     observe_frames: int = keys.OBSERVE_FRAMES
@@ -211,26 +212,28 @@ class WindowConfig:
     """Fallback task when none was set."""
 
     def __post_init__(self):
-        def need(ok: bool, name: str, rule: str):
-            if not ok:
-                raise ValueError(f"WindowConfig.{name} {rule}, got {getattr(self, name)!r}")
+        def positive(v) -> bool:
+            return math.isfinite(v) and v > 0
 
-        need(self.observe_frames >= 1, "observe_frames", "must be >= 1")
-        for name in ("prediction_period", "nominal_period", "reset_threshold"):
-            value = getattr(self, name)
-            need(math.isfinite(value) and value > 0, name, "must be a positive number")
-        need(self.sync_tolerance is None or (math.isfinite(self.sync_tolerance)
-                                             and self.sync_tolerance > 0),
-             "sync_tolerance", "must be None or > 0")
-        need(math.isfinite(self.max_lag) and self.max_lag >= 0, "max_lag", "must be >= 0")
-        need(self.max_held_frames >= 0, "max_held_frames", "must be >= 0")
-        need(0 <= self.duplicate_tolerance < self.nominal_period / 2, "duplicate_tolerance",
-             "must be in [0, nominal_period / 2)")
-        need(self.camera_capacity >= self.observe_frames + 1, "camera_capacity",
-             "must exceed observe_frames")
-        need(self.stream_capacity >= 2, "stream_capacity", "must be >= 2")
-        need(self.max_gap >= 0, "max_gap", "must be >= 0")
-        need(self.outlier_confirm >= 1, "outlier_confirm", "must be >= 1")
+        rules = {
+            "observe_frames": (self.observe_frames >= 1, "must be >= 1"),
+            "prediction_period": (positive(self.prediction_period), "must be a positive number"),
+            "nominal_period": (positive(self.nominal_period), "must be a positive number"),
+            "reset_threshold": (positive(self.reset_threshold), "must be a positive number"),
+            "sync_tolerance": (self.sync_tolerance is None or positive(self.sync_tolerance),
+                               "must be None or > 0"),
+            "max_lag": (math.isfinite(self.max_lag) and self.max_lag >= 0, "must be >= 0"),
+            "max_held_frames": (self.max_held_frames >= 0, "must be >= 0"),
+            "duplicate_tolerance": (0 <= self.duplicate_tolerance < self.nominal_period / 2,
+                                    "must be in [0, nominal_period / 2)"),
+            "camera_capacity": (self.camera_capacity >= self.observe_frames + 1,
+                                "must exceed observe_frames"),
+            "stream_capacity": (self.stream_capacity >= 2, "must be >= 2"),
+            "max_gap": (self.max_gap >= 0, "must be >= 0"),
+            "outlier_confirm": (self.outlier_confirm >= 1, "must be >= 1"),
+        }
+        for name, (ok, rule) in rules.items():
+            check(ok, f"WindowConfig.{name}", f"{rule}, got {getattr(self, name)!r}")
 
 
 # ------------------------------------------------------------------------------ window

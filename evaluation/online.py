@@ -31,6 +31,7 @@ import cv2
 import numpy as np
 
 from dtwm_data import keys
+from dtwm_data.config_base import ConfigBase, check
 
 from .config import HandMetricConfig, TrackMetricConfig
 from .online_scores import RunningFigures, Scored, forecast_scores, skill
@@ -43,7 +44,7 @@ running figures start over, since stamps no longer say what came after what."""
 
 
 @dataclass
-class SelfEvalConfig:
+class SelfEvalConfig(ConfigBase):
     """Settings of the online self-evaluation."""
 
     max_pending: int = 8
@@ -72,22 +73,19 @@ class SelfEvalConfig:
     """Hand-position-error settings (``dtwm_eval.config``)."""
 
     def __post_init__(self):
-        if int(self.max_pending) < 1:
-            raise ValueError(f"self_evaluation.max_pending must be >= 1, got {self.max_pending}")
-        for name in ("max_age_s", "window_s"):
-            if not float(getattr(self, name)) > 0:
-                raise ValueError(f"self_evaluation.{name} must be > 0, got {getattr(self, name)}")
-        if self.sync_tolerance is not None and not float(self.sync_tolerance) > 0:
-            raise ValueError(f"self_evaluation.sync_tolerance must be > 0 or None, got "
-                             f"{self.sync_tolerance}")
-        if float(self.joints_grace_s) < 0:
-            raise ValueError(f"self_evaluation.joints_grace_s must be >= 0, got "
-                             f"{self.joints_grace_s}")
-        if int(self.history_frames) < 1:
-            raise ValueError(f"self_evaluation.history_frames must be >= 1, got "
-                             f"{self.history_frames}")
-        if len(self.score_hw) != 2 or min(self.score_hw) < 8:
-            raise ValueError(f"self_evaluation.score_hw must be (H, W) >= 8, got {self.score_hw}")
+        self.score_hw = tuple(self.score_hw)
+        rules = {
+            "max_pending": (int(self.max_pending) >= 1, "must be >= 1"),
+            "max_age_s": (float(self.max_age_s) > 0, "must be > 0"),
+            "window_s": (float(self.window_s) > 0, "must be > 0"),
+            "sync_tolerance": (self.sync_tolerance is None or float(self.sync_tolerance) > 0,
+                               "must be > 0 or None"),
+            "joints_grace_s": (float(self.joints_grace_s) >= 0, "must be >= 0"),
+            "history_frames": (int(self.history_frames) >= 1, "must be >= 1"),
+            "score_hw": (len(self.score_hw) == 2 and min(self.score_hw) >= 8, "must be (H, W) >= 8"),
+        }
+        for name, (ok, rule) in rules.items():
+            check(ok, f"SelfEvalConfig.{name}", f"{rule}, got {getattr(self, name)!r}")
 
 
 @dataclass

@@ -12,8 +12,6 @@ no real LPIPS column exists, and are then labelled as such in the header and the
 
 from __future__ import annotations
 
-import dataclasses
-import json
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import NamedTuple
@@ -21,6 +19,7 @@ from typing import NamedTuple
 import numpy as np
 
 from dtwm_data import keys
+from dtwm_data.config_base import ConfigBase
 
 from . import stats
 from .horizon import block_means, chunk_label, frames_label
@@ -63,7 +62,7 @@ DEFAULT_LABELS = {
 
 
 @dataclass
-class TableSpec:
+class TableSpec(ConfigBase):
     """Which models and splits fill which table (defaults: the paper's model and split names)."""
 
     method: str = "dtwm"
@@ -104,11 +103,8 @@ class TableSpec:
 
     @classmethod
     def load(cls, path: str | Path) -> "TableSpec":
-        d = json.loads(Path(path).read_text())
-        unknown = set(d) - {f.name for f in dataclasses.fields(cls)}
-        if unknown:
-            raise ValueError(f"{path}: unknown table spec fields {sorted(unknown)}")
-        return cls(**d)
+        """A spec from a JSON file of its fields (``dtwm tables --spec``); errors name the file."""
+        return cls.from_json(Path(path))
 
 
 class TableSkipped(Exception):

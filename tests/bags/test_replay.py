@@ -179,3 +179,10 @@ def test_schedule_of_a_real_bag(episode_bags):
                                                   for c in cams])
     times = [x.bag_time_ns for x in records]
     assert times == sorted(times)
+
+
+def test_replay_options_round_trip_and_bad_ones_are_replay_errors():
+    cfg = ReplayConfig(rate=2.0, loop=True, topics=("/camera/image_raw", "task"), delay=0.5)
+    assert ReplayConfig.from_json(cfg.to_json()) == cfg
+    with pytest.raises(ReplayError, match="rate"):
+        ReplayConfig(rate=0.0)

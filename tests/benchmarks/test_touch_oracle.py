@@ -59,3 +59,5 @@ def test_config_validation():
         oracle.OracleConfig(episodes=4)
     with pytest.raises(ValueError, match="learning_rate"):
         oracle.OracleConfig(learning_rate=0.0)
+    cfg = oracle.OracleConfig(episodes=20, seed=3)
+    assert oracle.OracleConfig.from_dict(cfg.to_dict()) == cfg and cfg.to_dict()["frames"] == [150, 400]

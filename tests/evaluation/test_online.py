@@ -192,6 +192,10 @@ def test_config_is_validated():
         SelfEvalConfig(max_pending=0)
     with pytest.raises(ValueError, match="window_s"):
         SelfEvalConfig(window_s=0.0)
+    with pytest.raises(ValueError, match=r"^SelfEvalConfig\.score_hw: must be \(H, W\) >= 8"):
+        SelfEvalConfig(score_hw=(4, 640))
+    cfg = SelfEvalConfig(window_s=12.0, score_hw=(96, 128))
+    assert SelfEvalConfig.from_json(cfg.to_json()) == cfg  # nested metric configs included
 
 
 def test_stamps_jumping_back_restart_the_evaluation(episode):

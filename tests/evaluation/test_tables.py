@@ -86,5 +86,7 @@ def test_spec_from_json(tmp_path):
     spec = TableSpec.load(p)
     assert spec.label("ours") == "Ours" and spec.reconstruction == "ours_reconstruction"
     p.write_text('{"methd": "x"}')
-    with pytest.raises(ValueError, match="unknown"):
+    with pytest.raises(ValueError, match="spec.json: TableSpec: unknown field"):
         TableSpec.load(p)
+    spec.to_json(p)
+    assert TableSpec.load(p) == spec

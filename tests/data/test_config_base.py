@@ -1,0 +1,71 @@
+"""The config base: every data-layer config round-trips through JSON, refuses unknown fields
+by name, validates naming ``Class.field``, and documents each field."""
+
+from __future__ import annotations
+
+import ast
+import dataclasses
+import inspect
+import sys
+
+import pytest
+
+from dtwm_data.clips import ClipConfig
+from dtwm_data.config_base import ConfigBase, check
+from dtwm_data.contact_stats import StatsConfig
+from dtwm_data.skeleton import Pinhole
+from dtwm_data.splits import SplitConfig
+from dtwm_data.synth import SynthConfig
+from dtwm_data.synth_events import ContactDynamics
+from dtwm_data.window import WindowConfig
+
+CONFIGS = (WindowConfig, SplitConfig, SynthConfig, StatsConfig, ClipConfig, ContactDynamics)
+
+
+@pytest.mark.parametrize("cls", CONFIGS, ids=lambda c: c.__name__)
+def test_defaults_round_trip_through_json(cls):
+    cfg = cls()
+    assert issubclass(cls, ConfigBase)
+    assert cls.from_json(cfg.to_json()) == cfg
+    with pytest.raises(ValueError, match=rf"{cls.__name__}: unknown field\(s\) \['nope'\]"):
+        cls.from_dict({**cfg.to_dict(), "nope": 1})
+
+
+def test_tuples_and_nested_values_come_back_equal(tmp_path):
+    split = SplitConfig(heldout_scenes=("Home", "Office"), heldout_episodes=("Home/a/b",))
+    assert SplitConfig.from_json(split.to_json(tmp_path / "s.json")) == split
+    synth = SynthConfig(frames=(60, 90), dynamics=ContactDynamics())
+    assert SynthConfig.from_dict(synth.to_dict()) == synth
+    # the clip cache's fingerprint is the config as the manifest stores it (JSON types)
+    clip = ClipConfig(camera=Pinhole.wilor_default(), max_gap=5)
+    assert clip.fingerprint() == clip.to_dict() and clip.fingerprint()["camera"]["fx"] == clip.camera.fx
+
+
+@pytest.mark.parametrize("cls, bad, where", [
+    (WindowConfig, {"max_lag": -1.0}, "WindowConfig.max_lag"),
+    (SplitConfig, {"heldout_fraction": 1.0}, "SplitConfig.heldout_fraction"),
+    (SplitConfig, {"long_episode_min_clips": 1}, "SplitConfig.long_episode_min_clips"),
+    (SynthConfig, {"wrist_hw": (9, 16)}, "SynthConfig.wrist_hw"),
+    (StatsConfig, {"ci": 1.0}, "StatsConfig.ci"),
+    (ClipConfig, {"interpolation": "cubic"}, "ClipConfig.interpolation"),
+])
+def test_a_bad_value_is_refused_naming_the_field_and_the_value(cls, bad, where):
+    (value,) = bad.values()
+    with pytest.raises(ValueError, match=rf"^{where}: .*got {value!r}".replace("(", r"\(").replace(")", r"\)")):
+        cls(**bad)
+
+
+def test_check_names_where():
+    check(True, "X.y", "unused")
+    with pytest.raises(ValueError, match=r"^X\.y: must be odd$"):
+        check(False, "X.y", "must be odd")
+
+
+@pytest.mark.parametrize("cls", CONFIGS, ids=lambda c: c.__name__)
+def test_every_field_has_a_docstring(cls):
+    tree = ast.parse(inspect.getsource(sys.modules[cls.__module__]))
+    node = next(n for n in tree.body if isinstance(n, ast.ClassDef) and n.name == cls.__name__)
+    documented = {item.target.id for item, nxt in zip(node.body, node.body[1:])
+                  if isinstance(item, ast.AnnAssign) and isinstance(nxt, ast.Expr)
+                  and isinstance(nxt.value, ast.Constant)}
+    assert {f.name for f in dataclasses.fields(cls)} <= documented
