@@ -37,7 +37,7 @@ import numpy as np
 
 from dtwm_data import keys
 from dtwm_data.clips import plan_clips
-from dtwm_data.config_base import ConfigBase, check
+from dtwm_data.config_base import ConfigBase, check_fields
 from dtwm_data.contact_stats import (ContactSeries, episode_bootstrap_weights, observed_trend,
                                      weighted_auc)
 from dtwm_data.skeleton import Pinhole
@@ -82,8 +82,7 @@ class OracleConfig(ConfigBase):
             "learning_rate": (0.0 < self.learning_rate <= 1.0, "must be in (0, 1]"),
             "max_leaf_nodes": (self.max_leaf_nodes >= 2, "must be >= 2"),
         }
-        for name, (ok, rule) in rules.items():
-            check(ok, f"OracleConfig.{name}", f"{rule}, got {getattr(self, name)!r}")
+        check_fields(self, rules)
 
 
 @dataclass

@@ -45,7 +45,7 @@ import numpy as np
 
 from . import keys
 from .channels import onhand_mask
-from .config_base import ConfigBase, check
+from .config_base import ConfigBase, check_fields
 from .episode import Episode, EpisodeError, find_episodes, parse_episode_path, read_episode
 from .joints import fill_gaps
 from .jsondoc import read_format_doc
@@ -96,8 +96,7 @@ class ClipConfig(ConfigBase):
                  "fourcc": (len(self.fourcc) == 4, "must be 4 characters"),
                  "interpolation": (self.interpolation in _INTERPOLATION, f"must be one of {sorted(_INTERPOLATION)}"),
                  "max_gap": (self.max_gap >= 0, "must be >= 0"), "fps": (self.fps > 0, "must be positive")}
-        for name, (ok, rule) in rules.items():
-            check(ok, f"ClipConfig.{name}", f"{rule}, got {getattr(self, name)!r}")
+        check_fields(self, rules)
 
     @property
     def cache_hw(self) -> tuple[int, int]:

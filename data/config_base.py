@@ -1,7 +1,7 @@
 """The one base of every typed config: validation helper and the JSON round trip.
 
 Configs are dataclasses with a docstring per field and a ``__post_init__`` that validates with
-:func:`check` (lerobot's pattern), so a bad value fails where it is read, naming the field.
+:func:`check` or, for a table of rules, :func:`check_fields` (lerobot's pattern), so a bad value fails where it is read, naming the field.
 :class:`ConfigBase` gives them ``to_dict`` / ``from_dict`` / ``to_json`` / ``from_json``:
 
 * ``to_dict``: nested dataclasses become dicts, tuples lists (plain JSON types);
@@ -28,6 +28,13 @@ def check(cond: bool, where: str, msg: str) -> None:
     if not cond:
         raise ValueError(f"{where}: {msg}")
 
+
+
+def check_fields(cfg: Any, rules: dict[str, tuple[bool, str]]) -> None:
+    """:func:`check` every ``{field: (ok, rule)}`` of the config ``cfg`` in order: the first
+    broken rule raises ``ValueError("<Class>.<field>: <rule>, got <value>")``."""
+    for name, (ok, rule) in rules.items():
+        check(ok, f"{type(cfg).__name__}.{name}", f"{rule}, got {getattr(cfg, name)!r}")
 
 def config_to_dict(cfg: Any) -> Any:
     """Dataclass (nested) -> plain JSON types; tuples become lists."""

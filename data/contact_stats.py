@@ -41,7 +41,7 @@ import numpy as np
 
 from . import keys
 from .channels import pressure_contact
-from .config_base import ConfigBase, check
+from .config_base import ConfigBase, check_fields
 from .jsondoc import read_format_doc, write_format_doc
 
 LAST_OBS = keys.OBSERVED_K  # 12
@@ -457,8 +457,7 @@ class StatsConfig(ConfigBase):
                  "ci": (0 < self.ci < 1, "must be in (0, 1)"), "C": (self.C > 0, "must be positive"),
                  "trend_clip": (self.trend_clip > 0, "must be positive"),
                  "force_bins": (self.force_bins >= 1, "must be >= 1")}
-        for name, (ok, rule) in rules.items():
-            check(ok, f"StatsConfig.{name}", f"{rule}, got {getattr(self, name)!r}")
+        check_fields(self, rules)
 
 
 def release_auc(series: ContactSeries, chunk: int, config: StatsConfig) -> dict:

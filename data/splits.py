@@ -39,7 +39,7 @@ from typing import Iterable, Mapping, Sequence
 import numpy as np
 
 from . import keys
-from .config_base import ConfigBase, check
+from .config_base import ConfigBase, check_fields
 
 _PURPOSE = {"sessions": 1, "eval_episode": 2, "training_episodes": 3, "session_subsample": 4}
 
@@ -141,8 +141,7 @@ class SplitConfig(ConfigBase):
                 f"must leave one training clip, the gap and one evaluation clip "
                 f"(>= {self.training_episode_gap + 2})"),
         }
-        for name, (ok, rule) in rules.items():
-            check(ok, f"SplitConfig.{name}", f"{rule}, got {getattr(self, name)!r}")
+        check_fields(self, rules)
         if self.heldout_scenes is not None:
             self.heldout_scenes = tuple(self.heldout_scenes)
         self.heldout_episodes = tuple(self.heldout_episodes)

@@ -56,7 +56,7 @@ from typing import Iterable
 import numpy as np
 
 from . import keys, maps
-from .config_base import ConfigBase, check
+from .config_base import ConfigBase, check_fields
 from .channels import layout
 from .skeleton import Pinhole
 from .synth_events import HOLD, ContactDynamics, HandEvents, simulate_events, tactile_raw
@@ -114,8 +114,7 @@ class SynthConfig(ConfigBase):
             "workers": (self.workers >= 1, "must be >= 1"),
             "wrist_hw": (h >= 8 and w >= 8 and not h % 2 and not w % 2, "must be even and >= 8"),
         }
-        for name, (ok, rule) in rules.items():
-            check(ok, f"SynthConfig.{name}", f"{rule}, got {getattr(self, name)!r}")
+        check_fields(self, rules)
 
 
 @dataclass(frozen=True)

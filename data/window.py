@@ -87,7 +87,7 @@ import numpy as np
 
 from . import keys
 from .channels import layout
-from .config_base import ConfigBase, check
+from .config_base import ConfigBase, check_fields
 from .joints import fill_gaps
 from .pressure_quality import PressureQuality, check_grid
 from .timeline import StampBuffer, TimelineGuard
@@ -232,8 +232,7 @@ class WindowConfig(ConfigBase):
             "max_gap": (self.max_gap >= 0, "must be >= 0"),
             "outlier_confirm": (self.outlier_confirm >= 1, "must be >= 1"),
         }
-        for name, (ok, rule) in rules.items():
-            check(ok, f"WindowConfig.{name}", f"{rule}, got {getattr(self, name)!r}")
+        check_fields(self, rules)
 
 
 # ------------------------------------------------------------------------------ window

@@ -12,7 +12,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from dtwm_data import keys
-from dtwm_data.config_base import ConfigBase
+from dtwm_data.config_base import ConfigBase, check_fields
+
 
 
 @dataclass
@@ -38,17 +39,13 @@ class HandMetricConfig(ConfigBase):
     """Arguments of ``cv2.calcOpticalFlowFarneback`` (OpenCV's documented defaults)."""
 
     def __post_init__(self):
-        if self.crop_size < 8:
-            raise ValueError(f"hand.crop_size must be >= 8 px, got {self.crop_size}")
-        if not 0 < self.dark_threshold < 255:
-            raise ValueError(f"hand.dark_threshold must lie in (0, 255), got {self.dark_threshold}")
-        if self.flow_min_magnitude < 0:
-            raise ValueError(f"hand.flow_min_magnitude must be >= 0, got {self.flow_min_magnitude}")
-        missing = {"pyr_scale", "levels", "winsize", "iterations", "poly_n", "poly_sigma"} - set(
-            self.farneback
-        )
-        if missing:
-            raise ValueError(f"hand.farneback lacks {sorted(missing)}")
+        missing = {"pyr_scale", "levels", "winsize", "iterations", "poly_n", "poly_sigma"} - set(self.farneback)
+        check_fields(self, {
+            "crop_size": (self.crop_size >= 8, "must be >= 8 px"),
+            "dark_threshold": (0 < self.dark_threshold < 255, "must lie in (0, 255)"),
+            "flow_min_magnitude": (self.flow_min_magnitude >= 0, "must be >= 0"),
+            "farneback": (not missing, f"lacks {sorted(missing)}"),
+        })
 
 
 @dataclass
@@ -83,15 +80,14 @@ class TrackMetricConfig(ConfigBase):
     (4 frames: one latent group, 133 ms at 30 Hz)."""
 
     def __post_init__(self):
-        if not 0 < self.crop_frac <= 1:
-            raise ValueError(f"track.crop_frac must lie in (0, 1], got {self.crop_frac}")
-        if not 0 < self.dark_threshold < 255:
-            raise ValueError(f"track.dark_threshold must lie in (0, 255), got {self.dark_threshold}")
-        if self.min_pixels < 1 or self.hold_frames < 1 or self.onset_tolerance < 0:
-            raise ValueError("track.min_pixels and track.hold_frames must be >= 1, "
-                             "track.onset_tolerance >= 0")
-        if self.depart_px <= 0:
-            raise ValueError(f"track.depart_px must be > 0, got {self.depart_px}")
+        check_fields(self, {
+            "crop_frac": (0 < self.crop_frac <= 1, "must lie in (0, 1]"),
+            "dark_threshold": (0 < self.dark_threshold < 255, "must lie in (0, 255)"),
+            "min_pixels": (self.min_pixels >= 1, "must be >= 1"),
+            "hold_frames": (self.hold_frames >= 1, "must be >= 1"),
+            "onset_tolerance": (self.onset_tolerance >= 0, "must be >= 0"),
+            "depart_px": (self.depart_px > 0, "must be > 0"),
+        })
 
 
 @dataclass
@@ -138,22 +134,19 @@ class ScoreConfig(ConfigBase):
             self.hand = HandMetricConfig(**self.hand)
         if isinstance(self.track, dict):
             self.track = TrackMetricConfig(**self.track)
-        if not 0 <= self.frame_start < self.frame_stop <= keys.CLIP_FRAMES:
-            raise ValueError(
-                f"scored window [{self.frame_start}, {self.frame_stop}) must lie within "
-                f"0..{keys.CLIP_FRAMES}"
-            )
         n = self.frame_stop - self.frame_start
-        if any(not 1 <= h < n for h in self.horizons):
-            raise ValueError(f"horizons {self.horizons} must lie in 1..{n - 1} (window of {n} frames)")
-        if any(s <= 0 for s in self.blur_sigmas) or self.probe_blur_sigma <= 0:
-            raise ValueError("blur widths must be > 0")
-        if self.hand_crop_margin < 0 or self.hand_crop_size < 32:
-            raise ValueError("hand_crop_margin must be >= 0 and hand_crop_size >= 32")
-        if self.lpips_batch < 1:
-            raise ValueError("lpips_batch must be >= 1")
-        if len(self.score_hw) != 2 or min(self.score_hw) < 32:
-            raise ValueError(f"score_hw must be (H, W) >= 32, got {self.score_hw}")
+        check_fields(self, {
+            "frame_stop": (0 <= self.frame_start < self.frame_stop <= keys.CLIP_FRAMES,
+                           f"the scored window [frame_start, frame_stop) must lie within 0..{keys.CLIP_FRAMES}"),
+            "horizons": (all(1 <= h < n for h in self.horizons),
+                         f"must lie in 1..{n - 1} (window of {n} frames)"),
+            "blur_sigmas": (all(s > 0 for s in self.blur_sigmas), "must be > 0"),
+            "probe_blur_sigma": (self.probe_blur_sigma > 0, "must be > 0"),
+            "hand_crop_margin": (self.hand_crop_margin >= 0, "must be >= 0"),
+            "hand_crop_size": (self.hand_crop_size >= 32, "must be >= 32"),
+            "lpips_batch": (self.lpips_batch >= 1, "must be >= 1"),
+            "score_hw": (len(self.score_hw) == 2 and min(self.score_hw) >= 32, "must be (H, W) >= 32"),
+        })
 
     @property
     def num_frames(self) -> int:

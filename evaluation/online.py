@@ -31,7 +31,7 @@ import cv2
 import numpy as np
 
 from dtwm_data import keys
-from dtwm_data.config_base import ConfigBase, check
+from dtwm_data.config_base import ConfigBase, check_fields
 
 from .config import HandMetricConfig, TrackMetricConfig
 from .online_scores import RunningFigures, Scored, forecast_scores, skill
@@ -84,8 +84,7 @@ class SelfEvalConfig(ConfigBase):
             "history_frames": (int(self.history_frames) >= 1, "must be >= 1"),
             "score_hw": (len(self.score_hw) == 2 and min(self.score_hw) >= 8, "must be (H, W) >= 8"),
         }
-        for name, (ok, rule) in rules.items():
-            check(ok, f"SelfEvalConfig.{name}", f"{rule}, got {getattr(self, name)!r}")
+        check_fields(self, rules)
 
 
 @dataclass

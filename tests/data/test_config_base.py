@@ -11,7 +11,7 @@ import sys
 import pytest
 
 from dtwm_data.clips import ClipConfig
-from dtwm_data.config_base import ConfigBase, check
+from dtwm_data.config_base import ConfigBase, check, check_fields
 from dtwm_data.contact_stats import StatsConfig
 from dtwm_data.skeleton import Pinhole
 from dtwm_data.splits import SplitConfig
@@ -59,6 +59,15 @@ def test_check_names_where():
     check(True, "X.y", "unused")
     with pytest.raises(ValueError, match=r"^X\.y: must be odd$"):
         check(False, "X.y", "must be odd")
+
+
+def test_check_fields_reports_the_first_broken_rule_with_class_field_and_value():
+    cfg = StatsConfig()
+    check_fields(cfg, {"n_splits": (True, "fine")})
+    cfg.n_boot, cfg.ci = 0, 2.0
+    with pytest.raises(ValueError, match=r"^StatsConfig\.n_boot: must be >= 1, got 0$"):
+        check_fields(cfg, {"n_splits": (True, ""), "n_boot": (cfg.n_boot >= 1, "must be >= 1"),
+                           "ci": (False, "must be in (0, 1)")})
 
 
 @pytest.mark.parametrize("cls", CONFIGS, ids=lambda c: c.__name__)

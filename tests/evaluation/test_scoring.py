@@ -76,5 +76,9 @@ def test_columns_and_config_validation():
         ScoreConfig(horizons=(40,))
     with pytest.raises(ValueError, match="window"):
         ScoreConfig(frame_start=30, frame_stop=20)
+    with pytest.raises(ValueError, match=r"^HandMetricConfig\.dark_threshold: must lie in \(0, 255\), got 300"):
+        ScoreConfig.from_dict({"hand": {"dark_threshold": 300}})
+    with pytest.raises(ValueError, match=r"^TrackMetricConfig\.hold_frames: must be >= 1, got 0"):
+        ScoreConfig.from_dict({"track": {"hold_frames": 0}})
     cfg = ScoreConfig.from_dict(ScoreConfig(blur_sigmas=(1, 2)).to_dict())
     assert cfg.blur_sigmas == (1.0, 2.0) and cfg.hand.crop_size == 96
