@@ -41,7 +41,8 @@ import numpy as np
 
 from . import keys
 from .channels import pressure_contact
-from .jsondoc import read_format_doc
+from .config_base import ConfigBase, check_fields
+from .jsondoc import read_format_doc, write_format_doc
 
 LAST_OBS = keys.OBSERVED_K  # 12
 CHUNK_FRAMES = keys.CHUNK_LATENTS * keys.TEMPORAL_GROUP  # 16
@@ -344,10 +345,7 @@ class ReleasePredictor:
         }
 
     def save(self, path: str | Path) -> Path:
-        path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        path.write_text(json.dumps(self.to_dict(), indent=1) + "\n")
-        return path
+        return write_format_doc(path, self.to_dict())
 
     @classmethod
     def load(cls, path: str | Path) -> "ReleasePredictor":
@@ -436,7 +434,7 @@ def episode_bootstrap_weights(groups: np.ndarray, n_boot: int, rng: np.random.Ge
 
 
 @dataclass
-class StatsConfig:
+class StatsConfig(ConfigBase):
     """Settings of the contact/force analysis."""
 
     n_splits: int = 5
@@ -455,10 +453,11 @@ class StatsConfig:
     """Force bins for the within-force-level ratios (the paper: fifths)."""
 
     def __post_init__(self):
-        if self.n_splits < 2 or self.n_boot < 1 or not 0 < self.ci < 1:
-            raise ValueError("n_splits >= 2, n_boot >= 1 and 0 < ci < 1 are required")
-        if self.trend_clip <= 0 or self.C <= 0 or self.force_bins < 1:
-            raise ValueError("trend_clip, C and force_bins must be positive")
+        rules = {"n_splits": (self.n_splits >= 2, "must be >= 2"), "n_boot": (self.n_boot >= 1, "must be >= 1"),
+                 "ci": (0 < self.ci < 1, "must be in (0, 1)"), "C": (self.C > 0, "must be positive"),
+                 "trend_clip": (self.trend_clip > 0, "must be positive"),
+                 "force_bins": (self.force_bins >= 1, "must be >= 1")}
+        check_fields(self, rules)
 
 
 def release_auc(series: ContactSeries, chunk: int, config: StatsConfig) -> dict:
