@@ -107,6 +107,9 @@ def test_each_prediction_is_36_frames_one_plan_and_diagnostics(replayed):
     graph, bag = replayed
     done = graph.recorder.complete()
     assert len(done) >= 2, f"only {len(done)} complete predictions"
+    # a prediction's overlay follows its frames: on a loaded machine the last may still be on
+    # its way when the fixture returns
+    _wait(lambda: all(r.overlays for r in done), 20)
     ep = read_bag_episode(bag, frames=False)
     camera_stamps = {int(s) for s in ep.stamps_ns[C.TOPIC_CAMERA]}
     cfg = graph.node.loop.bundle.predictor.cfg
@@ -193,14 +196,23 @@ def test_malformed_inputs_leave_the_node_alive_and_reported(episode_bag):
                 for t in (C.TOPIC_CAMERA, C.TOPIC_PRESSURE["left"],
                           C.TOPIC_JOINTS["left"], C.TOPIC_JOINTS["right"])}
         assert _wait(lambda: all(p.get_subscription_count() for p in pubs.values()), 10)
-        for topic, msgs in _bad_messages(ros_types(), 1.0e9).items():
-            for m in msgs:
-                pubs[topic].publish(m)
         expected = {C.TOPIC_CAMERA: 2, C.TOPIC_PRESSURE["left"]: 1,
                     C.TOPIC_JOINTS["left"]: 1, C.TOPIC_JOINTS["right"]: 1}
         counts = graph.node.health.counts
-        assert _wait(lambda: all(counts().get(f"dropped/{t}", 0) + counts().get(f"invalid/{t}", 0)
-                                 >= n for t, n in expected.items()), 10), counts()
+
+        def all_counted():
+            return all(counts().get(f"dropped/{t}", 0) + counts().get(f"invalid/{t}", 0) >= n
+                       for t, n in expected.items())
+
+        # each bad message again every 2 s until counted: side streams are best effort, and a
+        # loaded machine drops some (a repeat is one more of the same fault)
+        for _ in range(10):
+            for topic, msgs in _bad_messages(ros_types(), 1.0e9).items():
+                for m in msgs:
+                    pubs[topic].publish(m)
+            if _wait(all_counted, 2):
+                break
+        assert all_counted(), counts()
         _replay(episode_bag)
         assert _wait(lambda: len(graph.recorder.complete()) >= 1, 90), "no prediction after bad input"
         # Stamps going back: the same bag again restarts the window, and predictions resume.

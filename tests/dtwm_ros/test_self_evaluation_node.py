@@ -50,7 +50,9 @@ class Listener:
 
 @pytest.fixture(scope="module")
 def replayed(heldout_bag):
-    graph = Graph(prediction_period=0.8, num_samples=2)
+    # a camera queue deeper than any stall of a loaded machine: this test is about agreement
+    # with offline scoring, and a prediction one of whose 36 frames is lost is (by design) dropped
+    graph = Graph(prediction_period=0.8, num_samples=2, camera_depth=60)
     listener = Listener(graph)
     try:
         assert wait_for(lambda: graph.node.loop.bundle is not None, 120), \

@@ -152,9 +152,10 @@ def test_malformed_messages_of_each_input_are_named_counted_and_clear(graph):
             for m in msgs:
                 inj.publish(f"/rel_b/{topic}", m)
 
-    def reported():
+    def reported():  # both bad camera messages counted: a status can fall between the two
         st = _predictor(inj, since=t0)
-        return st is not None and all(f"fault/{k}" in st.values for k in MALFORMED)
+        return (st is not None and all(f"fault/{k}" in st.values for k in MALFORMED)
+                and int(st.values[f"fault/dropped/{C.TOPIC_CAMERA}"]) >= 2)
 
     assert resend_until(send, reported), _predictor(inj).values
     st = _predictor(inj, since=t0)
