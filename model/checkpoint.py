@@ -17,6 +17,12 @@ Only what training changed is stored, plus everything needed to rebuild the rest
                               node's diagnostics load (optional; a missing one is reported)
     provenance.json           how the bundled default was made (``train_default``: command,
                               corpus, steps, seconds, the last held-out check, versions)
+    motion.safetensors, motion.json
+                              the motion layer (``dtwm_model.motion``: hand head, camera
+                              forecast; its config and fitting figures; optional, made by
+                              ``dtwm train-motion``)
+    student.safetensors, student.json
+                              a distilled few-step student (``dtwm distill``; optional)
 
 ``bundled_checkpoint()`` is the packaged default (``dtwm_model/default/``, every file above but
 ``training_state/``). Importing this module needs no torch: the node's parameter defaults
@@ -57,6 +63,8 @@ TRAINING_DIR = "training_state"
 TRAINING_LOG_FILE = "training_log.jsonl"
 RELEASE_PREDICTOR_FILES = keys.RELEASE_PREDICTOR_FILES
 PROVENANCE_FILE = "provenance.json"
+MOTION_FILE = "motion.safetensors"
+MOTION_CONFIG = "motion.json"
 FORMAT = "dtwm_checkpoint"
 
 __all__ = [

@@ -33,8 +33,7 @@ import torch.nn.functional as F
 from dtwm_data import keys
 from dtwm_data.config_base import ConfigBase, check
 
-MOTION_FILE = "motion.safetensors"
-MOTION_CONFIG = "motion.json"
+from .checkpoint import MOTION_CONFIG, MOTION_FILE
 
 
 @dataclass
