@@ -235,16 +235,32 @@ class Predictor:
         return (held + change).clamp(-1.0, 1.0)
 
     @torch.no_grad()
-    def motion_frames(self, window, k: int, model_frames: torch.Tensor) -> torch.Tensor:
+    def motion_frames(self, window, k: int, model_frames: torch.Tensor, forecasts: dict | None = None
+                      ) -> torch.Tensor:
         """The motion layer's output (3, F, H, W) at the size of ``model_frames`` (the
-        transformer's anchored frames, blended in away from the hands)."""
+        transformer's anchored frames, blended in away from the hands). ``forecasts``: a dict
+        kept across the samples of one window, so the hands' and the camera's forecast (the
+        same for every sample) is made once."""
+        from .motion import layered_frames
+
+        hw = tuple(model_frames.shape[-2:])
+        forecasts = {} if forecasts is None else forecasts
+        if hw not in forecasts:
+            forecasts[hw] = self._motion_forecast(window, k, hw)
+        video, masks, hands, camera, spread = forecasts[hw]
+        cfg = self.motion_layer.cfg
+        pick = torch.clamp(torch.arange(model_frames.shape[1]), max=cfg.horizon - 1)  # beyond: the last
+        return layered_frames(video, k, masks, hands[:, pick], camera[pick], spread[pick], cfg,
+                              model_frames)
+
+    def _motion_forecast(self, window, k: int, hw: tuple[int, int]):
+        """(observed frames at ``hw``, hand masks at K, hand shifts (2, horizon, 2), camera
+        shifts and spread (horizon, 2)) of one window."""
         from dtwm_data.motion_features import hand_features, hand_tracks
 
-        from .motion import grey, hand_masks, layered_frames, phase_shifts
+        from .motion import grey, hand_masks, phase_shifts
 
         layer, cfg = self.motion_layer, self.motion_layer.cfg
-        n = model_frames.shape[1]
-        hw = tuple(model_frames.shape[-2:])
         video = frames_to_tensor(np.asarray(window.frames)[: k + 1], hw)  # (3, K+1, H, W)
         cen, ok = hand_tracks(np.asarray(window.joints)[: k + 1], np.asarray(window.joints_valid)[: k + 1])
         hands = torch.zeros(2, cfg.horizon, 2)
@@ -259,10 +275,7 @@ class Predictor:
             past = phase_shifts(grey(video), k, range(k - cfg.camera_past, k))
             if float(past.abs().max()) <= cfg.camera_max_shift:  # else a failed measurement: held
                 camera, spread = layer.camera(past), layer.camera.spread
-        pick = torch.clamp(torch.arange(n), max=cfg.horizon - 1)  # beyond the horizon: its last
-        masks = hand_masks(video[:, k], cen[k], ok[k], cfg)
-        return layered_frames(video, k, masks, hands[:, pick], camera[pick], spread[pick], cfg,
-                              model_frames)
+        return video, hand_masks(video[:, k], cen[k], ok[k], cfg), hands, camera, spread
 
     @torch.no_grad()
     def predict(self, window, observed_k: int | None = None,
@@ -303,7 +316,8 @@ class Predictor:
         times["decode"] = time.perf_counter() - t
         if self.use_motion:
             t = time.perf_counter()
-            samples = [self.motion_frames(window, k, video) for video in samples]
+            forecasts: dict = {}
+            samples = [self.motion_frames(window, k, video, forecasts) for video in samples]
             times["motion"] = time.perf_counter() - t
         samples = [to_uint8(video) for video in samples]
         times["total"] = time.perf_counter() - start
