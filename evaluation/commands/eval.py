@@ -99,12 +99,19 @@ def run(args) -> int:
     if state.num_processes > 1:  # the summary covers every process's clips
         rows = [r for part in gather_object([rows]) for r in part]
         failed = {c: why for part in gather_object([failed]) for c, why in part.items()}
-    if not state.is_main_process:
-        return 1 if failed else 0
-    merged = merge_shards(args.out) if (args.out / "shards").is_dir() else args.out / "scores.csv"
-    if mine and scorer is not None:
-        write_config(args.out / "scores.config.json", scorer,
-                     {"checkpoint": args.checkpoint, "clips": str(args.clips), "split": args.split,
-                      "model": model, "run": args.run, "seed": args.seed, "settings": dict(args.settings)})
-    print_summary(rows, failed, merged)
+    if state.is_main_process:
+        merged = merge_shards(args.out) if (args.out / "shards").is_dir() else args.out / "scores.csv"
+        if mine and scorer is not None:
+            write_config(args.out / "scores.config.json", scorer,
+                         {"checkpoint": args.checkpoint, "clips": str(args.clips), "split": args.split,
+                          "model": model, "run": args.run, "seed": args.seed,
+                          "settings": dict(args.settings)})
+        print_summary(rows, failed, merged)
+    if state.num_processes > 1:
+        # every rank leaves together and closes the group: a rank that exited while gloo's
+        # threads still served the others was once aborted ("terminate called without an
+        # active exception") on a loaded CI machine
+        state.wait_for_everyone()
+        if torch.distributed.is_initialized():
+            torch.distributed.destroy_process_group()
     return 1 if failed else 0
