@@ -36,6 +36,7 @@ def check_fields(cfg: Any, rules: dict[str, tuple[bool, str]]) -> None:
     for name, (ok, rule) in rules.items():
         check(ok, f"{type(cfg).__name__}.{name}", f"{rule}, got {getattr(cfg, name)!r}")
 
+
 def config_to_dict(cfg: Any) -> Any:
     """Dataclass (nested) -> plain JSON types; tuples become lists."""
     if dataclasses.is_dataclass(cfg) and not isinstance(cfg, type):

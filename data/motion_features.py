@@ -17,7 +17,7 @@ import numpy as np
 
 from . import keys
 from .channels import onhand_mask
-from .skeleton import Pinhole, hand_centroids, render_skeletons
+from .skeleton import skeleton_centroids
 
 TRACK_HW = (96, 128)
 """Render size of the skeletons whose centroids are the hand tracks (the model's resolution)."""
@@ -25,11 +25,11 @@ CONTACT_LEVEL = 0.05
 """Normalised pressure above which a cell counts as in contact."""
 
 
-def hand_tracks(joints: np.ndarray, valid: np.ndarray, camera: Pinhole | None = None
-                ) -> tuple[np.ndarray, np.ndarray]:
-    """(T, 2, 21, 3) joints, (T, 2) valid -> centroids (T, 2, 2) normalised (y, x), valid (T, 2)."""
-    cam = camera or Pinhole.wilor_default()
-    return hand_centroids(render_skeletons(joints, valid, cam, TRACK_HW))
+def hand_tracks(joints: np.ndarray, valid: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(T, 2, 21, 3) joints, (T, 2) valid -> centroids (T, 2, 2) normalised (y, x), valid (T, 2):
+    the rendered skeletons' centroids, as the node places a hand (WiLoR intrinsics of the
+    EgoTouch chest camera, the model's input builder's choice)."""
+    return skeleton_centroids(joints, valid, (keys.CAMERA_H, keys.CAMERA_W), TRACK_HW)
 
 
 def feature_size(history: int, touch: bool) -> int:

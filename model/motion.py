@@ -31,7 +31,7 @@ import torch
 import torch.nn.functional as F
 
 from dtwm_data import keys
-from dtwm_data.config_base import ConfigBase, check
+from dtwm_data.config_base import ConfigBase, check_fields
 
 from .checkpoint import MOTION_CONFIG, MOTION_FILE
 
@@ -71,20 +71,18 @@ class MotionConfig(ConfigBase):
     only)."""
 
     def __post_init__(self):
-        w = "MotionConfig"
-        check(self.history >= 5, f"{w}.history", f"must be >= 5, got {self.history}")
-        check(self.horizon >= 1, f"{w}.horizon", f"must be >= 1, got {self.horizon}")
-        check(self.hidden >= 1, f"{w}.hidden", f"must be >= 1, got {self.hidden}")
-        check(self.camera_past >= 1, f"{w}.camera_past", f"must be >= 1, got {self.camera_past}")
-        check(0.0 < self.camera_max_shift <= 0.5, f"{w}.camera_max_shift",
-              f"must lie in (0, 0.5], got {self.camera_max_shift}")
-        check(0.0 < self.hand_box <= 1.0, f"{w}.hand_box", f"must lie in (0, 1], got {self.hand_box}")
-        check(0.0 < self.hand_max_luma < 255.0, f"{w}.hand_max_luma",
-              f"must lie in (0, 255), got {self.hand_max_luma}")
-        check(0.0 <= self.guard <= 0.5, f"{w}.guard", f"must lie in [0, 0.5], got {self.guard}")
-        check(self.camera_blur >= 0.0, f"{w}.camera_blur", f"must be >= 0, got {self.camera_blur}")
-        check(0.0 <= self.model_blend <= 1.0, f"{w}.model_blend",
-              f"must lie in [0, 1], got {self.model_blend}")
+        check_fields(self, {
+            "history": (self.history >= 5, "must be >= 5"),
+            "horizon": (self.horizon >= 1, "must be >= 1"),
+            "hidden": (self.hidden >= 1, "must be >= 1"),
+            "camera_past": (self.camera_past >= 1, "must be >= 1"),
+            "camera_max_shift": (0.0 < self.camera_max_shift <= 0.5, "must lie in (0, 0.5]"),
+            "hand_box": (0.0 < self.hand_box <= 1.0, "must lie in (0, 1]"),
+            "hand_max_luma": (0.0 < self.hand_max_luma < 255.0, "must lie in (0, 255)"),
+            "guard": (0.0 <= self.guard <= 0.5, "must lie in [0, 0.5]"),
+            "camera_blur": (self.camera_blur >= 0.0, "must be >= 0"),
+            "model_blend": (0.0 <= self.model_blend <= 1.0, "must lie in [0, 1]"),
+        })
 
 
 class HandMotionHead(torch.nn.Module):
@@ -161,11 +159,16 @@ def grey(video: torch.Tensor) -> torch.Tensor:
 
 
 # ------------------------------------------------------------------------ composition
+def _dark(frame: torch.Tensor, cfg: MotionConfig) -> torch.Tensor:
+    """(3, H, W) in [-1, 1] -> (H, W) bool: the pixels dark enough to be a glove."""
+    return (frame.mean(0) + 1.0) * 127.5 < cfg.hand_max_luma
+
+
 def hand_masks(frame: torch.Tensor, centroids, valid, cfg: MotionConfig) -> list[torch.Tensor]:
     """Frame K (3, H, W) in [-1, 1] -> per hand a (H, W) bool mask of its dark pixels inside
     the box around its normalised (y, x) centroid; empty where the hand is not valid."""
     _, h, w = frame.shape
-    dark = (frame.mean(0) + 1.0) * 127.5 < cfg.hand_max_luma
+    dark = _dark(frame, cfg)
     half = cfg.hand_box * h
     masks = []
     for (cy, cx), ok in zip(centroids, valid):
@@ -191,17 +194,10 @@ def fill_behind(video: torch.Tensor, k: int, hole: torch.Tensor, cfg: MotionConf
     for j in range(k - 1, -1, -1):
         if not todo.any():
             break
-        ok = todo & ((video[:, j].mean(0) + 1.0) * 127.5 >= cfg.hand_max_luma)
+        ok = todo & ~_dark(video[:, j], cfg)
         base[:, ok] = video[:, j][:, ok]
         todo &= ~ok
     return base
-
-
-def shift_frame(frame: torch.Tensor, dy: float, dx: float) -> torch.Tensor:
-    """(3, H, W) moved by normalised (dy, dx), bilinear, borders repeated."""
-    if dy == 0.0 and dx == 0.0:
-        return frame
-    return shift_frames(frame, torch.tensor([[dy, dx]]))[0]
 
 
 def shift_frames(frame: torch.Tensor, shifts: torch.Tensor) -> torch.Tensor:
@@ -215,13 +211,6 @@ def shift_frames(frame: torch.Tensor, shifts: torch.Tensor) -> torch.Tensor:
     grid = F.affine_grid(theta, (n, *frame.shape), align_corners=False)
     return F.grid_sample(frame[None].expand(n, -1, -1, -1), grid, mode="bilinear",
                          padding_mode="border", align_corners=False)
-
-
-def blur(frame: torch.Tensor, sigma: float) -> torch.Tensor:
-    """Gaussian blur of (3, H, W), sigma in pixels (below 0.3: unchanged)."""
-    if sigma < 0.3:
-        return frame
-    return blur_frames(frame[None], torch.tensor([sigma]))[0]
 
 
 def blur_frames(frames: torch.Tensor, sigmas: torch.Tensor) -> torch.Tensor:
@@ -275,7 +264,7 @@ def layered_frames(video: torch.Tensor, k: int, masks: list[torch.Tensor], hand_
     for m in masks:
         hole |= m
     base = fill_behind(video, k, hole, cfg) if hole.any() else frame_k
-    if bool((camera_shift == 0).all()):
+    if bool((camera_shift == 0).all()):  # bilinear resampling is not an exact identity
         out = base[None].repeat(n, 1, 1, 1)
     else:
         out = shift_frames(base, camera_shift)

@@ -92,17 +92,14 @@ def camera_windows(store, cfg: MotionConfig, stride: int = 6, max_episodes: int 
     (2 N, camera_past), (2 N, horizon). Measured at half the clips' size, as at prediction
     (relative to frame K, not chained: chained steps drift). Windows with a shift beyond
     ``cfg.camera_max_shift`` are dropped (a failed measurement)."""
+    from dtwm_data.splits import episodes_from_manifest
+
     from .inputs import frames_to_tensor
 
-    by_episode: dict[str, list] = {}
-    for cid in store.clip_ids:
-        meta = store.meta(cid)
-        by_episode.setdefault(meta["episode"], []).append((int(meta["start_frame"]), cid))
     past, fut = [], []
     p, n = cfg.camera_past, cfg.horizon
-    for clips in list(by_episode.values())[:max_episodes]:
-        clips.sort()
-        video = np.concatenate([np.asarray(store.read_video(cid)) for _, cid in clips])
+    for ep in episodes_from_manifest(store.manifest)[:max_episodes]:  # clips in temporal order
+        video = np.concatenate([np.asarray(store.read_video(cid)) for cid in ep.clip_ids])
         g = grey(frames_to_tensor(video, (video.shape[1] // 2, video.shape[2] // 2)))
         for k in range(p, len(g) - n, stride):
             span = g[k - p:k + n + 1]

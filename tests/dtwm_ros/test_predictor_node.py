@@ -26,7 +26,7 @@ from rclpy.parameter import Parameter  # noqa: E402
 from dtwm_ros.spin import BackgroundSpin  # noqa: E402
 
 from dtwm_data import keys  # noqa: E402
-from waits import wait_for as _wait  # noqa: E402
+from waits import resend_until, wait_for as _wait  # noqa: E402
 from dtwm_msg_adapters import contract as C  # noqa: E402
 
 FAST_STEPS = 4  # denoising steps in these tests: the wiring, not the sampler, is under test
@@ -204,15 +204,13 @@ def test_malformed_inputs_leave_the_node_alive_and_reported(episode_bag):
             return all(counts().get(f"dropped/{t}", 0) + counts().get(f"invalid/{t}", 0) >= n
                        for t, n in expected.items())
 
-        # each bad message again every 2 s until counted: side streams are best effort, and a
-        # loaded machine drops some (a repeat is one more of the same fault)
-        for _ in range(10):
+        def send():
             for topic, msgs in _bad_messages(ros_types(), 1.0e9).items():
                 for m in msgs:
                     pubs[topic].publish(m)
-            if _wait(all_counted, 2):
-                break
-        assert all_counted(), counts()
+
+        # side streams are best effort, and a loaded machine drops some
+        assert resend_until(send, all_counted), counts()
         _replay(episode_bag)
         assert _wait(lambda: len(graph.recorder.complete()) >= 1, 90), "no prediction after bad input"
         # Stamps going back: the same bag again restarts the window, and predictions resume.

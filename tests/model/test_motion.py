@@ -10,8 +10,8 @@ import torch
 
 from dtwm_data import keys
 from dtwm_model.motion import (
-    MotionConfig, MotionLayer, blur, fill_behind, grey, hand_masks, has_motion, layered_frames,
-    phase_shifts, shift_frame,
+    MotionConfig, MotionLayer, blur_frames, fill_behind, grey, hand_masks, has_motion,
+    layered_frames, phase_shifts, shift_frames,
 )
 from dtwm_model.motion_training import fit_camera, fit_hand_head
 
@@ -31,7 +31,7 @@ def _scene(k=12, h=64, w=80):
 
 def test_phase_shifts_measure_the_shift_that_shift_frame_applies():
     frame = _texture(96, 128)
-    moved = shift_frame(frame, 3 / 96, -5 / 128)  # content 3 rows down, 5 columns left
+    moved = shift_frames(frame, torch.tensor([[3 / 96, -5 / 128]]))[0]  # 3 rows down, 5 left
     got = phase_shifts(grey(torch.stack([frame, moved], 1)), 0, range(1, 2))[0]
     assert torch.allclose(got * torch.tensor([96.0, 128.0]), torch.tensor([3.0, -5.0]), atol=0.3)
 
@@ -70,11 +70,13 @@ def test_fill_behind_keeps_frame_k_where_nothing_earlier_shows_the_background():
 
 
 def test_blur_keeps_the_mean_and_skips_tiny_sigmas():
-    frame = _texture()
-    assert blur(frame, 0.1) is frame
-    out = blur(frame, 2.0)
-    assert out.shape == frame.shape and abs(float(out.mean() - frame.mean())) < 0.02
+    frame = _texture()[None]
+    assert blur_frames(frame, torch.tensor([0.1])) is frame
+    out = blur_frames(frame, torch.tensor([2.0]))[0]
+    assert out.shape == frame.shape[1:] and abs(float(out.mean() - frame.mean())) < 0.02
     assert float(out.std()) < float(frame.std())
+    both = blur_frames(frame.repeat(2, 1, 1, 1), torch.tensor([0.1, 2.0]))  # per-frame sigma
+    assert torch.equal(both[0], frame[0]) and torch.allclose(both[1], out, atol=1e-5)
 
 
 def test_camera_fit_learns_a_predictable_drift():

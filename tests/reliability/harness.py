@@ -23,7 +23,7 @@ import numpy as np
 
 from dtwm_data import keys
 from dtwm_msg_adapters import contract as C
-from waits import wait_for  # noqa: F401 - re-exported for the tests
+from waits import resend_until, wait_for  # noqa: F401 - re-exported for the tests
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -69,22 +69,6 @@ class NodeProcess:
     def close(self) -> None:
         if self.proc.poll() is None:
             self.interrupt()
-
-
-def resend_until(send, pred, timeout: float = 20.0, every: float = 2.0) -> bool:
-    """Call ``send()``, then again each ``every`` s until ``pred()`` or ``timeout``.
-
-    For fault injections whose every repeat is one more of the same fault: on a starved
-    2-core CI machine one burst was once not delivered within 5 s (the node reported the
-    topic silent), and a repeat cannot make a fault appear that the node does not report.
-    """
-    deadline = time.monotonic() + timeout
-    while True:
-        send()
-        if wait_for(pred, min(every, max(0.0, deadline - time.monotonic()))):
-            return True
-        if time.monotonic() >= deadline:
-            return bool(pred())
 
 
 # ---------------------------------------------------------------------------- messages
