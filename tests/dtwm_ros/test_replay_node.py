@@ -135,11 +135,14 @@ def stop(proc: subprocess.Popen) -> str:
 def test_replay_publishes_every_message_with_original_bytes(bag, ros_context, tmp_path):
     want = bag_records(bag)
     rx = Receiver(ros_context, bag)
-    # A reliable writer keeping the last 10 frames overwrites unacknowledged ones when the
-    # receiving process is starved (the full suite on 2 cores: 44-46 of 49 arrived); a history
-    # deeper than the bag tests delivery and bytes, not the machine's load.
+    # A reliable writer keeping the last 10 messages overwrites unacknowledged ones when the
+    # receiving process is starved (the full suite on 2 cores: 44-46 of 49 frames arrived), and
+    # a player that was stalled catches up in a burst (CI: worst lateness 323 ms, about 20
+    # messages per topic at rate 2, and one of 49 was lost on each depth-10 side stream). A
+    # history deeper than the bag on every streamed topic tests delivery and bytes, not the
+    # machine's load.
     overrides = tmp_path / "qos.yaml"
-    overrides.write_text("/camera/image_raw:\n  depth: 100\n")
+    overrides.write_text("".join(f"{t}:\n  depth: 100\n" for t in want if t != "/task"))
     proc = start_replay(bag, "--rate", "2", "--clock", "100", "--qos-profile-overrides-path", str(overrides))
     offered = {}
     try:

@@ -32,7 +32,9 @@ class NodeProcess:
     """A node executable in its own process, output collected line by line."""
 
     def __init__(self, module: str, *ros_args: str, args: tuple[str, ...] = ()):
-        env = dict(os.environ, PYTHONUNBUFFERED="1", OMP_NUM_THREADS="1")
+        # faulthandler: a node that hangs is sent SIGABRT (``wait_exit``), so the failure shows
+        # every thread's stack instead of a bare timeout
+        env = dict(os.environ, PYTHONUNBUFFERED="1", OMP_NUM_THREADS="1", PYTHONFAULTHANDLER="1")
         cmd = [sys.executable, "-m", module, *args]
         if ros_args:
             cmd += ["--ros-args", *ros_args]
@@ -52,6 +54,21 @@ class NodeProcess:
 
     def saw(self, text: str) -> bool:
         return any(text in line for line in self.lines)
+
+    def wait_exit(self, timeout: float) -> int:
+        """The exit status within ``timeout``; else every thread's stack is dumped (SIGABRT,
+        faulthandler), the process killed and the test failed with its output."""
+        try:
+            return self.proc.wait(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            self.proc.send_signal(signal.SIGABRT)
+            try:
+                self.proc.wait(timeout=5)
+            except subprocess.TimeoutExpired:
+                self.proc.kill()
+                self.proc.wait(timeout=5)
+            self._reader.join(timeout=5)
+            raise AssertionError(f"still running {timeout:g} s later; stacks:\n{self.output}") from None
 
     def interrupt(self, timeout: float = 20.0) -> int:
         """SIGINT, as Ctrl-C; returns the exit status (kills after ``timeout``)."""

@@ -18,7 +18,7 @@ from harness import NodeProcess, wait_for  # noqa: E402
 ])
 def test_bad_start_up_parameters_exit_2_with_one_line(arg, named):
     p = NodeProcess("dtwm_ros.predictor_node", "-p", arg)
-    rc = p.proc.wait(timeout=60)
+    rc = p.wait_exit(60)
     p.close()
     assert rc == 2, p.output
     assert named in p.output and "cannot start" in p.output, p.output
@@ -35,7 +35,7 @@ def test_ctrl_c_during_model_load_exits_at_once(presses):
         for _ in range(presses):
             p.proc.send_signal(signal.SIGINT)
             time.sleep(0.05)
-        rc = p.proc.wait(timeout=30)
+        rc = p.wait_exit(30)
     finally:
         p.close()
     assert rc == 0, p.output
