@@ -69,6 +69,15 @@ class MotionConfig(ConfigBase):
     model_blend: float = 0.5
     """Share of the transformer's frames in the output away from the hands (0: the layered frames
     only)."""
+    spread: bool = False
+    """Whether the hand head also predicts how far off its displacement may be: a second MLP,
+    fitted after the mean by Gaussian likelihood of the mean's errors, gives the expected squared
+    error at each predicted frame."""
+    confidence_gate: float = 0.0
+    """A predicted move m at a frame is scaled by |m|^2 / (|m|^2 + confidence_gate * E|error|^2),
+    so a move the head is unsure of shrinks toward the held hand: a hand pasted at a wrong place
+    costs pixels twice, where it is and where it was (0: every move as predicted; needs
+    ``spread``)."""
 
     def __post_init__(self):
         check_fields(self, {
@@ -82,26 +91,58 @@ class MotionConfig(ConfigBase):
             "guard": (0.0 <= self.guard <= 0.5, "must lie in [0, 0.5]"),
             "camera_blur": (self.camera_blur >= 0.0, "must be >= 0"),
             "model_blend": (0.0 <= self.model_blend <= 1.0, "must lie in [0, 1]"),
+            "confidence_gate": (self.confidence_gate >= 0.0 and (self.spread or not self.confidence_gate),
+                                "must be >= 0, and 0 unless spread is true"),
         })
 
 
+def _mlp(num_features: int, hidden: int, out: int) -> torch.nn.Sequential:
+    net = torch.nn.Sequential(
+        torch.nn.Linear(num_features, hidden), torch.nn.GELU(),
+        torch.nn.Linear(hidden, hidden), torch.nn.GELU(), torch.nn.Linear(hidden, out))
+    torch.nn.init.zeros_(net[-1].weight)  # untrained: no motion (the held frame), unit spread
+    torch.nn.init.zeros_(net[-1].bias)
+    return net
+
+
+SPREAD_UNIT = 0.1
+"""The spread net's log variance is in units of SPREAD_UNIT (normalised displacement), the scale
+the mean's loss also uses, so its outputs sit near 0."""
+
+
 class HandMotionHead(torch.nn.Module):
-    """(N, features) -> (N, horizon, 2) normalised (dy, dx) displacement from frame K."""
+    """(N, features) -> (N, horizon, 2) normalised (dy, dx) displacement from frame K; with
+    ``cfg.spread`` also its expected squared error (N, horizon)."""
 
     def __init__(self, num_features: int, cfg: MotionConfig):
         super().__init__()
         self.cfg = cfg
         self.register_buffer("mean", torch.zeros(num_features))
         self.register_buffer("std", torch.ones(num_features))
-        self.net = torch.nn.Sequential(
-            torch.nn.Linear(num_features, cfg.hidden), torch.nn.GELU(),
-            torch.nn.Linear(cfg.hidden, cfg.hidden), torch.nn.GELU(),
-            torch.nn.Linear(cfg.hidden, cfg.horizon * 2))
-        torch.nn.init.zeros_(self.net[-1].weight)  # untrained: no motion (the held frame)
-        torch.nn.init.zeros_(self.net[-1].bias)
+        self.net = _mlp(num_features, cfg.hidden, cfg.horizon * 2)
+        self.spread_net = _mlp(num_features, cfg.hidden, cfg.horizon) if cfg.spread else None
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         return self.net((x - self.mean) / self.std).view(x.shape[0], self.cfg.horizon, 2)
+
+    def log_variance(self, x: torch.Tensor) -> torch.Tensor:
+        """(N, horizon) log variance of each axis's error, in SPREAD_UNIT^2."""
+        if self.spread_net is None:
+            raise ValueError("this motion layer has no spread head (motion.json: spread false)")
+        return self.spread_net((x - self.mean) / self.std)
+
+    def expected_error(self, x: torch.Tensor) -> torch.Tensor:
+        """(N, horizon) expected squared error |error|^2 of the displacement (both axes)."""
+        return 2.0 * self.log_variance(x).exp() * SPREAD_UNIT ** 2
+
+    def move(self, x: torch.Tensor) -> torch.Tensor:
+        """The displacement to apply (N, horizon, 2): the mean, shrunk by the confidence gate."""
+        mu = self(x)
+        if not self.cfg.confidence_gate:
+            return mu
+        m2 = (mu ** 2).sum(-1)
+        gain = m2 / (m2 + self.cfg.confidence_gate * self.expected_error(x)).clamp_min(1e-12)
+        return mu * gain[..., None]
 
 
 class CameraMotion(torch.nn.Module):
@@ -313,7 +354,9 @@ class MotionLayer(torch.nn.Module):
         path = folder / MOTION_CONFIG
         try:
             doc = json.loads(path.read_text())
-            layer = cls(MotionConfig.from_dict(doc["config"]), int(doc["num_features"]))
+            # a layer written before the spread head existed has none (and no gate)
+            legacy = {"spread": False, "confidence_gate": 0.0}
+            layer = cls(MotionConfig.from_dict({**legacy, **doc["config"]}), int(doc["num_features"]))
         except (OSError, ValueError, KeyError, TypeError) as exc:
             raise ValueError(f"{path}: unreadable motion layer config ({exc})") from exc
         state = read_safetensors(folder / MOTION_FILE)

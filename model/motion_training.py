@@ -3,7 +3,10 @@
 * The hand head learns from hand-track windows (``dtwm_data.motion_features.hand_windows``) of
   a corpus's episodes: squared error of the displacement, so under doubt it predicts the mean
   (a small move, which costs little) rather than a confident wrong one. One tenth of the
-  episodes is held out and the fit reports its error against predicting no motion.
+  episodes is held out and the fit reports its error against predicting no motion. With
+  ``MotionConfig.spread`` a second MLP then learns, with the mean frozen, the variance of the
+  mean's errors (Gaussian likelihood), which the confidence gate reads; the held-out figures
+  say how well calibrated it is.
 * The camera forecast is a ridge regression from the observed frames' global shifts to the
   future ones, on windows measured in the training clips (every frame phase-correlated with
   the window's frame K, as at prediction); its residual spread per horizon is kept for the
@@ -18,7 +21,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from .motion import MotionConfig, MotionLayer, grey, phase_shifts
+from .motion import SPREAD_UNIT, MotionConfig, MotionLayer, grey, phase_shifts
 
 
 MOTION_SEED_OFFSET = 5000
@@ -69,6 +72,8 @@ def fit_hand_head(layer: MotionLayer, streams: list, steps: int = 4000, seed: in
         if log and (step % 1000 == 0 or step == steps - 1):
             log(f"hand head step {step}: loss {loss.item():.4f}")
     head.eval()
+    if head.spread_net is not None:
+        fit_spread(head, x, y, m[..., 0], steps=steps, seed=seed, batch=batch, lr=lr, log=log)
     figures = {"train_windows": int(len(x)), "train_episodes": int(len(train_idx)),
                "steps": steps, "seconds": round(time.perf_counter() - t0, 1)}
     if len(val_idx):
@@ -81,7 +86,56 @@ def fit_hand_head(layer: MotionLayer, streams: list, steps: int = 4000, seed: in
         figures.update(heldout_windows=int(len(xv)), heldout_episodes=int(len(val_idx)),
                        heldout_mse_no_motion=float((yv ** 2 * mv).sum() * px),
                        heldout_mse=float(((pred - yv) ** 2 * mv).sum() * px))
+        if head.spread_net is not None:
+            figures.update(spread_calibration(head, xv, yv, mv[..., 0]))
     return figures
+
+
+def _residual2(head, x: torch.Tensor, y: torch.Tensor) -> torch.Tensor:
+    """(N, horizon) squared error of the frozen mean, in SPREAD_UNIT^2."""
+    with torch.no_grad():
+        return ((head(x) - y) ** 2).sum(-1) / SPREAD_UNIT ** 2
+
+
+def fit_spread(head, x: torch.Tensor, y: torch.Tensor, m: torch.Tensor, steps: int, seed: int,
+               batch: int, lr: float, log=print) -> None:
+    """Fit ``head.spread_net`` with the mean frozen: Gaussian negative log likelihood of the
+    mean's 2-D errors (N, horizon) under an isotropic variance per predicted frame."""
+    r2 = _residual2(head, x, y)
+    torch.manual_seed(seed + 1)
+    opt = torch.optim.AdamW(head.spread_net.parameters(), lr, weight_decay=0.01)
+    sched = torch.optim.lr_scheduler.CosineAnnealingLR(opt, max(steps, 1))
+    head.spread_net.train()
+    for step in range(steps):
+        idx = torch.randint(0, len(x), (min(batch, len(x)),))
+        lv = head.log_variance(x[idx])
+        # isotropic 2-D Gaussian: -log p = log sigma^2 + |e|^2 / (2 sigma^2) + const
+        nll = (lv + r2[idx] / (2 * lv.exp())) * m[idx]
+        loss = nll.sum() / m[idx].sum().clamp_min(1.0)
+        opt.zero_grad()
+        loss.backward()
+        opt.step()
+        sched.step()
+        if log and (step % 1000 == 0 or step == steps - 1):
+            log(f"spread head step {step}: nll {loss.item():.4f}")
+    head.spread_net.eval()
+
+
+def spread_calibration(head, x: torch.Tensor, y: torch.Tensor, m: torch.Tensor) -> dict:
+    """Held-out check of the spread: the share of errors inside the predicted 1-sigma disc
+    (1 - e^-1/2 = 0.393 for a calibrated 2-D Gaussian) and the squared error of the windows the
+    head is most and least sure of (lowest and highest quarter of predicted spread)."""
+    r2 = _residual2(head, x, y)
+    with torch.no_grad():
+        var = head.log_variance(x).exp()
+    keep = m > 0
+    inside = float((r2[keep] < var[keep]).float().mean())
+    v, e = var[keep], r2[keep]
+    lo, hi = torch.quantile(v, 0.25), torch.quantile(v, 0.75)
+    unit = SPREAD_UNIT ** 2
+    return {"heldout_inside_1sigma": inside, "heldout_inside_1sigma_calibrated": 0.3935,
+            "heldout_mse_surest_quarter": float(e[v <= lo].mean() * unit),
+            "heldout_mse_least_sure_quarter": float(e[v >= hi].mean() * unit)}
 
 
 def camera_windows(store, cfg: MotionConfig, stride: int = 6, max_episodes: int | None = None

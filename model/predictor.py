@@ -269,7 +269,7 @@ class Predictor:
                 if ok[k, h]:
                     x = hand_features(cen, ok, np.asarray(window.joints), np.asarray(window.pressure),
                                       k, h, cfg.history, cfg.touch)
-                    hands[h] = layer.hands(torch.from_numpy(x)[None])[0]
+                    hands[h] = layer.hands.move(torch.from_numpy(x)[None])[0]
         camera, spread = torch.zeros(cfg.horizon, 2), torch.zeros(cfg.horizon, 2)
         if k >= cfg.camera_past:
             past = phase_shifts(grey(video), k, range(k - cfg.camera_past, k))

@@ -30,6 +30,11 @@ def configure_parser(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--steps", type=int, default=4000, help="hand head optimizer steps (default 4000)")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--no-touch", action="store_true", help="the hand head does not read the glove (ablation)")
+    parser.add_argument("--no-spread", action="store_true",
+                        help="no spread head and no confidence gate: every predicted move as predicted")
+    parser.add_argument("--confidence-gate", type=float, default=None, metavar="G",
+                        help="shrink a move m by |m|^2 / (|m|^2 + G E|error|^2) "
+                             "(default: MotionConfig.confidence_gate)")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -40,7 +45,13 @@ def run(args: argparse.Namespace) -> int:
     if not is_checkpoint(args.checkpoint):
         print(f"dtwm train-motion: {args.checkpoint}: not a checkpoint folder (no config.json)", file=sys.stderr)
         return 2
-    cfg = MotionConfig(touch=not args.no_touch)
+    gate = MotionConfig.confidence_gate if args.confidence_gate is None else args.confidence_gate
+    try:
+        cfg = MotionConfig(touch=not args.no_touch, spread=not args.no_spread,
+                           confidence_gate=0.0 if args.no_spread else gate)
+    except ValueError as exc:
+        print(f"dtwm train-motion: {exc}", file=sys.stderr)
+        return 2
     with tempfile.TemporaryDirectory(prefix="dtwm_motion_") as tmp:
         corpus = args.corpus or synthetic_motion_corpus(Path(tmp) / "corpus", args.synthetic, args.seed)
         label = (f"synthetic, {args.synthetic} video-free episodes, seed {MOTION_SEED_OFFSET + args.seed}"

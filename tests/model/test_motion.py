@@ -152,3 +152,44 @@ def test_config_errors_name_the_field():
         MotionConfig(model_blend=1.5)
     with pytest.raises(ValueError, match="MotionConfig.history"):
         MotionConfig(history=2)
+
+
+def test_the_confidence_gate_shrinks_a_move_by_its_expected_error():
+    with pytest.raises(ValueError, match="confidence_gate"):
+        MotionConfig(confidence_gate=1.0)  # a gate needs the spread head
+    cfg = MotionConfig(hidden=16, spread=True, confidence_gate=2.0)
+    head = MotionLayer(cfg, 8).hands
+    x = torch.randn(3, 8)
+    assert torch.equal(head.move(x), torch.zeros(3, cfg.horizon, 2))  # untrained: held
+    head.net[-1].bias.data[1::2] = 0.05  # 5% of the width right at every frame
+    for log_var, want in ((0.0, 0.05 ** 2 / (0.05 ** 2 + 2.0 * 2 * 0.01)), (-20.0, 1.0)):
+        head.spread_net[-1].bias.data.fill_(log_var)
+        assert torch.allclose(head.expected_error(x), torch.full((3, cfg.horizon), 2 * np.exp(log_var) * 0.01))
+        assert torch.allclose(head.move(x), head(x) * want, atol=1e-7)
+    ungated = MotionLayer(MotionConfig(hidden=16, spread=True), 8).hands
+    ungated.load_state_dict(head.state_dict())
+    assert torch.equal(ungated.move(x), head(x))
+
+
+def test_the_spread_head_learns_which_hands_it_cannot_foresee(tmp_path):
+    from dtwm_data.motion_features import HandStream, feature_size
+
+    rng = np.random.default_rng(1)
+    streams = []
+    for _ in range(40):  # left hand: constant speed (foreseeable); right: a jittery random walk
+        t = np.arange(120)[:, None]
+        left = 0.5 + rng.normal(0, 2e-3, (1, 2)) * t
+        right = 0.5 + np.cumsum(rng.normal(0, 6e-3, (120, 2)), 0)
+        cen = np.stack([left, right], 1).astype(np.float32)
+        joints = np.zeros((120, 2, 21, 3), np.float32)
+        joints[..., 2] = 0.4
+        streams.append(HandStream(cen, np.ones((120, 2), bool), joints, np.zeros((120, 2, 21, 21), np.float16)))
+    cfg = MotionConfig(hidden=32, spread=True, confidence_gate=1.0)
+    layer = MotionLayer(cfg, feature_size(cfg.history, cfg.touch))
+    fig = fit_hand_head(layer, streams, steps=1000, log=None)
+    assert fig["heldout_mse_surest_quarter"] < 0.2 * fig["heldout_mse_least_sure_quarter"]
+    assert 0.2 < fig["heldout_inside_1sigma"] < 0.6  # a calibrated 2-D Gaussian: 0.39
+    layer.save(tmp_path, {"figures": fig})
+    again = MotionLayer.load(tmp_path)
+    x = torch.randn(4, layer.num_features)
+    assert torch.equal(again.hands.move(x), layer.hands.move(x))
