@@ -24,17 +24,17 @@ import numpy as np
 
 from dtwm_bags.replay import NS_PER_S, normalize_topic, topic_selected
 from dtwm_data import keys
+from dtwm_data.errors import SubjectError
 from dtwm_msg_adapters import contract as C
 from dtwm_msg_adapters.types import jazzy_typestore
 
 
-class BagError(RuntimeError):
+class BagError(SubjectError, RuntimeError):
     """A bag that cannot be read, or lacks what the caller needs; the message names the bag."""
 
     def __init__(self, bag: Path | str, reason: str) -> None:
         self.bag = Path(bag)
-        self.reason = reason
-        super().__init__(f"{self.bag}: {reason}")
+        super().__init__(str(self.bag), reason)
 
 
 @dataclass(frozen=True)

@@ -22,7 +22,7 @@ from typing import Iterable
 import numpy as np
 
 from . import keys, maps
-from .jsondoc import read_format_doc, write_format_doc
+from .jsondoc import FormatDocument
 
 STATS_FORMAT = "dtwm_channel_stats"
 STATS_VERSION = 1
@@ -200,11 +200,16 @@ def pressure_to_channels(pressure: np.ndarray) -> dict[str, np.ndarray]:
 
 # ---------------------------------------------------------------------- standardisation
 @dataclass
-class ChannelStats:
+class ChannelStats(FormatDocument):
     """Per-channel mean and standard deviation of each hand, over training frames.
 
     ``std`` is stored already floored at ``std_floor``, so constant channels stay at the floor.
+    ``save`` / ``load`` write and read it as JSON (with counts, raw indices and hands).
     """
+
+    DOC_FORMAT = STATS_FORMAT
+    DOC_NAME = "channel statistics"
+    DOC_HINT = "write them with `dtwm stats`"
 
     mean: dict[str, np.ndarray]
     """hand -> (N,) float64 mean in the [0, 1] grid space."""
@@ -272,21 +277,9 @@ class ChannelStats:
             "hands": hands,
         }
 
-    def save(self, path: str | Path) -> Path:
-        """Write the statistics as JSON (with counts, raw indices and hands) and return the path."""
-        return write_format_doc(path, self.to_dict())
-
-    @classmethod
-    def load(cls, path: str | Path) -> "ChannelStats":
-        """Read statistics written by :meth:`save`; errors name the file and the field."""
-        path = Path(path)
-        doc = read_format_doc(path, STATS_FORMAT, "channel statistics JSON",
-                              f"channel statistics {path} not found; write them with `dtwm stats`")
-        return cls._from_doc(doc, path)
-
     @classmethod
     def _from_doc(cls, doc: dict, path: Path) -> "ChannelStats":
-        """``doc``: an object whose ``format`` ``read_format_doc`` has checked."""
+        """``doc``: an object whose ``format`` :meth:`load` has checked."""
         mean, std, count = {}, {}, {}
         hands = doc.get("hands")
         if not isinstance(hands, dict):

@@ -47,6 +47,7 @@ from . import keys
 from .channels import onhand_mask
 from .config_base import ConfigBase, check_fields
 from .episode import Episode, EpisodeError, find_episodes, parse_episode_path, read_episode
+from .errors import SubjectError
 from .joints import fill_gaps
 from .jsondoc import read_format_doc
 from .skeleton import Pinhole, hand_centroids, region_positions, render_skeletons
@@ -59,12 +60,12 @@ _PARTIAL = ".partial"
 _INTERPOLATION = {"area": cv2.INTER_AREA, "linear": cv2.INTER_LINEAR}
 
 
-class ClipError(Exception):
+class ClipError(SubjectError):
     """A clip of the cache that cannot be read; ``str()`` names the clip and the file."""
 
     def __init__(self, clip: str, file: str | Path, reason: str):
-        self.clip, self.file, self.reason = clip, str(file), reason
-        super().__init__(f"clip {clip}: {self.file}: {reason}")
+        self.clip, self.file = clip, str(file)
+        super().__init__(f"clip {clip}: {self.file}", reason)
 
 
 # ------------------------------------------------------------------------------ config

@@ -42,7 +42,7 @@ import numpy as np
 from . import keys
 from .channels import pressure_contact
 from .config_base import ConfigBase, check_fields
-from .jsondoc import read_format_doc, write_format_doc
+from .jsondoc import FormatDocument
 
 LAST_OBS = keys.OBSERVED_K  # 12
 CHUNK_FRAMES = keys.CHUNK_LATENTS * keys.TEMPORAL_GROUP  # 16
@@ -248,9 +248,14 @@ def model_inputs(use_trend: bool) -> tuple[str, ...]:
 
 
 @dataclass
-class ReleasePredictor:
+class ReleasePredictor(FormatDocument):
     """Logistic model of a release within a chunk, for a hand in contact at the last observed
-    frame. Pure numpy at prediction time (no scikit-learn needed in the node)."""
+    frame. Pure numpy at prediction time (no scikit-learn needed in the node); ``save`` /
+    ``load`` write and read it as JSON."""
+
+    DOC_FORMAT = PREDICTOR_FORMAT
+    DOC_NAME = "release predictor"
+    DOC_HINT = "fit it with `dtwm stats`"
 
     chunk: int
     """1: release within the next 16 frames; 2: within frames 17-32 after the last observed one."""
@@ -344,15 +349,9 @@ class ReleasePredictor:
             "coef": self.coef.tolist(), "intercept": self.intercept, "metrics": self.metrics,
         }
 
-    def save(self, path: str | Path) -> Path:
-        return write_format_doc(path, self.to_dict())
-
     @classmethod
-    def load(cls, path: str | Path) -> "ReleasePredictor":
-        """Read a predictor written by :meth:`save`; errors name the file and the field."""
-        path = Path(path)
-        doc = read_format_doc(path, PREDICTOR_FORMAT, "release predictor JSON",
-                              f"release predictor {path} not found; fit it with `dtwm stats`")
+    def _from_doc(cls, doc: dict, path: Path) -> "ReleasePredictor":
+        """``doc``: an object whose ``format`` :meth:`load` has checked."""
         if doc.get("input_features") != list(keys.RELEASE_FEATURES):
             raise ValueError(f"{path}: field 'input_features' must be {list(keys.RELEASE_FEATURES)}")
         try:

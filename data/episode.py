@@ -24,6 +24,7 @@ import numpy as np
 
 from . import keys
 from .channels import layout
+from .errors import SubjectError
 from .joints import joint_rows_to_array
 from .pressure_quality import CLIP_BAND, VALID_RANGE, classify, clean
 
@@ -34,22 +35,15 @@ MAX_FRAME_GAP_S = 1.0
 constant 30 fps, one frame per ``ts`` row, so a longer step cannot be real time between them."""
 
 
-class EpisodeError(Exception):
+class EpisodeError(SubjectError):
     """A bad episode: ``str()`` names the episode folder, the file and the field if any."""
 
     def __init__(self, episode: str | Path, file: str, reason: str, field: str | None = None):
         self.episode = Path(episode)
         self.file = file
-        self.reason = reason
         self.field = field
-        super().__init__(str(self))
-
-    def __str__(self) -> str:
-        where = f"{self.file} field {self.field!r}" if self.field else self.file
-        return f"episode {self.episode}: {where}: {self.reason}"
-
-    def __reduce__(self):  # keep it picklable across worker processes
-        return (type(self), (str(self.episode), self.file, self.reason, self.field))
+        where = f"{file} field {field!r}" if field else file
+        super().__init__(f"episode {self.episode}: {where}", reason)
 
 
 # ------------------------------------------------------------------------------ paths

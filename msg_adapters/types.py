@@ -44,6 +44,8 @@ from typing import Any, Mapping
 
 import numpy as np
 
+from dtwm_data.errors import SubjectError
+
 NS_PER_S = 1_000_000_000
 
 # ROS message names used by the adapters, (attribute on MessageTypes, package, message).
@@ -70,7 +72,7 @@ LEVELS = {"ok": 0, "warn": 1, "error": 2, "stale": 3}
 """diagnostic_msgs/DiagnosticStatus levels by name."""
 
 
-class MessageError(ValueError):
+class MessageError(SubjectError, ValueError):
     """A message that does not have the layout the contract fixes.
 
     ``str(err)`` is ``"<field>: <reason>"`` (e.g. ``"Image.data: length 100 != height*step =
@@ -80,8 +82,7 @@ class MessageError(ValueError):
 
     def __init__(self, field: str, reason: str):
         self.field = field
-        self.reason = reason
-        super().__init__(f"{field}: {reason}")
+        super().__init__(field, reason)
 
 
 @dataclass(frozen=True)
