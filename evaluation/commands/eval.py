@@ -17,6 +17,8 @@ import json
 import sys
 from pathlib import Path
 
+from dtwm_model.commands.backbone_args import add_backbone_args, backbone_paths
+
 from ..evaluate import EvalJob, evaluate_clips, merge_shards, scored_keys, shard, shard_path
 from ..io import ClipCacheGroundTruth
 from ..scores import ScoreWriter
@@ -45,9 +47,7 @@ def configure_parser(p: argparse.ArgumentParser) -> None:
     p.add_argument("--set", dest="settings", type=_setting, action="append", default=[], metavar="KEY=VALUE",
                    help="sampler setting for the predictor (num_inference_steps, guidance_scale, "
                         "footprint_sigma, tactile_scale (0 = pathway disabled), ...); repeatable")
-    p.add_argument("--transformer", type=Path, default=None, help="Wan2.2-Fun-5B-InP folder (LoRA checkpoints)")
-    p.add_argument("--vae", type=Path, default=None, help="Wan2.2_VAE.pth")
-    p.add_argument("--text-encoder", type=Path, default=None, help="umt5-xxl folder")
+    add_backbone_args(p)
     p.add_argument("--prompt-cache", type=Path, default=None, help="prompt-embedding cache folder of the text encoder")
     p.add_argument("--device", default=None, help="torch device (default: accelerate's device for this process)")
     p.add_argument("--save-predictions", action="store_true", help="keep <out>/predictions/<clip_id>.npz")
@@ -61,8 +61,7 @@ def _load_predictor(args, device):
     except ImportError as e:
         raise SystemExit(f"error: dtwm eval needs dtwm_model.predictor ({e})")
     path = None if args.checkpoint == "default" else Path(args.checkpoint)
-    return Predictor.from_checkpoint(path, device, transformer_path=args.transformer, vae_path=args.vae,
-                                     text_encoder_path=args.text_encoder, cache_dir=args.prompt_cache,
+    return Predictor.from_checkpoint(path, device, **backbone_paths(args), cache_dir=args.prompt_cache,
                                      **dict(args.settings))
 
 

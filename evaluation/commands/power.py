@@ -12,6 +12,8 @@ import argparse
 import sys
 from pathlib import Path
 
+from dtwm_data.commands import standalone_main
+
 from ..power import estimate, report
 from ..scores import ScoreTable
 
@@ -49,9 +51,7 @@ def run(args) -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    configure_parser(p)
-    return run(p.parse_args(argv))
+    return standalone_main("python -m dtwm_eval.commands.power", __doc__, configure_parser, run, argv)
 
 
 if __name__ == "__main__":

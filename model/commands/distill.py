@@ -18,6 +18,7 @@ import sys
 from pathlib import Path
 
 from dtwm_data import keys
+from dtwm_data.commands import standalone_main
 
 
 def configure_parser(parser: argparse.ArgumentParser) -> None:
@@ -77,9 +78,7 @@ def run(args: argparse.Namespace) -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="dtwm distill", description=__doc__.split("\n\n")[0])
-    configure_parser(parser)
-    return run(parser.parse_args(argv))
+    return standalone_main("dtwm distill", __doc__, configure_parser, run, argv)
 
 
 if __name__ == "__main__":

@@ -21,6 +21,8 @@ from pathlib import Path
 
 from dtwm_data import keys
 
+from .backbone_args import add_backbone_args, backbone_paths
+
 
 def configure_parser(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--checkpoint", type=Path, default=None, help="checkpoint folder (default: bundled)")
@@ -38,9 +40,7 @@ def configure_parser(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--tactile-scale", type=float, default=None, help="lambda; 0 disables the pathway")
     parser.add_argument("--seed", type=int, default=None, help="noise seed")
     parser.add_argument("--device", default="cpu", help="cpu | cuda | cuda:N")
-    parser.add_argument("--transformer", type=Path, default=None, help="Wan2.2-Fun-5B-InP folder (LoRA checkpoints)")
-    parser.add_argument("--vae", type=Path, default=None, help="Wan2.2_VAE.pth")
-    parser.add_argument("--text-encoder", type=Path, default=None, help="umt5-xxl folder")
+    add_backbone_args(parser)
     parser.add_argument("--columns", type=int, default=6, help="frames per contact-sheet row")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
 
@@ -68,8 +68,7 @@ def run(args: argparse.Namespace) -> int:
     try:
         store = ClipStore(args.clips)
         ids = _clip_ids(store, args)
-        predictor = Predictor.from_checkpoint(args.checkpoint, args.device, transformer_path=args.transformer,
-                                              vae_path=args.vae, text_encoder_path=args.text_encoder, **overrides)
+        predictor = Predictor.from_checkpoint(args.checkpoint, args.device, **backbone_paths(args), **overrides)
     except (FileNotFoundError, ValueError, KeyError) as exc:
         raise SystemExit(f"dtwm predict: {exc}") from None
     failed = 0

@@ -29,8 +29,10 @@ import sys
 from pathlib import Path
 
 from dtwm_data import keys
+from dtwm_data.commands import standalone_main
 
 from ..build import build_trainer
+from .backbone_args import add_backbone_args
 
 
 def configure_parser(parser: argparse.ArgumentParser) -> None:
@@ -56,10 +58,7 @@ def configure_parser(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--init", type=Path, default=None,
                         help="checkpoint whose trained parameters start a new run (step 0)")
     parser.add_argument("--stats", type=Path, default=None, help="channel_stats.json")
-    parser.add_argument("--transformer", type=Path, default=None,
-                        help="original-format Wan2.2-Fun-5B-InP folder (full config)")
-    parser.add_argument("--vae", type=Path, default=None, help="Wan2.2_VAE.pth (full config)")
-    parser.add_argument("--text-encoder", type=Path, default=None, help="umt5-xxl folder (full config)")
+    add_backbone_args(parser)
     parser.add_argument("--latent-cache", type=Path, default=None,
                         help="persist per-clip encodings here (default: memory only)")
     parser.add_argument("--max-clips", type=int, default=None, help="use at most this many training clips")
@@ -87,9 +86,7 @@ def run(args: argparse.Namespace) -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="dtwm train", description=__doc__.split("\n\n")[0])
-    configure_parser(parser)
-    return run(parser.parse_args(argv))
+    return standalone_main("dtwm train", __doc__, configure_parser, run, argv)
 
 
 if __name__ == "__main__":  # accelerate launch -m dtwm_model.commands.train ...

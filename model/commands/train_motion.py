@@ -19,6 +19,8 @@ import sys
 import tempfile
 from pathlib import Path
 
+from dtwm_data.commands import standalone_main
+
 
 def configure_parser(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--checkpoint", required=True, type=Path, help="checkpoint folder to add the layer to")
@@ -52,6 +54,4 @@ def run(args: argparse.Namespace) -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="dtwm train-motion", description=__doc__.split("\n\n")[0])
-    configure_parser(parser)
-    return run(parser.parse_args(argv))
+    return standalone_main("dtwm train-motion", __doc__, configure_parser, run, argv)
