@@ -40,7 +40,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from dtwm_data.config_base import ConfigBase
+from dtwm_data.config_base import ConfigBase, check_fields
 
 from .training import TrainerState
 
@@ -79,20 +79,19 @@ class DistillConfig(ConfigBase):
 
     def __post_init__(self):
         self.student_steps = tuple(int(s) for s in self.student_steps)
-        checks = {
-            "teacher_steps": self.teacher_steps >= 1,
-            "guidance_scale": np.isfinite(self.guidance_scale) and self.guidance_scale >= 0,
-            "student_steps": bool(self.student_steps) and all(s >= 1 for s in self.student_steps),
-            "learning_rate": 0 < self.learning_rate < 1,
-            "batch_size": self.batch_size >= 1,
-            "max_steps": self.max_steps >= 1,
-            "draws_per_window": self.draws_per_window >= 1,
-            "max_grad_norm": self.max_grad_norm > 0,
-            "save_every": self.save_every >= 1,
-        }
-        bad = [k for k, ok in checks.items() if not ok]
-        if bad:
-            raise ValueError(f"DistillConfig: invalid {', '.join(f'{k}={getattr(self, k)!r}' for k in bad)}")
+        check_fields(self, {
+            "teacher_steps": (self.teacher_steps >= 1, "must be >= 1"),
+            "guidance_scale": (np.isfinite(self.guidance_scale) and self.guidance_scale >= 0,
+                               "must be finite and >= 0"),
+            "student_steps": (bool(self.student_steps) and all(s >= 1 for s in self.student_steps),
+                              "must be one or more step counts >= 1"),
+            "learning_rate": (0 < self.learning_rate < 1, "must be in (0, 1)"),
+            "batch_size": (self.batch_size >= 1, "must be >= 1"),
+            "max_steps": (self.max_steps >= 1, "must be >= 1"),
+            "draws_per_window": (self.draws_per_window >= 1, "must be >= 1"),
+            "max_grad_norm": (self.max_grad_norm > 0, "must be > 0"),
+            "save_every": (self.save_every >= 1, "must be >= 1"),
+        })
 
 
 def student_sigmas(steps: tuple[int, ...], shift: float, num_train_timesteps: int = 1000) -> torch.Tensor:
