@@ -42,6 +42,11 @@ IDLE, LOADING, READY, PREDICTING, FAILED, STOPPED = (
     "idle", "loading", "ready", "predicting", "failed", "stopped")
 
 
+ABANDON_POLL_S = 0.1
+"""How often a configure waiting for the load asks whether to give up (the node: its context
+was shut down)."""
+
+
 @dataclass
 class ModelBundle:
     """What ``load`` returns: the predictor facade and the release models by chunk."""
@@ -182,9 +187,16 @@ class PredictionLoop:
         self._thread = threading.Thread(target=self._run, name="dtwm-model", daemon=True)
         self._thread.start()
 
-    def wait_loaded(self, timeout: float | None = None) -> bool:
-        """Block until the model is loaded (True), failed to load or the loop stopped (False)."""
-        self._loaded.wait(timeout)
+    def wait_loaded(self, timeout: float | None = None,
+                    abandon: Callable[[], bool] | None = None) -> bool:
+        """Block until the model is loaded (True), failed to load, the loop stopped, or
+        ``abandon()`` (polled every ABANDON_POLL_S) turned true (False)."""
+        deadline = math.inf if timeout is None else time.monotonic() + timeout
+        while not self._loaded.is_set():
+            left = deadline - time.monotonic()
+            if left <= 0 or (abandon is not None and abandon()):
+                return False
+            self._loaded.wait(min(left, ABANDON_POLL_S))
         return self.bundle is not None and not self._stop.is_set()
 
     def submit(self, window, t_ready: float | None = None, timings: dict | None = None) -> None:
@@ -213,11 +225,9 @@ class PredictionLoop:
                 self._cancel_current.set()
 
     def request_stop(self) -> None:
-        """Ask the loop to stop, without waiting or taking the loop's lock: safe from a
-        signal handler (rclpy runs context-shutdown callbacks in its SIGINT handler). A
-        configure blocked in :meth:`wait_loaded` returns at once, so a second Ctrl-C that cuts
-        the node's teardown short cannot leave an executor thread waiting for the load (the
-        interpreter joins those threads at exit). :meth:`stop` still joins the thread."""
+        """Ask the loop to stop, without waiting or taking the loop's lock (the node registers
+        it on its context's shutdown, which ``Context.shutdown()`` runs). A configure blocked
+        in :meth:`wait_loaded` returns at once. :meth:`stop` still joins the thread."""
         self._stop.set()
         self._loaded.set()
 

@@ -98,7 +98,11 @@ class PredictorNode(LifecycleNode):
     def on_configure(self, state: LifecycleState) -> TransitionCallbackReturn:
         self.lifecycle = "configuring"
         self.loop.start_loading()
-        if not self.loop.wait_loaded():
+        # Ctrl-C shuts the context down in rclpy's C++ handler without running the Python
+        # on_shutdown callbacks (Jazzy), and a second Ctrl-C may cut the teardown that stops
+        # the loop: polling the context is what lets this executor thread (which the
+        # interpreter joins at exit) return in every case.
+        if not self.loop.wait_loaded(abandon=lambda: not self.context.ok()):
             if self.loop.load_error:
                 self.get_logger().error(self.loop.load_error)
             else:

@@ -174,9 +174,8 @@ def test_stop_during_a_long_load_returns_at_once():
 
 
 def test_request_stop_releases_a_configure_waiting_for_the_load():
-    """What the node registers on its context's shutdown (rclpy's SIGINT handler): a
-    configure blocked in wait_loaded returns at once, without the loop's lock or a join, so
-    a second Ctrl-C that skips the teardown cannot keep the process waiting for the load."""
+    """What the node registers on its context's shutdown (``Context.shutdown()``): a
+    configure blocked in wait_loaded returns at once, without the loop's lock or a join."""
     loop, release = _loading_loop()
     result = []
     waiter = threading.Thread(target=lambda: result.append(loop.wait_loaded()))
@@ -201,10 +200,60 @@ def test_the_node_stops_its_loop_when_its_context_shuts_down():
                          parameter_overrides=[Parameter("autostart", value=False)])
     try:
         assert not node.loop._stop.is_set()
-        ctx.shutdown()  # what rclpy's SIGINT handler does first
+        ctx.shutdown()  # a programmatic shutdown runs the context's Python callbacks
         assert node.loop._stop.is_set() and node.loop._loaded.is_set()
     finally:
         node.destroy_node()
+
+
+def test_a_configure_waiting_for_the_load_gives_up_when_abandon_turns_true():
+    loop, release = _loading_loop()
+    gone = threading.Event()
+    result = []
+    waiter = threading.Thread(target=lambda: result.append(loop.wait_loaded(abandon=gone.is_set)))
+    waiter.start()
+    time.sleep(0.3)
+    assert result == []  # still waiting: the load goes on
+    gone.set()
+    waiter.join(1.0)
+    assert result == [False] and loop.phase == "loading"
+    assert loop.wait_loaded(timeout=0.05) is False  # a timeout, too, returns False
+    release.set()
+    assert loop.wait_loaded(timeout=5)
+    loop.stop()
+
+
+SIGINT_PROBE = """
+import os, signal, time, rclpy
+rclpy.init()
+ctx = rclpy.get_default_context()
+called = []
+ctx.on_shutdown(lambda: called.append(1))
+try:
+    os.kill(os.getpid(), signal.SIGINT)
+    time.sleep(5)
+except KeyboardInterrupt:
+    pass
+deadline = time.monotonic() + 5
+while ctx.ok() and time.monotonic() < deadline:
+    time.sleep(0.01)
+rclpy.try_shutdown()
+print("ok", ctx.ok(), "callbacks", bool(called))
+"""
+
+
+def test_ctrl_c_shuts_the_context_down_without_its_python_callbacks():
+    """Why the node's configure polls ``context.ok()`` instead of trusting its on_shutdown
+    callback: on Jazzy, rclpy's SIGINT handler shuts the context down in C++ and the Python
+    callbacks never run (nor does ``try_shutdown`` run them later). If rclpy changes this,
+    the poll is merely redundant; this test says so."""
+    pytest.importorskip("rclpy")
+    import subprocess
+    import sys
+
+    out = subprocess.run([sys.executable, "-c", SIGINT_PROBE], capture_output=True, text=True,
+                         timeout=60)
+    assert out.stdout.strip() == "ok False callbacks False", out.stdout + out.stderr
 
 
 def test_unload_drops_the_model():

@@ -25,16 +25,16 @@ def test_bad_start_up_parameters_exit_2_with_one_line(arg, named):
     assert "Traceback" not in p.output, p.output
 
 
-@pytest.mark.parametrize("presses", [1, 2])
-def test_ctrl_c_during_model_load_exits_at_once(presses):
+@pytest.mark.parametrize("presses,gap", [(1, 0.0), (2, 0.05), (2, 0.0), (3, 0.01)])
+def test_ctrl_c_during_model_load_exits_at_once(presses, gap):
     p = NodeProcess("dtwm_ros.predictor_node")
     try:
         assert wait_for(lambda: p.saw("dtwm predictor up"), 60), p.output
         time.sleep(0.3)  # the autostart timer has fired: configure is loading the model
         assert not p.saw("model loaded"), "the model loaded before the interrupt; test is moot"
-        for _ in range(presses):
+        for _ in range(presses):  # presses close together land anywhere in the teardown
             p.proc.send_signal(signal.SIGINT)
-            time.sleep(0.05)
+            time.sleep(gap)
         rc = p.wait_exit(30)
     finally:
         p.close()
