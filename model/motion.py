@@ -7,7 +7,10 @@ what a shape-preserving forecast needs, in three learned parts:
 
 * ``HandMotionHead``: per hand, an MLP from the observed hand track, pose and glove pressure
   (``dtwm_data.motion_features``) to the hand's image displacement at each of the 36 predicted
-  frames; trained on the hand tracks of many episodes (``dtwm_model.motion_training``);
+  frames; trained on the hand tracks of many episodes (``dtwm_model.motion_training``). With
+  ``spread`` a second MLP predicts the variance of that displacement's error, and the
+  ``confidence_gate`` shrinks each move by how sure the head is (a hand pasted where it does
+  not go costs pixels twice: where it lands and where it was);
 * ``CameraMotion``: a linear predictor of the scene's global shift (ego-motion) at each predicted
   frame from the shifts of the observed frames relative to frame K (phase correlation), with the
   residual spread of each horizon, both fitted on the training clips;
@@ -69,15 +72,16 @@ class MotionConfig(ConfigBase):
     model_blend: float = 0.5
     """Share of the transformer's frames in the output away from the hands (0: the layered frames
     only)."""
-    spread: bool = False
+    spread: bool = True
     """Whether the hand head also predicts how far off its displacement may be: a second MLP,
     fitted after the mean by Gaussian likelihood of the mean's errors, gives the expected squared
     error at each predicted frame."""
-    confidence_gate: float = 0.0
+    confidence_gate: float = 1.0
     """A predicted move m at a frame is scaled by |m|^2 / (|m|^2 + confidence_gate * E|error|^2),
     so a move the head is unsure of shrinks toward the held hand: a hand pasted at a wrong place
     costs pixels twice, where it is and where it was (0: every move as predicted; needs
-    ``spread``)."""
+    ``spread``). At 1 the gain is the move's signal-to-noise ratio over itself plus one (the
+    Wiener gain); chosen on the development clips (docs/results/default_model/motion_dev)."""
 
     def __post_init__(self):
         check_fields(self, {

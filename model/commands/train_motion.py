@@ -3,6 +3,7 @@
     dtwm train-motion --checkpoint runs/tiny --corpus corpus/ --clips clips/
     dtwm train-motion --checkpoint runs/tiny --synthetic 600 --clips clips/   # video-free synthetic hands
     dtwm train-motion --checkpoint runs/tiny --corpus corpus/ --clips clips/ --no-touch   # ablation
+    dtwm train-motion --checkpoint runs/tiny --corpus corpus/ --clips clips/ --no-spread  # no confidence gate
 
 The hand head learns from every episode of ``--corpus`` (EgoTouch layout; only the joints and
 glove streams are read, so a ``video=False`` synthetic corpus serves) or of a video-free

@@ -130,6 +130,7 @@ def test_motion_layer_round_trip_and_a_predictor_that_uses_it(tmp_path):
     cfg = MotionConfig()
     layer = MotionLayer(cfg, feature_size(cfg.history, cfg.touch))
     layer.hands.net[-1].bias.data[1::2] = 0.05  # every hand 5% of the width right
+    layer.hands.spread_net[-1].bias.data.fill_(-20.0)  # and sure of it: the gate keeps the move
     layer.save(folder, {"figures": {}})
     assert has_motion(folder)
     again = MotionLayer.load(folder)
@@ -156,7 +157,7 @@ def test_config_errors_name_the_field():
 
 def test_the_confidence_gate_shrinks_a_move_by_its_expected_error():
     with pytest.raises(ValueError, match="confidence_gate"):
-        MotionConfig(confidence_gate=1.0)  # a gate needs the spread head
+        MotionConfig(spread=False, confidence_gate=1.0)  # a gate needs the spread head
     cfg = MotionConfig(hidden=16, spread=True, confidence_gate=2.0)
     head = MotionLayer(cfg, 8).hands
     x = torch.randn(3, 8)
@@ -193,3 +194,19 @@ def test_the_spread_head_learns_which_hands_it_cannot_foresee(tmp_path):
     again = MotionLayer.load(tmp_path)
     x = torch.randn(4, layer.num_features)
     assert torch.equal(again.hands.move(x), layer.hands.move(x))
+
+
+def test_a_motion_layer_written_before_the_spread_head_loads_without_it(tmp_path):
+    import json
+
+    layer = MotionLayer(MotionConfig(hidden=16, spread=False, confidence_gate=0.0), 8)
+    layer.hands.net[-1].bias.data[1::2] = 0.05
+    layer.save(tmp_path)
+    doc = json.loads((tmp_path / "motion.json").read_text())
+    for key in ("spread", "confidence_gate"):
+        del doc["config"][key]
+    (tmp_path / "motion.json").write_text(json.dumps(doc))
+    old = MotionLayer.load(tmp_path)
+    assert not old.cfg.spread and old.cfg.confidence_gate == 0.0 and old.hands.spread_net is None
+    x = torch.randn(2, 8)
+    assert torch.equal(old.hands.move(x), layer.hands(x))
