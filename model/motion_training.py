@@ -56,21 +56,14 @@ def fit_hand_head(layer: MotionLayer, streams: list, steps: int = 4000, seed: in
     head = layer.hands
     head.mean.copy_(x.mean(0))
     head.std.copy_(x.std(0) + 1e-3)
+    def loss(idx):
+        err = ((head(x[idx]) - y[idx]) * 10.0) ** 2 * m[idx]  # x10: errors near 1, not 0.01
+        return err.sum() / m[idx].sum().clamp_min(1.0)
+
     torch.manual_seed(seed)
-    opt = torch.optim.AdamW(head.net.parameters(), lr, weight_decay=0.01)
-    sched = torch.optim.lr_scheduler.CosineAnnealingLR(opt, max(steps, 1))
     head.train()
     t0 = time.perf_counter()
-    for step in range(steps):
-        idx = torch.randint(0, len(x), (min(batch, len(x)),))
-        err = ((head(x[idx]) - y[idx]) * 10.0) ** 2 * m[idx]  # x10: errors near 1, not 0.01
-        loss = err.sum() / m[idx].sum().clamp_min(1.0)
-        opt.zero_grad()
-        loss.backward()
-        opt.step()
-        sched.step()
-        if log and (step % 1000 == 0 or step == steps - 1):
-            log(f"hand head step {step}: loss {loss.item():.4f}")
+    _minimise(head.net, loss, len(x), steps, batch, lr, "hand head", log)
     head.eval()
     if head.spread_net is not None:
         fit_spread(head, x, y, m[..., 0], steps=steps, seed=seed, batch=batch, lr=lr, log=log)
@@ -102,23 +95,31 @@ def fit_spread(head, x: torch.Tensor, y: torch.Tensor, m: torch.Tensor, steps: i
     """Fit ``head.spread_net`` with the mean frozen: Gaussian negative log likelihood of the
     mean's 2-D errors (N, horizon) under an isotropic variance per predicted frame."""
     r2 = _residual2(head, x, y)
-    torch.manual_seed(seed + 1)
-    opt = torch.optim.AdamW(head.spread_net.parameters(), lr, weight_decay=0.01)
-    sched = torch.optim.lr_scheduler.CosineAnnealingLR(opt, max(steps, 1))
-    head.spread_net.train()
-    for step in range(steps):
-        idx = torch.randint(0, len(x), (min(batch, len(x)),))
+
+    def nll(idx):
         lv = head.log_variance(x[idx])
         # isotropic 2-D Gaussian: -log p = log sigma^2 + |e|^2 / (2 sigma^2) + const
-        nll = (lv + r2[idx] / (2 * lv.exp())) * m[idx]
-        loss = nll.sum() / m[idx].sum().clamp_min(1.0)
+        return ((lv + r2[idx] / (2 * lv.exp())) * m[idx]).sum() / m[idx].sum().clamp_min(1.0)
+
+    torch.manual_seed(seed + 1)
+    head.spread_net.train()
+    _minimise(head.spread_net, nll, len(x), steps, batch, lr, "spread head", log)
+    head.spread_net.eval()
+
+
+def _minimise(net: torch.nn.Module, loss_of, n: int, steps: int, batch: int, lr: float,
+              label: str, log) -> None:
+    """AdamW with a cosine schedule on ``loss_of(idx)`` of random batches of ``n`` windows."""
+    opt = torch.optim.AdamW(net.parameters(), lr, weight_decay=0.01)
+    sched = torch.optim.lr_scheduler.CosineAnnealingLR(opt, max(steps, 1))
+    for step in range(steps):
+        loss = loss_of(torch.randint(0, n, (min(batch, n),)))
         opt.zero_grad()
         loss.backward()
         opt.step()
         sched.step()
         if log and (step % 1000 == 0 or step == steps - 1):
-            log(f"spread head step {step}: nll {loss.item():.4f}")
-    head.spread_net.eval()
+            log(f"{label} step {step}: loss {loss.item():.4f}")
 
 
 def spread_calibration(head, x: torch.Tensor, y: torch.Tensor, m: torch.Tensor) -> dict:
