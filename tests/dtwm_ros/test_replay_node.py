@@ -211,8 +211,11 @@ def test_in_process_node_with_qos_override_and_topic_filter(bag, ros_context):
     from dtwm_ros.replay_node import ReplayNode
 
     cfg = ReplayConfig(rate=4.0, topics=("camera/image_raw", "glove/left/pressure"))
+    # the glove's reliable writer keeps the whole bag: at rate 4 a stalled spin would otherwise
+    # let a depth-10 history overwrite unacknowledged messages (the full-delivery test's reason)
     node = ReplayNode(bag, cfg, wait_for_subscribers=10.0, context=ros_context,
-                      qos_overrides={"camera/image_raw": {"reliability": "best_effort"}})
+                      qos_overrides={"camera/image_raw": {"reliability": "best_effort"},
+                                     "glove/left/pressure": {"depth": 100}})
     rx = Receiver(ros_context, bag, camera_reliable=False)
     rx.executor.add_node(node)
     want = bag_records(bag)
@@ -225,7 +228,7 @@ def test_in_process_node_with_qos_override_and_topic_filter(bag, ros_context):
         assert node.published == {"/camera/image_raw": n, "/glove/left/pressure": n}
         (cam,) = rx.offered("/camera/image_raw")
         assert cam.reliability == ReliabilityPolicy.BEST_EFFORT  # the override applied
-        rx.spin_until(lambda: len(rx.data("/glove/left/pressure")) == n, 5)
+        assert rx.spin_until(lambda: len(rx.data("/glove/left/pressure")) == n, 10), _counts(rx)
         assert all(map(same_payload, rx.data("/glove/left/pressure"), want["/glove/left/pressure"]))
         cams = rx.data("/camera/image_raw")
         assert cams and all(any(same_payload(c, w) for w in want["/camera/image_raw"]) for c in cams)
