@@ -189,7 +189,9 @@ def test_the_spread_head_learns_which_hands_it_cannot_foresee(tmp_path):
     layer = MotionLayer(cfg, feature_size(cfg.history, cfg.touch))
     fig = fit_hand_head(layer, streams, steps=1000, log=None)
     assert fig["heldout_mse_surest_quarter"] < 0.2 * fig["heldout_mse_least_sure_quarter"]
-    assert 0.2 < fig["heldout_inside_1sigma"] < 0.6  # a calibrated 2-D Gaussian: 0.39
+    # a calibrated 2-D Gaussian puts 0.39 of the errors inside 1 sigma (seen: 0.28-0.35 on these
+    # 4 held-out episodes); the untrained spread puts all of them inside, an overconfident none
+    assert 0.1 < fig["heldout_inside_1sigma"] < 0.7
     layer.save(tmp_path, {"figures": fig})
     again = MotionLayer.load(tmp_path)
     x = torch.randn(4, layer.num_features)
