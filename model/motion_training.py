@@ -130,8 +130,8 @@ def spread_calibration(head, x: torch.Tensor, y: torch.Tensor, m: torch.Tensor) 
     with torch.no_grad():
         var = head.log_variance(x).exp()
     keep = m > 0
-    inside = float((r2[keep] < var[keep]).float().mean())
     v, e = var[keep], r2[keep]
+    inside = float((e < v).float().mean())
     lo, hi = torch.quantile(v, 0.25), torch.quantile(v, 0.75)
     unit = SPREAD_UNIT ** 2
     return {"heldout_inside_1sigma": inside, "heldout_inside_1sigma_calibrated": 0.3935,

@@ -1,7 +1,8 @@
 """Scratch: dev clips at the node's 96x128 with the camera's past shifts measured at a larger size."""
-import sys, types, numpy as np, torch
-sys.path.insert(0, "/tmp/gate")
-exec(open("/tmp/gate/dev_node_size.py").read().split("V = {")[0])  # cache + run()
+from pathlib import Path
+import numpy as np, torch
+# the sibling script's clip cache and run(), without its own variant loop
+exec(Path(__file__).with_name("dev_node_size.py").read_text().split("V = {")[0])
 from dtwm_model import predictor as P
 from dtwm_model.motion import grey, phase_shifts
 orig = P.Predictor._motion_forecast
