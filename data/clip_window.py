@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 
 from . import keys
-from .window import ObservedWindow
+from .observed_window import ObservedWindow
 
 
 def window_from_clip(sample, observed_k: int = keys.OBSERVED_K) -> ObservedWindow:

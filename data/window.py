@@ -89,6 +89,7 @@ from . import keys
 from .channels import layout
 from .config_base import ConfigBase, check_fields
 from .joints import fill_gaps
+from .observed_window import ObservedWindow
 from .pressure_quality import PressureQuality, check_grid
 from .timeline import StampBuffer, TimelineGuard
 
@@ -97,82 +98,6 @@ PRESSURE_STREAMS = {h: f"pressure/{h}" for h in keys.HANDS}
 JOINT_STREAMS = {h: f"joints/{h}" for h in keys.HANDS}
 SIDE_STREAMS = tuple(PRESSURE_STREAMS.values()) + tuple(JOINT_STREAMS.values())
 STREAMS = (CAMERA,) + SIDE_STREAMS
-
-
-# ------------------------------------------------------------------------------ output
-@dataclass
-class ObservedWindow:
-    """The observed frames and their aligned tactile and joint readings (T = observe_frames)."""
-
-    frames: np.ndarray
-    """(T, H, W, 3) uint8 RGB."""
-    pressure: np.ndarray
-    """(T, 2, 21, 21) float32, NaN off-hand, finite on-hand; no usable reading = zeros on-hand."""
-    pressure_missing: np.ndarray
-    """(T, 2) bool: no usable reading for the frame -- no message within the tolerance, or one
-    rejected or from a dead glove (``pressure_quality`` says which)."""
-    joints: np.ndarray
-    """(T, 2, 21, 3) float32 camera frame, metres; NaN where undetected (after gap filling)."""
-    joints_valid: np.ndarray
-    """(T, 2) bool, after gap filling."""
-    joints_missing: np.ndarray
-    """(T, 2) bool: no joints message within the tolerance of the frame."""
-    stamps: np.ndarray
-    """(T,) float64 seconds; stamps[-1] is t_K."""
-    period: float
-    """Observed camera frame period, seconds."""
-    task: str = ""
-    """Task name or instruction (latest on ``task``, else the configured fallback)."""
-    frames_held: np.ndarray | None = None
-    """(T,) bool: the slot repeats the previous frame (camera frame dropped); None = none."""
-    joints_detected: np.ndarray | None = None
-    """(T, 2) bool validity before gap filling; None = same as ``joints_valid``."""
-    pressure_quality: np.ndarray | None = None
-    """(T, 2) uint8 :class:`~dtwm_data.pressure_quality.PressureQuality` per slot and hand;
-    None = MISSING where ``pressure_missing``, else OK."""
-
-    def __post_init__(self):
-        t = int(np.shape(self.stamps)[0])
-        expect = {
-            "frames": (t, None, None, 3), "pressure": (t, 2, keys.GRID_SIZE, keys.GRID_SIZE),
-            "pressure_missing": (t, 2), "joints": (t, 2, keys.NUM_JOINTS, 3),
-            "joints_valid": (t, 2), "joints_missing": (t, 2),
-        }
-        for name, shape in expect.items():
-            got = np.shape(getattr(self, name))
-            if len(got) != len(shape) or any(s is not None and s != g for s, g in zip(shape, got)):
-                raise ValueError(f"ObservedWindow.{name} must have shape {shape}, got {got}")
-        if self.frames_held is None:
-            self.frames_held = np.zeros(t, dtype=bool)
-        if self.joints_detected is None:
-            self.joints_detected = np.asarray(self.joints_valid, dtype=bool).copy()
-        if self.pressure_quality is None:
-            self.pressure_quality = np.where(self.pressure_missing, np.uint8(PressureQuality.MISSING),
-                                             np.uint8(PressureQuality.OK)).astype(np.uint8)
-        elif np.shape(self.pressure_quality) != (t, 2):
-            raise ValueError(f"ObservedWindow.pressure_quality must have shape {(t, 2)}, "
-                             f"got {np.shape(self.pressure_quality)}")
-
-    def hand_quality(self, hand: int) -> PressureQuality:
-        """The worst pressure quality of hand ``hand`` (0 left, 1 right) over the window."""
-        return PressureQuality(int(np.max(self.pressure_quality[:, hand])))
-
-    def pressure_problems(self, hand: int) -> list[str]:
-        """Human-readable counts of the hand's slots that were not OK, worst first, e.g.
-        ``["dead glove (all on-hand cells NaN) in 4 of 13 frames"]``."""
-        q = self.pressure_quality[:, hand]
-        return [f"{PressureQuality(v).label} in {int((q == v).sum())} of {len(q)} frames"
-                for v in sorted(set(q.tolist()) - {int(PressureQuality.OK)}, reverse=True)]
-
-    @property
-    def t_K(self) -> float:  # noqa: N802 - the paper's name
-        """Stamp of the last observed frame, seconds."""
-        return float(self.stamps[-1])
-
-    def future_stamps(self, n: int = keys.PREDICT_FRAMES) -> np.ndarray:
-        """(n,) float64 seconds ``t_K + i * period``, i = 1..n (see
-        ``dtwm_msg_adapters.prediction.predicted_frame_stamps_ns`` for exact nanoseconds)."""
-        return self.t_K + self.period * np.arange(1, n + 1)
 
 
 # ------------------------------------------------------------------------------ config
@@ -200,8 +125,12 @@ class WindowConfig(ConfigBase):
     on a jump back); fewer, followed by a stamp on the old timeline, are dropped as outliers."""
     duplicate_tolerance: float = 1e-6
     """Stamps closer than this are the same message."""
+    context_frames: int = 0
+    """Camera frames before each window's first slot that the window also carries
+    (``ObservedWindow.context``), for a forecast that reads a longer past than the model (the
+    motion layer's camera forecast). Only frames one period apart are taken."""
     camera_capacity: int = 32
-    """Camera frames kept (>= observe_frames + frames of ``max_lag``)."""
+    """Camera frames kept (>= observe_frames + context_frames + frames of ``max_lag``)."""
     stream_capacity: int = 256
     """Messages kept per side stream (also the joint history used for gap filling)."""
     max_gap: int = keys.MAX_INTERP_GAP
@@ -226,8 +155,9 @@ class WindowConfig(ConfigBase):
             "max_held_frames": (self.max_held_frames >= 0, "must be >= 0"),
             "duplicate_tolerance": (0 <= self.duplicate_tolerance < self.nominal_period / 2,
                                     "must be in [0, nominal_period / 2)"),
-            "camera_capacity": (self.camera_capacity >= self.observe_frames + 1,
-                                "must exceed observe_frames"),
+            "context_frames": (self.context_frames >= 0, "must be >= 0"),
+            "camera_capacity": (self.camera_capacity >= self.observe_frames + self.context_frames + 1,
+                                "must exceed observe_frames + context_frames"),
             "stream_capacity": (self.stream_capacity >= 2, "must be >= 2"),
             "max_gap": (self.max_gap >= 0, "must be >= 0"),
             "outlier_confirm": (self.outlier_confirm >= 1, "must be >= 1"),
@@ -255,15 +185,10 @@ class StreamWindow:
         elif overrides:
             values = {f.name: getattr(config, f.name) for f in fields(config)}
             config = WindowConfig(**{**values, **overrides})
-        self.config = config
         self._lock = threading.Lock()
         self._counters: Counter = Counter()
-        cap = {CAMERA: config.camera_capacity}
-        self._buffers = {
-            s: StampBuffer(s, cap.get(s, config.stream_capacity), self._counters,
-                           config.duplicate_tolerance)
-            for s in STREAMS
-        }
+        self._buffers = {s: StampBuffer(s, 0, self._counters, config.duplicate_tolerance) for s in STREAMS}
+        self.config = config
         self._guards = {s: TimelineGuard() for s in STREAMS}
         self._onhand = {h: layout(h).onhand for h in keys.HANDS}
         self._frame_shape: tuple | None = None
@@ -272,6 +197,22 @@ class StreamWindow:
         self.waiting_for = "camera"
         """Why the last :meth:`poll` returned None: 'camera' (too few frames), 'inputs' (newest
         frames not final yet), 'gap' (a camera gap too long to bridge), 'schedule'."""
+
+    @property
+    def config(self) -> WindowConfig:
+        return self._config
+
+    @config.setter
+    def config(self, config: WindowConfig) -> None:
+        """Applies at once; a buffer over its new capacity drops its oldest entries (evicted)."""
+        with self._lock:
+            self._config = config
+            for s, buf in self._buffers.items():
+                buf.capacity = config.camera_capacity if s == CAMERA else config.stream_capacity
+                excess = max(0, len(buf) - buf.capacity)
+                if excess:
+                    del buf.stamps[:excess], buf.items[:excess]
+                    self._counters[f"{s}/evicted"] += excess
 
     # ---------------------------------------------------------------------- feeding
     def add_frame(self, stamp: float, rgb: np.ndarray) -> bool:
@@ -562,7 +503,19 @@ class StreamWindow:
             frames=frames, pressure=pressure, pressure_missing=p_missing, joints=joints,
             joints_valid=valid, joints_missing=j_missing, stamps=stamps, period=period,
             task=self._task, frames_held=held, joints_detected=detected, pressure_quality=quality,
+            context=None if held[0] else self._context(slots[0][1], period),
         )
+
+    def _context(self, j: int, period: float) -> np.ndarray | None:
+        """Up to ``context_frames`` frames before buffer index ``j``, oldest first, walking back
+        only while consecutive stamps are one period apart. Lock held."""
+        buf = self._buffers[CAMERA]
+        out = []
+        while len(out) < self.config.context_frames and j > 0 and \
+                round((buf.stamps[j] - buf.stamps[j - 1]) / period) == 1:
+            j -= 1
+            out.append(buf.items[j])
+        return np.stack(out[::-1]) if out else None
 
     def _fill(self, jbuf: StampBuffer, stamps: np.ndarray, joints: np.ndarray, detected: np.ndarray,
               period: float, tol: float) -> tuple[np.ndarray, np.ndarray]:

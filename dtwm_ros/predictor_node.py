@@ -109,6 +109,7 @@ class PredictorNode(LifecycleNode):
                 self.get_logger().info("configure abandoned: the node is shutting down")
             self.lifecycle = "unconfigured"
             return TransitionCallbackReturn.FAILURE
+        self.window.config = self._window_config()  # the model decides how much past a window keeps
         self.pub = {**W.make_publishers(self), **SE.make_publishers(self)}
         self.self_eval.start()
         if not self.subs:
@@ -170,9 +171,13 @@ class PredictorNode(LifecycleNode):
     # --------------------------------------------------------------- parameters
     def _window_config(self) -> WindowConfig:
         tol = self.cfg["sync_tolerance"]
+        bundle = self.loop.bundle if hasattr(self, "loop") else None
+        context = bundle.predictor.context_frames if bundle is not None else 0
         return WindowConfig(observe_frames=self.cfg["observe_frames"],
                             prediction_period=self.cfg["prediction_period"],
-                            sync_tolerance=tol if tol > 0 else None, task=self.cfg["task"])
+                            sync_tolerance=tol if tol > 0 else None, task=self.cfg["task"],
+                            context_frames=context,
+                            camera_capacity=WindowConfig.camera_capacity + context)
 
     def _loop_options(self) -> LoopOptions:
         return LoopOptions(sampler=P.predictor_settings(self.cfg),

@@ -53,6 +53,18 @@ class MotionConfig(ConfigBase):
     """Whether the hand head reads the glove (False: the vision-only ablation)."""
     camera_past: int = 12
     """Observed frames before K whose shift relative to K the camera forecast reads."""
+    camera_context: int = 36
+    """Older frames, before the observed window, whose shifts a second camera forecast also
+    reads when the input carries them (``ObservedWindow.context``: the node keeps them, 49-frame
+    clips do not): camera_past + camera_context past shifts. The head's sway is smooth over
+    about 40 frames, so a longer past pins its course (0: no second forecast)."""
+    camera_measure_rows: int = 240
+    """Rows of the grey frames the global shifts are measured on, in training and at prediction
+    alike (smaller frames as they are): at the model's 96 rows a sway of a pixel or two is near
+    the measurement's own error. 0: at the predicted frames' size (layers before this)."""
+    camera_repair: float = 0.003
+    """A measured shift farther than this (share of the frame) from its 5-frame running median
+    is replaced by the median (``repair_outliers``; 0: none)."""
     camera_max_shift: float = 0.03
     """A measured shift larger than this share of the frame is a failed measurement (the
     correlation locked onto a moving hand or object): such training windows are dropped, and
@@ -89,6 +101,10 @@ class MotionConfig(ConfigBase):
             "horizon": (self.horizon >= 1, "must be >= 1"),
             "hidden": (self.hidden >= 1, "must be >= 1"),
             "camera_past": (self.camera_past >= 1, "must be >= 1"),
+            "camera_context": (self.camera_context >= 0, "must be >= 0"),
+            "camera_measure_rows": (self.camera_measure_rows == 0 or self.camera_measure_rows >= 16,
+                                    "must be 0 or >= 16"),
+            "camera_repair": (self.camera_repair >= 0.0, "must be >= 0"),
             "camera_max_shift": (0.0 < self.camera_max_shift <= 0.5, "must lie in (0, 0.5]"),
             "hand_box": (0.0 < self.hand_box <= 1.0, "must lie in (0, 1]"),
             "hand_max_luma": (0.0 < self.hand_max_luma < 255.0, "must lie in (0, 255)"),
@@ -150,17 +166,33 @@ class HandMotionHead(torch.nn.Module):
 
 
 class CameraMotion(torch.nn.Module):
-    """Past shifts (camera_past, 2) relative to frame K -> future shifts (horizon, 2), same
-    units, with the fitted residual spread (horizon, 2). One linear map per axis, no bias: a
+    """Past shifts (P, 2) relative to frame K -> future shifts (horizon, 2), same units, with
+    the fitted residual spread (horizon, 2). One linear map per past length P (camera_past and,
+    with ``camera_context``, camera_past + camera_context), shared by both axes, no bias: a
     shift measured in any unit forecasts in that unit."""
 
     def __init__(self, cfg: MotionConfig):
         super().__init__()
-        self.register_buffer("weight", torch.zeros(cfg.camera_past, cfg.horizon))
-        self.register_buffer("spread", torch.zeros(cfg.horizon, 2))
+        self.lengths = [cfg.camera_past] + ([cfg.camera_past + cfg.camera_context] if cfg.camera_context else [])
+        for n, p in enumerate(self.lengths):
+            self.register_buffer(self._name("weight", n), torch.zeros(p, cfg.horizon))
+            self.register_buffer(self._name("spread", n), torch.zeros(cfg.horizon, 2))
 
-    def forward(self, past: torch.Tensor) -> torch.Tensor:
-        return (past.T.to(self.weight) @ self.weight).T  # (horizon, 2)
+    @staticmethod
+    def _name(kind: str, n: int) -> str:
+        return kind if n == 0 else f"{kind}_long"  # "weight"/"spread": the names before the long map
+
+    def maps(self, past_len: int) -> tuple[torch.Tensor, torch.Tensor]:
+        """(weight (P, horizon), spread (horizon, 2)) of the map that reads ``past_len`` shifts."""
+        if past_len not in self.lengths:
+            raise ValueError(f"no camera forecast reads {past_len} past shifts (have {self.lengths})")
+        n = self.lengths.index(past_len)
+        return getattr(self, self._name("weight", n)), getattr(self, self._name("spread", n))
+
+    def forward(self, past: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """past (P, 2) -> (future shifts (horizon, 2), their residual spread (horizon, 2))."""
+        weight, spread = self.maps(past.shape[0])
+        return (past.T.to(weight) @ weight).T, spread
 
 
 # ------------------------------------------------------------------------ measurement
@@ -169,38 +201,84 @@ def _hann(h: int, w: int, device) -> torch.Tensor:
                        torch.hann_window(w, periodic=False, device=device))
 
 
-def _subpixel(r: torch.Tensor, i: int, axis: int) -> float:
-    n = r.shape[axis]
-    a, b, c = (float(r.select(axis, (i + d) % n)) for d in (-1, 0, 1))
+def phase_spectra(frames: torch.Tensor) -> torch.Tensor:
+    """(F, H, W) grey -> the windowed spectra :func:`shifts_from_spectra` correlates."""
+    return torch.fft.rfft2(frames * _hann(*frames.shape[-2:], frames.device))
+
+
+def _subpixel(a: torch.Tensor, b: torch.Tensor, c: torch.Tensor) -> torch.Tensor:
+    """Vertex offset of the parabola through (-1, a), (0, b), (1, c)."""
     den = a - 2 * b + c
-    return 0.0 if abs(den) < 1e-12 else 0.5 * (a - c) / den
+    return torch.where(den.abs() < 1e-12, torch.zeros_like(den), 0.5 * (a - c) / den.where(den != 0, 1.0))
 
 
-def phase_shifts(frames: torch.Tensor, ref: int, others: range) -> torch.Tensor:
+def shifts_from_spectra(spec: torch.Tensor, hw: tuple[int, int], ref: int, others) -> torch.Tensor:
+    """Phase correlation of spectra ``spec[others]`` against ``spec[ref]`` (all pairs at once)."""
+    h, w = hw
+    idx = torch.as_tensor(list(others), dtype=torch.long)
+    out = torch.zeros(len(idx), 2)
+    if not len(idx):
+        return out
+    cross = spec[idx] * spec[ref].conj()
+    r = torch.fft.irfft2(cross / cross.abs().clamp_min(1e-9), s=(h, w))  # (N, H, W)
+    best = r.flatten(1).argmax(1)
+    iy, ix = best // w, best % w
+    n = torch.arange(len(idx))
+    dy = iy + _subpixel(r[n, (iy - 1) % h, ix], r[n, iy, ix], r[n, (iy + 1) % h, ix])
+    dx = ix + _subpixel(r[n, iy, (ix - 1) % w], r[n, iy, ix], r[n, iy, (ix + 1) % w])
+    out[:, 0] = torch.where(dy <= h / 2, dy, dy - h) / h
+    out[:, 1] = torch.where(dx <= w / 2, dx, dx - w) / w
+    return out
+
+
+def phase_shifts(frames: torch.Tensor, ref: int, others) -> torch.Tensor:
     """Global shift of each frame in ``others`` relative to frame ``ref`` by phase correlation.
 
     frames (F, H, W) float grey; returns (len(others), 2) normalised (dy, dx): content at
     (y, x) in frame ``ref`` sits near (y + dy * H, x + dx * W) in the other frame.
     """
-    f, h, w = frames.shape
-    win = _hann(h, w, frames.device)
-    spec = torch.fft.rfft2(frames * win)
-    out = torch.zeros(len(others), 2)
-    for n, j in enumerate(others):
-        cross = spec[j] * spec[ref].conj()
-        r = torch.fft.irfft2(cross / cross.abs().clamp_min(1e-9), s=(h, w))
-        i = int(torch.argmax(r))
-        iy, ix = divmod(i, w)
-        dy = iy + _subpixel(r[:, ix], iy, 0)
-        dx = ix + _subpixel(r[iy], ix, 0)
-        out[n, 0] = (dy if dy <= h / 2 else dy - h) / h
-        out[n, 1] = (dx if dx <= w / 2 else dx - w) / w
-    return out
+    return shifts_from_spectra(phase_spectra(frames), tuple(frames.shape[-2:]), ref, others)
+
+
+def repair_outliers(shifts: torch.Tensor, k: int, limit: float) -> torch.Tensor:
+    """(N, 2) shifts relative to frame K (row ``k`` of the series is K itself, zero, and is not in
+    ``shifts``) with each measurement farther than ``limit`` from its 5-frame running median
+    replaced by that median: the sway is smooth, so a lone jump is the correlation locking onto
+    a moving hand, not the camera. 0: no repair."""
+    if not limit or len(shifts) < 4:
+        return shifts
+    series = torch.cat([shifts[:k], torch.zeros(1, 2), shifts[k:]])  # (N + 1, 2)
+    padded = torch.cat([series[:1].expand(2, 2), series, series[-1:].expand(2, 2)])
+    median = padded.unfold(0, 5, 1).median(-1).values  # (N + 1, 2)
+    fixed = torch.where((series - median).abs() > limit, median, series)
+    return torch.cat([fixed[:k], fixed[k + 1:]])
 
 
 def grey(video: torch.Tensor) -> torch.Tensor:
     """(3, F, H, W) in [-1, 1] -> (F, H, W) grey."""
     return video.mean(0)
+
+
+def measure_hw(frame_hw: tuple[int, int], cfg: MotionConfig, out_hw: tuple[int, int]) -> tuple[int, int]:
+    """The size the camera's shifts are measured at for frames of ``frame_hw``."""
+    h, w = frame_hw
+    rows = cfg.camera_measure_rows
+    if not rows:
+        return tuple(out_hw)
+    return (h, w) if h <= rows else (rows, max(1, round(w * rows / h)))
+
+
+def camera_forecast(layer: "MotionLayer", shifts: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor] | None:
+    """The camera forecast from ``shifts`` (P, 2): each observed frame's shift relative to
+    frame K, oldest first, P >= camera_past. Lone outliers are repaired first; then the longest
+    map the shifts cover whose window was measured cleanly (every |shift| <= camera_max_shift)
+    forecasts; None: none (camera held)."""
+    shifts = repair_outliers(shifts, len(shifts), layer.cfg.camera_repair)
+    for p in sorted(layer.camera.lengths, reverse=True):
+        past = shifts[-p:]
+        if past.shape[0] == p and float(past.abs().max()) <= layer.cfg.camera_max_shift:
+            return layer.camera(past)
+    return None
 
 
 # ------------------------------------------------------------------------ composition
@@ -358,8 +436,9 @@ class MotionLayer(torch.nn.Module):
         path = folder / MOTION_CONFIG
         try:
             doc = json.loads(path.read_text())
-            # a layer written before the spread head existed has none (and no gate)
-            legacy = {"spread": False, "confidence_gate": 0.0}
+            # a layer written before the spread head (or the long camera map) has none
+            legacy = {"spread": False, "confidence_gate": 0.0, "camera_context": 0, "camera_measure_rows": 0,
+                      "camera_repair": 0.0}
             layer = cls(MotionConfig.from_dict({**legacy, **doc["config"]}), int(doc["num_features"]))
         except (OSError, ValueError, KeyError, TypeError) as exc:
             raise ValueError(f"{path}: unreadable motion layer config ({exc})") from exc

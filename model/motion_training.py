@@ -9,8 +9,9 @@
   say how well calibrated it is.
 * The camera forecast is a ridge regression from the observed frames' global shifts to the
   future ones, on windows measured in the training clips (every frame phase-correlated with
-  the window's frame K, as at prediction); its residual spread per horizon is kept for the
-  blur.
+  the window's frame K, as at prediction), one map per past length (the window's 12 frames,
+  and with ``camera_context`` a longer past the node keeps); its residual spread per horizon
+  is kept for the blur, and every tenth episode is held out for the reported error.
 """
 
 from __future__ import annotations
@@ -21,7 +22,9 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from .motion import SPREAD_UNIT, MotionConfig, MotionLayer, grey, phase_shifts
+from .motion import (
+    SPREAD_UNIT, MotionConfig, MotionLayer, grey, measure_hw, phase_spectra, repair_outliers, shifts_from_spectra,
+)
 
 
 MOTION_SEED_OFFSET = 5000
@@ -140,44 +143,73 @@ def spread_calibration(head, x: torch.Tensor, y: torch.Tensor, m: torch.Tensor) 
 
 
 def camera_windows(store, cfg: MotionConfig, stride: int = 6, max_episodes: int | None = None
-                   ) -> tuple[np.ndarray, np.ndarray]:
-    """Measured camera windows of a clip store: per episode (its consecutive clips joined) and
-    every ``stride``-th frame K, the global shift of frames K-camera_past .. K-1 (past) and
-    K+1 .. K+horizon (future) relative to frame K, normalised, each axis a row:
-    (2 N, camera_past), (2 N, horizon). Measured at half the clips' size, as at prediction
-    (relative to frame K, not chained: chained steps drift). Windows with a shift beyond
-    ``cfg.camera_max_shift`` are dropped (a failed measurement)."""
+                   ) -> dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]]:
+    """Measured camera windows of a clip store, per past length P of ``layer.camera``: per
+    episode (its consecutive clips joined) and every ``stride``-th frame K, the global shift of
+    frames K-P .. K-1 (past) and K+1 .. K+horizon (future) relative to frame K, normalised, each
+    axis a row: {P: (past (2 N, P), future (2 N, horizon), episode index (2 N,))}. Measured at
+    ``cfg.camera_measure_rows`` and repaired, as at prediction (relative to frame K, not chained:
+    chained steps drift). A window with a shift beyond ``cfg.camera_max_shift`` is dropped (a failed
+    measurement); a long one is dropped on its own, so its last camera_past shifts may still
+    serve the short map."""
     from dtwm_data.splits import episodes_from_manifest
 
     from .inputs import frames_to_tensor
 
-    past, fut = [], []
-    p, n = cfg.camera_past, cfg.horizon
-    for ep in episodes_from_manifest(store.manifest)[:max_episodes]:  # clips in temporal order
+    lengths = sorted({cfg.camera_past, cfg.camera_past + cfg.camera_context})
+    rows: dict[int, tuple[list, list, list]] = {p: ([], [], []) for p in lengths}
+    n = cfg.horizon
+    for e, ep in enumerate(episodes_from_manifest(store.manifest)[:max_episodes]):  # clips in order
         video = np.concatenate([np.asarray(store.read_video(cid)) for cid in ep.clip_ids])
-        g = grey(frames_to_tensor(video, (video.shape[1] // 2, video.shape[2] // 2)))
-        for k in range(p, len(g) - n, stride):
-            span = g[k - p:k + n + 1]
-            shifts = phase_shifts(span, p, [j for j in range(len(span)) if j != p]).numpy()
-            if np.abs(shifts).max() > cfg.camera_max_shift:
-                continue  # a failed measurement somewhere in the window
-            past += [shifts[:p, 0], shifts[:p, 1]]
-            fut += [shifts[p:, 0], shifts[p:, 1]]
-    if not past:
+        g = grey(frames_to_tensor(video, measure_hw(video.shape[1:3], cfg, (video.shape[1] // 2,
+                                                                              video.shape[2] // 2))))
+        spec = phase_spectra(g)  # once per episode: every window correlates against its own K
+        for k in range(cfg.camera_past, len(g) - n, stride):
+            p_max = max(p for p in lengths if p <= k)
+            others = [j for j in range(k - p_max, k + n + 1) if j != k]
+            shifts = repair_outliers(shifts_from_spectra(spec, tuple(g.shape[-2:]), k, others), p_max,
+                                     cfg.camera_repair).numpy()
+            for p in (p for p in lengths if p <= p_max):
+                window = shifts[p_max - p:]
+                if np.abs(window).max() > cfg.camera_max_shift:
+                    continue  # a failed measurement somewhere in the window
+                past, fut, group = rows[p]
+                past += [window[:p, 0], window[:p, 1]]
+                fut += [window[p:, 0], window[p:, 1]]
+                group += [e, e]
+    if not rows[cfg.camera_past][0]:
         raise ValueError("no camera window: every episode is shorter than camera_past + horizon + 1")
-    return np.asarray(past), np.asarray(fut)
+    return {p: tuple(np.asarray(a) for a in r) for p, r in rows.items() if r[0]}
 
 
-def fit_camera(layer: MotionLayer, past: np.ndarray, fut: np.ndarray, ridge: float = 1e-3) -> dict:
-    """Ridge fit of ``layer.camera`` (one map for both axes) on measured windows."""
-    x, y = past, fut
-    scale = max(float(np.mean(x ** 2)), 1e-12)  # the ridge in the data's own units
-    w = np.linalg.solve(x.T @ x + ridge * scale * len(x) * np.eye(x.shape[1]), x.T @ y)
-    resid = (x @ w - y).reshape(-1, 2, y.shape[1])  # rows alternate dy, dx
-    layer.camera.weight.copy_(torch.from_numpy(w).float())
-    layer.camera.spread.copy_(torch.from_numpy(np.sqrt((resid ** 2).mean(0)).T.copy()).float())
-    return {"windows": int(len(x) // 2), "mse_no_motion": float((y ** 2).mean()),
-            "mse": float(((x @ w - y) ** 2).mean())}
+def fit_camera(layer: MotionLayer, windows: dict, ridge: float = 1e-3) -> dict:
+    """Ridge fit of each of ``layer.camera``'s maps (one per past length, shared by both axes) on
+    measured windows, every tenth episode held out; returns the figures per past length."""
+    figures = {}
+    for p in layer.camera.lengths:
+        if p not in windows:
+            raise ValueError(f"no camera window with {p} past frames: episodes too short for camera_context")
+        x, y, group = windows[p]
+        held = group % 10 == 9
+        fit = ~held if held.any() and (~held).any() else np.ones_like(held)
+        scale = max(float(np.mean(x[fit] ** 2)), 1e-12)  # the ridge in the data's own units
+        w = np.linalg.solve(x[fit].T @ x[fit] + ridge * scale * fit.sum() * np.eye(p), x[fit].T @ y[fit])
+        resid = (x[fit] @ w - y[fit]).reshape(-1, 2, y.shape[1])  # rows alternate dy, dx
+        weight, spread = layer.camera.maps(p)
+        weight.copy_(torch.from_numpy(w).float())
+        spread.copy_(torch.from_numpy(np.sqrt((resid ** 2).mean(0)).T.copy()).float())
+        figures[str(p)] = {"windows": int(fit.sum() // 2), "mse_no_motion": float((y[fit] ** 2).mean()),
+                           "mse": float((resid ** 2).mean()), "heldout_windows": int(held.sum() // 2)}
+        if held.any():
+            figures[str(p)].update(heldout_mse=float(((x[held] @ w - y[held]) ** 2).mean()),
+                                   heldout_mse_no_motion=float((y[held] ** 2).mean()))
+    return figures
+
+
+def camera_summary(figures: dict) -> str:
+    """One line of ``fit_camera``'s figures: each map's held-out error against no motion."""
+    return "; ".join(f"{c.get('heldout_mse', c['mse']):.3e} vs {c.get('heldout_mse_no_motion', c['mse_no_motion']):.3e}"
+                     f" from {p} past frames" for p, c in figures.items())
 
 
 def train_motion(folder: str | Path, corpus: str | Path, clips: str | Path,
@@ -195,12 +227,42 @@ def train_motion(folder: str | Path, corpus: str | Path, clips: str | Path,
     if not streams:
         raise ValueError(f"{corpus}: no episode to train the hand head on")
     hands = fit_hand_head(layer, streams, steps=steps, seed=seed, log=log)
-    camera = fit_camera(layer, *camera_windows(ClipStore(clips), cfg))
+    camera = fit_camera(layer, camera_windows(ClipStore(clips), cfg))
     figures = {"hands": hands, "camera": camera, "corpus": corpus_label or str(corpus), "clips": str(clips),
                "seed": seed, "seconds": round(time.perf_counter() - t0, 1)}
     if log:
         log(f"motion layer: hand head held-out MSE {hands.get('heldout_mse', float('nan')):.3e} vs "
-            f"{hands.get('heldout_mse_no_motion', float('nan')):.3e} without motion; camera MSE "
-            f"{camera['mse']:.3e} vs {camera['mse_no_motion']:.3e}")
+            f"{hands.get('heldout_mse_no_motion', float('nan')):.3e} without motion; camera held-out MSE "
+            f"{camera_summary(camera)}")
     layer.save(folder, {"figures": figures})
     return figures
+
+
+def refit_camera(folder: str | Path, clips: str | Path, log=print, **camera) -> dict:
+    """Refit only the camera forecast of ``folder``'s motion layer on ``clips``, keeping its hand
+    head; ``camera`` overrides camera fields of its config (``camera_context``,
+    ``camera_measure_rows``, ...). Returns and stores the new camera figures."""
+    import dataclasses
+    import json
+
+    from dtwm_data.clips import ClipStore
+
+    from .checkpoint import MOTION_CONFIG
+
+    old = MotionLayer.load(folder)
+    unknown = sorted(k for k in camera if not k.startswith("camera_"))
+    if unknown:
+        raise TypeError(f"refit_camera changes camera settings only, not {unknown}")
+    layer = MotionLayer(dataclasses.replace(old.cfg, **camera), old.num_features)
+    layer.hands.load_state_dict(old.hands.state_dict())
+    t0 = time.perf_counter()
+    figures = fit_camera(layer, camera_windows(ClipStore(clips), layer.cfg))
+    doc = json.loads((Path(folder) / MOTION_CONFIG).read_text())
+    meta = {k: v for k, v in doc.items() if k not in ("config", "num_features")}
+    meta.setdefault("figures", {}).update(camera=figures, camera_clips=str(clips),
+                                          camera_seconds=round(time.perf_counter() - t0, 1))
+    layer.save(folder, meta)
+    if log:
+        log(f"camera forecast refitted: held-out MSE {camera_summary(figures)}")
+    return figures
+

@@ -130,6 +130,12 @@ class Predictor:
         tactile.set_sigma(s.footprint_sigma)
         tactile.set_scale(s.inference_settings(tactile.cfg.sigma_eval, tactile.cfg.scale)["tactile_scale"])
 
+    @property
+    def context_frames(self) -> int:
+        """Camera frames before the observed window that the motion layer's camera forecast
+        reads when a window carries them (``ObservedWindow.context``; 0: none wanted)."""
+        return self.motion_layer.cfg.camera_context if self.use_motion else 0
+
     def configure(self, **overrides) -> "Predictor":
         """Change sampler settings in place (same names as ``from_checkpoint``'s overrides)."""
         unknown = sorted(set(overrides) - _OVERRIDES)
@@ -258,7 +264,7 @@ class Predictor:
         shifts and spread (horizon, 2)) of one window."""
         from dtwm_data.motion_features import hand_features, hand_tracks
 
-        from .motion import grey, hand_masks, phase_shifts
+        from .motion import camera_forecast, hand_masks
 
         layer, cfg = self.motion_layer, self.motion_layer.cfg
         video = frames_to_tensor(np.asarray(window.frames)[: k + 1], hw)  # (3, K+1, H, W)
@@ -270,12 +276,24 @@ class Predictor:
                     x = hand_features(cen, ok, np.asarray(window.joints), np.asarray(window.pressure),
                                       k, h, cfg.history, cfg.touch)
                     hands[h] = layer.hands.move(torch.from_numpy(x)[None])[0]
-        camera, spread = torch.zeros(cfg.horizon, 2), torch.zeros(cfg.horizon, 2)
-        if k >= cfg.camera_past:
-            past = phase_shifts(grey(video), k, range(k - cfg.camera_past, k))
-            if float(past.abs().max()) <= cfg.camera_max_shift:  # else a failed measurement: held
-                camera, spread = layer.camera(past), layer.camera.spread
+        forecast = camera_forecast(layer, self._past_shifts(window, k, hw))
+        camera, spread = forecast if forecast is not None else (torch.zeros(cfg.horizon, 2),) * 2
         return video, hand_masks(video[:, k], cen[k], ok[k], cfg), hands, camera, spread
+
+    def _past_shifts(self, window, k: int, hw: tuple[int, int]) -> torch.Tensor:
+        """(P, 2) shift of each frame before K relative to K, oldest first: the window's
+        ``context`` (when it has one) and frames 0..K-1, measured at the layer's size."""
+        from .motion import grey, measure_hw, phase_shifts
+
+        cfg = self.motion_layer.cfg
+        frames = np.asarray(window.frames)[: k + 1]
+        context = getattr(window, "context", None)
+        if context is not None and cfg.camera_context:
+            frames = np.concatenate([np.asarray(context)[-cfg.camera_context:], frames])
+        want = min(len(frames) - 1, cfg.camera_past + cfg.camera_context)
+        frames = frames[len(frames) - 1 - want:]
+        g = grey(frames_to_tensor(frames, measure_hw(frames.shape[1:3], cfg, hw)))
+        return phase_shifts(g, want, range(want))
 
     @torch.no_grad()
     def predict(self, window, observed_k: int | None = None,

@@ -4,12 +4,15 @@
     dtwm train-motion --checkpoint runs/tiny --synthetic 600 --clips clips/   # video-free synthetic hands
     dtwm train-motion --checkpoint runs/tiny --corpus corpus/ --clips clips/ --no-touch   # ablation
     dtwm train-motion --checkpoint runs/tiny --corpus corpus/ --clips clips/ --no-spread  # no confidence gate
+    dtwm train-motion --checkpoint runs/tiny --clips clips/ --camera-only --camera-context 36  # keep the hands
 
 The hand head learns from every episode of ``--corpus`` (EgoTouch layout; only the joints and
 glove streams are read, so a ``video=False`` synthetic corpus serves) or of a video-free
 synthetic corpus of ``--synthetic`` episodes written to a temporary folder; the camera forecast
 from the clip videos of ``--clips``. Writes ``motion.safetensors`` and ``motion.json`` (config
-and held-out figures) into the checkpoint folder, which ``Predictor`` then uses.
+and held-out figures) into the checkpoint folder, which ``Predictor`` then uses. With
+``--camera-only`` the checkpoint's hand head is kept and only the camera forecast is refitted
+(for another camera, or other camera settings), with no corpus needed.
 """
 
 from __future__ import annotations
@@ -25,7 +28,7 @@ from dtwm_data.commands import standalone_main
 
 def configure_parser(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--checkpoint", required=True, type=Path, help="checkpoint folder to add the layer to")
-    src = parser.add_mutually_exclusive_group(required=True)
+    src = parser.add_mutually_exclusive_group()
     src.add_argument("--corpus", type=Path, help="episodes whose hand tracks train the hand head")
     src.add_argument("--synthetic", type=int, metavar="N",
                      help="train the hand head on N video-free synthetic episodes instead")
@@ -38,6 +41,17 @@ def configure_parser(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--confidence-gate", type=float, default=None, metavar="G",
                         help="shrink a move m by |m|^2 / (|m|^2 + G E|error|^2) "
                              "(default: MotionConfig.confidence_gate)")
+    parser.add_argument("--camera-only", action="store_true",
+                        help="keep the checkpoint's hand head; refit only the camera forecast on --clips "
+                             "(camera settings not given are the checkpoint's own)")
+    parser.add_argument("--camera-context", type=int, default=None, metavar="N",
+                        help="frames before the observed window the second camera forecast reads "
+                             "(default: MotionConfig.camera_context; 0: none)")
+    parser.add_argument("--camera-measure-rows", type=int, default=None, metavar="R",
+                        help="rows the camera's shifts are measured at (default: MotionConfig.camera_measure_rows)")
+    parser.add_argument("--camera-repair", type=float, default=None, metavar="S",
+                        help="replace a measured shift farther than S (share of the frame) from its running "
+                             "median (default: MotionConfig.camera_repair; 0: none)")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -48,10 +62,17 @@ def run(args: argparse.Namespace) -> int:
     if not is_checkpoint(args.checkpoint):
         print(f"dtwm train-motion: {args.checkpoint}: not a checkpoint folder (no config.json)", file=sys.stderr)
         return 2
+    camera = {k: v for k, v in (("camera_context", args.camera_context), ("camera_repair", args.camera_repair),
+                                ("camera_measure_rows", args.camera_measure_rows)) if v is not None}
+    if args.camera_only:
+        return _refit_camera(args, camera)
+    if args.corpus is None and args.synthetic is None:
+        print("dtwm train-motion: one of --corpus or --synthetic is required (or --camera-only)", file=sys.stderr)
+        return 2
     gate = MotionConfig.confidence_gate if args.confidence_gate is None else args.confidence_gate
     try:
         cfg = MotionConfig(touch=not args.no_touch, spread=not args.no_spread,
-                           confidence_gate=0.0 if args.no_spread else gate)
+                           confidence_gate=0.0 if args.no_spread else gate, **camera)
     except ValueError as exc:
         print(f"dtwm train-motion: {exc}", file=sys.stderr)
         return 2
@@ -61,6 +82,23 @@ def run(args: argparse.Namespace) -> int:
                  if args.synthetic else None)
         figures = train_motion(args.checkpoint, corpus, args.clips, cfg, steps=args.steps, seed=args.seed,
                                corpus_label=label)
+    print(json.dumps(figures, indent=1))
+    return 0
+
+
+def _refit_camera(args: argparse.Namespace, camera: dict) -> int:
+    from ..motion import has_motion
+    from ..motion_training import refit_camera
+
+    if not has_motion(args.checkpoint):
+        print(f"dtwm train-motion: {args.checkpoint}: --camera-only needs a motion layer to keep "
+              "(motion.safetensors and motion.json)", file=sys.stderr)
+        return 2
+    try:
+        figures = refit_camera(args.checkpoint, args.clips, **camera)
+    except ValueError as exc:
+        print(f"dtwm train-motion: {exc}", file=sys.stderr)
+        return 2
     print(json.dumps(figures, indent=1))
     return 0
 

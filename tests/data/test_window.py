@@ -257,6 +257,26 @@ def test_dropped_frames_are_held_up_to_the_limit():
     assert w2.poll() is None and w2.waiting_for == "gap"
 
 
+def test_context_carries_the_frames_before_the_window_until_a_gap():
+    w = StreamWindow(prediction_period=10.0, context_frames=5, camera_capacity=40)
+    feed(w, messages(30), poll_each_frame=False)
+    win = w.poll()
+    assert frame_ids(win) == list(range(17, 30))
+    assert [int(f[0, 0, 0]) for f in win.context] == list(range(12, 17))  # oldest first
+
+    w2 = StreamWindow(prediction_period=10.0, context_frames=5, camera_capacity=40)
+    feed(w2, [m for m in messages(30) if not (m[0] == "frame" and m[4] == 14)], poll_each_frame=False)
+    assert [int(f[0, 0, 0]) for f in w2.poll().context] == [15, 16]  # the gap ends it
+
+    w3 = StreamWindow(prediction_period=10.0, context_frames=5, camera_capacity=40)
+    feed(w3, [m for m in messages(30) if not (m[0] == "frame" and m[4] == 17)], poll_each_frame=False)
+    win3 = w3.poll()
+    assert win3.frames_held[0] and win3.context is None  # a held first slot: no context
+    assert StreamWindow(prediction_period=10.0).config.context_frames == 0
+    with pytest.raises(ValueError, match="WindowConfig.camera_capacity"):
+        WindowConfig(context_frames=30)  # 13 + 30 frames do not fit the default 32
+
+
 def test_emission_schedule():
     w = StreamWindow(prediction_period=0.5)
     wins = feed(w, messages(300))

@@ -11,7 +11,7 @@ import pytest
 from dtwm_data import keys
 from dtwm_data.contact_stats import ReleasePredictor, load_release_predictors
 from dtwm_data.pressure_quality import PressureQuality
-from dtwm_data.window import ObservedWindow
+from dtwm_data.observed_window import ObservedWindow
 from dtwm_msg_adapters import contract as C
 from dtwm_msg_adapters.diagnostics import by_task, read_diagnostics
 from dtwm_msg_adapters.prediction import RELEASE_UNKNOWN, msg_to_prediction

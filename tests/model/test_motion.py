@@ -10,8 +10,8 @@ import torch
 
 from dtwm_data import keys
 from dtwm_model.motion import (
-    MotionConfig, MotionLayer, blur_frames, fill_behind, grey, hand_masks, has_motion,
-    layered_frames, phase_shifts, shift_frames,
+    MotionConfig, MotionLayer, blur_frames, camera_forecast, fill_behind, grey, hand_masks, has_motion,
+    layered_frames, phase_shifts, repair_outliers, shift_frames,
 )
 from dtwm_model.motion_training import fit_camera, fit_hand_head
 
@@ -79,8 +79,12 @@ def test_blur_keeps_the_mean_and_skips_tiny_sigmas():
     assert torch.equal(both[0], frame[0]) and torch.allclose(both[1], out, atol=1e-5)
 
 
+def _windows(past: list, fut: list) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    return np.asarray(past), np.asarray(fut), np.arange(len(past)) // 2  # two axes per window
+
+
 def test_camera_fit_learns_a_predictable_drift():
-    cfg = MotionConfig(horizon=6, camera_past=4)
+    cfg = MotionConfig(horizon=6, camera_past=4, camera_context=0)
     rng = np.random.default_rng(0)
     past, fut = [], []
     for _ in range(400):  # constant velocity per window: the future is linear in the past
@@ -88,11 +92,68 @@ def test_camera_fit_learns_a_predictable_drift():
         past.append(np.arange(-4, 0) * v)
         fut.append(np.arange(1, 7) * v)
     layer = MotionLayer(cfg, 4)
-    fig = fit_camera(layer, np.asarray(past), np.asarray(fut))
-    assert fig["mse"] < 0.01 * fig["mse_no_motion"]
-    got = layer.camera(torch.tensor([[-4e-3, 4e-3], [-3e-3, 3e-3], [-2e-3, 2e-3], [-1e-3, 1e-3]]))
+    fig = fit_camera(layer, {4: _windows(past, fut)})["4"]
+    assert fig["heldout_mse"] < 0.01 * fig["heldout_mse_no_motion"] and fig["heldout_windows"] > 0
+    got, spread = layer.camera(torch.tensor([[-4e-3, 4e-3], [-3e-3, 3e-3], [-2e-3, 2e-3], [-1e-3, 1e-3]]))
     assert torch.allclose(got[:, 0], torch.arange(1, 7) * 1e-3, atol=1e-4)
     assert torch.allclose(got[:, 1], -torch.arange(1, 7) * 1e-3, atol=1e-4)
+    assert spread.shape == (6, 2)
+
+
+def _sway_windows(cfg: MotionConfig, n: int, seed: int) -> dict:
+    """Windows of a smooth random sway (white noise under a 30-frame Gaussian, as the synthetic
+    head's), rounded to whole pixels of a 480-row frame as the renderer does, per past length."""
+    rng = np.random.default_rng(seed)
+    lengths = (cfg.camera_past, cfg.camera_past + cfg.camera_context)
+    out = {p: ([], [], []) for p in lengths}
+    kernel = np.exp(-0.5 * (np.arange(-90, 91) / 30.0) ** 2)
+    for e in range(n):
+        sway = np.rint(5 * np.convolve(rng.standard_normal(400), kernel, "valid") / 7.0) / 480
+        for k in range(lengths[1], len(sway) - cfg.horizon, 9):
+            for p in lengths:
+                past, fut, group = out[p]
+                past.append(sway[k - p:k] - sway[k])
+                fut.append(sway[k + 1:k + 1 + cfg.horizon] - sway[k])
+                group.append(e)
+    return {p: tuple(np.asarray(a) for a in r) for p, r in out.items()}
+
+
+def test_a_longer_past_forecasts_a_smooth_sway_better():
+    cfg = MotionConfig(camera_past=12, camera_context=36)
+    layer = MotionLayer(cfg, 4)
+    assert layer.camera.lengths == [12, 48]
+    fig = fit_camera(layer, _sway_windows(cfg, 60, seed=3))
+    short, long = (1 - fig[p]["heldout_mse"] / fig[p]["heldout_mse_no_motion"] for p in ("12", "48"))
+    assert 0.2 < short < long  # the 12-frame map already helps; the long one removes more
+    assert long > short + 0.05  # 0.11-0.30 seen over seeds 3-5
+
+
+def test_a_lone_jump_in_the_measured_shifts_is_repaired_and_a_smooth_course_kept():
+    ramp = torch.stack([torch.linspace(-0.012, -0.001, 12), torch.linspace(0.006, 0.0005, 12)], -1)
+    assert torch.equal(repair_outliers(ramp, 12, 0.003), ramp)  # frame K (zero) follows the ramp
+    jolt = ramp.clone()
+    jolt[5, 1] = 0.025  # the correlation locked onto a hand for one frame
+    fixed = repair_outliers(jolt, 12, 0.003)
+    assert abs(float(fixed[5, 1]) - float(ramp[5, 1])) < 0.001
+    assert torch.equal(fixed[torch.arange(12) != 5], ramp[torch.arange(12) != 5])
+    assert torch.equal(repair_outliers(jolt, 12, 0.0), jolt)
+
+
+def test_camera_forecast_falls_back_to_the_short_map_then_holds():
+    cfg = MotionConfig(camera_past=3, camera_context=2, horizon=4, camera_repair=0.0)
+    layer = MotionLayer(cfg, 4)
+    layer.camera.maps(3)[0].fill_(1.0)
+    layer.camera.maps(5)[0].fill_(2.0)
+    calm = torch.full((5, 2), 0.001)
+    assert torch.allclose(camera_forecast(layer, calm)[0], torch.full((4, 2), 0.010))  # the long map
+    assert torch.allclose(camera_forecast(layer, calm[2:])[0], torch.full((4, 2), 0.003))  # too short
+    jolt = calm.clone()
+    jolt[0] = 0.5  # a failed measurement in the older frames only: the short map still forecasts
+    assert torch.allclose(camera_forecast(layer, jolt)[0], torch.full((4, 2), 0.003))
+    jolt[-1] = 0.5
+    assert camera_forecast(layer, jolt) is None
+    with pytest.raises(ValueError, match="reads 4 past shifts"):
+        layer.camera(calm[:4])
 
 
 def test_hand_head_fit_beats_no_motion_on_held_out_episodes():

@@ -6,6 +6,7 @@ import json
 import shutil
 
 import pytest
+import torch
 
 from dtwm_model.checkpoint import bundled_checkpoint
 from dtwm_model.commands import train_motion
@@ -26,6 +27,20 @@ def test_train_motion_adds_a_layer_the_predictor_loads(tmp_path):
     doc = json.loads((ckpt / "motion.json").read_text())
     assert doc["figures"]["corpus"].startswith("synthetic, 12 video-free episodes")
     assert doc["figures"]["hands"]["train_windows"] > 0
-    assert Predictor.from_checkpoint(ckpt).use_motion
+    predictor = Predictor.from_checkpoint(ckpt)
+    assert predictor.use_motion and predictor.context_frames == doc["config"]["camera_context"] > 0
+    assert set(doc["figures"]["camera"]) == {"12", str(12 + doc["config"]["camera_context"])}
+
+    hands = predictor.motion_layer.hands.state_dict()
+    assert train_motion.main(["--checkpoint", str(ckpt), "--clips", str(tmp_path / "clips"),
+                              "--camera-only", "--camera-context", "0"]) == 0
+    refit = Predictor.from_checkpoint(ckpt)
+    assert refit.context_frames == 0 and list(json.loads((ckpt / "motion.json").read_text())
+                                              ["figures"]["camera"]) == ["12"]
+    assert all(torch.equal(v, refit.motion_layer.hands.state_dict()[k]) for k, v in hands.items())
+    bare = tmp_path / "bare"
+    shutil.copytree(bundled_checkpoint(), bare, ignore=shutil.ignore_patterns("motion.*"))
+    assert train_motion.main(["--checkpoint", str(bare), "--clips", str(tmp_path / "clips"),
+                              "--camera-only"]) == 2  # no hand head to keep: named, status 2
     assert train_motion.main(["--checkpoint", str(tmp_path), "--synthetic", "2", "--clips",
                               str(tmp_path / "clips")]) == 2  # not a checkpoint: named, status 2
