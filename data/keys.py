@@ -8,6 +8,15 @@ converter and the ROS adapters cannot drift apart. Numbers are the paper's (appe
 
 from __future__ import annotations
 
+HANDS = ("left", "right")  # index 0 = left, 1 = right everywhere (arrays, embeddings, topics)
+
+
+def per_hand(pattern: str) -> dict[str, str]:
+    """A name that differs only by hand, from its pattern: ``per_hand("sensor_{}")`` is
+    ``{"left": "sensor_left", "right": "sensor_right"}`` (keys in ``HANDS`` order)."""
+    return {hand: pattern.format(hand) for hand in HANDS}
+
+
 # --------------------------------------------------------------------------- corpus tree
 SCENES = ("Home", "Office", "Outdoor", "Retail", "Workbench")
 NON_TASK_DIRS = ("metadata",)  # under Home: not a task folder
@@ -26,13 +35,13 @@ VIVE_POSES = "vive_poses.json"
 # jq_pressure.json / wilor_hands.json rows (JSON Lines)
 KEY_TS = "ts"
 KEY_FRAME_INDEX = "frame_index"
-KEY_SENSOR = {"left": "sensor_left", "right": "sensor_right"}
-KEY_QUAT = {"left": "quat_left", "right": "quat_right"}
-KEY_JOINTS = {"left": "left_pos", "right": "right_pos"}
+KEY_SENSOR = per_hand("sensor_{}")
+KEY_QUAT = per_hand("quat_{}")
+KEY_JOINTS = per_hand("{}_pos")
 
 # pressure_grids.npz
-KEY_GRID = {"left": "left_pressure_grid", "right": "right_pressure_grid"}
-KEY_BASELINE = {"left": "baseline_corrected_left", "right": "baseline_corrected_right"}
+KEY_GRID = per_hand("{}_pressure_grid")
+KEY_BASELINE = per_hand("baseline_corrected_{}")
 KEY_GRID_SIZE = "grid_size"
 KEY_NUM_FRAMES = "num_frames"
 KEY_TACTILE_MAX = "tactile_max"
@@ -40,7 +49,6 @@ KEY_BEND_MAX = "bend_max"
 KEY_SEPARATE_NORMALIZATION = "separate_normalization"
 
 # ------------------------------------------------------------------------------ geometry
-HANDS = ("left", "right")  # index 0 = left, 1 = right everywhere (arrays, embeddings, topics)
 GRID_SIZE = 21
 ONHAND_CELLS = 217
 RAW_CHANNELS = 256

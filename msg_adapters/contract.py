@@ -9,16 +9,18 @@ convention), so two predictors in two namespaces never share a name on the globa
 
 from __future__ import annotations
 
+from dtwm_data.keys import per_hand
+
 # --------------------------------------------------------------------- streams and frames
 TOPIC_CAMERA = "camera/image_raw"
-TOPIC_PRESSURE = {"left": "glove/left/pressure", "right": "glove/right/pressure"}
-TOPIC_JOINTS = {"left": "hands/left/joints", "right": "hands/right/joints"}
+TOPIC_PRESSURE = per_hand("glove/{}/pressure")
+TOPIC_JOINTS = per_hand("hands/{}/joints")
 TOPIC_TASK = "task"
 TOPIC_PREDICTED_FRAMES = "dtwm/predicted_frames"
 TOPIC_PREDICTION = "dtwm/prediction"
 TOPIC_DIAGNOSTICS = "/diagnostics"
 CAMERA_FRAME_ID = "chest_camera"  # optical frame of the head camera (REP 103 optical axes)
-PRESSURE_FRAME_ID = {"left": "left_glove", "right": "right_glove"}
+PRESSURE_FRAME_ID = per_hand("{}_glove")
 PRESSURE_ENCODING = "32FC1"
 
 # ----------------------------------------------------------------------- overlay topics
@@ -34,7 +36,7 @@ TOPIC_PREDICTION_SPREAD = "dtwm/prediction_spread"
 """mono8 Image stamped t_K: per-pixel spread of the samples (``num_samples`` > 1)."""
 
 # -------------------------------------------------------------------------- diagnostics
-DIAG_TASK_HAND = {"left": "left hand", "right": "right hand"}
+DIAG_TASK_HAND = per_hand("{} hand")
 DIAG_TASK_PREDICTOR = "predictor"
 DIAG_TASK_SELF_EVAL = "self_evaluation"  # an extension of the contract (docs/ros-interfaces.md)
 DIAG_TASKS = (DIAG_TASK_HAND["left"], DIAG_TASK_HAND["right"], DIAG_TASK_PREDICTOR,
