@@ -37,9 +37,9 @@ import numpy as np
 
 from dtwm_data import keys
 from dtwm_data.clips import plan_clips
-from dtwm_data.config_base import ConfigBase, check_fields
-from dtwm_data.contact_stats import (ContactSeries, episode_bootstrap_weights, observed_trend,
-                                     weighted_auc)
+from dtwm_data.config_base import at_least, check_fields, within
+from dtwm_data.contact_stats import (ContactSeries, EpisodeResampling, episode_bootstrap_weights,
+                                     observed_trend, weighted_auc)
 from dtwm_data.skeleton import Pinhole
 from dtwm_data.synth import EpisodeContent, SynthConfig, plan_corpus, simulate_episode
 from dtwm_data.synth_events import HOLD, REACH
@@ -52,8 +52,9 @@ SUBSETS = ("all", "holding")  # every hand-window; hands holding an object at K
 
 
 @dataclass
-class OracleConfig(ConfigBase):
-    """What the oracle is run on and how hard it tries."""
+class OracleConfig(EpisodeResampling):
+    """What the oracle is run on and how hard it tries (folds and bootstrap draws: the fields of
+    :class:`~dtwm_data.contact_stats.EpisodeResampling`)."""
 
     episodes: int = 600
     """Synthetic episodes simulated (no video is rendered: the oracle reads the world's state)."""
@@ -61,10 +62,6 @@ class OracleConfig(ConfigBase):
     """Corpus seed. Report a seed the world's parameters were not tuned on."""
     frames: tuple[int, int] = SynthConfig.frames
     """Episode length range, frames (the corpus default)."""
-    n_splits: int = 5
-    """GroupKFold folds, episodes as groups."""
-    n_boot: int = 2000
-    """Cluster-bootstrap draws over episodes for the 95% intervals."""
     max_iter: int = 100
     """Boosting iterations of every regressor and classifier."""
     learning_rate: float = 0.08
@@ -74,15 +71,11 @@ class OracleConfig(ConfigBase):
 
     def __post_init__(self):
         self.frames = tuple(self.frames)
-        rules = {
+        check_fields(self, {
+            **self.resampling_rules(min_boot=100),
             "episodes": (self.episodes >= 2 * self.n_splits, f"must be >= 2 * n_splits = {2 * self.n_splits}"),
-            "n_splits": (self.n_splits >= 2, "must be >= 2"),
-            "n_boot": (self.n_boot >= 100, "must be >= 100"),
-            "max_iter": (self.max_iter >= 1, "must be >= 1"),
-            "learning_rate": (0.0 < self.learning_rate <= 1.0, "must be in (0, 1]"),
-            "max_leaf_nodes": (self.max_leaf_nodes >= 2, "must be >= 2"),
-        }
-        check_fields(self, rules)
+            **at_least(self, 1, "max_iter"), **within(self, 0, 1, "learning_rate", closed="right"),
+            **at_least(self, 2, "max_leaf_nodes")})
 
 
 @dataclass

@@ -1,7 +1,9 @@
 """The one base of every typed config: validation helper and the JSON round trip.
 
 Configs are dataclasses with a docstring per field and a ``__post_init__`` that validates with
-:func:`check` or, for a table of rules, :func:`check_fields` (lerobot's pattern), so a bad value fails where it is read, naming the field.
+:func:`check` or, for a table of rules, :func:`check_fields` (lerobot's pattern), so a bad value
+fails where it is read, naming the field. The rules many configs share ("these fields must be
+>= 1", "must lie in (0, 1]") are built by :func:`at_least`, :func:`above` and :func:`within`.
 :class:`ConfigBase` gives them ``to_dict`` / ``from_dict`` / ``to_json`` / ``from_json``:
 
 * ``to_dict``: nested dataclasses become dicts, tuples lists (plain JSON types);
@@ -17,6 +19,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import numbers
 import types
 import typing
 from pathlib import Path
@@ -29,12 +32,48 @@ def check(cond: bool, where: str, msg: str) -> None:
         raise ValueError(f"{where}: {msg}")
 
 
+Rules = dict[str, tuple[bool, str]]
+"""``{field: (ok, rule)}``, what :func:`check_fields` reads; ``rule`` says what a good value is."""
 
-def check_fields(cfg: Any, rules: dict[str, tuple[bool, str]]) -> None:
+
+def check_fields(cfg: Any, rules: Rules) -> None:
     """:func:`check` every ``{field: (ok, rule)}`` of the config ``cfg`` in order: the first
     broken rule raises ``ValueError("<Class>.<field>: <rule>, got <value>")``."""
     for name, (ok, rule) in rules.items():
         check(ok, f"{type(cfg).__name__}.{name}", f"{rule}, got {getattr(cfg, name)!r}")
+
+
+# The rules many configs repeat, each for several fields at once; merge them into the table
+# given to check_fields: ``check_fields(self, {**at_least(self, 1, "a", "b"), "c": (...)})``.
+def at_least(cfg: Any, bound: float, *names: str) -> Rules:
+    """Each named field of ``cfg`` must be ``>= bound``."""
+    return _each(cfg, names, lambda v: v >= bound, f"must be >= {bound}")
+
+
+def above(cfg: Any, bound: float, *names: str) -> Rules:
+    """Each named field of ``cfg`` must be ``> bound``."""
+    return _each(cfg, names, lambda v: v > bound, f"must be > {bound}")
+
+
+_ENDS = {"both": (True, True), "left": (True, False), "right": (False, True), "neither": (False, False)}
+
+
+def within(cfg: Any, low: float, high: float, *names: str, closed: str = "both") -> Rules:
+    """Each named field of ``cfg`` must lie between ``low`` and ``high``; ``closed`` says which
+    ends belong to the interval, as in ``pandas.Interval``: 'both', 'left', 'right', 'neither'."""
+    if closed not in _ENDS:
+        raise ValueError(f"closed must be one of {tuple(_ENDS)}, got {closed!r}")
+    left, right = _ENDS[closed]
+    return _each(cfg, names,
+                 lambda v: (low <= v if left else low < v) and (v <= high if right else v < high),
+                 f"must lie in {'[' if left else '('}{low}, {high}{']' if right else ')'}")
+
+
+def _each(cfg: Any, names: tuple[str, ...], test, rule: str) -> Rules:
+    # A value that is not a real number breaks the rule, so it is reported naming the field
+    # instead of raising an unnamed TypeError from the comparison.
+    return {name: (isinstance(v := getattr(cfg, name), numbers.Real) and bool(test(v)), rule)
+            for name in names}
 
 
 def config_to_dict(cfg: Any) -> Any:

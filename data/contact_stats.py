@@ -41,7 +41,7 @@ import numpy as np
 
 from . import keys
 from .channels import pressure_contact
-from .config_base import ConfigBase, check_fields
+from .config_base import ConfigBase, Rules, above, at_least, check_fields, within
 from .jsondoc import FormatDocument
 
 LAST_OBS = keys.OBSERVED_K  # 12
@@ -433,13 +433,25 @@ def episode_bootstrap_weights(groups: np.ndarray, n_boot: int, rng: np.random.Ge
 
 
 @dataclass
-class StatsConfig(ConfigBase):
-    """Settings of the contact/force analysis."""
+class EpisodeResampling(ConfigBase):
+    """Resampling with episodes as the unit, shared by every analysis of the contact series
+    (here and ``benchmarks/touch_oracle.py``): windows of one episode are not independent, so
+    no episode is both fitted and scored, and intervals redraw whole episodes."""
 
     n_splits: int = 5
-    """GroupKFold folds (episodes as groups)."""
+    """GroupKFold folds, episodes as groups."""
     n_boot: int = 2000
-    """Bootstrap draws over episodes for the 95% intervals."""
+    """Cluster-bootstrap draws over episodes for the 95% intervals."""
+
+    def resampling_rules(self, min_boot: int = 1) -> Rules:
+        """The :func:`~dtwm_data.config_base.check_fields` rules of these two fields."""
+        return {**at_least(self, 2, "n_splits"), **at_least(self, min_boot, "n_boot")}
+
+
+@dataclass
+class StatsConfig(EpisodeResampling):
+    """Settings of the contact/force analysis (folds and bootstrap draws: the base's fields)."""
+
     ci: float = 0.95
     """Interval coverage."""
     seed: int = 0
@@ -452,11 +464,8 @@ class StatsConfig(ConfigBase):
     """Force bins for the within-force-level ratios (the paper: fifths)."""
 
     def __post_init__(self):
-        rules = {"n_splits": (self.n_splits >= 2, "must be >= 2"), "n_boot": (self.n_boot >= 1, "must be >= 1"),
-                 "ci": (0 < self.ci < 1, "must be in (0, 1)"), "C": (self.C > 0, "must be positive"),
-                 "trend_clip": (self.trend_clip > 0, "must be positive"),
-                 "force_bins": (self.force_bins >= 1, "must be >= 1")}
-        check_fields(self, rules)
+        check_fields(self, {**self.resampling_rules(), **within(self, 0, 1, "ci", closed="neither"),
+                            **above(self, 0, "C", "trend_clip"), **at_least(self, 1, "force_bins")})
 
 
 def release_auc(series: ContactSeries, chunk: int, config: StatsConfig) -> dict:

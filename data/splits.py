@@ -39,7 +39,7 @@ from typing import Iterable, Mapping, Sequence
 import numpy as np
 
 from . import keys
-from .config_base import ConfigBase, check_fields
+from .config_base import ConfigBase, at_least, check_fields, within
 
 _PURPOSE = {"sessions": 1, "eval_episode": 2, "training_episodes": 3, "session_subsample": 4}
 
@@ -127,15 +127,13 @@ class SplitConfig(ConfigBase):
             return v is None or v >= 0
 
         rules = {
-            "session_gap_s": (self.session_gap_s >= 0, "must be >= 0"),
-            "heldout_fraction": (0.0 <= self.heldout_fraction < 1.0, "must be in [0, 1)"),
+            **at_least(self, 0, "session_gap_s"), **within(self, 0, 1, "heldout_fraction", closed="left"),
             "heldout_sessions": (count(self.heldout_sessions), "must be >= 0 (or None)"),
             "session_heldout_max_clips": (count(self.session_heldout_max_clips), "must be >= 0 (or None)"),
-            "eval_episodes_per_session": (self.eval_episodes_per_session >= 1, "must be >= 1"),
+            **at_least(self, 1, "eval_episodes_per_session"),
             "training_episode_count": (count(self.training_episode_count), "must be >= 0 (or None)"),
-            "training_episode_fraction": (0.0 <= self.training_episode_fraction <= 1.0, "must be in [0, 1]"),
-            "training_episode_clips": (self.training_episode_clips >= 1, "must be >= 1"),
-            "training_episode_gap": (self.training_episode_gap >= 0, "must be >= 0"),
+            **within(self, 0, 1, "training_episode_fraction"),
+            **at_least(self, 1, "training_episode_clips"), **at_least(self, 0, "training_episode_gap"),
             "long_episode_min_clips": (
                 self.long_episode_min_clips is None or self.long_episode_min_clips >= self.training_episode_gap + 2,
                 f"must leave one training clip, the gap and one evaluation clip "

@@ -56,7 +56,7 @@ from typing import Iterable
 import numpy as np
 
 from . import keys, maps
-from .config_base import ConfigBase, check_fields
+from .config_base import ConfigBase, at_least, check_fields, within
 from .channels import layout
 from .skeleton import Pinhole
 from .synth_events import HOLD, ContactDynamics, HandEvents, simulate_events, tactile_raw
@@ -107,11 +107,10 @@ class SynthConfig(ConfigBase):
         self.frames, self.wrist_hw = tuple(self.frames), tuple(self.wrist_hw)
         (lo, hi), (h, w) = self.frames, self.wrist_hw
         rules = {
-            "episodes": (self.episodes >= 1, "must be >= 1"),
+            **at_least(self, 1, "episodes", "workers"),
             "frames": (keys.CLIP_FRAMES <= lo <= hi, f"must be {keys.CLIP_FRAMES} <= lo <= hi"),
             "codec": (len(self.codec) == 4, "must be a 4-character FourCC"),
-            "hamer_missing_share": (0.0 <= self.hamer_missing_share <= 1.0, "must be in [0, 1]"),
-            "workers": (self.workers >= 1, "must be >= 1"),
+            **within(self, 0, 1, "hamer_missing_share"),
             "wrist_hw": (h >= 8 and w >= 8 and not h % 2 and not w % 2, "must be even and >= 8"),
         }
         check_fields(self, rules)

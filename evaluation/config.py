@@ -12,7 +12,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from dtwm_data import keys
-from dtwm_data.config_base import ConfigBase, check_fields
+from dtwm_data.config_base import ConfigBase, above, at_least, check_fields, within
 
 
 
@@ -42,8 +42,8 @@ class HandMetricConfig(ConfigBase):
         missing = {"pyr_scale", "levels", "winsize", "iterations", "poly_n", "poly_sigma"} - set(self.farneback)
         check_fields(self, {
             "crop_size": (self.crop_size >= 8, "must be >= 8 px"),
-            "dark_threshold": (0 < self.dark_threshold < 255, "must lie in (0, 255)"),
-            "flow_min_magnitude": (self.flow_min_magnitude >= 0, "must be >= 0"),
+            **within(self, 0, 255, "dark_threshold", closed="neither"),
+            **at_least(self, 0, "flow_min_magnitude"),
             "farneback": (not missing, f"lacks {sorted(missing)}"),
         })
 
@@ -81,12 +81,10 @@ class TrackMetricConfig(ConfigBase):
 
     def __post_init__(self):
         check_fields(self, {
-            "crop_frac": (0 < self.crop_frac <= 1, "must lie in (0, 1]"),
-            "dark_threshold": (0 < self.dark_threshold < 255, "must lie in (0, 255)"),
-            "min_pixels": (self.min_pixels >= 1, "must be >= 1"),
-            "hold_frames": (self.hold_frames >= 1, "must be >= 1"),
-            "onset_tolerance": (self.onset_tolerance >= 0, "must be >= 0"),
-            "depart_px": (self.depart_px > 0, "must be > 0"),
+            **within(self, 0, 1, "crop_frac", closed="right"),
+            **within(self, 0, 255, "dark_threshold", closed="neither"),
+            **at_least(self, 1, "min_pixels", "hold_frames"), **at_least(self, 0, "onset_tolerance"),
+            **above(self, 0, "depart_px"),
         })
 
 
@@ -141,10 +139,8 @@ class ScoreConfig(ConfigBase):
             "horizons": (all(1 <= h < n for h in self.horizons),
                          f"must lie in 1..{n - 1} (window of {n} frames)"),
             "blur_sigmas": (all(s > 0 for s in self.blur_sigmas), "must be > 0"),
-            "probe_blur_sigma": (self.probe_blur_sigma > 0, "must be > 0"),
-            "hand_crop_margin": (self.hand_crop_margin >= 0, "must be >= 0"),
-            "hand_crop_size": (self.hand_crop_size >= 32, "must be >= 32"),
-            "lpips_batch": (self.lpips_batch >= 1, "must be >= 1"),
+            **above(self, 0, "probe_blur_sigma"), **at_least(self, 0, "hand_crop_margin"),
+            **at_least(self, 32, "hand_crop_size"), **at_least(self, 1, "lpips_batch"),
             "score_hw": (len(self.score_hw) == 2 and min(self.score_hw) >= 32, "must be (H, W) >= 32"),
         })
 

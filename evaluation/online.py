@@ -31,7 +31,7 @@ import cv2
 import numpy as np
 
 from dtwm_data import keys
-from dtwm_data.config_base import ConfigBase, check_fields
+from dtwm_data.config_base import ConfigBase, above, at_least, check_fields
 
 from .config import HandMetricConfig, TrackMetricConfig
 from .online_scores import RunningFigures, Scored, forecast_scores, skill
@@ -74,17 +74,13 @@ class SelfEvalConfig(ConfigBase):
 
     def __post_init__(self):
         self.score_hw = tuple(self.score_hw)
-        rules = {
-            "max_pending": (int(self.max_pending) >= 1, "must be >= 1"),
-            "max_age_s": (float(self.max_age_s) > 0, "must be > 0"),
-            "window_s": (float(self.window_s) > 0, "must be > 0"),
+        check_fields(self, {
+            **at_least(self, 1, "max_pending"), **above(self, 0, "max_age_s", "window_s"),
             "sync_tolerance": (self.sync_tolerance is None or float(self.sync_tolerance) > 0,
                                "must be > 0 or None"),
-            "joints_grace_s": (float(self.joints_grace_s) >= 0, "must be >= 0"),
-            "history_frames": (int(self.history_frames) >= 1, "must be >= 1"),
+            **at_least(self, 0, "joints_grace_s"), **at_least(self, 1, "history_frames"),
             "score_hw": (len(self.score_hw) == 2 and min(self.score_hw) >= 8, "must be (H, W) >= 8"),
-        }
-        check_fields(self, rules)
+        })
 
 
 @dataclass

@@ -40,7 +40,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from dtwm_data.config_base import ConfigBase, check_fields
+from dtwm_data.config_base import ConfigBase, above, at_least, check_fields, within
 
 from .training import TrainerState
 
@@ -80,17 +80,12 @@ class DistillConfig(ConfigBase):
     def __post_init__(self):
         self.student_steps = tuple(int(s) for s in self.student_steps)
         check_fields(self, {
-            "teacher_steps": (self.teacher_steps >= 1, "must be >= 1"),
+            **at_least(self, 1, "teacher_steps", "batch_size", "max_steps", "draws_per_window", "save_every"),
             "guidance_scale": (np.isfinite(self.guidance_scale) and self.guidance_scale >= 0,
                                "must be finite and >= 0"),
             "student_steps": (bool(self.student_steps) and all(s >= 1 for s in self.student_steps),
                               "must be one or more step counts >= 1"),
-            "learning_rate": (0 < self.learning_rate < 1, "must be in (0, 1)"),
-            "batch_size": (self.batch_size >= 1, "must be >= 1"),
-            "max_steps": (self.max_steps >= 1, "must be >= 1"),
-            "draws_per_window": (self.draws_per_window >= 1, "must be >= 1"),
-            "max_grad_norm": (self.max_grad_norm > 0, "must be > 0"),
-            "save_every": (self.save_every >= 1, "must be >= 1"),
+            **within(self, 0, 1, "learning_rate", closed="neither"), **above(self, 0, "max_grad_norm"),
         })
 
 

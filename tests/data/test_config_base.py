@@ -11,8 +11,8 @@ import sys
 import pytest
 
 from dtwm_data.clips import ClipConfig
-from dtwm_data.config_base import ConfigBase, check, check_fields
-from dtwm_data.contact_stats import StatsConfig
+from dtwm_data.config_base import ConfigBase, above, at_least, check, check_fields, within
+from dtwm_data.contact_stats import EpisodeResampling, StatsConfig
 from dtwm_data.skeleton import Pinhole
 from dtwm_data.splits import SplitConfig
 from dtwm_data.synth import SynthConfig
@@ -72,9 +72,55 @@ def test_check_fields_reports_the_first_broken_rule_with_class_field_and_value()
 
 @pytest.mark.parametrize("cls", CONFIGS, ids=lambda c: c.__name__)
 def test_every_field_has_a_docstring(cls):
-    tree = ast.parse(inspect.getsource(sys.modules[cls.__module__]))
-    node = next(n for n in tree.body if isinstance(n, ast.ClassDef) and n.name == cls.__name__)
-    documented = {item.target.id for item, nxt in zip(node.body, node.body[1:])
-                  if isinstance(item, ast.AnnAssign) and isinstance(nxt, ast.Expr)
-                  and isinstance(nxt.value, ast.Constant)}
+    documented = set()
+    for owner in (c for c in cls.__mro__ if dataclasses.is_dataclass(c)):  # inherited fields too
+        tree = ast.parse(inspect.getsource(sys.modules[owner.__module__]))
+        node = next(n for n in tree.body if isinstance(n, ast.ClassDef) and n.name == owner.__name__)
+        documented |= {item.target.id for item, nxt in zip(node.body, node.body[1:])
+                       if isinstance(item, ast.AnnAssign) and isinstance(nxt, ast.Expr)
+                       and isinstance(nxt.value, ast.Constant)}
     assert {f.name for f in dataclasses.fields(cls)} <= documented
+
+
+@dataclasses.dataclass
+class _Knobs:
+    count: int = 3
+    rate: float = 0.5
+    name: str = "x"
+
+
+@pytest.mark.parametrize("rules, broken, text", [
+    (lambda c: at_least(c, 1, "count"), {"count": 0}, "must be >= 1"),
+    (lambda c: at_least(c, 1, "count"), {"count": float("nan")}, "must be >= 1"),
+    (lambda c: above(c, 0, "count", "rate"), {"rate": 0.0}, "must be > 0"),
+    (lambda c: within(c, 0, 1, "rate", closed="right"), {"rate": 0.0}, "must lie in (0, 1]"),
+    (lambda c: within(c, 0, 1, "rate", closed="left"), {"rate": 1.0}, "must lie in [0, 1)"),
+    (lambda c: within(c, 0, 1, "rate", closed="neither"), {"rate": 1.0}, "must lie in (0, 1)"),
+    (lambda c: within(c, 0, 255, "rate"), {"rate": 256}, "must lie in [0, 255]"),
+    # a value of the wrong type breaks the rule by name instead of raising TypeError
+    (lambda c: at_least(c, 1, "count"), {"count": "3"}, "must be >= 1"),
+])
+def test_shared_rules_hold_for_good_values_and_name_the_broken_field(rules, broken, text):
+    good = _Knobs()
+    table = rules(good)
+    assert all(ok for ok, _ in table.values()) and {rule for _, rule in table.values()} == {text}
+    bad = dataclasses.replace(good, **broken)
+    (name,) = broken
+    with pytest.raises(ValueError, match=rf"^_Knobs\.{name}: {text}, got ".replace("(", r"\(")
+                       .replace(")", r"\)").replace("[", r"\[").replace("]", r"\]")):
+        check_fields(bad, rules(bad))
+
+
+def test_within_end_points_follow_closed_and_a_bad_closed_is_refused():
+    c = _Knobs(rate=1.0)
+    assert within(c, 0, 1, "rate")["rate"][0] and within(c, 0, 1, "rate", closed="right")["rate"][0]
+    assert not within(c, 0, 1, "rate", closed="left")["rate"][0]
+    with pytest.raises(ValueError, match="closed must be one of"):
+        within(c, 0, 1, "rate", closed="open")
+
+
+def test_episode_resampling_rules_are_shared_by_the_configs_built_on_it():
+    assert issubclass(StatsConfig, EpisodeResampling)
+    with pytest.raises(ValueError, match=r"^StatsConfig\.n_splits: must be >= 2, got 1$"):
+        StatsConfig(n_splits=1)
+    assert EpisodeResampling(n_boot=50).resampling_rules(min_boot=100)["n_boot"] == (False, "must be >= 100")
