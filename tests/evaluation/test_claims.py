@@ -93,7 +93,7 @@ def test_report_carries_every_quote_and_section(table):
     assert "touch_relevant: release or slip in chunk 1 or 2" in md
     assert "### DTWM − control per stratum" in md
     doc = claims_json(result)
-    assert doc["groups"]["DTWM beats the control"][0]["quote"] == pc.Q_LOWEST
+    assert doc["groups"]["DTWM beats the control"][0]["quote"] == pc.SOURCES["lowest"][1]
     assert doc["strata_counts"] == {"touch_relevant": 8, "nothing_happens": 12}
 
 
@@ -113,3 +113,7 @@ def test_a_subset_of_fewer_than_two_paired_clips_is_not_testable(table):
     assert rows[cl.ALL]["n"] == N
     gaps = {r["subset"]: r for r in cl.horizon_rows(table, pc.HORIZON, subsets, "s")}
     assert gaps["one"]["verdict"] == "not testable: 1 paired clips" and gaps[cl.ALL]["n"] == N
+
+
+def test_every_source_is_cited_and_every_claim_quotes_one():
+    assert {(c.section, c.quote) for c in pc.ALL_CLAIMS} == set(pc.SOURCES.values())
