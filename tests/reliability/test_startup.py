@@ -38,7 +38,10 @@ def test_ctrl_c_during_model_load_exits_at_once(presses, gap):
         rc = p.wait_exit(30)
     finally:
         p.close()
-    assert rc == 0, p.output
+    # A later press that lands while the process is already exiting, its handlers uninstalled
+    # on the way out, can meet SIGINT's default action and end it by the signal: still at once
+    # (seen once in 4 suite runs, three presses 10 ms apart on a loaded machine).
+    assert rc == 0 or (presses > 1 and rc == -signal.SIGINT), p.output
     assert "Traceback" not in p.output and "KeyboardInterrupt" not in p.output, p.output
     # it did not wait for the load: the model thread never got to say it had loaded
     assert not p.saw("model loaded"), p.output
