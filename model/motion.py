@@ -21,7 +21,8 @@ what a shape-preserving forecast needs, in three learned parts:
   whole at their predicted places.
 
 Every part starts at zero (zero-initialised output layer, zero camera map), so an untrained
-motion layer returns frame K exactly and the forecast is anchored on what is seen. Pure torch.
+motion layer returns frame K exactly and the forecast is anchored on what is seen. Torch, and
+OpenCV for the measurement's grey resize.
 """
 
 from __future__ import annotations
@@ -30,6 +31,8 @@ import json
 from dataclasses import dataclass
 from pathlib import Path
 
+import cv2
+import numpy as np
 import torch
 import torch.nn.functional as F
 
@@ -202,8 +205,11 @@ def _hann(h: int, w: int, device) -> torch.Tensor:
 
 
 def phase_spectra(frames: torch.Tensor) -> torch.Tensor:
-    """(F, H, W) grey -> the windowed spectra :func:`shifts_from_spectra` correlates."""
-    return torch.fft.rfft2(frames * _hann(*frames.shape[-2:], frames.device))
+    """(F, H, W) grey -> the windowed spectra :func:`shifts_from_spectra` correlates, each bin
+    scaled to unit magnitude once per frame (so a pair's cross-power spectrum is already
+    normalised: |a b*| = 1)."""
+    spec = torch.fft.rfft2(frames * _hann(*frames.shape[-2:], frames.device))
+    return spec * spec.abs().clamp_min(1e-9).reciprocal()
 
 
 def _subpixel(a: torch.Tensor, b: torch.Tensor, c: torch.Tensor) -> torch.Tensor:
@@ -219,8 +225,7 @@ def shifts_from_spectra(spec: torch.Tensor, hw: tuple[int, int], ref: int, other
     out = torch.zeros(len(idx), 2)
     if not len(idx):
         return out
-    cross = spec[idx] * spec[ref].conj()
-    r = torch.fft.irfft2(cross / cross.abs().clamp_min(1e-9), s=(h, w))  # (N, H, W)
+    r = torch.fft.irfft2(spec[idx] * spec[ref].conj(), s=(h, w))  # (N, H, W)
     best = r.flatten(1).argmax(1)
     iy, ix = best // w, best % w
     n = torch.arange(len(idx))
@@ -259,13 +264,21 @@ def grey(video: torch.Tensor) -> torch.Tensor:
     return video.mean(0)
 
 
-def measure_hw(frame_hw: tuple[int, int], cfg: MotionConfig, out_hw: tuple[int, int]) -> tuple[int, int]:
-    """The size the camera's shifts are measured at for frames of ``frame_hw``."""
-    h, w = frame_hw
+def measure_grey(frames: np.ndarray, cfg: MotionConfig, out_hw: tuple[int, int]) -> torch.Tensor:
+    """(F, H, W, 3) uint8 RGB -> (F, h, w) grey in [-1, 1] at the size the camera's shifts are
+    measured at: ``cfg.camera_measure_rows`` rows (frames no taller as they are), or with 0 the
+    predicted frames' ``out_hw`` and the channel mean (layers fitted before the field)."""
+    from .inputs import frames_to_tensor
+
+    h, w = frames.shape[1:3]
     rows = cfg.camera_measure_rows
     if not rows:
-        return tuple(out_hw)
-    return (h, w) if h <= rows else (rows, max(1, round(w * rows / h)))
+        return grey(frames_to_tensor(frames, tuple(out_hw)))
+    size = (w, h) if h <= rows else (max(1, round(w * rows / h)), rows)
+    # luma of uint8 frames, then one resize per frame: a third of the work of resizing RGB
+    g = np.stack([cv2.resize(cv2.cvtColor(np.ascontiguousarray(f), cv2.COLOR_RGB2GRAY), size,
+                             interpolation=cv2.INTER_AREA) for f in frames])
+    return torch.from_numpy(g).float().div_(127.5).sub_(1.0)
 
 
 def camera_forecast(layer: "MotionLayer", shifts: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor] | None:

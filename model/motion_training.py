@@ -23,7 +23,7 @@ import numpy as np
 import torch
 
 from .motion import (
-    SPREAD_UNIT, MotionConfig, MotionLayer, grey, measure_hw, phase_spectra, repair_outliers, shifts_from_spectra,
+    SPREAD_UNIT, MotionConfig, MotionLayer, measure_grey, phase_spectra, repair_outliers, shifts_from_spectra,
 )
 
 
@@ -154,15 +154,12 @@ def camera_windows(store, cfg: MotionConfig, stride: int = 6, max_episodes: int 
     serve the short map."""
     from dtwm_data.splits import episodes_from_manifest
 
-    from .inputs import frames_to_tensor
-
     lengths = sorted({cfg.camera_past, cfg.camera_past + cfg.camera_context})
     rows: dict[int, tuple[list, list, list]] = {p: ([], [], []) for p in lengths}
     n = cfg.horizon
     for e, ep in enumerate(episodes_from_manifest(store.manifest)[:max_episodes]):  # clips in order
         video = np.concatenate([np.asarray(store.read_video(cid)) for cid in ep.clip_ids])
-        g = grey(frames_to_tensor(video, measure_hw(video.shape[1:3], cfg, (video.shape[1] // 2,
-                                                                              video.shape[2] // 2))))
+        g = measure_grey(video, cfg, (video.shape[1] // 2, video.shape[2] // 2))
         spec = phase_spectra(g)  # once per episode: every window correlates against its own K
         for k in range(cfg.camera_past, len(g) - n, stride):
             p_max = max(p for p in lengths if p <= k)

@@ -283,7 +283,7 @@ class Predictor:
     def _past_shifts(self, window, k: int, hw: tuple[int, int]) -> torch.Tensor:
         """(P, 2) shift of each frame before K relative to K, oldest first: the window's
         ``context`` (when it has one) and frames 0..K-1, measured at the layer's size."""
-        from .motion import grey, measure_hw, phase_shifts
+        from .motion import measure_grey, phase_shifts
 
         cfg = self.motion_layer.cfg
         frames = np.asarray(window.frames)[: k + 1]
@@ -292,8 +292,7 @@ class Predictor:
             frames = np.concatenate([np.asarray(context)[-cfg.camera_context:], frames])
         want = min(len(frames) - 1, cfg.camera_past + cfg.camera_context)
         frames = frames[len(frames) - 1 - want:]
-        g = grey(frames_to_tensor(frames, measure_hw(frames.shape[1:3], cfg, hw)))
-        return phase_shifts(g, want, range(want))
+        return phase_shifts(measure_grey(frames, cfg, hw), want, range(want))
 
     @torch.no_grad()
     def predict(self, window, observed_k: int | None = None,
