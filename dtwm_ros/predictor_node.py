@@ -170,14 +170,8 @@ class PredictorNode(LifecycleNode):
 
     # --------------------------------------------------------------- parameters
     def _window_config(self) -> WindowConfig:
-        tol = self.cfg["sync_tolerance"]
         bundle = self.loop.bundle if hasattr(self, "loop") else None
-        context = bundle.predictor.context_frames if bundle is not None else 0
-        return WindowConfig(observe_frames=self.cfg["observe_frames"],
-                            prediction_period=self.cfg["prediction_period"],
-                            sync_tolerance=tol if tol > 0 else None, task=self.cfg["task"],
-                            context_frames=context,
-                            camera_capacity=WindowConfig.camera_capacity + context)
+        return W.window_config(self.cfg, bundle.predictor.context_frames if bundle is not None else 0)
 
     def _loop_options(self) -> LoopOptions:
         return LoopOptions(sampler=P.predictor_settings(self.cfg),

@@ -22,6 +22,7 @@ from trajectory_msgs.msg import JointTrajectory
 from visualization_msgs.msg import ImageMarker
 
 from dtwm_data import keys
+from dtwm_data.window import WindowConfig
 from dtwm_msg_adapters import contract as C
 from dtwm_msg_adapters.image import image_to_rgb
 from dtwm_msg_adapters.joints import read_joints
@@ -173,6 +174,16 @@ def _decoded(node, topic: str, msg, hand: str | None, decode):
     except (MessageError, ValueError) as err:
         node.fault(f"dropped/{topic}", f"{resolved(node, topic)}: dropped: {err}", hand)
         return None
+
+
+def window_config(cfg: dict, context_frames: int = 0) -> WindowConfig:
+    """The stream window of the node's parameters ``cfg``, keeping ``context_frames`` camera
+    frames before each window for a model that reads them (``Predictor.context_frames``)."""
+    tol = cfg["sync_tolerance"]
+    return WindowConfig(observe_frames=cfg["observe_frames"], prediction_period=cfg["prediction_period"],
+                        sync_tolerance=tol if tol > 0 else None, task=cfg["task"],
+                        context_frames=context_frames,
+                        camera_capacity=WindowConfig.camera_capacity + context_frames)
 
 
 def on_camera(node, msg: Image) -> None:

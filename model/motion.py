@@ -56,11 +56,13 @@ class MotionConfig(ConfigBase):
     """Whether the hand head reads the glove (False: the vision-only ablation)."""
     camera_past: int = 12
     """Observed frames before K whose shift relative to K the camera forecast reads."""
-    camera_context: int = 36
+    camera_context: int = 0
     """Older frames, before the observed window, whose shifts a second camera forecast also
     reads when the input carries them (``ObservedWindow.context``: the node keeps them, 49-frame
     clips do not): camera_past + camera_context past shifts. The head's sway is smooth over
-    about 40 frames, so a longer past pins its course (0: no second forecast)."""
+    about 40 frames, so a longer past pins its course (36 measured in
+    docs/results/default_model/motion_dev). Off by default: with it the node's latency on 2 CPU
+    cores rose from a p90 of 0.57 s to 1.3-1.6 s, for a cause not yet found (0: no second map)."""
     camera_measure_rows: int = 240
     """Rows of the grey frames the global shifts are measured on, in training and at prediction
     alike (smaller frames as they are): at the model's 96 rows a sway of a pixel or two is near

@@ -115,10 +115,6 @@ def test_each_prediction_is_36_frames_one_plan_and_diagnostics(replayed):
     cfg = graph.node.loop.bundle.predictor.cfg
     h, w = cfg.height, cfg.width
     period = 1.0 / keys.FPS
-    # the loaded motion layer's camera past reaches the window (the bundled one reads 36 frames)
-    want = graph.node.loop.bundle.predictor.context_frames
-    assert want > 0 and graph.node.window.config.context_frames == want
-    assert graph.node.window.config.camera_capacity >= keys.OBSERVE_FRAMES + want + 1
     for rec in done:
         frames = rec.ordered_frames()
         assert len(frames) == keys.PREDICT_FRAMES

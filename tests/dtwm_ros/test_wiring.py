@@ -121,3 +121,15 @@ def test_a_message_that_does_not_decode_is_dropped_and_reported_per_hand(monkeyp
     idle = InputStandIn(accepting=False)  # unconfigured: ignored, nothing reported
     W.on_pressure(idle, "right", msg)
     assert not idle.faults and not idle.added
+
+
+def test_the_window_keeps_the_camera_past_the_model_reads():
+    from dtwm_ros import params as P
+
+    cfg = P.defaults()
+    plain, longer = W.window_config(cfg), W.window_config(cfg, 36)
+    assert plain.context_frames == 0 and longer.context_frames == 36
+    assert longer.camera_capacity == plain.camera_capacity + 36  # 13 + 36 frames and the lag fit
+    assert longer.prediction_period == plain.prediction_period == cfg["prediction_period"]
+    assert W.window_config({**cfg, "sync_tolerance": 0.02}).sync_tolerance == 0.02
+

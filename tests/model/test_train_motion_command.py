@@ -23,7 +23,7 @@ def test_train_motion_adds_a_layer_the_predictor_loads(tmp_path):
     synthesize_corpus(tmp_path / "corpus", config=SynthConfig(episodes=2, seed=9, frames=(110, 110)))
     build_clip_cache(tmp_path / "corpus", tmp_path / "clips")
     assert train_motion.main(["--checkpoint", str(ckpt), "--synthetic", "12", "--clips",
-                              str(tmp_path / "clips"), "--steps", "50"]) == 0
+                              str(tmp_path / "clips"), "--steps", "50", "--camera-context", "36"]) == 0
     doc = json.loads((ckpt / "motion.json").read_text())
     assert doc["figures"]["corpus"].startswith("synthetic, 12 video-free episodes")
     assert doc["figures"]["hands"]["train_windows"] > 0
