@@ -42,9 +42,10 @@ class ObservedWindow:
     pressure_quality: np.ndarray | None = None
     """(T, 2) uint8 :class:`~dtwm_data.pressure_quality.PressureQuality` per slot and hand;
     None = MISSING where ``pressure_missing``, else OK."""
-    context: np.ndarray | None = None
-    """(C, H, W, 3) uint8 RGB camera frames just before ``frames[0]``, oldest first, one period
-    apart (``WindowConfig.context_frames``; a gap or a held first slot ends it early); None = none."""
+    context: tuple[np.ndarray, ...] | None = None
+    """C camera frames just before ``frames[0]``, each (H, W, 3) uint8 RGB, oldest first, one
+    period apart (``WindowConfig.context_frames``; a gap or a held first slot ends it early);
+    kept as the buffer's own arrays, not stacked; None = none."""
 
     def __post_init__(self):
         t = int(np.shape(self.stamps)[0])
@@ -67,9 +68,12 @@ class ObservedWindow:
         elif np.shape(self.pressure_quality) != (t, 2):
             raise ValueError(f"ObservedWindow.pressure_quality must have shape {(t, 2)}, "
                              f"got {np.shape(self.pressure_quality)}")
-        if self.context is not None and np.shape(self.context)[1:] != np.shape(self.frames)[1:]:
-            raise ValueError(f"ObservedWindow.context must have shape (C, *{np.shape(self.frames)[1:]}), "
-                             f"got {np.shape(self.context)}")
+        if self.context is not None:
+            self.context = tuple(self.context)
+            bad = [np.shape(f) for f in self.context if np.shape(f) != np.shape(self.frames)[1:]]
+            if bad:
+                raise ValueError(f"ObservedWindow.context frames must have shape {np.shape(self.frames)[1:]}, "
+                                 f"got {bad[0]}")
 
     def hand_quality(self, hand: int) -> PressureQuality:
         """The worst pressure quality of hand ``hand`` (0 left, 1 right) over the window."""

@@ -506,7 +506,7 @@ class StreamWindow:
             context=None if held[0] else self._context(slots[0][1], period),
         )
 
-    def _context(self, j: int, period: float) -> np.ndarray | None:
+    def _context(self, j: int, period: float) -> tuple[np.ndarray, ...] | None:
         """Up to ``context_frames`` frames before buffer index ``j``, oldest first, walking back
         only while consecutive stamps are one period apart. Lock held."""
         buf = self._buffers[CAMERA]
@@ -515,7 +515,7 @@ class StreamWindow:
                 round((buf.stamps[j] - buf.stamps[j - 1]) / period) == 1:
             j -= 1
             out.append(buf.items[j])
-        return np.stack(out[::-1]) if out else None
+        return tuple(out[::-1]) if out else None  # references: a copy would stall the camera callback
 
     def _fill(self, jbuf: StampBuffer, stamps: np.ndarray, joints: np.ndarray, detected: np.ndarray,
               period: float, tol: float) -> tuple[np.ndarray, np.ndarray]:

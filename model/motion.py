@@ -61,8 +61,8 @@ class MotionConfig(ConfigBase):
     reads when the input carries them (``ObservedWindow.context``: the node keeps them, 49-frame
     clips do not): camera_past + camera_context past shifts. The head's sway is smooth over
     about 40 frames, so a longer past pins its course (36 measured in
-    docs/results/default_model/motion_dev). Off by default: with it the node's latency on 2 CPU
-    cores rose from a p90 of 0.57 s to 1.3-1.6 s, for a cause not yet found (0: no second map)."""
+    docs/results/default_model/motion_dev). Off by default: with it the node's p90 latency on 2
+    CPU cores is 0.71 s instead of 0.57 s (docs/results/default_model/session7; 0: no second map)."""
     camera_measure_rows: int = 240
     """Rows of the grey frames the global shifts are measured on, in training and at prediction
     alike (smaller frames as they are): at the model's 96 rows a sway of a pixel or two is near
@@ -266,16 +266,17 @@ def grey(video: torch.Tensor) -> torch.Tensor:
     return video.mean(0)
 
 
-def measure_grey(frames: np.ndarray, cfg: MotionConfig, out_hw: tuple[int, int]) -> torch.Tensor:
-    """(F, H, W, 3) uint8 RGB -> (F, h, w) grey in [-1, 1] at the size the camera's shifts are
+def measure_grey(frames, cfg: MotionConfig, out_hw: tuple[int, int]) -> torch.Tensor:
+    """F frames (an (F, H, W, 3) array or a sequence of (H, W, 3)), uint8 RGB -> (F, h, w) grey
+    in [-1, 1] at the size the camera's shifts are
     measured at: ``cfg.camera_measure_rows`` rows (frames no taller as they are), or with 0 the
     predicted frames' ``out_hw`` and the channel mean (layers fitted before the field)."""
     from .inputs import frames_to_tensor
 
-    h, w = frames.shape[1:3]
+    h, w = np.shape(frames[0])[:2]
     rows = cfg.camera_measure_rows
     if not rows:
-        return grey(frames_to_tensor(frames, tuple(out_hw)))
+        return grey(frames_to_tensor(np.asarray(frames), tuple(out_hw)))
     size = (w, h) if h <= rows else (max(1, round(w * rows / h)), rows)
     # luma of uint8 frames, then one resize per frame: a third of the work of resizing RGB
     g = np.stack([cv2.resize(cv2.cvtColor(np.ascontiguousarray(f), cv2.COLOR_RGB2GRAY), size,

@@ -286,13 +286,12 @@ class Predictor:
         from .motion import measure_grey, phase_shifts
 
         cfg = self.motion_layer.cfg
-        frames = np.asarray(window.frames)[: k + 1]
+        grey = measure_grey(np.asarray(window.frames)[: k + 1], cfg, hw)
         context = getattr(window, "context", None)
-        if context is not None and cfg.camera_context:
-            frames = np.concatenate([np.asarray(context)[-cfg.camera_context:], frames])
-        want = min(len(frames) - 1, cfg.camera_past + cfg.camera_context)
-        frames = frames[len(frames) - 1 - want:]
-        return phase_shifts(measure_grey(frames, cfg, hw), want, range(want))
+        if context is not None and cfg.camera_context:  # grey each part: no copy of full frames
+            grey = torch.cat([measure_grey(context[-cfg.camera_context:], cfg, hw), grey])
+        want = min(len(grey) - 1, cfg.camera_past + cfg.camera_context)
+        return phase_shifts(grey[len(grey) - 1 - want:], want, range(want))
 
     @torch.no_grad()
     def predict(self, window, observed_k: int | None = None,

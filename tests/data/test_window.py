@@ -259,10 +259,13 @@ def test_dropped_frames_are_held_up_to_the_limit():
 
 def test_context_carries_the_frames_before_the_window_until_a_gap():
     w = StreamWindow(prediction_period=10.0, context_frames=5, camera_capacity=40)
-    feed(w, messages(30), poll_each_frame=False)
+    msgs = list(messages(30))
+    feed(w, msgs, poll_each_frame=False)
     win = w.poll()
     assert frame_ids(win) == list(range(17, 30))
     assert [int(f[0, 0, 0]) for f in win.context] == list(range(12, 17))  # oldest first
+    sent = {m[4]: m[3] for m in msgs if m[0] == "frame"}
+    assert all(f is sent[12 + i] for i, f in enumerate(win.context))  # the frames themselves, not copies
 
     w2 = StreamWindow(prediction_period=10.0, context_frames=5, camera_capacity=40)
     feed(w2, [m for m in messages(30) if not (m[0] == "frame" and m[4] == 14)], poll_each_frame=False)
