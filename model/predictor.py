@@ -276,17 +276,22 @@ class Predictor:
                     x = hand_features(cen, ok, np.asarray(window.joints), np.asarray(window.pressure),
                                       k, h, cfg.history, cfg.touch)
                     hands[h] = layer.hands.move(torch.from_numpy(x)[None])[0]
-        forecast = camera_forecast(layer, self._past_shifts(window, k, hw))
+        forecast = camera_forecast(layer, self._past_shifts(window, k, video))
         camera, spread = forecast if forecast is not None else (torch.zeros(cfg.horizon, 2),) * 2
         return video, hand_masks(video[:, k], cen[k], ok[k], cfg), hands, camera, spread
 
-    def _past_shifts(self, window, k: int, hw: tuple[int, int]) -> torch.Tensor:
+    def _past_shifts(self, window, k: int, video: torch.Tensor) -> torch.Tensor:
         """(P, 2) shift of each frame before K relative to K, oldest first: the window's
-        ``context`` (when it has one) and frames 0..K-1, measured at the layer's size."""
-        from .motion import measure_grey, phase_shifts
+        ``context`` (when it has one) and frames 0..K-1, measured at the layer's size.
+        ``video``: frames 0..K already at the predicted size (3, K+1, H, W)."""
+        from .motion import grey as grey_of, measure_grey, phase_shifts
 
         cfg = self.motion_layer.cfg
-        grey = measure_grey(np.asarray(window.frames)[: k + 1], cfg, hw)
+        hw = tuple(video.shape[-2:])
+        # a layer measuring at the predicted size (camera_measure_rows 0) reads the frames
+        # already resized for the composition instead of resizing them again
+        grey = (measure_grey(np.asarray(window.frames)[: k + 1], cfg, hw) if cfg.camera_measure_rows
+                else grey_of(video))
         context = getattr(window, "context", None)
         if context is not None and cfg.camera_context:  # grey each part: no copy of full frames
             grey = torch.cat([measure_grey(context[-cfg.camera_context:], cfg, hw), grey])
