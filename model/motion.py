@@ -37,7 +37,7 @@ import torch
 import torch.nn.functional as F
 
 from dtwm_data import keys
-from dtwm_data.config_base import ConfigBase, check_fields
+from dtwm_data.config_base import ConfigBase, at_least, check_fields, within
 
 from .checkpoint import MOTION_CONFIG, MOTION_FILE
 
@@ -102,23 +102,25 @@ class MotionConfig(ConfigBase):
 
     def __post_init__(self):
         check_fields(self, {
-            "history": (self.history >= 5, "must be >= 5"),
-            "horizon": (self.horizon >= 1, "must be >= 1"),
-            "hidden": (self.hidden >= 1, "must be >= 1"),
-            "camera_past": (self.camera_past >= 1, "must be >= 1"),
-            "camera_context": (self.camera_context >= 0, "must be >= 0"),
+            **at_least(self, 5, "history"), **at_least(self, 1, "horizon", "hidden", "camera_past"),
+            **at_least(self, 0, "camera_context"),
             "camera_measure_rows": (self.camera_measure_rows == 0 or self.camera_measure_rows >= 16,
                                     "must be 0 or >= 16"),
-            "camera_repair": (self.camera_repair >= 0.0, "must be >= 0"),
-            "camera_max_shift": (0.0 < self.camera_max_shift <= 0.5, "must lie in (0, 0.5]"),
-            "hand_box": (0.0 < self.hand_box <= 1.0, "must lie in (0, 1]"),
-            "hand_max_luma": (0.0 < self.hand_max_luma < 255.0, "must lie in (0, 255)"),
-            "guard": (0.0 <= self.guard <= 0.5, "must lie in [0, 0.5]"),
-            "camera_blur": (self.camera_blur >= 0.0, "must be >= 0"),
-            "model_blend": (0.0 <= self.model_blend <= 1.0, "must lie in [0, 1]"),
+            **at_least(self, 0, "camera_repair"),
+            **within(self, 0, 0.5, "camera_max_shift", closed="right"),
+            **within(self, 0, 1, "hand_box", closed="right"),
+            **within(self, 0, 255, "hand_max_luma", closed="neither"),
+            **within(self, 0, 0.5, "guard"), **at_least(self, 0, "camera_blur"),
+            **within(self, 0, 1, "model_blend"),
             "confidence_gate": (self.confidence_gate >= 0.0 and (self.spread or not self.confidence_gate),
                                 "must be >= 0, and 0 unless spread is true"),
         })
+
+    @property
+    def camera_lengths(self) -> list[int]:
+        """Past lengths of the camera forecast's maps, shortest first: camera_past and, with
+        ``camera_context``, camera_past + camera_context."""
+        return [self.camera_past] + ([self.camera_past + self.camera_context] if self.camera_context else [])
 
 
 def _mlp(num_features: int, hidden: int, out: int) -> torch.nn.Sequential:
@@ -178,7 +180,7 @@ class CameraMotion(torch.nn.Module):
 
     def __init__(self, cfg: MotionConfig):
         super().__init__()
-        self.lengths = [cfg.camera_past] + ([cfg.camera_past + cfg.camera_context] if cfg.camera_context else [])
+        self.lengths = cfg.camera_lengths
         for n, p in enumerate(self.lengths):
             self.register_buffer(self._name("weight", n), torch.zeros(p, cfg.horizon))
             self.register_buffer(self._name("spread", n), torch.zeros(cfg.horizon, 2))

@@ -154,7 +154,7 @@ def camera_windows(store, cfg: MotionConfig, stride: int = 6, max_episodes: int 
     serve the short map."""
     from dtwm_data.splits import episodes_from_manifest
 
-    lengths = sorted({cfg.camera_past, cfg.camera_past + cfg.camera_context})
+    lengths = cfg.camera_lengths
     rows: dict[int, tuple[list, list, list]] = {p: ([], [], []) for p in lengths}
     n = cfg.horizon
     for e, ep in enumerate(episodes_from_manifest(store.manifest)[:max_episodes]):  # clips in order
