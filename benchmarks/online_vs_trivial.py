@@ -15,9 +15,9 @@ machinery, nothing of the node imported):
    planner message) is scored against the frames that actually followed frame K in the episode
    (K = the camera frame whose stamp is the prediction's t_K).
 
-The held frame is taken at the resolution the node publishes (``--frames-size model``, the
-default: frame K resized as the node resizes its input, what an untrained anchored node
-publishes; ``camera``: frame K as the camera gave it), and both are resized bilinearly to the
+The held frame is taken at the resolution the node publishes (``--frames-size``: frame K
+resized to the published frames' size, what an untrained anchored node publishes; at
+``camera`` frame K as the camera gave it), and both are resized bilinearly to the
 clip resolution 320 x 432, where the ground truth and the
 hand centroids (skeleton render, as the clip cache computes them) live. Metrics, intervals and
 files are those of ``default_vs_trivial.py``. Predictions of one episode are 1.2 s apart by
@@ -50,8 +50,9 @@ def parse_args(argv=None):
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--checkpoint", default="", help="checkpoint folder (default: bundled)")
     p.add_argument("--episodes", type=int, default=3, help="held-out synthetic episodes (one bag each)")
-    p.add_argument("--frames-size", choices=("model", "camera"), default="model",
-                   help="node parameter frames_size: the model resolution (default) or the camera's")
+    p.add_argument("--frames-size", default="",
+                   help="node parameter frames_size: model (the model resolution), camera (the "
+                        "camera's) or HxW; default: the node's (model)")
     p.add_argument("--frames", type=int, default=400, help="frames per episode")
     p.add_argument("--seed", type=int, default=1, help="corpus seed (the default trains on 0)")
     p.add_argument("--prediction-period", type=float, default=1.2, help="node parameter prediction_period (s)")
@@ -187,14 +188,14 @@ def score_prediction(rec, truth: EpisodeTruth, name: str) -> dict | None:
     if got is None:
         return None
     k, clip, cen, ok = got
-    pred = np.stack(rec.ordered_frames())  # (36, h, w, 3) at the model resolution
+    pred = np.stack(rec.ordered_frames())  # (36, h, w, 3) at the published size
     model_hw = pred.shape[1:3]
     held = to_uint8(frames_to_tensor(truth.frames[k][None], model_hw))  # what the node sees
     pred_up = resize_frames(pred, truth.hw)
     held_up = np.repeat(resize_frames(held, truth.hw), len(pred), axis=0)
     gt = clip[1:]
     args = (gt, cen[1:], ok[1:], cen[0], ok[0])
-    return {"clip_id": f"{name}@{k}", "seconds": float("nan"),
+    return {"clip_id": f"{name}@{k}", "seconds": float("nan"), "published_hw": list(model_hw),
             "model": score(pred_up, *args), "trivial": score(held_up, *args)}
 
 
@@ -219,7 +220,7 @@ def main(argv=None) -> int:
         try:
             log = work / "predictor.log"
             node = start_predictor(args.checkpoint, args.prediction_period, log,
-                                   ["-p", f"frames_size:={args.frames_size}"])
+                                   ["-p", f"frames_size:={args.frames_size}"] if args.frames_size else [])
             wait_until_loaded(recorder, node, log, deadline)
             for i, (episode, bag) in enumerate(bags):
                 done = play(bag, recorder, deadline, args.settle)
@@ -237,9 +238,10 @@ def main(argv=None) -> int:
         print("no prediction could be scored", file=sys.stderr)
         return 1
     table = comparison(rows)
+    published = "x".join(str(n) for n in rows[0]["published_hw"])
     print(f"{len(rows)} online predictions (seed {args.seed}, ROS_DOMAIN_ID "
           f"{os.environ.get('ROS_DOMAIN_ID', '0')}); model and held frame at the published resolution "
-          f"(frames_size {args.frames_size}), resized to {keys.CACHE_H}x{keys.CACHE_W}")
+          f"{published}, resized to {keys.CACHE_H}x{keys.CACHE_W}")
     print(summarise(table))
     gates = [m for m in GATES if not table[m]["model_better"]]
     print("all four margins exclude 0 in the model's favour" if not gates else f"NOT shown: {', '.join(gates)}")
@@ -247,7 +249,8 @@ def main(argv=None) -> int:
         write_results(args.out, rows, table, {"checkpoint": args.checkpoint or "bundled", "seed": args.seed,
                                               "episodes": args.episodes, "frames": args.frames,
                                               "predictions": len(rows), "online": True,
-                                              "frames_size": args.frames_size})
+                                              "frames_size": args.frames_size or "node default",
+                                              "published_hw": rows[0]["published_hw"]})
     return 0
 
 

@@ -145,7 +145,7 @@ class LoopOptions:
     num_samples: int = 1
     """Samples drawn per window in one batched forward (the spread is published above 1)."""
     frames_size: str = "model"
-    """"model" (the model resolution) or "camera" (the observed frames' size)."""
+    """"model" (the model resolution), "camera" (the observed frames' size) or "HxW"."""
 
 
 class PredictionLoop:
@@ -319,8 +319,9 @@ class PredictionLoop:
             gen = torch.Generator().manual_seed(int(options.seed))
             # num_samples only when asked for: a predictor without samples still serves S = 1
             extra = {"num_samples": options.num_samples} if options.num_samples > 1 else {}
-            if options.frames_size == "camera":
-                extra["out_hw"] = tuple(np.asarray(window.frames).shape[1:3])
+            out_hw = frames_hw(options.frames_size, np.asarray(window.frames).shape[1:3])
+            if out_hw is not None:
+                extra["out_hw"] = out_hw
             prediction = predictor.predict(window, generator=gen,
                                            cancel=_Cancel(self._stop, self._cancel_current),
                                            **extra)
@@ -353,6 +354,17 @@ class PredictionLoop:
                 return
             self.last_error = f"prediction failed: {type(err).__name__}: {err}"
             self.on_error(self.last_error)
+
+
+def frames_hw(frames_size: str, camera_hw: tuple[int, int]) -> tuple[int, int] | None:
+    """The size ``frames_size`` (a valid ``params.FRAMES_SIZE_PATTERN``) asks of the predictor:
+    None for the model resolution, ``camera_hw`` for "camera", else its "HxW"."""
+    if frames_size == "model":
+        return None
+    if frames_size == "camera":
+        return tuple(camera_hw)
+    h, w = frames_size.split("x")
+    return int(h), int(w)
 
 
 def _samples(prediction, n: int) -> np.ndarray | None:

@@ -22,7 +22,7 @@ what a shape-preserving forecast needs, in three learned parts:
 
 Every part starts at zero (zero-initialised output layer, zero camera map), so an untrained
 motion layer returns frame K exactly and the forecast is anchored on what is seen. Torch, and
-OpenCV for the measurement's grey resize.
+OpenCV for the measurement's grey resize, the blur and the guard's dilation.
 """
 
 from __future__ import annotations
@@ -355,25 +355,34 @@ def shift_frames(frame: torch.Tensor, shifts: torch.Tensor) -> torch.Tensor:
 
 
 def blur_frames(frames: torch.Tensor, sigmas: torch.Tensor) -> torch.Tensor:
-    """(T, 3, H, W) each blurred by its own sigma (T,) in pixels, one batched FFT; the frames
-    are padded by repetition first so the transform's wrap-around never reaches them."""
+    """(T, 3, H, W) float32 each blurred by its own sigma (T,) in pixels, borders repeated.
+
+    OpenCV's separable Gaussian, one plane at a time: at 192x256 it takes about a tenth of the
+    batched FFT this replaced (33 vs 3 ms), and at the camera's 480x640 a quarter, which is
+    what lets the node publish above the model resolution within its latency budget."""
     wide = sigmas >= 0.3  # the rest stay sharp (a blur below 0.3 px is not visible)
     if not bool(wide.any()):
         return frames
-    if not bool(wide.all()):
-        out = frames.clone()
-        out[wide] = blur_frames(frames[wide], sigmas[wide])
-        return out
-    _, _, h, w = frames.shape
-    r = int(3 * float(sigmas.max()) + 1)
-    pad = F.pad(frames, (r, r, r, r), mode="replicate")
-    hp, wp = pad.shape[-2:]
-    fy = torch.fft.fftfreq(hp, device=frames.device)[:, None]
-    fx = torch.fft.rfftfreq(wp, device=frames.device)[None, :]
-    s2 = (sigmas.to(frames) ** 2)[:, None, None, None]
-    gain = torch.exp(-2.0 * torch.pi ** 2 * s2 * (fy ** 2 + fx ** 2))  # (T, 1, hp, wp/2+1)
-    out = torch.fft.irfft2(torch.fft.rfft2(pad) * gain, s=(hp, wp))
-    return out[..., r:r + h, r:r + w]
+    src = frames.detach().float().cpu().contiguous()
+    out = src.clone()
+    a, b = src.numpy(), out.numpy()
+    for t in torch.nonzero(wide)[:, 0].tolist():
+        s = float(sigmas[t])
+        side = 2 * int(3 * s + 1) + 1  # +-3 sigma: the kernel's tails below 1% of its peak
+        for c in range(a.shape[1]):
+            cv2.GaussianBlur(a[t, c], (side, side), s, dst=b[t, c], borderType=cv2.BORDER_REPLICATE)
+    return out.to(frames)
+
+
+def dilate_masks(masks: torch.Tensor, side: int) -> torch.Tensor:
+    """(T, H, W) bool, each grown by a ``side`` x ``side`` square (a max filter that never
+    reaches past the border); OpenCV per frame, about 20 times faster than ``max_pool2d``."""
+    if side <= 1:
+        return masks
+    kernel = np.ones((side, side), np.uint8)
+    planes = masks.cpu().numpy().astype(np.uint8)
+    grown = np.stack([cv2.dilate(m, kernel) for m in planes])
+    return torch.from_numpy(grown > 0).to(masks.device)
 
 
 def _moved_pixels(mask: torch.Tensor, shift: torch.Tensor, h: int, w: int):
@@ -416,10 +425,7 @@ def layered_frames(video: torch.Tensor, k: int, masks: list[torch.Tensor], hand_
         guard = hole[None].repeat(n, 1, 1)
         for t, ny, nx, _, _ in moved:
             guard[t, ny, nx] = True
-        side = int(round(cfg.guard * h)) | 1
-        if side > 1:  # a square dilation as two 1-D passes: 2 side instead of side^2 per pixel
-            g = F.max_pool2d(guard[:, None].float(), (1, side), stride=1, padding=(0, side // 2))
-            guard = F.max_pool2d(g, (side, 1), stride=1, padding=(side // 2, 0))[:, 0] > 0
+        guard = dilate_masks(guard, int(round(cfg.guard * h)) | 1)
         mixed = (1 - cfg.model_blend) * out + cfg.model_blend * model_frames.permute(1, 0, 2, 3)
         out = torch.where(guard[:, None], out, mixed)
     for t, ny, nx, sy, sx in moved:  # hands last, whole, over everything

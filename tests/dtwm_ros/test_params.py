@@ -38,10 +38,16 @@ def test_bad_values_are_refused_with_a_reason():
         ("predict_frames", 37): "<= 36",
         ("observe_frames", 12): ">= 13",
         ("prediction_period", 0.0): ">= 0.01",
+        ("frames_size", "big"): "must match",
+        ("frames_size", "0x256"): "must match",
     }
     for (name, value), fragment in cases.items():
         reason = P.check(name, value)
         assert reason is not None and fragment in reason and name in reason, (name, value, reason)
+
+
+def test_frames_size_takes_model_camera_or_a_size():
+    assert all(P.check("frames_size", v) is None for v in ("model", "camera", "144x192", "480x640"))
 
 
 def test_ints_are_accepted_for_float_parameters_but_not_bools():

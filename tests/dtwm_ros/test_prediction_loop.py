@@ -84,8 +84,8 @@ def test_results_come_back_through_the_callback_and_newest_window_wins():
     loop.stop()
 
 
-@pytest.mark.parametrize("size,expect", [("model", None), ("camera", (48, 64))])
-def test_frames_size_camera_asks_for_the_observed_frames_size(size, expect):
+@pytest.mark.parametrize("size,expect", [("model", None), ("camera", (48, 64)), ("192x256", (192, 256))])
+def test_frames_size_asks_for_the_model_camera_or_given_size(size, expect):
     pred = FakePredictor()
     loop, results, _ = _loop(pred, frames_size=size)
     loop.start_loading()

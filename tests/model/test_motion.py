@@ -10,7 +10,7 @@ import torch
 
 from dtwm_data import keys
 from dtwm_model.motion import (
-    MotionConfig, MotionLayer, blur_frames, camera_forecast, fill_behind, grey, hand_masks, has_motion,
+    MotionConfig, MotionLayer, blur_frames, camera_forecast, dilate_masks, fill_behind, grey, hand_masks, has_motion,
     layered_frames, phase_shifts, repair_outliers, shift_frames,
 )
 from dtwm_model.motion_training import fit_camera, fit_hand_head
@@ -77,6 +77,15 @@ def test_blur_keeps_the_mean_and_skips_tiny_sigmas():
     assert float(out.std()) < float(frame.std())
     both = blur_frames(frame.repeat(2, 1, 1, 1), torch.tensor([0.1, 2.0]))  # per-frame sigma
     assert torch.equal(both[0], frame[0]) and torch.allclose(both[1], out, atol=1e-5)
+
+
+def test_dilate_masks_grows_each_frame_by_a_square_and_stops_at_the_border():
+    masks = torch.zeros(2, 9, 9, dtype=torch.bool)
+    masks[0, 4, 4] = masks[1, 0, 0] = True
+    out = dilate_masks(masks, 3)
+    assert int(out[0].sum()) == 9 and bool(out[0, 3:6, 3:6].all())
+    assert int(out[1].sum()) == 4 and bool(out[1, :2, :2].all())  # clipped, nothing wraps
+    assert dilate_masks(masks, 1) is masks
 
 
 def _windows(past: list, fut: list) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
