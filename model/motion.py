@@ -357,9 +357,9 @@ def shift_frames(frame: torch.Tensor, shifts: torch.Tensor) -> torch.Tensor:
 def blur_frames(frames: torch.Tensor, sigmas: torch.Tensor) -> torch.Tensor:
     """(T, 3, H, W) float32 each blurred by its own sigma (T,) in pixels, borders repeated.
 
-    OpenCV's separable Gaussian, one plane at a time: at 192x256 it takes about a tenth of the
-    batched FFT this replaced (33 vs 3 ms), and at the camera's 480x640 a quarter, which is
-    what lets the node publish above the model resolution within its latency budget."""
+    OpenCV's separable Gaussian, one plane at a time: at 192x256 it took 3 ms where the batched
+    FFT it replaced took 33, and at the camera's 480x640 about a quarter of the FFT's time, so
+    frames above the model resolution cost little more than their pixels."""
     wide = sigmas >= 0.3  # the rest stay sharp (a blur below 0.3 px is not visible)
     if not bool(wide.any()):
         return frames
@@ -368,7 +368,7 @@ def blur_frames(frames: torch.Tensor, sigmas: torch.Tensor) -> torch.Tensor:
     a, b = src.numpy(), out.numpy()
     for t in torch.nonzero(wide)[:, 0].tolist():
         s = float(sigmas[t])
-        side = 2 * int(3 * s + 1) + 1  # +-3 sigma: the kernel's tails below 1% of its peak
+        side = 2 * int(3 * s + 1) + 1  # beyond +-3 sigma the kernel is about 1% of its peak
         for c in range(a.shape[1]):
             cv2.GaussianBlur(a[t, c], (side, side), s, dst=b[t, c], borderType=cv2.BORDER_REPLICATE)
     return out.to(frames)
@@ -376,7 +376,8 @@ def blur_frames(frames: torch.Tensor, sigmas: torch.Tensor) -> torch.Tensor:
 
 def dilate_masks(masks: torch.Tensor, side: int) -> torch.Tensor:
     """(T, H, W) bool, each grown by a ``side`` x ``side`` square (a max filter that never
-    reaches past the border); OpenCV per frame, about 20 times faster than ``max_pool2d``."""
+    reaches past the border), OpenCV per frame: at 192x256 the two ``max_pool2d`` passes it
+    replaced took 18 ms of a prediction."""
     if side <= 1:
         return masks
     kernel = np.ones((side, side), np.uint8)
