@@ -270,9 +270,9 @@ def grey(video: torch.Tensor) -> torch.Tensor:
 
 def measure_grey(frames, cfg: MotionConfig, out_hw: tuple[int, int]) -> torch.Tensor:
     """F frames (an (F, H, W, 3) array or a sequence of (H, W, 3)), uint8 RGB -> (F, h, w) grey
-    in [-1, 1] at the size the camera's shifts are
-    measured at: ``cfg.camera_measure_rows`` rows (frames no taller as they are), or with 0 the
-    predicted frames' ``out_hw`` and the channel mean (layers fitted before the field)."""
+    in [-1, 1] at the size the camera's shifts are measured at: ``cfg.camera_measure_rows`` rows
+    (frames no taller as they are), or with 0 the predicted frames' ``out_hw`` and the channel
+    mean (layers fitted before the field)."""
     from .inputs import frames_to_tensor
 
     h, w = np.shape(frames[0])[:2]

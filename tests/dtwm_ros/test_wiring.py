@@ -132,4 +132,3 @@ def test_the_window_keeps_the_camera_past_the_model_reads():
     assert longer.camera_capacity == plain.camera_capacity + 36  # 13 + 36 frames and the lag fit
     assert longer.prediction_period == plain.prediction_period == cfg["prediction_period"]
     assert W.window_config({**cfg, "sync_tolerance": 0.02}).sync_tolerance == 0.02
-
