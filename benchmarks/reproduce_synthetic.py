@@ -43,10 +43,8 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
-import os
 import shlex
 import shutil
-import subprocess
 import sys
 import time
 from dataclasses import dataclass
@@ -54,9 +52,9 @@ from pathlib import Path
 
 import numpy as np
 
+from benchmarks.stage_runner import REPO, Runner, done_path, mark_done, rel as _rel, run_jobs
 from dtwm_data.config_base import ConfigBase
 
-REPO = Path(__file__).resolve().parents[1]
 MODULE = "benchmarks.reproduce_synthetic"  # run from the repository root: python -m MODULE
 TRAINED_MANY = ("dtwm", "control")  # trained --runs times
 TRAINED_ONCE = ("touchworld", "vtwm", "feelworld", "taxel_contact", "contact_bit")  # --variant-runs
@@ -106,6 +104,9 @@ class Settings(ConfigBase):
     """Evaluation noise seed, the same for every model."""
     threads: int = 2
     """CPU threads per command."""
+    jobs: int = 1
+    """Trainings (then evaluations) run at once, each with ``threads`` threads. On 2 cores two
+    1-thread trainings finish about 1.25x sooner than one 2-thread training after another."""
     alexnet_weights: str | None = None
     """alexnet-owt-7be5be79.pth for real LPIPS (None: found in the torch hub folder, or the
     random-trunk stand-in)."""
@@ -126,6 +127,8 @@ class Settings(ConfigBase):
             raise ValueError("pathway_off evaluates DTWM's checkpoints: add dtwm to --variants")
         if self.runs < 1 or self.variant_runs < 1 or self.eval_clips < 2 or self.episodes < 4:
             raise ValueError("need --runs >= 1, --variant-runs >= 1, --eval-clips >= 2, --episodes >= 4")
+        if self.jobs < 1 or self.threads < 1:
+            raise ValueError(f"need --jobs >= 1 and --threads >= 1, got {self.jobs} and {self.threads}")
         if self.budget_steps is not None and self.budget_steps < 1:
             raise ValueError(f"--budget-steps must be >= 1, got {self.budget_steps}")
 
@@ -179,65 +182,12 @@ class Settings(ConfigBase):
         return cls(**{k: v for k, v in d.items() if k in known})
 
 
-def _rel(path: Path) -> str:
-    """A path relative to the repository when inside it (so recorded commands are portable)."""
-    try:
-        return str(Path(path).resolve().relative_to(REPO))
-    except ValueError:
-        return str(path)
-
-
-# ------------------------------------------------------------------------------ commands
-class Runner:
-    """Runs commands in the repository root, records each one (``commands.sh``) and its time."""
-
-    def __init__(self, s: Settings):
-        self.s = s
-        self.log_path = s.out / "commands.sh"
-        # stage seconds accumulate over resumed sessions (kept with the work folder)
-        self.timings_path = s.work / ".done" / "timings.json"
-        self.timings: dict[str, float] = (json.loads(self.timings_path.read_text())
-                                          if self.timings_path.is_file() else {})
-        self.env = {**os.environ, "OMP_NUM_THREADS": str(s.threads), "MKL_NUM_THREADS": str(s.threads),
-                    "PYTHONHASHSEED": "0"}
-
-    def record(self, shown: list[str], note: str = "") -> None:
-        with self.log_path.open("a") as f:
-            if note:
-                f.write(f"# {note}\n")
-            if shown:
-                f.write(f"OMP_NUM_THREADS={self.s.threads} {shlex.join(shown)}\n")
-
-    def dtwm(self, args: list[str], key: str, note: str = "") -> None:
-        """``dtwm <args>`` (run as ``python -m dtwm_ros.cli``), recorded as typed."""
-        self._run([sys.executable, "-m", "dtwm_ros.cli", *args], ["dtwm", *args], key, note)
-
-    def train(self, init_seed: int, args: list[str], key: str, note: str = "") -> None:
-        """``dtwm train`` with the initial weights seeded (see ``seeded_train``)."""
-        cmd = ["-m", MODULE, "seeded-train", "--init-seed", str(init_seed), "--", *args]
-        self._run([sys.executable, *cmd], ["python", *cmd], key, note)
-
-    def _run(self, argv: list[str], shown: list[str], key: str, note: str) -> None:
-        self.record(shown, note)
-        print(f"\n$ {shlex.join(shown)}", flush=True)
-        t0 = time.perf_counter()
-        proc = subprocess.run(argv, cwd=REPO, env=self.env)
-        self.timings[key] = round(self.timings.get(key, 0.0) + time.perf_counter() - t0, 1)
-        self.timings_path.parent.mkdir(parents=True, exist_ok=True)
-        self.timings_path.write_text(json.dumps(self.timings, indent=2) + "\n")
-        if proc.returncode != 0:
-            self.record([], f"failed (exit {proc.returncode}); a rerun resumes here")
-            raise SystemExit(f"reproduce_synthetic: stage {key!r} failed (exit {proc.returncode}): "
-                             f"{shlex.join(shown)}")
-
-
 def _done(s: Settings, stage: str) -> Path:
-    return s.work / ".done" / stage
+    return done_path(s.work, stage)
 
 
 def _mark(s: Settings, stage: str) -> None:
-    _done(s, stage).parent.mkdir(parents=True, exist_ok=True)
-    _done(s, stage).write_text(time.strftime("%Y-%m-%dT%H:%M:%S") + "\n")
+    mark_done(s.work, stage)
 
 
 # ---------------------------------------------------------------------------------- data
@@ -299,6 +249,7 @@ def latest_resumable(out: Path) -> Path | None:
 
 def train_all(s: Settings, run: Runner, clips: Path) -> None:
     steps = s.steps()
+    tasks = []
     for variant, r in s.trained():
         out = run_dir(s, variant, r)
         if trained_step(out) >= steps:
@@ -312,7 +263,9 @@ def train_all(s: Settings, run: Runner, clips: Path) -> None:
         else:
             args = ["train", "--config", _rel(variant_config(s, variant)), *common,
                     "--batch-size", str(s.batch_size), "--seed", str(s.run_seed(r))]
-        run.train(s.run_seed(r), args, f"train/{variant}/run{r}", note)
+        tasks.append(lambda r=r, args=args, key=f"train/{variant}/run{r}", note=note:
+                     run.train(s.run_seed(r), args, key, note))
+    run_jobs(tasks, s.jobs)
 
 
 # ---------------------------------------------------------------------------- evaluation
@@ -336,6 +289,7 @@ def lpips_args(s: Settings) -> list[str]:
 
 def eval_all(s: Settings, run: Runner, clips: Path) -> None:
     lp = lpips_args(s)
+    tasks = []
     for model, variant, r, extra in s.evaluations():
         out = eval_dir(s, model, r)
         stage = f"eval/step{s.steps()}/{model}/run{r}"
@@ -345,11 +299,12 @@ def eval_all(s: Settings, run: Runner, clips: Path) -> None:
         sets = [a for k, v in settings.items() for a in ("--set", f"{k}={json.dumps(v)}")]
         if s.blur_check and model == "dtwm":
             sets += ["--blur-sigmas", str(BLUR_SIGMA)]
-        run.dtwm(["eval", "--checkpoint", _rel(run_dir(s, variant, r)), "--clips", _rel(clips),
-                  "--split", EVAL_SPLIT, "--out", _rel(out), "--model", model, "--run", str(r),
-                  "--seed", str(s.eval_seed), "--threads", str(s.threads), *sets, *lp],
-                 stage, f"{model} run {r}")
-        _mark(s, stage)
+        args = ["eval", "--checkpoint", _rel(run_dir(s, variant, r)), "--clips", _rel(clips),
+                "--split", EVAL_SPLIT, "--out", _rel(out), "--model", model, "--run", str(r),
+                "--seed", str(s.eval_seed), "--threads", str(s.threads), *sets, *lp]
+        tasks.append(lambda args=args, stage=stage, note=f"{model} run {r}":
+                     (run.dtwm(args, stage, note), _mark(s, stage)))
+    run_jobs(tasks, s.jobs)
 
 
 def collect_scores(s: Settings, analysis_only: bool = False) -> list[Path]:
@@ -481,6 +436,8 @@ def readme_flags(s: Settings) -> str:
     flags = (f"--out {_rel(s.out)} --work {_rel(s.work)} --episodes {s.episodes} --seed {s.seed} "
              f"--budget-steps {s.steps()} --runs {s.runs} --variant-runs {s.variant_runs} "
              f"--batch-size {s.batch_size} --eval-clips {s.eval_clips} --threads {s.threads}")
+    if s.jobs != 1:
+        flags += f" --jobs {s.jobs}"
     if tuple(s.variants) != VARIANTS:
         flags += " --variants " + " ".join(s.variants)
     flags += "".join(f" --synth-arg={shlex.quote(a)}" for a in s.synth_args)
@@ -547,6 +504,8 @@ def parse_args(argv: list[str] | None = None) -> tuple[Settings, bool, tuple[flo
     p.add_argument("--sample-steps", type=int, default=None, help="sampling steps (default 30)")
     p.add_argument("--guidance", type=float, default=None, help="guidance scale (default: the checkpoint's)")
     p.add_argument("--threads", type=int, default=2, help="CPU threads per command (default 2)")
+    p.add_argument("--jobs", type=int, default=1,
+                   help="trainings / evaluations at once (default 1; on 2 cores: --jobs 2 --threads 1)")
     p.add_argument("--alexnet-weights", default=None, help="alexnet-owt-7be5be79.pth for real LPIPS")
     p.add_argument("--frames-per-episode", default="150:400", help="synthetic episode length LO:HI")
     p.add_argument("--synth-arg", action="append", default=[], metavar="ARG",
@@ -565,7 +524,7 @@ def parse_args(argv: list[str] | None = None) -> tuple[Settings, bool, tuple[flo
         s = Settings(out=out, work=work, episodes=a.episodes, seed=a.seed, budget_steps=a.budget_steps,
                      runs=a.runs, variant_runs=a.variant_runs, variants=tuple(a.variants),
                      batch_size=a.batch_size, eval_clips=a.eval_clips, sample_steps=a.sample_steps,
-                     guidance=a.guidance, threads=a.threads, alexnet_weights=a.alexnet_weights,
+                     guidance=a.guidance, threads=a.threads, jobs=a.jobs, alexnet_weights=a.alexnet_weights,
                      frames_per_episode=a.frames_per_episode, synth_args=tuple(a.synth_arg),
                      blur_check=not a.no_blur_check)
     except ValueError as e:
@@ -581,7 +540,7 @@ def main(argv: list[str] | None = None) -> int:
     started = time.perf_counter()
     s.out.mkdir(parents=True, exist_ok=True)
     s.work.mkdir(parents=True, exist_ok=True)
-    run = Runner(s)
+    run = Runner(s.out, s.work, s.threads, MODULE)
     run.record([], f"--- {time.strftime('%Y-%m-%dT%H:%M:%S')}: " + (
         "--analysis-only (strata, tables and claims rebuilt from the per-clip scores)"
         if analysis_only else f"{s.steps()} steps, {s.runs} runs of DTWM/control, {s.variant_runs} of the others"))

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -82,3 +83,37 @@ def test_analysis_only_rebuilds_claims_tables_and_readme_from_the_csvs(tmp_path,
     assert "| train dtwm | 2 | 110 | 220 |" in readme and "--runs 2 --variant-runs 1" in readme
     manifest = json.loads((out / "manifest.json").read_text())
     assert manifest["settings"]["runs"] == 2 and manifest["wall_s"] == 280.0
+
+
+def test_jobs_run_together_in_order_and_stop_after_a_failure():
+    import threading
+    import time
+
+    from benchmarks.stage_runner import run_jobs
+
+    running, peak, order, lock = [0], [0], [], threading.Lock()
+
+    def task(i, fail=False):
+        def call():
+            with lock:
+                order.append(i)
+                running[0] += 1
+                peak[0] = max(peak[0], running[0])
+            time.sleep(0.05)
+            with lock:
+                running[0] -= 1
+            if fail:
+                raise SystemExit(f"stage {i} failed")
+        return call
+
+    run_jobs([task(i) for i in range(4)], jobs=2)
+    assert peak[0] == 2 and sorted(order) == [0, 1, 2, 3] and order[:2] in ([0, 1], [1, 0])
+    order.clear()
+    with pytest.raises(SystemExit, match="stage 0 failed"):
+        run_jobs([task(0, fail=True), task(1), task(2), task(3)], jobs=1)
+    assert order == [0]  # nothing starts after the failure
+    s, _, _ = rs.parse_args(["--out", "o", "--jobs", "2", "--threads", "1"])
+    assert (s.jobs, s.threads) == (2, 1)
+    assert rs.readme_flags(s).endswith("--threads 1 --jobs 2")
+    with pytest.raises(ValueError, match="--jobs >= 1"):
+        rs.Settings(out=Path("o"), work=Path("w"), jobs=0)
