@@ -32,7 +32,7 @@ import torch
 
 from dtwm_data import keys
 
-from .inputs import InputBuilder, frames_to_tensor, prompt_for_task, to_uint8
+from .inputs import InputBuilder, frames_to_tensor, prompt_for_task, resize_video, to_uint8
 from .pipeline_config import DTWMConfig, SamplerConfig
 from .sampler import DTWMSampler
 
@@ -234,9 +234,7 @@ class Predictor:
         hw = tuple(out_hw) if out_hw is not None else (self.cfg.height, self.cfg.width)
         base = self.codec.decode(inputs.reference.to(self.device))[0, :, k + 1:]
         change = (decoded - base).float()
-        if hw != tuple(change.shape[-2:]):
-            change = torch.nn.functional.interpolate(
-                change.permute(1, 0, 2, 3), size=hw, mode="bilinear", align_corners=False).permute(1, 0, 2, 3)
+        change = resize_video(change, hw)
         held = frames_to_tensor(frame_k[None], hw).to(change.device)  # (3, 1, H', W')
         return (held + change).clamp(-1.0, 1.0)
 
