@@ -27,7 +27,6 @@
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-sklearn</exec_depend>
-  <exec_depend>python3-skimage</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-tqdm</exec_depend>
   <!-- No rosdep key (or none recent enough): pip-installed from requirements.txt, see the
@@ -35,6 +34,8 @@
        safetensors, sentencepiece, rosbags, lpips. -->
 
   <test_depend>python3-pytest</test_depend>
+  <!-- the reference the SSIM is tested against -->
+  <test_depend>python3-skimage</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

@@ -34,7 +34,10 @@ def track_hands(frames: np.ndarray, start: np.ndarray, start_valid: np.ndarray,
     """
     frames = np.asarray(frames)
     n, h, w = frames.shape[:3]
-    grey = frames.astype(np.float32).mean(axis=-1)  # (N, H, W)
+    if frames.dtype == np.uint8:  # an exact integer sum: the float32 mean's values, no float copy
+        grey = (frames[..., 0].astype(np.uint16) + frames[..., 1] + frames[..., 2]).astype(np.float32) / np.float32(3)
+    else:
+        grey = frames.astype(np.float32).mean(axis=-1)  # (N, H, W)
     dark = grey < dark_threshold
     cent = np.full((n, 2, 2), np.nan)
     vis = np.zeros((n, 2), dtype=bool)

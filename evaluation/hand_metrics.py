@@ -164,31 +164,52 @@ def _nanmean(values: list[float]) -> float:
     return float(v.mean()) if len(v) else float("nan")
 
 
+def _silhouettes(pred, gt, boxes, cfg):
+    """(hand, box, predicted silhouette, ground-truth silhouette) of every box, frame by frame."""
+    for t, row in enumerate(boxes):
+        for hand, box in enumerate(row):
+            if box is not None:
+                y0, y1, x0, x1 = box
+                yield (hand, box, silhouette(pred[t, y0:y1, x0:x1], cfg.dark_threshold),
+                       silhouette(gt[t, y0:y1, x0:x1], cfg.dark_threshold))
+
+
+def _iou(sp: np.ndarray, sg: np.ndarray) -> float | None:
+    union = np.logical_or(sp, sg).sum()
+    return np.logical_and(sp, sg).sum() / union if union else None
+
+
 def _silhouette_stats(pred, gt, boxes, cfg):
     """Per (frame, hand) IoU, centroid distance, areas, and the two centroid trajectories."""
     iou, dist, area_p, area_g = [], [], 0.0, 0.0
     traj_p = [[] for _ in range(len(boxes[0]))] if boxes else []
     traj_g = [[] for _ in range(len(boxes[0]))] if boxes else []
-    for t, row in enumerate(boxes):
-        for hand, box in enumerate(row):
-            if box is None:
-                continue
-            y0, y1, x0, x1 = box
-            sp = silhouette(pred[t, y0:y1, x0:x1], cfg.dark_threshold)
-            sg = silhouette(gt[t, y0:y1, x0:x1], cfg.dark_threshold)
-            union = np.logical_or(sp, sg).sum()
-            if union:
-                iou.append(np.logical_and(sp, sg).sum() / union)
-            area_p += sp.sum()
-            area_g += sg.sum()
-            cp, cg = mask_centroid(sp, box), mask_centroid(sg, box)
-            if cp is not None and cg is not None:
-                dist.append(float(np.linalg.norm(cp - cg)))
-            if cp is not None:
-                traj_p[hand].append(cp)
-            if cg is not None:
-                traj_g[hand].append(cg)
+    for hand, box, sp, sg in _silhouettes(pred, gt, boxes, cfg):
+        overlap = _iou(sp, sg)
+        if overlap is not None:
+            iou.append(overlap)
+        area_p += sp.sum()
+        area_g += sg.sum()
+        cp, cg = mask_centroid(sp, box), mask_centroid(sg, box)
+        if cp is not None and cg is not None:
+            dist.append(float(np.linalg.norm(cp - cg)))
+        if cp is not None:
+            traj_p[hand].append(cp)
+        if cg is not None:
+            traj_g[hand].append(cg)
     return iou, dist, area_p, area_g, traj_p, traj_g
+
+
+def hand_iou(pred: np.ndarray, gt: np.ndarray, centroids: np.ndarray, centroid_valid: np.ndarray,
+             cfg: HandMetricConfig | None = None) -> float:
+    """``hand_behaviour``'s ``hand_iou`` alone, without the flow and DTW it also computes (the
+    node's self-evaluation needs only this one, several times a second)."""
+    cfg = cfg or HandMetricConfig()
+    if pred.shape != gt.shape or len(centroids) != len(gt):
+        raise ValueError(f"hand metrics: shapes {pred.shape}, {gt.shape}, {centroids.shape} disagree")
+    boxes = hand_boxes(centroids, centroid_valid, gt.shape[1:3], cfg.crop_size)
+    overlaps = (_iou(sp, sg) for *_, sp, sg in _silhouettes(pred, gt, boxes, cfg))
+    return _nanmean([v for v in overlaps if v is not None])
 
 
 def hand_behaviour(

@@ -76,27 +76,37 @@ def track_scores(pred: np.ndarray, gt: np.ndarray, start: np.ndarray, start_vali
     ``pred``, ``gt``: (T, H, W, 3) uint8 scored frames (those after K); ``start`` (2, 2)
     normalised (y, x) ground-truth hand locations at frame K and ``start_valid`` (2,) bool.
     NaN when no hand is visible at K."""
+    per_hand = hand_track_scores(pred, gt, start, start_valid, cfg)
+    if not per_hand:
+        return {k: float("nan") for k in TRACK_METRICS}
+    return {k: float(np.mean([s[k] for s in per_hand.values()])) for k in TRACK_METRICS}
+
+
+def hand_track_scores(pred: np.ndarray, gt: np.ndarray, start: np.ndarray, start_valid: np.ndarray,
+                      cfg: TrackMetricConfig | None = None) -> dict[int, dict[str, float]]:
+    """:func:`track_scores` of each hand visible at K on its own ({hand index: columns}), from
+    one tracking of each video (the tracker follows the hands independently, so a hand's
+    columns equal ``track_scores`` with only that hand valid)."""
     cfg = cfg or TrackMetricConfig()
     if pred.shape != gt.shape:
         raise ValueError(f"track metrics: prediction {pred.shape} and ground truth {gt.shape} differ")
     start = np.asarray(start, dtype=np.float64)
     valid = np.asarray(start_valid, dtype=bool) & np.isfinite(start).all(axis=-1)
-    nan = {k: float("nan") for k in TRACK_METRICS}
     if not valid.any():
-        return nan
+        return {}
     tp, tg = held_track(pred, start, valid, cfg), held_track(gt, start, valid, cfg)
     origin = start * np.array(gt.shape[1:3], dtype=np.float64)
-    dist, agree, err = [], [], []
     never = len(gt)  # "never departs" = one past the last window index
+    out = {}
     for hand in np.flatnonzero(valid):
-        dist.append(float(np.linalg.norm(tp[:, hand] - tg[:, hand], axis=-1).mean()))
         op = departure_onset(tp[:, hand], origin[hand], cfg)
         og = departure_onset(tg[:, hand], origin[hand], cfg)
         a, b = never if op is None else op, never if og is None else og
-        agree.append(float((op is None) == (og is None) and abs(a - b) <= cfg.onset_tolerance))
-        err.append(float(abs(a - b)))
-    return {"hand_track_px": float(np.mean(dist)), "release_timing_agree": float(np.mean(agree)),
-            "release_onset_err": float(np.mean(err))}
+        out[int(hand)] = {
+            "hand_track_px": float(np.linalg.norm(tp[:, hand] - tg[:, hand], axis=-1).mean()),
+            "release_timing_agree": float((op is None) == (og is None) and abs(a - b) <= cfg.onset_tolerance),
+            "release_onset_err": float(abs(a - b))}
+    return out
 
 
 def observed_crop_centroid_px(pred: np.ndarray, gt: np.ndarray, centroids: np.ndarray,

@@ -10,9 +10,9 @@ import math
 
 import cv2
 import numpy as np
-from skimage.metrics import structural_similarity
 
 _MAX = 255.0
+_SQUARES = np.arange(256, dtype=np.int64) ** 2
 
 
 def _check_pair(pred: np.ndarray, gt: np.ndarray) -> None:
@@ -39,10 +39,14 @@ def _squared_errors(pred: np.ndarray, gt: np.ndarray) -> tuple[np.ndarray, int]:
     _check_pair(pred, gt)
     if pred.ndim == 3:
         pred, gt = pred[None], gt[None]
+    n = int(np.prod(pred.shape[1:]))
+    if pred.dtype == np.uint8 and gt.dtype == np.uint8:  # exact: a histogram of |differences|
+        return np.array([np.bincount(cv2.absdiff(p, g).ravel(), minlength=256) @ _SQUARES
+                         for p, g in zip(pred, gt)], dtype=np.int64), n
     # exact integer squared error: uint8 differences fit int16, their squares int32
-    diff = pred.astype(np.int16) - gt.astype(np.int16)
+    diff = np.asarray(pred).astype(np.int16) - np.asarray(gt).astype(np.int16)
     sq = np.square(diff, dtype=np.int32).reshape(len(diff), -1)  # (T, H*W*3)
-    return sq.sum(axis=1, dtype=np.int64), sq.shape[1]
+    return sq.sum(axis=1, dtype=np.int64), n
 
 
 def psnr_frames(pred: np.ndarray, gt: np.ndarray) -> np.ndarray:
@@ -66,18 +70,43 @@ def clip_mse_psnr(pred: np.ndarray, gt: np.ndarray) -> tuple[float, float]:
 
 def gray_mean(frames: np.ndarray) -> np.ndarray:
     """Mean of the colour channels as float64 (the grey image the paper's SSIM uses)."""
-    return np.asarray(frames, dtype=np.float64).mean(axis=-1)
+    frames = np.asarray(frames)
+    if frames.dtype == np.uint8:  # the integer sum is exact: the same values, without a float copy
+        total = frames[..., 0].astype(np.uint16) + frames[..., 1] + frames[..., 2]
+        return total / 3.0
+    return frames.astype(np.float64).mean(axis=-1)
+
+
+SSIM_WIN = 7  # scikit-image's defaults: a 7x7 uniform window, sample covariance, K1, K2
+SSIM_K = (0.01, 0.03)
 
 
 def ssim_frames(pred: np.ndarray, gt: np.ndarray) -> np.ndarray:
-    """Per-frame SSIM: scikit-image on the channel mean, data range 255, default settings."""
+    """Per-frame SSIM: scikit-image's ``structural_similarity`` on the channel mean, data range
+    255, default settings (mean over the pixels 3 or more from the border).
+
+    The same formula on OpenCV box filters, one frame at a time: it equals scikit-image within
+    1e-12 (a test) and takes a fifth of its time, which the node's self-evaluation needs (two
+    forecasts of 36 frames at 320x432 per prediction, on the cores the model runs on)."""
     _check_pair(pred, gt)
     if pred.ndim == 3:
         pred, gt = pred[None], gt[None]
-    p, g = gray_mean(pred), gray_mean(gt)
-    return np.array(
-        [structural_similarity(g[i], p[i], data_range=_MAX) for i in range(len(p))], dtype=np.float64
-    )
+    win, pad = SSIM_WIN, (SSIM_WIN - 1) // 2
+    cov = win * win / (win * win - 1.0)
+    c1, c2 = (SSIM_K[0] * _MAX) ** 2, (SSIM_K[1] * _MAX) ** 2
+
+    def box(a):  # the border mode never reaches the pixels averaged (pad >= window radius)
+        return cv2.boxFilter(a, -1, (win, win), normalize=True, borderType=cv2.BORDER_REFLECT)
+
+    out = np.empty(len(pred), dtype=np.float64)
+    for i, (frame_g, frame_p) in enumerate(zip(gt, pred)):  # a frame at a time stays in cache
+        x, y = gray_mean(frame_g), gray_mean(frame_p)
+        ux, uy = box(x), box(y)
+        vx, vy = cov * (box(x * x) - ux * ux), cov * (box(y * y) - uy * uy)
+        vxy = cov * (box(x * y) - ux * uy)
+        s = ((2 * ux * uy + c1) * (2 * vxy + c2)) / ((ux * ux + uy * uy + c1) * (vx + vy + c2))
+        out[i] = s[pad:-pad, pad:-pad].mean()
+    return out
 
 
 def gaussian_blur_frames(frames: np.ndarray, sigma: float) -> np.ndarray:

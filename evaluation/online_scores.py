@@ -2,11 +2,10 @@
 
 The node's self-evaluation (``dtwm_eval.online``) and the offline benchmarks score with the
 same estimators: ``dtwm_eval.metrics`` (PSNR, SSIM over full frames),
-``dtwm_eval.hand_metrics.hand_behaviour`` (silhouette IoU in a crop centred on the
-ground-truth hand) and ``dtwm_eval.hand_tracks.track_scores`` (hand-position error from the
-frame-K position). Per-hand figures come from calling the per-clip functions with only that
-hand marked valid, so a hand's figure is exactly what offline scoring gives a clip holding only
-that hand.
+``dtwm_eval.hand_metrics.hand_iou`` (``hand_behaviour``'s silhouette IoU in a crop centred on
+the ground-truth hand) and ``dtwm_eval.hand_tracks.hand_track_scores`` (``track_scores``'s
+hand-position error from the frame-K position, per hand). A hand's figure is exactly what
+offline scoring gives a clip holding only that hand.
 
 **Sign convention.** ``skill = model - held`` for metrics where higher is better (PSNR, SSIM,
 IoU) and ``held - model`` for the error in pixels (``hand_track_px``): a **positive skill means
@@ -51,8 +50,8 @@ def forecast_scores(pred: np.ndarray, gt: np.ndarray, centroids: np.ndarray, val
     scored resolution; ``centroids`` (T, 2, 2) / ``valid`` (T, 2) the ground-truth hand
     locations (normalised y, x) of the scored frames, ``start`` (2, 2) / ``start_valid`` (2,)
     those of frame K. NaN where a figure is undefined (a hand absent at K, no silhouette)."""
-    from .hand_metrics import hand_behaviour
-    from .hand_tracks import track_scores
+    from .hand_metrics import hand_iou
+    from .hand_tracks import hand_track_scores
     from .metrics import psnr_frames, ssim_frames
 
     hand_cfg, track_cfg = hand_cfg or HandMetricConfig(), track_cfg or TrackMetricConfig()
@@ -60,11 +59,10 @@ def forecast_scores(pred: np.ndarray, gt: np.ndarray, centroids: np.ndarray, val
     finite = psnr[np.isfinite(psnr)]
     out = {"psnr": float(finite.mean()) if len(finite) else float("inf"),
            "ssim": float(np.mean(ssim_frames(pred, gt)))}
+    tracks = hand_track_scores(pred, gt, start, start_valid, track_cfg)
     for h, hand in enumerate(keys.HANDS):
-        behaviour = hand_behaviour(pred, gt, centroids, _only(valid, h), hand_cfg)
-        out[f"{hand}/hand_iou"] = behaviour["hand_iou"]
-        track = track_scores(pred, gt, start, _only(start_valid, h), track_cfg)
-        out[f"{hand}/hand_track_px"] = track["hand_track_px"]
+        out[f"{hand}/hand_iou"] = hand_iou(pred, gt, centroids, _only(valid, h), hand_cfg)
+        out[f"{hand}/hand_track_px"] = tracks.get(h, {}).get("hand_track_px", float("nan"))
     return out
 
 

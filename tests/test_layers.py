@@ -28,7 +28,7 @@ MAY_IMPORT = {
                    "deepspeed", "numpy", "cv2", "tqdm", "dtwm_data", "dtwm_eval"},
     "dtwm_msg_adapters": {"numpy", "cv2", "rosbags", "dtwm_data"},
     "dtwm_bags": {"rosbags", "numpy", "tqdm", "dtwm_msg_adapters", "dtwm_data"},
-    "dtwm_eval": {"numpy", "scipy", "cv2", "skimage", "lpips", "torch", "matplotlib", "pyarrow",
+    "dtwm_eval": {"numpy", "scipy", "cv2", "lpips", "torch", "matplotlib", "pyarrow",
                   "accelerate", "tqdm", "dtwm_data", "dtwm_model"},
     "dtwm_ros": None,  # everything; ROS packages only in the node modules below
 }

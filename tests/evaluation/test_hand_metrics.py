@@ -100,6 +100,17 @@ def test_a_shifted_glove_shows_in_every_metric():
     assert frozen["flow_mag_ratio"] < 0.2
 
 
+def test_hand_iou_alone_is_hand_behaviours():
+    frames, cen, valid = _glove_clip()
+    cfg = HandMetricConfig(crop_size=48)
+    for shift in (0.0, 3.0, 9.0):
+        shifted, _, _ = _glove_clip(shift_px=shift)
+        assert hm.hand_iou(shifted, frames, cen, valid, cfg) == hm.hand_behaviour(shifted, frames, cen, valid, cfg)["hand_iou"]
+    assert np.isnan(hm.hand_iou(frames, frames, cen, np.zeros_like(valid), cfg))
+    with pytest.raises(ValueError, match="disagree"):
+        hm.hand_iou(frames[:-1], frames, cen, valid, cfg)
+
+
 def test_no_ground_truth_hand_gives_nan():
     frames, cen, valid = _glove_clip()
     s = hm.hand_behaviour(frames, frames, cen, np.zeros_like(valid), HandMetricConfig(crop_size=48))

@@ -83,3 +83,21 @@ def test_no_hand_at_frame_k_gives_nan_and_config_is_checked():
         TrackMetricConfig(depart_px=0)
     with pytest.raises(ValueError, match="differ"):
         ht.track_scores(gt[:3], gt, START, VALID)
+
+
+def test_per_hand_scores_are_track_scores_with_only_that_hand():
+    """Two gloves, the left departing and the right staying: one tracking per video gives each
+    hand exactly what ``track_scores`` gives with only that hand valid (self-evaluation's path)."""
+    left, right = _clip(depart_at=10), np.flip(_clip(depart_at=None), axis=2)
+    gt = np.minimum(left, right)
+    frozen = np.repeat(gt[:1], len(gt), axis=0)
+    start = np.array([START[0], [START[0, 0], 1 - START[0, 1]]])
+    per_hand = ht.hand_track_scores(frozen, gt, start, np.array([True, True]))
+    assert set(per_hand) == {0, 1}
+    for hand in (0, 1):
+        only = np.array([hand == 0, hand == 1])
+        assert per_hand[hand] == ht.track_scores(frozen, gt, start, only)
+    assert per_hand[0]["release_timing_agree"] == 0.0 and per_hand[1]["release_timing_agree"] == 1.0
+    both = ht.track_scores(frozen, gt, start, np.array([True, True]))
+    assert both["hand_track_px"] == pytest.approx(np.mean([s["hand_track_px"] for s in per_hand.values()]))
+    assert ht.hand_track_scores(gt, gt, START, np.array([False, False])) == {}

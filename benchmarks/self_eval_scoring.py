@@ -1,0 +1,117 @@
+"""CPU cost of scoring one prediction in the node's self-evaluation, against the composition it
+replaced, on the same frames in one run.
+
+    python benchmarks/self_eval_scoring.py                 # 12 windows of a fresh synthetic episode
+    python benchmarks/self_eval_scoring.py --windows 4     # smoke
+
+Each prediction is scored twice, the forecast and the held frame (``OnlineEvaluator.score``):
+36 frames at 320x432 against the frames that came next. Both paths run in this process on one
+thread (the worker's thread in the node), alternating per window:
+
+* **current**: ``dtwm_eval.online_scores.forecast_scores`` (OpenCV-box-filter SSIM,
+  ``hand_iou`` alone, one hand tracking per video);
+* **reference**: the composition before it, the evaluation library's per-clip functions,
+  called per hand (scikit-image SSIM on the float64 channel mean, ``hand_behaviour`` with its
+  flow and DTW, ``track_scores`` once per hand); this is ``tests/online_reference.py``'s.
+
+It prints the median milliseconds per prediction of each, with the interquartile range, and the
+largest difference between their scores (they must agree).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+
+import cv2  # noqa: E402
+import numpy as np  # noqa: E402
+
+from dtwm_data import keys  # noqa: E402
+
+
+def reference_scores(pred, gt, cen, ok, start, start_ok) -> dict[str, float]:
+    """The pre-change composition (see the module docstring)."""
+    from skimage.metrics import structural_similarity
+
+    from dtwm_eval.config import HandMetricConfig, TrackMetricConfig
+    from dtwm_eval.hand_metrics import hand_behaviour
+    from dtwm_eval.hand_tracks import track_scores
+    from dtwm_eval.metrics import psnr_frames
+
+    psnr = psnr_frames(pred, gt)
+    grey_p, grey_g = pred.astype(np.float64).mean(-1), gt.astype(np.float64).mean(-1)
+    out = {"psnr": float(psnr[np.isfinite(psnr)].mean()),
+           "ssim": float(np.mean([structural_similarity(g, p, data_range=255) for g, p in zip(grey_g, grey_p)]))}
+    for h, hand in enumerate(keys.HANDS):
+        only, only_k = np.zeros_like(ok), np.zeros_like(start_ok)
+        only[:, h], only_k[h] = ok[:, h], start_ok[h]
+        out[f"{hand}/hand_iou"] = hand_behaviour(pred, gt, cen, only, HandMetricConfig())["hand_iou"]
+        out[f"{hand}/hand_track_px"] = track_scores(pred, gt, start, only_k, TrackMetricConfig())["hand_track_px"]
+    return out
+
+
+def windows(n: int, seed: int):
+    """(forecast, held, ground truth, centroids, validity, centroids at K, validity at K) of
+    ``n`` windows of one synthetic episode at the scoring resolution."""
+    from dtwm_data.episode import read_episode
+    from dtwm_data.skeleton import skeleton_centroids
+    from dtwm_data.synth import SynthConfig, synthesize_corpus
+    from dtwm_eval.metrics import gaussian_blur_frames
+
+    hw, horizon = (keys.CACHE_H, keys.CACHE_W), keys.PREDICT_FRAMES
+    with tempfile.TemporaryDirectory(prefix="dtwm_score_") as tmp:
+        frames_needed = 13 + n * 15 + horizon + 1
+        ep = read_episode(synthesize_corpus(Path(tmp), config=SynthConfig(
+            episodes=1, seed=seed, frames=(frames_needed, frames_needed)), overwrite=True)[0])
+        camera = ep.read_frames(0, ep.num_frames)
+        video = np.stack([cv2.resize(f, hw[::-1], interpolation=cv2.INTER_AREA) for f in camera])
+        joints, valid = np.asarray(ep.joints), np.asarray(ep.joints_valid)
+    for i in range(n):
+        k = 12 + 15 * i
+        sl = slice(k, k + 1 + horizon)
+        cen, ok = skeleton_centroids(joints[sl], valid[sl], camera.shape[1:3], hw)
+        gt = video[k + 1:k + 1 + horizon]
+        forecast = gaussian_blur_frames(np.roll(gt, 1, axis=0), 2.0)  # a stand-in for a model
+        yield forecast, np.repeat(video[k:k + 1], horizon, axis=0), gt, cen[1:], ok[1:], cen[0], ok[0]
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("--windows", type=int, default=12, help="predictions scored (default 12)")
+    p.add_argument("--seed", type=int, default=1, help="synthetic episode seed (default 1)")
+    a = p.parse_args(argv)
+    from dtwm_eval.online_scores import forecast_scores
+
+    cv2.setNumThreads(1)
+    times = {"current": [], "reference": []}
+    worst = 0.0
+    for i, (forecast, held, gt, cen, ok, start, start_ok) in enumerate(windows(a.windows, a.seed)):
+        order = ("current", "reference") if i % 2 == 0 else ("reference", "current")
+        got = {}
+        for name in order:
+            fn = forecast_scores if name == "current" else reference_scores
+            t = time.perf_counter()
+            got[name] = [fn(x, gt, cen, ok, start, start_ok) for x in (forecast, held)]
+            times[name].append(time.perf_counter() - t)
+        for cur, ref in zip(got["current"], got["reference"]):
+            for key, v in ref.items():
+                if np.isfinite(v) or np.isfinite(cur[key]):
+                    worst = max(worst, abs(cur[key] - v))
+    print(f"scoring one prediction (forecast + held frame, 36 frames at {keys.CACHE_H}x{keys.CACHE_W}, "
+          f"1 thread), {a.windows} windows:")
+    for name, ts in times.items():
+        q1, med, q3 = np.percentile(np.asarray(ts) * 1000, [25, 50, 75])
+        print(f"  {name:9s} median {med:7.0f} ms  (IQR {q1:.0f}-{q3:.0f})")
+    ratio = np.median(times["reference"]) / np.median(times["current"])
+    print(f"  reference / current: {ratio:.1f}x; largest score difference {worst:.2e}")
+    return 0 if worst < 1e-9 else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
