@@ -195,6 +195,7 @@ def run_period(args, period: float, bags, listener, deadline: float) -> dict:
     if len(lat):
         r["latency_s"] = {"p50": float(np.median(lat)), "p90": float(np.percentile(lat, 90)),
                           "max": float(lat.max()), "n": int(len(lat))}
+        r["latencies_s"] = [round(float(x), 4) for x in lat]  # each prediction's, to pool runs
     return r
 
 

@@ -26,7 +26,7 @@
     seed: 0
     autostart: true             # configure + activate at start (false: wait for ~/change_state)
     frames_mode: burst          # burst (planners) or paced (one camera period apart, viewers)
-    frames_size: model          # model (96x128 for the bundled model), camera (the camera's size) or HxW
+    frames_size: checkpoint     # checkpoint (144x192 for the bundled model), model (96x128), camera or HxW
     clean_period: 5.0           # s of clean input after which a WARN returns to OK
     input_timeout: 1.0          # s without a message after which a stream is reported silent
     num_samples: 1              # samples per window; above 1 the spread is published

@@ -15,8 +15,9 @@ from typing import Any
 from dtwm_data import keys
 
 
-FRAMES_SIZE_PATTERN = r"model|camera|[1-9][0-9]{1,3}x[1-9][0-9]{1,3}"
-"""What ``frames_size`` may be: the model resolution, the camera's, or rows x columns."""
+FRAMES_SIZE_PATTERN = r"checkpoint|model|camera|[1-9][0-9]{1,3}x[1-9][0-9]{1,3}"
+"""What ``frames_size`` may be: the checkpoint's publish size, the model resolution, the
+camera's, or rows x columns."""
 
 
 @dataclass(frozen=True)
@@ -89,11 +90,12 @@ PARAMS: tuple[ParamSpec, ...] = (
     ParamSpec("frames_mode", "burst", "burst: the predicted frames go out at once (planners); "
               "paced: released one camera period apart (image viewers)",
               choices=("burst", "paced")),
-    ParamSpec("frames_size", "model", "model: predicted frames at the model resolution (96x128 "
-              "for the bundled model; least time); camera: at the camera's resolution; HxW (e.g. "
-              "144x192): at that size. Above the model resolution an anchored model keeps frame "
-              "K's detail and adds the predicted change and motion (other models are published "
-              "at the model resolution)", pattern=FRAMES_SIZE_PATTERN),
+    ParamSpec("frames_size", "checkpoint", "checkpoint: predicted frames at the size the "
+              "checkpoint names (144x192 for the bundled model), else the model resolution; model: "
+              "at the model resolution (96x128 for the bundled model; least time); camera: at the "
+              "camera's resolution; HxW: at that size. Above the model resolution an anchored model "
+              "keeps frame K's detail and adds the predicted change and motion (other models are "
+              "published at the model resolution)", pattern=FRAMES_SIZE_PATTERN),
     ParamSpec("clean_period", 5.0, "seconds of clean input after which a WARN returns to OK",
               0.1, 3600.0),
     ParamSpec("input_timeout", 1.0, "seconds of stamp or wall time without a message after "

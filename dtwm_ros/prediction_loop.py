@@ -144,8 +144,9 @@ class LoopOptions:
     """How many of the predicted frames are kept."""
     num_samples: int = 1
     """Samples drawn per window in one batched forward (the spread is published above 1)."""
-    frames_size: str = "model"
-    """"model" (the model resolution), "camera" (the observed frames' size) or "HxW"."""
+    frames_size: str = "checkpoint"
+    """"checkpoint" (the checkpoint's publish size), "model" (the model resolution), "camera"
+    (the observed frames' size) or "HxW"."""
 
 
 class PredictionLoop:
@@ -319,7 +320,8 @@ class PredictionLoop:
             gen = torch.Generator().manual_seed(int(options.seed))
             # num_samples only when asked for: a predictor without samples still serves S = 1
             extra = {"num_samples": options.num_samples} if options.num_samples > 1 else {}
-            out_hw = frames_hw(options.frames_size, np.asarray(window.frames).shape[1:3])
+            out_hw = frames_hw(options.frames_size, np.asarray(window.frames).shape[1:3],
+                               getattr(predictor, "publish_hw", None))
             if out_hw is not None:
                 extra["out_hw"] = out_hw
             prediction = predictor.predict(window, generator=gen,
@@ -356,11 +358,15 @@ class PredictionLoop:
             self.on_error(self.last_error)
 
 
-def frames_hw(frames_size: str, camera_hw: tuple[int, int]) -> tuple[int, int] | None:
+def frames_hw(frames_size: str, camera_hw: tuple[int, int],
+              checkpoint_hw: tuple[int, int] | None = None) -> tuple[int, int] | None:
     """The size ``frames_size`` (a valid ``params.FRAMES_SIZE_PATTERN``) asks of the predictor:
-    None for the model resolution, ``camera_hw`` for "camera", else its "HxW"."""
+    None for the model resolution, ``checkpoint_hw`` (the predictor's ``publish_hw``) for
+    "checkpoint", ``camera_hw`` for "camera", else its "HxW"."""
     if frames_size == "model":
         return None
+    if frames_size == "checkpoint":
+        return None if checkpoint_hw is None else tuple(checkpoint_hw)
     if frames_size == "camera":
         return tuple(camera_hw)
     h, w = frames_size.split("x")

@@ -11,6 +11,8 @@ UMT5 with a word-hash tokenizer, 96 x 128) that trains on two CPU cores.
 
 from __future__ import annotations
 
+import re
+
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -280,9 +282,17 @@ class SamplerConfig(ConfigBase):
     """Run both guidance branches as one batch of 2."""
     seed: int | None = 0
     """Noise seed (None draws from the global generator)."""
+    publish_size: str | None = None
+    """"HxW" the node publishes an anchored model's frames at by default (its ``frames_size``
+    "checkpoint"): frame K at that size plus the upsampled change and motion. None: the model
+    resolution. The tiny preset's 144x192 is the largest size whose online latency p90 stays
+    under 0.6 s on 2 cores, and the smallest at which online SSIM beats the held frame on
+    every seed measured (``docs/results/default_model/session8``, ``session9``)."""
 
     def __post_init__(self):
         w = "SamplerConfig"
+        _check(self.publish_size is None or re.fullmatch(r"[1-9][0-9]*x[1-9][0-9]*", str(self.publish_size)),
+               f"{w}.publish_size", "must be HxW (e.g. 144x192) or null")
         _check(self.num_inference_steps > 0, f"{w}.num_inference_steps", "must be positive")
         _check(self.guidance_scale >= 0, f"{w}.guidance_scale", "must be >= 0")
         _check(self.shift > 0, f"{w}.shift", "must be positive")
@@ -401,7 +411,8 @@ class DTWMConfig(ConfigBase):
                               learning_rate=1e-3, warmup_steps=100, negative_prompt_prob=0.1,
                               shift=TINY_SHIFT, k_choices=(8, 12, 16), weight_later=1.0, hand_weight=0.0,
                               ema_decay=0.999, eval_every=250),
-            sampler=SamplerConfig(guidance_scale=1.0, shift=TINY_SHIFT, num_inference_steps=1),
+            sampler=SamplerConfig(guidance_scale=1.0, shift=TINY_SHIFT, num_inference_steps=1,
+                                  publish_size="144x192"),
             height=96,
             width=128,
         )

@@ -136,6 +136,17 @@ class Predictor:
         reads when a window carries them (``ObservedWindow.context``; 0: none wanted)."""
         return self.motion_layer.cfg.camera_context if self.use_motion else 0
 
+    @property
+    def publish_hw(self) -> tuple[int, int] | None:
+        """The size the checkpoint asks its frames to be published at
+        (``SamplerConfig.publish_size``), for an anchored model only (others always return the
+        model resolution); None: the model resolution."""
+        size = self.cfg.sampler.publish_size
+        if size is None or not self.builder.anchored:
+            return None
+        h, w = size.split("x")
+        return int(h), int(w)
+
     def configure(self, **overrides) -> "Predictor":
         """Change sampler settings in place (same names as ``from_checkpoint``'s overrides)."""
         unknown = sorted(set(overrides) - _OVERRIDES)

@@ -47,7 +47,8 @@ def test_bad_values_are_refused_with_a_reason():
 
 
 def test_frames_size_takes_model_camera_or_a_size():
-    assert all(P.check("frames_size", v) is None for v in ("model", "camera", "144x192", "480x640"))
+    assert all(P.check("frames_size", v) is None
+               for v in ("checkpoint", "model", "camera", "144x192", "480x640"))
 
 
 def test_ints_are_accepted_for_float_parameters_but_not_bools():

@@ -84,9 +84,12 @@ def test_results_come_back_through_the_callback_and_newest_window_wins():
     loop.stop()
 
 
-@pytest.mark.parametrize("size,expect", [("model", None), ("camera", (48, 64)), ("192x256", (192, 256))])
-def test_frames_size_asks_for_the_model_camera_or_given_size(size, expect):
+@pytest.mark.parametrize("size,publish,expect", [
+    ("model", (144, 192), None), ("camera", None, (48, 64)), ("192x256", None, (192, 256)),
+    ("checkpoint", (144, 192), (144, 192)), ("checkpoint", None, None)])
+def test_frames_size_asks_for_the_checkpoints_model_camera_or_given_size(size, publish, expect):
     pred = FakePredictor()
+    pred.publish_hw = publish
     loop, results, _ = _loop(pred, frames_size=size)
     loop.start_loading()
     assert loop.wait_loaded(5)

@@ -41,6 +41,8 @@ def test_validation_names_the_field(tmp_path):
         CodecConfig(kind="vqgan")
     with pytest.raises(ValueError, match="SamplerConfig.num_inference_steps"):
         SamplerConfig(num_inference_steps=0)
+    with pytest.raises(ValueError, match="SamplerConfig.publish_size"):
+        SamplerConfig(publish_size="144 x 192")
     with pytest.raises(ValueError, match="DTWMConfig.text.dim"):
         DTWMConfig(text=TextConfig(dim=512))
     with pytest.raises(ValueError, match="DTWMConfig.height"):
@@ -53,6 +55,15 @@ def test_validation_names_the_field(tmp_path):
         DTWMConfig.from_json(bad)
     with pytest.raises(FileNotFoundError, match="nothere"):
         DTWMConfig.preset("nothere")
+
+
+def test_a_config_written_before_publish_size_reads_it_as_the_model_resolution(tmp_path):
+    data = DTWMConfig.tiny().to_dict()
+    assert data["sampler"].pop("publish_size") == "144x192"
+    old = tmp_path / "config.json"
+    old.write_text(json.dumps(data))
+    assert DTWMConfig.from_json(old).sampler.publish_size is None
+    assert DTWMConfig.full().sampler.publish_size is None  # the full model publishes its own size
 
 
 def test_every_field_has_a_docstring():

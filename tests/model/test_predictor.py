@@ -90,6 +90,7 @@ def test_lora_checkpoint_needs_the_backbone(checkpoint_dir, tmp_path):
 def test_bundled_default_loads(tmp_path):
     p = Predictor.from_checkpoint(None, num_inference_steps=2, cache_dir=tmp_path)
     assert p.predict(window_from_clip(make_sample(0))).frames.shape == (keys.PREDICT_FRAMES, p.cfg.height, p.cfg.width, 3)
+    assert p.publish_hw == (144, 192)  # what the node publishes it at (frames_size "checkpoint")
 
 
 def test_predict_command_writes_video_and_contact_sheet(checkpoint_dir, tmp_path):
