@@ -105,8 +105,9 @@ class Settings(ConfigBase):
     threads: int = 2
     """CPU threads per command."""
     jobs: int = 1
-    """Trainings (then evaluations) run at once, each with ``threads`` threads. On 2 cores two
-    1-thread trainings finish about 1.25x sooner than one 2-thread training after another."""
+    """Trainings (then evaluations) run at once, each with ``threads`` threads: for machines with
+    more cores than one command uses well. On this 2-core machine two 1-thread trainings at once
+    (0.26 s per step each) matched one 2-thread training after another (0.135 s per step)."""
     alexnet_weights: str | None = None
     """alexnet-owt-7be5be79.pth for real LPIPS (None: found in the torch hub folder, or the
     random-trunk stand-in)."""
