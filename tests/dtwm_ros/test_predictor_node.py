@@ -112,8 +112,11 @@ def test_each_prediction_is_36_frames_one_plan_and_diagnostics(replayed):
     _wait(lambda: all(r.overlays for r in done), 20)
     ep = read_bag_episode(bag, frames=False)
     camera_stamps = {int(s) for s in ep.stamps_ns[C.TOPIC_CAMERA]}
-    cfg = graph.node.loop.bundle.predictor.cfg
-    h, w = cfg.height, cfg.width
+    predictor = graph.node.loop.bundle.predictor
+    cfg = predictor.cfg
+    # frames_size "checkpoint": the size the checkpoint names (the bundled model's 144x192)
+    h, w = predictor.publish_hw or (cfg.height, cfg.width)
+    assert (h, w) == (144, 192)
     period = 1.0 / keys.FPS
     for rec in done:
         frames = rec.ordered_frames()

@@ -69,7 +69,7 @@ def replayed(heldout_bag):
         graph.close()
 
 
-def _offline(rec, ep, model_hw, located):
+def _offline(rec, ep, published_hw, located):
     """Offline scores of a recorded prediction and of frame K held, from the bag's frames and
     joints. ``located``: where the node had a hand's joints (a best-effort joints message lost
     on the way leaves that frame without a ground-truth hand location on both sides)."""
@@ -80,7 +80,7 @@ def _offline(rec, ep, model_hw, located):
     n = keys.PREDICT_FRAMES
     gt, joints = ep.frames[k + 1:k + 1 + n], ep.joints[k:k + 1 + n]
     valid = ep.joints_valid[k:k + 1 + n] & located
-    held = to_uint8(frames_to_tensor(ep.frames[k][None], model_hw))
+    held = to_uint8(frames_to_tensor(ep.frames[k][None], published_hw))  # what the node held
     pred = np.stack(rec.ordered_frames())
     hw = ep.frames.shape[1:3]
     return (offline_scores(pred, gt, joints, valid, hw),
@@ -99,14 +99,15 @@ def test_the_nodes_self_evaluation_agrees_with_offline_scoring_of_the_bag(replay
     assert len(items) >= 1, f"only {len(items)} scored; dropped {ev.dropped}: {ev.last_drop}"
     ep = read_bag_episode(bag)
     recorded = {r.t_k_ns: r for r in graph.recorder.complete()}
-    cfg = graph.node.loop.bundle.predictor.cfg
+    predictor = graph.node.loop.bundle.predictor
+    published_hw = predictor.publish_hw or (predictor.cfg.height, predictor.cfg.width)
     offline = {}
     for item in items:
         # t_K went through float seconds: the recorded prediction within a microsecond
         t_k_ns = min(recorded, key=lambda t: abs(t - item.t_k * 1e9))
         assert abs(t_k_ns - item.t_k * 1e9) < 1e3, f"prediction at {item.t_k} not recorded"
         rec = recorded[t_k_ns]
-        offline[item.t_k] = _offline(rec, ep, (cfg.height, cfg.width), item.hands_located)
+        offline[item.t_k] = _offline(rec, ep, published_hw, item.hands_located)
         model, held = offline[item.t_k]
         for m in METRICS:  # in memory: float tolerance
             np.testing.assert_allclose(item.model[m], model[m], rtol=1e-9, equal_nan=True)
@@ -141,14 +142,14 @@ def test_the_nodes_self_evaluation_agrees_with_offline_scoring_of_the_bag(replay
 def test_two_samples_publish_a_spread_image_and_a_position_spread(replayed):
     graph, listener, _ = replayed
     done = graph.recorder.complete()
-    cfg = graph.node.loop.bundle.predictor.cfg
+    predictor = graph.node.loop.bundle.predictor
+    published_hw = predictor.publish_hw or (predictor.cfg.height, predictor.cfg.width)
     with listener.lock:
         spread = list(listener.spread)
     assert spread, "no dtwm/prediction_spread image"
     stamps = {int(m.header.stamp.sec) * 10**9 + int(m.header.stamp.nanosec) for m in spread}
     assert done and {r.t_k_ns for r in done} <= stamps  # one image per prediction, at t_K
-    assert all(m.encoding == "mono8" and (m.height, m.width) == (cfg.height, cfg.width)
-               for m in spread)
+    assert all(m.encoding == "mono8" and (m.height, m.width) == published_hw for m in spread)
     for rec in done:
         for hand in keys.HANDS:
             values = rec.planner.extra[f"{hand}/position_spread_px"]
