@@ -13,11 +13,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from dtwm_data import keys
-
-
-FRAMES_SIZE_PATTERN = r"checkpoint|model|camera|[1-9][0-9]{1,3}x[1-9][0-9]{1,3}"
-"""What ``frames_size`` may be: the checkpoint's publish size, the model resolution, the
-camera's, or rows x columns."""
+from dtwm_data.frame_size import FRAMES_SIZE_PATTERN
 
 
 @dataclass(frozen=True)

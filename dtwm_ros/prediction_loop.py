@@ -35,6 +35,7 @@ from typing import Any, Callable
 import numpy as np
 
 from dtwm_data import keys
+from dtwm_data.frame_size import frames_hw
 from dtwm_msg_adapters.contact import HandContact
 
 SWITCH_INTERVAL_S = 0.0002
@@ -356,21 +357,6 @@ class PredictionLoop:
                 return
             self.last_error = f"prediction failed: {type(err).__name__}: {err}"
             self.on_error(self.last_error)
-
-
-def frames_hw(frames_size: str, camera_hw: tuple[int, int],
-              checkpoint_hw: tuple[int, int] | None = None) -> tuple[int, int] | None:
-    """The size ``frames_size`` (a valid ``params.FRAMES_SIZE_PATTERN``) asks of the predictor:
-    None for the model resolution, ``checkpoint_hw`` (the predictor's ``publish_hw``) for
-    "checkpoint", ``camera_hw`` for "camera", else its "HxW"."""
-    if frames_size == "model":
-        return None
-    if frames_size == "checkpoint":
-        return None if checkpoint_hw is None else tuple(checkpoint_hw)
-    if frames_size == "camera":
-        return tuple(camera_hw)
-    h, w = frames_size.split("x")
-    return int(h), int(w)
 
 
 def _samples(prediction, n: int) -> np.ndarray | None:

@@ -2,9 +2,9 @@
 
 Under ``<out>/<clip id with '/' -> '__'>/``: ``predicted_frames.npz`` (the predicted frames,
 lossless), ``predicted.mp4`` (the same, lossy), ``clip.mp4`` (observed then predicted, at the
-model resolution), ``contact_sheet.png`` (observed | predicted | ground truth with both hands'
-pressure grids) and ``prediction.json`` (prompt, timings, MSE / PSNR against the ground truth
-at the model resolution).
+size of the predicted frames), ``contact_sheet.png`` (observed | predicted | ground truth with
+both hands' pressure grids) and ``prediction.json`` (prompt, timings, size, MSE / PSNR against
+the ground truth at that size).
 """
 
 from __future__ import annotations
@@ -26,16 +26,21 @@ def write_raw(path: Path, frames: np.ndarray, observed_k: int) -> None:
                         frame_index=np.arange(observed_k + 1, observed_k + 1 + len(frames)))
 
 
-def predict_clip(predictor, store, clip_id: str, out: Path, observed_k: int, columns: int) -> dict:
+def predict_clip(predictor, store, clip_id: str, out: Path, observed_k: int, columns: int,
+                 frames_size: str = "checkpoint") -> dict:
     """Predict one clip of ``store`` (a ``ClipStore``) with ``predictor`` and write its files
-    under ``out``; returns the record of ``prediction.json``."""
+    under ``out``; returns the record of ``prediction.json``. ``frames_size``: a
+    ``dtwm_data.frame_size`` spec ("camera" is the clip's own size)."""
     from dtwm_data.clip_window import window_from_clip
     from dtwm_data.contact_sheet import contact_sheet, write_png
+    from dtwm_data.frame_size import frames_hw
     from dtwm_data.video_io import resize_frames, write_video
     from dtwm_eval.metrics import clip_mse_psnr
 
     sample = store.load(clip_id)
-    pred = predictor.predict(window_from_clip(sample, observed_k), observed_k)
+    out_hw = frames_hw(frames_size, np.asarray(sample.video).shape[1:3], getattr(predictor, "publish_hw", None))
+    pred = predictor.predict(window_from_clip(sample, observed_k), observed_k,
+                             **({} if out_hw is None else {"out_hw": out_hw}))
     hw = pred.frames.shape[1:3]
     video = resize_frames(np.asarray(sample.video), hw)
     truth = video[observed_k + 1:]
@@ -48,7 +53,8 @@ def predict_clip(predictor, store, clip_id: str, out: Path, observed_k: int, col
                           np.asarray(sample.onhand, bool), observed_k, columns)
     write_png(folder / "contact_sheet.png", sheet)
     mse, db = clip_mse_psnr(pred.frames, truth)
-    record = {"clip_id": clip_id, "prompt": pred.prompt, "observed_k": observed_k, "mse": mse, "psnr": db,
+    record = {"clip_id": clip_id, "prompt": pred.prompt, "observed_k": observed_k, "frames_hw": list(hw),
+              "mse": mse, "psnr": db,
               "timings": pred.timings, "files": [RAW_FILE, "predicted.mp4", "clip.mp4", "contact_sheet.png"]}
     (folder / "prediction.json").write_text(json.dumps(record, indent=2) + "\n")
     return record

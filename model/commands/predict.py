@@ -6,10 +6,11 @@
 
 Per clip, under ``<out>/<clip id with '/' -> '__'>/``: ``predicted_frames.npz`` (the 36
 predicted frames, lossless: ``frames`` uint8 (36, H, W, 3) RGB and ``frame_index``),
-``predicted.mp4`` (the same frames, lossy), ``clip.mp4`` (observed frames then predicted, at the model resolution),
+``predicted.mp4`` (the same frames, lossy), ``clip.mp4`` (observed frames then predicted, at the
+size of the predicted frames, ``--frames-size``: by default the checkpoint's, as the node publishes),
 ``contact_sheet.png`` (rows observed | predicted | ground truth, each frame with both hands'
 pressure grids beside it) and ``prediction.json`` (prompt, timings, MSE / PSNR against the
-ground truth at the model resolution; ``dtwm_model.prediction_io``). Without ``--checkpoint``
+ground truth at that size; ``dtwm_model.prediction_io``). Without ``--checkpoint``
 the bundled default is used.
 """
 
@@ -41,6 +42,10 @@ def configure_parser(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--seed", type=int, default=None, help="noise seed")
     parser.add_argument("--device", default="cpu", help="cpu | cuda | cuda:N")
     add_backbone_args(parser)
+    parser.add_argument("--frames-size", default="checkpoint",
+                        help="size of the predicted frames: checkpoint (default: the size the checkpoint "
+                             "names, 144x192 for the bundled model, as the node publishes), model, camera "
+                             "(the clip's own size) or HxW")
     parser.add_argument("--columns", type=int, default=6, help="frames per contact-sheet row")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
 
@@ -58,6 +63,7 @@ def run(args: argparse.Namespace) -> int:
     from tqdm.auto import tqdm
 
     from dtwm_data.clips import ClipError, ClipStore
+    from dtwm_data.frame_size import frames_hw
 
     from ..prediction_io import predict_clip
     from ..predictor import Predictor
@@ -66,6 +72,7 @@ def run(args: argparse.Namespace) -> int:
                                    "footprint_sigma": args.footprint_sigma, "tactile_scale": args.tactile_scale,
                                    "seed": args.seed}.items() if v is not None}
     try:
+        frames_hw(args.frames_size, (1, 1))  # a bad spec fails before the model loads
         store = ClipStore(args.clips)
         ids = _clip_ids(store, args)
         predictor = Predictor.from_checkpoint(args.checkpoint, args.device, **backbone_paths(args), **overrides)
@@ -74,7 +81,7 @@ def run(args: argparse.Namespace) -> int:
     failed = 0
     for clip_id in tqdm(ids, desc="predict", unit="clip", disable=args.no_progress):
         try:
-            r = predict_clip(predictor, store, clip_id, args.out, args.k, args.columns)
+            r = predict_clip(predictor, store, clip_id, args.out, args.k, args.columns, args.frames_size)
             print(f"{clip_id}: PSNR {r['psnr']:.2f} dB, {r['timings']['total']:.2f} s")
         except (ClipError, KeyError, ValueError) as exc:  # a bad clip is reported and skipped
             failed += 1

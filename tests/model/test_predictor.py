@@ -102,7 +102,8 @@ def test_predict_command_writes_video_and_contact_sheet(checkpoint_dir, tmp_path
 
     p = Predictor.from_checkpoint(checkpoint_dir, num_inference_steps=2, cache_dir=tmp_path)
     sample = make_sample(0, clip_id="Home/pour/ep/000")
-    record = predict_clip(p, FakeStore([sample]), sample.clip_id, tmp_path / "out", 12, columns=4)
+    record = predict_clip(p, FakeStore([sample]), sample.clip_id, tmp_path / "out", 12, columns=4,
+                          frames_size="model")
     folder = tmp_path / "out" / "Home__pour__ep__000"
     cap = cv2.VideoCapture(str(folder / "predicted.mp4"))
     assert int(cap.get(cv2.CAP_PROP_FRAME_COUNT)) == keys.PREDICT_FRAMES
@@ -115,6 +116,13 @@ def test_predict_command_writes_video_and_contact_sheet(checkpoint_dir, tmp_path
     again = p.predict(window_from_clip(sample, 12), 12).frames
     assert raw["frames"].dtype == np.uint8 and np.array_equal(raw["frames"], again)
     assert raw["frame_index"].tolist() == list(range(13, 49))
+    # by default at the size the checkpoint names, as the node publishes: frame K's detail kept
+    default = predict_clip(p, FakeStore([sample]), sample.clip_id, tmp_path / "default", 12, columns=4)
+    big = np.load(tmp_path / "default" / "Home__pour__ep__000" / "predicted_frames.npz")["frames"]
+    assert p.publish_hw == (144, 192) and default["frames_hw"] == [144, 192]
+    assert np.array_equal(big, p.predict(window_from_clip(sample, 12), 12, out_hw=(144, 192)).frames)
+    with pytest.raises(ValueError, match="frames size 'huge'"):
+        predict_clip(p, FakeStore([sample]), sample.clip_id, tmp_path / "bad", 12, columns=4, frames_size="huge")
 
 
 def test_several_samples_come_from_one_batched_call_with_different_noise(checkpoint_dir, tmp_path):
