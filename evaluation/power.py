@@ -132,6 +132,9 @@ def report(p: Pilot, effects: tuple[float, ...], seeds: int, relative: bool) -> 
     for effect in effects:
         delta = effect * abs(p.baseline_mean) if relative else effect
         how = f"{effect:.0%} of the control's mean" if relative else "absolute"
+        if not (np.isfinite(delta) and delta != 0):  # e.g. a control whose mean error is 0
+            lines.append(f"  - δ = {delta:.4g} ({how}): no effect to plan for, n/a")
+            continue
         seeds_text = f"{p.seeds_needed(delta)}" if np.isfinite(p.var_seed) else "n/a (one seed)"
         lines.append(f"  - δ = {delta:.4g} ({how}): clips for half-width <= δ "
                      f"**{p.clips_needed(delta, seeds)}**, for 80% power **{p.clips_needed(delta, seeds, power=0.8)}**; "

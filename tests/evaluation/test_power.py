@@ -54,6 +54,13 @@ def test_clips_needed_is_the_formula():
         p.clips_needed(0.0, 3)
 
 
+def test_a_relative_effect_of_a_zero_control_mean_is_reported_not_raised():
+    """A control whose mean error is 0 (a small stratum, a short smoke run) has no relative effect."""
+    p = power.Pilot("release_onset_err", 0.0, 0.0, 4, 2, var_clip=0.0, var_seed=0.0, var_resid=0.0)
+    lines = power.report(p, (0.05, 0.25), seeds=5, relative=True)
+    assert len(lines) == 3 and all("n/a" in line for line in lines[1:])
+
+
 def test_command_on_score_files(tmp_path, capsys):
     path = tmp_path / "pilot.csv"
     write_scores(path, [{**r, "frame_start": 13, "frame_stop": 49, "lpips_backbone": "none"}
