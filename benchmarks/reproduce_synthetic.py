@@ -303,8 +303,11 @@ def eval_all(s: Settings, run: Runner, clips: Path) -> None:
         args = ["eval", "--checkpoint", _rel(run_dir(s, variant, r)), "--clips", _rel(clips),
                 "--split", EVAL_SPLIT, "--out", _rel(out), "--model", model, "--run", str(r),
                 "--seed", str(s.eval_seed), "--threads", str(s.threads), *sets, *lp]
-        tasks.append(lambda args=args, stage=stage, note=f"{model} run {r}":
-                     (run.dtwm(args, stage, note), _mark(s, stage)))
+        def task(args=args, stage=stage, note=f"{model} run {r}"):
+            run.dtwm(args, stage, note)
+            _mark(s, stage)
+
+        tasks.append(task)
     run_jobs(tasks, s.jobs)
 
 

@@ -11,8 +11,18 @@ from __future__ import annotations
 
 import re
 
-FRAMES_SIZE_PATTERN = r"checkpoint|model|camera|[1-9][0-9]{1,3}x[1-9][0-9]{1,3}"
+HW_PATTERN = r"[1-9][0-9]{1,3}x[1-9][0-9]{1,3}"
+"""Rows x columns, e.g. 144x192."""
+FRAMES_SIZE_PATTERN = r"checkpoint|model|camera|" + HW_PATTERN
 """What a frames-size spec may be (see the module docstring)."""
+
+
+def parse_hw(text: str) -> tuple[int, int]:
+    """"HxW" (:data:`HW_PATTERN`) -> (H, W)."""
+    if not re.fullmatch(HW_PATTERN, str(text)):
+        raise ValueError(f"size {text!r}: expected HxW (e.g. 144x192)")
+    h, w = text.split("x")
+    return int(h), int(w)
 
 
 def frames_hw(frames_size: str, camera_hw: tuple[int, int],
@@ -28,5 +38,4 @@ def frames_hw(frames_size: str, camera_hw: tuple[int, int],
         return None if checkpoint_hw is None else tuple(checkpoint_hw)
     if frames_size == "camera":
         return tuple(camera_hw)
-    h, w = frames_size.split("x")
-    return int(h), int(w)
+    return parse_hw(frames_size)

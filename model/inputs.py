@@ -67,18 +67,16 @@ def frames_to_tensor(frames: np.ndarray, hw: tuple[int, int]) -> torch.Tensor:
 
 def resize_video(video: torch.Tensor, hw: tuple[int, int]) -> torch.Tensor:
     """(C, F, H0, W0) float -> (C, F, H, W), bilinear with half-pixel centres (torch's
-    ``align_corners=False``) when enlarging. On CPU one OpenCV resize per plane: 4x faster than
-    ``interpolate`` on one thread at 96x128 -> 144x192, equal to it within 1e-4."""
+    ``interpolate(..., align_corners=False)``) at any size. On CPU one OpenCV resize per plane:
+    4x faster than ``interpolate`` on one thread at 96x128 -> 144x192, equal to it within 1e-4."""
     if tuple(video.shape[-2:]) == tuple(hw):
         return video
     if video.device.type != "cpu" or video.dtype != torch.float32:
         return torch.nn.functional.interpolate(video.permute(1, 0, 2, 3), size=tuple(hw), mode="bilinear",
                                                align_corners=False).permute(1, 0, 2, 3)
     c, f, h0, w0 = video.shape
-    shrink = h0 > hw[0] or w0 > hw[1]
-    interp = cv2.INTER_AREA if shrink else cv2.INTER_LINEAR
     planes = video.contiguous().numpy().reshape(c * f, h0, w0)
-    out = np.stack([cv2.resize(p, (hw[1], hw[0]), interpolation=interp) for p in planes])
+    out = np.stack([cv2.resize(p, (hw[1], hw[0]), interpolation=cv2.INTER_LINEAR) for p in planes])
     return torch.from_numpy(out).reshape(c, f, *hw)
 
 

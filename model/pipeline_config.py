@@ -17,6 +17,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from dtwm_data import keys
+from dtwm_data.frame_size import HW_PATTERN
 from dtwm_data.config_base import ConfigBase
 from dtwm_data.config_base import check as _check
 
@@ -291,7 +292,7 @@ class SamplerConfig(ConfigBase):
 
     def __post_init__(self):
         w = "SamplerConfig"
-        _check(self.publish_size is None or re.fullmatch(r"[1-9][0-9]*x[1-9][0-9]*", str(self.publish_size)),
+        _check(self.publish_size is None or re.fullmatch(HW_PATTERN, str(self.publish_size)),
                f"{w}.publish_size", "must be HxW (e.g. 144x192) or null")
         _check(self.num_inference_steps > 0, f"{w}.num_inference_steps", "must be positive")
         _check(self.guidance_scale >= 0, f"{w}.guidance_scale", "must be >= 0")

@@ -39,8 +39,7 @@ def predict_clip(predictor, store, clip_id: str, out: Path, observed_k: int, col
 
     sample = store.load(clip_id)
     out_hw = frames_hw(frames_size, np.asarray(sample.video).shape[1:3], getattr(predictor, "publish_hw", None))
-    pred = predictor.predict(window_from_clip(sample, observed_k), observed_k,
-                             **({} if out_hw is None else {"out_hw": out_hw}))
+    pred = predictor.predict(window_from_clip(sample, observed_k), observed_k, out_hw=out_hw)
     hw = pred.frames.shape[1:3]
     video = resize_frames(np.asarray(sample.video), hw)
     truth = video[observed_k + 1:]

@@ -141,11 +141,10 @@ class Predictor:
         """The size the checkpoint asks its frames to be published at
         (``SamplerConfig.publish_size``), for an anchored model only (others always return the
         model resolution); None: the model resolution."""
+        from dtwm_data.frame_size import parse_hw
+
         size = self.cfg.sampler.publish_size
-        if size is None or not self.builder.anchored:
-            return None
-        h, w = size.split("x")
-        return int(h), int(w)
+        return None if size is None or not self.builder.anchored else parse_hw(size)
 
     def configure(self, **overrides) -> "Predictor":
         """Change sampler settings in place (same names as ``from_checkpoint``'s overrides)."""

@@ -14,3 +14,12 @@ def test_each_spec_names_its_size():
     for bad in ("big", "0x256", "144 x 192", ""):
         with pytest.raises(ValueError, match="frames size"):
             frames_hw(bad, (480, 640))
+
+
+def test_parse_hw_reads_rows_by_columns_only():
+    from dtwm_data.frame_size import parse_hw
+
+    assert parse_hw("144x192") == (144, 192)
+    for bad in ("model", "144x", "0x192", "144 x 192"):
+        with pytest.raises(ValueError, match="expected HxW"):
+            parse_hw(bad)

@@ -30,14 +30,12 @@ def test_frames_to_tensor_range_and_resize():
 def test_resize_video_is_torch_bilinear_and_to_uint8_rounds():
     g = torch.Generator().manual_seed(0)
     video = torch.rand(3, 5, 12, 16, generator=g) * 2 - 1
-    for hw in [(18, 24), (30, 37)]:
+    for hw in [(18, 24), (30, 37), (6, 8), (7, 11)]:  # enlarging and shrinking: torch's bilinear
         want = torch.nn.functional.interpolate(video.permute(1, 0, 2, 3), size=hw, mode="bilinear",
                                                align_corners=False).permute(1, 0, 2, 3)
         got = resize_video(video, hw)
         assert got.shape == (3, 5, *hw) and (got - want).abs().max() < 1e-4
     assert resize_video(video, (12, 16)) is video
-    small = resize_video(video, (6, 8))  # shrinking averages (area), as frames_to_tensor does
-    assert torch.allclose(small[:, :, 0, 0], video[:, :, :2, :2].mean(dim=(-1, -2)), atol=1e-5)
     levels = to_uint8(torch.tensor([-1.0, -0.999, 0.0, 0.5, 1.0, 3.0]).reshape(1, 1, 1, 6).expand(3, 1, 1, 6))
     assert levels.shape == (1, 1, 6, 3) and levels[0, 0, :, 0].tolist() == [0, 0, 128, 191, 255, 255]
 
