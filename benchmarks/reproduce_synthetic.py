@@ -15,8 +15,9 @@ stopped; a longer ``--budget-steps`` continues the trained runs from their check
    ``--variant-runs`` (default 3) of touchworld, vtwm, feelworld, taxel_contact and
    contact_bit. Run r of every variant uses seed ``seed + r - 1`` for the initial weights and
    for the data order / K / timestep / noise draws, so runs are paired across variants (the
-   paper's runs all start from one pretrained backbone); runs are trained seed by seed, so an
-   interrupted experiment already holds complete, paired seeds;
+   paper's runs all start from one pretrained backbone); runs go seed by seed, each seed trained
+   and then evaluated (stage 3) before the next one starts, so an interrupted experiment already
+   holds complete, paired, scored seeds (a rerun with a smaller ``--runs`` analyses them);
 3. ``dtwm eval`` of every checkpoint on the held-out split (``session_heldout``, subsampled to
    ``--eval-clips`` by ``dtwm splits``); pathway_off is each DTWM checkpoint evaluated with
    ``--set tactile_scale=0``; every model uses evaluation seed 0 (the same noise per clip);
@@ -46,6 +47,7 @@ import json
 import shlex
 import shutil
 import sys
+import threading
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -248,12 +250,20 @@ def latest_resumable(out: Path) -> Path | None:
     return max(with_state, key=trained_step, default=None)
 
 
-def train_all(s: Settings, run: Runner, clips: Path) -> None:
-    steps = s.steps()
+def training_tasks(s: Settings, run: Runner, clips: Path, seed_run: int,
+                   trained: dict[tuple[str, int], threading.Event]) -> list:
+    """The tasks training run ``seed_run`` of every variant. ``trained[(variant, run)]`` is set
+    when that run's training has ended (at once when its checkpoint already holds the budget,
+    or when every evaluation of it is recorded in ``<out>/scores``)."""
+    steps, done = s.steps(), recorded(s)
     tasks = []
     for variant, r in s.trained():
+        if r != seed_run:
+            continue
+        ended = trained.setdefault((variant, r), threading.Event())
         out = run_dir(s, variant, r)
-        if trained_step(out) >= steps:
+        if trained_step(out) >= steps or scored(s, variant, r, done):
+            ended.set()
             continue
         common = ["--clips", _rel(clips), "--out", _rel(out), "--steps", str(steps), "--no-progress"]
         resume = latest_resumable(out)
@@ -264,12 +274,60 @@ def train_all(s: Settings, run: Runner, clips: Path) -> None:
         else:
             args = ["train", "--config", _rel(variant_config(s, variant)), *common,
                     "--batch-size", str(s.batch_size), "--seed", str(s.run_seed(r))]
-        tasks.append(lambda r=r, args=args, key=f"train/{variant}/run{r}", note=note:
-                     run.train(s.run_seed(r), args, key, note))
-    run_jobs(tasks, s.jobs)
+
+        def task(r=r, args=args, key=f"train/{variant}/run{r}", note=note, ended=ended):
+            try:
+                run.train(s.run_seed(r), args, key, note)
+            finally:  # a failed training releases its evaluations too: they raise, not hang
+                ended.set()
+
+        tasks.append(task)
+    return tasks
 
 
 # ---------------------------------------------------------------------------- evaluation
+RECORD = "recorded.json"  # <out>/scores/: the evaluations whose CSVs there count on resume
+
+
+def fingerprint(s: Settings) -> dict:
+    """The settings that decide the scores (not where they go or how many run at once)."""
+    skip = ("out", "work", "jobs", "threads", "runs", "variant_runs", "variants")  # which, not how
+    return {k: v for k, v in s.to_dict().items() if k not in skip}
+
+
+def recorded(s: Settings) -> dict[str, str]:
+    """Stage -> time of every evaluation whose per-clip CSV in ``<out>/scores`` was written by
+    an experiment with these settings: a rerun on a fresh machine (the work folder gone) skips
+    them, and the trainings whose every evaluation is recorded."""
+    path = s.out / "scores" / RECORD
+    if not path.is_file():
+        return {}
+    doc = json.loads(path.read_text())
+    return doc["stages"] if doc.get("settings") == fingerprint(s) else {}
+
+
+_record_lock = threading.Lock()
+
+
+def record_scores(s: Settings, stage: str, src: Path, kept: str) -> None:
+    with _record_lock:
+        (s.out / "scores").mkdir(parents=True, exist_ok=True)
+        shutil.copy(src, s.out / "scores" / kept)
+        stages = {**recorded(s), stage: time.strftime("%Y-%m-%dT%H:%M:%S")}
+        doc = {"settings": fingerprint(s), "stages": stages}
+        (s.out / "scores" / RECORD).write_text(json.dumps(doc, indent=2, default=str) + "\n")
+
+
+def eval_stage(s: Settings, model: str, r: int) -> str:
+    return f"eval/step{s.steps()}/{model}/run{r}"
+
+
+def scored(s: Settings, variant: str, r: int, done: dict[str, str]) -> bool:
+    """Every evaluation of checkpoint (variant, r) is recorded in ``<out>/scores``."""
+    stages = [eval_stage(s, m, rr) for m, v, rr, _ in s.evaluations() if (v, rr) == (variant, r)]
+    return bool(stages) and all(st in done for st in stages)
+
+
 def eval_dir(s: Settings, model: str, r: int) -> Path:
     return s.work / "eval" / f"step{s.steps()}" / model / f"run{r}"
 
@@ -288,47 +346,68 @@ def lpips_args(s: Settings) -> list[str]:
         return ["--random-lpips-backbone"]
 
 
-def eval_all(s: Settings, run: Runner, clips: Path) -> None:
-    lp = lpips_args(s)
+def evaluation_tasks(s: Settings, run: Runner, clips: Path, seed_run: int,
+                     trained: dict[tuple[str, int], threading.Event]) -> list:
+    """The tasks evaluating run ``seed_run`` of every model; each waits for its training's
+    event and copies its per-clip scores to ``<out>/scores`` as soon as it ends, so a stopped
+    experiment's finished evaluations are already in the committable folder."""
+    lp, done = lpips_args(s), recorded(s)
     tasks = []
     for model, variant, r, extra in s.evaluations():
         out = eval_dir(s, model, r)
-        stage = f"eval/step{s.steps()}/{model}/run{r}"
-        if _done(s, stage).exists():
+        stage = eval_stage(s, model, r)
+        if r != seed_run or stage in done:
             continue
         settings = {**s.sampler_settings(), **extra}
         sets = [a for k, v in settings.items() for a in ("--set", f"{k}={json.dumps(v)}")]
         if s.blur_check and model == "dtwm":
             sets += ["--blur-sigmas", str(BLUR_SIGMA)]
-        args = ["eval", "--checkpoint", _rel(run_dir(s, variant, r)), "--clips", _rel(clips),
+        ckpt = run_dir(s, variant, r)
+        args = ["eval", "--checkpoint", _rel(ckpt), "--clips", _rel(clips),
                 "--split", EVAL_SPLIT, "--out", _rel(out), "--model", model, "--run", str(r),
                 "--seed", str(s.eval_seed), "--threads", str(s.threads), *sets, *lp]
-        def task(args=args, stage=stage, note=f"{model} run {r}"):
-            run.dtwm(args, stage, note)
-            _mark(s, stage)
+
+        def task(args=args, stage=stage, note=f"{model} run {r}", out=out, ckpt=ckpt,
+                 ended=trained[(variant, r)], kept=f"{model}_run{r}.csv"):
+            ended.wait()
+            if not _done(s, stage).exists() and trained_step(ckpt) < s.steps():
+                raise SystemExit(f"reproduce_synthetic: {stage}: {ckpt} did not reach {s.steps()} steps")
+            if not _done(s, stage).exists():
+                run.dtwm(args, stage, note)
+                _mark(s, stage)
+            record_scores(s, stage, out / "scores.csv", kept)
 
         tasks.append(task)
-    run_jobs(tasks, s.jobs)
+    return tasks
+
+
+def schedule(s: Settings, run: Runner, clips: Path) -> list:
+    """Every training and evaluation, seed by seed: run r's trainings, then its evaluations.
+
+    ``run_jobs`` starts tasks in this order, so an evaluation only ever waits for a training
+    that has already started; with ``--jobs 2`` the next trainings fill the cores while a seed's
+    evaluations run, and with ``--jobs 1`` each seed is scored before the next one is trained."""
+    trained: dict[tuple[str, int], threading.Event] = {}
+    tasks = []
+    for r in range(1, max(s.runs, s.variant_runs) + 1):
+        tasks += training_tasks(s, run, clips, r, trained)
+        tasks += evaluation_tasks(s, run, clips, r, trained)
+    return tasks
 
 
 def collect_scores(s: Settings, analysis_only: bool = False) -> list[Path]:
-    """Copy every evaluation's per-clip ``scores.csv`` to ``<out>/scores/<model>_run<r>.csv``.
+    """The per-clip CSVs of every evaluation of the experiment, ``<out>/scores/<model>_run<r>.csv``
+    (each one copied there, and recorded, when its evaluation ended).
 
     With ``analysis_only`` the score files already in ``<out>/scores`` stand for evaluations
     whose work folder is gone (the committed per-clip CSVs are the experiment's record)."""
-    dest = s.out / "scores"
-    if dest.exists() and not analysis_only:
-        shutil.rmtree(dest)
-    dest.mkdir(parents=True, exist_ok=True)
-    paths = []
+    done, paths = recorded(s), []
     for model, _, r, _ in s.evaluations():
-        src, kept = eval_dir(s, model, r) / "scores.csv", dest / f"{model}_run{r}.csv"
-        if src.is_file():
-            paths.append(Path(shutil.copy(src, kept)))
-        elif analysis_only and kept.is_file():
+        kept = s.out / "scores" / f"{model}_run{r}.csv"
+        if kept.is_file() and (analysis_only or eval_stage(s, model, r) in done):
             paths.append(kept)
         else:
-            raise SystemExit(f"reproduce_synthetic: {src} missing (evaluation did not finish)")
+            raise SystemExit(f"reproduce_synthetic: {kept} missing (evaluation did not finish)")
     return paths
 
 
@@ -550,8 +629,7 @@ def main(argv: list[str] | None = None) -> int:
         if analysis_only else f"{s.steps()} steps, {s.runs} runs of DTWM/control, {s.variant_runs} of the others"))
     clips = s.work / "clips" if analysis_only else prepare_data(s, run)
     if not analysis_only:
-        train_all(s, run, clips)
-        eval_all(s, run, clips)
+        run_jobs(schedule(s, run, clips), s.jobs)
     result = write_outputs(s, run, clips, started, analysis_only, effects)
     print(f"\n{(s.out / 'claims.md').read_text()}")
     n = sum(len(e["results"]) for g in result["groups"].values() for e in g)

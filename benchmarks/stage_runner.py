@@ -1,8 +1,9 @@
 """The experiment driver's commands: each one recorded as typed and timed, several at once.
 
 ``reproduce_synthetic`` runs every stage through a :class:`Runner`, which appends the command to
-``<out>/commands.sh`` and its wall time to ``<work>/.done/timings.json`` (accumulated over
-resumed sessions), and marks a finished stage with ``<work>/.done/<stage>`` so a rerun skips it.
+``<out>/commands.sh`` and its wall time to ``<out>/timings.json`` (accumulated over resumed
+sessions, and committed with the results, so the wall times survive a lost work folder), and
+marks a finished stage with ``<work>/.done/<stage>`` so a rerun skips it.
 """
 
 from __future__ import annotations
@@ -36,7 +37,7 @@ class Runner:
     def __init__(self, out: Path, work: Path, threads: int, train_module: str):
         self.threads, self.train_module = threads, train_module
         self.log_path = Path(out) / "commands.sh"
-        self.timings_path = Path(work) / ".done" / "timings.json"
+        self.timings_path = Path(out) / "timings.json"
         self.timings: dict[str, float] = (json.loads(self.timings_path.read_text())
                                           if self.timings_path.is_file() else {})
         self._lock = threading.Lock()  # --jobs > 1: commands record and time from several threads

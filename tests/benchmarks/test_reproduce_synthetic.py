@@ -117,3 +117,108 @@ def test_jobs_run_together_in_order_and_stop_after_a_failure():
     assert rs.readme_flags(s).endswith("--threads 1 --jobs 2")
     with pytest.raises(ValueError, match="--jobs >= 1"):
         rs.Settings(out=Path("o"), work=Path("w"), jobs=0)
+
+
+class _FakeRunner:
+    """Stands in for the driver's Runner: a training writes a finished checkpoint (or fails for
+    the keys in ``fail``), an evaluation writes a scores.csv naming its stage; both are logged."""
+
+    fail: set[str] = set()
+
+    def __init__(self, *args):
+        self.timings, self.order, self.scored_at = {}, [], {}
+
+    def record(self, *args):
+        pass
+
+    def train(self, seed, args, key, note=""):
+        out = Path(args[args.index("--out") + 1])
+        scores = out.parents[2].parent / "o" / "scores"  # <tmp>/w/runs/<v>/run<r> -> <tmp>/o
+        self.scored_at[key] = sorted(p.name for p in scores.glob("*.csv"))
+        if key in self.fail:
+            raise SystemExit(f"stage {key!r} failed")
+        out.mkdir(parents=True, exist_ok=True)
+        (out / "model.safetensors").write_bytes(b"")
+        (out / "trainer_state.json").write_text(json.dumps({"step": 5}))
+        self.order.append(key)
+
+    def dtwm(self, args, key, note=""):
+        out = Path(args[args.index("--out") + 1])
+        out.mkdir(parents=True, exist_ok=True)
+        (out / "scores.csv").write_text(f"{key}\n")
+        self.order.append(key)
+
+
+def _fake_experiment(tmp_path, monkeypatch, jobs: int, fail=(), runs: int = 2):
+    s = rs.Settings(out=tmp_path / "o", work=tmp_path / "w", runs=runs, variant_runs=1, jobs=jobs,
+                    variants=("dtwm", "control", "touchworld", "pathway_off"), budget_steps=5,
+                    blur_check=False)
+    runners = []
+    monkeypatch.setattr(_FakeRunner, "fail", set(fail))
+    monkeypatch.setattr(rs, "Runner", lambda *a: runners.append(_FakeRunner()) or runners[-1])
+    monkeypatch.setattr(rs, "prepare_data", lambda s, run: s.work / "clips")
+    monkeypatch.setattr(rs, "lpips_args", lambda s: [])
+    monkeypatch.setattr(rs, "parse_args", lambda argv: (s, False, ()))
+    monkeypatch.setattr(rs, "write_outputs", lambda *a, **k: {"groups": {}})
+    s.out.mkdir(parents=True, exist_ok=True)
+    (s.out / "claims.md").write_text("claims\n")
+    return s, runners
+
+
+SEED1 = ["train/dtwm/run1", "train/control/run1", "train/touchworld/run1", "eval/step5/dtwm/run1",
+         "eval/step5/control/run1", "eval/step5/touchworld/run1", "eval/step5/pathway_off/run1"]
+SEED2 = ["train/dtwm/run2", "train/control/run2", "eval/step5/dtwm/run2", "eval/step5/control/run2",
+         "eval/step5/pathway_off/run2"]
+
+
+def test_each_seed_is_trained_and_scored_before_the_next_starts(tmp_path, monkeypatch):
+    """One job at a time: a stop at any point leaves complete, paired seeds whose per-clip
+    scores are already in ``--out``."""
+    s, runners = _fake_experiment(tmp_path, monkeypatch, jobs=1)
+    assert rs.main([]) == 0
+    assert runners[0].order == SEED1 + SEED2
+    assert runners[0].scored_at["train/dtwm/run2"] == ["control_run1.csv", "dtwm_run1.csv",
+                                                      "pathway_off_run1.csv", "touchworld_run1.csv"]
+    assert (s.out / "scores" / "pathway_off_run2.csv").read_text() == "eval/step5/pathway_off/run2\n"
+
+
+def test_two_jobs_evaluate_only_trained_checkpoints_and_a_failed_training_stops_the_run(
+        tmp_path, monkeypatch):
+    s, runners = _fake_experiment(tmp_path, monkeypatch, jobs=2)
+    assert rs.main([]) == 0
+    order = runners[0].order
+    assert sorted(order) == sorted(SEED1 + SEED2)
+    for key in order:  # every evaluation after its checkpoint's training
+        if key.startswith("eval/"):
+            model, r = key.split("/")[2:]
+            trained = "dtwm" if model == "pathway_off" else model
+            assert order.index(f"train/{trained}/{r}") < order.index(key)
+
+    s, runners = _fake_experiment(tmp_path / "f", monkeypatch, jobs=2, fail={"train/control/run1"})
+    with pytest.raises(SystemExit, match="control/run1"):
+        rs.main([])
+    assert "eval/step5/control/run1" not in runners[0].order  # released, raised, never run
+    assert not any(k.endswith("run2") for k in runners[0].order)
+
+
+def test_a_fresh_machine_resumes_from_the_committed_scores(tmp_path, monkeypatch):
+    """The work folder (corpus, checkpoints) is lost with the machine; the scores in ``--out``
+    are committed. A rerun with one more seed trains and scores only that seed; scores written
+    with other settings do not count."""
+    import shutil
+
+    _fake_experiment(tmp_path, monkeypatch, jobs=1)
+    assert rs.main([]) == 0
+    shutil.rmtree(tmp_path / "w")
+    s, runners = _fake_experiment(tmp_path, monkeypatch, jobs=2, runs=3)
+    assert rs.main([]) == 0
+    assert sorted(runners[0].order) == ["eval/step5/control/run3", "eval/step5/dtwm/run3",
+                                        "eval/step5/pathway_off/run3", "train/control/run3",
+                                        "train/dtwm/run3"]
+    assert len(rs.collect_scores(s)) == 3 * 3 + 1  # dtwm, control, pathway_off x 3 + touchworld
+
+    shutil.rmtree(tmp_path / "w")
+    s, runners = _fake_experiment(tmp_path, monkeypatch, jobs=1, runs=1)
+    s.eval_clips = 12  # another held-out set: nothing recorded counts
+    assert rs.main([]) == 0
+    assert runners[0].order == SEED1

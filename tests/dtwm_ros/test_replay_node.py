@@ -179,10 +179,18 @@ def test_replay_publishes_every_message_with_original_bytes(bag, ros_context, tm
         rx.close()
 
 
-def test_loop_restarts_and_sigint_exits_cleanly(bag, ros_context):
-    frames = len(bag_records(bag)["/camera/image_raw"])
+def test_loop_restarts_and_sigint_exits_cleanly(bag, ros_context, tmp_path):
+    want = bag_records(bag)
+    frames = len(want["/camera/image_raw"])
     rx = Receiver(ros_context, bag)
-    proc = start_replay(bag, "--rate", "4", "--loop", "--start-offset", "0.5")
+    # At a restart the next pass's first frame is due with the last pass's last one, and the
+    # player reopens the bag in between, so the frames after it go out in a burst: a starved
+    # receiver (two loaded CI cores) lost that first frame from a depth-10 reliable history. A
+    # history deeper than a pass, as in the full-delivery test, tests the loop, not the load.
+    overrides = tmp_path / "qos.yaml"
+    overrides.write_text("".join(f"{t}:\n  depth: 100\n" for t in want if t != "/task"))
+    proc = start_replay(bag, "--rate", "4", "--loop", "--start-offset", "0.5",
+                        "--qos-profile-overrides-path", str(overrides))
     try:
         assert rx.spin_until(lambda: len(rx.got.get("/camera/image_raw", ())) > frames, 40), \
             f"no second pass: {_counts(rx)}\n{stop(proc)}"
@@ -199,7 +207,7 @@ def test_loop_restarts_and_sigint_exits_cleanly(bag, ros_context):
         per_pass = backs[0]
         assert stamps[:per_pass] == stamps[per_pass:2 * per_pass] or len(stamps) < 2 * per_pass
         # the task was recorded before the offset; it is still published (transient local)
-        assert rx.data("/task") and same_payload(rx.data("/task")[0], bag_records(bag)["/task"][0])
+        assert rx.data("/task") and same_payload(rx.data("/task")[0], want["/task"][0])
     finally:
         stop(proc)
         rx.close()

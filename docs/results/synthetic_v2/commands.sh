@@ -1,0 +1,29 @@
+# --- 2026-12-22T02:38:02: 1200 steps, 5 runs of DTWM/control, 3 of the others
+# synthetic corpus
+OMP_NUM_THREADS=2 dtwm synth --out /work/runs/synthetic_v2_work/corpus --episodes 60 --seed 0 --frames-per-episode 150:400 --overwrite
+# 49-frame clips
+OMP_NUM_THREADS=2 dtwm clips --corpus /work/runs/synthetic_v2_work/corpus --out /work/runs/synthetic_v2_work/clips --overwrite --no-progress
+# splits; the held-out split is subsampled to 40 clips
+OMP_NUM_THREADS=2 dtwm splits --clips /work/runs/synthetic_v2_work/clips --seed 0 --session-heldout-max-clips 40
+# channel statistics (train reads <clips>/channel_stats.json) and contact table
+OMP_NUM_THREADS=2 dtwm stats --clips /work/runs/synthetic_v2_work/clips --out /work/runs/synthetic_v2_work/clips --no-progress
+# dtwm run 1: seed 0
+OMP_NUM_THREADS=2 python -m benchmarks.reproduce_synthetic seeded-train --init-seed 0 -- train --config /work/runs/synthetic_v2_work/configs/tiny-dtwm.json --clips /work/runs/synthetic_v2_work/clips --out /work/runs/synthetic_v2_work/runs/dtwm/run1 --steps 1200 --no-progress --batch-size 2 --seed 0
+# --- 2026-12-22T02:45:13: 1200 steps, 5 runs of DTWM/control, 3 of the others
+# dtwm run 1: seed 0
+OMP_NUM_THREADS=2 python -m benchmarks.reproduce_synthetic seeded-train --init-seed 0 -- train --config /work/runs/synthetic_v2_work/configs/tiny-dtwm.json --clips /work/runs/synthetic_v2_work/clips --out /work/runs/synthetic_v2_work/runs/dtwm/run1 --steps 1200 --no-progress --batch-size 2 --seed 0
+# --- 2026-12-22T02:50:03: 1200 steps, 5 runs of DTWM/control, 3 of the others
+# dtwm run 1: seed 0 (resumed from step 500)
+OMP_NUM_THREADS=1 python -m benchmarks.reproduce_synthetic seeded-train --init-seed 0 -- train --resume /work/runs/synthetic_v2_work/runs/dtwm/run1/checkpoints/step-000500 --clips /work/runs/synthetic_v2_work/clips --out /work/runs/synthetic_v2_work/runs/dtwm/run1 --steps 1200 --no-progress
+# control run 1: seed 0
+OMP_NUM_THREADS=1 python -m benchmarks.reproduce_synthetic seeded-train --init-seed 0 -- train --config /work/runs/synthetic_v2_work/configs/tiny-control.json --clips /work/runs/synthetic_v2_work/clips --out /work/runs/synthetic_v2_work/runs/control/run1 --steps 1200 --no-progress --batch-size 2 --seed 0
+# touchworld run 1: seed 0
+OMP_NUM_THREADS=1 python -m benchmarks.reproduce_synthetic seeded-train --init-seed 0 -- train --config /work/runs/synthetic_v2_work/configs/tiny-touchworld.json --clips /work/runs/synthetic_v2_work/clips --out /work/runs/synthetic_v2_work/runs/touchworld/run1 --steps 1200 --no-progress --batch-size 2 --seed 0
+# vtwm run 1: seed 0
+OMP_NUM_THREADS=1 python -m benchmarks.reproduce_synthetic seeded-train --init-seed 0 -- train --config /work/runs/synthetic_v2_work/configs/tiny-vtwm.json --clips /work/runs/synthetic_v2_work/clips --out /work/runs/synthetic_v2_work/runs/vtwm/run1 --steps 1200 --no-progress --batch-size 2 --seed 0
+# --- 2026-12-22T03:01:43: moved to --out docs/results/synthetic_v2 (the runner now records scores and timings there); same experiment, resumed
+# --- 2026-12-22T03:01:44: 1200 steps, 5 runs of DTWM/control, 3 of the others
+# touchworld run 1: seed 0 (resumed from step 500)
+OMP_NUM_THREADS=1 python -m benchmarks.reproduce_synthetic seeded-train --init-seed 0 -- train --resume /work/runs/synthetic_v2_work/runs/touchworld/run1/checkpoints/step-000500 --clips /work/runs/synthetic_v2_work/clips --out /work/runs/synthetic_v2_work/runs/touchworld/run1 --steps 1200 --no-progress
+# vtwm run 1: seed 0 (resumed from step 500)
+OMP_NUM_THREADS=1 python -m benchmarks.reproduce_synthetic seeded-train --init-seed 0 -- train --resume /work/runs/synthetic_v2_work/runs/vtwm/run1/checkpoints/step-000500 --clips /work/runs/synthetic_v2_work/clips --out /work/runs/synthetic_v2_work/runs/vtwm/run1 --steps 1200 --no-progress
