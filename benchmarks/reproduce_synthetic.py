@@ -1,12 +1,16 @@
 """The paper's comparisons reproduced on the synthetic corpus, end to end, by one command.
 
-    python -m benchmarks.reproduce_synthetic --out docs/results/synthetic_v2 --budget-steps 4000
-    python -m benchmarks.reproduce_synthetic --out docs/results/synthetic_v2 --budget-steps 6000  # continues
+    python -m benchmarks.reproduce_synthetic --out docs/results/synthetic_v2 --budget-steps 1200 \
+        --jobs 2 --threads 1                                       # issue #11's run, resumable
+    python -m benchmarks.reproduce_synthetic --out docs/results/synthetic_v2 --budget-steps 1200 \
+        --runs 2 --variant-runs 2        # analyses the first two seeds (finished stages skipped)
     python -m benchmarks.reproduce_synthetic --out /tmp/smoke --variants dtwm control --runs 1 \\
         --budget-steps 20 --episodes 8 --eval-clips 4 --sample-steps 4                # smoke
 
 Stages (each one skipped when it already finished, so an interrupted run resumes where it
-stopped; a longer ``--budget-steps`` continues the trained runs from their checkpoints):
+stopped; a longer ``--budget-steps`` continues the trained runs from their checkpoints). An
+evaluation's per-clip scores are recorded in ``<out>/scores`` when it ends: on a fresh machine
+(the ``--work`` folder gone) a rerun skips the recorded evaluations and their trainings:
 
 1. ``dtwm synth`` (``--synth-arg`` passes options of the world through) -> ``dtwm clips`` ->
    ``dtwm splits`` -> ``dtwm stats`` under ``--work``;
