@@ -386,16 +386,21 @@ def evaluation_tasks(s: Settings, run: Runner, clips: Path, seed_run: int,
 
 
 def schedule(s: Settings, run: Runner, clips: Path) -> list:
-    """Every training and evaluation, seed by seed: run r's trainings, then its evaluations.
+    """Every training and evaluation: first DTWM and the control (the claim every other one
+    leans on, and the one given the most seeds), then the other variants, each seed by seed:
+    seed r's trainings, then its evaluations (pathway_off with DTWM's).
 
     ``run_jobs`` starts tasks in this order, so an evaluation only ever waits for a training
     that has already started; with ``--jobs 2`` the next trainings fill the cores while a seed's
-    evaluations run, and with ``--jobs 1`` each seed is scored before the next one is trained."""
+    evaluations run, and with ``--jobs 1`` each seed is scored before the next one is trained.
+    A stopped experiment therefore holds the most seeds of the main comparison."""
     trained: dict[tuple[str, int], threading.Event] = {}
     tasks = []
-    for r in range(1, max(s.runs, s.variant_runs) + 1):
-        tasks += training_tasks(s, run, clips, r, trained)
-        tasks += evaluation_tasks(s, run, clips, r, trained)
+    for group, runs in (((*TRAINED_MANY, PATHWAY_OFF), s.runs), (TRAINED_ONCE, s.variant_runs)):
+        part = dataclasses.replace(s, variants=tuple(v for v in s.variants if v in group))
+        for r in range(1, runs + 1):
+            tasks += training_tasks(part, run, clips, r, trained)
+            tasks += evaluation_tasks(part, run, clips, r, trained)
     return tasks
 
 

@@ -165,20 +165,21 @@ def _fake_experiment(tmp_path, monkeypatch, jobs: int, fail=(), runs: int = 2):
     return s, runners
 
 
-SEED1 = ["train/dtwm/run1", "train/control/run1", "train/touchworld/run1", "eval/step5/dtwm/run1",
-         "eval/step5/control/run1", "eval/step5/touchworld/run1", "eval/step5/pathway_off/run1"]
-SEED2 = ["train/dtwm/run2", "train/control/run2", "eval/step5/dtwm/run2", "eval/step5/control/run2",
-         "eval/step5/pathway_off/run2"]
+MAIN1 = ["train/dtwm/run1", "train/control/run1", "eval/step5/dtwm/run1", "eval/step5/control/run1",
+         "eval/step5/pathway_off/run1"]
+MAIN2 = [k.replace("run1", "run2") for k in MAIN1]
+OTHER1 = ["train/touchworld/run1", "eval/step5/touchworld/run1"]
 
 
 def test_each_seed_is_trained_and_scored_before_the_next_starts(tmp_path, monkeypatch):
-    """One job at a time: a stop at any point leaves complete, paired seeds whose per-clip
-    scores are already in ``--out``."""
+    """One job at a time: DTWM and the control first, then the other variants, seed by seed; a
+    stop at any point leaves complete, paired seeds whose per-clip scores are already in
+    ``--out``."""
     s, runners = _fake_experiment(tmp_path, monkeypatch, jobs=1)
     assert rs.main([]) == 0
-    assert runners[0].order == SEED1 + SEED2
+    assert runners[0].order == MAIN1 + MAIN2 + OTHER1
     assert runners[0].scored_at["train/dtwm/run2"] == ["control_run1.csv", "dtwm_run1.csv",
-                                                      "pathway_off_run1.csv", "touchworld_run1.csv"]
+                                                      "pathway_off_run1.csv"]
     assert (s.out / "scores" / "pathway_off_run2.csv").read_text() == "eval/step5/pathway_off/run2\n"
 
 
@@ -187,7 +188,7 @@ def test_two_jobs_evaluate_only_trained_checkpoints_and_a_failed_training_stops_
     s, runners = _fake_experiment(tmp_path, monkeypatch, jobs=2)
     assert rs.main([]) == 0
     order = runners[0].order
-    assert sorted(order) == sorted(SEED1 + SEED2)
+    assert sorted(order) == sorted(MAIN1 + MAIN2 + OTHER1)
     for key in order:  # every evaluation after its checkpoint's training
         if key.startswith("eval/"):
             model, r = key.split("/")[2:]
@@ -198,7 +199,7 @@ def test_two_jobs_evaluate_only_trained_checkpoints_and_a_failed_training_stops_
     with pytest.raises(SystemExit, match="control/run1"):
         rs.main([])
     assert "eval/step5/control/run1" not in runners[0].order  # released, raised, never run
-    assert not any(k.endswith("run2") for k in runners[0].order)
+    assert not any(k.endswith("run2") or "touchworld" in k for k in runners[0].order)
 
 
 def test_a_fresh_machine_resumes_from_the_committed_scores(tmp_path, monkeypatch):
@@ -221,4 +222,4 @@ def test_a_fresh_machine_resumes_from_the_committed_scores(tmp_path, monkeypatch
     s, runners = _fake_experiment(tmp_path, monkeypatch, jobs=1, runs=1)
     s.eval_clips = 12  # another held-out set: nothing recorded counts
     assert rs.main([]) == 0
-    assert runners[0].order == SEED1
+    assert runners[0].order == MAIN1 + OTHER1

@@ -27,3 +27,11 @@ OMP_NUM_THREADS=1 python -m benchmarks.reproduce_synthetic seeded-train --init-s
 OMP_NUM_THREADS=1 python -m benchmarks.reproduce_synthetic seeded-train --init-seed 0 -- train --resume /work/runs/synthetic_v2_work/runs/touchworld/run1/checkpoints/step-000500 --clips /work/runs/synthetic_v2_work/clips --out /work/runs/synthetic_v2_work/runs/touchworld/run1 --steps 1200 --no-progress
 # vtwm run 1: seed 0 (resumed from step 500)
 OMP_NUM_THREADS=1 python -m benchmarks.reproduce_synthetic seeded-train --init-seed 0 -- train --resume /work/runs/synthetic_v2_work/runs/vtwm/run1/checkpoints/step-000500 --clips /work/runs/synthetic_v2_work/clips --out /work/runs/synthetic_v2_work/runs/vtwm/run1 --steps 1200 --no-progress
+# feelworld run 1: seed 0
+OMP_NUM_THREADS=1 python -m benchmarks.reproduce_synthetic seeded-train --init-seed 0 -- train --config /work/runs/synthetic_v2_work/configs/tiny-feelworld.json --clips /work/runs/synthetic_v2_work/clips --out /work/runs/synthetic_v2_work/runs/feelworld/run1 --steps 1200 --no-progress --batch-size 2 --seed 0
+# --- 2026-12-22T03:06:50: restarted with DTWM and the control first (schedule order), same experiment
+# --- 2026-12-22T03:06:51: 1200 steps, 5 runs of DTWM/control, 3 of the others
+# control run 1
+OMP_NUM_THREADS=1 dtwm eval --checkpoint /work/runs/synthetic_v2_work/runs/control/run1 --clips /work/runs/synthetic_v2_work/clips --split session_heldout --out /work/runs/synthetic_v2_work/eval/step1200/control/run1 --model control --run 1 --seed 0 --threads 1 --random-lpips-backbone
+# dtwm run 1
+OMP_NUM_THREADS=1 dtwm eval --checkpoint /work/runs/synthetic_v2_work/runs/dtwm/run1 --clips /work/runs/synthetic_v2_work/clips --split session_heldout --out /work/runs/synthetic_v2_work/eval/step1200/dtwm/run1 --model dtwm --run 1 --seed 0 --threads 1 --blur-sigmas 3.0 --random-lpips-backbone
