@@ -164,3 +164,47 @@ def versions() -> dict:
     return {"python": platform.python_version(), "torch": torch.__version__,
             "diffusers": diffusers.__version__, "numpy": np.__version__, "platform": platform.platform(),
             "cpus": os.cpu_count(), "git_commit": commit}
+
+
+HELD_METRICS = (("psnr", 1), ("ssim", 1), ("hand_iou", 1), ("hand_track_px", -1), ("lpips", -1))
+"""(metric, +1 when higher is better) of the held-frame comparison."""
+
+
+def held_frame_lines(table, held, split: str, labels: dict, strata: dict[str, str] | None) -> list[str]:
+    """Every model (its runs averaged per clip) minus the held frame, clip-paired with the
+    protocol's 95% interval, on all clips and on the touch-relevant ones."""
+    from dtwm_eval.claims import column
+    from dtwm_eval.stats import mean_difference_ci, paired
+
+    touch = {c for c, v in (strata or {}).items() if v == "touch_relevant"}
+    lines = ["", "## Against the held frame (frame K repeated at the clip's resolution, no model)", "",
+             "Model − held frame, each model's runs averaged per clip, clip-paired 95% interval; "
+             "**bold** when the model is better with the interval excluding 0, *(worse)* when it "
+             "is worse with the interval excluding 0. Models predict at their own resolution "
+             "(96 x 128 for the tiny preset) and are upsampled to the scored 320 x 432, as `dtwm eval` "
+             "does; the held frame is at the clip's resolution.", ""]
+    for name, ids in (("all clips", None), ("touch-relevant clips", touch or None)):
+        if name != "all clips" and ids is None:
+            continue
+        cols = [(m, sign, column(table, m), column(held, m)) for m, sign in HELD_METRICS]
+        cols = [c for c in cols if c[2] and c[3]]
+        lines += [f"{name}:", "", "| model | " + " | ".join(c[2] for c in cols) + " |",
+                  "| --- |" + " --- |" * len(cols)]
+        for model in table.models():
+            cells = []
+            for m, sign, col, hcol in cols:
+                a = table.per_clip(col, model, split)
+                b = held.per_clip(hcol, "held_frame", split)
+                if ids is not None:
+                    a, b = {k: v for k, v in a.items() if k in ids}, {k: v for k, v in b.items() if k in ids}
+                _, va, vb = paired(a, b)
+                ci = mean_difference_ci(va - vb)
+                text = f"{ci.mean:+.3f} [{ci.low:+.3f}, {ci.high:+.3f}]"
+                better = ci.low > 0 if sign > 0 else ci.high < 0
+                worse = ci.high < 0 if sign > 0 else ci.low > 0
+                cells.append(f"**{text}**" if better else f"{text} *(worse)*" if worse else text)
+            lines.append(f"| {labels.get(model, model)} | " + " | ".join(cells) + " |")
+        means = [f"{c[2]} {np.mean([v for k, v in held.per_clip(c[3], 'held_frame', split).items() if ids is None or k in ids]):.3f}"
+                 for c in cols]
+        lines += ["", "Held frame means: " + ", ".join(means) + ".", ""]
+    return lines

@@ -1,5 +1,7 @@
 """``dtwm eval --checkpoint C --clips DIR --split S --out DIR``: predict and score a split.
 
+``--baseline held_frame`` scores a forecast without a model (``dtwm_eval.baselines``) instead.
+
 Sharded across processes with accelerate (``accelerate launch --multi_gpu --num_processes N
 -m dtwm_ros.cli eval ...``; on a machine without CUDA the processes join over gloo on the CPU):
 each process takes every N-th clip and writes ``<out>/shards/rank<i>.csv``; rerunning resumes
@@ -19,6 +21,7 @@ from pathlib import Path
 
 from dtwm_model.commands.backbone_args import add_backbone_args, backbone_paths
 
+from ..baselines import BASELINES
 from ..evaluate import EvalJob, evaluate_clips, merge_shards, scored_keys, shard, shard_path
 from ..io import ClipCacheGroundTruth
 from ..scores import ScoreWriter
@@ -36,8 +39,11 @@ def _setting(text: str) -> tuple[str, object]:
 
 
 def configure_parser(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--checkpoint", required=True,
-                   help="checkpoint folder ('default' = the bundled tiny checkpoint)")
+    who = p.add_mutually_exclusive_group(required=True)
+    who.add_argument("--checkpoint", help="checkpoint folder ('default' = the bundled tiny checkpoint)")
+    who.add_argument("--baseline", choices=sorted(BASELINES),
+                     help="a forecast without a model instead (held_frame: frame K held at the clip's "
+                          "resolution)")
     p.add_argument("--clips", type=Path, required=True, help="clip cache (with splits/)")
     p.add_argument("--split", required=True, help="split list of the clip cache (e.g. heldout_episodes)")
     p.add_argument("--out", type=Path, required=True, help="output folder (shards/, scores.csv)")
@@ -56,6 +62,8 @@ def configure_parser(p: argparse.ArgumentParser) -> None:
 
 
 def _load_predictor(args, device):
+    if args.baseline:
+        return BASELINES[args.baseline]()
     try:
         from dtwm_model.predictor import Predictor
     except ImportError as e:
@@ -77,7 +85,8 @@ def run(args) -> int:
     device = args.device or str(state.device)
     source = ClipCacheGroundTruth(args.clips)
     ids = source.clip_ids(args.split)[: args.limit]
-    model = args.model or (Path(args.checkpoint).resolve().name if args.checkpoint != "default" else "default")
+    model = args.model or args.baseline or (
+        Path(args.checkpoint).resolve().name if args.checkpoint != "default" else "default")
     job = EvalJob(model=model, run=args.run, split=args.split, seed=args.seed,
                   save_dir=args.out / "predictions" if args.save_predictions else None)
     args.out.mkdir(parents=True, exist_ok=True)
@@ -102,7 +111,7 @@ def run(args) -> int:
         merged = merge_shards(args.out) if (args.out / "shards").is_dir() else args.out / "scores.csv"
         if mine and scorer is not None:
             write_config(args.out / "scores.config.json", scorer,
-                         {"checkpoint": args.checkpoint, "clips": str(args.clips), "split": args.split,
+                         {"checkpoint": args.checkpoint, "baseline": args.baseline, "clips": str(args.clips), "split": args.split,
                           "model": model, "run": args.run, "seed": args.seed,
                           "settings": dict(args.settings)})
         print_summary(rows, failed, merged)

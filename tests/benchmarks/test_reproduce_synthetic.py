@@ -49,6 +49,11 @@ def _write_run(out: Path, n: int = 24) -> None:
                      "ssim": 0.5 - v[i], "hand_iou": 1 - v[i], "hand_track_px": 30 * v[i],
                      "release_timing_agree": 1 - v[i], "sharpness_ratio": 0.5 - v[i]} for i in range(n)]
             write_scores(out / "scores" / f"{model}_run{r}.csv", rows)
+    held = [{"clip_id": f"ep/{i:03d}", "split": rs.EVAL_SPLIT, "model": "held_frame", "run": "1",
+             "frame_start": 13, "frame_stop": 49, "lpips_backbone": "random", "lpips_random_backbone": 0.4,
+             "psnr": 18.5 + rng.normal(0, 0.01), "ssim": 0.2, "hand_iou": 0.5, "hand_track_px": 12.0}
+            for i in range(n)]
+    write_scores(out / "baseline" / "held_frame.csv", held)
     events = {k: False for k in ("release_chunk1", "release_chunk2", "slip_chunk1", "slip_chunk2",
                                  "contact_change", "slip_window")}
     write_strata(out / "strata.csv", {f"ep/{i:03d}": {**events, "release_chunk1": bool(touch[i]),
@@ -78,6 +83,11 @@ def test_analysis_only_rebuilds_claims_tables_and_readme_from_the_csvs(tmp_path,
     assert lp["all clips"]["runs"] == ["1", "2"]
     assert control["control_track"]["quote"] in claims
     assert "## Power of DTWM − control" in claims and "touch-relevant clips (8 of 24" in claims
+    held = claims[claims.index("## Against the held frame"):].split("touch-relevant clips:")[0]
+    dtwm_row = next(line for line in held.splitlines() if line.startswith("| DTWM (ours) |"))
+    control_row = next(line for line in held.splitlines() if line.startswith("| Vision-only"))
+    assert dtwm_row.split(" | ")[1].endswith("*(worse)*")  # psnr: DTWM ~18.1 dB vs the held 18.5
+    assert control_row.split(" | ")[1].startswith("**+0.")  # the control ~19.1 dB
     assert "Touch-relevant clips (8 clips)" in (out / "tables" / "comparison.md").read_text()
     readme = (out / "README.md").read_text()
     assert "| train dtwm | 2 | 110 | 220 |" in readme and "--runs 2 --variant-runs 1" in readme
@@ -168,6 +178,7 @@ def _fake_experiment(tmp_path, monkeypatch, jobs: int, fail=(), runs: int = 2):
 MAIN1 = ["train/dtwm/run1", "train/control/run1", "eval/step5/dtwm/run1", "eval/step5/control/run1",
          "eval/step5/pathway_off/run1"]
 MAIN2 = [k.replace("run1", "run2") for k in MAIN1]
+HELD = ["eval/held_frame"]
 OTHER1 = ["train/touchworld/run1", "eval/step5/touchworld/run1"]
 
 
@@ -177,10 +188,11 @@ def test_each_seed_is_trained_and_scored_before_the_next_starts(tmp_path, monkey
     ``--out``."""
     s, runners = _fake_experiment(tmp_path, monkeypatch, jobs=1)
     assert rs.main([]) == 0
-    assert runners[0].order == MAIN1 + MAIN2 + OTHER1
+    assert runners[0].order == MAIN1 + HELD + MAIN2 + OTHER1
     assert runners[0].scored_at["train/dtwm/run2"] == ["control_run1.csv", "dtwm_run1.csv",
                                                       "pathway_off_run1.csv"]
     assert (s.out / "scores" / "pathway_off_run2.csv").read_text() == "eval/step5/pathway_off/run2\n"
+    assert (s.out / "baseline" / "held_frame.csv").read_text() == "eval/held_frame\n"
 
 
 def test_two_jobs_evaluate_only_trained_checkpoints_and_a_failed_training_stops_the_run(
@@ -188,9 +200,9 @@ def test_two_jobs_evaluate_only_trained_checkpoints_and_a_failed_training_stops_
     s, runners = _fake_experiment(tmp_path, monkeypatch, jobs=2)
     assert rs.main([]) == 0
     order = runners[0].order
-    assert sorted(order) == sorted(MAIN1 + MAIN2 + OTHER1)
+    assert sorted(order) == sorted(MAIN1 + HELD + MAIN2 + OTHER1)
     for key in order:  # every evaluation after its checkpoint's training
-        if key.startswith("eval/"):
+        if key.startswith("eval/step"):  # (the held frame needs no training)
             model, r = key.split("/")[2:]
             trained = "dtwm" if model == "pathway_off" else model
             assert order.index(f"train/{trained}/{r}") < order.index(key)
@@ -222,4 +234,4 @@ def test_a_fresh_machine_resumes_from_the_committed_scores(tmp_path, monkeypatch
     s, runners = _fake_experiment(tmp_path, monkeypatch, jobs=1, runs=1)
     s.eval_clips = 12  # another held-out set: nothing recorded counts
     assert rs.main([]) == 0
-    assert runners[0].order == MAIN1 + OTHER1
+    assert runners[0].order == MAIN1 + HELD + OTHER1

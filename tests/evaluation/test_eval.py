@@ -103,3 +103,33 @@ def test_eval_with_the_real_predictor(clip_cache, tiny_eval_checkpoint, tmp_path
     assert int(saved["first_frame"]) == keys.OBSERVE_FRAMES
     assert main(argv) == 0  # resumed: the rows are not duplicated
     assert len(ScoreTable.read([out / "scores.csv"])) == 2
+
+
+def test_the_held_frame_baseline_scores_frame_k_with_no_model(clip_cache, tmp_path):
+    from dtwm_eval.baselines import HeldFrame
+
+    root, ids = clip_cache
+    source = ClipCacheGroundTruth(root / "cache")
+    sample = source.sample(ids[0])
+    from dtwm_data.clip_window import window_from_clip
+
+    held = HeldFrame().predict(window_from_clip(sample))
+    assert held.observed_k == keys.OBSERVED_K and len(held.frames) == keys.PREDICT_FRAMES
+    assert (held.frames == np.asarray(sample.video[keys.OBSERVED_K])).all()
+
+    out = tmp_path / "held"
+    assert main(["eval", "--baseline", "held_frame", "--clips", str(root / "cache"), "--split", SPLIT,
+                 "--out", str(out), "--no-lpips", "--score-config", str(root / "score.json")]) == 0
+    rows = {r["clip_id"]: r for r in ScoreTable.read([out / "scores.csv"]).rows}
+    assert sorted(rows) == ids and {r["model"] for r in rows.values()} == {"held_frame"}
+    scorer = ClipScorer(ScoreConfig.from_dict(json.loads((root / "score.json").read_text())), None)
+    with ScoreWriter(tmp_path / "copy" / "rank0.csv", scorer.columns) as w:  # the stand-in's rows
+        ref, _ = evaluate.evaluate_clips(source, ids, CopyLastFrame(), scorer, w,
+                                         evaluate.EvalJob(model="held_frame", split=SPLIT), progress=False)
+    for r in ref:
+        assert rows[r["clip_id"]]["psnr"] == pytest.approx(r["psnr"], abs=1e-9)
+        assert rows[r["clip_id"]]["hand_iou"] == pytest.approx(r["hand_iou"], abs=1e-9, nan_ok=True)
+    assert json.loads((out / "scores.config.json").read_text())["baseline"] == "held_frame"
+    with pytest.raises(SystemExit):  # a checkpoint and a baseline at once
+        main(["eval", "--baseline", "held_frame", "--checkpoint", "default", "--clips", str(root / "cache"),
+              "--split", SPLIT, "--out", str(out)])
