@@ -103,10 +103,10 @@ def stage_times(timings: dict[str, float]) -> list[str]:
         parts = key.split("/")
         if parts[0] == "train":
             groups[f"train {parts[1]}"].append(sec)
-        elif parts[0] == "eval":  # eval/step<N>/<model>/run<r>: a larger budget evaluates again
-            groups[f"eval {parts[2]} ({parts[1]})"].append(sec)
-        else:
-            groups[parts[0]].append(sec)
+        elif parts[0] == "eval" and len(parts) == 4:  # eval/step<N>/<model>/run<r>
+            groups[f"eval {parts[2]} ({parts[1]})"].append(sec)  # (a larger budget evaluates again)
+        else:  # the data stages, tables, eval/held_frame
+            groups[" ".join(parts)].append(sec)
     lines = ["| stage | runs | seconds per run | seconds |", "| --- | --- | --- | --- |"]
     for name, secs in groups.items():
         lines.append(f"| {name} | {len(secs)} | {np.mean(secs):.0f} | {np.sum(secs):.0f} |")

@@ -62,7 +62,7 @@ def _write_run(out: Path, n: int = 24) -> None:
     settings = rs.Settings(out=out, work=out, runs=2, variant_runs=1, budget_steps=600, eval_clips=24,
                            blur_check=False).to_dict()
     (out / "manifest.json").write_text(json.dumps({"settings": settings, "timings_s": {
-        "synth": 10.0, "train/dtwm/run1": 100.0, "train/dtwm/run2": 120.0, "eval/step600/dtwm/run1": 50.0},
+        "synth": 10.0, "train/dtwm/run1": 100.0, "train/dtwm/run2": 120.0, "eval/step600/dtwm/run1": 50.0, "eval/held_frame": 40.0},
         "wall_s": 280.0}))
     (out / "SUPERSEDED.md").write_text("> **SUPERSEDED** by the rerun: test note.\n")
 
@@ -91,6 +91,7 @@ def test_analysis_only_rebuilds_claims_tables_and_readme_from_the_csvs(tmp_path,
     assert "Touch-relevant clips (8 clips)" in (out / "tables" / "comparison.md").read_text()
     readme = (out / "README.md").read_text()
     assert "| train dtwm | 2 | 110 | 220 |" in readme and "--runs 2 --variant-runs 1" in readme
+    assert "| eval held_frame | 1 | 40 | 40 |" in readme
     manifest = json.loads((out / "manifest.json").read_text())
     assert manifest["settings"]["runs"] == 2 and manifest["wall_s"] == 280.0
 
