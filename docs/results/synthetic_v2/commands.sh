@@ -50,3 +50,5 @@ OMP_NUM_THREADS=1 python -m benchmarks.reproduce_synthetic seeded-train --init-s
 # control run 2: seed 1
 OMP_NUM_THREADS=1 python -m benchmarks.reproduce_synthetic seeded-train --init-seed 1 -- train --config /work/runs/synthetic_v2_work/configs/tiny-control.json --clips /work/runs/synthetic_v2_work/clips --out /work/runs/synthetic_v2_work/runs/control/run2 --steps 1200 --no-progress --batch-size 2 --seed 1
 # --- note: the experiment was paused (SIGSTOP) 03:16:10-03:24:45 for a clean-clone test run; the wall times of eval/step1200/pathway_off/run1, eval/held_frame and train/dtwm/run2, train/control/run2 include that pause
+# dtwm run 2
+OMP_NUM_THREADS=1 dtwm eval --checkpoint /work/runs/synthetic_v2_work/runs/dtwm/run2 --clips /work/runs/synthetic_v2_work/clips --split session_heldout --out /work/runs/synthetic_v2_work/eval/step1200/dtwm/run2 --model dtwm --run 2 --seed 0 --threads 1 --blur-sigmas 3.0 --random-lpips-backbone
