@@ -47,6 +47,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import hashlib
 import json
 import shlex
 import shutil
@@ -173,9 +174,12 @@ RECORD = "recorded.json"  # <out>/scores/: the evaluations whose CSVs there coun
 
 
 def fingerprint(s: Settings) -> dict:
-    """The settings that decide the scores (not where they go or how many run at once)."""
+    """The settings that decide the scores (not where they go or how many run at once), and
+    the held-out clip list the corpus gave (a regenerated corpus must give the same clips)."""
     skip = ("out", "work", "jobs", "threads", "runs", "variant_runs", "variants")  # which, not how
-    return {k: v for k, v in s.to_dict().items() if k not in skip}
+    split = s.work / "clips" / "splits" / f"{EVAL_SPLIT}.txt"
+    clips = hashlib.sha256(split.read_bytes()).hexdigest()[:16] if split.is_file() else None
+    return {**{k: v for k, v in s.to_dict().items() if k not in skip}, "heldout_clips": clips}
 
 
 def recorded(s: Settings) -> dict[str, str]:

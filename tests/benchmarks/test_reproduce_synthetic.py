@@ -236,3 +236,8 @@ def test_a_fresh_machine_resumes_from_the_committed_scores(tmp_path, monkeypatch
     s.eval_clips = 12  # another held-out set: nothing recorded counts
     assert rs.main([]) == 0
     assert runners[0].order == MAIN1 + HELD + OTHER1
+
+    split = s.work / "clips" / "splits" / f"{rs.EVAL_SPLIT}.txt"  # a corpus that gave other clips
+    split.parent.mkdir(parents=True)
+    split.write_text("ep/000\n")
+    assert rs.recorded(s) == {}

@@ -52,3 +52,9 @@ OMP_NUM_THREADS=1 python -m benchmarks.reproduce_synthetic seeded-train --init-s
 # --- note: the experiment was paused (SIGSTOP) 03:16:10-03:24:45 for a clean-clone test run; the wall times of eval/step1200/pathway_off/run1, eval/held_frame and train/dtwm/run2, train/control/run2 include that pause
 # dtwm run 2
 OMP_NUM_THREADS=1 dtwm eval --checkpoint /work/runs/synthetic_v2_work/runs/dtwm/run2 --clips /work/runs/synthetic_v2_work/clips --split session_heldout --out /work/runs/synthetic_v2_work/eval/step1200/dtwm/run2 --model dtwm --run 2 --seed 0 --threads 1 --blur-sigmas 3.0 --random-lpips-backbone
+# --- 2026-12-22T03:35:36: restarted; recorded.json now also fingerprints the held-out clip list (the same settings, the list hashed from this corpus)
+# --- 2026-12-22T03:35:36: 1200 steps, 5 runs of DTWM/control, 3 of the others
+# control run 2: seed 1 (resumed from step 1000)
+OMP_NUM_THREADS=1 python -m benchmarks.reproduce_synthetic seeded-train --init-seed 1 -- train --resume /work/runs/synthetic_v2_work/runs/control/run2/checkpoints/step-001000 --clips /work/runs/synthetic_v2_work/clips --out /work/runs/synthetic_v2_work/runs/control/run2 --steps 1200 --no-progress
+# dtwm run 2
+OMP_NUM_THREADS=1 dtwm eval --checkpoint /work/runs/synthetic_v2_work/runs/dtwm/run2 --clips /work/runs/synthetic_v2_work/clips --split session_heldout --out /work/runs/synthetic_v2_work/eval/step1200/dtwm/run2 --model dtwm --run 2 --seed 0 --threads 1 --blur-sigmas 3.0 --random-lpips-backbone
