@@ -78,3 +78,13 @@ OMP_NUM_THREADS=1 python -m benchmarks.reproduce_synthetic seeded-train --init-s
 OMP_NUM_THREADS=1 python -m benchmarks.reproduce_synthetic seeded-train --init-seed 3 -- train --config /work/runs/synthetic_v2_work/configs/tiny-control.json --clips /work/runs/synthetic_v2_work/clips --out /work/runs/synthetic_v2_work/runs/control/run4 --steps 1200 --no-progress --batch-size 2 --seed 3
 # dtwm run 4
 OMP_NUM_THREADS=1 dtwm eval --checkpoint /work/runs/synthetic_v2_work/runs/dtwm/run4 --clips /work/runs/synthetic_v2_work/clips --split session_heldout --out /work/runs/synthetic_v2_work/eval/step1200/dtwm/run4 --model dtwm --run 4 --seed 0 --threads 1 --blur-sigmas 3.0 --random-lpips-backbone
+# control run 4
+OMP_NUM_THREADS=1 dtwm eval --checkpoint /work/runs/synthetic_v2_work/runs/control/run4 --clips /work/runs/synthetic_v2_work/clips --split session_heldout --out /work/runs/synthetic_v2_work/eval/step1200/control/run4 --model control --run 4 --seed 0 --threads 1 --random-lpips-backbone
+# pathway_off run 4
+OMP_NUM_THREADS=1 dtwm eval --checkpoint /work/runs/synthetic_v2_work/runs/dtwm/run4 --clips /work/runs/synthetic_v2_work/clips --split session_heldout --out /work/runs/synthetic_v2_work/eval/step1200/pathway_off/run4 --model pathway_off --run 4 --seed 0 --threads 1 --set tactile_scale=0 --random-lpips-backbone
+# dtwm run 5: seed 4
+OMP_NUM_THREADS=1 python -m benchmarks.reproduce_synthetic seeded-train --init-seed 4 -- train --config /work/runs/synthetic_v2_work/configs/tiny-dtwm.json --clips /work/runs/synthetic_v2_work/clips --out /work/runs/synthetic_v2_work/runs/dtwm/run5 --steps 1200 --no-progress --batch-size 2 --seed 4
+# control run 5: seed 4
+OMP_NUM_THREADS=1 python -m benchmarks.reproduce_synthetic seeded-train --init-seed 4 -- train --config /work/runs/synthetic_v2_work/configs/tiny-control.json --clips /work/runs/synthetic_v2_work/clips --out /work/runs/synthetic_v2_work/runs/control/run5 --steps 1200 --no-progress --batch-size 2 --seed 4
+# dtwm run 5
+OMP_NUM_THREADS=1 dtwm eval --checkpoint /work/runs/synthetic_v2_work/runs/dtwm/run5 --clips /work/runs/synthetic_v2_work/clips --split session_heldout --out /work/runs/synthetic_v2_work/eval/step1200/dtwm/run5 --model dtwm --run 5 --seed 0 --threads 1 --blur-sigmas 3.0 --random-lpips-backbone
