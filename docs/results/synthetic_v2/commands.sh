@@ -88,3 +88,13 @@ OMP_NUM_THREADS=1 python -m benchmarks.reproduce_synthetic seeded-train --init-s
 OMP_NUM_THREADS=1 python -m benchmarks.reproduce_synthetic seeded-train --init-seed 4 -- train --config /work/runs/synthetic_v2_work/configs/tiny-control.json --clips /work/runs/synthetic_v2_work/clips --out /work/runs/synthetic_v2_work/runs/control/run5 --steps 1200 --no-progress --batch-size 2 --seed 4
 # dtwm run 5
 OMP_NUM_THREADS=1 dtwm eval --checkpoint /work/runs/synthetic_v2_work/runs/dtwm/run5 --clips /work/runs/synthetic_v2_work/clips --split session_heldout --out /work/runs/synthetic_v2_work/eval/step1200/dtwm/run5 --model dtwm --run 5 --seed 0 --threads 1 --blur-sigmas 3.0 --random-lpips-backbone
+# control run 5
+OMP_NUM_THREADS=1 dtwm eval --checkpoint /work/runs/synthetic_v2_work/runs/control/run5 --clips /work/runs/synthetic_v2_work/clips --split session_heldout --out /work/runs/synthetic_v2_work/eval/step1200/control/run5 --model control --run 5 --seed 0 --threads 1 --random-lpips-backbone
+# pathway_off run 5
+OMP_NUM_THREADS=1 dtwm eval --checkpoint /work/runs/synthetic_v2_work/runs/dtwm/run5 --clips /work/runs/synthetic_v2_work/clips --split session_heldout --out /work/runs/synthetic_v2_work/eval/step1200/pathway_off/run5 --model pathway_off --run 5 --seed 0 --threads 1 --set tactile_scale=0 --random-lpips-backbone
+# touchworld run 1: seed 0 (resumed from step 1000)
+OMP_NUM_THREADS=1 python -m benchmarks.reproduce_synthetic seeded-train --init-seed 0 -- train --resume /work/runs/synthetic_v2_work/runs/touchworld/run1/checkpoints/step-001000 --clips /work/runs/synthetic_v2_work/clips --out /work/runs/synthetic_v2_work/runs/touchworld/run1 --steps 1200 --no-progress
+# feelworld run 1: seed 0
+OMP_NUM_THREADS=1 python -m benchmarks.reproduce_synthetic seeded-train --init-seed 0 -- train --config /work/runs/synthetic_v2_work/configs/tiny-feelworld.json --clips /work/runs/synthetic_v2_work/clips --out /work/runs/synthetic_v2_work/runs/feelworld/run1 --steps 1200 --no-progress --batch-size 2 --seed 0
+# taxel_contact run 1: seed 0
+OMP_NUM_THREADS=1 python -m benchmarks.reproduce_synthetic seeded-train --init-seed 0 -- train --config /work/runs/synthetic_v2_work/configs/tiny-taxel_contact.json --clips /work/runs/synthetic_v2_work/clips --out /work/runs/synthetic_v2_work/runs/taxel_contact/run1 --steps 1200 --no-progress --batch-size 2 --seed 0
