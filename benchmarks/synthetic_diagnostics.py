@@ -88,11 +88,22 @@ def usage_markdown(usage: dict[str, dict[str, float]]) -> list[str]:
 
 def run_diagnostics(trained: list[tuple[str, int]], run_dir: Callable[[str, int], Path],
                     logs: Path) -> tuple[dict, list[str]]:
-    """Weight norms of every checkpoint still in the work folder and the seed-paired training
-    loss of each variant against DTWM run for run (logs from the run folder, else from the
-    results folder's ``training_logs/<variant>_run<r>.jsonl``); (JSON, markdown lines)."""
-    usage = {f"{v} run {r}": pathway_usage(run_dir(v, r)) for v, r in trained
-             if (run_dir(v, r) / "model.safetensors").is_file()}
+    """Weight norms of every checkpoint and the seed-paired training loss of each variant
+    against DTWM run for run (logs from the run folder, else from the results folder's
+    ``training_logs/<variant>_run<r>.jsonl``); (JSON, markdown lines).
+
+    A checkpoint's norms are kept as ``training_logs/<variant>_run<r>.norms.json``, so the
+    analysis on a machine without the work folder still has them."""
+    def norms(v: str, r: int) -> dict[str, float] | None:
+        ckpt, kept = run_dir(v, r), logs / f"{v}_run{r}.norms.json"
+        if (ckpt / "model.safetensors").is_file():
+            found = pathway_usage(ckpt)
+            kept.parent.mkdir(parents=True, exist_ok=True)
+            kept.write_text(json.dumps(found, indent=2) + "\n")
+            return found
+        return json.loads(kept.read_text()) if kept.is_file() else None
+
+    usage = {f"{v} run {r}": u for v, r in trained if (u := norms(v, r)) is not None}
 
     def log(v, r):
         for p in (run_dir(v, r) / "training_log.jsonl", logs / f"{v}_run{r}.jsonl"):

@@ -45,3 +45,21 @@ def test_run_diagnostics_falls_back_to_the_committed_logs(tmp_path):
     assert list(doc["training_loss_paired"]) == ["control − dtwm, run 1"]  # vtwm has no log
     assert doc["training_loss_paired"]["control − dtwm, run 1"]["diff"] == pytest.approx(0.5)
     assert any("| control − dtwm, run 1 | 1 |" in line for line in md)
+
+
+def test_weight_norms_outlive_the_checkpoint(tmp_path):
+    import shutil
+
+    import torch
+    from safetensors.torch import save_file
+
+    ckpt, logs = tmp_path / "runs" / "dtwm", tmp_path / "training_logs"
+    ckpt.mkdir(parents=True)
+    save_file({"tactile.inject.proj.weight": torch.full((2, 2), 1.5), "blocks.0.w": torch.ones(3)},
+              str(ckpt / "model.safetensors"))
+    doc, _ = diag.run_diagnostics([("dtwm", 1)], lambda v, r: ckpt, logs)
+    assert doc["pathway_weight_norms"] == {"dtwm run 1": {"inject.proj.weight": pytest.approx(3.0)}}
+    shutil.rmtree(ckpt)  # a fresh machine: only the results folder is left
+    again, md = diag.run_diagnostics([("dtwm", 1)], lambda v, r: ckpt, logs)
+    assert again["pathway_weight_norms"] == doc["pathway_weight_norms"]
+    assert "| dtwm run 1 | 1 | 3.0000 | 3.0000 |" in md
