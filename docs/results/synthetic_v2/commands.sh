@@ -132,3 +132,9 @@ OMP_NUM_THREADS=1 dtwm tables --scores docs/results/synthetic_v2/scores/dtwm_run
 OMP_NUM_THREADS=1 python -m benchmarks.reproduce_synthetic seeded-train --init-seed 1 -- train --config /work/runs/synthetic_v2_work/configs/tiny-taxel_contact.json --clips /work/runs/synthetic_v2_work/clips --out /work/runs/synthetic_v2_work/runs/taxel_contact/run2 --steps 1200 --no-progress --batch-size 2 --seed 1
 # contact_bit run 2: seed 1
 OMP_NUM_THREADS=1 python -m benchmarks.reproduce_synthetic seeded-train --init-seed 1 -- train --config /work/runs/synthetic_v2_work/configs/tiny-contact_bit.json --clips /work/runs/synthetic_v2_work/clips --out /work/runs/synthetic_v2_work/runs/contact_bit/run2 --steps 1200 --no-progress --batch-size 2 --seed 1
+# touchworld run 2
+OMP_NUM_THREADS=1 dtwm eval --checkpoint /work/runs/synthetic_v2_work/runs/touchworld/run2 --clips /work/runs/synthetic_v2_work/clips --split session_heldout --out /work/runs/synthetic_v2_work/eval/step1200/touchworld/run2 --model touchworld --run 2 --seed 0 --threads 1 --random-lpips-backbone
+# vtwm run 2
+OMP_NUM_THREADS=1 dtwm eval --checkpoint /work/runs/synthetic_v2_work/runs/vtwm/run2 --clips /work/runs/synthetic_v2_work/clips --split session_heldout --out /work/runs/synthetic_v2_work/eval/step1200/vtwm/run2 --model vtwm --run 2 --seed 0 --threads 1 --random-lpips-backbone
+# feelworld run 2
+OMP_NUM_THREADS=1 dtwm eval --checkpoint /work/runs/synthetic_v2_work/runs/feelworld/run2 --clips /work/runs/synthetic_v2_work/clips --split session_heldout --out /work/runs/synthetic_v2_work/eval/step1200/feelworld/run2 --model feelworld --run 2 --seed 0 --threads 1 --random-lpips-backbone
