@@ -19,9 +19,10 @@ evaluation's per-clip scores are recorded in ``<out>/scores`` when it ends: on a
    ``--variant-runs`` (default 3) of touchworld, vtwm, feelworld, taxel_contact and
    contact_bit. Run r of every variant uses seed ``seed + r - 1`` for the initial weights and
    for the data order / K / timestep / noise draws, so runs are paired across variants (the
-   paper's runs all start from one pretrained backbone); runs go seed by seed, each seed trained
-   and then evaluated (stage 3) before the next one starts, so an interrupted experiment already
-   holds complete, paired, scored seeds (a rerun with a smaller ``--runs`` analyses them);
+   paper's runs all start from one pretrained backbone); DTWM and the control go first, then the
+   other variants, each seed by seed with a seed's evaluations (stage 3) queued right after its
+   trainings, so an interrupted experiment already holds complete, paired, scored seeds (a rerun
+   with a smaller ``--runs`` analyses them);
 3. ``dtwm eval`` of every checkpoint on the held-out split (``session_heldout``, subsampled to
    ``--eval-clips`` by ``dtwm splits``); pathway_off is each DTWM checkpoint evaluated with
    ``--set tactile_scale=0``; every model uses evaluation seed 0 (the same noise per clip);
@@ -260,10 +261,7 @@ def evaluation_tasks(s: Settings, run: Runner, clips: Path, seed_run: int,
             ended.wait()
             if not _done(s, stage).exists() and trained_step(ckpt) < s.steps():
                 raise SystemExit(f"reproduce_synthetic: {stage}: {ckpt} did not reach {s.steps()} steps")
-            if not _done(s, stage).exists():
-                run.dtwm(args, stage, note)
-                _mark(s, stage)
-            record_scores(s, stage, out / "scores.csv", kept)
+            evaluate_and_record(s, run, stage, args, note, out, kept)
 
         tasks.append(task)
     return tasks
@@ -273,20 +271,22 @@ def held_frame_task(s: Settings, run: Runner, clips: Path) -> list:
     """The held-frame forecast (frame K at the clip's resolution, no model) on the same clips
     with the same scorer, into ``<out>/baseline/held_frame.csv``: the floor every model is
     measured against (``claims.md``, "Against the held frame")."""
-    stage = HELD_STAGE
-    if stage in recorded(s):
+    if HELD_STAGE in recorded(s):
         return []
     out = s.work / "eval" / HELD_FRAME
+    args = ["eval", "--baseline", HELD_FRAME, "--clips", _rel(clips), "--split", EVAL_SPLIT,
+            "--out", _rel(out), "--threads", str(s.threads), *lpips_args(s)]
+    return [lambda: evaluate_and_record(s, run, HELD_STAGE, args, "the held frame: frame K repeated, "
+                                        "no model", out, held_frame_csv(s))]
 
-    def task():
-        if not _done(s, stage).exists():
-            run.dtwm(["eval", "--baseline", HELD_FRAME, "--clips", _rel(clips), "--split", EVAL_SPLIT,
-                      "--out", _rel(out), "--threads", str(s.threads), *lpips_args(s)], stage,
-                     "the held frame: frame K repeated, no model")
-            _mark(s, stage)
-        record_scores(s, stage, out / "scores.csv", held_frame_csv(s))
 
-    return [task]
+def evaluate_and_record(s: Settings, run: Runner, stage: str, args: list[str], note: str, out: Path,
+                        kept: Path) -> None:
+    """``dtwm eval ARGS`` into ``out`` unless the stage is done, then its scores to ``kept``."""
+    if not _done(s, stage).exists():
+        run.dtwm(args, stage, note)
+        _mark(s, stage)
+    record_scores(s, stage, out / "scores.csv", kept)
 
 
 def held_frame_csv(s: Settings) -> Path:

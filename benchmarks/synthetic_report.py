@@ -188,23 +188,21 @@ def held_frame_lines(table, held, split: str, labels: dict, strata: dict[str, st
             continue
         cols = [(m, sign, column(table, m), column(held, m)) for m, sign in HELD_METRICS]
         cols = [c for c in cols if c[2] and c[3]]
+        floor = {hcol: {k: v for k, v in held.per_clip(hcol, "held_frame", split).items()
+                        if ids is None or k in ids} for _, _, _, hcol in cols}
         lines += [f"{name}:", "", "| model | " + " | ".join(c[2] for c in cols) + " |",
                   "| --- |" + " --- |" * len(cols)]
         for model in table.models():
             cells = []
             for m, sign, col, hcol in cols:
-                a = table.per_clip(col, model, split)
-                b = held.per_clip(hcol, "held_frame", split)
-                if ids is not None:
-                    a, b = {k: v for k, v in a.items() if k in ids}, {k: v for k, v in b.items() if k in ids}
-                _, va, vb = paired(a, b)
+                a = {k: v for k, v in table.per_clip(col, model, split).items() if ids is None or k in ids}
+                _, va, vb = paired(a, floor[hcol])
                 ci = mean_difference_ci(va - vb)
                 text = f"{ci.mean:+.3f} [{ci.low:+.3f}, {ci.high:+.3f}]"
                 better = ci.low > 0 if sign > 0 else ci.high < 0
                 worse = ci.high < 0 if sign > 0 else ci.low > 0
                 cells.append(f"**{text}**" if better else f"{text} *(worse)*" if worse else text)
             lines.append(f"| {labels.get(model, model)} | " + " | ".join(cells) + " |")
-        means = [f"{c[2]} {np.mean([v for k, v in held.per_clip(c[3], 'held_frame', split).items() if ids is None or k in ids]):.3f}"
-                 for c in cols]
+        means = [f"{col} {np.mean(list(floor[hcol].values())):.3f}" for _, _, col, hcol in cols]
         lines += ["", "Held frame means: " + ", ".join(means) + ".", ""]
     return lines
