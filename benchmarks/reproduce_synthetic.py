@@ -254,7 +254,9 @@ def evaluation_tasks(s: Settings, run: Runner, clips: Path, seed_run: int,
         ckpt = run_dir(s, variant, r)
         args = ["eval", "--checkpoint", _rel(ckpt), "--clips", _rel(clips),
                 "--split", EVAL_SPLIT, "--out", _rel(out), "--model", model, "--run", str(r),
-                "--seed", str(s.eval_seed), "--threads", str(s.threads), *sets, *lp]
+                "--seed", str(s.eval_seed), "--threads", str(s.threads), *sets, *lp,
+                # the protocol this experiment was recorded with: the model resolution
+                "--frames-size", "model"]
 
         def task(args=args, stage=stage, note=f"{model} run {r}", out=out, ckpt=ckpt,
                  ended=trained[(variant, r)], kept=s.out / "scores" / f"{model}_run{r}.csv"):

@@ -35,25 +35,35 @@ import numpy as np  # noqa: E402
 from dtwm_data import keys  # noqa: E402
 
 
-def reference_scores(pred, gt, cen, ok, start, start_ok) -> dict[str, float]:
-    """The pre-change composition (see the module docstring)."""
-    from skimage.metrics import structural_similarity
-
+def library_hand_scores(pred, gt, cen, ok, start, start_ok) -> dict[str, float]:
+    """Each hand's IoU and position error from the evaluation library's per-clip functions,
+    called once per hand with the other hand masked out. ``cen`` / ``ok``: (T, 2, 2) / (T, 2)
+    centroids and validity of frames K+1..; ``start`` / ``start_ok``: those of frame K. The
+    offline reference of the online tests (``tests/online_reference.py``) composes it too."""
     from dtwm_eval.config import HandMetricConfig, TrackMetricConfig
     from dtwm_eval.hand_metrics import hand_behaviour
     from dtwm_eval.hand_tracks import track_scores
-    from dtwm_eval.metrics import psnr_frames
 
-    psnr = psnr_frames(pred, gt)
-    grey_p, grey_g = pred.astype(np.float64).mean(-1), gt.astype(np.float64).mean(-1)
-    out = {"psnr": float(psnr[np.isfinite(psnr)].mean()),
-           "ssim": float(np.mean([structural_similarity(g, p, data_range=255) for g, p in zip(grey_g, grey_p)]))}
+    out = {}
     for h, hand in enumerate(keys.HANDS):
         only, only_k = np.zeros_like(ok), np.zeros_like(start_ok)
         only[:, h], only_k[h] = ok[:, h], start_ok[h]
         out[f"{hand}/hand_iou"] = hand_behaviour(pred, gt, cen, only, HandMetricConfig())["hand_iou"]
         out[f"{hand}/hand_track_px"] = track_scores(pred, gt, start, only_k, TrackMetricConfig())["hand_track_px"]
     return out
+
+
+def reference_scores(pred, gt, cen, ok, start, start_ok) -> dict[str, float]:
+    """The pre-change composition (see the module docstring)."""
+    from skimage.metrics import structural_similarity
+
+    from dtwm_eval.metrics import psnr_frames
+
+    psnr = psnr_frames(pred, gt)
+    grey_p, grey_g = pred.astype(np.float64).mean(-1), gt.astype(np.float64).mean(-1)
+    out = {"psnr": float(psnr[np.isfinite(psnr)].mean()),
+           "ssim": float(np.mean([structural_similarity(g, p, data_range=255) for g, p in zip(grey_g, grey_p)]))}
+    return {**out, **library_hand_scores(pred, gt, cen, ok, start, start_ok)}
 
 
 def windows(n: int, seed: int):

@@ -29,10 +29,16 @@ class HeldFrame:
     def __init__(self, horizon: int = keys.PREDICT_FRAMES):
         self.horizon = int(horizon)
 
-    def predict(self, window, generator=None) -> BaselinePrediction:
+    def predict(self, window, generator=None, out_hw: tuple[int, int] | None = None) -> BaselinePrediction:
+        """``out_hw``: frame K resized to (H, W) first, as a model's frames at that size are."""
         frames = np.asarray(window.frames)
         k = len(frames) - 1  # the window ends at frame K
-        return BaselinePrediction(np.repeat(frames[k:k + 1], self.horizon, axis=0), k)
+        held = frames[k]
+        if out_hw is not None and tuple(out_hw) != held.shape[:2]:
+            import cv2
+
+            held = cv2.resize(held, (int(out_hw[1]), int(out_hw[0])), interpolation=cv2.INTER_AREA)
+        return BaselinePrediction(np.repeat(held[None], self.horizon, axis=0), k)
 
 
 BASELINES = {HeldFrame.name: HeldFrame}

@@ -16,9 +16,11 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Sequence
 
+import numpy as np
 from tqdm import tqdm
 
 from dtwm_data import keys
+from dtwm_data.frame_size import frames_hw
 
 from .io import CLIP_ERRORS, PredictedClip, ground_truth_from_sample, save_prediction
 from .scores import ScoreTable, ScoreWriter, write_scores
@@ -42,10 +44,14 @@ class EvalJob:
     """Base noise seed; clip seeds derive from it and the clip id."""
     save_dir: Path | None = None
     """Where predictions are saved as ``<clip_id>.npz`` (None: not saved)."""
+    frames_size: str = "checkpoint"
+    """Size the frames are predicted at (``dtwm_data.frame_size``): by default the checkpoint's,
+    as the node publishes; ``model`` scores the model resolution, upsampled by the scorer."""
 
     def __post_init__(self):
         if not self.model or not self.run:
             raise ValueError("EvalJob needs a model name and a run label")
+        frames_hw(self.frames_size, (1, 1))  # a bad spec fails before any clip is predicted
 
 
 def clip_seed(base: int, clip_id: str) -> int:
@@ -86,7 +92,11 @@ def _predict(predictor, sample, job: EvalJob):
 
     window = window_from_clip(sample)
     generator = torch.Generator().manual_seed(clip_seed(job.seed, sample.clip_id))
-    prediction = predictor.predict(window, generator=generator)
+    out_hw = frames_hw(job.frames_size, np.asarray(sample.video).shape[1:3],
+                       getattr(predictor, "publish_hw", None))
+    # only asked when a size is: a predictor that has one size need not take the argument
+    sized = {} if out_hw is None else {"out_hw": out_hw}
+    prediction = predictor.predict(window, generator=generator, **sized)
     first = int(getattr(prediction, "observed_k", keys.OBSERVED_K)) + 1
     return PredictedClip(sample.clip_id, prediction.frames, first)
 

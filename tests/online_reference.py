@@ -12,10 +12,8 @@ from dtwm_data import keys
 def offline_scores(forecast, gt_camera, joints, valid, camera_hw=(keys.CAMERA_H, keys.CAMERA_W)):
     """``forecast`` (N, h, w, 3) uint8; ``gt_camera`` (N, H, W, 3) the camera frames K+1..K+N;
     ``joints`` (N + 1, 2, 21, 3) / ``valid`` (N + 1, 2) from frame K on. Scores at 320 x 432."""
+    from benchmarks.self_eval_scoring import library_hand_scores
     from dtwm_data.skeleton import Pinhole, hand_centroids, render_skeletons
-    from dtwm_eval.config import HandMetricConfig, TrackMetricConfig
-    from dtwm_eval.hand_metrics import hand_behaviour
-    from dtwm_eval.hand_tracks import track_scores
     from dtwm_eval.metrics import psnr_frames, resize_frames, ssim_frames
 
     hw = (keys.CACHE_H, keys.CACHE_W)
@@ -26,11 +24,4 @@ def offline_scores(forecast, gt_camera, joints, valid, camera_hw=(keys.CAMERA_H,
     psnr = psnr_frames(pred, gt)
     out = {"psnr": float(np.mean(psnr[np.isfinite(psnr)])),
            "ssim": float(np.mean(ssim_frames(pred, gt)))}
-    for h, hand in enumerate(keys.HANDS):
-        only = np.zeros_like(ok)
-        only[:, h] = ok[:, h]
-        out[f"{hand}/hand_iou"] = hand_behaviour(pred, gt, cen[1:], only[1:],
-                                                 HandMetricConfig())["hand_iou"]
-        out[f"{hand}/hand_track_px"] = track_scores(pred, gt, cen[0], only[0],
-                                                    TrackMetricConfig())["hand_track_px"]
-    return out
+    return {**out, **library_hand_scores(pred, gt, cen[1:], ok[1:], cen[0], ok[0])}

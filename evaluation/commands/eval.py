@@ -10,6 +10,8 @@ each process takes every N-th clip and writes ``<out>/shards/rank<i>.csv``; reru
 prediction and scores do not depend on the number of processes (its noise seed derives from
 its id; ``tests/evaluation/test_eval_sharded.py``). ``--save-predictions``
 also keeps the frames as ``<out>/predictions/<clip_id>.npz`` (the format ``dtwm score`` reads).
+``--frames-size`` picks the size predicted at (default: the checkpoint's, as the node publishes;
+``model`` for the model resolution, as evaluations before 2026-12-22 did).
 """
 
 from __future__ import annotations
@@ -58,6 +60,10 @@ def configure_parser(p: argparse.ArgumentParser) -> None:
     p.add_argument("--device", default=None, help="torch device (default: accelerate's device for this process)")
     p.add_argument("--save-predictions", action="store_true", help="keep <out>/predictions/<clip_id>.npz")
     p.add_argument("--limit", type=int, default=None, help="evaluate at most this many clips of the split")
+    p.add_argument("--frames-size", default="checkpoint",
+                   help="size the frames are predicted at: checkpoint (default: the size the checkpoint "
+                        "names, as the node publishes), model (the model resolution, upsampled by the "
+                        "scorer), camera (the clip's own size) or HxW; the scorer then resizes to its size")
     add_scoring_args(p)
 
 
@@ -87,8 +93,12 @@ def run(args) -> int:
     ids = source.clip_ids(args.split)[: args.limit]
     model = args.model or args.baseline or (
         Path(args.checkpoint).resolve().name if args.checkpoint != "default" else "default")
-    job = EvalJob(model=model, run=args.run, split=args.split, seed=args.seed,
-                  save_dir=args.out / "predictions" if args.save_predictions else None)
+    try:
+        job = EvalJob(model=model, run=args.run, split=args.split, seed=args.seed,
+                      save_dir=args.out / "predictions" if args.save_predictions else None,
+                      frames_size=args.frames_size)
+    except ValueError as e:
+        raise SystemExit(f"error: --frames-size: {e}")
     args.out.mkdir(parents=True, exist_ok=True)
     done = scored_keys(args.out)
     mine = [c for c in shard(ids, state.process_index, state.num_processes)
@@ -113,7 +123,7 @@ def run(args) -> int:
             write_config(args.out / "scores.config.json", scorer,
                          {"checkpoint": args.checkpoint, "baseline": args.baseline, "clips": str(args.clips), "split": args.split,
                           "model": model, "run": args.run, "seed": args.seed,
-                          "settings": dict(args.settings)})
+                          "frames_size": args.frames_size, "settings": dict(args.settings)})
         print_summary(rows, failed, merged)
     if state.num_processes > 1:
         # every rank leaves together and closes the group: a rank that exited while gloo's

@@ -98,11 +98,25 @@ def test_eval_with_the_real_predictor(clip_cache, tiny_eval_checkpoint, tmp_path
     table = ScoreTable.read([out / "scores.csv"])
     assert sorted(r["clip_id"] for r in table.rows) == ids[:2]
     assert all(np.isfinite(r["lpips_random_backbone"]) and np.isfinite(r["psnr"]) for r in table.rows)
+    # by default the frames are predicted at the size the checkpoint names, as the node publishes
+    from dtwm_data.frame_size import parse_hw
+
     saved = np.load(out / "predictions" / f"{ids[0]}.npz")
-    assert saved["frames"].shape == (keys.PREDICT_FRAMES, cfg.height, cfg.width, 3)
+    assert saved["frames"].shape == (keys.PREDICT_FRAMES, *parse_hw(cfg.sampler.publish_size), 3)
     assert int(saved["first_frame"]) == keys.OBSERVE_FRAMES
+    assert json.loads((out / "scores.config.json").read_text())["frames_size"] == "checkpoint"
     assert main(argv) == 0  # resumed: the rows are not duplicated
     assert len(ScoreTable.read([out / "scores.csv"])) == 2
+
+    def into(folder, *more):  # the same command into another folder
+        return [str(folder) if a == str(out) else a for a in argv] + list(more)
+
+    model_res = tmp_path / "eval_model"
+    assert main(into(model_res, "--limit", "1", "--frames-size", "model")) == 0
+    saved = np.load(model_res / "predictions" / f"{ids[0]}.npz")
+    assert saved["frames"].shape == (keys.PREDICT_FRAMES, cfg.height, cfg.width, 3)
+    with pytest.raises(SystemExit, match="--frames-size"):  # refused before the model loads
+        main(into(tmp_path / "bad", "--frames-size", "big"))
 
 
 def test_the_held_frame_baseline_scores_frame_k_with_no_model(clip_cache, tmp_path):
@@ -116,6 +130,9 @@ def test_the_held_frame_baseline_scores_frame_k_with_no_model(clip_cache, tmp_pa
     held = HeldFrame().predict(window_from_clip(sample))
     assert held.observed_k == keys.OBSERVED_K and len(held.frames) == keys.PREDICT_FRAMES
     assert (held.frames == np.asarray(sample.video[keys.OBSERVED_K])).all()
+    small = HeldFrame().predict(window_from_clip(sample), out_hw=(48, 64))
+    assert small.frames.shape == (keys.PREDICT_FRAMES, 48, 64, 3)
+    assert abs(float(small.frames.mean()) - float(held.frames.mean())) < 2.0  # the same frame, smaller
 
     out = tmp_path / "held"
     assert main(["eval", "--baseline", "held_frame", "--clips", str(root / "cache"), "--split", SPLIT,
