@@ -17,12 +17,18 @@ $(STAMP): requirements.txt requirements-dev.txt setup.py setup.cfg package.xml $
 
 venv: $(STAMP)
 
+# Two pytest-xdist workers, one file each at a time (module fixtures built once): on two cores the
+# suite's waits on DDS and child processes overlap (3.5 min instead of 6; tests/conftest.py gives
+# each worker its own ROS domain and one OpenMP thread). TEST_WORKERS=0 runs it in one process.
+TEST_WORKERS ?= 2
+XDIST := $(if $(filter 0,$(TEST_WORKERS)),,-n $(TEST_WORKERS) --dist loadfile)
+
 test: $(STAMP)
-	$(BIN)/python -m pytest -q tests
+	$(BIN)/python -m pytest -q $(XDIST) tests
 
 # The half without DDS and without models (markers set in tests/conftest.py): seconds.
 test-fast: $(STAMP)
-	$(BIN)/python -m pytest -q -m "not ros and not slow" tests
+	$(BIN)/python -m pytest -q $(XDIST) -m "not ros and not slow" tests
 
 demo: $(STAMP)
 	$(BIN)/python -m dtwm_ros.demo --out demo_out

@@ -7,8 +7,14 @@ import os
 import pytest
 
 # One DDS domain per test process, so parallel CI jobs and a developer's own ROS graph never
-# see each other's topics. Set before anything imports rclpy.
+# see each other's topics. Set before anything imports rclpy. pytest-xdist's workers inherit
+# the controller's environment, domain included, so each worker moves to its own domain.
+_WORKER = os.environ.get("PYTEST_XDIST_WORKER")
 os.environ.setdefault("ROS_DOMAIN_ID", str(1 + os.getpid() % 200))
+if _WORKER:
+    os.environ["ROS_DOMAIN_ID"] = str(1 + (int(os.environ["ROS_DOMAIN_ID"]) + 1 + int(_WORKER[2:])) % 200)
+    # two workers on two cores: a second OpenMP thread each would only spin against the other
+    os.environ["OMP_NUM_THREADS"] = "1"
 os.environ.setdefault("OMP_NUM_THREADS", "2")
 
 
