@@ -5,14 +5,18 @@ replaced, on the same frames in one run.
     python benchmarks/self_eval_scoring.py --windows 4     # smoke
 
 Each prediction is scored twice, the forecast and the held frame (``OnlineEvaluator.score``):
-36 frames at 320x432 against the frames that came next. Both paths run in this process on one
-thread (the worker's thread in the node), alternating per window:
+36 frames at 320x432 against the frames that came next. Every path runs in this process on one
+thread (the worker's thread in the node), in turn per window:
 
-* **current**: ``dtwm_eval.online_scores.forecast_scores`` (OpenCV-box-filter SSIM,
-  ``hand_iou`` alone, one hand tracking per video);
-* **reference**: the composition before it, the evaluation library's per-clip functions,
+* **shared**: ``dtwm_eval.online_scores.forecast_scores_many`` on both at once (what the node
+  does since session 11: the ground truth's SSIM statistics, hand silhouettes and hand tracks
+  computed once for the two);
+* **per forecast**: ``forecast_scores`` on each (session 10's composition: the ground truth's
+  side computed twice), with the same estimators (OpenCV-box-filter SSIM, ``hand_iou`` alone,
+  one hand tracking per video);
+* **reference**: the composition before those, the evaluation library's per-clip functions,
   called per hand (scikit-image SSIM on the float64 channel mean, ``hand_behaviour`` with its
-  flow and DTW, ``track_scores`` once per hand); this is ``tests/online_reference.py``'s.
+  flow and DTW, ``track_scores`` once per hand); ``tests/online_reference.py`` composes it too.
 
 It prints the median milliseconds per prediction of each, with the interquartile range, and the
 largest difference between their scores (they must agree).
@@ -96,30 +100,40 @@ def main(argv=None) -> int:
     p.add_argument("--windows", type=int, default=12, help="predictions scored (default 12)")
     p.add_argument("--seed", type=int, default=1, help="synthetic episode seed (default 1)")
     a = p.parse_args(argv)
-    from dtwm_eval.online_scores import forecast_scores
+    from dtwm_eval.online_scores import forecast_scores, forecast_scores_many
 
     cv2.setNumThreads(1)
-    times = {"current": [], "reference": []}
+    paths = {
+        "shared": lambda fc, held, *gt: forecast_scores_many([fc, held], *gt),
+        "per forecast": lambda fc, held, *gt: [forecast_scores(x, *gt) for x in (fc, held)],
+        "reference": lambda fc, held, *gt: [reference_scores(x, *gt) for x in (fc, held)],
+    }
+    times = {name: [] for name in paths}
     worst = 0.0
     for i, (forecast, held, gt, cen, ok, start, start_ok) in enumerate(windows(a.windows, a.seed)):
-        order = ("current", "reference") if i % 2 == 0 else ("reference", "current")
+        names = list(paths)
         got = {}
-        for name in order:
-            fn = forecast_scores if name == "current" else reference_scores
+        for name in names[i % len(names):] + names[:i % len(names)]:  # each path goes first in turn
             t = time.perf_counter()
-            got[name] = [fn(x, gt, cen, ok, start, start_ok) for x in (forecast, held)]
+            got[name] = paths[name](forecast, held, gt, cen, ok, start, start_ok)
             times[name].append(time.perf_counter() - t)
-        for cur, ref in zip(got["current"], got["reference"]):
-            for key, v in ref.items():
-                if np.isfinite(v) or np.isfinite(cur[key]):
-                    worst = max(worst, abs(cur[key] - v))
+        for name in ("shared", "per forecast"):
+            for cur, ref in zip(got[name], got["reference"]):
+                for key, v in ref.items():
+                    if np.isfinite(v) or np.isfinite(cur[key]):
+                        worst = max(worst, abs(cur[key] - v))
     print(f"scoring one prediction (forecast + held frame, 36 frames at {keys.CACHE_H}x{keys.CACHE_W}, "
           f"1 thread), {a.windows} windows:")
     for name, ts in times.items():
         q1, med, q3 = np.percentile(np.asarray(ts) * 1000, [25, 50, 75])
-        print(f"  {name:9s} median {med:7.0f} ms  (IQR {q1:.0f}-{q3:.0f})")
-    ratio = np.median(times["reference"]) / np.median(times["current"])
-    print(f"  reference / current: {ratio:.1f}x; largest score difference {worst:.2e}")
+        print(f"  {name:12s} median {med:7.0f} ms  (IQR {q1:.0f}-{q3:.0f})")
+    # the paths ran on the same windows, so the ratio is paired per window
+    ratio = np.asarray(times["per forecast"]) / np.asarray(times["shared"])
+    boot = np.random.default_rng(0).choice(ratio, (2000, len(ratio))).mean(axis=1)
+    lo, hi = np.percentile(boot, [2.5, 97.5])
+    med = {name: float(np.median(ts)) for name, ts in times.items()}
+    print(f"  per forecast / shared, per window: mean {ratio.mean():.2f}x [95% bootstrap {lo:.2f}, {hi:.2f}]; "
+          f"reference / shared: {med['reference'] / med['shared']:.1f}x; largest score difference {worst:.2e}")
     return 0 if worst < 1e-9 else 1
 
 

@@ -204,12 +204,30 @@ def hand_iou(pred: np.ndarray, gt: np.ndarray, centroids: np.ndarray, centroid_v
              cfg: HandMetricConfig | None = None) -> float:
     """``hand_behaviour``'s ``hand_iou`` alone, without the flow and DTW it also computes (the
     node's self-evaluation needs only this one, several times a second)."""
+    return hand_iou_many([pred], gt, centroids, centroid_valid, cfg)[0]
+
+
+def hand_iou_many(preds, gt: np.ndarray, centroids: np.ndarray, centroid_valid: np.ndarray,
+                  cfg: HandMetricConfig | None = None) -> list[float]:
+    """:func:`hand_iou` of each of ``preds`` against the one ``gt``, whose silhouettes are cut
+    once."""
     cfg = cfg or HandMetricConfig()
-    if pred.shape != gt.shape or len(centroids) != len(gt):
-        raise ValueError(f"hand metrics: shapes {pred.shape}, {gt.shape}, {centroids.shape} disagree")
+    for pred in preds:
+        if pred.shape != gt.shape or len(centroids) != len(gt):
+            raise ValueError(f"hand metrics: shapes {pred.shape}, {gt.shape}, {centroids.shape} disagree")
     boxes = hand_boxes(centroids, centroid_valid, gt.shape[1:3], cfg.crop_size)
-    overlaps = (_iou(sp, sg) for *_, sp, sg in _silhouettes(pred, gt, boxes, cfg))
-    return _nanmean([v for v in overlaps if v is not None])
+    overlaps = [[] for _ in preds]
+    for t, row in enumerate(boxes):
+        for box in row:
+            if box is None:
+                continue
+            y0, y1, x0, x1 = box
+            sg = silhouette(gt[t, y0:y1, x0:x1], cfg.dark_threshold)
+            for found, pred in zip(overlaps, preds):
+                v = _iou(silhouette(pred[t, y0:y1, x0:x1], cfg.dark_threshold), sg)
+                if v is not None:
+                    found.append(v)
+    return [_nanmean(v) for v in overlaps]
 
 
 def hand_behaviour(

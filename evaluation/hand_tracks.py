@@ -87,26 +87,36 @@ def hand_track_scores(pred: np.ndarray, gt: np.ndarray, start: np.ndarray, start
     """:func:`track_scores` of each hand visible at K on its own ({hand index: columns}), from
     one tracking of each video (the tracker follows the hands independently, so a hand's
     columns equal ``track_scores`` with only that hand valid)."""
+    return hand_track_scores_many([pred], gt, start, start_valid, cfg)[0]
+
+
+def hand_track_scores_many(preds, gt: np.ndarray, start: np.ndarray, start_valid: np.ndarray,
+                           cfg: TrackMetricConfig | None = None) -> list[dict[int, dict[str, float]]]:
+    """:func:`hand_track_scores` of each of ``preds`` against the one ``gt``, tracked once."""
     cfg = cfg or TrackMetricConfig()
-    if pred.shape != gt.shape:
-        raise ValueError(f"track metrics: prediction {pred.shape} and ground truth {gt.shape} differ")
+    for pred in preds:
+        if pred.shape != gt.shape:
+            raise ValueError(f"track metrics: prediction {pred.shape} and ground truth {gt.shape} differ")
     start = np.asarray(start, dtype=np.float64)
     valid = np.asarray(start_valid, dtype=bool) & np.isfinite(start).all(axis=-1)
     if not valid.any():
-        return {}
-    tp, tg = held_track(pred, start, valid, cfg), held_track(gt, start, valid, cfg)
+        return [{} for _ in preds]
+    tg = held_track(gt, start, valid, cfg)
     origin = start * np.array(gt.shape[1:3], dtype=np.float64)
     never = len(gt)  # "never departs" = one past the last window index
-    out = {}
-    for hand in np.flatnonzero(valid):
-        op = departure_onset(tp[:, hand], origin[hand], cfg)
-        og = departure_onset(tg[:, hand], origin[hand], cfg)
-        a, b = never if op is None else op, never if og is None else og
-        out[int(hand)] = {
-            "hand_track_px": float(np.linalg.norm(tp[:, hand] - tg[:, hand], axis=-1).mean()),
-            "release_timing_agree": float((op is None) == (og is None) and abs(a - b) <= cfg.onset_tolerance),
-            "release_onset_err": float(abs(a - b))}
-    return out
+    onsets_g = {int(h): departure_onset(tg[:, h], origin[h], cfg) for h in np.flatnonzero(valid)}
+    results = []
+    for pred in preds:
+        tp, out = held_track(pred, start, valid, cfg), {}
+        for hand, og in onsets_g.items():
+            op = departure_onset(tp[:, hand], origin[hand], cfg)
+            a, b = never if op is None else op, never if og is None else og
+            out[hand] = {
+                "hand_track_px": float(np.linalg.norm(tp[:, hand] - tg[:, hand], axis=-1).mean()),
+                "release_timing_agree": float((op is None) == (og is None) and abs(a - b) <= cfg.onset_tolerance),
+                "release_onset_err": float(abs(a - b))}
+        results.append(out)
+    return results
 
 
 def observed_crop_centroid_px(pred: np.ndarray, gt: np.ndarray, centroids: np.ndarray,

@@ -88,9 +88,17 @@ def ssim_frames(pred: np.ndarray, gt: np.ndarray) -> np.ndarray:
     The same formula on OpenCV box filters, one frame at a time: it equals scikit-image within
     1e-12 (a test) and takes a fifth of its time, which the node's self-evaluation needs (two
     forecasts of 36 frames at 320x432 per prediction, on the cores the model runs on)."""
-    _check_pair(pred, gt)
-    if pred.ndim == 3:
-        pred, gt = pred[None], gt[None]
+    return ssim_frames_many([pred], gt)[0]
+
+
+def ssim_frames_many(preds, gt: np.ndarray) -> list[np.ndarray]:
+    """:func:`ssim_frames` of each of ``preds`` against the one ``gt``, whose grey image, mean
+    and variance are filtered once per frame for all of them (the self-evaluation scores the
+    forecast and the held frame against the same frames)."""
+    for pred in preds:
+        _check_pair(pred, gt)
+    if gt.ndim == 3:
+        preds, gt = [p[None] for p in preds], gt[None]
     win, pad = SSIM_WIN, (SSIM_WIN - 1) // 2
     cov = win * win / (win * win - 1.0)
     c1, c2 = (SSIM_K[0] * _MAX) ** 2, (SSIM_K[1] * _MAX) ** 2
@@ -98,14 +106,17 @@ def ssim_frames(pred: np.ndarray, gt: np.ndarray) -> np.ndarray:
     def box(a):  # the border mode never reaches the pixels averaged (pad >= window radius)
         return cv2.boxFilter(a, -1, (win, win), normalize=True, borderType=cv2.BORDER_REFLECT)
 
-    out = np.empty(len(pred), dtype=np.float64)
-    for i, (frame_g, frame_p) in enumerate(zip(gt, pred)):  # a frame at a time stays in cache
-        x, y = gray_mean(frame_g), gray_mean(frame_p)
-        ux, uy = box(x), box(y)
-        vx, vy = cov * (box(x * x) - ux * ux), cov * (box(y * y) - uy * uy)
-        vxy = cov * (box(x * y) - ux * uy)
-        s = ((2 * ux * uy + c1) * (2 * vxy + c2)) / ((ux * ux + uy * uy + c1) * (vx + vy + c2))
-        out[i] = s[pad:-pad, pad:-pad].mean()
+    out = [np.empty(len(gt), dtype=np.float64) for _ in preds]
+    for i, frame_g in enumerate(gt):  # a frame at a time stays in cache
+        x = gray_mean(frame_g)
+        ux = box(x)
+        vx = cov * (box(x * x) - ux * ux)
+        for scores, pred in zip(out, preds):
+            y = gray_mean(pred[i])
+            uy = box(y)
+            vy, vxy = cov * (box(y * y) - uy * uy), cov * (box(x * y) - ux * uy)
+            s = ((2 * ux * uy + c1) * (2 * vxy + c2)) / ((ux * ux + uy * uy + c1) * (vx + vy + c2))
+            scores[i] = s[pad:-pad, pad:-pad].mean()
     return out
 
 

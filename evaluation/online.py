@@ -34,7 +34,7 @@ from dtwm_data import keys
 from dtwm_data.config_base import ConfigBase, above, at_least, check_fields
 
 from .config import HandMetricConfig, TrackMetricConfig
-from .online_scores import RunningFigures, Scored, forecast_scores, skill
+from .online_scores import RunningFigures, Scored, forecast_scores_many, skill
 
 DROP_REASONS = ("pending_cap", "missing_frames", "expired", "failed", "time_jump")
 JUMP_BACK_S = 1.0
@@ -289,7 +289,7 @@ class OnlineEvaluator:
         pred = resize_frames(p.frames, hw)
         held = np.repeat(resize_frames(p.held[None], hw), len(gt), axis=0)
         args = (gt, cen, ok, start[0], start_ok[0], self.cfg.hand, self.cfg.track)
-        model, hold = forecast_scores(pred, *args), forecast_scores(held, *args)
+        model, hold = forecast_scores_many([pred, held], *args)
         return Scored(t_k=p.t_k, model=model, held=hold, skill=skill(model, hold),
                       extra=dict(p.extra),
                       hands_located=np.concatenate([p.start_valid[None], p.joints_valid]))

@@ -50,20 +50,34 @@ def forecast_scores(pred: np.ndarray, gt: np.ndarray, centroids: np.ndarray, val
     scored resolution; ``centroids`` (T, 2, 2) / ``valid`` (T, 2) the ground-truth hand
     locations (normalised y, x) of the scored frames, ``start`` (2, 2) / ``start_valid`` (2,)
     those of frame K. NaN where a figure is undefined (a hand absent at K, no silhouette)."""
-    from .hand_metrics import hand_iou
-    from .hand_tracks import hand_track_scores
-    from .metrics import psnr_frames, ssim_frames
+    return forecast_scores_many([pred], gt, centroids, valid, start, start_valid, hand_cfg, track_cfg)[0]
+
+
+def forecast_scores_many(preds, gt: np.ndarray, centroids: np.ndarray, valid: np.ndarray,
+                         start: np.ndarray, start_valid: np.ndarray,
+                         hand_cfg: HandMetricConfig | None = None,
+                         track_cfg: TrackMetricConfig | None = None) -> list[dict[str, float]]:
+    """:func:`forecast_scores` of each of ``preds`` (the forecast and the held frame) against
+    the one ``gt``: its SSIM statistics, hand silhouettes and hand tracks are computed once."""
+    from .hand_metrics import hand_iou_many
+    from .hand_tracks import hand_track_scores_many
+    from .metrics import psnr_frames, ssim_frames_many
 
     hand_cfg, track_cfg = hand_cfg or HandMetricConfig(), track_cfg or TrackMetricConfig()
-    psnr = psnr_frames(pred, gt)
-    finite = psnr[np.isfinite(psnr)]
-    out = {"psnr": float(finite.mean()) if len(finite) else float("inf"),
-           "ssim": float(np.mean(ssim_frames(pred, gt)))}
-    tracks = hand_track_scores(pred, gt, start, start_valid, track_cfg)
+    outs = []
+    for pred in preds:
+        psnr = psnr_frames(pred, gt)
+        finite = psnr[np.isfinite(psnr)]
+        outs.append({"psnr": float(finite.mean()) if len(finite) else float("inf")})
+    for out, ssim in zip(outs, ssim_frames_many(preds, gt)):
+        out["ssim"] = float(np.mean(ssim))
+    tracks = hand_track_scores_many(preds, gt, start, start_valid, track_cfg)
     for h, hand in enumerate(keys.HANDS):
-        out[f"{hand}/hand_iou"] = hand_iou(pred, gt, centroids, _only(valid, h), hand_cfg)
-        out[f"{hand}/hand_track_px"] = tracks.get(h, {}).get("hand_track_px", float("nan"))
-    return out
+        ious = hand_iou_many(preds, gt, centroids, _only(valid, h), hand_cfg)
+        for out, iou, track in zip(outs, ious, tracks):
+            out[f"{hand}/hand_iou"] = iou
+            out[f"{hand}/hand_track_px"] = track.get(h, {}).get("hand_track_px", float("nan"))
+    return outs
 
 
 def skill(model: dict[str, float], held: dict[str, float]) -> dict[str, float]:

@@ -15,6 +15,8 @@ from dtwm_eval.online_scores import (
     Figure,
     RunningFigures,
     Scored,
+    forecast_scores,
+    forecast_scores_many,
     skill,
     worse_than_held,
 )
@@ -84,6 +86,29 @@ def test_scores_agree_with_offline_scoring_and_skill_is_positive_when_the_model_
     assert ev.counters()["scored"] == 1 and ev.counters()["pending"] == 0
     summary = ev.running.summary()
     assert summary["psnr"].n == 1 and summary["psnr"].beat == 1.0
+
+
+def test_scoring_several_forecasts_at_once_gives_each_its_own_scores(episode):
+    """The ground truth's side is computed once for all; each forecast still gets exactly the
+    scores it gets alone, in its place."""
+    from dtwm_data.skeleton import Pinhole, hand_centroids, render_skeletons
+    from dtwm_eval.metrics import resize_frames
+
+    frames, joints, valid, _ = episode
+    hw = (keys.CACHE_H, keys.CACHE_W)
+    gt = resize_frames(frames[K + 1:K + 1 + N], hw)
+    cen, ok = hand_centroids(render_skeletons(joints[K:K + 1 + N], valid[K:K + 1 + N],
+                                              Pinhole.wilor_default(frames.shape[2], frames.shape[1]), hw))
+    held = np.repeat(gt[:1], N, axis=0)
+    forecasts = [gt, held, np.roll(gt, 3, axis=0)]
+    gt_args = (gt, cen[1:], ok[1:], cen[0], ok[0])
+    together = forecast_scores_many(forecasts, *gt_args)
+    alone = [forecast_scores(f, *gt_args) for f in forecasts]
+    for a, t in zip(alone, together):  # bit for bit (NaN where a hand is not measurable)
+        assert list(t) == list(METRICS)
+        np.testing.assert_array_equal([t[m] for m in METRICS], [a[m] for m in METRICS])
+    assert together[0]["psnr"] == float("inf")  # the exact forecast in its place
+    assert len({t["ssim"] for t in together}) == 3  # three forecasts, three different scores
 
 
 def test_skill_sign_for_errors():
