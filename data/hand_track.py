@@ -16,6 +16,17 @@ DARK_THRESHOLD = 60
 """Grey level (0-255) below which a pixel counts as glove."""
 
 
+def channel_mean(frames: np.ndarray, dtype=np.float64) -> np.ndarray:
+    """Mean of the colour channels (the grey image the silhouettes and the paper's SSIM use),
+    as ``dtype``. For uint8 frames the sum is taken in integers, which is exact: the same values
+    as the float mean, without a float copy of the frames."""
+    frames = np.asarray(frames)
+    if frames.dtype == np.uint8:
+        total = frames[..., 0].astype(np.uint16) + frames[..., 1] + frames[..., 2]
+        return total.astype(dtype) / dtype(3)
+    return frames.astype(dtype).mean(axis=-1)
+
+
 def track_hands(frames: np.ndarray, start: np.ndarray, start_valid: np.ndarray,
                 crop_frac: float = 0.25, min_pixels: int = 8,
                 dark_threshold: int = DARK_THRESHOLD) -> tuple[np.ndarray, np.ndarray]:
@@ -34,11 +45,7 @@ def track_hands(frames: np.ndarray, start: np.ndarray, start_valid: np.ndarray,
     """
     frames = np.asarray(frames)
     n, h, w = frames.shape[:3]
-    if frames.dtype == np.uint8:  # an exact integer sum: the float32 mean's values, no float copy
-        grey = (frames[..., 0].astype(np.uint16) + frames[..., 1] + frames[..., 2]).astype(np.float32) / np.float32(3)
-    else:
-        grey = frames.astype(np.float32).mean(axis=-1)  # (N, H, W)
-    dark = grey < dark_threshold
+    dark = channel_mean(frames, np.float32) < dark_threshold  # (N, H, W)
     cent = np.full((n, 2, 2), np.nan)
     vis = np.zeros((n, 2), dtype=bool)
     ry, rx = max(1, int(crop_frac * h)), max(1, int(crop_frac * w))

@@ -85,8 +85,11 @@ def hand_boxes(centroids: np.ndarray, valid: np.ndarray, hw: tuple[int, int], si
 
 
 def silhouette(crop: np.ndarray, dark_threshold: float) -> np.ndarray:
-    """Glove silhouette: pixels of an RGB crop whose channel mean is below the threshold."""
-    return crop.astype(np.float32).mean(axis=-1) < dark_threshold
+    """Glove silhouette: pixels of an RGB crop whose channel mean is below the threshold (the
+    tracker's grey image, ``dtwm_data.hand_track.channel_mean``, in float32 as it uses)."""
+    from dtwm_data.hand_track import channel_mean
+
+    return channel_mean(crop, np.float32) < dark_threshold
 
 
 def mask_centroid(mask: np.ndarray, box: Box) -> np.ndarray | None:

@@ -70,11 +70,9 @@ def clip_mse_psnr(pred: np.ndarray, gt: np.ndarray) -> tuple[float, float]:
 
 def gray_mean(frames: np.ndarray) -> np.ndarray:
     """Mean of the colour channels as float64 (the grey image the paper's SSIM uses)."""
-    frames = np.asarray(frames)
-    if frames.dtype == np.uint8:  # the integer sum is exact: the same values, without a float copy
-        total = frames[..., 0].astype(np.uint16) + frames[..., 1] + frames[..., 2]
-        return total / 3.0
-    return frames.astype(np.float64).mean(axis=-1)
+    from dtwm_data.hand_track import channel_mean
+
+    return channel_mean(frames, np.float64)
 
 
 SSIM_WIN = 7  # scikit-image's defaults: a 7x7 uniform window, sample covariance, K1, K2

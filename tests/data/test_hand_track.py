@@ -34,3 +34,19 @@ def test_far_blob_outside_the_search_window_is_ignored():
     cent, vis = track_hands(frames, np.array([[5 / 48, 5 / 64]] * 2), np.array([True, False]),
                             crop_frac=0.2)
     assert not vis.any()
+
+
+def test_channel_mean_of_uint8_is_the_float_mean_exactly():
+    """The integer-sum grey image the tracker, the silhouettes and SSIM share gives the float
+    mean's values bit for bit, in both precisions, for every channel sum 0..765."""
+    from dtwm_data.hand_track import channel_mean
+
+    sums = np.arange(766)
+    frames = np.stack([np.minimum(sums, 255), np.clip(sums - 255, 0, 255), np.clip(sums - 510, 0, 255)],
+                      axis=-1).astype(np.uint8)[None]  # (1, 766, 3): every sum once
+    for dtype in (np.float32, np.float64):
+        got = channel_mean(frames, dtype)
+        assert got.dtype == dtype
+        np.testing.assert_array_equal(got, frames.astype(dtype).mean(axis=-1))
+    floats = frames.astype(np.float64) / 255.0  # non-uint8 frames: the plain mean
+    np.testing.assert_array_equal(channel_mean(floats), floats.mean(axis=-1))
