@@ -150,13 +150,11 @@ class HandMotionHead(torch.nn.Module):
         self.spread_net = _mlp(num_features, cfg.hidden, cfg.horizon) if cfg.spread else None
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
-        return self.net((x - self.mean) / self.std).view(x.shape[0], self.cfg.horizon, 2)
+        return self._mean_of(self._normed(x))
 
     def log_variance(self, x: torch.Tensor) -> torch.Tensor:
         """(N, horizon) log variance of each axis's error, in SPREAD_UNIT^2."""
-        if self.spread_net is None:
-            raise ValueError("this motion layer has no spread head (motion.json: spread false)")
-        return self.spread_net((x - self.mean) / self.std)
+        return self._log_variance_of(self._normed(x))
 
     def expected_error(self, x: torch.Tensor) -> torch.Tensor:
         """(N, horizon) expected squared error |error|^2 of the displacement (both axes)."""
@@ -164,12 +162,25 @@ class HandMotionHead(torch.nn.Module):
 
     def move(self, x: torch.Tensor) -> torch.Tensor:
         """The displacement to apply (N, horizon, 2): the mean, shrunk by the confidence gate."""
-        mu = self(x)
+        z = self._normed(x)  # both nets read the same standardised features
+        mu = self._mean_of(z)
         if not self.cfg.confidence_gate:
             return mu
         m2 = (mu ** 2).sum(-1)
-        gain = m2 / (m2 + self.cfg.confidence_gate * self.expected_error(x)).clamp_min(1e-12)
+        expected = 2.0 * self._log_variance_of(z).exp() * SPREAD_UNIT ** 2
+        gain = m2 / (m2 + self.cfg.confidence_gate * expected).clamp_min(1e-12)
         return mu * gain[..., None]
+
+    def _normed(self, x: torch.Tensor) -> torch.Tensor:
+        return (x - self.mean) / self.std
+
+    def _mean_of(self, z: torch.Tensor) -> torch.Tensor:
+        return self.net(z).view(z.shape[0], self.cfg.horizon, 2)
+
+    def _log_variance_of(self, z: torch.Tensor) -> torch.Tensor:
+        if self.spread_net is None:
+            raise ValueError("this motion layer has no spread head (motion.json: spread false)")
+        return self.spread_net(z)
 
 
 class CameraMotion(torch.nn.Module):

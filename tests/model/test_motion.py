@@ -240,6 +240,15 @@ def test_the_confidence_gate_shrinks_a_move_by_its_expected_error():
     ungated = MotionLayer(MotionConfig(hidden=16, spread=True), 8).hands
     ungated.load_state_dict(head.state_dict())
     assert torch.equal(ungated.move(x), head(x))
+    # with any weights and standardisation, move standardises once and gives exactly the gate
+    # applied to the public mean and expected error
+    torch.manual_seed(0)
+    for p in head.parameters():
+        p.data.normal_(0, 0.5)
+    head.mean.normal_(), head.std.uniform_(0.5, 2.0)
+    mu, err = head(x), head.expected_error(x)
+    m2 = (mu ** 2).sum(-1)
+    assert torch.equal(head.move(x), mu * (m2 / (m2 + 2.0 * err).clamp_min(1e-12))[..., None])
 
 
 def test_the_spread_head_learns_which_hands_it_cannot_foresee(tmp_path):
