@@ -168,7 +168,8 @@ def test_malformed_messages_of_each_input_are_named_counted_and_clear(graph):
     # item 1: WARN returns to OK once the input has been clean for clean_period
     t1 = time.monotonic()
     assert wait_for(lambda: _clean(inj, t1), CLEAN_S + 4), _predictor(inj).message
-    assert b.saw("clean again")
+    # the log line travels by the child's stdout, the status by DDS: either may arrive first
+    assert wait_for(lambda: b.saw("clean again"), 5), b.output
 
 
 @pytest.mark.parametrize("kind", ["zero", "negative"])
@@ -270,7 +271,7 @@ def test_a_sampler_change_cancels_a_long_prediction(graph):
     assert wait_for(lambda: len(inj.received[topic]) > n, 20)
     assert time.monotonic() - t0 < 20
     assert wait_for(lambda: int(_predictor(inj).values["predictions_cancelled"]) >= 1, 3)
-    assert b.saw("running prediction cancelled")
+    assert wait_for(lambda: b.saw("running prediction cancelled"), 5), b.output
 
 
 def test_paced_frames_are_released_a_camera_period_apart(graph):
