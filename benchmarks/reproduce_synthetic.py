@@ -85,18 +85,19 @@ def prepare_data(s: Settings, run: Runner) -> Path:
     if not _done(s, "synth").exists():
         run.dtwm(["synth", "--out", _rel(corpus), "--episodes", str(s.episodes), "--seed", str(s.seed),
                   "--frames-per-episode", s.frames_per_episode, *s.synth_args, "--overwrite"], "synth",
-                 "synthetic corpus")
+                 "synthetic corpus", redo=True)
         _mark(s, "synth")
     if not _done(s, "clips").exists():
         run.dtwm(["clips", "--corpus", _rel(corpus), "--out", _rel(clips), "--overwrite",
-                  "--no-progress"], "clips", "49-frame clips")
+                  "--no-progress"], "clips", "49-frame clips", redo=True)
         _mark(s, "clips")
     if not _done(s, "splits").exists():
         run.dtwm(["splits", "--clips", _rel(clips), "--seed", str(s.seed),
                   "--session-heldout-max-clips", str(s.eval_clips)], "splits",
-                 f"splits; the held-out split is subsampled to {s.eval_clips} clips")
+                 f"splits; the held-out split is subsampled to {s.eval_clips} clips", redo=True)
         run.dtwm(["stats", "--clips", _rel(clips), "--out", _rel(clips), "--no-progress"], "stats",
-                 "channel statistics (train reads <clips>/channel_stats.json) and contact table")
+                 "channel statistics (train reads <clips>/channel_stats.json) and contact table",
+                 redo=True)
         _mark(s, "splits")
     return clips
 
@@ -469,11 +470,13 @@ def write_outputs(s: Settings, run: Runner, clips: Path, started: float, analysi
     lists = [a for name in STRATUM_SPLITS if strata_table
              for a in ("--split-list", f"{name}={_rel(s.out / 'strata' / f'{name}.txt')}")]
     run.dtwm(["tables", "--scores", *[_rel(p) for p in paths], "--out", _rel(s.out / "tables"),
-              "--spec", _rel(spec), *lists], "tables", "the paper's table layouts, all clips and per stratum")
+              "--spec", _rel(spec), *lists], "tables",
+             "the paper's table layouts, all clips and per stratum", redo=True)
     first = [p for p in paths if p.stem.endswith("_run1")]
     run.dtwm(["tables", "--scores", *[_rel(p) for p in first], "--out", _rel(s.out / "tables_run1"),
               "--spec", _rel(spec), *lists], "tables_run1",
-             "the same layouts on run 1 of every model (one seed: variants trained once compare fairly)")
+             "the same layouts on run 1 of every model (one seed: variants trained once compare fairly)",
+             redo=True)
     result = write_claims(s, table, strata_table, effects)
     copy_side_files(s, clips)
     if not (analysis_only and (s.out / "parameters.json").is_file()):  # counts of the trained code

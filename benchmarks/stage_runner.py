@@ -1,8 +1,8 @@
 """The experiment driver's commands: each one recorded as typed and timed, several at once.
 
 ``reproduce_synthetic`` runs every stage through a :class:`Runner`, which appends the command to
-``<out>/commands.sh`` and its wall time to ``<out>/timings.json`` (accumulated over resumed
-sessions, and committed with the results, so the wall times survive a lost work folder), and
+``<out>/commands.sh`` and its wall time to ``<out>/timings.json`` (committed with the results,
+so the wall times survive a lost work folder), and
 marks a finished stage with ``<work>/.done/<stage>`` so a rerun skips it.
 """
 
@@ -51,22 +51,26 @@ class Runner:
             if shown:
                 f.write(f"OMP_NUM_THREADS={self.threads} {shlex.join(shown)}\n")
 
-    def dtwm(self, args: list[str], key: str, note: str = "") -> None:
-        """``dtwm <args>`` (run as ``python -m dtwm_ros.cli``), recorded as typed."""
-        self._run([sys.executable, "-m", "dtwm_ros.cli", *args], ["dtwm", *args], key, note)
+    def dtwm(self, args: list[str], key: str, note: str = "", redo: bool = False) -> None:
+        """``dtwm <args>`` (run as ``python -m dtwm_ros.cli``), recorded as typed. ``redo``: the
+        stage rebuilds its output from scratch (``--overwrite``), so its time replaces the
+        recorded one; otherwise it resumes (training, evaluation) and its time adds to it."""
+        self._run([sys.executable, "-m", "dtwm_ros.cli", *args], ["dtwm", *args], key, note, redo)
 
     def train(self, init_seed: int, args: list[str], key: str, note: str = "") -> None:
         """``dtwm train`` with the initial weights seeded (``seeded-train``)."""
         cmd = ["-m", self.train_module, "seeded-train", "--init-seed", str(init_seed), "--", *args]
         self._run([sys.executable, *cmd], ["python", *cmd], key, note)
 
-    def _run(self, argv: list[str], shown: list[str], key: str, note: str) -> None:
+    def _run(self, argv: list[str], shown: list[str], key: str, note: str,
+             redo: bool = False) -> None:
         self.record(shown, note)
         print(f"\n$ {shlex.join(shown)}", flush=True)
         t0 = time.perf_counter()
         proc = subprocess.run(argv, cwd=REPO, env=self.env)
         with self._lock:
-            self.timings[key] = round(self.timings.get(key, 0.0) + time.perf_counter() - t0, 1)
+            before = 0.0 if redo else self.timings.get(key, 0.0)
+            self.timings[key] = round(before + time.perf_counter() - t0, 1)
             self.timings_path.parent.mkdir(parents=True, exist_ok=True)
             self.timings_path.write_text(json.dumps(self.timings, indent=2) + "\n")
         if proc.returncode != 0:

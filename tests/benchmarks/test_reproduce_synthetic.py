@@ -153,7 +153,7 @@ class _FakeRunner:
         (out / "trainer_state.json").write_text(json.dumps({"step": 5}))
         self.order.append(key)
 
-    def dtwm(self, args, key, note=""):
+    def dtwm(self, args, key, note="", redo=False):
         out = Path(args[args.index("--out") + 1])
         out.mkdir(parents=True, exist_ok=True)
         (out / "scores.csv").write_text(f"{key}\n")
