@@ -221,3 +221,11 @@ OMP_NUM_THREADS=1 python -m benchmarks.reproduce_synthetic seeded-train --init-s
 OMP_NUM_THREADS=1 python -m benchmarks.reproduce_synthetic seeded-train --init-seed 7 -- train --config benchmarks/out/synthetic_v2/configs/tiny-control.json --clips benchmarks/out/synthetic_v2/clips --out benchmarks/out/synthetic_v2/runs/control/run8 --steps 1200 --no-progress --batch-size 2 --seed 7
 # dtwm run 8
 OMP_NUM_THREADS=1 dtwm eval --checkpoint benchmarks/out/synthetic_v2/runs/dtwm/run8 --clips benchmarks/out/synthetic_v2/clips --split session_heldout --out benchmarks/out/synthetic_v2/eval/step1200/dtwm/run8 --model dtwm --run 8 --seed 0 --threads 1 --blur-sigmas 3.0 --random-lpips-backbone --frames-size model
+# control run 8
+OMP_NUM_THREADS=1 dtwm eval --checkpoint benchmarks/out/synthetic_v2/runs/control/run8 --clips benchmarks/out/synthetic_v2/clips --split session_heldout --out benchmarks/out/synthetic_v2/eval/step1200/control/run8 --model control --run 8 --seed 0 --threads 1 --random-lpips-backbone --frames-size model
+# pathway_off run 8
+OMP_NUM_THREADS=1 dtwm eval --checkpoint benchmarks/out/synthetic_v2/runs/dtwm/run8 --clips benchmarks/out/synthetic_v2/clips --split session_heldout --out benchmarks/out/synthetic_v2/eval/step1200/pathway_off/run8 --model pathway_off --run 8 --seed 0 --threads 1 --set tactile_scale=0 --random-lpips-backbone --frames-size model
+# dtwm run 9: seed 8
+OMP_NUM_THREADS=1 python -m benchmarks.reproduce_synthetic seeded-train --init-seed 8 -- train --config benchmarks/out/synthetic_v2/configs/tiny-dtwm.json --clips benchmarks/out/synthetic_v2/clips --out benchmarks/out/synthetic_v2/runs/dtwm/run9 --steps 1200 --no-progress --batch-size 2 --seed 8
+# control run 9: seed 8
+OMP_NUM_THREADS=1 python -m benchmarks.reproduce_synthetic seeded-train --init-seed 8 -- train --config benchmarks/out/synthetic_v2/configs/tiny-control.json --clips benchmarks/out/synthetic_v2/clips --out benchmarks/out/synthetic_v2/runs/control/run9 --steps 1200 --no-progress --batch-size 2 --seed 8
