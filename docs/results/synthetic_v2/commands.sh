@@ -229,3 +229,11 @@ OMP_NUM_THREADS=1 dtwm eval --checkpoint benchmarks/out/synthetic_v2/runs/dtwm/r
 OMP_NUM_THREADS=1 python -m benchmarks.reproduce_synthetic seeded-train --init-seed 8 -- train --config benchmarks/out/synthetic_v2/configs/tiny-dtwm.json --clips benchmarks/out/synthetic_v2/clips --out benchmarks/out/synthetic_v2/runs/dtwm/run9 --steps 1200 --no-progress --batch-size 2 --seed 8
 # control run 9: seed 8
 OMP_NUM_THREADS=1 python -m benchmarks.reproduce_synthetic seeded-train --init-seed 8 -- train --config benchmarks/out/synthetic_v2/configs/tiny-control.json --clips benchmarks/out/synthetic_v2/clips --out benchmarks/out/synthetic_v2/runs/control/run9 --steps 1200 --no-progress --batch-size 2 --seed 8
+# dtwm run 9
+OMP_NUM_THREADS=1 dtwm eval --checkpoint benchmarks/out/synthetic_v2/runs/dtwm/run9 --clips benchmarks/out/synthetic_v2/clips --split session_heldout --out benchmarks/out/synthetic_v2/eval/step1200/dtwm/run9 --model dtwm --run 9 --seed 0 --threads 1 --blur-sigmas 3.0 --random-lpips-backbone --frames-size model
+# control run 9
+OMP_NUM_THREADS=1 dtwm eval --checkpoint benchmarks/out/synthetic_v2/runs/control/run9 --clips benchmarks/out/synthetic_v2/clips --split session_heldout --out benchmarks/out/synthetic_v2/eval/step1200/control/run9 --model control --run 9 --seed 0 --threads 1 --random-lpips-backbone --frames-size model
+# pathway_off run 9
+OMP_NUM_THREADS=1 dtwm eval --checkpoint benchmarks/out/synthetic_v2/runs/dtwm/run9 --clips benchmarks/out/synthetic_v2/clips --split session_heldout --out benchmarks/out/synthetic_v2/eval/step1200/pathway_off/run9 --model pathway_off --run 9 --seed 0 --threads 1 --set tactile_scale=0 --random-lpips-backbone --frames-size model
+# dtwm run 10: seed 9
+OMP_NUM_THREADS=1 python -m benchmarks.reproduce_synthetic seeded-train --init-seed 9 -- train --config benchmarks/out/synthetic_v2/configs/tiny-dtwm.json --clips benchmarks/out/synthetic_v2/clips --out benchmarks/out/synthetic_v2/runs/dtwm/run10 --steps 1200 --no-progress --batch-size 2 --seed 9
