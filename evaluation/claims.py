@@ -90,9 +90,14 @@ def column(table: ScoreTable, metric: str) -> str | None:
     return next((c for c in candidates if table.has(c)), None)
 
 
+def _run_order(run: str) -> tuple:
+    """Runs in number order (run 10 after run 9); labels that are not numbers after them."""
+    return (0, int(run), "") if run.isdigit() else (1, 0, run)
+
+
 def seed_paired(table: ScoreTable, a: str, b: str, split=None) -> tuple[ScoreTable, list[str]]:
     """(a's and b's rows of their common runs only, with every other row; the common runs)."""
-    common = sorted(set(table.runs(a, split)) & set(table.runs(b, split)))
+    common = sorted(set(table.runs(a, split)) & set(table.runs(b, split)), key=_run_order)
     rows = [r for r in table.rows if r["model"] not in (a, b) or r["run"] in common]
     return ScoreTable(rows), common
 

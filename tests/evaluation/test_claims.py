@@ -117,3 +117,10 @@ def test_a_subset_of_fewer_than_two_paired_clips_is_not_testable(table):
 
 def test_every_source_is_cited_and_every_claim_quotes_one():
     assert {(c.section, c.quote) for c in pc.ALL_CLAIMS} == set(pc.SOURCES.values())
+
+
+def test_paired_runs_are_listed_in_number_order():
+    rows = [row for r in (1, 2, 10, 9) for m in ("dtwm", "control")
+            for row in _rows(m, r, 0.3, 20.0, seed=r)]
+    _, runs = cl.seed_paired(ScoreTable(rows), "dtwm", "control")
+    assert runs == ["1", "2", "9", "10"]
