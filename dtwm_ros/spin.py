@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import signal
 import sys
+import time
 from typing import Callable
 
 import rclpy
@@ -23,6 +24,7 @@ from rclpy.executors import Executor, ExternalShutdownException
 from rclpy.node import Node
 
 EXIT_BAD_PARAMETERS = 2
+CALLBACK_SETTLE_S = 5.0  # how long teardown waits for the callbacks in flight
 STARTUP_ERRORS = (ValueError, TypeError, InvalidParameterTypeException,
                   InvalidParameterValueException, ParameterException)
 
@@ -32,7 +34,7 @@ def spin_node(argv: list[str], make_node: Callable[[], Node],
     """Build the node after ``rclpy.init(args=argv)``, spin it (on ``executor()`` if given)
     until Ctrl-C or an external shutdown, and always tear both down. Returns the exit code."""
     rclpy.init(args=argv)
-    node = None
+    node = ex = None
     code = 0
     try:
         node = make_node()
@@ -51,15 +53,37 @@ def spin_node(argv: list[str], make_node: Callable[[], Node],
         print(f"{prog}: cannot start: {err}", file=sys.stderr, flush=True)
         code = EXIT_BAD_PARAMETERS
     finally:
-        _teardown(node)
+        _teardown(node, ex)
     return code
 
 
-def _teardown(node: Node | None) -> None:
+def settle(executor: Executor, deadline: float) -> bool:
+    """Wait (until ``deadline``, a ``time.monotonic()`` time) for the callbacks a multi-threaded
+    executor still runs in its pool once spinning has stopped; True when all have ended.
+
+    Jazzy's ``Executor.shutdown`` does not wait for them (it tests ``_is_shutdown`` just after
+    setting it), so a ``destroy_node`` could land mid-callback: the callback then fails on a
+    destroyed handle, and the failure surfaces at exit as "The following exception was never
+    retrieved". What a settled callback raised is reported here, as ``spin_once`` would have
+    raised it had the spinning gone on."""
+    futures = list(getattr(executor, "_futures", ()))  # the handler tasks in flight
+    while not all(f.done() for f in futures) and time.monotonic() < deadline:
+        time.sleep(0.01)
+    for f in futures:
+        if f.done() and f.exception() is not None:
+            err = f.exception()
+            print(f"spin: a callback raised {type(err).__name__}: {err}", file=sys.stderr,
+                  flush=True)
+    return all(f.done() for f in futures)
+
+
+def _teardown(node: Node | None, executor: Executor | None) -> None:
     previous = signal.getsignal(signal.SIGINT)
     # rclpy's handler is gone with its context: a second Ctrl-C raises KeyboardInterrupt here
     signal.signal(signal.SIGINT, signal.default_int_handler)
     try:
+        if executor is not None:  # Ctrl-C stops the spin, not the pool's callbacks
+            settle(executor, time.monotonic() + CALLBACK_SETTLE_S)
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
@@ -69,17 +93,17 @@ def _teardown(node: Node | None) -> None:
         signal.signal(signal.SIGINT, previous)
 
 
-
 class BackgroundSpin:
     """Spin ``executor`` on a daemon thread until :meth:`stop`, for the in-process graphs of the
     demo and the tests.
 
-    ``Executor.spin`` in a thread is not safe to stop: ``Executor.shutdown(timeout)`` may time
-    out under load, and a thread still inside ``wait_for_ready_callbacks`` after its node and
-    context are destroyed busy-loops holding the interpreter lock (seen as a test run hung in
-    teardown, with the main thread starved in ``time.sleep``). Spinning in bounded
-    ``spin_once`` steps and joining the thread *before* the executor is shut down makes the
-    stop bounded by one step plus the callback in flight."""
+    ``Executor.spin`` in a thread is not safe to stop: ``Executor.shutdown`` does not wait for
+    the callbacks in flight (:func:`settle`), and a thread still inside
+    ``wait_for_ready_callbacks`` after its node and context are destroyed busy-loops holding
+    the interpreter lock (seen as a test run hung in teardown, with the main thread starved in
+    ``time.sleep``). Spinning in bounded ``spin_once`` steps, joining the thread and settling
+    the callbacks *before* the executor is shut down makes the stop bounded by one step plus
+    the callbacks in flight."""
 
     def __init__(self, executor: Executor, step: float = 0.1):
         import threading
@@ -98,8 +122,11 @@ class BackgroundSpin:
                 return
 
     def stop(self, timeout: float = 10.0) -> bool:
-        """Stop spinning and shut the executor down; True when the thread ended in time."""
+        """Stop spinning, let the callbacks in flight finish, and shut the executor down; True
+        when all of it ended within ``timeout`` seconds."""
+        deadline = time.monotonic() + timeout
         self._stop.set()
         self._thread.join(timeout=timeout)
-        self.executor.shutdown(timeout_sec=timeout)
-        return not self._thread.is_alive()
+        settled = settle(self.executor, deadline)
+        self.executor.shutdown(timeout_sec=max(0.0, deadline - time.monotonic()))
+        return settled and not self._thread.is_alive()

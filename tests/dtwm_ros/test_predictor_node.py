@@ -259,3 +259,4 @@ def test_sigint_during_a_prediction_exits_cleanly(episode_bag, tmp_path):
     out = "".join(lines)
     assert rc == 0, out
     assert "Traceback" not in out, out
+    assert "never retrieved" not in out, out  # no callback was cut off by the teardown
