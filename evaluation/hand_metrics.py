@@ -17,6 +17,8 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
+from dtwm_data.hand_track import channel_mean
+
 from .config import HandMetricConfig
 
 Box = tuple[int, int, int, int]  # (y0, y1, x0, x1), half-open, pixels
@@ -87,8 +89,6 @@ def hand_boxes(centroids: np.ndarray, valid: np.ndarray, hw: tuple[int, int], si
 def silhouette(crop: np.ndarray, dark_threshold: float) -> np.ndarray:
     """Glove silhouette: pixels of an RGB crop whose channel mean is below the threshold (the
     tracker's grey image, ``dtwm_data.hand_track.channel_mean``, in float32 as it uses)."""
-    from dtwm_data.hand_track import channel_mean
-
     return channel_mean(crop, np.float32) < dark_threshold
 
 
@@ -167,13 +167,14 @@ def _nanmean(values: list[float]) -> float:
     return float(v.mean()) if len(v) else float("nan")
 
 
-def _silhouettes(pred, gt, boxes, cfg):
-    """(hand, box, predicted silhouette, ground-truth silhouette) of every box, frame by frame."""
+def _silhouettes(preds, gt, boxes, cfg):
+    """(hand, box, each prediction's silhouette, the ground-truth silhouette) of every box,
+    frame by frame; the ground truth's is cut once for all of ``preds``."""
     for t, row in enumerate(boxes):
         for hand, box in enumerate(row):
             if box is not None:
                 y0, y1, x0, x1 = box
-                yield (hand, box, silhouette(pred[t, y0:y1, x0:x1], cfg.dark_threshold),
+                yield (hand, box, [silhouette(p[t, y0:y1, x0:x1], cfg.dark_threshold) for p in preds],
                        silhouette(gt[t, y0:y1, x0:x1], cfg.dark_threshold))
 
 
@@ -187,7 +188,7 @@ def _silhouette_stats(pred, gt, boxes, cfg):
     iou, dist, area_p, area_g = [], [], 0.0, 0.0
     traj_p = [[] for _ in range(len(boxes[0]))] if boxes else []
     traj_g = [[] for _ in range(len(boxes[0]))] if boxes else []
-    for hand, box, sp, sg in _silhouettes(pred, gt, boxes, cfg):
+    for hand, box, (sp,), sg in _silhouettes([pred], gt, boxes, cfg):
         overlap = _iou(sp, sg)
         if overlap is not None:
             iou.append(overlap)
@@ -220,16 +221,11 @@ def hand_iou_many(preds, gt: np.ndarray, centroids: np.ndarray, centroid_valid: 
             raise ValueError(f"hand metrics: shapes {pred.shape}, {gt.shape}, {centroids.shape} disagree")
     boxes = hand_boxes(centroids, centroid_valid, gt.shape[1:3], cfg.crop_size)
     overlaps = [[] for _ in preds]
-    for t, row in enumerate(boxes):
-        for box in row:
-            if box is None:
-                continue
-            y0, y1, x0, x1 = box
-            sg = silhouette(gt[t, y0:y1, x0:x1], cfg.dark_threshold)
-            for found, pred in zip(overlaps, preds):
-                v = _iou(silhouette(pred[t, y0:y1, x0:x1], cfg.dark_threshold), sg)
-                if v is not None:
-                    found.append(v)
+    for *_, sps, sg in _silhouettes(preds, gt, boxes, cfg):
+        for found, sp in zip(overlaps, sps):
+            v = _iou(sp, sg)
+            if v is not None:
+                found.append(v)
     return [_nanmean(v) for v in overlaps]
 
 

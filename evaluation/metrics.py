@@ -11,6 +11,8 @@ import math
 import cv2
 import numpy as np
 
+from dtwm_data.hand_track import channel_mean
+
 _MAX = 255.0
 _SQUARES = np.arange(256, dtype=np.int64) ** 2
 
@@ -70,8 +72,6 @@ def clip_mse_psnr(pred: np.ndarray, gt: np.ndarray) -> tuple[float, float]:
 
 def gray_mean(frames: np.ndarray) -> np.ndarray:
     """Mean of the colour channels as float64 (the grey image the paper's SSIM uses)."""
-    from dtwm_data.hand_track import channel_mean
-
     return channel_mean(frames, np.float64)
 
 
