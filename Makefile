@@ -5,7 +5,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.dtwm-installed
 export PYTHONDONTWRITEBYTECODE := 1
 
-.PHONY: venv test test-fast demo train-default clean
+.PHONY: venv lint test test-fast demo train-default clean
 
 $(STAMP): requirements.txt requirements-dev.txt setup.py setup.cfg package.xml $(wildcard scripts/* config/*.yaml)
 	test -x $(BIN)/python || $(PY) -m venv $(VENV)
@@ -22,6 +22,10 @@ venv: $(STAMP)
 # each worker its own ROS domain and one OpenMP thread). TEST_WORKERS=0 runs it in one process.
 TEST_WORKERS ?= 2
 XDIST := $(if $(filter 0,$(TEST_WORKERS)),,-n $(TEST_WORKERS) --dist loadfile)
+
+# pyflakes, pycodestyle and import order (pyproject.toml's [tool.ruff]); `ruff check --fix .` mends most.
+lint: $(STAMP)
+	$(BIN)/python -m ruff check .
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -q $(XDIST) tests
