@@ -66,9 +66,9 @@ def synth_episode(synth_corpus):
 
 # ------------------------------------------------------------------------------ markers
 # `ros`: the test starts a DDS participant (rclpy). `slow`: it builds, trains or samples a
-# model, runs a benchmark, or needs the session's synthetic corpus (video rendering).
+# model, runs a benchmark or an experiment, or needs the session's synthetic corpus (video rendering).
 # `make test-fast` runs the rest (-m "not ros and not slow"); `make test` runs everything.
-SLOW_FOLDERS = ("model", "benchmarks", "reliability")
+SLOW_FOLDERS = ("model", "benchmarks", "experiments", "reliability")
 SLOW_MODULES = ("evaluation/test_eval.py", "evaluation/test_commands.py",
                 "evaluation/test_lpips_metric.py", "evaluation/test_scoring.py",
                 "dtwm_ros/test_package.py", "dtwm_ros/test_prediction_loop.py",

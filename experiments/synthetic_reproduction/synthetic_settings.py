@@ -11,7 +11,7 @@ import json
 from dataclasses import dataclass
 from pathlib import Path
 
-from benchmarks.stage_runner import rel as _rel
+from experiments.synthetic_reproduction.stage_runner import rel as _rel
 from dtwm_data.config_base import ConfigBase
 
 TRAINED_MANY = ("dtwm", "control")  # trained --runs times

@@ -1,6 +1,6 @@
 """Follow-up checks of a finished synthetic reproduction: why DTWM and the control differ.
 
-    python benchmarks/synthetic_followup.py --work benchmarks/out/synthetic \\
+    python experiments/synthetic_reproduction/synthetic_followup.py --work experiments/out/synthetic \\
         --out docs/results/synthetic/followup --runs 2 3 --limit 15
 
 For each listed run r it evaluates DTWM run r and control run r (same seed) under conditions
@@ -34,7 +34,7 @@ from pathlib import Path
 
 import numpy as np
 
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 CONDITIONS = {"train": ("followup_train", []), "training_episodes": ("training_episodes", []),
               "sigma1.8": ("session_heldout", ["--set", "footprint_sigma=1.8"]),
               "lambda0": ("session_heldout", ["--set", "tactile_scale=0"]),
@@ -114,7 +114,7 @@ def report(work: Path, out: Path, runs: list[int]) -> str:
 
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    p.add_argument("--work", type=Path, default=REPO / "benchmarks" / "out" / "synthetic")
+    p.add_argument("--work", type=Path, default=REPO / "experiments" / "out" / "synthetic")
     p.add_argument("--out", type=Path, default=REPO / "docs" / "results" / "synthetic" / "followup")
     p.add_argument("--runs", type=int, nargs="+", default=[2, 3])
     p.add_argument("--limit", type=int, default=15, help="clips per evaluation")

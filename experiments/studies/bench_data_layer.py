@@ -2,7 +2,7 @@
 reduction, region positions, gap filling, channel conversion and contact, and reading one
 episode (with the cheap and the full video frame-count check).
 
-    .venv/bin/python benchmarks/bench_data_layer.py [--frames 49] [--hw 320 432] \
+    .venv/bin/python experiments/studies/bench_data_layer.py [--frames 49] [--hw 320 432] \
         [--episode-frames 300]
 
 Prints the median of ``--repeat`` runs per step, in milliseconds.

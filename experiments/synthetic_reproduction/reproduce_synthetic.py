@@ -1,10 +1,10 @@
 """The paper's comparisons reproduced on the synthetic corpus, end to end, by one command.
 
-    python -m benchmarks.reproduce_synthetic --out docs/results/synthetic_v2 --budget-steps 1200 \
-        --jobs 2 --threads 1                                       # issue #11's run, resumable
-    python -m benchmarks.reproduce_synthetic --out docs/results/synthetic_v2 --budget-steps 1200 \
-        --runs 2 --variant-runs 2        # analyses the first two seeds (finished stages skipped)
-    python -m benchmarks.reproduce_synthetic --out /tmp/smoke --variants dtwm control --runs 1 \\
+    M=experiments.synthetic_reproduction.reproduce_synthetic
+    python -m $M --out OUT --budget-steps 1200 --jobs 2 --threads 1      # the full plan, resumable
+    python -m $M --out OUT --budget-steps 1200 --runs 2 --variant-runs 2
+                                          # analyses the first two seeds (finished stages skipped)
+    python -m $M --out smoke_out --variants dtwm control --runs 1 \\
         --budget-steps 20 --episodes 8 --eval-clips 4 --sample-steps 4                # smoke
 
 Stages (each one skipped when it already finished, so an interrupted run resumes where it
@@ -59,13 +59,13 @@ from pathlib import Path
 
 import numpy as np
 
-from benchmarks.stage_runner import REPO, Runner, done_path, mark_done, rel as _rel, run_jobs
-from benchmarks.synthetic_settings import (  # noqa: F401 - the driver's names, for its callers too
+from experiments.synthetic_reproduction.stage_runner import REPO, Runner, done_path, mark_done, rel as _rel, run_jobs
+from experiments.synthetic_reproduction.synthetic_settings import (  # noqa: F401 - the driver's names, for its callers too
     BLUR_SIGMA, EVAL_SPLIT, LABELS, PATHWAY_OFF, POWER_SEEDS, STRATUM_SPLITS, TRAINED_MANY, TRAINED_ONCE,
     VARIANTS, Settings,
 )
 
-MODULE = "benchmarks.reproduce_synthetic"  # run from the repository root: python -m MODULE
+MODULE = "experiments.synthetic_reproduction.reproduce_synthetic"  # run from the repository root: python -m MODULE
 HELD_FRAME = "held_frame"  # dtwm eval --baseline: frame K held, no model
 HELD_STAGE = f"eval/{HELD_FRAME}"
 
@@ -410,16 +410,16 @@ def held_out_strata(s: Settings, clips: Path, ids: list[str]) -> dict[str, str] 
 
 def diagnostics(s: Settings) -> tuple[dict, list[str]]:
     """Weight norms and seed-paired training losses (``synthetic_diagnostics.run_diagnostics``)."""
-    from benchmarks import synthetic_diagnostics as diag
+    from experiments.synthetic_reproduction import synthetic_diagnostics as diag
 
     return diag.run_diagnostics(s.trained(), lambda v, r: run_dir(s, v, r), s.out / "training_logs")
 
 
 def write_claims(s: Settings, table, strata_table: dict | None, effects: tuple[float, ...]) -> dict:
-    from benchmarks import synthetic_report as report
+    from experiments.synthetic_reproduction import synthetic_report as report
     from dtwm_eval.claims import analyse, column
-    from dtwm_eval.claims_report import claims_json, claims_markdown
-    from dtwm_eval.paper_claims import GROUPS
+    from experiments.synthetic_reproduction.claims_report import claims_json, claims_markdown
+    from experiments.synthetic_reproduction.paper_claims import GROUPS
     from dtwm_eval.scores import ScoreTable
     from dtwm_eval.strata import STRATA
 
@@ -460,7 +460,7 @@ def readme_flags(s: Settings) -> str:
 
 def write_outputs(s: Settings, run: Runner, clips: Path, started: float, analysis_only: bool = False,
                   effects: tuple[float, ...] = (0.05, 0.25)) -> dict:
-    from benchmarks import synthetic_report as report
+    from experiments.synthetic_reproduction import synthetic_report as report
     from dtwm_eval.scores import ScoreTable
 
     paths = collect_scores(s, analysis_only)
@@ -502,7 +502,7 @@ def parse_args(argv: list[str] | None = None) -> tuple[Settings, bool, tuple[flo
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--out", type=Path, required=True, help="results folder (small files only)")
     p.add_argument("--work", type=Path, default=None,
-                   help="corpus, clips, checkpoints, predictions (default benchmarks/out/<out name>)")
+                   help="corpus, clips, checkpoints, predictions (default experiments/out/<out name>)")
     p.add_argument("--episodes", type=int, default=60, help="synthetic episodes (default 60)")
     p.add_argument("--seed", type=int, default=0, help="corpus / splits seed; run r uses seed + r - 1")
     p.add_argument("--budget-steps", type=int, default=None,
@@ -528,7 +528,7 @@ def parse_args(argv: list[str] | None = None) -> tuple[Settings, bool, tuple[flo
     p.add_argument("--analysis-only", action="store_true",
                    help="only rebuild strata, tables and claims from scores/ (settings from manifest.json)")
     a = p.parse_args(argv)
-    out, work = a.out.resolve(), (a.work or REPO / "benchmarks" / "out" / a.out.name).resolve()
+    out, work = a.out.resolve(), (a.work or REPO / "experiments" / "out" / a.out.name).resolve()
     effects = tuple(a.power_effects)
     try:
         if a.analysis_only and (out / "manifest.json").is_file():

@@ -1,8 +1,8 @@
 """Clip-planning throughput: clips written per second by ``build_clip_cache`` (read episode,
 gap-fill joints, decode + resize video, render skeletons, centroids, regions, write mp4 + npz).
 
-    python benchmarks/clip_planning.py --corpus DIR [--workers N]
-    python benchmarks/clip_planning.py --synth 20          # generate a synthetic corpus first
+    python experiments/studies/clip_planning.py --corpus DIR [--workers N]
+    python experiments/studies/clip_planning.py --synth 20          # generate a synthetic corpus first
 
 Prints the measured clips/s (and per-episode seconds) for the given number of workers.
 """

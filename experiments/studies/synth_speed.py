@@ -1,6 +1,6 @@
 """How long `dtwm synth` takes, and where the time goes.
 
-    .venv/bin/python benchmarks/synth_speed.py [--episodes 20] [--workers 1 2]
+    .venv/bin/python experiments/studies/synth_speed.py [--episodes 20] [--workers 1 2]
 
 Prints, per worker count, wall and CPU seconds for the whole corpus and frames per second, then
 a per-stage split of one episode (simulation, JSON/npz files, drawing, video encoding).

@@ -1,4 +1,5 @@
-"""The catalogue of the paper's claims (seed paper, ``/work/shared/seed``), with their sentences.
+"""The catalogue of the paper's claims, with their sentences (the seed paper is in the project's
+``shared/seed/`` folder beside the repository, not in it).
 
 Model names are the experiment's (``dtwm``, ``control``, ``touchworld``, ``vtwm``, ``feelworld``,
 ``taxel_contact``, ``contact_bit``, ``pathway_off`` = DTWM at lambda 0). Metric keys are score
@@ -8,7 +9,7 @@ Sentences are quoted from the LaTeX source, macros left as they are.
 
 from __future__ import annotations
 
-from .claims import Claim
+from dtwm_eval.claims import Claim
 
 S_COMPARE = "§4.2 Comparison with the vision-only baseline and other visual-tactile world models"
 S_INPUT = "§4.3 What information in touch matters? (Pressure magnitude improves prediction)"

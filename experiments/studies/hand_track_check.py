@@ -1,8 +1,8 @@
 """How well the dark-glove tracker follows the real hand: tracked ground truth against the
 ground-truth skeleton centroids, for the node's tracker settings and the evaluation's.
 
-    python benchmarks/hand_track_check.py --clips CLIP_CACHE --split session_heldout
-    python benchmarks/hand_track_check.py --clips /tmp/clips --ids-from docs/results/synthetic/scores/dtwm_run1.csv
+    python experiments/studies/hand_track_check.py --clips CLIP_CACHE --split session_heldout
+    python experiments/studies/hand_track_check.py --clips CLIP_CACHE --ids-from SCORES.csv  # the clips a dtwm eval scored
 
 For every clip the tracker starts at the skeleton centroid of frame K = 12 and follows the
 ground-truth frames 13-48 (``dtwm_eval.hand_tracks.held_track``). Printed per setting: the

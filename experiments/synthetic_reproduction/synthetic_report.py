@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 
 POWER_METRICS = ("hand_track_px", "hand_iou", "release_timing_agree", "hand_centroid_px", "lpips")
 

@@ -6,8 +6,8 @@ import dataclasses
 
 import numpy as np
 
-from .claims import ALL, Claim
-from .strata import LABELS as STRATUM_LABELS
+from dtwm_eval.claims import ALL, Claim
+from dtwm_eval.strata import LABELS as STRATUM_LABELS
 
 VERDICT_NOTE = (
     "Verdicts are relative to the paper's direction: *agrees with the paper* = the 95% interval "

@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from benchmarks import reproduce_synthetic as rs
+from experiments.synthetic_reproduction import reproduce_synthetic as rs
 from dtwm_eval.scores import write_scores
 from dtwm_eval.strata import write_strata
 
@@ -100,7 +100,7 @@ def test_jobs_run_together_in_order_and_stop_after_a_failure():
     import threading
     import time
 
-    from benchmarks.stage_runner import run_jobs
+    from experiments.synthetic_reproduction.stage_runner import run_jobs
 
     running, peak, order, lock = [0], [0], [], threading.Lock()
 

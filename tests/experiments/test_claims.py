@@ -8,11 +8,12 @@ import numpy as np
 import pytest
 
 from dtwm_eval import claims as cl
-from dtwm_eval import paper_claims as pc
-from dtwm_eval.claims_report import claims_json, claims_markdown
+from experiments.synthetic_reproduction import paper_claims as pc
+from experiments.synthetic_reproduction.claims_report import claims_json, claims_markdown
 from dtwm_eval.scores import ScoreTable
 
-PAPER = Path("/work/shared/seed/000_597abefe2de7f05b.txt")
+# The seed paper lives in the project's shared folder beside the repository, not in the product.
+PAPER = Path(__file__).resolve().parents[3] / "shared" / "seed" / "000_597abefe2de7f05b.txt"
 N = 20
 TOUCH = {f"c{i:02d}" for i in range(8)}  # clips 0-7: a release in chunk 1 or 2
 

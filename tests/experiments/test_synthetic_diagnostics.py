@@ -1,11 +1,11 @@
-"""Diagnostics of the synthetic reproduction (benchmarks/synthetic_diagnostics.py)."""
+"""Diagnostics of the synthetic reproduction (experiments/synthetic_reproduction/synthetic_diagnostics.py)."""
 
 from __future__ import annotations
 
 
 import pytest
 
-from benchmarks import synthetic_diagnostics as diag
+from experiments.synthetic_reproduction import synthetic_diagnostics as diag
 
 
 def test_paired_training_loss_uses_the_second_half_of_common_steps(tmp_path):

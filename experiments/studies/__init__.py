@@ -1,0 +1,1 @@
+"""One-off studies of the data layer and the tracker (see README.md)."""
