@@ -1,0 +1,65 @@
+"""Online margins at 144x192 over every seed measured, with episode-clustered intervals.
+
+    python experiments/studies/online_seeds_pooled.py
+
+Reads ``docs/results/default_model/online_144x192/seed{4..8}/per_clip.csv`` (each a run of
+``benchmarks/online_vs_trivial.py`` at the 144x192 publish size). The predictions of one
+episode share its scene and its hands, so they are not independent: the interval here
+resamples whole episodes (6 per seed) with replacement, 10,000 times, and takes the 2.5 and
+97.5 percentiles of the mean model - held margin. The per-prediction interval is printed beside
+it for comparison.
+"""
+
+import csv
+from collections import defaultdict
+from pathlib import Path
+
+import numpy as np
+
+from dtwm_eval.stats import bootstrap_ci
+
+ONLINE = Path(__file__).resolve().parents[2] / "docs" / "results" / "default_model" / "online_144x192"
+RUNS = {seed: ONLINE / f"seed{seed}" for seed in (4, 5, 6, 7, 8)}
+METRICS = ("psnr", "ssim", "hand_iou", "hand_px_kcrop")  # the four gates; lower is better for px
+
+
+def margins() -> dict[tuple[int, str], dict[str, list[float]]]:
+    """{(seed, episode): {metric: per-prediction model - held}}."""
+    out: dict = defaultdict(lambda: defaultdict(list))
+    for seed, folder in RUNS.items():
+        path = folder / "per_clip.csv"
+        if not path.is_file():
+            continue
+        with path.open() as f:
+            for r in csv.DictReader(f):
+                episode = r["clip_id"].split("@")[0]
+                for m in METRICS:
+                    out[(seed, episode)][m].append(float(r[f"{m}_model"]) - float(r[f"{m}_held"]))
+    return out
+
+
+def clustered_ci(groups: list[list[float]], n_boot: int = 10_000, seed: int = 0) -> tuple[float, float, float]:
+    """Mean over all predictions and the 95% interval from resampling whole groups."""
+    rng = np.random.default_rng(seed)
+    sums = np.array([np.sum(g) for g in groups])
+    counts = np.array([len(g) for g in groups])
+    pick = rng.integers(0, len(groups), (n_boot, len(groups)))
+    boot = sums[pick].sum(1) / counts[pick].sum(1)
+    return float(sums.sum() / counts.sum()), float(np.percentile(boot, 2.5)), float(np.percentile(boot, 97.5))
+
+
+def main() -> None:
+    data = margins()
+    seeds = sorted({s for s, _ in data})
+    print(f"seeds {seeds}, {len(data)} episodes, "
+          f"{sum(len(v[METRICS[0]]) for v in data.values())} predictions; model - held at 144x192")
+    for m in METRICS:
+        groups = [v[m] for v in data.values()]
+        mean, lo, hi = clustered_ci(groups)
+        flat = bootstrap_ci(np.concatenate([np.asarray(g) for g in groups]))
+        print(f"  {m:14s} {mean:+.3f}  episode-clustered [{lo:+.3f}, {hi:+.3f}]"
+              f"  per-prediction [{flat.low:+.3f}, {flat.high:+.3f}]")
+
+
+if __name__ == "__main__":
+    main()
