@@ -1,7 +1,7 @@
 """Follow-up checks of a finished synthetic reproduction: why DTWM and the control differ.
 
-    python experiments/synthetic_reproduction/synthetic_followup.py --work experiments/out/synthetic \\
-        --out docs/results/synthetic/followup --runs 2 3 --limit 15
+    python -m experiments.synthetic_reproduction.synthetic_followup \\
+        --work experiments/out/synthetic_v2 --out FOLLOWUP_OUT --runs 2 3 --limit 15
 
 For each listed run r it evaluates DTWM run r and control run r (same seed) under conditions
 the main experiment does not cover, with the main experiment's sampler settings otherwise:
