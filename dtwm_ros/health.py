@@ -4,7 +4,7 @@ ROS-free. Every fault has a key (``dropped/<topic>``, a window counter such as
 ``camera/duplicate``, ``silence/<stream>``), a message and a running count. A fault is *active*
 -- it makes its status WARN -- from its last occurrence until ``clean_s`` seconds later; after
 that the status returns to OK while the count stays in the diagnostics' values, so a WARN always
-means "recently", never "once in the life of the process" (issue #14, item 1).
+means "recently", never "once in the life of the process".
 
 Window counters are read generically (:meth:`Health.observe_counters`): any key that grew since
 the last look is a fault, except the informational ones (:data:`INFO_COUNTERS`,

@@ -6,7 +6,7 @@ predicted frames, the planner message, and the ImageMarker overlays of the predi
 of the camera. Any failure (a stamp that does not fit ``builtin_interfaces/Time``, an invalid
 value, a defined planner value that is not finite -- ``prediction_to_msg`` checks the assembled
 table) raises here, before the first message goes out, so a prediction is published whole or
-not at all, and nothing non-finite reaches a planner (issue #14, items 5 and 12).
+not at all, and nothing non-finite reaches a planner.
 
 The hand positions come from the prediction: the observed skeleton is rendered once at t_K (the
 same render the input builder conditions the model on) to start the colour tracker on the

@@ -13,7 +13,7 @@ it is tested without DDS. The node feeds it windows (``submit``) and turns each
 - **Sampler changes cancel.** A change to a sampler parameter (``set_options``) cancels the
   running prediction between two denoising steps and runs the same window again with the new
   values (unless a newer one is pending). A user who lowers ``num_inference_steps`` from 300 gets
-  a prediction at once instead of waiting out the old one (issue #14, item 13); the cancelled run
+  a prediction at once instead of waiting out the old one; the cancelled run
   is counted in ``predictions_cancelled``.
 - **Failures.** A failing prediction (or a failing ``on_result``) is reported through
   ``on_error`` and the next window is tried; nothing raises out of the thread.

@@ -61,8 +61,8 @@ class TrackMetricConfig(ConfigBase):
     the node's 0.25 the window takes in other dark pixels (the other glove, shadows)."""
     dark_threshold: float = 40.0
     """Grey level below which a pixel is glove, for the tracker. Chosen against the ground-truth
-    skeleton centroids of the 30 held-out clips of ``docs/results/synthetic`` (58 hands, frames
-    13-48; ``benchmarks/hand_track_check.py``): with 0.15 / 40 the tracked ground-truth hand stays
+    skeleton centroids of 30 held-out synthetic clips (58 hands, frames 13-48;
+    ``experiments/studies/hand_track_check.py`` measures it): with 0.15 / 40 the tracked ground-truth hand stays
     within 5.7 px (median over hands; 90th percentile 6.3 px) of the skeleton centroid, with the
     node's 0.25 / 60-64 it drifts to 38 px; re-check it on gloves of another colour."""
     min_pixels: int = 8

@@ -74,7 +74,7 @@ NaN appears only where the layout above says a channel has no value at a point (
 per-prediction channel on points 1..N, a centroid of a hand not visible, point 0's series when
 the observed position is unknown), and +-inf nowhere. :func:`prediction_to_msg` checks the
 assembled table and raises ``ValueError`` naming the channel and point otherwise, so such a
-message is never published (issue #14). :func:`msg_to_prediction` turns the wire's -1 and
+message is never published. :func:`msg_to_prediction` turns the wire's -1 and
 ``contact_known`` = 0 back into NaN (unknown) on the Python side.
 """
 
