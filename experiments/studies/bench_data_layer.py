@@ -21,8 +21,7 @@ import numpy as np
 from dtwm_data import channels, keys, maps
 from dtwm_data.episode import read_episode
 from dtwm_data.joints import fill_gaps
-from dtwm_data.skeleton import (Pinhole, hand_centroids, latent_reduce, region_positions,
-                                render_skeletons)
+from dtwm_data.skeleton import Pinhole, hand_centroids, latent_reduce, region_positions, render_skeletons
 from dtwm_data.video_io import write_video
 
 

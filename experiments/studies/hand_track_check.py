@@ -2,7 +2,7 @@
 ground-truth skeleton centroids, for the node's tracker settings and the evaluation's.
 
     python experiments/studies/hand_track_check.py --clips CLIP_CACHE --split session_heldout
-    python experiments/studies/hand_track_check.py --clips CLIP_CACHE --ids-from SCORES.csv  # the clips a dtwm eval scored
+    python experiments/studies/hand_track_check.py --clips CLIP_CACHE --ids-from SCORES.csv  # a dtwm eval's clips
 
 For every clip the tracker starts at the skeleton centroid of frame K = 12 and follows the
 ground-truth frames 13-48 (``dtwm_eval.hand_tracks.held_track``). Printed per setting: the

@@ -14,12 +14,15 @@ import tempfile
 import time
 from pathlib import Path
 
-
 from dtwm_data import keys
-from dtwm_data.video_io import open_writer
 from dtwm_data.synth import (
-    SynthConfig, plan_corpus, simulate_episode, synthesize_corpus, write_episode,
+    SynthConfig,
+    plan_corpus,
+    simulate_episode,
+    synthesize_corpus,
+    write_episode,
 )
+from dtwm_data.video_io import open_writer
 
 
 def _cpu() -> float:

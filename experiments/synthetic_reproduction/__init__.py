@@ -1,1 +1,1 @@
-"""The paper's comparisons on the synthetic corpus (``python -m experiments.synthetic_reproduction.reproduce_synthetic``)."""
+"""The paper's comparisons on the synthetic corpus (run ``reproduce_synthetic`` with ``python -m``)."""

@@ -59,10 +59,19 @@ from pathlib import Path
 
 import numpy as np
 
-from experiments.synthetic_reproduction.stage_runner import REPO, Runner, done_path, mark_done, rel as _rel, run_jobs
+from experiments.synthetic_reproduction.stage_runner import REPO, Runner, done_path, mark_done, run_jobs
+from experiments.synthetic_reproduction.stage_runner import rel as _rel
 from experiments.synthetic_reproduction.synthetic_settings import (  # noqa: F401 - the driver's names, for its callers too
-    BLUR_SIGMA, EVAL_SPLIT, LABELS, PATHWAY_OFF, POWER_SEEDS, STRATUM_SPLITS, TRAINED_MANY, TRAINED_ONCE,
-    VARIANTS, Settings,
+    BLUR_SIGMA,
+    EVAL_SPLIT,
+    LABELS,
+    PATHWAY_OFF,
+    POWER_SEEDS,
+    STRATUM_SPLITS,
+    TRAINED_MANY,
+    TRAINED_ONCE,
+    VARIANTS,
+    Settings,
 )
 
 MODULE = "experiments.synthetic_reproduction.reproduce_synthetic"  # run from the repository root: python -m MODULE
@@ -416,12 +425,12 @@ def diagnostics(s: Settings) -> tuple[dict, list[str]]:
 
 
 def write_claims(s: Settings, table, strata_table: dict | None, effects: tuple[float, ...]) -> dict:
-    from experiments.synthetic_reproduction import synthetic_report as report
     from dtwm_eval.claims import analyse, column
-    from experiments.synthetic_reproduction.claims_report import claims_json, claims_markdown
-    from experiments.synthetic_reproduction.paper_claims import GROUPS
     from dtwm_eval.scores import ScoreTable
     from dtwm_eval.strata import STRATA
+    from experiments.synthetic_reproduction import synthetic_report as report
+    from experiments.synthetic_reproduction.claims_report import claims_json, claims_markdown
+    from experiments.synthetic_reproduction.paper_claims import GROUPS
 
     result = analyse(table, GROUPS, strata_table, EVAL_SPLIT, gap_group="DTWM beats the control",
                      gap_strata=STRATA)
@@ -460,8 +469,8 @@ def readme_flags(s: Settings) -> str:
 
 def write_outputs(s: Settings, run: Runner, clips: Path, started: float, analysis_only: bool = False,
                   effects: tuple[float, ...] = (0.05, 0.25)) -> dict:
-    from experiments.synthetic_reproduction import synthetic_report as report
     from dtwm_eval.scores import ScoreTable
+    from experiments.synthetic_reproduction import synthetic_report as report
 
     paths = collect_scores(s, analysis_only)
     table = ScoreTable.read(paths)

@@ -32,8 +32,6 @@ import subprocess
 import sys
 from pathlib import Path
 
-import numpy as np
-
 REPO = Path(__file__).resolve().parents[2]
 CONDITIONS = {"train": ("followup_train", []), "training_episodes": ("training_episodes", []),
               "sigma1.8": ("session_heldout", ["--set", "footprint_sigma=1.8"]),
@@ -46,7 +44,7 @@ METRIC = "lpips_random_backbone"
 def write_train_sample(work: Path, limit: int) -> None:
     """Every k-th training clip, so the sample spans the training episodes."""
     splits = work / "clips" / "splits"
-    ids = [l for l in (splits / "train.txt").read_text().split() if l]
+    ids = [line for line in (splits / "train.txt").read_text().split() if line]
     step = max(1, len(ids) // limit)
     (splits / "followup_train.txt").write_text("\n".join(ids[::step][:limit]) + "\n")
 

@@ -11,8 +11,8 @@ import json
 from dataclasses import dataclass
 from pathlib import Path
 
-from experiments.synthetic_reproduction.stage_runner import rel as _rel
 from dtwm_data.config_base import ConfigBase
+from experiments.synthetic_reproduction.stage_runner import rel as _rel
 
 TRAINED_MANY = ("dtwm", "control")  # trained --runs times
 TRAINED_ONCE = ("touchworld", "vtwm", "feelworld", "taxel_contact", "contact_bit")  # --variant-runs

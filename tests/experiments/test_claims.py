@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 
 from dtwm_eval import claims as cl
+from dtwm_eval.scores import ScoreTable
 from experiments.synthetic_reproduction import paper_claims as pc
 from experiments.synthetic_reproduction.claims_report import claims_json, claims_markdown
-from dtwm_eval.scores import ScoreTable
 
 # The seed paper lives in the project's shared folder beside the repository, not in the product.
 PAPER = Path(__file__).resolve().parents[3] / "shared" / "seed" / "000_597abefe2de7f05b.txt"

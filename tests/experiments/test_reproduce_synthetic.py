@@ -8,9 +8,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from experiments.synthetic_reproduction import reproduce_synthetic as rs
 from dtwm_eval.scores import write_scores
 from dtwm_eval.strata import write_strata
+from experiments.synthetic_reproduction import reproduce_synthetic as rs
 
 
 def test_the_run_plan_is_the_issues(tmp_path):
@@ -62,7 +62,8 @@ def _write_run(out: Path, n: int = 24) -> None:
     settings = rs.Settings(out=out, work=out, runs=2, variant_runs=1, budget_steps=600, eval_clips=24,
                            blur_check=False).to_dict()
     (out / "manifest.json").write_text(json.dumps({"settings": settings, "timings_s": {
-        "synth": 10.0, "train/dtwm/run1": 100.0, "train/dtwm/run2": 120.0, "eval/step600/dtwm/run1": 50.0, "eval/held_frame": 40.0},
+        "synth": 10.0, "train/dtwm/run1": 100.0, "train/dtwm/run2": 120.0, "eval/step600/dtwm/run1": 50.0,
+        "eval/held_frame": 40.0},
         "wall_s": 280.0}))
     (out / "SUPERSEDED.md").write_text("> **SUPERSEDED** by the rerun: test note.\n")
 

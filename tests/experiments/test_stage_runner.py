@@ -9,6 +9,8 @@ import pytest
 
 from experiments.synthetic_reproduction.stage_runner import Runner
 
+DRIVER = "experiments.synthetic_reproduction.reproduce_synthetic"
+
 QUICK = [sys.executable, "-c", "import time; time.sleep(0.2)"]
 
 
@@ -19,7 +21,7 @@ def _times(out) -> dict:
 def test_a_resumed_stage_adds_its_time_and_a_redone_one_replaces_it(tmp_path):
     # what an earlier session recorded: a training stopped at its checkpoint, and a corpus
     (tmp_path / "timings.json").write_text(json.dumps({"train/x": 100.0, "synth": 100.0}))
-    run = Runner(tmp_path, tmp_path / "w", threads=1, train_module="experiments.synthetic_reproduction.reproduce_synthetic")
+    run = Runner(tmp_path, tmp_path / "w", threads=1, train_module=DRIVER)
     run._run(QUICK, ["quick"], "train/x", "resumed from its checkpoint")
     # a fresh machine regenerates the corpus whole (--overwrite): one generation, not two
     run._run(QUICK, ["quick"], "synth", "corpus", redo=True)
@@ -29,7 +31,7 @@ def test_a_resumed_stage_adds_its_time_and_a_redone_one_replaces_it(tmp_path):
 
 
 def test_each_command_is_recorded_as_typed_and_a_failure_says_where_to_resume(tmp_path):
-    run = Runner(tmp_path, tmp_path / "w", threads=1, train_module="experiments.synthetic_reproduction.reproduce_synthetic")
+    run = Runner(tmp_path, tmp_path / "w", threads=1, train_module=DRIVER)
     with pytest.raises(SystemExit, match="stage 'bad' failed"):
         run._run([sys.executable, "-c", "raise SystemExit(3)"], ["dtwm", "bad", "--x"], "bad", "n")
     log = (tmp_path / "commands.sh").read_text()

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-
 import pytest
 
 from experiments.synthetic_reproduction import synthetic_diagnostics as diag
