@@ -1,7 +1,8 @@
 """The running predictor node against "hold frame K", scored on what it published.
 
     python benchmarks/online_vs_trivial.py                        # bundled default, 3 unseen episodes
-    python benchmarks/online_vs_trivial.py --episodes 6 --frames 400 --seed 8 --out docs/results/default_model/online_144x192/seed8
+    python benchmarks/online_vs_trivial.py --episodes 6 --frames 400 --seed 8 \\
+        --out docs/results/default_model/online_144x192/seed8
 
 The online counterpart of ``default_vs_trivial.py``, through topics only (the demo's
 machinery, nothing of the node imported):
