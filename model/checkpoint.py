@@ -18,7 +18,7 @@ Only what training changed is stored, plus everything needed to rebuild the rest
     provenance.json           how the bundled default was made (``train_default``: command,
                               corpus, steps, seconds, the last held-out check, versions)
     motion.safetensors, motion.json
-                              the motion layer (``dtwm_model.motion``: hand head, camera
+                              the motion layer (``dtwm_model.inference.motion``: hand head, camera
                               forecast; its config and fitting figures; optional, made by
                               ``dtwm train-motion``)
     student.safetensors, student.json
@@ -51,7 +51,7 @@ from typing import Any
 from dtwm_data import keys
 from dtwm_data.channels import ChannelStats
 
-from .pipeline_config import DTWMConfig, SamplerConfig
+from dtwm_model.network.pipeline_config import DTWMConfig, SamplerConfig
 
 CONFIG_FILE = "config.json"
 WEIGHTS_FILE = "model.safetensors"
@@ -149,8 +149,8 @@ def save_checkpoint(path: str | Path, model, cfg: DTWMConfig, stats: ChannelStat
     """
     import torch
 
-    from .codec import PCABlockCodec
-    from .loading import trainable_state_dict
+    from dtwm_model.network.codec import PCABlockCodec
+    from dtwm_model.network.loading import trainable_state_dict
 
     path = Path(path)
     path.mkdir(parents=True, exist_ok=True)

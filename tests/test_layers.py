@@ -37,7 +37,7 @@ ONLY_IN = {
     ("dtwm_eval", "dtwm_model"): {"dtwm_eval.evaluate", "dtwm_eval.commands.eval"},
     # the held-out check during training and ``dtwm predict``'s per-clip figure score with the
     # paper's pixel metrics
-    ("dtwm_model", "dtwm_eval"): {"dtwm_model.heldout", "dtwm_model.prediction_io"},
+    ("dtwm_model", "dtwm_eval"): {"dtwm_model.training.heldout", "dtwm_model.inference.prediction_io"},
 }
 ONLY_FROM = {("dtwm_model", "dtwm_eval"): {"dtwm_eval.metrics"}}
 ROS_NODE_MODULES = {f"dtwm_ros.{m}" for m in (

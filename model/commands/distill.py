@@ -6,9 +6,9 @@
 
 The teacher's files are copied into ``--out`` when it is not already a checkpoint (the training
 state excepted), so ``--out`` becomes a checkpoint that carries teacher and student:
-``model.safetensors`` beside ``student.safetensors`` (``dtwm_model.distill``). A folder that
+``model.safetensors`` beside ``student.safetensors`` (``dtwm_model.training.distill``). A folder that
 already has a student resumes it (weights, optimizer, step, cached teacher targets) up to
-``--steps``. Method and files: ``dtwm_model.distill``.
+``--steps``. Method and files: ``dtwm_model.training.distill``.
 """
 
 from __future__ import annotations
@@ -22,7 +22,7 @@ from dtwm_data.commands import standalone_main
 
 
 def configure_parser(parser: argparse.ArgumentParser) -> None:
-    from ..distill import DistillConfig
+    from dtwm_model.training.distill import DistillConfig
 
     d = DistillConfig()
     parser.add_argument("--checkpoint", type=Path, default=None,
@@ -49,9 +49,9 @@ def configure_parser(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..checkpoint import bundled_checkpoint, copy_checkpoint
-    from ..distill import DistillConfig, Distiller, resume_mismatch, training_windows
-    from ..predictor import Predictor
+    from dtwm_model.checkpoint import bundled_checkpoint, copy_checkpoint
+    from dtwm_model.training.distill import DistillConfig, Distiller, resume_mismatch, training_windows
+    from dtwm_model.inference.predictor import Predictor
 
     copy_checkpoint(args.checkpoint or bundled_checkpoint(), args.out)
     cfg = DistillConfig(teacher_steps=args.teacher_steps, guidance_scale=args.guidance,

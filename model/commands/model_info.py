@@ -3,7 +3,7 @@
 At full size on the meta device (no memory) the counts must be the paper's: transformer
 5,001,016,512; patch embedding 1,821,696; injector 47,232,000; LoRA 164,261,888 over 306
 modules. The tactile embedding is 1,038,336 here against the paper's 4,349,725; see
-``dtwm_model.tactile`` for why. The counts: ``dtwm_model.loading.model_info``.
+``dtwm_model.network.tactile`` for why. The counts: ``dtwm_model.network.loading.model_info``.
 """
 
 from __future__ import annotations
@@ -25,7 +25,7 @@ def configure_parser(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..loading import model_info
+    from dtwm_model.network.loading import model_info
 
     try:
         doc = model_info(args.config, args.device, args.variant, lora=not args.no_lora)

@@ -10,7 +10,7 @@ predicted frames, lossless: ``frames`` uint8 (36, H, W, 3) RGB and ``frame_index
 size of the predicted frames, ``--frames-size``: by default the checkpoint's, as the node publishes),
 ``contact_sheet.png`` (rows observed | predicted | ground truth, each frame with both hands'
 pressure grids beside it) and ``prediction.json`` (prompt, timings, MSE / PSNR against the
-ground truth at that size; ``dtwm_model.prediction_io``). Without ``--checkpoint``
+ground truth at that size; ``dtwm_model.inference.prediction_io``). Without ``--checkpoint``
 the bundled default is used.
 """
 
@@ -65,8 +65,8 @@ def run(args: argparse.Namespace) -> int:
     from dtwm_data.clips import ClipError, ClipStore
     from dtwm_data.frame_size import frames_hw
 
-    from ..prediction_io import predict_clip
-    from ..predictor import Predictor
+    from dtwm_model.inference.prediction_io import predict_clip
+    from dtwm_model.inference.predictor import Predictor
 
     overrides = {k: v for k, v in {"num_inference_steps": args.steps, "guidance_scale": args.guidance,
                                    "footprint_sigma": args.footprint_sigma, "tactile_scale": args.tactile_scale,

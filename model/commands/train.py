@@ -31,7 +31,7 @@ from pathlib import Path
 from dtwm_data import keys
 from dtwm_data.commands import standalone_main
 
-from ..build import build_trainer
+from dtwm_model.training.build import build_trainer
 from .backbone_args import add_backbone_args
 
 
@@ -40,7 +40,7 @@ def configure_parser(parser: argparse.ArgumentParser) -> None:
                         help="tiny | full | path to a DTWMConfig JSON (default: the --resume "
                              "checkpoint's config, else tiny)")
     parser.add_argument("--variant", default=None,
-                        help="tactile pathway variant: a name registered in dtwm_model.variants "
+                        help="tactile pathway variant: a name registered in dtwm_model.network.variants "
                              "(docs/VARIANTS.md; `dtwm model-info` counts each); default: the "
                              "config's")
     parser.add_argument("--clips", required=True, type=Path, help="clip cache written by `dtwm clips`")

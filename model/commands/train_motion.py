@@ -1,4 +1,4 @@
-"""``dtwm train-motion``: fit a checkpoint's motion layer (hands and camera, ``dtwm_model.motion``).
+"""``dtwm train-motion``: fit a checkpoint's motion layer (hands and camera, ``dtwm_model.inference.motion``).
 
     dtwm train-motion --checkpoint runs/tiny --corpus corpus/ --clips clips/
     dtwm train-motion --checkpoint runs/tiny --synthetic 600 --clips clips/   # video-free synthetic hands
@@ -55,9 +55,9 @@ def configure_parser(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..checkpoint import is_checkpoint
-    from ..motion import MotionConfig
-    from ..motion_training import MOTION_SEED_OFFSET, synthetic_motion_corpus, train_motion
+    from dtwm_model.checkpoint import is_checkpoint
+    from dtwm_model.inference.motion import MotionConfig
+    from dtwm_model.training.motion_training import MOTION_SEED_OFFSET, synthetic_motion_corpus, train_motion
 
     if not is_checkpoint(args.checkpoint):
         print(f"dtwm train-motion: {args.checkpoint}: not a checkpoint folder (no config.json)", file=sys.stderr)
@@ -87,8 +87,8 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _refit_camera(args: argparse.Namespace, camera: dict) -> int:
-    from ..motion import has_motion
-    from ..motion_training import refit_camera
+    from dtwm_model.inference.motion import has_motion
+    from dtwm_model.training.motion_training import refit_camera
 
     if not has_motion(args.checkpoint):
         print(f"dtwm train-motion: {args.checkpoint}: --camera-only needs a motion layer to keep "

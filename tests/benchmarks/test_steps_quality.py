@@ -46,7 +46,7 @@ def test_smoke_every_row_on_the_same_clip_with_a_micro_model():
     sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "model"))  # the model tests' factory
     from pipeline_factory import FakeStore, make_sample, perturb_model, tiny_pipeline
 
-    from dtwm_model.predictor import Predictor
+    from dtwm_model.inference.predictor import Predictor
 
     cfg, model, codec, text, stats = tiny_pipeline()
     perturb_model(model)

@@ -33,7 +33,7 @@ class FakePredictor:
         self.steps = kw["num_inference_steps"]
 
     def predict(self, window, generator=None, cancel=None, out_hw=None):
-        from dtwm_model.sampler import SamplingCancelled
+        from dtwm_model.inference.sampler import SamplingCancelled
 
         self.out_hw = out_hw
         self.started.set()

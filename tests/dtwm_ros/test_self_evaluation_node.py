@@ -73,7 +73,7 @@ def _offline(rec, ep, published_hw, located):
     """Offline scores of a recorded prediction and of frame K held, from the bag's frames and
     joints. ``located``: where the node had a hand's joints (a best-effort joints message lost
     on the way leaves that frame without a ground-truth hand location on both sides)."""
-    from dtwm_model.inputs import frames_to_tensor, to_uint8
+    from dtwm_model.network.inputs import frames_to_tensor, to_uint8
 
     stamps = ep.stamps_ns[C.TOPIC_CAMERA]
     k = int(np.flatnonzero(stamps == rec.t_k_ns)[0])

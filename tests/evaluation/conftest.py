@@ -47,11 +47,11 @@ def tiny_eval_checkpoint(clip_cache, tmp_path_factory):
     from dtwm_data.channels import ChannelStats, layout
     from dtwm_data.clips import ClipStore
     from dtwm_model import checkpoint as ckpt
-    from dtwm_model.codec import build_codec
-    from dtwm_model.inputs import frames_to_tensor
-    from dtwm_model.loading import apply_lora, build_model
-    from dtwm_model.pipeline_config import DTWMConfig
-    from dtwm_model.text import PromptEncoder
+    from dtwm_model.network.codec import build_codec
+    from dtwm_model.network.inputs import frames_to_tensor
+    from dtwm_model.network.loading import apply_lora, build_model
+    from dtwm_model.network.pipeline_config import DTWMConfig
+    from dtwm_model.network.text import PromptEncoder
 
     root, ids = clip_cache
     cfg = DTWMConfig.tiny()

@@ -2,7 +2,7 @@
 
 The clip cache comes from the synthetic corpus (``dtwm_data.synth``). One test drives the loop
 with a stand-in predictor (fast: sharding, resume, merge); the other runs the real
-``dtwm_model.predictor.Predictor`` on a tiny random checkpoint (skipped only when that module
+``dtwm_model.inference.predictor.Predictor`` on a tiny random checkpoint (skipped only when that module
 is missing). LPIPS uses a random AlexNet trunk throughout (``lpips_random_backbone``).
 """
 
@@ -84,8 +84,8 @@ def test_sharded_loop_resumes_and_merges(clip_cache, tmp_path, monkeypatch):
 
 
 def test_eval_with_the_real_predictor(clip_cache, tiny_eval_checkpoint, tmp_path):
-    pytest.importorskip("dtwm_model.predictor", reason="the model's predictor is not available")
-    from dtwm_model.pipeline_config import DTWMConfig
+    pytest.importorskip("dtwm_model.inference.predictor", reason="the model's predictor is not available")
+    from dtwm_model.network.pipeline_config import DTWMConfig
 
     root, ids = clip_cache
     cfg = DTWMConfig.tiny()

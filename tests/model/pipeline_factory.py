@@ -69,11 +69,11 @@ class FakeStore:
 
 def tiny_pipeline(seed: int = 0, samples=None):
     """(cfg, model, codec, text encoder, stats) of the tiny preset, fitted PCA codec, seeded."""
-    from dtwm_model.codec import build_codec
-    from dtwm_model.inputs import frames_to_tensor
-    from dtwm_model.loading import apply_lora, build_model
-    from dtwm_model.pipeline_config import DTWMConfig
-    from dtwm_model.text import PromptEncoder
+    from dtwm_model.network.codec import build_codec
+    from dtwm_model.network.inputs import frames_to_tensor
+    from dtwm_model.network.loading import apply_lora, build_model
+    from dtwm_model.network.pipeline_config import DTWMConfig
+    from dtwm_model.network.text import PromptEncoder
 
     cfg = DTWMConfig.tiny()
     torch.manual_seed(seed)
@@ -97,7 +97,7 @@ def perturb_model(model, scale: float = 0.02, seed: int = 1) -> None:
 def model_batch(cfg, b: int = 2, seed: int = 0, grid: tuple[int, int, int] = (13, 8, 12)):
     """Random float64 transformer inputs for ``DTWMTransformer`` tests: x (B, C, T, H, W),
     text (B, 5, text_dim) and TactileInputs of 49 pixel frames on the (T, H, W) latent grid."""
-    from dtwm_model.tactile import TactileInputs
+    from dtwm_model.network.tactile import TactileInputs
 
     t, h, w = grid
     g = torch.Generator().manual_seed(seed)

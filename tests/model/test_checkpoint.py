@@ -11,8 +11,8 @@ from safetensors.torch import load_file
 from pipeline_factory import tiny_pipeline
 
 from dtwm_model import checkpoint as ckpt
-from dtwm_model.config import LoRAConfig
-from dtwm_model.loading import apply_lora, build_model, trainable_state_dict
+from dtwm_model.network.config import LoRAConfig
+from dtwm_model.network.loading import apply_lora, build_model, trainable_state_dict
 
 
 def test_tiny_checkpoint_round_trip(tmp_path):

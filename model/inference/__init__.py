@@ -1,0 +1,1 @@
+"""Inference: the predictor, the sampler, the motion composition and prediction files."""
