@@ -35,7 +35,7 @@ demo: $(STAMP)
 
 # Retrain the bundled tiny checkpoint (model/default/) on a synthetic corpus, CPU, <= 28 min (--max-minutes).
 train-default: $(STAMP)
-	$(BIN)/python -m dtwm_model.train_default --out model/default
+	$(BIN)/python -m dtwm_model.training.train_default --out model/default
 
 clean:
 	rm -rf demo_out build install log

@@ -206,7 +206,7 @@ def write_contact_sheet(path: Path, predictor, store, rows: list[dict], size=(16
 
 
 def main(argv=None) -> int:
-    from dtwm_model.predictor import Predictor
+    from dtwm_model.inference.predictor import Predictor
 
     args = parse_args(argv)
     overrides = {k: v for k, v in {"num_inference_steps": args.steps, "guidance_scale": args.guidance}.items()

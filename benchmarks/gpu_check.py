@@ -23,7 +23,7 @@ Sections (each guarded: an error or a spent budget is recorded and the next one 
                    unbatched), cached only, batched only, cached + batched; the largest
                    difference to naive.
 * ``few_step``  -- the few-step student path at ``--few-steps`` steps, guidance folded into the
-                   student (one branch, one forward per step). With ``dtwm_model.distill``'s
+                   student (one branch, one forward per step). With ``dtwm_model.training.distill``'s
                    ``benchmark_student(cfg, teacher)`` hook present, its student is timed;
                    otherwise the random model (same architecture, so the same time), labelled so.
 * ``e2e``       -- window to 36 frames through ``Predictor.predict`` (VAE encode of the observed
@@ -98,7 +98,7 @@ def parse_args(argv=None):
 # ------------------------------------------------------------------------------ config
 def reduced_config(args):
     """The ``DTWMConfig`` of ``--config`` with the reduced-size overrides applied (validated)."""
-    from dtwm_model.pipeline_config import DTWMConfig
+    from dtwm_model.network.pipeline_config import DTWMConfig
 
     cfg = DTWMConfig.preset(args.config)
     tr = cfg.model.transformer
@@ -252,7 +252,7 @@ class Bench:
                                    use_kv_cache=cached, batch_guidance=batched, seed=0)
 
     def predict(self, model, scfg):
-        from dtwm_model.sampler import DTWMSampler
+        from dtwm_model.inference.sampler import DTWMSampler
 
         return DTWMSampler(scfg)(model, self.inputs, self.text[:1], self.text[1:])
 
@@ -359,19 +359,19 @@ def section_sampler(b: Bench) -> dict:
 
 
 def student_model(cfg, teacher):
-    """(model, label): the distilled student when ``dtwm_model.distill`` provides
+    """(model, label): the distilled student when ``dtwm_model.training.distill`` provides
     ``benchmark_student(cfg, teacher)``, else the random teacher (the student shares its
     architecture, so its step costs the same)."""
     import importlib
     import importlib.util
 
-    if importlib.util.find_spec("dtwm_model.distill") is None:
-        return teacher, "random model: dtwm_model.distill absent (student has the teacher's architecture)"
-    distill = importlib.import_module("dtwm_model.distill")
+    if importlib.util.find_spec("dtwm_model.training.distill") is None:
+        return teacher, "random model: dtwm_model.training.distill absent (student has the teacher's architecture)"
+    distill = importlib.import_module("dtwm_model.training.distill")
     hook = getattr(distill, "benchmark_student", None)
     if hook is None:
-        return teacher, "random model: dtwm_model.distill has no benchmark_student(cfg, teacher) hook"
-    return hook(cfg, teacher), "student from dtwm_model.distill.benchmark_student"
+        return teacher, "random model: dtwm_model.training.distill has no benchmark_student(cfg, teacher) hook"
+    return hook(cfg, teacher), "student from dtwm_model.training.distill.benchmark_student"
 
 
 def section_few_step(b: Bench) -> dict:
@@ -426,8 +426,8 @@ def e2e_predictor(b: Bench):
     import numpy as np
 
     from dtwm_data.channels import ChannelStats, layout
-    from dtwm_model.codec import build_codec
-    from dtwm_model.predictor import Predictor
+    from dtwm_model.network.codec import build_codec
+    from dtwm_model.inference.predictor import Predictor
 
     codec = build_codec(b.cfg.codec).to(b.device)
     if b.cfg.codec.kind == "wan":

@@ -40,7 +40,7 @@ def main(argv=None) -> int:
     from dtwm_ros.wiring import rss_mib  # the node's own reading (the baseline includes wiring)
 
     before_code = rss_mib()
-    import dtwm_model.predictor  # noqa: F401 - and the model code the first configure imports
+    import dtwm_model.inference.predictor  # noqa: F401 - and the model code the first configure imports
     from rclpy.executors import MultiThreadedExecutor
     from rclpy.parameter import Parameter
 

@@ -182,7 +182,7 @@ class EpisodeTruth:
 def score_prediction(rec, truth: EpisodeTruth, name: str) -> dict | None:
     from dtwm_eval.metrics import resize_frames
 
-    from dtwm_model.inputs import frames_to_tensor, to_uint8
+    from dtwm_model.network.inputs import frames_to_tensor, to_uint8
 
     got = truth.at(rec.t_k_ns)
     if got is None:

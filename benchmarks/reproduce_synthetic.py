@@ -104,7 +104,7 @@ def prepare_data(s: Settings, run: Runner) -> Path:
 
 def variant_config(s: Settings, variant: str) -> Path:
     """The tiny DTWMConfig with ``variant`` as its tactile pathway, as a JSON file."""
-    from dtwm_model.pipeline_config import DTWMConfig
+    from dtwm_model.network.pipeline_config import DTWMConfig
 
     cfg = DTWMConfig.tiny()
     tactile = dataclasses.replace(cfg.model.tactile, variant=variant)

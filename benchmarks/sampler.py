@@ -41,7 +41,7 @@ def parse_args(argv=None):
 
 
 def build(args):
-    from dtwm_model.pipeline_config import DTWMConfig
+    from dtwm_model.network.pipeline_config import DTWMConfig
 
     cfg = DTWMConfig.preset(args.config)
     if args.layers is not None:
@@ -56,7 +56,7 @@ def build(args):
 
 def random_model(cfg, device: torch.device, dtype: torch.dtype, seed: int = 0):
     """A ``DTWMTransformer`` of ``cfg`` with random weights, built on ``device`` in ``dtype``."""
-    from dtwm_model.dtwm import DTWMTransformer
+    from dtwm_model.network.dtwm import DTWMTransformer
 
     torch.manual_seed(seed)
     default = torch.get_default_dtype()
@@ -74,8 +74,8 @@ def random_model(cfg, device: torch.device, dtype: torch.dtype, seed: int = 0):
 
 
 def random_inputs(cfg, device, generator):
-    from dtwm_model.inputs import ModelInputs, inpaint_mask
-    from dtwm_model.tactile import TactileInputs
+    from dtwm_model.network.inputs import ModelInputs, inpaint_mask
+    from dtwm_model.network.tactile import TactileInputs
 
     z, (h, w), t = cfg.model.latent_channels, cfg.latent_hw, keys.LATENT_FRAMES
     k, m = keys.OBSERVED_K, keys.OBSERVED_K // keys.TEMPORAL_GROUP
@@ -102,7 +102,7 @@ def sync(device):
 
 
 def time_sampler(model, inputs, text, cfg, device, cached: bool, repeats: int):
-    from dtwm_model.sampler import DTWMSampler
+    from dtwm_model.inference.sampler import DTWMSampler
 
     scfg = dataclasses.replace(cfg.sampler, use_kv_cache=cached, batch_guidance=cached, seed=0)
     sampler = DTWMSampler(scfg)
@@ -129,7 +129,7 @@ def time_forward(model, inputs, text, device, dtype):
 
 
 def time_codec(cfg, device, dtype):
-    from dtwm_model.codec import build_codec
+    from dtwm_model.network.codec import build_codec
 
     codec = build_codec(dataclasses.replace(cfg.codec, vae_path=None)).to(device)
     if cfg.codec.kind == "wan":

@@ -126,7 +126,7 @@ def cost(predictor, store, sample_counts, repeats: int) -> dict[int, float]:
 
 
 def measure(args, store, steps: int) -> dict:
-    from dtwm_model.predictor import Predictor
+    from dtwm_model.inference.predictor import Predictor
 
     predictor = Predictor.from_checkpoint(args.checkpoint, num_inference_steps=steps)
     rows = window_rows(predictor, store, args.max_clips, args.samples)

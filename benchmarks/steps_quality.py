@@ -186,7 +186,7 @@ def write(out: Path, records: list[dict], tab: dict, chosen: str, meta: dict) ->
 
 
 def main(argv=None) -> int:
-    from dtwm_model.predictor import Predictor
+    from dtwm_model.inference.predictor import Predictor
 
     args = parse_args(argv)
     predictor = Predictor.from_checkpoint(args.checkpoint)

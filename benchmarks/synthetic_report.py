@@ -145,8 +145,8 @@ def run_readme(s, me: str, flags: str, timings: dict[str, float], note: str | No
 
 def parameters_doc() -> dict:
     """Tactile parameters per variant at tiny and full size (meta device), with the paper's."""
-    from dtwm_model.loading import PAPER_TACTILE, tactile_by_variant
-    from dtwm_model.config import ModelConfig
+    from dtwm_model.network.loading import PAPER_TACTILE, tactile_by_variant
+    from dtwm_model.network.config import ModelConfig
 
     doc = {cfg: tactile_by_variant(ModelConfig.preset(cfg)) for cfg in ("tiny", "full")}
     return {**doc, "paper_full": PAPER_TACTILE}

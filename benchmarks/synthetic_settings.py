@@ -95,7 +95,7 @@ class Settings(ConfigBase):
     def steps(self) -> int:
         if self.budget_steps is not None:
             return self.budget_steps
-        from dtwm_model.pipeline_config import DTWMConfig
+        from dtwm_model.network.pipeline_config import DTWMConfig
 
         return DTWMConfig.tiny().train.max_steps
 

@@ -4,7 +4,7 @@ Appendix "Other visual-tactile world models" and "Training schedules and variant
 the per-taxel contact and per-hand contact-bit variants rewrite the normalised pressure grids
 before channel extraction; TouchWorld draws the grids as panels into the hand-skeleton video.
 Each function works on one clip and returns a new array (its input is never written to). The
-variants in ``dtwm_model.variants`` call these as their data-side hooks, so a data loader can
+variants in ``dtwm_model.network.variants`` call these as their data-side hooks, so a data loader can
 apply them without building a module.
 """
 

@@ -53,7 +53,7 @@ class ModelBundle:
     """What ``load`` returns: the predictor facade and the release models by chunk."""
 
     predictor: Any
-    """``dtwm_model.predictor.Predictor`` (or anything with ``predict`` and ``configure``)."""
+    """``dtwm_model.inference.predictor.Predictor`` (or anything with ``predict`` and ``configure``)."""
     release_models: dict = field(default_factory=dict)
     """``{1: ReleasePredictor, 2: ReleasePredictor}``; a missing chunk's probability is unknown."""
     release_errors: dict = field(default_factory=dict)
@@ -308,7 +308,7 @@ class PredictionLoop:
                     self.phase = READY
 
     def _predict(self, window, t_ready: float, before: dict, options: LoopOptions) -> None:
-        from dtwm_model.sampler import SamplingCancelled
+        from dtwm_model.inference.sampler import SamplingCancelled
         import torch
 
         self.phase = PREDICTING

@@ -32,7 +32,7 @@ POLL_S = 0.1
 def held_frame(frame_k: np.ndarray, hw: tuple[int, int]) -> np.ndarray:
     """Frame K as the model sees it at its resolution ``hw``: what an anchored model that
     predicts no change publishes, i.e. the held-frame forecast."""
-    from dtwm_model.inputs import frames_to_tensor, to_uint8
+    from dtwm_model.network.inputs import frames_to_tensor, to_uint8
 
     return to_uint8(frames_to_tensor(np.asarray(frame_k)[None], hw))[0]
 

@@ -250,7 +250,7 @@ def load_bundle(cfg: dict[str, Any], logger) -> ModelBundle:
 
     from dtwm_data.contact_stats import load_release_predictors
     from dtwm_model.checkpoint import bundled_checkpoint
-    from dtwm_model.predictor import Predictor
+    from dtwm_model.inference.predictor import Predictor
 
     if not cfg["device"].startswith("cuda") and (os.cpu_count() or 1) > 1:
         # Leave a core to the executor: on a small CPU a model using every core starves the

@@ -1,7 +1,7 @@
 """Predict-and-score loop behind ``dtwm eval``: resumable and sharded.
 
 Each process takes every ``num_processes``-th clip of the split (starting at its index),
-predicts it from its first 13 frames with a :class:`dtwm_model.predictor.Predictor` (or any
+predicts it from its first 13 frames with a :class:`dtwm_model.inference.predictor.Predictor` (or any
 object with ``predict(window) -> Prediction``), scores it and appends the row to its own shard
 file ``<out>/shards/rank<i>.csv``. A clip already present in any shard is skipped, so a killed
 run resumes where it stopped, with any number of processes. Each clip's noise seed is a stable

@@ -71,9 +71,9 @@ def _load_predictor(args, device):
     if args.baseline:
         return BASELINES[args.baseline]()
     try:
-        from dtwm_model.predictor import Predictor
+        from dtwm_model.inference.predictor import Predictor
     except ImportError as e:
-        raise SystemExit(f"error: dtwm eval needs dtwm_model.predictor ({e})")
+        raise SystemExit(f"error: dtwm eval needs dtwm_model.inference.predictor ({e})")
     path = None if args.checkpoint == "default" else Path(args.checkpoint)
     return Predictor.from_checkpoint(path, device, **backbone_paths(args), cache_dir=args.prompt_cache,
                                      **dict(args.settings))
