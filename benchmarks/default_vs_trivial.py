@@ -86,7 +86,7 @@ def score(pred: np.ndarray, gt: np.ndarray, centroids, valid, last, last_valid) 
     from dtwm_eval.config import HandMetricConfig
     from dtwm_eval.hand_metrics import hand_behaviour
     from dtwm_eval.hand_tracks import observed_crop_centroid_px
-    from dtwm_eval.metrics import psnr_frames, ssim_frames
+    from dtwm_data.pixel_metrics import psnr_frames, ssim_frames
 
     cfg = HandMetricConfig()
     hand = hand_behaviour(pred, gt, centroids, valid, cfg)
@@ -107,11 +107,11 @@ GATES = ("psnr", "ssim", "hand_iou", "hand_px_kcrop")  # the issue's four margin
 def predict_frames(predictor, sample, k: int, hw) -> np.ndarray:
     """The model's frames K+1.. at the clip's resolution ``hw``: an anchored model adds its
     predicted change to frame K at ``hw``; others are resized bilinearly (the protocol's)."""
-    from dtwm_eval.metrics import resize_frames
+    from dtwm_data.video_io import resize_frames
 
     from dtwm_data.clip_window import window_from_clip
 
-    return resize_frames(predictor.predict(window_from_clip(sample, k), k, out_hw=hw).frames, hw)
+    return resize_frames(predictor.predict(window_from_clip(sample, k), k, out_hw=hw).frames, hw, "bilinear")
 
 
 def evaluate(predictor, store, max_clips: int) -> list[dict]:

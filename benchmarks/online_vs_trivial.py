@@ -180,7 +180,7 @@ class EpisodeTruth:
 
 
 def score_prediction(rec, truth: EpisodeTruth, name: str) -> dict | None:
-    from dtwm_eval.metrics import resize_frames
+    from dtwm_data.video_io import resize_frames
 
     from dtwm_model.network.inputs import frames_to_tensor, to_uint8
 
@@ -191,8 +191,8 @@ def score_prediction(rec, truth: EpisodeTruth, name: str) -> dict | None:
     pred = np.stack(rec.ordered_frames())  # (36, h, w, 3) at the published size
     model_hw = pred.shape[1:3]
     held = to_uint8(frames_to_tensor(truth.frames[k][None], model_hw))  # what the node sees
-    pred_up = resize_frames(pred, truth.hw)
-    held_up = np.repeat(resize_frames(held, truth.hw), len(pred), axis=0)
+    pred_up = resize_frames(pred, truth.hw, "bilinear")
+    held_up = np.repeat(resize_frames(held, truth.hw, "bilinear"), len(pred), axis=0)
     gt = clip[1:]
     args = (gt, cen[1:], ok[1:], cen[0], ok[0])
     return {"clip_id": f"{name}@{k}", "seconds": float("nan"), "published_hw": list(model_hw),

@@ -31,7 +31,7 @@ def main() -> None:
     from dtwm_eval.config import ScoreConfig
     from dtwm_eval.io import PredictedClip
     from dtwm_eval.lpips_metric import LPIPSMetric, LPIPSWeightsMissing
-    from dtwm_eval.metrics import resize_frames
+    from dtwm_data.video_io import resize_frames
     from dtwm_eval.scoring import ClipScorer
     from dtwm_eval.synthetic import synthetic_pair
 
@@ -46,7 +46,7 @@ def main() -> None:
     pairs = []
     for seed in range(args.clips):
         gt, pred = synthetic_pair(seed)
-        pairs.append((gt, PredictedClip(gt.clip_id, resize_frames(pred[13:], (384, 512)), 13)))
+        pairs.append((gt, PredictedClip(gt.clip_id, resize_frames(pred[13:], (384, 512), "bilinear"), 13)))
     configs = {"protocol": ScoreConfig()}
     if args.sanity:
         configs["protocol + blur 1,2,3 + probe"] = ScoreConfig(blur_sigmas=(1, 2, 3), photometric_probe=True)

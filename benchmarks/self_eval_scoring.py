@@ -61,7 +61,7 @@ def reference_scores(pred, gt, cen, ok, start, start_ok) -> dict[str, float]:
     """The pre-change composition (see the module docstring)."""
     from skimage.metrics import structural_similarity
 
-    from dtwm_eval.metrics import psnr_frames
+    from dtwm_data.pixel_metrics import psnr_frames
 
     psnr = psnr_frames(pred, gt)
     grey_p, grey_g = pred.astype(np.float64).mean(-1), gt.astype(np.float64).mean(-1)

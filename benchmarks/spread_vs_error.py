@@ -67,7 +67,7 @@ def window_rows(predictor, store, max_clips: int, samples: int, seed: int = 0) -
     """Spread and realised error of every held-out window."""
     import torch
 
-    from dtwm_eval.metrics import resize_frames
+    from dtwm_data.video_io import resize_frames
     from dtwm_eval.online_scores import forecast_scores
     from dtwm_eval.spread import sample_tracks, summary
     from dtwm_data.clip_window import window_from_clip
@@ -80,7 +80,7 @@ def window_rows(predictor, store, max_clips: int, samples: int, seed: int = 0) -
         out = predictor.predict(window_from_clip(s, k), k, generator=gen, num_samples=samples)
         start, start_ok = s.centroids[k], s.centroid_valid[k]
         cen, vis = sample_tracks(out.samples, start, start_ok)
-        pred = resize_frames(out.frames, gt.shape[1:3])
+        pred = resize_frames(out.frames, gt.shape[1:3], "bilinear")
         err = forecast_scores(pred, gt, s.centroids[k + 1:], s.centroid_valid[k + 1:], start,
                               start_ok)
         err["mse"] = float(np.mean((pred.astype(np.float64) - gt) ** 2))

@@ -79,9 +79,22 @@ def read_video(path: str | Path) -> np.ndarray:
     return np.stack(frames)
 
 
-def resize_frames(frames: np.ndarray, hw: tuple[int, int]) -> np.ndarray:
-    """(T, H, W, 3) -> (T, h, w, 3): area averaging when shrinking, bilinear when growing."""
+_INTERPOLATIONS = {"auto": None, "bilinear": cv2.INTER_LINEAR}
+
+
+def resize_frames(frames: np.ndarray, hw: tuple[int, int], interpolation: str = "auto") -> np.ndarray:
+    """(T, H, W, 3) -> (T, h, w, 3); a no-op (the same array) at the same size.
+
+    ``interpolation``: "auto" averages areas when shrinking and is bilinear when growing (the
+    camera frames and contact sheets); "bilinear" is bilinear both ways (the evaluation's
+    scoring resize, whose figures were measured with it).
+    """
+    if interpolation not in _INTERPOLATIONS:
+        raise ValueError(f"resize_frames: interpolation {interpolation!r} is not one of {sorted(_INTERPOLATIONS)}")
+    frames = np.asarray(frames)
     if frames.shape[1:3] == tuple(hw):
         return frames
-    interp = cv2.INTER_AREA if frames.shape[1] > hw[0] else cv2.INTER_LINEAR
+    interp = _INTERPOLATIONS[interpolation]
+    if interp is None:
+        interp = cv2.INTER_AREA if frames.shape[1] > hw[0] else cv2.INTER_LINEAR
     return np.stack([cv2.resize(f, (hw[1], hw[0]), interpolation=interp) for f in frames])

@@ -278,7 +278,7 @@ class OnlineEvaluator:
         changes: safe outside the caller's lock)."""
         from dtwm_data.skeleton import Pinhole, hand_centroids, render_skeletons
 
-        from .metrics import resize_frames
+        from dtwm_data.video_io import resize_frames
 
         hw = self.cfg.score_hw
         gt = np.stack(p.gt)
@@ -286,8 +286,8 @@ class OnlineEvaluator:
         cen, ok = hand_centroids(render_skeletons(p.joints, p.joints_valid, cam, out_hw=hw))
         start, start_ok = hand_centroids(render_skeletons(
             p.start_joints[None], p.start_valid[None], cam, out_hw=hw))
-        pred = resize_frames(p.frames, hw)
-        held = np.repeat(resize_frames(p.held[None], hw), len(gt), axis=0)
+        pred = resize_frames(p.frames, hw, "bilinear")
+        held = np.repeat(resize_frames(p.held[None], hw, "bilinear"), len(gt), axis=0)
         args = (gt, cen, ok, start[0], start_ok[0], self.cfg.hand, self.cfg.track)
         model, hold = forecast_scores_many([pred, held], *args)
         return Scored(t_k=p.t_k, model=model, held=hold, skill=skill(model, hold),

@@ -24,6 +24,9 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
+from dtwm_data import pixel_metrics
+from dtwm_data.video_io import resize_frames
+
 from . import hand_metrics, hand_tracks, metrics
 from .config import ScoreConfig, blur_tag
 from .horizon import cumulative_means, window_column
@@ -96,7 +99,7 @@ class ClipScorer:
         g = gt.frames[c.frame_start : c.frame_stop]
         if len(p) != len(g):
             raise ValueError(f"clip {gt.clip_id}: {len(p)} predicted frames for a window of {len(g)}")
-        return metrics.resize_frames(p, c.score_hw), metrics.resize_frames(g, c.score_hw)
+        return resize_frames(p, c.score_hw, "bilinear"), resize_frames(g, c.score_hw, "bilinear")
 
     def score(self, pred: PredictedClip | np.ndarray, gt: GroundTruthClip) -> dict[str, float]:
         """All metric columns of one clip (``pred`` may be the window's frames directly)."""
@@ -118,11 +121,11 @@ class ClipScorer:
 
     def _pixel(self, p: np.ndarray, g: np.ndarray, row: dict) -> None:
         blurred = {blur_tag(s): metrics.gaussian_blur_frames(p, s) for s in self.config.blur_sigmas}
-        self._per_frame("psnr", metrics.psnr_frames(p, g), row)
-        self._per_frame("ssim", metrics.ssim_frames(p, g), row)
+        self._per_frame("psnr", pixel_metrics.psnr_frames(p, g), row)
+        self._per_frame("ssim", pixel_metrics.ssim_frames(p, g), row)
         for tag, pb in blurred.items():
-            row[f"psnr_{tag}"] = float(metrics.psnr_frames(pb, g).mean())
-            row[f"ssim_{tag}"] = float(metrics.ssim_frames(pb, g).mean())
+            row[f"psnr_{tag}"] = float(pixel_metrics.psnr_frames(pb, g).mean())
+            row[f"ssim_{tag}"] = float(pixel_metrics.ssim_frames(pb, g).mean())
         if self.lpips is None:
             return
         d = self.lpips.distances(g, {"": p, **blurred})
@@ -160,9 +163,9 @@ class ClipScorer:
 
     def _probe(self, p: np.ndarray, g: np.ndarray, row: dict) -> None:
         s = self.config.probe_blur_sigma
-        row["psnr_matched"] = float(metrics.psnr_frames(metrics.match_mean_std(p, g), g).mean())
+        row["psnr_matched"] = float(pixel_metrics.psnr_frames(metrics.match_mean_std(p, g), g).mean())
         row["psnr_bothblur"] = float(
-            metrics.psnr_frames(metrics.gaussian_blur_frames(p, s), metrics.gaussian_blur_frames(g, s)).mean()
+            pixel_metrics.psnr_frames(metrics.gaussian_blur_frames(p, s), metrics.gaussian_blur_frames(g, s)).mean()
         )
         for k, v in metrics.photometric_differences(p, g).items():
             row[k] = float(v.mean())

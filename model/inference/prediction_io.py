@@ -35,7 +35,7 @@ def predict_clip(predictor, store, clip_id: str, out: Path, observed_k: int, col
     from dtwm_data.contact_sheet import contact_sheet, write_png
     from dtwm_data.frame_size import frames_hw
     from dtwm_data.video_io import resize_frames, write_video
-    from dtwm_eval.metrics import clip_mse_psnr
+    from dtwm_data.pixel_metrics import clip_mse_psnr
 
     sample = store.load(clip_id)
     out_hw = frames_hw(frames_size, np.asarray(sample.video).shape[1:3], getattr(predictor, "publish_hw", None))

@@ -49,7 +49,7 @@ class HeldOutCheck:
     @torch.no_grad()
     def __call__(self, cfg, model, codec, text, stats) -> dict:
         """{mode: {psnr, ssim, held_psnr, held_ssim, steps}} means over the clips, plus n."""
-        from dtwm_eval.metrics import ssim_frames
+        from dtwm_data.pixel_metrics import ssim_frames
 
         from dtwm_data.clip_window import window_from_clip
 
@@ -84,7 +84,7 @@ class HeldOutCheck:
 def codec_round_trip(codec, sample, hw: tuple[int, int], observed_k: int = keys.OBSERVED_K) -> dict[str, float]:
     """The codec's ceiling on one clip: PSNR / SSIM of encode -> decode of the whole clip and of
     the held frame K, on frames K+1.. at the model resolution ``hw``."""
-    from dtwm_eval.metrics import ssim_frames
+    from dtwm_data.pixel_metrics import ssim_frames
 
     from dtwm_model.network.inputs import frames_to_tensor, to_uint8
 
@@ -98,7 +98,7 @@ def codec_round_trip(codec, sample, hw: tuple[int, int], observed_k: int = keys.
 
 def mean_psnr(pred: np.ndarray, gt: np.ndarray) -> float:
     """Mean per-frame PSNR over the frames that differ (identical frames are +inf)."""
-    from dtwm_eval.metrics import psnr_frames
+    from dtwm_data.pixel_metrics import psnr_frames
 
     p = psnr_frames(pred, gt)
     return float(np.mean(p[np.isfinite(p)])) if np.isfinite(p).any() else float("inf")

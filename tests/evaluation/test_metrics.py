@@ -7,7 +7,9 @@ import numpy as np
 import pytest
 from skimage.metrics import peak_signal_noise_ratio, structural_similarity
 
-from dtwm_eval import metrics
+from dtwm_data import pixel_metrics as metrics  # PSNR and SSIM live below the evaluation
+from dtwm_data.video_io import resize_frames
+from dtwm_eval import metrics as degradations
 from dtwm_eval.sharpness import laplacian_variance, sharpness_scores
 
 
@@ -64,10 +66,10 @@ def test_shape_mismatch_is_an_error(fixed_images):
 def test_resize_is_bilinear_to_the_scored_size():
     rng = np.random.default_rng(0)
     frames = rng.integers(0, 256, size=(2, 384, 512, 3), dtype=np.uint8)
-    out = metrics.resize_frames(frames, (320, 432))
+    out = resize_frames(frames, (320, 432), "bilinear")
     assert out.shape == (2, 320, 432, 3) and out.dtype == np.uint8
     np.testing.assert_array_equal(out[1], cv2.resize(frames[1], (432, 320), interpolation=cv2.INTER_LINEAR))
-    assert metrics.resize_frames(out, (320, 432)) is out
+    assert resize_frames(out, (320, 432), "bilinear") is out
 
 
 def test_blur_raises_psnr_and_ssim_on_synthetic_clips(small_pair):
@@ -76,7 +78,7 @@ def test_blur_raises_psnr_and_ssim_on_synthetic_clips(small_pair):
     psnr = [metrics.psnr_frames(p, g).mean()]
     ssim = [metrics.ssim_frames(p, g).mean()]
     for sigma in (1, 2, 3):
-        pb = metrics.gaussian_blur_frames(p, sigma)
+        pb = degradations.gaussian_blur_frames(p, sigma)
         psnr.append(metrics.psnr_frames(pb, g).mean())
         ssim.append(metrics.ssim_frames(pb, g).mean())
     assert np.all(np.diff(psnr) > 0), psnr
@@ -87,7 +89,7 @@ def test_mean_std_matching_copies_the_ground_truth_moments(small_pair):
     gt, _ = small_pair
     g8 = gt.frames[13:20]
     hedged = np.clip((g8.astype(float) - 128) * 0.6 + 100, 0, 255).astype(np.uint8)  # dim, low contrast
-    matched = metrics.match_mean_std(hedged, g8)
+    matched = degradations.match_mean_std(hedged, g8)
     g, m = g8.astype(float), matched.astype(float)
     np.testing.assert_allclose(m.mean(axis=(1, 2)), g.mean(axis=(1, 2)), atol=1.0)
     np.testing.assert_allclose(m.std(axis=(1, 2)), g.std(axis=(1, 2)), rtol=0.05)
@@ -99,15 +101,15 @@ def test_photometric_differences_have_the_sign_of_the_change(small_pair):
     g = gt.frames[13:17]
     flat = np.clip((g.astype(float) - 128) * 0.5 + 118, 0, 255).astype(np.uint8)  # lower contrast, darker
     grey = np.repeat(g.mean(-1, keepdims=True).astype(np.uint8), 3, axis=-1)  # no saturation
-    d = metrics.photometric_differences(flat, g)
+    d = degradations.photometric_differences(flat, g)
     assert np.all(d["contrast_diff"] < -5) and np.all(d["brightness_diff"] < 0)
-    assert np.all(metrics.photometric_differences(grey, g)["saturation_diff"] < 0)
+    assert np.all(degradations.photometric_differences(grey, g)["saturation_diff"] < 0)
 
 
 def test_sharpness_falls_with_blur(small_pair):
     gt, _ = small_pair
     g = gt.frames[13:]
-    blurred = metrics.gaussian_blur_frames(g, 2.0)
+    blurred = degradations.gaussian_blur_frames(g, 2.0)
     assert np.all(laplacian_variance(blurred) < laplacian_variance(g))
     s = sharpness_scores(blurred, g)
     assert 0 < s["sharpness_ratio"] < 1

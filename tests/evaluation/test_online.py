@@ -92,11 +92,11 @@ def test_scoring_several_forecasts_at_once_gives_each_its_own_scores(episode):
     """The ground truth's side is computed once for all; each forecast still gets exactly the
     scores it gets alone, in its place."""
     from dtwm_data.skeleton import Pinhole, hand_centroids, render_skeletons
-    from dtwm_eval.metrics import resize_frames
+    from dtwm_data.video_io import resize_frames
 
     frames, joints, valid, _ = episode
     hw = (keys.CACHE_H, keys.CACHE_W)
-    gt = resize_frames(frames[K + 1:K + 1 + N], hw)
+    gt = resize_frames(frames[K + 1:K + 1 + N], hw, "bilinear")
     cen, ok = hand_centroids(render_skeletons(joints[K:K + 1 + N], valid[K:K + 1 + N],
                                               Pinhole.wilor_default(frames.shape[2], frames.shape[1]), hw))
     held = np.repeat(gt[:1], N, axis=0)

@@ -11,7 +11,9 @@ import dataclasses
 import numpy as np
 import pytest
 
-from dtwm_eval import hand_metrics, metrics
+from dtwm_data import pixel_metrics as metrics
+from dtwm_data.video_io import resize_frames
+from dtwm_eval import hand_metrics
 from dtwm_eval.config import ScoreConfig
 from dtwm_eval.io import GroundTruthClip, PredictedClip
 from dtwm_eval.scoring import ClipScorer, metric_columns
@@ -41,7 +43,7 @@ def test_row_has_every_column_and_consistent_values(small_pair, small_config, ra
 def test_full_clip_prediction_and_model_resolution_are_handled(small_pair, small_config):
     gt, pred = small_pair
     scorer = ClipScorer(small_config, None)  # no LPIPS: the rest is still scored
-    big = metrics.resize_frames(pred, (128, 192))  # stands in for the model's 384x512
+    big = resize_frames(pred, (128, 192), "bilinear")  # stands in for the model's 384x512
     row_full = scorer.score(PredictedClip(gt.clip_id, big, 0), gt)
     row_tail = scorer.score(PredictedClip(gt.clip_id, big[13:], 13), gt)
     assert row_full == row_tail
