@@ -51,7 +51,10 @@ from typing import Any
 from dtwm_data import keys
 from dtwm_data.channels import ChannelStats
 
-from dtwm_model.network.pipeline_config import DTWMConfig, SamplerConfig
+from dtwm_model.network.pipeline_config import DistillConfig, DTWMConfig, SamplerConfig
+# the safe tensor file helpers, re-exported: they live below the network (whose backbone
+# loading reads safetensors too) so that the network never imports this module
+from dtwm_model.network.tensor_files import read_safetensors, save_tensors  # noqa: F401
 
 CONFIG_FILE = "config.json"
 WEIGHTS_FILE = "model.safetensors"
@@ -65,6 +68,9 @@ RELEASE_PREDICTOR_FILES = keys.RELEASE_PREDICTOR_FILES
 PROVENANCE_FILE = "provenance.json"
 MOTION_FILE = "motion.safetensors"
 MOTION_CONFIG = "motion.json"
+STUDENT_FILE = "student.safetensors"
+STUDENT_META = "student.json"
+DISTILL_STATE_DIR = "distill_state"
 FORMAT = "dtwm_checkpoint"
 
 __all__ = [
@@ -91,34 +97,6 @@ __all__ = [
 def bundled_checkpoint() -> Path:
     """The bundled tiny checkpoint folder (``dtwm_model/default/``)."""
     return Path(str(resources.files("dtwm_model") / "default"))
-
-
-def _save_tensors(tensors: dict[str, torch.Tensor], path: Path, metadata: dict | None = None) -> None:
-    from safetensors.torch import save_file
-
-    tmp = path.with_name(path.name + ".tmp")
-    save_file({k: v.detach().cpu().contiguous() for k, v in tensors.items()}, str(tmp), metadata=metadata)
-    os.replace(tmp, path)
-
-
-def read_safetensors(path: str | Path, device: str = "cpu") -> dict[str, torch.Tensor]:
-    """All tensors of one safetensors file.
-
-    Raises:
-        FileNotFoundError: ``path`` is missing (named).
-        ValueError: ``path`` is not a readable safetensors file (truncated, corrupt), named.
-    """
-    from safetensors import SafetensorError
-    from safetensors.torch import load_file
-
-    path = Path(path)
-    if not path.is_file():
-        raise FileNotFoundError(f"checkpoint file missing: {path}")
-    try:
-        return load_file(str(path), device=device)
-    except (SafetensorError, OSError) as exc:
-        raise ValueError(f"{path}: not a readable safetensors file, truncated or corrupt "
-                         f"({exc})") from exc
 
 
 def read_state_file(path: str | Path) -> dict:
@@ -155,18 +133,18 @@ def save_checkpoint(path: str | Path, model, cfg: DTWMConfig, stats: ChannelStat
     path = Path(path)
     path.mkdir(parents=True, exist_ok=True)
     cfg.to_json(path / CONFIG_FILE)
-    _save_tensors(trainable_state_dict(model), path / WEIGHTS_FILE, {"format": FORMAT, "step": str(step)})
+    save_tensors(trainable_state_dict(model), path / WEIGHTS_FILE, {"format": FORMAT, "step": str(step)})
     files = [CONFIG_FILE, WEIGHTS_FILE]
     if stats is not None:
         stats.save(path / STATS_FILE)
         files.append(STATS_FILE)
     if isinstance(codec, PCABlockCodec):
-        _save_tensors(codec.state_dict(), path / CODEC_FILE)
+        save_tensors(codec.state_dict(), path / CODEC_FILE)
         files.append(CODEC_FILE)
     if text is not None and cfg.text.kind == "tiny":
         # clone: UMT5 ties shared.weight and encoder.embed_tokens.weight (safetensors refuses
         # shared storage); both load back into the one tied parameter
-        _save_tensors({k: v.clone() for k, v in text.encoder.state_dict().items()}, path / TEXT_FILE)
+        save_tensors({k: v.clone() for k, v in text.encoder.state_dict().items()}, path / TEXT_FILE)
         files.append(TEXT_FILE)
     if optimizer is not None:
         train_dir = path / TRAINING_DIR
@@ -297,3 +275,20 @@ def load_training_state(path: str | Path, optimizer=None, lr_scheduler=None) -> 
     if lr_scheduler is not None and (train_dir / "lr_scheduler.pt").is_file():
         lr_scheduler.load_state_dict(read_state_file(train_dir / "lr_scheduler.pt"))
     return info
+
+
+def has_student(path: str | Path) -> bool:
+    return (Path(path) / STUDENT_FILE).is_file()
+
+
+def read_student(path: str | Path) -> tuple[dict[str, torch.Tensor], dict]:
+    """(trained parameters, metadata) of a checkpoint's student; errors name the file."""
+    path = Path(path)
+    weights = read_safetensors(path / STUDENT_FILE)
+    meta_path = path / STUDENT_META
+    try:
+        meta = json.loads(meta_path.read_text())
+        DistillConfig.from_dict(meta["config"])
+    except (OSError, ValueError, KeyError, TypeError) as exc:
+        raise ValueError(f"{meta_path}: unreadable student metadata ({exc})") from exc
+    return weights, meta

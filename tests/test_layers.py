@@ -2,8 +2,9 @@
 
 Every import statement of every package module is read (module level and inside functions
 alike: a lazy import is still a dependency) and its top-level name checked against the table
-below, which is the one in docs/ARCHITECTURE.md. Module-level imports between our own modules
-must also form no cycle (a runtime import cycle breaks whichever module is imported first).
+below, which is the one in docs/ARCHITECTURE.md. All imports between our own modules, function-level
+ones included, must form no cycle: a module-level cycle breaks whichever module is imported
+first, and a function-level one is a circle merely hidden from the import system.
 """
 
 from __future__ import annotations
@@ -25,7 +26,7 @@ ROS = {"rclpy", "std_msgs", "sensor_msgs", "geometry_msgs", "diagnostic_msgs", "
 MAY_IMPORT = {
     "dtwm_data": {"numpy", "cv2", "sklearn", "tqdm"},
     "dtwm_model": {"torch", "diffusers", "transformers", "peft", "accelerate", "safetensors",
-                   "deepspeed", "numpy", "cv2", "tqdm", "dtwm_data", "dtwm_eval"},
+                   "deepspeed", "numpy", "cv2", "tqdm", "dtwm_data"},
     "dtwm_msg_adapters": {"numpy", "cv2", "rosbags", "dtwm_data"},
     "dtwm_bags": {"rosbags", "numpy", "tqdm", "dtwm_msg_adapters", "dtwm_data"},
     "dtwm_eval": {"numpy", "scipy", "cv2", "lpips", "torch", "matplotlib", "pyarrow",
@@ -35,11 +36,8 @@ MAY_IMPORT = {
 # Narrower rules inside a package: (importer, imported package) -> modules allowed to do it.
 ONLY_IN = {
     ("dtwm_eval", "dtwm_model"): {"dtwm_eval.evaluate", "dtwm_eval.commands.eval"},
-    # the held-out check during training and ``dtwm predict``'s per-clip figure score with the
-    # paper's pixel metrics
-    ("dtwm_model", "dtwm_eval"): {"dtwm_model.training.heldout", "dtwm_model.inference.prediction_io"},
 }
-ONLY_FROM = {("dtwm_model", "dtwm_eval"): {"dtwm_eval.metrics"}}
+ONLY_FROM: dict[tuple[str, str], set[str]] = {}
 ROS_NODE_MODULES = {f"dtwm_ros.{m}" for m in (
     "predictor_node", "wiring", "self_eval_node", "replay_node", "planner_listener",
     "prediction_recorder", "spin", "demo")}
@@ -54,12 +52,25 @@ def _modules():
             yield ".".join([package, *parts]), path
 
 
-def _imports(module: str, path: Path):
-    """(imported absolute module name, at module level?) of every import in ``path``."""
+def _type_checking_only(tree) -> set[int]:
+    """Import nodes inside ``if TYPE_CHECKING:``: read by type checkers, never run."""
+    out = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.If) and "TYPE_CHECKING" in ast.unparse(node.test):
+            out |= {id(n) for stmt in node.body for n in ast.walk(stmt)}
+    return out
+
+
+def _imports(module: str, path: Path, runtime_only: bool = False):
+    """(imported absolute module name, at module level?) of every import in ``path``
+    (``runtime_only``: leaving out the type-checking-only ones)."""
     tree = ast.parse(path.read_text(), str(path))
     package = module if path.name == "__init__.py" else module.rpartition(".")[0]
     top_level = {id(n) for n in _module_level(tree)}
+    skip = _type_checking_only(tree) if runtime_only else set()
     for node in ast.walk(tree):
+        if id(node) in skip:
+            continue
         if isinstance(node, ast.Import):
             for alias in node.names:
                 yield alias.name, id(node) in top_level
@@ -89,10 +100,10 @@ def _module_level(tree):
 MODULES = dict(_modules())
 
 
-def _our_module(name: str) -> str | None:
+def _our_module(name: str, modules: dict[str, Path] = MODULES) -> str | None:
     """The longest prefix of ``name`` that is one of our modules."""
     while name:
-        if name in MODULES:
+        if name in modules:
             return name
         name = name.rpartition(".")[0]
     return None
@@ -130,12 +141,14 @@ def test_no_package_imports_what_its_layer_may_not():
     assert _violations() == []
 
 
-def test_no_runtime_import_cycles():
-    graph = {m: set() for m in MODULES}
-    for module, path in MODULES.items():
-        for name, top_level in _imports(module, path):
-            target = _our_module(name)
-            if top_level and target is not None and target != module:
+def _cycles(modules: dict[str, Path] = MODULES) -> list[str]:
+    """Every import cycle among ``modules`` (module- and function-level imports alike; an
+    ``if TYPE_CHECKING:`` import for annotations never runs, so it is no edge)."""
+    graph = {m: set() for m in modules}
+    for module, path in modules.items():
+        for name, _ in _imports(module, path, runtime_only=True):
+            target = _our_module(name, modules)
+            if target is not None and target != module:
                 graph[module].add(target)
     cycles, state = [], {}
 
@@ -151,7 +164,11 @@ def test_no_runtime_import_cycles():
     for m in sorted(graph):
         if m not in state:
             visit(m, [m])
-    assert cycles == []
+    return cycles
+
+
+def test_no_import_cycles():
+    assert _cycles() == []
 
 
 @pytest.mark.parametrize("bad, why", [
@@ -164,3 +181,22 @@ def test_the_checker_finds_a_violation(bad, why, tmp_path):
     path.write_text(bad)
     found = _violations({"dtwm_data.planted": path})
     assert len(found) == 1 and why in found[0] and "planted.py" in found[0]
+
+
+@pytest.mark.parametrize("bad", ["from dtwm_eval.metrics import gaussian_blur_frames\n",
+                                 "def f():\n    import dtwm_eval\n"])
+def test_the_checker_refuses_a_model_import_of_evaluation(bad, tmp_path):
+    path = tmp_path / "planted.py"
+    path.write_text(bad)
+    found = _violations({"dtwm_model.planted": path})
+    assert len(found) == 1 and "dtwm_model's may-import" in found[0]
+
+
+def test_the_checker_finds_a_function_level_circle(tmp_path):
+    """A fake package whose a -> b import is at module level and b -> a inside a function."""
+    (tmp_path / "a.py").write_text("from fake import b\n")
+    (tmp_path / "b.py").write_text("from typing import TYPE_CHECKING\nif TYPE_CHECKING:\n"
+                                   "    from fake import c\ndef f():\n    from . import a\n")
+    (tmp_path / "c.py").write_text("from fake import b\n")  # b -> c is for annotations only
+    fake = {"fake.a": tmp_path / "a.py", "fake.b": tmp_path / "b.py", "fake.c": tmp_path / "c.py"}
+    assert _cycles(fake) == ["fake.a -> fake.b -> fake.a"]

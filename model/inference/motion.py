@@ -39,7 +39,7 @@ import torch.nn.functional as F
 from dtwm_data import keys
 from dtwm_data.config_base import ConfigBase, at_least, check_fields, within
 
-from dtwm_model.checkpoint import MOTION_CONFIG, MOTION_FILE
+from dtwm_model.checkpoint import MOTION_CONFIG, MOTION_FILE, read_safetensors, save_tensors
 
 
 @dataclass
@@ -457,17 +457,13 @@ class MotionLayer(torch.nn.Module):
         self.camera = CameraMotion(cfg)
 
     def save(self, folder: str | Path, meta: dict | None = None) -> None:
-        from dtwm_model.checkpoint import _save_tensors
-
         folder = Path(folder)
         doc = {"config": self.cfg.to_dict(), "num_features": self.num_features, **(meta or {})}
         (folder / MOTION_CONFIG).write_text(json.dumps(doc, indent=2) + "\n")
-        _save_tensors(self.state_dict(), folder / MOTION_FILE)
+        save_tensors(self.state_dict(), folder / MOTION_FILE)
 
     @classmethod
     def load(cls, folder: str | Path) -> "MotionLayer":
-        from dtwm_model.checkpoint import read_safetensors
-
         folder = Path(folder)
         path = folder / MOTION_CONFIG
         try:

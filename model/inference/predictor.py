@@ -32,8 +32,13 @@ import torch
 
 from dtwm_data import keys
 
+from dtwm_model import checkpoint as ckpt
+from dtwm_model.network.codec import build_codec
+from dtwm_model.network.loading import apply_lora, build_model, load_trainable_state_dict, trainable_state_dict
+from dtwm_model.network.text import PromptEncoder, build_tiny_umt5
 from dtwm_model.network.inputs import InputBuilder, frames_to_tensor, prompt_for_task, resize_video, to_uint8
 from dtwm_model.network.pipeline_config import DTWMConfig, SamplerConfig
+from .motion import MotionLayer, camera_forecast, hand_masks, has_motion, layered_frames
 from .sampler import DTWMSampler
 
 __all__ = ["Predictor", "Prediction", "prompt_for_task"]
@@ -95,10 +100,8 @@ class Predictor:
     def load_student(self, path: str | Path) -> dict:
         """Keep the teacher's and the student's trained parameters (``path/student.safetensors``)
         so ``configure(weights=...)`` can switch between them; returns the student's metadata."""
-        from dtwm_model.training.distill import read_student
-        from dtwm_model.network.loading import load_trainable_state_dict, trainable_state_dict
 
-        weights, meta = read_student(path)
+        weights, meta = ckpt.read_student(path)
         teacher = {k: v.detach().cpu().clone() for k, v in trainable_state_dict(self.model).items()}
         load_trainable_state_dict(self.model, weights, source=str(Path(path) / "student.safetensors"))
         load_trainable_state_dict(self.model, teacher, source="teacher")  # both load: checked once
@@ -107,7 +110,6 @@ class Predictor:
         return meta
 
     def _use_weights(self, name: str) -> None:
-        from dtwm_model.network.loading import load_trainable_state_dict
 
         if name not in WEIGHTS:
             raise ValueError(f"weights must be one of {WEIGHTS}, got {name!r}")
@@ -180,10 +182,6 @@ class Predictor:
         ``student``: also load the distilled student (None: when the folder has one; True: it
         must); ``weights="student"`` then predicts with it.
         """
-        from dtwm_model import checkpoint as ckpt
-        from dtwm_model.network.codec import build_codec
-        from dtwm_model.network.loading import apply_lora, build_model, load_trainable_state_dict
-        from dtwm_model.network.text import PromptEncoder, build_tiny_umt5
 
         path = Path(path) if path is not None else ckpt.bundled_checkpoint()
         cfg = ckpt.read_config(path)
@@ -211,11 +209,8 @@ class Predictor:
                                   source=str(path / ckpt.WEIGHTS_FILE))
         model.to(device=device, dtype=dtype).eval().requires_grad_(False)
         predictor = cls(cfg, model, codec, text, ckpt.read_stats(path), device)
-        from dtwm_model.training.distill import has_student
-
-        if student or (student is None and has_student(path)):
+        if student or (student is None and ckpt.has_student(path)):
             predictor.load_student(path)
-        from .motion import MotionLayer, has_motion
 
         if has_motion(path) and predictor.builder.anchored:
             predictor.motion_layer = MotionLayer.load(path)
@@ -255,7 +250,6 @@ class Predictor:
         transformer's anchored frames, blended in away from the hands). ``forecasts``: a dict
         kept across the samples of one window, so the hands' and the camera's forecast (the
         same for every sample) is made once."""
-        from .motion import layered_frames
 
         hw = tuple(model_frames.shape[-2:])
         forecasts = {} if forecasts is None else forecasts
@@ -272,7 +266,6 @@ class Predictor:
         shifts and spread (horizon, 2)) of one window."""
         from dtwm_data.motion_features import hand_features, hand_tracks
 
-        from .motion import camera_forecast, hand_masks
 
         layer, cfg = self.motion_layer, self.motion_layer.cfg
         video = frames_to_tensor(np.asarray(window.frames)[: k + 1], hw)  # (3, K+1, H, W)

@@ -105,7 +105,8 @@ class TactileConfig(ConfigBase):
     def __post_init__(self) -> None:
         self.injection_blocks = tuple(int(b) for b in self.injection_blocks)
         self.num_channels = tuple(int(c) for c in self.num_channels)
-        from dtwm_model.network.variants.registry import variant_names
+        # imported here, not at the top: the variants need torch, and a config is read without it
+        from .variants import variant_names
 
         _check(self.variant in variant_names(), "TactileConfig.variant",
                f"{self.variant!r} is not one of {variant_names()}")

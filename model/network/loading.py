@@ -29,6 +29,7 @@ from torch import nn
 
 from .config import LoRAConfig, ModelConfig, load_model_config
 from .dtwm import DTWMTransformer
+from .tensor_files import read_safetensors
 
 WAN_CONFIG = "config.json"
 PRETRAINED_NAME = "Wan2.2-Fun-5B-InP"
@@ -110,8 +111,6 @@ def safetensors_files(folder: str | Path) -> list[Path]:
 def load_original_state_dict(folder: str | Path) -> dict[str, torch.Tensor]:
     """Every tensor of the folder's safetensors files; a truncated or corrupt file is a
     ValueError naming it."""
-    from dtwm_model.checkpoint import read_safetensors
-
     state: dict[str, torch.Tensor] = {}
     for path in safetensors_files(folder):
         state.update(read_safetensors(path))

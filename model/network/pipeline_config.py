@@ -16,9 +16,12 @@ import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import numpy as np
+
 from dtwm_data import keys
 from dtwm_data.frame_size import HW_PATTERN
 from dtwm_data.config_base import ConfigBase
+from dtwm_data.config_base import above, at_least, check_fields, within
 from dtwm_data.config_base import check as _check
 
 from .config import ModelConfig
@@ -429,3 +432,40 @@ class DTWMConfig(ConfigBase):
         if not path.is_file():
             raise FileNotFoundError(f"--config {name!r}: neither 'full', 'tiny' nor a config file")
         return cls.from_json(path)
+
+
+@dataclass
+class DistillConfig(ConfigBase):
+    """How a student is distilled (stored in ``student.json``)."""
+
+    teacher_steps: int = 30
+    """Euler steps of the teacher run that makes each target (the paper's deployment count)."""
+    guidance_scale: float = 1.0
+    """Teacher's classifier-free guidance scale, folded into the student (1 = none; paper 6.0)."""
+    student_steps: tuple[int, ...] = (1, 2, 4)
+    """Few-step schedules the student is trained for: their sigma levels are the training sigmas."""
+    learning_rate: float = 2e-4
+    """AdamW learning rate (the student starts from the teacher, so small)."""
+    batch_size: int = 2
+    """Targets per optimizer step."""
+    max_steps: int = 200
+    """Optimizer steps in all (a resumed run continues to this count)."""
+    draws_per_window: int = 2
+    """Noise draws (teacher targets) per training window."""
+    max_grad_norm: float = 1.0
+    """Global gradient-norm clip."""
+    save_every: int = 50
+    """Write the student and the resume state every this many steps (and at the end)."""
+    seed: int = 0
+    """Seed of the noise draws and of the batch order."""
+
+    def __post_init__(self):
+        self.student_steps = tuple(int(s) for s in self.student_steps)
+        check_fields(self, {
+            **at_least(self, 1, "teacher_steps", "batch_size", "max_steps", "draws_per_window", "save_every"),
+            "guidance_scale": (np.isfinite(self.guidance_scale) and self.guidance_scale >= 0,
+                               "must be finite and >= 0"),
+            "student_steps": (bool(self.student_steps) and all(s >= 1 for s in self.student_steps),
+                              "must be one or more step counts >= 1"),
+            **within(self, 0, 1, "learning_rate", closed="neither"), **above(self, 0, "max_grad_norm"),
+        })

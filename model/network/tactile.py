@@ -39,13 +39,14 @@ with the term there, every variant's count differs from the paper's by the same 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any, ClassVar
+from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
 import torch
 from torch import nn
 
-from .config import TactileConfig
+if TYPE_CHECKING:  # annotations only: the config imports the variant registry
+    from .config import TactileConfig
 
 
 # --------------------------------------------------------------------------- inputs / state

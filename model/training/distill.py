@@ -40,85 +40,27 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from dtwm_data.config_base import ConfigBase, above, at_least, check_fields, within
+from dtwm_model.checkpoint import (DISTILL_STATE_DIR as STATE_DIR, STUDENT_FILE, STUDENT_META, has_student,
+                                   read_safetensors, read_state_file, read_student, save_tensors)
+from dtwm_model.inference.sampler import DTWMSampler, make_scheduler
+from dtwm_model.network.loading import load_trainable_state_dict, trainable_parameter_groups, trainable_state_dict
+from dtwm_model.network.pipeline_config import DistillConfig
 
+from .build import training_clip_ids
 from .trainer import TrainerState
 
 __all__ = ["DistillConfig", "Distiller", "STUDENT_FILE", "STUDENT_META", "has_student",
            "read_student", "resume_mismatch", "student_sigmas", "training_windows"]
 
-STUDENT_FILE = "student.safetensors"
-STUDENT_META = "student.json"
-STATE_DIR = "distill_state"
-
-
-@dataclass
-class DistillConfig(ConfigBase):
-    """How a student is distilled (stored in ``student.json``)."""
-
-    teacher_steps: int = 30
-    """Euler steps of the teacher run that makes each target (the paper's deployment count)."""
-    guidance_scale: float = 1.0
-    """Teacher's classifier-free guidance scale, folded into the student (1 = none; paper 6.0)."""
-    student_steps: tuple[int, ...] = (1, 2, 4)
-    """Few-step schedules the student is trained for: their sigma levels are the training sigmas."""
-    learning_rate: float = 2e-4
-    """AdamW learning rate (the student starts from the teacher, so small)."""
-    batch_size: int = 2
-    """Targets per optimizer step."""
-    max_steps: int = 200
-    """Optimizer steps in all (a resumed run continues to this count)."""
-    draws_per_window: int = 2
-    """Noise draws (teacher targets) per training window."""
-    max_grad_norm: float = 1.0
-    """Global gradient-norm clip."""
-    save_every: int = 50
-    """Write the student and the resume state every this many steps (and at the end)."""
-    seed: int = 0
-    """Seed of the noise draws and of the batch order."""
-
-    def __post_init__(self):
-        self.student_steps = tuple(int(s) for s in self.student_steps)
-        check_fields(self, {
-            **at_least(self, 1, "teacher_steps", "batch_size", "max_steps", "draws_per_window", "save_every"),
-            "guidance_scale": (np.isfinite(self.guidance_scale) and self.guidance_scale >= 0,
-                               "must be finite and >= 0"),
-            "student_steps": (bool(self.student_steps) and all(s >= 1 for s in self.student_steps),
-                              "must be one or more step counts >= 1"),
-            **within(self, 0, 1, "learning_rate", closed="neither"), **above(self, 0, "max_grad_norm"),
-        })
-
-
 def student_sigmas(steps: tuple[int, ...], shift: float, num_train_timesteps: int = 1000) -> torch.Tensor:
     """The distinct sigma levels (descending) the student meets in its few-step schedules: what
     ``FlowMatchEulerDiscreteScheduler.set_timesteps`` gives the sampler for each step count."""
-    from dtwm_model.inference.sampler import make_scheduler
-
     levels = set()
     for n in steps:
         sched = make_scheduler(shift, num_train_timesteps)
         sched.set_timesteps(n)
         levels |= {round(float(s), 6) for s in sched.sigmas[:-1]}
     return torch.tensor(sorted(levels, reverse=True))
-
-
-def has_student(path: str | Path) -> bool:
-    return (Path(path) / STUDENT_FILE).is_file()
-
-
-def read_student(path: str | Path) -> tuple[dict[str, torch.Tensor], dict]:
-    """(trained parameters, metadata) of a checkpoint's student; errors name the file."""
-    from dtwm_model.checkpoint import read_safetensors
-
-    path = Path(path)
-    weights = read_safetensors(path / STUDENT_FILE)
-    meta_path = path / STUDENT_META
-    try:
-        meta = json.loads(meta_path.read_text())
-        DistillConfig.from_dict(meta["config"])
-    except (OSError, ValueError, KeyError, TypeError) as exc:
-        raise ValueError(f"{meta_path}: unreadable student metadata ({exc})") from exc
-    return weights, meta
 
 
 def resume_mismatch(out: str | Path, cfg: DistillConfig) -> str | None:
@@ -143,7 +85,6 @@ def training_windows(clips: str | Path, split: str, max_windows: int, observed_k
     from dtwm_data.clip_window import window_from_clip
     from dtwm_data.clips import ClipStore
 
-    from .build import training_clip_ids
 
     store = ClipStore(clips)
     ids = training_clip_ids(store, split, max_windows)
@@ -170,7 +111,6 @@ class Distiller:
     into (the teacher's files are expected there already)."""
 
     def __init__(self, predictor, windows: list, cfg: DistillConfig, out: str | Path):
-        from dtwm_model.network.loading import trainable_parameter_groups
 
         if not windows:
             raise ValueError("Distiller: no training windows")
@@ -193,8 +133,6 @@ class Distiller:
         window inputs are rebuilt, which is cheap and deterministic."""
         from tqdm.auto import tqdm
 
-        from dtwm_model.checkpoint import _save_tensors, read_safetensors
-        from dtwm_model.inference.sampler import DTWMSampler
 
         p, cfg = self.teacher, self.cfg
         k = p.cfg.sampler.observed_k
@@ -219,7 +157,7 @@ class Distiller:
                           generator=torch.Generator().manual_seed(seed))
             self.targets.append(_Target(inputs[w], pos.float().cpu(), noise, out.latents.float().cpu()))
         cache.parent.mkdir(parents=True, exist_ok=True)
-        _save_tensors({name: torch.cat([getattr(t, name) for t in self.targets])
+        save_tensors({name: torch.cat([getattr(t, name) for t in self.targets])
                        for name in ("text", "noise", "x0")}, cache)
 
     # -------------------------------------------------------------------------- step
@@ -282,11 +220,9 @@ class Distiller:
 
     # ---------------------------------------------------------------- save / resume
     def save(self) -> Path:
-        from dtwm_model.checkpoint import _save_tensors
-        from dtwm_model.network.loading import trainable_state_dict
 
         self.out.mkdir(parents=True, exist_ok=True)
-        _save_tensors(trainable_state_dict(self.student), self.out / STUDENT_FILE)
+        save_tensors(trainable_state_dict(self.student), self.out / STUDENT_FILE)
         meta = {"config": self.cfg.to_dict(), "step": self.state.step,
                 "seconds": round(self.state.seconds, 2), "sigmas": [round(float(s), 4) for s in self.sigmas],
                 "losses": self.state.losses}
@@ -297,8 +233,6 @@ class Distiller:
 
     def resume(self) -> int:
         """Continue from the student, optimizer state and step in ``out`` (0 when none)."""
-        from dtwm_model.checkpoint import read_state_file
-        from dtwm_model.network.loading import load_trainable_state_dict
 
         if not has_student(self.out):
             return 0

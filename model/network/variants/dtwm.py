@@ -2,15 +2,17 @@
 
 from __future__ import annotations
 
-from typing import ClassVar
+from typing import TYPE_CHECKING, ClassVar
 
 import torch
 from torch import nn
 
-from dtwm_model.network.config import TactileConfig
-from dtwm_model.network.tactile import (InjectorBlock, TactileEmbedding, TactilePathway, TactileState,
+from ..tactile import (InjectorBlock, TactileEmbedding, TactilePathway, TactileState,
                        gaussian_footprint, observed_latent_mask)
 from .registry import register_pathway
+
+if TYPE_CHECKING:  # annotations only: the config imports the variant registry
+    from ..config import TactileConfig
 
 
 @register_pathway("dtwm")

@@ -5,7 +5,7 @@ from __future__ import annotations
 import torch
 from torch import nn
 
-from dtwm_model.network.tactile import InjectorBlock
+from ..tactile import InjectorBlock
 from .dtwm import FootprintPathway
 from .registry import register_pathway
 

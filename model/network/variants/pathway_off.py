@@ -3,10 +3,13 @@
 from __future__ import annotations
 
 from dataclasses import replace
+from typing import TYPE_CHECKING
 
-from dtwm_model.network.config import TactileConfig
 from .dtwm import FootprintPathway
 from .registry import register_pathway
+
+if TYPE_CHECKING:  # annotations only: the config imports the variant registry
+    from ..config import TactileConfig
 
 
 @register_pathway("pathway_off")

@@ -12,8 +12,9 @@ A variant is a ``TactilePathway`` subclass registered under its name::
 after which ``TactileConfig(variant="my_variant")`` validates, ``DTWMTransformer`` builds it,
 and training, checkpoints and the predictor run it like a built-in one (a checkpoint of it
 loads wherever the registering module has been imported). The built-in variants register
-themselves when ``dtwm_model.network.variants`` is imported; this module itself imports nothing heavy,
-so :func:`variant_names` imports them on first use.
+themselves when ``dtwm_model.network.variants`` is imported, which Python does before this
+module (its parent package) so the list is complete whenever this module is in use; it imports
+nothing itself, so the variants can import it without a circle.
 """
 
 from __future__ import annotations
@@ -41,19 +42,13 @@ def register_pathway(name: str) -> Callable[[type], type]:
     return decorate
 
 
-def _load_builtin() -> None:
-    from dtwm_model.network import variants  # noqa: F401  (importing registers the built-in variants)
-
-
 def variant_names() -> tuple[str, ...]:
     """Every registered variant, in registration order (the built-in ones first)."""
-    _load_builtin()
     return tuple(_PATHWAYS)
 
 
 def pathway_class(name: str) -> type:
     """The class registered as ``name``; ``KeyError`` naming the registered ones otherwise."""
-    _load_builtin()
     if name not in _PATHWAYS:
         raise KeyError(f"tactile variant {name!r} is not registered (have {sorted(_PATHWAYS)})")
     return _PATHWAYS[name]

@@ -2,12 +2,16 @@
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import torch
 from torch import nn
 
-from dtwm_model.network.config import TactileConfig
-from dtwm_model.network.tactile import ExtraTokens, TactileEmbedding, TactilePathway, TactileState
+from ..tactile import ExtraTokens, TactileEmbedding, TactilePathway, TactileState
 from .registry import register_pathway
+
+if TYPE_CHECKING:  # annotations only: the config imports the variant registry
+    from ..config import TactileConfig
 
 
 @register_pathway("vtwm")
