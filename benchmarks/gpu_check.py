@@ -52,6 +52,7 @@ from pathlib import Path
 import torch
 
 from dtwm_data import keys
+from dtwm_model.network.pipeline_config import PAPER_SAMPLER
 
 if __package__ in (None, ""):  # run as a script: the repository root holds the benchmarks package
     sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
@@ -81,7 +82,7 @@ def parse_args(argv=None):
     g.add_argument("--vae-dim", type=int, default=None, help="Wan VAE encoder and decoder base width")
     g.add_argument("--frame-hw", default=None, help="frame size HxW (multiples of 32)")
     p.add_argument("--steps", type=int, default=30, help="steps of the reference prediction (paper: 30)")
-    p.add_argument("--guidance", type=float, default=6.0, help="CFG scale (paper: 6.0)")
+    p.add_argument("--guidance", type=float, default=PAPER_SAMPLER["guidance_scale"], help="CFG scale (paper: 6.0)")
     p.add_argument("--few-steps", type=int, nargs="+", default=[1, 2, 4], help="few-step path steps")
     p.add_argument("--e2e", nargs="+", default=None, metavar="SETTING",
                    help="window-to-frames settings to run (default all: paper_30_steps_cfg, few_step_1, few_step_4)")

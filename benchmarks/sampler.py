@@ -23,6 +23,7 @@ import time
 import torch
 
 from dtwm_data import keys
+from dtwm_model.network.pipeline_config import PAPER_SAMPLER
 
 
 def parse_args(argv=None):
@@ -31,7 +32,7 @@ def parse_args(argv=None):
     p.add_argument("--device", default="cpu")
     p.add_argument("--dtype", default=None, help="float32 | bfloat16 (default: bf16 on CUDA, fp32 on CPU)")
     p.add_argument("--steps", type=int, default=None, help="denoising steps (default: the config's, 30)")
-    p.add_argument("--guidance", type=float, default=6.0, help="CFG scale (default 6.0, the paper's)")
+    p.add_argument("--guidance", type=float, default=PAPER_SAMPLER["guidance_scale"], help="CFG scale (default 6.0, the paper's)")
     p.add_argument("--repeats", type=int, default=1, help="timed predictions per sampler")
     p.add_argument("--layers", type=int, default=None, help="override the number of blocks (smoke runs)")
     p.add_argument("--forward", action="store_true", help="also time one full forward")

@@ -14,6 +14,7 @@ from typing import Any
 
 from dtwm_data import keys
 from dtwm_data.frame_size import FRAMES_SIZE_PATTERN
+from dtwm_model.network.pipeline_config import PAPER_SAMPLER  # what ``sampler: paper`` runs
 
 
 @dataclass(frozen=True)
@@ -55,8 +56,10 @@ PARAMS: tuple[ParamSpec, ...] = (
               "`dtwm distill`; guidance folded in, so guidance_scale is not used); paper: the "
               "paper's sampler, 30 steps with guidance 6.0 on the teacher",
               choices=("teacher", "student", "paper")),
-    ParamSpec("num_inference_steps", 30, "flow-matching Euler steps per prediction", 1, 1000),
-    ParamSpec("guidance_scale", 6.0, "classifier-free guidance scale (1 = no guidance)", 0.0, 50.0),
+    ParamSpec("num_inference_steps", PAPER_SAMPLER["num_inference_steps"],
+              "flow-matching Euler steps per prediction", 1, 1000),
+    ParamSpec("guidance_scale", PAPER_SAMPLER["guidance_scale"],
+              "classifier-free guidance scale (1 = no guidance)", 0.0, 50.0),
     ParamSpec("footprint_sigma", 3.0, "Gaussian footprint width in token cells (paper: 3.0 at "
               "inference, 1.8 in training)", 0.05, 100.0),
     ParamSpec("tactile_scale", 1.0, "the paper's lambda; 0 disables the tactile pathway exactly",
@@ -166,8 +169,6 @@ def help_text() -> str:
 
 
 SAMPLER_PARAMS = ("num_inference_steps", "guidance_scale", "footprint_sigma", "tactile_scale")
-PAPER_SAMPLER = {"num_inference_steps": 30, "guidance_scale": 6.0}
-"""The paper's deployment sampler (appendix "Evaluation protocol"), what ``sampler: paper`` runs."""
 
 
 def predictor_settings(cfg: dict[str, Any]) -> dict[str, Any]:

@@ -35,7 +35,6 @@ from typing import Any, Callable
 import numpy as np
 
 from dtwm_data import keys
-from dtwm_data.frame_size import frames_hw
 from dtwm_msg_adapters.contact import HandContact
 
 SWITCH_INTERVAL_S = 0.0002
@@ -308,6 +307,7 @@ class PredictionLoop:
                     self.phase = READY
 
     def _predict(self, window, t_ready: float, before: dict, options: LoopOptions) -> None:
+        from dtwm_model.inference.predictor import output_hw
         from dtwm_model.inference.sampler import SamplingCancelled
         import torch
 
@@ -321,8 +321,7 @@ class PredictionLoop:
             gen = torch.Generator().manual_seed(int(options.seed))
             # num_samples only when asked for: a predictor without samples still serves S = 1
             extra = {"num_samples": options.num_samples} if options.num_samples > 1 else {}
-            out_hw = frames_hw(options.frames_size, np.asarray(window.frames).shape[1:3],
-                               getattr(predictor, "publish_hw", None))
+            out_hw = output_hw(predictor, options.frames_size, np.asarray(window.frames).shape[1:3])
             if out_hw is not None:
                 extra["out_hw"] = out_hw
             prediction = predictor.predict(window, generator=gen,

@@ -89,11 +89,11 @@ def _predict(predictor, sample, job: EvalJob):
     import torch
 
     from dtwm_data.clip_window import window_from_clip
+    from dtwm_model.inference.predictor import output_hw
 
     window = window_from_clip(sample)
     generator = torch.Generator().manual_seed(clip_seed(job.seed, sample.clip_id))
-    out_hw = frames_hw(job.frames_size, np.asarray(sample.video).shape[1:3],
-                       getattr(predictor, "publish_hw", None))
+    out_hw = output_hw(predictor, job.frames_size, np.asarray(sample.video).shape[1:3])
     # only asked when a size is: a predictor that has one size need not take the argument
     sized = {} if out_hw is None else {"out_hw": out_hw}
     prediction = predictor.predict(window, generator=generator, **sized)

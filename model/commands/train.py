@@ -31,7 +31,7 @@ from pathlib import Path
 from dtwm_data import keys
 from dtwm_data.commands import standalone_main
 
-from dtwm_model.training.build import build_trainer
+from dtwm_model.training.build import TrainOptions, build_trainer
 from .backbone_args import add_backbone_args
 
 
@@ -71,7 +71,7 @@ def configure_parser(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     try:
-        trainer = build_trainer(args)
+        trainer = build_trainer(TrainOptions.from_namespace(args))
     except (FileNotFoundError, ValueError) as exc:
         raise SystemExit(f"dtwm train: {exc}") from None
     progress = not args.no_progress

@@ -33,12 +33,13 @@ def predict_clip(predictor, store, clip_id: str, out: Path, observed_k: int, col
     ``dtwm_data.frame_size`` spec ("camera" is the clip's own size)."""
     from dtwm_data.clip_window import window_from_clip
     from dtwm_data.contact_sheet import contact_sheet, write_png
-    from dtwm_data.frame_size import frames_hw
     from dtwm_data.video_io import resize_frames, write_video
     from dtwm_data.pixel_metrics import clip_mse_psnr
 
+    from .predictor import output_hw
+
     sample = store.load(clip_id)
-    out_hw = frames_hw(frames_size, np.asarray(sample.video).shape[1:3], getattr(predictor, "publish_hw", None))
+    out_hw = output_hw(predictor, frames_size, np.asarray(sample.video).shape[1:3])
     pred = predictor.predict(window_from_clip(sample, observed_k), observed_k, out_hw=out_hw)
     hw = pred.frames.shape[1:3]
     video = resize_frames(np.asarray(sample.video), hw)

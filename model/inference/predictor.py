@@ -31,11 +31,12 @@ import numpy as np
 import torch
 
 from dtwm_data import keys
+from dtwm_data.frame_size import frames_hw, parse_hw
 
 from dtwm_model import checkpoint as ckpt
+from dtwm_model.assemble import build_network, build_prompt_encoder, load_trained
 from dtwm_model.network.codec import build_codec
-from dtwm_model.network.loading import apply_lora, build_model, load_trainable_state_dict, trainable_state_dict
-from dtwm_model.network.text import PromptEncoder, build_tiny_umt5
+from dtwm_model.network.loading import load_trainable_state_dict, trainable_state_dict
 from dtwm_model.network.inputs import InputBuilder, frames_to_tensor, prompt_for_task, resize_video, to_uint8
 from dtwm_model.network.pipeline_config import DTWMConfig, SamplerConfig
 from .motion import MotionLayer, camera_forecast, hand_masks, has_motion, layered_frames
@@ -72,6 +73,15 @@ def _sync(device: torch.device) -> None:
         torch.cuda.synchronize(device)
 
 
+def output_hw(predictor, frames_size: str, camera_hw: tuple[int, int]) -> tuple[int, int] | None:
+    """The ``out_hw`` to ask ``predictor`` for under a ``frames_size`` spec
+    (``dtwm_data.frame_size``: "checkpoint" | "model" | "camera" | "HxW") when the observed
+    frames are ``camera_hw``; None: the model resolution. The one place the node, ``dtwm eval``
+    and ``dtwm predict`` resolve the spec; a predictor without ``publish_hw`` (a stand-in with
+    one size) resolves "checkpoint" to the model resolution."""
+    return frames_hw(frames_size, tuple(camera_hw), getattr(predictor, "publish_hw", None))
+
+
 class Predictor:
     """Model + codec + text encoder + channel statistics + sampler, ready for ``predict``."""
 
@@ -103,7 +113,7 @@ class Predictor:
 
         weights, meta = ckpt.read_student(path)
         teacher = {k: v.detach().cpu().clone() for k, v in trainable_state_dict(self.model).items()}
-        load_trainable_state_dict(self.model, weights, source=str(Path(path) / "student.safetensors"))
+        load_trainable_state_dict(self.model, weights, source=str(Path(path) / ckpt.STUDENT_FILE))
         load_trainable_state_dict(self.model, teacher, source="teacher")  # both load: checked once
         self._states = {"teacher": teacher, "student": weights}
         self.student_meta = meta
@@ -143,8 +153,6 @@ class Predictor:
         """The size the checkpoint asks its frames to be published at
         (``SamplerConfig.publish_size``), for an anchored model only (others always return the
         model resolution); None: the model resolution."""
-        from dtwm_data.frame_size import parse_hw
-
         size = self.cfg.sampler.publish_size
         return None if size is None or not self.builder.anchored else parse_hw(size)
 
@@ -192,21 +200,12 @@ class Predictor:
         if text_encoder_path is not None:
             cfg.text = dataclasses.replace(cfg.text, encoder_path=str(text_encoder_path))
         codec = build_codec(cfg.codec, state=ckpt.read_codec_state(path)).to(device)
-        text_state = ckpt.read_text_state(path)
-        encoder = None
-        if cfg.text.kind == "tiny":
-            encoder = build_tiny_umt5(cfg.text)
-            if text_state is not None:
-                encoder.load_state_dict(text_state)
-        text = PromptEncoder(cfg.text, encoder=encoder, device=device, cache_dir=cache_dir)
+        text = build_prompt_encoder(cfg, path, device, cache_dir=cache_dir)
         if transformer_path is None and not cfg.model.lora.dense and not random_backbone:
             raise FileNotFoundError(
                 f"{path}: a LoRA checkpoint needs its frozen backbone; pass transformer_path= "
                 f"(--transformer) with the original-format Wan2.2-Fun-5B-InP folder")
-        model = build_model(cfg.model, pretrained=transformer_path, dtype=dtype)
-        apply_lora(model, cfg.model.lora)
-        load_trainable_state_dict(model, {k: v.to(dtype) for k, v in ckpt.read_trained_parameters(path).items()},
-                                  source=str(path / ckpt.WEIGHTS_FILE))
+        model = load_trained(build_network(cfg, transformer_path, dtype), path, dtype)
         model.to(device=device, dtype=dtype).eval().requires_grad_(False)
         predictor = cls(cfg, model, codec, text, ckpt.read_stats(path), device)
         if student or (student is None and ckpt.has_student(path)):

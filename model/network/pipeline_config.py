@@ -260,13 +260,19 @@ class TrainConfig(ConfigBase):
 
 
 # ------------------------------------------------------------------------------- sampling
+PAPER_SAMPLER = {"num_inference_steps": 30, "guidance_scale": 6.0}
+"""The paper's deployment sampler (appendix "Evaluation protocol"): the one home of the sampler
+defaults, which ``SamplerConfig``, the node's parameters (and its ``sampler: paper``), the
+distillation's teacher and the benchmarks read."""
+
+
 @dataclass
 class SamplerConfig(ConfigBase):
     """Inference (paper appendix "Evaluation protocol", deployment setting and sampling)."""
 
-    num_inference_steps: int = 30
+    num_inference_steps: int = PAPER_SAMPLER["num_inference_steps"]
     """Flow-matching Euler steps."""
-    guidance_scale: float = 6.0
+    guidance_scale: float = PAPER_SAMPLER["guidance_scale"]
     """Classifier-free guidance scale against the negative prompt (1 disables guidance)."""
     shift: float = 12.0
     """Scheduler shift."""
@@ -438,7 +444,7 @@ class DTWMConfig(ConfigBase):
 class DistillConfig(ConfigBase):
     """How a student is distilled (stored in ``student.json``)."""
 
-    teacher_steps: int = 30
+    teacher_steps: int = PAPER_SAMPLER["num_inference_steps"]
     """Euler steps of the teacher run that makes each target (the paper's deployment count)."""
     guidance_scale: float = 1.0
     """Teacher's classifier-free guidance scale, folded into the student (1 = none; paper 6.0)."""

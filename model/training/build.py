@@ -1,11 +1,7 @@
 """Assembling a training run: the config, clips, statistics, codec and held-out check of a
-``Trainer`` from ``dtwm train``'s options.
-
-``args`` is the ``argparse.Namespace`` of ``dtwm train`` (``dtwm_model.commands.train``) or
-any object with the same attributes (``train_default`` builds one): ``config``, ``variant``,
-``clips``, ``out``, ``split``, ``steps``, ``batch_size``, ``lr``, ``seed``, ``log_every``,
-``save_every``, ``resume``, ``init``, ``stats``, ``transformer``, ``vae``, ``text_encoder``,
-``latent_cache``, ``max_clips``, ``heldout``, ``heldout_clips``, ``no_progress``.
+``Trainer`` from :class:`TrainOptions` (``dtwm train`` converts its command line with
+:meth:`TrainOptions.from_namespace`; ``train_default`` builds them directly). The text encoder
+and the network come from ``dtwm_model.assemble``, shared with the predictor.
 
 Imports nothing heavy at module level (torch and the model come in with the functions that
 need them), so the command module can import it for ``dtwm --help``.
@@ -15,16 +11,88 @@ from __future__ import annotations
 
 import dataclasses
 import sys
+from dataclasses import dataclass
 from pathlib import Path
 
 from dtwm_data import keys
+from dtwm_data.config_base import check
 
-__all__ = ["build_trainer", "fit_codec", "heldout_check", "load_or_compute_stats", "resolve_config",
-           "training_clip_ids"]
+__all__ = ["TrainOptions", "build_trainer", "fit_codec", "heldout_check", "load_or_compute_stats",
+           "resolve_config", "training_clip_ids"]
 
 
-def resolve_config(args):
-    """DTWMConfig from --config / --resume, with the command-line overrides applied."""
+def _path(value) -> Path | None:
+    return None if value is None else Path(value)
+
+
+@dataclass
+class TrainOptions:
+    """What one training run is asked to do (``dtwm train``'s options, typed)."""
+
+    clips: Path
+    """Clip cache written by ``dtwm clips``."""
+    out: Path
+    """Run folder: the final checkpoint and the training log."""
+    config: str | None = None
+    """tiny | full | a DTWMConfig JSON path (None: the ``resume`` checkpoint's config, else tiny)."""
+    variant: str | None = None
+    """Tactile pathway variant overriding the config's (a registered name; None: the config's)."""
+    split: str = keys.SPLIT_TRAIN
+    """Clip list under ``<clips>/splits/`` ('all' = every clip)."""
+    steps: int | None = None
+    """Total optimizer steps (``TrainConfig.max_steps``; None: the config's)."""
+    batch_size: int | None = None
+    """Clips per process per step (None: the config's)."""
+    lr: float | None = None
+    """Learning rate (None: the config's)."""
+    seed: int | None = None
+    """Seed of the data, K, timestep and noise draws (None: the config's)."""
+    log_every: int | None = None
+    """Steps between log lines (None: the config's)."""
+    save_every: int | None = None
+    """Steps between checkpoints (None: the config's)."""
+    resume: Path | None = None
+    """Checkpoint to continue (parameters, optimizer, step)."""
+    init: Path | None = None
+    """Checkpoint whose trained parameters start a new run at step 0."""
+    stats: Path | None = None
+    """channel_stats.json (None: the checkpoint's, the clip cache's, else computed)."""
+    transformer: Path | None = None
+    """Original-format Wan2.2-Fun-5B-InP folder for the backbone (None: random backbone)."""
+    vae: Path | None = None
+    """Wan2.2_VAE.pth overriding the config's codec path."""
+    text_encoder: Path | None = None
+    """umt5-xxl folder overriding the config's text encoder path."""
+    latent_cache: Path | None = None
+    """Folder persisting per-clip encodings (None: memory only)."""
+    max_clips: int | None = None
+    """Train on at most this many clips (None: all of the split)."""
+    heldout: Path | None = None
+    """Clip cache of unseen episodes for the held-out check (None: no check)."""
+    heldout_clips: int = 8
+    """Clips of ``heldout`` to score."""
+    no_progress: bool = False
+    """No progress bars."""
+
+    def __post_init__(self):
+        for name in ("clips", "out", "resume", "init", "stats", "transformer", "vae", "text_encoder",
+                     "latent_cache", "heldout"):
+            setattr(self, name, _path(getattr(self, name)))
+        check(self.clips is not None and self.out is not None, "TrainOptions", "clips and out are required")
+        for name in ("steps", "batch_size", "log_every", "save_every", "max_clips"):
+            value = getattr(self, name)
+            check(value is None or value >= 1, f"TrainOptions.{name}", f"must be >= 1, got {value!r}")
+        check(self.lr is None or self.lr > 0, "TrainOptions.lr", f"must be > 0, got {self.lr!r}")
+        check(self.heldout_clips >= 1, "TrainOptions.heldout_clips", f"must be >= 1, got {self.heldout_clips!r}")
+
+    @classmethod
+    def from_namespace(cls, ns) -> "TrainOptions":
+        """The options of ``dtwm train``'s parsed command line (or any object with the fields)."""
+        return cls(**{f.name: getattr(ns, f.name) for f in dataclasses.fields(cls) if hasattr(ns, f.name)})
+
+
+def resolve_config(args: TrainOptions):
+    """DTWMConfig from ``config`` / ``resume``, with the options' overrides applied."""
     from dtwm_model.checkpoint import read_config
     from dtwm_model.network.pipeline_config import DTWMConfig
 
@@ -40,9 +108,8 @@ def resolve_config(args):
              if v is not None}
     if train:
         cfg.train = dataclasses.replace(cfg.train, **train)
-    variant = getattr(args, "variant", None)
-    if variant is not None:
-        cfg.model.tactile = dataclasses.replace(cfg.model.tactile, variant=variant)
+    if args.variant is not None:
+        cfg.model.tactile = dataclasses.replace(cfg.model.tactile, variant=args.variant)
     if args.vae is not None:
         cfg.codec = dataclasses.replace(cfg.codec, vae_path=str(args.vae))
     if args.text_encoder is not None:
@@ -119,17 +186,19 @@ def heldout_check(path: Path | None, max_clips: int):
     return HeldOutCheck([store.load(c) for c in store.clip_ids[:max_clips]])
 
 
-def build_trainer(args, cfg=None):
+def build_trainer(args: TrainOptions, cfg=None):
     """A ready ``Trainer`` for the options ``args`` (``dtwm train``, ``train_default``)."""
     import torch
     from dtwm_data.clips import ClipStore
 
-    from dtwm_model.checkpoint import read_text_state, read_trained_parameters
+    from dtwm_model.assemble import build_network, build_prompt_encoder, load_trained
     from dtwm_model.network.inputs import InputBuilder
-    from dtwm_model.network.loading import apply_lora, build_model, load_trainable_state_dict
-    from dtwm_model.network.text import PromptEncoder, build_tiny_umt5
+
     from .trainer import Trainer
 
+    if not isinstance(args, TrainOptions):
+        raise TypeError(f"build_trainer: expected TrainOptions, got {type(args).__name__} "
+                        f"(convert a command line with TrainOptions.from_namespace)")
     cfg = cfg or resolve_config(args)
     store = ClipStore(args.clips)
     ids = training_clip_ids(store, args.split, args.max_clips)
@@ -142,22 +211,15 @@ def build_trainer(args, cfg=None):
     # Random initial weights (the tiny text encoder, a backbone built without pretrained
     # weights, new modules) follow the run's seed, so runs are reproducible and pairable.
     torch.manual_seed(cfg.train.seed)
-    encoder = None
-    if cfg.text.kind == "tiny":
-        encoder = build_tiny_umt5(cfg.text)
-        text_state = read_text_state(source) if source is not None else None
-        if text_state is not None:
-            encoder.load_state_dict(text_state)
-    text = PromptEncoder(cfg.text, encoder=encoder, device="cuda" if cuda else "cpu")
+    text = build_prompt_encoder(cfg, source, "cuda" if cuda else "cpu")
     # float32 weights everywhere; on GPU accelerate's bf16 autocast runs the matmuls in bf16
     # (the paper's "bf16 precision"), with float32 master copies of the trained parameters
-    model = build_model(cfg.model, pretrained=args.transformer, dtype=torch.float32)
-    apply_lora(model, cfg.model.lora)
+    model = build_network(cfg, args.transformer, torch.float32)
     if args.init is not None and args.resume is None:
-        load_trainable_state_dict(model, read_trained_parameters(args.init), source=str(args.init))
+        load_trained(model, args.init)
     builder = InputBuilder(codec.to("cuda" if cuda else "cpu"), stats, (cfg.height, cfg.width),
                            pathway=model.tactile, anchored=cfg.model.prediction == "x0_anchored")
-    heldout = heldout_check(getattr(args, "heldout", None), getattr(args, "heldout_clips", 8))
+    heldout = heldout_check(args.heldout, args.heldout_clips)
     trainer = Trainer(cfg, model, builder, text, store, ids, args.out, cache_dir=args.latent_cache, stats=stats,
                       heldout=heldout)
     if args.resume is not None:

@@ -132,7 +132,7 @@ def add_motion_layer(args: argparse.Namespace, work: Path, clips: Path) -> dict:
 
 def train_default(args: argparse.Namespace) -> Path:
     from dtwm_model.checkpoint import TRAINING_DIR
-    from .build import build_trainer
+    from .build import TrainOptions, build_trainer
 
     temporary = args.work is None
     work = Path(tempfile.mkdtemp(prefix="dtwm_default_")) if temporary else args.work
@@ -143,15 +143,13 @@ def train_default(args: argparse.Namespace) -> Path:
         heldout = heldout_clips(work, args.heldout_episodes, HELDOUT_SEED_OFFSET + args.seed) \
             if args.heldout_clips > 0 else None
         prep = time.perf_counter() - start
-        ns = argparse.Namespace(
+        options = TrainOptions(
             config="tiny", clips=clips, out=args.out, split="all", steps=args.steps,
-            batch_size=args.batch_size, lr=None, seed=args.seed, log_every=None,
-            save_every=max(args.steps, 1), resume=None, init=None, stats=None, transformer=None,
-            vae=None, text_encoder=None, latent_cache=None, max_clips=None, no_progress=args.no_progress,
-            heldout=heldout, heldout_clips=args.heldout_clips)
+            batch_size=args.batch_size, seed=args.seed, save_every=max(args.steps, 1),
+            no_progress=args.no_progress, heldout=heldout, heldout_clips=max(args.heldout_clips, 1))
         if (args.out / "training_log.jsonl").exists():
             (args.out / "training_log.jsonl").unlink()  # a fresh run, not a continuation
-        trainer = build_trainer(ns)
+        trainer = build_trainer(options)
         trainer.pre_encode(progress=not args.no_progress)
         # the final check and save run after the budget is reached: keep FINISH_RESERVE_S for them
         budget = None if args.max_minutes is None else \

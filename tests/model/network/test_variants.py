@@ -169,15 +169,15 @@ def test_variant_edits_reach_the_model_inputs(pipe):
 def _variant_pipeline(variant: str, tmp_path):
     """The tiny DTWMConfig with ``variant`` written to JSON and read back the way ``dtwm train
     --config PATH`` does, then the model built from it."""
-    from dtwm_model.training.build import resolve_config
+    from dtwm_model.training.build import TrainOptions, resolve_config
     from dtwm_model.network.loading import apply_lora, build_model
 
     cfg0, _, codec, text, stats = tiny_pipeline()
     cfg0.model = _model_cfg(variant, cfg0.model)
     path = tmp_path / f"tiny-{variant}.json"
     cfg0.to_json(path)
-    args = argparse.Namespace(config=str(path), resume=None, steps=1, batch_size=1, lr=None, seed=0,
-                              log_every=1, save_every=100, vae=None, text_encoder=None)
+    args = TrainOptions(clips=tmp_path, out=tmp_path / "run", config=str(path), steps=1, batch_size=1,
+                        seed=0, log_every=1, save_every=100)
     cfg = resolve_config(args)
     assert cfg.model.tactile.variant == variant
     torch.manual_seed(0)
@@ -306,18 +306,18 @@ def test_data_hooks_are_static_and_identity_for_dtwm():
 def test_train_cli_variant_flag_selects_the_pathway():
     import argparse
 
-    from dtwm_model.training.build import resolve_config
+    from dtwm_model.training.build import TrainOptions, resolve_config
     from dtwm_model.commands.train import configure_parser
 
     parser = argparse.ArgumentParser()
     configure_parser(parser)
     args = parser.parse_args(["--config", "tiny", "--clips", "x", "--out", "y", "--variant", "feelworld"])
-    assert resolve_config(args).model.tactile.variant == "feelworld"
+    assert resolve_config(TrainOptions.from_namespace(args)).model.tactile.variant == "feelworld"
     args = parser.parse_args(["--config", "tiny", "--clips", "x", "--out", "y"])
-    assert resolve_config(args).model.tactile.variant == "dtwm"
+    assert resolve_config(TrainOptions.from_namespace(args)).model.tactile.variant == "dtwm"
     with pytest.raises(ValueError, match="variant"):
-        resolve_config(parser.parse_args(["--config", "tiny", "--clips", "x", "--out", "y",
-                                          "--variant", "nonsense"]))
+        resolve_config(TrainOptions.from_namespace(parser.parse_args(
+            ["--config", "tiny", "--clips", "x", "--out", "y", "--variant", "nonsense"])))
 
 
 # ------------------------------------------------------------------- a plug-in variant

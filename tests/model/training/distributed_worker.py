@@ -19,7 +19,7 @@ from pathlib import Path
 
 import torch
 
-from dtwm_model.training.build import build_trainer
+from dtwm_model.training.build import TrainOptions, build_trainer
 from dtwm_model.commands import train as train_cmd
 
 
@@ -32,7 +32,7 @@ def gradient_check(clips: Path, config: Path, out: Path) -> dict:
     train_cmd.configure_parser(parser)
     args = parser.parse_args(["--clips", str(clips), "--config", str(config), "--split", "all",
                               "--out", str(out / "grad_run"), "--no-progress"])
-    trainer = build_trainer(args)
+    trainer = build_trainer(TrainOptions.from_namespace(args))
     acc, params = trainer.accelerator, trainer._trained()
     streams = copy.deepcopy(trainer.rng), trainer.generator.get_state()
     with acc.no_sync(trainer.model):
