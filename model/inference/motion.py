@@ -40,6 +40,7 @@ from dtwm_data import keys
 from dtwm_data.config_base import ConfigBase, at_least, check_fields, within
 
 from dtwm_model.checkpoint import MOTION_CONFIG, MOTION_FILE, read_safetensors, save_tensors
+from dtwm_model.network.inputs import frames_to_tensor
 
 
 @dataclass
@@ -284,8 +285,6 @@ def measure_grey(frames, cfg: MotionConfig, out_hw: tuple[int, int]) -> torch.Te
     in [-1, 1] at the size the camera's shifts are measured at: ``cfg.camera_measure_rows`` rows
     (frames no taller as they are), or with 0 the predicted frames' ``out_hw`` and the channel
     mean (layers fitted before the field)."""
-    from dtwm_model.network.inputs import frames_to_tensor
-
     h, w = np.shape(frames[0])[:2]
     rows = cfg.camera_measure_rows
     if not rows:

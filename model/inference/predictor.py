@@ -37,9 +37,11 @@ from dtwm_model import checkpoint as ckpt
 from dtwm_model.assemble import build_network, build_prompt_encoder, load_trained
 from dtwm_model.network.codec import build_codec
 from dtwm_model.network.loading import load_trainable_state_dict, trainable_state_dict
-from dtwm_model.network.inputs import InputBuilder, frames_to_tensor, prompt_for_task, resize_video, to_uint8
+from dtwm_model.network.inputs import (InputBuilder, frames_to_tensor, prompt_for_task,
+                                       resize_video, to_uint8)
 from dtwm_model.network.pipeline_config import DTWMConfig, SamplerConfig
-from .motion import MotionLayer, camera_forecast, hand_masks, has_motion, layered_frames
+from .motion import (MotionLayer, camera_forecast, grey as grey_of, hand_masks, has_motion,
+                     layered_frames, measure_grey, phase_shifts)
 from .sampler import DTWMSampler
 
 __all__ = ["Predictor", "Prediction", "prompt_for_task"]
@@ -284,8 +286,6 @@ class Predictor:
         """(P, 2) shift of each frame before K relative to K, oldest first: the window's
         ``context`` (when it has one) and frames 0..K-1, measured at the layer's size.
         ``video``: frames 0..K already at the predicted size (3, K+1, H, W)."""
-        from .motion import grey as grey_of, measure_grey, phase_shifts
-
         cfg = self.motion_layer.cfg
         hw = tuple(video.shape[-2:])
         # a layer measuring at the predicted size (camera_measure_rows 0) reads the frames

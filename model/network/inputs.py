@@ -44,7 +44,7 @@ from dtwm_data.channels import ChannelStats, onhand_mask
 from dtwm_data.skeleton import Pinhole, hand_centroids, latent_reduce, render_skeletons
 
 from .codec import VideoCodec, latent_frames
-from .tactile import TactileInputs
+from .tactile import TactileInputs, TactilePathway
 
 __all__ = ["ModelInputs", "InputBuilder", "ClipEncoder", "inpaint_mask", "frames_to_tensor", "to_uint8",
            "prompt_for_task"]
@@ -203,8 +203,6 @@ class InputBuilder:
         self._blank: dict[str, torch.Tensor] = {}
         # Per-K latents can be assembled from one full-clip encoding only when the codec is
         # groupwise and no pathway redraws the skeleton video per K (TouchWorld-style panels).
-        from .tactile import TactilePathway
-
         edits = pathway is not None and \
             type(pathway).edit_skeleton_video is not TactilePathway.edit_skeleton_video
         self.composable = bool(codec.groupwise) and not edits

@@ -30,6 +30,7 @@ from torch import nn
 from .config import LoRAConfig, ModelConfig, load_model_config
 from .dtwm import DTWMTransformer
 from .tensor_files import read_safetensors
+from .variants import build_tactile_pathway, variant_names
 
 WAN_CONFIG = "config.json"
 PRETRAINED_NAME = "Wan2.2-Fun-5B-InP"
@@ -356,8 +357,6 @@ def model_info(config: str = "full", device: str = "meta", variant: str | None =
 def tactile_by_variant(cfg) -> dict[str, int]:
     """Tactile parameters (embedding + injector or token encoder) of every implemented
     variant at this config's width, built on the meta device."""
-    from .variants import build_tactile_pathway, variant_names
-
     out = {}
     for name in variant_names():
         with torch.device("meta"):

@@ -43,11 +43,14 @@ import torch
 from dtwm_model.checkpoint import (DISTILL_STATE_DIR as STATE_DIR, STUDENT_FILE, STUDENT_META, has_student,
                                    read_safetensors, read_state_file, read_student, save_tensors)
 from dtwm_model.inference.sampler import DTWMSampler, make_scheduler
-from dtwm_model.network.loading import load_trainable_state_dict, trainable_parameter_groups, trainable_state_dict
+from dtwm_model.network.loading import (load_trainable_state_dict, trainable_parameter_groups,
+                                        trainable_state_dict)
 from dtwm_model.network.pipeline_config import DistillConfig
 
 from .build import training_clip_ids
 from .trainer import TrainerState
+from dtwm_model.network.inputs import ModelInputs
+from dtwm_model.network.parameterisation import predicted_x0
 
 __all__ = ["DistillConfig", "Distiller", "STUDENT_FILE", "STUDENT_META", "has_student",
            "read_student", "resume_mismatch", "student_sigmas", "training_windows"]
@@ -164,9 +167,6 @@ class Distiller:
     def loss(self, batch: list[_Target], sigma: torch.Tensor) -> torch.Tensor:
         """Mean squared error of the student's x0 estimate against the teacher's result over
         the predicted latents, at noise levels ``sigma`` (B,) on the straight (eps, x0_T) path."""
-        from dtwm_model.network.inputs import ModelInputs
-        from dtwm_model.network.parameterisation import predicted_x0
-
         device = self.teacher.device
         inputs = ModelInputs.cat([t.inputs for t in batch]).to(device)
         x0 = torch.cat([t.x0 for t in batch]).to(device)

@@ -19,6 +19,8 @@ import numpy as np
 import torch
 
 from dtwm_data import keys
+from dtwm_model.network.inputs import frames_to_tensor, to_uint8
+from dtwm_model.inference.predictor import Predictor
 
 __all__ = ["HeldOutCheck", "best_mode", "codec_round_trip", "mean_psnr", "model_resolution_truth"]
 
@@ -26,8 +28,6 @@ __all__ = ["HeldOutCheck", "best_mode", "codec_round_trip", "mean_psnr", "model_
 def model_resolution_truth(sample, hw: tuple[int, int], observed_k: int) -> tuple[np.ndarray, np.ndarray]:
     """(ground truth K+1.., held frame K repeated), uint8 at the model resolution, resized the
     way the input builder resizes observed frames."""
-    from dtwm_model.network.inputs import to_uint8, frames_to_tensor
-
     video = to_uint8(frames_to_tensor(np.asarray(sample.video), hw))
     truth = video[observed_k + 1:]
     return truth, np.repeat(video[observed_k:observed_k + 1], len(truth), axis=0)
@@ -53,7 +53,6 @@ class HeldOutCheck:
 
         from dtwm_data.clip_window import window_from_clip
 
-        from dtwm_model.inference.predictor import Predictor
 
         was_training = model.training
         model.eval()
@@ -86,7 +85,6 @@ def codec_round_trip(codec, sample, hw: tuple[int, int], observed_k: int = keys.
     the held frame K, on frames K+1.. at the model resolution ``hw``."""
     from dtwm_data.pixel_metrics import ssim_frames
 
-    from dtwm_model.network.inputs import frames_to_tensor, to_uint8
 
     truth, held = model_resolution_truth(sample, hw, observed_k)
     device = next(iter(codec.buffers()), torch.empty(0)).device

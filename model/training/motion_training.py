@@ -25,6 +25,7 @@ import torch
 from dtwm_model.inference.motion import (
     SPREAD_UNIT, MotionConfig, MotionLayer, measure_grey, phase_spectra, repair_outliers, shifts_from_spectra,
 )
+from dtwm_model.checkpoint import MOTION_CONFIG
 
 
 MOTION_SEED_OFFSET = 5000
@@ -244,7 +245,6 @@ def refit_camera(folder: str | Path, clips: str | Path, log=print, **camera) -> 
 
     from dtwm_data.clips import ClipStore
 
-    from dtwm_model.checkpoint import MOTION_CONFIG
 
     old = MotionLayer.load(folder)
     unknown = sorted(k for k in camera if not k.startswith("camera_"))

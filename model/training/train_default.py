@@ -101,10 +101,10 @@ def prepare_clips(work: Path, episodes: int, seed: int, progress: bool) -> Path:
 def copy_release_predictors(clips: Path, out: Path) -> list[str]:
     """The release predictors of the training corpus go with the model (the ROS node's
     diagnostics load them from the checkpoint folder)."""
-    from dtwm_data import keys
+    from dtwm_model.checkpoint import RELEASE_PREDICTOR_FILES
 
     copied = []
-    for name in keys.RELEASE_PREDICTOR_FILES.values():
+    for name in RELEASE_PREDICTOR_FILES.values():
         if (clips / name).is_file():
             shutil.copy2(clips / name, out / name)
             copied.append(name)

@@ -47,10 +47,14 @@ import torch
 
 from dtwm_data import keys
 
-from dtwm_model.checkpoint import TRAINING_LOG_FILE
+from dtwm_model.checkpoint import (TRAINING_DIR, TRAINING_LOG_FILE, load_training_state,
+                                   read_trained_parameters, save_checkpoint)
 from dtwm_model.network.inputs import ClipEncoder, InputBuilder, ModelInputs
 from dtwm_model.network.parameterisation import predicted_x0
 from dtwm_model.network.pipeline_config import DTWMConfig, TrainConfig
+from dtwm_model.network.loading import (load_trainable_state_dict, trainable_parameter_groups,
+                                        trainable_state_dict)
+from .heldout import best_mode
 
 __all__ = [
     "sample_observed_k",
@@ -281,7 +285,6 @@ class Trainer:
                  heldout=None):
         from accelerate import Accelerator
 
-        from dtwm_model.network.loading import trainable_parameter_groups
 
         if not clip_ids:
             raise ValueError("Trainer: no training clips")
@@ -456,7 +459,6 @@ class Trainer:
         checkpoint carries (the node and ``dtwm predict`` read their defaults from it)."""
         import dataclasses
 
-        from .heldout import best_mode
 
         mode = best_mode(check)
         self.cfg.sampler = dataclasses.replace(self.cfg.sampler, num_inference_steps=check[mode]["steps"])
@@ -501,8 +503,6 @@ class Trainer:
         if self.ema is not None and training_state and self.accelerator.is_main_process:
             from safetensors.torch import save_file
 
-            from dtwm_model.checkpoint import TRAINING_DIR
-            from dtwm_model.network.loading import trainable_state_dict
 
             (path / TRAINING_DIR).mkdir(parents=True, exist_ok=True)
             save_file(trainable_state_dict(self.accelerator.unwrap_model(self.model)),
@@ -512,8 +512,6 @@ class Trainer:
     def _save(self, path: Path, training_state: bool) -> Path:
         """Write a checkpoint. Under DeepSpeed the partitioned optimizer state is written by
         every rank through ``accelerator.save_state`` into ``training_state/accelerate``."""
-        from dtwm_model.checkpoint import TRAINING_DIR, save_checkpoint
-
         path = Path(path)
         self.accelerator.wait_for_everyone()
         if self.deepspeed and training_state:
@@ -532,9 +530,6 @@ class Trainer:
 
     def resume(self, path: str | Path) -> int:
         """Load trained parameters, optimizer/scheduler state and the step from a checkpoint."""
-        from dtwm_model.checkpoint import TRAINING_DIR, load_training_state, read_trained_parameters
-        from dtwm_model.network.loading import load_trainable_state_dict
-
         model = self.accelerator.unwrap_model(self.model)
         load_trainable_state_dict(model, read_trained_parameters(path), source=str(path))
         live = Path(path) / TRAINING_DIR / LIVE_WEIGHTS
