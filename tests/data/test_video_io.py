@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import cv2
 import numpy as np
 import pytest
 
@@ -39,3 +40,17 @@ def test_resize_frames_shrinks_by_area_and_keeps_a_match():
     assert small.shape == (2, 20, 30, 3)
     want = frames.reshape(2, 20, 2, 30, 2, 3).mean((2, 4))
     assert np.abs(small - want).max() <= 1  # INTER_AREA at an exact factor 2 is the block mean
+
+
+def test_resize_frames_bilinear_both_ways_for_the_scoring():
+    rng = np.random.default_rng(0)
+    frames = rng.integers(0, 256, size=(2, 384, 512, 3), dtype=np.uint8)
+    out = resize_frames(frames, (320, 432), "bilinear")
+    assert out.shape == (2, 320, 432, 3) and out.dtype == np.uint8
+    np.testing.assert_array_equal(out[1], cv2.resize(frames[1], (432, 320), interpolation=cv2.INTER_LINEAR))
+    assert resize_frames(out, (320, 432), "bilinear") is out
+
+
+def test_resize_frames_names_an_unknown_interpolation():
+    with pytest.raises(ValueError, match="interpolation 'cubic'"):
+        resize_frames(np.zeros((1, 4, 4, 3), np.uint8), (2, 2), "cubic")

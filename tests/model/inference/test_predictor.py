@@ -140,3 +140,20 @@ def test_several_samples_come_from_one_batched_call_with_different_noise(checkpo
     # the first row of the batch draws the same noise as a single sample
     assert np.abs(three.samples[0].astype(int) - one.frames).max() <= 1
     assert not np.array_equal(three.samples[1], three.samples[2])
+
+
+def test_output_hw_is_the_one_frames_size_rule(checkpoint_dir, tmp_path):
+    """The spec resolved against the predictor: "checkpoint" reads its publish size, and a
+    stand-in without one (a predictor of one size) gets the model resolution."""
+    from types import SimpleNamespace
+
+    from dtwm_model.inference.predictor import output_hw
+
+    p = Predictor.from_checkpoint(checkpoint_dir, cache_dir=tmp_path)
+    assert output_hw(p, "checkpoint", (480, 640)) == p.publish_hw
+    assert output_hw(p, "camera", (480, 640)) == (480, 640)
+    assert output_hw(p, "model", (480, 640)) is None
+    assert output_hw(SimpleNamespace(), "checkpoint", (480, 640)) is None
+    assert output_hw(SimpleNamespace(publish_hw=(144, 192)), "checkpoint", (480, 640)) == (144, 192)
+    with pytest.raises(ValueError, match="frames size"):
+        output_hw(p, "huge", (480, 640))
