@@ -307,7 +307,7 @@ class PredictionLoop:
                     self.phase = READY
 
     def _predict(self, window, t_ready: float, before: dict, options: LoopOptions) -> None:
-        from dtwm_model.inference.predictor import output_hw
+        from dtwm_model.inference.frames_size import output_hw
         from dtwm_model.inference.sampler import SamplingCancelled
         import torch
 

@@ -89,7 +89,7 @@ def _predict(predictor, sample, job: EvalJob):
     import torch
 
     from dtwm_data.clip_window import window_from_clip
-    from dtwm_model.inference.predictor import output_hw
+    from dtwm_model.inference.frames_size import output_hw
 
     window = window_from_clip(sample)
     generator = torch.Generator().manual_seed(clip_seed(job.seed, sample.clip_id))

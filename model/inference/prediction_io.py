@@ -36,7 +36,7 @@ def predict_clip(predictor, store, clip_id: str, out: Path, observed_k: int, col
     from dtwm_data.video_io import resize_frames, write_video
     from dtwm_data.pixel_metrics import clip_mse_psnr
 
-    from .predictor import output_hw
+    from .frames_size import output_hw
 
     sample = store.load(clip_id)
     out_hw = output_hw(predictor, frames_size, np.asarray(sample.video).shape[1:3])

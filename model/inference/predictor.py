@@ -31,7 +31,7 @@ import numpy as np
 import torch
 
 from dtwm_data import keys
-from dtwm_data.frame_size import frames_hw, parse_hw
+from dtwm_data.frame_size import parse_hw
 
 from dtwm_model import checkpoint as ckpt
 from dtwm_model.assemble import build_network, build_prompt_encoder, load_trained
@@ -73,15 +73,6 @@ class Prediction:
 def _sync(device: torch.device) -> None:
     if device.type == "cuda":
         torch.cuda.synchronize(device)
-
-
-def output_hw(predictor, frames_size: str, camera_hw: tuple[int, int]) -> tuple[int, int] | None:
-    """The ``out_hw`` to ask ``predictor`` for under a ``frames_size`` spec
-    (``dtwm_data.frame_size``: "checkpoint" | "model" | "camera" | "HxW") when the observed
-    frames are ``camera_hw``; None: the model resolution. The one place the node, ``dtwm eval``
-    and ``dtwm predict`` resolve the spec; a predictor without ``publish_hw`` (a stand-in with
-    one size) resolves "checkpoint" to the model resolution."""
-    return frames_hw(frames_size, tuple(camera_hw), getattr(predictor, "publish_hw", None))
 
 
 class Predictor:

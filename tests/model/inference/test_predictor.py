@@ -147,7 +147,7 @@ def test_output_hw_is_the_one_frames_size_rule(checkpoint_dir, tmp_path):
     stand-in without one (a predictor of one size) gets the model resolution."""
     from types import SimpleNamespace
 
-    from dtwm_model.inference.predictor import output_hw
+    from dtwm_model.inference.frames_size import output_hw
 
     p = Predictor.from_checkpoint(checkpoint_dir, cache_dir=tmp_path)
     assert output_hw(p, "checkpoint", (480, 640)) == p.publish_hw
