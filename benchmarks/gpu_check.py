@@ -23,7 +23,7 @@ Sections (each guarded: an error or a spent budget is recorded and the next one 
                    unbatched), cached only, batched only, cached + batched; the largest
                    difference to naive.
 * ``few_step``  -- the few-step student path at ``--few-steps`` steps, guidance folded into the
-                   student (one branch, one forward per step). With ``dtwm_model.distill``'s
+                   student (one branch, one forward per step). With ``dtwm_model.training.distill``'s
                    ``benchmark_student(cfg, teacher)`` hook present, its student is timed;
                    otherwise the random model (same architecture, so the same time), labelled so.
 * ``e2e``       -- window to 36 frames through ``Predictor.predict`` (VAE encode of the observed
@@ -52,6 +52,7 @@ from pathlib import Path
 import torch
 
 from dtwm_data import keys
+from dtwm_model.network.pipeline_config import PAPER_SAMPLER
 
 if __package__ in (None, ""):  # run as a script: the repository root holds the benchmarks package
     sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
@@ -81,7 +82,7 @@ def parse_args(argv=None):
     g.add_argument("--vae-dim", type=int, default=None, help="Wan VAE encoder and decoder base width")
     g.add_argument("--frame-hw", default=None, help="frame size HxW (multiples of 32)")
     p.add_argument("--steps", type=int, default=30, help="steps of the reference prediction (paper: 30)")
-    p.add_argument("--guidance", type=float, default=6.0, help="CFG scale (paper: 6.0)")
+    p.add_argument("--guidance", type=float, default=PAPER_SAMPLER["guidance_scale"], help="CFG scale (paper: 6.0)")
     p.add_argument("--few-steps", type=int, nargs="+", default=[1, 2, 4], help="few-step path steps")
     p.add_argument("--e2e", nargs="+", default=None, metavar="SETTING",
                    help="window-to-frames settings to run (default all: paper_30_steps_cfg, few_step_1, few_step_4)")
@@ -98,7 +99,7 @@ def parse_args(argv=None):
 # ------------------------------------------------------------------------------ config
 def reduced_config(args):
     """The ``DTWMConfig`` of ``--config`` with the reduced-size overrides applied (validated)."""
-    from dtwm_model.pipeline_config import DTWMConfig
+    from dtwm_model.network.pipeline_config import DTWMConfig
 
     cfg = DTWMConfig.preset(args.config)
     tr = cfg.model.transformer
@@ -252,7 +253,7 @@ class Bench:
                                    use_kv_cache=cached, batch_guidance=batched, seed=0)
 
     def predict(self, model, scfg):
-        from dtwm_model.sampler import DTWMSampler
+        from dtwm_model.inference.sampler import DTWMSampler
 
         return DTWMSampler(scfg)(model, self.inputs, self.text[:1], self.text[1:])
 
@@ -359,19 +360,19 @@ def section_sampler(b: Bench) -> dict:
 
 
 def student_model(cfg, teacher):
-    """(model, label): the distilled student when ``dtwm_model.distill`` provides
+    """(model, label): the distilled student when ``dtwm_model.training.distill`` provides
     ``benchmark_student(cfg, teacher)``, else the random teacher (the student shares its
     architecture, so its step costs the same)."""
     import importlib
     import importlib.util
 
-    if importlib.util.find_spec("dtwm_model.distill") is None:
-        return teacher, "random model: dtwm_model.distill absent (student has the teacher's architecture)"
-    distill = importlib.import_module("dtwm_model.distill")
+    if importlib.util.find_spec("dtwm_model.training.distill") is None:
+        return teacher, "random model: dtwm_model.training.distill absent (student has the teacher's architecture)"
+    distill = importlib.import_module("dtwm_model.training.distill")
     hook = getattr(distill, "benchmark_student", None)
     if hook is None:
-        return teacher, "random model: dtwm_model.distill has no benchmark_student(cfg, teacher) hook"
-    return hook(cfg, teacher), "student from dtwm_model.distill.benchmark_student"
+        return teacher, "random model: dtwm_model.training.distill has no benchmark_student(cfg, teacher) hook"
+    return hook(cfg, teacher), "student from dtwm_model.training.distill.benchmark_student"
 
 
 def section_few_step(b: Bench) -> dict:
@@ -426,8 +427,8 @@ def e2e_predictor(b: Bench):
     import numpy as np
 
     from dtwm_data.channels import ChannelStats, layout
-    from dtwm_model.codec import build_codec
-    from dtwm_model.predictor import Predictor
+    from dtwm_model.network.codec import build_codec
+    from dtwm_model.inference.predictor import Predictor
 
     codec = build_codec(b.cfg.codec).to(b.device)
     if b.cfg.codec.kind == "wan":

@@ -23,6 +23,7 @@ import time
 import torch
 
 from dtwm_data import keys
+from dtwm_model.network.pipeline_config import PAPER_SAMPLER
 
 
 def parse_args(argv=None):
@@ -31,7 +32,7 @@ def parse_args(argv=None):
     p.add_argument("--device", default="cpu")
     p.add_argument("--dtype", default=None, help="float32 | bfloat16 (default: bf16 on CUDA, fp32 on CPU)")
     p.add_argument("--steps", type=int, default=None, help="denoising steps (default: the config's, 30)")
-    p.add_argument("--guidance", type=float, default=6.0, help="CFG scale (default 6.0, the paper's)")
+    p.add_argument("--guidance", type=float, default=PAPER_SAMPLER["guidance_scale"], help="CFG scale (default 6.0, the paper's)")
     p.add_argument("--repeats", type=int, default=1, help="timed predictions per sampler")
     p.add_argument("--layers", type=int, default=None, help="override the number of blocks (smoke runs)")
     p.add_argument("--forward", action="store_true", help="also time one full forward")
@@ -41,7 +42,7 @@ def parse_args(argv=None):
 
 
 def build(args):
-    from dtwm_model.pipeline_config import DTWMConfig
+    from dtwm_model.network.pipeline_config import DTWMConfig
 
     cfg = DTWMConfig.preset(args.config)
     if args.layers is not None:
@@ -56,7 +57,7 @@ def build(args):
 
 def random_model(cfg, device: torch.device, dtype: torch.dtype, seed: int = 0):
     """A ``DTWMTransformer`` of ``cfg`` with random weights, built on ``device`` in ``dtype``."""
-    from dtwm_model.dtwm import DTWMTransformer
+    from dtwm_model.network.dtwm import DTWMTransformer
 
     torch.manual_seed(seed)
     default = torch.get_default_dtype()
@@ -74,8 +75,8 @@ def random_model(cfg, device: torch.device, dtype: torch.dtype, seed: int = 0):
 
 
 def random_inputs(cfg, device, generator):
-    from dtwm_model.inputs import ModelInputs, inpaint_mask
-    from dtwm_model.tactile import TactileInputs
+    from dtwm_model.network.inputs import ModelInputs, inpaint_mask
+    from dtwm_model.network.tactile import TactileInputs
 
     z, (h, w), t = cfg.model.latent_channels, cfg.latent_hw, keys.LATENT_FRAMES
     k, m = keys.OBSERVED_K, keys.OBSERVED_K // keys.TEMPORAL_GROUP
@@ -102,7 +103,7 @@ def sync(device):
 
 
 def time_sampler(model, inputs, text, cfg, device, cached: bool, repeats: int):
-    from dtwm_model.sampler import DTWMSampler
+    from dtwm_model.inference.sampler import DTWMSampler
 
     scfg = dataclasses.replace(cfg.sampler, use_kv_cache=cached, batch_guidance=cached, seed=0)
     sampler = DTWMSampler(scfg)
@@ -129,7 +130,7 @@ def time_forward(model, inputs, text, device, dtype):
 
 
 def time_codec(cfg, device, dtype):
-    from dtwm_model.codec import build_codec
+    from dtwm_model.network.codec import build_codec
 
     codec = build_codec(dataclasses.replace(cfg.codec, vae_path=None)).to(device)
     if cfg.codec.kind == "wan":

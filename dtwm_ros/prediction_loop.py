@@ -35,7 +35,6 @@ from typing import Any, Callable
 import numpy as np
 
 from dtwm_data import keys
-from dtwm_data.frame_size import frames_hw
 from dtwm_msg_adapters.contact import HandContact
 
 SWITCH_INTERVAL_S = 0.0002
@@ -53,7 +52,7 @@ class ModelBundle:
     """What ``load`` returns: the predictor facade and the release models by chunk."""
 
     predictor: Any
-    """``dtwm_model.predictor.Predictor`` (or anything with ``predict`` and ``configure``)."""
+    """``dtwm_model.inference.predictor.Predictor`` (or anything with ``predict`` and ``configure``)."""
     release_models: dict = field(default_factory=dict)
     """``{1: ReleasePredictor, 2: ReleasePredictor}``; a missing chunk's probability is unknown."""
     release_errors: dict = field(default_factory=dict)
@@ -308,7 +307,8 @@ class PredictionLoop:
                     self.phase = READY
 
     def _predict(self, window, t_ready: float, before: dict, options: LoopOptions) -> None:
-        from dtwm_model.sampler import SamplingCancelled
+        from dtwm_model.inference.frames_size import output_hw
+        from dtwm_model.inference.sampler import SamplingCancelled
         import torch
 
         self.phase = PREDICTING
@@ -321,8 +321,7 @@ class PredictionLoop:
             gen = torch.Generator().manual_seed(int(options.seed))
             # num_samples only when asked for: a predictor without samples still serves S = 1
             extra = {"num_samples": options.num_samples} if options.num_samples > 1 else {}
-            out_hw = frames_hw(options.frames_size, np.asarray(window.frames).shape[1:3],
-                               getattr(predictor, "publish_hw", None))
+            out_hw = output_hw(predictor, options.frames_size, np.asarray(window.frames).shape[1:3])
             if out_hw is not None:
                 extra["out_hw"] = out_hw
             prediction = predictor.predict(window, generator=gen,
