@@ -61,6 +61,8 @@ class ModelBundle:
     ``dtwm_data.contact_stats.load_release_predictors``; each is a WARN on both hands."""
     name: str = ""
     """Model name for the diagnostics."""
+    slip_warning: Any = None
+    """``dtwm_data.slip_warning.SlipWarning`` of the checkpoint; None: the warning is unknown."""
 
 
 @dataclass
@@ -88,8 +90,8 @@ class PredictionResult:
     """(S, N, H, W, 3) uint8 every sample when ``num_samples`` S > 1 (``frames`` = the first)."""
 
 
-def contact_records(window, release_models: dict, release_errors: dict | None = None
-                    ) -> tuple[tuple[HandContact, ...], dict]:
+def contact_records(window, release_models: dict, release_errors: dict | None = None,
+                    slip_warning=None) -> tuple[tuple[HandContact, ...], dict]:
     """Per-hand :class:`HandContact` of an observed window, and per-hand problems. A hand whose
     features are not all finite gets an unknown record, so nothing non-finite reaches a planner;
     a chunk without a release model (``release_errors`` says why) leaves a hand in contact with
@@ -120,6 +122,11 @@ def contact_records(window, release_models: dict, release_errors: dict | None = 
         records.append(HandContact(hand=hand, in_contact=bool(touching), force=force,
                                    force_trend=trend, contact_area=area,
                                    release_probability=p1, release_probability_chunk2=p2))
+    if slip_warning is not None:  # the slip and release warning (issue #30); unknown hands stay NaN
+        from dtwm_data.slip_warning import window_warning
+
+        warn = window_warning(slip_warning, window.pressure, window.joints, window.joints_valid)
+        records = [r if r.in_contact is None else r.with_warning(w) for r, w in zip(records, warn)]
     return tuple(records), problems
 
 
@@ -331,7 +338,7 @@ class PredictionLoop:
             bundle = self.bundle
             t_contacts = time.perf_counter()
             contacts, problems = contact_records(window, bundle.release_models,
-                                                 bundle.release_errors)
+                                                 bundle.release_errors, bundle.slip_warning)
             timings = {**before, "queue": started - t_ready, **prediction.timings,
                        "contacts": time.perf_counter() - t_contacts}
             result = PredictionResult(window=window,

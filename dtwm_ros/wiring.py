@@ -266,8 +266,13 @@ def load_bundle(cfg: dict[str, Any], logger) -> ModelBundle:
     for chunk, err in errors.items():
         logger.warning(f"release predictor chunk {chunk}: {err}; its probability is published "
                        "as unknown (-1, release_model_missing)")
+    from dtwm_data.slip_warning import load_slip_warning
+
+    warning, warning_error = load_slip_warning(folder)
+    if warning_error:
+        logger.warning(f"slip warning: {warning_error}; it is published as unknown (-1)")
     return ModelBundle(predictor=predictor, release_models=release, release_errors=errors,
-                       name=cfg["checkpoint"] or "bundled-default")
+                       name=cfg["checkpoint"] or "bundled-default", slip_warning=warning)
 
 
 def rss_mib() -> float:

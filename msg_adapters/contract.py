@@ -50,8 +50,17 @@ DIAG_KEY_IN_CONTACT = "in_contact"  # 'true' / 'false'
 DIAG_KEY_FORCE = "force"
 DIAG_KEY_FORCE_TREND = "force_trend"
 DIAG_KEY_CONTACT_AREA = "contact_area"
+# Slip and release warning (extension, issue #30; docs/ros-interfaces.md): the same names as
+# the planner message's ``<hand>/<name>`` channels, ``dtwm_data.slip_warning.OUTPUTS``.
+DIAG_KEY_SLIP_05 = "slip_p_0.5s"  # P(the object slips within 0.5 s of t_K)
+DIAG_KEY_SLIP_10 = "slip_p_1.0s"
+DIAG_KEY_RELEASE_05 = "release_p_0.5s"  # P(the hand lets go within 0.5 s), a slip included
+DIAG_KEY_RELEASE_10 = "release_p_1.0s"
+DIAG_KEY_TIME_TO_EVENT = "time_to_event_s"  # expected s to the next let-go, given one within 2 s
+DIAG_WARNING_KEYS = (DIAG_KEY_SLIP_05, DIAG_KEY_SLIP_10, DIAG_KEY_RELEASE_05, DIAG_KEY_RELEASE_10,
+                     DIAG_KEY_TIME_TO_EVENT)
 DIAG_HAND_KEYS = (DIAG_KEY_RELEASE, DIAG_KEY_RELEASE_CHUNK2, DIAG_KEY_IN_CONTACT, DIAG_KEY_FORCE,
-                  DIAG_KEY_FORCE_TREND, DIAG_KEY_CONTACT_AREA)
+                  DIAG_KEY_FORCE_TREND, DIAG_KEY_CONTACT_AREA, *DIAG_WARNING_KEYS)
 DIAG_KEY_LATENCY = "latency_ms"  # window complete -> last predicted frame published
 DIAG_KEY_WINDOWS_DROPPED = "windows_dropped"
 DIAG_KEY_MODEL = "model"

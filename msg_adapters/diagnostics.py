@@ -9,7 +9,9 @@ Revision 2 of the contract (docs/ros-interfaces.md): status names are ``<node fq
   one :class:`~dtwm_msg_adapters.contact.HandContact`; level OK, WARN when the hand's data is
   missing, stale or implausible (the ``problems`` given, joined into the message). An unknown
   release probability is written ``-1`` (``prediction.RELEASE_UNKNOWN``, as on the planner
-  message), never ``nan``, so no reader parses a NaN out of it.
+  message), never ``nan``, so no reader parses a NaN out of it. The slip warning's keys
+  (``slip_p_0.5s``, ``slip_p_1.0s``, ``release_p_0.5s``, ``release_p_1.0s``,
+  ``time_to_event_s``, ``contract.DIAG_WARNING_KEYS``) follow, -1 when unknown.
   ``hardware_id`` is the glove's frame id.
 - ``... : predictor`` (:func:`predictor_status`): keys ``latency_ms``, ``windows_dropped``,
   ``model``, ``device``, ``state``; level ERROR when ``errors`` are given (e.g. the model
@@ -27,7 +29,7 @@ from dataclasses import dataclass, field
 from typing import Any, Iterable, Mapping, Sequence
 
 from . import contract as C
-from .contact import HandContact
+from .contact import WARNING_FIELDS, HandContact
 from .prediction import RELEASE_UNKNOWN
 from .types import LEVELS, MessageError, MessageTypes, level_value, make_header
 
@@ -70,6 +72,8 @@ def hand_status(node_fqn: str, contact: HandContact, *, types: MessageTypes,
         C.DIAG_KEY_FORCE: contact.force,
         C.DIAG_KEY_FORCE_TREND: contact.force_trend,
         C.DIAG_KEY_CONTACT_AREA: contact.contact_area,
+        **{key: _known(getattr(contact, name))  # the slip warning, -1 unknown (issue #30)
+           for key, name in zip(C.DIAG_WARNING_KEYS, WARNING_FIELDS)},
         **(extra or {}),
     }
     problems = [p for p in problems if p]

@@ -51,7 +51,15 @@ Field by field:
     ``contact_area`` were measured; 0 when the contact state is unknown, and those four are
     then written as 0 (never NaN);
   - ``<hand>/release_model_missing``: 1 when the release predictor of chunk 1 or 2 could not be
-    loaded with the checkpoint (the hand's diagnostics name the file and the reason), else 0.
+    loaded with the checkpoint (the hand's diagnostics name the file and the reason), else 0;
+  - the slip and release warning (``dtwm_data.slip_warning``, issue #30), from the observed
+    window: ``<hand>/slip_p_0.5s``, ``<hand>/slip_p_1.0s`` (probability in [0, 1] that the held
+    object slips, i.e. moves relative to the hand, within 0.5 s / 1.0 s of ``t_K``),
+    ``<hand>/release_p_0.5s``, ``<hand>/release_p_1.0s`` (that the hand lets go, a slip
+    included, within 0.5 s / 1.0 s), ``<hand>/time_to_event_s`` (expected seconds from ``t_K``
+    to the next let-go, given one within 2 s; read it with the probabilities). Unknown (no
+    warning model in the checkpoint, a non-finite feature) or, for the time, no let-go expected
+    at all: **-1**, as an unknown release probability.
 
   **Unknown release probability.** A release probability that is not known -- its chunk's
   predictor is missing or corrupt (``release_model_missing``), the predictor gave no valid
@@ -88,7 +96,7 @@ import numpy as np
 from dtwm_data import keys
 from . import contract as C
 
-from .contact import HandContact
+from .contact import WARNING_FIELDS, HandContact
 from .types import (
     MessageError,
     MessageTypes,
@@ -103,13 +111,15 @@ from .types import (
 CH_PERIOD = "period"
 RELEASE_UNKNOWN = -1.0
 """A release probability on the wire that is not known (see the module docstring)."""
+WARNING_CHANNELS = dict(zip(C.DIAG_WARNING_KEYS, WARNING_FIELDS))
+"""Slip warning channel (``<hand>/<name>``) -> its :class:`PlannerPrediction` field."""
 HAND_SCALARS = (
     "release_probability", "release_probability_chunk2", "in_contact", "force", "force_trend",
     "contact_area", "pressure_missing", "joints_missing", "pressure_quality", "contact_known",
-    "release_model_missing",
+    "release_model_missing", *WARNING_CHANNELS,
 )
 CONTACT_FIELDS = ("in_contact", "force", "force_trend", "contact_area", "release_probability",
-                  "release_probability_chunk2")
+                  "release_probability_chunk2", *WARNING_FIELDS)
 """The :class:`HandContact` fields a prediction carries per hand (arrays of shape (2,))."""
 HAND_SERIES = ("visible", "centroid_y", "centroid_x")
 CHANNELS = (CH_PERIOD,) + tuple(
@@ -176,6 +186,16 @@ class PlannerPrediction:
     """(2,) int worst ``PressureQuality`` code of each hand over the observed window."""
     release_model_missing: np.ndarray = field(default_factory=lambda: np.zeros(2, bool))
     """(2,) bool: a chunk's release predictor did not load (its probability is unknown)."""
+    slip_p_05: np.ndarray = field(default_factory=lambda: np.full(2, np.nan))
+    """(2,) float64 in [0, 1]: P(slip within 0.5 s) (``dtwm_data.slip_warning``; NaN unknown)."""
+    slip_p_10: np.ndarray = field(default_factory=lambda: np.full(2, np.nan))
+    """(2,) P(slip within 1.0 s)."""
+    release_p_05: np.ndarray = field(default_factory=lambda: np.full(2, np.nan))
+    """(2,) P(let-go, a slip included, within 0.5 s)."""
+    release_p_10: np.ndarray = field(default_factory=lambda: np.full(2, np.nan))
+    """(2,) P(let-go within 1.0 s)."""
+    time_to_event_s: np.ndarray = field(default_factory=lambda: np.full(2, np.nan))
+    """(2,) expected seconds to the next let-go given one within 2 s (NaN unknown / none)."""
     frame_id: str = C.CAMERA_FRAME_ID
     """Camera frame the centroids refer to."""
     frame_offsets_ns: np.ndarray | None = None
@@ -196,6 +216,12 @@ class PlannerPrediction:
             if ((p < 0) | (p > 1)).any():
                 raise ValueError(f"PlannerPrediction.{name} must be in [0, 1] or NaN, got {p}")
             setattr(self, name, p)
+        for name in WARNING_FIELDS:
+            w = _vec(getattr(self, name), (2,), np.float64, name)
+            hi = np.inf if name == "time_to_event_s" else 1.0
+            if ((w < 0) | (w > hi)).any():
+                raise ValueError(f"PlannerPrediction.{name} must be in [0, {hi}] or NaN, got {w}")
+            setattr(self, name, w)
         self.in_contact = _vec(self.in_contact, (2,), bool, "in_contact")
         for name in ("force", "force_trend", "contact_area"):
             value = _vec(getattr(self, name), (2,), np.float64, name)
@@ -287,8 +313,8 @@ def _point0(pred: PlannerPrediction, name: str) -> np.ndarray:
     """(2,) wire values of a per-hand channel on point 0: unknowns as documented, never NaN."""
     if name == "contact_known":
         return pred.contact_known.astype(np.float64)
-    value = np.asarray(getattr(pred, name), dtype=np.float64)
-    if name.startswith("release_probability"):
+    value = np.asarray(getattr(pred, WARNING_CHANNELS.get(name, name)), dtype=np.float64)
+    if name.startswith("release_probability") or name in WARNING_CHANNELS:
         return np.where(np.isnan(value), RELEASE_UNKNOWN, value)
     if name in ("force", "force_trend", "contact_area"):
         return np.where(pred.contact_known, value, 0.0)
@@ -433,6 +459,7 @@ def msg_to_prediction(msg: Any) -> PlannerPrediction:
         joints_missing=np.nan_to_num(scalars("joints_missing")).astype(np.int64),
         pressure_quality=np.nan_to_num(scalars("pressure_quality")).astype(np.int64),
         release_model_missing=scalars("release_model_missing") > 0.5,
+        **{f: probability(ch) for ch, f in WARNING_CHANNELS.items()},
         frame_id=str(msg.header.frame_id),
         frame_offsets_ns=offsets[1:],
         extra={n: table[:, i].copy() for n, i in col.items() if n not in CHANNELS},

@@ -1,0 +1,242 @@
+"""Fitting the slip and release warning (``dtwm_data.slip_warning``) for a checkpoint.
+
+    .venv/bin/python -m dtwm_data.slip_fit --episodes 300 --seed 0 --out model/default
+
+Simulates a synthetic corpus (events, pressure and detected joints; no video is rendered),
+cuts every window of 13 frames ending at K = 12, 12 + stride, ... whose 2 s future lies inside
+the episode, labels it with the hand's next let-go and slip (``slip_warning.events_of``), and
+fits the touch detector and its vision-only twin on the same windows. One episode in
+``1 / holdout`` (by index) is held out: the fit report's AUCs and the operating thresholds come
+from those episodes only, never from the windows fitted on. Both detectors are written into the
+checkpoint folder (``slip_warning.WARNING_FILES``) beside the release predictors.
+"""
+
+from __future__ import annotations
+
+import argparse
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from . import keys
+from .channels import pressure_contact
+from .config_base import ConfigBase, at_least, check_fields, within
+from .contact_stats import weighted_auc
+from .slip_warning import (HEADS, OUTPUTS, RELEASE_HORIZONS_S, SLIP, SLIP_HORIZONS_S, TOUCH,
+                           VISION, WARN_HEADS, WARNING_FILES, HandEvent, SlipWarning,
+                           events_of, horizon_frames, next_event_frames, touch_features,
+                           vision_features, warning_values)
+
+K = keys.OBSERVED_K
+LONGEST = max(RELEASE_HORIZONS_S + SLIP_HORIZONS_S)
+
+
+@dataclass
+class WarningSamples:
+    """One row per hand and observed window."""
+
+    touch: np.ndarray
+    """(N, 16) touch features."""
+    vision: np.ndarray
+    """(N, 16) vision features."""
+    in_contact: np.ndarray
+    """(N,) bool contact at K."""
+    to_release: np.ndarray
+    """(N,) frames from K to the hand's next let-go (inf: none in the episode)."""
+    to_slip: np.ndarray
+    """(N,) frames from K to its next slip (inf: none; NaN: slips not known)."""
+    episode: np.ndarray
+    """(N,) episode id (the cluster of the bootstrap and of the hold-out)."""
+    frame: np.ndarray
+    """(N,) frame index of K in the episode."""
+    hand: np.ndarray
+    """(N,) 0 left, 1 right."""
+
+    def targets(self, fps: float = keys.FPS) -> np.ndarray:
+        """(N, len(HEADS)) 1.0 / 0.0 event within each head's horizon, NaN when unknown."""
+        cols = []
+        for head in HEADS:
+            kind, h = head.split("_")
+            dist = self.to_slip if kind == SLIP else self.to_release
+            with np.errstate(invalid="ignore"):
+                cols.append(np.where(np.isnan(dist), np.nan, (dist <= horizon_frames(float(h), fps)) * 1.0))
+        return np.stack(cols, 1)
+
+    @classmethod
+    def concat(cls, parts: list["WarningSamples"]) -> "WarningSamples":
+        if not parts:
+            raise ValueError("no windows to fit the slip warning on")
+        return cls(*(np.concatenate([getattr(p, f) for p in parts]) for f in cls.__dataclass_fields__))
+
+    def subset(self, rows: np.ndarray) -> "WarningSamples":
+        return WarningSamples(*(getattr(self, f)[rows] for f in self.__dataclass_fields__))
+
+
+def window_ends(num_frames: int, stride: int, future_s: float = LONGEST,
+                fps: float = keys.FPS) -> np.ndarray:
+    """Frames K of the windows to cut: the first full window, then every ``stride`` frames,
+    while the ``future_s`` after K lies inside the episode (its labels are then known)."""
+    return np.arange(K, num_frames - horizon_frames(future_s, fps) - 1, max(1, int(stride)))
+
+
+def episode_samples(pressure: np.ndarray, joints: np.ndarray, joints_valid: np.ndarray,
+                    events: dict[str, list[HandEvent]], episode, ends: np.ndarray) -> WarningSamples:
+    """Windows ending at ``ends`` of one episode: (T, 2, 21, 21) pressure, (T, 2, 21, 3)
+    joints, (T, 2) validity, and per hand its let-gos."""
+    c = pressure_contact(np.asarray(pressure))
+    idx = np.asarray(ends)[:, None] + np.arange(-K, 1)[None]  # (n, 13)
+    parts = []
+    for h, hand in enumerate(keys.HANDS):
+        touch = touch_features(c.force[idx, h], c.contact_area[idx, h], c.in_contact[idx, h])
+        vision = vision_features(np.asarray(joints)[idx, h], np.asarray(joints_valid)[idx, h])
+        n = len(ends)
+        parts.append(WarningSamples(
+            touch, vision, c.in_contact[ends, h], next_event_frames(events[hand], ends, False),
+            next_event_frames(events[hand], ends, True), np.full(n, episode, dtype=object),
+            np.asarray(ends), np.full(n, h)))
+    return WarningSamples.concat(parts)
+
+
+def synthetic_content_samples(content, stride: int) -> WarningSamples | None:
+    """Windows of one simulated episode (``synth.EpisodeContent``): the pressure grids and
+    the detector's joints the bag would carry (gaps filled as the node's window does)."""
+    from .joints import fill_gaps
+    from .synth import PRESENT
+
+    T = content.plan.num_frames
+    ends = window_ends(T, stride)
+    if ends.size == 0:
+        return None
+    pressure = np.stack([content.grids[h] for h in keys.HANDS], 1)
+    joints, valid = fill_gaps(content.wilor, content.missing == PRESENT)
+    events = {h: events_of(content.events[h]) for h in keys.HANDS}
+    return episode_samples(pressure, joints, valid, events, content.plan.index, ends)
+
+
+def synthetic_samples(episodes: int, seed: int, stride: int,
+                      frames: tuple[int, int] | None = None) -> WarningSamples:
+    """Every window of a simulated synthetic corpus (no video)."""
+    from .synth import SynthConfig, plan_corpus, simulate_episode
+
+    kw = {} if frames is None else {"frames": tuple(frames)}
+    synth = SynthConfig(episodes=episodes, seed=seed, video=False, **kw)
+    parts = [synthetic_content_samples(simulate_episode(p, synth), stride) for p in plan_corpus(synth)]
+    return WarningSamples.concat([p for p in parts if p is not None])
+
+
+# -------------------------------------------------------------------------------- fit
+@dataclass
+class FitConfig(ConfigBase):
+    """How the warning is fitted."""
+
+    hidden: int = 32
+    """Units of the one hidden ReLU layer."""
+    alpha: float = 1e-3
+    """L2 penalty of the MLP."""
+    max_iter: int = 150
+    """Adam epochs."""
+    holdout: int = 5
+    """One episode in this many (by index) is held out for the report and the thresholds."""
+    target_precision: float = 0.8
+    """The operating threshold is the lowest reaching this precision on the held-out episodes."""
+    seed: int = 0
+    """Seed of the MLP's initial weights."""
+
+    def __post_init__(self):
+        check_fields(self, {**at_least(self, 1, "hidden", "max_iter"), **at_least(self, 2, "holdout"),
+                            **within(self, 0, 1, "target_precision", closed="neither"),
+                            "alpha": (self.alpha >= 0, "must be >= 0")})
+
+
+def heldout_rows(samples: WarningSamples, holdout: int) -> np.ndarray:
+    """(N,) bool: the row's episode is held out (episode ids hashed to integers if needed)."""
+    ids = np.array([e if isinstance(e, (int, np.integer)) else abs(hash(str(e))) for e in samples.episode])
+    return ids % holdout == 0
+
+
+def operating_threshold(scores: np.ndarray, labels: np.ndarray, target: float) -> tuple[float, dict]:
+    """The lowest threshold whose alarms (score >= it) have precision >= ``target``; without
+    one, the threshold of the highest precision. Returns it and its precision / recall."""
+    order = np.argsort(-scores, kind="stable")
+    s, y = scores[order], labels[order].astype(np.float64)
+    tp = np.cumsum(y)
+    prec = tp / np.arange(1, len(y) + 1)
+    last = np.r_[s[1:] != s[:-1], True]  # a threshold covers a whole tie group
+    ok = np.flatnonzero(last & (prec >= target))
+    i = int(ok[-1]) if ok.size else int(np.flatnonzero(last)[np.argmax(prec[last])])
+    rule = "lowest with precision >= target" if ok.size else "highest precision (target not reached)"
+    return float(s[i]), {"precision": float(prec[i]), "recall": float(tp[i] / max(y.sum(), 1.0)),
+                         "rule": rule}
+
+
+def fit_warning(samples: WarningSamples, inputs: str, config: FitConfig | None = None) -> SlipWarning:
+    """The detector (``inputs``: touch or vision) fitted on the non-held-out windows."""
+    from sklearn.neural_network import MLPClassifier
+
+    config = config or FitConfig()
+    y = samples.targets()
+    if np.isnan(y).any():
+        raise ValueError("the slip warning needs known slips for every window (a synthetic corpus)")
+    held = heldout_rows(samples, config.holdout)
+    if held.all() or not held.any():
+        raise ValueError(f"need episodes both fitted and held out (holdout={config.holdout})")
+    x = (samples.vision if inputs == VISION else np.concatenate([samples.touch, samples.vision], 1))
+    mean, scale = x[~held].mean(0), x[~held].std(0)
+    scale = np.where(scale > 1e-9, scale, 1.0)
+    net = MLPClassifier(hidden_layer_sizes=(config.hidden,), alpha=config.alpha,
+                        max_iter=config.max_iter, random_state=config.seed,
+                        early_stopping=True, n_iter_no_change=10)
+    net.fit((x[~held] - mean) / scale, y[~held].astype(int))
+    model = SlipWarning(inputs, mean, scale, list(net.coefs_), list(net.intercepts_))
+    proba = model.head_proba(x[held])
+    warn = warning_values(proba)
+    ones = np.ones((1, int(held.sum())))
+    auc = {head: float(weighted_auc(proba[:, i], y[held, i], ones)[0]) for i, head in enumerate(HEADS)}
+    thresholds, at = {}, {}
+    for i, (name, head) in enumerate(zip(OUTPUTS[:4], WARN_HEADS)):
+        thresholds[name], at[name] = operating_threshold(warn[:, i], y[held, HEADS.index(head)],
+                                                        config.target_precision)
+    model.thresholds = thresholds
+    model.metrics = {"n_windows": int(len(y)), "n_fitted": int((~held).sum()), "n_heldout": int(held.sum()),
+                     "n_episodes": int(len(set(samples.episode.tolist()))),
+                     "positive_rate": {h: float(y[:, i].mean()) for i, h in enumerate(HEADS)},
+                     "heldout_auc": auc, "heldout_at_threshold": at,
+                     "target_precision": config.target_precision, "config": config.to_dict(),
+                     "epochs": int(net.n_iter_)}
+    return model
+
+
+def fit_checkpoint(samples: WarningSamples, out: str | Path, config: FitConfig | None = None,
+                   provenance: dict | None = None) -> dict[str, Path]:
+    """Fit the touch detector and its vision-only twin and write both into ``out``."""
+    paths = {}
+    for inputs in (TOUCH, VISION):
+        model = fit_warning(samples, inputs, config)
+        model.metrics["corpus"] = dict(provenance or {})
+        paths[inputs] = model.save(Path(out) / WARNING_FILES[inputs])
+    return paths
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--episodes", type=int, default=300, help="synthetic episodes simulated")
+    parser.add_argument("--seed", type=int, default=0, help="corpus seed (the default checkpoint's: 0)")
+    parser.add_argument("--stride", type=int, default=3, help="frames between window ends")
+    parser.add_argument("--hidden", type=int, default=FitConfig.hidden)
+    parser.add_argument("--out", type=Path, required=True, help="checkpoint folder to write into")
+    args = parser.parse_args(argv)
+    samples = synthetic_samples(args.episodes, args.seed, args.stride)
+    config = FitConfig(hidden=args.hidden)
+    paths = fit_checkpoint(samples, args.out, config,
+                           {"synthetic_episodes": args.episodes, "seed": args.seed, "stride": args.stride})
+    for inputs, path in paths.items():
+        m = SlipWarning.load(path).metrics
+        aucs = ", ".join(f"{h} {m['heldout_auc'][h]:.3f}" for h in WARN_HEADS)
+        print(f"{inputs}: {m['n_windows']} windows of {m['n_episodes']} episodes; held-out AUC {aucs}; "
+              f"wrote {path}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
