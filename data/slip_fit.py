@@ -100,8 +100,9 @@ def episode_samples(pressure: np.ndarray, joints: np.ndarray, joints_valid: np.n
 
 def synthetic_content_samples(content, stride: int) -> WarningSamples | None:
     """Windows of one simulated episode (``synth.EpisodeContent``): the pressure grids and
-    the detector's joints the bag would carry (gaps filled as the node's window does)."""
-    from .joints import fill_gaps
+    the detector's joints the bag would carry. Gaps are not interpolated here (filling across
+    the whole episode would reach past frame K); the vision features carry the last detection
+    forward, which only ever looks back."""
     from .synth import PRESENT
 
     T = content.plan.num_frames
@@ -109,7 +110,7 @@ def synthetic_content_samples(content, stride: int) -> WarningSamples | None:
     if ends.size == 0:
         return None
     pressure = np.stack([content.grids[h] for h in keys.HANDS], 1)
-    joints, valid = fill_gaps(content.wilor, content.missing == PRESENT)
+    joints, valid = content.wilor, content.missing == PRESENT
     events = {h: events_of(content.events[h]) for h in keys.HANDS}
     return episode_samples(pressure, joints, valid, events, content.plan.index, ends)
 

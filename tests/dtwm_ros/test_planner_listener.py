@@ -79,3 +79,47 @@ def test_no_warning_while_the_model_is_better_or_too_few_are_scored():
     assert "WARNING" not in describe_skill(_self_evaluation(+0.4, n=5))
     few = _self_evaluation(-0.4, n=2)
     assert "WARNING" not in describe_skill(few) and not few.warns
+
+
+# ------------------------------------------------------------- slip / release warning
+def test_latch_raises_above_clears_below_and_holds_at_least_min_hold():
+    import pytest
+
+    from dtwm_ros.planner_listener import LatchConfig, WarningLatch
+
+    latch = WarningLatch(LatchConfig(raise_at=0.6, clear_at=0.3, min_hold_s=0.5))
+    feed = [(0.0, 0.5, None), (0.1, 0.6, "raised"), (0.2, 0.9, None),
+            (0.3, 0.1, None),  # below clear_at but up only 0.2 s: held
+            (0.5, 0.45, None),  # between the thresholds: stays up (hysteresis)
+            (0.6, np.nan, None),  # unknown: no all-clear
+            (0.7, 0.2, "cleared"), (0.8, 0.55, None), (0.9, 0.61, "raised")]
+    for t, p, want in feed:
+        assert latch.update(t, p) == want, (t, p)
+    with pytest.raises(ValueError, match=r"LatchConfig.clear_at: must be < raise_at"):
+        LatchConfig(raise_at=0.3, clear_at=0.5)
+
+
+def test_monitor_says_which_hand_what_and_when_then_clears():
+    from dtwm_ros.planner_listener import LatchConfig, SlipWarningMonitor
+
+    mon = SlipWarningMonitor({"slip": LatchConfig(0.5, 0.3, 0.0), "release": LatchConfig(0.7, 0.3, 0.0)})
+    pred = _prediction(0.2)
+    pred.slip_p_05[:] = [0.8, 0.0]
+    pred.release_p_05[:] = [0.6, 0.0]
+    pred.time_to_event_s[:] = [0.3, np.nan]
+    back = msg_to_prediction(prediction_to_msg(pred, types=ros_types()))  # through the wire
+    assert mon.update(back) == [("warning", "slip likely on the left hand in ~0.3 s (p=0.80)")]
+    assert mon.update(back) == []  # still up: said once
+    back.stamp += 0.1
+    back.slip_p_05[0] = 0.1
+    assert mon.update(back) == [("info", "slip warning on the left hand cleared (p=0.10)")]
+
+
+def test_describe_shows_the_warning_of_a_hand_in_contact():
+    pred = _prediction(0.2)
+    pred.slip_p_05[:], pred.slip_p_10[:] = [0.1, 0.0], [0.2, 0.0]
+    pred.release_p_05[:], pred.release_p_10[:] = [0.3, 0.0], [0.4, 0.0]
+    pred.time_to_event_s[:] = [0.7, np.nan]
+    text = describe(msg_to_prediction(prediction_to_msg(pred, types=ros_types())))
+    assert ("P(slip) 0.5 s 0.10, 1 s 0.20; P(let-go) 0.5 s 0.30, 1 s 0.40, expected in ~0.7 s"
+            in text)

@@ -1,0 +1,126 @@
+"""benchmarks/slip_warning.py: its scoring on a tiny corpus with known events, where every
+right answer is known in advance (AUC 1 for a perfect detector, ~0.5 for noise, exact lead
+times, counted false alarms), and the offline rows of a small synthetic corpus."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from benchmarks import slip_warning as bench
+from dtwm_data.slip_warning import OUTPUTS, TOUCH, VISION
+
+STEP, SPAN = 0.1, 60.0  # warnings every 0.1 s per hand, 60 s per episode
+EVENTS_T = (10.0, 30.0)  # left hand: a slip at 10 s, a place at 30 s; right hand: none
+EPISODES = 4
+ALL_AT = {name: 0.5 for name in OUTPUTS[:4]}
+
+
+def _corpus(score_fn, rng):
+    """Warnings of EPISODES episodes; ``score_fn(t, hand, rng) -> (n, 5)`` is the touch detector."""
+    t = np.round(np.arange(0.0, SPAN, STEP), 6)
+    parts, events = [], {}
+    for ep in range(EPISODES):
+        for hand in (0, 1):
+            n = len(t)
+            parts.append(bench.Warnings(
+                np.full(n, ep, dtype=object), np.full(n, hand), t.copy(), np.ones(n, bool),
+                {TOUCH: score_fn(t, hand, rng), VISION: rng.uniform(size=(n, 5)),
+                 "contact_bit": np.ones((n, 5))}))
+        events[(ep, 0)] = [(EVENTS_T[0], True), (EVENTS_T[1], False)]
+        events[(ep, 1)] = []
+    return bench._concat(parts), events
+
+
+def _perfect(lead_s: float, false_runs=()):
+    """Scores 1 from ``lead_s`` before each event (per kind and horizon column), 0 elsewhere,
+    plus alarm runs ``[(start, stop), ...]`` with no event near them."""
+    def fn(t, hand, rng):
+        out = np.zeros((len(t), 5))
+        if hand == 0:
+            for c, name in enumerate(OUTPUTS[:4]):
+                kind = name.split("_")[0]
+                for te, slip in zip(EVENTS_T, (True, False)):
+                    if kind == "release" or slip:
+                        out[(t >= te - lead_s - 1e-9) & (t < te), c] = 1.0
+                for a, b in false_runs:
+                    out[(t >= a - 1e-9) & (t <= b + 1e-9), c] = 1.0
+        return out
+    return fn
+
+
+def _score(w, events, n_boot=50):
+    return bench.score_warnings(w, events, {TOUCH: ALL_AT, VISION: ALL_AT}, n_boot=n_boot)
+
+
+def test_labels_follow_the_events_horizon():
+    w, events = _corpus(_perfect(0.5), np.random.default_rng(0))
+    left = (w.episode == 0) & (w.hand == 0)
+    y = bench.event_labels(w, events, "slip", 0.5)[left]
+    t = w.t[left]
+    assert set(np.round(t[y == 1], 6)) == set(np.round(np.arange(9.5, 10.0, 0.1), 6))  # 9.5..9.9
+    y_rel = bench.event_labels(w, events, "release", 1.0)[left]
+    assert y_rel.sum() == 20  # 10 warnings before each of the two let-gos
+    unknown = {k: [(te, None) for te, _ in v] for k, v in events.items()}
+    y_unknown = bench.event_labels(w, unknown, "slip", 0.5)
+    assert np.isnan(y_unknown[w.hand == 0]).all()  # EgoTouch: a let-go's cause is not known
+    assert (y_unknown[w.hand == 1] == 0).all()  # a hand that never lets go never slips
+
+
+def test_a_perfect_detector_scores_auc_1_and_exact_lead_times():
+    w, events = _corpus(_perfect(0.5), np.random.default_rng(1))
+    figs = _score(w, events)
+    for kind in ("slip", "release"):
+        c = figs[kind]["0.5"][TOUCH]
+        assert c["auc"] == 1.0 and c["precision"] == 1.0 and c["recall"] == 1.0
+        assert c["median_lead_s"] == pytest.approx(0.5) and c["detected"] == 1.0
+        assert c["false_alarms_per_min"] == 0.0
+        assert c["events"] == EPISODES * (1 if kind == "slip" else 2)
+    late = _score(*_corpus(_perfect(0.2), np.random.default_rng(2)))
+    assert late["release"]["0.5"][TOUCH]["median_lead_s"] == pytest.approx(0.2)
+    assert late["release"]["0.5"][TOUCH]["recall"] == pytest.approx(2 / 5)  # 9.8, 9.9 of 9.5..9.9
+    assert late["release"]["0.5"][TOUCH]["precision"] == 1.0
+
+
+def test_noise_scores_auc_near_half_and_the_contact_bit_exactly_half():
+    w, events = _corpus(_perfect(0.5), np.random.default_rng(3))
+    figs = _score(w, events, n_boot=200)
+    c = figs["release"]["0.5"]
+    # uniform noise: 40 positives give the AUC a standard error of ~0.045
+    assert abs(c[VISION]["auc"] - 0.5) < 0.15
+    assert c["contact_bit"]["auc"] == 0.5  # every hand in contact: the bit ranks nothing
+    d = c[f"{TOUCH}_minus_{VISION}"]
+    assert d["auc"] == pytest.approx(1.0 - c[VISION]["auc"])  # paired: same warnings
+    assert 0 < d["auc_ci"][0] <= d["auc"] <= d["auc_ci"][1] <= 1.0
+
+
+def test_false_alarms_are_counted_per_run_per_minute():
+    runs = [(20.0, 20.3), (45.0, 45.0)]  # two runs with no event near: 4 warnings and 1
+    w, events = _corpus(_perfect(0.5, runs), np.random.default_rng(4))
+    figs = _score(w, events)
+    c = figs["release"]["0.5"][TOUCH]
+    minutes = SPAN / 60.0  # per episode, both hands together
+    assert c["false_alarms_per_min"] == pytest.approx(len(runs) / minutes)
+    assert c["precision"] == pytest.approx(10 / 15)  # 10 true alarmed warnings, 5 false
+    assert c["median_lead_s"] == pytest.approx(0.5)
+    assert bench.scored_minutes(w)[0] == pytest.approx(minutes)
+
+
+def test_done_criteria_read_the_all_subset():
+    figs = _score(*_corpus(_perfect(0.5), np.random.default_rng(5)))
+    done = bench.done_criteria(figs)
+    assert len(done) == 4 and all(done.values())
+    late = bench.done_criteria(_score(*_corpus(_perfect(0.1), np.random.default_rng(6))))
+    assert not late["slip 0.5 s: touch median lead >= 0.2 s at precision >= 0.8"]
+
+
+def test_offline_rows_of_a_small_synthetic_corpus_score_every_detector():
+    from dtwm_data.synth import SynthConfig
+
+    models = bench.load_models("")  # the bundled checkpoint's touch detector and twin
+    w, events = bench.offline_rows(SynthConfig(episodes=3, seed=5, video=False), models, stride=6)
+    assert set(w.scores) == set(bench.DETECTORS) and len(w.t) > 0
+    assert np.isfinite(w.scores[TOUCH][:, :4]).all()
+    assert ((w.scores[TOUCH][:, :4] >= 0) & (w.scores[TOUCH][:, :4] <= 1)).all()
+    figs = _score(w, events, n_boot=20)
+    assert figs["n_episodes"] == 3 and "release" in figs

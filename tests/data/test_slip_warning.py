@@ -1,0 +1,163 @@
+"""The slip and release warning (dtwm_data.slip_warning, dtwm_data.slip_fit): events, features
+on series whose answers are known, the head-to-output step, the JSON document and the fit."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from dtwm_data import slip_fit as fit
+from dtwm_data import slip_warning as sw
+from dtwm_data.synth_events import ContactDynamics, simulate_events
+
+
+# ------------------------------------------------------------------------------ events
+def test_events_of_reads_every_let_go_and_its_cause_from_the_world():
+    rng = np.random.default_rng(4)
+    ev = simulate_events(rng, 900, ContactDynamics())
+    got = sw.events_of(ev)
+    want = [(c.release, c.outcome == "slip") for c in ev.cycles if c.release is not None]
+    assert [(e.frame, e.slip) for e in got] == want and len(got) >= 2
+    # the hand holds right up to the let-go and not on it
+    assert all(ev.phase[e.frame - 1] == 2 and ev.phase[e.frame] == 3 for e in got)
+
+
+def test_events_from_contact_ignore_flicker_and_know_no_cause():
+    c = np.zeros(40, bool)
+    c[5:15] = True   # let-go at 15
+    c[20:30] = True
+    c[31:40] = True  # a one-frame gap at 30: flicker, not a release
+    got = sw.events_from_contact(c, min_off=3)
+    assert [(e.frame, e.slip) for e in got] == [(15, None)]
+
+
+def test_next_event_frames():
+    events = [sw.HandEvent(10, False), sw.HandEvent(30, True)]
+    frames = np.array([0, 10, 12, 30, 31])
+    assert sw.next_event_frames(events, frames, False).tolist() == [10, 20, 18, np.inf, np.inf]
+    assert sw.next_event_frames(events, frames, True).tolist() == [30, 20, 18, np.inf, np.inf]
+    assert np.isnan(sw.next_event_frames([sw.HandEvent(5, None)], frames, True)).all()
+
+
+# ---------------------------------------------------------------------------- features
+def _named(values, names):
+    return dict(zip(names, values))
+
+
+def test_touch_features_of_a_steady_and_a_decaying_grip():
+    n = 13
+    area = np.full(n, 0.2)
+    contact = np.ones(n, bool)
+    steady = _named(sw.touch_features(np.full(n, 10.0), area, contact), sw.TOUCH_NAMES)
+    assert steady["in_contact"] == 1 and steady["contact_run"] == 1.0
+    assert steady["force_vs_peak"] == pytest.approx(10 / 10.05)
+    assert steady["log_slope"] == pytest.approx(0, abs=1e-12)
+    assert steady["log_ratio_12"] == pytest.approx(0, abs=1e-12) and steady["trend"] == 0
+    f = 1000.0 * np.exp(-0.04 * np.arange(n))  # a slipping grip: log-rate -0.04 per frame
+    decay = _named(sw.touch_features(f, area, contact), sw.TOUCH_NAMES)
+    assert decay["log_slope"] == pytest.approx(-0.04, rel=1e-3)
+    assert decay["log_curvature"] == pytest.approx(0, abs=1e-5)
+    assert decay["log_ratio_4"] == pytest.approx(-0.16, rel=1e-3)
+    assert decay["trend"] < 0 and decay["abs_trend"] == -decay["trend"]
+    contact[:9] = False  # touched 4 frames ago
+    assert _named(sw.touch_features(f, area, contact), sw.TOUCH_NAMES)["contact_run"] == 4 / 13
+    with pytest.raises(ValueError, match="touch_features needs matching"):
+        sw.touch_features(f[:12], area[:12], contact[:12])
+
+
+def _hand(n=13, step=(0.01, 0.0, 0.0)):
+    """A hand moving at a constant velocity, fingers at fixed offsets from the wrist."""
+    offsets = np.zeros((21, 3))
+    offsets[list(sw.KNUCKLES)] = [0.05, 0.0, 0.0]
+    offsets[list(sw.FINGERTIPS)] = [0.1, 0.0, 0.0]
+    path = np.arange(n)[:, None] * np.asarray(step)  # (n, 3)
+    return (path[:, None, :] + offsets[None] + [0.0, 0.0, 0.5]).astype(np.float64)
+
+
+def test_vision_features_of_a_hand_moving_steadily():
+    joints, valid = _hand(), np.ones(13, bool)
+    v = _named(sw.vision_features(joints, valid), sw.VISION_NAMES)
+    assert v["vx"] == pytest.approx(0.01) and v["vy"] == pytest.approx(0.0)
+    assert v["ax"] == pytest.approx(0.0, abs=1e-12) and v["speed_8"] == pytest.approx(0.01)
+    assert v["closure"] == pytest.approx(2.0) and v["detected"] == 1
+    valid[-2:] = False  # lost for the last two frames: the last detection is carried forward
+    joints[-2:] = np.nan
+    v2 = _named(sw.vision_features(joints, valid), sw.VISION_NAMES)
+    assert v2["detected"] == 0 and v2["x"] == pytest.approx(v["x"] - 0.02)
+    none = sw.vision_features(np.full((13, 21, 3), np.nan), np.zeros(13, bool))
+    assert (none == 0).all()
+
+
+# ----------------------------------------------------------------------------- outputs
+def test_warning_values_make_the_heads_consistent_and_time_the_event():
+    p = np.zeros((2, len(sw.HEADS)))
+    rel = [sw.HEADS.index(f"release_{h}") for h in sw.RELEASE_HORIZONS_S]
+    p[0, rel] = [0.8, 0.6, 0.9, 0.9, 0.9, 0.9]  # not monotone: 0.5 s is lifted to 0.8
+    p[0, sw.HEADS.index("slip_0.5")] = 0.95  # above the release: capped (a slip is a let-go)
+    out = sw.warning_values(p)
+    col = {name: i for i, name in enumerate(sw.OUTPUTS)}
+    assert out[0, col["release_p_0.5s"]] == 0.8 and out[0, col["slip_p_0.5s"]] == 0.8
+    # mass 0.8 in (0, 0.25], 0.1 in (0.5, 0.75]: mean given a let-go within 2 s
+    assert out[0, col["time_to_event_s"]] == pytest.approx((0.8 * 0.125 + 0.1 * 0.625) / 0.9)
+    assert np.isnan(out[1, col["time_to_event_s"]])  # nothing expected at all
+    rule = sw.contact_rule(np.array([True, False]))
+    assert rule[:, :4].tolist() == [[1, 1, 1, 1], [0, 0, 0, 0]] and np.isnan(rule[:, 4]).all()
+
+
+@pytest.fixture(scope="module")
+def small_fit():
+    samples = fit.synthetic_samples(episodes=12, seed=2, stride=6)
+    return samples, fit.fit_warning(samples, sw.TOUCH, fit.FitConfig(hidden=8, max_iter=30))
+
+
+def test_fit_learns_on_fitted_episodes_and_reports_on_held_out_ones(small_fit):
+    samples, model = small_fit
+    m = model.metrics
+    held = fit.heldout_rows(samples, 5)
+    assert m["n_heldout"] == held.sum() and m["n_fitted"] == (~held).sum() > 0
+    assert set(m["heldout_auc"]) == set(sw.HEADS)
+    assert set(model.thresholds) == set(sw.OUTPUTS[:4])
+    y = samples.targets()
+    assert ((y[:, sw.HEADS.index("slip_0.5")] <= y[:, sw.HEADS.index("release_0.5")])).all()
+    out = model.warn(samples.touch, samples.vision)
+    assert ((out[:, :4] >= 0) & (out[:, :4] <= 1)).all()
+
+
+def test_document_round_trip_and_errors_name_the_file(small_fit, tmp_path):
+    _, model = small_fit
+    path = model.save(tmp_path / sw.WARNING_FILES[sw.TOUCH])
+    back, err = sw.load_slip_warning(tmp_path)
+    assert err is None and back.thresholds == model.thresholds
+    x = np.random.default_rng(0).normal(size=(5, len(model.feature_names)))
+    np.testing.assert_allclose(back.head_proba(x), model.head_proba(x))
+    doc = json.loads(path.read_text())
+    doc["weights"][0][0][0] = float("nan")
+    path.write_text(json.dumps(doc))
+    assert sw.load_slip_warning(tmp_path)[0] is None
+    assert "weights[0] must be" in sw.load_slip_warning(tmp_path)[1]
+    none, err = sw.load_slip_warning(tmp_path, sw.VISION)
+    assert none is None and "slip_warning_vision.json" in err and "not found" in err
+
+
+def test_window_warning_is_unknown_without_a_model_and_bounded_with_the_bundled_one():
+    from dtwm_model.checkpoint import bundled_checkpoint
+
+    pressure = np.zeros((13, 2, 21, 21), np.float32)
+    joints = np.stack([_hand(), _hand()], 1)
+    valid = np.ones((13, 2), bool)
+    assert np.isnan(sw.window_warning(None, pressure, joints, valid)).all()
+    model, err = sw.load_slip_warning(bundled_checkpoint())
+    assert err is None, err
+    out = sw.window_warning(model, pressure, joints, valid)
+    assert out.shape == (2, 5) and ((out[:, :4] >= 0) & (out[:, :4] <= 1)).all()
+
+
+def test_operating_threshold_is_the_lowest_reaching_the_precision():
+    scores = np.array([0.9, 0.8, 0.7, 0.6, 0.5, 0.4])
+    labels = np.array([1, 1, 0, 1, 0, 0])
+    t, at = fit.operating_threshold(scores, labels, 0.75)
+    assert t == 0.6 and at["precision"] == 0.75 and at["recall"] == 1.0
+    t, at = fit.operating_threshold(scores, labels, 0.99)
+    assert t == 0.8 and at["precision"] == 1.0
