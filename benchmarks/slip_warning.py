@@ -290,6 +290,54 @@ def published_scores(planner) -> np.ndarray:
     return np.stack([getattr(planner, f) for f in WARNING_CHANNELS.values()], 1)
 
 
+MOTION_NAMES = ("shift_15", "shift_30", "drop_15", "drop_30", "visible_15", "visible_30")
+"""World-model features of a hand: how far its predicted centroid moves from the observed one
+by predicted frame 15 / 30 (normalised image units), how far down, and whether it is visible."""
+
+
+def predicted_motion(planner) -> np.ndarray:
+    """(2, 6) ``MOTION_NAMES`` per hand from a decoded planner message (0 where unknown)."""
+    out = np.zeros((2, len(MOTION_NAMES)))
+    if planner.visible is None or planner.observed_visible is None:
+        return out
+    for h in (0, 1):
+        for j, f in enumerate((15, 30)):
+            i = min(f, planner.num_frames) - 1
+            d = planner.centroids[i, h] - planner.observed_centroids[h]
+            if np.isfinite(d).all():
+                out[h, j], out[h, 2 + j] = np.linalg.norm(d), d[0]
+            out[h, 4 + j] = float(planner.visible[i, h])
+    return out
+
+
+def motion_gain(w: Warnings, motion: np.ndarray, events: dict, n_boot: int, seed: int = 0) -> dict:
+    """Does the world model's predicted hand motion add to a detector? Per detector and 0.5 s
+    kind: out-of-fold AUC (logistic, GroupKFold over episodes) of the detector's logit alone
+    and with the motion features, and the paired gain with a bootstrap interval."""
+    from dtwm_data.contact_stats import episode_bootstrap_weights, grouped_oof_proba
+
+    out = {}
+    groups = np.array([str(e) for e in w.episode])
+    rng = np.random.default_rng(seed)
+    for kind in KINDS:
+        y = event_labels(w, events, kind, 0.5)
+        if not np.isfinite(y).all() or y.all() or not y.any() or len(set(groups)) < 3:
+            continue
+        for det in (TOUCH, VISION):
+            p = np.clip(np.nan_to_num(w.scores[det][:, output_column(kind, 0.5)], nan=0.0), 1e-4, 1 - 1e-4)
+            logit = np.log(p / (1 - p))[:, None]
+            base = grouped_oof_proba(logit, y.astype(int), groups, n_splits=min(5, len(set(groups))))
+            both = grouped_oof_proba(np.concatenate([logit, motion], 1), y.astype(int), groups,
+                                     n_splits=min(5, len(set(groups))))
+            ones = np.ones((1, y.size))
+            a0, a1 = (float(weighted_auc(v, y, ones)[0]) for v in (base, both))
+            gain = np.concatenate([weighted_auc(both, y, wt) - weighted_auc(base, y, wt)
+                                   for wt in episode_bootstrap_weights(groups, n_boot, rng)])
+            out[f"{kind}_0.5/{det}"] = {"auc_alone": a0, "auc_with_motion": a1, "gain": a1 - a0,
+                                        "gain_ci": _interval(gain)}
+    return out
+
+
 def online_rows(recorded: list, content, models: dict) -> tuple[Warnings | None, dict]:
     """Warnings the node published for one episode (``RecordedPrediction``s), the baselines on
     the same windows, and how far the offline touch warning is from the published one."""
@@ -297,12 +345,13 @@ def online_rows(recorded: list, content, models: dict) -> tuple[Warnings | None,
     from dtwm_data.slip_warning import horizon_frames
 
     ts, T = content.ts, content.plan.num_frames
-    ks, pubs = [], []
+    ks, pubs, motion = [], [], []
     for rec in recorded:
         k = int(np.argmin(np.abs(ts - rec.t_k_ns / 1e9)))
         if keys.OBSERVED_K <= k < T - horizon_frames(LONGEST) - 1 and rec.planner is not None:
             ks.append(k)
             pubs.append(published_scores(rec.planner))
+            motion.append(predicted_motion(rec.planner))
     if not ks:
         return None, {}
     s = synthetic_content_samples(content, 1)
@@ -314,7 +363,8 @@ def online_rows(recorded: list, content, models: dict) -> tuple[Warnings | None,
     scores[TOUCH] = np.concatenate([np.stack([p[h] for p in pubs]) for h in (0, 1)])
     gap = np.abs(offline_touch - scores[TOUCH])[:, :4]
     agree = {"max_abs_diff": float(np.nanmax(gap)), "median_abs_diff": float(np.nanmedian(gap)),
-             "unknown_published": int(np.isnan(scores[TOUCH][:, 0]).sum())}
+             "unknown_published": int(np.isnan(scores[TOUCH][:, 0]).sum()),
+             "motion": np.concatenate([np.stack([m[h] for m in motion]) for h in (0, 1)])}
     return _as_warnings(s, scores, (ts[s.frame] - ts[0])), agree
 
 
@@ -338,7 +388,7 @@ def run_online(args, models: dict) -> tuple[Warnings, dict, dict]:
 
     deadline = time.monotonic() + args.timeout
     config = SynthConfig(episodes=args.episodes, seed=args.seed, frames=(args.frames, args.frames), video=False)
-    parts, events, agreement, node = [], {}, [], None
+    parts, events, agreement, motion, node = [], {}, [], [], None
     with tempfile.TemporaryDirectory(prefix="dtwm_slip_") as tmp:
         work = Path(args.work or tmp)
         bags = make_bags(work, args.episodes, args.frames, args.seed)
@@ -356,10 +406,12 @@ def run_online(args, models: dict) -> tuple[Warnings, dict, dict]:
                 _alive(node, log)
                 content = simulate_episode(plan, config)
                 w, agree = online_rows(done, content, models)
+                said = {k: v for k, v in agree.items() if k != "motion"}
                 print(f"{bag.name}: {len(done)} predictions, {0 if w is None else len(w.t) // 2} scored; "
-                      f"offline vs published touch warning {agree}", flush=True)
+                      f"offline vs published touch warning {said}", flush=True)
                 if w is not None:
                     parts.append(w)
+                    motion.append(agree.pop("motion"))
                     agreement.append(agree)
                     events.update(_content_events_at_ts(content))
         finally:
@@ -367,7 +419,9 @@ def run_online(args, models: dict) -> tuple[Warnings, dict, dict]:
             spinner.stop()
             recorder.destroy_node()
             rclpy.try_shutdown()
-    return _concat(parts), events, {"per_episode": agreement}
+    w = _concat(parts)
+    return w, events, {"agreement": agreement,
+                       "world_model_motion": motion_gain(w, np.concatenate(motion), events, args.n_boot)}
 
 
 # ------------------------------------------------------------------------------ report
@@ -403,6 +457,20 @@ def report(result: dict) -> str:
                                  f"{_fmt(d['median_lead_s'], d['median_lead_s_ci'], '+.2f')} | | |")
         lines.append("")
     return "\n".join(lines)
+
+
+def motion_report(result: dict) -> str:
+    """The online extras: offline-vs-published agreement and the world-model motion gain."""
+    gaps = [a["max_abs_diff"] for a in result["agreement"]]
+    lines = [f"Published touch warning vs the same detector on the episode's own window: max |diff| "
+             f"{max(gaps):.3f} over {len(gaps)} episodes (the node's window is built from the bag's "
+             "streams, aligned by stamp, joints gap-filled).", "",
+             "| detector, 0.5 s | AUC alone (out-of-fold) | with predicted hand motion | gain [95% CI] |",
+             "|---|---|---|---|"]
+    for name, m in result["world_model_motion"].items():
+        lines.append(f"| {name} | {m['auc_alone']:.3f} | {m['auc_with_motion']:.3f} | "
+                     f"{_fmt(m['gain'], m['gain_ci'], '+.3f')} |")
+    return "\n".join(lines) + "\n"
 
 
 def parse_args(argv=None):
@@ -457,6 +525,8 @@ def main(argv=None) -> int:
     result["done_criteria"] = done_criteria(result["subsets"]["all"])
     result["seconds"] = round(time.perf_counter() - t0, 1)
     text = report(result)
+    if "world_model_motion" in result:
+        text += "\n" + motion_report(result)
     print(text)
     for name, ok in result["done_criteria"].items():
         print(f"  {'met' if ok else 'NOT met'}: {name}")

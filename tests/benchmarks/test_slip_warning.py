@@ -124,3 +124,34 @@ def test_offline_rows_of_a_small_synthetic_corpus_score_every_detector():
     assert ((w.scores[TOUCH][:, :4] >= 0) & (w.scores[TOUCH][:, :4] <= 1)).all()
     figs = _score(w, events, n_boot=20)
     assert figs["n_episodes"] == 3 and "release" in figs
+    noise = np.random.default_rng(0).normal(size=(len(w.t), len(bench.MOTION_NAMES)))
+    gain = bench.motion_gain(w, noise, events, n_boot=20)
+    assert set(gain) <= {f"{k}_0.5/{d}" for k in bench.KINDS for d in (TOUCH, VISION)} and gain
+    for g in gain.values():
+        assert g["gain"] == pytest.approx(g["auc_with_motion"] - g["auc_alone"])
+
+
+def test_online_rows_pair_published_warnings_with_the_baselines_on_the_same_window():
+    from types import SimpleNamespace
+
+    from dtwm_data.slip_fit import synthetic_content_samples
+    from dtwm_data.synth import SynthConfig, plan_corpus, simulate_episode
+    from dtwm_msg_adapters.prediction import WARNING_CHANNELS
+
+    models = bench.load_models("")
+    config = SynthConfig(episodes=1, seed=5, frames=(200, 200), video=False)
+    content = simulate_episode(plan_corpus(config)[0], config)
+    s = synthetic_content_samples(content, 1)
+    touch = models[TOUCH].warn(s.touch, s.vision)
+    recs = []
+    for k in (20, 50, 80, 300):  # 300: past the episode, left out
+        rows = [int(np.flatnonzero((s.frame == k) & (s.hand == h))[0]) if k in s.frame else None
+                for h in (0, 1)]
+        vals = {f: np.array([touch[r, i] if r is not None else 0.0 for r in rows])
+                for i, f in enumerate(WARNING_CHANNELS.values())}
+        planner = SimpleNamespace(visible=None, observed_visible=None, **vals)
+        recs.append(SimpleNamespace(t_k_ns=int(round(content.ts[min(k, 199)] * 1e9)), planner=planner))
+    w, agree = bench.online_rows(recs, content, models)
+    assert len(w.t) == 2 * 3 and agree["max_abs_diff"] < 1e-9  # published == recomputed
+    assert agree["motion"].shape == (6, len(bench.MOTION_NAMES))
+    np.testing.assert_allclose(w.t[:3], (content.ts[[20, 50, 80]] - content.ts[0]))
