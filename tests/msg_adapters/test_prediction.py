@@ -177,3 +177,26 @@ def test_a_defined_value_that_is_not_finite_is_refused_before_a_message_exists(t
         match = r"debug/x at point 0 is inf"
     with pytest.raises(ValueError, match=match):
         pr.prediction_to_msg(pred, types=types)
+
+
+def test_slip_warning_channels_round_trip_and_say_unknown_as_minus_one(types):
+    from dtwm_msg_adapters.contact import WARNING_FIELDS, HandContact
+
+    warn = dict(slip_p_05=[0.7, np.nan], slip_p_10=[0.8, np.nan], release_p_05=[0.75, 0.0],
+                release_p_10=[0.9, 0.1], time_to_event_s=[0.35, np.nan])
+    msg = pr.prediction_to_msg(_pred(**warn), types=types)
+    col = {n: i for i, n in enumerate(msg.joint_names)}
+    p0 = as_float64(msg.points[0].positions)
+    assert p0[col["left/slip_p_0.5s"]] == 0.7 and p0[col["left/time_to_event_s"]] == 0.35
+    assert p0[col["right/slip_p_1.0s"]] == -1.0 and p0[col["right/time_to_event_s"]] == -1.0
+    assert np.isnan(as_float64(msg.points[1].positions)[col["left/slip_p_0.5s"]])  # point 0 only
+    back = pr.msg_to_prediction(msg)
+    for name, want in warn.items():
+        np.testing.assert_array_equal(getattr(back, name), want, err_msg=name)
+    assert back.contact("left").slip_p_05 == 0.7 and "left/slip_p_0.5s" not in back.extra
+    with pytest.raises(ValueError, match=r"PlannerPrediction.slip_p_05 must be in \[0, 1.0\]"):
+        _pred(slip_p_05=[1.5, 0.0])
+    with pytest.raises(ValueError, match=r"HandContact.time_to_event_s \(left\) must be >= 0"):
+        HandContact("left", True).with_warning([0.1, 0.2, 0.3, 0.4, -0.5])
+    rec = HandContact("left", True).with_warning([0.1, 0.2, 0.3, 0.4, 0.5])
+    assert [getattr(rec, f) for f in WARNING_FIELDS] == [0.1, 0.2, 0.3, 0.4, 0.5]
