@@ -535,6 +535,11 @@ def main(argv=None) -> int:
         (args.out / "summary.json").write_text(json.dumps(result, indent=1, default=str) + "\n")
         cmd = "python benchmarks/slip_warning.py " + " ".join(sys.argv[1:] if argv is None else argv)
         (args.out / "summary.md").write_text(f"`{cmd}`\n\n{text}\n")
+        if args.mode == "online":  # the scored rows, so the warnings can be rescored offline
+            np.savez_compressed(args.out / "warnings.npz", episode=w.episode.astype(str), hand=w.hand,
+                                t=w.t, in_contact=w.in_contact, **{f"score_{d}": v for d, v in w.scores.items()})
+            (args.out / "events.json").write_text(json.dumps(
+                [[str(e), h, ev] for (e, h), ev in sorted(events.items(), key=str)]) + "\n")
         print(f"wrote {args.out}")
     return 0
 

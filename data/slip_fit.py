@@ -157,18 +157,23 @@ def heldout_rows(samples: WarningSamples, holdout: int) -> np.ndarray:
 
 
 def operating_threshold(scores: np.ndarray, labels: np.ndarray, target: float) -> tuple[float, dict]:
-    """The lowest threshold whose alarms (score >= it) have precision >= ``target``; without
-    one, the threshold of the highest precision. Returns it and its precision / recall."""
+    """The lowest threshold whose alarms (score >= it) have precision >= ``target``; a detector
+    that never reaches it gets the threshold of its best F1 instead (the highest precision
+    would rest on a handful of alarms). Returns it and its precision / recall."""
     order = np.argsort(-scores, kind="stable")
     s, y = scores[order], labels[order].astype(np.float64)
     tp = np.cumsum(y)
     prec = tp / np.arange(1, len(y) + 1)
+    rec = tp / max(y.sum(), 1.0)
     last = np.r_[s[1:] != s[:-1], True]  # a threshold covers a whole tie group
     ok = np.flatnonzero(last & (prec >= target))
-    i = int(ok[-1]) if ok.size else int(np.flatnonzero(last)[np.argmax(prec[last])])
-    rule = "lowest with precision >= target" if ok.size else "highest precision (target not reached)"
-    return float(s[i]), {"precision": float(prec[i]), "recall": float(tp[i] / max(y.sum(), 1.0)),
-                         "rule": rule}
+    if ok.size:
+        i, rule = int(ok[-1]), "lowest with precision >= target"
+    else:
+        with np.errstate(invalid="ignore", divide="ignore"):
+            f1 = np.where(last, np.nan_to_num(2 * prec * rec / (prec + rec)), -1.0)
+        i, rule = int(np.argmax(f1)), "best F1 (target precision not reached)"
+    return float(s[i]), {"precision": float(prec[i]), "recall": float(rec[i]), "rule": rule}
 
 
 def fit_warning(samples: WarningSamples, inputs: str, config: FitConfig | None = None) -> SlipWarning:

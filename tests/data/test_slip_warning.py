@@ -161,3 +161,6 @@ def test_operating_threshold_is_the_lowest_reaching_the_precision():
     assert t == 0.6 and at["precision"] == 0.75 and at["recall"] == 1.0
     t, at = fit.operating_threshold(scores, labels, 0.99)
     assert t == 0.8 and at["precision"] == 1.0
+    noisy = np.array([0, 1, 1, 0, 1, 0])  # precision never reaches 0.9: the best F1 instead
+    t, at = fit.operating_threshold(scores, noisy, 0.9)
+    assert t == 0.5 and at["recall"] == 1.0 and at["rule"].startswith("best F1")
