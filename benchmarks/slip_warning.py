@@ -15,7 +15,10 @@ whenever in contact). The touch warning is recomputed offline on that window too
 it is from the published one is printed (how faithful the offline window is to the node's).
 
 ``offline``: the same scoring on every window (every ``--stride`` frames) of the held-out
-episodes, with no node: many more windows, so tighter intervals; no ROS needed.
+episodes, with no node: many more windows, so tighter intervals; no ROS needed. ``corpus``:
+the same on recorded episode folders (``--corpus``, e.g. EgoTouch), the events read from the
+contact series as the paper's appendix does (a let-go = contact lost for 3 frames; no slip is
+known there, so only releases are scored).
 
 For each event kind (slip, release) and horizon (0.5 s, 1.0 s), per detector: ROC AUC over the
 warnings; precision and recall at the detector's operating threshold (chosen on its fit
@@ -200,7 +203,7 @@ def score_warnings(w: Warnings, events: dict, thresholds: dict, n_boot: int = 20
         for h in WARN_HORIZONS_S:
             y = event_labels(w, events, kind, h)
             known = np.isfinite(y)
-            if not known.any():
+            if not np.nansum(y):  # nothing to foresee: unknown (EgoTouch slips) or no event
                 continue
             ws, y = w.subset(known), y[known]
             col, cell = output_column(kind, h), {"n": int(y.size), "positives": int(y.sum())}
@@ -273,6 +276,31 @@ def offline_rows(config, models: dict, stride: int) -> tuple[Warnings, dict]:
             continue
         events.update(episode_events(content))
         parts.append(_as_warnings(s, _baseline_scores(s, models), s.frame / keys.FPS))
+    return _concat(parts), events
+
+
+def corpus_rows(folders: list[Path], models: dict, stride: int) -> tuple[Warnings, dict]:
+    """Every window of recorded episode folders (EgoTouch, or a synthetic corpus read as one):
+    the events are the let-gos of the contact series (``events_from_contact``, as the paper's
+    appendix reads releases), whose cause is unknown, so only releases are scored."""
+    from dtwm_data.channels import pressure_contact
+    from dtwm_data.episode import read_episode
+    from dtwm_data.slip_fit import episode_samples, window_ends
+    from dtwm_data.slip_warning import events_from_contact
+
+    parts, events = [], {}
+    for folder in folders:
+        ep = read_episode(folder, check_video=False, load_raw=False, require_video=False)
+        ends = window_ends(ep.num_frames, stride)
+        if ends.size == 0:
+            continue
+        contact = pressure_contact(ep.pressure).in_contact  # (T, 2)
+        lets = {hand: events_from_contact(contact[:, h]) for h, hand in enumerate(keys.HANDS)}
+        s = episode_samples(ep.pressure, ep.joints, ep.joints_valid, lets, str(folder), ends)
+        t0 = ep.ts[0]
+        events.update({(str(folder), h): [(ep.ts[e.frame] - t0, None) for e in lets[hand]]
+                       for h, hand in enumerate(keys.HANDS)})
+        parts.append(_as_warnings(s, _baseline_scores(s, models), ep.ts[s.frame] - t0))
     return _concat(parts), events
 
 
@@ -475,7 +503,9 @@ def motion_report(result: dict) -> str:
 
 def parse_args(argv=None):
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    p.add_argument("--mode", choices=("online", "offline"), default="online")
+    p.add_argument("--mode", choices=("online", "offline", "corpus"), default="online",
+                   help="corpus: the episode folders of --corpus (releases from the contact series)")
+    p.add_argument("--corpus", type=Path, nargs="*", default=[], help="corpus mode: episode folders")
     p.add_argument("--checkpoint", default="", help="checkpoint folder (default: bundled)")
     p.add_argument("--episodes", type=int, default=6, help="held-out synthetic episodes")
     p.add_argument("--frames", type=int, default=600, help="frames per episode (online)")
@@ -513,6 +543,8 @@ def main(argv=None) -> int:
     if args.mode == "offline":
         w, events = offline_rows(SynthConfig(episodes=args.episodes, seed=args.seed, video=False),
                                  models, args.stride)
+    elif args.mode == "corpus":
+        w, events = corpus_rows(list(args.corpus), models, args.stride)
     else:
         w, events, extra = run_online(args, models)
     thresholds = {d: models[d].thresholds for d in (TOUCH, VISION)}

@@ -155,3 +155,22 @@ def test_online_rows_pair_published_warnings_with_the_baselines_on_the_same_wind
     assert len(w.t) == 2 * 3 and agree["max_abs_diff"] < 1e-9  # published == recomputed
     assert agree["motion"].shape == (6, len(bench.MOTION_NAMES))
     np.testing.assert_allclose(w.t[:3], (content.ts[[20, 50, 80]] - content.ts[0]))
+
+
+def test_corpus_rows_read_releases_from_the_contact_series(tmp_path):
+    from dtwm_data.synth import SynthConfig, plan_corpus, simulate_episode, synthesize_corpus
+
+    config = SynthConfig(episodes=2, seed=5, frames=(240, 240), video=False)
+    folders = synthesize_corpus(tmp_path / "corpus", config=config)
+    w, events = bench.corpus_rows(folders, bench.load_models(""), stride=6)
+    assert set(w.episode.tolist()) == {str(f) for f in folders}
+    # the contact series' let-gos are the world's, seen once the let-go ramp has emptied the grid
+    for plan, folder in zip(plan_corpus(config), folders):
+        truth = bench.episode_events(simulate_episode(plan, config))
+        for h in (0, 1):
+            got = [t for t, slip in events[(str(folder), h)]]
+            want = [t for t, _ in truth[(plan.index, h)]]
+            assert all(slip is None for _, slip in events[(str(folder), h)])
+            assert len(got) == len(want) and np.allclose(got, want, atol=3.5 / 30)
+    figs = _score(w, events, n_boot=20)
+    assert "slip" not in figs and "release" in figs  # no slip is known from contact alone
