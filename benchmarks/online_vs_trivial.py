@@ -126,11 +126,12 @@ def wait_until_loaded(recorder, node, log: Path, deadline: float) -> None:
         time.sleep(0.2)
 
 
-def play(bag: Path, recorder, deadline: float, settle_s: float) -> list:
-    """Replay one bag; return the complete predictions it produced once ``settle_s`` passed
-    without a new predicted frame (the recorder is then emptied: episodes share stamps)."""
+def play(bag: Path, recorder, deadline: float, settle_s: float, rate: float = 1.0) -> list:
+    """Replay one bag (at ``rate`` times real time); return the complete predictions it
+    produced once ``settle_s`` passed without a new predicted frame (the recorder is then
+    emptied: episodes share stamps)."""
     replay = subprocess.run([sys.executable, "-m", "dtwm_ros.replay_node", str(bag),
-                             "--wait-for-subscribers", "10", "--delay", "0.5"],
+                             "--wait-for-subscribers", "10", "--delay", "0.5", "--rate", str(rate)],
                             capture_output=True, text=True, timeout=max(10.0, deadline - time.monotonic()))
     if replay.returncode != 0:
         raise RuntimeError(f"replay of {bag} failed:\n{replay.stdout}{replay.stderr}")

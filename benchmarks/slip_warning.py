@@ -373,13 +373,14 @@ def online_rows(recorded: list, content, models: dict) -> tuple[Warnings | None,
     from dtwm_data.slip_warning import horizon_frames
 
     ts, T = content.ts, content.plan.num_frames
-    ks, pubs, motion = [], [], []
+    ks, pubs, motion, gaps = [], [], [], []
     for rec in recorded:
         k = int(np.argmin(np.abs(ts - rec.t_k_ns / 1e9)))
         if keys.OBSERVED_K <= k < T - horizon_frames(LONGEST) - 1 and rec.planner is not None:
             ks.append(k)
             pubs.append(published_scores(rec.planner))
             motion.append(predicted_motion(rec.planner))
+            gaps.append(np.asarray(getattr(rec.planner, "pressure_missing", np.zeros(2))) > 0)
     if not ks:
         return None, {}
     s = synthetic_content_samples(content, 1)
@@ -389,8 +390,13 @@ def online_rows(recorded: list, content, models: dict) -> tuple[Warnings | None,
     scores = _baseline_scores(s, models)
     offline_touch = scores[TOUCH]
     scores[TOUCH] = np.concatenate([np.stack([p[h] for p in pubs]) for h in (0, 1)])
-    gap = np.abs(offline_touch - scores[TOUCH])[:, :4]
+    scores["touch_offline"] = offline_touch  # kept beside the published one (saved, not scored)
+    gap = np.abs(offline_touch - scores[TOUCH])[:, :4].max(1)
+    missing = np.concatenate([np.array([g[h] for g in gaps]) for h in (0, 1)])
+    clean = gap[~missing]
     agree = {"max_abs_diff": float(np.nanmax(gap)), "median_abs_diff": float(np.nanmedian(gap)),
+             "windows_missing_pressure": int(missing.sum()),
+             "max_abs_diff_complete_windows": float(np.nanmax(clean)) if clean.size else float("nan"),
              "unknown_published": int(np.isnan(scores[TOUCH][:, 0]).sum()),
              "motion": np.concatenate([np.stack([m[h] for m in motion]) for h in (0, 1)])}
     return _as_warnings(s, scores, (ts[s.frame] - ts[0])), agree
@@ -430,7 +436,7 @@ def run_online(args, models: dict) -> tuple[Warnings, dict, dict]:
             node = start_predictor(args.checkpoint, args.prediction_period, log)
             wait_until_loaded(recorder, node, log, deadline)
             for plan, (_, bag) in zip(plan_corpus(config), bags):
-                done = play(bag, recorder, deadline, args.settle)
+                done = play(bag, recorder, deadline, args.settle, args.rate)
                 _alive(node, log)
                 content = simulate_episode(plan, config)
                 w, agree = online_rows(done, content, models)
@@ -489,10 +495,14 @@ def report(result: dict) -> str:
 
 def motion_report(result: dict) -> str:
     """The online extras: offline-vs-published agreement and the world-model motion gain."""
-    gaps = [a["max_abs_diff"] for a in result["agreement"]]
+    agree = result["agreement"]
+    clean = [a["max_abs_diff_complete_windows"] for a in agree]
     lines = [f"Published touch warning vs the same detector on the episode's own window: max |diff| "
-             f"{max(gaps):.3f} over {len(gaps)} episodes (the node's window is built from the bag's "
-             "streams, aligned by stamp, joints gap-filled).", "",
+             f"{max(a['max_abs_diff'] for a in agree):.3f} over {len(agree)} episodes, "
+             f"{np.nanmax(clean) if np.isfinite(clean).any() else float('nan'):.3f} over the windows "
+             f"the node had every pressure reading of ({sum(a['windows_missing_pressure'] for a in agree)} "
+             "hand-windows lacked some: the node fills them with zeros; it also gap-fills the "
+             "joints inside its window).", "",
              "| detector, 0.5 s | AUC alone (out-of-fold) | with predicted hand motion | gain [95% CI] |",
              "|---|---|---|---|"]
     for name, m in result["world_model_motion"].items():
@@ -512,6 +522,8 @@ def parse_args(argv=None):
     p.add_argument("--seed", type=int, default=1, help="corpus seed (the bundled warning: fitted on 0)")
     p.add_argument("--stride", type=int, default=3, help="offline: frames between scored windows")
     p.add_argument("--prediction-period", type=float, default=0.5, help="online: node parameter (s)")
+    p.add_argument("--rate", type=float, default=1.0,
+                   help="online: replay speed; < 1 gives a slow CPU time to predict every period")
     p.add_argument("--settle", type=float, default=15.0, help="online: quiet seconds after a bag")
     p.add_argument("--timeout", type=float, default=1800.0)
     p.add_argument("--work", type=Path, default=None, help="online: corpus / bag folder")

@@ -354,14 +354,18 @@ def load_slip_warning(folder: str | Path, inputs: str = TOUCH) -> tuple[SlipWarn
 
 
 def window_warning(model: SlipWarning | None, pressure: np.ndarray, joints: np.ndarray,
-                   joints_valid: np.ndarray) -> np.ndarray:
-    """(2, 5) ``OUTPUTS`` per hand of an observed window; all NaN (unknown) without a model or
-    where a feature is not finite."""
+                   joints_valid: np.ndarray, pressure_missing: np.ndarray | None = None) -> np.ndarray:
+    """(2, 5) ``OUTPUTS`` per hand of an observed window; all NaN (unknown) without a model,
+    where a feature is not finite, and for a touch detector where some observed frame had no
+    pressure reading (``pressure_missing`` (13, 2)): the window holds zeros there, which read
+    as a let-go that did not happen (a starved node emits windows whose last readings are late)."""
     if model is None:
         return np.full((2, len(OUTPUTS)), np.nan)
     touch, vision, _ = window_features(pressure, joints, joints_valid)
     out = model.warn(touch, vision)
     bad = ~np.isfinite(model.design(touch, vision)).all(-1)
+    if pressure_missing is not None and model.inputs == TOUCH:
+        bad |= np.asarray(pressure_missing, bool).any(0)
     out[bad] = np.nan
     return out
 

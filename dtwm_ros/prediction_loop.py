@@ -125,7 +125,8 @@ def contact_records(window, release_models: dict, release_errors: dict | None = 
     if slip_warning is not None:  # the slip and release warning (issue #30); unknown hands stay NaN
         from dtwm_data.slip_warning import window_warning
 
-        warn = window_warning(slip_warning, window.pressure, window.joints, window.joints_valid)
+        warn = window_warning(slip_warning, window.pressure, window.joints, window.joints_valid,
+                              window.pressure_missing)
         records = [r if r.in_contact is None else r.with_warning(w) for r, w in zip(records, warn)]
     return tuple(records), problems
 

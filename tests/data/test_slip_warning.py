@@ -152,6 +152,10 @@ def test_window_warning_is_unknown_without_a_model_and_bounded_with_the_bundled_
     assert err is None, err
     out = sw.window_warning(model, pressure, joints, valid)
     assert out.shape == (2, 5) and ((out[:, :4] >= 0) & (out[:, :4] <= 1)).all()
+    missing = np.zeros((13, 2), bool)
+    missing[-1, 1] = True  # the right glove's last reading never came: its zeros are no let-go
+    out = sw.window_warning(model, pressure, joints, valid, missing)
+    assert np.isfinite(out[0, :4]).all() and np.isnan(out[1]).all()
 
 
 def test_operating_threshold_is_the_lowest_reaching_the_precision():
