@@ -14,6 +14,7 @@ checkpoint folder (``slip_warning.WARNING_FILES``) beside the release predictors
 from __future__ import annotations
 
 import argparse
+import zlib
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -152,7 +153,8 @@ class FitConfig(ConfigBase):
 
 def heldout_rows(samples: WarningSamples, holdout: int) -> np.ndarray:
     """(N,) bool: the row's episode is held out (episode ids hashed to integers if needed)."""
-    ids = np.array([e if isinstance(e, (int, np.integer)) else abs(hash(str(e))) for e in samples.episode])
+    ids = np.array([e if isinstance(e, (int, np.integer)) else zlib.crc32(str(e).encode())
+                    for e in samples.episode])  # crc32: stable across processes, unlike hash()
     return ids % holdout == 0
 
 
