@@ -21,7 +21,13 @@
   <exec_depend>visualization_msgs</exec_depend>
   <exec_depend>lifecycle_msgs</exec_depend>
 
-  <!-- Python libraries with a rosdep key (rosdistro rosdep/python.yaml) -->
+  <!-- launch/predictor.launch.py -->
+  <exec_depend>launch</exec_depend>
+  <exec_depend>launch_ros</exec_depend>
+  <exec_depend>ros2launch</exec_depend>
+
+  <!-- Python libraries with a rosdep key, checked against ros/rosdistro rosdep/python.yaml
+       (commit 8468e88, 2026-08-22). apt keys: -->
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-opencv</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
@@ -29,9 +35,16 @@
   <exec_depend>python3-sklearn</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-tqdm</exec_depend>
-  <!-- No rosdep key (or none recent enough): pip-installed from requirements.txt, see the
-       README's colcon route: torch, torchvision, diffusers, transformers, peft, accelerate,
-       safetensors, sentencepiece, rosbags, lpips. -->
+  <!-- pip keys (rosdep runs pip for them): torch + torchvision (python3-pytorch-pip; the apt
+       key python3-torch gives Ubuntu 24.04's torch 2.1, older than the model code needs),
+       transformers, rosbags. -->
+  <exec_depend>python3-pytorch-pip</exec_depend>
+  <exec_depend>python3-transformers-pip</exec_depend>
+  <exec_depend>python3-rosbags-pip</exec_depend>
+  <!-- No rosdep key at that commit (neither python3-NAME nor python3-NAME-pip): pip-installed
+       from requirements-colcon.txt, see the README's colcon route: diffusers, peft,
+       accelerate, safetensors, sentencepiece, lpips. Optional, from
+       requirements-foxglove.txt: foxglove-sdk (the foxglove_bridge executable). -->
 
   <test_depend>python3-pytest</test_depend>
   <!-- the reference the SSIM is tested against -->

@@ -45,8 +45,14 @@ def _packages():
 
 
 def _package_dir():
-    dirs = dict(FOLDERS)
+    """Only the renamed folders: an identity entry ('dtwm_ros' -> 'dtwm_ros') is what setuptools
+    assumes anyway, and colcon's ``--symlink-install`` refuses a package_dir value that is also
+    a key ("The package_dir contains a mapping from 'dtwm_ros' to 'dtwm_ros' ...")."""
+    dirs = {}
     for name, folder in FOLDERS.items():
+        if name == folder:
+            continue
+        dirs[name] = folder
         for sub in find_packages(folder):
             dirs[f"{name}.{sub}"] = os.path.join(folder, *sub.split("."))
     return dirs

@@ -21,8 +21,10 @@
     sync_tolerance: 0.0         # s; 0 = half the observed frame period
     prediction_period: 1.0      # s of stamp time between prediction starts
     task: ""                    # fallback when nothing is published on `task`
-    camera_reliability: reliable   # reliable or best_effort (see README: QoS)
+    camera_qos: parameters      # parameters (the two below) or sensor_data (best effort, keep last 5)
+    camera_reliability: reliable   # reliable or best_effort (see README: cameras)
     camera_depth: 5             # camera keep-last depth
+    camera_transport: raw       # raw (camera/image_raw) or compressed (camera/image_raw/compressed, jpeg/png)
     seed: 0
     autostart: true             # configure + activate at start (false: wait for ~/change_state)
     frames_mode: burst          # burst (planners) or paced (one camera period apart, viewers)

@@ -27,6 +27,7 @@ from typing import Any, Callable
 import numpy as np
 
 from dtwm_msg_adapters import contract as C
+from dtwm_msg_adapters.camera_info import Intrinsics, camera_info_msg, scaled
 from dtwm_data.hand_track import track_hands
 from dtwm_data.skeleton import skeleton_centroids
 from dtwm_msg_adapters.image import rgb_to_image
@@ -60,6 +61,9 @@ class OutputBatch:
     """Observed camera frame period, seconds (the pacer's interval)."""
     spread: SpreadOutputs = field(default_factory=SpreadOutputs)
     """Spread image and summary of a multi-sample prediction (``dtwm_ros.spread_outputs``)."""
+    camera_infos: list = field(default_factory=list)
+    """sensor_msgs/CameraInfo per predicted frame (same stamps), the camera's scaled to the
+    predicted size; empty while no CameraInfo was received."""
 
 
 def _observed_centroids(window, hw: tuple[int, int]) -> tuple[np.ndarray, np.ndarray]:
@@ -69,15 +73,17 @@ def _observed_centroids(window, hw: tuple[int, int]) -> tuple[np.ndarray, np.nda
     return start[0], start_valid[0]
 
 
-def build_outputs(result, types: MessageTypes) -> OutputBatch:
-    """All messages of ``result``; raises (ValueError ...) before anything is published."""
+def build_outputs(result, types: MessageTypes, frame_id: str = C.CAMERA_FRAME_ID,
+                  intrinsics: Intrinsics | None = None) -> OutputBatch:
+    """All messages of ``result`` in ``frame_id`` (the input camera's); raises (ValueError ...)
+    before anything is published. ``intrinsics``: the camera's, for the CameraInfo."""
     window, frames = result.window, result.frames
     hw = frames.shape[1:3]
     start, start_valid = _observed_centroids(window, hw)
     centroids, visible = track_hands(frames, start, start_valid)
     t_k_ns = sec_to_ns(window.t_K)
     spread = spread_outputs(getattr(result, "samples", None), start, start_valid,
-                            ns_to_stamp(t_k_ns, types), types)
+                            ns_to_stamp(t_k_ns, types), types, frame_id)
     pred = PlannerPrediction(
         stamp=window.t_K, period=window.period, num_frames=len(frames), visible=visible,
         centroids=centroids, observed_visible=start_valid, observed_centroids=start,
@@ -89,22 +95,27 @@ def build_outputs(result, types: MessageTypes) -> OutputBatch:
     offsets = frame_offsets_ns(window.period, len(frames))
     period_ns = int(round(window.period * 1e9))
     in_contact = [c.in_contact for c in result.contacts]
-    frame_msgs, overlays = [], []
+    predicted_cam = None if intrinsics is None else scaled(intrinsics, hw)
+    frame_msgs, overlays, infos = [], [], []
     for i, (frame, off) in enumerate(zip(frames, offsets)):
         stamp = ns_to_stamp(t_k_ns + int(off), types)
         frame_msgs.append(rgb_to_image(np.ascontiguousarray(frame), "rgb8", types=types,
-                                       stamp=stamp, frame_id=C.CAMERA_FRAME_ID))
-        overlays.append(hand_markers(types=types, stamp=stamp, frame_id=C.CAMERA_FRAME_ID,
+                                       stamp=stamp, frame_id=frame_id))
+        if predicted_cam is not None:
+            infos.append(camera_info_msg(predicted_cam, types=types, stamp=stamp,
+                                         frame_id=frame_id))
+        overlays.append(hand_markers(types=types, stamp=stamp, frame_id=frame_id,
                                      hw=hw, centroids=pred.centroids[i], visible=visible[i],
                                      in_contact=in_contact, lifetime_ns=period_ns))
     camera = hand_markers(types=types, stamp=ns_to_stamp(t_k_ns, types),
-                          frame_id=C.CAMERA_FRAME_ID, hw=window.frames.shape[1:3],
+                          frame_id=frame_id, hw=window.frames.shape[1:3],
                           centroids=pred.observed_centroids, visible=start_valid,
                           in_contact=in_contact, lifetime_ns=period_ns * max(len(frames), 1),
                           trails=pred.centroids, trails_visible=visible)
     return OutputBatch(frames=frame_msgs, frame_overlays=overlays,
                        planner=prediction_to_msg(pred, types=types), camera_overlay=camera,
-                       prediction=pred, period=window.period, spread=spread)
+                       prediction=pred, period=window.period, spread=spread,
+                       camera_infos=infos)
 
 
 class FramePacer:

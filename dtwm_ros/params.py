@@ -72,13 +72,21 @@ PARAMS: tuple[ParamSpec, ...] = (
     ParamSpec("task", "", "task name or instruction used until one arrives on `task` (at most "
               f"{keys.MAX_TASK_CHARS} characters, the prompt encoder's cap)",
               max_length=keys.MAX_TASK_CHARS),
-    ParamSpec("camera_reliability", "reliable", "camera subscription reliability (reliable: "
-              "lossless from reliable publishers such as ros2 bag play and most drivers; "
-              "best_effort: also connects to best-effort publishers, but Fast DDS drops fragments "
-              "of large frames)", choices=("best_effort", "reliable"), read_only=True),
-    ParamSpec("camera_depth", 5, "camera subscription queue depth (keep last N); 1 is the "
-              "sensor-data convention but loses frames whenever the executor is one period late, "
-              "and a window needs 13 consecutive frames", 1, 100, read_only=True),
+    ParamSpec("camera_qos", "parameters", "camera subscription QoS: parameters (reliability "
+              "camera_reliability, keep last camera_depth, volatile) or sensor_data (rclpy's "
+              "qos_profile_sensor_data: best effort, keep last 5, volatile; for a best-effort "
+              "driver run with config/fastdds_camera.xml, see the README)",
+              choices=("parameters", "sensor_data"), read_only=True),
+    ParamSpec("camera_reliability", "reliable", "camera subscription reliability with "
+              "camera_qos parameters (reliable: lossless from reliable publishers such as ros2 "
+              "bag play; best_effort: also connects to best-effort publishers)",
+              choices=("best_effort", "reliable"), read_only=True),
+    ParamSpec("camera_depth", 5, "camera subscription queue depth with camera_qos parameters "
+              "(keep last N); 1 loses frames whenever the executor is one period late, and a "
+              "window needs 13 consecutive frames", 1, 100, read_only=True),
+    ParamSpec("camera_transport", "raw", "raw: sensor_msgs/Image on camera/image_raw; "
+              "compressed: sensor_msgs/CompressedImage (jpeg/png) on camera/image_raw/compressed",
+              choices=("raw", "compressed"), read_only=True),
     ParamSpec("seed", 0, "random seed of the sampler's initial noise (per prediction)", 0,
               2**31 - 1),
     ParamSpec("autostart", True, "configure and activate at start-up (no lifecycle manager "

@@ -1,8 +1,8 @@
 """A subscriber to the predictor's outputs that groups them per prediction (demo and tests).
 
 Frames on ``dtwm/predicted_frames`` (and their overlay markers) carry stamps
-``t_K + i * period``; the planner message and the per-prediction diagnostics are stamped
-``t_K``. The recorder keys everything by ``t_K`` (in integer nanoseconds) and matches frames to
+``t_K + i * period``; the planner message is stamped ``t_K`` and the per-prediction
+diagnostics array names it in its predictor status' ``t_K`` value. The recorder keys everything by ``t_K`` (in integer nanoseconds) and matches frames to
 predictions through the planner message's frame offsets, so a consumer never has to guess which
 frame belongs to which prediction. Diagnostics are kept per task (``left hand``, ``right hand``,
 ``predictor``) of one predictor node (``node_fqn``; default: the first one heard).
@@ -112,7 +112,10 @@ class PredictionRecorder(Node):
                 return
             tasks = by_task(statuses, self.node_fqn)
             self.status_only.append(tasks)
-            self.diag_by_stamp[stamp_to_ns(msg.header.stamp)] = tasks
+            t_k = tasks.get(C.DIAG_TASK_PREDICTOR)
+            t_k = None if t_k is None else t_k.values.get(C.DIAG_KEY_T_K)
+            if t_k is not None:  # a per-prediction array (the 1 Hz ones match nothing)
+                self.diag_by_stamp[int(t_k)] = tasks
             while len(self.diag_by_stamp) > STATUS_HISTORY:  # the 1 Hz arrays match nothing
                 self.diag_by_stamp.pop(next(iter(self.diag_by_stamp)))
             self._match_frames()

@@ -20,6 +20,7 @@ import time
 
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
+from rclpy.clock import Clock, ClockType
 from rclpy.executors import MultiThreadedExecutor
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 from rclpy.parameter import Parameter
@@ -29,6 +30,7 @@ from diagnostic_msgs.msg import DiagnosticArray
 from dtwm_data.window import StreamWindow, WindowConfig
 from dtwm_msg_adapters import contract as C
 from dtwm_msg_adapters import types as msg_types
+from dtwm_msg_adapters.types import sec_to_ns
 
 from . import params as P
 from . import self_eval_node as SE
@@ -70,6 +72,9 @@ class PredictorNode(LifecycleNode):
         self.subs: list = []
         self.resolved_topics: dict[str, str] = {}
         self.pacer: FramePacer | None = None
+        self.camera_frame_id = C.CAMERA_FRAME_ID  # the input camera's, once a frame names one
+        self.camera_hw: tuple[int, int] | None = None
+        self.camera_intrinsics = None  # dtwm_msg_adapters.camera_info.Intrinsics
         self.loop = PredictionLoop(self._load_model, self._loop_options(), self._publish_result,
                                    self._prediction_failed, self.get_logger().info)
         # Ctrl-C shuts the context down before teardown begins: stop the loop then, not only
@@ -79,8 +84,11 @@ class PredictorNode(LifecycleNode):
         self.inputs_group = MutuallyExclusiveCallbackGroup()
         # Published in every lifecycle state, so a plain publisher, not a lifecycle one.
         self.pub_diag = self.create_publisher(DiagnosticArray, C.TOPIC_DIAGNOSTICS, 10)
+        # A steady clock: under use_sim_time a ROS-time timer stops while no /clock is published
+        # (before a bag starts, after it ends), and the contract wants 1 Hz at all times.
         self.create_timer(DIAGNOSTICS_PERIOD_S, self._tick,
-                          callback_group=MutuallyExclusiveCallbackGroup())
+                          callback_group=MutuallyExclusiveCallbackGroup(),
+                          clock=Clock(clock_type=ClockType.STEADY_TIME))
         if self.cfg["autostart"]:
             # its own group: ~/get_state (default group) answers "configuring" during the load
             self._autostart = self.create_timer(0.0, self._start,
@@ -227,19 +235,23 @@ class PredictorNode(LifecycleNode):
         if self.lifecycle != "active":
             return
         t0 = time.perf_counter()
-        batch = build_outputs(result, self.types)
+        batch = build_outputs(result, self.types, self.camera_frame_id, self.camera_intrinsics)
         t1 = time.perf_counter()
         result.timings["outputs"] = t1 - t0
         pub = self.pub
         if self.cfg["frames_mode"] == "paced":
             def release(i: int) -> None:
                 pub["frames"].publish(batch.frames[i])
+                if batch.camera_infos:
+                    pub["camera_info"].publish(batch.camera_infos[i])
                 for m in batch.frame_overlays[i]:
                     pub["overlay"].publish(m)
             self.pacer.schedule(release, len(batch.frames), batch.period)
         else:
-            for frame, markers in zip(batch.frames, batch.frame_overlays):
+            for i, (frame, markers) in enumerate(zip(batch.frames, batch.frame_overlays)):
                 pub["frames"].publish(frame)
+                if batch.camera_infos:
+                    pub["camera_info"].publish(batch.camera_infos[i])
                 for m in markers:
                     pub["overlay"].publish(m)
         pub["prediction"].publish(batch.planner)
@@ -249,12 +261,12 @@ class PredictorNode(LifecycleNode):
         # burst: the last frame is out now (the contract's latency); paced: frames follow
         latency_ms = (time.monotonic() - result.t_ready) * 1000.0
         self.reporter.prediction_done(result, latency_ms)
-        self.pub_diag.publish(self._diagnostics(result.window.t_K))
+        self.pub_diag.publish(self._diagnostics(t_k=result.window.t_K))
         SE.after_publish(self, result, batch)
 
     def _prediction_failed(self, message: str) -> None:
         self.get_logger().error(message)
-        self.pub_diag.publish(self._diagnostics(self.get_clock().now().nanoseconds / 1e9))
+        self.pub_diag.publish(self._diagnostics())
 
     def _tick(self) -> None:
         """The 1 Hz diagnostics: silence, window counters, state. Never touches the model."""
@@ -275,9 +287,12 @@ class PredictorNode(LifecycleNode):
         for f in self.health.newly_cleared():
             self.get_logger().info(f"clean again for {self.health.clean_s:g} s: {f.key} "
                                    f"({f.count} in all)")
-        self.pub_diag.publish(self._diagnostics(self.get_clock().now().nanoseconds / 1e9))
+        self.pub_diag.publish(self._diagnostics())
 
-    def _diagnostics(self, stamp):
+    def _diagnostics(self, t_k: float | None = None):
+        """One /diagnostics array, stamped with the node's clock now (the one stamp rule,
+        docs/ros-interfaces.md); a per-prediction array names its prediction by ``t_K``."""
+        stamp = self.get_clock().now().nanoseconds / 1e9
         loop = self.loop.snapshot()
         recent = max(2.0 * self.cfg["prediction_period"], 2.0)
         waiting = not self.loop.busy and (self.last_window_at is None
@@ -286,7 +301,8 @@ class PredictorNode(LifecycleNode):
             stamp, state=predictor_state(self.lifecycle, loop["phase"], waiting), loop=loop,
             device=self.cfg["device"], counters=self.window.counters(),
             extra={"lifecycle": self.lifecycle, "rss_mib": W.rss_mib(),
-                   "frames_mode": self.cfg["frames_mode"]})
+                   "frames_mode": self.cfg["frames_mode"],
+                   **({} if t_k is None else {C.DIAG_KEY_T_K: str(sec_to_ns(t_k))})})
         array.status.append(SE.status(self))
         return array
 

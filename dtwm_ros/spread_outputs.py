@@ -40,7 +40,7 @@ class SpreadOutputs:
 
 
 def spread_outputs(samples: np.ndarray | None, start: np.ndarray, start_valid: np.ndarray,
-                   stamp: Any, types) -> SpreadOutputs:
+                   stamp: Any, types, frame_id: str = C.CAMERA_FRAME_ID) -> SpreadOutputs:
     """From ``samples`` (S, N, H, W, 3) uint8 (None: one sample, nothing added) and the
     tracker's start at t_K (as for the published hand track)."""
     if samples is None or len(samples) < 2:
@@ -50,5 +50,5 @@ def spread_outputs(samples: np.ndarray | None, start: np.ndarray, start_valid: n
     channels = {f"{hand}/{CHANNEL}": np.concatenate([[np.nan], pos[:, h]])
                 for h, hand in enumerate(keys.HANDS)}
     image = array_to_image(spread_image(pixel_spread(samples)), "mono8", types=types,
-                           stamp=stamp, frame_id=C.CAMERA_FRAME_ID)
+                           stamp=stamp, frame_id=frame_id)
     return SpreadOutputs(channels=channels, image=image, summary=summary(samples, cen, vis))

@@ -13,10 +13,11 @@ from typing import Any
 
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rclpy.parameter import Parameter
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy,
+                       qos_profile_sensor_data)
 
 from geometry_msgs.msg import PoseArray
-from sensor_msgs.msg import Image
+from sensor_msgs.msg import CameraInfo, CompressedImage, Image
 from std_msgs.msg import String
 from trajectory_msgs.msg import JointTrajectory
 from visualization_msgs.msg import ImageMarker
@@ -24,7 +25,8 @@ from visualization_msgs.msg import ImageMarker
 from dtwm_data import keys
 from dtwm_data.window import WindowConfig
 from dtwm_msg_adapters import contract as C
-from dtwm_msg_adapters.image import image_to_rgb
+from dtwm_msg_adapters.camera_info import read_camera_info
+from dtwm_msg_adapters.image import compressed_to_rgb, image_to_rgb
 from dtwm_msg_adapters.joints import read_joints
 from dtwm_msg_adapters.pressure import raster_to_grid
 from dtwm_msg_adapters.types import MessageError, stamp_to_ns, stamp_to_sec
@@ -99,6 +101,9 @@ def make_publishers(node) -> dict[str, Any]:
                                                    overlay_qos),
         "camera_overlay": node.create_lifecycle_publisher(ImageMarker, C.TOPIC_OVERLAY_CAMERA,
                                                           overlay_qos),
+        # one per predicted frame, same stamp (image_transport's camera convention)
+        "camera_info": node.create_lifecycle_publisher(CameraInfo, C.TOPIC_PREDICTED_CAMERA_INFO,
+                                                       frames_qos),
     }
 
 
@@ -133,22 +138,47 @@ def _stamp(node, topic: str, msg, hand: str | None) -> float | None:
     return None
 
 
-def make_subscriptions(node, group) -> list:
-    """Subscriptions of the five stamped inputs and the task."""
-    reliability = (ReliabilityPolicy.BEST_EFFORT if node.cfg["camera_reliability"] ==
+def camera_qos(cfg: dict) -> QoSProfile:
+    """The camera subscription's QoS (``camera_qos``, ``camera_reliability``, ``camera_depth``)."""
+    if cfg["camera_qos"] == "sensor_data":
+        return qos_profile_sensor_data  # best effort, keep last 5, volatile
+    reliability = (ReliabilityPolicy.BEST_EFFORT if cfg["camera_reliability"] ==
                    "best_effort" else ReliabilityPolicy.RELIABLE)
-    # Keep-last camera queue, volatile (sensor-data style) with a short depth: the newest
-    # frames win, but a late executor does not break the 13 consecutive frames a window needs.
-    camera_qos = QoSProfile(depth=node.cfg["camera_depth"], history=HistoryPolicy.KEEP_LAST,
-                            reliability=reliability, durability=DurabilityPolicy.VOLATILE)
+    # Keep-last, volatile (sensor-data style) with a short depth: the newest frames win, but a
+    # late executor does not break the 13 consecutive frames a window needs.
+    return QoSProfile(depth=cfg["camera_depth"], history=HistoryPolicy.KEEP_LAST,
+                      reliability=reliability, durability=DurabilityPolicy.VOLATILE)
+
+
+def make_camera_subscriptions(node, group, side_qos) -> list:
+    """The camera (raw Image or CompressedImage, ``camera_transport``) and its CameraInfo.
+    Faults and silence of either camera transport are keyed ``C.TOPIC_CAMERA``; the messages
+    name the topic actually subscribed."""
+    qos = camera_qos(node.cfg)
+    if node.cfg["camera_transport"] == "compressed":
+        camera = node.create_subscription(
+            CompressedImage, C.TOPIC_CAMERA_COMPRESSED,
+            lambda m: on_camera(node, m, compressed_to_rgb), qos, callback_group=group)
+    else:
+        camera = node.create_subscription(Image, C.TOPIC_CAMERA, lambda m: on_camera(node, m),
+                                          qos, callback_group=group)
+    # best effort: connects to a reliable or a best-effort CameraInfo publisher
+    info = node.create_subscription(CameraInfo, C.TOPIC_CAMERA_INFO,
+                                    lambda m: on_camera_info(node, m), side_qos,
+                                    callback_group=group)
+    return [camera, info]
+
+
+def make_subscriptions(node, group) -> list:
+    """Subscriptions of the camera (and its CameraInfo), the four side streams and the task."""
     # Side streams are small (no fragmentation): best effort connects to any publisher.
     side_qos = QoSProfile(depth=30, history=HistoryPolicy.KEEP_LAST,
                           reliability=ReliabilityPolicy.BEST_EFFORT,
                           durability=DurabilityPolicy.VOLATILE)
     task_qos = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                           durability=DurabilityPolicy.TRANSIENT_LOCAL)
-    subs = [node.create_subscription(Image, C.TOPIC_CAMERA, lambda m: on_camera(node, m),
-                                     camera_qos, callback_group=group)]
+    camera, info = make_camera_subscriptions(node, group, side_qos)
+    subs = [camera]
     for hand in keys.HANDS:
         subs.append(node.create_subscription(
             Image, C.TOPIC_PRESSURE[hand], lambda m, h=hand: on_pressure(node, h, m),
@@ -161,7 +191,8 @@ def make_subscriptions(node, group) -> list:
     node.resolved_topics = {t: s.topic_name for t, s in zip(
         (C.TOPIC_CAMERA, C.TOPIC_PRESSURE["left"], C.TOPIC_JOINTS["left"],
          C.TOPIC_PRESSURE["right"], C.TOPIC_JOINTS["right"], C.TOPIC_TASK), subs)}
-    return subs
+    node.resolved_topics[C.TOPIC_CAMERA_INFO] = info.topic_name
+    return subs + [info]
 
 
 def _decoded(node, topic: str, msg, hand: str | None, decode):
@@ -186,20 +217,33 @@ def window_config(cfg: dict, context_frames: int = 0) -> WindowConfig:
                         camera_capacity=WindowConfig.camera_capacity + context_frames)
 
 
-def on_camera(node, msg: Image) -> None:
+def on_camera(node, msg, decode=None) -> None:
+    """A camera frame (Image, or CompressedImage with ``decode=compressed_to_rgb``)."""
     topic = C.TOPIC_CAMERA
-    rgb = _decoded(node, topic, msg, None, lambda m: image_to_rgb(m, copy=True))
+    rgb = _decoded(node, topic, msg, None, decode or (lambda m: image_to_rgb(m, copy=True)))
     if rgb is None:
         return
     stamp = _stamp(node, topic, msg, None)
     if stamp is None:
         return
+    # the outputs' frame: the camera's own, chest_camera only while it names none
+    node.camera_frame_id = msg.header.frame_id or C.CAMERA_FRAME_ID
+    node.camera_hw = rgb.shape[:2]
     node.window.add_frame(stamp, rgb)
     if node.cfg["self_evaluation"]:
         node.self_eval.frame(stamp, rgb)  # kept by reference; scored on its own thread
     window = node.window.poll()
     if window is not None:
         node.window_ready(window)
+
+
+def on_camera_info(node, msg: CameraInfo) -> None:
+    """Keep the newest usable CameraInfo (the predicted frames' is scaled from it)."""
+    topic = C.TOPIC_CAMERA_INFO
+    intrinsics = _decoded(node, topic, msg, None,
+                          lambda m: read_camera_info(m, getattr(node, "camera_hw", None)))
+    if intrinsics is not None:
+        node.camera_intrinsics = intrinsics
 
 
 def on_pressure(node, hand: str, msg: Image) -> None:

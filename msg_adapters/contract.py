@@ -13,13 +13,19 @@ from dtwm_data.keys import per_hand
 
 # --------------------------------------------------------------------- streams and frames
 TOPIC_CAMERA = "camera/image_raw"
+TOPIC_CAMERA_COMPRESSED = "camera/image_raw/compressed"  # image_transport's compressed topic
+TOPIC_CAMERA_INFO = "camera/camera_info"
 TOPIC_PRESSURE = per_hand("glove/{}/pressure")
 TOPIC_JOINTS = per_hand("hands/{}/joints")
 TOPIC_TASK = "task"
 TOPIC_PREDICTED_FRAMES = "dtwm/predicted_frames"
 TOPIC_PREDICTION = "dtwm/prediction"
+TOPIC_PREDICTED_CAMERA_INFO = "dtwm/predicted_frames/camera_info"
+"""CameraInfo per predicted frame (same stamp), the camera's scaled to the predicted size."""
 TOPIC_DIAGNOSTICS = "/diagnostics"
-CAMERA_FRAME_ID = "chest_camera"  # optical frame of the head camera (REP 103 optical axes)
+CAMERA_FRAME_ID = "chest_camera"
+"""Fallback frame id of the outputs, used only while the camera's frames carry none (the
+outputs carry the input camera's ``header.frame_id``; REP 103 optical axes)."""
 PRESSURE_FRAME_ID = per_hand("{}_glove")
 PRESSURE_ENCODING = "32FC1"
 
@@ -57,6 +63,9 @@ DIAG_KEY_WINDOWS_DROPPED = "windows_dropped"
 DIAG_KEY_MODEL = "model"
 DIAG_KEY_DEVICE = "device"
 DIAG_KEY_STATE = "state"
+DIAG_KEY_T_K = "t_K"
+"""On the predictor status of a per-prediction array: that prediction's t_K, integer ns as
+text (every /diagnostics array is stamped with the node's clock; docs/ros-interfaces.md)."""
 DIAG_PREDICTOR_KEYS = (DIAG_KEY_LATENCY, DIAG_KEY_WINDOWS_DROPPED, DIAG_KEY_MODEL, DIAG_KEY_DEVICE,
                        DIAG_KEY_STATE)
 

@@ -1,4 +1,4 @@
-"""``sensor_msgs/Image`` <-> numpy.
+"""``sensor_msgs/Image`` and ``sensor_msgs/CompressedImage`` <-> numpy.
 
 Supported encodings (REP-118 / ``sensor_msgs/image_encodings.hpp`` names): ``rgb8``, ``bgr8``,
 ``rgba8``, ``bgra8``, ``mono8`` (camera frames) and ``32FC1`` (the glove pressure raster).
@@ -16,6 +16,12 @@ Layout rules the readers enforce (a violation raises :class:`MessageError` namin
 Readers return a zero-copy, read-only view of the message buffer unless ``copy=True`` (or the
 data must be converted, e.g. byte-swapped or mono8 expanded to RGB). ``copy=False`` views may be
 strided (a padded ``step``, bgr8 read as RGB) and keep the message's buffer alive.
+
+``CompressedImage`` (jpeg or png, what image_transport's ``compressed`` plugin publishes on
+``<camera>/compressed``) is decoded with OpenCV by :func:`compressed_to_rgb` and written by
+:func:`rgb_to_compressed`; ``format`` follows image_transport (``"rgb8; jpeg compressed bgr8"``,
+or a bare ``"jpeg"`` / ``"png"``). A payload that is empty, of another format or does not
+decode raises :class:`MessageError` naming ``CompressedImage.format`` or ``.data``.
 
 Builders take an array already in the target encoding's layout (:func:`array_to_image`) or RGB
 (:func:`rgb_to_image`) and a :class:`~dtwm_msg_adapters.types.MessageTypes`; with native byte
@@ -241,3 +247,56 @@ def _check_array(array: np.ndarray, enc: Encoding) -> tuple[int, int]:
         raise ValueError(f"array for {enc.name} must be non-empty {want} {enc.dtype}, "
                          f"got {array.shape} {array.dtype}")
     return int(array.shape[0]), int(array.shape[1])
+
+
+# ---------------------------------------------------------------- CompressedImage
+COMPRESSED_FORMATS = ("jpeg", "png")
+_FORMAT_ALIASES = {"jpeg": "jpeg", "jpg": "jpeg", "png": "png"}
+
+
+def compressed_format(fmt: Any) -> str:
+    """``"jpeg"`` or ``"png"`` from a CompressedImage ``format`` (``"jpeg"``, ``"png"``,
+    ``"rgb8; jpeg compressed bgr8"`` ...); MessageError('CompressedImage.format') otherwise."""
+    words = str(fmt).lower().replace(";", " ").split()
+    found = {_FORMAT_ALIASES[w] for w in words if w in _FORMAT_ALIASES}
+    if len(found) != 1:
+        raise MessageError("CompressedImage.format", f"{str(fmt)!r}: expected jpeg or png "
+                           "(image_transport's compressed format, e.g. 'rgb8; jpeg compressed "
+                           "bgr8'); compressedDepth and video codecs are not supported")
+    return found.pop()
+
+
+def compressed_to_rgb(msg: Any) -> np.ndarray:
+    """A jpeg/png CompressedImage -> new (H, W, 3) uint8 RGB (grey images expanded)."""
+    import cv2
+
+    compressed_format(msg.format)
+    data = as_uint8(msg.data)
+    if data.size == 0:
+        raise MessageError("CompressedImage.data", "empty")
+    # IMREAD_COLOR: 3-channel BGR whatever the stored channels (grey, alpha, 16-bit png)
+    bgr = cv2.imdecode(np.ascontiguousarray(data), cv2.IMREAD_COLOR)
+    if bgr is None or bgr.ndim != 3 or bgr.shape[2] != 3 or 0 in bgr.shape[:2]:
+        raise MessageError("CompressedImage.data", f"{data.size} bytes that OpenCV cannot "
+                           f"decode as {compressed_format(msg.format)}")
+    return _pick_channels(bgr, (2, 1, 0))
+
+
+def rgb_to_compressed(rgb: np.ndarray, fmt: str = "jpeg", *, types: MessageTypes,
+                      stamp: Any = 0.0, frame_id: str = "", quality: int = 90):
+    """(H, W, 3) uint8 RGB -> CompressedImage, ``format`` as image_transport writes it."""
+    import cv2
+
+    rgb = np.asarray(rgb)
+    if rgb.dtype != np.uint8 or rgb.ndim != 3 or rgb.shape[2] != 3:
+        raise ValueError(f"rgb must be (H, W, 3) uint8, got {rgb.shape} {rgb.dtype}")
+    if fmt not in COMPRESSED_FORMATS:
+        raise ValueError(f"fmt must be one of {COMPRESSED_FORMATS}, got {fmt!r}")
+    params = [cv2.IMWRITE_JPEG_QUALITY, int(quality)] if fmt == "jpeg" else []
+    ok, buf = cv2.imencode(".jpg" if fmt == "jpeg" else ".png", _pick_channels(rgb, (2, 1, 0)),
+                           params)
+    if not ok:
+        raise ValueError(f"OpenCV could not encode a {rgb.shape} image as {fmt}")
+    return types.make(types.CompressedImage, arrays={"data": buf.reshape(-1)},
+                      header=make_header(stamp, frame_id, types),
+                      format=f"rgb8; {fmt} compressed bgr8")

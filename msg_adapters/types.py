@@ -55,6 +55,9 @@ _MESSAGES = (
     ("Header", "std_msgs", "Header"),
     ("String", "std_msgs", "String"),
     ("Image", "sensor_msgs", "Image"),
+    ("CompressedImage", "sensor_msgs", "CompressedImage"),
+    ("CameraInfo", "sensor_msgs", "CameraInfo"),
+    ("RegionOfInterest", "sensor_msgs", "RegionOfInterest"),
     ("Point", "geometry_msgs", "Point"),
     ("Quaternion", "geometry_msgs", "Quaternion"),
     ("Pose", "geometry_msgs", "Pose"),
@@ -96,6 +99,9 @@ class MessageTypes:
     Header: type
     String: type
     Image: type
+    CompressedImage: type
+    CameraInfo: type
+    RegionOfInterest: type
     Point: type
     Quaternion: type
     Pose: type

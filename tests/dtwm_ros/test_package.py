@@ -41,19 +41,25 @@ def _run_help(path: str, env_extra: dict[str, str] | None = None) -> str:
     return out.stdout
 
 
-# import name -> requirements.txt distribution, for the libraries without a rosdep key
-PIP_ONLY = {"torch": "torch", "torchvision": "torchvision", "diffusers": "diffusers",
-            "transformers": "transformers", "peft": "peft", "accelerate": "accelerate",
-            "safetensors": "safetensors", "sentencepiece": "sentencepiece",
-            "rosbags": "rosbags", "lpips": "lpips"}
+# import name -> distribution pinned in requirements-colcon.txt: no rosdep key exists (checked
+# against ros/rosdistro rosdep/python.yaml, see package.xml)
+PIP_ONLY = {"diffusers": "diffusers", "peft": "peft", "accelerate": "accelerate",
+            "safetensors": "safetensors", "sentencepiece": "sentencepiece", "lpips": "lpips"}
+# import name -> rosdep key (rosdistro rosdep/python.yaml; the -pip keys run pip)
 ROSDEP = {"numpy": "python3-numpy", "cv2": "python3-opencv", "yaml": "python3-yaml",
           "scipy": "python3-scipy", "sklearn": "python3-sklearn", "skimage": "python3-skimage",
-          "matplotlib": "python3-matplotlib", "tqdm": "python3-tqdm"}
-SOURCES = ("dtwm_ros", "data", "model", "msg_adapters", "bags", "evaluation")
+          "matplotlib": "python3-matplotlib", "tqdm": "python3-tqdm",
+          "torch": "python3-pytorch-pip", "torchvision": "python3-pytorch-pip",
+          "transformers": "python3-transformers-pip", "rosbags": "python3-rosbags-pip"}
+# optional import -> (its requirements file, distribution): no rosdep key, not in package.xml
+OPTIONAL = {"deepspeed": ("requirements-deepspeed.txt", "deepspeed"),
+            "foxglove": ("requirements-foxglove.txt", "foxglove-sdk")}
+SOURCES = ("dtwm_ros", "data", "model", "msg_adapters", "bags", "evaluation", "launch")
 
 
 def _third_party_imports() -> set[str]:
-    """Top-level modules the installed packages import that are neither stdlib nor ours."""
+    """Top-level modules the installed packages (and launch files) import that are neither
+    stdlib nor ours."""
     import ast
 
     found = set()
@@ -67,27 +73,58 @@ def _third_party_imports() -> set[str]:
     return {m for m in found if m not in sys.stdlib_module_names and not m.startswith("dtwm_")}
 
 
+def _requirement_names(path: Path) -> list[str]:
+    """Distribution names a requirements file pins itself (not through ``-r``)."""
+    import re
+
+    names = []
+    for line in path.read_text().splitlines():
+        line = line.split("#", 1)[0].strip()
+        if line and not line.startswith("-"):
+            names.append(re.split(r"[\[=<>~! ]", line, maxsplit=1)[0].lower())
+    return names
+
+
 def test_package_xml_declares_every_runtime_dependency():
     import xml.etree.ElementTree as ET
 
     root = ET.parse(ROOT / "package.xml").getroot()
     assert root.get("format") == "3"
     deps = {e.text for e in root.iter("exec_depend")}
-    requirements = (ROOT / "requirements.txt").read_text()
+    xml_text = (ROOT / "package.xml").read_text()
+    colcon = _requirement_names(ROOT / "requirements-colcon.txt")
     missing = []
     for module in sorted(_third_party_imports()):
         if module in ROSDEP:
             ok = ROSDEP[module] in deps
-        elif module in PIP_ONLY:
-            ok = PIP_ONLY[module] in requirements and PIP_ONLY[module] in (
-                ROOT / "package.xml").read_text()  # named in the pip-installed comment
+        elif module in PIP_ONLY:  # pinned for the colcon route, named in the comment
+            ok = PIP_ONLY[module] in colcon and PIP_ONLY[module] in xml_text
+        elif module in OPTIONAL:
+            file, dist = OPTIONAL[module]
+            ok = dist in _requirement_names(ROOT / file)
         else:  # a ROS package: its own name is the rosdep key
             ok = module in deps
         if not ok:
             missing.append(module)
-    # deepspeed / pyarrow are optional (training offload, a data-loader fast path)
-    assert set(missing) <= {"deepspeed", "pyarrow"}, missing
+    # pyarrow is an optional fast path of the data loader, installed by nothing
+    assert set(missing) <= {"pyarrow"}, missing
+    assert {"launch_ros", "ros2launch"} <= deps
     assert root.find("export/build_type").text == "ament_python"
+
+
+def test_requirements_split_has_one_home_per_pin():
+    """requirements-colcon.txt (the apt-Jazzy route) has no ros-jazzy-* wheel; requirements.txt
+    reads it; no distribution is pinned in two files."""
+    colcon = _requirement_names(ROOT / "requirements-colcon.txt")
+    assert colcon and not [n for n in colcon if n.startswith("ros-")], colcon
+    assert "-r requirements-colcon.txt" in (ROOT / "requirements.txt").read_text()
+    seen: dict[str, str] = {}
+    for file in sorted(ROOT.glob("requirements*.txt")):
+        for name in _requirement_names(file):
+            assert name not in seen, f"{name} pinned in {seen.get(name)} and {file.name}"
+            seen[name] = file.name
+    # whatever rosdep supplies (a key in package.xml) is not pinned for the colcon route
+    assert not set(colcon) & {"torch", "torchvision", "transformers", "rosbags", "numpy"}
 
 
 @pytest.mark.parametrize("exe", EXECUTABLES)
@@ -126,21 +163,66 @@ def _source_copy(dest: Path) -> None:
             shutil.copy2(src, dest / rel)
 
 
-def test_colcon_build_install_tree(tmp_path):
+def _colcon_env(install: Path) -> dict[str, str]:
+    """The environment ``source install/dtwm_ros/share/dtwm_ros/local_setup.sh`` gives, read
+    from colcon's .dsv hook files (a symlink install adds the build folder to PYTHONPATH)."""
+    env: dict[str, list[str]] = {}
+
+    def read(dsv: Path) -> None:
+        for line in dsv.read_text().splitlines():
+            kind, _, rest = line.partition(";")
+            name, _, value = rest.partition(";")
+            if kind == "source" and name.endswith(".dsv"):
+                read((install / name).resolve())
+            elif kind.startswith("prepend"):
+                path = str(install / value) if value else str(install)
+                env.setdefault(name, []).insert(0, path)
+
+    read(install / "share/dtwm_ros/package.dsv")
+    return {name: os.pathsep.join(paths) for name, paths in env.items()}
+
+
+@pytest.fixture(scope="module", params=["copy", "symlink"])
+def colcon_build(request, tmp_path_factory):
+    """One ``colcon build`` per mode (plain and ``--symlink-install``) for this module."""
     colcon = Path(sys.executable).parent / "colcon"
     if not colcon.exists():
         pytest.fail("colcon is part of requirements-dev.txt; the venv lacks it")
-    src = tmp_path / "ws" / "src" / "dtwm_ros"
+    ws = tmp_path_factory.mktemp(f"ws_{request.param}")
+    src = ws / "src" / "dtwm_ros"
     _source_copy(src)
-    ws = tmp_path / "ws"
-    out = subprocess.run([str(colcon), "build", "--base-paths", "src"], cwd=ws,
-                         capture_output=True, text=True, timeout=300)
+    cmd = [sys.executable, str(colcon), "build", "--base-paths", "src"]
+    if request.param == "symlink":
+        cmd.append("--symlink-install")
+    out = subprocess.run(cmd, cwd=ws, capture_output=True, text=True, timeout=300)
     assert out.returncode == 0, out.stdout + out.stderr
+    return request.param, ws
+
+
+def test_colcon_build_install_tree(colcon_build):
+    mode, ws = colcon_build
     install = ws / "install" / "dtwm_ros"
     assert (install / "share/ament_index/resource_index/packages/dtwm_ros").is_file()
     assert (install / "share/dtwm_ros/package.xml").is_file()
-    site = next(install.glob("lib/python3*/site-packages"))
-    # colcon's generated setup script does not set AMENT_PREFIX_PATH here: set it ourselves.
+    assert (install / "share/dtwm_ros/config/predictor.yaml").is_file()
+    assert (install / "share/dtwm_ros/launch/predictor.launch.py").is_file()
+    env = _colcon_env(install)
     for exe in EXECUTABLES:
-        path = _ros2run_resolve(str(install), "dtwm_ros", exe)
-        assert "usage" in _run_help(path, {"PYTHONPATH": str(site)}).lower()
+        path = _ros2run_resolve(env["AMENT_PREFIX_PATH"], "dtwm_ros", exe)
+        assert "usage" in _run_help(path, {"PYTHONPATH": env["PYTHONPATH"]}).lower()
+    # where the installed code comes from: the source itself (symlinks) or a copy of it
+    where = subprocess.run(
+        [sys.executable, "-c", "import dtwm_ros, dtwm_data; print(dtwm_ros.__file__); "
+         "print(dtwm_data.__file__)"], capture_output=True, text=True, check=True,
+        env=dict(os.environ, PYTHONPATH=env["PYTHONPATH"]), cwd=ws).stdout.split()
+    src = ws / "src" / "dtwm_ros"
+    for module_file, folder in zip(where, ("dtwm_ros", "data")):
+        resolved = Path(module_file).resolve()
+        assert str(resolved).startswith(str(ws)), module_file  # not the venv's own install
+        if mode == "symlink":
+            assert resolved == (src / folder / "__init__.py").resolve(), module_file
+        else:
+            assert not str(resolved).startswith(str(src)), module_file
+    if mode == "symlink":
+        assert (install / "share/dtwm_ros/config/predictor.yaml").resolve() == (
+            src / "config/predictor.yaml").resolve()
