@@ -33,6 +33,7 @@ EXECUTABLES = {
     "predictor": "dtwm_ros.predictor_node:main",
     "replay": "dtwm_ros.replay_node:main",
     "planner_listener": "dtwm_ros.planner_listener:main",
+    "foxglove_bridge": "dtwm_ros.foxglove_bridge:main",  # needs requirements-foxglove.txt
 }
 
 
@@ -79,7 +80,8 @@ setup(
     data_files=[
         ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
         (f"share/{PACKAGE}", ["package.xml"]),
-        (f"share/{PACKAGE}/config", _glob("config", (".yaml",))),
+        (f"share/{PACKAGE}/config", _glob("config", (".yaml", ".xml"))),
+        (f"share/{PACKAGE}/launch", _glob("launch", (".launch.py",))),
         (f"lib/{PACKAGE}", [os.path.join("scripts", exe) for exe in EXECUTABLES]),
     ],
     install_requires=["setuptools"],

@@ -90,7 +90,7 @@ def build_outputs(result, types: MessageTypes, frame_id: str = C.CAMERA_FRAME_ID
         pressure_missing=window.pressure_missing.sum(axis=0),
         joints_missing=window.joints_missing.sum(axis=0),
         pressure_quality=window.pressure_quality.max(axis=0),  # = ObservedWindow.hand_quality
-        release_model_missing=np.full(2, bool(result.release_errors)),
+        release_model_missing=np.full(2, bool(result.release_errors)), frame_id=frame_id,
         extra=spread.channels, **contact_fields(result.contacts))
     offsets = frame_offsets_ns(window.period, len(frames))
     period_ns = int(round(window.period * 1e9))

@@ -1,0 +1,34 @@
+<?xml version="1.0" encoding="UTF-8"?>
+<!-- Fast DDS profile for the predictor with a best-effort camera (camera_qos:=sensor_data).
+
+     Why: a 640x480 rgb8 frame is 921,600 bytes. Over Fast DDS's default shared-memory
+     transport the publisher's segment is 512 KB, smaller than one frame, and over UDP the
+     socket receive buffer is the system default (212,992 bytes on Linux): with best effort a
+     frame any of whose fragments is lost is dropped, and a window needs 13 consecutive frames.
+     Measured (two processes, 150 frames at 30 Hz, best effort both sides, README "Cameras"):
+     stock profile 52-84 frames arrive; with this profile on the subscriber only, 131-150.
+
+     What: the predictor's participant uses UDPv4 only (a stock publisher then sends it UDP,
+     whatever its own segment size) with 4 MiB socket buffers. The kernel caps the buffer at
+     net.core.rmem_max: raise it (sudo sysctl -w net.core.rmem_max=8388608) if that is lower.
+
+     Use: FASTRTPS_DEFAULT_PROFILES_FILE=<share>/dtwm_ros/config/fastdds_camera.xml (Fast DDS 2,
+     Jazzy), which the launch file sets for the predictor. -->
+<profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
+  <transport_descriptors>
+    <transport_descriptor>
+      <transport_id>dtwm_udp_large_buffers</transport_id>
+      <type>UDPv4</type>
+      <sendBufferSize>4194304</sendBufferSize>
+      <receiveBufferSize>4194304</receiveBufferSize>
+    </transport_descriptor>
+  </transport_descriptors>
+  <participant profile_name="dtwm_best_effort_camera" is_default_profile="true">
+    <rtps>
+      <userTransports>
+        <transport_id>dtwm_udp_large_buffers</transport_id>
+      </userTransports>
+      <useBuiltinTransports>false</useBuiltinTransports>
+    </rtps>
+  </participant>
+</profiles>
