@@ -11,7 +11,11 @@ the recording's timing and stamp-aligned consumers see exactly the corpus alignm
   empty when the hand was not detected;
 - ``/task`` (std_msgs/String): the task name, once, at the first frame's time.
 
-Lossless by construction: pixels are the decoded frames' bytes, grids their float32 bits
+With ``camera_format`` ``jpeg`` or ``png`` the camera goes to ``/camera/image_raw/compressed``
+as sensor_msgs/CompressedImage instead (image_transport's compressed topic and format string),
+for the predictor's ``camera_transport:=compressed``; png is lossless, jpeg (quality 90) not.
+
+Otherwise lossless by construction: pixels are the decoded frames' bytes, grids their float32 bits
 (NaN positions included), joints float32 widened to float64 exactly. Message layouts come from
 ``dtwm_msg_adapters``; this module only decides topics, stamps, QoS and order.
 
@@ -38,6 +42,8 @@ from dtwm_msg_adapters import contract as C
 STORAGES = ("mcap", "sqlite3")
 COMPRESSIONS = ("none", "zstd")
 MSGTYPE_IMAGE = "sensor_msgs/msg/Image"
+MSGTYPE_COMPRESSED = "sensor_msgs/msg/CompressedImage"
+CAMERA_FORMATS = ("raw", "jpeg", "png")
 MSGTYPE_POSE_ARRAY = "geometry_msgs/msg/PoseArray"
 MSGTYPE_STRING = "std_msgs/msg/String"
 BAG_VERSION = 9  # rosbag2 metadata version of Jazzy (pinned: a newer one would not open there)
@@ -64,7 +70,12 @@ def _qos(reliability: str, durability: str, depth: int):
     )
 
 
-def offered_qos() -> dict[str, Any]:
+def camera_topic(camera_format: str = "raw") -> str:
+    """The stored camera topic of a ``camera_format``."""
+    return bag_topic(C.TOPIC_CAMERA if camera_format == "raw" else C.TOPIC_CAMERA_COMPRESSED)
+
+
+def offered_qos(camera_format: str = "raw") -> dict[str, Any]:
     """The QoS each topic's publisher is recorded as offering (one profile per topic).
 
     - camera, pressure, joints: reliable, volatile, keep-last 10: the ROS default profile, which
@@ -75,7 +86,7 @@ def offered_qos() -> dict[str, Any]:
       once ``ros2 bag play`` republishes it. Each subscriber still chooses loss-tolerance.
     - task: reliable, transient local, depth 1, so a late joiner still receives it.
     """
-    out = {bag_topic(C.TOPIC_CAMERA): _qos("RELIABLE", "VOLATILE", 10)}
+    out = {camera_topic(camera_format): _qos("RELIABLE", "VOLATILE", 10)}
     for hand in keys.HANDS:
         out[bag_topic(C.TOPIC_PRESSURE[hand])] = _qos("RELIABLE", "VOLATILE", 10)
     for hand in keys.HANDS:
@@ -84,9 +95,10 @@ def offered_qos() -> dict[str, Any]:
     return out
 
 
-def topic_types() -> dict[str, str]:
+def topic_types(camera_format: str = "raw") -> dict[str, str]:
     """Stored topic name -> message type, in the order the bag lists them."""
-    out = {bag_topic(C.TOPIC_CAMERA): MSGTYPE_IMAGE}
+    out = {camera_topic(camera_format):
+           MSGTYPE_IMAGE if camera_format == "raw" else MSGTYPE_COMPRESSED}
     out.update({bag_topic(C.TOPIC_PRESSURE[h]): MSGTYPE_IMAGE for h in keys.HANDS})
     out.update({bag_topic(C.TOPIC_JOINTS[h]): MSGTYPE_POSE_ARRAY for h in keys.HANDS})
     out[bag_topic(C.TOPIC_TASK)] = MSGTYPE_STRING
@@ -97,18 +109,22 @@ def topic_types() -> dict[str, str]:
 class _Builders:
     """The contract's messages as rosbags classes, built by ``dtwm_msg_adapters``."""
 
-    def __init__(self, store: Any) -> None:
+    def __init__(self, store: Any, camera_format: str = "raw") -> None:
         from dtwm_msg_adapters import types
 
         self.types = types.rosbags_types(store)
         self._ns_to_stamp = types.ns_to_stamp
+        self.camera_format = camera_format
 
     def stamp(self, time_ns: int) -> Any:
         return self._ns_to_stamp(time_ns, self.types)
 
     def image(self, rgb: np.ndarray, time_ns: int) -> Any:
-        from dtwm_msg_adapters.image import rgb_to_image
+        from dtwm_msg_adapters.image import rgb_to_compressed, rgb_to_image
 
+        if self.camera_format != "raw":
+            return rgb_to_compressed(rgb, self.camera_format, types=self.types,
+                                     stamp=self.stamp(time_ns), frame_id=C.CAMERA_FRAME_ID)
         return rgb_to_image(rgb, "rgb8", types=self.types, stamp=self.stamp(time_ns),
                             frame_id=C.CAMERA_FRAME_ID)
 
@@ -186,7 +202,8 @@ class ConversionSummary:
 class _Writer:
     """A rosbags Writer with the contract's connections, serializing adapter-built messages."""
 
-    def __init__(self, out: Path, storage: str, compression: str) -> None:
+    def __init__(self, out: Path, storage: str, compression: str,
+                 camera_format: str = "raw") -> None:
         from rosbags.rosbag2 import CompressionFormat, CompressionMode, StoragePlugin, Writer
 
         self.store = jazzy_typestore()
@@ -198,12 +215,13 @@ class _Writer:
             mode = CompressionMode.STORAGE if storage == "mcap" else CompressionMode.MESSAGE
             self.writer.set_compression(mode, CompressionFormat.ZSTD)
         self.writer.open()
-        qos = offered_qos()
+        qos = offered_qos(camera_format)
+        self.camera = camera_topic(camera_format)
         self.conns = {
             name: self.writer.add_connection(
                 name, msgtype, typestore=self.store, offered_qos_profiles=[qos[name]]
             )
-            for name, msgtype in topic_types().items()
+            for name, msgtype in topic_types(camera_format).items()
         }
         self.counts = {name: 0 for name in self.conns}
 
@@ -283,7 +301,7 @@ def _write_frames(w: _Writer, ep: Any, ts: np.ndarray, build: _Builders, progres
 def _write_frame(w: _Writer, ep: Any, ts: float, build: _Builders, i: int,
                  frame: np.ndarray) -> None:
     time_ns = stamp_ns(ts)  # header.stamp and bag time alike
-    w.write(bag_topic(C.TOPIC_CAMERA), time_ns, build.image(frame, time_ns))
+    w.write(w.camera, time_ns, build.image(frame, time_ns))
     for h, hand in enumerate(keys.HANDS):
         w.write(bag_topic(C.TOPIC_PRESSURE[hand]), time_ns,
                 build.raster(ep.pressure[i, h], hand, time_ns))
@@ -302,6 +320,7 @@ def convert_episode(
     compression: str = "none",
     progress: bool = False,
     allow_repairs: bool = False,
+    camera_format: str = "raw",
 ) -> ConversionSummary:
     """Write the episode folder ``episode`` as a new rosbag2 bag at ``out``.
 
@@ -311,6 +330,8 @@ def convert_episode(
         storage: ``mcap`` (default, as Jazzy's ``ros2 bag record``) or ``sqlite3``.
         compression: ``none`` or ``zstd`` (lossless either way).
         progress: show a tqdm bar.
+        camera_format: ``raw`` (sensor_msgs/Image, default), ``jpeg`` or ``png``
+            (sensor_msgs/CompressedImage on ``/camera/image_raw/compressed``).
         allow_repairs: write an episode with ``Episode.defects`` (grid repairs, bad timestamps,
             then regularised by ``regular_timestamps``); notes are in the summary either way.
 
@@ -327,6 +348,8 @@ def convert_episode(
         raise ValueError(f"storage must be one of {STORAGES}, got {storage!r}")
     if compression not in COMPRESSIONS:
         raise ValueError(f"compression must be one of {COMPRESSIONS}, got {compression!r}")
+    if camera_format not in CAMERA_FORMATS:
+        raise ValueError(f"camera_format must be one of {CAMERA_FORMATS}, got {camera_format!r}")
     out = Path(out)
     if out.exists():
         raise BagError(out, "exists already; rosbag2 bags are written to a new directory")
@@ -334,10 +357,10 @@ def convert_episode(
     ep = read_episode(Path(episode))
     _check_episode(ep)
     ts, notes = _accept(ep, allow_repairs)
-    build = _Builders(jazzy_typestore())
+    build = _Builders(jazzy_typestore(), camera_format)
     w = None
     try:
-        w = _Writer(out, storage, compression)
+        w = _Writer(out, storage, compression, camera_format)
         w.write(bag_topic(C.TOPIC_TASK), stamp_ns(float(ts[0])), build.string(ep.task))
         _write_frames(w, ep, ts, build, progress)
         w.close()

@@ -3,6 +3,7 @@
     dtwm bag --episode <root>/<Scene>/<task>/<YYYYMMDD_HHMMSS_mmm> --out episode_bag
     dtwm bag --episode DIR --out BAG --storage sqlite3 --compression zstd
     dtwm bag --episode DIR --out BAG --allow-repairs   # write a repaired episode
+    dtwm bag --episode DIR --out BAG --camera-format jpeg   # camera as CompressedImage
 
 An episode whose grids or timestamps the reader had to repair is refused (exit 2, the
 defects listed) unless ``--allow-repairs``; the summary lists every note.
@@ -18,7 +19,7 @@ from pathlib import Path
 
 
 def configure_parser(parser: argparse.ArgumentParser) -> None:
-    from dtwm_bags.convert import COMPRESSIONS, STORAGES
+    from dtwm_bags.convert import CAMERA_FORMATS, COMPRESSIONS, STORAGES
 
     parser.add_argument("--episode", required=True, type=Path, metavar="DIR",
                         help="episode folder <root>/<Scene>/<task>/<YYYYMMDD_HHMMSS_mmm>")
@@ -28,6 +29,10 @@ def configure_parser(parser: argparse.ArgumentParser) -> None:
                         help="rosbag2 storage plugin (default: mcap, as ros2 bag record on Jazzy)")
     parser.add_argument("--compression", choices=COMPRESSIONS, default="none",
                         help="zstd: mcap chunk / sqlite3 per-message compression (lossless)")
+    parser.add_argument("--camera-format", choices=CAMERA_FORMATS, default="raw",
+                        help="raw: sensor_msgs/Image on /camera/image_raw (lossless); jpeg/png: "
+                             "sensor_msgs/CompressedImage on /camera/image_raw/compressed (for "
+                             "the predictor's camera_transport:=compressed)")
     parser.add_argument("--allow-repairs", action="store_true",
                         help="write an episode the reader had to repair (grid values outside "
                              "[0, 1] or non-finite, timestamps not increasing or jumping; "
@@ -45,7 +50,7 @@ def run(args: argparse.Namespace) -> int:
         summary = convert_episode(
             args.episode, args.out, storage=args.storage, compression=args.compression,
             progress=not args.no_progress and sys.stderr.isatty(),
-            allow_repairs=args.allow_repairs,
+            allow_repairs=args.allow_repairs, camera_format=args.camera_format,
         )
     except (EpisodeError, BagError) as exc:
         print(f"dtwm bag: error: {exc}", file=sys.stderr)

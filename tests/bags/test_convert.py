@@ -310,3 +310,38 @@ def test_inf_grid_cell_is_refused_then_written_as_zero(bag_episode, tmp_path):
     grids = read_bag_episode(tmp_path / "b", frames=False).pressure[:, 0]  # (T, 21, 21)
     assert grids[10][cell] == 0.0 and np.nanmax(grids) <= 1.0
     np.testing.assert_array_equal(grids, read_episode(broken).pressure[:, 0])
+
+
+def test_compressed_camera_png_is_lossless_and_jpeg_is_close(bag_episode, frames, tmp_path,
+                                                             capsys):
+    """``--camera-format png|jpeg``: CompressedImage on /camera/image_raw/compressed (raw
+    Image topic absent), image_transport's format string, header stamps = bag times."""
+    from dtwm_ros.cli import main
+    from dtwm_msg_adapters.image import compressed_to_rgb
+    from dtwm_msg_adapters.types import jazzy_typestore, stamp_to_ns
+
+    store = jazzy_typestore()
+    for fmt in ("png", "jpeg"):
+        out = tmp_path / fmt
+        assert main(["bag", "--episode", str(bag_episode), "--out", str(out),
+                     "--camera-format", fmt, "--no-progress"]) == 0
+        assert "/camera/image_raw/compressed" in capsys.readouterr().out
+        with BagReader(out) as r:
+            assert r.topics["/camera/image_raw/compressed"].msgtype == \
+                "sensor_msgs/msg/CompressedImage"
+            assert "/camera/image_raw" not in r.topics
+            recs = [rec for rec in r.records() if rec.topic == "/camera/image_raw/compressed"]
+        assert len(recs) == len(frames)
+        msgs = [store.deserialize_cdr(rec.data, rec.msgtype) for rec in recs]
+        assert all(stamp_to_ns(m.header.stamp) == rec.bag_time_ns for m, rec in zip(msgs, recs))
+        assert msgs[0].format == f"rgb8; {fmt} compressed bgr8"
+        back = np.stack([compressed_to_rgb(m) for m in msgs])
+        if fmt == "png":
+            np.testing.assert_array_equal(back, frames)
+        else:  # lossy: the synthetic frames' mean absolute error at quality 90
+            assert np.abs(back.astype(int) - frames).mean() < 4.0
+
+
+def test_bad_camera_format_is_refused(bag_episode, tmp_path):
+    with pytest.raises(ValueError, match="camera_format"):
+        convert_episode(bag_episode, tmp_path / "b", camera_format="h264")

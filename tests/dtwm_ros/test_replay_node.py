@@ -295,3 +295,44 @@ def _stamp_ns(data: bytes) -> int:
 
 def _counts(rx: Receiver) -> dict[str, int]:
     return {t: len(v) for t, v in rx.got.items()}
+
+
+def test_replay_plays_a_compressed_camera_bag(tmp_path, ros_context):
+    """``dtwm bag --camera-format jpeg``: replay publishes sensor_msgs/CompressedImage on
+    /camera/image_raw/compressed, each decoding to a 640x480 frame with the bag's stamp."""
+    from sensor_msgs.msg import CompressedImage
+
+    from dtwm_bags.convert import convert_episode
+    from dtwm_msg_adapters.image import compressed_to_rgb
+    from dtwm_msg_adapters.types import stamp_to_ns
+
+    out = tmp_path / "jpeg_bag"
+    convert_episode(short_synth_episode(tmp_path), out, camera_format="jpeg")
+    want = bag_records(out)
+    assert "/camera/image_raw" not in want and "/camera/image_raw/compressed" in want
+    node = rclpy.create_node("compressed_receiver", context=ros_context)
+    got = []
+    node.create_subscription(CompressedImage, "/camera/image_raw/compressed", got.append,
+                             QoSProfile(depth=100))
+    from rclpy.executors import SingleThreadedExecutor
+
+    ex = SingleThreadedExecutor(context=ros_context)
+    ex.add_node(node)
+    proc = start_replay(out)
+    try:
+        deadline = time.monotonic() + 40
+        n = len(want["/camera/image_raw/compressed"])
+        while time.monotonic() < deadline and len(got) < n:
+            ex.spin_once(timeout_sec=0.05)
+        log = stop(proc)
+        assert len(got) == n, log
+        with BagReader(out) as r:
+            stamps = [rec.bag_time_ns for rec in r.records()
+                      if rec.topic == "/camera/image_raw/compressed"]
+        assert [stamp_to_ns(m.header.stamp) for m in got] == stamps
+        assert "jpeg" in got[0].format
+        assert compressed_to_rgb(got[0]).shape == (480, 640, 3)
+    finally:
+        stop(proc)
+        ex.shutdown(timeout_sec=1.0)
+        node.destroy_node()
