@@ -150,11 +150,26 @@ def camera_qos(cfg: dict) -> QoSProfile:
                       reliability=reliability, durability=DurabilityPolicy.VOLATILE)
 
 
+def warn_without_profile(node, qos: QoSProfile) -> None:
+    """Say so at start-up when a best-effort camera meets Fast DDS's stock transports, which
+    drop most 640x480 frames (README, "Cameras")."""
+    from rclpy.utilities import get_rmw_implementation_identifier
+
+    if (qos.reliability == ReliabilityPolicy.BEST_EFFORT
+            and "fastrtps" in get_rmw_implementation_identifier()
+            and not os.environ.get("FASTRTPS_DEFAULT_PROFILES_FILE")):
+        node.get_logger().warning(
+            "best-effort camera without a Fast DDS profile: large frames lose fragments and "
+            "are dropped; set FASTRTPS_DEFAULT_PROFILES_FILE to share/dtwm_ros/config/"
+            "fastdds_camera.xml (the launch file does)")
+
+
 def make_camera_subscriptions(node, group, side_qos) -> list:
     """The camera (raw Image or CompressedImage, ``camera_transport``) and its CameraInfo.
     Faults and silence of either camera transport are keyed ``C.TOPIC_CAMERA``; the messages
     name the topic actually subscribed."""
     qos = camera_qos(node.cfg)
+    warn_without_profile(node, qos)
     if node.cfg["camera_transport"] == "compressed":
         camera = node.create_subscription(
             CompressedImage, C.TOPIC_CAMERA_COMPRESSED,

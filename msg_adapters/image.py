@@ -259,7 +259,7 @@ def compressed_format(fmt: Any) -> str:
     ``"rgb8; jpeg compressed bgr8"`` ...); MessageError('CompressedImage.format') otherwise."""
     words = str(fmt).lower().replace(";", " ").split()
     found = {_FORMAT_ALIASES[w] for w in words if w in _FORMAT_ALIASES}
-    if len(found) != 1:
+    if len(found) != 1 or "compresseddepth" in words:
         raise MessageError("CompressedImage.format", f"{str(fmt)!r}: expected jpeg or png "
                            "(image_transport's compressed format, e.g. 'rgb8; jpeg compressed "
                            "bgr8'); compressedDepth and video codecs are not supported")

@@ -42,7 +42,7 @@ ONLY_IN = {
 ONLY_FROM = {("dtwm_model", "dtwm_eval"): {"dtwm_eval.metrics"}}
 ROS_NODE_MODULES = {f"dtwm_ros.{m}" for m in (
     "predictor_node", "wiring", "self_eval_node", "replay_node", "planner_listener",
-    "prediction_recorder", "spin", "demo")}
+    "prediction_recorder", "spin", "demo", "foxglove_bridge")}
 
 
 def _modules():

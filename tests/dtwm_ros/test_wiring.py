@@ -132,3 +132,45 @@ def test_the_window_keeps_the_camera_past_the_model_reads():
     assert longer.camera_capacity == plain.camera_capacity + 36  # 13 + 36 frames and the lag fit
     assert longer.prediction_period == plain.prediction_period == cfg["prediction_period"]
     assert W.window_config({**cfg, "sync_tolerance": 0.02}).sync_tolerance == 0.02
+
+
+def test_camera_qos_sensor_data_is_rclpys_profile_and_parameters_are_honoured():
+    from rclpy.qos import HistoryPolicy, ReliabilityPolicy, qos_profile_sensor_data
+
+    from dtwm_ros import params as P
+
+    cfg = P.defaults()
+    default = W.camera_qos(cfg)
+    assert default.reliability == ReliabilityPolicy.RELIABLE and default.depth == 5
+    assert W.camera_qos({**cfg, "camera_reliability": "best_effort", "camera_depth": 1}) \
+        .reliability == ReliabilityPolicy.BEST_EFFORT
+    sensor = W.camera_qos({**cfg, "camera_qos": "sensor_data"})
+    assert sensor == qos_profile_sensor_data
+    assert (sensor.reliability, sensor.history, sensor.depth) == (
+        ReliabilityPolicy.BEST_EFFORT, HistoryPolicy.KEEP_LAST, 5)
+    for name in ("camera_qos", "camera_reliability", "camera_depth", "camera_transport"):
+        assert P.SPECS[name].read_only, name  # start-up parameters
+    assert P.check("camera_transport", "h264") is not None
+
+
+def test_a_compressed_frame_that_does_not_decode_is_a_named_fault():
+    from dtwm_msg_adapters.image import compressed_to_rgb
+    from dtwm_msg_adapters.types import MessageError, make_header, ros_types
+
+    types = ros_types()
+    bad = types.CompressedImage(header=make_header(1.0, "cam", types), format="jpeg",
+                                data=b"\xff\xd8 not a jpeg")
+    faults = []
+    node = SimpleNamespace(accepting=lambda topic: True,
+                           fault=lambda key, msg, hand=None: faults.append((key, msg)),
+                           resolved_topics={C.TOPIC_CAMERA: "/r/camera/image_raw/compressed"})
+    W.on_camera(node, bad, compressed_to_rgb)
+    ((key, msg),) = faults
+    assert key == f"dropped/{C.TOPIC_CAMERA}"
+    assert msg.startswith("/r/camera/image_raw/compressed: dropped: CompressedImage.data")
+    import pytest
+
+    for fmt in ("16UC1; compressedDepth png", "h264", ""):
+        bad.format = fmt
+        with pytest.raises(MessageError, match="CompressedImage.format"):
+            compressed_to_rgb(bad)
