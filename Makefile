@@ -7,7 +7,7 @@ export PYTHONDONTWRITEBYTECODE := 1
 
 .PHONY: venv test test-fast demo train-default clean
 
-$(STAMP): requirements.txt requirements-dev.txt setup.py setup.cfg package.xml $(wildcard scripts/* config/*.yaml)
+$(STAMP): $(wildcard requirements*.txt) setup.py setup.cfg package.xml $(wildcard scripts/* config/*.yaml)
 	test -x $(BIN)/python || $(PY) -m venv $(VENV)
 	$(BIN)/pip install -q --upgrade pip
 	$(BIN)/pip install -q -r requirements-dev.txt

@@ -5,8 +5,9 @@
      transport the publisher's segment is 512 KB, smaller than one frame, and over UDP the
      socket receive buffer is the system default (212,992 bytes on Linux): with best effort a
      frame any of whose fragments is lost is dropped, and a window needs 13 consecutive frames.
-     Measured (two processes, 150 frames at 30 Hz, best effort both sides, README "Cameras"):
-     stock profile 52-84 frames arrive; with this profile on the subscriber only, 131-150.
+     Measured (tools/best_effort_camera.py: two processes, 150 frames at 30 Hz, best effort
+     both sides): stock settings 63 and 68 frames arrive; this profile on the subscriber only,
+     149 and 148 (README, "Cameras").
 
      What: the predictor's participant uses UDPv4 only (a stock publisher then sends it UDP,
      whatever its own segment size) with 4 MiB socket buffers. The kernel caps the buffer at

@@ -68,3 +68,31 @@ def _until(pred, timeout):
     while time.monotonic() < deadline and not pred():
         time.sleep(0.01)
     return pred()
+
+
+def test_outputs_carry_the_camera_frame_and_a_scaled_camera_info():
+    from dtwm_msg_adapters import contract as C
+    from dtwm_msg_adapters.camera_info import Intrinsics
+
+    types = ros_types()
+    assert build_outputs(_result(5.0), types).camera_infos == []  # no CameraInfo received
+    assert {f.header.frame_id for f in build_outputs(_result(5.0), types).frames} == {
+        C.CAMERA_FRAME_ID}  # the fallback
+    cam = Intrinsics(height=480, width=640, distortion_model="plumb_bob",
+                     d=np.array([0.1, 0.0, 0.0, 0.0, 0.2]),
+                     k=np.array([[500.0, 0, 320], [0, 400.0, 240], [0, 0, 1]]), r=np.eye(3),
+                     p=np.array([[500.0, 0, 320, 10], [0, 400.0, 240, 0], [0, 0, 1, 0]]),
+                     frame_id="cam_optical")
+    batch = build_outputs(_result(5.0), types, frame_id="cam_optical", intrinsics=cam)
+    frames = [*batch.frames, *(m for ms in batch.frame_overlays for m in ms),
+              *batch.camera_overlay, batch.planner]
+    assert {m.header.frame_id for m in frames} == {"cam_optical"}
+    assert len(batch.camera_infos) == len(batch.frames)
+    for info, frame in zip(batch.camera_infos, batch.frames):
+        assert info.header.stamp == frame.header.stamp
+        assert (info.height, info.width) == (32, 32)  # the predicted frames' size
+    k = np.asarray(batch.camera_infos[0].k).reshape(3, 3)
+    np.testing.assert_allclose(k, [[25.0, 0, 16.0], [0, 80 / 3, 16.0], [0, 0, 1]])
+    p = np.asarray(batch.camera_infos[0].p).reshape(3, 4)
+    np.testing.assert_allclose(p[0], [25.0, 0, 16.0, 0.5])  # Tx scales with x
+    np.testing.assert_allclose(np.asarray(batch.camera_infos[0].d), cam.d)

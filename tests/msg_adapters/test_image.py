@@ -191,3 +191,44 @@ def test_builder_rejects_bad_arrays(types):
         image.array_to_image(np.zeros((4, 4, 2), np.uint8), types=types)
     with pytest.raises(MessageError, match="Image.encoding"):
         image.array_to_image(np.zeros((4, 4), np.uint8), "8UC9", types=types)
+
+
+# ---------------------------------------------------------------- CompressedImage
+def test_compressed_png_round_trip_and_jpeg_close(types):
+    from dtwm_msg_adapters.image import compressed_to_rgb, rgb_to_compressed
+
+    rng = np.random.default_rng(1)
+    rgb = np.kron(rng.integers(0, 255, (6, 8, 3)), np.ones((8, 8, 1))).astype(np.uint8)
+    png = rgb_to_compressed(rgb, "png", types=types, stamp=2.5, frame_id="cam")
+    assert png.format == "rgb8; png compressed bgr8" and png.header.frame_id == "cam"
+    np.testing.assert_array_equal(compressed_to_rgb(png), rgb)
+    # jpeg (quality 90) is lossy: on a smooth image it is within a grey level or two
+    y, x = np.mgrid[0:48, 0:64]
+    smooth = np.stack([x * 4, y * 5, (x + y) * 2], -1).astype(np.uint8)
+    jpg = rgb_to_compressed(smooth, "jpeg", types=types, stamp=2.5)
+    assert "jpeg" in jpg.format
+    assert np.abs(compressed_to_rgb(jpg).astype(int) - smooth).mean() < 2.0
+    # a grey png comes back as RGB
+    import cv2
+
+    ok, buf = cv2.imencode(".png", rgb[:, :, 0])
+    grey = types.make(types.CompressedImage, arrays={"data": buf.reshape(-1)},
+                      header=png.header, format="png")
+    out = compressed_to_rgb(grey)
+    assert out.shape == rgb.shape and (out[:, :, 0] == rgb[:, :, 0]).all()
+
+
+@pytest.mark.parametrize("fmt, data, field", [
+    ("jpeg", b"", "CompressedImage.data"),
+    ("jpeg", b"\xff\xd8garbage", "CompressedImage.data"),
+    ("h264", b"\x00\x00\x01", "CompressedImage.format"),
+    ("16UC1; compressedDepth png", b"\x89PNG", "CompressedImage.format"),
+])
+def test_bad_compressed_names_the_field(types, fmt, data, field):
+    from dtwm_msg_adapters.image import compressed_to_rgb
+
+    msg = types.make(types.CompressedImage, arrays={"data": np.frombuffer(data, np.uint8)},
+                     header=types.Header(stamp=types.Time(sec=1, nanosec=0), frame_id=""),
+                     format=fmt)
+    with pytest.raises(MessageError, match=field):
+        compressed_to_rgb(msg)
