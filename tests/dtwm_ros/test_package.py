@@ -13,7 +13,7 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[2]
-EXECUTABLES = ("predictor", "replay", "planner_listener")
+EXECUTABLES = ("predictor", "replay", "planner_listener", "foxglove_bridge")
 
 
 def _ros2run_resolve(prefix_path: str, package: str, executable: str) -> str:
