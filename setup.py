@@ -33,6 +33,7 @@ EXECUTABLES = {
     "predictor": "dtwm_ros.predictor_node:main",
     "replay": "dtwm_ros.replay_node:main",
     "planner_listener": "dtwm_ros.planner_listener:main",
+    "foxglove_bridge": "dtwm_ros.foxglove_bridge:main",  # needs requirements-foxglove.txt
 }
 
 
@@ -45,8 +46,14 @@ def _packages():
 
 
 def _package_dir():
-    dirs = dict(FOLDERS)
+    """Only the renamed folders: an identity entry ('dtwm_ros' -> 'dtwm_ros') is what setuptools
+    assumes anyway, and colcon's ``--symlink-install`` refuses a package_dir value that is also
+    a key ("The package_dir contains a mapping from 'dtwm_ros' to 'dtwm_ros' ...")."""
+    dirs = {}
     for name, folder in FOLDERS.items():
+        if name == folder:
+            continue
+        dirs[name] = folder
         for sub in find_packages(folder):
             dirs[f"{name}.{sub}"] = os.path.join(folder, *sub.split("."))
     return dirs
@@ -73,7 +80,8 @@ setup(
     data_files=[
         ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
         (f"share/{PACKAGE}", ["package.xml"]),
-        (f"share/{PACKAGE}/config", _glob("config", (".yaml",))),
+        (f"share/{PACKAGE}/config", _glob("config", (".yaml", ".xml"))),
+        (f"share/{PACKAGE}/launch", _glob("launch", (".launch.py",))),
         (f"lib/{PACKAGE}", [os.path.join("scripts", exe) for exe in EXECUTABLES]),
     ],
     install_requires=["setuptools"],
