@@ -297,15 +297,22 @@ class InputBuilder:
             holds=self.hold_latents(video) if self.anchored and self.composable else None,
         )
 
+    def reference_latents(self, enc: ClipEncoding, m: int) -> torch.Tensor:
+        """(z, T, h, w) reference of a composable encoding observed up to latent m: latents
+        0..m, then grey (or frame 4m held, anchored). The one place a reference is built from a
+        cached encoding, for clips and sliding windows alike (``dtwm_model.latent_windows``
+        yields ClipEncodings), so a change of anchor applies to both."""
+        if self.anchored and enc.holds is None:
+            raise ValueError("anchored inputs need ClipEncoding.holds: re-encode the clip "
+                             "(a cache written by a builder without anchored=True)")
+        return self._compose(enc.latents, m, "grey", enc.holds[m] if self.anchored else None)
+
     def training_inputs(self, enc: ClipEncoding, k: int) -> ModelInputs:
         """One clip's training inputs at observed frame K (batch of 1)."""
         k = _check_k(k, self.num_frames)
         m = k // keys.TEMPORAL_GROUP
         if self.composable:
-            if self.anchored and enc.holds is None:
-                raise ValueError("anchored inputs need ClipEncoding.holds: re-encode the clip "
-                                 "(a cache written by a builder without anchored=True)")
-            reference = self._compose(enc.latents, m, "grey", enc.holds[m] if self.anchored else None)
+            reference = self.reference_latents(enc, m)
             skeleton = self._compose(enc.skeleton, m, "black")
         else:
             video = frames_to_tensor(enc.frames, self.hw)

@@ -62,6 +62,7 @@ __all__ = [
     "TrainingLog",
     "Trainer",
     "make_optimizer",
+    "TrainLevers",
     "make_lr_scheduler",
     "rank_share",
 ]
@@ -172,12 +173,53 @@ class FlowMatchingObjective:
 
 
 # --------------------------------------------------------------------------- optimiser
+ADAMW_IMPLEMENTATIONS = ("default", "foreach", "fused")
+
+
+@dataclass
+class TrainLevers:
+    """CPU throughput settings of the loop; none changes what a step computes beyond float
+    rounding (``benchmarks/train_throughput.py`` measures each)."""
+
+    adamw: str = "default"
+    """AdamW implementation: 'default', 'foreach' or 'fused' (``make_optimizer``)."""
+    foreach_ema: bool = False
+    """Step the EMA with multi-tensor ops (diffusers ``EMAModel(foreach=True)``)."""
+    threads: int | None = None
+    """``torch.set_num_threads`` (None: leave torch's choice, one per core)."""
+    interop_threads: int | None = None
+    """``torch.set_num_interop_threads`` (None: leave it; settable once per process)."""
+
+    def __post_init__(self):
+        if self.adamw not in ADAMW_IMPLEMENTATIONS:
+            raise ValueError(f"TrainLevers.adamw: {self.adamw!r} must be one of {ADAMW_IMPLEMENTATIONS}")
+        for name in ("threads", "interop_threads"):
+            v = getattr(self, name)
+            if v is not None and v < 1:
+                raise ValueError(f"TrainLevers.{name}: {v} must be >= 1 or None")
+
+    @classmethod
+    def fast(cls) -> "TrainLevers":
+        """The settings the throughput benchmark found faster on 2 CPU cores."""
+        return cls(adamw="foreach", foreach_ema=True)
+
+    def apply_threads(self) -> None:
+        if self.threads is not None:
+            torch.set_num_threads(self.threads)
+        if self.interop_threads is not None and torch.get_num_interop_threads() != self.interop_threads:
+            try:
+                torch.set_num_interop_threads(self.interop_threads)
+            except RuntimeError:  # parallel work already ran in this process: keep the current
+                pass
+
+
 def make_optimizer(groups: dict[str, list[torch.nn.Parameter]], cfg: TrainConfig,
-                   cpu_offload: bool = False) -> torch.optim.Optimizer:
+                   cpu_offload: bool = False, implementation: str = "default") -> torch.optim.Optimizer:
     """One AdamW over every trainable group (one param group per name, same settings).
 
     ``cpu_offload`` (DeepSpeed ZeRO-Offload): DeepSpeed's CPU AdamW, the same update rule,
-    because ZeRO-Offload steps the optimizer on the host.
+    because ZeRO-Offload steps the optimizer on the host. ``implementation`` (``TrainLevers.adamw``):
+    torch's 'default' (a per-parameter loop on CPU), 'foreach' (multi-tensor) or 'fused'.
     """
     param_groups = [{"params": ps, "name": name} for name, ps in groups.items() if ps]
     kwargs = dict(lr=cfg.learning_rate, betas=tuple(cfg.betas), eps=cfg.eps, weight_decay=cfg.weight_decay)
@@ -185,6 +227,10 @@ def make_optimizer(groups: dict[str, list[torch.nn.Parameter]], cfg: TrainConfig
         from deepspeed.ops.adam import DeepSpeedCPUAdam
 
         return DeepSpeedCPUAdam(param_groups, adamw_mode=True, **kwargs)
+    if implementation not in ADAMW_IMPLEMENTATIONS:
+        raise ValueError(f"AdamW implementation {implementation!r}: one of {ADAMW_IMPLEMENTATIONS}")
+    if implementation != "default":
+        kwargs[implementation] = True
     return torch.optim.AdamW(param_groups, **kwargs)
 
 
@@ -274,11 +320,14 @@ class Trainer:
     Built from the pieces so tests can hand in a tiny model, codec and text encoder:
     ``model`` (DTWMTransformer with trainable parameters set up by ``apply_lora``),
     ``builder`` (InputBuilder), ``text`` (PromptEncoder), ``store`` (ClipStore) and the ids.
+    ``windows`` (``dtwm_model.latent_windows.LatentWindows``): draw sliding windows at any start
+    frame of the training episodes instead of the clips themselves. ``levers``
+    (``TrainLevers``): CPU speed settings that leave the update rule unchanged.
     """
 
     def __init__(self, cfg: DTWMConfig, model, builder: InputBuilder, text, store, clip_ids: list[str],
                  out_dir: str | Path, accelerator=None, cache_dir: str | Path | None = None, stats=None,
-                 heldout=None):
+                 heldout=None, windows=None, levers: "TrainLevers | None" = None):
         from accelerate import Accelerator
 
         from .loading import trainable_parameter_groups
@@ -288,6 +337,8 @@ class Trainer:
         self.cfg, self.tc = cfg, cfg.train
         self.builder, self.text, self.store, self.clip_ids = builder, text, store, list(clip_ids)
         self.out_dir, self.stats = Path(out_dir), stats
+        self.levers = levers or TrainLevers()
+        self.levers.apply_threads()
         cuda = torch.cuda.is_available()
         self.accelerator = accelerator or Accelerator(
             mixed_precision=self.tc.mixed_precision if cuda else "no", cpu=not cuda)
@@ -297,7 +348,8 @@ class Trainer:
         self.raw_model = model
         self.deepspeed, offload = _deepspeed_offload(self.accelerator)
         _warn_if_deepspeed_dropped(self.deepspeed)
-        optimizer = make_optimizer(self.groups, self.tc, cpu_offload=offload)
+        optimizer = make_optimizer(self.groups, self.tc, cpu_offload=offload,
+                                   implementation=self.levers.adamw)
         self.model, self.optimizer = self.accelerator.prepare(model, optimizer)
         # on the prepared optimizer (under DeepSpeed: its wrapper's param groups), stepped once
         # per optimizer step whatever the number of processes
@@ -306,6 +358,8 @@ class Trainer:
             self.accelerator.register_for_checkpointing(self.lr_scheduler)
         self.rank_clip_ids = rank_share(self.clip_ids, self.accelerator.process_index,
                                         self.accelerator.num_processes)
+        self.windows = None if windows is None else \
+            windows.share(self.accelerator.process_index, self.accelerator.num_processes)
         self.last_batch_ids: list[str] = []
         self.objective = FlowMatchingObjective(self.tc, cfg.model.chunk_latents, cfg.model.tactile.cell_offset,
                                                cfg.model.prediction, codec=builder.codec)
@@ -314,7 +368,7 @@ class Trainer:
         if self.tc.ema_decay > 0:
             from diffusers.training_utils import EMAModel
 
-            self.ema = EMAModel(self._trained(), decay=self.tc.ema_decay)
+            self.ema = EMAModel(self._trained(), decay=self.tc.ema_decay, foreach=self.levers.foreach_ema)
         self.heldout = heldout  # a HeldOutCheck (dtwm_model.heldout) or None
         self.last_check: dict | None = None
         self.state = TrainerState()
@@ -334,12 +388,18 @@ class Trainer:
         return self.encoder.get(clip_id, lambda: self.store.load(clip_id))
 
     def next_batch(self) -> ModelInputs:
-        """``batch_size`` clips drawn from this process's share, each with its K."""
-        share = self.rank_clip_ids
-        ids = [share[int(i)] for i in self.rng.integers(len(share), size=self.tc.batch_size)]
+        """``batch_size`` clips (or sliding windows) drawn from this process's share, each with its K."""
+        if self.windows is not None:
+            picks = [self.windows.draw(self.rng) for _ in range(self.tc.batch_size)]
+            ids = [self.windows.label(*p) for p in picks]
+            encodings = [self.windows.window(*p) for p in picks]
+        else:
+            share = self.rank_clip_ids
+            ids = [share[int(i)] for i in self.rng.integers(len(share), size=self.tc.batch_size)]
+            encodings = [self.encoding(c) for c in ids]
         self.last_batch_ids = ids
-        items = [self.builder.training_inputs(self.encoding(c), sample_observed_k(self.rng, self.tc.k_choices))
-                 for c in ids]
+        items = [self.builder.training_inputs(e, sample_observed_k(self.rng, self.tc.k_choices))
+                 for e in encodings]
         batch = ModelInputs.cat(items)
         drop = self.rng.random(len(ids)) < self.tc.negative_prompt_prob
         batch.prompts = [self.cfg.sampler.negative_prompt if d else p for d, p in zip(drop, batch.prompts)]
@@ -354,6 +414,12 @@ class Trainer:
         self.text(prompts)
         if self.cfg.text.kind != "tiny" and hasattr(self.text, "release"):
             self.text.release()
+        if self.windows is not None:
+            held = self.windows.build(progress=progress and self.accelerator.is_local_main_process)
+            if progress and self.accelerator.is_local_main_process:
+                print(f"sliding windows: {len(self.windows)} windows of {len(self.windows.segments)} episode "
+                      f"segments, latent cache {held / 2**20:.0f} MiB")
+            return
         if not (self.builder.composable and self.tc.cache_latents):
             return
         for c in tqdm(self.rank_clip_ids, desc="encode clips", disable=not progress or
@@ -541,7 +607,8 @@ class Trainer:
         if self.ema is not None:
             from safetensors.torch import load_file
 
-            self.ema = type(self.ema)(self._trained(), decay=self.tc.ema_decay)  # average = saved
+            self.ema = type(self.ema)(self._trained(), decay=self.tc.ema_decay,  # average = saved
+                                      foreach=self.levers.foreach_ema)
             if live.is_file():
                 load_trainable_state_dict(model, load_file(str(live)), source=str(live))
         if self.deepspeed:
