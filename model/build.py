@@ -5,7 +5,9 @@
 any object with the same attributes (``train_default`` builds one): ``config``, ``variant``,
 ``clips``, ``out``, ``split``, ``steps``, ``batch_size``, ``lr``, ``seed``, ``log_every``,
 ``save_every``, ``resume``, ``init``, ``stats``, ``transformer``, ``vae``, ``text_encoder``,
-``latent_cache``, ``max_clips``, ``heldout``, ``heldout_clips``, ``no_progress``.
+``latent_cache``, ``max_clips``, ``heldout``, ``heldout_clips``, ``no_progress``; optional
+``windows`` ('clips', the default, or 'sliding': ``dtwm_model.latent_windows``), ``window_stride``
+and ``levers`` ('fast', the default, or 'default': ``training.TrainLevers``).
 
 Imports nothing heavy at module level (torch and the model come in with the functions that
 need them), so the command module can import it for ``dtwm --help``.
@@ -19,7 +21,7 @@ from pathlib import Path
 
 from dtwm_data import keys
 
-__all__ = ["build_trainer", "fit_codec", "heldout_check", "load_or_compute_stats", "resolve_config",
+__all__ = ["build_trainer", "sliding_windows", "fit_codec", "heldout_check", "load_or_compute_stats", "resolve_config",
            "training_clip_ids"]
 
 
@@ -119,6 +121,18 @@ def heldout_check(path: Path | None, max_clips: int):
     return HeldOutCheck([store.load(c) for c in store.clip_ids[:max_clips]])
 
 
+def sliding_windows(args, builder, store, ids: list[str]):
+    """``LatentWindows`` over the training clips' episodes when ``args.windows == 'sliding'``."""
+    mode = getattr(args, "windows", None) or "clips"
+    if mode == "clips":
+        return None
+    if mode != "sliding":
+        raise ValueError(f"--windows {mode!r}: 'clips' or 'sliding'")
+    from .latent_windows import LatentWindows, WindowConfig
+
+    return LatentWindows(builder, store, ids, WindowConfig(stride=getattr(args, "window_stride", None) or 1))
+
+
 def build_trainer(args, cfg=None):
     """A ready ``Trainer`` for the options ``args`` (``dtwm train``, ``train_default``)."""
     import torch
@@ -128,7 +142,7 @@ def build_trainer(args, cfg=None):
     from .inputs import InputBuilder
     from .loading import apply_lora, build_model, load_trainable_state_dict
     from .text import PromptEncoder, build_tiny_umt5
-    from .training import Trainer
+    from .training import Trainer, TrainLevers
 
     cfg = cfg or resolve_config(args)
     store = ClipStore(args.clips)
@@ -158,8 +172,9 @@ def build_trainer(args, cfg=None):
     builder = InputBuilder(codec.to("cuda" if cuda else "cpu"), stats, (cfg.height, cfg.width),
                            pathway=model.tactile, anchored=cfg.model.prediction == "x0_anchored")
     heldout = heldout_check(getattr(args, "heldout", None), getattr(args, "heldout_clips", 8))
+    levers = TrainLevers.fast() if getattr(args, "levers", "fast") == "fast" else TrainLevers()
     trainer = Trainer(cfg, model, builder, text, store, ids, args.out, cache_dir=args.latent_cache, stats=stats,
-                      heldout=heldout)
+                      heldout=heldout, windows=sliding_windows(args, builder, store, ids), levers=levers)
     if args.resume is not None:
         trainer.resume(args.resume)
     return trainer

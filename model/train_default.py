@@ -3,6 +3,21 @@
     python -m dtwm_model.train_default --out model/default            # <= 28 minutes on 2 cores
     python -m dtwm_model.train_default --out /tmp/smoke --steps 50 --episodes 4   # smoke run
 
+A long run in sessions (the normal way to train the default past the 28-minute budget): give a
+persistent ``--work`` and a budget per session, then ``--resume`` with the same options::
+
+    python -m dtwm_model.train_default --out runs/long --work runs/long_work --steps 20000 \
+        --windows sliding --max-minutes 60
+    python -m dtwm_model.train_default --out runs/long --work runs/long_work --steps 20000 \
+        --windows sliding --max-minutes 60 --resume        # continues step count and log
+
+A session that stops on its budget leaves ``--out`` resumable (its ``training_state/``) and a
+checkpoint every ``--checkpoint-minutes`` (default 10) under ``--out/checkpoints/last``, so a
+killed job loses at most that much; ``--resume`` continues from the later of the two, reusing
+the corpus and clip cache under ``--work`` (synthesised once, seeded). Each session still ends
+with a complete, loadable default (motion layer included); a run that reaches ``--steps`` drops
+the optimizer state as before.
+
 Pipeline: ``synthesize_corpus`` (seeded) -> clip cache -> ``dtwm stats`` over the clips (channel
 statistics, release predictors) -> PCA codec fitted on the clips' video and skeleton renders ->
 ``Trainer`` on the tiny preset (anchored x0 prediction, shift 3, EMA 0.999, K in {8, 12, 16})
@@ -67,16 +82,49 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
                         f"(default {DEFAULT_MOTION_EPISODES}; 0: no motion layer)")
     p.add_argument("--work", type=Path, default=None, help="folder for the corpus and clip cache (default: temporary)")
     p.add_argument("--keep-work", action="store_true", help="keep --work when it is temporary")
+    p.add_argument("--windows", choices=("clips", "sliding"), default="clips",
+                   help="transformer samples: the clips (starts 0, 49, ...) or sliding windows at any "
+                        "start frame (dtwm_model.latent_windows)")
+    p.add_argument("--window-stride", type=int, default=1, help="start stride of --windows sliding (1, 2, 4)")
+    p.add_argument("--resume", action="store_true",
+                   help="continue the run in --out (needs --work of the first session): its later of "
+                        "--out and --out/checkpoints/last")
+    p.add_argument("--checkpoint-minutes", type=float, default=10.0,
+                   help="minutes between resumable checkpoints (<out>/checkpoints/last; 0 = none)")
     p.add_argument("--no-progress", action="store_true", help="no progress bars")
-    return p.parse_args(argv)
+    args = p.parse_args(argv)
+    if args.resume and args.work is None:
+        p.error("--resume needs --work (the corpus and clip cache of the first session)")
+    return args
+
+
+def resume_point(out: Path) -> Path | None:
+    """The checkpoint a ``--resume`` continues: of ``out`` and ``out/checkpoints/last``, the one
+    with training state and the higher step (None when neither has any)."""
+    from .checkpoint import TRAINING_DIR, load_training_state
+    from .training import LAST_CHECKPOINT
+
+    best, best_step = None, -1
+    for cand in (out, out / LAST_CHECKPOINT):
+        if (cand / TRAINING_DIR).is_dir():
+            try:
+                step = int(load_training_state(cand)["step"])
+            except (FileNotFoundError, ValueError, KeyError):
+                continue
+            if step > best_step:
+                best, best_step = cand, step
+    return best
 
 
 def heldout_clips(work: Path, episodes: int, seed: int) -> Path:
     """Clips of a corpus with another seed for the held-out check during training (a seed the
     benchmark does not use either: it synthesises its own, seed 1)."""
+    from dtwm_data import keys
     from dtwm_data.clips import build_clip_cache
     from dtwm_data.synth import synthesize_corpus
 
+    if (work / "heldout_clips" / keys.CLIP_MANIFEST).is_file():
+        return work / "heldout_clips"  # a resumed run: the same seeded corpus
     synthesize_corpus(work / "heldout_corpus", episodes=episodes, seed=seed, overwrite=True)
     build_clip_cache(work / "heldout_corpus", work / "heldout_clips", progress=False, overwrite=True)
     return work / "heldout_clips"
@@ -89,7 +137,11 @@ def prepare_clips(work: Path, episodes: int, seed: int, progress: bool) -> Path:
     from dtwm_data.corpus_stats import stats_from_clips
     from dtwm_data.synth import synthesize_corpus
 
+    from dtwm_data import keys
+
     corpus, clips = work / "corpus", work / "clips"
+    if (clips / keys.CLIP_MANIFEST).is_file() and (clips / keys.CHANNEL_STATS_FILE).is_file():
+        return clips  # a resumed run: the same seeded corpus, already cut and measured
     synthesize_corpus(corpus, episodes=episodes, seed=seed, progress=progress, overwrite=True)
     report = build_clip_cache(corpus, clips, progress=progress, overwrite=True)
     if report.skipped:
@@ -148,8 +200,15 @@ def train_default(args: argparse.Namespace) -> Path:
             batch_size=args.batch_size, lr=None, seed=args.seed, log_every=None,
             save_every=max(args.steps, 1), resume=None, init=None, stats=None, transformer=None,
             vae=None, text_encoder=None, latent_cache=None, max_clips=None, no_progress=args.no_progress,
-            heldout=heldout, heldout_clips=args.heldout_clips)
-        if (args.out / "training_log.jsonl").exists():
+            heldout=heldout, heldout_clips=args.heldout_clips, windows=args.windows,
+            window_stride=args.window_stride)
+        if args.resume:
+            ns.resume = resume_point(args.out)
+            if ns.resume is None:
+                raise SystemExit(f"--resume: no resumable checkpoint in {args.out} (nor its "
+                                 f"checkpoints/last); start without --resume")
+            ns.config = None  # the checkpoint's config, with --steps / --batch-size applied
+        elif (args.out / "training_log.jsonl").exists():
             (args.out / "training_log.jsonl").unlink()  # a fresh run, not a continuation
         trainer = build_trainer(ns)
         trainer.pre_encode(progress=not args.no_progress)
@@ -157,14 +216,18 @@ def train_default(args: argparse.Namespace) -> Path:
         budget = None if args.max_minutes is None else \
             max(60.0, args.max_minutes * 60 - (time.perf_counter() - start) - FINISH_RESERVE_S
                 - (MOTION_RESERVE_S if args.motion_episodes > 0 else 0.0))
-        state = trainer.train(progress=not args.no_progress, max_seconds=budget)
-        shutil.rmtree(args.out / TRAINING_DIR, ignore_errors=True)  # keep the packaged default small
+        state = trainer.train(progress=not args.no_progress, max_seconds=budget,
+                              checkpoint_every_s=(args.checkpoint_minutes or 0) * 60 or None)
+        if state.step >= trainer.tc.max_steps:  # finished: keep the packaged default small
+            shutil.rmtree(args.out / TRAINING_DIR, ignore_errors=True)
+            shutil.rmtree(args.out / "checkpoints", ignore_errors=True)
         release = copy_release_predictors(clips, args.out)
         motion = add_motion_layer(args, work, clips) if args.motion_episodes > 0 else None
         provenance = {
             "command": "python -m dtwm_model.train_default " + " ".join(sys.argv[1:]),
             "corpus": {"synthetic_episodes": args.episodes, "seed": args.seed, "clips": len(trainer.clip_ids)},
-            "steps": state.step, "batch_size": args.batch_size, "train_seconds": round(state.seconds, 1),
+            "steps": state.step, "target_steps": trainer.tc.max_steps, "windows": args.windows,
+            "resumed_from": str(ns.resume) if ns.resume else None, "batch_size": args.batch_size, "train_seconds": round(state.seconds, 1),
             "prepare_seconds": round(prep, 1), "total_seconds": round(time.perf_counter() - start, 1),
             "final_loss": float(sum(state.losses[-50:]) / max(len(state.losses[-50:]), 1)),
             "heldout_check": trainer.last_check,

@@ -264,6 +264,8 @@ def make_lr_scheduler(optimizer: torch.optim.Optimizer, cfg: TrainConfig):
 
 
 LIVE_WEIGHTS = "live_weights.safetensors"
+LAST_CHECKPOINT = "checkpoints/last"
+"""Where ``Trainer.train(checkpoint_every_s=...)`` keeps its latest resumable checkpoint."""
 
 
 def rank_share(clip_ids: list[str], index: int, count: int) -> list[str]:
@@ -476,18 +478,21 @@ class Trainer:
         return bool(late.item() > 0)
 
     def train(self, max_steps: int | None = None, progress: bool = True,
-              max_seconds: float | None = None) -> TrainerState:
+              max_seconds: float | None = None, checkpoint_every_s: float | None = None) -> TrainerState:
         """Run until ``max_steps`` (default ``TrainConfig.max_steps``), logging and saving.
 
         ``max_seconds``: also stop once this much wall time has passed (a CPU shared with other
         work slows steps unpredictably); the last step then runs the held-out check and saves
-        as a planned last step would."""
+        as a planned last step would. ``checkpoint_every_s``: also save a resumable checkpoint
+        to ``<out>/checkpoints/last`` whenever this much wall time passed since the last one (a
+        long run survives being killed; ``resume`` it)."""
         from tqdm.auto import tqdm
 
         total = max_steps or self.tc.max_steps
         main = self.accelerator.is_main_process
         bar = tqdm(total=total, initial=self.state.step, desc="train", disable=not progress or not main)
         stop_at = None if max_seconds is None else time.monotonic() + max_seconds
+        next_save = None if not checkpoint_every_s else time.monotonic() + checkpoint_every_s
         while self.state.step < total:
             t0 = time.perf_counter()
             loss, norm = self.train_step()
@@ -511,6 +516,9 @@ class Trainer:
             bar.set_postfix(loss=f"{loss:.4f}")
             if step % self.tc.save_every == 0 and step < total:
                 self.save(self.out_dir / "checkpoints" / f"step-{step:06d}")
+            if next_save is not None and step < total and self._out_of_time(next_save):  # agreed
+                self.save(self.out_dir / LAST_CHECKPOINT)
+                next_save = time.monotonic() + checkpoint_every_s
         bar.close()
         if self.last_check is not None:
             self.choose_sampler_mode(self.last_check)

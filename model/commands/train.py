@@ -7,6 +7,10 @@
     accelerate launch --config_file config/accelerate_zero2.yaml -m dtwm_model.commands.train \\
         --config full --clips clips/ --out runs/full --transformer ... --vae ... --text-encoder ...
     dtwm train --resume runs/tiny --clips clips/ --out runs/tiny --steps 6000
+    # a long run in sessions: an hour now, resumable saves every 10 minutes, the rest later
+    dtwm train --config tiny --clips clips/ --out runs/long --steps 20000 --windows sliding \
+        --max-minutes 60 --checkpoint-minutes 10
+    dtwm train --resume runs/long --clips clips/ --out runs/long --windows sliding --max-minutes 60
     # data-parallel on 2 processes (DDP; gloo on a machine without CUDA, NCCL with GPUs):
     accelerate launch --multi_gpu --num_processes 2 -m dtwm_model.commands.train \
         --config tiny --clips clips/ --out runs/tiny2
@@ -66,6 +70,22 @@ def configure_parser(parser: argparse.ArgumentParser) -> None:
                         help="clip cache of unseen episodes for the held-out check against the held "
                              "frame (every TrainConfig.eval_every steps; picks the sampler mode)")
     parser.add_argument("--heldout-clips", type=int, default=8, help="clips of --heldout to score")
+    parser.add_argument("--windows", choices=("clips", "sliding"), default="clips",
+                        help="training samples: the cached clips (starts 0, 49, 98, ...) or sliding "
+                             "windows at any start frame of the training episodes, composed from a "
+                             "per-episode latent cache (groupwise codecs: the tiny PCA codec)")
+    parser.add_argument("--window-stride", type=int, default=1,
+                        help="start-frame stride of --windows sliding: 1 (any frame, 4 codec phases "
+                             "cached), 2 or 4 (one phase, a quarter of the memory)")
+    parser.add_argument("--levers", choices=("fast", "default"), default="fast",
+                        help="CPU loop settings (TrainLevers): fast = foreach AdamW and EMA (same "
+                             "update to float rounding), default = torch's per-parameter loops")
+    parser.add_argument("--max-minutes", type=float, default=None,
+                        help="stop (with the last step's check and a resumable save) after this much "
+                             "training time; continue later with --resume <out>")
+    parser.add_argument("--checkpoint-minutes", type=float, default=None,
+                        help="also save a resumable checkpoint to <out>/checkpoints/last every this "
+                             "many minutes (survives a crash or a killed job)")
     parser.add_argument("--no-progress", action="store_true", help="no progress bars")
 
 
@@ -79,7 +99,10 @@ def run(args: argparse.Namespace) -> int:
     print(f"training {trainer.cfg.name} on {n} clips -> {args.out} "
           f"(steps {trainer.state.step}..{trainer.tc.max_steps}, device {trainer.accelerator.device})")
     trainer.pre_encode(progress=progress)
-    state = trainer.train(progress=progress)
+    minutes = getattr(args, "max_minutes", None)
+    every = getattr(args, "checkpoint_minutes", None)
+    state = trainer.train(progress=progress, max_seconds=None if not minutes else minutes * 60,
+                          checkpoint_every_s=None if not every else every * 60)
     print(f"done: step {state.step}, {state.seconds:.1f} s of training; checkpoint {args.out}, "
           f"log {trainer.log.path}")
     return 0
