@@ -19,7 +19,9 @@ Variants: ``today`` (clip path, torch's per-parameter AdamW and EMA loops, torch
 oversubscribed machine OpenMP's spinning costs more than a second core gives), ``windows``
 (sliding windows from the latent cache instead of cached clips), ``compile`` (``torch.compile``
 of the transformer, with ``--compile``: its compile time is reported apart), and ``new``
-(windows + foreach AdamW + foreach EMA, what ``dtwm train`` now uses by default).
+(windows + ``TrainLevers.fast()``: foreach AdamW, foreach EMA and one thread while the load
+average is at least the CPU count, what ``dtwm train`` now uses by default; the load average is
+printed with the figures because the thread lever depends on it).
 """
 
 from __future__ import annotations
@@ -116,7 +118,8 @@ def build_variants(args, clips: Path, work: Path) -> list[Variant]:
         tr.pre_encode(progress=False)
         if name == "compile":
             tr.model = torch.compile(tr.model)
-        variants.append(Variant(name, tr, 1 if name == "threads1" else default_threads,
+        threads = 1 if name == "threads1" else (0 if name == "new" else default_threads)  # 0: the levers' choice
+        variants.append(Variant(name, tr, threads,
                                 setup_s=time.perf_counter() - t0))
     return variants
 
@@ -124,7 +127,7 @@ def build_variants(args, clips: Path, work: Path) -> list[Variant]:
 def timed_step(v: Variant) -> dict:
     """One optimizer step of ``v.trainer`` (what ``Trainer.train_step`` does), timed by part."""
     tr = v.trainer
-    torch.set_num_threads(v.threads)
+    torch.set_num_threads(v.threads or tr.levers.chosen_threads())
     t0 = time.perf_counter()
     tr.model.train()
     batch = tr.next_batch()
@@ -160,7 +163,7 @@ def summarise(variants: list[Variant], args) -> dict:
         gain = bootstrap_median(base / step, rng)
         rows.append({"variant": v.name, "samples_per_s": sps[0], "samples_per_s_ci": sps[1:],
                      "gain_vs_today": gain[0], "gain_ci": gain[1:], "setup_s": round(v.setup_s, 2),
-                     "threads": v.threads,
+                     "threads": v.threads or "busy_threads rule",
                      **{f"{p}_ms": 1000 * float(np.median(v.times[p])) for p in PARTS + ("step",)}})
     return {"batch": args.batch, "timed_rounds": args.steps, "warmup_rounds": args.warmup,
             "episodes": args.episodes, "cpus": os.cpu_count(), "torch": torch.__version__,
@@ -193,11 +196,15 @@ def main(argv=None) -> int:
         variants = build_variants(args, clips, work)
         print("setup (encode / compile) s: " + ", ".join(f"{v.name} {v.setup_s:.1f}" for v in variants), flush=True)
         for r in range(args.warmup + args.steps):
+            steps = {}
             for v in variants:
                 t = timed_step(v)
+                steps[v.name] = t["step"]
                 if r >= args.warmup:
                     for k, x in t.items():
                         v.times[k].append(x)
+            print(f"round {r + 1}/{args.warmup + args.steps}{' (warm-up)' if r < args.warmup else ''}: "
+                  + ", ".join(f"{n} {s:.2f} s" for n, s in steps.items()), flush=True)
         summary = summarise(variants, args)
     text = render(summary)
     print(text)
