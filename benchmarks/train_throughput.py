@@ -96,7 +96,8 @@ def base_args(clips: Path, out: Path, batch: int, seed: int) -> argparse.Namespa
 
 def build_variants(args, clips: Path, work: Path) -> list[Variant]:
     from dtwm_model.build import build_trainer, sliding_windows
-    from dtwm_model.training import Trainer, TrainLevers
+    from dtwm_model.train_levers import TrainLevers
+    from dtwm_model.training import Trainer
 
     default_threads = torch.get_num_threads()
     today = build_trainer(base_args(clips, work / "today", args.batch, args.seed))

@@ -7,7 +7,7 @@ any object with the same attributes (``train_default`` builds one): ``config``, 
 ``save_every``, ``resume``, ``init``, ``stats``, ``transformer``, ``vae``, ``text_encoder``,
 ``latent_cache``, ``max_clips``, ``heldout``, ``heldout_clips``, ``no_progress``; optional
 ``windows`` ('clips', the default, or 'sliding': ``dtwm_model.latent_windows``), ``window_stride``
-and ``levers`` ('fast', the default, or 'default': ``training.TrainLevers``).
+and ``levers`` ('fast', the default, or 'default': ``train_levers.TrainLevers``).
 
 Imports nothing heavy at module level (torch and the model come in with the functions that
 need them), so the command module can import it for ``dtwm --help``.
@@ -142,7 +142,8 @@ def build_trainer(args, cfg=None):
     from .inputs import InputBuilder
     from .loading import apply_lora, build_model, load_trainable_state_dict
     from .text import PromptEncoder, build_tiny_umt5
-    from .training import Trainer, TrainLevers
+    from .train_levers import TrainLevers
+    from .training import Trainer
 
     cfg = cfg or resolve_config(args)
     store = ClipStore(args.clips)

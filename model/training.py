@@ -50,6 +50,7 @@ from dtwm_data import keys
 from .checkpoint import TRAINING_LOG_FILE
 from .inputs import ClipEncoder, InputBuilder, ModelInputs
 from .parameterisation import predicted_x0
+from .train_levers import ADAMW_IMPLEMENTATIONS, THREAD_RECHECK_STEPS, TrainLevers
 from .pipeline_config import DTWMConfig, TrainConfig
 
 __all__ = [
@@ -62,7 +63,6 @@ __all__ = [
     "TrainingLog",
     "Trainer",
     "make_optimizer",
-    "TrainLevers",
     "make_lr_scheduler",
     "rank_share",
 ]
@@ -173,64 +173,6 @@ class FlowMatchingObjective:
 
 
 # --------------------------------------------------------------------------- optimiser
-ADAMW_IMPLEMENTATIONS = ("default", "foreach", "fused")
-THREAD_RECHECK_STEPS = 25
-_TORCH_THREADS = torch.get_num_threads()  # torch's own choice, before any lever changed it
-
-
-@dataclass
-class TrainLevers:
-    """CPU throughput settings of the loop; none changes what a step computes beyond float
-    rounding (``benchmarks/train_throughput.py`` measures each)."""
-
-    adamw: str = "default"
-    """AdamW implementation: 'default', 'foreach' or 'fused' (``make_optimizer``)."""
-    foreach_ema: bool = False
-    """Step the EMA with multi-tensor ops (diffusers ``EMAModel(foreach=True)``)."""
-    threads: int | None = None
-    """``torch.set_num_threads`` (None: torch's choice, one per core, unless ``busy_threads``)."""
-    busy_threads: int | None = None
-    """Intra-op threads while the machine is oversubscribed (1-minute load average >= CPUs),
-    rechecked every ``THREAD_RECHECK_STEPS`` steps: torch's OpenMP threads spin-wait for each
-    other, so on cores other processes already fill two threads lose to one (measured:
-    ``docs/results/train_throughput/``). None: never switch."""
-    interop_threads: int | None = None
-    """``torch.set_num_interop_threads`` (None: leave it; settable once per process)."""
-
-    def __post_init__(self):
-        if self.adamw not in ADAMW_IMPLEMENTATIONS:
-            raise ValueError(f"TrainLevers.adamw: {self.adamw!r} must be one of {ADAMW_IMPLEMENTATIONS}")
-        for name in ("threads", "interop_threads", "busy_threads"):
-            v = getattr(self, name)
-            if v is not None and v < 1:
-                raise ValueError(f"TrainLevers.{name}: {v} must be >= 1 or None")
-
-    @classmethod
-    def fast(cls) -> "TrainLevers":
-        """The settings the throughput benchmark found faster on 2 CPU cores."""
-        return cls(adamw="foreach", foreach_ema=True, busy_threads=1)
-
-    def chosen_threads(self) -> int:
-        """The intra-op thread count these settings pick now."""
-        import os
-
-        if self.threads is not None:
-            return self.threads
-        cpus = os.cpu_count() or 1
-        if self.busy_threads is not None and os.getloadavg()[0] >= cpus:
-            return self.busy_threads
-        return _TORCH_THREADS
-
-    def apply_threads(self) -> None:
-        if self.threads is not None or self.busy_threads is not None:
-            torch.set_num_threads(self.chosen_threads())
-        if self.interop_threads is not None and torch.get_num_interop_threads() != self.interop_threads:
-            try:
-                torch.set_num_interop_threads(self.interop_threads)
-            except RuntimeError:  # parallel work already ran in this process: keep the current
-                pass
-
-
 def make_optimizer(groups: dict[str, list[torch.nn.Parameter]], cfg: TrainConfig,
                    cpu_offload: bool = False, implementation: str = "default") -> torch.optim.Optimizer:
     """One AdamW over every trainable group (one param group per name, same settings).

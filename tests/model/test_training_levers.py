@@ -13,7 +13,8 @@ from pipeline_factory import FakeStore, make_sample, tiny_pipeline
 
 from dtwm_model.inputs import InputBuilder
 from dtwm_model.pipeline_config import TrainConfig
-from dtwm_model.training import LAST_CHECKPOINT, Trainer, TrainLevers, make_optimizer
+from dtwm_model.train_levers import TrainLevers
+from dtwm_model.training import LAST_CHECKPOINT, Trainer, make_optimizer
 
 
 @pytest.mark.parametrize("implementation", ["foreach", "fused"])
