@@ -25,6 +25,11 @@ Loop: AdamW (3e-5, betas (0.9, 0.999), eps 1e-8, wd 0.01) over the trainable gro
 checkpointing on GPU, through ``accelerate`` (``config/`` ships the paper's 2-GPU DeepSpeed
 ZeRO-2 CPU-offload setup). K is drawn uniformly from ``TrainConfig.k_choices`` per clip.
 
+Samples are the cached clips (starts 0, 49, 98, ... of each episode) or, with ``windows``
+(``dtwm_model.latent_windows``), windows at any start frame composed from a per-episode latent
+cache; both go through ``InputBuilder.training_inputs``. ``TrainLevers`` (``train_levers``) pick
+the AdamW / EMA implementations and the thread count (``benchmarks/train_throughput.py``).
+
 Several processes (``accelerate launch --num_processes N``; gloo on CPU, NCCL on GPU): the model
 is wrapped in DDP, so every backward averages the gradients over the processes; each process
 draws its clips from its own disjoint share of the clip list (every N-th clip from its index)
