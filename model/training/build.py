@@ -2,6 +2,9 @@
 ``Trainer`` from :class:`TrainOptions` (``dtwm train`` converts its command line with
 :meth:`TrainOptions.from_namespace`; ``train_default`` builds them directly). The text encoder
 and the network come from ``dtwm_model.assemble``, shared with the predictor.
+Training samples are the cached clips or sliding windows at any start frame
+(``windows``: ``dtwm_model.training.latent_windows``); ``levers`` picks the CPU loop settings
+(``dtwm_model.training.train_levers``).
 
 Imports nothing heavy at module level (torch and the model come in with the functions that
 need them), so the command module can import it for ``dtwm --help``.
@@ -18,7 +21,7 @@ from dtwm_data import keys
 from dtwm_data.config_base import check
 
 __all__ = ["TrainOptions", "build_trainer", "fit_codec", "heldout_check", "load_or_compute_stats",
-           "resolve_config", "training_clip_ids"]
+           "resolve_config", "sliding_windows", "training_clip_ids"]
 
 
 def _path(value) -> Path | None:
@@ -71,6 +74,18 @@ class TrainOptions:
     """Clip cache of unseen episodes for the held-out check (None: no check)."""
     heldout_clips: int = 8
     """Clips of ``heldout`` to score."""
+    windows: str = "clips"
+    """Training samples: 'clips' (the cached clips, starts 0, 49, 98, ...) or 'sliding' (windows at
+    any start frame of the training episodes, from a per-episode latent cache)."""
+    window_stride: int = 1
+    """Start-frame stride of sliding windows: 1 (4 codec phases cached), 2 or 4 (one phase)."""
+    levers: str = "fast"
+    """CPU loop settings: 'fast' (``TrainLevers.fast()``) or 'default' (torch's per-parameter loops)."""
+    max_minutes: float | None = None
+    """Stop (with the last step's check and a resumable save) after this much training time
+    (None: at ``steps``); continue later with ``resume``."""
+    checkpoint_minutes: float | None = None
+    """Also save a resumable checkpoint to ``<out>/checkpoints/last`` this often (None: never)."""
     no_progress: bool = False
     """No progress bars."""
 
@@ -83,6 +98,15 @@ class TrainOptions:
             value = getattr(self, name)
             check(value is None or value >= 1, f"TrainOptions.{name}", f"must be >= 1, got {value!r}")
         check(self.lr is None or self.lr > 0, "TrainOptions.lr", f"must be > 0, got {self.lr!r}")
+        check(self.windows in ("clips", "sliding"), "TrainOptions.windows",
+              f"must be 'clips' or 'sliding', got {self.windows!r}")
+        check(self.window_stride in (1, 2, 4), "TrainOptions.window_stride",
+              f"must be 1, 2 or 4, got {self.window_stride!r}")
+        check(self.levers in ("fast", "default"), "TrainOptions.levers",
+              f"must be 'fast' or 'default', got {self.levers!r}")
+        for name in ("max_minutes", "checkpoint_minutes"):
+            value = getattr(self, name)
+            check(value is None or value > 0, f"TrainOptions.{name}", f"must be > 0, got {value!r}")
         check(self.heldout_clips >= 1, "TrainOptions.heldout_clips", f"must be >= 1, got {self.heldout_clips!r}")
 
     @classmethod
@@ -186,6 +210,15 @@ def heldout_check(path: Path | None, max_clips: int):
     return HeldOutCheck([store.load(c) for c in store.clip_ids[:max_clips]])
 
 
+def sliding_windows(args: TrainOptions, builder, store, ids: list[str]):
+    """``LatentWindows`` over the training clips' episodes when ``args.windows == 'sliding'``."""
+    if args.windows == "clips":
+        return None
+    from .latent_windows import LatentWindows, WindowConfig
+
+    return LatentWindows(builder, store, ids, WindowConfig(stride=args.window_stride))
+
+
 def build_trainer(args: TrainOptions, cfg=None):
     """A ready ``Trainer`` for the options ``args`` (``dtwm train``, ``train_default``)."""
     import torch
@@ -194,6 +227,7 @@ def build_trainer(args: TrainOptions, cfg=None):
     from dtwm_model.assemble import build_network, build_prompt_encoder, load_trained
     from dtwm_model.network.inputs import InputBuilder
 
+    from .train_levers import TrainLevers
     from .trainer import Trainer
 
     if not isinstance(args, TrainOptions):
@@ -220,8 +254,9 @@ def build_trainer(args: TrainOptions, cfg=None):
     builder = InputBuilder(codec.to("cuda" if cuda else "cpu"), stats, (cfg.height, cfg.width),
                            pathway=model.tactile, anchored=cfg.model.prediction == "x0_anchored")
     heldout = heldout_check(args.heldout, args.heldout_clips)
+    levers = TrainLevers.fast() if args.levers == "fast" else TrainLevers()
     trainer = Trainer(cfg, model, builder, text, store, ids, args.out, cache_dir=args.latent_cache, stats=stats,
-                      heldout=heldout)
+                      heldout=heldout, windows=sliding_windows(args, builder, store, ids), levers=levers)
     if args.resume is not None:
         trainer.resume(args.resume)
     return trainer

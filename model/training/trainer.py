@@ -25,6 +25,11 @@ Loop: AdamW (3e-5, betas (0.9, 0.999), eps 1e-8, wd 0.01) over the trainable gro
 checkpointing on GPU, through ``accelerate`` (``config/`` ships the paper's 2-GPU DeepSpeed
 ZeRO-2 CPU-offload setup). K is drawn uniformly from ``TrainConfig.k_choices`` per clip.
 
+Samples are the cached clips (starts 0, 49, 98, ... of each episode) or, with ``windows``
+(``dtwm_model.training.latent_windows``), windows at any start frame composed from a per-episode latent
+cache; both go through ``InputBuilder.training_inputs``. ``TrainLevers`` (``train_levers``) pick
+the AdamW / EMA implementations and the thread count (``benchmarks/train_throughput.py``).
+
 Several processes (``accelerate launch --num_processes N``; gloo on CPU, NCCL on GPU): the model
 is wrapped in DDP, so every backward averages the gradients over the processes; each process
 draws its clips from its own disjoint share of the clip list (every N-th clip from its index)
@@ -55,6 +60,7 @@ from dtwm_model.network.pipeline_config import DTWMConfig, TrainConfig
 from dtwm_model.network.loading import (load_trainable_state_dict, trainable_parameter_groups,
                                         trainable_state_dict)
 from .heldout import best_mode
+from .train_levers import ADAMW_IMPLEMENTATIONS, THREAD_RECHECK_STEPS, TrainLevers
 
 __all__ = [
     "sample_observed_k",
@@ -177,11 +183,12 @@ class FlowMatchingObjective:
 
 # --------------------------------------------------------------------------- optimiser
 def make_optimizer(groups: dict[str, list[torch.nn.Parameter]], cfg: TrainConfig,
-                   cpu_offload: bool = False) -> torch.optim.Optimizer:
+                   cpu_offload: bool = False, implementation: str = "default") -> torch.optim.Optimizer:
     """One AdamW over every trainable group (one param group per name, same settings).
 
     ``cpu_offload`` (DeepSpeed ZeRO-Offload): DeepSpeed's CPU AdamW, the same update rule,
-    because ZeRO-Offload steps the optimizer on the host.
+    because ZeRO-Offload steps the optimizer on the host. ``implementation`` (``TrainLevers.adamw``):
+    torch's 'default' (a per-parameter loop on CPU), 'foreach' (multi-tensor) or 'fused'.
     """
     param_groups = [{"params": ps, "name": name} for name, ps in groups.items() if ps]
     kwargs = dict(lr=cfg.learning_rate, betas=tuple(cfg.betas), eps=cfg.eps, weight_decay=cfg.weight_decay)
@@ -189,6 +196,10 @@ def make_optimizer(groups: dict[str, list[torch.nn.Parameter]], cfg: TrainConfig
         from deepspeed.ops.adam import DeepSpeedCPUAdam
 
         return DeepSpeedCPUAdam(param_groups, adamw_mode=True, **kwargs)
+    if implementation not in ADAMW_IMPLEMENTATIONS:
+        raise ValueError(f"AdamW implementation {implementation!r}: one of {ADAMW_IMPLEMENTATIONS}")
+    if implementation != "default":
+        kwargs[implementation] = True
     return torch.optim.AdamW(param_groups, **kwargs)
 
 
@@ -222,6 +233,8 @@ def make_lr_scheduler(optimizer: torch.optim.Optimizer, cfg: TrainConfig):
 
 
 LIVE_WEIGHTS = "live_weights.safetensors"
+LAST_CHECKPOINT = "checkpoints/last"
+"""Where ``Trainer.train(checkpoint_every_s=...)`` keeps its latest resumable checkpoint."""
 
 
 def rank_share(clip_ids: list[str], index: int, count: int) -> list[str]:
@@ -278,11 +291,14 @@ class Trainer:
     Built from the pieces so tests can hand in a tiny model, codec and text encoder:
     ``model`` (DTWMTransformer with trainable parameters set up by ``apply_lora``),
     ``builder`` (InputBuilder), ``text`` (PromptEncoder), ``store`` (ClipStore) and the ids.
+    ``windows`` (``dtwm_model.training.latent_windows.LatentWindows``): draw sliding windows at any start
+    frame of the training episodes instead of the clips themselves. ``levers``
+    (``TrainLevers``): CPU speed settings that leave the update rule unchanged.
     """
 
     def __init__(self, cfg: DTWMConfig, model, builder: InputBuilder, text, store, clip_ids: list[str],
                  out_dir: str | Path, accelerator=None, cache_dir: str | Path | None = None, stats=None,
-                 heldout=None):
+                 heldout=None, windows=None, levers: "TrainLevers | None" = None):
         from accelerate import Accelerator
 
 
@@ -291,6 +307,8 @@ class Trainer:
         self.cfg, self.tc = cfg, cfg.train
         self.builder, self.text, self.store, self.clip_ids = builder, text, store, list(clip_ids)
         self.out_dir, self.stats = Path(out_dir), stats
+        self.levers = levers or TrainLevers()
+        self.levers.apply_threads()
         cuda = torch.cuda.is_available()
         self.accelerator = accelerator or Accelerator(
             mixed_precision=self.tc.mixed_precision if cuda else "no", cpu=not cuda)
@@ -300,7 +318,8 @@ class Trainer:
         self.raw_model = model
         self.deepspeed, offload = _deepspeed_offload(self.accelerator)
         _warn_if_deepspeed_dropped(self.deepspeed)
-        optimizer = make_optimizer(self.groups, self.tc, cpu_offload=offload)
+        optimizer = make_optimizer(self.groups, self.tc, cpu_offload=offload,
+                                   implementation=self.levers.adamw)
         self.model, self.optimizer = self.accelerator.prepare(model, optimizer)
         # on the prepared optimizer (under DeepSpeed: its wrapper's param groups), stepped once
         # per optimizer step whatever the number of processes
@@ -309,6 +328,8 @@ class Trainer:
             self.accelerator.register_for_checkpointing(self.lr_scheduler)
         self.rank_clip_ids = rank_share(self.clip_ids, self.accelerator.process_index,
                                         self.accelerator.num_processes)
+        self.windows = None if windows is None else \
+            windows.share(self.accelerator.process_index, self.accelerator.num_processes)
         self.last_batch_ids: list[str] = []
         self.objective = FlowMatchingObjective(self.tc, cfg.model.chunk_latents, cfg.model.tactile.cell_offset,
                                                cfg.model.prediction, codec=builder.codec)
@@ -317,7 +338,7 @@ class Trainer:
         if self.tc.ema_decay > 0:
             from diffusers.training_utils import EMAModel
 
-            self.ema = EMAModel(self._trained(), decay=self.tc.ema_decay)
+            self.ema = EMAModel(self._trained(), decay=self.tc.ema_decay, foreach=self.levers.foreach_ema)
         self.heldout = heldout  # a HeldOutCheck (dtwm_model.training.heldout) or None
         self.last_check: dict | None = None
         self.state = TrainerState()
@@ -337,12 +358,18 @@ class Trainer:
         return self.encoder.get(clip_id, lambda: self.store.load(clip_id))
 
     def next_batch(self) -> ModelInputs:
-        """``batch_size`` clips drawn from this process's share, each with its K."""
-        share = self.rank_clip_ids
-        ids = [share[int(i)] for i in self.rng.integers(len(share), size=self.tc.batch_size)]
+        """``batch_size`` clips (or sliding windows) drawn from this process's share, each with its K."""
+        if self.windows is not None:
+            picks = [self.windows.draw(self.rng) for _ in range(self.tc.batch_size)]
+            ids = [self.windows.label(*p) for p in picks]
+            encodings = [self.windows.window(*p) for p in picks]
+        else:
+            share = self.rank_clip_ids
+            ids = [share[int(i)] for i in self.rng.integers(len(share), size=self.tc.batch_size)]
+            encodings = [self.encoding(c) for c in ids]
         self.last_batch_ids = ids
-        items = [self.builder.training_inputs(self.encoding(c), sample_observed_k(self.rng, self.tc.k_choices))
-                 for c in ids]
+        items = [self.builder.training_inputs(e, sample_observed_k(self.rng, self.tc.k_choices))
+                 for e in encodings]
         batch = ModelInputs.cat(items)
         drop = self.rng.random(len(ids)) < self.tc.negative_prompt_prob
         batch.prompts = [self.cfg.sampler.negative_prompt if d else p for d, p in zip(drop, batch.prompts)]
@@ -357,6 +384,12 @@ class Trainer:
         self.text(prompts)
         if self.cfg.text.kind != "tiny" and hasattr(self.text, "release"):
             self.text.release()
+        if self.windows is not None:
+            held = self.windows.build(progress=progress and self.accelerator.is_local_main_process)
+            if progress and self.accelerator.is_local_main_process:
+                print(f"sliding windows: {len(self.windows)} windows of {len(self.windows.segments)} episode "
+                      f"segments, latent cache {held / 2**20:.0f} MiB")
+            return
         if not (self.builder.composable and self.tc.cache_latents):
             return
         for c in tqdm(self.rank_clip_ids, desc="encode clips", disable=not progress or
@@ -413,20 +446,25 @@ class Trainer:
         return bool(late.item() > 0)
 
     def train(self, max_steps: int | None = None, progress: bool = True,
-              max_seconds: float | None = None) -> TrainerState:
+              max_seconds: float | None = None, checkpoint_every_s: float | None = None) -> TrainerState:
         """Run until ``max_steps`` (default ``TrainConfig.max_steps``), logging and saving.
 
         ``max_seconds``: also stop once this much wall time has passed (a CPU shared with other
         work slows steps unpredictably); the last step then runs the held-out check and saves
-        as a planned last step would."""
+        as a planned last step would. ``checkpoint_every_s``: also save a resumable checkpoint
+        to ``<out>/checkpoints/last`` whenever this much wall time passed since the last one (a
+        long run survives being killed; ``resume`` it)."""
         from tqdm.auto import tqdm
 
         total = max_steps or self.tc.max_steps
         main = self.accelerator.is_main_process
         bar = tqdm(total=total, initial=self.state.step, desc="train", disable=not progress or not main)
         stop_at = None if max_seconds is None else time.monotonic() + max_seconds
+        next_save = None if not checkpoint_every_s else time.monotonic() + checkpoint_every_s
         while self.state.step < total:
             t0 = time.perf_counter()
+            if self.state.step % THREAD_RECHECK_STEPS == 0:
+                self.levers.apply_threads()  # the machine's load changes over a long run
             loss, norm = self.train_step()
             self.state.step += 1
             if self.state.step < total and self._out_of_time(stop_at):
@@ -448,6 +486,9 @@ class Trainer:
             bar.set_postfix(loss=f"{loss:.4f}")
             if step % self.tc.save_every == 0 and step < total:
                 self.save(self.out_dir / "checkpoints" / f"step-{step:06d}")
+            if next_save is not None and step < total and self._out_of_time(next_save):  # agreed
+                self.save(self.out_dir / LAST_CHECKPOINT)
+                next_save = time.monotonic() + checkpoint_every_s
         bar.close()
         if self.last_check is not None:
             self.choose_sampler_mode(self.last_check)
@@ -536,7 +577,8 @@ class Trainer:
         if self.ema is not None:
             from safetensors.torch import load_file
 
-            self.ema = type(self.ema)(self._trained(), decay=self.tc.ema_decay)  # average = saved
+            self.ema = type(self.ema)(self._trained(), decay=self.tc.ema_decay,  # average = saved
+                                      foreach=self.levers.foreach_ema)
             if live.is_file():
                 load_trainable_state_dict(model, load_file(str(live)), source=str(live))
         if self.deepspeed:
