@@ -14,6 +14,11 @@ can hold up the diagnostics. Inputs are decoded by ``dtwm_msg_adapters`` and ali
 
 from __future__ import annotations
 
+if __name__ == "__main__":  # a Ctrl-C during the imports below (seconds): exit 130, no traceback
+    import os as _os
+    import signal as _signal
+    _signal.signal(_signal.SIGINT, lambda *_: _os._exit(130))
+
 import os
 import sys
 import time
@@ -33,6 +38,7 @@ from dtwm_msg_adapters import types as msg_types
 from . import params as P
 from . import self_eval_node as SE
 from . import wiring as W
+from .guard import Guard
 from .health import Health
 from .outputs import FramePacer, build_outputs
 from .prediction_loop import LoopOptions, PredictionLoop
@@ -53,19 +59,26 @@ class PredictorNode(LifecycleNode):
         bad = [r for r in (P.check(k, v) for k, v in self.cfg.items()) if r]
         if bad:
             raise ValueError("invalid parameters: " + "; ".join(bad))
-        self.add_pre_set_parameters_callback(W.coerce_parameters)
-        self.add_on_set_parameters_callback(self._on_set_parameters)
-        self.add_post_set_parameters_callback(self._after_set_parameters)
+        self.health = Health(self.cfg["clean_period"])
+        self._log_times: dict[str, float] = {}
+        # every callback below runs behind the guard: an exception is a counted fault, not the end
+        self.guard = Guard(lambda key, message: self.fault(key, message), self.context.ok)
+        self._guard_transitions()
+        self.add_pre_set_parameters_callback(
+            self.guard.wrap("parameters/pre_set", W.coerce_parameters, lambda params: params))
+        self.add_on_set_parameters_callback(self.guard.wrap(
+            "parameters/on_set", self._on_set_parameters, lambda params: SetParametersResult(
+                successful=False, reason="internal error (see /diagnostics)")))
+        self.add_post_set_parameters_callback(
+            self.guard.wrap("parameters/post_set", self._after_set_parameters))
 
         self.types = msg_types.ros_types()
-        self.health = Health(self.cfg["clean_period"])
         self.reporter = Reporter(self.get_fully_qualified_name(), self.types, self.health)
         self.window = StreamWindow(self._window_config())
         self.task_from_topic = False
         self.lifecycle = "unconfigured"
         self.arrivals: dict[str, float] = {}
         self.last_window_at: float | None = None
-        self._log_times: dict[str, float] = {}
         self.pub = {}
         self.subs: list = []
         self.resolved_topics: dict[str, str] = {}
@@ -85,11 +98,19 @@ class PredictorNode(LifecycleNode):
             # its own group: ~/get_state (default group) answers "configuring" during the load
             self._autostart = self.create_timer(0.0, self._start,
                                                 callback_group=MutuallyExclusiveCallbackGroup())
+        self.guard.entities(self)  # the timers and the lifecycle/parameter services
         self.get_logger().info(
             f"dtwm predictor up: checkpoint={self.cfg['checkpoint'] or '<bundled default>'} "
             f"device={self.cfg['device']} autostart={self.cfg['autostart']}")
 
     # ---------------------------------------------------------------- lifecycle
+    def _guard_transitions(self) -> None:
+        """rclpy turns an exception in a transition callback into ERROR without a word; behind
+        the guard it is reported too. (``_callbacks``: rclpy's state-id -> callback table.)"""
+        for state_id, cb in list(self._callbacks.items()):
+            self._callbacks[state_id] = self.guard.wrap(
+                f"transition/{cb.__name__}", cb, lambda state: TransitionCallbackReturn.ERROR)
+
     def _start(self) -> None:
         self._autostart.cancel()
         if self.trigger_configure() == TransitionCallbackReturn.SUCCESS:
@@ -116,6 +137,7 @@ class PredictorNode(LifecycleNode):
             # Created once and kept: destroying a subscription while another executor thread
             # waits on it raises InvalidHandle there; unconfigured, the callbacks ignore input.
             self.subs = W.make_subscriptions(self, self.inputs_group)
+            self.guard.entities(self)
         self.pacer = FramePacer()
         self.lifecycle = "inactive"
         self.get_logger().info(f"model loaded ({self.loop.bundle.name} on {self.cfg['device']})")
@@ -236,7 +258,8 @@ class PredictorNode(LifecycleNode):
                 pub["frames"].publish(batch.frames[i])
                 for m in batch.frame_overlays[i]:
                     pub["overlay"].publish(m)
-            self.pacer.schedule(release, len(batch.frames), batch.period)
+            self.pacer.schedule(self.guard.wrap("publish/paced_frames", release),
+                                len(batch.frames), batch.period)
         else:
             for frame, markers in zip(batch.frames, batch.frame_overlays):
                 pub["frames"].publish(frame)
@@ -253,6 +276,8 @@ class PredictorNode(LifecycleNode):
         SE.after_publish(self, result, batch)
 
     def _prediction_failed(self, message: str) -> None:
+        if not self.context.ok():
+            return  # Ctrl-C: the publishers died under the prediction; nothing to report
         self.get_logger().error(message)
         self.pub_diag.publish(self._diagnostics(self.get_clock().now().nanoseconds / 1e9))
 

@@ -4,11 +4,15 @@ try_shutdown. ``rclpy.init`` as a context manager is rolling's idiom and breaks 
 the explicit form. ``replay`` keeps its own loop: it stops when the bag is played out.
 
 Two things a user should never see as a traceback: a node that refuses its start-up parameters
-(one line naming the parameter, exit status 2), and a second Ctrl-C while the node is tearing
-down (teardown is bounded; the second interrupt only skips the rest of it)."""
+(one line naming the parameter, exit status 2), and Ctrl-C, pressed any number of times at any
+point (:class:`Interrupts`): the first press tears the node down (bounded) and exits 0, a later
+one exits 130 at once. No press can reach Python's default handler, whose uncaught
+``KeyboardInterrupt`` ends the process by the signal (-2) with a traceback (issue #29)."""
 
 from __future__ import annotations
 
+import atexit
+import os
 import signal
 import sys
 import time
@@ -29,10 +33,41 @@ STARTUP_ERRORS = (ValueError, TypeError, InvalidParameterTypeException,
                   InvalidParameterValueException, ParameterException)
 
 
+EXIT_INTERRUPTED = 130  # the shell's convention for "ended by SIGINT"
+
+
+def exit_interrupted(signum=None, frame=None) -> None:
+    """SIGINT handler where nothing is left to tear down: exit 130 at once. ``os.write``, not
+    ``print``: a handler that interrupts a ``print`` in the main thread cannot print."""
+    os.write(2, b"interrupted: exiting at once\n")
+    os._exit(EXIT_INTERRUPTED)
+
+
+class Interrupts:
+    """The SIGINT handler of an entry point, installed before ``rclpy.init`` so rclpy's own
+    handler (which shuts the context down) chains to it. The first press raises
+    ``KeyboardInterrupt`` in the main thread (the spin ends, teardown runs); once
+    :attr:`exiting` -- teardown begun -- any press exits 130 at once. At interpreter exit
+    SIGINT is ignored: CPython's finalisation restores the default action of a Python handler,
+    and a press landing then would end the process by the signal."""
+
+    def __init__(self):
+        self.exiting = False
+        signal.signal(signal.SIGINT, self)
+        atexit.register(signal.signal, signal.SIGINT, signal.SIG_IGN)
+
+    def __call__(self, signum, frame) -> None:
+        if self.exiting:
+            exit_interrupted()
+        self.exiting = True
+        raise KeyboardInterrupt
+
+
 def spin_node(argv: list[str], make_node: Callable[[], Node],
               executor: Callable[[], Executor] | None = None) -> int:
     """Build the node after ``rclpy.init(args=argv)``, spin it (on ``executor()`` if given)
     until Ctrl-C or an external shutdown, and always tear both down. Returns the exit code."""
+    interrupts = Interrupts()
     rclpy.init(args=argv)
     node = ex = None
     code = 0
@@ -53,6 +88,7 @@ def spin_node(argv: list[str], make_node: Callable[[], Node],
         print(f"{prog}: cannot start: {err}", file=sys.stderr, flush=True)
         code = EXIT_BAD_PARAMETERS
     finally:
+        interrupts.exiting = True  # a press from here on exits 130 at once
         _teardown(node, ex)
     return code
 
@@ -78,19 +114,13 @@ def settle(executor: Executor, deadline: float) -> bool:
 
 
 def _teardown(node: Node | None, executor: Executor | None) -> None:
-    previous = signal.getsignal(signal.SIGINT)
-    # rclpy's handler is gone with its context: a second Ctrl-C raises KeyboardInterrupt here
-    signal.signal(signal.SIGINT, signal.default_int_handler)
-    try:
-        if executor is not None:  # Ctrl-C stops the spin, not the pool's callbacks
-            settle(executor, time.monotonic() + CALLBACK_SETTLE_S)
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    except KeyboardInterrupt:
-        print("interrupted again: teardown skipped", file=sys.stderr, flush=True)
-    finally:
-        signal.signal(signal.SIGINT, previous)
+    """Settle the callbacks in flight, destroy the node, shut rclpy down (each bounded; a
+    Ctrl-C meanwhile exits 130 at once, :class:`Interrupts`)."""
+    if executor is not None:  # Ctrl-C stops the spin, not the pool's callbacks
+        settle(executor, time.monotonic() + CALLBACK_SETTLE_S)
+    if node is not None:
+        node.destroy_node()
+    rclpy.try_shutdown()
 
 
 class BackgroundSpin:

@@ -27,7 +27,7 @@ from dtwm_msg_adapters import contract as C
 from dtwm_msg_adapters.image import image_to_rgb
 from dtwm_msg_adapters.joints import read_joints
 from dtwm_msg_adapters.pressure import raster_to_grid
-from dtwm_msg_adapters.types import MessageError, stamp_to_ns, stamp_to_sec
+from dtwm_msg_adapters.types import MessageError, stamp_error, stamp_to_ns, stamp_to_sec
 
 from . import params as P
 from .prediction_loop import ModelBundle
@@ -120,7 +120,13 @@ def resolved(node, topic: str) -> str:
 
 def _stamp(node, topic: str, msg, hand: str | None) -> float | None:
     """``header.stamp`` in seconds, or None (reported) when it is zero or negative: an unset
-    stamp would align the message with nothing, or with the wrong frames."""
+    stamp would align the message with nothing, or with the wrong frames. A ``nanosec`` outside
+    [0, 1e9) is no time at all (dropped and reported here, before ``stamp_to_ns`` would raise)."""
+    why = stamp_error(msg.header.stamp)
+    if why:
+        node.fault(f"stamp/{topic}", f"{resolved(node, topic)}: header.stamp.nanosec: {why}; "
+                   "message dropped", hand)
+        return None
     ns = stamp_to_ns(msg.header.stamp)
     if ns > 0:
         # stamp_to_sec, not ns / 1e9: a stamp written from float seconds (every bag of

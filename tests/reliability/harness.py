@@ -31,10 +31,12 @@ ROOT = Path(__file__).resolve().parents[2]
 class NodeProcess:
     """A node executable in its own process, output collected line by line."""
 
-    def __init__(self, module: str, *ros_args: str, args: tuple[str, ...] = ()):
+    def __init__(self, module: str, *ros_args: str, args: tuple[str, ...] = (),
+                 env: dict[str, str] | None = None):
         # faulthandler: a node that hangs is sent SIGABRT (``wait_exit``), so the failure shows
         # every thread's stack instead of a bare timeout
-        env = dict(os.environ, PYTHONUNBUFFERED="1", OMP_NUM_THREADS="1", PYTHONFAULTHANDLER="1")
+        env = dict(os.environ, PYTHONUNBUFFERED="1", OMP_NUM_THREADS="1", PYTHONFAULTHANDLER="1",
+                   **(env or {}))
         cmd = [sys.executable, "-m", module, *args]
         if ros_args:
             cmd += ["--ros-args", *ros_args]
