@@ -254,13 +254,21 @@ def _accept(ep: Any, allow_repairs: bool) -> tuple[np.ndarray, list[str]]:
             notes.append(problem)
             defects.append(problem)
     if defects and not allow_repairs:
-        raise EpisodeError(ep.path, "episode", "refused, the bag would not be the recording: "
-                           + "; ".join(defects) + " (--allow-repairs writes it repaired)")
+        raise EpisodeError(ep.path, _file_named(defects), "refused, the bag would not be the recording: " + "; ".join(defects)
+                           + " (--allow-repairs writes it repaired)")
     ts, n = regular_timestamps(ep.ts)
     if n:
         notes.append(f"{keys.JQ_PRESSURE}: {n} frame(s) re-stamped one period after their "
                      f"predecessor (--allow-repairs)")
     return ts, notes
+
+
+def _file_named(notes: list[str]) -> str:
+    """The episode file the notes are about (each note begins with its file), for the error's
+    subject; "episode" when they name several or none."""
+    files = {f for f in (keys.PRESSURE_GRIDS, keys.JQ_PRESSURE, keys.CHEST_VIDEO, keys.WILOR_HANDS)
+             for n in notes if n.startswith(f)}
+    return files.pop() if len(files) == 1 else "episode"
 
 
 def _write_frames(w: _Writer, ep: Any, ts: np.ndarray, build: _Builders, progress: bool) -> None:

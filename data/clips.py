@@ -31,6 +31,8 @@ interrupted run resumes at the next unfinished episode and a half-written episod
 
 from __future__ import annotations
 
+import contextlib
+
 import json
 import shutil
 import time
@@ -197,11 +199,14 @@ def write_episode_clips(ep: Episode, out_root: str | Path, config: ClipConfig) -
         joints, valid = fill_gaps(ep.joints, ep.joints_valid, config.max_gap)  # whole episode
         frames = ep.iter_frames(0, starts[-1] + config.clip_frames)  # one sequential decode
         for k, s in enumerate(starts):
-            clip = [_resize(next(frames), config) for _ in range(config.clip_frames)]
+            with _names_file(ep, keys.CHEST_VIDEO, f"frames {s}..{s + config.clip_frames - 1}"):
+                clip = [_resize(next(frames), config) for _ in range(config.clip_frames)]
             cdir = tmp / f"{k:03d}"
             cdir.mkdir()
             _write_video(cdir / keys.CLIP_VIDEO, clip, config)
-            np.savez_compressed(cdir / keys.CLIP_ARRAYS, **clip_arrays(ep, s, joints, valid, cam, config))
+            with _names_file(ep, keys.PRESSURE_GRIDS, f"clip {k:03d} arrays"):
+                arrays = clip_arrays(ep, s, joints, valid, cam, config)
+            np.savez_compressed(cdir / keys.CLIP_ARRAYS, **arrays)
         frames.close()
         record = {
             "episode": ep.episode_id, "scene": ep.scene, "task": ep.task,
@@ -216,6 +221,16 @@ def write_episode_clips(ep: Episode, out_root: str | Path, config: ClipConfig) -
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise
+
+
+@contextlib.contextmanager
+def _names_file(ep: Episode, file: str, what: str):
+    """Re-raise a ValueError / cv2.error of the block as an EpisodeError naming ``file``: the
+    reader let the content through, but it cannot be cut (``dtwm clips`` names the file)."""
+    try:
+        yield
+    except (ValueError, cv2.error) as exc:
+        raise EpisodeError(ep.path, file, f"{what}: {type(exc).__name__}: {exc}") from exc
 
 
 @dataclass

@@ -147,21 +147,22 @@ def _hand_grid(data: dict, hand: str, episode: Path, notes: list[str]) -> np.nda
         raise EpisodeError(episode, keys.PRESSURE_GRIDS,
                            f"{int(dead.sum())} on-hand cells are NaN in every frame: the grid does "
                            f"not match the {hand} glove map", field=name)
+    where = f"{keys.PRESSURE_GRIDS} field {name!r}"  # a note names its file, as an error does
     stray = int((finite & ~onhand).any(axis=0).sum())
     if stray:
-        notes.append(f"{name}: {stray} off-hand cells carried values; set to NaN")
+        notes.append(f"{where}: {stray} off-hand cells carried values; set to NaN")
     m = classify(grid, onhand)  # masks (T, 21, 21)
     rejected = (m["inf"] | m["out_of_band"]).any(axis=(1, 2))  # (T,)
     if m["nan"].any():
-        notes.append(f"{name}: {int(m['nan'].sum())} on-hand cell-frames were NaN; set to 0")
+        notes.append(f"{where}: {int(m['nan'].sum())} on-hand cell-frames were NaN; set to 0")
     if rejected.any():
         bad = grid[m["inf"] | m["out_of_band"]]
-        notes.append(f"{name}: {int(rejected.sum())} frames had +-inf or values outside "
+        notes.append(f"{where}: {int(rejected.sum())} frames had +-inf or values outside "
                      f"{list(CLIP_BAND)} ({int(np.isinf(bad).sum())} inf cells, finite range "
                      f"{_finite_range(bad)}); their on-hand cells set to 0")
     clip = m["clip"] & ~rejected[:, None, None]
     if clip.any():
-        notes.append(f"{name}: {int(clip.sum())} on-hand cell-frames slightly outside "
+        notes.append(f"{where}: {int(clip.sum())} on-hand cell-frames slightly outside "
                      f"{list(VALID_RANGE)} (range {_finite_range(grid[clip])}); clipped")
     grid = clean(grid, onhand)
     grid[rejected] = np.where(onhand, np.float32(0), np.float32(np.nan))

@@ -303,8 +303,13 @@ def test_inf_grid_cell_is_refused_then_written_as_zero(bag_episode, tmp_path):
     cell = tuple(np.argwhere(layout("left").onhand)[0])
     data[keys.KEY_GRID["left"]][10][cell] = np.inf
     np.savez(broken / keys.PRESSURE_GRIDS, **data)
-    with pytest.raises(EpisodeError, match=r"\+-inf"):
+    with pytest.raises(EpisodeError, match=r"\+-inf") as refused:
         convert_episode(broken, tmp_path / "b")
+    # issue #29: the refusal names the file and the array, not the array alone
+    assert refused.value.file == keys.PRESSURE_GRIDS, str(refused.value)
+    assert f"{keys.PRESSURE_GRIDS} field '{keys.KEY_GRID['left']}': 1 frames had +-inf" \
+        in str(refused.value)
+    assert not (tmp_path / "b").exists()
     summary = convert_episode(broken, tmp_path / "b", allow_repairs=True)
     assert any("+-inf" in n for n in summary.notes)
     grids = read_bag_episode(tmp_path / "b", frames=False).pressure[:, 0]  # (T, 21, 21)

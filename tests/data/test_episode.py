@@ -237,6 +237,9 @@ def test_grid_values_outside_the_range_are_repaired_and_noted_truthfully(tmp_pat
     assert "3 frames had +-inf or values outside [-0.05, 1.5] (1 inf cells" in text
     assert "2 on-hand cell-frames slightly outside [0.0, 1.0]" in text and "clipped" in text
     assert e.defects == e.notes
+    # each note names its file and array (issue #29: `dtwm bag` refusals named the array only)
+    where = f"{keys.PRESSURE_GRIDS} field '{keys.KEY_GRID['left']}': "
+    assert e.notes and all(n.startswith(where) for n in e.notes), e.notes
 
 
 @pytest.mark.parametrize("change, what", [("dup", "not strictly increasing"),

@@ -38,10 +38,9 @@ def test_ctrl_c_during_model_load_exits_at_once(presses, gap):
         rc = p.wait_exit(30)
     finally:
         p.close()
-    # A later press that lands while the process is already exiting, its handlers uninstalled
-    # on the way out, can meet SIGINT's default action and end it by the signal: still at once
-    # (seen once in 4 suite runs, three presses 10 ms apart on a loaded machine).
-    assert rc == 0 or (presses > 1 and rc == -signal.SIGINT), p.output
-    assert "Traceback" not in p.output and "KeyboardInterrupt" not in p.output, p.output
+    # A later press exits 130 at once (dtwm_ros.spin.Interrupts), never by the signal itself.
+    assert rc == 0 or (presses > 1 and rc == 130), p.output
+    for bad in ("Traceback", "KeyboardInterrupt", "RCLError"):
+        assert bad not in p.output, (bad, p.output)
     # it did not wait for the load: the model thread never got to say it had loaded
     assert not p.saw("model loaded"), p.output
