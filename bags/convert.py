@@ -22,6 +22,7 @@ them; in the root namespace they are the contract's relative names.
 from __future__ import annotations
 
 import math
+import os
 import shutil
 import time
 from dataclasses import dataclass, field
@@ -343,18 +344,25 @@ def convert_episode(
     _check_episode(ep)
     ts, notes = _accept(ep, allow_repairs)
     build = _Builders(jazzy_typestore())
+    # Written under a staging folder beside ``out`` and renamed when complete (the bag inside
+    # it already has its final name, so its storage file is named as ``out``'s would be): a
+    # killed or failed conversion never leaves a bag at ``out``.
+    stage = out.with_name(f".{out.name}.partial")
+    shutil.rmtree(stage, ignore_errors=True)  # a conversion that was killed
     w = None
     try:
-        w = _Writer(out, storage, compression)
+        stage.mkdir(parents=True)
+        w = _Writer(stage / out.name, storage, compression)
         w.write(bag_topic(C.TOPIC_TASK), stamp_ns(float(ts[0])), build.string(ep.task))
         _write_frames(w, ep, ts, build, progress)
         w.close()
+        _publish_bag(stage / out.name, out)
     except BaseException as exc:
         if w is not None:
             w.abort()
-        shutil.rmtree(out, ignore_errors=True)  # Writer refuses an existing path: this is ours
+        shutil.rmtree(stage, ignore_errors=True)
         if isinstance(exc, (OSError, WriterError)):
-            raise BagError(out, f"cannot write the bag: {exc}") from exc
+            raise BagError(out, f"cannot write the bag (nothing left behind): {exc}") from exc
         raise
     with BagReader(out) as bag:
         duration, size = bag.duration_s, bag.size_bytes
@@ -363,6 +371,23 @@ def convert_episode(
         frames=ep.num_frames, messages=dict(w.counts), duration_s=duration,
         size_bytes=size, seconds=time.perf_counter() - t0, notes=notes,
     )
+
+
+def _publish_bag(staged: Path, out: Path) -> None:
+    """fsync the staged bag's files, then rename it to ``out`` (atomic on one filesystem)."""
+    for f in (*staged.iterdir(), staged):
+        _fsync(f)
+    os.rename(staged, out)
+    staged.parent.rmdir()
+    _fsync(out.parent)
+
+
+def _fsync(path: Path) -> None:
+    fd = os.open(path, os.O_RDONLY)
+    try:
+        os.fsync(fd)
+    finally:
+        os.close(fd)
 
 
 def _progress(total: int, desc: str, enabled: bool):

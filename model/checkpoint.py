@@ -96,9 +96,49 @@ def bundled_checkpoint() -> Path:
 def _save_tensors(tensors: dict[str, torch.Tensor], path: Path, metadata: dict | None = None) -> None:
     from safetensors.torch import save_file
 
-    tmp = path.with_name(path.name + ".tmp")
-    save_file({k: v.detach().cpu().contiguous() for k, v in tensors.items()}, str(tmp), metadata=metadata)
-    os.replace(tmp, path)
+    save_file({k: v.detach().cpu().contiguous() for k, v in tensors.items()}, str(path), metadata=metadata)
+
+
+def _fsync(path: Path) -> None:
+    """Flush ``path`` (a file or a folder's entries) to the disk."""
+    fd = os.open(path, os.O_RDONLY)
+    try:
+        os.fsync(fd)
+    finally:
+        os.close(fd)
+
+
+def _staging(path: Path) -> Path:
+    """The folder a save of ``path`` is written into first (same filesystem: renames are atomic)."""
+    return path.with_name(f".{path.name}.partial")
+
+
+def _commit(stage: Path, path: Path, drop: tuple[str, ...] = ()) -> None:
+    """Move the staged checkpoint ``stage`` into ``path``. A new ``path`` is one atomic rename;
+    an existing one (a run folder, which also holds checkpoints/ and the log) has its
+    ``trainer_state.json`` removed first and written last, so a kill in between leaves a folder
+    that says it is incomplete rather than one mixing two saves. Renames need no disk space:
+    a full disk fails in the staging, with ``path`` untouched. ``drop``: entries of an existing
+    ``path`` the new save has not and must not keep."""
+    for f in stage.rglob("*"):
+        if f.is_file():
+            _fsync(f)
+    _fsync(stage)
+    if not path.exists():
+        os.rename(stage, path)
+        _fsync(path.parent)
+        return
+    (path / STATE_FILE).unlink(missing_ok=True)
+    _fsync(path)
+    for name in drop:
+        if (path / name).is_dir() and not (stage / name).exists():
+            shutil.rmtree(path / name)
+    for f in sorted(stage.iterdir(), key=lambda f: f.name == STATE_FILE):  # the state last
+        if f.is_dir() and (path / f.name).is_dir():
+            shutil.rmtree(path / f.name)
+        os.replace(f, path / f.name)
+    _fsync(path)
+    stage.rmdir()
 
 
 def read_safetensors(path: str | Path, device: str = "cpu") -> dict[str, torch.Tensor]:
@@ -146,14 +186,42 @@ def save_checkpoint(path: str | Path, model, cfg: DTWMConfig, stats: ChannelStat
 
     ``codec`` is saved only when it is a PCA codec, ``text`` (a PromptEncoder) only for the tiny
     encoder; ``optimizer``/``lr_scheduler`` go to ``training_state/`` for resuming.
+
+    The save is atomic (``_commit``): files are written and fsynced in a staging folder beside
+    ``path``, then renamed in; a save that is killed or fails (a full disk) leaves the previous
+    checkpoint at ``path`` as it was, and an OSError names the checkpoint.
     """
+    final = Path(path)
+    final.parent.mkdir(parents=True, exist_ok=True)
+    path = _staging(final)
+    shutil.rmtree(path, ignore_errors=True)  # a save that was killed
+    path.mkdir()
+    try:
+        files = _write_checkpoint_files(path, model, cfg, stats, codec, text, optimizer,
+                                        lr_scheduler, step)
+        state = {"format": FORMAT, "step": int(step), "seconds": float(seconds), "files": files}
+        (path / STATE_FILE).write_text(json.dumps(state, indent=2) + "\n")
+        # stale training state of an earlier save would mislead resume
+        _commit(path, final, drop=(TRAINING_DIR,) if optimizer is None and not keep_training_dir
+                else ())
+    except OSError as exc:
+        shutil.rmtree(path, ignore_errors=True)
+        raise OSError(exc.errno, f"cannot save the checkpoint {final} (nothing of this save "
+                      f"kept): {exc.strerror or exc}", exc.filename) from exc
+    except BaseException:
+        shutil.rmtree(path, ignore_errors=True)
+        raise
+    return final
+
+
+def _write_checkpoint_files(path: Path, model, cfg, stats, codec, text, optimizer,
+                            lr_scheduler, step: int) -> list[str]:
+    """Write the checkpoint's files into the (staging) folder ``path``; returns their names."""
     import torch
 
     from .codec import PCABlockCodec
     from .loading import trainable_state_dict
 
-    path = Path(path)
-    path.mkdir(parents=True, exist_ok=True)
     cfg.to_json(path / CONFIG_FILE)
     _save_tensors(trainable_state_dict(model), path / WEIGHTS_FILE, {"format": FORMAT, "step": str(step)})
     files = [CONFIG_FILE, WEIGHTS_FILE]
@@ -174,11 +242,7 @@ def save_checkpoint(path: str | Path, model, cfg: DTWMConfig, stats: ChannelStat
         torch.save(optimizer.state_dict(), train_dir / "optimizer.pt")
         if lr_scheduler is not None:
             torch.save(lr_scheduler.state_dict(), train_dir / "lr_scheduler.pt")
-    elif (path / TRAINING_DIR).exists() and not keep_training_dir:
-        shutil.rmtree(path / TRAINING_DIR)  # stale state of an earlier save would mislead resume
-    state = {"format": FORMAT, "step": int(step), "seconds": float(seconds), "files": files}
-    (path / STATE_FILE).write_text(json.dumps(state, indent=2) + "\n")
-    return path
+    return files
 
 
 def copy_checkpoint(src: str | Path, out: str | Path) -> None:
