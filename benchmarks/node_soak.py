@@ -1,6 +1,7 @@
 """Soak the predictor node: replay a synthetic 30 Hz bag on --loop into it and measure.
 
-    python benchmarks/node_soak.py --minutes 10 --out docs/results/soak
+    python benchmarks/node_soak.py --minutes 30 --out docs/results/soak30   # the 30-min soak
+    python benchmarks/node_soak.py --minutes 1                             # the suite's smoke
 
 Starts ``predictor`` (bundled model) and ``replay BAG --loop`` (rate 1: the bag's 30 Hz camera,
 two gloves and two hands) as separate processes, and in this process records every planner
@@ -13,7 +14,13 @@ second, ``summary.md``):
 - predictions, latency (window complete -> last frame published, the node's own figure)
   median / p90 / max, windows dropped, messages dropped per topic, diagnostic levels seen;
 - RSS from the first prediction on (warm): first sample, last, max, and the mean of the first and of the last minute,
-  so a leak shows as growth rather than hiding in one number.
+  so a leak shows as growth rather than hiding in one number;
+- the RSS slope after ``--warmup`` minutes, MiB/min, a least-squares line through the
+  per-second samples with its 95 % interval (the samples are autocorrelated, so the interval
+  is optimistic; the target, issue #29, is under 0.5 MiB/min over 30 minutes);
+- latency p90 against the budget (``--budget-ms``, 600: from the t_K frame to the 36th
+  predicted frame out; the node's ``latency_ms`` is that span, window complete -> last frame
+  published in burst mode).
 """
 
 from __future__ import annotations
@@ -118,6 +125,23 @@ def _sample(node, player, minutes: float) -> list[tuple[float, float]]:
     return rss
 
 
+BUDGET_MS = 600.0  # issue #29: t_K camera frame -> the 36th predicted frame published
+
+
+def rss_slope(rss: list[tuple[float, float]], warmup_s: float) -> dict | None:
+    """Least-squares RSS slope (MiB/min) of the samples after ``warmup_s``, with the 95 %
+    interval of the slope (normal approximation); None with fewer than 10 samples."""
+    pts = np.array([(t, m) for t, m in rss if t >= warmup_s], float)
+    if len(pts) < 10:
+        return None
+    t_min, mib = pts[:, 0] / 60.0, pts[:, 1]
+    slope, icpt = np.polyfit(t_min, mib, 1)
+    resid = mib - (slope * t_min + icpt)
+    se = np.sqrt(resid.var(ddof=2) / ((t_min - t_min.mean()) ** 2).sum())
+    return {"mib_per_min": float(slope), "ci95": [float(slope - 1.96 * se), float(slope + 1.96 * se)],
+            "from_s": float(pts[0, 0]), "samples": int(len(pts))}
+
+
 def _number(text: str):
     try:
         value = float(text)
@@ -140,6 +164,7 @@ def _summary(args, listener, rss, peak_kib, bag) -> dict:
     dropped = {k: v for k, v in values.items() if k.startswith(("fault/dropped/", "dropped/"))}
     return {
         "minutes": args.minutes, "steps": args.steps, "bag_frames": args.frames,
+        "rss_slope": rss_slope(rss, args.warmup * 60.0), "budget_ms": args.budget_ms,
         "camera_hz": round(args.rate * (args.frames - 1) / bag_s, 3) if bag_s else None,
         "predictions": listener.plans, "latency_ms": None if not len(lat) else {
             "median": float(np.median(lat)), "p90": float(np.percentile(lat, 90)),
@@ -169,8 +194,14 @@ def _report(s: dict) -> str:
         f"{s['diagnostic_levels']}",
     ]
     if lat:
-        lines.append(f"latency ms: median {lat['median']:.0f}, p90 {lat['p90']:.0f}, "
-                     f"max {lat['max']:.0f}")
+        verdict = "within" if lat["p90"] <= s["budget_ms"] else "OVER"
+        lines.append(f"latency ms: median {lat['median']:.0f}, p90 {lat['p90']:.0f} ({verdict} "
+                     f"the {s['budget_ms']:.0f} ms budget), max {lat['max']:.0f}")
+    slope = s["rss_slope"]
+    if slope:
+        lines.append(f"RSS slope after {slope['from_s']:.0f} s: {slope['mib_per_min']:+.2f} "
+                     f"MiB/min (95 % {slope['ci95'][0]:+.2f} .. {slope['ci95'][1]:+.2f}; target "
+                     f"< 0.5), {slope['samples']} samples")
     lines.append(f"predictor RSS MiB: first {r['first']:.0f}, last {r['last']:.0f}, max "
                  f"{r['max']:.0f} (VmHWM {r['peak_vmhwm']:.0f}); mean first minute "
                  f"{r['mean_first_minute']:.0f}, last minute {r['mean_last_minute']:.0f} "
@@ -186,9 +217,14 @@ def main(argv=None) -> int:
                     help="denoising steps per prediction (default: the checkpoint's)")
     ap.add_argument("--load-wait", type=float, default=8.0, help="seconds for the model load")
     ap.add_argument("--out", type=Path, default=None, help="folder for summary.json / rss.csv")
+    ap.add_argument("--warmup", type=float, default=None,
+                    help="minutes excluded from the RSS slope (default: a third, at most 5)")
+    ap.add_argument("--budget-ms", type=float, default=BUDGET_MS, help="latency budget (p90)")
     ap.add_argument("--rate", type=float, default=1.0,
                     help="replay rate (2 = a flood: every stream at twice its recorded rate)")
     args = ap.parse_args(argv)
+    if args.warmup is None:
+        args.warmup = min(5.0, args.minutes / 3)
     os.environ.setdefault("ROS_DOMAIN_ID", str(100 + os.getpid() % 100))
 
     import rclpy

@@ -1,0 +1,40 @@
+"""Issue #29 item 5: the soak's one-minute smoke version (the 30-minute run is the benchmark's:
+``python benchmarks/node_soak.py --minutes 30 --out docs/results/soak30``). It checks that the
+soak ran and reported sane fields; the memory and latency thresholds are the benchmark's."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import pytest
+
+pytest.importorskip("rclpy")
+
+from benchmarks import node_soak  # noqa: E402
+
+
+def test_rss_slope_is_the_least_squares_line_after_warm_up():
+    import numpy as np
+
+    noise = np.random.default_rng(0).normal(0.0, 0.2, 120)
+    rss = [(float(t), 900.0 + 0.5 * t / 60.0 + (30.0 if t < 30 else 0.0) + noise[t])
+           for t in range(120)]  # a warm-up step, then 0.5 MiB/min
+    fit = node_soak.rss_slope(rss, warmup_s=30.0)
+    assert fit["mib_per_min"] == pytest.approx(0.5, abs=0.15) and fit["samples"] == 90
+    assert fit["ci95"][0] < fit["mib_per_min"] < fit["ci95"][1]
+    assert node_soak.rss_slope(rss[:5], 0.0) is None
+
+
+@pytest.mark.slow
+def test_one_minute_soak_runs_and_reports(tmp_path, capsys):
+    assert node_soak.main(["--minutes", "1", "--frames", "60", "--out", str(tmp_path)]) == 0
+    s = json.loads((tmp_path / "summary.json").read_text())
+    assert s["predictions"] >= 1
+    assert s["rss_mib"]["samples"] >= 55 and s["rss_mib"]["min"] > 0
+    assert s["rss_slope"] is not None and math.isfinite(s["rss_slope"]["mib_per_min"])
+    assert s["latency_ms"]["p90"] > 0 and s["budget_ms"] == node_soak.BUDGET_MS
+    assert isinstance(s["windows_dropped"], int)
+    out = capsys.readouterr().out
+    assert "RSS slope after" in out and "budget" in out
+    assert (tmp_path / "rss.csv").read_text().startswith("t_s,rss_mib\n")
