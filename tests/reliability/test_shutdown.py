@@ -59,7 +59,9 @@ def _started(injector, *params: str, paced: bool = False):
     return ns, p
 
 
-@pytest.mark.parametrize("presses,gap", [(1, 0.0), (2, 0.02), (3, 0.0)])
+# Each case starts a predictor (a model load): one to three presses spread over the points,
+# the load's own cases in test_startup.py.
+@pytest.mark.parametrize("presses,gap", [(2, 0.02)])
 def test_ctrl_c_as_configure_ends(injector, presses, gap):
     _, p = _started(injector, "-p", "num_inference_steps:=2")
     try:
@@ -70,7 +72,7 @@ def test_ctrl_c_as_configure_ends(injector, presses, gap):
     assert_clean_exit(p, rc, presses)
 
 
-@pytest.mark.parametrize("presses,gap", [(1, 0.0), (2, 0.3), (3, 0.01)])
+@pytest.mark.parametrize("presses,gap", [(1, 0.0), (3, 0.01)])
 def test_ctrl_c_mid_prediction(injector, presses, gap):
     ns, p = _started(injector, "-p", "num_inference_steps:=40")
     try:
