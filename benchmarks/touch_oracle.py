@@ -1,28 +1,32 @@
-"""Touch oracle: how much of a hand's future motion can touch explain that vision cannot?
+"""Touch oracle: how much of a hand's future motion can touch explain that vision cannot, at
+the windows the node meets (issue #25)?
 
-This gates every DTWM-vs-control experiment on the synthetic world (issue #10): if a strong
-non-linear regressor given exact vision features gains little from the force, no world model
-can show that touch helps. For every hand and clip window of a synthetic corpus (the clip
-cache's starts, ``dtwm_data.clips.plan_clips``, observation ending at K = 12), gradient boosting
-(sklearn ``HistGradientBoosting*``), cross-validated with episodes as groups, predicts
+This gates every DTWM-vs-control experiment on the synthetic world: if a strong non-linear
+regressor given everything the frames show gains little from the force, no world model can show
+that touch helps. For every hand and every window ending at K = 12, 12 + stride, ... of a
+synthetic episode (K runs over the whole episode, not only the clip cache's starts; observation
+frames K-12..K, as the node's window), gradient boosting (sklearn ``HistGradientBoosting*``),
+cross-validated with episodes as groups, predicts
 
 - the hand's displacement from frame K to K+12, K+24 and K+36 (centroid of its 21 projected
-  joints, pixels at 640x480), and
-- for a hand holding an object at K, whether it lets go within the 36 predicted frames
-  (and within chunk 1, frames 13-28),
+  joints, pixels at 640x480), scored by the mean Euclidean error (squared error beside it), and
+- for a hand holding an object at K, whether it lets go within the next 16 frames (and 36),
 
-from (a) generous *vision* features, which no video model could beat: the exact hand track
-over frames 0..12, finger closure, the true phase of every observed frame, the time since the
-hand's last reach, contact and release, and for a reaching hand where it will touch; and from
-(b) the same plus *touch* features from the stored pressure grids: force and contact series,
-the paper's observed trend, log-ratios of the force. Every figure is printed against its
-baseline with a 95% interval from a cluster bootstrap over episodes.
+from (a) *vision*: only what the frames show — the exact hand track of the observed frames and
+its velocity, the image position at K, finger closure, whether the hand holds an object in each
+observed frame (visible: the object moves with the hand), where this hand's objects lie relative
+to it at K, which hand. No phase, no reach target, no time since an unseen event, no hidden
+state; and from (b) the same plus *touch* from the stored pressure grids (float16, as the clip
+cache keeps them): force, contact area and in-contact per observed frame, the paper's observed
+trend, log-ratios of the force. Every figure is printed against its baseline with a 95% interval
+from a cluster bootstrap over episodes.
 
-    .venv/bin/python -m benchmarks.touch_oracle --episodes 600 --seed 11 \\
-        --out docs/results/touch_oracle/seed11.json
+    .venv/bin/python -m benchmarks.touch_oracle --episodes 600 --seed 21 \\
+        --out docs/results/touch_oracle/seed21_fresh.json
 
-Targets (issue #10, on a seed the world was not tuned on): touch cuts the vision-only
-displacement error by >= 25%; release AUC <= 0.6 from vision, >= 0.8 with touch.
+Targets (issue #25, on a seed the world was not tuned on): touch cuts the vision-only mean
+Euclidean displacement error by >= 20%; release AUC (within 16 frames) <= 0.65 from vision,
+>= 0.9 with touch.
 """
 
 from __future__ import annotations
@@ -36,17 +40,17 @@ from pathlib import Path
 import numpy as np
 
 from dtwm_data import keys
-from dtwm_data.clips import plan_clips
+from dtwm_data.channels import pressure_contact
 from dtwm_data.config_base import at_least, check_fields, within
-from dtwm_data.contact_stats import (ContactSeries, EpisodeResampling, episode_bootstrap_weights,
-                                     observed_trend, weighted_auc)
+from dtwm_data.contact_stats import (EpisodeResampling, episode_bootstrap_weights, observed_trend,
+                                     weighted_auc)
 from dtwm_data.skeleton import Pinhole
 from dtwm_data.synth import EpisodeContent, SynthConfig, plan_corpus, simulate_episode
-from dtwm_data.synth_events import HOLD, REACH
+from dtwm_data.synth_events import HOLD
 
 K = keys.OBSERVED_K
 HORIZONS = (12, 24, 36)  # frames after K
-CHUNK1 = (13, 28)  # frames of the clip (inclusive): the first predicted chunk
+RELEASE_WITHIN = {"16_frames": 16, "36_frames": 36}  # the first is the target
 TREND_CLIP = 3.0
 SUBSETS = ("all", "holding")  # every hand-window; hands holding an object at K
 
@@ -58,10 +62,12 @@ class OracleConfig(EpisodeResampling):
 
     episodes: int = 600
     """Synthetic episodes simulated (no video is rendered: the oracle reads the world's state)."""
-    seed: int = 11
+    seed: int = 21
     """Corpus seed. Report a seed the world's parameters were not tuned on."""
     frames: tuple[int, int] = SynthConfig.frames
     """Episode length range, frames (the corpus default)."""
+    stride: int = 6
+    """Frames between the ends K of consecutive windows of an episode (any K, not clip starts)."""
     max_iter: int = 100
     """Boosting iterations of every regressor and classifier."""
     learning_rate: float = 0.08
@@ -74,13 +80,14 @@ class OracleConfig(EpisodeResampling):
         check_fields(self, {
             **self.resampling_rules(min_boot=100),
             "episodes": (self.episodes >= 2 * self.n_splits, f"must be >= 2 * n_splits = {2 * self.n_splits}"),
-            **at_least(self, 1, "max_iter"), **within(self, 0, 1, "learning_rate", closed="right"),
+            **at_least(self, 1, "max_iter", "stride"),
+            **within(self, 0, 1, "learning_rate", closed="right"),
             **at_least(self, 2, "max_leaf_nodes")})
 
 
 @dataclass
 class HandWindows:
-    """One row per hand and clip window."""
+    """One row per hand and window end K."""
 
     vision: np.ndarray
     """(N, Fv) vision features."""
@@ -91,85 +98,86 @@ class HandWindows:
     holding: np.ndarray
     """(N,) bool, the hand holds an object at frame K."""
     release: np.ndarray
-    """(N,) bool, the hand lets go within the 36 predicted frames."""
-    release_chunk1: np.ndarray
-    """(N,) bool, ... within chunk 1."""
+    """(N, len(RELEASE_WITHIN)) bool, a hand holding at K lets go within 16 (36) frames."""
     episode: np.ndarray
     """(N,) int episode index (the bootstrap and CV group)."""
 
 
 # ------------------------------------------------------------------------------ features
-def _since(events: list[int], frames: np.ndarray) -> np.ndarray:
-    """Frames since the latest event at or before each frame (NaN when none yet)."""
-    ev = np.sort(np.asarray(events, np.float64))
-    if ev.size == 0:
-        return np.full(frames.shape, np.nan)
-    idx = np.searchsorted(ev, frames, side="right") - 1
-    return np.where(idx >= 0, frames - ev[np.maximum(idx, 0)], np.nan)
+def window_ends(num_frames: int, stride: int) -> np.ndarray:
+    """Ends K of the windows of an episode: every ``stride``-th frame from 12 on, leaving the
+    36 frames of the longest horizon inside the episode."""
+    return np.arange(K, num_frames - HORIZONS[-1], stride)
 
 
-def _vision(content: EpisodeContent, hand: str, centroid: np.ndarray,
-            starts: list[int]) -> np.ndarray:
-    """(n, Fv) vision features of one hand's windows."""
+def _objects_near(content: EpisodeContent, hand: str, centre: np.ndarray,
+                  k: np.ndarray) -> np.ndarray:
+    """(n, 4) where this hand's (up to two) objects lie at K relative to the hand, nearest
+    first (NaN for a missing second object): visible in the frame."""
+    mine = [o for o in content.objects if o.hand == hand]
+    rel = np.stack([o.pos[k] + content.sway[k] - centre for o in mine], 1)  # (n, m, 2)
+    order = np.argsort(np.hypot(rel[..., 0], rel[..., 1]), axis=1)
+    rel = np.take_along_axis(rel, order[..., None], 1)
+    out = np.full((len(k), 2, 2), np.nan)
+    out[:, :rel.shape[1]] = rel[:, :2]
+    return out.reshape(len(k), 4)
+
+
+def _vision(content: EpisodeContent, h: int, hand: str, centroid: np.ndarray,
+            k: np.ndarray) -> np.ndarray:
+    """(n, Fv) what the frames of the windows ending at ``k`` show of one hand."""
     ev = content.events[hand]
-    T = centroid.shape[0]
-    k = np.asarray(starts) + K
     obs = k[:, None] + np.arange(-K, 1)[None]  # (n, 13) observed frames
     track = centroid[obs] - centroid[k][:, None]  # (n, 13, 2), 0 at K
-    cyc = ev.cycles
-    since = np.stack([_since([c.reach_start for c in cyc], k),
-                      _since([c.contact for c in cyc], k),
-                      _since([c.release for c in cyc if c.release is not None], k)], -1)
-    target = np.full((len(k), 2), np.nan)  # where a reaching hand will touch
-    for i, t in enumerate(k):
-        c = ev.cycle[t]
-        if ev.phase[t] == REACH and cyc[c].contact < T:
-            target[i] = centroid[cyc[c].contact] - centroid[t]
+    held = np.zeros(content.plan.num_frames, bool)
+    for o in content.objects:
+        if o.hand == hand:
+            held |= o.held
     return np.concatenate([
-        track[:, :-1].reshape(len(k), -1), centroid[k], ev.closure[obs].mean(-1),
-        ev.closure[k], ev.phase[obs].astype(np.float64), since, target, k[:, None]], 1)
+        track[:, :-1].reshape(len(k), -1), centroid[k],
+        centroid[k] - centroid[k - 1], (centroid[k] - centroid[k - 4]) / 4.0,
+        ev.closure[obs].mean(-1), ev.closure[k], held[obs].astype(np.float64),
+        _objects_near(content, hand, centroid[k], k), np.full((len(k), 1), float(h))], 1)
 
 
-def _touch(series: ContactSeries, h: int) -> np.ndarray:
-    """(n, Ft) touch features of one hand's windows (observed frames 0..K only)."""
-    f = series.force[:, :K + 1, h]  # (n, 13)
-    trend = np.clip(np.nan_to_num(observed_trend(series.force[:, :K + 1])[:, h]),
-                    -TREND_CLIP, TREND_CLIP)
+def _touch(force: np.ndarray, area: np.ndarray, contact: np.ndarray, k: np.ndarray) -> np.ndarray:
+    """(n, Ft) touch features of one hand's windows (observed frames K-12..K only)."""
+    obs = k[:, None] + np.arange(-K, 1)[None]
+    f = force[obs]  # (n, 13)
+    trend = observed_trend(np.stack([f, f], -1))[:, 0]
+    trend = np.clip(np.nan_to_num(trend), -TREND_CLIP, TREND_CLIP)
     with np.errstate(divide="ignore", invalid="ignore"):
-        ratio = [np.where((f[:, K] > 0) & (f[:, j] > 0), np.log(f[:, K] / f[:, j]), np.nan)
-                 for j in (0, 4, 8, 10)]
-    return np.concatenate([
-        f, series.in_contact[:, :K + 1, h].astype(np.float64), series.area[:, K:K + 1, h],
-        np.stack([trend, np.abs(trend), *ratio], -1)], 1)
+        logf = np.where(f > 0, np.log(np.maximum(f, 1e-12)), np.nan)
+    ratio = [logf[:, K] - logf[:, j] for j in (0, 4, 8, 10)]
+    bend = logf[:, K] - 2 * logf[:, K // 2] + logf[:, 0]  # curvature: how far a course has run
+    return np.concatenate([f, contact[obs].astype(np.float64), area[k][:, None],
+                           np.stack([trend, np.abs(trend), *ratio, bend], -1)], 1)
 
 
-def episode_windows(content: EpisodeContent, index: int, cam: Pinhole) -> HandWindows | None:
-    """The hand-windows of one simulated episode (None when it is shorter than a clip)."""
-    T = content.plan.num_frames
-    starts = plan_clips(T)
-    if not starts:
+def episode_windows(content: EpisodeContent, index: int, cam: Pinhole,
+                    stride: int) -> HandWindows | None:
+    """The hand-windows of one simulated episode (None when it is too short for one)."""
+    k = window_ends(content.plan.num_frames, stride)
+    if not k.size:
         return None
     centroid = cam.project(content.joints).mean(axis=-2)  # (T, 2, 2) px
     pressure = np.stack([content.grids[h] for h in keys.HANDS], axis=1)  # (T, 2, 21, 21)
     # as the clip cache stores it: float16, off-hand cells 0
     pressure = np.nan_to_num(pressure).astype(np.float16).astype(np.float32)
-    clips = np.stack([pressure[s:s + keys.CLIP_FRAMES] for s in starts])
-    series = ContactSeries.from_pressure(clips, [str(index)] * len(starts))
-    k = np.asarray(starts) + K
+    c = pressure_contact(pressure)  # force (T, 2) ...
     parts = []
     for h, hand in enumerate(keys.HANDS):
         ev = content.events[hand]
-        rel = np.array([c.release for c in ev.cycles if c.release is not None], np.int64)
+        rel = np.array([cy.release for cy in ev.cycles if cy.release is not None], np.int64)
         after = rel[None, :] - k[:, None]  # (n, R) frames after K
+        holding = ev.phase[k] == HOLD
+        release = np.stack([holding & ((after >= 1) & (after <= n)).any(1)
+                            for n in RELEASE_WITHIN.values()], 1)
         parts.append(HandWindows(
-            vision=_vision(content, hand, centroid[:, h], starts),
-            touch=_touch(series, h),
+            vision=_vision(content, h, hand, centroid[:, h], k),
+            touch=_touch(c.force[:, h], c.contact_area[:, h], c.in_contact[:, h], k),
             displacement=np.stack([centroid[k + d, h] - centroid[k, h] for d in HORIZONS], 1),
-            holding=ev.phase[k] == HOLD,
-            release=(ev.phase[k] == HOLD) & ((after >= 1) & (after <= 36)).any(1),
-            release_chunk1=(ev.phase[k] == HOLD) & ((after >= CHUNK1[0] - K)
-                                                    & (after <= CHUNK1[1] - K)).any(1),
-            episode=np.full(len(starts), index)))
+            holding=holding, release=release, episode=np.full(len(k), index)))
     return concat(parts)
 
 
@@ -184,7 +192,7 @@ def collect(config: OracleConfig) -> HandWindows:
     synth = SynthConfig(episodes=config.episodes, seed=config.seed, frames=config.frames,
                         video=False)
     cam = Pinhole.wilor_default()
-    parts = [episode_windows(simulate_episode(plan, synth), plan.index, cam)
+    parts = [episode_windows(simulate_episode(plan, synth), plan.index, cam, config.stride)
              for plan in plan_corpus(synth)]
     return concat([p for p in parts if p is not None])
 
@@ -243,7 +251,7 @@ def _interval(draws: np.ndarray) -> list[float]:
 
 def error_gain(base: np.ndarray, new: np.ndarray, groups: np.ndarray, n_boot: int,
                rng: np.random.Generator) -> dict:
-    """Mean squared errors of two predictors on the same rows and the share of ``base``'s error
+    """Mean errors of two predictors on the same rows and the share of ``base``'s error
     that ``new`` removes, 1 - mean(new) / mean(base), with cluster-bootstrap intervals."""
     gain = []
     for w in episode_bootstrap_weights(groups, n_boot, rng):
@@ -272,20 +280,24 @@ def auc_pair(vision: np.ndarray, both: np.ndarray, y: np.ndarray, groups: np.nda
     return out
 
 
-def _sq(pred: np.ndarray, truth: np.ndarray) -> np.ndarray:
-    return ((pred - truth) ** 2).sum(-1)  # (N, H) squared px error
+def _euclid(pred: np.ndarray, truth: np.ndarray) -> np.ndarray:
+    return np.sqrt(((pred - truth) ** 2).sum(-1))  # (N, H) px
 
 
 def _displacement_figures(w: HandWindows, pv: np.ndarray, pt: np.ndarray, sel: np.ndarray,
                           config: OracleConfig, rng) -> dict:
-    g = w.episode[sel]
-    copy = _sq(np.zeros_like(w.displacement[sel]), w.displacement[sel])
-    ev, et = _sq(pv[sel], w.displacement[sel]), _sq(pt[sel], w.displacement[sel])
-    out = {"n": int(sel.sum()), "horizons": {}}
-    for i, d in enumerate(HORIZONS):
-        out["horizons"][str(d)] = error_gain(ev[:, i], et[:, i], g, config.n_boot, rng)
-    out["mean"] = error_gain(ev.mean(1), et.mean(1), g, config.n_boot, rng)
-    out["vision_vs_copy"] = error_gain(copy.mean(1), ev.mean(1), g, config.n_boot, rng)
+    """Per horizon and averaged over them: mean Euclidean error (the primary figure) and,
+    beside it, mean squared error, of vision vs vision + touch, and vision vs copy-last."""
+    g, truth = w.episode[sel], w.displacement[sel]
+    out = {"n": int(sel.sum())}
+    for name, power in (("euclidean", 1), ("squared", 2)):
+        copy = _euclid(np.zeros_like(truth), truth) ** power
+        ev, et = _euclid(pv[sel], truth) ** power, _euclid(pt[sel], truth) ** power
+        fig = {"horizons": {str(d): error_gain(ev[:, i], et[:, i], g, config.n_boot, rng)
+                            for i, d in enumerate(HORIZONS)},
+               "mean": error_gain(ev.mean(1), et.mean(1), g, config.n_boot, rng),
+               "vision_vs_copy": error_gain(copy.mean(1), ev.mean(1), g, config.n_boot, rng)}
+        out[name] = fig
     return out
 
 
@@ -299,8 +311,8 @@ def evaluate(w: HandWindows, config: OracleConfig) -> dict:
             for s in SUBSETS}
     hold = w.holding
     rel = {}
-    for name, y in (("36_frames", w.release), ("chunk1", w.release_chunk1)):
-        y = y[hold]
+    for i, name in enumerate(RELEASE_WITHIN):
+        y = w.release[hold, i]
         pv_r = oof_release(w.vision[hold], y, w.episode[hold], config)
         pt_r = oof_release(both[hold], y, w.episode[hold], config)
         rel[name] = auc_pair(pv_r, pt_r, y, w.episode[hold], config.n_boot, rng)
@@ -316,16 +328,22 @@ def _ci(v: float, ci: list[float], fmt: str) -> str:
 
 def report(result: dict) -> str:
     """Markdown tables of the oracle's figures."""
-    lines = ["| hand-windows | horizon | n | copy-last (px²) | vision (px²) | vision+touch (px²)"
-             " | touch cuts vision's error by [95% CI] |", "|---|---|---|---|---|---|---|"]
+    lines = ["| hand-windows | horizon | n | copy-last | vision | vision+touch | touch cuts "
+             "vision's error by [95% CI] | same, squared error |",
+             "|---|---|---|---|---|---|---|---|"]
     for s in SUBSETS:
         d = result["displacement"][s]
-        rows = [(f"+{h}", d["horizons"][h]) for h in d["horizons"]] + [("mean", d["mean"])]
-        copy = d["vision_vs_copy"]["base"]
-        for name, r in rows:
-            c = f"{copy:.0f}" if name == "mean" else ""
-            lines.append(f"| {s} | {name} | {d['n']} | {c} | {r['base']:.0f} | {r['new']:.0f} | "
-                         f"{_ci(100 * r['gain'], [100 * v for v in r['gain_ci']], '.1f')} % |")
+        eu, sq = d["euclidean"], d["squared"]
+        names = list(eu["horizons"]) + ["mean"]
+        for name in names:
+            r = eu["mean"] if name == "mean" else eu["horizons"][name]
+            q = sq["mean"] if name == "mean" else sq["horizons"][name]
+            c = f"{eu['vision_vs_copy']['base']:.1f} px" if name == "mean" else ""
+            label = "mean" if name == "mean" else f"+{name}"
+            lines.append(
+                f"| {s} | {label} | {d['n']} | {c} | {r['base']:.1f} px | {r['new']:.1f} px | "
+                f"{_ci(100 * r['gain'], [100 * v for v in r['gain_ci']], '.1f')} % | "
+                f"{_ci(100 * q['gain'], [100 * v for v in q['gain_ci']], '.1f')} % |")
     lines += ["", "| release of a hand holding at K | n | base rate | AUC vision [95% CI] | "
               "AUC vision+touch [95% CI] | gain [95% CI] |", "|---|---|---|---|---|---|"]
     for name, r in result["release_auc"].items():
@@ -341,11 +359,12 @@ def report(result: dict) -> str:
 
 def targets(result: dict) -> dict[str, bool]:
     """The issue's acceptance targets, each True when met (point estimates)."""
-    rel = result["release_auc"]["36_frames"]
-    return {"touch cuts the vision error by >= 25% (all hand-windows, mean over horizons)":
-            result["displacement"]["all"]["mean"]["gain"] >= 0.25,
-            "release AUC from vision <= 0.6": rel["vision"] <= 0.6,
-            "release AUC with touch >= 0.8": rel["touch"] >= 0.8}
+    rel = result["release_auc"]["16_frames"]
+    gain = result["displacement"]["all"]["euclidean"]["mean"]["gain"]
+    return {"touch cuts the vision mean Euclidean error by >= 20% (all hand-windows, mean over "
+            "horizons)": gain >= 0.20,
+            "release AUC (16 frames) from vision <= 0.65": rel["vision"] <= 0.65,
+            "release AUC (16 frames) with touch >= 0.9": rel["touch"] >= 0.9}
 
 
 def run(config: OracleConfig) -> dict:
@@ -367,10 +386,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--seed", type=int, default=d.seed)
     parser.add_argument("--n-boot", type=int, default=d.n_boot)
     parser.add_argument("--max-iter", type=int, default=d.max_iter)
+    parser.add_argument("--stride", type=int, default=d.stride)
     parser.add_argument("--out", type=Path, help="write the figures as JSON here")
     args = parser.parse_args(argv)
     config = OracleConfig(episodes=args.episodes, seed=args.seed, n_boot=args.n_boot,
-                          max_iter=args.max_iter)
+                          max_iter=args.max_iter, stride=args.stride)
     result = run(config)
     print(f"touch oracle, seed {config.seed}: {result['n_episodes']} episodes, "
           f"{result['n_hand_windows']} hand-windows ({result['seconds']})")

@@ -7,6 +7,13 @@ model eats (``keys.CLIP_KEY_*``): pressure (49, 2, 21, 21) float16 with off-hand
 on-hand mask, gap-filled joints and their validity, hand centroids recovered from the skeleton
 rendered at cache resolution, region positions (49, 2, 6, 3), timestamps.
 
+Joint filling is causal where the model observes (issue #25): frames 0..K (``observed_k``) of a
+clip are filled exactly as the node fills a window ending at K (``joints.fill_until``, the rule
+of ``joints.fill_observed``), from detections at or before K only, so a clip whose frame K falls
+in a detection gap has no hand at K, as online. The frames after K are ground truth for scoring
+and training targets; they are filled from the whole episode (``joints.fill_gaps``), the best
+estimate of where the hand was, which no input of the model reads.
+
 Storage layout (``<cache>/``)::
 
     manifest.json                                   every clip and every skipped episode
@@ -48,7 +55,7 @@ from .channels import onhand_mask
 from .config_base import ConfigBase, check_fields
 from .episode import Episode, EpisodeError, find_episodes, parse_episode_path, read_episode
 from .errors import SubjectError
-from .joints import fill_gaps
+from .joints import fill_gaps, fill_until
 from .jsondoc import read_format_doc
 from .skeleton import Pinhole, hand_centroids, region_positions, render_skeletons
 from .video_io import read_video, write_video
@@ -82,7 +89,10 @@ class ClipConfig(ConfigBase):
     camera: Pinhole | None = None
     """Projection of the joints; None = WiLoR's full-image default for each episode's video size."""
     max_gap: int = keys.MAX_INTERP_GAP
-    """Joint gaps of at most this many frames are interpolated (over the whole episode)."""
+    """Joint gaps of at most this many frames are interpolated."""
+    observed_k: int = keys.OBSERVED_K
+    """Last observed frame of a clip: frames 0..K are filled causally (from detections at or
+    before K, the node's rule), the later ones from the whole episode (scoring only)."""
     fourcc: str = "mp4v"
     """Video codec; ``mp4v`` (MPEG-4 Part 2) is what OpenCV's pip wheels can write."""
     fps: float = keys.FPS
@@ -96,7 +106,8 @@ class ClipConfig(ConfigBase):
                  "cache_h": (self.cache_h >= 8, "must be >= 8"), "cache_w": (self.cache_w >= 8, "must be >= 8"),
                  "fourcc": (len(self.fourcc) == 4, "must be 4 characters"),
                  "interpolation": (self.interpolation in _INTERPOLATION, f"must be one of {sorted(_INTERPOLATION)}"),
-                 "max_gap": (self.max_gap >= 0, "must be >= 0"), "fps": (self.fps > 0, "must be positive")}
+                 "max_gap": (self.max_gap >= 0, "must be >= 0"), "fps": (self.fps > 0, "must be positive"),
+                 "observed_k": (0 <= self.observed_k < self.clip_frames, "must be in [0, clip_frames)")}
         check_fields(self, rules)
 
     @property
@@ -132,11 +143,25 @@ def _resize(frame: np.ndarray, config: ClipConfig) -> np.ndarray:
     return cv2.resize(frame, (config.cache_w, config.cache_h), interpolation=_INTERPOLATION[config.interpolation])
 
 
+def clip_joints(ep: Episode, start: int, joints: np.ndarray, valid: np.ndarray,
+                config: ClipConfig) -> tuple[np.ndarray, np.ndarray]:
+    """(49, 2, 21, 3) joints and (49, 2) validity of the clip starting at ``start``: frames
+    0..K filled causally from the raw detections, the rest taken from ``joints`` / ``valid``
+    (the whole-episode fill)."""
+    sl = slice(start, start + config.clip_frames)
+    j, v = joints[sl].copy(), valid[sl].copy()
+    end = start + config.observed_k
+    j[:config.observed_k + 1], v[:config.observed_k + 1] = fill_until(
+        ep.joints, ep.joints_valid, start, end, config.max_gap)
+    return j, v
+
+
 def clip_arrays(ep: Episode, start: int, joints: np.ndarray, valid: np.ndarray, cam: Pinhole,
                 config: ClipConfig) -> dict[str, np.ndarray]:
-    """The numeric arrays of the clip starting at ``start`` (joints already gap-filled)."""
+    """The numeric arrays of the clip starting at ``start``; ``joints`` / ``valid`` are the
+    whole-episode fill (used after K only, see :func:`clip_joints`)."""
     sl = slice(start, start + config.clip_frames)
-    j, v = joints[sl], valid[sl]  # (49, 2, 21, 3), (49, 2)
+    j, v = clip_joints(ep, start, joints, valid, config)  # (49, 2, 21, 3), (49, 2)
     render = render_skeletons(j, v, cam, config.cache_hw)  # (49, H, W, 3)
     centroids, centroid_valid = hand_centroids(render)
     return {
@@ -194,7 +219,8 @@ def write_episode_clips(ep: Episode, out_root: str | Path, config: ClipConfig) -
     try:
         h, w = ep.video_hw or (keys.CAMERA_H, keys.CAMERA_W)
         cam = config.camera or Pinhole.wilor_default(width=w, height=h)
-        joints, valid = fill_gaps(ep.joints, ep.joints_valid, config.max_gap)  # whole episode
+        # whole episode: the frames after K of each clip (clip_joints fills 0..K causally)
+        joints, valid = fill_gaps(ep.joints, ep.joints_valid, config.max_gap)
         frames = ep.iter_frames(0, starts[-1] + config.clip_frames)  # one sequential decode
         for k, s in enumerate(starts):
             clip = [_resize(next(frames), config) for _ in range(config.clip_frames)]
@@ -208,6 +234,7 @@ def write_episode_clips(ep: Episode, out_root: str | Path, config: ClipConfig) -
             "start_time": ep.start_time.isoformat(timespec="milliseconds"),
             "source": str(ep.path), "num_frames": ep.num_frames, "notes": list(ep.notes),
             "config": config.fingerprint(), "clips": _clip_entries(ep, starts),
+            "world_version": source_world_version(ep.path),
         }
         (tmp / keys.CLIP_EPISODE_RECORD).write_text(json.dumps(record, indent=1) + "\n")
         shutil.rmtree(final, ignore_errors=True)
@@ -216,6 +243,17 @@ def write_episode_clips(ep: Episode, out_root: str | Path, config: ClipConfig) -
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise
+
+
+def source_world_version(episode: str | Path) -> int | None:
+    """The synthetic world version of an episode folder ``dtwm synth`` wrote (its events file),
+    None for a real episode; a cached episode of another version is redone."""
+    from .synth_events import EVENTS_FILE
+
+    try:
+        return int(json.loads((Path(episode) / EVENTS_FILE).read_text())["version"])
+    except (OSError, ValueError, KeyError, TypeError):
+        return None
 
 
 @dataclass
@@ -238,7 +276,8 @@ def process_episode(path: str | Path, out_root: str | Path, config: ClipConfig,
         if not overwrite:
             scene, task, _ = parse_episode_path(path)
             record = _read_record(_episode_dir(Path(out_root), f"{scene}/{task}/{path.name}"))
-            if record is not None and record.get("config") == config.fingerprint():
+            if (record is not None and record.get("config") == config.fingerprint()
+                    and record.get("world_version") == source_world_version(path)):
                 return EpisodeOutcome(str(path), record=record, reused=True,
                                       seconds=time.perf_counter() - t0)
         record = write_episode_clips(read_episode(path, load_raw=False), out_root, config)

@@ -5,6 +5,11 @@ A joint record is invalid when it is null, irregular (not 21 x 3 numbers), non-f
 zero, or has any coordinate with |v| > 1000. Gaps of at most 30 invalid frames between two valid
 frames are filled by linear interpolation in 3D; longer gaps, and gaps at either end of the
 sequence, stay invalid (NaN) so the hand is left undrawn.
+
+Causal filling (issue #25): the node fills a window ending at frame K only from frames at or
+before K (:func:`fill_observed`); offline code that stands for such a window uses the same rule
+(:func:`fill_until` for one window, :func:`last_detection` to derive it for every K from one
+whole-stream fill).
 """
 
 from __future__ import annotations
@@ -126,3 +131,63 @@ def fill_gaps(joints: np.ndarray, valid: np.ndarray,
     for m in range(flat_v.shape[1]):
         out_j[:, m], out_v[:, m] = _fill_one(flat_j[:, m], flat_v[:, m], max_gap)
     return out_j.reshape(joints.shape), out_v.reshape(valid.shape)
+
+
+def fill_observed(joints: np.ndarray, detected: np.ndarray, max_gap: int = keys.MAX_INTERP_GAP,
+                  anchor: tuple[int, np.ndarray] | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """The node's joint filling of an observed window: one hand's (T, 21, 3) joints and (T,)
+    detections, whose last row is frame K. Gaps inside the window are filled by
+    :func:`fill_gaps`; ``anchor`` = (lag, (21, 3) joints) is the last detection before the
+    window, ``lag`` >= 1 frames before its first row, which lets a gap at the window's start be
+    filled. Nothing after frame K is read, so a gap that reaches K stays invalid (the hand is
+    left undrawn until it is detected again). This is the one rule of the node
+    (``ObservedWindow``), the clip cache and the hand head's features (issue #25)."""
+    if anchor is None or max_gap <= 0:
+        return fill_gaps(joints, detected, max_gap)
+    lag, first = anchor
+    lag = max(1, int(lag))
+    ext_j = np.full((lag + len(detected),) + joints.shape[1:], np.nan, dtype=np.float32)
+    ext_v = np.zeros(lag + len(detected), dtype=bool)
+    ext_j[0], ext_v[0] = first, True
+    ext_j[lag:], ext_v[lag:] = joints, detected
+    filled, ok = fill_gaps(ext_j, ext_v, max_gap)  # (lag + T, 21, 3), (lag + T,)
+    return filled[lag:], ok[lag:]
+
+
+def fill_until(joints: np.ndarray, valid: np.ndarray, start: int, end: int,
+               max_gap: int = keys.MAX_INTERP_GAP) -> tuple[np.ndarray, np.ndarray]:
+    """Frames ``start..end`` (inclusive) of a recorded stream (T, ..., 21, 3) / (T, ...) filled
+    the way the node fills a window ending at K = ``end``: :func:`fill_observed` on those
+    frames, anchored on the last detection before ``start`` (at most ``max_gap + 1`` frames
+    back, as the node looks). Only frames at or before ``end`` are read."""
+    joints = np.asarray(joints)
+    valid = np.asarray(valid, dtype=bool) & np.isfinite(joints).all(axis=(-2, -1))
+    if not 0 <= start <= end < valid.shape[0]:
+        raise ValueError(f"need 0 <= start <= end < {valid.shape[0]}, got {start}, {end}")
+    lo = max(0, start - max_gap - 1)
+    j, v = joints[start:end + 1], valid[start:end + 1]
+    m_all = int(np.prod(valid.shape[1:], dtype=np.int64))  # hands (or other middle dims)
+    flat_j = j.reshape((len(v), m_all) + JOINT_SHAPE)
+    flat_v = v.reshape(len(v), m_all)
+    past_j = joints[lo:start].reshape((start - lo, m_all) + JOINT_SHAPE)
+    past_v = valid[lo:start].reshape(start - lo, m_all)
+    out_j = np.empty(flat_j.shape, dtype=np.float32)
+    out_v = np.empty(flat_v.shape, dtype=bool)
+    for m in range(flat_v.shape[1]):
+        seen = np.flatnonzero(past_v[:, m])
+        anchor = (start - lo - seen[-1], past_j[seen[-1], m]) if seen.size else None
+        out_j[:, m], out_v[:, m] = fill_observed(flat_j[:, m], flat_v[:, m], max_gap, anchor)
+    return out_j.reshape(j.shape), out_v.reshape(v.shape)
+
+
+def last_detection(detected: np.ndarray) -> np.ndarray:
+    """(T, ...) int: the latest frame at or before each frame with a detection, -1 when none.
+
+    With it a whole-stream :func:`fill_gaps` gives the node's filling of any window: in a
+    window ending at K, frame j <= K is valid exactly when the whole-stream fill made it valid
+    and ``j <= last_detection(detected)[K]`` (an interior gap closed by a detection at or before
+    K interpolates the same two detections; a gap still open at K is never filled). The tests
+    check this against :func:`fill_until`."""
+    det = np.asarray(detected, bool)
+    frames = np.arange(det.shape[0]).reshape((-1,) + (1,) * (det.ndim - 1))
+    return np.maximum.accumulate(np.where(det, frames, -1), axis=0)

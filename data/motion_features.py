@@ -6,6 +6,13 @@ over the last ``history`` frames relative to frame K, the pose at K (joints rela
 wrist, wrist depth), the position at K, which hand; with ``touch`` also the glove: mean on-hand
 pressure and contact area per frame, their 4-frame trend and the peak. The target is the track's
 displacement from frame K at each of the next ``horizon`` frames.
+
+Causal filling (issue #25): the training windows see the joints as the node does. An episode is
+gap-filled once (``joints.fill_gaps``), and the window ending at K treats a frame j <= K as
+valid only when it lies at or before the last detection at or before K
+(``joints.last_detection``), which is exactly ``joints.fill_until``'s (the node's) filling of
+that window; a window whose frame K is not detected is skipped, as the node has no hand there.
+The targets (frames after K) keep the whole-episode fill: ground truth, never an input.
 """
 
 from __future__ import annotations
@@ -17,6 +24,7 @@ import numpy as np
 
 from . import keys
 from .channels import onhand_mask
+from .joints import fill_gaps, last_detection
 from .skeleton import skeleton_centroids
 
 TRACK_HW = (96, 128)
@@ -38,12 +46,17 @@ def feature_size(history: int, touch: bool) -> int:
 
 
 def hand_features(cen: np.ndarray, ok: np.ndarray, joints: np.ndarray, pressure: np.ndarray,
-                  k: int, hand: int, history: int, touch: bool) -> np.ndarray:
-    """One hand's features at frame K (needs frames K-history+1 .. K); (feature_size,) float32."""
+                  k: int, hand: int, history: int, touch: bool,
+                  last: int | None = None) -> np.ndarray:
+    """One hand's features at frame K (needs frames K-history+1 .. K); (feature_size,) float32.
+    ``last``: the last detection at or before K when ``ok`` is a whole-episode fill; frames after
+    it count as invalid (the node's causal filling, see the module docstring)."""
     if k < history - 1:
         raise ValueError(f"hand features need {history} frames up to K, got K = {k}")
     sl = slice(k - history + 1, k + 1)
     v = ok[sl, hand]
+    if last is not None:
+        v = v & (np.arange(sl.start, sl.stop) <= last)
     rel = np.where(v[:, None], cen[sl, hand] - cen[k, hand], 0.0) * 10.0
     pose = np.nan_to_num(joints[k, hand] - joints[k, hand, :1]).reshape(-1) * 10.0
     depth = np.nan_to_num(joints[k, hand, 0, 2:3])
@@ -68,24 +81,35 @@ class HandStream:
     """(T, 2, 21, 3) camera-frame metres (gap-filled)."""
     pressure: np.ndarray
     """(T, 2, 21, 21) normalised pressure (NaN or 0 off-hand)."""
+    last: np.ndarray | None = None
+    """(T, 2) int: the last detection at or before each frame (-1 none; causal filling); None:
+    ``valid`` are the detections."""
+
+    def __post_init__(self):
+        if self.last is None:
+            self.last = last_detection(np.asarray(self.valid, bool))
 
 
-def stream_from_arrays(joints: np.ndarray, valid: np.ndarray, pressure: np.ndarray) -> HandStream:
+def stream_from_arrays(joints: np.ndarray, valid: np.ndarray, pressure: np.ndarray,
+                       detected: np.ndarray | None = None) -> HandStream:
+    """A stream from gap-filled ``joints`` / ``valid`` and the raw ``detected`` flags (None:
+    ``valid`` are the detections, e.g. arrays that were filled causally already)."""
     cen, ok = hand_tracks(joints, valid)
+    det = np.asarray(valid if detected is None else detected, bool) & np.asarray(valid, bool)
     return HandStream(cen, ok, np.asarray(joints, np.float32),
-                      np.nan_to_num(np.asarray(pressure, np.float32)).astype(np.float16))
+                      np.nan_to_num(np.asarray(pressure, np.float32)).astype(np.float16),
+                      last_detection(det))
 
 
 def corpus_streams(corpus: str | Path) -> list[HandStream]:
     """Every episode of a corpus (EgoTouch layout; the chest video is not needed)."""
     from .episode import find_episodes, read_episode
-    from .joints import fill_gaps
 
     out = []
     for path in find_episodes(corpus):
         ep = read_episode(path, check_video=False, load_raw=False, require_video=False)
         joints, valid = fill_gaps(ep.joints, ep.joints_valid, keys.MAX_INTERP_GAP)
-        out.append(stream_from_arrays(joints, valid, ep.pressure))
+        out.append(stream_from_arrays(joints, valid, ep.pressure, detected=ep.joints_valid))
     return out
 
 
@@ -101,12 +125,13 @@ def hand_windows(streams: list[HandStream], history: int, horizon: int, touch: b
             inside = fut < t_len
             fut = np.minimum(fut, t_len - 1)
             for h in range(2):
-                if not s.valid[k, h]:
+                if not s.valid[k, h] or s.last[k, h] != k:  # frame K itself undetected: no hand
                     continue
                 m = inside & s.valid[fut, h]
                 ys.append(np.where(m[:, None], s.centroids[fut, h] - s.centroids[k, h], 0.0))
                 ms.append(m)
-                xs.append(hand_features(s.centroids, s.valid, s.joints, s.pressure, k, h, history, touch))
+                xs.append(hand_features(s.centroids, s.valid, s.joints, s.pressure, k, h, history,
+                                        touch, last=int(s.last[k, h])))
     if not xs:
         raise ValueError("no hand window: every stream is shorter than the history or has no valid hand")
     return (np.stack(xs).astype(np.float32), np.stack(ys).astype(np.float32), np.stack(ms))

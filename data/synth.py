@@ -18,6 +18,8 @@ planner, the splits and the statistics run exactly the code path real data takes
                              frame_index (a plausible metric rig; unused by DTWM)
         manual_contact_annotation.json   one dict: per-hand contact flag and jittered contact
                              intervals (the corpus's own file is known to be unreliable)
+        synth_events.json    not in the corpus: the world's ground-truth releases (slip /
+                             place, frame, hand, course start; ``synth_events.episode_events``)
 
 Omitted, because DTWM never reads them and they would dominate the cost: ``masks.npz``
 (uint8 (T, N, 480, 640)), ``rokoko_hands.json`` (its layout is not documented), and the optional
@@ -59,7 +61,10 @@ from . import keys, maps
 from .config_base import ConfigBase, at_least, check_fields, within
 from .channels import layout
 from .skeleton import Pinhole
-from .synth_events import HOLD, ContactDynamics, HandEvents, simulate_events, tactile_raw
+from .synth_events import (
+    HOLD, WORLD_VERSION, ContactDynamics, HandEvents, simulate_events, tactile_raw,
+    write_episode_events,
+)
 from .synth_world import (
     FrameRenderer, HandMotion, SceneObject, head_sway, make_objects, plan_motion, scene_background,
 )
@@ -480,6 +485,7 @@ def write_episode(content: EpisodeContent, root: Path, config: SynthConfig) -> P
     wrists = {h: content.motions[h].wrist for h in keys.HANDS}
     write_vive_poses(folder / keys.VIVE_POSES, content.ts, wrists, content.quat, content.sway)
     write_manual_contact(folder / MANUAL_CONTACT, content.events, content.misc_rng)
+    write_episode_events(folder, content.events)
     if config.video:
         write_videos(folder, content.renderer(), content.plan.num_frames, config)
     return folder
@@ -527,6 +533,7 @@ def _write_corpus_files(root: Path, plans: list[EpisodePlan], config: SynthConfi
     (meta / "sessions" / "sessions.json").write_text(json.dumps(sessions, indent=1))
     info = {k: v for k, v in config.to_dict().items() if k not in ("workers",)}
     info["generator"] = "dtwm_data.synth"
+    info["world_version"] = WORLD_VERSION
     (meta / SYNTH_INFO).write_text(json.dumps(info, indent=1, default=str))
 
 

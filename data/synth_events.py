@@ -1,34 +1,46 @@
 """Event model of the synthetic corpus: when each hand reaches, grasps, holds and lets go, how
 hard it presses, how its fingers close, and the raw glove bytes that result.
 
-Touch decides the future here, and the frames cannot show it coming (issue #10: in the earlier,
-hazard-driven world an oracle given the force series gained 2% of the hand-motion error;
-``benchmarks/touch_oracle.py`` measures this world). A hand decides its grip when it closes on
-an object (the end of the onset ramp) and, while the grip stays steady, again once per
-decision period, a few frames after the period starts. The period is the clip length and starts
-where the clip cache starts its clips (``clips.plan_clips``), so every change of course falls
-inside the 13 observed frames of a clip in the evaluation layout and the trend is measurable by
-frame K = 12. A decision is one of:
+Touch decides the future here, at any moment, and the frames cannot show it coming (issue #25;
+``benchmarks/touch_oracle.py`` measures it at windows ending at every K). The force of a holding
+hand runs continuously; nothing is tied to a frame grid or to where the clip cache starts its
+clips:
 
-- *steady*: the force holds (with a 1% wobble) until the next decision;
-- *slip* (a decaying force): the force decays exponentially; once it falls below a hidden
+- *steady*: after the onset ramp the grip holds its level with a 1% wobble. On every frame of
+  a steady grip a *course* begins with probability ``course_hazard`` (a memoryless, Poisson-timed
+  regime switch, so a course can begin at any frame, whatever the hold's age);
+- *slip* (a decaying force): the force decays, faster and faster; once it falls below a hidden
   per-grasp share of the grip level the object slips out and falls to the table, and the hand
   withdraws at once;
 - *place* (a rising force): the hand presses the object down; once the force passes a hidden
   per-grasp multiple of the grip level the hand lets go, the object stays where it was put, and
   the hand withdraws at once.
 
-So *when* a hand lets go follows from its force course (up to the hidden threshold), not from a
-random hazard. The choice at a decision depends neither on how long the hand has held nor on
-anything visible, and the pose never depends on the force (a light and a firm grip look the
-same on camera): the frames and the hand tracks do not foretell a release, the force does. A
-slip or a place ends within the period it was decided in. The one visible regularity: a grip
-whose onset ramp ends after frame K of its period is not decided before the next period, so it
-never changes course unobserved.
+A course lasts 0.6 to 1.4 s (``ContactDynamics.course_frames``) before its threshold, so the
+force trend leads the release by at least ``MIN_LEAD`` frames: touch can foresee the release from a
+window ending at any K. The choice of course and its start depend neither on how long the hand
+has held nor on anything visible, and the pose never depends on the force (a light and a firm
+grip look the same on camera): the frames and the hand tracks do not foretell a release, the
+force does.
 
 Timeline per hand: idle -> reach -> hold (onset ramp, steady grip, maybe slip or place) ->
 release (let-go ramp and retract) -> idle -> ...; the first frame is always idle, so the
 corpus's first-frame baseline is contact free.
+
+**Recorded events** (the ground truth a slip/release warning is scored against):
+:func:`episode_events` turns an episode's :class:`HandEvents` into a list of dicts, one per
+release, sorted by frame::
+
+    {"hand": "left" | "right", "kind": "slip" | "place",
+     "frame": first frame of the release (the object is lost / let go; the hand moves),
+     "course_start": first frame of the decaying (slip) or rising (place) force course,
+     "contact": first frame of the grasp, "threshold": the hidden share / multiple}
+
+``dtwm synth`` writes that list as ``synth_events.json`` (``EVENTS_FILE``) in every episode
+folder (``{"version": WORLD_VERSION, "events": [...]}``); :func:`read_episode_events` reads it
+back. Frames are episode frame indices (0 = the first row of ``jq_pressure.json``). A warning
+raised from a window ending at frame K is *early* for an event with
+``course_start <= K < frame``; an event is unforeseeable before ``course_start``.
 """
 
 from __future__ import annotations
@@ -66,29 +78,30 @@ def _check_range(owner: str, name: str, lo, hi) -> None:
         raise ValueError(f"{owner}.{name} must be 0 < lo <= hi, got {(lo, hi)}")
 
 
+WORLD_VERSION = 3
+"""Version of the synthetic world's event model (3: continuous force dynamics, issue #25; 2:
+decisions on the 49-frame clip grid). Written into ``synth_info.json`` and ``EVENTS_FILE``; the
+clip cache redoes an episode whose corpus carries another version."""
+EVENTS_FILE = "synth_events.json"
+MIN_LEAD = keys.OBSERVED_K
+"""Fewest frames a force course may lead its release by (the observed window's length)."""
+
+
 @dataclass
 class ContactDynamics(ConfigBase):
     """Parameters of the grasp/force/release process (the planted contact effect)."""
 
-    decision_period: int = keys.CLIP_FRAMES
-    """Frames between two grip decisions of a holding hand; the periods start at frames 0,
-    ``decision_period``, ... (with the default, where the clip cache starts its clips)."""
-    decision_offset: tuple[int, int] = (0, 4)
-    """Range of the frame within a period at which its decided force course starts."""
-    fresh_latest: int = keys.OBSERVED_K
-    """A fresh grip whose onset ramp ends at most this many frames into its period is decided
-    at the end of the ramp (a grip can fail, or the object be set down, at once); one that ends
-    later holds steady until the next period's decision, so it never changes course out of
-    sight of the observation."""
-    regime_weights: tuple[float, float, float] = (0.5, 0.3, 0.2)
-    """Probability of a steady grip, a slip and a place at a decision."""
-    slip_rate: tuple[float, float] = (0.025, 0.05)
-    """Range of the per-frame log-rate at which the force of a slipping grip decays."""
-    slip_threshold: tuple[float, float] = (0.45, 0.55)
+    course_hazard: float = 1.0 / 40.0
+    """Per-frame probability that a steady grip begins a slip or place course (memoryless, so
+    the mean steady hold is ``1 / course_hazard`` frames and a course can begin at any frame)."""
+    slip_share: float = 0.6
+    """Share of the courses that are slips (the rest are places)."""
+    course_frames: tuple[int, int] = (30, 45)
+    """Range of the frames a slip or place course takes from its start to its threshold (0.6 to
+    1.4 s): the lead touch has over the release."""
+    slip_threshold: tuple[float, float] = (0.47, 0.53)
     """Range of the hidden share of the grip level below which the object slips out."""
-    place_rate: tuple[float, float] = (0.02, 0.04)
-    """Range of the per-frame log-rate at which the force rises while placing."""
-    place_threshold: tuple[float, float] = (1.6, 1.8)
+    place_threshold: tuple[float, float] = (1.65, 1.75)
     """Range of the hidden multiple of the grip level at which the hand lets go of a placed
     object."""
     steady_jitter: float = 0.01
@@ -103,7 +116,7 @@ class ContactDynamics(ConfigBase):
     """Frames from first touch to the grip level."""
     letgo_frames: int = 2
     """Frames over which the press level falls to zero at a release (the hand moves at once)."""
-    idle_frames: tuple[int, int] = (8, 36)
+    idle_frames: tuple[int, int] = (4, 14)
     """Frames a hand rests between grasps (the first idle period starts the episode)."""
     reach_frames: tuple[int, int] = (14, 27)
     """Frames from leaving the rest pose to touching the object."""
@@ -113,23 +126,15 @@ class ContactDynamics(ConfigBase):
     def __post_init__(self):
         own = "ContactDynamics"
         for name in ("onset_frames", "idle_frames", "reach_frames", "retract_frames",
-                     "slip_rate", "place_rate", "press_start", "slip_threshold",
+                     "course_frames", "press_start", "slip_threshold",
                      "place_threshold"):
             _check_range(own, name, *getattr(self, name))
-        lo, hi = self.decision_offset
-        if not (0 <= lo <= hi):
-            raise ValueError(f"{own}.decision_offset must be 0 <= lo <= hi, got {(lo, hi)}")
-        if hi > keys.OBSERVED_K - 4:
-            raise ValueError(f"{own}.decision_offset must end by frame {keys.OBSERVED_K - 4}, "
-                             f"so frame K sees four frames of the decided course; got {hi}")
-        if not (hi <= self.fresh_latest <= keys.OBSERVED_K):
-            raise ValueError(f"{own}.fresh_latest must be in [decision_offset[1], "
-                             f"{keys.OBSERVED_K}], got {self.fresh_latest}")
+        if not 0.0 < self.course_hazard < 1.0:
+            raise ValueError(f"{own}.course_hazard must be in (0, 1), got {self.course_hazard}")
+        if not 0.0 <= self.slip_share <= 1.0:
+            raise ValueError(f"{own}.slip_share must be in [0, 1], got {self.slip_share}")
         if self.slip_threshold[1] >= 1.0 or self.place_threshold[0] <= 1.0:
             raise ValueError(f"{own}: slip_threshold must be < 1 and place_threshold > 1")
-        w = self.regime_weights
-        if len(w) != 3 or min(w) < 0 or sum(w) <= 0:
-            raise ValueError(f"{own}.regime_weights must be 3 weights >= 0, got {w}")
         if not (0 < self.press_min <= self.press_start[0] * self.slip_threshold[0]):
             raise ValueError(f"{own}: a slip must end above press_min: need 0 < press_min <= "
                              "press_start[0] * slip_threshold[0]")
@@ -138,18 +143,21 @@ class ContactDynamics(ConfigBase):
                              "press_start[1] * place_threshold[1] <= press_max")
         if self.letgo_frames < 1:
             raise ValueError(f"{own}.letgo_frames must be >= 1")
-        longest = self.fresh_latest + self.letgo_frames + max(
-            course_frames(self.slip_rate[0], self.slip_threshold[0]),
-            course_frames(self.place_rate[0], self.place_threshold[1]))
-        if longest > self.decision_period:
-            raise ValueError(f"{own}: the slowest slip or place takes {longest} frames from the "
-                             f"period start, more than decision_period={self.decision_period}")
+        if self.course_frames[0] < MIN_LEAD:
+            raise ValueError(f"{own}: the fastest slip or place takes {self.course_frames[0]} "
+                             f"frames, fewer than {MIN_LEAD} (touch could not foresee it)")
 
 
-def course_frames(rate: float, threshold: float) -> int:
-    """Frames a force course of per-frame log-rate ``rate`` takes to pass ``threshold`` times
-    its starting level (a share < 1 for a decay, a multiple > 1 for a rise)."""
-    return int(math.ceil(abs(math.log(threshold)) / rate))
+def course_profile(n: int, threshold: float) -> np.ndarray:
+    """(n,) force of a slip or place course over its n frames, relative to the grip level.
+
+    The log-force runs ``log(threshold) * (t / (n - 0.5))**2``: the course accelerates (a slip
+    loosens the grip further, a press builds up), starts from the level without a step and passes
+    ``threshold`` on its last frame, not before. Because it accelerates, the slope and curvature
+    of a window of it tell how far along the course is, not only where it heads.
+    """
+    t = np.arange(1, n + 1, dtype=np.float64)
+    return np.exp(math.log(threshold) * (t / (n - 0.5)) ** 2)
 
 
 @dataclass
@@ -175,6 +183,9 @@ class GraspCycle:
     threshold: float = float("nan")
     """The hidden share (slip) or multiple (place) of ``level`` whose passing released the
     object; NaN without a release."""
+    course_start: int | None = None
+    """First frame of the slip or place force course that ended in the release; None without
+    a release."""
 
 
 @dataclass
@@ -195,19 +206,21 @@ class HandEvents:
 
 
 # ----------------------------------------------------------------------------- timeline
-def _offset(rng, dyn: ContactDynamics) -> int:
-    return int(rng.integers(dyn.decision_offset[0], dyn.decision_offset[1] + 1))
+def _steady(rng, dyn: ContactDynamics, level: float, n: int) -> np.ndarray:
+    return level * (1.0 + dyn.steady_jitter * rng.standard_normal(n))
 
 
 def _hold(rng, contact: int, T: int, dyn: ContactDynamics, regime: np.ndarray,
-          press: np.ndarray) -> tuple[int | None, str | None, float, float]:
+          press: np.ndarray) -> tuple[int | None, str | None, float, float, int | None]:
     """Fill the hold that starts at ``contact``; return (first release frame, outcome, grip
-    level, threshold), with (None, None) and a NaN threshold when the episode ends holding.
+    level, threshold, course start), with (None, None, level, NaN, None) when the episode ends
+    holding.
 
-    Onset ramp to the grip level; the first decision at the end of the ramp (or in the next
-    period, see ``ContactDynamics.fresh_latest``), then one per period while the grip stays
-    steady. A slip or a place runs its exponential course until it
-    passes its hidden threshold, and the release starts on the next frame.
+    Onset ramp to the grip level, a steady grip whose length is geometric (a course begins on
+    each of its frames with probability ``course_hazard``, so at any frame of the episode), then
+    a slip or a place that runs its accelerating course (:func:`course_profile`) until it passes
+    its hidden threshold;
+    the release starts on the next frame.
     """
     onset = int(rng.integers(dyn.onset_frames[0], dyn.onset_frames[1] + 1))
     level = float(rng.uniform(*dyn.press_start))
@@ -215,31 +228,23 @@ def _hold(rng, contact: int, T: int, dyn: ContactDynamics, regime: np.ndarray,
     press[contact:stop] = level * np.arange(1, stop - contact + 1) / onset
     regime[contact:stop] = ONSET
     t = stop
-    P = dyn.decision_period
-    at = t if t % P <= dyn.fresh_latest else t // P * P + P + _offset(rng, dyn)
-    weights = np.divide(dyn.regime_weights, sum(dyn.regime_weights))
-    while (at := min(at, T)) < T:
-        press[t:at] = level * (1.0 + dyn.steady_jitter * rng.standard_normal(at - t))
-        regime[t:at] = STEADY
-        t = at
-        kind = int(rng.choice([STEADY, DECAY, RISE], p=weights))
-        if kind == STEADY:  # hold on until the next period's decision
-            at = (t // P + 1) * P + _offset(rng, dyn)
-            continue
-        if kind == DECAY:
-            rate, threshold = -rng.uniform(*dyn.slip_rate), rng.uniform(*dyn.slip_threshold)
-        else:
-            rate, threshold = rng.uniform(*dyn.place_rate), rng.uniform(*dyn.place_threshold)
-        n = course_frames(abs(rate), threshold)
-        stop = min(t + n, T)
-        press[t:stop] = level * np.exp(rate * np.arange(1, stop - t + 1))
-        regime[t:stop] = kind
-        if t + n >= T:
-            return None, None, level, math.nan
-        return t + n, SLIP if kind == DECAY else PLACE, level, float(threshold)
-    press[t:T] = level * (1.0 + dyn.steady_jitter * rng.standard_normal(T - t))
-    regime[t:T] = STEADY
-    return None, None, level, math.nan
+    at = min(t + int(rng.geometric(dyn.course_hazard)) - 1, T)
+    press[t:at] = _steady(rng, dyn, level, at - t)
+    regime[t:at] = STEADY
+    if at >= T:
+        return None, None, level, math.nan, None
+    t = at
+    if rng.random() < dyn.slip_share:
+        kind, threshold = DECAY, rng.uniform(*dyn.slip_threshold)
+    else:
+        kind, threshold = RISE, rng.uniform(*dyn.place_threshold)
+    n = int(rng.integers(dyn.course_frames[0], dyn.course_frames[1] + 1))
+    stop = min(t + n, T)
+    press[t:stop] = level * course_profile(n, threshold)[:stop - t]
+    regime[t:stop] = kind
+    if t + n >= T:
+        return None, None, level, math.nan, None
+    return t + n, SLIP if kind == DECAY else PLACE, level, float(threshold), t
 
 
 def _grasp_closure(rng, grasp: str) -> np.ndarray:
@@ -278,9 +283,9 @@ def simulate_events(rng: np.random.Generator, num_frames: int,
         grasp = str(rng.choice(GRASPS, p=[0.35, 0.35, 0.3]))
         closure = _grasp_closure(rng, grasp)
         phase[t:contact] = REACH
-        release, outcome, level, threshold = (
+        release, outcome, level, threshold, course = (
             _hold(rng, contact, T, dyn, regime, press) if contact < T
-            else (None, None, 0.0, math.nan))
+            else (None, None, 0.0, math.nan, None))
         if release is None:
             end = T
             phase[contact:] = HOLD
@@ -294,10 +299,52 @@ def simulate_events(rng: np.random.Generator, num_frames: int,
             phase[release:min(end, T)] = RELEASE
         cycle[t:min(end, T)] = len(cycles)
         cycles.append(GraspCycle(t, contact, release, end, grasp, closure, outcome, level,
-                                 threshold))
+                                 threshold, course))
         t = end + int(rng.integers(*dyn.idle_frames))
     closure_t = _closure_track(rng, T, cycles)
     return HandEvents(phase, regime, np.maximum(press, 0.0), closure_t, cycle, cycles)
+
+
+def episode_events(events: dict[str, HandEvents]) -> list[dict]:
+    """Every release of an episode (hand -> its events), sorted by frame then hand: the ground
+    truth of a slip/release warning (format in the module docstring)."""
+    out = [{"hand": hand, "kind": c.outcome, "frame": int(c.release),
+            "course_start": int(c.course_start), "contact": int(c.contact),
+            "threshold": round(float(c.threshold), 6)}
+           for hand, ev in events.items() for c in ev.cycles if c.release is not None]
+    return sorted(out, key=lambda e: (e["frame"], e["hand"]))
+
+
+def write_episode_events(folder, events: dict[str, HandEvents]) -> None:
+    """Write ``EVENTS_FILE`` into an episode folder."""
+    import json
+    from pathlib import Path
+
+    doc = {"version": WORLD_VERSION, "events": episode_events(events)}
+    (Path(folder) / EVENTS_FILE).write_text(json.dumps(doc, indent=1) + "\n")
+
+
+def read_episode_events(folder) -> list[dict]:
+    """The events of an episode folder ``dtwm synth`` wrote (``EVENTS_FILE``). Raises
+    FileNotFoundError (a real corpus has none) or ValueError naming the file when it is not
+    this world's format."""
+    import json
+    from pathlib import Path
+
+    path = Path(folder) / EVENTS_FILE
+    try:
+        doc = json.loads(path.read_text())
+        if doc["version"] != WORLD_VERSION:
+            raise ValueError(f"version {doc['version']}, expected {WORLD_VERSION}")
+        events = list(doc["events"])
+        for e in events:
+            if e["kind"] not in (SLIP, PLACE) or e["hand"] not in keys.HANDS:
+                raise ValueError(f"bad event {e}")
+            if not 0 <= int(e["course_start"]) < int(e["frame"]):
+                raise ValueError(f"event {e}: course_start must precede frame")
+    except (KeyError, TypeError, json.JSONDecodeError, ValueError) as exc:
+        raise ValueError(f"{path}: not a synthetic events file: {exc}") from exc
+    return events
 
 
 OPEN_FRAMES, RELAX_FRAMES = 5, 10  # after a release: the hand opens, then relaxes to rest

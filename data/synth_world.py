@@ -286,14 +286,19 @@ class _MotionPlanner:
         if cyc.contact >= T:
             return T
         hold_end = cyc.release if cyc.release is not None else T
-        lift, carry = int(rng.integers(5, 10)), int(rng.integers(22, 41))
+        lift = int(rng.integers(5, 10))
         others = [o for o in self.objects if o is not obj]
-        dest = _free_spot(rng, _OBJECT_ZONE[self.hand], others, tc, away_from=obj.pos[tc])
-        shift = _unproject(dest, self.depth, self.cam) - _unproject(obj.pos[tc], self.depth, self.cam)
-        moved = grasp + shift
-        self.wrist[cyc.contact:hold_end] = moved
-        self.wrist[cyc.contact:min(cyc.contact + lift, hold_end)] = grasp
-        _ramp(self.wrist, cyc.contact + lift, hold_end, grasp, moved, carry)
+        self.wrist[cyc.contact:hold_end] = grasp
+        # Carries start at Poisson times (still for a geometric wait, then a 22-40 frame move),
+        # so how a held hand moves does not tell how long it has held (nor when it lets go).
+        pos, px, t = grasp, obj.pos[tc], cyc.contact + lift
+        while (t := t + int(rng.geometric(MOVE_HAZARD)) - 1) < hold_end:
+            n = int(rng.integers(22, 41))
+            dest = _free_spot(rng, _OBJECT_ZONE[self.hand], others, tc, away_from=px)
+            new = pos + _unproject(dest, self.depth, self.cam) - _unproject(px, self.depth, self.cam)
+            self.wrist[t:hold_end] = new
+            _ramp(self.wrist, t, hold_end, pos, new, n)
+            pos, px, t = new, dest, t + n
         self._carry_object(obj, cyc.contact, hold_end)
         if cyc.release is None:
             return T
@@ -315,6 +320,7 @@ class _MotionPlanner:
         obj.pos[stop:] = obj.pos[stop - 1]
 
 
+MOVE_HAZARD = 1.0 / 90.0  # per-frame chance that a still, holding hand starts carrying
 FALL_GRAVITY = 1.2  # px / frame^2 at 640x480: a 60 px drop takes 10 frames (1/3 s)
 FALL_DROP = (45.0, 85.0)  # px the object falls toward the camera (down the image)
 FALL_LOWEST = 385.0  # lands above the rest zone, so it never hides under a resting hand

@@ -30,10 +30,11 @@ Rules (all times are stamp times):
 - **Emission.** ``poll`` returns a window when ``t_K`` is at least ``prediction_period`` (less
   half a frame period, so jitter does not skip a cycle) after the last emitted ``t_K``; the
   first complete window is emitted at once. Call it from a timer or on every camera frame.
-- **Joints.** Gaps inside the window are filled by ``dtwm_data.joints.fill_gaps`` (linear in 3D,
+- **Joints.** Gaps inside the window are filled by ``dtwm_data.joints.fill_observed`` (linear in 3D,
   at most ``max_gap`` frames, a valid frame needed on both sides). With ``fill_from_history`` the
   last detection before the window (at most ``max_gap`` periods earlier) anchors the left side,
-  as filling the whole episode does offline; nothing after ``t_K`` is ever used.
+  the one rule the clip cache and the hand head use offline too; nothing after ``t_K`` is
+  ever used.
 - **Out of order, duplicates.** Messages are inserted by stamp; a second message with the same
   stamp (within ``duplicate_tolerance``) is dropped and counted.
 - **Bad stamps, outliers, restarts** (:mod:`dtwm_data.timeline`). A non-finite stamp (the
@@ -88,7 +89,7 @@ import numpy as np
 from . import keys
 from .channels import layout
 from .config_base import ConfigBase, check_fields
-from .joints import fill_gaps
+from .joints import fill_observed
 from .observed_window import ObservedWindow
 from .pressure_quality import PressureQuality, check_grid
 from .timeline import StampBuffer, TimelineGuard
@@ -527,11 +528,6 @@ class StreamWindow:
             anchor = jbuf.last_matching(stamps[0] - tol, stamps[0] - (max_gap + 1.5) * period,
                                         lambda item: item is not None)
         if anchor is None:
-            return fill_gaps(joints, detected, max_gap)
+            return fill_observed(joints, detected, max_gap)
         pre = max(1, round((stamps[0] - anchor[0]) / period))  # virtual frames before slot 0
-        ext_j = np.full((pre + len(stamps),) + joints.shape[1:], np.nan, dtype=np.float32)
-        ext_v = np.zeros(pre + len(stamps), dtype=bool)
-        ext_j[0], ext_v[0] = anchor[1], True
-        ext_j[pre:], ext_v[pre:] = joints, detected
-        filled, ok = fill_gaps(ext_j, ext_v, max_gap)  # (pre + T, 21, 3), (pre + T,)
-        return filled[pre:], ok[pre:]
+        return fill_observed(joints, detected, max_gap, anchor=(pre, anchor[1]))

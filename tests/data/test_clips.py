@@ -13,7 +13,7 @@ from dtwm_data import keys
 from dtwm_data.clips import (ClipConfig, ClipError, ClipStore, build_clip_cache, plan_clips,
                              read_manifest)
 from dtwm_data.episode import read_episode
-from dtwm_data.joints import fill_gaps
+from dtwm_data.joints import fill_gaps, fill_until
 from dtwm_data.skeleton import Pinhole, hand_centroids, region_positions, render_skeletons
 
 GOOD = {"20240501_101500_250": 110, "20240501_103000_000": 49}  # 2 clips (+12 tail), 1 clip
@@ -80,13 +80,17 @@ def test_cache_round_trip(cache):
     root, out, _ = cache
     store = ClipStore(out)
     ep = read_episode(root / "Home/open_a_spray_can/20240501_101500_250")
-    joints, valid = fill_gaps(ep.joints, ep.joints_valid)
-    assert valid[10:13, 1].all() and not ep.joints_valid[10:13, 1].any()  # the gap was filled
+    whole, whole_valid = fill_gaps(ep.joints, ep.joints_valid)
+    assert whole_valid[10:13, 1].all() and not ep.joints_valid[10:13, 1].any()
     cam = Pinhole.wilor_default(width=ep.video_hw[1], height=ep.video_hw[0])
     hw = (keys.CACHE_H, keys.CACHE_W)
     for k in range(2):
         s = store[f"{ep.episode_id}/{k:03d}"]
         sl = slice(49 * k, 49 * (k + 1))
+        # frames 0..K filled causally (the node's rule), the later ones from the whole episode
+        joints, valid = whole.copy(), whole_valid.copy()
+        joints[sl.start:sl.start + 13], valid[sl.start:sl.start + 13] = fill_until(
+            ep.joints, ep.joints_valid, sl.start, sl.start + 12)
         assert s.video.shape == (49, keys.CACHE_H, keys.CACHE_W, 3) and s.video.dtype == np.uint8
         assert s.pressure.dtype == np.float16 and s.pressure.shape == (49, 2, 21, 21)
         np.testing.assert_array_equal(s.pressure, np.nan_to_num(ep.pressure[sl]).astype(np.float16))
@@ -105,6 +109,12 @@ def test_cache_round_trip(cache):
         err = np.abs(s.video.astype(np.int16) - src.astype(np.int16))
         assert err.mean() < 4.0, f"clip {k}: video differs from the source by {err.mean():.2f}"
         assert s.instruction == keys.instruction_for_task(ep.task) and s.episode == ep.episode_id
+    # The gap 10..12 reaches frame K = 12 of clip 0: online the hand is not there yet, so the
+    # cache must not fill it from the detection at frame 13 (issue #25), while the whole-episode
+    # fill would.
+    first = store[f"{ep.episode_id}/000"]
+    assert not first.joints_valid[10:13, 1].any() and np.isnan(first.joints[10:13, 1]).all()
+    assert first.joints_valid[13:, 1].all() == whole_valid[13:49, 1].all()
 
 
 def test_rerun_reuses_episodes_and_overwrite_rewrites(cache):

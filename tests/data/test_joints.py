@@ -136,3 +136,65 @@ def test_fill_gaps_rejects_non_finite_valid_frames_and_bad_shapes():
     with pytest.raises(ValueError, match="agree"):
         J.fill_gaps(np.zeros((5, 21, 3)), np.ones(4, dtype=bool))
 
+
+
+# ------------------------------------------------------------------ causal filling (#25)
+def _stream(seed: int, t: int = 80):
+    rng = np.random.default_rng(seed)
+    joints = np.cumsum(rng.normal(0, 0.01, (t, 2, 21, 3)), axis=0) + 0.5
+    valid = rng.random((t, 2)) > 0.35
+    for h in range(2):  # a long run and a few short ones
+        s = int(rng.integers(0, t - 20))
+        valid[s:s + int(rng.integers(3, 12)), h] = False
+    return joints.astype(np.float32), valid
+
+
+def test_a_window_whose_frame_k_is_a_gap_is_filled_from_the_past_only():
+    joints, valid = _stream(0, 40)
+    valid[:, 0] = True
+    valid[20:25, 0] = False  # frames 20..24 missing; 25 is detected again
+    j, v = J.fill_until(joints, valid, 10, 22, max_gap=30)  # window 10..22 ends in the gap
+    assert v[:10, 0].all() and not v[10:, 0].any() and np.isnan(j[10:, 0]).all()
+    future = joints.copy()
+    future[23:] += 1.0  # frames after K change: frames <= K must not
+    j2, v2 = J.fill_until(future, valid, 10, 22, max_gap=30)
+    np.testing.assert_array_equal(np.nan_to_num(j), np.nan_to_num(j2))
+    np.testing.assert_array_equal(v, v2)
+    # once the gap closes before K it is interpolated, as over the whole episode
+    j3, v3 = J.fill_until(joints, valid, 10, 30, max_gap=30)
+    whole, whole_v = J.fill_gaps(joints, valid, 30)
+    assert v3[:, 0].all()
+    np.testing.assert_allclose(j3[:, 0], whole[10:31, 0])
+
+
+def test_fill_until_anchors_on_the_last_detection_before_the_window():
+    joints, valid = _stream(1, 40)
+    valid[:, 1] = True
+    valid[5:15, 1] = False  # the window 10..20 starts inside a gap opened at frame 5
+    j, v = J.fill_until(joints, valid, 10, 20, max_gap=30)
+    assert v[:, 1].all()
+    whole, _ = J.fill_gaps(joints, valid, 30)
+    np.testing.assert_allclose(j[:, 1], whole[10:21, 1])
+    j, v = J.fill_until(joints, valid, 10, 20, max_gap=3)  # gap longer than max_gap
+    assert not v[:5, 1].any() and v[5:, 1].all()
+    with pytest.raises(ValueError, match="start <= end"):
+        J.fill_until(joints, valid, 12, 10)
+
+
+@pytest.mark.parametrize("seed", [2, 3])
+def test_one_whole_stream_fill_and_last_detection_give_every_windows_fill(seed):
+    """The hand head's shortcut (motion_features) equals fill_until for every window end K."""
+    joints, valid = _stream(seed)
+    whole, whole_v = J.fill_gaps(joints, valid, 6)
+    last = J.last_detection(valid)
+    for end in range(13, len(valid)):
+        j, v = J.fill_until(joints, valid, end - 12, end, max_gap=6)
+        frames = np.arange(end - 12, end + 1)[:, None]
+        expect = whole_v[end - 12:end + 1] & (frames <= last[end])
+        np.testing.assert_array_equal(v, expect)
+        np.testing.assert_allclose(j[v], whole[end - 12:end + 1][v], rtol=0, atol=1e-6)
+
+
+def test_last_detection():
+    det = np.array([False, True, False, False, True, False])
+    np.testing.assert_array_equal(J.last_detection(det), [-1, 1, 1, 1, 4, 4])

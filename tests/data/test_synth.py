@@ -68,7 +68,7 @@ def test_layout_scenes_tasks_and_metadata(synth_corpus):
         assert re.fullmatch(r"[a-z]+(_[a-z]+)+", ep.parent.name), ep.parent.name
         for name in (keys.CHEST_VIDEO, keys.LEFT_WRIST_VIDEO, keys.RIGHT_WRIST_VIDEO,
                      keys.JQ_PRESSURE, keys.PRESSURE_GRIDS, keys.WILOR_HANDS, keys.VIVE_POSES,
-                     synth.MANUAL_CONTACT):
+                     synth.MANUAL_CONTACT, synth_events.EVENTS_FILE):
             assert (ep / name).is_file(), ep / name
     hamer = [(ep / keys.HAMER_HANDS).is_file() for ep in eps]
     assert not hamer[0] and hamer[-1], "hamer_hands.json is missing in early episodes only"
@@ -300,9 +300,11 @@ def test_config_validation():
     with pytest.raises(ValueError, match="place must end below press_max"):
         synth_events.ContactDynamics(place_threshold=(1.6, 2.5))
     with pytest.raises(ValueError, match="slowest slip or place takes"):
-        synth_events.ContactDynamics(slip_rate=(0.01, 0.05))
-    with pytest.raises(ValueError, match="decision_offset must end by frame 8"):
-        synth_events.ContactDynamics(decision_offset=(0, 10))
+        synth_events.ContactDynamics(slip_rate=(0.01, 0.045))
+    with pytest.raises(ValueError, match="fastest slip or place takes 8 frames"):
+        synth_events.ContactDynamics(slip_rate=(0.022, 0.08))
+    with pytest.raises(ValueError, match="course_hazard"):
+        synth_events.ContactDynamics(course_hazard=0.0)
 
 
 # ----------------------------------------------------------------------- the world model
@@ -342,7 +344,8 @@ def test_flexion_follows_finger_closure():
 
 def test_hand_withdraws_at_once_after_release():
     """A released hand moves from the first frame of the release (no pause), and within 1.2 s
-    (36 frames) it is far from where it let go."""
+    (36 frames) it gets far from where it let go (it may come back: a placed object is where
+    its next grasp goes)."""
     cam = Pinhole.wilor_default()
     early, moved = [], []
     for seed in (3, 4):
@@ -353,10 +356,10 @@ def test_hand_withdraws_at_once_after_release():
                 if cyc.release is not None and cyc.release + 36 < len(px):
                     start = px[cyc.release - 1]
                     early.append(np.hypot(*(px[cyc.release + 3] - start)))
-                    moved.append(np.hypot(*(px[cyc.release + 36] - start)))
+                    moved.append(np.hypot(*(px[cyc.release:cyc.release + 37] - start).T).max())
     assert len(moved) >= 4
     assert min(early) > 3.0, early  # moving within 4 frames
-    assert min(moved) > 60.0, moved
+    assert min(moved) > 50.0, moved  # a tenth of the image or more
 
 
 def test_slipped_object_falls_and_placed_object_stays():
@@ -404,17 +407,14 @@ def _simulated_hands(n: int, T: int, seed: int):
 
 
 def test_release_is_fixed_by_the_force_course():
-    """Every release is the frame after the force passed the grasp's hidden threshold, and
-    every change of course starts within the observed frames of a clip window (frames 0..12
-    of the 49-frame period): nothing is decided out of sight of the observation."""
+    """Every release is the frame after the force passed the grasp's hidden threshold, and the
+    force course leads it by at least ``min_lead`` frames (what touch can foresee)."""
     dyn = synth_events.ContactDynamics()
     n_release = 0
     for ev, _, _ in _simulated_hands(40, 400, 11):
-        course = np.isin(ev.regime, (synth_events.DECAY, synth_events.RISE)).astype(np.int8)
-        starts = np.flatnonzero(np.diff(np.r_[0, course]) == 1)
-        assert np.all(starts % dyn.decision_period <= keys.OBSERVED_K), starts
         for cyc in ev.cycles:
             if cyc.release is None:
+                assert cyc.course_start is None
                 continue
             n_release += 1
             ratio = ev.press[cyc.release - 2:cyc.release] / cyc.level  # (2,)
@@ -423,7 +423,46 @@ def test_release_is_fixed_by_the_force_course():
             else:
                 assert ratio[0] <= cyc.threshold < ratio[1]
             assert (ev.phase[cyc.release:cyc.release + 3] == synth_events.RELEASE).all()
+            lead = cyc.release - cyc.course_start
+            assert dyn.min_lead <= lead <= dyn.max_lead, lead
+            course = ev.regime[cyc.course_start:cyc.release]
+            assert (course == (synth_events.DECAY if cyc.outcome == synth_events.SLIP
+                               else synth_events.RISE)).all()
+            assert ev.regime[cyc.course_start - 1] == synth_events.STEADY or \
+                ev.regime[cyc.course_start - 1] == synth_events.ONSET
     assert n_release > 100
+
+
+def test_courses_begin_at_any_frame_not_on_the_clip_grid():
+    """Issue #25: no decision grid tied to the clip cache's starts (0, 49, 98, ...): the
+    frames at which force courses begin cover every phase of the 49-frame clip period about
+    evenly, and the share in the observed frames 0..12 of a clip is near 13 / 49."""
+    starts = np.array([c.course_start for ev, _, _ in _simulated_hands(60, 400, 5)
+                       for c in ev.cycles if c.course_start is not None])
+    assert starts.size > 300
+    phase = starts % keys.CLIP_FRAMES
+    assert np.unique(phase).size == keys.CLIP_FRAMES
+    observed = (phase <= keys.OBSERVED_K).mean()
+    assert abs(observed - 13 / 49) < 0.08, observed
+
+
+def test_episode_events_are_written_and_read_back(tmp_path):
+    content = _episode(0)
+    events = synth_events.episode_events(content.events)
+    n = sum(c.release is not None for ev in content.events.values() for c in ev.cycles)
+    assert len(events) == n > 0
+    assert [e["frame"] for e in events] == sorted(e["frame"] for e in events)
+    for e in events:
+        cyc = next(c for c in content.events[e["hand"]].cycles if c.release == e["frame"])
+        assert e["kind"] == cyc.outcome and e["course_start"] == cyc.course_start
+        assert content.events[e["hand"]].phase[e["frame"]] == synth_events.RELEASE
+    synth_events.write_episode_events(tmp_path, content.events)
+    assert synth_events.read_episode_events(tmp_path) == events
+    doc = json.loads((tmp_path / synth_events.EVENTS_FILE).read_text())
+    doc["version"] = 2
+    (tmp_path / synth_events.EVENTS_FILE).write_text(json.dumps(doc))
+    with pytest.raises(ValueError, match="synth_events.json: not a synthetic events file"):
+        synth_events.read_episode_events(tmp_path)
 
 
 def test_planted_effect_release_follows_force_trend():
