@@ -215,7 +215,9 @@ def _booster(config: OracleConfig) -> dict:
 
 def oof_displacement(x: np.ndarray, y: np.ndarray, groups: np.ndarray,
                      config: OracleConfig) -> np.ndarray:
-    """Out-of-fold predictions (N, H, 2) of the displacement, one booster per output."""
+    """Out-of-fold predictions (N, H, 2) of the displacement, one booster per output (squared
+    loss: an absolute-error loss, tried on the tuning seed, predicted the median 'no move' for
+    both and lowered vision and touch alike)."""
     from sklearn.ensemble import HistGradientBoostingRegressor
 
     flat = y.reshape(len(y), -1)

@@ -125,6 +125,27 @@ def corpus_source(corpus: Path, split: str = "all", split_cfg=None, max_clips: i
     return ids, gen(), f"split {split!r} of clips planned from {corpus}"
 
 
+def synth_source(episodes: int, seed: int) -> Source:
+    """The clips of a synthetic corpus simulated in memory (``synth.simulate_episode``, no video
+    and no files): the same pressure grids ``dtwm synth`` writes and the reader returns, cut at
+    the clip cache's starts. For the world's statistics table without writing a corpus."""
+    from .clips import clip_id, plan_clips
+    from .synth import SynthConfig, plan_corpus, simulate_episode
+
+    config = SynthConfig(episodes=episodes, seed=seed, video=False)
+    plans = plan_corpus(config)
+    ids = [clip_id(str(p.relpath), k) for p in plans for k in range(len(plan_clips(p.num_frames)))]
+
+    def gen():
+        for plan in plans:
+            content = simulate_episode(plan, config)
+            pressure = np.stack([content.grids[h] for h in keys.HANDS], axis=1)  # (T, 2, 21, 21)
+            for s in plan_clips(plan.num_frames):
+                yield str(plan.relpath), pressure[s:s + keys.CLIP_FRAMES]
+
+    return ids, gen(), f"all clips of {episodes} simulated episodes (seed {seed})"
+
+
 def write_corpus_stats(ids: list[str], source: Iterator[tuple[str, np.ndarray]], how: str,
                        out: Path, *, n_splits: int = 5, n_boot: int = 2000, seed: int = 0,
                        progress: bool = True) -> CorpusStats:

@@ -91,7 +91,7 @@ MIN_LEAD = keys.OBSERVED_K
 class ContactDynamics(ConfigBase):
     """Parameters of the grasp/force/release process (the planted contact effect)."""
 
-    course_hazard: float = 1.0 / 40.0
+    course_hazard: float = 1.0 / 25.0
     """Per-frame probability that a steady grip begins a slip or place course (memoryless, so
     the mean steady hold is ``1 / course_hazard`` frames and a course can begin at any frame)."""
     slip_share: float = 0.6
@@ -116,7 +116,7 @@ class ContactDynamics(ConfigBase):
     """Frames from first touch to the grip level."""
     letgo_frames: int = 2
     """Frames over which the press level falls to zero at a release (the hand moves at once)."""
-    idle_frames: tuple[int, int] = (4, 14)
+    idle_frames: tuple[int, int] = (10, 30)
     """Frames a hand rests between grasps (the first idle period starts the episode)."""
     reach_frames: tuple[int, int] = (14, 27)
     """Frames from leaving the rest pose to touching the object."""

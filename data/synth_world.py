@@ -245,8 +245,12 @@ class _MotionPlanner:
         self.wrist = np.zeros((self.T, 3))
 
     def _rest(self) -> np.ndarray:
-        (x0, x1), (y0, y1) = _REST_ZONE[self.hand]
-        px = np.array([self.rng.uniform(x0, x1), self.rng.uniform(y0, y1)])
+        """Where the hand rests: near its own rest spot of the episode (a person's rest pose
+        is consistent), a few pixels off each time."""
+        if not hasattr(self, "_home"):
+            (x0, x1), (y0, y1) = _REST_ZONE[self.hand]
+            self._home = np.array([self.rng.uniform(x0, x1), self.rng.uniform(y0, y1)])
+        px = self._home + self.rng.normal(0.0, 4.0, 2)
         return _unproject(px, self.depth, self.cam)
 
     def _wrist_for(self, target_px: np.ndarray, t: int) -> np.ndarray:
@@ -320,7 +324,7 @@ class _MotionPlanner:
         obj.pos[stop:] = obj.pos[stop - 1]
 
 
-MOVE_HAZARD = 1.0 / 90.0  # per-frame chance that a still, holding hand starts carrying
+MOVE_HAZARD = 1.0 / 150.0  # per-frame chance that a still, holding hand starts carrying
 FALL_GRAVITY = 1.2  # px / frame^2 at 640x480: a 60 px drop takes 10 frames (1/3 s)
 FALL_DROP = (45.0, 85.0)  # px the object falls toward the camera (down the image)
 FALL_LOWEST = 385.0  # lands above the rest zone, so it never hides under a resting hand

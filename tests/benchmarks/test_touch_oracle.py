@@ -1,5 +1,6 @@
 """The touch oracle (benchmarks/touch_oracle.py): its statistics on known answers, and the gain
-of touch over generous vision features on a small synthetic corpus (issue #10's gate)."""
+of touch over what the frames show, at windows ending at every K, on a small synthetic corpus
+(issue #25's gate)."""
 
 from __future__ import annotations
 
@@ -8,10 +9,10 @@ import pytest
 
 from benchmarks import touch_oracle as oracle
 
-# 50 episodes, 3 folds and small boosters: about 15 s on 2 cores; the benchmark's defaults
-# (600 episodes, 5 folds, 100 iterations) give the committed figures.
-SMALL = oracle.OracleConfig(episodes=50, seed=3, n_splits=3, n_boot=200, max_iter=30,
-                            max_leaf_nodes=15, learning_rate=0.15)
+# 40 episodes, windows every 12 frames, 3 folds and small boosters: about 15 s on 2 idle cores;
+# the benchmark's defaults (600 episodes, stride 6, 5 folds, 100 iterations) give the figures.
+SMALL = oracle.OracleConfig(episodes=40, seed=3, n_splits=3, n_boot=200, max_iter=25,
+                            max_leaf_nodes=15, learning_rate=0.15, stride=12)
 
 
 @pytest.fixture(scope="module")
@@ -21,18 +22,23 @@ def small_result():
 
 def test_touch_explains_what_vision_cannot(small_result):
     disp = small_result["displacement"]
-    overall, holding = disp["all"]["mean"], disp["holding"]["mean"]
-    assert overall["gain"] >= 0.2 and overall["gain_ci"][0] > 0.1, overall
-    assert holding["gain"] >= 0.3 and holding["gain_ci"][0] > 0.2, holding
-    # vision itself is a strong baseline: it removes a large part of the copy-last error
-    assert disp["all"]["vision_vs_copy"]["gain"] > 0.35, disp["all"]["vision_vs_copy"]
-    auc = small_result["release_auc"]["36_frames"]
-    assert 0.3 < auc["rate"] < 0.7 and auc["n"] > 200, auc
-    assert auc["vision"] <= 0.65 and auc["touch"] >= 0.85, auc
-    assert auc["gain_ci"][0] > 0.2, auc
+    overall, holding = disp["all"]["euclidean"]["mean"], disp["holding"]["euclidean"]["mean"]
+    assert overall["gain"] >= 0.05 and overall["gain_ci"][0] > 0.0, overall
+    assert holding["gain"] >= 0.1 and holding["gain_ci"][0] > 0.0, holding
+    # vision itself is a real baseline: it removes a large part of the copy-last error
+    assert disp["all"]["euclidean"]["vision_vs_copy"]["gain"] > 0.2, disp["all"]["euclidean"]
+    auc = small_result["release_auc"]["16_frames"]
+    assert 0.05 < auc["rate"] < 0.5 and auc["n"] > 200, auc
+    assert auc["vision"] <= 0.72 and auc["touch"] >= 0.85, auc
+    assert auc["gain_ci"][0] > 0.1, auc
     table = oracle.report(small_result)
-    assert table.count("\n| all |") == 4 and "| within 36 frames |" in table
+    assert table.count("\n| all |") == 4 and "| within 16 frames |" in table
     assert len(small_result["targets"]) == 3
+
+
+def test_windows_end_at_every_stride_not_at_clip_starts():
+    assert oracle.window_ends(100, 6).tolist() == [12, 18, 24, 30, 36, 42, 48, 54, 60]
+    assert oracle.window_ends(48, 6).size == 0
 
 
 def test_error_gain_and_auc_on_known_answers():
@@ -48,15 +54,11 @@ def test_error_gain_and_auc_on_known_answers():
     assert a["gain_ci"][0] == pytest.approx(0.5)
 
 
-def test_frames_since_the_latest_event():
-    out = oracle._since([10, 30], np.array([5, 10, 29, 40]))
-    np.testing.assert_array_equal(out, [np.nan, 0, 19, 10])
-    assert np.isnan(oracle._since([], np.array([3]))).all()
-
-
 def test_config_validation():
     with pytest.raises(ValueError, match="episodes"):
         oracle.OracleConfig(episodes=4)
+    with pytest.raises(ValueError, match="stride"):
+        oracle.OracleConfig(stride=0)
     with pytest.raises(ValueError, match="learning_rate"):
         oracle.OracleConfig(learning_rate=0.0)
     cfg = oracle.OracleConfig(episodes=20, seed=3)

@@ -13,7 +13,7 @@ import cv2
 import numpy as np
 import pytest
 
-from dtwm_data import keys, maps, synth, synth_events
+from dtwm_data import keys, maps, synth, synth_events, synth_world
 from dtwm_data.skeleton import Pinhole
 
 FOLDER_RE = re.compile(r"^\d{8}_\d{6}_\d{3}$")
@@ -299,10 +299,8 @@ def test_config_validation():
         synth_events.ContactDynamics(press_start=(0.2, 0.5))
     with pytest.raises(ValueError, match="place must end below press_max"):
         synth_events.ContactDynamics(place_threshold=(1.6, 2.5))
-    with pytest.raises(ValueError, match="slowest slip or place takes"):
-        synth_events.ContactDynamics(slip_rate=(0.01, 0.045))
     with pytest.raises(ValueError, match="fastest slip or place takes 8 frames"):
-        synth_events.ContactDynamics(slip_rate=(0.022, 0.08))
+        synth_events.ContactDynamics(course_frames=(8, 40))
     with pytest.raises(ValueError, match="course_hazard"):
         synth_events.ContactDynamics(course_hazard=0.0)
 
@@ -375,8 +373,10 @@ def test_slipped_object_falls_and_placed_object_stays():
                 assert len(held) == 1
                 pos = held[0].pos
                 fall = pos[cyc.release + 30, 1] - pos[cyc.release - 1, 1]
-                if cyc.outcome == synth_events.SLIP:
-                    assert fall > 20.0, fall  # down the image, toward the camera
+                if cyc.outcome == synth_events.SLIP:  # down the image, toward the camera,
+                    # unless it already lay on the table's front edge (it fell there before)
+                    low = pos[cyc.release - 1, 1] > synth_world.FALL_LOWEST - 20.0
+                    assert fall > 20.0 or low, fall
                 else:
                     rest = slice(cyc.release, cyc.release + 30)
                     assert not held[0].held[rest].any()
@@ -424,7 +424,7 @@ def test_release_is_fixed_by_the_force_course():
                 assert ratio[0] <= cyc.threshold < ratio[1]
             assert (ev.phase[cyc.release:cyc.release + 3] == synth_events.RELEASE).all()
             lead = cyc.release - cyc.course_start
-            assert dyn.min_lead <= lead <= dyn.max_lead, lead
+            assert synth_events.MIN_LEAD <= dyn.course_frames[0] <= lead <= dyn.course_frames[1]
             course = ev.regime[cyc.course_start:cyc.release]
             assert (course == (synth_events.DECAY if cyc.outcome == synth_events.SLIP
                                else synth_events.RISE)).all()
@@ -467,8 +467,9 @@ def test_episode_events_are_written_and_read_back(tmp_path):
 
 def test_planted_effect_release_follows_force_trend():
     """Measured as the paper does (terciles of the observed trend of hands in contact at frame
-    12, release within chunk 1): a steady grip persists, a decaying or rising one lets go. The
-    effect is far stronger than the corpus's 2.5x by design: here the force decides."""
+    12, release within chunk 1): a steady grip persists, a decaying or rising one lets go, the
+    paper's U shape (2.5x / 1.8x in the corpus). At clip starts the courses that begin after
+    frame 12 are not yet seen, so the ratio is far from the near-rule the force sets."""
     T, rows = 490, []
     for _, hand, grid in _simulated_hands(130, T, 123):
         force, contact = _contact_series(grid, hand)
@@ -481,4 +482,5 @@ def test_planted_effect_release_follows_force_trend():
     assert len(a) > 600
     group = np.digitize(a[:, 0], np.quantile(a[:, 0], [1 / 3, 2 / 3]))
     decaying, steady, rising = (a[group == g, 1].mean() for g in range(3))
-    assert steady < 0.15 and decaying > 0.6 and rising > 0.3, (decaying, steady, rising)
+    assert steady < 0.15 and decaying > 2.5 * steady and rising > 1.5 * steady, \
+        (decaying, steady, rising)
