@@ -41,7 +41,7 @@ SLEEVE_RGB = (48, 46, 54)
 KNUCKLE_RGB = (46, 46, 52)
 
 # Image-space layout (pixels at 640x480): where each hand rests and where its objects lie.
-_REST_ZONE = {"left": ((140, 240), (405, 440)), "right": ((400, 500), (405, 440))}
+_REST_ZONE = {"left": ((170, 210), (415, 431)), "right": ((430, 470), (415, 431))}
 _OBJECT_ZONE = {"left": ((80, 290), (170, 320)), "right": ((350, 560), (170, 320))}
 _OBJECT_RGB = ((220, 40, 40), (40, 90, 220), (240, 200, 30), (40, 170, 70), (240, 120, 20),
                (150, 60, 200), (20, 190, 200), (230, 80, 160))
