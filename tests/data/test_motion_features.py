@@ -44,3 +44,34 @@ def test_features_need_the_history():
     with pytest.raises(ValueError, match="13 frames"):
         hand_features(np.zeros((20, 2, 2)), np.ones((20, 2), bool), np.zeros((20, 2, 21, 3)),
                       np.zeros((20, 2, 21, 21)), 5, 0, 13, True)
+
+
+def test_training_windows_fill_joints_causally_as_the_node_does():
+    """Issue #25: a window whose frame K falls in a detection gap has no hand (skipped), and a
+    window's history counts a gap frame only once a detection at or before K closed the gap,
+    exactly fill_until's (the node's) validity of that window."""
+    from dtwm_data.joints import fill_gaps, fill_until
+    from dtwm_data.motion_features import HandStream
+
+    t, history = 60, 13
+    rng = np.random.default_rng(0)
+    joints = (np.cumsum(rng.normal(0, 0.01, (t, 2, 21, 3)), 0) + 0.5).astype(np.float32)
+    detected = np.ones((t, 2), bool)
+    detected[20:25, 0] = False
+    filled, ok = fill_gaps(joints, detected)
+    cen = rng.random((t, 2, 2)).astype(np.float32)
+    whole = HandStream(cen, ok, filled, np.zeros((t, 2, 21, 21), np.float16))
+    causal = HandStream(cen, ok, filled, np.zeros((t, 2, 21, 21), np.float16),
+                        last=np.maximum.accumulate(np.where(detected, np.arange(t)[:, None], -1)))
+    x_whole, _, _ = hand_windows([whole], history, 12, False, stride=1)
+    x, _, _ = hand_windows([causal], history, 12, False, stride=1)
+    assert len(x_whole) - len(x) == 5  # K = 20..24 of the left hand skipped
+    for k in (25, 28, 32):  # K after the gap: the gap is closed, as fill_until fills it
+        _, v = fill_until(joints, detected, k - history + 1, k)
+        feats = hand_features(cen, ok, filled, whole.pressure, k, 0, history, False,
+                              last=int(causal.last[k, 0]))
+        np.testing.assert_array_equal(feats[2 * history:3 * history], v[:, 0].astype(np.float32))
+    # a window ending at 19, just before the gap, is unchanged
+    f19 = hand_features(cen, ok, filled, whole.pressure, 19, 0, history, False, last=19)
+    np.testing.assert_array_equal(f19, hand_features(cen, ok, filled, whole.pressure, 19, 0,
+                                                     history, False))
