@@ -21,7 +21,7 @@ cache keeps them): force, contact area and in-contact per observed frame, the pa
 trend, log-ratios of the force. Every figure is printed against its baseline with a 95% interval
 from a cluster bootstrap over episodes.
 
-    .venv/bin/python -m benchmarks.touch_oracle --episodes 600 --seed 21 \\
+    OMP_NUM_THREADS=1 .venv/bin/python -m benchmarks.touch_oracle --episodes 300 --seed 21 --n-boot 1000 \\
         --out docs/results/touch_oracle/seed21_fresh.json
 
 Targets (issue #25, on a seed the world was not tuned on): touch cuts the vision-only mean
