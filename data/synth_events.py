@@ -116,7 +116,7 @@ class ContactDynamics(ConfigBase):
     """Frames from first touch to the grip level."""
     letgo_frames: int = 2
     """Frames over which the press level falls to zero at a release (the hand moves at once)."""
-    idle_frames: tuple[int, int] = (10, 30)
+    idle_frames: tuple[int, int] = (10, 16)
     """Frames a hand rests between grasps (the first idle period starts the episode)."""
     reach_frames: tuple[int, int] = (14, 27)
     """Frames from leaving the rest pose to touching the object."""

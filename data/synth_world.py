@@ -324,7 +324,7 @@ class _MotionPlanner:
         obj.pos[stop:] = obj.pos[stop - 1]
 
 
-MOVE_HAZARD = 1.0 / 150.0  # per-frame chance that a still, holding hand starts carrying
+MOVE_HAZARD = 1.0 / 400.0  # per-frame chance that a still, holding hand starts carrying
 FALL_GRAVITY = 1.2  # px / frame^2 at 640x480: a 60 px drop takes 10 frames (1/3 s)
 FALL_DROP = (45.0, 85.0)  # px the object falls toward the camera (down the image)
 FALL_LOWEST = 385.0  # lands above the rest zone, so it never hides under a resting hand

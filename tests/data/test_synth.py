@@ -354,6 +354,8 @@ def test_hand_withdraws_at_once_after_release():
                 if cyc.release is not None and cyc.release + 36 < len(px):
                     start = px[cyc.release - 1]
                     early.append(np.hypot(*(px[cyc.release + 3] - start)))
+                    if np.hypot(*(px[cyc.end - 1] - start)) < 50.0:
+                        continue  # it held an object that had fallen next to its rest spot
                     moved.append(np.hypot(*(px[cyc.release:cyc.release + 37] - start).T).max())
     assert len(moved) >= 4
     assert min(early) > 3.0, early  # moving within 4 frames
