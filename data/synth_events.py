@@ -16,7 +16,7 @@ clips:
   per-grasp multiple of the grip level the hand lets go, the object stays where it was put, and
   the hand withdraws at once.
 
-A course lasts 0.6 to 1.4 s (``ContactDynamics.course_frames``) before its threshold, so the
+A course lasts 1 to 1.5 s (``ContactDynamics.course_frames``) before its threshold, so the
 force trend leads the release by at least ``MIN_LEAD`` frames: touch can foresee the release from a
 window ending at any K. The choice of course and its start depend neither on how long the hand
 has held nor on anything visible, and the pose never depends on the force (a light and a firm
@@ -97,8 +97,8 @@ class ContactDynamics(ConfigBase):
     slip_share: float = 0.6
     """Share of the courses that are slips (the rest are places)."""
     course_frames: tuple[int, int] = (30, 45)
-    """Range of the frames a slip or place course takes from its start to its threshold (0.6 to
-    1.4 s): the lead touch has over the release."""
+    """Range of the frames a slip or place course takes from its start to its threshold (1 to
+    1.5 s): the lead touch has over the release."""
     slip_threshold: tuple[float, float] = (0.47, 0.53)
     """Range of the hidden share of the grip level below which the object slips out."""
     place_threshold: tuple[float, float] = (1.65, 1.75)
