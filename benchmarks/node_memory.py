@@ -167,7 +167,7 @@ def run(args) -> dict:
     import dtwm_ros.predictor_node as PN
 
     phases["import"] = rss_mib()
-    import dtwm_model.predictor  # noqa: F401 - what the first configure imports
+    import dtwm_model.inference.predictor  # noqa: F401 - what the first configure imports
 
     phases["libraries"] = rss_mib()
     from rclpy.executors import MultiThreadedExecutor

@@ -86,12 +86,13 @@ def make_clips(work: Path, episodes: int, seed: int) -> Path:
     return work / "clips"
 
 
-def base_args(clips: Path, out: Path, batch: int, seed: int) -> argparse.Namespace:
-    return argparse.Namespace(
-        config="tiny", clips=clips, out=out, split="all", steps=10**6, batch_size=batch, lr=None, seed=seed,
-        log_every=10**6, save_every=10**6, resume=None, init=None, stats=None, transformer=None, vae=None,
-        text_encoder=None, latent_cache=None, max_clips=None, no_progress=True, heldout=None,
-        heldout_clips=0, windows="clips", window_stride=1, levers="default")
+def base_args(clips: Path, out: Path, batch: int, seed: int, windows: str = "clips"):
+    """Today's trainer's options (the clip cache, torch's default loop settings)."""
+    from dtwm_model.training.build import TrainOptions
+
+    return TrainOptions(config="tiny", clips=clips, out=out, split="all", steps=10**6, batch_size=batch,
+                        seed=seed, log_every=10**6, save_every=10**6, no_progress=True, windows=windows,
+                        levers="default")
 
 
 def build_variants(args, clips: Path, work: Path) -> list[Variant]:
@@ -108,8 +109,7 @@ def build_variants(args, clips: Path, work: Path) -> list[Variant]:
     specs = {"foreach_adamw": (TrainLevers(adamw="foreach"), False), "fused_adamw": (TrainLevers(adamw="fused"), False),
              "foreach_ema": (TrainLevers(foreach_ema=True), False), "threads1": (TrainLevers(), False),
              "windows": (TrainLevers(), True), "compile": (TrainLevers(), False), "new": (TrainLevers.fast(), True)}
-    ns = base_args(clips, work, args.batch, args.seed)
-    ns.windows = "sliding"
+    ns = base_args(clips, work, args.batch, args.seed, windows="sliding")
     for name in args.names[1:]:
         levers, sliding = specs[name]
         windows = sliding_windows(ns, today.builder, today.store, today.clip_ids) if sliding else None

@@ -139,6 +139,8 @@ CHANNEL_STATS_FILE = "channel_stats.json"
 CONTACT_TABLE_MD = "contact_table.md"
 CONTACT_TABLE_JSON = "contact_table.json"
 RELEASE_PREDICTOR_FILES = {1: "release_predictor_chunk1.json", 2: "release_predictor_chunk2.json"}
+SLIP_WARNING_FILES = {"touch": "slip_warning.json", "vision": "slip_warning_vision.json"}
+"""Checkpoint files of the slip and release warning (``slip_warning``) and its vision-only twin."""
 # per-hand columns of contact_stats.release_features(...), input of ReleasePredictor
 RELEASE_FEATURES = ("force", "contact_area", "trend", "in_contact")
 

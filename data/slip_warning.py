@@ -58,8 +58,8 @@ diagnostics key names (``<hand>/<output>`` on the planner message)."""
 WARN_HEADS = tuple(f"{k}_{h}" for k in KINDS for h in WARN_HORIZONS_S)
 """The heads the four probability outputs come from, in ``OUTPUTS`` order."""
 TOUCH, VISION = "touch", "vision"
-WARNING_FILES = {TOUCH: "slip_warning.json", VISION: "slip_warning_vision.json"}
-"""Checkpoint files of the touch detector and of its vision-only twin."""
+WARNING_FILES = keys.SLIP_WARNING_FILES
+"""Checkpoint files of the touch detector and of its vision-only twin (keyed by TOUCH, VISION)."""
 FORMAT = "dtwm_slip_warning"
 VERSION = 1
 K = keys.OBSERVED_K

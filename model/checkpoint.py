@@ -15,6 +15,10 @@ Only what training changed is stored, plus everything needed to rebuild the rest
     release_predictor_chunk1.json, release_predictor_chunk2.json
                               the corpus's release predictors (``dtwm stats``), which the ROS
                               node's diagnostics load (optional; a missing one is reported)
+    slip_warning.json, slip_warning_vision.json
+                              the slip and release warning and its vision-only twin
+                              (``dtwm_data.slip_fit``), which the ROS node's planner message and
+                              diagnostics carry (optional; without them the warning is unknown)
     provenance.json           how the bundled default was made (``train_default``: command,
                               corpus, steps, seconds, the last held-out check, versions)
     motion.safetensors, motion.json
@@ -65,6 +69,7 @@ STATE_FILE = "trainer_state.json"
 TRAINING_DIR = "training_state"
 TRAINING_LOG_FILE = "training_log.jsonl"
 RELEASE_PREDICTOR_FILES = keys.RELEASE_PREDICTOR_FILES
+SLIP_WARNING_FILES = keys.SLIP_WARNING_FILES
 PROVENANCE_FILE = "provenance.json"
 MOTION_FILE = "motion.safetensors"
 MOTION_CONFIG = "motion.json"

@@ -115,7 +115,7 @@ def clips(tmp_path_factory) -> tuple[Path, Path]:
     """A synthetic clip cache and a one-block tiny config (seconds of CPU per step)."""
     from dtwm_data.clips import build_clip_cache
     from dtwm_data.synth import SynthConfig, synthesize_corpus
-    from dtwm_model.pipeline_config import DTWMConfig
+    from dtwm_model.network.pipeline_config import DTWMConfig
 
     root = tmp_path_factory.mktemp("atomic_train")
     synthesize_corpus(root / "corpus", config=SynthConfig(episodes=1, frames=(150, 150)))
@@ -173,11 +173,11 @@ def test_a_full_disk_during_a_checkpoint_save_keeps_the_previous_one(tmp_path, m
     import torch
 
     import dtwm_model.checkpoint as ck
-    from dtwm_model.pipeline_config import DTWMConfig
+    from dtwm_model.network.pipeline_config import DTWMConfig
 
     cfg = DTWMConfig.tiny()
     model = torch.nn.Linear(2, 2)
-    monkeypatch.setattr("dtwm_model.loading.trainable_state_dict",
+    monkeypatch.setattr("dtwm_model.network.loading.trainable_state_dict",
                         lambda m: dict(m.state_dict()))
     path = ck.save_checkpoint(tmp_path / "ckpt", model, cfg, step=1)
     before = {f.name: f.read_bytes() for f in path.iterdir()}
