@@ -7,9 +7,9 @@
 synthetic corpus (seed 1; the bundled warning was fitted on seed 0) -> one bag per episode ->
 the predictor executable (its checkpoint's warning) -> every planner message recorded here.
 Each published warning (one per hand and prediction, stamped t_K) is scored against the
-episode's ground-truth let-gos (``dtwm_data.slip_warning.events_of`` of the re-simulated
-episode: the world is a pure function of its seed). The two baselines are computed on the same
-observed window (frame K = the camera frame stamped t_K, read from the same episode): the same
+episode's ground-truth let-gos (the world's recorded events, ``dtwm_data.slip_warning.events_of``
+of the re-simulated episode: the world is a pure function of its seed). The two baselines are
+computed on the same observed window (frame K = the camera frame stamped t_K, read from the same episode): the same
 detector without touch (the vision-only twin in the checkpoint) and the contact-bit rule (warn
 whenever in contact). The touch warning is recomputed offline on that window too, and how far
 it is from the published one is printed (how faithful the offline window is to the node's).
@@ -18,7 +18,8 @@ it is from the published one is printed (how faithful the offline window is to t
 episodes, with no node: many more windows, so tighter intervals; no ROS needed. ``corpus``:
 the same on recorded episode folders (``--corpus``, e.g. EgoTouch), the events read from the
 contact series as the paper's appendix does (a let-go = contact lost for 3 frames; no slip is
-known there, so only releases are scored).
+known there, so only releases are scored), or with ``--events recorded`` from the
+``synth_events.json`` that ``dtwm synth`` writes per episode.
 
 For each event kind (slip, release) and horizon (0.5 s, 1.0 s), per detector: ROC AUC over the
 warnings; precision and recall at the detector's operating threshold (chosen on its fit
@@ -45,7 +46,9 @@ import numpy as np
 from dtwm_data import keys
 from dtwm_data.contact_stats import weighted_auc
 from dtwm_data.slip_warning import (OUTPUTS, RELEASE, SLIP, TOUCH, VISION, WARN_HORIZONS_S,
-                                    contact_rule, events_of, load_slip_warning)
+                                    contact_rule, content_events, events_of,
+                                    load_slip_warning)
+from dtwm_data.synth_events import WORLD_VERSION
 
 DETECTORS = (TOUCH, VISION, "contact_bit")
 KINDS = (SLIP, RELEASE)
@@ -259,7 +262,8 @@ def _as_warnings(samples, scores: dict, t: np.ndarray) -> Warnings:
 
 def episode_events(content, fps: float = keys.FPS) -> dict:
     """(episode, hand) -> [(seconds from the start, slip flag), ...] of a simulated episode."""
-    return {(content.plan.index, h): [(e.frame / fps, e.slip) for e in events_of(content.events[hand])]
+    lets = content_events(content)
+    return {(content.plan.index, h): [(e.frame / fps, e.slip) for e in lets[hand]]
             for h, hand in enumerate(keys.HANDS)}
 
 
@@ -279,14 +283,18 @@ def offline_rows(config, models: dict, stride: int) -> tuple[Warnings, dict]:
     return _concat(parts), events
 
 
-def corpus_rows(folders: list[Path], models: dict, stride: int) -> tuple[Warnings, dict]:
-    """Every window of recorded episode folders (EgoTouch, or a synthetic corpus read as one):
-    the events are the let-gos of the contact series (``events_from_contact``, as the paper's
-    appendix reads releases), whose cause is unknown, so only releases are scored."""
+def corpus_rows(folders: list[Path], models: dict, stride: int,
+                recorded: bool = False) -> tuple[Warnings, dict]:
+    """Every window of recorded episode folders (EgoTouch, or a synthetic corpus read as one).
+    By default the events are the let-gos of the contact series (``events_from_contact``, as the
+    paper's appendix reads releases), whose cause is unknown, so only releases are scored; with
+    ``recorded`` they are the world's events ``dtwm synth`` wrote into each folder
+    (``synth_events.read_episode_events`` -> ``events_of``), slips included."""
     from dtwm_data.channels import pressure_contact
     from dtwm_data.episode import read_episode
     from dtwm_data.slip_fit import episode_samples, window_ends
     from dtwm_data.slip_warning import events_from_contact
+    from dtwm_data.synth_events import read_episode_events
 
     parts, events = [], {}
     for folder in folders:
@@ -294,11 +302,15 @@ def corpus_rows(folders: list[Path], models: dict, stride: int) -> tuple[Warning
         ends = window_ends(ep.num_frames, stride)
         if ends.size == 0:
             continue
-        contact = pressure_contact(ep.pressure).in_contact  # (T, 2)
-        lets = {hand: events_from_contact(contact[:, h]) for h, hand in enumerate(keys.HANDS)}
+        if recorded:
+            records = read_episode_events(folder)  # names the file when absent or malformed
+            lets = {hand: events_of(records, hand) for hand in keys.HANDS}
+        else:
+            contact = pressure_contact(ep.pressure).in_contact  # (T, 2)
+            lets = {hand: events_from_contact(contact[:, h]) for h, hand in enumerate(keys.HANDS)}
         s = episode_samples(ep.pressure, ep.joints, ep.joints_valid, lets, str(folder), ends)
         t0 = ep.ts[0]
-        events.update({(str(folder), h): [(ep.ts[e.frame] - t0, None) for e in lets[hand]]
+        events.update({(str(folder), h): [(ep.ts[e.frame] - t0, e.slip) for e in lets[hand]]
                        for h, hand in enumerate(keys.HANDS)})
         parts.append(_as_warnings(s, _baseline_scores(s, models), ep.ts[s.frame] - t0))
     return _concat(parts), events
@@ -404,8 +416,8 @@ def online_rows(recorded: list, content, models: dict) -> tuple[Warnings | None,
 
 def _content_events_at_ts(content) -> dict:
     """Events on the episode's own clock (seconds from its first stamp), for online rows."""
-    ts = content.ts
-    return {(content.plan.index, h): [(ts[e.frame] - ts[0], e.slip) for e in events_of(content.events[hand])]
+    ts, lets = content.ts, content_events(content)
+    return {(content.plan.index, h): [(ts[e.frame] - ts[0], e.slip) for e in lets[hand]]
             for h, hand in enumerate(keys.HANDS)}
 
 
@@ -516,6 +528,9 @@ def parse_args(argv=None):
     p.add_argument("--mode", choices=("online", "offline", "corpus"), default="online",
                    help="corpus: the episode folders of --corpus (releases from the contact series)")
     p.add_argument("--corpus", type=Path, nargs="*", default=[], help="corpus mode: episode folders")
+    p.add_argument("--events", choices=("contact", "recorded"), default="contact",
+                   help="corpus mode: let-gos of the contact series, or the synth_events.json "
+                        "events `dtwm synth` wrote (slips included)")
     p.add_argument("--checkpoint", default="", help="checkpoint folder (default: bundled)")
     p.add_argument("--episodes", type=int, default=6, help="held-out synthetic episodes")
     p.add_argument("--frames", type=int, default=600, help="frames per episode (online)")
@@ -556,13 +571,13 @@ def main(argv=None) -> int:
         w, events = offline_rows(SynthConfig(episodes=args.episodes, seed=args.seed, video=False),
                                  models, args.stride)
     elif args.mode == "corpus":
-        w, events = corpus_rows(list(args.corpus), models, args.stride)
+        w, events = corpus_rows(list(args.corpus), models, args.stride, args.events == "recorded")
     else:
         w, events, extra = run_online(args, models)
     thresholds = {d: models[d].thresholds for d in (TOUCH, VISION)}
     result = {"mode": args.mode, "seed": args.seed, "episodes": args.episodes,
               "checkpoint": args.checkpoint or "bundled", "thresholds": thresholds,
-              "world": "current synthetic world (data/synth_events.py at this commit)",
+              "world": f"synthetic world v{WORLD_VERSION} (data/synth_events.py)",
               "subsets": {"all": score_warnings(w, events, thresholds, args.n_boot),
                           "holding": score_warnings(w.subset(w.in_contact), events, thresholds, args.n_boot)},
               **extra}

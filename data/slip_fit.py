@@ -4,7 +4,8 @@
 
 Simulates a synthetic corpus (events, pressure and detected joints; no video is rendered),
 cuts every window of 13 frames ending at K = 12, 12 + stride, ... whose 2 s future lies inside
-the episode, labels it with the hand's next let-go and slip (``slip_warning.events_of``), and
+the episode, labels it with the hand's next let-go and slip (the world's recorded events,
+``slip_warning.content_events``), and
 fits the touch detector and its vision-only twin on the same windows. One episode in
 ``1 / holdout`` (by index) is held out: the fit report's AUCs and the operating thresholds come
 from those episodes only, never from the windows fitted on. Both detectors are written into the
@@ -26,7 +27,7 @@ from .config_base import ConfigBase, at_least, check_fields, within
 from .contact_stats import weighted_auc
 from .slip_warning import (HEADS, OUTPUTS, RELEASE_HORIZONS_S, SLIP, SLIP_HORIZONS_S, TOUCH,
                            VISION, WARN_HEADS, WARNING_FILES, HandEvent, SlipWarning,
-                           events_of, horizon_frames, next_event_frames, touch_features,
+                           content_events, horizon_frames, next_event_frames, touch_features,
                            vision_features, warning_values)
 
 K = keys.OBSERVED_K
@@ -112,8 +113,7 @@ def synthetic_content_samples(content, stride: int) -> WarningSamples | None:
         return None
     pressure = np.stack([content.grids[h] for h in keys.HANDS], 1)
     joints, valid = content.wilor, content.missing == PRESENT
-    events = {h: events_of(content.events[h]) for h in keys.HANDS}
-    return episode_samples(pressure, joints, valid, events, content.plan.index, ends)
+    return episode_samples(pressure, joints, valid, content_events(content), content.plan.index, ends)
 
 
 def synthetic_samples(episodes: int, seed: int, stride: int,

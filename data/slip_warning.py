@@ -3,13 +3,14 @@ P(slip within 0.5 s / 1.0 s), P(release within 0.5 s / 1.0 s) and the expected t
 next let-go. Pure numpy at prediction time; fitting (``dtwm_data.slip_fit``) uses scikit-learn.
 
 Events (:class:`HandEvent`, the one place that says what an event is; :func:`events_of` reads
-them from the synthetic world's timeline, :func:`events_from_contact` from a contact series):
+them from the synthetic world's recorded events, :func:`events_from_contact` from a contact
+series):
 
 - a *release* is the hand letting go: any let-go, whatever its cause (in the synthetic world the
-  first frame of a release, ``GraspCycle.release``, after a slip or a place);
-- a *slip* is the object moving relative to the hand: in the synthetic world the let-go of a
-  grasp whose outcome is ``slip`` (the object falls). So every slip is also a release. EgoTouch
-  records no outcome: only releases (contact lost) are known there.
+  ``frame`` of a recorded event, the first release frame, after a slip or a place course);
+- a *slip* is the object moving relative to the hand: in the synthetic world a recorded event of
+  kind ``slip`` (the force decayed past its hidden threshold; the object falls). So every slip is
+  also a release. EgoTouch records no outcome: only releases (contact lost) are known there.
 
 Features, per hand, of the 13 observed frames (``keys.OBSERVE_FRAMES``, frame K the last):
 
@@ -84,16 +85,34 @@ class HandEvent:
     slip: bool | None
     """True: the object slipped out; False: the hand let go of it (a place); None: unknown
     (EgoTouch, where only the contact series is known)."""
+    course_start: int | None = None
+    """First frame of the force course that ended in the let-go (before it the event cannot be
+    foreseen); None when unknown (contact series)."""
 
 
-def events_of(hand_events) -> list[HandEvent]:
-    """The let-gos of one hand of the synthetic world (``synth_events.HandEvents``), in order.
-    The one function that reads events from the world: a world that records its events
-    differently changes only this."""
-    from .synth_events import SLIP as OUTCOME_SLIP
+def events_of(records: list[dict], hand: str) -> list[HandEvent]:
+    """The let-gos of ``hand`` among an episode's recorded events, in frame order: the dicts of
+    ``synth_events.episode_events`` (a simulated episode) or ``synth_events.read_episode_events``
+    (an episode folder ``dtwm synth`` wrote). The one function that reads events from the world:
+    a world that records its events differently changes only this."""
+    from .synth_events import PLACE, SLIP as KIND_SLIP
 
-    return [HandEvent(int(c.release), c.outcome == OUTCOME_SLIP)
-            for c in hand_events.cycles if c.release is not None]
+    out = []
+    for e in records:
+        if e["kind"] not in (KIND_SLIP, PLACE):
+            raise ValueError(f"event {e}: kind must be {KIND_SLIP!r} or {PLACE!r}")
+        if e["hand"] == hand:
+            out.append(HandEvent(int(e["frame"]), e["kind"] == KIND_SLIP, int(e["course_start"])))
+    return sorted(out, key=lambda ev: ev.frame)
+
+
+def content_events(content) -> dict[str, list[HandEvent]]:
+    """hand -> its let-gos of a simulated episode (``synth.EpisodeContent``), through the same
+    records ``dtwm synth`` writes (``synth_events.episode_events``)."""
+    from .synth_events import episode_events
+
+    records = episode_events(content.events)
+    return {hand: events_of(records, hand) for hand in keys.HANDS}
 
 
 def events_from_contact(in_contact: np.ndarray, min_off: int = 3) -> list[HandEvent]:

@@ -174,3 +174,20 @@ def test_corpus_rows_read_releases_from_the_contact_series(tmp_path):
             assert len(got) == len(want) and np.allclose(got, want, atol=3.5 / 30)
     figs = _score(w, events, n_boot=20)
     assert "slip" not in figs and "release" in figs  # no slip is known from contact alone
+
+
+def test_corpus_rows_read_the_recorded_events_slips_included(tmp_path):
+    from dtwm_data.synth import SynthConfig, plan_corpus, simulate_episode, synthesize_corpus
+
+    config = SynthConfig(episodes=2, seed=5, frames=(240, 240), video=False)
+    folders = synthesize_corpus(tmp_path / "corpus", config=config)
+    w, events = bench.corpus_rows(folders, bench.load_models(""), stride=6, recorded=True)
+    for plan, folder in zip(plan_corpus(config), folders):
+        truth = bench.episode_events(simulate_episode(plan, config))
+        for h in (0, 1):  # the same let-gos and causes as the re-simulated world, on the bag clock
+            got, want = events[(str(folder), h)], truth[(plan.index, h)]
+            assert [s for _, s in got] == [s for _, s in want]
+            assert np.allclose([t for t, _ in got], [t for t, _ in want], atol=1.5 / 30)
+    (folders[0] / "synth_events.json").unlink()
+    with pytest.raises(FileNotFoundError):
+        bench.corpus_rows(folders[:1], bench.load_models(""), stride=6, recorded=True)

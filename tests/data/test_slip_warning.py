@@ -10,18 +10,24 @@ import pytest
 
 from dtwm_data import slip_fit as fit
 from dtwm_data import slip_warning as sw
-from dtwm_data.synth_events import ContactDynamics, simulate_events
+from dtwm_data.synth_events import ContactDynamics, episode_events, simulate_events
 
 
 # ------------------------------------------------------------------------------ events
-def test_events_of_reads_every_let_go_and_its_cause_from_the_world():
+def test_events_of_reads_every_let_go_and_its_cause_from_the_recorded_events():
     rng = np.random.default_rng(4)
     ev = simulate_events(rng, 900, ContactDynamics())
-    got = sw.events_of(ev)
-    want = [(c.release, c.outcome == "slip") for c in ev.cycles if c.release is not None]
-    assert [(e.frame, e.slip) for e in got] == want and len(got) >= 2
-    # the hand holds right up to the let-go and not on it
+    other = simulate_events(np.random.default_rng(5), 900, ContactDynamics())
+    records = episode_events({"left": ev, "right": other})
+    got = sw.events_of(records, "left")
+    want = [(c.release, c.outcome == "slip", c.course_start) for c in ev.cycles if c.release is not None]
+    assert [(e.frame, e.slip, e.course_start) for e in got] == want and len(got) >= 2
+    assert len(sw.events_of(records, "right")) == sum(c.release is not None for c in other.cycles)
+    # the hand holds right up to the let-go and not on it; its force course came first
     assert all(ev.phase[e.frame - 1] == 2 and ev.phase[e.frame] == 3 for e in got)
+    assert all(e.course_start < e.frame for e in got)
+    with pytest.raises(ValueError, match="kind"):
+        sw.events_of([{**records[0], "kind": "drop"}], "left")
 
 
 def test_events_from_contact_ignore_flicker_and_know_no_cause():
