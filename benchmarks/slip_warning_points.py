@@ -2,6 +2,11 @@
 ``events.json``) at other thresholds, and its per-episode table.
 
     .venv/bin/python benchmarks/slip_warning_points.py docs/results/slip_warning/online_seed41
+    .venv/bin/python benchmarks/slip_warning_points.py docs/results/slip_warning/offline_seed41 \
+        --offline-episodes 100 --seed 41
+
+(an offline run saves no rows: ``--offline-episodes`` recomputes them, the world being a pure
+function of its seed and the detector the bundled one).
 
 The benchmark scores each detector at its operating threshold, chosen on the fit corpus. When
 that threshold misses a target precision on the scored run, this says where the scored run's
@@ -105,13 +110,27 @@ def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("run", type=Path, help="the --out folder of an online slip_warning run")
     p.add_argument("--precision", type=float, default=0.8, help="target precision")
+    p.add_argument("--offline-episodes", type=int, default=0,
+                   help="recompute the rows of an offline run of this many episodes (bundled detector)")
+    p.add_argument("--seed", type=int, default=1, help="with --offline-episodes: the corpus seed")
+    p.add_argument("--stride", type=int, default=3, help="with --offline-episodes: frames between windows")
     args = p.parse_args(argv)
-    w, events, summary = load_run(args.run)
+    if args.offline_episodes:
+        from dtwm_data.synth import SynthConfig
+
+        models = bench.load_models("")
+        w, events = bench.offline_rows(SynthConfig(episodes=args.offline_episodes, seed=args.seed, video=False),
+                                       models, args.stride)
+        thresholds = {d: models[d].thresholds for d in (TOUCH, VISION)}
+        args.run.mkdir(parents=True, exist_ok=True)
+    else:
+        w, events, summary = load_run(args.run)
+        thresholds = summary["thresholds"]
     text = (f"Rescored `{args.run}` ({len(w.t)} hand-warnings); the second threshold is chosen on "
-            "these episodes (optimistic).\n\n" + points_table(w, events, summary["thresholds"], args.precision))
+            "these episodes (optimistic).\n\n" + points_table(w, events, thresholds, args.precision))
     print(text)
     (args.run / "points.md").write_text(text)
-    write_per_episode(args.run / "per_episode.csv", w, events, summary["thresholds"])
+    write_per_episode(args.run / "per_episode.csv", w, events, thresholds)
     print(f"wrote {args.run / 'points.md'} and per_episode.csv")
     return 0
 

@@ -191,3 +191,20 @@ def test_corpus_rows_read_the_recorded_events_slips_included(tmp_path):
     (folders[0] / "synth_events.json").unlink()
     with pytest.raises(FileNotFoundError):
         bench.corpus_rows(folders[:1], bench.load_models(""), stride=6, recorded=True)
+
+
+def test_precision_points_find_the_lowest_threshold_reaching_the_target():
+    from benchmarks import slip_warning_points as points
+
+    # touch: 1.0 from 0.5 s before each event, 0.6 on a 1 s run far from any event
+    def graded(t, hand, rng):
+        out = _perfect(0.5)(t, hand, rng)
+        out[(t >= 45.0 - 1e-9) & (t <= 46.0 + 1e-9)] = 0.6 if hand == 0 else 0.0
+        return out
+
+    w, events = _corpus(graded, np.random.default_rng(7))
+    low = points.point(w, events, "slip", 0.5, TOUCH, 0.5)  # the false run alarms too
+    assert low["precision"] < 0.8 and low["recall"] == 1.0
+    table = points.points_table(w, events, {TOUCH: ALL_AT, VISION: ALL_AT}, 0.8)
+    row = next(r for r in table.splitlines() if r.startswith("| slip | 0.5 s | touch"))
+    assert "| 1.000 | 1.000 / 1.000 | 0.50 |" in row  # only the true alarms' score reaches 0.8
