@@ -95,7 +95,8 @@ def events_of(records: list[dict], hand: str) -> list[HandEvent]:
     ``synth_events.episode_events`` (a simulated episode) or ``synth_events.read_episode_events``
     (an episode folder ``dtwm synth`` wrote). The one function that reads events from the world:
     a world that records its events differently changes only this."""
-    from .synth_events import PLACE, SLIP as KIND_SLIP
+    from .synth_events import PLACE
+    from .synth_events import SLIP as KIND_SLIP
 
     out = []
     for e in records:
