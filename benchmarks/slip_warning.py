@@ -27,8 +27,9 @@ corpus's held-out episodes, stored in the checkpoint; the rule's is the bit); th
 time of true alarms (per event, its time minus the earliest alarm whose horizon held it); false
 alarms per minute (runs of consecutive alarmed warnings of a hand none of which had an event in
 its horizon, both hands, per minute of scored episode time). 95% intervals: cluster bootstrap
-over episodes, the same draws for every detector, so the AUC differences are clip-paired. Subsets: every hand-window (``all``) and the
-hands in contact at K (``holding``, where the contact bit says nothing).
+over episodes, the same draws for every detector, so the AUC differences are clip-paired.
+Subsets: every hand-window (``all``) and the hands in contact at K (``holding``, where the
+contact bit says nothing).
 """
 
 from __future__ import annotations
