@@ -19,7 +19,7 @@ from pathlib import Path
 
 from dtwm_data import keys
 
-__all__ = ["build_trainer", "fit_codec", "heldout_check", "load_or_compute_stats", "resolve_config",
+__all__ = ["build_trainer", "motion_anchor_layer", "fit_codec", "heldout_check", "load_or_compute_stats", "resolve_config",
            "training_clip_ids"]
 
 
@@ -119,6 +119,40 @@ def heldout_check(path: Path | None, max_clips: int):
     return HeldOutCheck([store.load(c) for c in store.clip_ids[:max_clips]])
 
 
+def motion_anchor_layer(cfg, args):
+    """The motion layer a ``ModelConfig.anchor = 'motion'`` model trains on top of (None for
+    'held'): from ``args.motion`` (a checkpoint folder), else --resume, --init or --out, the
+    first that has one. It must be fitted first (``dtwm train-motion``): each training sample's
+    reference is its composite."""
+    if cfg.model.anchor != "motion":
+        return None
+    from .motion import MotionLayer, has_motion
+
+    candidates = [getattr(args, name, None) for name in ("motion", "resume", "init", "out")]
+    for folder in (Path(c) for c in candidates if c is not None):
+        if has_motion(folder):
+            _carry_motion_files(folder, Path(args.out))
+            return MotionLayer.load(folder)
+    raise FileNotFoundError(
+        f"model.anchor 'motion' trains on the motion layer's composite, but none of {candidates} has "
+        f"a motion layer (motion.safetensors): fit it first, `dtwm train-motion --checkpoint <out> ...`")
+
+
+def _carry_motion_files(source: Path, out: Path) -> None:
+    """The checkpoint written to ``out`` needs the layer it was trained on top of."""
+    import shutil
+
+    from .checkpoint import MOTION_CONFIG, MOTION_FILE
+    from .motion import VISION_CONFIG, VISION_FILE
+
+    if source.resolve() == out.resolve():
+        return
+    out.mkdir(parents=True, exist_ok=True)
+    for name in (MOTION_CONFIG, MOTION_FILE, VISION_CONFIG, VISION_FILE):
+        if (source / name).is_file():
+            shutil.copy2(source / name, out / name)
+
+
 def build_trainer(args, cfg=None):
     """A ready ``Trainer`` for the options ``args`` (``dtwm train``, ``train_default``)."""
     import torch
@@ -155,9 +189,14 @@ def build_trainer(args, cfg=None):
     apply_lora(model, cfg.model.lora)
     if args.init is not None and args.resume is None:
         load_trainable_state_dict(model, read_trained_parameters(args.init), source=str(args.init))
+    anchored = cfg.model.prediction == "x0_anchored"
+    motion = motion_anchor_layer(cfg, args) if anchored else None
     builder = InputBuilder(codec.to("cuda" if cuda else "cpu"), stats, (cfg.height, cfg.width),
-                           pathway=model.tactile, anchored=cfg.model.prediction == "x0_anchored")
+                           pathway=model.tactile, anchored=anchored, motion_layer=motion,
+                           anchor_ks=tuple(cfg.train.k_choices) if motion is not None else ())
     heldout = heldout_check(getattr(args, "heldout", None), getattr(args, "heldout_clips", 8))
+    if heldout is not None:
+        heldout.motion_layer = motion
     trainer = Trainer(cfg, model, builder, text, store, ids, args.out, cache_dir=args.latent_cache, stats=stats,
                       heldout=heldout)
     if args.resume is not None:

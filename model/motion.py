@@ -41,6 +41,10 @@ from dtwm_data.config_base import ConfigBase, at_least, check_fields, within
 
 from .checkpoint import MOTION_CONFIG, MOTION_FILE
 
+VISION_CONFIG, VISION_FILE = "motion_vision.json", "motion_vision.safetensors"
+"""The vision-only twin of a checkpoint's motion layer (its hand head reads no glove): what
+``tactile_scale=0`` predicts with, so no touch enters the prediction anywhere."""
+
 
 @dataclass
 class MotionConfig(ConfigBase):
@@ -456,20 +460,24 @@ class MotionLayer(torch.nn.Module):
         self.hands = HandMotionHead(self.num_features, cfg)
         self.camera = CameraMotion(cfg)
 
-    def save(self, folder: str | Path, meta: dict | None = None) -> None:
+    def save(self, folder: str | Path, meta: dict | None = None, twin: bool = False) -> None:
+        """Into ``folder`` (``twin``: as the vision-only twin's files)."""
         from .checkpoint import _save_tensors
 
         folder = Path(folder)
+        config, weights = (VISION_CONFIG, VISION_FILE) if twin else (MOTION_CONFIG, MOTION_FILE)
         doc = {"config": self.cfg.to_dict(), "num_features": self.num_features, **(meta or {})}
-        (folder / MOTION_CONFIG).write_text(json.dumps(doc, indent=2) + "\n")
-        _save_tensors(self.state_dict(), folder / MOTION_FILE)
+        (folder / config).write_text(json.dumps(doc, indent=2) + "\n")
+        _save_tensors(self.state_dict(), folder / weights)
 
     @classmethod
-    def load(cls, folder: str | Path) -> "MotionLayer":
+    def load(cls, folder: str | Path, twin: bool = False) -> "MotionLayer":
+        """The layer in ``folder`` (``twin``: its vision-only twin, which must read no glove)."""
         from .checkpoint import read_safetensors
 
         folder = Path(folder)
-        path = folder / MOTION_CONFIG
+        config, weights = (VISION_CONFIG, VISION_FILE) if twin else (MOTION_CONFIG, MOTION_FILE)
+        path = folder / config
         try:
             doc = json.loads(path.read_text())
             # a layer written before the spread head (or the long camera map) has none
@@ -478,13 +486,19 @@ class MotionLayer(torch.nn.Module):
             layer = cls(MotionConfig.from_dict({**legacy, **doc["config"]}), int(doc["num_features"]))
         except (OSError, ValueError, KeyError, TypeError) as exc:
             raise ValueError(f"{path}: unreadable motion layer config ({exc})") from exc
-        state = read_safetensors(folder / MOTION_FILE)
+        if twin and layer.cfg.touch:
+            raise ValueError(f"{path}: the vision-only twin reads the glove (config touch true)")
+        state = read_safetensors(folder / weights)
         try:
             layer.load_state_dict(state)
         except RuntimeError as exc:
-            raise ValueError(f"{folder / MOTION_FILE}: does not match {path} ({exc})") from exc
+            raise ValueError(f"{folder / weights}: does not match {path} ({exc})") from exc
         return layer.eval().requires_grad_(False)
 
 
 def has_motion(folder: str | Path) -> bool:
     return (Path(folder) / MOTION_FILE).is_file() and (Path(folder) / MOTION_CONFIG).is_file()
+
+
+def has_vision_twin(folder: str | Path) -> bool:
+    return (Path(folder) / VISION_FILE).is_file() and (Path(folder) / VISION_CONFIG).is_file()

@@ -4,10 +4,12 @@
     python -m dtwm_model.train_default --out /tmp/smoke --steps 50 --episodes 4   # smoke run
 
 Pipeline: ``synthesize_corpus`` (seeded) -> clip cache -> ``dtwm stats`` over the clips (channel
-statistics, release predictors) -> PCA codec fitted on the clips' video and skeleton renders ->
-``Trainer`` on the tiny preset (anchored x0 prediction, shift 3, EMA 0.999, K in {8, 12, 16})
--> the motion layer (``dtwm_model.motion``: the hand head on ``--motion-episodes`` video-free
-synthetic episodes, the camera forecast on the clips' videos) -> the checkpoint written to
+statistics, release predictors) -> the motion layer (``dtwm_model.motion``: the hand head on
+``--motion-episodes`` video-free synthetic episodes, and its vision-only twin, the camera
+forecast on the clips' videos), first, because the tiny preset's transformer is anchored on its
+composite (``ModelConfig.anchor = 'motion'``: each training sample's reference encodes it) ->
+PCA codec fitted on the clips' video and skeleton renders -> ``Trainer`` on the tiny preset
+(anchored x0 prediction, shift 3, EMA 0.999, K in {8, 12, 16}) -> the checkpoint written to
 ``--out`` without optimizer state (a few MB of safetensors), with
 ``training_log.jsonl``, the release predictors the ROS node's diagnostics load, and
 ``provenance.json`` (command, corpus, steps, seconds, the last held-out check, versions).
@@ -42,7 +44,6 @@ HELDOUT_SEED_OFFSET = 1000
 DEFAULT_MINUTES = 28.0
 DEFAULT_MOTION_EPISODES = 600
 FINISH_RESERVE_S = 120.0
-MOTION_RESERVE_S = 240.0  # the motion layer after training: corpus, hand head, camera fit
 
 
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
@@ -142,6 +143,9 @@ def train_default(args: argparse.Namespace) -> Path:
         clips = prepare_clips(work, args.episodes, args.seed, not args.no_progress)
         heldout = heldout_clips(work, args.heldout_episodes, HELDOUT_SEED_OFFSET + args.seed) \
             if args.heldout_clips > 0 else None
+        args.out.mkdir(parents=True, exist_ok=True)
+        # the motion layer first: a motion-anchored transformer trains on top of its composite
+        motion = add_motion_layer(args, work, clips) if args.motion_episodes > 0 else None
         prep = time.perf_counter() - start
         ns = argparse.Namespace(
             config="tiny", clips=clips, out=args.out, split="all", steps=args.steps,
@@ -155,12 +159,10 @@ def train_default(args: argparse.Namespace) -> Path:
         trainer.pre_encode(progress=not args.no_progress)
         # the final check and save run after the budget is reached: keep FINISH_RESERVE_S for them
         budget = None if args.max_minutes is None else \
-            max(60.0, args.max_minutes * 60 - (time.perf_counter() - start) - FINISH_RESERVE_S
-                - (MOTION_RESERVE_S if args.motion_episodes > 0 else 0.0))
+            max(60.0, args.max_minutes * 60 - (time.perf_counter() - start) - FINISH_RESERVE_S)
         state = trainer.train(progress=not args.no_progress, max_seconds=budget)
         shutil.rmtree(args.out / TRAINING_DIR, ignore_errors=True)  # keep the packaged default small
         release = copy_release_predictors(clips, args.out)
-        motion = add_motion_layer(args, work, clips) if args.motion_episodes > 0 else None
         provenance = {
             "command": "python -m dtwm_model.train_default " + " ".join(sys.argv[1:]),
             "corpus": {"synthetic_episodes": args.episodes, "seed": args.seed, "clips": len(trainer.clip_ids)},

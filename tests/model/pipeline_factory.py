@@ -3,6 +3,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import torch
 
@@ -67,8 +69,10 @@ class FakeStore:
         return self.samples[clip_id]
 
 
-def tiny_pipeline(seed: int = 0, samples=None):
-    """(cfg, model, codec, text encoder, stats) of the tiny preset, fitted PCA codec, seeded."""
+def tiny_pipeline(seed: int = 0, samples=None, anchor: str = "held"):
+    """(cfg, model, codec, text encoder, stats) of the tiny preset, fitted PCA codec, seeded.
+    ``anchor``: ``ModelConfig.anchor``; 'held' by default, the transformer pipeline on its own
+    (the preset's 'motion' needs a motion layer: ``motion_predictor`` in test_anchoring)."""
     from dtwm_model.codec import build_codec
     from dtwm_model.inputs import frames_to_tensor
     from dtwm_model.loading import apply_lora, build_model
@@ -76,6 +80,7 @@ def tiny_pipeline(seed: int = 0, samples=None):
     from dtwm_model.text import PromptEncoder
 
     cfg = DTWMConfig.tiny()
+    cfg.model = dataclasses.replace(cfg.model, anchor=anchor)
     torch.manual_seed(seed)
     model = apply_lora(build_model(cfg.model))
     codec = build_codec(cfg.codec)
