@@ -46,6 +46,10 @@ VISION_CONFIG, VISION_FILE = "motion_vision.json", "motion_vision.safetensors"
 ``tactile_scale=0`` predicts with, so no touch enters the prediction anywhere."""
 
 
+FILLS = ("frame_k", "inpaint")
+"""``MotionConfig.fill_unseen``: how the never-uncovered pixels behind a moved hand are filled."""
+
+
 @dataclass
 class MotionConfig(ConfigBase):
     """The motion layer of a checkpoint (``motion.json``)."""
@@ -93,6 +97,13 @@ class MotionConfig(ConfigBase):
     model_blend: float = 0.5
     """Share of the transformer's frames in the output away from the hands (0: the layered frames
     only)."""
+    fill_unseen: str = "frame_k"
+    """What fills the pixels behind a hand that no earlier frame showed uncovered: 'frame_k'
+    keeps frame K there, so a moved hand also stays, faintly doubled, where it was (a hedge the
+    hand metrics reward, model audit 2026-12-23); 'inpaint' fills them from the surrounding
+    background (OpenCV's Telea inpainting, ``inpaint_radius``): no ghost hand."""
+    inpaint_radius: float = 0.0125
+    """Neighbourhood of the 'inpaint' fill, as a share of the frame height (4 px at 320 rows)."""
     spread: bool = True
     """Whether the hand head also predicts how far off its displacement may be: a second MLP,
     fitted after the mean by Gaussian likelihood of the mean's errors, gives the expected squared
@@ -116,6 +127,8 @@ class MotionConfig(ConfigBase):
             **within(self, 0, 255, "hand_max_luma", closed="neither"),
             **within(self, 0, 0.5, "guard"), **at_least(self, 0, "camera_blur"),
             **within(self, 0, 1, "model_blend"),
+            "fill_unseen": (self.fill_unseen in FILLS, f"must be one of {FILLS}"),
+            **within(self, 0, 0.5, "inpaint_radius", closed="right"),
             "confidence_gate": (self.confidence_gate >= 0.0 and (self.spread or not self.confidence_gate),
                                 "must be >= 0, and 0 unless spread is true"),
         })
@@ -339,8 +352,10 @@ def hand_masks(frame: torch.Tensor, centroids, valid, cfg: MotionConfig) -> list
 
 def fill_behind(video: torch.Tensor, k: int, hole: torch.Tensor, cfg: MotionConfig) -> torch.Tensor:
     """Frame K with the ``hole`` pixels taken from the latest earlier frame where they were not
-    dark (the background a hand uncovers). Pixels never seen uncovered keep frame K, so a moved
-    hand also stays, faintly doubled, where it was: a hedge the hand metrics reward. Filling
+    dark (the background a hand uncovers). Pixels never seen uncovered are inpainted from the
+    surrounding background with ``cfg.fill_unseen = 'inpaint'`` (``inpaint_unseen``); with
+    'frame_k' they keep frame K, so a moved hand also stays, faintly doubled, where it was: a
+    hedge the hand metrics reward. Filling
     them with the surrounding background instead (normalised convolution) measured on the
     development clips (seed 1, 24): PSNR +0.55 vs +0.36 dB over the held frame, both intervals
     across 0, but hand IoU +0.038 [-0.026, +0.098] vs +0.078 [+0.033, +0.125] and hand position
@@ -353,7 +368,19 @@ def fill_behind(video: torch.Tensor, k: int, hole: torch.Tensor, cfg: MotionConf
         ok = todo & ~_dark(video[:, j], cfg)
         base[:, ok] = video[:, j][:, ok]
         todo &= ~ok
+    if cfg.fill_unseen == "inpaint" and bool(todo.any()):
+        base = inpaint_unseen(base, todo, max(1.0, cfg.inpaint_radius * base.shape[1]))
     return base
+
+
+def inpaint_unseen(frame: torch.Tensor, hole: torch.Tensor, radius: float) -> torch.Tensor:
+    """(3, H, W) in [-1, 1] with the ``hole`` (H, W) bool pixels filled from their surroundings
+    (OpenCV's Telea inpainting, ``radius`` px); the other pixels are returned unchanged."""
+    rgb = frame.permute(1, 2, 0).add(1.0).mul(127.5).round().clamp(0, 255).to(torch.uint8).cpu().numpy()
+    mask = hole.cpu().numpy().astype(np.uint8)
+    filled = cv2.inpaint(np.ascontiguousarray(rgb), mask, float(radius), cv2.INPAINT_TELEA)
+    fill = torch.from_numpy(filled).to(frame.device).permute(2, 0, 1).float().div(127.5).sub(1.0)
+    return torch.where(hole[None], fill.to(frame.dtype), frame)
 
 
 def shift_frames(frame: torch.Tensor, shifts: torch.Tensor) -> torch.Tensor:
@@ -482,7 +509,7 @@ class MotionLayer(torch.nn.Module):
             doc = json.loads(path.read_text())
             # a layer written before the spread head (or the long camera map) has none
             legacy = {"spread": False, "confidence_gate": 0.0, "camera_context": 0, "camera_measure_rows": 0,
-                      "camera_repair": 0.0}
+                      "camera_repair": 0.0, "fill_unseen": "frame_k"}
             layer = cls(MotionConfig.from_dict({**legacy, **doc["config"]}), int(doc["num_features"]))
         except (OSError, ValueError, KeyError, TypeError) as exc:
             raise ValueError(f"{path}: unreadable motion layer config ({exc})") from exc
