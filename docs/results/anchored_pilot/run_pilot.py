@@ -51,6 +51,8 @@ def parse_args(argv=None):
     p.add_argument("--eval-episodes", type=int, default=6, help="held-out episodes (seed 1)")
     p.add_argument("--max-clips", type=int, default=24)
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--threads", type=int, default=1, help="torch threads")
+    p.add_argument("--reuse", action="store_true", help="reuse the training clips already under --work")
     return p.parse_args(argv)
 
 
@@ -148,8 +150,15 @@ def main(argv=None) -> int:
 
     args.work.mkdir(parents=True, exist_ok=True)
     args.out.mkdir(parents=True, exist_ok=True)
+    import torch
+
+    # one thread: on a CPU shared with other work two OpenMP threads wait on each other (a first
+    # training step took 87 s with two threads while the machine's load was 12)
+    torch.set_num_threads(args.threads)
     t0 = time.perf_counter()
-    clips = prepare_clips(args.work / "train", args.episodes, args.seed, progress=False)
+    clips = args.work / "train" / "clips"
+    if not (args.reuse and (clips / "channel_stats.json").is_file()):
+        clips = prepare_clips(args.work / "train", args.episodes, args.seed, progress=False)
     prepare = time.perf_counter() - t0
     ckpt = args.work / "ckpt"
     meta = {"command": " ".join(sys.argv), "train_episodes": args.episodes, "prepare_seconds": round(prepare, 1),
