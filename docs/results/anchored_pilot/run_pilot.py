@@ -52,6 +52,7 @@ def parse_args(argv=None):
     p.add_argument("--max-clips", type=int, default=24)
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--threads", type=int, default=1, help="torch threads")
+    p.add_argument("--loss", default=None, help="TrainConfig.loss (default: the preset's)")
     p.add_argument("--reuse", action="store_true", help="reuse the training clips already under --work")
     return p.parse_args(argv)
 
@@ -69,7 +70,8 @@ def train(args, clips: Path, ckpt: Path) -> dict:
         transformer=None, vae=None, text_encoder=None, latent_cache=None, max_clips=None,
         no_progress=True, heldout=None, heldout_clips=0)
     cfg = resolve_config(ns)
-    cfg.train = dataclasses.replace(cfg.train, ema_decay=0.99, eval_every=0)
+    cfg.train = dataclasses.replace(cfg.train, ema_decay=0.99, eval_every=0,
+                                    **({"loss": args.loss} if args.loss else {}))
     assert cfg.model.anchor == "motion"
     t0 = time.perf_counter()
     trainer = build_trainer(ns, cfg)
@@ -162,6 +164,7 @@ def main(argv=None) -> int:
     prepare = time.perf_counter() - t0
     ckpt = args.work / "ckpt"
     meta = {"command": " ".join(sys.argv), "train_episodes": args.episodes, "prepare_seconds": round(prepare, 1),
+            "loss": args.loss or "preset",
             "train": train(args, clips, ckpt)}
     print("trained:", meta["train"], flush=True)
     store = held_out_clips(args.work / "heldout", args.eval_episodes, 1)
