@@ -97,11 +97,15 @@ class MotionConfig(ConfigBase):
     model_blend: float = 0.5
     """Share of the transformer's frames in the output away from the hands (0: the layered frames
     only)."""
-    fill_unseen: str = "frame_k"
-    """What fills the pixels behind a hand that no earlier frame showed uncovered: 'frame_k'
-    keeps frame K there, so a moved hand also stays, faintly doubled, where it was (a hedge the
-    hand metrics reward, model audit 2026-12-23); 'inpaint' fills them from the surrounding
-    background (OpenCV's Telea inpainting, ``inpaint_radius``): no ghost hand."""
+    fill_unseen: str = "inpaint"
+    """What fills the pixels behind a hand that no earlier frame showed uncovered: 'inpaint'
+    fills them from the surrounding background (OpenCV's Telea inpainting, ``inpaint_radius``):
+    no ghost hand; 'frame_k' keeps frame K there, so a moved hand also stays, faintly doubled,
+    where it was (a hedge the hand metrics reward, model audit 2026-12-23; what every layer
+    written before the field reads as). Measured with the bundled layer on 19 held-out clips
+    (docs/results/anchored_pilot/fill_summary.json), inpaint - frame_k: PSNR +0.11 [+0.03,
+    +0.20] dB, MSE -18.7 [-31.8, -7.0], SSIM +0.0008 [0, +0.0016], but hand IoU -0.023 [-0.040,
+    -0.008] and area ratio 0.90 -> 0.82: the ghost's pixels counted as hand."""
     inpaint_radius: float = 0.0125
     """Neighbourhood of the 'inpaint' fill, as a share of the frame height (4 px at 320 rows)."""
     spread: bool = True

@@ -46,6 +46,9 @@ def configure_parser(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--confidence-gate", type=float, default=None, metavar="G",
                         help="shrink a move m by |m|^2 / (|m|^2 + G E|error|^2) "
                              "(default: MotionConfig.confidence_gate)")
+    parser.add_argument("--fill-unseen", choices=("inpaint", "frame_k"), default=None,
+                        help="what fills the never-uncovered pixels behind a moved hand (default: "
+                             "MotionConfig.fill_unseen, inpaint; frame_k keeps frame K's ghost hand)")
     parser.add_argument("--no-vision-twin", action="store_true",
                         help="do not fit the vision-only twin (then tactile_scale=0 is refused)")
     parser.add_argument("--vision-twin-only", action="store_true",
@@ -88,8 +91,9 @@ def run(args: argparse.Namespace) -> int:
         return 2
     gate = MotionConfig.confidence_gate if args.confidence_gate is None else args.confidence_gate
     try:
+        fill = {} if args.fill_unseen is None else {"fill_unseen": args.fill_unseen}
         cfg = MotionConfig(touch=not args.no_touch, spread=not args.no_spread,
-                           confidence_gate=0.0 if args.no_spread else gate, **camera)
+                           confidence_gate=0.0 if args.no_spread else gate, **camera, **fill)
     except ValueError as exc:
         print(f"dtwm train-motion: {exc}", file=sys.stderr)
         return 2
