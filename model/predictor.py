@@ -355,6 +355,33 @@ class Predictor:
                           observed_k=k, prompt=prompt_for_task(getattr(window, "task", "")),
                           world_model=self.world_model)
 
+    def _output_frames(self, window, k: int, inputs, latents: torch.Tensor, anchor, forecasts: dict,
+                       out_hw, times: dict) -> list[torch.Tensor]:
+        """Each sample's latents -> (3, F, H', W') frames in [-1, 1]: the anchor (the motion
+        composite at the output size, else frame K) plus the decoded change, then, for a
+        'held'-anchored checkpoint with a motion layer, that layer's composition."""
+        model_hw = (self.cfg.height, self.cfg.width)
+        t = time.perf_counter()
+        decoded = self.codec.decode(latents.to(self.device))[:, :, k + 1:]  # (S, 3, F, H, W) in [-1, 1]
+        if anchor is not None:
+            hw = tuple(out_hw) if out_hw is not None else model_hw
+            base = anchor.frames if hw == model_hw else self.motion_frames(
+                window, k, None, {**forecasts, "hw": hw}, decoded.shape[2])
+            samples = [self.anchored_frames(video, inputs, None, k, out_hw, base=base).float().cpu()
+                       for video in decoded]
+        else:
+            samples = []
+            for video in decoded:
+                if self.builder.anchored:
+                    video = self.anchored_frames(video, inputs, np.asarray(window.frames)[k], k, out_hw)
+                samples.append(video.float().cpu())
+        times["decode"] = time.perf_counter() - t
+        if self.use_motion and anchor is None:
+            t = time.perf_counter()
+            samples = [self.motion_frames(window, k, video, forecasts) for video in samples]
+            times["motion"] = time.perf_counter() - t
+        return samples
+
     @torch.no_grad()
     def predict(self, window, observed_k: int | None = None,
                 generator: torch.Generator | None = None, cancel=None,
@@ -394,26 +421,8 @@ class Predictor:
                            None if neg is None else neg.repeat(n, 1, 1), generator=generator, cancel=cancel)
         _sync(self.device)
         times.update(out.timings)
-        t = time.perf_counter()
-        decoded = self.codec.decode(out.latents.to(self.device))[:, :, k + 1:]  # (S, 3, F, H, W) in [-1, 1]
-        if anchor is not None:
-            hw = tuple(out_hw) if out_hw is not None else model_hw
-            base = anchor.frames if hw == model_hw else self.motion_frames(
-                window, k, None, {**forecasts, "hw": hw}, decoded.shape[2])
-            samples = [self.anchored_frames(video, inputs, None, k, out_hw, base=base).float().cpu()
-                       for video in decoded]
-        else:
-            samples = []
-            for video in decoded:
-                if self.builder.anchored:
-                    video = self.anchored_frames(video, inputs, np.asarray(window.frames)[k], k, out_hw)
-                samples.append(video.float().cpu())
-        times["decode"] = time.perf_counter() - t
-        if self.use_motion and anchor is None:
-            t = time.perf_counter()
-            samples = [self.motion_frames(window, k, video, forecasts) for video in samples]
-            times["motion"] = time.perf_counter() - t
-        samples = [to_uint8(video) for video in samples]
+        samples = [to_uint8(video) for video in
+                   self._output_frames(window, k, inputs, out.latents, anchor, forecasts, out_hw, times)]
         times["total"] = time.perf_counter() - start
         return Prediction(frames=samples[0], timings=times, observed_k=k, prompt=prompt,
                           latents=out.latents[0].float().cpu(),
