@@ -242,8 +242,11 @@ class TactileEmbedding(nn.Module):
             per_hand.append(lin(r) + self.hand.weight[h])  # (B, F, d)
         e = torch.stack(per_hand, dim=2) + self.frame(frames)[None, :, None]  # (B, F, 2, d)
         e = e + self.observed(seen.long()).unsqueeze(2)  # (B, F, 1, d) over both hands
-        if self.motion_map is not None and motion is not None:  # None: no forecast, a zero code
-            e = e + self.motion_map(motion.to(self.motion_map.weight.dtype))[:, None]  # (B, 1, 2, d)
+        if self.motion_map is not None:
+            # None: no forecast, a zero code (still through the map: every parameter gets a
+            # gradient, which distributed training needs)
+            code = motion if motion is not None else e.new_zeros(e.shape[0], 2, self.motion_map.in_features)
+            e = e + self.motion_map(code.to(self.motion_map.weight.dtype))[:, None]  # (B, 1, 2, d)
         return group_mean(e, g)
 
 
