@@ -36,9 +36,9 @@ from typing import Any
 import numpy as np
 
 from dtwm_bags.reader import BagError, BagReader
-from dtwm_msg_adapters.types import jazzy_typestore
 from dtwm_data import keys
 from dtwm_msg_adapters import contract as C
+from dtwm_msg_adapters.types import jazzy_typestore
 
 STORAGES = ("mcap", "sqlite3")
 COMPRESSIONS = ("none", "zstd")
@@ -61,7 +61,12 @@ def _qos(reliability: str, durability: str, depth: int):
     automatic liveliness and infinite deadline/lifespan/lease (RMW_DURATION_INFINITE, the
     value Jazzy's rosbag2 records and reads back as "unset")."""
     from rosbags.interfaces import (
-        Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime,
+        Qos,
+        QosDurability,
+        QosHistory,
+        QosLiveliness,
+        QosReliability,
+        QosTime,
     )
 
     inf = QosTime(9223372036, 854775807)
@@ -273,7 +278,8 @@ def _accept(ep: Any, allow_repairs: bool) -> tuple[np.ndarray, list[str]]:
             notes.append(problem)
             defects.append(problem)
     if defects and not allow_repairs:
-        raise EpisodeError(ep.path, _file_named(defects), "refused, the bag would not be the recording: " + "; ".join(defects)
+        raise EpisodeError(ep.path, _file_named(defects),
+                           "refused, the bag would not be the recording: " + "; ".join(defects)
                            + " (--allow-repairs writes it repaired)")
     ts, n = regular_timestamps(ep.ts)
     if n:

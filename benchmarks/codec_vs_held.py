@@ -52,9 +52,9 @@ def summarise(rows: list[dict]) -> str:
 
 def main(argv=None) -> int:
     from dtwm_model import checkpoint as ckpt
+    from dtwm_model.checkpoint import bundled_checkpoint
     from dtwm_model.network.codec import build_codec
     from dtwm_model.training.heldout import codec_round_trip
-    from dtwm_model.checkpoint import bundled_checkpoint
 
     args = parse_args(argv)
     path = args.checkpoint or bundled_checkpoint()

@@ -83,10 +83,10 @@ def silhouette_share(pred, centroids, valid, cfg) -> float:
 
 
 def score(pred: np.ndarray, gt: np.ndarray, centroids, valid, last, last_valid) -> dict[str, float]:
+    from dtwm_data.pixel_metrics import psnr_frames, ssim_frames
     from dtwm_eval.config import HandMetricConfig
     from dtwm_eval.hand_metrics import hand_behaviour
     from dtwm_eval.hand_tracks import observed_crop_centroid_px
-    from dtwm_data.pixel_metrics import psnr_frames, ssim_frames
 
     cfg = HandMetricConfig()
     hand = hand_behaviour(pred, gt, centroids, valid, cfg)
@@ -107,9 +107,8 @@ GATES = ("psnr", "ssim", "hand_iou", "hand_px_kcrop")  # the issue's four margin
 def predict_frames(predictor, sample, k: int, hw) -> np.ndarray:
     """The model's frames K+1.. at the clip's resolution ``hw``: an anchored model adds its
     predicted change to frame K at ``hw``; others are resized bilinearly (the protocol's)."""
-    from dtwm_data.video_io import resize_frames
-
     from dtwm_data.clip_window import window_from_clip
+    from dtwm_data.video_io import resize_frames
 
     return resize_frames(predictor.predict(window_from_clip(sample, k), k, out_hw=hw).frames, hw, "bilinear")
 

@@ -427,8 +427,8 @@ def e2e_predictor(b: Bench):
     import numpy as np
 
     from dtwm_data.channels import ChannelStats, layout
-    from dtwm_model.network.codec import build_codec
     from dtwm_model.inference.predictor import Predictor
+    from dtwm_model.network.codec import build_codec
 
     codec = build_codec(b.cfg.codec).to(b.device)
     if b.cfg.codec.kind == "wan":

@@ -40,10 +40,10 @@ def main(argv=None) -> int:
     from dtwm_ros.wiring import rss_mib  # the node's own reading (the baseline includes wiring)
 
     before_code = rss_mib()
-    import dtwm_model.inference.predictor  # noqa: F401 - and the model code the first configure imports
     from rclpy.executors import MultiThreadedExecutor
     from rclpy.parameter import Parameter
 
+    import dtwm_model.inference.predictor  # noqa: F401 - and the model code the first configure imports
     from dtwm_ros.predictor_node import PredictorNode
     from dtwm_ros.spin import BackgroundSpin
 

@@ -97,6 +97,7 @@ class Pressure1kHz:
     """Both gloves' pressure at ``hz`` from a thread, stamped on the wall clock (the flood)."""
 
     def __init__(self, node, hz: float = 1000.0):
+        import numpy as np
         from sensor_msgs.msg import Image
 
         from dtwm_data import keys
@@ -104,8 +105,6 @@ class Pressure1kHz:
         from dtwm_msg_adapters import contract as C
         from dtwm_msg_adapters.pressure import grid_to_raster
         from dtwm_msg_adapters.types import ros_types
-
-        import numpy as np
 
         types, mask = ros_types(), onhand_mask()
         # one message per glove, re-stamped: building a raster per message would cap the rate

@@ -183,7 +183,6 @@ class EpisodeTruth:
 
 def score_prediction(rec, truth: EpisodeTruth, name: str) -> dict | None:
     from dtwm_data.video_io import resize_frames
-
     from dtwm_model.network.inputs import frames_to_tensor, to_uint8
 
     got = truth.at(rec.t_k_ns)

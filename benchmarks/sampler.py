@@ -32,7 +32,8 @@ def parse_args(argv=None):
     p.add_argument("--device", default="cpu")
     p.add_argument("--dtype", default=None, help="float32 | bfloat16 (default: bf16 on CUDA, fp32 on CPU)")
     p.add_argument("--steps", type=int, default=None, help="denoising steps (default: the config's, 30)")
-    p.add_argument("--guidance", type=float, default=PAPER_SAMPLER["guidance_scale"], help="CFG scale (default 6.0, the paper's)")
+    p.add_argument("--guidance", type=float, default=PAPER_SAMPLER["guidance_scale"],
+                   help="CFG scale (default 6.0, the paper's)")
     p.add_argument("--repeats", type=int, default=1, help="timed predictions per sampler")
     p.add_argument("--layers", type=int, default=None, help="override the number of blocks (smoke runs)")
     p.add_argument("--forward", action="store_true", help="also time one full forward")
@@ -169,7 +170,8 @@ def main(argv=None) -> int:
     fast_s, fast = time_sampler(model, inputs, text, cfg, device, cached=True, repeats=args.repeats)
     diff = (fast.latents - naive.latents).abs().max().item()
     scale = naive.latents.abs().max().item()
-    print(f"naive  (no cache, 2 calls/step): {naive_s:.3f} s per prediction ({naive.timings['model_calls']} model calls)")
+    print(f"naive  (no cache, 2 calls/step): {naive_s:.3f} s per prediction "
+          f"({naive.timings['model_calls']} model calls)")
     print(f"cached (K/V cache, batched CFG): {fast_s:.3f} s per prediction ({fast.timings['model_calls']} model calls)")
     print(f"speed-up naive / cached: {naive_s / fast_s:.2f}x")
     print(f"max |cached - naive| = {diff:.3e} (output max {scale:.3f}); "

@@ -28,10 +28,10 @@ def main() -> None:
     import cv2
     import torch
 
+    from dtwm_data.video_io import resize_frames
     from dtwm_eval.config import ScoreConfig
     from dtwm_eval.io import PredictedClip
     from dtwm_eval.lpips_metric import LPIPSMetric, LPIPSWeightsMissing
-    from dtwm_data.video_io import resize_frames
     from dtwm_eval.scoring import ClipScorer
     from dtwm_eval.synthetic import synthetic_pair
 

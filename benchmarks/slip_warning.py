@@ -46,9 +46,18 @@ import numpy as np
 
 from dtwm_data import keys
 from dtwm_data.contact_stats import weighted_auc
-from dtwm_data.slip_warning import (OUTPUTS, RELEASE, SLIP, TOUCH, VISION, WARN_HORIZONS_S,
-                                    contact_rule, content_events, events_of,
-                                    load_slip_warning)
+from dtwm_data.slip_warning import (
+    OUTPUTS,
+    RELEASE,
+    SLIP,
+    TOUCH,
+    VISION,
+    WARN_HORIZONS_S,
+    contact_rule,
+    content_events,
+    events_of,
+    load_slip_warning,
+)
 from dtwm_data.synth_events import WORLD_VERSION
 
 DETECTORS = (TOUCH, VISION, "contact_bit")

@@ -67,10 +67,10 @@ def window_rows(predictor, store, max_clips: int, samples: int, seed: int = 0) -
     """Spread and realised error of every held-out window."""
     import torch
 
+    from dtwm_data.clip_window import window_from_clip
     from dtwm_data.video_io import resize_frames
     from dtwm_eval.online_scores import forecast_scores
     from dtwm_eval.spread import sample_tracks, summary
-    from dtwm_data.clip_window import window_from_clip
 
     k, rows = keys.OBSERVED_K, []
     for i, clip_id in enumerate(store.clip_ids[:max_clips]):

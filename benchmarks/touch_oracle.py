@@ -42,8 +42,7 @@ import numpy as np
 from dtwm_data import keys
 from dtwm_data.channels import pressure_contact
 from dtwm_data.config_base import at_least, check_fields, within
-from dtwm_data.contact_stats import (EpisodeResampling, episode_bootstrap_weights, observed_trend,
-                                     weighted_auc)
+from dtwm_data.contact_stats import EpisodeResampling, episode_bootstrap_weights, observed_trend, weighted_auc
 from dtwm_data.skeleton import Pinhole
 from dtwm_data.synth import EpisodeContent, SynthConfig, plan_corpus, simulate_episode
 from dtwm_data.synth_events import HOLD

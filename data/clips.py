@@ -39,7 +39,6 @@ interrupted run resumes at the next unfinished episode and a half-written episod
 from __future__ import annotations
 
 import contextlib
-
 import json
 import shutil
 import time

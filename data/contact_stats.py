@@ -497,7 +497,8 @@ def release_auc(series: ContactSeries, chunk: int, config: StatsConfig) -> dict:
     b["gain"] = b["full"] - b["base"]
     for name, vals in b.items():
         vals = vals[np.isfinite(vals)]
-        out[f"auc_{name}_ci"] = [float(np.percentile(vals, lo)), float(np.percentile(vals, hi))] if vals.size else [float("nan")] * 2
+        out[f"auc_{name}_ci"] = ([float(np.percentile(vals, lo)), float(np.percentile(vals, hi))] if vals.size
+                                 else [float("nan")] * 2)
     return out
 
 
@@ -562,10 +563,12 @@ def table_markdown(table: dict) -> str:
         ("the centre of pressure of a hand moves by more than two cells", "cop_move"),
     ):
         lines.append(row(label, _pct(c[0][key]), _pct(c[1][key]), key))
-    lines.append("| *Release within the chunk of a hand in contact at the last observed frame, by observed force trend* | | | |\n")
+    lines.append("| *Release within the chunk of a hand in contact at the last observed frame, "
+                 "by observed force trend* | | | |\n")
     for label, g in (("decaying (lowest third)", "decaying"), ("steady (middle third)", "steady"),
                      ("rising (highest third)", "rising")):
-        lines.append(row(label, _pct(c[0]["trend"][f"release_{g}"]), _pct(c[1]["trend"][f"release_{g}"]), f"release_{g}"))
+        lines.append(row(label, _pct(c[0]["trend"][f"release_{g}"]), _pct(c[1]["trend"][f"release_{g}"]),
+                         f"release_{g}"))
     ratio = [f"{_num(t['trend']['ratio_decaying'])} / {_num(t['trend']['ratio_rising'])}" for t in c]
     lines.append(f"| decaying / rising vs steady, release ratio | {ratio[0]} | {ratio[1]} | 2.5 / 1.8 (first) |\n")
     rng = [t["trend"]["ratio_range"] for t in c]

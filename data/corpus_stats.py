@@ -154,8 +154,7 @@ def write_corpus_stats(ids: list[str], source: Iterator[tuple[str, np.ndarray]],
     from tqdm import tqdm
 
     from .channels import compute_channel_stats
-    from .contact_stats import (ContactSeries, StatsConfig, contact_table,
-                                fit_release_predictors, write_table)
+    from .contact_stats import ContactSeries, StatsConfig, contact_table, fit_release_predictors, write_table
 
     parts = []
 

@@ -25,10 +25,25 @@ from . import keys
 from .channels import pressure_contact
 from .config_base import ConfigBase, at_least, check_fields, within
 from .contact_stats import weighted_auc
-from .slip_warning import (HEADS, OUTPUTS, RELEASE_HORIZONS_S, SLIP, SLIP_HORIZONS_S, TOUCH,
-                           VISION, WARN_HEADS, WARNING_FILES, HandEvent, SlipWarning,
-                           content_events, horizon_frames, next_event_frames, touch_features,
-                           vision_features, warning_values)
+from .slip_warning import (
+    HEADS,
+    OUTPUTS,
+    RELEASE_HORIZONS_S,
+    SLIP,
+    SLIP_HORIZONS_S,
+    TOUCH,
+    VISION,
+    WARN_HEADS,
+    WARNING_FILES,
+    HandEvent,
+    SlipWarning,
+    content_events,
+    horizon_frames,
+    next_event_frames,
+    touch_features,
+    vision_features,
+    warning_values,
+)
 
 K = keys.OBSERVED_K
 LONGEST = max(RELEASE_HORIZONS_S + SLIP_HORIZONS_S)

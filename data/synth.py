@@ -58,15 +58,26 @@ from typing import Iterable
 import numpy as np
 
 from . import keys, maps
-from .config_base import ConfigBase, at_least, check_fields, within
 from .channels import layout
+from .config_base import ConfigBase, at_least, check_fields, within
 from .skeleton import Pinhole
 from .synth_events import (
-    HOLD, WORLD_VERSION, ContactDynamics, HandEvents, simulate_events, tactile_raw,
+    HOLD,
+    WORLD_VERSION,
+    ContactDynamics,
+    HandEvents,
+    simulate_events,
+    tactile_raw,
     write_episode_events,
 )
 from .synth_world import (
-    FrameRenderer, HandMotion, SceneObject, head_sway, make_objects, plan_motion, scene_background,
+    FrameRenderer,
+    HandMotion,
+    SceneObject,
+    head_sway,
+    make_objects,
+    plan_motion,
+    scene_background,
 )
 from .video_io import open_writer
 

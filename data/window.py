@@ -68,10 +68,10 @@ Counters (``counters()``), all counts of messages unless said otherwise. Per str
 ``pressure/left``, ``pressure/right``, ``joints/left``, ``joints/right``): ``<stream>/received``,
 ``<stream>/duplicate``, ``<stream>/too_old``, ``<stream>/evicted``, ``<stream>/invalid_stamp``,
 ``<stream>/outlier_stamp``, ``<stream>/jump_forward``, ``<stream>/restart`` (side streams).
-Per glove (``pressure/<hand>/...``, messages received with such values): ``clipped``, ``nan_cells`` (some on-hand cells NaN, set to
-0), ``nonfinite`` (+-inf cells: rejected), ``out_of_range`` (outside the clip band: rejected),
-``dead``. Others: ``restarts`` (camera), ``camera/shape_change``, ``task/too_long``,
-``windows_emitted``, ``frames_held``, and per emitted window slot
+Per glove (``pressure/<hand>/...``, messages received with such values): ``clipped``,
+``nan_cells`` (some on-hand cells NaN, set to 0), ``nonfinite`` (+-inf cells: rejected),
+``out_of_range`` (outside the clip band: rejected), ``dead``. Others: ``restarts`` (camera),
+``camera/shape_change``, ``task/too_long``, ``windows_emitted``, ``frames_held``, and per emitted window slot
 ``pressure/<hand>/missing_slots`` (no usable reading), ``joints/<hand>/missing_slots``,
 ``joints/<hand>/filled_slots``.
 """

@@ -105,8 +105,8 @@ def _run_graph(bag: Path, args: argparse.Namespace):
 def _write_outputs(out: Path, episode: Path, done: list, stats: dict) -> dict:
     from dtwm_data import keys
     from dtwm_data.channels import onhand_mask
-    from dtwm_data.episode import read_episode
     from dtwm_data.contact_sheet import contact_sheet, write_png
+    from dtwm_data.episode import read_episode
     from dtwm_data.video_io import resize_frames, write_video
     from dtwm_msg_adapters import contract as C
 

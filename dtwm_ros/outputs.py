@@ -26,10 +26,10 @@ from typing import Any, Callable
 
 import numpy as np
 
-from dtwm_msg_adapters import contract as C
-from dtwm_msg_adapters.camera_info import Intrinsics, camera_info_msg, scaled
 from dtwm_data.hand_track import track_hands
 from dtwm_data.skeleton import skeleton_centroids
+from dtwm_msg_adapters import contract as C
+from dtwm_msg_adapters.camera_info import Intrinsics, camera_info_msg, scaled
 from dtwm_msg_adapters.image import rgb_to_image
 from dtwm_msg_adapters.overlay import hand_markers
 from dtwm_msg_adapters.prediction import (

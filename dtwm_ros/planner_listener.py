@@ -17,10 +17,9 @@ from dataclasses import dataclass
 
 import numpy as np
 import rclpy
+from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.node import Node
 from trajectory_msgs.msg import JointTrajectory
-
-from diagnostic_msgs.msg import DiagnosticArray
 
 from dtwm_data import keys
 from dtwm_data.config_base import ConfigBase, check_fields, within

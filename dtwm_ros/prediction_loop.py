@@ -315,9 +315,10 @@ class PredictionLoop:
                     self.phase = READY
 
     def _predict(self, window, t_ready: float, before: dict, options: LoopOptions) -> None:
+        import torch
+
         from dtwm_model.inference.frames_size import output_hw
         from dtwm_model.inference.sampler import SamplingCancelled
-        import torch
 
         self.phase = PREDICTING
         predictor = self.bundle.predictor

@@ -2,9 +2,10 @@
 
 Frames on ``dtwm/predicted_frames`` (and their overlay markers) carry stamps
 ``t_K + i * period``; the planner message is stamped ``t_K`` and the per-prediction
-diagnostics array names it in its predictor status' ``t_K`` value. The recorder keys everything by ``t_K`` (in integer nanoseconds) and matches frames to
-predictions through the planner message's frame offsets, so a consumer never has to guess which
-frame belongs to which prediction. Diagnostics are kept per task (``left hand``, ``right hand``,
+diagnostics array names it in its predictor status' ``t_K`` value. The recorder keys
+everything by ``t_K`` (in integer nanoseconds) and matches frames to predictions through the
+planner message's frame offsets, so a consumer never has to guess which frame belongs to which
+prediction. Diagnostics are kept per task (``left hand``, ``right hand``,
 ``predictor``) of one predictor node (``node_fqn``; default: the first one heard).
 """
 
@@ -16,10 +17,9 @@ from collections import deque
 from dataclasses import dataclass, field
 
 import numpy as np
+from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
-
-from diagnostic_msgs.msg import DiagnosticArray
 from sensor_msgs.msg import Image
 from trajectory_msgs.msg import JointTrajectory
 from visualization_msgs.msg import ImageMarker

@@ -23,14 +23,13 @@ import os
 import sys
 import time
 
+from diagnostic_msgs.msg import DiagnosticArray
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.clock import Clock, ClockType
 from rclpy.executors import MultiThreadedExecutor
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 from rclpy.parameter import Parameter
-
-from diagnostic_msgs.msg import DiagnosticArray
 
 from dtwm_data.window import StreamWindow, WindowConfig
 from dtwm_msg_adapters import contract as C

@@ -35,14 +35,23 @@ import rclpy
 from rclpy.duration import Duration
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
-from rclpy.utilities import remove_ros_args
 from rclpy.qos import (
-    DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProfile, ReliabilityPolicy,
+    DurabilityPolicy,
+    HistoryPolicy,
+    LivelinessPolicy,
+    QoSProfile,
+    ReliabilityPolicy,
 )
+from rclpy.utilities import remove_ros_args
 
 from dtwm_bags.reader import BagError, BagReader
 from dtwm_bags.replay import (
-    NS_PER_S, ReplayConfig, ReplayError, last_per_topic, playback_duration, schedule,
+    NS_PER_S,
+    ReplayConfig,
+    ReplayError,
+    last_per_topic,
+    playback_duration,
+    schedule,
     topic_selected,
 )
 

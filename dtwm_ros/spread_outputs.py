@@ -21,9 +21,8 @@ from typing import Any
 import numpy as np
 
 from dtwm_data import keys
+from dtwm_eval.spread import pixel_spread, position_spread, sample_tracks, spread_image, summary
 from dtwm_msg_adapters import contract as C
-from dtwm_eval.spread import (pixel_spread, position_spread, sample_tracks, spread_image,
-                              summary)
 from dtwm_msg_adapters.image import array_to_image
 
 CHANNEL = "position_spread_px"

@@ -15,7 +15,6 @@ from dtwm_data import keys
 from dtwm_data.config_base import ConfigBase, above, at_least, check_fields, within
 
 
-
 @dataclass
 class HandMetricConfig(ConfigBase):
     """Settings of the hand-behaviour metrics (appendix "Hand-behavior metrics")."""

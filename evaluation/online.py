@@ -277,7 +277,6 @@ class OnlineEvaluator:
         """The model's and the held frame's scores of a complete prediction (no state
         changes: safe outside the caller's lock)."""
         from dtwm_data.skeleton import Pinhole, hand_centroids, render_skeletons
-
         from dtwm_data.video_io import resize_frames
 
         hw = self.cfg.score_hw

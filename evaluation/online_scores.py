@@ -59,9 +59,10 @@ def forecast_scores_many(preds, gt: np.ndarray, centroids: np.ndarray, valid: np
                          track_cfg: TrackMetricConfig | None = None) -> list[dict[str, float]]:
     """:func:`forecast_scores` of each of ``preds`` (the forecast and the held frame) against
     the one ``gt``: its SSIM statistics, hand silhouettes and hand tracks are computed once."""
+    from dtwm_data.pixel_metrics import psnr_frames, ssim_frames_many
+
     from .hand_metrics import hand_iou_many
     from .hand_tracks import hand_track_scores_many
-    from dtwm_data.pixel_metrics import psnr_frames, ssim_frames_many
 
     hand_cfg, track_cfg = hand_cfg or HandMetricConfig(), track_cfg or TrackMetricConfig()
     outs = []

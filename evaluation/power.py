@@ -137,6 +137,7 @@ def report(p: Pilot, effects: tuple[float, ...], seeds: int, relative: bool) -> 
             continue
         seeds_text = f"{p.seeds_needed(delta)}" if np.isfinite(p.var_seed) else "n/a (one seed)"
         lines.append(f"  - δ = {delta:.4g} ({how}): clips for half-width <= δ "
-                     f"**{p.clips_needed(delta, seeds)}**, for 80% power **{p.clips_needed(delta, seeds, power=0.8)}**; "
+                     f"**{p.clips_needed(delta, seeds)}**, "
+                     f"for 80% power **{p.clips_needed(delta, seeds, power=0.8)}**; "
                      f"seeds for the seed term alone **{seeds_text}**")
     return lines

@@ -118,8 +118,9 @@ class Context:
         self.scores, self.spec = scores, spec
         self.random_lpips = False
         present = set(scores.splits())
-        self.compare = {s: l for s, l in spec.compare_splits.items() if s in present} or {s: s for s in scores.splits()}
-        self.runsplits = {s: l for s, l in spec.run_splits.items() if s in present} or dict(self.compare)
+        self.compare = ({s: label for s, label in spec.compare_splits.items() if s in present}
+                        or {s: s for s in scores.splits()})
+        self.runsplits = {s: label for s, label in spec.run_splits.items() if s in present} or dict(self.compare)
 
     def col(self, key: str) -> str:
         """Score column of a metric; the random-backbone LPIPS column only if no real one."""

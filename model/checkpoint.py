@@ -50,12 +50,15 @@ import os
 import shutil
 from importlib import resources
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:  # torch is imported inside the functions that need it
+    import torch
 
 from dtwm_data import keys
 from dtwm_data.channels import ChannelStats
-
 from dtwm_model.network.pipeline_config import DistillConfig, DTWMConfig, SamplerConfig
+
 # the safe tensor file helpers, re-exported: they live below the network (whose backbone
 # loading reads safetensors too) so that the network never imports this module
 from dtwm_model.network.tensor_files import read_safetensors, save_tensors  # noqa: F401

@@ -15,7 +15,6 @@ from dataclasses import dataclass
 
 from dtwm_data import keys
 
-
 WARNING_FIELDS = ("slip_p_05", "slip_p_10", "release_p_05", "release_p_10", "time_to_event_s")
 """The slip warning's fields, in ``dtwm_data.slip_warning.OUTPUTS`` order."""
 

@@ -20,8 +20,8 @@ from typing import Any
 import numpy as np
 
 from dtwm_data import keys
-from . import contract as C
 
+from . import contract as C
 from .types import MessageError, MessageTypes, make_header
 
 DETECTED = ""

@@ -94,8 +94,8 @@ from typing import Any, Sequence
 import numpy as np
 
 from dtwm_data import keys
-from . import contract as C
 
+from . import contract as C
 from .contact import WARNING_FIELDS, HandContact
 from .types import (
     MessageError,

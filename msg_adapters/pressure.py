@@ -17,8 +17,8 @@ from typing import Any
 import numpy as np
 
 from dtwm_data import keys
-from . import contract as C
 
+from . import contract as C
 from .image import array_to_image, image_to_array
 from .types import MessageError, MessageTypes
 

@@ -13,8 +13,8 @@ def offline_scores(forecast, gt_camera, joints, valid, camera_hw=(keys.CAMERA_H,
     """``forecast`` (N, h, w, 3) uint8; ``gt_camera`` (N, H, W, 3) the camera frames K+1..K+N;
     ``joints`` (N + 1, 2, 21, 3) / ``valid`` (N + 1, 2) from frame K on. Scores at 320 x 432."""
     from benchmarks.self_eval_scoring import library_hand_scores
-    from dtwm_data.skeleton import Pinhole, hand_centroids, render_skeletons
     from dtwm_data.pixel_metrics import psnr_frames, ssim_frames
+    from dtwm_data.skeleton import Pinhole, hand_centroids, render_skeletons
     from dtwm_data.video_io import resize_frames
 
     hw = (keys.CACHE_H, keys.CACHE_W)

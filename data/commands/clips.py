@@ -35,7 +35,8 @@ def run(args: argparse.Namespace) -> int:
         raise SystemExit(str(exc)) from None
     if args.limit is not None:
         paths = paths[: args.limit]
-    report = build_clip_cache(args.corpus, args.out, ClipConfig(max_gap=args.max_gap, interpolation=args.interpolation), episodes=paths,
+    report = build_clip_cache(args.corpus, args.out,
+                              ClipConfig(max_gap=args.max_gap, interpolation=args.interpolation), episodes=paths,
                               overwrite=args.overwrite, workers=args.workers,
                               progress=not args.no_progress)
     print(f"clip cache {report.root}: {report.num_clips} clips from {report.num_episodes} episodes "

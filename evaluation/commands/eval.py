@@ -121,8 +121,8 @@ def run(args) -> int:
         merged = merge_shards(args.out) if (args.out / "shards").is_dir() else args.out / "scores.csv"
         if mine and scorer is not None:
             write_config(args.out / "scores.config.json", scorer,
-                         {"checkpoint": args.checkpoint, "baseline": args.baseline, "clips": str(args.clips), "split": args.split,
-                          "model": model, "run": args.run, "seed": args.seed,
+                         {"checkpoint": args.checkpoint, "baseline": args.baseline, "clips": str(args.clips),
+                          "split": args.split, "model": model, "run": args.run, "seed": args.seed,
                           "frames_size": args.frames_size, "settings": dict(args.settings)})
         print_summary(rows, failed, merged)
     if state.num_processes > 1:

@@ -50,8 +50,8 @@ def configure_parser(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from dtwm_model.checkpoint import bundled_checkpoint, copy_checkpoint
-    from dtwm_model.training.distill import DistillConfig, Distiller, resume_mismatch, training_windows
     from dtwm_model.inference.predictor import Predictor
+    from dtwm_model.training.distill import DistillConfig, Distiller, resume_mismatch, training_windows
 
     copy_checkpoint(args.checkpoint or bundled_checkpoint(), args.out)
     cfg = DistillConfig(teacher_steps=args.teacher_steps, guidance_scale=args.guidance,

@@ -64,7 +64,6 @@ def run(args: argparse.Namespace) -> int:
 
     from dtwm_data.clips import ClipError, ClipStore
     from dtwm_data.frame_size import frames_hw
-
     from dtwm_model.inference.prediction_io import predict_clip
     from dtwm_model.inference.predictor import Predictor
 

@@ -34,8 +34,8 @@ from pathlib import Path
 
 from dtwm_data import keys
 from dtwm_data.commands import standalone_main
-
 from dtwm_model.training.build import TrainOptions, build_trainer
+
 from .backbone_args import add_backbone_args
 
 

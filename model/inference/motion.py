@@ -38,7 +38,6 @@ import torch.nn.functional as F
 
 from dtwm_data import keys
 from dtwm_data.config_base import ConfigBase, at_least, check_fields, within
-
 from dtwm_model.checkpoint import MOTION_CONFIG, MOTION_FILE, read_safetensors, save_tensors
 from dtwm_model.network.inputs import frames_to_tensor
 

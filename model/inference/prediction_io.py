@@ -33,8 +33,8 @@ def predict_clip(predictor, store, clip_id: str, out: Path, observed_k: int, col
     ``dtwm_data.frame_size`` spec ("camera" is the clip's own size)."""
     from dtwm_data.clip_window import window_from_clip
     from dtwm_data.contact_sheet import contact_sheet, write_png
-    from dtwm_data.video_io import resize_frames, write_video
     from dtwm_data.pixel_metrics import clip_mse_psnr
+    from dtwm_data.video_io import resize_frames, write_video
 
     from .frames_size import output_hw
 

@@ -32,16 +32,15 @@ import torch
 
 from dtwm_data import keys
 from dtwm_data.frame_size import parse_hw
-
 from dtwm_model import checkpoint as ckpt
 from dtwm_model.assemble import build_network, build_prompt_encoder, load_trained
 from dtwm_model.network.codec import build_codec
+from dtwm_model.network.inputs import InputBuilder, frames_to_tensor, prompt_for_task, resize_video, to_uint8
 from dtwm_model.network.loading import load_trainable_state_dict, trainable_state_dict
-from dtwm_model.network.inputs import (InputBuilder, frames_to_tensor, prompt_for_task,
-                                       resize_video, to_uint8)
 from dtwm_model.network.pipeline_config import DTWMConfig, SamplerConfig
-from .motion import (MotionLayer, camera_forecast, grey as grey_of, hand_masks, has_motion,
-                     layered_frames, measure_grey, phase_shifts)
+
+from .motion import MotionLayer, camera_forecast, hand_masks, has_motion, layered_frames, measure_grey, phase_shifts
+from .motion import grey as grey_of
 from .sampler import DTWMSampler
 
 __all__ = ["Predictor", "Prediction", "prompt_for_task"]

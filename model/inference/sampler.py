@@ -133,8 +133,9 @@ class DTWMSampler:
         # The cache pays only when a later step reuses it: with one step, the cached call plus the
         # cache's own pass cost more than one full forward (measured 653 vs 483 ms, tiny model).
         if self.cfg.use_kv_cache and len(scheduler.timesteps) > 1:
-            caches = [model.encode_observed(inp.model_input(x.to(dtype).repeat(inp.batch_size // x.shape[0], 1, 1, 1, 1)),
-                                            text, self._k(inp), state) for (inp, text), state in zip(calls, states)]
+            caches = [model.encode_observed(
+                inp.model_input(x.to(dtype).repeat(inp.batch_size // x.shape[0], 1, 1, 1, 1)),
+                text, self._k(inp), state) for (inp, text), state in zip(calls, states)]
         timings["cache"] = time.perf_counter() - t0
         t1 = time.perf_counter()
         for i, t in enumerate(scheduler.timesteps, start=1):

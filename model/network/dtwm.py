@@ -112,8 +112,7 @@ from diffusers import WanTransformer3DModel
 from torch import nn
 from torch.utils.checkpoint import checkpoint
 
-from .attention import AttentionPlan, BlockCausalAttnProcessor, BlockCausalContext, \
-    latent_chunk_index
+from .attention import AttentionPlan, BlockCausalAttnProcessor, BlockCausalContext, latent_chunk_index
 from .config import ModelConfig
 from .parameterisation import zero_output_layer
 from .tactile import TactileInputs, TactilePathway, TactileState

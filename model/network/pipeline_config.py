@@ -12,17 +12,15 @@ UMT5 with a word-hash tokenizer, 96 x 128) that trains on two CPU cores.
 from __future__ import annotations
 
 import re
-
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
 from dtwm_data import keys
-from dtwm_data.frame_size import HW_PATTERN
-from dtwm_data.config_base import ConfigBase
-from dtwm_data.config_base import above, at_least, check_fields, within
+from dtwm_data.config_base import ConfigBase, above, at_least, check_fields, within
 from dtwm_data.config_base import check as _check
+from dtwm_data.frame_size import HW_PATTERN
 
 from .config import ModelConfig
 

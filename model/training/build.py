@@ -157,7 +157,6 @@ def training_clip_ids(store, split: str, max_clips: int | None = None) -> list[s
 def load_or_compute_stats(store, ids: list[str], path: Path | None, checkpoint: Path | None):
     """Channel statistics: a checkpoint's, --stats, <clips>/channel_stats.json, else computed."""
     from dtwm_data.channels import ChannelStats, compute_channel_stats
-
     from dtwm_model.checkpoint import STATS_FILE
 
     for candidate in (checkpoint and checkpoint / STATS_FILE, path, Path(store.root) / keys.CHANNEL_STATS_FILE):
@@ -177,7 +176,6 @@ def fit_codec(cfg, store, ids: list[str], checkpoint: Path | None, progress: boo
     from tqdm.auto import tqdm
 
     from dtwm_data.skeleton import Pinhole, render_skeletons
-
     from dtwm_model.checkpoint import read_codec_state
     from dtwm_model.network.codec import build_codec
     from dtwm_model.network.inputs import frames_to_tensor
@@ -222,8 +220,8 @@ def sliding_windows(args: TrainOptions, builder, store, ids: list[str]):
 def build_trainer(args: TrainOptions, cfg=None):
     """A ready ``Trainer`` for the options ``args`` (``dtwm train``, ``train_default``)."""
     import torch
-    from dtwm_data.clips import ClipStore
 
+    from dtwm_data.clips import ClipStore
     from dtwm_model.assemble import build_network, build_prompt_encoder, load_trained
     from dtwm_model.network.inputs import InputBuilder
 

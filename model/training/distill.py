@@ -40,17 +40,24 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from dtwm_model.checkpoint import (DISTILL_STATE_DIR as STATE_DIR, STUDENT_FILE, STUDENT_META, has_student,
-                                   read_safetensors, read_state_file, read_student, save_tensors)
+from dtwm_model.checkpoint import DISTILL_STATE_DIR as STATE_DIR
+from dtwm_model.checkpoint import (
+    STUDENT_FILE,
+    STUDENT_META,
+    has_student,
+    read_safetensors,
+    read_state_file,
+    read_student,
+    save_tensors,
+)
 from dtwm_model.inference.sampler import DTWMSampler, make_scheduler
-from dtwm_model.network.loading import (load_trainable_state_dict, trainable_parameter_groups,
-                                        trainable_state_dict)
+from dtwm_model.network.inputs import ModelInputs
+from dtwm_model.network.loading import load_trainable_state_dict, trainable_parameter_groups, trainable_state_dict
+from dtwm_model.network.parameterisation import predicted_x0
 from dtwm_model.network.pipeline_config import DistillConfig
 
 from .build import training_clip_ids
 from .trainer import TrainerState
-from dtwm_model.network.inputs import ModelInputs
-from dtwm_model.network.parameterisation import predicted_x0
 
 __all__ = ["DistillConfig", "Distiller", "STUDENT_FILE", "STUDENT_META", "has_student",
            "read_student", "resume_mismatch", "student_sigmas", "training_windows"]

@@ -19,8 +19,8 @@ import numpy as np
 import torch
 
 from dtwm_data import keys
-from dtwm_model.network.inputs import frames_to_tensor, to_uint8
 from dtwm_model.inference.predictor import Predictor
+from dtwm_model.network.inputs import frames_to_tensor, to_uint8
 
 __all__ = ["HeldOutCheck", "best_mode", "codec_round_trip", "mean_psnr", "model_resolution_truth"]
 
@@ -49,9 +49,8 @@ class HeldOutCheck:
     @torch.no_grad()
     def __call__(self, cfg, model, codec, text, stats) -> dict:
         """{mode: {psnr, ssim, held_psnr, held_ssim, steps}} means over the clips, plus n."""
-        from dtwm_data.pixel_metrics import ssim_frames
-
         from dtwm_data.clip_window import window_from_clip
+        from dtwm_data.pixel_metrics import ssim_frames
 
 
         was_training = model.training

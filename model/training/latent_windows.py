@@ -39,7 +39,6 @@ import torch
 
 from dtwm_data import keys
 from dtwm_data.skeleton import hand_centroids, latent_reduce
-
 from dtwm_model.network.inputs import ClipEncoding, InputBuilder, frames_to_tensor
 
 __all__ = ["WindowConfig", "PhaseLatents", "EpisodeLatents", "LatentWindows", "episode_segments",

@@ -22,11 +22,16 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from dtwm_model.inference.motion import (
-    SPREAD_UNIT, MotionConfig, MotionLayer, measure_grey, phase_spectra, repair_outliers, shifts_from_spectra,
-)
 from dtwm_model.checkpoint import MOTION_CONFIG
-
+from dtwm_model.inference.motion import (
+    SPREAD_UNIT,
+    MotionConfig,
+    MotionLayer,
+    measure_grey,
+    phase_spectra,
+    repair_outliers,
+    shifts_from_spectra,
+)
 
 MOTION_SEED_OFFSET = 5000
 """A video-free synthetic motion corpus uses seed MOTION_SEED_OFFSET + seed (the default's training

@@ -62,7 +62,8 @@ MOTION_RESERVE_S = 240.0  # the motion layer after training: corpus, hand head, 
 
 
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
-    p = argparse.ArgumentParser(prog="python -m dtwm_model.training.train_default", description=__doc__.split("\n\n")[0])
+    p = argparse.ArgumentParser(prog="python -m dtwm_model.training.train_default",
+                                description=__doc__.split("\n\n")[0])
     p.add_argument("--out", type=Path, required=True, help="checkpoint folder (the package's: model/default)")
     p.add_argument("--steps", type=int, default=DEFAULT_STEPS, help=f"optimizer steps (default {DEFAULT_STEPS})")
     p.add_argument("--episodes", type=int, default=DEFAULT_EPISODES,
@@ -103,6 +104,7 @@ def resume_point(out: Path) -> Path | None:
     """The checkpoint a ``--resume`` continues: of ``out`` and ``out/checkpoints/last``, the one
     with training state and the higher step (None when neither has any)."""
     from dtwm_model.checkpoint import TRAINING_DIR, load_training_state
+
     from .trainer import LAST_CHECKPOINT
 
     best, best_step = None, -1
@@ -134,11 +136,10 @@ def heldout_clips(work: Path, episodes: int, seed: int) -> Path:
 def prepare_clips(work: Path, episodes: int, seed: int, progress: bool) -> Path:
     """Synthetic corpus -> clip cache -> the corpus statistics of every clip, written into the clip
     folder (``channel_stats.json``, the contact table, ``release_predictor_chunk{1,2}.json``)."""
+    from dtwm_data import keys
     from dtwm_data.clips import build_clip_cache
     from dtwm_data.corpus_stats import stats_from_clips
     from dtwm_data.synth import synthesize_corpus
-
-    from dtwm_data import keys
 
     corpus, clips = work / "corpus", work / "clips"
     if (clips / keys.CLIP_MANIFEST).is_file() and (clips / keys.CHANNEL_STATS_FILE).is_file():
@@ -185,6 +186,7 @@ def add_motion_layer(args: argparse.Namespace, work: Path, clips: Path) -> dict:
 
 def train_default(args: argparse.Namespace) -> Path:
     from dtwm_model.checkpoint import TRAINING_DIR
+
     from .build import TrainOptions, build_trainer
 
     temporary = args.work is None
@@ -227,7 +229,8 @@ def train_default(args: argparse.Namespace) -> Path:
             "command": "python -m dtwm_model.training.train_default " + " ".join(sys.argv[1:]),
             "corpus": {"synthetic_episodes": args.episodes, "seed": args.seed, "clips": len(trainer.clip_ids)},
             "steps": state.step, "target_steps": trainer.tc.max_steps, "windows": args.windows,
-            "resumed_from": str(options.resume) if options.resume else None, "batch_size": args.batch_size, "train_seconds": round(state.seconds, 1),
+            "resumed_from": str(options.resume) if options.resume else None, "batch_size": args.batch_size,
+            "train_seconds": round(state.seconds, 1),
             "prepare_seconds": round(prep, 1), "total_seconds": round(time.perf_counter() - start, 1),
             "final_loss": float(sum(state.losses[-50:]) / max(len(state.losses[-50:]), 1)),
             "heldout_check": trainer.last_check,

@@ -51,14 +51,18 @@ import numpy as np
 import torch
 
 from dtwm_data import keys
-
-from dtwm_model.checkpoint import (TRAINING_DIR, TRAINING_LOG_FILE, load_training_state,
-                                   read_trained_parameters, save_checkpoint)
+from dtwm_model.checkpoint import (
+    TRAINING_DIR,
+    TRAINING_LOG_FILE,
+    load_training_state,
+    read_trained_parameters,
+    save_checkpoint,
+)
 from dtwm_model.network.inputs import ClipEncoder, InputBuilder, ModelInputs
+from dtwm_model.network.loading import load_trainable_state_dict, trainable_parameter_groups, trainable_state_dict
 from dtwm_model.network.parameterisation import predicted_x0
 from dtwm_model.network.pipeline_config import DTWMConfig, TrainConfig
-from dtwm_model.network.loading import (load_trainable_state_dict, trainable_parameter_groups,
-                                        trainable_state_dict)
+
 from .heldout import best_mode
 from .train_levers import ADAMW_IMPLEMENTATIONS, THREAD_RECHECK_STEPS, TrainLevers
 

@@ -13,8 +13,8 @@ import yaml
 from dtwm_bags.convert import bag_topic, convert_episode, stamp_ns
 from dtwm_bags.reader import BagError, BagReader, read_bag_episode
 from dtwm_data import keys
-from dtwm_msg_adapters import contract as C
 from dtwm_data.episode import EpisodeError, read_episode
+from dtwm_msg_adapters import contract as C
 from dtwm_msg_adapters.joints import pose_array_to_joints
 
 STORAGES = ("mcap", "sqlite3")
@@ -219,10 +219,9 @@ def _one_frame_bag(folder: Path, left_hw=(21, 21), camera_nanosec: int | None = 
     from rosbags.rosbag2 import Writer
 
     from dtwm_bags.convert import offered_qos, topic_types
-    from dtwm_msg_adapters.types import jazzy_typestore
     from dtwm_msg_adapters.image import array_to_image
     from dtwm_msg_adapters.joints import joints_to_pose_array
-    from dtwm_msg_adapters.types import rosbags_types
+    from dtwm_msg_adapters.types import jazzy_typestore, rosbags_types
 
     store = jazzy_typestore()
     types = rosbags_types(store)
@@ -321,9 +320,9 @@ def test_compressed_camera_png_is_lossless_and_jpeg_is_close(bag_episode, frames
                                                              capsys):
     """``--camera-format png|jpeg``: CompressedImage on /camera/image_raw/compressed (raw
     Image topic absent), image_transport's format string, header stamps = bag times."""
-    from dtwm_ros.cli import main
     from dtwm_msg_adapters.image import compressed_to_rgb
     from dtwm_msg_adapters.types import jazzy_typestore, stamp_to_ns
+    from dtwm_ros.cli import main
 
     store = jazzy_typestore()
     for fmt in ("png", "jpeg"):

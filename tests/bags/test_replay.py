@@ -9,7 +9,13 @@ import pytest
 
 from dtwm_bags.reader import BagReader
 from dtwm_bags.replay import (
-    NS_PER_S, PassClock, ReplayConfig, ReplayError, last_per_topic, playback_duration, schedule,
+    NS_PER_S,
+    PassClock,
+    ReplayConfig,
+    ReplayError,
+    last_per_topic,
+    playback_duration,
+    schedule,
 )
 
 T0 = 1_714_558_500_250_000_000  # an epoch-scale bag start, ns

@@ -11,10 +11,9 @@ import torch
 from torch.nn.attention import SDPBackend, sdpa_kernel
 from torch.utils.flop_counter import FlopCounterMode
 
-from dtwm_data import keys
-
 from benchmarks import flops
 from benchmarks import gpu_check as gc
+from dtwm_data import keys
 
 SMALL = ["--device", "cpu", "--layers", "1", "--heads", "2", "--head-dim", "16", "--ffn-dim", "64",
          "--text-dim", "32", "--text-len", "8", "--vae-dim", "4", "--repeats", "1",

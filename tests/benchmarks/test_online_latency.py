@@ -59,6 +59,7 @@ def test_smoke_a_short_replay_into_the_running_predictor(tmp_path, ros_domain_id
     (r,) = summary["results"]
     assert r["predictions"] >= 1 and r["latency_s"]["n"] >= 1
     assert 0 < r["latency_s"]["p50"] <= r["latency_s"]["max"] < 60
-    assert len(r["latencies_s"]) == r["latency_s"]["n"] and max(r["latencies_s"]) == pytest.approx(r["latency_s"]["max"], abs=1e-4)
+    assert len(r["latencies_s"]) == r["latency_s"]["n"]
+    assert max(r["latencies_s"]) == pytest.approx(r["latency_s"]["max"], abs=1e-4)
     assert r["stages_ms"]["publish"] >= 0 and "step_1" in r["stages_ms"]
     assert "targets:" in capsys.readouterr().out

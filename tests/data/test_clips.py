@@ -10,8 +10,7 @@ import pytest
 from episode_factory import rewrite_npz, write_episode
 
 from dtwm_data import keys
-from dtwm_data.clips import (ClipConfig, ClipError, ClipStore, build_clip_cache, plan_clips,
-                             read_manifest)
+from dtwm_data.clips import ClipConfig, ClipError, ClipStore, build_clip_cache, plan_clips, read_manifest
 from dtwm_data.episode import read_episode
 from dtwm_data.joints import fill_gaps, fill_until
 from dtwm_data.skeleton import Pinhole, hand_centroids, region_positions, render_skeletons

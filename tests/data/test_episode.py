@@ -8,11 +8,10 @@ from datetime import datetime
 
 import numpy as np
 import pytest
-from episode_factory import RED, BLUE, frame_green, raw_to_grid, rewrite_npz, write_episode
+from episode_factory import BLUE, RED, frame_green, raw_to_grid, rewrite_npz, write_episode
 
 from dtwm_data import channels, keys
-from dtwm_data.episode import (Episode, EpisodeError, find_episodes, iter_episodes,
-                               parse_episode_path, read_episode)
+from dtwm_data.episode import Episode, EpisodeError, find_episodes, iter_episodes, parse_episode_path, read_episode
 
 
 def _expect_error(ep, file, *fragments, **kwargs):

@@ -6,8 +6,16 @@ import numpy as np
 import pytest
 
 from dtwm_data import keys
-from dtwm_data.skeleton import (Pinhole, hand_centroids, hand_masks, latent_groups, latent_reduce,
-                                line_style, region_positions, render_skeletons)
+from dtwm_data.skeleton import (
+    Pinhole,
+    hand_centroids,
+    hand_masks,
+    latent_groups,
+    latent_reduce,
+    line_style,
+    region_positions,
+    render_skeletons,
+)
 
 CAM = Pinhole.wilor_default()
 HW = (keys.CACHE_H, keys.CACHE_W)

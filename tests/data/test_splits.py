@@ -8,8 +8,17 @@ from datetime import datetime, timedelta
 import pytest
 
 from dtwm_data import keys
-from dtwm_data.splits import (EpisodeRecord, SplitConfig, TaskTiers, episodes_from_manifest,
-                              find_sessions, load_task_tiers, make_splits, read_split, write_splits)
+from dtwm_data.splits import (
+    EpisodeRecord,
+    SplitConfig,
+    TaskTiers,
+    episodes_from_manifest,
+    find_sessions,
+    load_task_tiers,
+    make_splits,
+    read_split,
+    write_splits,
+)
 
 T0 = datetime(2024, 5, 1, 10, 0, 0)
 

@@ -7,13 +7,12 @@ from types import SimpleNamespace
 
 import numpy as np
 import pytest
+from test_window import ONHAND, T0, P, feed, frame, frame_ids, grid, messages
 
 from dtwm_data import keys
 from dtwm_data.pressure_quality import PressureQuality
 from dtwm_data.window import StreamWindow
 from dtwm_msg_adapters.types import MessageError, stamp_to_ns, stamp_to_sec
-
-from test_window import ONHAND, P, T0, feed, frame, frame_ids, grid, messages
 
 
 def _stamp(sec: int, nanosec: int):

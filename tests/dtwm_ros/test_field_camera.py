@@ -51,9 +51,8 @@ def _camera_info(types, stamp: float):
 
 def _stream(inj, ns: str, stop: threading.Event, compressed: bool) -> None:
     """A best-effort 30 Hz camera (640x480 rgb8, or jpeg) + CameraInfo + side streams."""
-    from rclpy.qos import qos_profile_sensor_data
-
     from geometry_msgs.msg import PoseArray
+    from rclpy.qos import qos_profile_sensor_data
     from sensor_msgs.msg import CameraInfo, CompressedImage, Image
 
     from dtwm_msg_adapters.image import rgb_to_compressed, rgb_to_image

@@ -27,11 +27,11 @@ OP_MESSAGE_DATA = 0x01  # foxglove websocket protocol: server -> client binary o
 
 
 def test_conversions_of_images_markers_and_diagnostics():
-    from dtwm_ros import foxglove_bridge as FB
     from dtwm_msg_adapters.diagnostics import diagnostic_array
     from dtwm_msg_adapters.image import rgb_to_compressed, rgb_to_image
     from dtwm_msg_adapters.overlay import hand_markers
     from dtwm_msg_adapters.types import ros_types
+    from dtwm_ros import foxglove_bridge as FB
 
     types = ros_types()
     rgb = np.zeros((48, 64, 3), np.uint8)

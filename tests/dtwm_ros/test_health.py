@@ -2,11 +2,11 @@
 
 from __future__ import annotations
 
-from dtwm_ros.health import Health, hand_of, is_fault_counter
-from dtwm_ros.status import Reporter, predictor_state
 from dtwm_msg_adapters import contract as C
 from dtwm_msg_adapters.diagnostics import by_task, read_diagnostics
 from dtwm_msg_adapters.types import ros_types
+from dtwm_ros.health import Health, hand_of, is_fault_counter
+from dtwm_ros.status import Reporter, predictor_state
 
 
 class Clock:

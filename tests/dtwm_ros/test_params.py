@@ -6,8 +6,9 @@ from dtwm_ros import params as P
 
 
 def test_defaults_are_valid_and_match_the_yaml():
-    import yaml
     from pathlib import Path
+
+    import yaml
 
     for name, value in P.defaults().items():
         assert P.check(name, value) is None, name

@@ -46,8 +46,7 @@ def test_unknowns_and_flags_are_said_not_printed_as_numbers():
 def _self_evaluation(psnr_skill: float, n: int):
     from dtwm_eval.online_scores import METRICS, Figure, Scored, worse_than_held
     from dtwm_msg_adapters.diagnostics import diagnostic_array, read_diagnostics
-    from dtwm_msg_adapters.self_evaluation import (find_self_evaluation, self_evaluation_status,
-                                                   status_values)
+    from dtwm_msg_adapters.self_evaluation import find_self_evaluation, self_evaluation_status, status_values
 
     summary = {m: Figure(model=1.0, held=1.0, skill=0.5, beat=0.75, n=n) for m in METRICS}
     summary["psnr"] = Figure(model=20.0 + psnr_skill, held=20.0, skill=psnr_skill, beat=0.25, n=n)

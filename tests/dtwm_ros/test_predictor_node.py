@@ -22,12 +22,12 @@ rclpy = pytest.importorskip("rclpy")
 
 from rclpy.executors import MultiThreadedExecutor  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
-
-from dtwm_ros.spin import BackgroundSpin  # noqa: E402
+from waits import resend_until  # noqa: E402
+from waits import wait_for as _wait  # noqa: E402
 
 from dtwm_data import keys  # noqa: E402
-from waits import resend_until, wait_for as _wait  # noqa: E402
 from dtwm_msg_adapters import contract as C  # noqa: E402
+from dtwm_ros.spin import BackgroundSpin  # noqa: E402
 
 FAST_STEPS = 4  # denoising steps in these tests: the wiring, not the sampler, is under test
 

@@ -214,7 +214,6 @@ def test_loop_restarts_and_sigint_exits_cleanly(bag, ros_context, tmp_path):
 
 
 def test_in_process_node_with_qos_override_and_topic_filter(bag, ros_context):
-    from rclpy.executors import SingleThreadedExecutor
 
     from dtwm_ros.replay_node import ReplayNode
 

@@ -5,9 +5,9 @@ from __future__ import annotations
 import threading
 
 import numpy as np
+from waits import wait_for
 
 from dtwm_eval.online import PendingPrediction, SelfEvalConfig
-from waits import wait_for
 
 
 def test_the_self_evaluation_and_spread_modules_need_no_rclpy():

@@ -14,12 +14,11 @@ import pytest
 rclpy = pytest.importorskip("rclpy")
 
 from online_reference import offline_scores  # noqa: E402
+from test_predictor_node import Graph, _replay, synthetic_bag  # noqa: E402
 from waits import wait_for  # noqa: E402
 
 from dtwm_data import keys  # noqa: E402
 from dtwm_msg_adapters import contract as C  # noqa: E402
-
-from test_predictor_node import Graph, _replay, synthetic_bag  # noqa: E402
 
 
 @pytest.fixture(scope="module")

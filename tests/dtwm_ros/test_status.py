@@ -10,16 +10,15 @@ import pytest
 
 from dtwm_data import keys
 from dtwm_data.contact_stats import ReleasePredictor, load_release_predictors
-from dtwm_data.pressure_quality import PressureQuality
 from dtwm_data.observed_window import ObservedWindow
+from dtwm_data.pressure_quality import PressureQuality
 from dtwm_msg_adapters import contract as C
 from dtwm_msg_adapters.diagnostics import by_task, read_diagnostics
 from dtwm_msg_adapters.prediction import RELEASE_UNKNOWN, msg_to_prediction
 from dtwm_msg_adapters.types import as_float64, ros_types
 from dtwm_ros.health import Health
 from dtwm_ros.outputs import build_outputs
-from dtwm_ros.prediction_loop import ModelBundle, PredictionLoop, PredictionResult, LoopOptions
-from dtwm_ros.prediction_loop import contact_records
+from dtwm_ros.prediction_loop import LoopOptions, ModelBundle, PredictionLoop, PredictionResult, contact_records
 from dtwm_ros.status import Reporter
 
 T = keys.OBSERVE_FRAMES

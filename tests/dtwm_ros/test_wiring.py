@@ -6,8 +6,8 @@ from __future__ import annotations
 from types import SimpleNamespace
 
 from dtwm_data import keys
-from dtwm_msg_adapters import contract as C
 from dtwm_data.window import StreamWindow, WindowConfig
+from dtwm_msg_adapters import contract as C
 from dtwm_ros import wiring as W
 from dtwm_ros.health import Health
 from dtwm_ros.predictor_node import PredictorNode

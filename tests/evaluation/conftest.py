@@ -8,11 +8,11 @@ pipeline, never the metric's values.
 from __future__ import annotations
 
 import pytest
+from eval_factory import SPLIT, make_rows
 
 from dtwm_eval.config import HandMetricConfig, ScoreConfig
 from dtwm_eval.lpips_metric import LPIPSMetric
 from dtwm_eval.synthetic import synthetic_pair
-from eval_factory import SPLIT, make_rows
 
 SMALL_HW = (64, 96)
 

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import pytest
+from eval_factory import SPLIT
 
 from dtwm_data import keys
 from dtwm_eval import evaluate
@@ -22,8 +23,6 @@ from dtwm_eval.io import ClipCacheGroundTruth, list_predictions
 from dtwm_eval.scores import ScoreTable, ScoreWriter
 from dtwm_eval.scoring import ClipScorer
 from dtwm_ros.cli import main
-
-from eval_factory import SPLIT
 
 
 @dataclass

@@ -10,10 +10,10 @@ import sys
 
 import numpy as np
 import pytest
+from eval_factory import SPLIT
 
 from dtwm_eval.scores import ScoreTable
 from dtwm_ros.cli import main
-from eval_factory import SPLIT
 
 pytestmark = pytest.mark.slow
 

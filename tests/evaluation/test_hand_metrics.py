@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-
 import numpy as np
 import pytest
 
@@ -105,7 +104,8 @@ def test_hand_iou_alone_is_hand_behaviours():
     cfg = HandMetricConfig(crop_size=48)
     for shift in (0.0, 3.0, 9.0):
         shifted, _, _ = _glove_clip(shift_px=shift)
-        assert hm.hand_iou(shifted, frames, cen, valid, cfg) == hm.hand_behaviour(shifted, frames, cen, valid, cfg)["hand_iou"]
+        behaviour = hm.hand_behaviour(shifted, frames, cen, valid, cfg)
+        assert hm.hand_iou(shifted, frames, cen, valid, cfg) == behaviour["hand_iou"]
     assert np.isnan(hm.hand_iou(frames, frames, cen, np.zeros_like(valid), cfg))
     with pytest.raises(ValueError, match="disagree"):
         hm.hand_iou(frames[:-1], frames, cen, valid, cfg)

@@ -6,11 +6,11 @@ import numpy as np
 import pytest
 from eval_factory import PAPER_RUNS
 
+from dtwm_eval import tables, tables_quality
 from dtwm_eval.report import write_report
 from dtwm_eval.scores import ScoreTable
 from dtwm_eval.table_render import to_latex, to_markdown
 from dtwm_eval.tables import Context, TableSkipped, TableSpec, horizon_values, per_run_table
-from dtwm_eval import tables, tables_quality
 
 
 def test_per_run_table_reproduces_the_paper(score_rows):

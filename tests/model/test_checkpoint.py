@@ -6,9 +6,8 @@ import dataclasses
 
 import pytest
 import torch
-from safetensors.torch import load_file
-
 from pipeline_factory import tiny_pipeline
+from safetensors.torch import load_file
 
 from dtwm_model import checkpoint as ckpt
 from dtwm_model.network.config import LoRAConfig

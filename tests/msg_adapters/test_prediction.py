@@ -34,8 +34,8 @@ def _assert_same(a: pr.PlannerPrediction, b: pr.PlannerPrediction):
     assert a.frame_id == b.frame_id
     for name in ("release_probability", "release_probability_chunk2", "in_contact", "force",
                  "force_trend", "contact_area", "pressure_missing", "joints_missing",
-                 "pressure_quality", "release_model_missing", "contact_known", "frame_offsets_ns", "visible", "centroids", "observed_visible",
-                 "observed_centroids"):
+                 "pressure_quality", "release_model_missing", "contact_known", "frame_offsets_ns", "visible",
+                 "centroids", "observed_visible", "observed_centroids"):
         x, y = getattr(a, name), getattr(b, name)
         assert (x is None) == (y is None), name
         if x is not None:

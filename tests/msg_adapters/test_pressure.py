@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 from dtwm_data import keys
-from dtwm_msg_adapters import contract as C
 from dtwm_data.channels import layout
+from dtwm_msg_adapters import contract as C
 from dtwm_msg_adapters import pressure
 from dtwm_msg_adapters.types import MessageError
 

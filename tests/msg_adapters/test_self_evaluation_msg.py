@@ -5,8 +5,7 @@ import math
 from dtwm_eval.online_scores import METRICS, Scored
 from dtwm_msg_adapters import contract as C
 from dtwm_msg_adapters.diagnostics import diagnostic_array, read_diagnostics
-from dtwm_msg_adapters.self_evaluation import (find_self_evaluation, self_evaluation_status,
-                                               status_values)
+from dtwm_msg_adapters.self_evaluation import find_self_evaluation, self_evaluation_status, status_values
 from dtwm_msg_adapters.types import ros_types
 
 

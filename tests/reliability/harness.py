@@ -20,10 +20,10 @@ from collections import defaultdict
 from pathlib import Path
 
 import numpy as np
+from waits import resend_until, wait_for  # noqa: F401 - re-exported for the tests
 
 from dtwm_data import keys
 from dtwm_msg_adapters import contract as C
-from waits import resend_until, wait_for  # noqa: F401 - re-exported for the tests
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -118,13 +118,11 @@ class Injector:
 
     def __init__(self):
         import rclpy
+        from diagnostic_msgs.msg import DiagnosticArray
         from rclpy.executors import MultiThreadedExecutor
 
-        from dtwm_ros.spin import BackgroundSpin
-
-        from diagnostic_msgs.msg import DiagnosticArray
-
         from dtwm_msg_adapters.types import ros_types
+        from dtwm_ros.spin import BackgroundSpin
 
         self.types = ros_types()
         self.context = rclpy.Context()

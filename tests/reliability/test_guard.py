@@ -16,9 +16,9 @@ import pytest
 
 pytest.importorskip("rclpy")
 
-from dtwm_msg_adapters import contract as C  # noqa: E402
-
 from harness import Injector, NodeProcess, camera_msg, resend_until, wait_for  # noqa: E402
+
+from dtwm_msg_adapters import contract as C  # noqa: E402
 
 NS = "rel_g"
 NODE = f"/{NS}/dtwm_predictor"

@@ -18,8 +18,6 @@ import pytest
 
 pytest.importorskip("rclpy")
 
-from dtwm_msg_adapters import contract as C  # noqa: E402
-
 from harness import (  # noqa: E402
     Injector,
     NodeProcess,
@@ -29,6 +27,8 @@ from harness import (  # noqa: E402
     resend_until,
     wait_for,
 )
+
+from dtwm_msg_adapters import contract as C  # noqa: E402
 
 A, B = "/rel_a/dtwm_predictor", "/rel_b/dtwm_predictor"
 CLEAN_S = 1.5  # clean_period of /rel_b: how long a WARN outlives its last fault

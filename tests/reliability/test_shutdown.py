@@ -18,9 +18,9 @@ import pytest
 
 pytest.importorskip("rclpy")
 
-from dtwm_msg_adapters import contract as C  # noqa: E402
-
 from harness import Injector, NodeProcess, wait_for  # noqa: E402
+
+from dtwm_msg_adapters import contract as C  # noqa: E402
 
 _names = itertools.count()
 

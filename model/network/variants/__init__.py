@@ -16,10 +16,8 @@ rewrites of the data-side variants in ``dtwm_data.tactile_edits``; the registry 
 of names, ``variant_names()``) in :mod:`.registry`. docs/VARIANTS.md compares them.
 """
 
-from .registry import build_tactile_pathway, pathway_class, register_pathway, variant_names
-
 # Importing each module registers its variant; the order is the order of ``variant_names()``.
-from . import dtwm, control, pathway_off, taxel_contact, contact_bit, touchworld, feelworld, \
-    vtwm  # noqa: E402,F401  isort: skip
+from . import contact_bit, control, dtwm, feelworld, pathway_off, taxel_contact, touchworld, vtwm  # noqa: F401
+from .registry import build_tactile_pathway, pathway_class, register_pathway, variant_names
 
 __all__ = ["build_tactile_pathway", "pathway_class", "register_pathway", "variant_names"]

@@ -7,8 +7,14 @@ from typing import TYPE_CHECKING, ClassVar
 import torch
 from torch import nn
 
-from ..tactile import (InjectorBlock, TactileEmbedding, TactilePathway, TactileState,
-                       gaussian_footprint, observed_latent_mask)
+from ..tactile import (
+    InjectorBlock,
+    TactileEmbedding,
+    TactilePathway,
+    TactileState,
+    gaussian_footprint,
+    observed_latent_mask,
+)
 from .registry import register_pathway
 
 if TYPE_CHECKING:  # annotations only: the config imports the variant registry

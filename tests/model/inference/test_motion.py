@@ -10,8 +10,19 @@ import torch
 
 from dtwm_data import keys
 from dtwm_model.inference.motion import (
-    MotionConfig, MotionLayer, blur_frames, camera_forecast, dilate_masks, fill_behind, grey, hand_masks, has_motion,
-    layered_frames, phase_shifts, repair_outliers, shift_frames,
+    MotionConfig,
+    MotionLayer,
+    blur_frames,
+    camera_forecast,
+    dilate_masks,
+    fill_behind,
+    grey,
+    hand_masks,
+    has_motion,
+    layered_frames,
+    phase_shifts,
+    repair_outliers,
+    shift_frames,
 )
 from dtwm_model.training.motion_training import fit_camera, fit_hand_head
 
@@ -185,11 +196,12 @@ def test_hand_head_fit_beats_no_motion_on_held_out_episodes():
 
 
 def test_motion_layer_round_trip_and_a_predictor_that_uses_it(tmp_path):
+    from pipeline_factory import make_sample
+
     from dtwm_data.clip_window import window_from_clip
     from dtwm_data.motion_features import feature_size
     from dtwm_model.checkpoint import bundled_checkpoint
     from dtwm_model.inference.predictor import Predictor
-    from pipeline_factory import make_sample
 
     folder = tmp_path / "ckpt"
     shutil.copytree(bundled_checkpoint(), folder, ignore=shutil.ignore_patterns("motion.*"))

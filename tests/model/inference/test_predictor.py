@@ -4,12 +4,11 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
 from pipeline_factory import make_sample, perturb_model, tiny_pipeline
 
 from dtwm_data import keys
-from dtwm_model import checkpoint as ckpt
 from dtwm_data.clip_window import window_from_clip
+from dtwm_model import checkpoint as ckpt
 from dtwm_model.inference.predictor import Predictor
 
 
@@ -89,13 +88,13 @@ def test_lora_checkpoint_needs_the_backbone(checkpoint_dir, tmp_path):
 @pytest.mark.skipif(not ckpt.is_checkpoint(ckpt.bundled_checkpoint()), reason="bundled default not trained yet")
 def test_bundled_default_loads(tmp_path):
     p = Predictor.from_checkpoint(None, num_inference_steps=2, cache_dir=tmp_path)
-    assert p.predict(window_from_clip(make_sample(0))).frames.shape == (keys.PREDICT_FRAMES, p.cfg.height, p.cfg.width, 3)
+    frames = p.predict(window_from_clip(make_sample(0))).frames
+    assert frames.shape == (keys.PREDICT_FRAMES, p.cfg.height, p.cfg.width, 3)
     assert p.publish_hw == (144, 192)  # what the node publishes it at (frames_size "checkpoint")
 
 
 def test_predict_command_writes_video_and_contact_sheet(checkpoint_dir, tmp_path):
     import cv2
-
     from pipeline_factory import FakeStore
 
     from dtwm_model.inference.prediction_io import predict_clip

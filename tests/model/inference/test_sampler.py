@@ -2,16 +2,14 @@
 
 from __future__ import annotations
 
-
 import pytest
 import torch
-
 from pipeline_factory import make_sample, perturb_model, tiny_pipeline
 
-from dtwm_model.network.inputs import InputBuilder
-from dtwm_model.network.pipeline_config import SamplerConfig
 from dtwm_data.clip_window import window_from_clip
 from dtwm_model.inference.sampler import DTWMSampler
+from dtwm_model.network.inputs import InputBuilder
+from dtwm_model.network.pipeline_config import SamplerConfig
 
 
 @pytest.fixture(scope="module")

@@ -5,8 +5,7 @@ from __future__ import annotations
 import torch
 from diffusers.models.transformers.transformer_wan import WanAttention, WanAttnProcessor
 
-from dtwm_model.network.attention import (AttentionPlan, BlockCausalAttnProcessor, BlockCausalContext,
-                                  latent_chunk_index)
+from dtwm_model.network.attention import AttentionPlan, BlockCausalAttnProcessor, BlockCausalContext, latent_chunk_index
 
 
 def test_chunk_index_layout():

@@ -8,8 +8,7 @@ import json
 import pytest
 
 from dtwm_data import keys
-from dtwm_model.network.config import (LoRAConfig, ModelConfig, TactileConfig, TransformerConfig,
-                               load_model_config)
+from dtwm_model.network.config import LoRAConfig, ModelConfig, TactileConfig, TransformerConfig, load_model_config
 
 
 @pytest.mark.parametrize("name", ["full", "tiny"])

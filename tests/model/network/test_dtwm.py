@@ -3,14 +3,12 @@ properties, the observed K/V cache, equivalence with the diffusers forward."""
 
 from __future__ import annotations
 
-import dataclasses
-
 import copy
+import dataclasses
 
 import pytest
 import torch
 from diffusers import WanTransformer3DModel
-
 from pipeline_factory import model_batch
 
 from dtwm_model.network.config import ModelConfig

@@ -5,12 +5,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import torch
-
 from pipeline_factory import make_sample, tiny_pipeline
 
 from dtwm_data import keys
-from dtwm_model.network.inputs import InputBuilder, frames_to_tensor, inpaint_mask, resize_video, to_uint8
 from dtwm_data.clip_window import window_from_clip
+from dtwm_model.network.inputs import InputBuilder, frames_to_tensor, inpaint_mask, resize_video, to_uint8
 
 
 @pytest.fixture(scope="module")

@@ -11,9 +11,16 @@ from diffusers import WanTransformer3DModel
 from safetensors.torch import save_file
 
 from dtwm_model.network.config import LoRAConfig, ModelConfig
-from dtwm_model.network.loading import (apply_lora, build_model, load_trainable_state_dict,
-                                load_wan_transformer, lora_target_modules, parameter_counts,
-                                trainable_parameter_groups, trainable_state_dict)
+from dtwm_model.network.loading import (
+    apply_lora,
+    build_model,
+    load_trainable_state_dict,
+    load_wan_transformer,
+    lora_target_modules,
+    parameter_counts,
+    trainable_parameter_groups,
+    trainable_state_dict,
+)
 
 CFG = ModelConfig.preset("tiny")
 Z = CFG.latent_channels

@@ -4,14 +4,13 @@ from __future__ import annotations
 
 import numpy as np
 import torch
-
 from pipeline_factory import make_sample, perturb_model, tiny_pipeline
 
 from dtwm_data import keys
-from dtwm_model.network.inputs import frames_to_tensor, to_uint8
-from dtwm_model.network.parameterisation import predicted_x0, velocity
 from dtwm_data.clip_window import window_from_clip
 from dtwm_model.inference.predictor import Predictor
+from dtwm_model.network.inputs import frames_to_tensor, to_uint8
+from dtwm_model.network.parameterisation import predicted_x0, velocity
 
 
 def _held(sample, hw):

@@ -6,8 +6,7 @@ import json
 
 import pytest
 
-from dtwm_model.network.pipeline_config import (CodecConfig, DTWMConfig, SamplerConfig, TextConfig,
-                                        TrainConfig)
+from dtwm_model.network.pipeline_config import CodecConfig, DTWMConfig, SamplerConfig, TextConfig, TrainConfig
 
 
 @pytest.mark.parametrize("name", ["full", "tiny"])
@@ -22,7 +21,8 @@ def test_presets_round_trip(name, tmp_path):
 def test_full_numbers_are_the_papers():
     cfg = DTWMConfig.full()
     assert (cfg.height, cfg.width, cfg.latent_hw, cfg.token_hw) == (384, 512, (24, 32), (12, 16))
-    assert (cfg.codec.z_dim, cfg.codec.spatial_factor, cfg.codec.base_dim, cfg.codec.decoder_base_dim) == (48, 16, 160, 256)
+    codec = cfg.codec
+    assert (codec.z_dim, codec.spatial_factor, codec.base_dim, codec.decoder_base_dim) == (48, 16, 160, 256)
     assert (cfg.text.max_length, cfg.text.dim) == (512, 4096)
     t = cfg.train
     assert (t.learning_rate, t.betas, t.eps, t.weight_decay, t.warmup_steps, t.max_grad_norm) == \

@@ -7,10 +7,8 @@ import math
 import pytest
 import torch
 
-import numpy as np
 from dtwm_model.network.config import TactileConfig
-from dtwm_model.network.tactile import (TactileInputs, embedding_parameter_count, gaussian_footprint,
-                                group_mean)
+from dtwm_model.network.tactile import TactileInputs, embedding_parameter_count, gaussian_footprint, group_mean
 from dtwm_model.network.variants import build_tactile_pathway
 from dtwm_model.network.variants.control import ControlPathway
 from dtwm_model.network.variants.dtwm import FootprintPathway

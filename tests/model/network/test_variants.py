@@ -13,7 +13,6 @@ import dataclasses
 import numpy as np
 import pytest
 import torch
-
 from pipeline_factory import FakeStore, make_sample, model_batch, tiny_pipeline
 
 from dtwm_data import keys
@@ -169,8 +168,8 @@ def test_variant_edits_reach_the_model_inputs(pipe):
 def _variant_pipeline(variant: str, tmp_path):
     """The tiny DTWMConfig with ``variant`` written to JSON and read back the way ``dtwm train
     --config PATH`` does, then the model built from it."""
-    from dtwm_model.training.build import TrainOptions, resolve_config
     from dtwm_model.network.loading import apply_lora, build_model
+    from dtwm_model.training.build import TrainOptions, resolve_config
 
     cfg0, _, codec, text, stats = tiny_pipeline()
     cfg0.model = _model_cfg(variant, cfg0.model)
@@ -187,9 +186,9 @@ def _variant_pipeline(variant: str, tmp_path):
 @pytest.mark.parametrize("variant", ["control", "touchworld", "vtwm", "feelworld", "taxel_contact"])
 def test_variant_config_trains_and_reloads_as_the_same_variant(variant, tmp_path):
     from dtwm_model import checkpoint as ckpt
+    from dtwm_model.inference.predictor import Predictor
     from dtwm_model.network.inputs import InputBuilder
     from dtwm_model.network.loading import trainable_state_dict
-    from dtwm_model.inference.predictor import Predictor
     from dtwm_model.training.trainer import Trainer
 
     cfg, model, codec, text, stats = _variant_pipeline(variant, tmp_path)
@@ -216,8 +215,8 @@ def test_pathway_off_by_config_equals_dtwm_at_lambda_zero(tmp_path):
 
     from pipeline_factory import perturb_model
 
-    from dtwm_model import checkpoint as ckpt
     from dtwm_data.clip_window import window_from_clip
+    from dtwm_model import checkpoint as ckpt
     from dtwm_model.inference.predictor import Predictor
 
     cfg, model, codec, text, stats = tiny_pipeline()
@@ -304,10 +303,9 @@ def test_data_hooks_are_static_and_identity_for_dtwm():
 
 
 def test_train_cli_variant_flag_selects_the_pathway():
-    import argparse
 
-    from dtwm_model.training.build import TrainOptions, resolve_config
     from dtwm_model.commands.train import configure_parser
+    from dtwm_model.training.build import TrainOptions, resolve_config
 
     parser = argparse.ArgumentParser()
     configure_parser(parser)
@@ -339,10 +337,10 @@ def doubled_variant():
 def test_a_registered_variant_validates_trains_saves_and_predicts(doubled_variant, tmp_path):
     """register_pathway end to end: the config accepts the new name, the model builds it, one
     training step moves its parameters, and the saved checkpoint predicts with it."""
-    from dtwm_model.network.inputs import InputBuilder
-    from dtwm_model.inference.predictor import Predictor
-    from dtwm_model.training.trainer import Trainer
     from dtwm_data.clip_window import window_from_clip
+    from dtwm_model.inference.predictor import Predictor
+    from dtwm_model.network.inputs import InputBuilder
+    from dtwm_model.training.trainer import Trainer
 
     assert "test_doubled" in variant_names() and doubled_variant.name == "test_doubled"
     cfg, model, codec, text, stats = _variant_pipeline("test_doubled", tmp_path)

@@ -19,8 +19,8 @@ from pathlib import Path
 
 import torch
 
-from dtwm_model.training.build import TrainOptions, build_trainer
 from dtwm_model.commands import train as train_cmd
+from dtwm_model.training.build import TrainOptions, build_trainer
 
 
 def _flat(tensors) -> torch.Tensor:

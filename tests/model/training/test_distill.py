@@ -6,9 +6,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import torch
-
 from pipeline_factory import make_sample, perturb_model, tiny_pipeline
 
+from dtwm_data.clip_window import window_from_clip
+from dtwm_model.inference.predictor import Predictor
 from dtwm_model.training.distill import (
     STUDENT_FILE,
     STUDENT_META,
@@ -18,8 +19,6 @@ from dtwm_model.training.distill import (
     resume_mismatch,
     student_sigmas,
 )
-from dtwm_data.clip_window import window_from_clip
-from dtwm_model.inference.predictor import Predictor
 
 
 def _predictor(seed=0):

@@ -9,7 +9,6 @@ import json
 import numpy as np
 import pytest
 import torch
-
 from pipeline_factory import make_sample, tiny_pipeline
 
 from dtwm_data import keys

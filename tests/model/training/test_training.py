@@ -9,15 +9,22 @@ from collections import Counter
 import numpy as np
 import pytest
 import torch
-
 from pipeline_factory import FakeStore, make_sample, tiny_pipeline
 
 from dtwm_data import keys
 from dtwm_model.network.inputs import InputBuilder
 from dtwm_model.network.pipeline_config import TrainConfig
-from dtwm_model.training.trainer import (FlowMatchingObjective, Trainer, hand_heatmap, loss_weights, pixel_weights,
-                                 make_lr_scheduler, make_optimizer, sample_observed_k,
-                                 temporal_weights)
+from dtwm_model.training.trainer import (
+    FlowMatchingObjective,
+    Trainer,
+    hand_heatmap,
+    loss_weights,
+    make_lr_scheduler,
+    make_optimizer,
+    pixel_weights,
+    sample_observed_k,
+    temporal_weights,
+)
 
 
 def test_temporal_weights_by_latent_frame():

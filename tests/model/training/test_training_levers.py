@@ -8,7 +8,6 @@ import json
 
 import pytest
 import torch
-
 from pipeline_factory import FakeStore, make_sample, tiny_pipeline
 
 from dtwm_model.network.inputs import InputBuilder
