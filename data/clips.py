@@ -7,7 +7,7 @@ model eats (``keys.CLIP_KEY_*``): pressure (49, 2, 21, 21) float16 with off-hand
 on-hand mask, gap-filled joints and their validity, hand centroids recovered from the skeleton
 rendered at cache resolution, region positions (49, 2, 6, 3), timestamps.
 
-Joint filling is causal where the model observes (issue #25): frames 0..K (``observed_k``) of a
+Joint filling is causal where the model observes: frames 0..K (``observed_k``) of a
 clip are filled exactly as the node fills a window ending at K (``joints.fill_until``, the rule
 of ``joints.fill_observed``), from detections at or before K only, so a clip whose frame K falls
 in a detection gap has no hand at K, as online. The frames after K are ground truth for scoring

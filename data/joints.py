@@ -6,7 +6,7 @@ zero, or has any coordinate with |v| > 1000. Gaps of at most 30 invalid frames b
 frames are filled by linear interpolation in 3D; longer gaps, and gaps at either end of the
 sequence, stay invalid (NaN) so the hand is left undrawn.
 
-Causal filling (issue #25): the node fills a window ending at frame K only from frames at or
+Causal filling: the node fills a window ending at frame K only from frames at or
 before K (:func:`fill_observed`); offline code that stands for such a window uses the same rule
 (:func:`fill_until` for one window, :func:`last_detection` to derive it for every K from one
 whole-stream fill).
@@ -141,7 +141,7 @@ def fill_observed(joints: np.ndarray, detected: np.ndarray, max_gap: int = keys.
     window, ``lag`` >= 1 frames before its first row, which lets a gap at the window's start be
     filled. Nothing after frame K is read, so a gap that reaches K stays invalid (the hand is
     left undrawn until it is detected again). This is the one rule of the node
-    (``ObservedWindow``), the clip cache and the hand head's features (issue #25)."""
+    (``ObservedWindow``), the clip cache and the hand head's features."""
     if anchor is None or max_gap <= 0:
         return fill_gaps(joints, detected, max_gap)
     lag, first = anchor

@@ -1,4 +1,4 @@
-"""What the hand motion head reads, and its training windows (numpy; issue #10).
+"""What the hand motion head reads, and its training windows (numpy).
 
 Per hand and frame K, from streams every window has (the node's ``ObservedWindow``, a clip, an
 episode): the hand's image track (centroid of its rendered skeleton, as the node places a hand)
@@ -7,7 +7,7 @@ wrist, wrist depth), the position at K, which hand; with ``touch`` also the glov
 pressure and contact area per frame, their 4-frame trend and the peak. The target is the track's
 displacement from frame K at each of the next ``horizon`` frames.
 
-Causal filling (issue #25): the training windows see the joints as the node does. An episode is
+Causal filling: the training windows see the joints as the node does. An episode is
 gap-filled once (``joints.fill_gaps``), and the window ending at K treats a frame j <= K as
 valid only when it lies at or before the last detection at or before K
 (``joints.last_detection``), which is exactly ``joints.fill_until``'s (the node's) filling of

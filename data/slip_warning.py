@@ -1,4 +1,4 @@
-"""Slip and release early warning (issue #30): per hand, from the observed window alone,
+"""Slip and release early warning: per hand, from the observed window alone,
 P(slip within 0.5 s / 1.0 s), P(release within 0.5 s / 1.0 s) and the expected time to the
 next let-go. Pure numpy at prediction time; fitting (``dtwm_data.slip_fit``) uses scikit-learn.
 

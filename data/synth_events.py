@@ -1,8 +1,8 @@
 """Event model of the synthetic corpus: when each hand reaches, grasps, holds and lets go, how
 hard it presses, how its fingers close, and the raw glove bytes that result.
 
-Touch decides the future here, at any moment, and the frames cannot show it coming (issue #25;
-``benchmarks/touch_oracle.py`` measures it at windows ending at every K). The force of a holding
+Touch decides the future here, at any moment, and the frames cannot show it coming
+(``benchmarks/touch_oracle.py`` measures it at windows ending at every K). The force of a holding
 hand runs continuously; nothing is tied to a frame grid or to where the clip cache starts its
 clips:
 
@@ -79,7 +79,7 @@ def _check_range(owner: str, name: str, lo, hi) -> None:
 
 
 WORLD_VERSION = 3
-"""Version of the synthetic world's event model (3: continuous force dynamics, issue #25; 2:
+"""Version of the synthetic world's event model (3: continuous force dynamics; 2:
 decisions on the 49-frame clip grid). Written into ``synth_info.json`` and ``EVENTS_FILE``; the
 clip cache redoes an episode whose corpus carries another version."""
 EVENTS_FILE = "synth_events.json"

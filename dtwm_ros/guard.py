@@ -1,7 +1,7 @@
 """One guard around every callback of a node: an exception there is reported, never fatal.
 
 An rclpy executor re-raises what a subscription, timer or service callback raised, and that
-ends ``spin`` and the process (issue #29: one Image with ``header.stamp.nanosec`` = 1.5e9 did).
+ends ``spin`` and the process (one Image with ``header.stamp.nanosec`` = 1.5e9 once did).
 :class:`Guard` wraps each callback where it is registered -- :meth:`Guard.entities` rewraps the
 node's subscriptions, timers and services in place (the executor reads ``entity.callback`` at
 each call), :meth:`Guard.wrap` anything else (parameter and lifecycle callbacks, the frame

@@ -2,7 +2,7 @@
 
 Subscribes to ``dtwm/prediction`` and prints, per prediction, what a planner would act on:
 which hand is in contact, how likely it is to let go and when, and where each hand is
-predicted to be at the end of the prediction, and logs the slip and let-go warning (issue #30)
+predicted to be at the end of the prediction, and logs the slip and let-go warning
 with hysteresis (:class:`SlipWarningMonitor`: "slip likely on the left hand in ~0.3 s", then
 "... cleared"). From ``dtwm/self_evaluation`` it adds how good
 the predictions currently are (the running skill against holding frame K, positive = model

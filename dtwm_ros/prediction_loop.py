@@ -121,7 +121,7 @@ def contact_records(window, release_models: dict, release_errors: dict | None = 
         records.append(HandContact(hand=hand, in_contact=bool(touching), force=force,
                                    force_trend=trend, contact_area=area,
                                    release_probability=p1, release_probability_chunk2=p2))
-    if slip_warning is not None:  # the slip and release warning (issue #30); unknown hands stay NaN
+    if slip_warning is not None:  # the slip and release warning; unknown hands stay NaN
         from dtwm_data.slip_warning import window_warning
 
         warn = window_warning(slip_warning, window.pressure, window.joints, window.joints_valid,

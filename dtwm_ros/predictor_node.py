@@ -349,7 +349,7 @@ def main(args: list[str] | None = None) -> int:
     if "-h" in argv[1:] or "--help" in argv[1:]:
         print(USAGE)
         return 0
-    tune_allocator()  # before any thread: a resident size that holds over hours (issue #29)
+    tune_allocator()  # before any thread: a resident size that holds over hours
     # The lifecycle/parameter services, the inputs, the diagnostics timer and the autostart:
     # one thread each, so a configure that waits for the model never stops the diagnostics.
     return spin_node(argv, PredictorNode, lambda: MultiThreadedExecutor(num_threads=4))

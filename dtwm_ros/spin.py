@@ -7,7 +7,7 @@ Two things a user should never see as a traceback: a node that refuses its start
 (one line naming the parameter, exit status 2), and Ctrl-C, pressed any number of times at any
 point (:class:`Interrupts`): the first press tears the node down (bounded) and exits 0, a later
 one exits 130 at once. No press can reach Python's default handler, whose uncaught
-``KeyboardInterrupt`` ends the process by the signal (-2) with a traceback (issue #29)."""
+``KeyboardInterrupt`` ends the process by the signal (-2) with a traceback."""
 
 from __future__ import annotations
 

@@ -56,7 +56,7 @@ DIAG_KEY_IN_CONTACT = "in_contact"  # 'true' / 'false'
 DIAG_KEY_FORCE = "force"
 DIAG_KEY_FORCE_TREND = "force_trend"
 DIAG_KEY_CONTACT_AREA = "contact_area"
-# Slip and release warning (extension, issue #30; docs/ros-interfaces.md): the same names as
+# Slip and release warning (extension; docs/ros-interfaces.md): the same names as
 # the planner message's ``<hand>/<name>`` channels, ``dtwm_data.slip_warning.OUTPUTS``.
 DIAG_KEY_SLIP_05 = "slip_p_0.5s"  # P(the object slips within 0.5 s of t_K)
 DIAG_KEY_SLIP_10 = "slip_p_1.0s"

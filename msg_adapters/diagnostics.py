@@ -72,7 +72,7 @@ def hand_status(node_fqn: str, contact: HandContact, *, types: MessageTypes,
         C.DIAG_KEY_FORCE: contact.force,
         C.DIAG_KEY_FORCE_TREND: contact.force_trend,
         C.DIAG_KEY_CONTACT_AREA: contact.contact_area,
-        **{key: _known(getattr(contact, name))  # the slip warning, -1 unknown (issue #30)
+        **{key: _known(getattr(contact, name))  # the slip warning, -1 unknown
            for key, name in zip(C.DIAG_WARNING_KEYS, WARNING_FIELDS)},
         **(extra or {}),
     }

@@ -52,7 +52,7 @@ Field by field:
     then written as 0 (never NaN);
   - ``<hand>/release_model_missing``: 1 when the release predictor of chunk 1 or 2 could not be
     loaded with the checkpoint (the hand's diagnostics name the file and the reason), else 0;
-  - the slip and release warning (``dtwm_data.slip_warning``, issue #30), from the observed
+  - the slip and release warning (``dtwm_data.slip_warning``), from the observed
     window: ``<hand>/slip_p_0.5s``, ``<hand>/slip_p_1.0s`` (probability in [0, 1] that the held
     object slips, i.e. moves relative to the hand, within 0.5 s / 1.0 s of ``t_K``),
     ``<hand>/release_p_0.5s``, ``<hand>/release_p_1.0s`` (that the hand lets go, a slip

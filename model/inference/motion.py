@@ -1,7 +1,7 @@
 """The motion layer: where each hand and the camera go next, and the frames that follow from it.
 
-Issue #10 measured why the tiny transformer alone cannot beat "hold frame K": under any
-per-pixel loss a thin finger that may move a few pixels is erased, and most of the held frame's
+Why the tiny transformer alone cannot beat "hold frame K": under any per-pixel loss a thin
+finger that may move a few pixels is erased, and most of the held frame's
 error is the head's sway, which a 96x128 latent model does not resolve. The motion layer adds
 what a shape-preserving forecast needs, in three learned parts:
 
@@ -60,9 +60,9 @@ class MotionConfig(ConfigBase):
     """Older frames, before the observed window, whose shifts a second camera forecast also
     reads when the input carries them (``ObservedWindow.context``: the node keeps them, 49-frame
     clips do not): camera_past + camera_context past shifts. The head's sway is smooth over
-    about 40 frames, so a longer past pins its course (36 measured in
-    docs/results/default_model/motion_dev). Off by default: with it the node's p90 latency on 2
-    CPU cores is 0.71 s instead of 0.57 s (docs/results/default_model/session7; 0: no second map)."""
+    about 40 frames, so a longer past pins its course (36 measured on the development clips).
+    Off by default: with it the node's p90 latency on 2 CPU cores is 0.71 s instead of 0.57 s
+    (0: no second map)."""
     camera_measure_rows: int = 240
     """Rows of the grey frames the global shifts are measured on, in training and at prediction
     alike (smaller frames as they are): at the model's 96 rows a sway of a pixel or two is near
@@ -98,7 +98,7 @@ class MotionConfig(ConfigBase):
     so a move the head is unsure of shrinks toward the held hand: a hand pasted at a wrong place
     costs pixels twice, where it is and where it was (0: every move as predicted; needs
     ``spread``). At 1 the gain is the move's signal-to-noise ratio over itself plus one (the
-    Wiener gain); chosen on the development clips (docs/results/default_model/motion_dev)."""
+    Wiener gain); chosen on the development clips."""
 
     def __post_init__(self):
         check_fields(self, {

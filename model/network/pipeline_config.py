@@ -295,7 +295,7 @@ class SamplerConfig(ConfigBase):
     "checkpoint"): frame K at that size plus the upsampled change and motion. None: the model
     resolution. The tiny preset's 144x192 is the largest size whose online latency p90 stays
     under 0.6 s on 2 cores, and the smallest at which online SSIM beats the held frame on
-    every seed measured (``docs/results/default_model/session8``, ``session9``)."""
+    every seed measured (``benchmarks/online_vs_trivial.py``)."""
 
     def __post_init__(self):
         w = "SamplerConfig"

@@ -6,7 +6,7 @@ encoded once per encoder and stored under ``<cache_dir>/<encoder id>/<sha256(pro
 the encoder itself is loaded lazily, only when a prompt is missing from the cache, so a
 deployment whose prompts are all cached never loads the 11 GB umt5-xxl at all.
 
-Bounds (issue #14): the in-memory cache is an LRU of ``memory_entries`` prompts; the disk
+Bounds: the in-memory cache is an LRU of ``memory_entries`` prompts; the disk
 cache is capped at ``disk_bytes`` over the whole cache folder, least recently used file
 evicted first (a disk hit refreshes the file's mtime); a prompt longer than
 ``MAX_PROMPT_CHARS`` (the task cap ``keys.MAX_TASK_CHARS`` plus the instruction template) is

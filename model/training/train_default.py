@@ -1,7 +1,7 @@
 """Train the bundled default model (``dtwm_model/default/``): tiny DTWM on a synthetic corpus, CPU.
 
     python -m dtwm_model.training.train_default --out model/default            # <= 28 minutes on 2 cores
-    python -m dtwm_model.training.train_default --out /tmp/smoke --steps 50 --episodes 4   # smoke run
+    python -m dtwm_model.training.train_default --out runs/smoke --steps 50 --episodes 4   # smoke run
 
 A long run in sessions (the normal way to train the default past the 28-minute budget): give a
 persistent ``--work`` and a budget per session, then ``--resume`` with the same options::

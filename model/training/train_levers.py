@@ -1,7 +1,6 @@
 """Speed settings of the training loop on CPU (``TrainLevers``): the AdamW and EMA implementations
 and the intra-op thread count. None changes what a step computes beyond float rounding;
-``benchmarks/train_throughput.py`` measures each against today's loop
-(``docs/results/train_throughput/``).
+``benchmarks/train_throughput.py`` measures each against the default loop.
 """
 
 from __future__ import annotations
@@ -31,8 +30,8 @@ class TrainLevers:
     busy_threads: int | None = None
     """Intra-op threads while the machine is oversubscribed (1-minute load average >= CPUs),
     rechecked every ``THREAD_RECHECK_STEPS`` steps: torch's OpenMP threads spin-wait for each
-    other, so on cores other processes already fill two threads lose to one (measured:
-    ``docs/results/train_throughput/``). None: never switch."""
+    other, so on cores other processes already fill two threads lose to one
+    (``benchmarks/train_throughput.py``). None: never switch."""
     interop_threads: int | None = None
     """``torch.set_num_interop_threads`` (None: leave it; settable once per process)."""
 

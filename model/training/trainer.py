@@ -17,8 +17,8 @@ location of that latent frame (the tiny preset sets that hand weight to 0, see
 ``DTWMConfig.tiny``). The loss is the weighted mean sum(w (v - v_hat)^2) / (z sum(w)),
 so the reweighting moves emphasis without changing the loss scale with K. ``TrainConfig.loss =
 'pixel_l1'`` (PCA codec, x0 models) scores the decoded pixels with absolute error instead, and
-``TrainConfig.mean_sigma_share`` puts a share of the draws at sigma 1 (pilots of both:
-docs/results/default_model/pilots_session4/).
+``TrainConfig.mean_sigma_share`` puts a share of the draws at sigma 1 (both measured as
+pilots against the MSE default; neither is the preset's).
 
 Loop: AdamW (3e-5, betas (0.9, 0.999), eps 1e-8, wd 0.01) over the trainable groups only,
 100-step linear warmup then constant, global-norm clip 1.0, bf16 autocast and gradient
