@@ -15,7 +15,8 @@
     # num_inference_steps: 30
     # guidance_scale: 6.0
     # footprint_sigma: 3.0      # token cells; the paper trains at 1.8 and evaluates at 3.0
-    # tactile_scale: 1.0        # the paper's lambda; 0 disables the tactile pathway
+    # tactile_scale: 1.0        # the paper's lambda; 0: no touch anywhere (pathway off, vision-only hand head)
+    # world_model: full         # full, motion (motion forecast alone, no transformer) or held (frame K)
     observe_frames: 13
     predict_frames: 36
     sync_tolerance: 0.0         # s; 0 = half the observed frame period

@@ -62,8 +62,14 @@ PARAMS: tuple[ParamSpec, ...] = (
               "classifier-free guidance scale (1 = no guidance)", 0.0, 50.0),
     ParamSpec("footprint_sigma", 3.0, "Gaussian footprint width in token cells (paper: 3.0 at "
               "inference, 1.8 in training)", 0.05, 100.0),
-    ParamSpec("tactile_scale", 1.0, "the paper's lambda; 0 disables the tactile pathway exactly",
-              0.0, 100.0),
+    ParamSpec("tactile_scale", 1.0, "the paper's lambda; 0 means no touch anywhere in the "
+              "prediction: the tactile pathway off exactly, and the motion layer's hand head its "
+              "vision-only twin (refused when the checkpoint has none)", 0.0, 100.0),
+    ParamSpec("world_model", "full", "which parts of the world model predict: full (the "
+              "transformer on top of the motion forecast, or the checkpoint's own composition), "
+              "motion (the motion layer's forecast alone: no transformer, far cheaper) or held "
+              "(frame K repeated, the trivial forecast); the self-evaluation reports which ran",
+              choices=("full", "motion", "held")),
     ParamSpec("observe_frames", keys.OBSERVE_FRAMES, "observed frames per window (K + 1; the "
               "model is deployed at 13)", keys.OBSERVE_FRAMES, keys.OBSERVE_FRAMES, read_only=True),
     ParamSpec("predict_frames", keys.PREDICT_FRAMES, "predicted frames published per prediction "
@@ -176,7 +182,9 @@ def help_text() -> str:
     return "\n".join(lines)
 
 
-SAMPLER_PARAMS = ("num_inference_steps", "guidance_scale", "footprint_sigma", "tactile_scale")
+SAMPLER_PARAMS = ("num_inference_steps", "guidance_scale", "footprint_sigma", "tactile_scale", "world_model")
+"""Parameters passed to ``Predictor.configure`` (a change re-configures the predictor and cancels a
+running prediction)."""
 
 
 def predictor_settings(cfg: dict[str, Any]) -> dict[str, Any]:

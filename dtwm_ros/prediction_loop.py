@@ -87,6 +87,8 @@ class PredictionResult:
     """``ModelBundle.release_errors``: chunks whose release probability is unknown, and why."""
     samples: np.ndarray | None = None
     """(S, N, H, W, 3) uint8 every sample when ``num_samples`` S > 1 (``frames`` = the first)."""
+    world_model: str = "full"
+    """Which parts of the world model predicted (``Prediction.world_model``)."""
 
 
 def contact_records(window, release_models: dict, release_errors: dict | None = None,
@@ -347,7 +349,8 @@ class PredictionLoop:
                                       contacts=contacts, contact_problems=problems,
                                       timings=timings, t_ready=t_ready,
                                       release_errors=dict(bundle.release_errors),
-                                      samples=_samples(prediction, options.predict_frames))
+                                      samples=_samples(prediction, options.predict_frames),
+                                      world_model=getattr(prediction, "world_model", "full"))
             self.last_timings = result.timings
             self.on_result(result)
             self.predictions += 1

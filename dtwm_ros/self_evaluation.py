@@ -39,8 +39,10 @@ def held_frame(frame_k: np.ndarray, hw: tuple[int, int]) -> np.ndarray:
 
 def pending_from(result, stamps_ns: np.ndarray, extra: dict[str, float]) -> PendingPrediction:
     """The record of a published prediction (``PredictionResult``), frame K kept at camera
-    resolution until the worker reduces it."""
+    resolution until the worker reduces it; its ``extra`` also names the world model that
+    predicted (``world_model``: full, motion or held), reported as ``last/world_model``."""
     w = result.window
+    extra = {**extra, "world_model": getattr(result, "world_model", "full")}
     return PendingPrediction(t_k=float(w.t_K), stamps_ns=np.asarray(stamps_ns, np.int64),
                              frames=result.frames, held=np.asarray(w.frames[-1]),
                              start_joints=np.asarray(w.joints[-1]),

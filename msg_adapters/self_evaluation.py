@@ -11,6 +11,8 @@ against the camera frames that followed them (``dtwm_eval.online``). It goes int
   scored prediction, the held frame K, and their difference, **positive = model better**
   (``model - held``; ``held - model`` for ``hand_track_px``, an error in pixels at 320 x 432);
   ``last/spread/pixel``, ``last/spread/<hand>/position_px`` when the node draws several samples;
+  ``last/world_model``: which parts of the world model made that prediction (``full``,
+  ``motion`` or ``held``: the node's ``world_model`` parameter when it ran);
 - ``recent/model/<m>``, ``recent/held/<m>``, ``recent/skill/<m>``, ``recent/beat/<m>`` (share
   of predictions where the model beat the held frame, a tie is no win), ``recent/n/<m>``:
   over the predictions of the last ``window_s`` seconds of stamp time;
@@ -98,6 +100,13 @@ class SelfEvaluationReading:
     def count(self, key: str) -> int:
         value = self._number(key)
         return 0 if math.isnan(value) else int(value)
+
+    @property
+    def world_model(self) -> str:
+        """Which world model made the newest scored prediction ('' before the first, or from a
+        node that does not report it)."""
+        value = self.status.values.get("last/world_model", "")
+        return "" if value == "nan" else value
 
     @property
     def t_k(self) -> float:

@@ -54,7 +54,11 @@ def configure_parser(p: argparse.ArgumentParser) -> None:
     p.add_argument("--seed", type=int, default=0, help="base noise seed; per-clip seeds derive from it")
     p.add_argument("--set", dest="settings", type=_setting, action="append", default=[], metavar="KEY=VALUE",
                    help="sampler setting for the predictor (num_inference_steps, guidance_scale, "
-                        "footprint_sigma, tactile_scale (0 = pathway disabled), ...); repeatable")
+                        "footprint_sigma, tactile_scale (0 = no touch anywhere), ...); repeatable")
+    p.add_argument("--world-model", choices=("full", "motion", "held"), default="full",
+                   help="which parts of the checkpoint predict: full (default), motion (the motion layer's "
+                        "forecast alone, no transformer) or held (frame K); the node's world_model "
+                        "parameter. Rows of another than full are named <model>_<world model> by default")
     add_backbone_args(p)
     p.add_argument("--prompt-cache", type=Path, default=None, help="prompt-embedding cache folder of the text encoder")
     p.add_argument("--device", default=None, help="torch device (default: accelerate's device for this process)")
@@ -76,7 +80,7 @@ def _load_predictor(args, device):
         raise SystemExit(f"error: dtwm eval needs dtwm_model.inference.predictor ({e})")
     path = None if args.checkpoint == "default" else Path(args.checkpoint)
     return Predictor.from_checkpoint(path, device, **backbone_paths(args), cache_dir=args.prompt_cache,
-                                     **dict(args.settings))
+                                     **{"world_model": args.world_model, **dict(args.settings)})
 
 
 def run(args) -> int:
@@ -93,6 +97,8 @@ def run(args) -> int:
     ids = source.clip_ids(args.split)[: args.limit]
     model = args.model or args.baseline or (
         Path(args.checkpoint).resolve().name if args.checkpoint != "default" else "default")
+    if not (args.model or args.baseline) and args.world_model != "full":
+        model = f"{model}_{args.world_model}"  # rows of each world model apart in one scores.csv
     try:
         job = EvalJob(model=model, run=args.run, split=args.split, seed=args.seed,
                       save_dir=args.out / "predictions" if args.save_predictions else None,
@@ -123,7 +129,8 @@ def run(args) -> int:
             write_config(args.out / "scores.config.json", scorer,
                          {"checkpoint": args.checkpoint, "baseline": args.baseline, "clips": str(args.clips),
                           "split": args.split, "model": model, "run": args.run, "seed": args.seed,
-                          "frames_size": args.frames_size, "settings": dict(args.settings)})
+                          "frames_size": args.frames_size, "settings": dict(args.settings),
+                          "world_model": None if args.baseline else args.world_model})
         print_summary(rows, failed, merged)
     if state.num_processes > 1:
         # every rank leaves together and closes the group: a rank that exited while gloo's

@@ -10,8 +10,8 @@ predicted frames, lossless: ``frames`` uint8 (36, H, W, 3) RGB and ``frame_index
 size of the predicted frames, ``--frames-size``: by default the checkpoint's, as the node publishes),
 ``contact_sheet.png`` (rows observed | predicted | ground truth, each frame with both hands'
 pressure grids beside it) and ``prediction.json`` (prompt, timings, MSE / PSNR against the
-ground truth at that size; ``dtwm_model.inference.prediction_io``). Without ``--checkpoint``
-the bundled default is used.
+ground truth at that size, and the world model that predicted; ``dtwm_model.inference.prediction_io``).
+Without ``--checkpoint`` the bundled default is used; ``--world-model`` picks its parts.
 """
 
 from __future__ import annotations
@@ -38,7 +38,11 @@ def configure_parser(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--guidance", type=float, default=None, help="guidance scale (default: the checkpoint's)")
     parser.add_argument("--footprint-sigma", type=float, default=None,
                         help="footprint width (default: the checkpoint's)")
-    parser.add_argument("--tactile-scale", type=float, default=None, help="lambda; 0 disables the pathway")
+    parser.add_argument("--tactile-scale", type=float, default=None,
+                        help="lambda; 0: no touch anywhere (pathway off, the motion layer's vision-only twin)")
+    parser.add_argument("--world-model", choices=("full", "motion", "held"), default=None,
+                        help="which parts predict: full (default), motion (the motion forecast alone, no "
+                             "transformer) or held (frame K repeated); the node's world_model parameter")
     parser.add_argument("--seed", type=int, default=None, help="noise seed")
     parser.add_argument("--device", default="cpu", help="cpu | cuda | cuda:N")
     add_backbone_args(parser)
@@ -69,7 +73,7 @@ def run(args: argparse.Namespace) -> int:
 
     overrides = {k: v for k, v in {"num_inference_steps": args.steps, "guidance_scale": args.guidance,
                                    "footprint_sigma": args.footprint_sigma, "tactile_scale": args.tactile_scale,
-                                   "seed": args.seed}.items() if v is not None}
+                                   "seed": args.seed, "world_model": args.world_model}.items() if v is not None}
     try:
         frames_hw(args.frames_size, (1, 1))  # a bad spec fails before the model loads
         store = ClipStore(args.clips)

@@ -38,8 +38,15 @@ import torch.nn.functional as F
 
 from dtwm_data import keys
 from dtwm_data.config_base import ConfigBase, at_least, check_fields, within
-from dtwm_model.checkpoint import MOTION_CONFIG, MOTION_FILE, read_safetensors, save_tensors
+from dtwm_model.checkpoint import MOTION_CONFIG, MOTION_FILE, VISION_CONFIG, VISION_FILE, read_safetensors, save_tensors
 from dtwm_model.network.inputs import frames_to_tensor
+
+# VISION_CONFIG / VISION_FILE: the vision-only twin of a checkpoint's motion layer (its hand head
+# reads no glove), what ``tactile_scale=0`` predicts with, so no touch enters the prediction anywhere.
+
+
+FILLS = ("frame_k", "inpaint")
+"""``MotionConfig.fill_unseen``: how the never-uncovered pixels behind a moved hand are filled."""
 
 
 @dataclass
@@ -89,6 +96,17 @@ class MotionConfig(ConfigBase):
     model_blend: float = 0.5
     """Share of the transformer's frames in the output away from the hands (0: the layered frames
     only)."""
+    fill_unseen: str = "inpaint"
+    """What fills the pixels behind a hand that no earlier frame showed uncovered: 'inpaint'
+    fills them from the surrounding background (OpenCV's Telea inpainting, ``inpaint_radius``):
+    no ghost hand; 'frame_k' keeps frame K there, so a moved hand also stays, faintly doubled,
+    where it was (a hedge the hand metrics reward, model audit 2026-12-23; what every layer
+    written before the field reads as). Measured with the bundled layer on 19 held-out clips
+    (docs/results/anchored_pilot/fill_summary.json), inpaint - frame_k: PSNR +0.11 [+0.03,
+    +0.20] dB, MSE -18.7 [-31.8, -7.0], SSIM +0.0008 [0, +0.0016], but hand IoU -0.023 [-0.040,
+    -0.008] and area ratio 0.90 -> 0.82: the ghost's pixels counted as hand."""
+    inpaint_radius: float = 0.0125
+    """Neighbourhood of the 'inpaint' fill, as a share of the frame height (4 px at 320 rows)."""
     spread: bool = True
     """Whether the hand head also predicts how far off its displacement may be: a second MLP,
     fitted after the mean by Gaussian likelihood of the mean's errors, gives the expected squared
@@ -112,6 +130,8 @@ class MotionConfig(ConfigBase):
             **within(self, 0, 255, "hand_max_luma", closed="neither"),
             **within(self, 0, 0.5, "guard"), **at_least(self, 0, "camera_blur"),
             **within(self, 0, 1, "model_blend"),
+            "fill_unseen": (self.fill_unseen in FILLS, f"must be one of {FILLS}"),
+            **within(self, 0, 0.5, "inpaint_radius", closed="right"),
             "confidence_gate": (self.confidence_gate >= 0.0 and (self.spread or not self.confidence_gate),
                                 "must be >= 0, and 0 unless spread is true"),
         })
@@ -333,8 +353,10 @@ def hand_masks(frame: torch.Tensor, centroids, valid, cfg: MotionConfig) -> list
 
 def fill_behind(video: torch.Tensor, k: int, hole: torch.Tensor, cfg: MotionConfig) -> torch.Tensor:
     """Frame K with the ``hole`` pixels taken from the latest earlier frame where they were not
-    dark (the background a hand uncovers). Pixels never seen uncovered keep frame K, so a moved
-    hand also stays, faintly doubled, where it was: a hedge the hand metrics reward. Filling
+    dark (the background a hand uncovers). Pixels never seen uncovered are inpainted from the
+    surrounding background with ``cfg.fill_unseen = 'inpaint'`` (``inpaint_unseen``); with
+    'frame_k' they keep frame K, so a moved hand also stays, faintly doubled, where it was: a
+    hedge the hand metrics reward. Filling
     them with the surrounding background instead (normalised convolution) measured on the
     development clips (seed 1, 24): PSNR +0.55 vs +0.36 dB over the held frame, both intervals
     across 0, but hand IoU +0.038 [-0.026, +0.098] vs +0.078 [+0.033, +0.125] and hand position
@@ -347,7 +369,19 @@ def fill_behind(video: torch.Tensor, k: int, hole: torch.Tensor, cfg: MotionConf
         ok = todo & ~_dark(video[:, j], cfg)
         base[:, ok] = video[:, j][:, ok]
         todo &= ~ok
+    if cfg.fill_unseen == "inpaint" and bool(todo.any()):
+        base = inpaint_unseen(base, todo, max(1.0, cfg.inpaint_radius * base.shape[1]))
     return base
+
+
+def inpaint_unseen(frame: torch.Tensor, hole: torch.Tensor, radius: float) -> torch.Tensor:
+    """(3, H, W) in [-1, 1] with the ``hole`` (H, W) bool pixels filled from their surroundings
+    (OpenCV's Telea inpainting, ``radius`` px); the other pixels are returned unchanged."""
+    rgb = frame.permute(1, 2, 0).add(1.0).mul(127.5).round().clamp(0, 255).to(torch.uint8).cpu().numpy()
+    mask = hole.cpu().numpy().astype(np.uint8)
+    filled = cv2.inpaint(np.ascontiguousarray(rgb), mask, float(radius), cv2.INPAINT_TELEA)
+    fill = torch.from_numpy(filled).to(frame.device).permute(2, 0, 1).float().div(127.5).sub(1.0)
+    return torch.where(hole[None], fill.to(frame.dtype), frame)
 
 
 def shift_frames(frame: torch.Tensor, shifts: torch.Tensor) -> torch.Tensor:
@@ -454,31 +488,41 @@ class MotionLayer(torch.nn.Module):
         self.hands = HandMotionHead(self.num_features, cfg)
         self.camera = CameraMotion(cfg)
 
-    def save(self, folder: str | Path, meta: dict | None = None) -> None:
+    def save(self, folder: str | Path, meta: dict | None = None, twin: bool = False) -> None:
+        """Into ``folder`` (``twin``: as the vision-only twin's files)."""
         folder = Path(folder)
+        config, weights = (VISION_CONFIG, VISION_FILE) if twin else (MOTION_CONFIG, MOTION_FILE)
         doc = {"config": self.cfg.to_dict(), "num_features": self.num_features, **(meta or {})}
-        (folder / MOTION_CONFIG).write_text(json.dumps(doc, indent=2) + "\n")
-        save_tensors(self.state_dict(), folder / MOTION_FILE)
+        (folder / config).write_text(json.dumps(doc, indent=2) + "\n")
+        save_tensors(self.state_dict(), folder / weights)
 
     @classmethod
-    def load(cls, folder: str | Path) -> "MotionLayer":
+    def load(cls, folder: str | Path, twin: bool = False) -> "MotionLayer":
+        """The layer in ``folder`` (``twin``: its vision-only twin, which must read no glove)."""
         folder = Path(folder)
-        path = folder / MOTION_CONFIG
+        config, weights = (VISION_CONFIG, VISION_FILE) if twin else (MOTION_CONFIG, MOTION_FILE)
+        path = folder / config
         try:
             doc = json.loads(path.read_text())
             # a layer written before the spread head (or the long camera map) has none
             legacy = {"spread": False, "confidence_gate": 0.0, "camera_context": 0, "camera_measure_rows": 0,
-                      "camera_repair": 0.0}
+                      "camera_repair": 0.0, "fill_unseen": "frame_k"}
             layer = cls(MotionConfig.from_dict({**legacy, **doc["config"]}), int(doc["num_features"]))
         except (OSError, ValueError, KeyError, TypeError) as exc:
             raise ValueError(f"{path}: unreadable motion layer config ({exc})") from exc
-        state = read_safetensors(folder / MOTION_FILE)
+        if twin and layer.cfg.touch:
+            raise ValueError(f"{path}: the vision-only twin reads the glove (config touch true)")
+        state = read_safetensors(folder / weights)
         try:
             layer.load_state_dict(state)
         except RuntimeError as exc:
-            raise ValueError(f"{folder / MOTION_FILE}: does not match {path} ({exc})") from exc
+            raise ValueError(f"{folder / weights}: does not match {path} ({exc})") from exc
         return layer.eval().requires_grad_(False)
 
 
 def has_motion(folder: str | Path) -> bool:
     return (Path(folder) / MOTION_FILE).is_file() and (Path(folder) / MOTION_CONFIG).is_file()
+
+
+def has_vision_twin(folder: str | Path) -> bool:
+    return (Path(folder) / VISION_FILE).is_file() and (Path(folder) / VISION_CONFIG).is_file()

@@ -17,7 +17,16 @@ student, ``student.safetensors``, ``dtwm_model.training.distill``; guidance is f
 it runs one branch whatever ``guidance_scale`` says), and ``motion``: whether the checkpoint's
 motion layer (``motion.safetensors``, ``dtwm_model.inference.motion``: hands and camera moved as wholes,
 the transformer's frames blended in away from the hands) shapes the output (default: when the
-checkpoint has one).
+checkpoint has one), and ``world_model``: which parts of the world model predict
+(``WORLD_MODELS``): ``full`` (default), ``motion`` (the motion layer's forecast alone, no
+transformer: no text, no sampler, far cheaper) or ``held`` (frame K repeated, the trivial
+forecast). ``tactile_scale=0`` means no touch anywhere: the pathway is off and the motion layer's
+hand head is its vision-only twin (``motion_vision.safetensors``; refused when the checkpoint
+has none).
+
+A checkpoint whose ``ModelConfig.anchor`` is ``motion`` predicts on top of the motion forecast
+(``dtwm_model.inference.anchoring``): its reference latents encode the composite, and the output is
+composite + dec(x0) - dec(reference) at the output size, with no guard around the hands.
 """
 
 from __future__ import annotations
@@ -39,15 +48,16 @@ from dtwm_model.network.inputs import InputBuilder, frames_to_tensor, prompt_for
 from dtwm_model.network.loading import load_trainable_state_dict, trainable_state_dict
 from dtwm_model.network.pipeline_config import DTWMConfig, SamplerConfig
 
-from .motion import MotionLayer, camera_forecast, hand_masks, has_motion, layered_frames, measure_grey, phase_shifts
-from .motion import grey as grey_of
+from .motion import MotionLayer, has_motion, has_vision_twin
 from .sampler import DTWMSampler
 
 __all__ = ["Predictor", "Prediction", "prompt_for_task"]
 
 _OVERRIDES = ({f.name for f in dataclasses.fields(SamplerConfig)} - {"negative_prompt", "shift", "observed_k"}
-              | {"weights", "motion"})
+              | {"weights", "motion", "world_model"})
 WEIGHTS = ("teacher", "student")
+WORLD_MODELS = ("full", "motion", "held")
+"""``Predictor.world_model``: the whole model, the motion forecast alone, or frame K held."""
 
 
 @dataclass
@@ -67,6 +77,8 @@ class Prediction:
     samples: np.ndarray | None = None
     """(S, 36, H, W, 3) uint8 every sample of ``predict(num_samples=S)`` (``frames`` is the
     first); None for one sample."""
+    world_model: str = "full"
+    """Which parts predicted (``WORLD_MODELS``)."""
 
 
 def _sync(device: torch.device) -> None:
@@ -89,7 +101,12 @@ class Predictor:
         self.student_meta: dict | None = None
         self.motion_layer = None
         """The checkpoint's motion layer (``dtwm_model.inference.motion.MotionLayer``) or None."""
+        self.vision_layer = None
+        """Its vision-only twin (the hand head without the glove), used at tactile_scale 0."""
         self.use_motion = False
+        self.world_model = "full"
+        self.anchor = cfg.model.anchor if self.builder.anchored else "held"
+        """'motion': the transformer predicts on top of the motion composite (``ModelConfig.anchor``)."""
         self.sampler = self._make_sampler()
         self.apply_sampler_settings()
 
@@ -138,7 +155,34 @@ class Predictor:
     def context_frames(self) -> int:
         """Camera frames before the observed window that the motion layer's camera forecast
         reads when a window carries them (``ObservedWindow.context``; 0: none wanted)."""
-        return self.motion_layer.cfg.camera_context if self.use_motion else 0
+        wanted = self.use_motion or self.world_model == "motion"
+        return self.motion_layer.cfg.camera_context if wanted and self.motion_layer is not None else 0
+
+    @property
+    def touchless(self) -> bool:
+        """tactile_scale 0: no touch anywhere in the prediction."""
+        return float(self.model.tactile.scale) == 0.0
+
+    @property
+    def active_motion_layer(self):
+        """The motion layer predicting now: the vision-only twin at tactile_scale 0."""
+        return self.vision_layer if self.touchless else self.motion_layer
+
+    def _check_motion_parts(self) -> None:
+        """Refuse a setting the checkpoint cannot serve, naming what is missing."""
+        if self.anchor == "motion" and self.motion_layer is None:
+            raise ValueError("this checkpoint's transformer is anchored on the motion forecast "
+                             "(model.anchor 'motion') but it has no motion layer (motion.safetensors)")
+        needs = self.world_model == "motion" or self.anchor == "motion" or \
+            (self.use_motion and self.world_model == "full")
+        if needs and self.motion_layer is None:
+            raise ValueError("world_model='motion': this checkpoint has no motion layer "
+                             "(motion.safetensors; make one with `dtwm train-motion`)")
+        if needs and self.touchless and self.world_model != "held" and self.vision_layer is None:
+            raise ValueError("tactile_scale=0 means no touch anywhere, but this checkpoint's motion "
+                             "layer has no vision-only twin (motion_vision.safetensors; fit one with "
+                             "`dtwm train-motion --vision-twin`), so its hand head would still read the "
+                             "glove: refused")
 
     @property
     def publish_hw(self) -> tuple[int, int] | None:
@@ -155,15 +199,31 @@ class Predictor:
             raise TypeError(f"unknown predictor setting(s) {unknown}; choose from {sorted(_OVERRIDES)}")
         if "weights" in overrides:
             self._use_weights(overrides.pop("weights"))
+        before = (self.use_motion, self.world_model, self.cfg.sampler)
         if "motion" in overrides:
             use = bool(overrides.pop("motion"))
             if use and self.motion_layer is None:
                 raise ValueError("motion=True: this checkpoint has no motion layer (motion.safetensors; "
                                  "make one with `dtwm train-motion`)")
+            if not use and self.anchor == "motion":
+                raise ValueError("motion=False: this checkpoint's transformer predicts on top of the "
+                                 "motion forecast (model.anchor 'motion'); use world_model='held' for "
+                                 "frame K")
             self.use_motion = use
+        if "world_model" in overrides:
+            name = overrides.pop("world_model")
+            if name not in WORLD_MODELS:
+                raise ValueError(f"world_model must be one of {WORLD_MODELS}, got {name!r}")
+            self.world_model = name
         self.cfg.sampler = dataclasses.replace(self.cfg.sampler, **overrides)
-        self.sampler = self._make_sampler()
         self.apply_sampler_settings()
+        try:
+            self._check_motion_parts()
+        except ValueError:  # refused: the predictor keeps predicting as before
+            self.use_motion, self.world_model, self.cfg.sampler = before
+            self.apply_sampler_settings()
+            raise
+        self.sampler = self._make_sampler()
         return self
 
     # ------------------------------------------------------------------------- loading
@@ -202,11 +262,12 @@ class Predictor:
         predictor = cls(cfg, model, codec, text, ckpt.read_stats(path), device)
         if student or (student is None and ckpt.has_student(path)):
             predictor.load_student(path)
-
         if has_motion(path) and predictor.builder.anchored:
             predictor.motion_layer = MotionLayer.load(path)
             predictor.use_motion = True
-        return predictor.configure(**overrides) if overrides else predictor
+            if has_vision_twin(path):
+                predictor.vision_layer = MotionLayer.load(path, twin=True)
+        return predictor.configure(**overrides)
 
     # ------------------------------------------------------------------------- predict
     def prompt_embeddings(self, prompt: str, guidance_scale: float | None = None
@@ -219,74 +280,91 @@ class Predictor:
         emb = self.text(prompts).to(self.device)
         return emb[:1], (emb[1:] if guided else None)
 
-    def anchored_frames(self, decoded: torch.Tensor, inputs, frame_k: np.ndarray, k: int,
-                        out_hw: tuple[int, int] | None = None) -> torch.Tensor:
-        """Pixel anchoring: frame K plus the decoded change, (3, F, H', W') in [-1, 1].
+    def anchored_frames(self, decoded: torch.Tensor, inputs, frame_k: np.ndarray | None, k: int,
+                        out_hw: tuple[int, int] | None = None, base: torch.Tensor | None = None
+                        ) -> torch.Tensor:
+        """Pixel anchoring: the anchor plus the decoded change, (3, F, H', W') in [-1, 1].
 
-        The change is dec(x0) - dec(anchor latents), so whatever the codec loses of frame K
-        (texture) cancels and a model predicting "no change" returns frame K exactly. With
-        ``out_hw`` the change is resized (bilinear) and added to frame K at that size, so a
-        forecast at the camera resolution keeps frame K's full detail."""
+        The change is dec(x0) - dec(reference latents), so whatever the codec loses of the
+        anchor (texture) cancels and a model predicting "no change" returns the anchor exactly:
+        frame K, or ``base`` (3, F, H', W'), the motion composite at the output size. With
+        ``out_hw`` the change is resized (bilinear) and added at that size, so a forecast at the
+        camera resolution keeps frame K's full detail."""
         hw = tuple(out_hw) if out_hw is not None else (self.cfg.height, self.cfg.width)
-        base = self.codec.decode(inputs.reference.to(self.device))[0, :, k + 1:]
-        change = (decoded - base).float()
+        ref = self.codec.decode(inputs.reference.to(self.device))[0, :, k + 1:]
+        change = (decoded - ref).float()
         change = resize_video(change, hw)
-        held = frames_to_tensor(frame_k[None], hw).to(change.device)  # (3, 1, H', W')
-        return (held + change).clamp(-1.0, 1.0)
+        held = base if base is not None else frames_to_tensor(frame_k[None], hw)  # (3, 1 or F, H', W')
+        return (held.to(change.device) + change).clamp(-1.0, 1.0)
 
     @torch.no_grad()
-    def motion_frames(self, window, k: int, model_frames: torch.Tensor, forecasts: dict | None = None
-                      ) -> torch.Tensor:
+    def motion_frames(self, window, k: int, model_frames: torch.Tensor | None, forecasts: dict | None = None,
+                      num_frames: int | None = None) -> torch.Tensor:
         """The motion layer's output (3, F, H, W) at the size of ``model_frames`` (the
-        transformer's anchored frames, blended in away from the hands). ``forecasts``: a dict
-        kept across the samples of one window, so the hands' and the camera's forecast (the
-        same for every sample) is made once."""
+        transformer's anchored frames, blended in away from the hands; None: the motion forecast
+        alone, F = ``num_frames`` at the size ``forecasts["hw"]``). ``forecasts``: a dict kept
+        across the samples of one window, so the hands' and the camera's forecast (the same for
+        every sample) is made once per size."""
+        from .anchoring import composite
 
-        hw = tuple(model_frames.shape[-2:])
         forecasts = {} if forecasts is None else forecasts
+        hw = tuple(model_frames.shape[-2:]) if model_frames is not None else tuple(forecasts["hw"])
+        fc = self._forecast(window, k, hw, forecasts)
+        n = model_frames.shape[1] if model_frames is not None else int(num_frames)
+        return composite(self.active_motion_layer, fc, k, n, model_frames)
+
+    def _forecast(self, window, k: int, hw: tuple[int, int], forecasts: dict):
+        """The active motion layer's forecast at ``hw`` (cached in ``forecasts`` per size; a
+        forecast at another size lends its size-independent moves)."""
+        from .anchoring import motion_forecast
+
         if hw not in forecasts:
-            forecasts[hw] = self._motion_forecast(window, k, hw)
-        video, masks, hands, camera, spread = forecasts[hw]
-        cfg = self.motion_layer.cfg
-        pick = torch.clamp(torch.arange(model_frames.shape[1]), max=cfg.horizon - 1)  # beyond: the last
-        return layered_frames(video, k, masks, hands[:, pick], camera[pick], spread[pick], cfg,
-                              model_frames)
+            like = next((v for key, v in forecasts.items() if key != "hw"), None)
+            forecasts[hw] = motion_forecast(self.active_motion_layer, window, k, hw, like=like)
+        return forecasts[hw]
 
-    def _motion_forecast(self, window, k: int, hw: tuple[int, int]):
-        """(observed frames at ``hw``, hand masks at K, hand shifts (2, horizon, 2), camera
-        shifts and spread (horizon, 2)) of one window."""
-        from dtwm_data.motion_features import hand_features, hand_tracks
+    def _held_frames(self, window, k: int, hw: tuple[int, int]) -> torch.Tensor:
+        n = self.builder.num_frames - k - 1
+        return frames_to_tensor(np.asarray(window.frames)[k][None], hw).expand(-1, n, -1, -1)
 
+    def _without_transformer(self, window, k: int, hw: tuple[int, int]) -> Prediction:
+        """world_model 'held' or 'motion': frame K repeated, or the motion forecast alone."""
+        start = time.perf_counter()
+        if self.world_model == "held":
+            video = self._held_frames(window, k, hw)
+        else:
+            video = self.motion_frames(window, k, None, {"hw": hw}, self.builder.num_frames - k - 1)
+        total = time.perf_counter() - start
+        return Prediction(frames=to_uint8(video), timings={self.world_model: total, "total": total},
+                          observed_k=k, prompt=prompt_for_task(getattr(window, "task", "")),
+                          world_model=self.world_model)
 
-        layer, cfg = self.motion_layer, self.motion_layer.cfg
-        video = frames_to_tensor(np.asarray(window.frames)[: k + 1], hw)  # (3, K+1, H, W)
-        cen, ok = hand_tracks(np.asarray(window.joints)[: k + 1], np.asarray(window.joints_valid)[: k + 1])
-        hands = torch.zeros(2, cfg.horizon, 2)
-        if k >= cfg.history - 1:  # fewer observed frames than the head reads: hands held
-            for h in range(2):
-                if ok[k, h]:
-                    x = hand_features(cen, ok, np.asarray(window.joints), np.asarray(window.pressure),
-                                      k, h, cfg.history, cfg.touch)
-                    hands[h] = layer.hands.move(torch.from_numpy(x)[None])[0]
-        forecast = camera_forecast(layer, self._past_shifts(window, k, video))
-        camera, spread = forecast if forecast is not None else (torch.zeros(cfg.horizon, 2),) * 2
-        return video, hand_masks(video[:, k], cen[k], ok[k], cfg), hands, camera, spread
-
-    def _past_shifts(self, window, k: int, video: torch.Tensor) -> torch.Tensor:
-        """(P, 2) shift of each frame before K relative to K, oldest first: the window's
-        ``context`` (when it has one) and frames 0..K-1, measured at the layer's size.
-        ``video``: frames 0..K already at the predicted size (3, K+1, H, W)."""
-        cfg = self.motion_layer.cfg
-        hw = tuple(video.shape[-2:])
-        # a layer measuring at the predicted size (camera_measure_rows 0) reads the frames
-        # already resized for the composition instead of resizing them again
-        grey = (measure_grey(np.asarray(window.frames)[: k + 1], cfg, hw) if cfg.camera_measure_rows
-                else grey_of(video))
-        context = getattr(window, "context", None)
-        if context is not None and cfg.camera_context:  # grey each part: no copy of full frames
-            grey = torch.cat([measure_grey(context[-cfg.camera_context:], cfg, hw), grey])
-        want = min(len(grey) - 1, cfg.camera_past + cfg.camera_context)
-        return phase_shifts(grey[len(grey) - 1 - want:], want, range(want))
+    def _output_frames(self, window, k: int, inputs, latents: torch.Tensor, anchor, forecasts: dict,
+                       out_hw, times: dict) -> list[torch.Tensor]:
+        """Each sample's latents -> (3, F, H', W') frames in [-1, 1]: the anchor (the motion
+        composite at the output size, else frame K) plus the decoded change, then, for a
+        'held'-anchored checkpoint with a motion layer, that layer's composition."""
+        model_hw = (self.cfg.height, self.cfg.width)
+        t = time.perf_counter()
+        decoded = self.codec.decode(latents.to(self.device))[:, :, k + 1:]  # (S, 3, F, H, W) in [-1, 1]
+        if anchor is not None:
+            hw = tuple(out_hw) if out_hw is not None else model_hw
+            base = anchor.frames if hw == model_hw else self.motion_frames(
+                window, k, None, {**forecasts, "hw": hw}, decoded.shape[2])
+            samples = [self.anchored_frames(video, inputs, None, k, out_hw, base=base).float().cpu()
+                       for video in decoded]
+        else:
+            samples = []
+            for video in decoded:
+                if self.builder.anchored:
+                    video = self.anchored_frames(video, inputs, np.asarray(window.frames)[k], k, out_hw)
+                samples.append(video.float().cpu())
+        times["decode"] = time.perf_counter() - t
+        if self.use_motion and anchor is None:
+            t = time.perf_counter()
+            samples = [self.motion_frames(window, k, video, forecasts) for video in samples]
+            times["motion"] = time.perf_counter() - t
+        return samples
 
     @torch.no_grad()
     def predict(self, window, observed_k: int | None = None,
@@ -301,10 +379,20 @@ class Predictor:
         S > 1 draws S samples from different noise in one batched forward per step
         (``Prediction.samples``)."""
         k = self.cfg.sampler.observed_k if observed_k is None else int(observed_k)
+        model_hw = (self.cfg.height, self.cfg.width)
+        if self.world_model != "full":
+            return self._without_transformer(window, k, tuple(out_hw) if out_hw is not None else model_hw)
         times: dict[str, float] = {}
         start = time.perf_counter()
         t = time.perf_counter()
-        inputs = self.builder.window_inputs(window, k).to(self.device)
+        anchor, forecasts = None, {}
+        if self.anchor == "motion":
+            from .anchoring import motion_anchor
+
+            anchor, forecasts[model_hw] = motion_anchor(self.active_motion_layer, window, k, model_hw,
+                                                        self.builder.num_frames - k - 1)
+            times["motion"] = time.perf_counter() - t
+        inputs = self.builder.window_inputs(window, k, anchor).to(self.device)
         prompt = inputs.prompts[0]
         _sync(self.device)
         times["inputs"] = time.perf_counter() - t
@@ -317,20 +405,8 @@ class Predictor:
                            None if neg is None else neg.repeat(n, 1, 1), generator=generator, cancel=cancel)
         _sync(self.device)
         times.update(out.timings)
-        t = time.perf_counter()
-        decoded = self.codec.decode(out.latents.to(self.device))[:, :, k + 1:]  # (S, 3, F, H, W) in [-1, 1]
-        samples = []
-        for video in decoded:
-            if self.builder.anchored:
-                video = self.anchored_frames(video, inputs, np.asarray(window.frames)[k], k, out_hw)
-            samples.append(video.float().cpu())
-        times["decode"] = time.perf_counter() - t
-        if self.use_motion:
-            t = time.perf_counter()
-            forecasts: dict = {}
-            samples = [self.motion_frames(window, k, video, forecasts) for video in samples]
-            times["motion"] = time.perf_counter() - t
-        samples = [to_uint8(video) for video in samples]
+        samples = [to_uint8(video) for video in
+                   self._output_frames(window, k, inputs, out.latents, anchor, forecasts, out_hw, times)]
         times["total"] = time.perf_counter() - start
         return Prediction(frames=samples[0], timings=times, observed_k=k, prompt=prompt,
                           latents=out.latents[0].float().cpu(),

@@ -23,6 +23,8 @@ from dtwm_data.config_base import ConfigBase
 from dtwm_data.config_base import check as _check
 
 PREDICTIONS = ("velocity", "x0_anchored")
+ANCHORS = ("held", "motion")
+"""What an x0_anchored model's reference latents encode for the predicted frames (``ModelConfig.anchor``)."""
 
 
 @dataclass
@@ -101,6 +103,12 @@ class TactileConfig(ConfigBase):
     literal reading of eq. (1), half a cell up and left."""
     scale: float = 1.0
     """lambda of eq. (2), stored as a buffer; 0 disables the pathway exactly."""
+    motion_inputs: bool = False
+    """Whether each hand's embedding also reads the motion layer's forecast for that hand:
+    its predicted displacement and spread at each predicted latent frame
+    (``dtwm_model.network.tactile.HAND_CODE_SIZE`` numbers, ``TactileInputs.motion``), through a
+    zero-initialised map, so an untrained map changes nothing. False: configs written before
+    the field (their weights have no such map)."""
 
     def __post_init__(self) -> None:
         self.injection_blocks = tuple(int(b) for b in self.injection_blocks)
@@ -179,6 +187,16 @@ class ModelConfig(ConfigBase):
     Wan2.2) or 'x0_anchored': the clean latents minus the anchor, i.e. x0 = reference + output,
     where the reference of every predicted frame encodes frame K repeated. Its output layer is
     zero-initialised, so an untrained model predicts "hold frame K" exactly (``parameterisation``)."""
+    anchor: str = "held"
+    """What an x0_anchored model predicts on top of (ignored by velocity models): 'held', the
+    reference of every predicted frame encodes frame K and the motion layer's composite is
+    blended in afterwards away from the hands (every checkpoint written before the field reads
+    as this); 'motion', the reference encodes the motion layer's composite (each hand moved by
+    its predicted displacement, the camera's sway, ``dtwm_model.inference.anchoring``) and the output is
+    composite + dec(x0) - dec(reference) with no guard around the hands, so an untrained model
+    returns the motion forecast exactly (it needs the motion layer trained first, ``dtwm
+    train-motion``; the sliding-window trainer does not support it yet). The tiny preset keeps
+    'held': the anchored pilot (experiments/anchored_pilot/) was negative."""
 
     def __post_init__(self) -> None:
         if isinstance(self.transformer, dict):
@@ -192,6 +210,7 @@ class ModelConfig(ConfigBase):
         _check(self.chunk_latents > 0, "ModelConfig.chunk_latents", "must be positive")
         _check(self.prediction in PREDICTIONS, "ModelConfig.prediction",
                f"one of {PREDICTIONS}, got {self.prediction!r}")
+        _check(self.anchor in ANCHORS, "ModelConfig.anchor", f"one of {ANCHORS}, got {self.anchor!r}")
         bad = [b for b in self.tactile.injection_blocks if b >= self.transformer.num_layers]
         _check(not bad, "ModelConfig.tactile.injection_blocks",
                f"{bad} outside the {self.transformer.num_layers} blocks")

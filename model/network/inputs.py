@@ -10,7 +10,9 @@ last observed pixel frame (a multiple of 4) and m = K / 4 the last observed late
   13 latent frames, inverted so 1 = known, broadcast to the latent grid; ``reference``: the
   codec encoding of the clip with every unknown frame zeroed (grey in [-1, 1]);
   with ``anchored=True`` (x0_anchored models) every unknown frame is frame K instead, so the
-  reference is also the anchor of the prediction: "hold frame K" in latent form;
+  reference is also the anchor of the prediction: "hold frame K" in latent form; with a motion
+  anchor (``ModelConfig.anchor = 'motion'``, ``dtwm_model.inference.anchoring``) the unknown frames are
+  the motion layer's composite instead. ``reference_latents`` is the one place that builds it;
 * ``skeleton``: the hand skeletons rendered at the model resolution from the joints, black after
   frame K, encoded with the codec;
 * ``tactile`` (``TactileInputs``): per hand the standardised channels (``ChannelStats``) of every
@@ -184,6 +186,9 @@ class ClipEncoding:
     render: np.ndarray | None = None  # (F, H, W, 3) uint8 full render (non-composable)
     pressure: np.ndarray | None = None  # (F, 2, 21, 21) float32 after edit_pressure
     holds: torch.Tensor | None = None  # (n, z, h, w): frame 4j held for a whole group (anchored)
+    anchor_ks: torch.Tensor | None = None  # (n,) long: the K of each motion anchor below
+    anchor_latents: torch.Tensor | None = None  # (n, z, T, h, w) reference on the motion composite
+    anchor_hands: torch.Tensor | None = None  # (n, 2, HAND_CODE_SIZE) the hands' forecast code
 
 
 class InputBuilder:
@@ -191,9 +196,21 @@ class InputBuilder:
 
     def __init__(self, codec: VideoCodec, stats: ChannelStats, hw: tuple[int, int],
                  camera: Pinhole | None = None, pathway=None, num_frames: int = keys.CLIP_FRAMES,
-                 anchored: bool = False):
+                 anchored: bool = False, motion_layer=None, anchor_ks: tuple[int, ...] = (),
+                 anchor_fn=None):
         self.codec, self.stats, self.hw = codec, stats, (int(hw[0]), int(hw[1]))
         self.anchored = bool(anchored)
+        self.motion_layer = motion_layer
+        """Training with a motion anchor: the motion layer (``dtwm_model.inference.motion.MotionLayer``)
+        whose composite ``encode_clip`` encodes per K in ``anchor_ks``; None: frame K held."""
+        self.anchor_ks = tuple(int(k) for k in anchor_ks)
+        self.anchor_fn = anchor_fn
+        """``(layer, window, k, hw, n) -> (MotionAnchor, forecast)``: the motion anchor of a window
+        (``dtwm_model.inference.anchoring.motion_anchor``), passed in by the caller (training's
+        build, the predictor) because the network layer must not import inference."""
+        if motion_layer is not None and not (self.anchored and self.anchor_ks and anchor_fn is not None):
+            raise ValueError("a motion anchor needs anchored=True, the K choices (anchor_ks) and "
+                             "the anchor function (anchor_fn)")
         self.camera = camera or Pinhole.wilor_default()
         self.pathway = pathway  # TactilePathway: data-side hooks (edit_pressure / edit_skeleton_video)
         self.num_frames = num_frames
@@ -267,11 +284,46 @@ class InputBuilder:
         dev = next(iter(self.codec.buffers()), torch.empty(0)).device
         return self.codec.encode(held.to(dev))[:, :, 1].cpu()
 
-    @staticmethod
-    def _unknown_frames(video: torch.Tensor, k: int, anchored: bool) -> torch.Tensor:
-        """Frames after K replaced by frame K (anchored) or grey (0); (3, F, H, W)."""
-        known = torch.arange(video.shape[1]).view(1, -1, 1, 1) <= k
-        return torch.where(known, video, video[:, k:k + 1] if anchored else torch.zeros(()))
+    def reference_latents(self, video: torch.Tensor, k: int, anchor=None) -> torch.Tensor:
+        """The reference (z, T, h, w): frames 0..K of ``video`` (3, >= K+1, H, W; later ones are
+        not read) followed by the ``anchor``'s composite (``dtwm_model.inference.anchoring.MotionAnchor``),
+        else frame K repeated (anchored) or grey. Training and prediction both build it here."""
+        seen = video[:, : k + 1]
+        n = self.num_frames - k - 1
+        if anchor is not None:
+            after = anchor.frames[:, :n].to(seen)
+            if after.shape[1] != n or tuple(after.shape[-2:]) != self.hw:
+                raise ValueError(f"motion anchor frames {tuple(anchor.frames.shape)}: need (3, {n}, "
+                                 f"{self.hw[0]}, {self.hw[1]}) after K={k}")
+        elif self.anchored:
+            after = seen[:, -1:].expand(-1, n, -1, -1)
+        else:
+            after = seen.new_zeros(3, n, *seen.shape[-2:])
+        return self._encode(torch.cat([seen, after], dim=1))
+
+    def motion_anchors(self, sample, video: torch.Tensor) -> dict:
+        """ClipEncoding fields of the motion anchors of a clip (one per K in ``anchor_ks``), from
+        its first K + 1 frames exactly as a node's window would carry them; {} without a layer."""
+        if self.motion_layer is None:
+            return {}
+        from dtwm_data.clip_window import window_from_clip
+
+        refs, hands = [], []
+        for k in self.anchor_ks:
+            anchor, _ = self.anchor_fn(self.motion_layer, window_from_clip(sample, k), k, self.hw,
+                                       self.num_frames - k - 1)
+            refs.append(self.reference_latents(video, k, anchor))
+            hands.append(anchor.hands)
+        return {"anchor_ks": torch.tensor(self.anchor_ks), "anchor_latents": torch.stack(refs),
+                "anchor_hands": torch.stack(hands)}
+
+    def _motion_reference(self, enc: ClipEncoding, k: int) -> tuple[torch.Tensor, torch.Tensor]:
+        if enc.anchor_ks is None or k not in enc.anchor_ks.tolist():
+            have = [] if enc.anchor_ks is None else enc.anchor_ks.tolist()
+            raise ValueError(f"clip encoding has no motion anchor for K={k} (has {have}): re-encode "
+                             f"the clip with the motion layer and these K choices (a stale cache)")
+        i = enc.anchor_ks.tolist().index(k)
+        return enc.anchor_latents[i], enc.anchor_hands[i]
 
     # -------------------------------------------------------------------------- training
     def encode_clip(self, sample) -> ClipEncoding:
@@ -293,9 +345,10 @@ class InputBuilder:
             frames=to_uint8(video) if keep else None, render=render if keep else None,
             pressure=pressure if keep else None,
             holds=self.hold_latents(video) if self.anchored and self.composable else None,
+            **self.motion_anchors(sample, video),
         )
 
-    def reference_latents(self, enc: ClipEncoding, m: int) -> torch.Tensor:
+    def composed_reference(self, enc: ClipEncoding, m: int) -> torch.Tensor:
         """(z, T, h, w) reference of a composable encoding observed up to latent m: latents
         0..m, then grey (or frame 4m held, anchored). The one place a reference is built from a
         cached encoding, for clips and sliding windows alike (``dtwm_model.training.latent_windows``
@@ -309,12 +362,16 @@ class InputBuilder:
         """One clip's training inputs at observed frame K (batch of 1)."""
         k = _check_k(k, self.num_frames)
         m = k // keys.TEMPORAL_GROUP
+        motion = None
+        if self.motion_layer is not None:
+            reference, motion = self._motion_reference(enc, k)
         if self.composable:
-            reference = self.reference_latents(enc, m)
+            if motion is None:
+                reference = self.composed_reference(enc, m)
             skeleton = self._compose(enc.skeleton, m, "black")
         else:
-            video = frames_to_tensor(enc.frames, self.hw)
-            reference = self._encode(self._unknown_frames(video, k, self.anchored))
+            if motion is None:
+                reference = self.reference_latents(frames_to_tensor(enc.frames, self.hw), k)
             render = enc.render.copy()
             render[k + 1:] = 0  # black after K
             skeleton = self._encode(frames_to_tensor(self._edit_skeleton(render, enc.pressure, k), self.hw))
@@ -322,7 +379,8 @@ class InputBuilder:
         valid = enc.valid.clone()
         valid[m + 1:] = False
         tactile = TactileInputs(readings=tuple(r[None] for r in readings),
-                                centroids=(enc.centroids * valid[..., None])[None], valid=valid[None])
+                                centroids=(enc.centroids * valid[..., None])[None], valid=valid[None],
+                                motion=None if motion is None else motion[None])
         return ModelInputs(
             mask=inpaint_mask(k, self.num_frames, self.latent_hw)[None], reference=reference[None],
             skeleton=skeleton[None], tactile=tactile, observed_k=torch.tensor([k]),
@@ -331,16 +389,16 @@ class InputBuilder:
         )
 
     # ------------------------------------------------------------------------- inference
-    def window_inputs(self, window, observed_k: int = keys.OBSERVED_K) -> ModelInputs:
-        """An ObservedWindow (frames 0..K) -> inputs predicting the rest of the clip."""
+    def window_inputs(self, window, observed_k: int = keys.OBSERVED_K, anchor=None) -> ModelInputs:
+        """An ObservedWindow (frames 0..K) -> inputs predicting the rest of the clip; ``anchor``
+        (``dtwm_model.inference.anchoring.MotionAnchor``): the motion composite the reference encodes."""
         k = _check_k(observed_k, self.num_frames)
         frames = np.asarray(window.frames)
         if frames.shape[0] != k + 1:
             raise ValueError(f"ObservedWindow.frames: {frames.shape[0]} frames, expected K + 1 = {k + 1}")
         m = k // keys.TEMPORAL_GROUP
         video = frames_to_tensor(frames, self.hw)  # (3, K+1, H, W)
-        pad = video[:, -1:].expand(-1, self.num_frames - k - 1, -1, -1)
-        reference = self._encode(self._unknown_frames(torch.cat([video, pad], dim=1), k, self.anchored))
+        reference = self.reference_latents(video, k, anchor)
         render = np.zeros((self.num_frames, *self.hw, 3), dtype=np.uint8)
         render[: k + 1] = self.render(window.joints, window.joints_valid)
         pressure = np.asarray(window.pressure, dtype=np.float32)
@@ -349,7 +407,8 @@ class InputBuilder:
         ok[m + 1:] = False
         skeleton = self._encode(frames_to_tensor(self._edit_skeleton(render, pressure, k), self.hw))
         tactile = TactileInputs(readings=tuple(r[None] for r in self.readings(pressure)),
-                                centroids=cen[None], valid=ok[None])
+                                centroids=cen[None], valid=ok[None],
+                                motion=None if anchor is None else anchor.hands[None])
         prompt = prompt_for_task(getattr(window, "task", ""))
         return ModelInputs(mask=inpaint_mask(k, self.num_frames, self.latent_hw)[None],
                            reference=reference[None], skeleton=skeleton[None], tactile=tactile,

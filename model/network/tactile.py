@@ -45,9 +45,17 @@ import numpy as np
 import torch
 from torch import nn
 
+from dtwm_data import keys
+
 if TYPE_CHECKING:  # annotations only: the config imports the variant registry
     from .config import TactileConfig
 
+HAND_CODE_FRAMES = keys.PREDICT_FRAMES // keys.TEMPORAL_GROUP
+"""Predicted latent frames a hand's motion code describes (the 36 predicted frames in groups of 4)."""
+HAND_CODE_SIZE = 3 * HAND_CODE_FRAMES
+"""Numbers per hand in ``TactileInputs.motion``: (dy, dx, spread) per predicted latent frame, in
+units of ``dtwm_model.inference.motion.SPREAD_UNIT`` (``dtwm_model.inference.anchoring.hand_code``).
+Here, not in anchoring, because the network reads it and must not import inference."""
 
 # --------------------------------------------------------------------------- inputs / state
 @dataclass
@@ -58,11 +66,15 @@ class TactileInputs:
     pixel frames and N = (138, 147); frames after K may hold anything (they are ignored).
     ``centroids``: ``(B, T, 2, 2)`` normalised (y, x) in [0, 1] of each hand per latent frame.
     ``valid``: ``(B, T, 2)`` bool (or 0/1 float) centroid validity per latent frame and hand.
+    ``motion``: ``(B, 2, HAND_CODE_SIZE)`` each hand's motion-layer forecast (predicted
+    displacement and spread, ``dtwm_model.inference.anchoring.hand_code``) or None (read as zeros by a
+    pathway with ``TactileConfig.motion_inputs``).
     """
 
     readings: tuple[torch.Tensor, torch.Tensor]
     centroids: torch.Tensor
     valid: torch.Tensor
+    motion: torch.Tensor | None = None
 
     def __post_init__(self) -> None:
         self.readings = tuple(self.readings)
@@ -79,6 +91,8 @@ class TactileInputs:
         if tuple(self.valid.shape) != tuple(self.centroids.shape[:3]):
             raise ValueError(f"TactileInputs.valid: expected {tuple(self.centroids.shape[:3])}, "
                              f"got {tuple(self.valid.shape)}")
+        if self.motion is not None and (self.motion.ndim != 3 or self.motion.shape[:2] != (b, 2)):
+            raise ValueError(f"TactileInputs.motion: expected (B={b}, 2, N), got {tuple(self.motion.shape)}")
 
     @property
     def batch_size(self) -> int:
@@ -90,6 +104,7 @@ class TactileInputs:
             readings=tuple(r.to(device=device, dtype=dtype) for r in self.readings),
             centroids=self.centroids.to(device=device, dtype=dtype),
             valid=self.valid.to(device=device),
+            motion=None if self.motion is None else self.motion.to(device=device, dtype=dtype),
         )
 
     @staticmethod
@@ -99,7 +114,18 @@ class TactileInputs:
             readings=tuple(torch.cat([it.readings[h] for it in items]) for h in range(2)),
             centroids=torch.cat([it.centroids for it in items]),
             valid=torch.cat([it.valid for it in items]),
+            motion=_cat_motion(items),
         )
+
+
+def _cat_motion(items: list["TactileInputs"]) -> torch.Tensor | None:
+    """The batch's motion codes; an item without one contributes zeros (no forecast)."""
+    codes = [it.motion for it in items]
+    if all(c is None for c in codes):
+        return None
+    like = next(c for c in codes if c is not None)
+    return torch.cat([like.new_zeros(it.batch_size, *like.shape[1:]) if c is None else c
+                      for c, it in zip(codes, items)])
 
 
 @dataclass
@@ -182,6 +208,9 @@ class TactileEmbedding(nn.Module):
 
     The observed-frame term is what VT-WM's tokens need to tell observation from future; the
     footprint variants only ever inject observed frames, where it is a learned constant offset.
+    With ``cfg.motion_inputs`` each hand's motion-layer forecast (``TactileInputs.motion``) is
+    added to that hand's embedding at every frame through a zero-initialised map (issue #26:
+    the pathway sees what the hand head predicts, next to the pressure that informed it).
     """
 
     def __init__(self, cfg: TactileConfig, dim: int):
@@ -191,10 +220,15 @@ class TactileEmbedding(nn.Module):
         self.frame = nn.Embedding(cfg.num_pixel_frames, dim)
         self.hand = nn.Embedding(2, dim)
         self.observed = nn.Embedding(2, dim)
+        self.motion_map = None
+        if cfg.motion_inputs:
+            self.motion_map = nn.Linear(HAND_CODE_SIZE, dim, bias=False)
+            nn.init.zeros_(self.motion_map.weight)
 
     def forward(self, readings: tuple[torch.Tensor, torch.Tensor], last_observed: torch.Tensor,
-                zero_reading: bool = False) -> torch.Tensor:
-        """readings per hand (B, F, N_h); last_observed (B,) = m. Returns (B, T, 2, d)."""
+                zero_reading: bool = False, motion: torch.Tensor | None = None) -> torch.Tensor:
+        """readings per hand (B, F, N_h); last_observed (B,) = m; motion (B, 2, N) or None.
+        Returns (B, T, 2, d)."""
         f = readings[0].shape[1]
         g = self.cfg.temporal_group
         if (f - 1) % g or f > self.cfg.num_pixel_frames:
@@ -215,6 +249,11 @@ class TactileEmbedding(nn.Module):
             per_hand.append(lin(r) + self.hand.weight[h])  # (B, F, d)
         e = torch.stack(per_hand, dim=2) + self.frame(frames)[None, :, None]  # (B, F, 2, d)
         e = e + self.observed(seen.long()).unsqueeze(2)  # (B, F, 1, d) over both hands
+        if self.motion_map is not None:
+            # None: no forecast, a zero code (still through the map: every parameter gets a
+            # gradient, which distributed training needs)
+            code = motion if motion is not None else e.new_zeros(e.shape[0], 2, self.motion_map.in_features)
+            e = e + self.motion_map(code.to(self.motion_map.weight.dtype))[:, None]  # (B, 1, 2, d)
         return group_mean(e, g)
 
 

@@ -21,7 +21,7 @@ from dtwm_data import keys
 from dtwm_data.config_base import check
 
 __all__ = ["TrainOptions", "build_trainer", "fit_codec", "heldout_check", "load_or_compute_stats",
-           "resolve_config", "sliding_windows", "training_clip_ids"]
+           "motion_anchor_layer", "resolve_config", "sliding_windows", "training_clip_ids"]
 
 
 def _path(value) -> Path | None:
@@ -88,10 +88,13 @@ class TrainOptions:
     """Also save a resumable checkpoint to ``<out>/checkpoints/last`` this often (None: never)."""
     no_progress: bool = False
     """No progress bars."""
+    motion: Path | None = None
+    """Checkpoint folder holding the motion layer a ``ModelConfig.anchor = 'motion'`` model trains on
+    top of (None: the first of ``resume``, ``init``, ``out`` that has one); ignored for 'held'."""
 
     def __post_init__(self):
         for name in ("clips", "out", "resume", "init", "stats", "transformer", "vae", "text_encoder",
-                     "latent_cache", "heldout"):
+                     "latent_cache", "heldout", "motion"):
             setattr(self, name, _path(getattr(self, name)))
         check(self.clips is not None and self.out is not None, "TrainOptions", "clips and out are required")
         for name in ("steps", "batch_size", "log_every", "save_every", "max_clips"):
@@ -208,6 +211,43 @@ def heldout_check(path: Path | None, max_clips: int):
     return HeldOutCheck([store.load(c) for c in store.clip_ids[:max_clips]])
 
 
+def motion_anchor_layer(cfg, args: TrainOptions):
+    """The motion layer a ``ModelConfig.anchor = 'motion'`` model trains on top of (None for
+    'held'): from ``args.motion`` (a checkpoint folder), else ``resume``, ``init`` or ``out``, the
+    first that has one. It must be fitted first (``dtwm train-motion``): each training sample's
+    reference is its composite."""
+    if cfg.model.anchor != "motion":
+        return None
+    from dtwm_model.inference.motion import MotionLayer, has_motion
+
+    if args.windows != "clips":
+        raise ValueError("model.anchor 'motion' is not supported with sliding windows yet (windows "
+                         "'sliding'): each window would need its own motion composite; train on "
+                         "clips (windows 'clips') or use anchor 'held'")
+    candidates = [args.motion, args.resume, args.init, args.out]
+    for folder in (Path(c) for c in candidates if c is not None):
+        if has_motion(folder):
+            _carry_motion_files(folder, Path(args.out))
+            return MotionLayer.load(folder)
+    raise FileNotFoundError(
+        f"model.anchor 'motion' trains on the motion layer's composite, but none of {candidates} has "
+        f"a motion layer (motion.safetensors): fit it first, `dtwm train-motion --checkpoint <out> ...`")
+
+
+def _carry_motion_files(source: Path, out: Path) -> None:
+    """The checkpoint written to ``out`` needs the layer it was trained on top of."""
+    import shutil
+
+    from dtwm_model.checkpoint import MOTION_CONFIG, MOTION_FILE, VISION_CONFIG, VISION_FILE
+
+    if source.resolve() == out.resolve():
+        return
+    out.mkdir(parents=True, exist_ok=True)
+    for name in (MOTION_CONFIG, MOTION_FILE, VISION_CONFIG, VISION_FILE):
+        if (source / name).is_file():
+            shutil.copy2(source / name, out / name)
+
+
 def sliding_windows(args: TrainOptions, builder, store, ids: list[str]):
     """``LatentWindows`` over the training clips' episodes when ``args.windows == 'sliding'``."""
     if args.windows == "clips":
@@ -215,6 +255,14 @@ def sliding_windows(args: TrainOptions, builder, store, ids: list[str]):
     from .latent_windows import LatentWindows, WindowConfig
 
     return LatentWindows(builder, store, ids, WindowConfig(stride=args.window_stride))
+
+
+def _anchor_fn():
+    """``dtwm_model.inference.anchoring.motion_anchor``, handed to the InputBuilder (the network
+    layer must not import inference)."""
+    from dtwm_model.inference.anchoring import motion_anchor
+
+    return motion_anchor
 
 
 def build_trainer(args: TrainOptions, cfg=None):
@@ -249,9 +297,15 @@ def build_trainer(args: TrainOptions, cfg=None):
     model = build_network(cfg, args.transformer, torch.float32)
     if args.init is not None and args.resume is None:
         load_trained(model, args.init)
+    anchored = cfg.model.prediction == "x0_anchored"
+    motion = motion_anchor_layer(cfg, args) if anchored else None
     builder = InputBuilder(codec.to("cuda" if cuda else "cpu"), stats, (cfg.height, cfg.width),
-                           pathway=model.tactile, anchored=cfg.model.prediction == "x0_anchored")
+                           pathway=model.tactile, anchored=anchored, motion_layer=motion,
+                           anchor_ks=tuple(cfg.train.k_choices) if motion is not None else (),
+                           anchor_fn=_anchor_fn() if motion is not None else None)
     heldout = heldout_check(args.heldout, args.heldout_clips)
+    if heldout is not None:
+        heldout.motion_layer = motion
     levers = TrainLevers.fast() if args.levers == "fast" else TrainLevers()
     trainer = Trainer(cfg, model, builder, text, store, ids, args.out, cache_dir=args.latent_cache, stats=stats,
                       heldout=heldout, windows=sliding_windows(args, builder, store, ids), levers=levers)

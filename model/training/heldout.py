@@ -41,6 +41,8 @@ class HeldOutCheck:
     observed_k: int = keys.OBSERVED_K
     sampled_steps: int = 20
     """Denoising steps of the ``sampled`` mode."""
+    motion_layer: object = None
+    """The motion layer a motion-anchored model predicts on top of (``ModelConfig.anchor``)."""
 
     @property
     def modes(self) -> dict[str, int]:
@@ -58,6 +60,8 @@ class HeldOutCheck:
         try:
             predictor = Predictor(copy.copy(cfg), model, codec, text, stats,
                                   device=next(model.parameters()).device)
+            if self.motion_layer is not None:
+                predictor.motion_layer, predictor.use_motion = self.motion_layer, True
             hw = (cfg.height, cfg.width)
             truth = [model_resolution_truth(s, hw, self.observed_k) for s in self.samples]
             held = [(mean_psnr(h, g), np.mean(ssim_frames(h, g))) for g, h in truth]

@@ -21,7 +21,7 @@ stride 1). Per-frame readings and render centroids are cached for the whole epis
 latent-reduced per window.
 
 A window comes out as a ``ClipEncoding`` (``dtwm_model.network.inputs``), so ``InputBuilder.training_inputs``
-and its reference construction (``InputBuilder.reference_latents``) serve clips and windows alike.
+and its reference construction (``InputBuilder.composed_reference``) serve clips and windows alike.
 Draws are uniform over all windows of the training episodes (so longer episodes give more), K
 from ``TrainConfig.k_choices`` as on the clip path. The split stays by episode: only the clips of
 the training split are joined, and a gap in an episode's clips (a clip left out) starts a new

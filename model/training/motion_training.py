@@ -12,6 +12,9 @@
   the window's frame K, as at prediction), one map per past length (the window's 12 frames,
   and with ``camera_context`` a longer past the node keeps); its residual spread per horizon
   is kept for the blur, and every tenth episode is held out for the reported error.
+* The vision-only twin (``motion_vision.*``): the same hand head fitted without the glove, on
+  the same windows, sharing the camera forecast; ``tactile_scale=0`` predicts with it, so no
+  touch enters the prediction anywhere (``fit_vision_twin``; ``train_motion`` fits both).
 """
 
 from __future__ import annotations
@@ -217,9 +220,10 @@ def camera_summary(figures: dict) -> str:
 
 def train_motion(folder: str | Path, corpus: str | Path, clips: str | Path,
                  cfg: MotionConfig | None = None, steps: int = 4000, seed: int = 0, log=print,
-                 corpus_label: str | None = None) -> dict:
+                 corpus_label: str | None = None, vision_twin: bool = True) -> dict:
     """Fit a motion layer (hands from ``corpus``'s episodes, camera from ``clips``) and save it
-    into the checkpoint ``folder``; returns the figures also stored in ``motion.json``."""
+    into the checkpoint ``folder``; returns the figures also stored in ``motion.json``. With
+    ``vision_twin`` (and a layer that reads the glove) its vision-only twin too."""
     from dtwm_data.clips import ClipStore
     from dtwm_data.motion_features import corpus_streams, feature_size
 
@@ -238,7 +242,41 @@ def train_motion(folder: str | Path, corpus: str | Path, clips: str | Path,
             f"{hands.get('heldout_mse_no_motion', float('nan')):.3e} without motion; camera held-out MSE "
             f"{camera_summary(camera)}")
     layer.save(folder, {"figures": figures})
+    if vision_twin and cfg.touch:
+        figures["vision_twin"] = _fit_twin(layer, streams, folder, steps, seed, log, figures["corpus"])
     return figures
+
+
+def _fit_twin(layer: MotionLayer, streams: list, folder, steps: int, seed: int, log, corpus: str) -> dict:
+    import dataclasses
+
+    from dtwm_data.motion_features import feature_size
+
+    cfg = dataclasses.replace(layer.cfg, touch=False)
+    twin = MotionLayer(cfg, feature_size(cfg.history, False))
+    twin.camera.load_state_dict(layer.camera.state_dict())  # the camera reads no glove: shared
+    t0 = time.perf_counter()
+    hands = fit_hand_head(twin, streams, steps=steps, seed=seed, log=log)
+    figures = {"hands": hands, "corpus": corpus, "seed": seed, "seconds": round(time.perf_counter() - t0, 1)}
+    if log:
+        log(f"vision-only twin: hand head held-out MSE {hands.get('heldout_mse', float('nan')):.3e}")
+    twin.save(folder, {"figures": figures, "twin_of": "motion.json"}, twin=True)
+    return figures
+
+
+def fit_vision_twin(folder: str | Path, corpus: str | Path, steps: int = 4000, seed: int = 0, log=print,
+                    corpus_label: str | None = None) -> dict:
+    """Fit only the vision-only twin of ``folder``'s motion layer (its hand head without the
+    glove, its camera forecast shared) on ``corpus``'s episodes; returns its figures."""
+    from dtwm_data.motion_features import corpus_streams
+
+    layer = MotionLayer.load(folder)
+    if not layer.cfg.touch:
+        raise ValueError(f"{folder}: its motion layer already reads no glove; it needs no twin")
+    streams = corpus_streams(corpus)
+    if not streams:
+        raise ValueError(f"{corpus}: no episode to train the hand head on")
+    return _fit_twin(layer, streams, folder, steps, seed, log, corpus_label or str(corpus))
 
 
 def refit_camera(folder: str | Path, clips: str | Path, log=print, **camera) -> dict:

@@ -22,7 +22,9 @@ Pipeline: ``synthesize_corpus`` (seeded) -> clip cache -> ``dtwm stats`` over th
 statistics, release predictors) -> PCA codec fitted on the clips' video and skeleton renders ->
 ``Trainer`` on the tiny preset (anchored x0 prediction, shift 3, EMA 0.999, K in {8, 12, 16})
 -> the motion layer (``dtwm_model.inference.motion``: the hand head on ``--motion-episodes`` video-free
-synthetic episodes, the camera forecast on the clips' videos) -> the checkpoint written to
+synthetic episodes, its vision-only twin, the camera forecast on the clips' videos; fitted first
+instead when the preset's ``ModelConfig.anchor`` is 'motion', whose transformer trains on top of
+its composite) -> the checkpoint written to
 ``--out`` without optimizer state (a few MB of safetensors), with
 ``training_log.jsonl``, the release predictors the ROS node's diagnostics load, and
 ``provenance.json`` (command, corpus, steps, seconds, the last held-out check, versions).
@@ -184,6 +186,13 @@ def add_motion_layer(args: argparse.Namespace, work: Path, clips: Path) -> dict:
                         log=None if args.no_progress else print)
 
 
+def _preset_anchor() -> str:
+    """``ModelConfig.anchor`` of the tiny preset this recipe trains."""
+    from dtwm_model.network.pipeline_config import DTWMConfig
+
+    return DTWMConfig.tiny().model.anchor
+
+
 def train_default(args: argparse.Namespace) -> Path:
     from dtwm_model.checkpoint import TRAINING_DIR
 
@@ -197,12 +206,18 @@ def train_default(args: argparse.Namespace) -> Path:
         clips = prepare_clips(work, args.episodes, args.seed, not args.no_progress)
         heldout = heldout_clips(work, args.heldout_episodes, HELDOUT_SEED_OFFSET + args.seed) \
             if args.heldout_clips > 0 else None
+        args.out.mkdir(parents=True, exist_ok=True)
+        # a motion-anchored transformer (ModelConfig.anchor 'motion') trains on top of the motion
+        # layer's composite, so that layer comes first; the tiny preset ('held') fits it last
+        motion_first = args.motion_episodes > 0 and _preset_anchor() == "motion"
+        motion = add_motion_layer(args, work, clips) if motion_first else None
         prep = time.perf_counter() - start
         options = TrainOptions(
             config="tiny", clips=clips, out=args.out, split="all", steps=args.steps,
             batch_size=args.batch_size, seed=args.seed, save_every=max(args.steps, 1),
             no_progress=args.no_progress, heldout=heldout, heldout_clips=max(args.heldout_clips, 1),
-            windows=args.windows, window_stride=args.window_stride)
+            windows=args.windows, window_stride=args.window_stride,
+            motion=args.out if motion_first else None)
         if args.resume:
             resume = resume_point(args.out)
             if resume is None:
@@ -217,14 +232,13 @@ def train_default(args: argparse.Namespace) -> Path:
         # the final check and save run after the budget is reached: keep FINISH_RESERVE_S for them
         budget = None if args.max_minutes is None else \
             max(60.0, args.max_minutes * 60 - (time.perf_counter() - start) - FINISH_RESERVE_S
-                - (MOTION_RESERVE_S if args.motion_episodes > 0 else 0.0))
+                - (MOTION_RESERVE_S if args.motion_episodes > 0 and not motion_first else 0.0))
         state = trainer.train(progress=not args.no_progress, max_seconds=budget,
                               checkpoint_every_s=(args.checkpoint_minutes or 0) * 60 or None)
         if state.step >= trainer.tc.max_steps:  # finished: keep the packaged default small
             shutil.rmtree(args.out / TRAINING_DIR, ignore_errors=True)
             shutil.rmtree(args.out / "checkpoints", ignore_errors=True)
         release = copy_release_predictors(clips, args.out)
-        motion = add_motion_layer(args, work, clips) if args.motion_episodes > 0 else None
         provenance = {
             "command": "python -m dtwm_model.training.train_default " + " ".join(sys.argv[1:]),
             "corpus": {"synthetic_episodes": args.episodes, "seed": args.seed, "clips": len(trainer.clip_ids)},

@@ -90,7 +90,8 @@ def test_the_paper_sampler_is_one_parameter_away():
     cfg = {**P.defaults(), "num_inference_steps": 1, "guidance_scale": 1.0}
     assert P.predictor_settings(cfg) == {"num_inference_steps": 1, "guidance_scale": 1.0,
                                        "footprint_sigma": cfg["footprint_sigma"],
-                                       "tactile_scale": cfg["tactile_scale"], "weights": "teacher"}
+                                       "tactile_scale": cfg["tactile_scale"], "weights": "teacher",
+                                       "world_model": "full"}
     paper = P.predictor_settings({**cfg, "sampler": "paper"})
     assert (paper["num_inference_steps"], paper["guidance_scale"], paper["weights"]) == (30, 6.0, "teacher")
     student = P.predictor_settings({**cfg, "sampler": "student"})

@@ -80,3 +80,18 @@ def test_spread_image_scale():
     spread = pixel_spread(a)
     np.testing.assert_allclose(spread, 10.0)
     assert (spread_image(spread) == 10 * SPREAD_IMAGE_GAIN).all()
+
+
+def test_the_record_of_a_prediction_names_its_world_model():
+    from types import SimpleNamespace
+
+    from dtwm_ros.prediction_loop import PredictionResult
+    from dtwm_ros.self_evaluation import pending_from
+
+    window = SimpleNamespace(t_K=10.0, frames=np.zeros((13, 48, 64, 3), np.uint8),
+                             joints=np.zeros((13, 2, 21, 3), np.float32), joints_valid=np.zeros((13, 2), bool),
+                             period=1 / 30)
+    result = PredictionResult(window=window, frames=np.zeros((4, 96, 128, 3), np.uint8), contacts=(None, None),
+                              contact_problems={}, timings={}, t_ready=0.0, world_model="motion")
+    pending = pending_from(result, np.arange(4, dtype=np.int64), {"spread/pixel": 1.0})
+    assert pending.extra == {"spread/pixel": 1.0, "world_model": "motion"}

@@ -41,6 +41,8 @@ def clip_cache(tmp_path_factory):
 @pytest.fixture(scope="session")
 def tiny_eval_checkpoint(clip_cache, tmp_path_factory):
     """A random tiny checkpoint whose PCA codec is fitted on the clip cache."""
+    import dataclasses
+
     import numpy as np
 
     from dtwm_data import keys
@@ -55,6 +57,8 @@ def tiny_eval_checkpoint(clip_cache, tmp_path_factory):
 
     root, ids = clip_cache
     cfg = DTWMConfig.tiny()
+    # a random transformer with no motion layer: the frame-K anchor (the motion anchor needs a layer)
+    cfg.model = dataclasses.replace(cfg.model, anchor="held")
     model = apply_lora(build_model(cfg.model))
     codec = build_codec(cfg.codec)
     store = ClipStore(root / "cache")

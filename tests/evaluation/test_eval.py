@@ -116,6 +116,16 @@ def test_eval_with_the_real_predictor(clip_cache, tiny_eval_checkpoint, tmp_path
     assert saved["frames"].shape == (keys.PREDICT_FRAMES, cfg.height, cfg.width, 3)
     with pytest.raises(SystemExit, match="--frames-size"):  # refused before the model loads
         main(into(tmp_path / "bad", "--frames-size", "big"))
+    held = tmp_path / "eval_held"  # the world-model switch: frame K from the same checkpoint
+    argv_held = [a for a in into(held, "--limit", "1", "--world-model", "held") if a not in ("--model", "tiny")]
+    assert main(argv_held) == 0
+    assert json.loads((held / "scores.config.json").read_text())["world_model"] == "held"
+    (row,) = ScoreTable.read([held / "scores.csv"]).rows
+    assert row["model"] == f"{tiny_eval_checkpoint.name}_held"
+    saved = np.load(held / "predictions" / f"{ids[0]}.npz")["frames"]
+    assert all(np.array_equal(f, saved[0]) for f in saved)  # every frame is frame K
+    with pytest.raises(ValueError, match="no motion layer"):  # a checkpoint without one, named
+        main(into(tmp_path / "motion", "--limit", "1", "--world-model", "motion"))
 
 
 def test_the_held_frame_baseline_scores_frame_k_with_no_model(clip_cache, tmp_path):

@@ -3,6 +3,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import torch
 
@@ -67,8 +69,11 @@ class FakeStore:
         return self.samples[clip_id]
 
 
-def tiny_pipeline(seed: int = 0, samples=None):
-    """(cfg, model, codec, text encoder, stats) of the tiny preset, fitted PCA codec, seeded."""
+def tiny_pipeline(seed: int = 0, samples=None, anchor: str = "held"):
+    """(cfg, model, codec, text encoder, stats) of the tiny preset, fitted PCA codec, seeded.
+    ``anchor``: ``ModelConfig.anchor``; 'held' by default (the preset's own), the transformer
+    pipeline on its own; 'motion' also gives the pathway the motion code (``motion_inputs``) and
+    needs a motion layer (``motion_predictor`` in test_anchoring)."""
     from dtwm_model.network.codec import build_codec
     from dtwm_model.network.inputs import frames_to_tensor
     from dtwm_model.network.loading import apply_lora, build_model
@@ -76,6 +81,9 @@ def tiny_pipeline(seed: int = 0, samples=None):
     from dtwm_model.network.text import PromptEncoder
 
     cfg = DTWMConfig.tiny()
+    if anchor != cfg.model.anchor:  # the motion-anchored model the anchor branch's preset was
+        cfg.model = dataclasses.replace(cfg.model, anchor=anchor, tactile=dataclasses.replace(
+            cfg.model.tactile, motion_inputs=anchor == "motion"))
     torch.manual_seed(seed)
     model = apply_lora(build_model(cfg.model))
     codec = build_codec(cfg.codec)

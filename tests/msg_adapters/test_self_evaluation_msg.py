@@ -38,3 +38,10 @@ def test_the_newest_scores_and_its_spread_are_published():
 def test_the_stamp_keeps_its_digits():
     last = Scored(t_k=1745350562.005486, model={}, held={}, skill={})
     assert _reading(last, {}).t_k == 1745350562.005486
+
+
+def test_the_world_model_that_predicted_is_reported():
+    assert _reading(None, {}).world_model == ""
+    last = Scored(t_k=3.0, model={}, held={}, skill={}, extra={"world_model": "motion"})
+    r = _reading(last, {})
+    assert r.status.values["last/world_model"] == "motion" and r.world_model == "motion"

@@ -54,7 +54,8 @@ class FootprintPathway(TactilePathway):
         if inputs.centroids.shape[1] < num_latents:
             raise ValueError(f"TactileInputs.centroids cover {inputs.centroids.shape[1]} latent "
                              f"frames, the video has {num_latents}")
-        emb = self.embedding(inputs.readings, last_observed, zero_reading=self.zero_reading)
+        emb = self.embedding(inputs.readings, last_observed, zero_reading=self.zero_reading,
+                             motion=inputs.motion)
         emb = emb[:, :num_latents]  # (B, T, 2, d)
         seen = observed_latent_mask(num_latents, last_observed)  # (B, T)
         valid = inputs.valid[:, :num_latents].bool() & seen.unsqueeze(-1)  # (B, T, 2)

@@ -35,7 +35,7 @@ class VTWMPathway(TactilePathway):
     def prepare(self, inputs, grid_hw, num_latents, last_observed):
         if inputs is None:
             return None
-        emb = self.embedding(inputs.readings, last_observed)[:, :num_latents]  # (B, T, 2, d)
+        emb = self.embedding(inputs.readings, last_observed, motion=inputs.motion)[:, :num_latents]  # (B, T, 2, d)
         x = emb + self.encoder(emb)
         b, t = x.shape[:2]
         frames = torch.arange(t, device=x.device).repeat_interleave(2)  # (2T,) (t, hand) order

@@ -30,6 +30,16 @@ def test_train_motion_adds_a_layer_the_predictor_loads(tmp_path):
     predictor = Predictor.from_checkpoint(ckpt)
     assert predictor.use_motion and predictor.context_frames == doc["config"]["camera_context"] > 0
     assert set(doc["figures"]["camera"]) == {"12", str(12 + doc["config"]["camera_context"])}
+    twin = predictor.vision_layer  # fitted beside it: what tactile_scale=0 predicts with
+    assert twin is not None and not twin.cfg.touch and twin.num_features < predictor.motion_layer.num_features
+    assert torch.equal(twin.camera.weight, predictor.motion_layer.camera.weight)  # the camera is shared
+    assert predictor.configure(tactile_scale=0.0).active_motion_layer is twin
+    (ckpt / "motion_vision.safetensors").unlink()
+    with pytest.raises(ValueError, match="vision-only twin"):
+        Predictor.from_checkpoint(ckpt, tactile_scale=0.0)
+    assert train_motion.main(["--checkpoint", str(ckpt), "--synthetic", "12", "--steps", "20",
+                              "--vision-twin-only"]) == 0
+    assert Predictor.from_checkpoint(ckpt, tactile_scale=0.0).vision_layer is not None
 
     hands = predictor.motion_layer.hands.state_dict()
     assert train_motion.main(["--checkpoint", str(ckpt), "--clips", str(tmp_path / "clips"),

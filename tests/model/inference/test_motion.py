@@ -74,7 +74,7 @@ def test_a_moved_hand_keeps_its_whole_shape_and_its_hole_is_filled_from_earlier_
 
 
 def test_fill_behind_keeps_frame_k_where_nothing_earlier_shows_the_background():
-    video, k, cfg = _scene(), 12, MotionConfig()
+    video, k, cfg = _scene(), 12, MotionConfig(fill_unseen="frame_k")  # the layers before the field
     hole = torch.zeros(64, 80, dtype=torch.bool)
     hole[20:30, 30:40] = True
     assert torch.equal(fill_behind(video, k, hole, cfg), video[:, k])
@@ -303,3 +303,23 @@ def test_a_motion_layer_written_before_the_spread_head_loads_without_it(tmp_path
     assert not old.cfg.spread and old.cfg.confidence_gate == 0.0 and old.hands.spread_net is None
     x = torch.randn(2, 8)
     assert torch.equal(old.hands.move(x), layer.hands(x))
+
+
+def test_the_inpaint_fill_leaves_no_ghost_where_no_background_was_ever_seen():
+    video, k = _scene(), 12  # the hand sat at its place in every observed frame: never uncovered
+    masks = hand_masks(video[:, k], torch.tensor([[0.39, 0.44], [0, 0]]), [True, False], MotionConfig())
+    hands = torch.zeros(2, 36, 2)
+    hands[0, :, 1] = 16 / 80  # 16 columns right: the old place is uncovered
+    still = torch.zeros(36, 2), torch.zeros(36, 2)
+    ghost = layered_frames(video, k, masks, hands, *still, MotionConfig(fill_unseen="frame_k"))[:, -1]
+    clean = layered_frames(video, k, masks, hands, *still, MotionConfig())[:, -1]  # inpaint: new layers
+    assert (ghost[:, 20:30, 30:40] == -0.9).all()  # frame K's hand stays where it was
+    assert (clean[:, 20:30, 30:40] > -0.5).all()  # filled from the bright texture around it
+    assert torch.equal(clean[:, 20:30, 46:56], ghost[:, 20:30, 46:56])  # the moved hand itself: the same
+    hole = torch.zeros(64, 80, dtype=torch.bool)
+    hole[20:30, 30:40] = True
+    frame = video[:, k]
+    filled = fill_behind(video, k, hole, MotionConfig(fill_unseen="inpaint"))
+    assert torch.equal(filled[:, ~hole], frame[:, ~hole])  # only the hole changes
+    with pytest.raises(ValueError, match="fill_unseen"):
+        MotionConfig(fill_unseen="blur")

@@ -28,7 +28,8 @@ def micro_config(path: Path) -> Path:
     cfg = DTWMConfig.tiny()
     tr = dataclasses.replace(cfg.model.transformer, num_layers=1)
     cfg = dataclasses.replace(
-        cfg, model=dataclasses.replace(cfg.model, transformer=tr, tactile=dataclasses.replace(
+        # the frame-K anchor: the machinery under test needs no motion layer fitted first
+        cfg, model=dataclasses.replace(cfg.model, transformer=tr, anchor="held", tactile=dataclasses.replace(
             cfg.model.tactile, injection_blocks=(0,))),
         codec=dataclasses.replace(cfg.codec, fit_max_clips=3),
         train=dataclasses.replace(cfg.train, batch_size=2, log_every=1, save_every=100))
