@@ -74,6 +74,25 @@ def mallinfo() -> dict | None:
             "mmapped": m.hblkhd / 2**20, "arena": m.arena / 2**20}
 
 
+def smaps_breakdown(top: int = 8) -> dict:
+    """MiB resident by kind (/proc/self/smaps): the rollup (Rss, Pss, private dirty = this
+    process's own, shared clean = library pages other processes may share), the GPU libraries'
+    share (``dtwm_ros.library_pages``) and the largest mappings by file."""
+    from dtwm_ros.library_pages import GPU_LIBRARY, read_mappings
+
+    maps = read_mappings()
+    total = {k: round(sum(m.get(k, 0) for m in maps) / 1024, 1)
+             for k in ("Rss", "Pss", "Private_Dirty", "Shared_Clean", "Anonymous")}
+    by_file: dict[str, float] = {}
+    for m in maps:
+        name = os.path.basename(m["path"]) if m["path"].startswith("/") else (m["path"] or "[anon]")
+        by_file[name] = by_file.get(name, 0.0) + m.get("Rss", 0) / 1024
+    gpu = sum(v for k, v in by_file.items() if GPU_LIBRARY.match(k))
+    largest = sorted(by_file.items(), key=lambda kv: -kv[1])[:top]
+    return {**total, "gpu_libraries": round(gpu, 1),
+            "largest": {k: round(v, 1) for k, v in largest}}
+
+
 def tensor_mib(module) -> float:
     if module is None:
         return 0.0
@@ -167,7 +186,7 @@ def run(args) -> dict:
     import dtwm_ros.predictor_node as PN
 
     phases["import"] = rss_mib()
-    import dtwm_model.predictor  # noqa: F401 - what the first configure imports
+    import dtwm_model.inference.predictor  # noqa: F401 - what the first configure imports
 
     phases["libraries"] = rss_mib()
     from rclpy.executors import MultiThreadedExecutor
@@ -203,6 +222,7 @@ def run(args) -> dict:
         out["predictions_replay"] = node.loop.snapshot()["predictions"]
         out["traced_after_replay_mib"] = traced_by_category(tracemalloc.take_snapshot())
         out["mallinfo_after_replay"] = mallinfo()
+        out["smaps_after_replay"] = smaps_breakdown()
         flood = _replay(bag, 2.0)
         samples = []
         try:
@@ -257,6 +277,7 @@ def report(s: dict) -> str:
         f"tracemalloc after replay MiB: {s['traced_after_replay_mib']}",
         f"tracemalloc after flood MiB: {s['traced_after_flood_mib']} (tracemalloc's own "
         f"{s['tracemalloc_overhead_mib']} MiB is in the RSS above)",
+        f"smaps after replay MiB: {s['smaps_after_replay']}",
         f"glibc heap after replay: {s['mallinfo_after_replay']}",
         f"glibc heap after flood: {s['mallinfo_after_flood']}",
         f"predictions: {s['predictions_replay']} in the replay, {s['predictions_total']} in all; "
@@ -267,7 +288,47 @@ def report(s: dict) -> str:
     return "\n".join(lines)
 
 
+CONFIGS = {  # --compare: label -> extra arguments of the child run
+    "baseline (GPU library pages kept)": ["--baseline"],
+    "now (GPU library pages released)": [],
+}
+
+
+def compare(args, argv: list[str]) -> tuple[dict, str]:
+    """Both configurations, each in its own process (imports cannot be undone in one), one
+    after the other on the same machine; their reports and a before/after table."""
+    import tempfile
+
+    rest = [a for a in argv if a != "--compare"]
+    rest = [a for i, a in enumerate(rest) if a != "--out" and (i == 0 or rest[i - 1] != "--out")]
+    runs, texts = {}, []
+    with tempfile.TemporaryDirectory() as tmp:
+        for label, extra in CONFIGS.items():
+            path = Path(tmp) / "summary.json"
+            subprocess.run([sys.executable, __file__, *rest, *extra, "--json-out", str(path)],
+                           check=True, stdout=subprocess.DEVNULL)
+            runs[label] = json.loads(path.read_text())
+            texts.append(f"== {label}\n{report(runs[label])}")
+    (b_label, b), (n_label, n) = runs.items()
+    rows = [f"{'phase':<10} {'baseline':>9} {'now':>9} {'change':>8}  (RSS MiB)"]
+    for k in b["rss_mib"]:
+        rows.append(f"{k:<10} {b['rss_mib'][k]:9.1f} {n['rss_mib'][k]:9.1f} "
+                    f"{n['rss_mib'][k] - b['rss_mib'][k]:+8.1f}")
+    for k in ("Pss", "Private_Dirty", "Shared_Clean", "gpu_libraries"):
+        rows.append(f"{k + ' (smaps, after replay)':<10} {b['smaps_after_replay'][k]:9.1f} "
+                    f"{n['smaps_after_replay'][k]:9.1f} "
+                    f"{n['smaps_after_replay'][k] - b['smaps_after_replay'][k]:+8.1f}")
+    rows.append(f"flood growth: baseline {b['flood']['growth']:+.1f}, now {n['flood']['growth']:+.1f}"
+                f" MiB (target < +{TARGET_FLOOD_GROWTH_MIB:.0f})")
+    rows.append(f"after replay now: {n['rss_mib']['replay']:.0f} MiB, target < "
+                f"{TARGET_REPLAY_MIB:.0f}: "
+                f"{'MET' if n['rss_mib']['replay'] < TARGET_REPLAY_MIB else 'NOT MET'}")
+    text = "\n\n".join(texts) + "\n\n== before / after (one invocation)\n" + "\n".join(rows)
+    return {"baseline": b, "now": n}, text
+
+
 def main(argv=None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--replay-s", type=float, default=60.0)
     ap.add_argument("--flood-s", type=float, default=90.0)
@@ -275,20 +336,37 @@ def main(argv=None) -> int:
     ap.add_argument("--frames", type=int, default=150, help="frames of the looped episode")
     ap.add_argument("--device", default="cpu")
     ap.add_argument("--out", type=Path, default=None)
+    ap.add_argument("--baseline", action="store_true",
+                    help="the node as before: keep the GPU libraries' pages "
+                         "(DTWM_KEEP_GPU_LIBRARY_PAGES=1)")
+    ap.add_argument("--compare", action="store_true",
+                    help="run the baseline and the current node, one process each, and print "
+                         "both with a before/after table")
+    ap.add_argument("--json-out", type=Path, default=None, help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
-    os.environ.setdefault("ROS_DOMAIN_ID", str(100 + os.getpid() % 100))
-    from dtwm_ros.prediction_loop import tune_allocator
+    if args.compare:
+        summary, text = compare(args, argv)
+    else:
+        if args.baseline:
+            from dtwm_ros.library_pages import KEEP_ENV
 
-    tune_allocator()  # what the predictor executable does first (dtwm_ros.predictor_node.main)
-    summary = run(args)
-    text = report(summary)
+            os.environ[KEEP_ENV] = "1"
+        os.environ.setdefault("ROS_DOMAIN_ID", str(100 + os.getpid() % 100))
+        from dtwm_ros.prediction_loop import tune_allocator
+
+        tune_allocator()  # what the predictor executable does first (dtwm_ros.predictor_node.main)
+        summary = run(args)
+        summary["configuration"] = "baseline" if args.baseline else "now"
+        text = report(summary)
+        if args.json_out:
+            args.json_out.write_text(json.dumps(summary, indent=1) + "\n")
     print(text)
     if args.out:
         args.out.mkdir(parents=True, exist_ok=True)
         (args.out / "summary.json").write_text(json.dumps(summary, indent=1) + "\n")
+        cmd = " ".join(["python benchmarks/node_memory.py", *argv])
         (args.out / "summary.md").write_text(
-            f"# Predictor memory by phase\n\n`python benchmarks/node_memory.py --replay-s "
-            f"{args.replay_s:g} --flood-s {args.flood_s:g} --out {args.out}`\n\n```\n{text}\n```\n")
+            f"# Predictor memory by phase\n\n`{cmd}`\n\n```\n{text}\n```\n")
     return 0
 
 

@@ -42,3 +42,16 @@ def test_allocator_tuning_applies_on_glibc():
     except OSError:
         pytest.skip("not glibc")
     assert tune_allocator() is True  # every mallopt call accepted
+
+
+def test_smaps_breakdown_adds_up_and_names_the_largest_mappings():
+    import os
+
+    import pytest
+
+    if not os.path.exists("/proc/self/smaps"):
+        pytest.skip("Linux /proc only")
+    s = bench.smaps_breakdown(top=3)
+    assert 0 < s["Pss"] <= s["Rss"] and s["Private_Dirty"] <= s["Rss"]
+    assert 0 <= s["gpu_libraries"] <= s["Rss"] and len(s["largest"]) == 3
+    assert abs(bench.rss_mib() - s["Rss"]) < 0.2 * s["Rss"]

@@ -1,0 +1,68 @@
+"""Drop the GPU libraries' resident pages from a node that predicts on the CPU (issue #29).
+
+torch is the CUDA build (pinned), so ``import torch`` maps libtorch_cuda, cuBLASLt, nvJitLink,
+NVRTC, triton ... and the dynamic loader and their static initialisers touch about 240 MiB of
+them, which then count in the node's resident size although a CPU node never runs that code.
+Those pages are clean copies of the library files (nothing was written to them), so telling the
+kernel we no longer need them (``madvise(MADV_DONTNEED)``) only unmaps them from this process:
+should any of them be used later they fault back in from the file, unchanged. Mappings that are
+writable or hold any private (copy-on-write) page, such as relocated data, are never touched,
+since dropping those would lose what was written. ``benchmarks/node_memory.py`` measures it.
+
+``DTWM_KEEP_GPU_LIBRARY_PAGES=1`` turns it off (the benchmark's baseline).
+"""
+
+from __future__ import annotations
+
+import ctypes
+import os
+import re
+
+KEEP_ENV = "DTWM_KEEP_GPU_LIBRARY_PAGES"
+GPU_LIBRARY = re.compile(r"^lib(cu|nv|torch_cuda|c10_cuda|triton|caffe2_nvrtc)")
+"""File names of the GPU-only libraries (CUDA runtime and maths, NVRTC, torch's CUDA parts,
+triton's compiler); CPU libraries (libtorch_cpu, oneDNN inside it, libgomp) are not matched."""
+MADV_DONTNEED = 4
+_MAPPING = re.compile(r"^([0-9a-f]+)-([0-9a-f]+) (\S+) \S+ \S+ \S+\s*(.*)$")
+
+
+def read_mappings(smaps: str = "/proc/self/smaps") -> list[dict]:
+    """Every mapping of ``smaps``: lo, hi, perms, path and its kB fields (Rss, Anonymous ...)."""
+    maps: list[dict] = []
+    with open(smaps) as f:
+        for line in f:
+            m = _MAPPING.match(line)
+            if m:
+                maps.append({"lo": int(m[1], 16), "hi": int(m[2], 16), "perms": m[3],
+                             "path": m[4].strip()})
+            elif maps and line.endswith("kB\n"):
+                key, value = line.split(":", 1)
+                maps[-1][key] = int(value.split()[0])
+    return maps
+
+
+def droppable(m: dict) -> bool:
+    """A GPU library's read-only mapping whose resident pages are all clean file pages."""
+    return (m["path"].startswith("/") and "w" not in m["perms"] and m.get("Rss", 0) > 0
+            and m.get("Anonymous", 1) == 0 and m.get("Private_Dirty", 1) == 0
+            and m.get("Shared_Dirty", 1) == 0
+            and bool(GPU_LIBRARY.match(os.path.basename(m["path"]))))
+
+
+def release_gpu_library_pages() -> float:
+    """Unmap the GPU libraries' clean resident pages; the MiB released (0 where not Linux /
+    glibc, or when ``DTWM_KEEP_GPU_LIBRARY_PAGES`` is set). Call only when the process will not
+    use the GPU: nothing breaks otherwise, but the pages come back."""
+    if os.environ.get(KEEP_ENV, "") not in ("", "0"):
+        return 0.0
+    try:
+        libc = ctypes.CDLL("libc.so.6", use_errno=True)
+        maps = read_mappings()
+    except OSError:
+        return 0.0
+    libc.madvise.argtypes = [ctypes.c_void_p, ctypes.c_size_t, ctypes.c_int]
+    released = 0
+    for m in filter(droppable, maps):
+        if libc.madvise(m["lo"], m["hi"] - m["lo"], MADV_DONTNEED) == 0:
+            released += m["Rss"]
+    return released / 1024
