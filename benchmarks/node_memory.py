@@ -268,11 +268,11 @@ def report(s: dict) -> str:
         prev = v
     lines += [
         f"after replay: {r['replay']:.0f} MiB  target < {TARGET_REPLAY_MIB:.0f}: "
-        f"{'MET' if r['replay'] < TARGET_REPLAY_MIB else 'NOT MET'}  (baseline "
+        f"{'MET' if r['replay'] < TARGET_REPLAY_MIB else 'NOT MET'}  (issue #29's baseline "
         f"{BASELINE_REPLAY_MIB:.0f})",
         f"flood growth: {f['growth']:+.1f} MiB (peak {f['peak']:.0f})  target < "
         f"+{TARGET_FLOOD_GROWTH_MIB:.0f}: {'MET' if f['growth'] < TARGET_FLOOD_GROWTH_MIB else 'NOT MET'}"
-        f"  (baseline +{BASELINE_FLOOD_GROWTH_MIB:.0f})",
+        f"  (issue #29's baseline +{BASELINE_FLOOD_GROWTH_MIB:.0f})",
         f"tensors MiB: {s['tensors_mib']}",
         f"tracemalloc after replay MiB: {s['traced_after_replay_mib']}",
         f"tracemalloc after flood MiB: {s['traced_after_flood_mib']} (tracemalloc's own "
@@ -288,9 +288,10 @@ def report(s: dict) -> str:
     return "\n".join(lines)
 
 
-CONFIGS = {  # --compare: label -> extra arguments of the child run
-    "baseline (GPU library pages kept)": ["--baseline"],
-    "now (GPU library pages released)": [],
+CONFIGS = {  # --compare: label -> DTWM_LIBRARY_PAGES of the child run (the first: baseline)
+    "baseline (library pages kept, as before)": "keep",
+    "GPU libraries' pages released": "gpu",
+    "all clean library pages released (the default)": "all",
 }
 
 
@@ -303,28 +304,32 @@ def compare(args, argv: list[str]) -> tuple[dict, str]:
     rest = [a for i, a in enumerate(rest) if a != "--out" and (i == 0 or rest[i - 1] != "--out")]
     runs, texts = {}, []
     with tempfile.TemporaryDirectory() as tmp:
-        for label, extra in CONFIGS.items():
+        for label, mode in CONFIGS.items():
             path = Path(tmp) / "summary.json"
-            subprocess.run([sys.executable, __file__, *rest, *extra, "--json-out", str(path)],
-                           check=True, stdout=subprocess.DEVNULL)
+            subprocess.run([sys.executable, __file__, *rest, "--library-pages", mode,
+                            "--json-out", str(path)], check=True, stdout=subprocess.DEVNULL)
             runs[label] = json.loads(path.read_text())
             texts.append(f"== {label}\n{report(runs[label])}")
-    (b_label, b), (n_label, n) = runs.items()
-    rows = [f"{'phase':<10} {'baseline':>9} {'now':>9} {'change':>8}  (RSS MiB)"]
+    labels, (b, *others) = list(runs), list(runs.values())
+    n = others[-1]
+    rows = [f"{'RSS MiB':<28}" + "".join(f"{m:>9}" for m in CONFIGS.values())]
     for k in b["rss_mib"]:
-        rows.append(f"{k:<10} {b['rss_mib'][k]:9.1f} {n['rss_mib'][k]:9.1f} "
-                    f"{n['rss_mib'][k] - b['rss_mib'][k]:+8.1f}")
+        rows.append(f"{k:<28}" + "".join(f"{r['rss_mib'][k]:9.1f}" for r in runs.values()))
     for k in ("Pss", "Private_Dirty", "Shared_Clean", "gpu_libraries"):
-        rows.append(f"{k + ' (smaps, after replay)':<10} {b['smaps_after_replay'][k]:9.1f} "
-                    f"{n['smaps_after_replay'][k]:9.1f} "
-                    f"{n['smaps_after_replay'][k] - b['smaps_after_replay'][k]:+8.1f}")
-    rows.append(f"flood growth: baseline {b['flood']['growth']:+.1f}, now {n['flood']['growth']:+.1f}"
-                f" MiB (target < +{TARGET_FLOOD_GROWTH_MIB:.0f})")
-    rows.append(f"after replay now: {n['rss_mib']['replay']:.0f} MiB, target < "
+        rows.append(f"{k + ' after replay':<28}"
+                    + "".join(f"{r['smaps_after_replay'][k]:9.1f}" for r in runs.values()))
+    rows.append(f"{'flood growth':<28}" + "".join(f"{r['flood']['growth']:+9.1f}"
+                                                  for r in runs.values()))
+    for label, r in zip(labels[1:], others):
+        rows.append(f"{label}: after replay {r['rss_mib']['replay'] - b['rss_mib']['replay']:+.1f}"
+                    f" MiB against the baseline")
+    rows.append(f"after replay, the default: {n['rss_mib']['replay']:.0f} MiB, target < "
                 f"{TARGET_REPLAY_MIB:.0f}: "
-                f"{'MET' if n['rss_mib']['replay'] < TARGET_REPLAY_MIB else 'NOT MET'}")
+                f"{'MET' if n['rss_mib']['replay'] < TARGET_REPLAY_MIB else 'NOT MET'}; flood "
+                f"growth {n['flood']['growth']:+.1f}, target < +{TARGET_FLOOD_GROWTH_MIB:.0f}: "
+                f"{'MET' if n['flood']['growth'] < TARGET_FLOOD_GROWTH_MIB else 'NOT MET'}")
     text = "\n\n".join(texts) + "\n\n== before / after (one invocation)\n" + "\n".join(rows)
-    return {"baseline": b, "now": n}, text
+    return {CONFIGS[k]: v for k, v in runs.items()}, text
 
 
 def main(argv=None) -> int:
@@ -336,27 +341,27 @@ def main(argv=None) -> int:
     ap.add_argument("--frames", type=int, default=150, help="frames of the looped episode")
     ap.add_argument("--device", default="cpu")
     ap.add_argument("--out", type=Path, default=None)
-    ap.add_argument("--baseline", action="store_true",
-                    help="the node as before: keep the GPU libraries' pages "
-                         "(DTWM_KEEP_GPU_LIBRARY_PAGES=1)")
+    ap.add_argument("--library-pages", choices=("keep", "gpu", "all"), default=None,
+                    help="DTWM_LIBRARY_PAGES for the node (dtwm_ros.library_pages; keep = the "
+                         "node as before)")
     ap.add_argument("--compare", action="store_true",
-                    help="run the baseline and the current node, one process each, and print "
-                         "both with a before/after table")
+                    help="run the node once per --library-pages setting, one process each, and "
+                         "print them all with a before/after table")
     ap.add_argument("--json-out", type=Path, default=None, help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     if args.compare:
         summary, text = compare(args, argv)
     else:
-        if args.baseline:
-            from dtwm_ros.library_pages import KEEP_ENV
+        from dtwm_ros.library_pages import MODE_ENV, library_pages_mode
 
-            os.environ[KEEP_ENV] = "1"
+        if args.library_pages:
+            os.environ[MODE_ENV] = args.library_pages
         os.environ.setdefault("ROS_DOMAIN_ID", str(100 + os.getpid() % 100))
         from dtwm_ros.prediction_loop import tune_allocator
 
         tune_allocator()  # what the predictor executable does first (dtwm_ros.predictor_node.main)
         summary = run(args)
-        summary["configuration"] = "baseline" if args.baseline else "now"
+        summary["library_pages"] = library_pages_mode()
         text = report(summary)
         if args.json_out:
             args.json_out.write_text(json.dumps(summary, indent=1) + "\n")

@@ -327,10 +327,11 @@ def load_bundle(cfg: dict[str, Any], logger) -> ModelBundle:
     path = cfg["checkpoint"] or None
     predictor = Predictor.from_checkpoint(path, device=cfg["device"], **kwargs)
     if not cfg["device"].startswith("cuda"):
-        from dtwm_ros.library_pages import release_gpu_library_pages
+        from dtwm_ros.library_pages import library_pages_mode, release_library_pages
 
-        logger.info(f"released {release_gpu_library_pages():.0f} MiB of GPU library pages "
-                    "(CPU prediction)")
+        mode = library_pages_mode()
+        logger.info(f"released {release_library_pages(mode):.0f} MiB of clean library pages "
+                    f"({mode}: CPU prediction)")
     folder = bundled_checkpoint() if path is None else path
     release, errors = load_release_predictors(folder)
     for chunk, err in errors.items():

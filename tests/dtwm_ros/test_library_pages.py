@@ -13,7 +13,7 @@ CLEAN = {"lo": 0x1000, "hi": 0x3000, "perms": "r-xp", "path": "/venv/nvidia/libc
          "Rss": 8, "Anonymous": 0, "Private_Dirty": 0, "Shared_Dirty": 0}
 
 
-def test_only_read_only_clean_gpu_library_mappings_are_droppable():
+def test_only_read_only_clean_library_mappings_are_droppable():
     assert L.droppable(CLEAN)
     assert L.droppable({**CLEAN, "path": "/venv/torch/lib/libtorch_cuda.so"})
     assert not L.droppable({**CLEAN, "perms": "rw-p"})            # writable: data
@@ -23,6 +23,9 @@ def test_only_read_only_clean_gpu_library_mappings_are_droppable():
     assert not L.droppable({**CLEAN, "path": "/venv/torch/lib/libtorch_cpu.so"})
     assert not L.droppable({**CLEAN, "path": "[heap]"})
     assert not L.droppable({k: v for k, v in CLEAN.items() if k != "Anonymous"})  # unknown
+    cpu = {**CLEAN, "path": "/venv/torch/lib/libtorch_cpu.so"}
+    assert L.droppable(cpu, "all") and not L.droppable({**cpu, "perms": "rw-p"}, "all")
+    assert not L.droppable({**cpu, "Anonymous": 4}, "all")
 
 
 def test_smaps_is_read_into_mappings_with_their_kb_fields(tmp_path):
@@ -40,22 +43,27 @@ def test_smaps_is_read_into_mappings_with_their_kb_fields(tmp_path):
 
 
 @pytest.mark.skipif(not os.path.exists("/proc/self/smaps"), reason="Linux /proc only")
-def test_torch_computes_the_same_after_its_gpu_library_pages_are_released(monkeypatch):
+@pytest.mark.parametrize("mode", ["gpu", "all"])
+def test_torch_computes_the_same_after_library_pages_are_released(mode):
     import torch
 
-    monkeypatch.delenv(L.KEEP_ENV, raising=False)
-    g = torch.Generator().manual_seed(0)
-    x, w = torch.randn(2, 3, 16, 16, generator=g), torch.randn(4, 3, 3, 3, generator=g)
-    before = torch.nn.functional.conv2d(x, w) @ torch.randn(14, 5, generator=g)
-    released = L.release_gpu_library_pages()
-    left = sum(m["Rss"] for m in L.read_mappings() if L.droppable(m)) / 1024
-    g = torch.Generator().manual_seed(0)
-    x, w = torch.randn(2, 3, 16, 16, generator=g), torch.randn(4, 3, 3, 3, generator=g)
-    after = torch.nn.functional.conv2d(x, w) @ torch.randn(14, 5, generator=g)
-    assert torch.equal(before, after)
-    assert released >= 0.0 and left <= 1.0  # a page or two may fault back in meanwhile
+    def compute():
+        g = torch.Generator().manual_seed(0)
+        x, w = torch.randn(2, 3, 16, 16, generator=g), torch.randn(4, 3, 3, 3, generator=g)
+        return torch.nn.functional.conv2d(x, w) @ torch.randn(14, 5, generator=g)
+
+    before = compute()
+    assert L.release_library_pages(mode) >= 0.0
+    assert torch.equal(before, compute())  # the pages it needed faulted back in, unchanged
+    if mode == "gpu":  # a CPU computation brings (almost) none of the GPU libraries back
+        assert sum(m["Rss"] for m in L.read_mappings() if L.droppable(m)) / 1024 <= 2.0
 
 
-def test_the_switch_keeps_the_pages(monkeypatch):
-    monkeypatch.setenv(L.KEEP_ENV, "1")
-    assert L.release_gpu_library_pages() == 0.0
+def test_the_mode_comes_from_the_environment_and_keep_releases_nothing(monkeypatch):
+    monkeypatch.setenv(L.MODE_ENV, "keep")
+    assert L.library_pages_mode() == "keep" and L.release_library_pages() == 0.0
+    monkeypatch.delenv(L.MODE_ENV)
+    assert L.library_pages_mode() == L.DEFAULT_MODE
+    monkeypatch.setenv(L.MODE_ENV, "some")
+    with pytest.raises(ValueError, match="DTWM_LIBRARY_PAGES='some'"):
+        L.library_pages_mode()

@@ -64,7 +64,7 @@ def test_the_node_loads_a_checkpoint_whose_release_predictor_is_corrupt(tmp_path
     warned: list[str] = []
     threads = torch.get_num_threads()
     try:
-        bundle = W.load_bundle(cfg, SimpleNamespace(warning=warned.append))
+        bundle = W.load_bundle(cfg, SimpleNamespace(warning=warned.append, info=lambda _: None))
     finally:
         torch.set_num_threads(threads)  # load_bundle leaves a core to the executor
     assert set(bundle.release_models) == {1} and set(bundle.release_errors) == {2}
