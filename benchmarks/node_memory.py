@@ -1,7 +1,8 @@
 """Resident memory of the predictor by phase, with a breakdown (issue #29, item 4).
 
-    python benchmarks/node_memory.py --out docs/results/node_memory
+    python benchmarks/node_memory.py --compare --out docs/results/node_memory  # before/after
     python benchmarks/node_memory.py --replay-s 20 --flood-s 20          # a quick look
+    python benchmarks/node_memory.py --library-pages keep                 # the node as before
 
 The node (bundled default, CPU, autostart) runs in this process, so its memory can be taken
 apart; a held-out synthetic bag is replayed into it by ``replay --loop`` in a child process
@@ -17,8 +18,12 @@ apart; a held-out synthetic bag is replayed into it by ``replay --loop`` in a ch
 Breakdown: the tensors' bytes of the model, codec and text encoder; ``tracemalloc`` (started
 after configure: Python-level allocations still held, grouped by source folder -- window
 buffers, self-evaluation, publishing / message copies, model code, rclpy, other) and its own
-overhead; glibc's ``mallinfo2`` (heap in use, free but still mapped: fragmentation); the
-torch CUDA allocator's statistics when ``--device cuda``. The result is printed against the
+overhead; glibc's ``mallinfo2`` (heap in use, free but still mapped: fragmentation);
+``/proc/self/smaps`` after the replay (Rss, Pss, private dirty, shared clean, the GPU libraries'
+share, the largest mappings); the torch CUDA allocator's statistics when ``--device cuda``.
+``--compare`` runs the node once per ``DTWM_LIBRARY_PAGES`` setting (``dtwm_ros.library_pages``:
+keep = the node as before, gpu, all = the default), each in a child process, one after the
+other, and prints every report and a before/after table. The result is printed against the
 targets (under 900 MiB after the replay, under +20 MiB across the flood) and the issue's
 measured baseline (1,480 MiB, +145 MiB), and written to ``--out`` (summary.json, summary.md).
 """
