@@ -52,7 +52,9 @@ def read_mappings(smaps: str = "/proc/self/smaps") -> list[dict]:
 def droppable(m: dict, mode: str = "gpu") -> bool:
     """A read-only file mapping whose resident pages are all clean file pages (of a GPU
     library, unless ``mode`` is "all")."""
-    return (m["path"].startswith("/") and "w" not in m["perms"] and m.get("Rss", 0) > 0
+    # /dev mappings (drivers' memory) are not file copies: never dropped
+    return (m["path"].startswith("/") and not m["path"].startswith("/dev/")
+            and "w" not in m["perms"] and m.get("Rss", 0) > 0
             and m.get("Anonymous", 1) == 0 and m.get("Private_Dirty", 1) == 0
             and m.get("Shared_Dirty", 1) == 0
             and (mode == "all" or bool(GPU_LIBRARY.match(os.path.basename(m["path"])))))

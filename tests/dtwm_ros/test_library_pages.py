@@ -22,6 +22,7 @@ def test_only_read_only_clean_library_mappings_are_droppable():
     assert not L.droppable({**CLEAN, "Rss": 0})                   # nothing resident
     assert not L.droppable({**CLEAN, "path": "/venv/torch/lib/libtorch_cpu.so"})
     assert not L.droppable({**CLEAN, "path": "[heap]"})
+    assert not L.droppable({**CLEAN, "path": "/dev/nvidia0"}, "all")  # a driver's memory
     assert not L.droppable({k: v for k, v in CLEAN.items() if k != "Anonymous"})  # unknown
     cpu = {**CLEAN, "path": "/venv/torch/lib/libtorch_cpu.so"}
     assert L.droppable(cpu, "all") and not L.droppable({**cpu, "perms": "rw-p"}, "all")
