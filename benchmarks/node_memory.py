@@ -219,11 +219,18 @@ def run(args) -> dict:
                               "text encoder": round(tensor_mib(getattr(p.text, "encoder", None)), 2)}
         tracemalloc.start(8)
         replay = _replay(bag, 1.0)
+        during: list[float] = []  # one reading a second: RSS rises and falls with each prediction
         try:
-            time.sleep(args.replay_s)
+            t_end = time.monotonic() + args.replay_s
+            while time.monotonic() < t_end:
+                time.sleep(min(1.0, max(0.0, t_end - time.monotonic())))
+                during.append(rss_mib())
         finally:
             _stop(replay)
         phases["replay"] = rss_mib()
+        last = during[-10:]
+        out["replay_rss"] = {"max": round(max(during), 1),
+                             "last_10s_mean": round(sum(last) / len(last), 1)}
         out["predictions_replay"] = node.loop.snapshot()["predictions"]
         out["traced_after_replay_mib"] = traced_by_category(tracemalloc.take_snapshot())
         out["mallinfo_after_replay"] = mallinfo()
@@ -275,6 +282,8 @@ def report(s: dict) -> str:
         f"after replay: {r['replay']:.0f} MiB  target < {TARGET_REPLAY_MIB:.0f}: "
         f"{'MET' if r['replay'] < TARGET_REPLAY_MIB else 'NOT MET'}  (issue #29's baseline "
         f"{BASELINE_REPLAY_MIB:.0f})",
+        f"during the replay (a reading a second): max {s['replay_rss']['max']:.0f}, mean of the "
+        f"last 10 s {s['replay_rss']['last_10s_mean']:.0f} MiB",
         f"flood growth: {f['growth']:+.1f} MiB (peak {f['peak']:.0f})  target < "
         f"+{TARGET_FLOOD_GROWTH_MIB:.0f}: {'MET' if f['growth'] < TARGET_FLOOD_GROWTH_MIB else 'NOT MET'}"
         f"  (issue #29's baseline +{BASELINE_FLOOD_GROWTH_MIB:.0f})",
@@ -320,6 +329,9 @@ def compare(args, argv: list[str]) -> tuple[dict, str]:
     rows = [f"{'RSS MiB':<28}" + "".join(f"{m:>9}" for m in CONFIGS.values())]
     for k in b["rss_mib"]:
         rows.append(f"{k:<28}" + "".join(f"{r['rss_mib'][k]:9.1f}" for r in runs.values()))
+    for k in ("max", "last_10s_mean"):
+        rows.append(f"{'replay ' + k:<28}" + "".join(f"{r['replay_rss'][k]:9.1f}"
+                                                     for r in runs.values()))
     for k in ("Pss", "Private_Dirty", "Shared_Clean", "gpu_libraries"):
         rows.append(f"{k + ' after replay':<28}"
                     + "".join(f"{r['smaps_after_replay'][k]:9.1f}" for r in runs.values()))
