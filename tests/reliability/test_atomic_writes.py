@@ -147,13 +147,13 @@ def test_dtwm_train_killed_during_a_checkpoint_save_resumes_from_the_last_comple
         import time
         from pathlib import Path
         import dtwm_model.checkpoint as ck
-        save = ck._save_tensors
+        save = ck.save_tensors
         def slow(tensors, path, metadata=None):
             save(tensors, path, metadata)
             if "step-000004" in str(path):  # the second checkpoint, its weights half written
                 Path({str(marker)!r}).touch()
                 time.sleep(600)
-        ck._save_tensors = slow
+        ck.save_tensors = slow
         from dtwm_ros.cli import main
         main({_train_args(*clips, out, 6)!r})
     """, marker)
@@ -181,7 +181,7 @@ def test_a_full_disk_during_a_checkpoint_save_keeps_the_previous_one(tmp_path, m
                         lambda m: dict(m.state_dict()))
     path = ck.save_checkpoint(tmp_path / "ckpt", model, cfg, step=1)
     before = {f.name: f.read_bytes() for f in path.iterdir()}
-    monkeypatch.setattr(ck, "_save_tensors", _enospc)
+    monkeypatch.setattr(ck, "save_tensors", _enospc)
     with pytest.raises(OSError, match="No space left") as failed:
         ck.save_checkpoint(path, model, cfg, step=2)
     assert str(path) in str(failed.value)
