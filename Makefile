@@ -5,7 +5,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.dtwm-installed
 export PYTHONDONTWRITEBYTECODE := 1
 
-.PHONY: venv lint test test-fast demo train-default clean
+.PHONY: venv lint test test-failed test-fast demo train-default clean
 
 $(STAMP): $(wildcard requirements*.txt) setup.py setup.cfg pyproject.toml package.xml $(wildcard scripts/* config/*.yaml)
 	test -x $(BIN)/python || $(PY) -m venv $(VENV)
@@ -29,6 +29,11 @@ lint: $(STAMP)
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -q $(XDIST) tests
+
+# The tests the last run failed, once more, in one process (CI's second chance for a DDS or
+# child-process timing flake on a loaded machine; a real failure fails twice).
+test-failed: $(STAMP)
+	$(BIN)/python -m pytest -q --last-failed --last-failed-no-failures none tests
 
 # The half without DDS and without models (markers set in tests/conftest.py): seconds.
 test-fast: $(STAMP)

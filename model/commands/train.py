@@ -70,6 +70,10 @@ def configure_parser(parser: argparse.ArgumentParser) -> None:
                         help="clip cache of unseen episodes for the held-out check against the held "
                              "frame (every TrainConfig.eval_every steps; picks the sampler mode)")
     parser.add_argument("--heldout-clips", type=int, default=8, help="clips of --heldout to score")
+    parser.add_argument("--motion", type=Path, default=None,
+                        help="checkpoint folder holding the motion layer a motion-anchored config "
+                             "(model.anchor 'motion') trains on (default: --resume, --init or --out, "
+                             "the first that has one)")
     parser.add_argument("--windows", choices=("clips", "sliding"), default="clips",
                         help="training samples: the cached clips (starts 0, 49, 98, ...) or sliding "
                              "windows at any start frame of the training episodes, composed from a "
