@@ -37,6 +37,7 @@ import numpy as np
 
 from dtwm_bags.reader import BagError, BagReader
 from dtwm_data import keys
+from dtwm_data.files import fsync_path as _fsync
 from dtwm_msg_adapters import contract as C
 from dtwm_msg_adapters.types import jazzy_typestore
 
@@ -410,13 +411,6 @@ def _publish_bag(staged: Path, out: Path) -> None:
     staged.parent.rmdir()
     _fsync(out.parent)
 
-
-def _fsync(path: Path) -> None:
-    fd = os.open(path, os.O_RDONLY)
-    try:
-        os.fsync(fd)
-    finally:
-        os.close(fd)
 
 
 def _progress(total: int, desc: str, enabled: bool):

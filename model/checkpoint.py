@@ -57,6 +57,7 @@ if TYPE_CHECKING:  # torch is imported inside the functions that need it
 
 from dtwm_data import keys
 from dtwm_data.channels import ChannelStats
+from dtwm_data.files import fsync_path as _fsync
 from dtwm_model.network.pipeline_config import DistillConfig, DTWMConfig, SamplerConfig
 
 # the safe tensor file helpers, re-exported: they live below the network (whose backbone
@@ -108,14 +109,6 @@ def bundled_checkpoint() -> Path:
     """The bundled tiny checkpoint folder (``dtwm_model/default/``)."""
     return Path(str(resources.files("dtwm_model") / "default"))
 
-
-def _fsync(path: Path) -> None:
-    """Flush ``path`` (a file or a folder's entries) to the disk."""
-    fd = os.open(path, os.O_RDONLY)
-    try:
-        os.fsync(fd)
-    finally:
-        os.close(fd)
 
 
 def _staging(path: Path) -> Path:
