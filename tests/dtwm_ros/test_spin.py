@@ -86,3 +86,27 @@ def test_stop_reports_what_a_settling_callback_raised(capsys):
     finally:
         _close(ctx, node)
     assert "spin: a callback raised RuntimeError: probe failure" in capsys.readouterr().err
+
+
+def test_leave_flushes_and_ends_with_a_daemon_thread_still_in_torch():
+    # the exit path of the predictor after its teardown (spin.leave): what was printed but still
+    # buffered (stdout is a pipe, so Python buffers it) arrives, and a daemon thread busy in a
+    # torch kernel cannot turn the exit into an abort
+    code = (
+        "import sys, threading, torch\n"
+        "from dtwm_ros.spin import leave\n"
+        "def busy():\n"
+        "    a = torch.ones(256, 256)\n"
+        "    while True:\n"
+        "        a = torch.mm(a, a).clamp_(0, 1)\n"
+        "threading.Thread(target=busy, daemon=True).start()\n"
+        "print('buffered line')\n"
+        "leave(3)\n"
+        "print('not reached')\n")
+    env = dict(os.environ, OMP_NUM_THREADS="1")
+    env.pop("PYTHONUNBUFFERED", None)
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         timeout=60, env=env)
+    assert out.returncode == 3, out.stderr
+    assert out.stdout == "buffered line\n"
+    assert "terminate" not in out.stderr and "Traceback" not in out.stderr, out.stderr
