@@ -107,9 +107,14 @@ def test_each_prediction_is_36_frames_one_plan_and_diagnostics(replayed):
     graph, bag = replayed
     done = graph.recorder.complete()
     assert len(done) >= 2, f"only {len(done)} complete predictions"
-    # a prediction's overlay follows its frames: on a loaded machine the last may still be on
-    # its way when the fixture returns
-    _wait(lambda: all(r.overlays for r in done), 20)
+    # a frame's overlay marks each hand predicted visible in it (nothing for a hidden hand, so
+    # a prediction whose hands were never located has none); it follows its frame, so on a
+    # loaded machine the last may still be on its way when the fixture returns
+    def drawn(rec):
+        return {rec.t_k_ns + int(o) for o, v in zip(rec.planner.frame_offsets_ns,
+                                                   rec.planner.visible.any(axis=1)) if v}
+    _wait(lambda: all(drawn(r) <= set(r.overlays) for r in done), 20)
+    assert any(drawn(r) for r in done), "no prediction located a hand: nothing to overlay"
     ep = read_bag_episode(bag, frames=False)
     camera_stamps = {int(s) for s in ep.stamps_ns[C.TOPIC_CAMERA]}
     predictor = graph.node.loop.bundle.predictor
@@ -154,7 +159,11 @@ def test_each_prediction_is_36_frames_one_plan_and_diagnostics(replayed):
         assert pred.number(C.DIAG_KEY_LATENCY) >= pred.number("timing/publish_ms")
         # the overlay: markers stamped like each predicted frame, and on the camera at t_K
         assert set(rec.overlays) <= set(rec.frames)
-        assert rec.overlays, "no ImageMarker overlay for the predicted frames"
+        # (a later prediction's camera overlay may share a frame's stamp, hence <=)
+        assert drawn(rec) <= set(rec.overlays), "no ImageMarker overlay for a visible hand"
+        for stamp, markers in rec.overlays.items():  # one circle per visible hand at least
+            i = int(np.searchsorted(np.sort(list(rec.frames)), stamp))
+            assert len(markers) >= int(rec.planner.visible[i].sum())
     # exactly one planner message and one diagnostics array per prediction
     assert len({r.t_k_ns for r in done}) == len(done)
     assert graph.node.loop.predictions >= len(done)

@@ -59,10 +59,11 @@ def replayed(heldout_bag):
         # half speed: on a loaded CI machine the node then loses no camera frame (a prediction
         # one of whose 36 frames never arrives is dropped, by design)
         _replay(heldout_bag, "--rate", "0.5")
-        wait_for(lambda: len(listener.scored) >= 3, 90)
-        se = graph.node.self_eval
-        # every prediction scored (or dropped) and its message in
-        wait_for(lambda: se.idle and len(listener.scored) == se.evaluator.scored, 30)
+        se, loop = graph.node.self_eval, graph.node.loop
+        # the bag is played out: once no prediction is running or pending, every prediction
+        # has been scored (or dropped) and its message is in
+        wait_for(lambda: not loop.busy and se.idle and se.evaluator.scored >= 1
+                 and len(listener.scored) == se.evaluator.scored, 90)
         yield graph, listener, heldout_bag
     finally:
         graph.close()
