@@ -97,7 +97,25 @@ def _marks(item) -> set[str]:
     return out
 
 
+# The files that take longest (pytest --durations on two cores: node processes, replays, a
+# one-minute soak) go first, longest first. pytest-xdist's loadfile hands out files in collection
+# order, so a long file left to the end would run alone on one core while the other idles.
+LONG_FIRST = ("dtwm_ros/test_self_evaluation_node.py", "reliability/test_shutdown.py",
+              "reliability/test_soak_smoke.py", "reliability/test_node_faults.py",
+              "dtwm_ros/test_predictor_node.py", "dtwm_ros/test_field_camera.py",
+              "evaluation/test_eval_sharded.py", "model/training/test_distributed.py",
+              "dtwm_ros/test_replay_node.py", "reliability/test_atomic_writes.py",
+              "benchmarks/test_online_latency.py", "reliability/test_guard.py",
+              "evaluation/test_eval.py", "model/commands/test_train_motion_command.py")
+
+
+def _rel(item) -> str:
+    return item.path.relative_to(item.config.rootpath / "tests").as_posix()
+
+
 def pytest_collection_modifyitems(config, items):
     for item in items:
         for name in _marks(item):
             item.add_marker(getattr(pytest.mark, name))
+    rank = {rel: i for i, rel in enumerate(LONG_FIRST)}
+    items.sort(key=lambda item: rank.get(_rel(item), len(rank)))  # stable: the rest keep their order
