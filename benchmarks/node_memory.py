@@ -50,10 +50,104 @@ CATEGORIES = (  # tracemalloc: the first pattern found in a traceback's files na
 )
 
 
+ROLLUP_FIELDS = ("Rss", "Pss", "Private_Dirty", "Anonymous")
+"""smaps_rollup figures reported by phase: resident, proportional (shared pages split), the
+private pages written to (what no other process can share and the kernel cannot drop), and
+anonymous memory (heap, mmapped blocks, thread stacks, libraries' written .bss)."""
+FULL_IMPORTS_ENV = "DTWM_FULL_IMPORTS"  # dtwm_model.network.library_imports.FULL_IMPORTS_ENV
+WAYS = {  # name -> (environment, what it is)
+    "main": ({FULL_IMPORTS_ENV: "1"}, "main's way: the libraries import the real torch._dynamo"),
+    "new": ({FULL_IMPORTS_ENV: "0"}, "compiler-free imports (dtwm_model.network.library_imports)"),
+}
+MODEL_IMPORT = ("the model code", "import dtwm_model.inference.predictor")
+IMPORT_STEPS = {  # way -> steps in order, each measured after the ones before it (import_costs)
+    "main": (("torch", "import torch"),
+             ("torch._dynamo", "import torch._dynamo"),
+             ("transformers' UMT5 (the text encoder)",
+              "import transformers.models.umt5.modeling_umt5"),
+             ("peft", "import peft"),
+             ("diffusers' Wan transformer", "import diffusers.models.transformers.transformer_wan"),
+             MODEL_IMPORT),
+    "new": (("torch", "import torch"), MODEL_IMPORT),
+}
+HEAVY = ("torch._dynamo", "torch._inductor", "sympy", "triton", "transformers", "peft",
+         "scipy.stats", "diffusers")
+"""Libraries reported as loaded or not after each import step."""
+
+
 def rss_mib() -> float:
     from benchmarks.node_soak import _proc_kb
 
     return _proc_kb(os.getpid()) / 1024
+
+
+def memory_mib(pid: int | str = "self") -> dict[str, float]:
+    """``ROLLUP_FIELDS`` of /proc/<pid>/smaps_rollup, MiB."""
+    out = {}
+    for line in Path(f"/proc/{pid}/smaps_rollup").read_text().splitlines():
+        parts = line.split()
+        if len(parts) == 3 and parts[0].rstrip(":") in ROLLUP_FIELDS:
+            out[parts[0].rstrip(":")] = round(int(parts[1]) / 1024, 1)
+    return out
+
+
+def _mapping_group(name: str) -> str:
+    """A mapping's name in /proc/<pid>/smaps -> its group: [heap], [anon], [stack], or the
+    installed package (site-packages/<package>) or library file it comes from."""
+    if not name:
+        return "[anon]"
+    if name.startswith("["):
+        return "[stack]" if name.startswith("[stack") else name
+    if "site-packages/" in name:
+        return name.split("site-packages/", 1)[1].split("/", 1)[0]
+    return Path(name).name
+
+
+def private_by_mapping(text: str, top: int = 10) -> dict[str, float]:
+    """Private_Dirty MiB per mapping group of an smaps text, the ``top`` largest then "rest".
+
+    Anonymous memory right after a library's file mapping is usually that library's .bss
+    (``libcublasLt`` writes ~80 MiB of its own at load); it is named "[anon]" here, since smaps
+    does not say whose it is."""
+    sums: dict[str, int] = {}
+    group = "[anon]"
+    for line in text.splitlines():
+        head = line.split(maxsplit=1)[0] if line.strip() else ""
+        if "-" in head and not head.endswith(":"):  # a mapping's first line
+            fields = line.split()
+            group = _mapping_group(fields[5] if len(fields) > 5 else "")
+        elif head == "Private_Dirty:":
+            sums[group] = sums.get(group, 0) + int(line.split()[1])
+    ranked = sorted(sums.items(), key=lambda kv: -kv[1])
+    out = {k: round(v / 1024, 1) for k, v in ranked[:top]}
+    out["rest"] = round(sum(v for _, v in ranked[top:]) / 1024, 1)
+    return out
+
+
+_IMPORT_COSTS_CHILD = """
+import json, resource, sys, time
+from benchmarks.node_memory import HEAVY, memory_mib
+for label, stmt in json.loads(sys.argv[1]):
+    n, t = len(sys.modules), time.process_time()
+    exec(stmt)
+    print(json.dumps({"step": label, "cpu_s": round(time.process_time() - t, 2),
+                      "modules": len(sys.modules) - n, **memory_mib(),
+                      "max_rss": round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, 1),
+                      "loaded": [m for m in HEAVY if m in sys.modules]}), flush=True)
+"""
+
+
+def import_costs(steps, env: dict[str, str] | None = None) -> list[dict]:
+    """Each step's CPU seconds, modules, smaps_rollup figures and max RSS after it, in a fresh
+    child process (``env`` added to this one's) importing the steps in order: a library's cost
+    is what it adds to the ones before."""
+    root = Path(__file__).resolve().parents[1]
+    res = subprocess.run([sys.executable, "-c", _IMPORT_COSTS_CHILD, json.dumps(steps)],
+                         cwd=root, capture_output=True, text=True, timeout=600,
+                         env={**os.environ, **(env or {})})
+    if res.returncode != 0:
+        raise RuntimeError(f"import_costs child failed: {res.stderr[-2000:]}")
+    return [json.loads(line) for line in res.stdout.splitlines() if line.startswith("{")]
 
 
 class _MallInfo2(ctypes.Structure):
@@ -160,15 +254,15 @@ def _wait(what, timeout: float, step: float = 0.2) -> bool:
 
 
 def run(args) -> dict:
-    phases: dict[str, float] = {}
+    phases: dict[str, dict[str, float]] = {}
     import rclpy  # noqa: F401
 
     import dtwm_ros.predictor_node as PN
 
-    phases["import"] = rss_mib()
+    phases["import"] = memory_mib()
     import dtwm_model.inference.predictor  # noqa: F401 - what the first configure imports
 
-    phases["libraries"] = rss_mib()
+    phases["libraries"] = memory_mib()
     from rclpy.executors import MultiThreadedExecutor
     from rclpy.parameter import Parameter
 
@@ -187,7 +281,7 @@ def run(args) -> dict:
     try:
         if not _wait(lambda: node.lifecycle == "active", 600):
             raise RuntimeError(f"the node did not become active: {node.loop.load_error}")
-        phases["configure"] = rss_mib()
+        phases["configure"] = memory_mib()
         p = node.loop.bundle.predictor
         out["tensors_mib"] = {"model": round(tensor_mib(p.model), 2),
                               "codec": round(tensor_mib(getattr(p, "codec", None)), 2),
@@ -198,7 +292,9 @@ def run(args) -> dict:
             time.sleep(args.replay_s)
         finally:
             _stop(replay)
-        phases["replay"] = rss_mib()
+        phases["replay"] = memory_mib()
+        out["private_by_mapping_after_replay_mib"] = private_by_mapping(
+            Path("/proc/self/smaps").read_text())
         out["predictions_replay"] = node.loop.snapshot()["predictions"]
         out["traced_after_replay_mib"] = traced_by_category(tracemalloc.take_snapshot())
         out["mallinfo_after_replay"] = mallinfo()
@@ -215,9 +311,10 @@ def run(args) -> dict:
                     pressure.sent / (time.monotonic() - pressure.started), 1)
         finally:
             _stop(flood)
-        phases["flood"] = samples[-1]
-        out["flood"] = {"start": phases["replay"], "end": samples[-1], "peak": max(samples),
-                        "growth": samples[-1] - phases["replay"]}
+        phases["flood"] = memory_mib()
+        start = phases["replay"]["Rss"]
+        out["flood"] = {"start": start, "end": samples[-1], "peak": max(samples),
+                        "growth": samples[-1] - start}
         out["traced_after_flood_mib"] = traced_by_category(tracemalloc.take_snapshot())
         out["tracemalloc_overhead_mib"] = round(tracemalloc.get_tracemalloc_memory() / 2**20, 1)
         tracemalloc.stop()
@@ -234,17 +331,21 @@ def run(args) -> dict:
         spinner.stop()
         node.destroy_node()
         rclpy.try_shutdown()
-    out["rss_mib"] = {k: round(v, 1) for k, v in phases.items()}
+    out["memory_mib"] = phases
+    out["rss_mib"] = {k: v["Rss"] for k, v in phases.items()}
     return out
 
 
 def report(s: dict) -> str:
     r, f = s["rss_mib"], s["flood"]
-    lines = [f"predictor RSS by phase (MiB, {s['device']}):"]
-    prev = 0.0
-    for k, v in r.items():
-        lines.append(f"  {k:<10} {v:8.1f}  ({v - prev:+.1f})")
-        prev = v
+    lines = [f"predictor memory by phase (MiB, {s['device']}; smaps_rollup, change from the "
+             f"phase before in brackets):",
+             "  phase      " + "".join(f"{k:>22}" for k in ROLLUP_FIELDS)]
+    prev: dict[str, float] = {}
+    for phase, m in s["memory_mib"].items():
+        lines.append(f"  {phase:<10} " + "".join(
+            f"{m[k]:10.1f} ({m[k] - prev.get(k, 0.0):+8.1f})" for k in ROLLUP_FIELDS))
+        prev = m
     lines += [
         f"after replay: {r['replay']:.0f} MiB  target < {TARGET_REPLAY_MIB:.0f}: "
         f"{'MET' if r['replay'] < TARGET_REPLAY_MIB else 'NOT MET'}  (baseline "
@@ -253,6 +354,7 @@ def report(s: dict) -> str:
         f"+{TARGET_FLOOD_GROWTH_MIB:.0f}: {'MET' if f['growth'] < TARGET_FLOOD_GROWTH_MIB else 'NOT MET'}"
         f"  (baseline +{BASELINE_FLOOD_GROWTH_MIB:.0f})",
         f"tensors MiB: {s['tensors_mib']}",
+        f"private dirty by mapping after replay MiB: {s['private_by_mapping_after_replay_mib']}",
         f"tracemalloc after replay MiB: {s['traced_after_replay_mib']}",
         f"tracemalloc after flood MiB: {s['traced_after_flood_mib']} (tracemalloc's own "
         f"{s['tracemalloc_overhead_mib']} MiB is in the RSS above)",
@@ -263,6 +365,39 @@ def report(s: dict) -> str:
         f"{s.get('pressure_messages_sent')} ({s.get('pressure_hz_achieved')} Hz per glove "
         f"achieved of the {s.get('pressure_hz_asked')} asked)",
     ]
+    if s.get("import_costs"):
+        lines.append("import costs (a fresh process, each step after the ones above it; MiB):")
+        prev = {}
+        for c in s["import_costs"]:
+            lines.append(f"  {c['step']:<38} cpu {c['cpu_s']:5.1f} s  +{c['modules']:5d} modules  "
+                         + "  ".join(f"{k} {c[k]:6.1f} ({c[k] - prev.get(k, 0.0):+6.1f})"
+                                     for k in ("Rss", "Private_Dirty"))
+                         + f"  max RSS {c['max_rss']:.0f}")
+            prev = c
+        lines.append(f"  loaded after the model code: {s['import_costs'][-1]['loaded']}")
+    return "\n".join(lines)
+
+
+def side_by_side(ways: dict[str, dict]) -> str:
+    """The ways' figures in columns: by phase (Rss, Private_Dirty), the targets, the imports."""
+    names = list(ways)
+    head = "".join(f"{n + ' ' + k:>24}" for k in ("Rss", "Private_Dirty") for n in names)
+    lines = ["side by side (MiB): " + ", ".join(f"{n} = {WAYS[n][1]}" for n in names),
+             f"  {'phase':<10}{head}"]
+    for phase in ways[names[0]]["memory_mib"]:
+        lines.append(f"  {phase:<10}" + "".join(
+            f"{ways[n]['memory_mib'][phase][k]:24.1f}" for k in ("Rss", "Private_Dirty")
+            for n in names))
+    for n in names:
+        s, r = ways[n], ways[n]["rss_mib"]["replay"]
+        imp = s.get("import_costs") or [{}]
+        cpu = sum(c.get("cpu_s", 0.0) for c in imp)
+        lines.append(
+            f"  {n}: after replay {r:.0f} MiB (target < {TARGET_REPLAY_MIB:.0f}: "
+            f"{'MET' if r < TARGET_REPLAY_MIB else 'NOT MET'}), flood growth "
+            f"{s['flood']['growth']:+.1f} (peak {s['flood']['peak']:.0f}), predictions "
+            f"{s['predictions_total']}; import torch + the model code: cpu {cpu:.1f} s, max RSS "
+            f"{imp[-1].get('max_rss', 0):.0f}, Private_Dirty {imp[-1].get('Private_Dirty', 0):.0f}")
     return "\n".join(lines)
 
 
@@ -274,21 +409,65 @@ def main(argv=None) -> int:
     ap.add_argument("--frames", type=int, default=150, help="frames of the looped episode")
     ap.add_argument("--device", default="cpu")
     ap.add_argument("--out", type=Path, default=None)
+    ap.add_argument("--no-import-costs", action="store_true",
+                    help="skip the per-library import costs (a child process, ~20 s of CPU)")
+    ap.add_argument("--way", choices=(*WAYS, "both"), default="both",
+                    help="how the libraries are imported (WAYS); both: each in its own child "
+                         "process, one after the other, then side by side")
+    ap.add_argument("--json", type=Path, default=None, help="(--way main/new) write the summary")
     args = ap.parse_args(argv)
-    os.environ.setdefault("ROS_DOMAIN_ID", str(100 + os.getpid() % 100))
-    from dtwm_ros.prediction_loop import tune_allocator
-
-    tune_allocator()  # what the predictor executable does first (dtwm_ros.predictor_node.main)
-    summary = run(args)
-    text = report(summary)
+    if args.way == "both":
+        ways = {name: _run_way(name, argv if argv is not None else sys.argv[1:]) for name in WAYS}
+        text = "\n\n".join([*(f"== {n}: {WAYS[n][1]}\n{report(s)}" for n, s in ways.items()),
+                             side_by_side(ways)])
+        summary = {"ways": ways}
+    else:
+        summary = _one_way(args)
+        text = report(summary)
+        if args.json:
+            args.json.write_text(json.dumps(summary) + "\n")
     print(text)
     if args.out:
         args.out.mkdir(parents=True, exist_ok=True)
         (args.out / "summary.json").write_text(json.dumps(summary, indent=1) + "\n")
         (args.out / "summary.md").write_text(
             f"# Predictor memory by phase\n\n`python benchmarks/node_memory.py --replay-s "
-            f"{args.replay_s:g} --flood-s {args.flood_s:g} --out {args.out}`\n\n```\n{text}\n```\n")
+            f"{args.replay_s:g} --flood-s {args.flood_s:g} --way {args.way} --out {args.out}`"
+            f"\n\n```\n{text}\n```\n")
     return 0
+
+
+def _one_way(args) -> dict:
+    """This process: the way's environment set before anything imports the model code."""
+    os.environ.update(WAYS[args.way][0])
+    os.environ.setdefault("ROS_DOMAIN_ID", str(100 + os.getpid() % 100))
+    from dtwm_ros.prediction_loop import tune_allocator
+
+    tune_allocator()  # what the predictor executable does first (dtwm_ros.predictor_node.main)
+    summary = {"way": args.way, **run(args)}
+    if not args.no_import_costs:
+        summary["import_costs"] = import_costs(IMPORT_STEPS[args.way], WAYS[args.way][0])
+    return summary
+
+
+def _run_way(name: str, argv: list[str]) -> dict:
+    """One way in a child process of this script (imports are once per process)."""
+    import tempfile
+
+    keep = []  # the arguments but --way / --json / --out
+    skip = False
+    for a in argv:
+        if skip:
+            skip = False
+        elif a in ("--way", "--json", "--out"):
+            skip = True
+        elif not a.startswith(("--way=", "--json=", "--out=")):
+            keep.append(a)
+    with tempfile.TemporaryDirectory() as tmp:
+        out = Path(tmp) / "summary.json"
+        subprocess.run([sys.executable, str(Path(__file__).resolve()), *keep, "--way", name,
+                        "--json", str(out)], check=True, env={**os.environ, **WAYS[name][0]})
+        return json.loads(out.read_text())
 
 
 if __name__ == "__main__":

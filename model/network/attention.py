@@ -21,8 +21,8 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import torch
-from diffusers.models.attention_dispatch import dispatch_attention_fn
-from diffusers.models.transformers.transformer_wan import _get_qkv_projections
+
+from .library_imports import _get_qkv_projections, dispatch_attention_fn
 
 MODES = ("full", "record", "cached")
 

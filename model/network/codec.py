@@ -184,7 +184,10 @@ class WanVAECodec(VideoCodec):
 
     def __init__(self, cfg: CodecConfig, vae=None):
         super().__init__()
-        from diffusers import AutoencoderKLWan
+        from .library_imports import compiler_free_imports
+
+        with compiler_free_imports():
+            from diffusers import AutoencoderKLWan
 
         self.cfg = cfg
         self.vae = vae if vae is not None else AutoencoderKLWan(**wan_vae_kwargs(cfg))

@@ -108,12 +108,12 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import torch
-from diffusers import WanTransformer3DModel
 from torch import nn
 from torch.utils.checkpoint import checkpoint
 
 from .attention import AttentionPlan, BlockCausalAttnProcessor, BlockCausalContext, latent_chunk_index
 from .config import ModelConfig
+from .library_imports import WanTransformer3DModel
 from .parameterisation import zero_output_layer
 from .tactile import TactileInputs, TactilePathway, TactileState
 from .variants import build_tactile_pathway

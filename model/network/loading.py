@@ -23,12 +23,11 @@ from pathlib import Path
 
 import torch
 from accelerate import init_empty_weights
-from diffusers import WanTransformer3DModel
-from diffusers.loaders.single_file_utils import convert_wan_transformer_to_diffusers
 from torch import nn
 
 from .config import LoRAConfig, ModelConfig, load_model_config
 from .dtwm import DTWMTransformer
+from .library_imports import WanTransformer3DModel
 from .tensor_files import read_safetensors
 from .variants import build_tactile_pathway, variant_names
 
@@ -120,6 +119,8 @@ def load_original_state_dict(folder: str | Path) -> dict[str, torch.Tensor]:
 
 def convert_wan_original_state_dict(state: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
     """Wan key names -> diffusers ``WanTransformer3DModel`` names (diffusers' converter)."""
+    from diffusers.loaders.single_file_utils import convert_wan_transformer_to_diffusers
+
     return convert_wan_transformer_to_diffusers(dict(state))
 
 

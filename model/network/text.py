@@ -87,7 +87,7 @@ def default_cache_dir() -> Path:
 
 def build_tiny_umt5(cfg: TextConfig):
     """Random-init ``UMT5EncoderModel`` of a tiny TextConfig, seeded by ``cfg.seed``."""
-    from transformers import UMT5Config, UMT5EncoderModel
+    from .library_imports import UMT5Config, UMT5EncoderModel
 
     conf = UMT5Config(vocab_size=cfg.vocab_size, d_model=cfg.dim, d_kv=cfg.d_kv, d_ff=cfg.d_ff,
                       num_layers=cfg.num_layers, num_heads=cfg.num_heads, pad_token_id=0,
