@@ -125,20 +125,22 @@ def private_by_mapping(text: str, top: int = 10) -> dict[str, float]:
 
 
 _IMPORT_COSTS_CHILD = """
-import json, resource, sys, time
+import json, os, sys, time
 from benchmarks.node_memory import HEAVY, memory_mib
+from benchmarks.node_soak import _proc_kb
 for label, stmt in json.loads(sys.argv[1]):
     n, t = len(sys.modules), time.process_time()
     exec(stmt)
     print(json.dumps({"step": label, "cpu_s": round(time.process_time() - t, 2),
                       "modules": len(sys.modules) - n, **memory_mib(),
-                      "max_rss": round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, 1),
+                      "max_rss": round(_proc_kb(os.getpid(), "VmHWM") / 1024, 1),
                       "loaded": [m for m in HEAVY if m in sys.modules]}), flush=True)
 """
 
 
 def import_costs(steps, env: dict[str, str] | None = None) -> list[dict]:
-    """Each step's CPU seconds, modules, smaps_rollup figures and max RSS after it, in a fresh
+    """Each step's CPU seconds, modules, smaps_rollup figures and max RSS (VmHWM: getrusage's
+    would carry the parent's over the exec) after it, in a fresh
     child process (``env`` added to this one's) importing the steps in order: a library's cost
     is what it adds to the ones before."""
     root = Path(__file__).resolve().parents[1]
@@ -185,6 +187,19 @@ def traced_by_category(snapshot: tracemalloc.Snapshot) -> dict[str, float]:
                     "other")
         out[name] += stat.size / 2**20
     return {k: round(v, 2) for k, v in out.items()}
+
+
+def top_sites(snapshot: tracemalloc.Snapshot, n: int = 8) -> dict[str, float]:
+    """MiB held per allocating line of this repository (the innermost frame of a traceback
+    outside site-packages), the ``n`` largest."""
+    sums: dict[str, float] = {}
+    for stat in snapshot.statistics("traceback"):
+        ours = [f for f in stat.traceback if "site-packages" not in f.filename
+                and "/lib/python3" not in f.filename]
+        key = (f"{Path(ours[-1].filename).parent.name}/{Path(ours[-1].filename).name}:"
+               f"{ours[-1].lineno}") if ours else "(library)"
+        sums[key] = sums.get(key, 0.0) + stat.size / 2**20
+    return {k: round(v, 2) for k, v in sorted(sums.items(), key=lambda kv: -kv[1])[:n]}
 
 
 class Pressure1kHz:
@@ -288,15 +303,25 @@ def run(args) -> dict:
                               "text encoder": round(tensor_mib(getattr(p.text, "encoder", None)), 2)}
         tracemalloc.start(8)
         replay = _replay(bag, 1.0)
+        replay_rss = []  # every second: how much the single figure after the replay can vary
         try:
-            time.sleep(args.replay_s)
+            t_end = time.monotonic() + args.replay_s
+            while time.monotonic() < t_end:
+                time.sleep(min(1.0, max(0.0, t_end - time.monotonic())))
+                replay_rss.append(rss_mib())
         finally:
             _stop(replay)
+        half = sorted(replay_rss[len(replay_rss) // 2:])
+        out["replay_rss_second_half"] = {"min": half[0], "median": half[len(half) // 2],
+                                         "max": half[-1], "samples": len(half)}
         phases["replay"] = memory_mib()
         out["private_by_mapping_after_replay_mib"] = private_by_mapping(
             Path("/proc/self/smaps").read_text())
         out["predictions_replay"] = node.loop.snapshot()["predictions"]
-        out["traced_after_replay_mib"] = traced_by_category(tracemalloc.take_snapshot())
+        snap = tracemalloc.take_snapshot()
+        out["traced_after_replay_mib"] = traced_by_category(snap)
+        out["traced_sites_after_replay_mib"] = top_sites(snap)
+        del snap
         out["mallinfo_after_replay"] = mallinfo()
         flood = _replay(bag, 2.0)
         samples = []
@@ -350,12 +375,16 @@ def report(s: dict) -> str:
         f"after replay: {r['replay']:.0f} MiB  target < {TARGET_REPLAY_MIB:.0f}: "
         f"{'MET' if r['replay'] < TARGET_REPLAY_MIB else 'NOT MET'}  (baseline "
         f"{BASELINE_REPLAY_MIB:.0f})",
+        "RSS during the second half of the replay, sampled every second: min / median / max "
+        + " / ".join(f"{s['replay_rss_second_half'][k]:.0f}" for k in ("min", "median", "max"))
+        + " MiB",
         f"flood growth: {f['growth']:+.1f} MiB (peak {f['peak']:.0f})  target < "
         f"+{TARGET_FLOOD_GROWTH_MIB:.0f}: {'MET' if f['growth'] < TARGET_FLOOD_GROWTH_MIB else 'NOT MET'}"
         f"  (baseline +{BASELINE_FLOOD_GROWTH_MIB:.0f})",
         f"tensors MiB: {s['tensors_mib']}",
         f"private dirty by mapping after replay MiB: {s['private_by_mapping_after_replay_mib']}",
         f"tracemalloc after replay MiB: {s['traced_after_replay_mib']}",
+        f"tracemalloc after replay, by allocating line MiB: {s['traced_sites_after_replay_mib']}",
         f"tracemalloc after flood MiB: {s['traced_after_flood_mib']} (tracemalloc's own "
         f"{s['tracemalloc_overhead_mib']} MiB is in the RSS above)",
         f"glibc heap after replay: {s['mallinfo_after_replay']}",
@@ -454,8 +483,17 @@ def _run_way(name: str, argv: list[str]) -> dict:
     """One way in a child process of this script (imports are once per process)."""
     import tempfile
 
-    keep = []  # the arguments but --way / --json / --out
-    skip = False
+    with tempfile.TemporaryDirectory() as tmp:
+        out = Path(tmp) / "summary.json"
+        subprocess.run([sys.executable, str(Path(__file__).resolve()), *child_args(argv, name, out)],
+                       check=True, env={**os.environ, **WAYS[name][0]})
+        return json.loads(out.read_text())
+
+
+def child_args(argv: list[str], way: str, json_path: Path) -> list[str]:
+    """This run's arguments for one way's child: --way / --json / --out replaced (the parent
+    writes --out)."""
+    keep, skip = [], False
     for a in argv:
         if skip:
             skip = False
@@ -463,11 +501,7 @@ def _run_way(name: str, argv: list[str]) -> dict:
             skip = True
         elif not a.startswith(("--way=", "--json=", "--out=")):
             keep.append(a)
-    with tempfile.TemporaryDirectory() as tmp:
-        out = Path(tmp) / "summary.json"
-        subprocess.run([sys.executable, str(Path(__file__).resolve()), *keep, "--way", name,
-                        "--json", str(out)], check=True, env={**os.environ, **WAYS[name][0]})
-        return json.loads(out.read_text())
+    return [*keep, "--way", way, "--json", str(json_path)]
 
 
 if __name__ == "__main__":

@@ -42,3 +42,42 @@ def test_allocator_tuning_applies_on_glibc():
     except OSError:
         pytest.skip("not glibc")
     assert tune_allocator() is True  # every mallopt call accepted
+
+
+SMAPS = """\
+55d0c0000000-55d0c4000000 rw-p 00000000 00:00 0                          [heap]
+Rss:               65536 kB
+Private_Dirty:     65536 kB
+7f0000000000-7f0000100000 r-xp 00000000 08:01 1234  /venv/lib/python3.11/site-packages/torch/lib/libtorch_cpu.so
+Rss:                1024 kB
+Private_Dirty:         0 kB
+7f0000100000-7f0000200000 rw-p 00100000 08:01 1234  /venv/lib/python3.11/site-packages/torch/lib/libtorch_cpu.so
+Private_Dirty:      1024 kB
+7f0000200000-7f0000600000 rw-p 00000000 00:00 0
+Private_Dirty:      4096 kB
+7f0000600000-7f0000700000 rw-p 00000000 08:01 99                         /usr/lib/libc.so.6
+Private_Dirty:       512 kB
+7ffc00000000-7ffc00100000 rw-p 00000000 00:00 0                          [stack]
+Private_Dirty:       256 kB
+"""
+
+
+def test_private_memory_is_grouped_by_mapping():
+    assert bench.private_by_mapping(SMAPS) == {"[heap]": 64.0, "[anon]": 4.0, "torch": 1.0,
+                                               "libc.so.6": 0.5, "[stack]": 0.2, "rest": 0.0}
+    top2 = bench.private_by_mapping(SMAPS, top=2)
+    assert top2 == {"[heap]": 64.0, "[anon]": 4.0, "rest": 1.8}
+
+
+def test_rollup_figures_of_this_process():
+    m = bench.memory_mib()
+    assert set(m) == set(bench.ROLLUP_FIELDS)
+    assert 0 < m["Private_Dirty"] <= m["Rss"] and m["Pss"] <= m["Rss"]
+
+
+def test_each_way_runs_in_a_child_with_its_own_way_and_summary_file(tmp_path):
+    args = bench.child_args(["--replay-s", "5", "--way", "both", "--out=x", "--json", "y"],
+                            "main", tmp_path / "s.json")
+    assert args == ["--replay-s", "5", "--way", "main", "--json", str(tmp_path / "s.json")]
+    assert bench.WAYS["main"][0] == {bench.FULL_IMPORTS_ENV: "1"}
+    assert [s[0] for s in bench.IMPORT_STEPS["new"]][-1] == bench.MODEL_IMPORT[0]

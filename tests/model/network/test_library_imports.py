@@ -89,7 +89,6 @@ def test_the_bundled_default_predicts_the_same_bytes_both_ways():
 
 def test_the_benchmark_names_the_switch():
     from benchmarks import node_memory
-
     from dtwm_model.network import library_imports
 
     assert node_memory.FULL_IMPORTS_ENV == library_imports.FULL_IMPORTS_ENV
