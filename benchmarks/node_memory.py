@@ -346,6 +346,7 @@ def run(args) -> dict:
         out["mallinfo_after_flood"] = mallinfo()
         loop = node.loop.snapshot()
         out["predictions_total"], out["windows_dropped"] = loop["predictions"], loop["windows_dropped"]
+        out["loaded_at_the_end"] = [m for m in HEAVY if m in sys.modules]
         if args.device.startswith("cuda"):
             import torch
 
@@ -393,6 +394,7 @@ def report(s: dict) -> str:
         f"windows dropped: {s['windows_dropped']}; pressure messages sent in the flood: "
         f"{s.get('pressure_messages_sent')} ({s.get('pressure_hz_achieved')} Hz per glove "
         f"achieved of the {s.get('pressure_hz_asked')} asked)",
+        f"loaded in the node at the end: {s.get('loaded_at_the_end')}",
     ]
     if s.get("import_costs"):
         lines.append("import costs (a fresh process, each step after the ones above it; MiB):")

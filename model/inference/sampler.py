@@ -38,10 +38,7 @@ __all__ = ["DTWMSampler", "SamplerOutput", "make_scheduler"]
 
 
 def make_scheduler(shift: float, num_train_timesteps: int = 1000):
-    from dtwm_model.network.library_imports import compiler_free_imports
-
-    with compiler_free_imports():
-        from diffusers import FlowMatchEulerDiscreteScheduler
+    from dtwm_model.network.library_imports import FlowMatchEulerDiscreteScheduler
 
     return FlowMatchEulerDiscreteScheduler(num_train_timesteps=num_train_timesteps, shift=shift)
 

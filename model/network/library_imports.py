@@ -5,28 +5,37 @@ Why: diffusers and transformers touch ``torch._dynamo`` at import time -- three 
 ``torch.compiler.disable``; ``transformers.integrations.deepgemm``: ``assume_constant_result``)
 and one class (``transformers.masking_utils``: ``TransformGetItemToIndex``, a context used only
 for masks built from custom mask functions, which the UMT5 text encoder does not pass). Touching
-them imports all of ``torch._dynamo`` -- sympy, triton, ``torch._inductor.config``, ~900 modules:
-about 150 MiB resident (78 MiB of it private) and 2.5 s of CPU in every process that loads the
-model (``benchmarks/node_memory.py`` measures it). So while the libraries are imported a stand-in
-``torch._dynamo`` answers for those names, and it is removed right after:
+them imports all of ``torch._dynamo`` (~900 modules, triton and ``torch._inductor.config`` with
+them): measured by ``benchmarks/node_memory.py``, importing the model code costs ~100 MiB more
+resident with it (~30 MiB of that private; most of the rest is triton's library, clean pages
+loaded for nothing) and ~2 s more CPU, in every process that loads the model (sympy, which it
+pulls in too, comes anyway with transformers' ``torch.distributed.tensor``). So while the
+libraries are imported a stand-in ``torch._dynamo`` answers for those names, and it is removed
+right after:
 
 - the decorators only tell the compiler how to trace the function they wrap; called eagerly a
   decorated function runs exactly its own body, so the stand-in returns the function itself.
   Nothing in this project compiles in a process that predicts or trains (no ``torch.compile`` in
-  ``model/``, ``dtwm_ros/``, ``evaluation/``); ``benchmarks/train_throughput.py --compile``
-  should set ``DTWM_FULL_IMPORTS=1`` so diffusers' blocks keep their compiler hints;
+  ``model/``, ``dtwm_ros/``, ``evaluation/``). A process that compiles later still can (the
+  real module loads then), but diffusers' ``WanTransformerBlock`` has lost its
+  ``allow_in_graph`` hint, so ``benchmarks/train_throughput.py --compile`` should run with
+  ``DTWM_FULL_IMPORTS=1`` to compile exactly what it compiled before;
 - the class is a forwarder: used, it imports the real one (and with it the real
   ``torch._dynamo``) and hands over, so a custom-mask caller gets exactly what it got before;
   so is ``torch._dynamo.utils.is_compile_supported`` (torchvision's ``roi_align`` asks it only
   while compiling);
 - a later ``import torch._dynamo`` or ``torch.compile`` loads the real module, as before.
 
-Scope: only while ``compiler_free_imports()`` is open, only when ``torch._dynamo`` is not
-already imported (then the libraries get the real one), and not at all with
-``DTWM_FULL_IMPORTS=1`` in the environment (main's way: ``benchmarks/node_memory.py --compare``
-runs both). Any other ``torch._dynamo`` name or submodule asked for at import time is an
-AttributeError / ImportError naming it, so a library update that needs more fails loudly here
-instead of running with a stand-in.
+Scope: only while ``compiler_free_imports()`` is open: this module's own import, which brings
+every library module inference needs (the sampler's scheduler too), and the load of
+``AutoencoderKLWan`` (the full-size codec only). Only when ``torch._dynamo`` is not already
+imported (then the libraries get the real one), and not at all with ``DTWM_FULL_IMPORTS=1`` in
+the environment (main's way; ``benchmarks/node_memory.py --way both`` measures the two). A
+thread importing something else that uses ``torch._dynamo`` in that same second would see the
+stand-in too; in the node that import runs once, at the first configure, while the executor
+threads only decode messages. Any other ``torch._dynamo`` name or submodule asked for while the
+stand-in is up is an AttributeError / ImportError naming it, so a library update that needs
+more fails loudly here instead of running with a stand-in.
 """
 
 from __future__ import annotations
@@ -141,11 +150,12 @@ def compiler_free_imports():
 
 with compiler_free_imports():
     # transformers' modeling code (the UMT5 text encoder's) comes in with diffusers' loaders
-    from diffusers import WanTransformer3DModel
+    from diffusers import FlowMatchEulerDiscreteScheduler, WanTransformer3DModel
     from diffusers.models.attention_dispatch import dispatch_attention_fn
     from diffusers.models.transformers.transformer_wan import _get_qkv_projections
     from transformers import UMT5Config, UMT5EncoderModel
 
-__all__ = ["DECORATORS", "FORWARDED", "FULL_IMPORTS_ENV", "UMT5Config", "UMT5EncoderModel",
+__all__ = ["DECORATORS", "FORWARDED", "FULL_IMPORTS_ENV", "FlowMatchEulerDiscreteScheduler",
+           "UMT5Config", "UMT5EncoderModel",
            "WanTransformer3DModel", "_get_qkv_projections", "compiler_free_imports",
            "dispatch_attention_fn", "full_imports"]
