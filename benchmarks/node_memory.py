@@ -1,11 +1,17 @@
 """Resident memory of the predictor by phase, with a breakdown (issue #29, item 4).
 
-    python benchmarks/node_memory.py --out docs/results/node_memory
-    python benchmarks/node_memory.py --replay-s 20 --flood-s 20          # a quick look
+    python benchmarks/node_memory.py --way both --out docs/results/node_memory
+    python benchmarks/node_memory.py --way new --replay-s 20 --flood-s 20   # a quick look
+
+``--way`` (``WAYS``): ``main`` imports the libraries with the real ``torch._dynamo``
+(``DTWM_FULL_IMPORTS=1``, main's way), ``new`` through ``dtwm_model.network.library_imports``
+(the compiler deferred); ``both`` (the default) runs each in its own child process, one after
+the other, and prints them side by side.
 
 The node (bundled default, CPU, autostart) runs in this process, so its memory can be taken
 apart; a held-out synthetic bag is replayed into it by ``replay --loop`` in a child process
-(``benchmarks/node_soak.py``'s bag and RSS reading). Phases, VmRSS after each:
+(``benchmarks/node_soak.py``'s bag and RSS reading). Phases, smaps_rollup after each (Rss, Pss,
+Private_Dirty, Anonymous: ``ROLLUP_FIELDS``):
 
 1. ``import``: ``dtwm_ros.predictor_node`` and rclpy imported;
 2. ``libraries``: the model code imported (torch, diffusers, transformers, peft ...);
@@ -14,12 +20,16 @@ apart; a held-out synthetic bag is replayed into it by ``replay --loop`` in a ch
 5. ``flood``: ``--flood-s`` (90) seconds of the bag at ``--rate 2`` (60 Hz camera) plus 1 kHz
    pressure on both gloves published from this process; the growth across it is reported.
 
-Breakdown: the tensors' bytes of the model, codec and text encoder; ``tracemalloc`` (started
-after configure: Python-level allocations still held, grouped by source folder -- window
-buffers, self-evaluation, publishing / message copies, model code, rclpy, other) and its own
-overhead; glibc's ``mallinfo2`` (heap in use, free but still mapped: fragmentation); the
-torch CUDA allocator's statistics when ``--device cuda``. The result is printed against the
-targets (under 900 MiB after the replay, under +20 MiB across the flood) and the issue's
+Breakdown: private dirty memory by mapping (heap, anonymous, each package's libraries); the
+import costs of the libraries one by one in a fresh process (CPU, modules, RSS, private, VmHWM);
+RSS every second of the replay (how much the single figure after it varies); the heavy
+libraries loaded in the node at the end; the tensors' bytes of the model, codec and text
+encoder; ``tracemalloc`` (started after configure: Python-level allocations still held,
+grouped by source folder -- window buffers, self-evaluation, publishing / message copies, model
+code, rclpy, other -- and by allocating line of this repository) and its own overhead; glibc's
+``mallinfo2`` (heap in use, free but still mapped: fragmentation); the torch CUDA allocator's
+statistics when ``--device cuda``. The result is printed against the targets (under 900 MiB
+after the replay, under +20 MiB across the flood) and the issue's
 measured baseline (1,480 MiB, +145 MiB), and written to ``--out`` (summary.json, summary.md).
 """
 
