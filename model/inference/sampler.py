@@ -38,7 +38,7 @@ __all__ = ["DTWMSampler", "SamplerOutput", "make_scheduler"]
 
 
 def make_scheduler(shift: float, num_train_timesteps: int = 1000):
-    from diffusers import FlowMatchEulerDiscreteScheduler
+    from dtwm_model.network.library_imports import FlowMatchEulerDiscreteScheduler
 
     return FlowMatchEulerDiscreteScheduler(num_train_timesteps=num_train_timesteps, shift=shift)
 
