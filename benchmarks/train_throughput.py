@@ -71,6 +71,8 @@ def parse_args(argv=None) -> argparse.Namespace:
         p.error(f"--variants: unknown {unknown}; choose from {ALL_VARIANTS}")
     if args.compile and "compile" not in names:
         names.append("compile")
+    if "compile" in names:  # compile what diffusers marks for the compiler (library_imports)
+        os.environ.setdefault("DTWM_FULL_IMPORTS", "1")
     args.names = ["today"] + [v for v in names if v != "today"]
     if args.steps < 1 or args.warmup < 0 or args.batch < 1:
         p.error("--steps >= 1, --warmup >= 0, --batch >= 1")
