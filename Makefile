@@ -3,15 +3,18 @@ PY ?= python3.11
 VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.dtwm-installed
-export PYTHONDONTWRITEBYTECODE := 1
+# Bytecode is written once, for the modules that are imported, under the venv (the source tree
+# stays clean): pip's --no-compile skips compiling every file of torch, transformers and the
+# rest at install, which was half of the venv's set-up time on two cores.
+export PYTHONPYCACHEPREFIX := $(CURDIR)/$(VENV)/pycache
 
 .PHONY: venv lint test test-failed test-fast demo train-default clean
 
 $(STAMP): $(wildcard requirements*.txt) setup.py setup.cfg pyproject.toml package.xml $(wildcard scripts/* config/*.yaml)
 	test -x $(BIN)/python || $(PY) -m venv $(VENV)
 	$(BIN)/pip install -q --upgrade pip
-	$(BIN)/pip install -q -r requirements-dev.txt
-	$(BIN)/pip install -q --no-deps --no-build-isolation -e .
+	$(BIN)/pip install -q --no-compile -r requirements-dev.txt
+	$(BIN)/pip install -q --no-compile --no-deps --no-build-isolation -e .
 	$(BIN)/python tools/install_data_files.py
 	touch $(STAMP)
 
