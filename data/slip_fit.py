@@ -18,6 +18,7 @@ import argparse
 import zlib
 from dataclasses import dataclass
 from pathlib import Path
+from statistics import NormalDist
 
 import numpy as np
 
@@ -156,13 +157,24 @@ class FitConfig(ConfigBase):
     holdout: int = 5
     """One episode in this many (by index) is held out for the report and the thresholds."""
     target_precision: float = 0.8
-    """The operating threshold is the lowest reaching this precision on the held-out episodes."""
+    """Precision the operating threshold must guarantee: the lowest threshold whose one-sided
+    lower confidence bound (``confidence``) of the held-out episodes' precision reaches it and
+    whose held-out median lead is at least ``min_lead_s`` (``operating_threshold``)."""
+    confidence: float = 0.95
+    """One-sided confidence of that bound (Wilson, over the held-out alarms). 0.5 bounds at the
+    point precision itself, the earlier rule, which lands a fresh seed on either side of the
+    target by construction."""
+    min_lead_s: float = 0.2
+    """The threshold must also give a median lead of true alarms of at least this (s) there."""
     seed: int = 0
     """Seed of the MLP's initial weights."""
 
     def __post_init__(self):
         check_fields(self, {**at_least(self, 1, "hidden", "max_iter"), **at_least(self, 2, "holdout"),
                             **within(self, 0, 1, "target_precision", closed="neither"),
+                            **within(self, 0.5, 1, "confidence", closed="left"),
+                            "min_lead_s": (isinstance(self.min_lead_s, (int, float)) and self.min_lead_s >= 0,
+                                           "must be a number >= 0"),
                             "alpha": (self.alpha >= 0, "must be >= 0")})
 
 
@@ -173,24 +185,76 @@ def heldout_rows(samples: WarningSamples, holdout: int) -> np.ndarray:
     return ids % holdout == 0
 
 
-def operating_threshold(scores: np.ndarray, labels: np.ndarray, target: float) -> tuple[float, dict]:
-    """The lowest threshold whose alarms (score >= it) have precision >= ``target``; a detector
-    that never reaches it gets the threshold of its best F1 instead (the highest precision
-    would rest on a handful of alarms). Returns it and its precision / recall."""
+def precision_lower_bound(true_alarms: np.ndarray, alarms: np.ndarray, confidence: float) -> np.ndarray:
+    """One-sided Wilson lower bound of a precision ``true_alarms / alarms`` at ``confidence``
+    (0.5: the point precision). The alarms are counted as independent; consecutive windows
+    before one event are not, so the bound is somewhat optimistic, never pessimistic."""
+    z = NormalDist().inv_cdf(confidence)
+    n = np.maximum(np.asarray(alarms, np.float64), 1.0)
+    p = np.asarray(true_alarms, np.float64) / n
+    centre = p + z * z / (2 * n)
+    spread = z * np.sqrt(p * (1 - p) / n + z * z / (4 * n * n))
+    return np.clip((centre - spread) / (1 + z * z / n), 0.0, 1.0)
+
+
+def median_lead_s(event: np.ndarray, to_event_s: np.ndarray) -> float:
+    """Median over the foreseen events of their lead: per event id (``event``, one per true
+    alarm) its earliest alarm's time to the event, the largest ``to_event_s``. NaN: none."""
+    if len(event) == 0:
+        return float("nan")
+    order = np.lexsort((-np.asarray(to_event_s), np.asarray(event)))
+    _, first = np.unique(np.asarray(event)[order], return_index=True)
+    return float(np.median(np.asarray(to_event_s)[order][first]))
+
+
+def operating_threshold(scores: np.ndarray, labels: np.ndarray, target: float, confidence: float = 0.5,
+                        leads: tuple[np.ndarray, np.ndarray] | None = None,
+                        min_lead_s: float = 0.0) -> tuple[float, dict]:
+    """The lowest threshold whose alarms (score >= it) have a precision whose one-sided lower
+    bound at ``confidence`` (``precision_lower_bound``) is >= ``target`` and, with ``leads``
+    ((N,) event id and seconds to it of each positive row), whose median lead is >=
+    ``min_lead_s``. A detector that never meets both gets the threshold of its best F1
+    instead (the highest precision would rest on a handful of alarms). Returns it and its
+    precision, lower bound, recall, alarms, median lead and the rule that chose it."""
     order = np.argsort(-scores, kind="stable")
     s, y = scores[order], labels[order].astype(np.float64)
     tp = np.cumsum(y)
-    prec = tp / np.arange(1, len(y) + 1)
+    alarms = np.arange(1, len(y) + 1)
+    prec, low = tp / alarms, precision_lower_bound(tp, alarms, confidence)
     rec = tp / max(y.sum(), 1.0)
     last = np.r_[s[1:] != s[:-1], True]  # a threshold covers a whole tie group
-    ok = np.flatnonzero(last & (prec >= target))
-    if ok.size:
-        i, rule = int(ok[-1]), "lowest with precision >= target"
-    else:
+
+    def lead_at(i: int) -> float:
+        if leads is None:
+            return float("nan")
+        rows = order[: i + 1][y[: i + 1] > 0]
+        return median_lead_s(leads[0][rows], leads[1][rows])
+
+    chosen, rule = None, f"lowest with precision {confidence:g}-lower bound >= target"
+    for i in np.flatnonzero(last & (low >= target))[::-1]:  # the lowest threshold first
+        if leads is None or lead_at(int(i)) >= min_lead_s:
+            chosen = int(i)
+            break
+    if chosen is None:
         with np.errstate(invalid="ignore", divide="ignore"):
             f1 = np.where(last, np.nan_to_num(2 * prec * rec / (prec + rec)), -1.0)
-        i, rule = int(np.argmax(f1)), "best F1 (target precision not reached)"
-    return float(s[i]), {"precision": float(prec[i]), "recall": float(rec[i]), "rule": rule}
+        chosen, rule = int(np.argmax(f1)), "best F1 (target precision bound or lead not reached)"
+    i = chosen
+    return float(s[i]), {"precision": float(prec[i]), "precision_lower": float(low[i]),
+                         "recall": float(rec[i]), "alarms": int(alarms[i]),
+                         "median_lead_s": lead_at(i), "rule": rule}
+
+
+def heldout_leads(samples: WarningSamples, kind: str, fps: float = keys.FPS) -> tuple[np.ndarray, np.ndarray]:
+    """(N,) event id and seconds from K to it of each row, for ``operating_threshold``'s
+    lead (the benchmark's: an event's lead is its time minus its earliest alarm's t_K).
+    An event is (episode, hand, frame); rows with no known event get id -1."""
+    dist = samples.to_slip if kind == SLIP else samples.to_release
+    known = np.isfinite(dist)
+    key = np.array([f"{e}/{h}/{f + d:.0f}" if k else "" for e, h, f, d, k in
+                    zip(samples.episode, samples.hand, samples.frame, np.nan_to_num(dist), known)])
+    _, ids = np.unique(key, return_inverse=True)
+    return np.where(known, ids, -1), np.where(known, dist / fps, np.nan)
 
 
 def fit_warning(samples: WarningSamples, inputs: str, config: FitConfig | None = None) -> SlipWarning:
@@ -217,15 +281,18 @@ def fit_warning(samples: WarningSamples, inputs: str, config: FitConfig | None =
     ones = np.ones((1, int(held.sum())))
     auc = {head: float(weighted_auc(proba[:, i], y[held, i], ones)[0]) for i, head in enumerate(HEADS)}
     thresholds, at = {}, {}
+    held_samples = samples.subset(held)
     for i, (name, head) in enumerate(zip(OUTPUTS[:4], WARN_HEADS)):
-        thresholds[name], at[name] = operating_threshold(warn[:, i], y[held, HEADS.index(head)],
-                                                        config.target_precision)
+        thresholds[name], at[name] = operating_threshold(
+            warn[:, i], y[held, HEADS.index(head)], config.target_precision, config.confidence,
+            heldout_leads(held_samples, head.split("_")[0]), config.min_lead_s)
     model.thresholds = thresholds
     model.metrics = {"n_windows": int(len(y)), "n_fitted": int((~held).sum()), "n_heldout": int(held.sum()),
                      "n_episodes": int(len(set(samples.episode.tolist()))),
                      "positive_rate": {h: float(y[:, i].mean()) for i, h in enumerate(HEADS)},
                      "heldout_auc": auc, "heldout_at_threshold": at,
-                     "target_precision": config.target_precision, "config": config.to_dict(),
+                     "target_precision": config.target_precision, "confidence": config.confidence,
+                     "min_lead_s": config.min_lead_s, "config": config.to_dict(),
                      "epochs": int(net.n_iter_)}
     return model
 
@@ -258,6 +325,10 @@ def main(argv: list[str] | None = None) -> int:
         aucs = ", ".join(f"{h} {m['heldout_auc'][h]:.3f}" for h in WARN_HEADS)
         print(f"{inputs}: {m['n_windows']} windows of {m['n_episodes']} episodes; held-out AUC {aucs}; "
               f"wrote {path}")
+        for name, at in m["heldout_at_threshold"].items():
+            print(f"  {name}: threshold {SlipWarning.load(path).thresholds[name]:.3f}, held-out precision "
+                  f"{at['precision']:.3f} (lower bound {at['precision_lower']:.3f}, {at['alarms']} alarms), "
+                  f"recall {at['recall']:.3f}, median lead {at['median_lead_s']:.2f} s; {at['rule']}")
     return 0
 
 

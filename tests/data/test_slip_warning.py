@@ -174,3 +174,55 @@ def test_operating_threshold_is_the_lowest_reaching_the_precision():
     noisy = np.array([0, 1, 1, 0, 1, 0])  # precision never reaches 0.9: the best F1 instead
     t, at = fit.operating_threshold(scores, noisy, 0.9)
     assert t == 0.5 and at["recall"] == 1.0 and at["rule"].startswith("best F1")
+
+
+def test_precision_lower_bound_is_wilson_and_the_point_at_half_confidence():
+    # Wilson, one-sided 95%: 20 of 20 -> 20 / (20 + 1.645^2) = 0.881; 10 of 10 -> 0.787
+    low = fit.precision_lower_bound(np.array([20, 10, 16]), np.array([20, 10, 20]), 0.95)
+    assert low[0] == pytest.approx(20 / (20 + 1.6448536**2)) and low[1] == pytest.approx(0.7871, abs=1e-4)
+    assert low[2] < 0.8  # 16 of 20: point precision 0.8, its lower bound far below
+    assert fit.precision_lower_bound(np.array([16]), np.array([20]), 0.5)[0] == pytest.approx(0.8)
+
+
+def test_operating_threshold_guarantees_the_precision_bound_and_the_lead():
+    # 20 true alarms, then false ones: the point precision reaches 0.8 at the 25th score (the
+    # old rule's pick) but its 95% lower bound only down to the 21st (20 of 21: 0.812; 20 of
+    # 22: 0.759).
+    scores = np.linspace(1.0, 0.01, 100)
+    labels = np.r_[np.ones(20), np.zeros(80)]
+    t, at = fit.operating_threshold(scores, labels, 0.8, 0.5)
+    assert t == scores[24] and at["precision"] == 0.8
+    t, at = fit.operating_threshold(scores, labels, 0.8, 0.95)
+    assert t == scores[20] and at["precision"] == pytest.approx(20 / 21)
+    assert at["precision_lower"] == pytest.approx(0.8122, abs=1e-4)
+    # 45 true alarms, one per event: 20 foreseen 0.4 s ahead, then 25 only 0.1 s ahead. The
+    # bound holds down to the 50th (45 of 50: 0.808; of 51: 0.788); the median lead stays
+    # >= 0.2 s only down to the 40th (20 + 20), the false alarms below it not counting.
+    labels = np.r_[np.ones(45), np.zeros(55)]
+    leads = (np.arange(100), np.r_[np.full(20, 0.4), np.full(25, 0.1), np.full(55, np.nan)])
+    t, at = fit.operating_threshold(scores, labels, 0.8, 0.95)
+    assert t == scores[49] and at["alarms"] == 50
+    t, at = fit.operating_threshold(scores, labels, 0.8, 0.95, leads, 0.2)
+    assert t == scores[39] and at["median_lead_s"] == pytest.approx(0.25) and at["alarms"] == 40
+    # an event with several true alarms counts once, at its earliest (the largest time to it)
+    assert fit.median_lead_s(np.array([0, 0, 1]), np.array([0.1, 0.4, 0.2])) == pytest.approx(0.3)
+    # never reachable: the best F1, said so
+    t, at = fit.operating_threshold(scores, labels, 0.8, 0.95, leads, 1.0)
+    assert at["rule"].startswith("best F1") and t == scores[44] and at["recall"] == 1.0
+
+
+def test_heldout_leads_name_each_event_once_per_hand():
+    s = fit.WarningSamples(np.zeros((4, 16)), np.zeros((4, 16)), np.ones(4, bool),
+                           to_release=np.array([6.0, 3.0, np.inf, 3.0]), to_slip=np.array([6.0, 3.0, np.inf, 3.0]),
+                           episode=np.array([1, 1, 1, 1], dtype=object), frame=np.array([12, 15, 12, 15]),
+                           hand=np.array([0, 0, 1, 1]))
+    ids, secs = fit.heldout_leads(s, sw.SLIP, fps=30.0)
+    assert ids[0] == ids[1] != ids[3] and ids[2] == -1
+    np.testing.assert_allclose(secs, [0.2, 0.1, np.nan, 0.1])
+
+
+def test_fit_config_checks_the_threshold_rule():
+    with pytest.raises(ValueError, match="confidence"):
+        fit.FitConfig(confidence=0.3)
+    with pytest.raises(ValueError, match="min_lead_s"):
+        fit.FitConfig(min_lead_s=-1.0)
