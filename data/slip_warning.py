@@ -283,7 +283,8 @@ class SlipWarning(FormatDocument):
     """Per layer (F_out,) biases."""
     thresholds: dict = field(default_factory=dict)
     """Operating threshold per ``OUTPUTS`` probability: chosen on the fit's held-out episodes
-    (the lowest reaching the target precision, see ``metrics``)."""
+    (the lowest whose precision's lower confidence bound reaches the target with the required
+    lead, ``slip_fit.operating_threshold``; see ``metrics``)."""
     fps: float = keys.FPS
     """Frame rate the horizons were counted at."""
     metrics: dict = field(default_factory=dict)
