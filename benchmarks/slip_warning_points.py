@@ -114,6 +114,9 @@ def main(argv=None) -> int:
                    help="recompute the rows of an offline run of this many episodes (bundled detector)")
     p.add_argument("--seed", type=int, default=1, help="with --offline-episodes: the corpus seed")
     p.add_argument("--stride", type=int, default=3, help="with --offline-episodes: frames between windows")
+    p.add_argument("--bundled-thresholds", action="store_true",
+                   help="an online run: score it at the bundled detector's thresholds, not the run's own "
+                        "(a run scored before the thresholds were refitted); writes points_bundled.md")
     args = p.parse_args(argv)
     if args.offline_episodes:
         from dtwm_data.synth import SynthConfig
@@ -126,9 +129,18 @@ def main(argv=None) -> int:
     else:
         w, events, summary = load_run(args.run)
         thresholds = summary["thresholds"]
-    text = (f"Rescored `{args.run}` ({len(w.t)} hand-warnings); the second threshold is chosen on "
-            "these episodes (optimistic).\n\n" + points_table(w, events, thresholds, args.precision))
+        if args.bundled_thresholds:
+            models = bench.load_models("")
+            thresholds = {d: models[d].thresholds for d in (TOUCH, VISION)}
+    text = (f"Rescored `{args.run}` ({len(w.t)} hand-warnings)"
+            + (" at the bundled detector's thresholds" if args.bundled_thresholds else "")
+            + "; the second threshold is chosen on these episodes (optimistic).\n\n"
+            + points_table(w, events, thresholds, args.precision))
     print(text)
+    if args.bundled_thresholds:  # the run's own tables stay as they were scored
+        (args.run / "points_bundled.md").write_text(text)
+        print(f"wrote {args.run / 'points_bundled.md'}")
+        return 0
     (args.run / "points.md").write_text(text)
     write_per_episode(args.run / "per_episode.csv", w, events, thresholds)
     print(f"wrote {args.run / 'points.md'} and per_episode.csv")

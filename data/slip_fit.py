@@ -144,6 +144,10 @@ def synthetic_samples(episodes: int, seed: int, stride: int,
 
 
 # -------------------------------------------------------------------------------- fit
+BOUNDS = ("episode_bootstrap", "wilson")
+"""The lower bounds of held-out precision ``FitConfig.bound`` names."""
+
+
 @dataclass
 class FitConfig(ConfigBase):
     """How the warning is fitted."""
@@ -161,9 +165,24 @@ class FitConfig(ConfigBase):
     lower confidence bound (``confidence``) of the held-out episodes' precision reaches it and
     whose held-out median lead is at least ``min_lead_s`` (``operating_threshold``)."""
     confidence: float = 0.95
-    """One-sided confidence of that bound (Wilson, over the held-out alarms). 0.5 bounds at the
-    point precision itself, the earlier rule, which lands a fresh seed on either side of the
-    target by construction."""
+    """One-sided confidence of that bound. 0.5 bounds at the point precision itself, the
+    earliest rule, which lands a fresh seed on either side of the target by construction."""
+    bound: str = "episode_bootstrap"
+    """How the precision's lower bound is taken: ``episode_bootstrap`` (the ``1 - confidence``
+    quantile of the precision over held-out episodes resampled with replacement,
+    ``episode_bootstrap_lower``: consecutive windows before one event, and one episode's
+    events, move together) or ``wilson`` (the alarms counted as independent, which they are
+    not, so its margin is too small; the rule of the seed-43 run)."""
+    n_boot: int = 1000
+    """Episode resamples of the ``episode_bootstrap`` bound (drawn with ``seed``)."""
+    run_s: float = 180.0
+    """``episode_bootstrap``: each resample is a run of this much scored episode time (s), the
+    size of the run the precision must hold on (the online benchmark's: 10 episodes of 20 s,
+    about 18 s of scored windows each), so the bound covers that run's sampling spread, not
+    only the held-out fifth's. 0: resample as many episodes as are held out."""
+    run_period_s: float = 0.5
+    """``episode_bootstrap``: each resampled episode keeps the windows of one random phase of
+    this period (s), as the node predicts every ``prediction_period``; 0: every window."""
     min_lead_s: float = 0.2
     """The threshold must also give a median lead of true alarms of at least this (s) there."""
     seed: int = 0
@@ -173,9 +192,15 @@ class FitConfig(ConfigBase):
         check_fields(self, {**at_least(self, 1, "hidden", "max_iter"), **at_least(self, 2, "holdout"),
                             **within(self, 0, 1, "target_precision", closed="neither"),
                             **within(self, 0.5, 1, "confidence", closed="left"),
+                            **at_least(self, 100, "n_boot"), **at_least(self, 0, "run_s", "run_period_s"),
+                            "bound": (self.bound in BOUNDS, f"must be one of {BOUNDS}"),
                             "min_lead_s": (isinstance(self.min_lead_s, (int, float)) and self.min_lead_s >= 0,
                                            "must be a number >= 0"),
                             "alpha": (self.alpha >= 0, "must be >= 0")})
+
+    def run_shape(self) -> "RunShape":
+        """The scored run the ``episode_bootstrap`` bound's resamples stand for."""
+        return RunShape(self.run_s, int(round(self.run_period_s * keys.FPS)))
 
 
 def heldout_rows(samples: WarningSamples, holdout: int) -> np.ndarray:
@@ -197,6 +222,74 @@ def precision_lower_bound(true_alarms: np.ndarray, alarms: np.ndarray, confidenc
     return np.clip((centre - spread) / (1 + z * z / n), 0.0, 1.0)
 
 
+@dataclass
+class RunShape:
+    """The scored run a bootstrapped precision stands for (``episode_bootstrap_lower``)."""
+
+    seconds: float = 0.0
+    """Episode time of scored windows per resample: episodes are drawn until their time
+    reaches it. 0: as many episodes as there are (the held-out set's own precision)."""
+    period_frames: int = 0
+    """> 0: each drawn episode keeps only the windows of one random phase of this period
+    (frames), as a node predicting every ``prediction_period`` scores; 0: every window."""
+    fps: float = keys.FPS
+    """Frame rate, for ``seconds``."""
+
+
+def _groups(clusters: np.ndarray, frames: np.ndarray | None, shape: RunShape):
+    """Each row's group (its episode, and its phase when the run keeps one phase), each
+    episode's groups and its seconds of scored windows."""
+    _, cid = np.unique(np.asarray(clusters).astype(str), return_inverse=True)
+    if frames is None:
+        if shape.seconds > 0 or shape.period_frames > 0:
+            raise ValueError("a run shape needs the rows' frames")
+        frames = np.zeros(len(cid))
+    frames = np.asarray(frames, np.int64)
+    phase = frames % shape.period_frames if shape.period_frames > 0 else np.zeros_like(frames)
+    keys_, gid = np.unique(np.stack([cid, phase], 1), axis=0, return_inverse=True)
+    members = [np.flatnonzero(keys_[:, 0] == c) for c in range(int(cid.max()) + 1)]
+    step = np.diff(np.unique(frames)).min() if len(np.unique(frames)) > 1 else 1
+    secs = np.array([(np.ptp(frames[cid == c]) + step) / shape.fps for c in range(len(members))])
+    return gid.reshape(-1), members, secs
+
+
+def _draw(members: list, secs: np.ndarray, shape: RunShape, rng: np.random.Generator) -> np.ndarray:
+    """Group weights of one resample: episodes drawn with replacement (until their time
+    reaches ``shape.seconds``, or as many as there are), each with one random phase."""
+    n = len(members)
+    if shape.seconds > 0:
+        picks = rng.integers(0, n, int(np.ceil(shape.seconds / secs.min())) + 1)
+        picks = picks[: int(np.searchsorted(np.cumsum(secs[picks]), shape.seconds)) + 1]
+    else:
+        picks = rng.integers(0, n, n)
+    groups = [m[rng.integers(0, len(m))] if shape.period_frames > 0 else m[0] for m in
+              (members[c] for c in picks)]
+    return np.bincount(groups, minlength=sum(len(m) for m in members)).astype(np.float64)
+
+
+def episode_bootstrap_lower(labels: np.ndarray, clusters: np.ndarray, confidence: float,
+                            n_boot: int = 1000, seed: int = 0, frames: np.ndarray | None = None,
+                            shape: RunShape | None = None, chunk: int = 100) -> np.ndarray:
+    """(N,) lower bound of the precision of the top ``i + 1`` rows (``labels`` sorted by
+    score, highest first): the ``1 - confidence`` quantile of that precision over ``n_boot``
+    resamples of the episodes (``clusters``: each row's) drawn with replacement, one drawn k
+    times weighing k, so that one episode's correlated windows move together. ``shape``
+    makes each resample a run like the one to be scored (its length, one phase of its
+    prediction period; ``frames``: each row's frame). A resample with no alarm at a threshold
+    counts as precision 0 there (conservative: the top few alarms rest on few episodes)."""
+    shape = shape or RunShape()
+    y = np.asarray(labels, np.float64)
+    gid, members, secs = _groups(clusters, frames, shape)
+    rng = np.random.default_rng(seed)
+    prec = np.empty((n_boot, len(y)), np.float32)
+    for start in range(0, n_boot, chunk):
+        w = np.stack([_draw(members, secs, shape, rng) for _ in range(min(chunk, n_boot - start))])[:, gid]
+        alarms = np.cumsum(w, 1)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            prec[start:start + len(w)] = np.where(alarms > 0, np.cumsum(w * y, 1) / alarms, 0.0)
+    return np.quantile(prec, 1.0 - confidence, axis=0)
+
+
 def median_lead_s(event: np.ndarray, to_event_s: np.ndarray) -> float:
     """Median over the foreseen events of their lead: per event id (``event``, one per true
     alarm) its earliest alarm's time to the event, the largest ``to_event_s``. NaN: none."""
@@ -209,18 +302,28 @@ def median_lead_s(event: np.ndarray, to_event_s: np.ndarray) -> float:
 
 def operating_threshold(scores: np.ndarray, labels: np.ndarray, target: float, confidence: float = 0.5,
                         leads: tuple[np.ndarray, np.ndarray] | None = None,
-                        min_lead_s: float = 0.0) -> tuple[float, dict]:
+                        min_lead_s: float = 0.0, clusters: np.ndarray | None = None,
+                        n_boot: int = 1000, seed: int = 0, frames: np.ndarray | None = None,
+                        shape: RunShape | None = None) -> tuple[float, dict]:
     """The lowest threshold whose alarms (score >= it) have a precision whose one-sided lower
-    bound at ``confidence`` (``precision_lower_bound``) is >= ``target`` and, with ``leads``
-    ((N,) event id and seconds to it of each positive row), whose median lead is >=
-    ``min_lead_s``. A detector that never meets both gets the threshold of its best F1
+    bound at ``confidence`` is >= ``target`` and, with ``leads`` ((N,) event id and seconds to
+    it of each positive row), whose median lead is >= ``min_lead_s``. The bound is the
+    episode bootstrap's (``episode_bootstrap_lower``, ``n_boot`` resamples, runs shaped like
+    ``shape`` with ``frames`` each row's frame) with ``clusters`` ((N,) each row's episode),
+    Wilson's (``precision_lower_bound``) without. A detector that never meets both gets the threshold of its best F1
     instead (the highest precision would rest on a handful of alarms). Returns it and its
     precision, lower bound, recall, alarms, median lead and the rule that chose it."""
     order = np.argsort(-scores, kind="stable")
     s, y = scores[order], labels[order].astype(np.float64)
     tp = np.cumsum(y)
     alarms = np.arange(1, len(y) + 1)
-    prec, low = tp / alarms, precision_lower_bound(tp, alarms, confidence)
+    prec = tp / alarms
+    if clusters is None:
+        low, bound = precision_lower_bound(tp, alarms, confidence), "Wilson"
+    else:
+        low = episode_bootstrap_lower(y, np.asarray(clusters)[order], confidence, n_boot, seed,
+                                      None if frames is None else np.asarray(frames)[order], shape)
+        bound = "episode-bootstrap"
     rec = tp / max(y.sum(), 1.0)
     last = np.r_[s[1:] != s[:-1], True]  # a threshold covers a whole tie group
 
@@ -230,7 +333,7 @@ def operating_threshold(scores: np.ndarray, labels: np.ndarray, target: float, c
         rows = order[: i + 1][y[: i + 1] > 0]
         return median_lead_s(leads[0][rows], leads[1][rows])
 
-    chosen, rule = None, f"lowest with precision {confidence:g}-lower bound >= target"
+    chosen, rule = None, f"lowest with precision {confidence:g} {bound} lower bound >= target"
     for i in np.flatnonzero(last & (low >= target))[::-1]:  # the lowest threshold first
         if leads is None or lead_at(int(i)) >= min_lead_s:
             chosen = int(i)
@@ -285,14 +388,16 @@ def fit_warning(samples: WarningSamples, inputs: str, config: FitConfig | None =
     for i, (name, head) in enumerate(zip(OUTPUTS[:4], WARN_HEADS)):
         thresholds[name], at[name] = operating_threshold(
             warn[:, i], y[held, HEADS.index(head)], config.target_precision, config.confidence,
-            heldout_leads(held_samples, head.split("_")[0]), config.min_lead_s)
+            heldout_leads(held_samples, head.split("_")[0]), config.min_lead_s,
+            held_samples.episode if config.bound == "episode_bootstrap" else None, config.n_boot, config.seed,
+            held_samples.frame, config.run_shape())
     model.thresholds = thresholds
     model.metrics = {"n_windows": int(len(y)), "n_fitted": int((~held).sum()), "n_heldout": int(held.sum()),
                      "n_episodes": int(len(set(samples.episode.tolist()))),
                      "positive_rate": {h: float(y[:, i].mean()) for i, h in enumerate(HEADS)},
                      "heldout_auc": auc, "heldout_at_threshold": at,
                      "target_precision": config.target_precision, "confidence": config.confidence,
-                     "min_lead_s": config.min_lead_s, "config": config.to_dict(),
+                     "min_lead_s": config.min_lead_s, "bound": config.bound, "config": config.to_dict(),
                      "epochs": int(net.n_iter_)}
     return model
 
@@ -314,10 +419,12 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--seed", type=int, default=0, help="corpus seed (the default checkpoint's: 0)")
     parser.add_argument("--stride", type=int, default=3, help="frames between window ends")
     parser.add_argument("--hidden", type=int, default=FitConfig.hidden)
+    parser.add_argument("--bound", choices=BOUNDS, default=FitConfig.bound,
+                        help="lower bound of held-out precision the thresholds must hold (FitConfig.bound)")
     parser.add_argument("--out", type=Path, required=True, help="checkpoint folder to write into")
     args = parser.parse_args(argv)
     samples = synthetic_samples(args.episodes, args.seed, args.stride)
-    config = FitConfig(hidden=args.hidden)
+    config = FitConfig(hidden=args.hidden, bound=args.bound)
     paths = fit_checkpoint(samples, args.out, config,
                            {"synthetic_episodes": args.episodes, "seed": args.seed, "stride": args.stride})
     for inputs, path in paths.items():

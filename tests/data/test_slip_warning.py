@@ -226,3 +226,59 @@ def test_fit_config_checks_the_threshold_rule():
         fit.FitConfig(confidence=0.3)
     with pytest.raises(ValueError, match="min_lead_s"):
         fit.FitConfig(min_lead_s=-1.0)
+
+
+def test_episode_bootstrap_bound_matches_wilson_when_every_alarm_is_its_own_episode():
+    # 340 true alarms of 400, each from another episode: the clusters are the alarms, so the
+    # bootstrap's 5th percentile is the binomial one, near Wilson's bound (0.818).
+    labels = np.r_[np.ones(340), np.zeros(60)][np.random.default_rng(1).permutation(400)]
+    low = fit.episode_bootstrap_lower(labels, np.arange(400), 0.95, n_boot=2000, seed=3)
+    wilson = fit.precision_lower_bound(np.array([340]), np.array([400]), 0.95)[0]
+    assert abs(low[-1] - wilson) < 0.01 and low[-1] < 0.85
+    np.testing.assert_array_equal(low, fit.episode_bootstrap_lower(labels, np.arange(400), 0.95, 2000, 3))
+
+
+def test_episode_bootstrap_threshold_sees_false_alarms_clustered_in_one_episode():
+    # 9 episodes with 100 true alarms each (scores 1 .. 0.2); a tenth whose 150 false alarms
+    # score 0.5 .. 0.1. Counted as independent alarms, all 1,050 reach the bar (900 of 1,050:
+    # 0.857, Wilson bound 0.839), so Wilson's rule takes the lowest score. Resampling episodes,
+    # the one bad episode drawn twice (a quarter of the draws) drags the precision to 0.73:
+    # the bootstrap's rule stops higher, where few of its false alarms are above it.
+    scores = np.r_[np.linspace(1.0, 0.2, 900), np.linspace(0.5, 0.1, 150)]
+    labels = np.r_[np.ones(900), np.zeros(150)]
+    episodes = np.r_[np.repeat(np.arange(9), 100)[np.random.default_rng(0).permutation(900)], np.full(150, 9)]
+    t_wilson, at_wilson = fit.operating_threshold(scores, labels, 0.8, 0.95)
+    assert t_wilson == pytest.approx(0.1) and at_wilson["precision_lower"] > 0.8
+    t, at = fit.operating_threshold(scores, labels, 0.8, 0.95, clusters=episodes, n_boot=500)
+    assert t > 0.3 and at["precision_lower"] >= 0.8 and "bootstrap" in at["rule"]
+    below = scores >= t
+    assert at["alarms"] == below.sum() and at["precision"] == pytest.approx(labels[below].mean())
+    # at Wilson's pick, the bootstrap's bound is far below the bar
+    low = fit.episode_bootstrap_lower(labels[np.argsort(-scores, kind="stable")],
+                                      episodes[np.argsort(-scores, kind="stable")], 0.95, 500)
+    assert low[-1] < 0.75
+
+
+def test_fit_config_checks_the_bound():
+    assert fit.FitConfig().bound == "episode_bootstrap"
+    with pytest.raises(ValueError, match="bound"):
+        fit.FitConfig(bound="normal")
+    with pytest.raises(ValueError, match="n_boot"):
+        fit.FitConfig(n_boot=10)
+
+
+def test_run_shaped_bootstrap_bounds_the_precision_of_a_smaller_sparser_run():
+    # 60 episodes of 50 windows (every 3rd frame, 5 s), 85% true alarms. A run of 20 s of
+    # episodes keeping one window in five (a 0.5 s prediction period) holds 4 episodes' 10
+    # windows each: its precision spreads far more than the whole held-out set's.
+    rng = np.random.default_rng(2)
+    episodes, frames = np.repeat(np.arange(60), 50), np.tile(12 + 3 * np.arange(50), 60)
+    labels = (rng.random(3000) < 0.85) * 1.0
+    whole = fit.episode_bootstrap_lower(labels, episodes, 0.95, 500)[-1]
+    run = fit.episode_bootstrap_lower(labels, episodes, 0.95, 500, 0, frames, fit.RunShape(20.0, 15))[-1]
+    assert 0.82 < whole < 0.85 and run < whole - 0.05
+    with pytest.raises(ValueError, match="frames"):
+        fit.episode_bootstrap_lower(labels, episodes, 0.95, 200, shape=fit.RunShape(20.0, 15))
+    assert fit.FitConfig().run_shape() == fit.RunShape(180.0, 15)
+    with pytest.raises(ValueError, match="run_s"):
+        fit.FitConfig(run_s=-1.0)
