@@ -174,3 +174,111 @@ def test_operating_threshold_is_the_lowest_reaching_the_precision():
     noisy = np.array([0, 1, 1, 0, 1, 0])  # precision never reaches 0.9: the best F1 instead
     t, at = fit.operating_threshold(scores, noisy, 0.9)
     assert t == 0.5 and at["recall"] == 1.0 and at["rule"].startswith("best F1")
+
+
+def test_precision_lower_bound_is_wilson_and_the_point_at_half_confidence():
+    # Wilson, one-sided 95%: 20 of 20 -> 20 / (20 + 1.645^2) = 0.881; 10 of 10 -> 0.787
+    low = fit.precision_lower_bound(np.array([20, 10, 16]), np.array([20, 10, 20]), 0.95)
+    assert low[0] == pytest.approx(20 / (20 + 1.6448536**2)) and low[1] == pytest.approx(0.7871, abs=1e-4)
+    assert low[2] < 0.8  # 16 of 20: point precision 0.8, its lower bound far below
+    assert fit.precision_lower_bound(np.array([16]), np.array([20]), 0.5)[0] == pytest.approx(0.8)
+
+
+def test_operating_threshold_guarantees_the_precision_bound_and_the_lead():
+    # 20 true alarms, then false ones: the point precision reaches 0.8 at the 25th score (the
+    # old rule's pick) but its 95% lower bound only down to the 21st (20 of 21: 0.812; 20 of
+    # 22: 0.759).
+    scores = np.linspace(1.0, 0.01, 100)
+    labels = np.r_[np.ones(20), np.zeros(80)]
+    t, at = fit.operating_threshold(scores, labels, 0.8, 0.5)
+    assert t == scores[24] and at["precision"] == 0.8
+    t, at = fit.operating_threshold(scores, labels, 0.8, 0.95)
+    assert t == scores[20] and at["precision"] == pytest.approx(20 / 21)
+    assert at["precision_lower"] == pytest.approx(0.8122, abs=1e-4)
+    # 45 true alarms, one per event: 20 foreseen 0.4 s ahead, then 25 only 0.1 s ahead. The
+    # bound holds down to the 50th (45 of 50: 0.808; of 51: 0.788); the median lead stays
+    # >= 0.2 s only down to the 40th (20 + 20), the false alarms below it not counting.
+    labels = np.r_[np.ones(45), np.zeros(55)]
+    leads = (np.arange(100), np.r_[np.full(20, 0.4), np.full(25, 0.1), np.full(55, np.nan)])
+    t, at = fit.operating_threshold(scores, labels, 0.8, 0.95)
+    assert t == scores[49] and at["alarms"] == 50
+    t, at = fit.operating_threshold(scores, labels, 0.8, 0.95, leads, 0.2)
+    assert t == scores[39] and at["median_lead_s"] == pytest.approx(0.25) and at["alarms"] == 40
+    # an event with several true alarms counts once, at its earliest (the largest time to it)
+    assert fit.median_lead_s(np.array([0, 0, 1]), np.array([0.1, 0.4, 0.2])) == pytest.approx(0.3)
+    # never reachable: the best F1, said so
+    t, at = fit.operating_threshold(scores, labels, 0.8, 0.95, leads, 1.0)
+    assert at["rule"].startswith("best F1") and t == scores[44] and at["recall"] == 1.0
+
+
+def test_heldout_leads_name_each_event_once_per_hand():
+    s = fit.WarningSamples(np.zeros((4, 16)), np.zeros((4, 16)), np.ones(4, bool),
+                           to_release=np.array([6.0, 3.0, np.inf, 3.0]), to_slip=np.array([6.0, 3.0, np.inf, 3.0]),
+                           episode=np.array([1, 1, 1, 1], dtype=object), frame=np.array([12, 15, 12, 15]),
+                           hand=np.array([0, 0, 1, 1]))
+    ids, secs = fit.heldout_leads(s, sw.SLIP, fps=30.0)
+    assert ids[0] == ids[1] != ids[3] and ids[2] == -1
+    np.testing.assert_allclose(secs, [0.2, 0.1, np.nan, 0.1])
+
+
+def test_fit_config_checks_the_threshold_rule():
+    with pytest.raises(ValueError, match="confidence"):
+        fit.FitConfig(confidence=0.3)
+    with pytest.raises(ValueError, match="min_lead_s"):
+        fit.FitConfig(min_lead_s=-1.0)
+
+
+def test_episode_bootstrap_bound_matches_wilson_when_every_alarm_is_its_own_episode():
+    # 340 true alarms of 400, each from another episode: the clusters are the alarms, so the
+    # bootstrap's 5th percentile is the binomial one, near Wilson's bound (0.818).
+    labels = np.r_[np.ones(340), np.zeros(60)][np.random.default_rng(1).permutation(400)]
+    low = fit.episode_bootstrap_lower(labels, np.arange(400), 0.95, n_boot=2000, seed=3)
+    wilson = fit.precision_lower_bound(np.array([340]), np.array([400]), 0.95)[0]
+    assert abs(low[-1] - wilson) < 0.01 and low[-1] < 0.85
+    np.testing.assert_array_equal(low, fit.episode_bootstrap_lower(labels, np.arange(400), 0.95, 2000, 3))
+
+
+def test_episode_bootstrap_threshold_sees_false_alarms_clustered_in_one_episode():
+    # 9 episodes with 100 true alarms each (scores 1 .. 0.2); a tenth whose 150 false alarms
+    # score 0.5 .. 0.1. Counted as independent alarms, all 1,050 reach the bar (900 of 1,050:
+    # 0.857, Wilson bound 0.839), so Wilson's rule takes the lowest score. Resampling episodes,
+    # the one bad episode drawn twice (a quarter of the draws) drags the precision to 0.73:
+    # the bootstrap's rule stops higher, where few of its false alarms are above it.
+    scores = np.r_[np.linspace(1.0, 0.2, 900), np.linspace(0.5, 0.1, 150)]
+    labels = np.r_[np.ones(900), np.zeros(150)]
+    episodes = np.r_[np.repeat(np.arange(9), 100)[np.random.default_rng(0).permutation(900)], np.full(150, 9)]
+    t_wilson, at_wilson = fit.operating_threshold(scores, labels, 0.8, 0.95)
+    assert t_wilson == pytest.approx(0.1) and at_wilson["precision_lower"] > 0.8
+    t, at = fit.operating_threshold(scores, labels, 0.8, 0.95, clusters=episodes, n_boot=500)
+    assert t > 0.3 and at["precision_lower"] >= 0.8 and "bootstrap" in at["rule"]
+    below = scores >= t
+    assert at["alarms"] == below.sum() and at["precision"] == pytest.approx(labels[below].mean())
+    # at Wilson's pick, the bootstrap's bound is far below the bar
+    low = fit.episode_bootstrap_lower(labels[np.argsort(-scores, kind="stable")],
+                                      episodes[np.argsort(-scores, kind="stable")], 0.95, 500)
+    assert low[-1] < 0.75
+
+
+def test_fit_config_checks_the_bound():
+    assert fit.FitConfig().bound == "episode_bootstrap"
+    with pytest.raises(ValueError, match="bound"):
+        fit.FitConfig(bound="normal")
+    with pytest.raises(ValueError, match="n_boot"):
+        fit.FitConfig(n_boot=10)
+
+
+def test_run_shaped_bootstrap_bounds_the_precision_of_a_smaller_sparser_run():
+    # 60 episodes of 50 windows (every 3rd frame, 5 s), 85% true alarms. A run of 20 s of
+    # episodes keeping one window in five (a 0.5 s prediction period) holds 4 episodes' 10
+    # windows each: its precision spreads far more than the whole held-out set's.
+    rng = np.random.default_rng(2)
+    episodes, frames = np.repeat(np.arange(60), 50), np.tile(12 + 3 * np.arange(50), 60)
+    labels = (rng.random(3000) < 0.85) * 1.0
+    whole = fit.episode_bootstrap_lower(labels, episodes, 0.95, 500)[-1]
+    run = fit.episode_bootstrap_lower(labels, episodes, 0.95, 500, 0, frames, fit.RunShape(20.0, 15))[-1]
+    assert 0.82 < whole < 0.85 and run < whole - 0.05
+    with pytest.raises(ValueError, match="frames"):
+        fit.episode_bootstrap_lower(labels, episodes, 0.95, 200, shape=fit.RunShape(20.0, 15))
+    assert fit.FitConfig().run_shape() == fit.RunShape(180.0, 15)
+    with pytest.raises(ValueError, match="run_s"):
+        fit.FitConfig(run_s=-1.0)
