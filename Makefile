@@ -24,7 +24,9 @@ venv: $(STAMP)
 # suite's waits on DDS and child processes overlap (3.5 min instead of 6; tests/conftest.py gives
 # each worker its own ROS domain and one OpenMP thread). TEST_WORKERS=0 runs it in one process.
 TEST_WORKERS ?= 2
-XDIST := $(if $(filter 0,$(TEST_WORKERS)),,-n $(TEST_WORKERS) --dist loadfile)
+# --no-loadscope-reorder: files go out in collection order, longest first (tests/conftest.py
+# LONG_FIRST), not by their number of tests.
+XDIST := $(if $(filter 0,$(TEST_WORKERS)),,-n $(TEST_WORKERS) --dist loadfile --no-loadscope-reorder)
 
 # pyflakes, pycodestyle and import order (pyproject.toml's [tool.ruff]); `ruff check --fix .` mends most.
 lint: $(STAMP)
