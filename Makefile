@@ -7,6 +7,8 @@ STAMP := $(VENV)/.dtwm-installed
 # stays clean): pip's --no-compile skips compiling every file of torch, transformers and the
 # rest at install, which was half of the venv's set-up time on two cores.
 export PYTHONPYCACHEPREFIX := $(CURDIR)/$(VENV)/pycache
+# ... which needs bytecode writing on, whatever the calling shell says.
+unexport PYTHONDONTWRITEBYTECODE
 
 .PHONY: venv lint test test-failed test-fast demo train-default clean
 
