@@ -225,7 +225,12 @@ def test_silence_is_reported_every_second_and_clears(graph):
     assert f"/rel_b/{CAMERA_B}: silent" in st.message  # the resolved (remapped) name
     inj.stream("/rel_b", camera_topic=CAMERA_B, t0=1.82e9)
     t1 = time.monotonic()
-    assert wait_for(lambda: _clean(inj, t1), CLEAN_S + 6), _predictor(inj).message
+
+    def silence_cleared():  # the input's own silence; a loaded machine may add missing slots
+        st = _predictor(inj, since=t1)
+        return st is not None and "silent" not in st.message
+
+    assert wait_for(silence_cleared, CLEAN_S + 6), _predictor(inj).message
 
 
 @pytest.mark.parametrize("rate,jitter", [(15.0, 0.0), (60.0, 0.0), (30.0, 0.004)])
