@@ -64,6 +64,7 @@ class _Listener:
         self.plans = 0
         self.levels: Counter = Counter()
         self.latency: list[float] = []
+        self.stages: dict[str, list[float]] = {}  # timing/<stage>_ms of each prediction
         self.last_values: dict = {}
         self.messages: list[str] = []
         self._predictions = 0
@@ -88,6 +89,10 @@ class _Listener:
         if n > self._predictions and np.isfinite(lat):
             self._predictions = n
             self.latency.append(lat)
+            for key in st.values:
+                if key.startswith("timing/") and not key.startswith("timing/step_"):
+                    self.stages.setdefault(key[len("timing/"):-len("_ms")], []).append(
+                        st.number(key))
 
 
 def _make_bag(frames: int) -> Path:
@@ -169,6 +174,8 @@ def _summary(args, listener, rss, peak_kib, bag) -> dict:
         "predictions": listener.plans, "latency_ms": None if not len(lat) else {
             "median": float(np.median(lat)), "p90": float(np.percentile(lat, 90)),
             "max": float(lat.max())},
+        # where a prediction's latency goes: the median of each stage the node reports
+        "stage_median_ms": {k: float(np.median(v)) for k, v in listener.stages.items()},
         "windows_dropped": values.get("windows_dropped"), "messages_dropped": dropped,
         "window_restarts": values.get("window/restarts", values.get("window_restarts")),
         "windows_emitted": values.get("window/windows_emitted", values.get("windows_emitted")),
@@ -197,6 +204,8 @@ def _report(s: dict) -> str:
         verdict = "within" if lat["p90"] <= s["budget_ms"] else "OVER"
         lines.append(f"latency ms: median {lat['median']:.0f}, p90 {lat['p90']:.0f} ({verdict} "
                      f"the {s['budget_ms']:.0f} ms budget), max {lat['max']:.0f}")
+        stages = s.get("stage_median_ms") or {}
+        lines.append("stage medians ms: " + ", ".join(f"{k} {v:.0f}" for k, v in stages.items()))
     slope = s["rss_slope"]
     if slope:
         lines.append(f"RSS slope after {slope['from_s']:.0f} s: {slope['mib_per_min']:+.2f} "
