@@ -352,9 +352,8 @@ def main(args: list[str] | None = None) -> int:
     tune_allocator()  # before any thread: a resident size that holds over hours
     # The lifecycle/parameter services, the inputs, the diagnostics timer and the autostart:
     # one thread each, so a configure that waits for the model never stops the diagnostics.
-    code = spin_node(argv, PredictorNode, lambda: MultiThreadedExecutor(num_threads=4))
-    leave(code)  # no finalisation with daemon threads in C++ (spin.leave)
-    return code  # not reached
+    # no interpreter finalisation with daemon threads in C++ (spin.leave)
+    leave(spin_node(argv, PredictorNode, lambda: MultiThreadedExecutor(num_threads=4)))
 
 
 if __name__ == "__main__":

@@ -16,7 +16,7 @@ import os
 import signal
 import sys
 import time
-from typing import Callable
+from typing import Callable, NoReturn
 
 import rclpy
 from rclpy.exceptions import (
@@ -93,7 +93,7 @@ def spin_node(argv: list[str], make_node: Callable[[], Node],
     return code
 
 
-def leave(code: int) -> None:
+def leave(code: int) -> NoReturn:
     """End the process with ``code`` once the teardown is done, without interpreter
     finalisation. A daemon thread (the model thread, the frame pacer, the self-evaluation
     publisher) still inside torch or rclpy C++ when CPython finalises is ended by

@@ -83,8 +83,12 @@ SLOW_FIXTURES = {"synth_corpus", "synth_episode"}
 ROS_FOLDERS = ("reliability",)
 
 
+def _rel(item) -> str:
+    return item.path.relative_to(item.config.rootpath / "tests").as_posix()
+
+
 def _marks(item) -> set[str]:
-    rel = item.path.relative_to(item.config.rootpath / "tests").as_posix()
+    rel = _rel(item)
     folder = rel.split("/")[0]
     out = set()
     uses = set(getattr(item, "fixturenames", ()))
@@ -108,10 +112,6 @@ LONG_FIRST = ("dtwm_ros/test_self_evaluation_node.py", "reliability/test_shutdow
               "dtwm_ros/test_replay_node.py", "reliability/test_atomic_writes.py",
               "benchmarks/test_online_latency.py", "reliability/test_guard.py",
               "evaluation/test_eval.py", "model/commands/test_train_motion_command.py")
-
-
-def _rel(item) -> str:
-    return item.path.relative_to(item.config.rootpath / "tests").as_posix()
 
 
 def pytest_collection_modifyitems(config, items):

@@ -110,9 +110,12 @@ def test_each_prediction_is_36_frames_one_plan_and_diagnostics(replayed):
     # a frame's overlay marks each hand predicted visible in it (nothing for a hidden hand, so
     # a prediction whose hands were never located has none); it follows its frame, so on a
     # loaded machine the last may still be on its way when the fixture returns
+    def visible_hands(rec):  # predicted frame stamp -> hands predicted visible there
+        return {rec.t_k_ns + int(o): int(v.sum()) for o, v in zip(rec.planner.frame_offsets_ns,
+                                                                 rec.planner.visible)}
+
     def drawn(rec):
-        return {rec.t_k_ns + int(o) for o, v in zip(rec.planner.frame_offsets_ns,
-                                                   rec.planner.visible.any(axis=1)) if v}
+        return {stamp for stamp, n in visible_hands(rec).items() if n}
     _wait(lambda: all(drawn(r) <= set(r.overlays) for r in done), 20)
     assert any(drawn(r) for r in done), "no prediction located a hand: nothing to overlay"
     ep = read_bag_episode(bag, frames=False)
@@ -161,9 +164,9 @@ def test_each_prediction_is_36_frames_one_plan_and_diagnostics(replayed):
         assert set(rec.overlays) <= set(rec.frames)
         # (a later prediction's camera overlay may share a frame's stamp, hence <=)
         assert drawn(rec) <= set(rec.overlays), "no ImageMarker overlay for a visible hand"
+        hands = visible_hands(rec)
         for stamp, markers in rec.overlays.items():  # one circle per visible hand at least
-            i = int(np.searchsorted(np.sort(list(rec.frames)), stamp))
-            assert len(markers) >= int(rec.planner.visible[i].sum())
+            assert len(markers) >= hands[stamp]
     # exactly one planner message and one diagnostics array per prediction
     assert len({r.t_k_ns for r in done}) == len(done)
     assert graph.node.loop.predictions >= len(done)
