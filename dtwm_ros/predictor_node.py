@@ -27,6 +27,7 @@ from diagnostic_msgs.msg import DiagnosticArray
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.clock import Clock, ClockType
+from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
 from rclpy.executors import MultiThreadedExecutor
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 from rclpy.parameter import Parameter
@@ -37,6 +38,7 @@ from dtwm_msg_adapters import types as msg_types
 from dtwm_msg_adapters.types import sec_to_ns
 
 from . import params as P
+from . import qos_check
 from . import self_eval_node as SE
 from . import wiring as W
 from .guard import Guard
@@ -55,6 +57,7 @@ class PredictorNode(LifecycleNode):
 
     def __init__(self, **node_kwargs):
         super().__init__("dtwm_predictor", **node_kwargs)
+        self.input_subs: dict = {}  # contract topic -> its subscription (qos_check)
         W.coerce_overrides(self)
         self.cfg = W.declare(self)
         bad = [r for r in (P.check(k, v) for k, v in self.cfg.items()) if r]
@@ -117,6 +120,22 @@ class PredictorNode(LifecycleNode):
         for state_id, cb in list(self._callbacks.items()):
             self._callbacks[state_id] = self.guard.wrap(
                 f"transition/{cb.__name__}", cb, lambda state: TransitionCallbackReturn.ERROR)
+
+    # No default QoS event handlers (rclpy's incompatible-QoS log line): the executor re-adds
+    # every handler to its wait set on each wake, which cost more than the rest of the wake
+    # (dtwm_ros.qos_check, which reports the same incompatibility in the diagnostics instead).
+    def create_publisher(self, *args, **kwargs):
+        kwargs.setdefault("event_callbacks", PublisherEventCallbacks(use_default_callbacks=False))
+        return super().create_publisher(*args, **kwargs)
+
+    def create_lifecycle_publisher(self, *args, **kwargs):  # rclpy calls Node's, not ours
+        kwargs.setdefault("event_callbacks", PublisherEventCallbacks(use_default_callbacks=False))
+        return super().create_lifecycle_publisher(*args, **kwargs)
+
+    def create_subscription(self, *args, **kwargs):
+        kwargs.setdefault("event_callbacks",
+                          SubscriptionEventCallbacks(use_default_callbacks=False))
+        return super().create_subscription(*args, **kwargs)
 
     def _start(self) -> None:
         self._autostart.cancel()
@@ -300,8 +319,8 @@ class PredictorNode(LifecycleNode):
                 seen = self.arrivals.get(topic)
                 if seen is None or now - seen > self.cfg["input_timeout"]:
                     what = "no message yet" if seen is None else f"silent for {now - seen:.1f} s"
-                    self.fault(f"silence/{topic}", f"{W.resolved(self, topic)}: {what}",
-                               hand=W.hand_of_topic(topic))
+                    self.fault(f"silence/{topic}", f"{W.resolved(self, topic)}: {what}"
+                               + self._qos_hint(topic), hand=W.hand_of_topic(topic))
         for key in self.health.observe_counters(self.window.counters()):
             # what the window dropped or repaired, and why (duplicate, invalid stamp, outlier ...)
             self.log_limited(f"window/{key}", self.health.message(f"window/{key}"))
@@ -312,6 +331,13 @@ class PredictorNode(LifecycleNode):
             self.get_logger().info(f"clean again for {self.health.clean_s:g} s: {f.key} "
                                    f"({f.count} in all)")
         self.pub_diag.publish(self._diagnostics())
+
+    def _qos_hint(self, topic: str) -> str:
+        """``"; incompatible QoS: <publisher> offers ..."`` when a publisher on a silent input
+        cannot reach its subscription, else ""."""
+        sub = self.input_subs.get(topic)
+        found = qos_check.incompatible_publishers(self, sub) if sub is not None else []
+        return f"; incompatible QoS: {'; '.join(found)}" if found else ""
 
     def _diagnostics(self, t_k: float | None = None):
         """One /diagnostics array, stamped with the node's clock now (the one stamp rule,

@@ -35,7 +35,8 @@ def make(node) -> SelfEvaluation:
     # the worker's publishing, behind the node's guard: a failure there is a counted fault
     on_scored = node.guard.wrap("self_evaluation/publish", lambda item: publish_scored(node, item))
     return SelfEvaluation(config(node.cfg), on_scored=on_scored,
-                          on_error=lambda m: node.log_limited("self_evaluation/failed", m))
+                          on_error=lambda m: node.log_limited("self_evaluation/failed", m),
+                          defer=lambda: node.loop.busy)
 
 
 def make_publishers(node) -> dict:

@@ -9,8 +9,10 @@
   parts outside the lock, and hands each
   :class:`~dtwm_eval.online_scores.Scored` to ``on_scored`` (the node publishes it);
 - its thread runs at the lowest CPU priority (``nice`` 19, Linux), so on a loaded CPU the
-  model and the input callbacks go first; ``benchmarks/self_eval_latency.py`` measures the
-  node's latency with it switched on and off.
+  model and the input callbacks go first, and it waits while ``defer()`` says a prediction is
+  running (at most ``MAX_DEFER_S`` each time): priority does not share the interpreter lock,
+  and its Python-heavy scoring made every torch op of a running prediction wait for it;
+  ``benchmarks/self_eval_latency.py`` measures the node's latency with it switched on and off.
 
 ``snapshot`` gives the counters, the newest scores and the running figures for the 1 Hz status.
 """
@@ -27,6 +29,10 @@ from dtwm_eval.online import OnlineEvaluator, PendingPrediction, SelfEvalConfig
 from dtwm_eval.online_scores import Scored
 
 POLL_S = 0.1
+DEFER_POLL_S = 0.01
+MAX_DEFER_S = 2.0
+"""The longest the worker waits for a prediction to end before it scores anyway (a node that
+predicts back to back still gets its self-evaluation)."""
 
 
 def held_frame(frame_k: np.ndarray, hw: tuple[int, int]) -> np.ndarray:
@@ -55,9 +61,10 @@ class SelfEvaluation:
     """See the module docstring."""
 
     def __init__(self, cfg: SelfEvalConfig, on_scored: Callable[[Scored], None],
-                 on_error: Callable[[str], None] = print):
+                 on_error: Callable[[str], None] = print,
+                 defer: Callable[[], bool] = lambda: False):
         self.evaluator = OnlineEvaluator(cfg)
-        self.on_scored, self.on_error = on_scored, on_error
+        self.on_scored, self.on_error, self.defer = on_scored, on_error, defer
         self._lock = threading.Lock()
         self._wake = threading.Event()
         self._stop = threading.Event()
@@ -119,6 +126,12 @@ class SelfEvaluation:
                     "last_drop": ev.last_drop}
 
     # ------------------------------------------------------------------ worker
+    def _wait_for_model(self) -> None:
+        """Wait while ``defer()`` (a prediction runs), at most ``MAX_DEFER_S``, or until stopped."""
+        waited = 0.0
+        while waited < MAX_DEFER_S and self.defer() and not self._stop.wait(DEFER_POLL_S):
+            waited += DEFER_POLL_S
+
     def _run(self) -> None:
         try:  # the lowest priority for this thread only (Linux: a thread is a task)
             os.setpriority(os.PRIO_PROCESS, threading.get_native_id(), 19)
@@ -127,6 +140,7 @@ class SelfEvaluation:
         while not self._stop.is_set():
             self._wake.wait(POLL_S)
             self._wake.clear()
+            self._wait_for_model()
             with self._lock:
                 evaluator = self.evaluator
                 intake = evaluator.take_intake()
@@ -136,6 +150,7 @@ class SelfEvaluation:
                 ready = evaluator.take_ready()
                 self._in_hand = len(ready)
             for p in ready:
+                self._wait_for_model()
                 if self._stop.is_set():
                     return
                 try:

@@ -207,9 +207,10 @@ def make_subscriptions(node, group) -> list:
             side_qos, callback_group=group))
     subs.append(node.create_subscription(String, C.TOPIC_TASK, lambda m: on_task(node, m),
                                          task_qos, callback_group=group))
-    node.resolved_topics = {t: s.topic_name for t, s in zip(
+    node.input_subs = dict(zip(
         (C.TOPIC_CAMERA, C.TOPIC_PRESSURE["left"], C.TOPIC_JOINTS["left"],
-         C.TOPIC_PRESSURE["right"], C.TOPIC_JOINTS["right"], C.TOPIC_TASK), subs)}
+         C.TOPIC_PRESSURE["right"], C.TOPIC_JOINTS["right"], C.TOPIC_TASK), subs))
+    node.resolved_topics = {t: s.topic_name for t, s in node.input_subs.items()}
     node.resolved_topics[C.TOPIC_CAMERA_INFO] = info.topic_name
     return subs + [info]
 

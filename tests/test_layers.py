@@ -40,7 +40,7 @@ ONLY_IN = {
 ONLY_FROM: dict[tuple[str, str], set[str]] = {}
 ROS_NODE_MODULES = {f"dtwm_ros.{m}" for m in (
     "predictor_node", "wiring", "self_eval_node", "replay_node", "planner_listener",
-    "prediction_recorder", "spin", "demo", "foxglove_bridge")}
+    "prediction_recorder", "spin", "demo", "foxglove_bridge", "qos_check")}
 
 
 def _modules():

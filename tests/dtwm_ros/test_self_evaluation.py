@@ -95,3 +95,45 @@ def test_the_record_of_a_prediction_names_its_world_model():
                               contact_problems={}, timings={}, t_ready=0.0, world_model="motion")
     pending = pending_from(result, np.arange(4, dtype=np.int64), {"spread/pixel": 1.0})
     assert pending.extra == {"spread/pixel": 1.0, "world_model": "motion"}
+
+
+def test_the_worker_waits_while_a_prediction_runs_and_scores_after():
+    from dtwm_ros.self_evaluation import SelfEvaluation
+
+    got, predicting = [], threading.Event()
+    predicting.set()
+    se = SelfEvaluation(SelfEvalConfig(joints_grace_s=0.0), got.append,
+                        defer=predicting.is_set)
+    se.start()
+    try:
+        p = _pending()
+        se.prediction(p)
+        for s in p.stamps_ns:
+            se.frame(s / 1e9, np.full((48, 64, 3), 100, np.uint8))
+        # ready to score, but a prediction runs: nothing for a while, then the defer cap ends it
+        assert not wait_for(lambda: got, 0.5)
+        predicting.clear()
+        assert wait_for(lambda: got, 60)
+    finally:
+        se.stop()
+    assert len(got) == 1
+
+
+def test_a_prediction_that_never_ends_delays_the_scoring_by_at_most_the_cap():
+    import time
+
+    from dtwm_ros import self_evaluation as SE
+
+    got = []
+    se = SE.SelfEvaluation(SelfEvalConfig(joints_grace_s=0.0), got.append, defer=lambda: True)
+    se.start()
+    try:
+        p = _pending()
+        se.prediction(p)
+        t0 = time.monotonic()
+        for s in p.stamps_ns:
+            se.frame(s / 1e9, np.full((48, 64, 3), 100, np.uint8))
+        assert wait_for(lambda: got, 60)
+    finally:
+        se.stop()
+    assert time.monotonic() - t0 >= SE.MAX_DEFER_S - 0.2

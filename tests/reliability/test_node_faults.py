@@ -223,6 +223,19 @@ def test_silence_is_reported_every_second_and_clears(graph):
     st = _predictor(inj, since=t0)
     assert st.level_name == "warn"
     assert f"/rel_b/{CAMERA_B}: silent" in st.message  # the resolved (remapped) name
+    # a best-effort camera driver that this reliable subscription cannot receive is named
+    from rclpy.qos import qos_profile_sensor_data
+    from sensor_msgs.msg import Image
+    driver = inj.node.create_publisher(Image, f"/rel_b/{CAMERA_B}", qos_profile_sensor_data)
+    t_qos = time.monotonic()
+
+    def named():
+        st = _predictor(inj, since=t_qos)
+        return st is not None and "incompatible QoS: /reliability_injector offers best_effort" \
+            in st.message
+
+    assert wait_for(named, 10), _predictor(inj).message
+    inj.node.destroy_publisher(driver)
     inj.stream("/rel_b", camera_topic=CAMERA_B, t0=1.82e9)
     t1 = time.monotonic()
 
