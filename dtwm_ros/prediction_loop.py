@@ -375,7 +375,9 @@ def _samples(prediction, n: int) -> np.ndarray | None:
     return None if samples is None else samples[:, :n]
 
 
-M_ARENA_MAX = -8  # glibc's mallopt parameter
+M_TRIM_THRESHOLD, M_MMAP_THRESHOLD, M_ARENA_MAX = -1, -3, -8  # glibc's mallopt parameters
+MMAP_THRESHOLD = 256 * 1024
+"""Allocations from this size up are mmapped, and unmapped when freed (camera frames are 0.9 MB)."""
 ARENA_MAX = 2
 """Heap arenas: glibc's default, 8 per core, lets every thread fragment its own."""
 
@@ -383,16 +385,21 @@ ARENA_MAX = 2
 def tune_allocator() -> bool:
     """Set glibc's malloc for a long-running node, before its threads start; True when set.
 
-    Fewer arenas leave fewer half-empty heaps. The mmap threshold stays glibc's adaptive one: a
-    fixed low one (256 KiB, tried for memory) maps and unmaps every large tensor of every
-    prediction afresh, 85k page faults per prediction against 12k, and in the node 158k faults
-    a second that slowed every stage. ``benchmarks/node_memory.py`` measures the resident size,
-    ``benchmarks/online_latency.py`` the latency."""
+    Fixing the mmap threshold stops glibc's adaptive one from climbing (it rises to 32 MB once
+    a large mmapped block is freed), after which every camera frame and decoded tensor lands in
+    the heap and freed frames stay resident between the chunks still in use; fewer arenas
+    leave fewer half-empty heaps. ``benchmarks/node_memory.py`` measures the result. The price
+    is page faults: every large tensor of a prediction is mapped afresh (85k faults per
+    prediction of the bundled model against 12k with the adaptive threshold; 158k a second in
+    a node under a 30 Hz replay). Measured the other way, the adaptive threshold held 1208 MiB
+    after the 60 s replay against 927, and a fixed 8 MiB one 1130: memory wins."""
     try:
         libc = ctypes.CDLL("libc.so.6")
     except OSError:
         return False  # not glibc
-    return libc.mallopt(M_ARENA_MAX, ARENA_MAX) == 1
+    ok = libc.mallopt(M_MMAP_THRESHOLD, MMAP_THRESHOLD) == 1
+    ok &= libc.mallopt(M_TRIM_THRESHOLD, 2 * MMAP_THRESHOLD) == 1
+    return bool(ok & (libc.mallopt(M_ARENA_MAX, ARENA_MAX) == 1))
 
 
 def _release_memory() -> None:

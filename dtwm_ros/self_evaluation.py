@@ -9,9 +9,11 @@
   parts outside the lock, and hands each
   :class:`~dtwm_eval.online_scores.Scored` to ``on_scored`` (the node publishes it);
 - its thread runs at the lowest CPU priority (``nice`` 19, Linux), so on a loaded CPU the
-  model and the input callbacks go first, and it waits while ``defer()`` says a prediction is
-  running (at most ``MAX_DEFER_S`` each time): priority does not share the interpreter lock,
-  and its Python-heavy scoring made every torch op of a running prediction wait for it;
+  model and the input callbacks go first, and it waits to score while ``defer()`` says a
+  prediction is running (at most ``MAX_DEFER_S`` each time): priority does not share the
+  interpreter lock, and its Python-heavy scoring made every torch op of a running prediction
+  wait for it (the cheap reduction of new frames to the scoring size is not deferred: it is
+  what frees the camera-size frames);
   ``benchmarks/self_eval_latency.py`` measures the node's latency with it switched on and off.
 
 ``snapshot`` gives the counters, the newest scores and the running figures for the 1 Hz status.
@@ -140,7 +142,6 @@ class SelfEvaluation:
         while not self._stop.is_set():
             self._wake.wait(POLL_S)
             self._wake.clear()
-            self._wait_for_model()
             with self._lock:
                 evaluator = self.evaluator
                 intake = evaluator.take_intake()
