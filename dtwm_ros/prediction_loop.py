@@ -388,7 +388,11 @@ def tune_allocator() -> bool:
     Fixing the mmap threshold stops glibc's adaptive one from climbing (it rises to 32 MB once
     a large mmapped block is freed), after which every camera frame and decoded tensor lands in
     the heap and freed frames stay resident between the chunks still in use; fewer arenas
-    leave fewer half-empty heaps. ``benchmarks/node_memory.py`` measures the result."""
+    leave fewer half-empty heaps. ``benchmarks/node_memory.py`` measures the result. The price
+    is page faults: every large tensor of a prediction is mapped afresh (85k faults per
+    prediction of the bundled model against 12k with the adaptive threshold; 158k a second in
+    a node under a 30 Hz replay). Measured the other way, the adaptive threshold held 1208 MiB
+    after the 60 s replay against 927, and a fixed 8 MiB one 1130: memory wins."""
     try:
         libc = ctypes.CDLL("libc.so.6")
     except OSError:
