@@ -20,6 +20,14 @@ def test_the_self_evaluation_and_spread_modules_need_no_rclpy():
     assert out.returncode == 0, out.stderr
 
 
+def _feed(se) -> None:
+    """One prediction and the camera frames it predicted (100 everywhere)."""
+    p = _pending()
+    se.prediction(p)
+    for s in p.stamps_ns:
+        se.frame(s / 1e9, np.full((48, 64, 3), 100, np.uint8))
+
+
 def _pending(n=4, period=1 / 30):
     stamps = np.round((10.0 + period * np.arange(1, n + 1)) * 1e9).astype(np.int64)
     return PendingPrediction(t_k=10.0, stamps_ns=stamps,
@@ -41,10 +49,7 @@ def test_the_worker_scores_off_the_callers_thread_and_reports():
     se = SelfEvaluation(SelfEvalConfig(joints_grace_s=0.0), on_scored)
     se.start()
     try:
-        p = _pending()
-        se.prediction(p)
-        for s in p.stamps_ns:
-            se.frame(s / 1e9, np.full((48, 64, 3), 100, np.uint8))
+        _feed(se)
         assert wait_for(lambda: got, 60)
     finally:
         se.stop()
@@ -106,11 +111,8 @@ def test_the_worker_waits_while_a_prediction_runs_and_scores_after():
                         defer=predicting.is_set)
     se.start()
     try:
-        p = _pending()
-        se.prediction(p)
-        for s in p.stamps_ns:
-            se.frame(s / 1e9, np.full((48, 64, 3), 100, np.uint8))
-        # ready to score, but a prediction runs: nothing for a while, then the defer cap ends it
+        _feed(se)
+        # ready to score, but a prediction runs: nothing until it ends
         assert not wait_for(lambda: got, 0.5)
         predicting.clear()
         assert wait_for(lambda: got, 60)
@@ -128,11 +130,8 @@ def test_a_prediction_that_never_ends_delays_the_scoring_by_at_most_the_cap():
     se = SE.SelfEvaluation(SelfEvalConfig(joints_grace_s=0.0), got.append, defer=lambda: True)
     se.start()
     try:
-        p = _pending()
-        se.prediction(p)
         t0 = time.monotonic()
-        for s in p.stamps_ns:
-            se.frame(s / 1e9, np.full((48, 64, 3), 100, np.uint8))
+        _feed(se)
         assert wait_for(lambda: got, 60)
     finally:
         se.stop()
