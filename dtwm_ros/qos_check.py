@@ -13,10 +13,6 @@ from __future__ import annotations
 from rclpy.qos import DurabilityPolicy, ReliabilityPolicy
 
 
-def _name(policy) -> str:
-    return getattr(policy, "name", str(policy)).lower()
-
-
 def incompatibility(offered, requested) -> str | None:
     """Why a publisher offering QoS ``offered`` cannot reach a subscription requesting
     ``requested`` (reliability or durability; the DDS request-offered rule), or None."""
@@ -38,6 +34,7 @@ def incompatible_publishers(node, subscription) -> list[str]:
         why = incompatibility(info.qos_profile, requested)
         if why:
             who = f"{info.node_namespace.rstrip('/')}/{info.node_name}"
-            found.append(f"{who} {why} ({_name(info.qos_profile.reliability)}/"
-                         f"{_name(info.qos_profile.durability)})")
+            offered = info.qos_profile
+            found.append(f"{who} {why} ({offered.reliability.name.lower()}/"
+                         f"{offered.durability.name.lower()})")
     return found

@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import os
 import threading
+import time
 from typing import Any, Callable
 
 import numpy as np
@@ -130,9 +131,9 @@ class SelfEvaluation:
     # ------------------------------------------------------------------ worker
     def _wait_for_model(self) -> None:
         """Wait while ``defer()`` (a prediction runs), at most ``MAX_DEFER_S``, or until stopped."""
-        waited = 0.0
-        while waited < MAX_DEFER_S and self.defer() and not self._stop.wait(DEFER_POLL_S):
-            waited += DEFER_POLL_S
+        deadline = time.monotonic() + MAX_DEFER_S
+        while self.defer() and time.monotonic() < deadline and not self._stop.wait(DEFER_POLL_S):
+            pass
 
     def _run(self) -> None:
         try:  # the lowest priority for this thread only (Linux: a thread is a task)
