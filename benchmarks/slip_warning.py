@@ -442,7 +442,10 @@ def run_online(args, models: dict) -> tuple[Warnings, dict, dict]:
     sys.path.insert(0, str(Path(__file__).resolve().parent))
     from online_vs_trivial import _alive, make_bags, play, start_predictor, stop_process, wait_until_loaded
 
-    deadline = time.monotonic() + args.timeout
+    timeout = args.timeout
+    if timeout is None:  # a fixed default cut long runs off mid-way (30 episodes at rate 0.25)
+        timeout = 600.0 + 2 * args.episodes * (args.frames / keys.FPS / args.rate + args.settle)
+    deadline = time.monotonic() + timeout
     config = SynthConfig(episodes=args.episodes, seed=args.seed, frames=(args.frames, args.frames), video=False)
     parts, events, agreement, motion, node = [], {}, [], [], None
     with tempfile.TemporaryDirectory(prefix="dtwm_slip_") as tmp:
@@ -550,7 +553,9 @@ def parse_args(argv=None):
     p.add_argument("--rate", type=float, default=1.0,
                    help="online: replay speed; < 1 gives a slow CPU time to predict every period")
     p.add_argument("--settle", type=float, default=15.0, help="online: quiet seconds after a bag")
-    p.add_argument("--timeout", type=float, default=1800.0)
+    p.add_argument("--timeout", type=float, default=None,
+                   help="online: seconds for the whole run (default: twice the bags' replay and "
+                        "settle time, plus 10 min for the model load)")
     p.add_argument("--work", type=Path, default=None, help="online: corpus / bag folder")
     p.add_argument("--n-boot", type=int, default=2000)
     p.add_argument("--out", type=Path, default=None, help="write summary.json and summary.md here")
