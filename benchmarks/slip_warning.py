@@ -333,6 +333,15 @@ def _concat(parts: list[Warnings]) -> Warnings:
                     {d: np.concatenate([p.scores[d] for p in parts]) for d in parts[0].scores})
 
 
+def save_rows(out: Path, w: Warnings, events: dict) -> None:
+    """An online run's scored rows and events (``warnings.npz``, ``events.json``), read back by
+    ``slip_warning_points.load_run``."""
+    np.savez_compressed(out / "warnings.npz", episode=w.episode.astype(str), hand=w.hand,
+                        t=w.t, in_contact=w.in_contact, **{f"score_{d}": v for d, v in w.scores.items()})
+    (out / "events.json").write_text(json.dumps(
+        [[str(e), h, ev] for (e, h), ev in sorted(events.items(), key=str)]) + "\n")
+
+
 def published_scores(planner) -> np.ndarray:
     """(2, 5) OUTPUTS per hand of a decoded planner message (``PlannerPrediction``)."""
     from dtwm_msg_adapters.prediction import WARNING_CHANNELS
@@ -610,10 +619,7 @@ def main(argv=None) -> int:
         cmd = "python benchmarks/slip_warning.py " + " ".join(sys.argv[1:] if argv is None else argv)
         (args.out / "summary.md").write_text(f"`{cmd}`\n\n{text}\n")
         if args.mode == "online":  # the scored rows, so the warnings can be rescored offline
-            np.savez_compressed(args.out / "warnings.npz", episode=w.episode.astype(str), hand=w.hand,
-                                t=w.t, in_contact=w.in_contact, **{f"score_{d}": v for d, v in w.scores.items()})
-            (args.out / "events.json").write_text(json.dumps(
-                [[str(e), h, ev] for (e, h), ev in sorted(events.items(), key=str)]) + "\n")
+            save_rows(args.out, w, events)
         print(f"wrote {args.out}")
     return 0
 

@@ -17,6 +17,10 @@ threshold is chosen on the scored episodes themselves, so it is optimistic: it s
 detector *can* do, not what the shipped threshold does. Writes ``points.md`` and
 ``per_episode.csv`` (per episode and hand: warnings, events, and for touch at the operating
 threshold the slip / release events foreseen at 0.5 s and their leads) beside the run.
+
+``--pool RUN ...`` scores the run together with other saved online runs at the same thresholds,
+every episode of every run one bootstrap cluster, and writes ``pooled.md``: the figures a single
+run of all those episodes would give (the benchmark's tables and its done criteria).
 """
 
 from __future__ import annotations
@@ -48,6 +52,32 @@ def load_run(folder: Path) -> tuple[bench.Warnings, dict, dict]:
     w = bench.Warnings(z["episode"].astype(object), z["hand"], z["t"], z["in_contact"].astype(bool), scores)
     events = {(str(e), int(h)): [(float(t), s) for t, s in ev] for e, h, ev in raw}
     return w, events, summary
+
+
+def pool_runs(folders: list[Path]) -> tuple[bench.Warnings, dict, dict]:
+    """The rows and events of saved online runs as one run: episode ids become ``run/episode``
+    (each run numbers its bags from 0). All runs must share their thresholds."""
+    parts, events, thresholds = [], {}, None
+    for folder in folders:
+        w, ev, summary = load_run(folder)
+        if thresholds is None:
+            thresholds = summary["thresholds"]
+        elif summary["thresholds"] != thresholds:
+            raise SystemExit(f"slip_warning_points: {folder}: its thresholds differ from "
+                             f"{folders[0]}'s; runs are pooled only at the same thresholds")
+        tag = np.array([f"{folder.name}/{e}" for e in w.episode], dtype=object)
+        parts.append(bench.Warnings(tag, w.hand, w.t, w.in_contact, w.scores))
+        events.update({(f"{folder.name}/{e}", h): v for (e, h), v in ev.items()})
+    return bench._concat(parts), events, thresholds
+
+
+def pooled_report(folders: list[Path], n_boot: int) -> str:
+    w, events, thresholds = pool_runs(folders)
+    figs = bench.score_warnings(w, events, thresholds, n_boot=n_boot)
+    done = bench.done_criteria(figs)
+    return (f"Pooled: {', '.join(f'`{f}`' for f in folders)} at their thresholds, episodes as "
+            f"clusters ({n_boot} bootstrap draws).\n\n" + bench.report({"subsets": {"all": figs}})
+            + "\n" + "\n".join(f"- {k}: {'met' if v else 'NOT met'}" for k, v in done.items()) + "\n")
 
 
 def point(w: bench.Warnings, events: dict, kind: str, h: float, det: str, thr: float) -> dict:
@@ -117,7 +147,16 @@ def main(argv=None) -> int:
     p.add_argument("--bundled-thresholds", action="store_true",
                    help="an online run: score it at the bundled detector's thresholds, not the run's own "
                         "(a run scored before the thresholds were refitted); writes points_bundled.md")
+    p.add_argument("--pool", type=Path, nargs="+", default=None, metavar="RUN",
+                   help="other saved online runs to score with this one as one run; writes pooled.md")
+    p.add_argument("--n-boot", type=int, default=2000, help="with --pool: bootstrap draws")
     args = p.parse_args(argv)
+    if args.pool:
+        text = pooled_report([args.run, *args.pool], args.n_boot)
+        print(text)
+        (args.run / "pooled.md").write_text(text)
+        print(f"wrote {args.run / 'pooled.md'}")
+        return 0
     if args.offline_episodes:
         from dtwm_data.synth import SynthConfig
 

@@ -208,3 +208,34 @@ def test_precision_points_find_the_lowest_threshold_reaching_the_target():
     table = points.points_table(w, events, {TOUCH: ALL_AT, VISION: ALL_AT}, 0.8)
     row = next(r for r in table.splitlines() if r.startswith("| slip | 0.5 s | touch"))
     assert "| 1.000 | 1.000 / 1.000 | 0.50 |" in row  # only the true alarms' score reaches 0.8
+
+
+def _saved_run(folder, w, events, thresholds):
+    import json
+
+    folder.mkdir()
+    bench.save_rows(folder, w, events)
+    (folder / "summary.json").write_text(json.dumps({"thresholds": thresholds}))
+    return folder
+
+
+def test_pooled_runs_score_as_one_run_with_every_episode_its_own_cluster(tmp_path):
+    from benchmarks import slip_warning_points as points
+
+    thr = {TOUCH: ALL_AT, VISION: ALL_AT}
+    rng = np.random.default_rng(3)
+    a = _saved_run(tmp_path / "a", *_corpus(_perfect(0.3, false_runs=[(45.0, 45.5)]), rng), thr)
+    b = _saved_run(tmp_path / "b", *_corpus(_perfect(0.3), rng), thr)
+    w, events, _ = points.pool_runs([a, b])
+    assert len(set(w.episode.tolist())) == 2 * EPISODES  # bag 0 of run a is not bag 0 of run b
+    figs = bench.score_warnings(w, events, thr, n_boot=50)
+    slip = figs["slip"]["0.5"][TOUCH]
+    # run a: per episode 3 true alarms (0.3 s before the slip) and 6 false (45.0-45.5 s); b: 3 true
+    assert slip["precision"] == pytest.approx((2 * EPISODES * 3) / (EPISODES * (3 + 6) + EPISODES * 3))
+    assert slip["median_lead_s"] == pytest.approx(0.3)
+    text = points.pooled_report([a, b], n_boot=50)
+    assert f"{2 * EPISODES} episodes" in text and "NOT met" in text  # precision 0.5 < 0.8
+    other = _saved_run(tmp_path / "c", *_corpus(_perfect(0.3), rng), {TOUCH: {**ALL_AT, OUTPUTS[0]: 0.9},
+                                                                        VISION: ALL_AT})
+    with pytest.raises(SystemExit, match="thresholds differ"):
+        points.pool_runs([a, other])
