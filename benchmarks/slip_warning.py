@@ -506,7 +506,7 @@ def report(result: dict) -> str:
     for subset, figs in result["subsets"].items():
         lines += [f"### {subset}: {figs['n_warnings']} hand-warnings, {figs['n_episodes']} episodes, "
                   f"{figs['minutes']:.1f} min", "",
-                  "| event | horizon | detector | AUC [95% CI] | threshold | precision | recall | "
+                  "| event | horizon | detector | AUC [95% CI] | threshold | precision [95% CI] | recall | "
                   "median lead s [95% CI] | events foreseen | false alarms / min |",
                   "|---|---|---|---|---|---|---|---|---|---|"]
         for kind in KINDS:
@@ -514,7 +514,8 @@ def report(result: dict) -> str:
                 for det in DETECTORS:
                     c = cell[det]
                     lines.append(f"| {kind} | {h} s | {det} | {_fmt(c['auc'], c['auc_ci'])} | "
-                                 f"{c['threshold']:.3f} | {_fmt(c['precision'])} | {_fmt(c['recall'])} | "
+                                 f"{c['threshold']:.3f} | {_fmt(c['precision'], c.get('precision_ci'))} | "
+                                 f"{_fmt(c['recall'])} | "
                                  f"{_fmt(c['median_lead_s'], c['median_lead_s_ci'], '.2f')} | "
                                  f"{_fmt(c['detected'], spec='.2f')} of {c['events']} | "
                                  f"{_fmt(c['false_alarms_per_min'], spec='.2f')} |")
