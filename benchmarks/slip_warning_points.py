@@ -1,9 +1,9 @@
 """Rescoring a saved ``benchmarks/slip_warning.py`` online run (its ``warnings.npz`` and
 ``events.json``) at other thresholds, and its per-episode table.
 
-    .venv/bin/python benchmarks/slip_warning_points.py docs/results/slip_warning/online_seed41
-    .venv/bin/python benchmarks/slip_warning_points.py docs/results/slip_warning/offline_seed41 \
-        --offline-episodes 100 --seed 41
+    .venv/bin/python benchmarks/slip_warning_points.py docs/results/slip_warning/online_seed53
+    .venv/bin/python benchmarks/slip_warning_points.py docs/results/slip_warning/offline_seed47 \
+        --offline-episodes 100 --seed 47
 
 (an offline run saves no rows: ``--offline-episodes`` recomputes them, the world being a pure
 function of its seed and the detector the bundled one).
