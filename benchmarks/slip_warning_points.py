@@ -55,7 +55,7 @@ def load_run(folder: Path) -> tuple[bench.Warnings, dict, dict]:
 
 
 def pool_runs(folders: list[Path]) -> tuple[bench.Warnings, dict, dict]:
-    """The rows and events of saved online runs as one run: episode ids become ``run/episode``
+    """The rows and events of saved online runs as one run: episode ids become ``folder/episode``
     (each run numbers its bags from 0). All runs must share their thresholds."""
     parts, events, thresholds = [], {}, None
     for folder in folders:
@@ -65,9 +65,9 @@ def pool_runs(folders: list[Path]) -> tuple[bench.Warnings, dict, dict]:
         elif summary["thresholds"] != thresholds:
             raise SystemExit(f"slip_warning_points: {folder}: its thresholds differ from "
                              f"{folders[0]}'s; runs are pooled only at the same thresholds")
-        tag = np.array([f"{folder.name}/{e}" for e in w.episode], dtype=object)
+        tag = np.array([f"{folder}/{e}" for e in w.episode], dtype=object)
         parts.append(bench.Warnings(tag, w.hand, w.t, w.in_contact, w.scores))
-        events.update({(f"{folder.name}/{e}", h): v for (e, h), v in ev.items()})
+        events.update({(f"{folder}/{e}", h): v for (e, h), v in ev.items()})
     return bench._concat(parts), events, thresholds
 
 
