@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import argparse
 import csv
+import dataclasses
 import json
 import sys
 from pathlib import Path
@@ -66,7 +67,7 @@ def pool_runs(folders: list[Path]) -> tuple[bench.Warnings, dict, dict]:
             raise SystemExit(f"slip_warning_points: {folder}: its thresholds differ from "
                              f"{folders[0]}'s; runs are pooled only at the same thresholds")
         tag = np.array([f"{folder}/{e}" for e in w.episode], dtype=object)
-        parts.append(bench.Warnings(tag, w.hand, w.t, w.in_contact, w.scores))
+        parts.append(dataclasses.replace(w, episode=tag))
         events.update({(f"{folder}/{e}", h): v for (e, h), v in ev.items()})
     return bench._concat(parts), events, thresholds
 
