@@ -3,9 +3,12 @@ PY ?= python3.11
 VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.dtwm-installed
+# uv installs the requirements (tools/install_requirements.py: pip's own configuration, three
+# times faster than pip on two cores); where it cannot be had (the line's leading `-`), pip does.
+UV := uv==0.13.*
 # Bytecode is written once, for the modules that are imported, under the venv (the source tree
-# stays clean): pip's --no-compile skips compiling every file of torch, transformers and the
-# rest at install, which was half of the venv's set-up time on two cores.
+# stays clean): the install compiles none (uv never does unasked, pip gets --no-compile), which
+# skips every file of torch, transformers and the rest that is never imported.
 export PYTHONPYCACHEPREFIX := $(CURDIR)/$(VENV)/pycache
 # ... which needs bytecode writing on, whatever the calling shell says.
 unexport PYTHONDONTWRITEBYTECODE
@@ -15,7 +18,8 @@ unexport PYTHONDONTWRITEBYTECODE
 $(STAMP): $(wildcard requirements*.txt) setup.py setup.cfg pyproject.toml package.xml $(wildcard scripts/* config/*.yaml)
 	test -x $(BIN)/python || $(PY) -m venv $(VENV)
 	$(BIN)/pip install -q --upgrade pip
-	$(BIN)/pip install -q --no-compile -r requirements-dev.txt
+	-$(BIN)/pip install -q '$(UV)'
+	$(BIN)/python tools/install_requirements.py -q -r requirements-dev.txt
 	$(BIN)/pip install -q --no-compile --no-deps --no-build-isolation -e .
 	$(BIN)/python tools/install_data_files.py
 	touch $(STAMP)

@@ -1,7 +1,7 @@
 """Soak the predictor node: replay a synthetic 30 Hz bag on --loop into it and measure.
 
     python benchmarks/node_soak.py --minutes 30 --out docs/results/soak30   # the 30-min soak
-    python benchmarks/node_soak.py --minutes 1                             # the suite's smoke
+    python benchmarks/node_soak.py --minutes 0.3                           # the suite's smoke
 
 Starts ``predictor`` (bundled model) and ``replay BAG --loop`` (rate 1: the bag's 30 Hz camera,
 two gloves and two hands) as separate processes, and in this process records every planner

@@ -102,7 +102,7 @@ def _marks(item) -> set[str]:
 
 
 # The files that take longest (pytest --durations on two cores: node processes, replays, a
-# one-minute soak) go first, longest first. With --no-loadscope-reorder (the Makefile) pytest-xdist's
+# short soak) go first, longest first. With --no-loadscope-reorder (the Makefile) pytest-xdist's
 # loadfile hands out files in collection order, so a long file left to the end would run alone on
 # one core while the other idles.
 LONG_FIRST = ("dtwm_ros/test_self_evaluation_node.py", "reliability/test_shutdown.py",

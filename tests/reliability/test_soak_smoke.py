@@ -1,4 +1,4 @@
-"""Issue #29 item 5: the soak's one-minute smoke version (the 30-minute run is the benchmark's:
+"""Issue #29 item 5: the soak's 18-second smoke version (the 30-minute run is the benchmark's:
 ``python benchmarks/node_soak.py --minutes 30 --out docs/results/soak30``). It checks that the
 soak ran and reported sane fields; the memory and latency thresholds are the benchmark's."""
 
@@ -27,11 +27,13 @@ def test_rss_slope_is_the_least_squares_line_after_warm_up():
 
 
 @pytest.mark.slow
-def test_one_minute_soak_runs_and_reports(tmp_path, capsys):
-    assert node_soak.main(["--minutes", "1", "--frames", "60", "--out", str(tmp_path)]) == 0
+def test_short_soak_runs_and_reports(tmp_path, capsys):
+    # 18 s: a third of it is warm-up, the rest the 12 samples of the RSS line (10 needed); each
+    # second longer costs the suite a second of a predictor at full tilt on its two cores
+    assert node_soak.main(["--minutes", "0.3", "--frames", "60", "--out", str(tmp_path)]) == 0
     s = json.loads((tmp_path / "summary.json").read_text())
     assert s["predictions"] >= 1
-    assert s["rss_mib"]["samples"] >= 55 and s["rss_mib"]["min"] > 0
+    assert s["rss_mib"]["samples"] >= 16 and s["rss_mib"]["min"] > 0
     assert s["rss_slope"] is not None and math.isfinite(s["rss_slope"]["mib_per_min"])
     assert s["latency_ms"]["p90"] > 0 and s["budget_ms"] == node_soak.BUDGET_MS
     assert isinstance(s["windows_dropped"], int)
