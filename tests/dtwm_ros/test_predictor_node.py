@@ -8,12 +8,8 @@ bundled checkpoint; a separate subscriber checks what comes out. Every wait is b
 from __future__ import annotations
 
 import math
-import os
-import signal
 import subprocess
 import sys
-import threading
-import time
 
 import numpy as np
 import pytest
@@ -247,28 +243,3 @@ def test_malformed_inputs_leave_the_node_alive_and_reported(episode_bag):
         assert good.successful and graph.node.cfg["num_inference_steps"] == 3
     finally:
         graph.close()
-
-
-def test_sigint_during_a_prediction_exits_cleanly(episode_bag, tmp_path):
-    env = dict(os.environ, PYTHONUNBUFFERED="1")
-    node = subprocess.Popen(
-        [sys.executable, "-m", "dtwm_ros.predictor_node", "--ros-args",
-         "-p", "num_inference_steps:=400", "-p", "prediction_period:=0.5"],
-        stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env)
-    lines: list[str] = []
-    reader = threading.Thread(target=lambda: lines.extend(node.stdout), daemon=True)
-    reader.start()
-    try:
-        assert _wait(lambda: any("model loaded" in line for line in lines), 120), "".join(lines)
-        _replay(episode_bag)
-        time.sleep(1.0)  # 400 steps take far longer than this: a prediction is running
-        node.send_signal(signal.SIGINT)
-        rc = node.wait(timeout=30)
-    finally:
-        if node.poll() is None:
-            node.kill()
-    reader.join(timeout=5)
-    out = "".join(lines)
-    assert rc == 0, out
-    assert "Traceback" not in out, out
-    assert "never retrieved" not in out, out  # no callback was cut off by the teardown

@@ -41,7 +41,7 @@ def _fault_key(name: str) -> str:
 @pytest.fixture(scope="module")
 def node():
     p = NodeProcess("dtwm_ros.predictor_node", "-r", f"__ns:=/{NS}", "-p",
-                    "num_inference_steps:=2", "-p", "prediction_period:=0.5",
+                    "num_inference_steps:=2", "-p", "prediction_period:=1.0",
                     env={"DTWM_INJECT_FAULTS": ",".join(INJECTED)})
     inj = Injector()
     try:
@@ -83,10 +83,10 @@ def test_an_exception_in_each_callback_is_counted_and_the_node_keeps_predicting(
 
     inj, p = node
     # the parameter callbacks and service: the first call of each raises inside the guard
-    first = inj.set_parameter(NODE, "prediction_period", 0.6)
+    first = inj.set_parameter(NODE, "prediction_period", 1.2)
     assert not first.successful and "internal error" in first.reason
-    assert inj.set_parameter(NODE, "prediction_period", 0.5).successful  # post_set raised
-    assert inj.set_parameter(NODE, "prediction_period", 0.5).successful
+    assert inj.set_parameter(NODE, "prediction_period", 1.0).successful  # post_set raised
+    assert inj.set_parameter(NODE, "prediction_period", 1.0).successful
     inj.call(GetParameters, f"{NODE}/get_parameters", GetParameters.Request(names=["seed"]))
     assert inj.get_parameter(NODE, "seed") == 0  # the service answers again
     _publish_task(inj, "pick the cup again")

@@ -33,7 +33,12 @@ from dtwm_msg_adapters import contract as C  # noqa: E402
 A, B = "/rel_a/dtwm_predictor", "/rel_b/dtwm_predictor"
 CLEAN_S = 1.5  # clean_period of /rel_b: how long a WARN outlives its last fault
 CAMERA_B = "cam/image"  # /rel_b's camera, remapped from camera/image_raw
-COMMON = ("-p", "num_inference_steps:=2", "-p", "prediction_period:=0.5")
+# The suite's time is its CPU's, and a streamed-to predictor spends a core: one prediction a
+# second (none of these tests needs them faster) and no self-evaluation (a third of a core while
+# it scores; tests/reliability/test_guard.py and tests/dtwm_ros/test_self_evaluation_node.py run
+# it in a real process).
+COMMON = ("-p", "num_inference_steps:=2", "-p", "prediction_period:=1.0",
+          "-p", "self_evaluation:=false")
 
 
 def predictor_name(ns: str, task: str) -> str:
@@ -102,12 +107,12 @@ def test_params_file_an_int_for_a_float_and_a_remap(graph):
     assert "Traceback" not in b.output
     # predictions came from the remapped camera topic
     assert inj.received[f"/rel_b/{C.TOPIC_PREDICTION}"]
-    res = inj.set_parameter(B, "prediction_period", 1)  # an int at run time too
+    res = inj.set_parameter(B, "prediction_period", 2)  # an int at run time too
     assert res.successful, res.reason
-    assert inj.get_parameter(B, "prediction_period") == 1.0
+    assert inj.get_parameter(B, "prediction_period") == 2.0
     bad = inj.set_parameter(B, "guidance_scale", -1.0)
     assert not bad.successful and "guidance_scale" in bad.reason
-    inj.set_parameter(B, "prediction_period", 0.5)
+    inj.set_parameter(B, "prediction_period", 1.0)
 
 
 def test_planner_listener_runs_beside_two_predictors(graph):
