@@ -93,6 +93,6 @@ setup(
     python_requires=">=3.10",
     entry_points={
         "console_scripts": [f"{exe}={target}" for exe, target in EXECUTABLES.items()]
-        + ["dtwm=dtwm_ros.cli:main"],
+        + ["dtwm=dtwm_ros.cli:console"],
     },
 )

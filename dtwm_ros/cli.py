@@ -7,6 +7,8 @@ import argparse
 import importlib
 import sys
 
+from .process_exit import launched_worker, leave
+
 # name -> (module, one-line help)
 COMMANDS = {
     "synth": ("dtwm_data.commands.synth", "write a synthetic corpus in the EgoTouch layout"),
@@ -50,5 +52,15 @@ def main(argv: list[str] | None = None) -> int:
     return int(_load(args.command).run(args) or 0)
 
 
+def console() -> None:
+    """The ``dtwm`` executable and ``python -m dtwm_ros.cli``: ``main``'s status as the exit
+    code. A worker that ``accelerate launch`` started leaves without finalisation, where gloo's
+    and torch's C++ threads could abort it after its work is done (``process_exit``)."""
+    code = main()
+    if launched_worker():
+        leave(code)
+    sys.exit(code)
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    console()

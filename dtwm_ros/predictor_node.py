@@ -45,7 +45,8 @@ from .guard import Guard
 from .health import Health
 from .outputs import FramePacer, build_outputs
 from .prediction_loop import LoopOptions, PredictionLoop, tune_allocator
-from .spin import leave, spin_node
+from .process_exit import leave
+from .spin import spin_node
 from .status import Reporter, predictor_state
 
 DIAGNOSTICS_PERIOD_S = 1.0
@@ -378,7 +379,7 @@ def main(args: list[str] | None = None) -> int:
     tune_allocator()  # before any thread: a resident size that holds over hours
     # The lifecycle/parameter services, the inputs, the diagnostics timer and the autostart:
     # one thread each, so a configure that waits for the model never stops the diagnostics.
-    # no interpreter finalisation with daemon threads in C++ (spin.leave)
+    # no interpreter finalisation with daemon threads in C++ (process_exit.leave)
     leave(spin_node(argv, PredictorNode, lambda: MultiThreadedExecutor(num_threads=4)))
 
 

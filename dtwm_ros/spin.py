@@ -16,7 +16,7 @@ import os
 import signal
 import sys
 import time
-from typing import Callable, NoReturn
+from typing import Callable
 
 import rclpy
 from rclpy.exceptions import (
@@ -91,30 +91,6 @@ def spin_node(argv: list[str], make_node: Callable[[], Node],
         interrupts.exiting = True  # a press from here on exits 130 at once
         _teardown(node, ex)
     return code
-
-
-def leave(code: int) -> NoReturn:
-    """End the process with ``code`` once the teardown is done, without interpreter
-    finalisation. A daemon thread (the model thread, the frame pacer, the self-evaluation
-    publisher) still inside torch or rclpy C++ when CPython finalises is ended by
-    ``pthread_exit`` as it asks for the interpreter lock; the forced unwind through a noexcept
-    C++ frame aborts the process ("terminate called without an active exception", exit -6:
-    rclpy#1484; seen here after a lifecycle shutdown on a loaded machine). By now every node,
-    executor and context is destroyed, so only Python's and C's stdio buffers are left to flush."""
-    import ctypes
-    import logging
-
-    logging.shutdown()
-    for stream in (sys.stdout, sys.stderr):
-        try:
-            stream.flush()
-        except (OSError, ValueError):  # a closed pipe: nothing to flush into
-            pass
-    try:
-        ctypes.CDLL(None).fflush(None)  # rcutils writes through C stdio
-    except (OSError, AttributeError):
-        pass
-    os._exit(code)
 
 
 def settle(executor: Executor, deadline: float) -> bool:

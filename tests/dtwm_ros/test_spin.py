@@ -89,12 +89,12 @@ def test_stop_reports_what_a_settling_callback_raised(capsys):
 
 
 def test_leave_flushes_and_ends_with_a_daemon_thread_still_in_torch():
-    # the exit path of the predictor after its teardown (spin.leave): what was printed but still
+    # the exit path of the predictor after its teardown (process_exit.leave): what was printed but still
     # buffered (stdout is a pipe, so Python buffers it) arrives, and a daemon thread busy in a
     # torch kernel cannot turn the exit into an abort
     code = (
         "import sys, threading, torch\n"
-        "from dtwm_ros.spin import leave\n"
+        "from dtwm_ros.process_exit import leave\n"
         "def busy():\n"
         "    a = torch.ones(256, 256)\n"
         "    while True:\n"
