@@ -53,7 +53,10 @@ def test_smoke_a_short_replay_into_the_running_predictor(tmp_path, ros_domain_id
     """The whole benchmark, once, small: bag, predictor process, replay process, listener."""
     import json
 
-    assert bench.main(["--periods", "1.0", "--episodes", "1", "--frames", "75", "--settle", "6",
+    # 105 frames: four prediction starts, so a loaded machine whose listener misses the t_K frame
+    # or the 36th predicted frame of one or two of them still times one (75 frames, three
+    # starts, once timed none)
+    assert bench.main(["--periods", "1.0", "--episodes", "1", "--frames", "105", "--settle", "6",
                        "--timeout", "240", "--work", str(tmp_path / "work"), "--out", str(tmp_path)]) == 0
     summary = json.loads((tmp_path / "summary.json").read_text())
     (r,) = summary["results"]
