@@ -1,5 +1,5 @@
 """Install requirement files into the running interpreter's environment: with uv when it is
-there, configured exactly as pip is, else with pip.
+there, configured from pip's own settings, else with pip.
 
 Why: the venv's set-up is most of what a fresh ``make test`` spends before the first test.
 Unpacking torch's CUDA build (5.5 GB with its nvidia-* wheels) took pip 107 s on two cores
@@ -41,7 +41,7 @@ CARRIED = {"index-url", "extra-index-url", "find-links", "constraint", "no-index
 """pip settings with a uv equal (see the module docstring)."""
 HARMLESS = {"cache-dir", "no-cache-dir", "disable-pip-version-check", "progress-bar", "quiet",
             "verbose", "no-color", "no-input", "timeout", "retries", "root-user-action",
-            "python-version-warning", "no-python-version-warning", "log", "keyring-provider"}
+            "python-version-warning", "no-python-version-warning", "log"}
 """pip settings that do not change what gets installed; left behind."""
 SCOPES = ("global", "install", ":env:")
 """``pip config list`` scopes that apply to ``pip install``, lowest priority first."""
