@@ -52,21 +52,15 @@ def test_a_setting_without_a_uv_equal_leaves_it_to_pip(tmp_path):
     assert installer.uv_command({"no-index": "true"}, python, [])[0][-1] == "--no-index"
 
 
-def test_pip_settings_reads_files_and_environment(tmp_path):
+def test_pip_settings_reads_files_and_environment(tmp_path, monkeypatch):
     conf = tmp_path / "pip.conf"
     conf.write_text("[global]\nextra-index-url = file:///x/simple\nfind-links = /w1\n"
                     "no-binary = :all:\n[install]\nno-binary = :none:\n[wheel]\npre = 1\n")
-    env = {k: v for k, v in os.environ.items() if not k.startswith("PIP_")}
-    env.update(PIP_CONFIG_FILE=str(conf), PIP_FIND_LINKS="/w2")
-    code = ("import importlib.util, json, sys; s = importlib.util.spec_from_file_location("
-            f"'m', {str(ROOT / 'tools' / 'install_requirements.py')!r}); m = "
-            "importlib.util.module_from_spec(s); s.loader.exec_module(m); "
-            "print(json.dumps(m.pip_settings()))")
-    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True,
-                         check=True, timeout=60).stdout
-    import json
-
-    settings = json.loads(out)
+    for key in [k for k in os.environ if k.startswith("PIP_")]:
+        monkeypatch.delenv(key)
+    monkeypatch.setenv("PIP_CONFIG_FILE", str(conf))
+    monkeypatch.setenv("PIP_FIND_LINKS", "/w2")
+    settings = installer.pip_settings()  # a real `pip config list`, in the environment above
     assert settings["extra-index-url"] == "file:///x/simple"
     assert settings["find-links"] == "/w2"  # the environment replaces the file, as in pip
     assert settings["no-binary"] == ":none:"  # [install] over [global]
