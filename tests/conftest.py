@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+import fcntl
 import os
+import shutil
+from pathlib import Path
 
 import pytest
 
@@ -52,10 +55,36 @@ def synth_corpus(tmp_path_factory):
     """
     from dtwm_data.synth import SynthConfig, synthesize_corpus
 
-    root = tmp_path_factory.mktemp("synth_corpus") / "egotouch"
-    synthesize_corpus(root, config=SynthConfig(episodes=SYNTH_CORPUS_EPISODES, seed=0,
-                                               frames=SYNTH_CORPUS_FRAMES))
-    return root
+    def build(folder):
+        synthesize_corpus(folder / "egotouch", config=SynthConfig(
+            episodes=SYNTH_CORPUS_EPISODES, seed=0, frames=SYNTH_CORPUS_FRAMES))
+
+    return built_once(tmp_path_factory, "synth_corpus", build) / "egotouch"
+
+
+def built_once(tmp_path_factory, name: str, build) -> Path:
+    """``build(folder)`` once per test session, the folder shared by the pytest-xdist workers.
+
+    Why: each worker has its own session fixtures, so a corpus both workers' files use would be
+    rendered twice (~13 s of CPU each time on two busy cores). The workers' temporary folders
+    share the session's folder (``<basetemp>/popen-gwN``); the first worker to get there builds
+    under an exclusive lock, the other waits and reuses it. A build that fails leaves no
+    ``.complete`` mark, so the next one starts over. Without workers: a fresh folder, as before.
+    """
+    if not _WORKER:
+        folder = tmp_path_factory.mktemp(name)
+        build(folder)
+        return folder
+    shared = tmp_path_factory.getbasetemp().parent
+    folder = shared / name
+    with open(shared / f"{name}.lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)  # released when the file closes
+        if not (folder / ".complete").exists():
+            shutil.rmtree(folder, ignore_errors=True)
+            folder.mkdir()
+            build(folder)
+            (folder / ".complete").touch()
+    return folder
 
 
 @pytest.fixture(scope="session")
@@ -74,7 +103,7 @@ SLOW_MODULES = ("evaluation/test_eval.py", "evaluation/test_commands.py",
                 "dtwm_ros/test_package.py", "dtwm_ros/test_prediction_loop.py",
                 "bags/test_convert.py", "data/test_synth.py", "data/test_clips.py", "test_layers.py")
 # single tests over about a second on two free cores (pytest --durations)
-SLOW_TESTS = ("data/test_window.py::test_memory_is_bounded_over_100k_messages",
+SLOW_TESTS = ("data/test_window.py::test_memory_is_bounded_over_20k_messages",
               "data/test_contact_stats.py::test_planted_effect_in_the_synthetic_world",
               "evaluation/test_tables.py::test_report_writes_every_table_and_figure",
               "evaluation/test_stats.py::test_bootstrap_agrees_with_the_normal_approximation_on_many_clips",

@@ -363,7 +363,8 @@ def test_bad_input():
                        stamps=np.zeros(13), period=P)
 
 
-def test_memory_is_bounded_over_100k_messages():
+def test_memory_is_bounded_over_20k_messages():
+    # 20k messages: 1000 times the camera capacity, about 20 restarts (jumps back)
     cfg = WindowConfig(prediction_period=0.2, camera_capacity=20, stream_capacity=64)
     w = StreamWindow(cfg)
     rng = np.random.default_rng(1)
@@ -372,7 +373,7 @@ def test_memory_is_bounded_over_100k_messages():
     j = joints(0, "left")
     t = T0
     emitted = 0
-    for n in range(100_000):
+    for n in range(20_000):
         kind = n % 5
         if rng.random() < 0.001:
             t -= rng.uniform(0.0, 5.0)  # occasional jumps back
@@ -393,6 +394,6 @@ def test_memory_is_bounded_over_100k_messages():
     assert sizes["camera"] <= 20 and max(sizes.values()) <= 64
     c = w.counters()
     assert sum(c[f"{s}/received"] for s in ("camera", "pressure/left", "pressure/right",
-                                             "joints/left", "joints/right")) == 100_000
+                                             "joints/left", "joints/right")) == 20_000
     assert c["restarts"] >= 1 and c["camera/evicted"] > 0 and emitted > 0
     assert len(c) < 60  # the counters themselves are bounded

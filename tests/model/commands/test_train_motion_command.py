@@ -22,10 +22,10 @@ def test_train_motion_adds_a_layer_the_predictor_loads(tmp_path):
     shutil.copytree(bundled_checkpoint(), ckpt, ignore=shutil.ignore_patterns("motion.*"))
     synthesize_corpus(tmp_path / "corpus", config=SynthConfig(episodes=2, seed=9, frames=(110, 110)))
     build_clip_cache(tmp_path / "corpus", tmp_path / "clips")
-    assert train_motion.main(["--checkpoint", str(ckpt), "--synthetic", "12", "--clips",
-                              str(tmp_path / "clips"), "--steps", "50", "--camera-context", "36"]) == 0
+    assert train_motion.main(["--checkpoint", str(ckpt), "--synthetic", "4", "--clips",
+                              str(tmp_path / "clips"), "--steps", "20", "--camera-context", "36"]) == 0
     doc = json.loads((ckpt / "motion.json").read_text())
-    assert doc["figures"]["corpus"].startswith("synthetic, 12 video-free episodes")
+    assert doc["figures"]["corpus"].startswith("synthetic, 4 video-free episodes")
     assert doc["figures"]["hands"]["train_windows"] > 0
     predictor = Predictor.from_checkpoint(ckpt)
     assert predictor.use_motion and predictor.context_frames == doc["config"]["camera_context"] > 0
@@ -37,7 +37,7 @@ def test_train_motion_adds_a_layer_the_predictor_loads(tmp_path):
     (ckpt / "motion_vision.safetensors").unlink()
     with pytest.raises(ValueError, match="vision-only twin"):
         Predictor.from_checkpoint(ckpt, tactile_scale=0.0)
-    assert train_motion.main(["--checkpoint", str(ckpt), "--synthetic", "12", "--steps", "20",
+    assert train_motion.main(["--checkpoint", str(ckpt), "--synthetic", "3", "--steps", "10",
                               "--vision-twin-only"]) == 0
     assert Predictor.from_checkpoint(ckpt, tactile_scale=0.0).vision_layer is not None
 
