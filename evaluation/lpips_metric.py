@@ -21,9 +21,10 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from .scores import RANDOM_SUFFIX
+
 ALEXNET_FILE = "alexnet-owt-7be5be79.pth"
 ALEXNET_SHA256_PREFIX = "7be5be79"  # torchvision names its files by their sha256 prefix
-RANDOM_SUFFIX = "_random_backbone"
 # torchvision AlexNet ``features`` indices of the conv layers, and the lpips slice holding each
 _CONV_SLICE = {0: 1, 3: 2, 6: 3, 8: 4, 10: 5}
 

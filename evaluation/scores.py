@@ -20,6 +20,8 @@ import numpy as np
 
 META_COLUMNS = ("clip_id", "split", "model", "run", "frame_start", "frame_stop", "lpips_backbone")
 KEY_COLUMNS = ("clip_id", "split", "model", "run")
+RANDOM_SUFFIX = "_random_backbone"
+"""Suffix of an LPIPS column scored with a random AlexNet trunk (``LPIPSMetric(random_backbone=True)``)."""
 _TEXT = {"clip_id", "split", "model", "run", "lpips_backbone"}
 
 

@@ -23,8 +23,7 @@ from dtwm_data.config_base import ConfigBase
 
 from . import stats
 from .horizon import block_means, chunk_label, frames_label
-from .lpips_metric import RANDOM_SUFFIX
-from .scores import ScoreTable
+from .scores import RANDOM_SUFFIX, ScoreTable
 from .table_render import Cell, Table, bold_best, fmt
 
 
