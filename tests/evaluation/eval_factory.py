@@ -12,6 +12,11 @@ PAPER_RUNS = {  # table 'Individual runs', held-out episodes: control and DTWM, 
 SPLIT = "heldout_episodes"
 """The split name of the evaluation tests' clip cache (``conftest.clip_cache``)."""
 
+SMALL_SCORE = {"score_hw": [64, 96], "hand": {"crop_size": 24}, "hand_crop_size": 64}
+"""A ScoreConfig (JSON) for the ``dtwm eval`` command tests: LPIPS and LPIPS_hand at the clip
+cache's ``score.json`` size (160x216, 128 px hand crops) were most of their CPU, and what they
+check (sharding, resume, sizes, rows) does not depend on the scoring size."""
+
 
 def make_rows(n_clips: int = 40, seed: int = 0) -> list[dict]:
     """Score rows of several models and splits with known per-run means (LPIPS columns use the

@@ -3,6 +3,7 @@ scores every clip once, with the very scores of a 1-process run."""
 
 from __future__ import annotations
 
+import json
 import os
 import socket
 import subprocess
@@ -10,7 +11,7 @@ import sys
 
 import numpy as np
 import pytest
-from eval_factory import SPLIT
+from eval_factory import SMALL_SCORE, SPLIT
 
 from dtwm_eval.scores import ScoreTable
 from dtwm_ros.cli import main
@@ -24,19 +25,21 @@ def _free_port() -> int:
         return s.getsockname()[1]
 
 
-def _argv(root, checkpoint, out):
+def _argv(root, checkpoint, out, score_config):
     return ["eval", "--checkpoint", str(checkpoint), "--clips", str(root / "cache"), "--split", SPLIT,
             "--out", str(out), "--model", "tiny", "--set", "num_inference_steps=2",
-            "--random-lpips-backbone", "--device", "cpu", "--score-config", str(root / "score.json")]
+            "--random-lpips-backbone", "--device", "cpu", "--score-config", str(score_config)]
 
 
 def test_two_processes_give_the_scores_of_one(clip_cache, tiny_eval_checkpoint, tmp_path):
     root, ids = clip_cache
-    assert main(_argv(root, tiny_eval_checkpoint, tmp_path / "one")) == 0
+    score_config = tmp_path / "score.json"  # scored small: 1 or 2 processes, the same scores
+    score_config.write_text(json.dumps(SMALL_SCORE))
+    assert main(_argv(root, tiny_eval_checkpoint, tmp_path / "one", score_config)) == 0
     cmd = [sys.executable, "-m", "accelerate.commands.launch", "--multi_gpu", "--num_processes", "2",
            "--num_machines", "1", "--mixed_precision", "no", "--dynamo_backend", "no",
            "--main_process_port", str(_free_port()), "-m", "dtwm_ros.cli",
-           *_argv(root, tiny_eval_checkpoint, tmp_path / "two")]
+           *_argv(root, tiny_eval_checkpoint, tmp_path / "two", score_config)]
     env = {**os.environ, "OMP_NUM_THREADS": "1"}
     proc = subprocess.run(cmd, capture_output=True, text=True, timeout=420, env=env)
     assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
