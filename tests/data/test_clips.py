@@ -198,13 +198,18 @@ def test_parallel_workers_write_the_same_cache(cache, tmp_path):
         np.testing.assert_array_equal(a.arrays(cid)[keys.CLIP_KEY_PRESSURE], b.arrays(cid)[keys.CLIP_KEY_PRESSURE])
 
 
-def test_synthetic_episode_centroids_sit_on_the_hands(synth_episode, tmp_path):
+def test_synthetic_episode_centroids_sit_on_the_hands(tmp_path):
     """On a synthetic episode (640x480 video, WiLoR-style joints), the centroids recovered from the
     skeleton rendered at cache resolution lie near the projected palm of the same frame."""
-    rep = build_clip_cache(synth_episode.parent.parent.parent, tmp_path, episodes=[synth_episode],
-                           progress=False)
-    assert rep.num_clips > 0 and not rep.skipped
-    store = ClipStore(tmp_path)
+    from dtwm_data.synth import SynthConfig, synthesize_corpus
+
+    # one clip's worth (the shortest episode the synthesizer writes): the test reads the first
+    # clip only, and caching the shared 150-400-frame synth_episode cost ~5 CPU-s
+    (episode,) = synthesize_corpus(tmp_path / "egotouch", config=SynthConfig(
+        episodes=1, seed=0, frames=(keys.CLIP_FRAMES, keys.CLIP_FRAMES)))
+    rep = build_clip_cache(tmp_path / "egotouch", tmp_path / "cache", progress=False)
+    assert rep.num_clips == 1 and not rep.skipped
+    store = ClipStore(tmp_path / "cache")
     s = store[0]
     assert s.video.shape == (49, keys.CACHE_H, keys.CACHE_W, 3)
     both = s.joints_valid & s.centroid_valid

@@ -246,8 +246,10 @@ def test_deterministic_for_a_seed(tmp_path):
     cfg = synth.SynthConfig(episodes=2, frames=(60, 70), seed=3)
     a = synth.synthesize_corpus(tmp_path / "a", config=cfg)
     b = synth.synthesize_corpus(tmp_path / "b", config=cfg)
-    c = synth.synthesize_corpus(tmp_path / "c",
-                                config=synth.SynthConfig(episodes=2, frames=(60, 70), seed=4))
+    # another seed, its pressure only: without video (the files but the videos do not depend
+    # on it, d below) and one episode
+    c = synth.synthesize_corpus(tmp_path / "c", config=synth.SynthConfig(
+        episodes=1, frames=(60, 70), seed=4, video=False))
     assert [p.relative_to(tmp_path / "a") for p in a] == [p.relative_to(tmp_path / "b") for p in b]
     for pa, pb in zip(a, b):
         for f in sorted(pa.iterdir()):
