@@ -93,6 +93,16 @@ def synth_episode(synth_corpus):
     return _synth_episode_dirs(synth_corpus)[0]
 
 
+@pytest.fixture(scope="session")
+def synth_episode_clips(synth_corpus, synth_episode, tmp_path_factory):
+    """Clip cache (Path, ``dtwm_data.clips`` layout) of ``synth_episode`` alone, default clip
+    config, built once per session (the codec and corpus-statistics tests read it). Read-only."""
+    from dtwm_data.clips import build_clip_cache
+
+    return built_once(tmp_path_factory, "synth_episode_clips", lambda folder: build_clip_cache(
+        synth_corpus, folder / "cache", episodes=[synth_episode], progress=False)) / "cache"
+
+
 # ------------------------------------------------------------------------------ markers
 # `ros`: the test starts a DDS participant (rclpy). `slow`: it builds, trains or samples a
 # model, runs a benchmark or an experiment, or needs the session's synthetic corpus (video rendering).

@@ -12,12 +12,8 @@ from dtwm_data.corpus_stats import clip_source, select_clips, stats_from_clips
 
 
 @pytest.fixture(scope="module")
-def clips(synth_corpus, synth_episode, tmp_path_factory):
-    from dtwm_data.clips import build_clip_cache
-
-    out = tmp_path_factory.mktemp("stats_clips")
-    build_clip_cache(synth_corpus, out, episodes=[synth_episode], progress=False)
-    return out
+def clips(synth_episode_clips):
+    return synth_episode_clips
 
 
 def test_stats_from_clips_writes_what_the_command_writes(clips, tmp_path):

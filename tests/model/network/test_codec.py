@@ -153,17 +153,16 @@ def test_unwhitened_pca_latent_error_is_pixel_error():
     torch.testing.assert_close(pixel, latent, rtol=1e-3, atol=0)
 
 
-def test_bundled_codec_round_trip_clears_the_floor(synth_corpus, synth_episode, tmp_path):
+def test_bundled_codec_round_trip_clears_the_floor(synth_episode_clips):
     """The issue's target for the tiny preset's codec, on clips of the shared synthetic corpus:
     the round trip of the true future beats the held frame K by >= 4 dB and >= 0.15 SSIM."""
     import numpy as np
 
-    from dtwm_data.clips import ClipStore, build_clip_cache
+    from dtwm_data.clips import ClipStore
     from dtwm_model import checkpoint as ckpt
     from dtwm_model.training.heldout import codec_round_trip
 
-    build_clip_cache(synth_corpus, tmp_path, episodes=[synth_episode], progress=False)
-    store = ClipStore(tmp_path)
+    store = ClipStore(synth_episode_clips)
     cfg = ckpt.read_config(ckpt.bundled_checkpoint())
     codec = build_codec(cfg.codec, state=ckpt.read_codec_state(ckpt.bundled_checkpoint()))
     rows = [codec_round_trip(codec, store.load(c), (cfg.height, cfg.width)) for c in store.clip_ids[:4]]
