@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import dataclasses
+import hashlib
 
 import numpy as np
 import torch
@@ -74,8 +75,6 @@ def tiny_pipeline(seed: int = 0, samples=None, anchor: str = "held"):
     ``anchor``: ``ModelConfig.anchor``; 'held' by default (the preset's own), the transformer
     pipeline on its own; 'motion' also gives the pathway the motion code (``motion_inputs``) and
     needs a motion layer (``motion_predictor`` in test_anchoring)."""
-    from dtwm_model.network.codec import build_codec
-    from dtwm_model.network.inputs import frames_to_tensor
     from dtwm_model.network.loading import apply_lora, build_model
     from dtwm_model.network.pipeline_config import DTWMConfig
     from dtwm_model.network.text import PromptEncoder
@@ -86,11 +85,31 @@ def tiny_pipeline(seed: int = 0, samples=None, anchor: str = "held"):
             cfg.model.tactile, motion_inputs=anchor == "motion"))
     torch.manual_seed(seed)
     model = apply_lora(build_model(cfg.model))
-    codec = build_codec(cfg.codec)
     samples = samples or [make_sample(s) for s in range(2)]
-    codec.fit(frames_to_tensor(s.video, (cfg.height, cfg.width)) for s in samples)
+    codec = fitted_codec(cfg, samples)
     text = PromptEncoder(cfg.text, use_disk_cache=False)
     return cfg, model, codec, text, make_stats()
+
+
+_PCA_FITS: dict = {}  # (codec config, model size, video digests) -> fitted PCA buffers
+
+
+def fitted_codec(cfg, samples):
+    """The PCA codec of ``cfg.codec`` (a DTWMConfig's) fitted on the videos of ``samples`` at
+    the model size, a fresh module each call. The fit (two float64 eigendecompositions, about a
+    CPU-second) is the bulk of building a tiny pipeline and the same for the same videos, so its
+    buffers are computed once per distinct config and videos in this process and loaded into
+    the new codec: every call returns what a fresh fit would."""
+    from dtwm_model.network.codec import build_codec
+    from dtwm_model.network.inputs import frames_to_tensor
+
+    hw = (cfg.height, cfg.width)
+    key = (repr(cfg.codec), hw, tuple(hashlib.sha1(np.ascontiguousarray(s.video)).hexdigest()
+                                      for s in samples))
+    if key not in _PCA_FITS:
+        codec = build_codec(cfg.codec).fit(frames_to_tensor(s.video, hw) for s in samples)
+        _PCA_FITS[key] = {k: v.clone() for k, v in codec.state_dict().items()}
+    return build_codec(cfg.codec, state=_PCA_FITS[key])
 
 
 def perturb_model(model, scale: float = 0.02, seed: int = 1) -> None:

@@ -191,7 +191,9 @@ def test_hand_head_fit_beats_no_motion_on_held_out_episodes():
                                   np.zeros((120, 2, 21, 21), np.float16)))
     cfg = MotionConfig(hidden=32)
     layer = MotionLayer(cfg, feature_size(cfg.history, cfg.touch))
-    fig = fit_hand_head(layer, streams, steps=300, log=None)
+    # 60 steps at lr 1e-2: held-out ratio 0.000-0.005 over seeds 0-4 (300 at 1e-3: 0.000-0.003;
+    # untrained: 1.0)
+    fig = fit_hand_head(layer, streams, steps=60, lr=1e-2, log=None)
     assert fig["heldout_mse"] < 0.2 * fig["heldout_mse_no_motion"]
 
 
@@ -278,10 +280,13 @@ def test_the_spread_head_learns_which_hands_it_cannot_foresee(tmp_path):
         streams.append(HandStream(cen, np.ones((120, 2), bool), joints, np.zeros((120, 2, 21, 21), np.float16)))
     cfg = MotionConfig(hidden=32, spread=True, confidence_gate=1.0)
     layer = MotionLayer(cfg, feature_size(cfg.history, cfg.touch))
-    fig = fit_hand_head(layer, streams, steps=1000, log=None)
+    # 200 steps at lr 1e-2 learn what 1000 at 1e-3 did: over seeds 1-6 the quarter ratio is
+    # 0.000-0.002 (1000 at 1e-3: 0.001-0.008; untrained: 1.0)
+    fig = fit_hand_head(layer, streams, steps=200, lr=1e-2, log=None)
     assert fig["heldout_mse_surest_quarter"] < 0.2 * fig["heldout_mse_least_sure_quarter"]
-    # a calibrated 2-D Gaussian puts 0.39 of the errors inside 1 sigma (seen: 0.28-0.35 on these
-    # 4 held-out episodes); the untrained spread puts all of them inside, an overconfident none
+    # a calibrated 2-D Gaussian puts 0.39 of the errors inside 1 sigma (seen: 0.23-0.46 over
+    # seeds 1-6, 0.34 for this one, on 4 held-out episodes); the untrained spread puts nearly all
+    # of them inside (0.93-1.0), an overconfident none
     assert 0.1 < fig["heldout_inside_1sigma"] < 0.7
     layer.save(tmp_path, {"figures": fig})
     again = MotionLayer.load(tmp_path)
