@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import hashlib
 
@@ -24,8 +25,20 @@ def hand_joints(num_frames: int, rng: np.random.Generator, drift: float = 0.004)
     return (base[None, :, None, :] + offsets[None] + drift * t * direction).astype(np.float32)
 
 
+_SAMPLES: dict = {}  # make_sample's arguments -> the sample it built
+
+
 def make_sample(seed: int = 0, clip_id: str = "Home/task/ep/000", hw=(120, 160),
                 task: str = "pour_water") -> ClipSample:
+    """A synthetic clip of ``seed``: drawing its 49 frames is ~0.1 CPU-s, so each distinct
+    sample is drawn once per process and every call returns a deep copy (callers may edit it)."""
+    key = (seed, clip_id, tuple(hw), task)
+    if key not in _SAMPLES:
+        _SAMPLES[key] = _draw_sample(seed, clip_id, tuple(hw), task)
+    return copy.deepcopy(_SAMPLES[key])
+
+
+def _draw_sample(seed: int, clip_id: str, hw: tuple[int, int], task: str) -> ClipSample:
     rng = np.random.default_rng(seed)
     n = keys.CLIP_FRAMES
     joints = hand_joints(n, rng)
