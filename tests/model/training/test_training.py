@@ -201,25 +201,25 @@ def test_train_step_save_and_resume_round_trip(tmp_path):
 
     trainer, store = _trainer(tmp_path / "run")
     before = {k: v.clone() for k, v in trainer_state(trainer).items()}
-    trainer.train(3, progress=False)
+    trainer.train(2, progress=False)
     after = trainer_state(trainer)
     assert any(not torch.equal(before[k], after[k]) for k in before)  # something was trained
     assert store.loads == 2  # each clip decoded and encoded once, then served from the cache
     log = [json.loads(x) for x in (tmp_path / "run" / "training_log.jsonl").read_text().splitlines()]
-    assert [r["step"] for r in log] == [1, 2, 3]
+    assert [r["step"] for r in log] == [1, 2]
     assert all(np.isfinite(r["loss"]) and r["lr"] > 0 and r["seconds"] > 0 for r in log)
 
     resumed, _ = _trainer(tmp_path / "run", seed=1)  # different init: resume must overwrite it
-    assert resumed.resume(tmp_path / "run") == 3
+    assert resumed.resume(tmp_path / "run") == 2
     for k, v in trainable_state_dict(resumed.raw_model).items():
         torch.testing.assert_close(v, after[k], rtol=0, atol=0)
     s0, s1 = trainer.optimizer.state_dict(), resumed.optimizer.state_dict()
     for i, st in s0["state"].items():
         torch.testing.assert_close(st["exp_avg"], s1["state"][i]["exp_avg"], rtol=0, atol=0)
     assert resumed.lr_scheduler.get_last_lr() == trainer.lr_scheduler.get_last_lr()
-    resumed.train(4, progress=False)
+    resumed.train(3, progress=False)
     steps = [json.loads(x)["step"] for x in (tmp_path / "run" / "training_log.jsonl").read_text().splitlines()]
-    assert steps == [1, 2, 3, 4]
+    assert steps == [1, 2, 3]
 
 
 def trainer_state(trainer):

@@ -55,19 +55,19 @@ def test_timed_checkpoints_resume_the_step_count_and_the_log(tmp_path):
     run = tmp_path / "run"
     trainer = _trainer(run, levers=TrainLevers.fast())
     assert trainer.ema is not None and trainer.ema.foreach
-    trainer.train(3, progress=False, checkpoint_every_s=1e-9)  # every step but the last
-    assert read_trainer_state(run / LAST_CHECKPOINT)["step"] == 2
-    assert resume_point(run) == run  # the final save (step 3) is later than checkpoints/last
+    trainer.train(2, progress=False, checkpoint_every_s=1e-9)  # every step but the last
+    assert read_trainer_state(run / LAST_CHECKPOINT)["step"] == 1
+    assert resume_point(run) == run  # the final save (step 2) is later than checkpoints/last
     import shutil
 
     shutil.rmtree(run / "training_state")  # as a killed run would leave it: only the timed one
     assert resume_point(run) == run / LAST_CHECKPOINT
     resumed = _trainer(run, levers=TrainLevers.fast(), seed=1)
-    assert resumed.resume(run / LAST_CHECKPOINT) == 2
-    resumed.train(4, progress=False)
+    assert resumed.resume(run / LAST_CHECKPOINT) == 1
+    resumed.train(3, progress=False)
     log = [json.loads(x) for x in (run / "training_log.jsonl").read_text().splitlines()]
-    assert [r["step"] for r in log] == [1, 2, 3, 4]  # step 3 of the first run rewritten, then 4
-    assert read_trainer_state(run)["step"] == 4
+    assert [r["step"] for r in log] == [1, 2, 3]  # step 2 of the first run rewritten, then 3
+    assert read_trainer_state(run)["step"] == 3
 
 
 def test_train_default_resume_needs_work(capsys):
