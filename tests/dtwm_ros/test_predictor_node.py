@@ -83,8 +83,10 @@ def _replay(bag, *extra: str) -> None:
     assert out.returncode == 0, out.stdout + out.stderr
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture
 def replayed(episode_bag):
+    # per test, not per module: a graph left up would receive the next test's replay and bad
+    # messages too (same domain, same topics) and predict beside it, for nothing
     graph = Graph(num_inference_steps=FAST_STEPS, prediction_period=0.8)
     try:
         assert _wait(lambda: graph.node.loop.bundle is not None, 120), \
