@@ -6,7 +6,6 @@ foxglove-sdk is absent (requirements-foxglove.txt; requirements-dev.txt installs
 from __future__ import annotations
 
 import json
-import socket
 import struct
 import sys
 import time
@@ -14,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from ports import free_port
 
 pytest.importorskip("rclpy")
 pytest.importorskip("foxglove")
@@ -58,12 +58,6 @@ def test_conversions_of_images_markers_and_diagnostics():
     assert json.loads(json.dumps(diag)) == {"stamp_ns": 2_000_000_000, "status": {}}
 
 
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
 def _message_data(ws, timeout: float):
     """The next binary message-data frame: (subscription id, log time ns, payload)."""
     deadline = time.monotonic() + timeout
@@ -83,7 +77,7 @@ def test_bridge_serves_the_channels_over_loopback():
     from dtwm_msg_adapters.diagnostics import diagnostic_array
     from dtwm_msg_adapters.image import rgb_to_image
 
-    port = _free_port()
+    port = free_port()
     bridge = NodeProcess("dtwm_ros.foxglove_bridge", "-r", "__ns:=/fox", "-p", f"port:={port}")
     inj = Injector()
     try:

@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import json
+from pathlib import Path
+
 import numpy as np
 
 PAPER_RUNS = {  # table 'Individual runs', held-out episodes: control and DTWM, three runs each
@@ -16,6 +19,13 @@ SMALL_SCORE = {"score_hw": [64, 96], "hand": {"crop_size": 24}, "hand_crop_size"
 """A ScoreConfig (JSON) for the ``dtwm eval`` command tests: LPIPS and LPIPS_hand at the clip
 cache's ``score.json`` size (160x216, 128 px hand crops) were most of their CPU, and what they
 check (sharding, resume, sizes, rows) does not depend on the scoring size."""
+
+
+def small_score_config(folder: Path) -> Path:
+    """``SMALL_SCORE`` written as ``folder/score.json``, for ``dtwm eval --score-config``."""
+    path = folder / "score.json"
+    path.write_text(json.dumps(SMALL_SCORE))
+    return path
 
 
 def make_rows(n_clips: int = 40, seed: int = 0) -> list[dict]:

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import pytest
-from eval_factory import SMALL_SCORE, SPLIT
+from eval_factory import SPLIT, small_score_config
 
 from dtwm_data import keys
 from dtwm_eval import evaluate
@@ -89,8 +89,7 @@ def test_eval_with_the_real_predictor(clip_cache, tiny_eval_checkpoint, tmp_path
     root, ids = clip_cache
     cfg = DTWMConfig.tiny()
     out = tmp_path / "eval"
-    score_config = tmp_path / "score.json"  # scored small: the command, not the metrics, under test
-    score_config.write_text(json.dumps(SMALL_SCORE))
+    score_config = small_score_config(tmp_path)  # the command, not the metrics, under test
     argv = ["eval", "--checkpoint", str(tiny_eval_checkpoint), "--clips", str(root / "cache"), "--split", SPLIT,
             "--out", str(out), "--model", "tiny", "--set", "num_inference_steps=2", "--limit", "2",
             "--prompt-cache", str(tmp_path / "prompts"), "--random-lpips-backbone", "--device", "cpu",

@@ -3,26 +3,19 @@ scores every clip once, with the very scores of a 1-process run."""
 
 from __future__ import annotations
 
-import json
 import os
-import socket
 import subprocess
 import sys
 
 import numpy as np
 import pytest
-from eval_factory import SMALL_SCORE, SPLIT
+from eval_factory import SPLIT, small_score_config
+from ports import free_port
 
 from dtwm_eval.scores import ScoreTable
 from dtwm_ros.cli import main
 
 pytestmark = pytest.mark.slow
-
-
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 def _argv(root, checkpoint, out, score_config):
@@ -33,12 +26,11 @@ def _argv(root, checkpoint, out, score_config):
 
 def test_two_processes_give_the_scores_of_one(clip_cache, tiny_eval_checkpoint, tmp_path):
     root, ids = clip_cache
-    score_config = tmp_path / "score.json"  # scored small: 1 or 2 processes, the same scores
-    score_config.write_text(json.dumps(SMALL_SCORE))
+    score_config = small_score_config(tmp_path)  # 1 or 2 processes, the same scores
     assert main(_argv(root, tiny_eval_checkpoint, tmp_path / "one", score_config)) == 0
     cmd = [sys.executable, "-m", "accelerate.commands.launch", "--multi_gpu", "--num_processes", "2",
            "--num_machines", "1", "--mixed_precision", "no", "--dynamo_backend", "no",
-           "--main_process_port", str(_free_port()), "-m", "dtwm_ros.cli",
+           "--main_process_port", str(free_port()), "-m", "dtwm_ros.cli",
            *_argv(root, tiny_eval_checkpoint, tmp_path / "two", score_config)]
     env = {**os.environ, "OMP_NUM_THREADS": "1"}
     proc = subprocess.run(cmd, capture_output=True, text=True, timeout=420, env=env)

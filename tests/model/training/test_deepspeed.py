@@ -6,12 +6,12 @@ from __future__ import annotations
 
 import json
 import os
-import socket
 import subprocess
 import sys
 from pathlib import Path
 
 import pytest
+from ports import free_port
 
 deepspeed = pytest.importorskip(
     "deepspeed", reason="DeepSpeed is not installed (optional: pip install -r requirements-deepspeed.txt)")
@@ -42,10 +42,7 @@ def _cpu_adam_built() -> bool:
 
 
 def _step(tmp_path, offload: str) -> dict:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        port = s.getsockname()[1]
-    env = {**os.environ, "OMP_NUM_THREADS": "1", "MASTER_PORT": str(port), "DS_ACCELERATOR": "cpu"}
+    env = {**os.environ, "OMP_NUM_THREADS": "1", "MASTER_PORT": str(free_port()), "DS_ACCELERATOR": "cpu"}
     out = tmp_path / "step.json"
     proc = subprocess.run([sys.executable, str(WORKER), str(CONFIG), offload, str(out)], env=env,
                           capture_output=True, text=True, timeout=600)
