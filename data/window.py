@@ -130,8 +130,10 @@ class WindowConfig(ConfigBase):
     """Camera frames before each window's first slot that the window also carries
     (``ObservedWindow.context``), for a forecast that reads a longer past than the model (the
     motion layer's camera forecast). Only frames one period apart are taken."""
-    camera_capacity: int = 32
-    """Camera frames kept (>= observe_frames + context_frames + frames of ``max_lag``)."""
+    camera_capacity: int = 0
+    """Camera frames kept. 0: what a window needs at the measured camera period (observe_frames
+    + context_frames + the frames of ``max_lag`` + ``CAMERA_SLACK``: 20 at 30 Hz, 24 at 60 Hz);
+    else a fixed count > observe_frames + context_frames. A full-size frame is ~0.9 MB."""
     stream_capacity: int = 256
     """Messages kept per side stream (also the joint history used for gap filling)."""
     max_gap: int = keys.MAX_INTERP_GAP
@@ -157,13 +159,19 @@ class WindowConfig(ConfigBase):
             "duplicate_tolerance": (0 <= self.duplicate_tolerance < self.nominal_period / 2,
                                     "must be in [0, nominal_period / 2)"),
             "context_frames": (self.context_frames >= 0, "must be >= 0"),
-            "camera_capacity": (self.camera_capacity >= self.observe_frames + self.context_frames + 1,
-                                "must exceed observe_frames + context_frames"),
+            "camera_capacity": (self.camera_capacity == 0 or
+                                self.camera_capacity >= self.observe_frames + self.context_frames + 1,
+                                "must be 0 (sized from the camera period) or exceed "
+                                "observe_frames + context_frames"),
             "stream_capacity": (self.stream_capacity >= 2, "must be >= 2"),
             "max_gap": (self.max_gap >= 0, "must be >= 0"),
             "outlier_confirm": (self.outlier_confirm >= 1, "must be >= 1"),
         }
         check_fields(self, rules)
+
+
+CAMERA_SLACK = 2
+"""Camera frames kept beyond a window's own and the ``max_lag`` wait (stamp jitter)."""
 
 
 # ------------------------------------------------------------------------------ window
@@ -209,7 +217,7 @@ class StreamWindow:
         with self._lock:
             self._config = config
             for s, buf in self._buffers.items():
-                buf.capacity = config.camera_capacity if s == CAMERA else config.stream_capacity
+                buf.capacity = self._camera_capacity() if s == CAMERA else config.stream_capacity
                 excess = max(0, len(buf) - buf.capacity)
                 if excess:
                     del buf.stamps[:excess], buf.items[:excess]
@@ -223,6 +231,7 @@ class StreamWindow:
         if rgb.ndim != 3 or rgb.shape[2] != 3 or rgb.dtype != np.uint8:
             raise ValueError(f"camera frame must be (H, W, 3) uint8, got {rgb.shape} {rgb.dtype}")
         with self._lock:
+            self._fit_camera_buffer()
             return self._admit(CAMERA, stamp, rgb)
 
     def add_pressure(self, hand: str, stamp: float, grid: np.ndarray) -> bool:
@@ -371,6 +380,23 @@ class StreamWindow:
     def tolerance(self) -> float:
         with self._lock:
             return self._tolerance(self._period())
+
+    def _camera_capacity(self) -> int:
+        """The camera buffer's size (``WindowConfig.camera_capacity``; 0: from the period)."""
+        cfg = self.config
+        if cfg.camera_capacity:
+            return cfg.camera_capacity
+        lag = math.ceil(cfg.max_lag / self._period() - 1e-3)  # frames newer than K still awaited
+        return cfg.observe_frames + cfg.context_frames + lag + CAMERA_SLACK
+
+    def _fit_camera_buffer(self) -> None:
+        """Resize the camera buffer to the current period's need, oldest frames out. Lock held."""
+        buf = self._buffers[CAMERA]
+        buf.capacity = self._camera_capacity()
+        excess = max(0, len(buf) - buf.capacity)
+        if excess:
+            del buf.stamps[:excess], buf.items[:excess]
+            self._counters[f"{CAMERA}/evicted"] += excess
 
     def _period(self) -> float:
         stamps = self._buffers[CAMERA].stamps

@@ -233,8 +233,7 @@ def window_config(cfg: dict, context_frames: int = 0) -> WindowConfig:
     tol = cfg["sync_tolerance"]
     return WindowConfig(observe_frames=cfg["observe_frames"], prediction_period=cfg["prediction_period"],
                         sync_tolerance=tol if tol > 0 else None, task=cfg["task"],
-                        context_frames=context_frames,
-                        camera_capacity=WindowConfig.camera_capacity + context_frames)
+                        context_frames=context_frames)  # the camera buffer sizes itself to them
 
 
 def on_camera(node, msg, decode=None) -> None:

@@ -17,7 +17,9 @@ computes them).
 Memory is bounded. At most ``max_pending`` predictions wait (a new one pushes out the oldest);
 a prediction is dropped when a camera frame later than its last predicted stamp arrives while
 one of its frames is still missing (``missing_frames``), or when it has waited ``max_age_s`` of
-wall time (the camera stopped: ``expired``). Every drop is counted with its reason.
+wall time (the camera stopped: ``expired``). Every drop is counted with its reason. Predictions
+come in t_K order, so once one has taken its frames, history frames at or before its t_K can
+serve no later one and are let go (at 320 x 432 a frame is 0.4 MB, the 4 s history 50 MB).
 """
 
 from __future__ import annotations
@@ -165,6 +167,7 @@ class OnlineEvaluator:
         self._frames: deque = deque(maxlen=self.cfg.history_frames)
         self._joints = {h: deque(maxlen=2 * self.cfg.history_frames) for h in keys.HANDS}
         self._newest_frame = -np.inf
+        self._floor_ns = -np.inf  # t_K of the newest prediction: no later one needs frames before it
 
     # ------------------------------------------------------------------------ input
     def _tol_ns(self, p: PendingPrediction) -> float:
@@ -177,6 +180,7 @@ class OnlineEvaluator:
             self._drop(self.pending[0], "pending_cap",
                        f"more than {self.cfg.max_pending} predictions waiting")
         self.pending.append(p)
+        self._floor_ns = max(self._floor_ns, round(p.t_k * 1e9))
 
     def add_frame(self, stamp: float, rgb: np.ndarray) -> None:
         """A camera frame (RGB uint8, any size; kept by reference until reduced)."""
@@ -244,6 +248,8 @@ class OnlineEvaluator:
             elif now - p.added_at > self.cfg.max_age_s:
                 self._drop(p, "expired", f"prediction at t_K={p.t_k:.3f} waited more than "
                            f"{self.cfg.max_age_s:g} s for its frames")
+        while self._frames and self._frames[0][0] <= self._floor_ns:  # every waiting one matched
+            self._frames.popleft()
         return ready
 
     def record(self, item: Scored) -> None:
@@ -310,6 +316,7 @@ class OnlineEvaluator:
         self.running.clear()
         self._frames.clear()
         self._newest_frame = -np.inf
+        self._floor_ns = -np.inf
 
     def reset(self) -> None:
         """Forget waiting predictions and running figures (the model was unloaded)."""
@@ -318,6 +325,7 @@ class OnlineEvaluator:
         self._intake.clear()
         self._frames.clear()
         self._newest_frame = -np.inf
+        self._floor_ns = -np.inf
         self.last = None
 
     def counters(self) -> dict[str, int]:

@@ -397,23 +397,30 @@ def shift_frames(frame: torch.Tensor, shifts: torch.Tensor) -> torch.Tensor:
                          padding_mode="border", align_corners=False)
 
 
-def blur_frames(frames: torch.Tensor, sigmas: torch.Tensor) -> torch.Tensor:
+def blur_frames(frames: torch.Tensor, sigmas: torch.Tensor, inplace: bool = False) -> torch.Tensor:
     """(T, 3, H, W) float32 each blurred by its own sigma (T,) in pixels, borders repeated.
 
     OpenCV's separable Gaussian, one plane at a time: at 192x256 it took 3 ms where the batched
     FFT it replaced took 33, and at the camera's 480x640 about a quarter of the FFT's time, so
-    frames above the model resolution cost little more than their pixels."""
+    frames above the model resolution cost little more than their pixels. ``inplace`` (a
+    contiguous float32 CPU tensor the caller owns): each plane is blurred into a one-plane
+    buffer and copied back, the same values without a second copy of every frame."""
     wide = sigmas >= 0.3  # the rest stay sharp (a blur below 0.3 px is not visible)
     if not bool(wide.any()):
         return frames
     src = frames.detach().float().cpu().contiguous()
-    out = src.clone()
+    own = inplace and src.data_ptr() == frames.data_ptr()
+    out = src if own else src.clone()
     a, b = src.numpy(), out.numpy()
+    plane = np.empty(a.shape[2:], a.dtype) if own else None
     for t in torch.nonzero(wide)[:, 0].tolist():
         s = float(sigmas[t])
         side = 2 * int(3 * s + 1) + 1  # beyond +-3 sigma the kernel is about 1% of its peak
         for c in range(a.shape[1]):
-            cv2.GaussianBlur(a[t, c], (side, side), s, dst=b[t, c], borderType=cv2.BORDER_REPLICATE)
+            dst = plane if own else b[t, c]
+            cv2.GaussianBlur(a[t, c], (side, side), s, dst=dst, borderType=cv2.BORDER_REPLICATE)
+            if own:
+                b[t, c] = plane
     return out.to(frames)
 
 
@@ -463,15 +470,19 @@ def layered_frames(video: torch.Tensor, k: int, masks: list[torch.Tensor], hand_
     else:
         out = shift_frames(base, camera_shift)
     sigmas = cfg.camera_blur * (camera_spread[:, 0] * h + camera_spread[:, 1] * w) / 2
-    out = blur_frames(out, sigmas)
+    # `out` is this function's own from here on, so the blur and the blend work in place
+    # (the same values; at the output size each copy saved is a whole horizon of frames)
+    out = blur_frames(out, sigmas, inplace=True)
     moved = [_moved_pixels(m, hand_shift[i], h, w) for i, m in enumerate(masks)]
     if model_frames is not None and cfg.model_blend > 0:
         guard = hole[None].repeat(n, 1, 1)
         for t, ny, nx, _, _ in moved:
             guard[t, ny, nx] = True
         guard = dilate_masks(guard, int(round(cfg.guard * h)) | 1)
-        mixed = (1 - cfg.model_blend) * out + cfg.model_blend * model_frames.permute(1, 0, 2, 3)
-        out = torch.where(guard[:, None], out, mixed)
+        for t in range(n):  # frame by frame: one frame of temporaries, not a horizon of them
+            mixed = model_frames[:, t] * cfg.model_blend
+            mixed.add_(out[t] * (1 - cfg.model_blend))  # b * model + (1 - b) * out, either order
+            torch.where(guard[t, None], out[t], mixed, out=out[t])
     for t, ny, nx, sy, sx in moved:  # hands last, whole, over everything
         out[t, :, ny, nx] = frame_k[:, sy, sx].T
     return out.permute(1, 0, 2, 3)

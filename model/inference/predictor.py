@@ -292,10 +292,9 @@ class Predictor:
         camera resolution keeps frame K's full detail."""
         hw = tuple(out_hw) if out_hw is not None else (self.cfg.height, self.cfg.width)
         ref = self.codec.decode(inputs.reference.to(self.device))[0, :, k + 1:]
-        change = (decoded - ref).float()
-        change = resize_video(change, hw)
+        change = resize_video((decoded - ref).float(), hw)  # a new tensor: summed in place
         held = base if base is not None else frames_to_tensor(frame_k[None], hw)  # (3, 1 or F, H', W')
-        return (held.to(change.device) + change).clamp(-1.0, 1.0)
+        return change.add_(held.to(change.device)).clamp_(-1.0, 1.0)  # held + change, one copy
 
     @torch.no_grad()
     def motion_frames(self, window, k: int, model_frames: torch.Tensor | None, forecasts: dict | None = None,

@@ -335,7 +335,11 @@ class PCABlockCodec(VideoCodec):
         if latents.ndim != 5 or latents.shape[1] != self.z_dim:
             raise ValueError(f"PCABlockCodec.decode expects (B, {self.z_dim}, T, h, w), got {tuple(latents.shape)}")
         first, rest = self._unproject(latents.float())
-        return self._from_blocks(first + self.first_mean, rest + self.group_mean).clamp(-1, 1)
+        if torch.is_grad_enabled() and latents.requires_grad:
+            return self._from_blocks(first + self.first_mean, rest + self.group_mean).clamp(-1, 1)
+        # inference: the same sums in the projections' own memory (a clip of blocks is ~14 MB
+        # at the model size, and a prediction decodes two)
+        return self._from_blocks(first.add_(self.first_mean), rest.add_(self.group_mean)).clamp_(-1, 1)
 
 
     def decode_difference(self, delta: torch.Tensor) -> torch.Tensor:

@@ -78,7 +78,9 @@ def resize_video(video: torch.Tensor, hw: tuple[int, int]) -> torch.Tensor:
                                                align_corners=False).permute(1, 0, 2, 3)
     c, f, h0, w0 = video.shape
     planes = video.contiguous().numpy().reshape(c * f, h0, w0)
-    out = np.stack([cv2.resize(p, (hw[1], hw[0]), interpolation=cv2.INTER_LINEAR) for p in planes])
+    out = np.empty((c * f, *hw), planes.dtype)  # resized into place: no list of planes to stack
+    for src, dst in zip(planes, out):
+        cv2.resize(src, (hw[1], hw[0]), dst=dst, interpolation=cv2.INTER_LINEAR)
     return torch.from_numpy(out).reshape(c, f, *hw)
 
 

@@ -277,7 +277,8 @@ def test_context_carries_the_frames_before_the_window_until_a_gap():
     assert win3.frames_held[0] and win3.context is None  # a held first slot: no context
     assert StreamWindow(prediction_period=10.0).config.context_frames == 0
     with pytest.raises(ValueError, match="WindowConfig.camera_capacity"):
-        WindowConfig(context_frames=30)  # 13 + 30 frames do not fit the default 32
+        WindowConfig(context_frames=30, camera_capacity=32)  # 13 + 30 frames do not fit 32
+    assert StreamWindow(context_frames=30)._camera_capacity() == 13 + 30 + 5 + 2  # sized to fit
 
 
 def test_emission_schedule():
@@ -397,3 +398,26 @@ def test_memory_is_bounded_over_20k_messages():
                                              "joints/left", "joints/right")) == 20_000
     assert c["restarts"] >= 1 and c["camera/evicted"] > 0 and emitted > 0
     assert len(c) < 60  # the counters themselves are bounded
+
+
+@pytest.mark.parametrize("hz, need", [(30.0, 13 + 5 + 2), (60.0, 13 + 9 + 2)])
+def test_the_camera_buffer_holds_a_window_and_its_lag_at_the_measured_rate(hz, need):
+    # side streams delivered late by 4 frames (within max_lag at 30 Hz and 60 Hz):
+    # every window still comes, whole, while at most `need` full frames are held
+    w = StreamWindow(prediction_period=0.5)
+    msgs = list(messages(120, period=1.0 / hz))
+    late = [m for m in msgs if m[0] != "frame"]
+    frames = [m for m in msgs if m[0] == "frame"]
+    order = []
+    for i, f in enumerate(frames):
+        order.append(f)
+        order += [m for m in late if m[4] == i - 4]
+    order += [m for m in late if m[4] >= len(frames) - 4]
+    wins, most = [], 0
+    for m in order:
+        wins += feed(w, [m])
+        most = max(most, w.buffered()["camera"])
+    assert most == need == w._camera_capacity()
+    assert len(wins) == int((120 - 13) / hz / 0.5) + 1
+    assert all(frame_ids(win) == list(range(frame_ids(win)[0], frame_ids(win)[0] + 13)) for win in wins)
+    assert not any(win.pressure_missing.any() or win.joints_missing.any() for win in wins)

@@ -129,7 +129,10 @@ def test_the_window_keeps_the_camera_past_the_model_reads():
     cfg = P.defaults()
     plain, longer = W.window_config(cfg), W.window_config(cfg, 36)
     assert plain.context_frames == 0 and longer.context_frames == 36
-    assert longer.camera_capacity == plain.camera_capacity + 36  # 13 + 36 frames and the lag fit
+    from dtwm_data.window import StreamWindow
+
+    # 13 + 36 frames and the lag fit: the buffer sizes itself from the config
+    assert StreamWindow(longer)._camera_capacity() == StreamWindow(plain)._camera_capacity() + 36
     assert longer.prediction_period == plain.prediction_period == cfg["prediction_period"]
     assert W.window_config({**cfg, "sync_tolerance": 0.02}).sync_tolerance == 0.02
 

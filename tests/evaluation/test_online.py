@@ -172,6 +172,20 @@ def test_the_frame_history_is_bounded(episode):
     assert ev._frames[0][1].shape == (keys.CACHE_H, keys.CACHE_W, 3)  # kept reduced
 
 
+def test_history_before_the_newest_t_k_is_let_go_and_every_prediction_still_scores(episode):
+    ts = episode[3]
+    ev = OnlineEvaluator(SelfEvalConfig())
+    feed(ev, episode, 0, K + 3)  # a prediction is published after its first frames arrived
+    ev.add_prediction(_tiny(episode, K))  # predicts K+1 .. K+4
+    ev.add_prediction(_tiny(episode, K + 2))  # predicts K+3 .. K+6
+    assert ev.poll() == []
+    assert [s for s, _ in ev._frames] == []  # every kept frame was at or before t_K = ts[K + 2]
+    assert [g is not None for g in ev.pending[0].gt] == [True, True, False, False]  # taken first
+    feed(ev, episode, K + 3, K + 7)
+    assert [s.t_k for s in ev.poll()] == [float(ts[K]), float(ts[K + 2])]
+    assert min(s for s, _ in ev._frames) > round(ts[K + 2] * 1e9)
+
+
 def _ready(ev):
     ev.store(ev.reduce(ev.take_intake()))
     return ev.take_ready()
