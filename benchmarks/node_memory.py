@@ -348,8 +348,10 @@ def run(args) -> dict:
             _stop(flood)
         phases["flood"] = memory_mib()
         start = phases["replay"]["Rss"]
+        late = sorted(samples[len(samples) // 2:])
         out["flood"] = {"start": start, "end": samples[-1], "peak": max(samples),
-                        "growth": samples[-1] - start}
+                        "growth": samples[-1] - start, "median_second_half": late[len(late) // 2],
+                        "median_growth": late[len(late) // 2] - out["replay_rss_second_half"]["median"]}
         out["traced_after_flood_mib"] = traced_by_category(tracemalloc.take_snapshot())
         out["tracemalloc_overhead_mib"] = round(tracemalloc.get_tracemalloc_memory() / 2**20, 1)
         tracemalloc.stop()
@@ -372,6 +374,10 @@ def run(args) -> dict:
     return out
 
 
+def _met(ok: bool) -> str:
+    return "MET" if ok else "NOT MET"
+
+
 def report(s: dict) -> str:
     r, f = s["rss_mib"], s["flood"]
     lines = [f"predictor memory by phase (MiB, {s['device']}; smaps_rollup, change from the "
@@ -388,10 +394,13 @@ def report(s: dict) -> str:
         f"{BASELINE_REPLAY_MIB:.0f})",
         "RSS during the second half of the replay, sampled every second: min / median / max "
         + " / ".join(f"{s['replay_rss_second_half'][k]:.0f}" for k in ("min", "median", "max"))
-        + " MiB",
+        + f" MiB (the median against the target: {_met(s['replay_rss_second_half']['median'] < TARGET_REPLAY_MIB)})",
         f"flood growth: {f['growth']:+.1f} MiB (peak {f['peak']:.0f})  target < "
-        f"+{TARGET_FLOOD_GROWTH_MIB:.0f}: {'MET' if f['growth'] < TARGET_FLOOD_GROWTH_MIB else 'NOT MET'}"
+        f"+{TARGET_FLOOD_GROWTH_MIB:.0f}: {_met(f['growth'] < TARGET_FLOOD_GROWTH_MIB)}"
         f"  (baseline +{BASELINE_FLOOD_GROWTH_MIB:.0f})",
+        *([f"flood growth of the medians (second half of the flood - second half of the replay; "
+           f"each single reading above swings with what is in flight): {f['median_growth']:+.1f} "
+           f"MiB: {_met(f['median_growth'] < TARGET_FLOOD_GROWTH_MIB)}"] if "median_growth" in f else []),
         f"tensors MiB: {s['tensors_mib']}",
         f"private dirty by mapping after replay MiB: {s['private_by_mapping_after_replay_mib']}",
         f"tracemalloc after replay MiB: {s['traced_after_replay_mib']}",

@@ -49,11 +49,13 @@ def held_frame(frame_k: np.ndarray, hw: tuple[int, int]) -> np.ndarray:
 def pending_from(result, stamps_ns: np.ndarray, extra: dict[str, float]) -> PendingPrediction:
     """The record of a published prediction (``PredictionResult``), frame K kept at camera
     resolution until the worker reduces it; its ``extra`` also names the world model that
-    predicted (``world_model``: full, motion or held), reported as ``last/world_model``."""
+    predicted (``world_model``: full, motion or held), reported as ``last/world_model``.
+    Frame K is copied: a view would keep the whole window (13 camera frames, ~12 MB) alive
+    for as long as the prediction waits to be scored."""
     w = result.window
     extra = {**extra, "world_model": getattr(result, "world_model", "full")}
     return PendingPrediction(t_k=float(w.t_K), stamps_ns=np.asarray(stamps_ns, np.int64),
-                             frames=result.frames, held=np.asarray(w.frames[-1]),
+                             frames=result.frames, held=np.array(w.frames[-1]),
                              start_joints=np.asarray(w.joints[-1]),
                              start_valid=np.asarray(w.joints_valid[-1], bool),
                              period=float(w.period), camera_hw=tuple(w.frames.shape[1:3]),

@@ -100,6 +100,8 @@ def test_the_record_of_a_prediction_names_its_world_model():
                               contact_problems={}, timings={}, t_ready=0.0, world_model="motion")
     pending = pending_from(result, np.arange(4, dtype=np.int64), {"spread/pixel": 1.0})
     assert pending.extra == {"spread/pixel": 1.0, "world_model": "motion"}
+    # frame K is its own copy: a waiting prediction must not keep the 13-frame window alive
+    assert pending.held.base is None and not np.shares_memory(pending.held, window.frames)
 
 
 def test_the_worker_waits_while_a_prediction_runs_and_scores_after():
