@@ -448,6 +448,10 @@ def _moved_pixels(mask: torch.Tensor, shift: torch.Tensor, h: int, w: int):
     return t[keep], ny[keep], nx[keep], ys[None].expand_as(ny)[keep], xs[None].expand_as(nx)[keep]
 
 
+BLEND_CHUNK = 8
+"""Frames blended at a time by :func:`layered_frames` (8 at 144x192: ~3 MB per temporary)."""
+
+
 def layered_frames(video: torch.Tensor, k: int, masks: list[torch.Tensor], hand_shift: torch.Tensor,
                    camera_shift: torch.Tensor, camera_spread: torch.Tensor, cfg: MotionConfig,
                    model_frames: torch.Tensor | None = None) -> torch.Tensor:
@@ -479,10 +483,13 @@ def layered_frames(video: torch.Tensor, k: int, masks: list[torch.Tensor], hand_
         for t, ny, nx, _, _ in moved:
             guard[t, ny, nx] = True
         guard = dilate_masks(guard, int(round(cfg.guard * h)) | 1)
-        for t in range(n):  # frame by frame: one frame of temporaries, not a horizon of them
-            mixed = model_frames[:, t] * cfg.model_blend
-            mixed.add_(out[t] * (1 - cfg.model_blend))  # b * model + (1 - b) * out, either order
-            torch.where(guard[t, None], out[t], mixed, out=out[t])
+        # BLEND_CHUNK frames at a time: a few frames of temporaries, not a horizon of them,
+        # and few torch calls (in the node each may wait for the interpreter lock)
+        for t in range(0, n, BLEND_CHUNK):
+            span = slice(t, t + BLEND_CHUNK)
+            mixed = model_frames[:, span].permute(1, 0, 2, 3) * cfg.model_blend
+            mixed.add_(out[span] * (1 - cfg.model_blend))  # b * model + (1 - b) * out, either order
+            torch.where(guard[span, None], out[span], mixed, out=out[span])
     for t, ny, nx, sy, sx in moved:  # hands last, whole, over everything
         out[t, :, ny, nx] = frame_k[:, sy, sx].T
     return out.permute(1, 0, 2, 3)
