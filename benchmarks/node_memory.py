@@ -349,9 +349,10 @@ def run(args) -> dict:
         phases["flood"] = memory_mib()
         start = phases["replay"]["Rss"]
         late = sorted(samples[len(samples) // 2:])
+        median = late[len(late) // 2]  # the replay's second-half median is taken the same way
         out["flood"] = {"start": start, "end": samples[-1], "peak": max(samples),
-                        "growth": samples[-1] - start, "median_second_half": late[len(late) // 2],
-                        "median_growth": late[len(late) // 2] - out["replay_rss_second_half"]["median"]}
+                        "growth": samples[-1] - start, "median_second_half": median,
+                        "median_growth": median - out["replay_rss_second_half"]["median"]}
         out["traced_after_flood_mib"] = traced_by_category(tracemalloc.take_snapshot())
         out["tracemalloc_overhead_mib"] = round(tracemalloc.get_tracemalloc_memory() / 2**20, 1)
         tracemalloc.stop()

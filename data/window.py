@@ -216,12 +216,8 @@ class StreamWindow:
         """Applies at once; a buffer over its new capacity drops its oldest entries (evicted)."""
         with self._lock:
             self._config = config
-            for s, buf in self._buffers.items():
-                buf.capacity = self._camera_capacity() if s == CAMERA else config.stream_capacity
-                excess = max(0, len(buf) - buf.capacity)
-                if excess:
-                    del buf.stamps[:excess], buf.items[:excess]
-                    self._counters[f"{s}/evicted"] += excess
+            for s in self._buffers:
+                self._resize(s, self._camera_capacity() if s == CAMERA else config.stream_capacity)
 
     # ---------------------------------------------------------------------- feeding
     def add_frame(self, stamp: float, rgb: np.ndarray) -> bool:
@@ -231,7 +227,7 @@ class StreamWindow:
         if rgb.ndim != 3 or rgb.shape[2] != 3 or rgb.dtype != np.uint8:
             raise ValueError(f"camera frame must be (H, W, 3) uint8, got {rgb.shape} {rgb.dtype}")
         with self._lock:
-            self._fit_camera_buffer()
+            self._resize(CAMERA, self._camera_capacity())  # the period may have changed
             return self._admit(CAMERA, stamp, rgb)
 
     def add_pressure(self, hand: str, stamp: float, grid: np.ndarray) -> bool:
@@ -389,14 +385,14 @@ class StreamWindow:
         lag = math.ceil(cfg.max_lag / self._period() - 1e-3)  # frames newer than K still awaited
         return cfg.observe_frames + cfg.context_frames + lag + CAMERA_SLACK
 
-    def _fit_camera_buffer(self) -> None:
-        """Resize the camera buffer to the current period's need, oldest frames out. Lock held."""
-        buf = self._buffers[CAMERA]
-        buf.capacity = self._camera_capacity()
-        excess = max(0, len(buf) - buf.capacity)
+    def _resize(self, stream: str, capacity: int) -> None:
+        """A stream's buffer to ``capacity``, its oldest entries out (counted evicted). Lock held."""
+        buf = self._buffers[stream]
+        buf.capacity = capacity
+        excess = max(0, len(buf) - capacity)
         if excess:
             del buf.stamps[:excess], buf.items[:excess]
-            self._counters[f"{CAMERA}/evicted"] += excess
+            self._counters[f"{stream}/evicted"] += excess
 
     def _period(self) -> float:
         stamps = self._buffers[CAMERA].stamps
