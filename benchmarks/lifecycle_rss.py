@@ -9,6 +9,10 @@ with torch and the model code (diffusers, transformers, peft) already imported -
 cannot unload a Python module, and the import alone is printed first -- so "vs base" is what
 the checkpoint itself costs; its parameter and buffer bytes are printed beside it. A weak
 reference to the predictor object shows whether anything still holds it after cleanup.
+
+The model is loaded in this process (``model_process:=false``): that is the case where a cleanup
+has something to give back. With the default, cleanup ends the model process
+(``tests/dtwm_ros/test_model_process.py``).
 """
 
 from __future__ import annotations
@@ -50,7 +54,7 @@ def main(argv=None) -> int:
     rclpy.init()
     node = PredictorNode(parameter_overrides=[
         Parameter("autostart", value=False), Parameter("checkpoint", value=args.checkpoint),
-        Parameter("device", value=args.device)])
+        Parameter("device", value=args.device), Parameter("model_process", value=False)])
     ex = MultiThreadedExecutor(num_threads=4)
     ex.add_node(node)
     spinner = BackgroundSpin(ex)

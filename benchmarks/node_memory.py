@@ -285,18 +285,34 @@ def run(args) -> dict:
     import dtwm_ros.predictor_node as PN
 
     phases["import"] = memory_mib()
-    import dtwm_model.inference.predictor  # noqa: F401 - what the first configure imports
+    remote = args.model_process == "on"
+    if not remote:  # in its own process the model's libraries are not imported here
+        import dtwm_model.inference.predictor  # noqa: F401 - what the first configure imports
 
-    phases["libraries"] = memory_mib()
+        phases["libraries"] = memory_mib()
+    model_phases: dict[str, dict[str, float]] = {}
     from rclpy.executors import MultiThreadedExecutor
     from rclpy.parameter import Parameter
 
-    from benchmarks.node_soak import _make_bag
+    from benchmarks.node_soak import _make_bag, _proc_kb
     from dtwm_ros.spin import BackgroundSpin
 
     bag = _make_bag(args.frames)
     rclpy.init()
-    node = PN.PredictorNode(parameter_overrides=[Parameter("device", value=args.device)])
+    node = PN.PredictorNode(parameter_overrides=[Parameter("device", value=args.device),
+                                                 Parameter("model_process", value=remote)])
+
+    def both_mib() -> float:
+        """RSS of the node's process plus its model process's (shared pages counted twice)."""
+        pid = node.loop.snapshot()["model_pid"]
+        return rss_mib() + (0.0 if pid is None else _proc_kb(pid) / 1024)
+
+    def phase(name: str) -> None:
+        phases[name] = memory_mib()
+        pid = node.loop.snapshot()["model_pid"]
+        if pid is not None:
+            model_phases[name] = memory_mib(pid)
+
     ex = MultiThreadedExecutor(num_threads=4)
     ex.add_node(node)
     spinner = BackgroundSpin(ex)
@@ -306,11 +322,12 @@ def run(args) -> dict:
     try:
         if not _wait(lambda: node.lifecycle == "active", 600):
             raise RuntimeError(f"the node did not become active: {node.loop.load_error}")
-        phases["configure"] = memory_mib()
+        phase("configure")
         p = node.loop.bundle.predictor
-        out["tensors_mib"] = {"model": round(tensor_mib(p.model), 2),
-                              "codec": round(tensor_mib(getattr(p, "codec", None)), 2),
-                              "text encoder": round(tensor_mib(getattr(p.text, "encoder", None)), 2)}
+        out["tensors_mib"] = None if remote else {  # (in the model process: not reachable here)
+            "model": round(tensor_mib(p.model), 2),
+            "codec": round(tensor_mib(getattr(p, "codec", None)), 2),
+            "text encoder": round(tensor_mib(getattr(p.text, "encoder", None)), 2)}
         tracemalloc.start(8)
         replay = _replay(bag, 1.0)
         replay_rss = []  # every second: how much the single figure after the replay can vary
@@ -318,13 +335,13 @@ def run(args) -> dict:
             t_end = time.monotonic() + args.replay_s
             while time.monotonic() < t_end:
                 time.sleep(min(1.0, max(0.0, t_end - time.monotonic())))
-                replay_rss.append(rss_mib())
+                replay_rss.append(both_mib())
         finally:
             _stop(replay)
         half = sorted(replay_rss[len(replay_rss) // 2:])
         out["replay_rss_second_half"] = {"min": half[0], "median": half[len(half) // 2],
                                          "max": half[-1], "samples": len(half)}
-        phases["replay"] = memory_mib()
+        phase("replay")
         out["private_by_mapping_after_replay_mib"] = private_by_mapping(
             Path("/proc/self/smaps").read_text())
         out["predictions_replay"] = node.loop.snapshot()["predictions"]
@@ -340,14 +357,14 @@ def run(args) -> dict:
                 t_end = time.monotonic() + args.flood_s
                 while time.monotonic() < t_end:
                     time.sleep(1.0)
-                    samples.append(rss_mib())
+                    samples.append(both_mib())
                 out["pressure_messages_sent"] = 2 * pressure.sent
                 out["pressure_hz_achieved"] = round(
                     pressure.sent / (time.monotonic() - pressure.started), 1)
         finally:
             _stop(flood)
-        phases["flood"] = memory_mib()
-        start = phases["replay"]["Rss"]
+        phase("flood")
+        start = phases["replay"]["Rss"] + model_phases.get("replay", {}).get("Rss", 0.0)
         late = sorted(samples[len(samples) // 2:])
         median = late[len(late) // 2]  # the replay's second-half median is taken the same way
         out["flood"] = {"start": start, "end": samples[-1], "peak": max(samples),
@@ -370,8 +387,11 @@ def run(args) -> dict:
         spinner.stop()
         node.destroy_node()
         rclpy.try_shutdown()
-    out["memory_mib"] = phases
-    out["rss_mib"] = {k: v["Rss"] for k, v in phases.items()}
+    out["model_process"] = remote
+    out["memory_mib"] = phases  # the node's process
+    out["model_memory_mib"] = model_phases  # its model process (phases after it started)
+    out["rss_mib"] = {k: v["Rss"] + model_phases.get(k, {}).get("Rss", 0.0) for k, v in phases.items()}
+    out["pss_mib"] = {k: v["Pss"] + model_phases.get(k, {}).get("Pss", 0.0) for k, v in phases.items()}
     return out
 
 
@@ -384,12 +404,19 @@ def report(s: dict) -> str:
     lines = [f"predictor memory by phase (MiB, {s['device']}; smaps_rollup, change from the "
              f"phase before in brackets):",
              "  phase      " + "".join(f"{k:>22}" for k in ROLLUP_FIELDS)]
-    prev: dict[str, float] = {}
-    for phase, m in s["memory_mib"].items():
-        lines.append(f"  {phase:<10} " + "".join(
-            f"{m[k]:10.1f} ({m[k] - prev.get(k, 0.0):+8.1f})" for k in ROLLUP_FIELDS))
-        prev = m
+    for who, table in (("node's process", s["memory_mib"]),
+                       ("model process", s.get("model_memory_mib") or {})):
+        prev: dict[str, float] = {}
+        for phase, m in table.items():
+            lines.append(f"  {phase:<10} " + "".join(
+                f"{m[k]:10.1f} ({m[k] - prev.get(k, 0.0):+8.1f})" for k in ROLLUP_FIELDS)
+                + f"  {who}")
+            prev = m
+    both = " (the node's process + its model process: RSS counts their shared pages twice, "
     lines += [
+        *([both + f"PSS splits them: {s['pss_mib']['replay']:.0f} MiB after the replay, "
+           f"against the target: {_met(s['pss_mib']['replay'] < TARGET_REPLAY_MIB)})"]
+          if s.get("model_process") else []),
         f"after replay: {r['replay']:.0f} MiB  target < {TARGET_REPLAY_MIB:.0f}: "
         f"{'MET' if r['replay'] < TARGET_REPLAY_MIB else 'NOT MET'}  (baseline "
         f"{BASELINE_REPLAY_MIB:.0f})",
@@ -459,6 +486,9 @@ def main(argv=None) -> int:
     ap.add_argument("--pressure-hz", type=float, default=1000.0)
     ap.add_argument("--frames", type=int, default=150, help="frames of the looped episode")
     ap.add_argument("--device", default="cpu")
+    ap.add_argument("--model-process", choices=("on", "off"), default="on",
+                    help="the node's model_process parameter (on, its default: the model in a "
+                         "process of its own, whose memory is added to the node's)")
     ap.add_argument("--out", type=Path, default=None)
     ap.add_argument("--no-import-costs", action="store_true",
                     help="skip the per-library import costs (a child process, ~20 s of CPU)")

@@ -7,9 +7,9 @@ Starts ``predictor`` (bundled model) and ``replay BAG --loop`` (rate 1: the bag'
 two gloves and two hands) as separate processes, and in this process records every planner
 message (one per prediction: on ``--loop`` the stamps repeat each pass, so predictions are
 counted by message, not by ``t_K``) and every ``dtwm/predictor`` status. The predictor's
-resident memory is sampled every second from ``/proc/<pid>/status`` (VmRSS; VmHWM is the
-kernel's peak). Prints, and with ``--out`` writes (``summary.json``, ``rss.csv`` one row per
-second, ``summary.md``):
+resident memory, its process's plus its model process's, is sampled every second from
+``/proc/<pid>/status`` (VmRSS; VmHWM is the kernel's peak, summed over the two). Prints, and
+with ``--out`` writes (``summary.json``, ``rss.csv`` one row per second, ``summary.md``):
 
 - predictions, latency (window complete -> last frame published, the node's own figure)
   median / p90 / max, windows dropped, messages dropped per topic, diagnostic levels seen;
@@ -43,6 +43,31 @@ def _proc_kb(pid: int, field: str = "VmRSS") -> int:
         if line.startswith(field + ":"):
             return int(line.split()[1])
     return 0
+
+
+def children(pid: int) -> list[int]:
+    """The processes whose parent is ``pid`` (the predictor's model process)."""
+    out = []
+    for entry in Path("/proc").iterdir():
+        if entry.name.isdigit():
+            try:
+                stat = (entry / "stat").read_text()
+            except OSError:
+                continue
+            if int(stat.rsplit(")", 1)[1].split()[1]) == pid:
+                out.append(int(entry.name))
+    return out
+
+
+def _tree_kb(pid: int, field: str = "VmRSS") -> int:
+    """``field`` of ``pid`` plus its children's (their shared pages counted in each)."""
+    total = _proc_kb(pid, field)
+    for child in children(pid):
+        try:
+            total += _proc_kb(child, field)
+        except OSError:
+            pass  # ended between the listing and the reading
+    return total
 
 
 # Contract key names, the same in revisions 1 and 2 of the interfaces (the status *names*
@@ -126,7 +151,7 @@ def _sample(node, player, minutes: float) -> list[tuple[float, float]]:
         if node.poll() is not None or player.poll() is not None:
             raise RuntimeError(f"a process exited early: predictor {node.returncode}, "
                                f"replay {player.returncode}")
-        rss.append((round(time.monotonic() - t0, 2), _proc_kb(node.pid) / 1024))
+        rss.append((round(time.monotonic() - t0, 2), _tree_kb(node.pid) / 1024))
     return rss
 
 
@@ -261,7 +286,7 @@ def main(argv=None) -> int:
         plans0 = listener.plans
         rss = _sample(node, player, args.minutes)
         plans = listener.plans - plans0
-        peak = _proc_kb(node.pid, "VmHWM")
+        peak = _tree_kb(node.pid, "VmHWM")  # the sum of each process's own peak
     finally:
         for proc in (player, node):
             proc.terminate()

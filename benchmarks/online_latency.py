@@ -22,6 +22,10 @@ period, and this process listening. Measured here, on one clock:
   built, publishing), medians;
 * **sustained rate**: the shortest period with 0 windows dropped and every start predicted.
 
+``--baseline-param model_process:=false`` runs the whole sweep first with the model on a thread
+of the node's process (the way before the model process), then the default, on the same bags,
+and prints the difference of p50 and p90 at the 1.0 s period with 95 % bootstrap intervals.
+
 Targets (issue #12, 2 cores): p90 < 0.6 s at the 1.0 s default period, 0 drops there, 0 drops
 at 0.5 s or shorter. The load average before and after each period is printed beside it (the
 machine is shared).
@@ -56,6 +60,10 @@ def parse_args(argv=None):
     p.add_argument("--periods", type=float, nargs="+", default=[1.0, 0.5, 0.33, 0.25])
     p.add_argument("--param", action="append", default=[], metavar="NAME:=VALUE",
                    help="extra predictor parameter (e.g. num_inference_steps:=30)")
+    p.add_argument("--baseline-param", action="append", default=[], metavar="NAME:=VALUE",
+                   help="also run the whole sweep first with these parameters added (e.g. "
+                        "model_process:=false, the model on a thread of the node's process) and "
+                        "print the difference at the 1.0 s period with a bootstrap interval")
     p.add_argument("--timeout", type=float, default=1200.0, help="give up after this many seconds")
     p.add_argument("--settle", type=float, default=3.0, help="after a bag, wait this long for outputs (s)")
     p.add_argument("--work", type=Path, default=None, help="corpus / bag folder (default: temporary)")
@@ -231,6 +239,43 @@ def report(results: list[dict], params: list[str]) -> str:
     return "\n".join(lines)
 
 
+def sweep(args, params: list[str], bags, listener, log: Path, deadline: float) -> list[dict]:
+    """One predictor with ``params``, every period of the sweep."""
+    node = start_predictor(args.checkpoint, args.periods[0], log,
+                           extra=[a for p in params for a in ("-p", p)])
+    results = []
+    try:
+        wait_until_loaded(listener.recorder, node, log, deadline)
+        for period in args.periods:
+            results.append(run_period(args, period, bags, listener, deadline))
+            print(report(results[-1:], params).splitlines()[2], flush=True)
+    finally:
+        stop_process(node, timeout=15)
+    return results
+
+
+def compare(baseline: list[dict], new: list[dict], draws: int = 2000) -> str:
+    """New minus baseline at the 1.0 s period: p50 and p90 latency with 95 % bootstrap
+    intervals (predictions resampled within each run), and the windows dropped."""
+    a, b = (next((r for r in rs if r["period_s"] == 1.0), None) for rs in (baseline, new))
+    if not (a and b and a.get("latencies_s") and b.get("latencies_s")):
+        return "no comparison: a run without latencies at the 1.0 s period"
+    x, y = np.array(a["latencies_s"]), np.array(b["latencies_s"])
+    rng = np.random.default_rng(0)
+    lines = ["new - baseline at the 1.0 s period (95 % bootstrap interval):"]
+    for name, q in (("p50", 50), ("p90", 90)):
+        d = [np.percentile(rng.choice(y, len(y)), q) - np.percentile(rng.choice(x, len(x)), q)
+             for _ in range(draws)]
+        lo, hi = np.percentile(d, [2.5, 97.5])
+        lines.append(f"  latency {name}: {np.percentile(y, q):.3f} - {np.percentile(x, q):.3f} = "
+                     f"{np.percentile(y, q) - np.percentile(x, q):+.3f} s [{lo:+.3f}, {hi:+.3f}]")
+    lines.append(f"  windows dropped: {b['windows_dropped']} vs {a['windows_dropped']} of "
+                 f"{b['prediction_starts']} starts; model total (stage median) "
+                 f"{b['stages_ms'].get('total', float('nan')):.0f} vs "
+                 f"{a['stages_ms'].get('total', float('nan')):.0f} ms")
+    return "\n".join(lines)
+
+
 def main(argv=None) -> int:
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
@@ -241,7 +286,6 @@ def main(argv=None) -> int:
     args = parse_args(argv)
     os.environ.setdefault("ROS_DOMAIN_ID", str(100 + os.getpid() % 100))
     deadline = time.monotonic() + args.timeout
-    results = []
     with tempfile.TemporaryDirectory(prefix="dtwm_latency_") as tmp:
         work = args.work or Path(tmp)
         bags = [bag for _, bag in make_bags(work, args.episodes, args.frames, args.seed)]
@@ -252,26 +296,31 @@ def main(argv=None) -> int:
         executor = SingleThreadedExecutor()
         executor.add_node(recorder)
         spinner = BackgroundSpin(executor)
-        log = work / "predictor.log"
-        extra = [a for p in args.param for a in ("-p", p)]
-        node = start_predictor(args.checkpoint, args.periods[0], log, extra=extra)
+        ways = ([("baseline", args.param + args.baseline_param)] if args.baseline_param else [])
+        ways.append(("new" if args.baseline_param else "", args.param))
+        runs = {}
         try:
-            wait_until_loaded(recorder, node, log, deadline)
-            for period in args.periods:
-                results.append(run_period(args, period, bags, listener, deadline))
-                print(report(results[-1:], args.param).splitlines()[2], flush=True)
+            for name, params in ways:
+                runs[name] = sweep(args, params, bags, listener, work / f"predictor{name}.log",
+                                   deadline)
         finally:
-            stop_process(node, timeout=15)
             spinner.stop()
             recorder.destroy_node()
             rclpy.try_shutdown()
-    text = report(results, args.param)
+    texts = [(f"== {name}\n" if name else "") + report(results, params)
+             for (name, params), results in zip(ways, runs.values())]
+    if args.baseline_param:
+        texts.append(compare(runs["baseline"], runs["new"]))
+    text = "\n\n".join(texts)
+    results = runs[ways[-1][0]]
     print(text)
     if args.out:
         args.out.mkdir(parents=True, exist_ok=True)
         meta = {"episodes": args.episodes, "frames": args.frames, "seed": args.seed, "params": args.param,
-                "cpu_count": os.cpu_count()}
-        (args.out / "summary.json").write_text(json.dumps({**meta, "results": results}, indent=1) + "\n")
+                "baseline_params": args.baseline_param, "cpu_count": os.cpu_count()}
+        extra = {"baseline_results": runs["baseline"]} if args.baseline_param else {}
+        (args.out / "summary.json").write_text(
+            json.dumps({**meta, "results": results, **extra}, indent=1) + "\n")
         cmd = "python benchmarks/online_latency.py " + " ".join(sys.argv[1:] if argv is None else argv)
         (args.out / "summary.md").write_text(f"# Online latency\n\n`{cmd}`\n\n```\n{text}\n```\n")
     return 0

@@ -7,6 +7,7 @@
     vae_path: ""                # full model: Wan2.2_VAE.pth
     text_encoder_path: ""       # full model: umt5-xxl folder (tokenizer + encoder)
     device: cpu                 # cpu, cuda, cuda:N
+    model_process: true         # the model in a process of its own (false: a thread of the node's)
     sampler: teacher            # teacher, student (distilled few-step, student.safetensors) or
                                 # paper (30 steps, guidance 6.0: one parameter away)
     # Sampler parameters default to the checkpoint's own sampler config (the full preset: the

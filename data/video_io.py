@@ -79,14 +79,15 @@ def read_video(path: str | Path) -> np.ndarray:
     return np.stack(frames)
 
 
-_INTERPOLATIONS = {"auto": None, "bilinear": cv2.INTER_LINEAR}
+_INTERPOLATIONS = {"auto": None, "model": None, "bilinear": cv2.INTER_LINEAR}
 
 
 def resize_frames(frames: np.ndarray, hw: tuple[int, int], interpolation: str = "auto") -> np.ndarray:
     """(T, H, W, 3) -> (T, h, w, 3); a no-op (the same array) at the same size.
 
     ``interpolation``: "auto" averages areas when shrinking and is bilinear when growing (the
-    camera frames and contact sheets); "bilinear" is bilinear both ways (the evaluation's
+    camera frames and contact sheets); "model" averages areas when either side shrinks (how
+    the model resizes its observed frames, ``frames_to_tensor``); "bilinear" is bilinear both ways (the evaluation's
     scoring resize, whose figures were measured with it).
     """
     if interpolation not in _INTERPOLATIONS:
@@ -96,5 +97,6 @@ def resize_frames(frames: np.ndarray, hw: tuple[int, int], interpolation: str = 
         return frames
     interp = _INTERPOLATIONS[interpolation]
     if interp is None:
-        interp = cv2.INTER_AREA if frames.shape[1] > hw[0] else cv2.INTER_LINEAR
+        shrink = frames.shape[1] > hw[0] or (interpolation == "model" and frames.shape[2] > hw[1])
+        interp = cv2.INTER_AREA if shrink else cv2.INTER_LINEAR
     return np.stack([cv2.resize(f, (hw[1], hw[0]), interpolation=interp) for f in frames])

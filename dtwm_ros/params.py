@@ -51,6 +51,10 @@ PARAMS: tuple[ParamSpec, ...] = (
               read_only=True),
     ParamSpec("device", "cpu", "torch device: cpu, cuda or cuda:N", pattern=r"cpu|cuda(:\d+)?",
               read_only=True),
+    ParamSpec("model_process", True, "run the model in a process of its own (the node's "
+              "process then imports no torch, and the model does not wait on the executor for "
+              "Python's interpreter lock); false: on a thread of the node's process",
+              read_only=True),
     ParamSpec("sampler", "teacher", "teacher: the checkpoint's model with num_inference_steps / "
               "guidance_scale; student: its distilled few-step student (student.safetensors, "
               "`dtwm distill`; guidance folded in, so guidance_scale is not used); paper: the "

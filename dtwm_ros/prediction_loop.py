@@ -37,6 +37,8 @@ import numpy as np
 from dtwm_data import keys
 from dtwm_msg_adapters.contact import HandContact
 
+from .model_process import seeding
+
 SWITCH_INTERVAL_S = 0.0002
 IDLE, LOADING, READY, PREDICTING, FAILED, STOPPED = (
     "idle", "loading", "ready", "predicting", "failed", "stopped")
@@ -256,10 +258,13 @@ class PredictionLoop:
             self.phase = STOPPED
 
     def unload(self) -> None:
-        """Stop and free the model and its memory."""
+        """Stop and free the model and its memory (a model process is closed)."""
         self.stop()
         with self._cond:
-            self.bundle, self._pending, self._applied = None, None, None
+            bundle, self.bundle, self._pending, self._applied = self.bundle, None, None, None
+        close = getattr(bundle.predictor, "close", None) if bundle is not None else None
+        if close is not None:
+            close()
         self.phase, self.load_error = IDLE, None
         gc.collect()
         _release_memory()
@@ -277,6 +282,7 @@ class PredictionLoop:
                 "load_error": self.load_error, "last_error": self.last_error,
                 "timings": dict(self.last_timings),
                 "model": self.bundle.name if self.bundle else "",
+                "model_pid": getattr(self.bundle.predictor, "pid", None) if self.bundle else None,
                 "text_disk_error": self.text_disk_error}
 
     @property
@@ -293,7 +299,10 @@ class PredictionLoop:
             self.load_error, self.phase = f"model failed to load: {err}", FAILED
             self._loaded.set()
             return
-        if self._stop.is_set():
+        if self._stop.is_set():  # stopped while loading: nobody will unload this one
+            close = getattr(bundle.predictor, "close", None)
+            if close is not None:
+                close()
             return
         self.bundle, self.phase = bundle, READY
         self._loaded.set()
@@ -317,10 +326,8 @@ class PredictionLoop:
                     self.phase = READY
 
     def _predict(self, window, t_ready: float, before: dict, options: LoopOptions) -> None:
-        import torch
-
+        from dtwm_model.inference.cancel import SamplingCancelled
         from dtwm_model.inference.frames_size import output_hw
-        from dtwm_model.inference.sampler import SamplingCancelled
 
         self.phase = PREDICTING
         predictor = self.bundle.predictor
@@ -329,14 +336,13 @@ class PredictionLoop:
             if self._applied != options.sampler:
                 predictor.configure(**options.sampler)
                 self._applied = dict(options.sampler)
-            gen = torch.Generator().manual_seed(int(options.seed))
             # num_samples only when asked for: a predictor without samples still serves S = 1
             extra = {"num_samples": options.num_samples} if options.num_samples > 1 else {}
+            extra.update(seeding(predictor, int(options.seed)))
             out_hw = output_hw(predictor, options.frames_size, np.asarray(window.frames).shape[1:3])
             if out_hw is not None:
                 extra["out_hw"] = out_hw
-            prediction = predictor.predict(window, generator=gen,
-                                           cancel=_Cancel(self._stop, self._cancel_current),
+            prediction = predictor.predict(window, cancel=_Cancel(self._stop, self._cancel_current),
                                            **extra)
             bundle = self.bundle
             t_contacts = time.perf_counter()
@@ -366,7 +372,8 @@ class PredictionLoop:
         except Exception as err:  # noqa: BLE001 - one bad window must not stop the loop
             if self._stop.is_set():
                 return
-            self.last_error = f"prediction failed: {type(err).__name__}: {err}"
+            kind = getattr(err, "remote_type", type(err).__name__)  # the model process's class
+            self.last_error = f"prediction failed: {kind}: {err}"
             self.on_error(self.last_error)
 
 
@@ -404,13 +411,9 @@ def tune_allocator() -> bool:
 
 def _release_memory() -> None:
     """Give freed memory back: glibc keeps freed heap pages mapped, and torch caches CUDA blocks."""
-    try:
-        import torch
-
-        if torch.cuda.is_available():
-            torch.cuda.empty_cache()
-    except ImportError:
-        pass
+    torch = sys.modules.get("torch")  # not imported for this: the model may live elsewhere
+    if torch is not None and torch.cuda.is_available():
+        torch.cuda.empty_cache()
     try:
         ctypes.CDLL("libc.so.6").malloc_trim(0)
     except (OSError, AttributeError):

@@ -352,6 +352,9 @@ class PredictorNode(LifecycleNode):
             stamp, state=predictor_state(self.lifecycle, loop["phase"], waiting), loop=loop,
             device=self.cfg["device"], counters=self.window.counters(),
             extra={"lifecycle": self.lifecycle, "rss_mib": W.rss_mib(),
+                   **({} if loop["model_pid"] is None else  # the model's own process
+                      {"model_pid": str(loop["model_pid"]),
+                       "model_rss_mib": W.rss_mib(loop["model_pid"])}),
                    "frames_mode": self.cfg["frames_mode"],
                    **({} if t_k is None else {C.DIAG_KEY_T_K: str(sec_to_ns(t_k))})})
         array.status.append(SE.status(self))

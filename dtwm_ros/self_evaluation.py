@@ -41,9 +41,11 @@ predicts back to back still gets its self-evaluation)."""
 def held_frame(frame_k: np.ndarray, hw: tuple[int, int]) -> np.ndarray:
     """Frame K as the model sees it at its resolution ``hw``: what an anchored model that
     predicts no change publishes, i.e. the held-frame forecast."""
-    from dtwm_model.network.inputs import frames_to_tensor, to_uint8
+    # the model's resize (``frames_to_tensor``) in uint8: its float round trip is exact, and
+    # the node's process need not import torch
+    from dtwm_data.video_io import resize_frames
 
-    return to_uint8(frames_to_tensor(np.asarray(frame_k)[None], hw))[0]
+    return resize_frames(np.asarray(frame_k)[None], hw, "model")[0]
 
 
 def pending_from(result, stamps_ns: np.ndarray, extra: dict[str, float]) -> PendingPrediction:

@@ -308,22 +308,27 @@ def task_refusal(task: str) -> str:
 
 # ---------------------------------------------------------------------------- the model
 def load_bundle(cfg: dict[str, Any], logger) -> ModelBundle:
-    """Load the predictor and its release models (runs on the model thread)."""
-    import torch
-
+    """Load the predictor and its release models (runs on the model thread); the predictor in a
+    process of its own (``dtwm_ros.model_process``) unless ``model_process`` is false."""
     from dtwm_data.contact_stats import load_release_predictors
     from dtwm_model.checkpoint import bundled_checkpoint
-    from dtwm_model.inference.predictor import Predictor
 
+    from .model_process import RemotePredictor, load_predictor
+
+    threads = 0
     if not cfg["device"].startswith("cuda") and (os.cpu_count() or 1) > 1:
         # Leave a core to the executor: on a small CPU a model using every core starves the
         # input callbacks and depth-1 camera frames are lost.
-        torch.set_num_threads(max(1, (os.cpu_count() or 1) - 1))
+        threads = max(1, (os.cpu_count() or 1) - 1)
     kwargs = P.predictor_settings(cfg)
     kwargs.update({k: cfg[k] for k in ("transformer_path", "vae_path", "text_encoder_path")
                    if cfg[k]})
     path = cfg["checkpoint"] or None
-    predictor = Predictor.from_checkpoint(path, device=cfg["device"], **kwargs)
+    if cfg["model_process"]:
+        predictor = RemotePredictor({"path": path, "device": cfg["device"], "threads": threads,
+                                     **kwargs}, log=logger.warning)
+    else:
+        predictor = load_predictor(path, cfg["device"], threads, **kwargs)
     folder = bundled_checkpoint() if path is None else path
     release, errors = load_release_predictors(folder)
     for chunk, err in errors.items():
@@ -338,10 +343,10 @@ def load_bundle(cfg: dict[str, Any], logger) -> ModelBundle:
                        name=cfg["checkpoint"] or "bundled-default", slip_warning=warning)
 
 
-def rss_mib() -> float:
-    """Resident set size of this process, MiB (Linux /proc; NaN elsewhere)."""
+def rss_mib(pid: int | str = "self") -> float:
+    """Resident set size of this process (or ``pid``), MiB (Linux /proc; NaN elsewhere)."""
     try:
-        with open("/proc/self/statm") as f:
+        with open(f"/proc/{pid}/statm") as f:
             pages = int(f.read().split()[1])
         return round(pages * os.sysconf("SC_PAGE_SIZE") / 2**20, 1)
     except (OSError, ValueError):

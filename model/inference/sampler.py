@@ -30,6 +30,7 @@ from dataclasses import dataclass, field
 
 import torch
 
+from dtwm_model.inference.cancel import SamplingCancelled
 from dtwm_model.network.inputs import ModelInputs
 from dtwm_model.network.parameterisation import velocity
 from dtwm_model.network.pipeline_config import SamplerConfig
@@ -41,10 +42,6 @@ def make_scheduler(shift: float, num_train_timesteps: int = 1000):
     from dtwm_model.network.library_imports import FlowMatchEulerDiscreteScheduler
 
     return FlowMatchEulerDiscreteScheduler(num_train_timesteps=num_train_timesteps, shift=shift)
-
-
-class SamplingCancelled(RuntimeError):
-    """Raised between denoising steps when the caller's ``cancel`` event is set."""
 
 
 @dataclass

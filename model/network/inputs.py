@@ -44,6 +44,7 @@ import torch
 from dtwm_data import keys
 from dtwm_data.channels import ChannelStats, onhand_mask
 from dtwm_data.skeleton import Pinhole, hand_centroids, latent_reduce, render_skeletons
+from dtwm_data.video_io import resize_frames
 
 from .codec import VideoCodec, latent_frames
 from .tactile import TactileInputs, TactilePathway
@@ -58,11 +59,7 @@ def frames_to_tensor(frames: np.ndarray, hw: tuple[int, int]) -> torch.Tensor:
     frames = np.asarray(frames)
     if frames.ndim != 4 or frames.shape[-1] != 3:
         raise ValueError(f"frames must be (F, H, W, 3) RGB, got {frames.shape}")
-    h, w = hw
-    if frames.shape[1:3] != (h, w):
-        shrink = frames.shape[1] > h or frames.shape[2] > w
-        interp = cv2.INTER_AREA if shrink else cv2.INTER_LINEAR
-        frames = np.stack([cv2.resize(f, (w, h), interpolation=interp) for f in frames])
+    frames = resize_frames(frames, hw, "model")
     x = torch.from_numpy(np.ascontiguousarray(frames)).float().div_(127.5).sub_(1.0)
     return x.permute(3, 0, 1, 2).contiguous()  # (F, H, W, 3) -> (3, F, H, W)
 

@@ -118,10 +118,8 @@ def test_each_prediction_is_36_frames_one_plan_and_diagnostics(replayed):
     assert any(drawn(r) for r in done), "no prediction located a hand: nothing to overlay"
     ep = read_bag_episode(bag, frames=False)
     camera_stamps = {int(s) for s in ep.stamps_ns[C.TOPIC_CAMERA]}
-    predictor = graph.node.loop.bundle.predictor
-    cfg = predictor.cfg
     # frames_size "checkpoint": the size the checkpoint names (the bundled model's 144x192)
-    h, w = predictor.publish_hw or (cfg.height, cfg.width)
+    h, w = graph.node.loop.bundle.predictor.publish_hw
     assert (h, w) == (144, 192)
     period = 1.0 / keys.FPS
     for rec in done:
@@ -151,8 +149,11 @@ def test_each_prediction_is_36_frames_one_plan_and_diagnostics(replayed):
         assert pred.number(C.DIAG_KEY_LATENCY) > 0
         assert pred.values[C.DIAG_KEY_MODEL] == "bundled-default"
         assert pred.values[C.DIAG_KEY_DEVICE] == "cpu"
+        # the model in its own process (model_process, the default), and that process's memory
+        assert int(pred.values["model_pid"]) == graph.node.loop.bundle.predictor.pid
+        assert pred.number("model_rss_mib") > 100
         # the latency budget, stage by stage, on the status stamped t_K (ms, this prediction's)
-        n_steps = cfg.sampler.num_inference_steps
+        n_steps = graph.node.cfg["num_inference_steps"]
         stages = ["window", "queue", "inputs", "cache", "decode", "outputs", "publish", "total"]
         for stage in stages + [f"step_{i}" for i in range(1, n_steps + 1)]:
             assert pred.number(f"timing/{stage}_ms") >= 0.0, stage

@@ -100,7 +100,7 @@ def test_the_nodes_self_evaluation_agrees_with_offline_scoring_of_the_bag(replay
     ep = read_bag_episode(bag)
     recorded = {r.t_k_ns: r for r in graph.recorder.complete()}
     predictor = graph.node.loop.bundle.predictor
-    published_hw = predictor.publish_hw or (predictor.cfg.height, predictor.cfg.width)
+    published_hw = predictor.publish_hw  # the bundled model names its size
     offline = {}
     for item in items:
         # t_K went through float seconds: the recorded prediction within a microsecond
@@ -143,7 +143,7 @@ def test_two_samples_publish_a_spread_image_and_a_position_spread(replayed):
     graph, listener, _ = replayed
     done = graph.recorder.complete()
     predictor = graph.node.loop.bundle.predictor
-    published_hw = predictor.publish_hw or (predictor.cfg.height, predictor.cfg.width)
+    published_hw = predictor.publish_hw  # the bundled model names its size
     with listener.lock:
         spread = list(listener.spread)
     assert spread, "no dtwm/prediction_spread image"

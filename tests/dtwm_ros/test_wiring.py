@@ -60,7 +60,8 @@ def test_the_node_loads_a_checkpoint_whose_release_predictor_is_corrupt(tmp_path
     shutil.copytree(bundled_checkpoint(), ckpt)
     bad = ckpt / keys.RELEASE_PREDICTOR_FILES[2]
     bad.write_text(bad.read_text()[:40])  # truncated
-    cfg = {**P.defaults(), **P.checkpoint_defaults(str(ckpt)), "checkpoint": str(ckpt)}
+    cfg = {**P.defaults(), **P.checkpoint_defaults(str(ckpt)), "checkpoint": str(ckpt),
+           "model_process": False}  # the release files are read in this process either way
     warned: list[str] = []
     threads = torch.get_num_threads()
     try:

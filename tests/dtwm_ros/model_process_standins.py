@@ -1,0 +1,53 @@
+"""Stand-in predictors loaded in a model process by ``test_model_process.py`` (no torch)."""
+
+from __future__ import annotations
+
+import time
+from types import SimpleNamespace
+
+import numpy as np
+
+
+class StandIn:
+    """Predicts frame K repeated, tagged with its seed and settings; ``predict(hold=s)`` takes
+    ``s`` seconds, checking ``cancel`` every 10 ms as the sampler checks it between steps."""
+
+    takes_seed = True
+    context_frames = 2
+    publish_hw = (6, 8)
+
+    def __init__(self):
+        self.settings = {}
+        self.text = SimpleNamespace(disk_error="prompt cache: /nowhere is read-only")
+
+    def configure(self, **settings):
+        if settings.get("steps", 1) < 1:
+            raise ValueError("steps must be at least 1")
+        self.settings.update(settings)
+        return self
+
+    def predict(self, window, *, seed: int, cancel=None, hold: float = 0.0, out_hw=None):
+        from dtwm_model.inference.cancel import SamplingCancelled
+
+        end = time.monotonic() + hold
+        while time.monotonic() < end:
+            if cancel is not None and cancel.is_set():
+                raise SamplingCancelled("sampling cancelled")
+            time.sleep(0.01)
+        frames = np.repeat(np.asarray(window.frames)[-1:], 3, axis=0)
+        return SimpleNamespace(frames=frames, timings={"total": 0.0, "seed": float(seed),
+                                                       **{k: float(v) for k, v in self.settings.items()}},
+                               world_model="held")
+
+
+class CheckpointProblem(Exception):
+    """An exception class outside the standard library."""
+
+
+def make(fail: str = "", sleep: float = 0.0) -> StandIn:
+    time.sleep(sleep)
+    if fail == "missing":
+        raise FileNotFoundError("/ckpt/model.safetensors: no such file (put the weights there)")
+    if fail == "custom":
+        raise CheckpointProblem("/ckpt/config.json: field 'model' is missing")
+    return StandIn()
