@@ -135,6 +135,11 @@ class ArrivalListener:
                 self.timings.append({k[len("timing/"):-len("_ms")]: float(v) for k, v in values.items()
                                      if k.startswith("timing/")})
 
+    def new_predictor(self) -> None:
+        """A new predictor process: its counts start again from 0."""
+        with self.lock:
+            self.dropped = self.emitted = self._seen_predictions = 0
+
     def reset(self) -> tuple[int, int]:
         """Forget what was recorded; returns the node's running counts (dropped, emitted)."""
         with self.lock:
@@ -241,6 +246,7 @@ def report(results: list[dict], params: list[str]) -> str:
 
 def sweep(args, params: list[str], bags, listener, log: Path, deadline: float) -> list[dict]:
     """One predictor with ``params``, every period of the sweep."""
+    listener.new_predictor()
     node = start_predictor(args.checkpoint, args.periods[0], log,
                            extra=[a for p in params for a in ("-p", p)])
     results = []
@@ -301,6 +307,8 @@ def main(argv=None) -> int:
         runs = {}
         try:
             for name, params in ways:
+                if runs:
+                    time.sleep(args.settle)  # the last predictor's teardown is not measured
                 runs[name] = sweep(args, params, bags, listener, work / f"predictor{name}.log",
                                    deadline)
         finally:

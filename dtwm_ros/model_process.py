@@ -366,6 +366,9 @@ def main(argv: list[str] | None = None) -> int:
     args = p.parse_args(argv)
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the node decides when the model goes
     _die_with_parent(args.parent)
+    from dtwm_ros.prediction_loop import tune_allocator
+
+    tune_allocator()  # as the node's process does: the model's frames must not pile up in the heap
     serve(Connection(args.fd), _CancelFlag(socket.socket(fileno=args.cancel_fd)))
     return 0
 
