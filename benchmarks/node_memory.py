@@ -1,16 +1,20 @@
 """Resident memory of the predictor by phase, with a breakdown (issue #29, item 4).
 
-    python benchmarks/node_memory.py --way both --out docs/results/node_memory
-    python benchmarks/node_memory.py --way new --replay-s 20 --flood-s 20   # a quick look
+    python benchmarks/node_memory.py --way compare --out docs/results/node_memory
+    python benchmarks/node_memory.py --way process --replay-s 20 --flood-s 20   # a quick look
 
 ``--way`` (``WAYS``): ``main`` imports the libraries with the real ``torch._dynamo``
 (``DTWM_FULL_IMPORTS=1``, main's way), ``new`` through ``dtwm_model.network.library_imports``
-(the compiler deferred); ``both`` (the default) runs each in its own child process, one after
-the other, and prints them side by side.
+(the compiler deferred), the model on a thread of the node's process (``model_process:=false``);
+``process`` the same imports with the model in a process of its own (the node's default).
+``compare`` (the default) runs new and process, ``both`` main and new, each in its own child
+process, one after the other, and prints them side by side.
 
 The node (bundled default, CPU, autostart) runs in this process, so its memory can be taken
-apart; a held-out synthetic bag is replayed into it by ``replay --loop`` in a child process
-(``benchmarks/node_soak.py``'s bag and RSS reading). Phases, smaps_rollup after each (Rss, Pss,
+apart (with ``process``, its model process's smaps_rollup is read beside it and the two are
+summed: RSS counts the pages they share twice, PSS splits them); a held-out synthetic bag is
+replayed into it by ``replay --loop`` in a child process (``benchmarks/node_soak.py``'s bag and
+RSS reading). Phases, smaps_rollup after each (Rss, Pss,
 Private_Dirty, Anonymous: ``ROLLUP_FIELDS``):
 
 1. ``import``: ``dtwm_ros.predictor_node`` and rclpy imported;
@@ -65,10 +69,15 @@ ROLLUP_FIELDS = ("Rss", "Pss", "Private_Dirty", "Anonymous")
 private pages written to (what no other process can share and the kernel cannot drop), and
 anonymous memory (heap, mmapped blocks, thread stacks, libraries' written .bss)."""
 FULL_IMPORTS_ENV = "DTWM_FULL_IMPORTS"  # dtwm_model.network.library_imports.FULL_IMPORTS_ENV
-WAYS = {  # name -> (environment, what it is)
-    "main": ({FULL_IMPORTS_ENV: "1"}, "main's way: the libraries import the real torch._dynamo"),
-    "new": ({FULL_IMPORTS_ENV: "0"}, "compiler-free imports (dtwm_model.network.library_imports)"),
+WAYS = {  # name -> (environment, what it is, the node's model_process)
+    "main": ({FULL_IMPORTS_ENV: "1"}, "main's way: the libraries import the real torch._dynamo", False),
+    "new": ({FULL_IMPORTS_ENV: "0"}, "compiler-free imports (dtwm_model.network.library_imports)",
+            False),
+    "process": ({FULL_IMPORTS_ENV: "0"}, "compiler-free imports, the model in a process of its own "
+                "(model_process, the node's default since session 22)", True),
 }
+GROUPS = {"both": ("main", "new"), "compare": ("new", "process")}
+"""``--way`` names that run several ways, each in its own child process, side by side."""
 MODEL_IMPORT = ("the model code", "import dtwm_model.inference.predictor")
 IMPORT_STEPS = {  # way -> steps in order, each measured after the ones before it (import_costs)
     "main": (("torch", "import torch"),
@@ -79,6 +88,7 @@ IMPORT_STEPS = {  # way -> steps in order, each measured after the ones before i
              ("diffusers' Wan transformer", "import diffusers.models.transformers.transformer_wan"),
              MODEL_IMPORT),
     "new": (("torch", "import torch"), MODEL_IMPORT),
+    "process": (("torch", "import torch"), MODEL_IMPORT),  # (in the model process)
 }
 HEAVY = ("torch._dynamo", "torch._inductor", "sympy", "triton", "transformers", "peft",
          "scipy.stats", "diffusers")
@@ -285,7 +295,7 @@ def run(args) -> dict:
     import dtwm_ros.predictor_node as PN
 
     phases["import"] = memory_mib()
-    remote = args.model_process == "on"
+    remote = WAYS[args.way][2]
     if not remote:  # in its own process the model's libraries are not imported here
         import dtwm_model.inference.predictor  # noqa: F401 - what the first configure imports
 
@@ -392,6 +402,8 @@ def run(args) -> dict:
     out["model_memory_mib"] = model_phases  # its model process (phases after it started)
     out["rss_mib"] = {k: v["Rss"] + model_phases.get(k, {}).get("Rss", 0.0) for k, v in phases.items()}
     out["pss_mib"] = {k: v["Pss"] + model_phases.get(k, {}).get("Pss", 0.0) for k, v in phases.items()}
+    out["private_dirty_mib"] = {k: v["Private_Dirty"] + model_phases.get(k, {}).get("Private_Dirty", 0.0)
+                                for k, v in phases.items()}
     return out
 
 
@@ -459,13 +471,14 @@ def report(s: dict) -> str:
 def side_by_side(ways: dict[str, dict]) -> str:
     """The ways' figures in columns: by phase (Rss, Private_Dirty), the targets, the imports."""
     names = list(ways)
-    head = "".join(f"{n + ' ' + k:>24}" for k in ("Rss", "Private_Dirty") for n in names)
-    lines = ["side by side (MiB): " + ", ".join(f"{n} = {WAYS[n][1]}" for n in names),
-             f"  {'phase':<10}{head}"]
-    for phase in ways[names[0]]["memory_mib"]:
+    kinds = ("rss_mib", "pss_mib", "private_dirty_mib")  # each summed over the way's processes
+    head = "".join(f"{n + ' ' + k[:-4]:>24}" for k in kinds for n in names)
+    lines = ["side by side (MiB, the node's process plus any model process): "
+             + ", ".join(f"{n} = {WAYS[n][1]}" for n in names), f"  {'phase':<10}{head}"]
+    phases = dict.fromkeys(p for n in names for p in ways[n]["rss_mib"])
+    for phase in phases:
         lines.append(f"  {phase:<10}" + "".join(
-            f"{ways[n]['memory_mib'][phase][k]:24.1f}" for k in ("Rss", "Private_Dirty")
-            for n in names))
+            f"{ways[n].get(k, {}).get(phase, float('nan')):24.1f}" for k in kinds for n in names))
     for n in names:
         s, r = ways[n], ways[n]["rss_mib"]["replay"]
         imp = s.get("import_costs") or [{}]
@@ -486,19 +499,18 @@ def main(argv=None) -> int:
     ap.add_argument("--pressure-hz", type=float, default=1000.0)
     ap.add_argument("--frames", type=int, default=150, help="frames of the looped episode")
     ap.add_argument("--device", default="cpu")
-    ap.add_argument("--model-process", choices=("on", "off"), default="on",
-                    help="the node's model_process parameter (on, its default: the model in a "
-                         "process of its own, whose memory is added to the node's)")
     ap.add_argument("--out", type=Path, default=None)
     ap.add_argument("--no-import-costs", action="store_true",
                     help="skip the per-library import costs (a child process, ~20 s of CPU)")
-    ap.add_argument("--way", choices=(*WAYS, "both"), default="both",
-                    help="how the libraries are imported (WAYS); both: each in its own child "
-                         "process, one after the other, then side by side")
-    ap.add_argument("--json", type=Path, default=None, help="(--way main/new) write the summary")
+    ap.add_argument("--way", choices=(*WAYS, *GROUPS), default="compare",
+                    help="how the libraries are imported and where the model runs (WAYS); both "
+                         "(main, new) and compare (new, process): each in its own child process, "
+                         "one after the other, then side by side")
+    ap.add_argument("--json", type=Path, default=None, help="(one way) write the summary")
     args = ap.parse_args(argv)
-    if args.way == "both":
-        ways = {name: _run_way(name, argv if argv is not None else sys.argv[1:]) for name in WAYS}
+    if args.way in GROUPS:
+        ways = {name: _run_way(name, argv if argv is not None else sys.argv[1:])
+                for name in GROUPS[args.way]}
         text = "\n\n".join([*(f"== {n}: {WAYS[n][1]}\n{report(s)}" for n, s in ways.items()),
                              side_by_side(ways)])
         summary = {"ways": ways}

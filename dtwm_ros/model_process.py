@@ -106,6 +106,8 @@ class RemotePrediction:
     """(S, 36, H, W, 3) uint8, or None for one sample."""
     world_model: str = "full"
     """Which parts predicted."""
+    disk_error: str | None = None
+    """``Predictor.text.disk_error`` after the prediction (its prompt may have been encoded)."""
 
 
 class _Text:
@@ -207,7 +209,9 @@ class RemotePredictor:
         the model process (the same bytes as in-process)."""
         with self._lock:
             self._ensure_running()
-            return self._call("predict", window, int(seed), kwargs, cancel=cancel)
+            out = self._call("predict", window, int(seed), kwargs, cancel=cancel)
+        self.text = _Text(out.disk_error)
+        return out
 
     def _ensure_running(self) -> None:
         if self.proc is not None and self.proc.poll() is not None:
@@ -299,7 +303,8 @@ def _answer(predictor, cancel: _CancelFlag, kind: str, args: tuple):
         out = predictor.predict(window, cancel=cancel, **seeding(predictor, seed), **kwargs)
         return RemotePrediction(frames=out.frames, timings=dict(out.timings),
                                 samples=getattr(out, "samples", None),
-                                world_model=getattr(out, "world_model", "full"))
+                                world_model=getattr(out, "world_model", "full"),
+                                disk_error=_info(predictor)["disk_error"])
     raise ValueError(f"unknown request {kind!r}")
 
 

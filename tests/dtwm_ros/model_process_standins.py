@@ -34,6 +34,7 @@ class StandIn:
             if cancel is not None and cancel.is_set():
                 raise SamplingCancelled("sampling cancelled")
             time.sleep(0.01)
+        self.text.disk_error = "prompt cache: /nowhere is full"  # as an encode might find it
         frames = np.repeat(np.asarray(window.frames)[-1:], 3, axis=0)
         return SimpleNamespace(frames=frames, timings={"total": 0.0, "seed": float(seed),
                                                        **{k: float(v) for k, v in self.settings.items()}},

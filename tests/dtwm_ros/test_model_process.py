@@ -66,6 +66,7 @@ def test_a_prediction_and_the_settings_cross_and_the_predictor_s_facts_come_back
     out = rp.predict(window(9), seed=5)
     assert out.frames.shape == (3, 6, 8, 3) and (out.frames == 9).all() and out.frames.flags.writeable
     assert out.timings["seed"] == 5.0 and out.timings["steps"] == 3.0 and out.world_model == "held"
+    assert rp.text.disk_error == "prompt cache: /nowhere is full"  # refreshed by a prediction
     with pytest.raises(ValueError, match="steps must be at least 1"):  # a refusal, as in-process
         rp.configure(steps=0)
     assert rp.predict(window(), seed=1).timings["steps"] == 3.0  # the refused value not kept

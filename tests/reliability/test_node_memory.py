@@ -81,3 +81,19 @@ def test_each_way_runs_in_a_child_with_its_own_way_and_summary_file(tmp_path):
     assert args == ["--replay-s", "5", "--way", "main", "--json", str(tmp_path / "s.json")]
     assert bench.WAYS["main"][0] == {bench.FULL_IMPORTS_ENV: "1"}
     assert [s[0] for s in bench.IMPORT_STEPS["new"]][-1] == bench.MODEL_IMPORT[0]
+
+
+def test_side_by_side_sums_each_way_s_processes_and_leaves_a_phase_it_lacks_blank():
+    """The model-process way has no ``libraries`` phase in the node's process (the model's
+    libraries load in the model process): its row reads nan, the others are the sums."""
+    def way(rss, pss, private, phases):
+        return {"rss_mib": dict(zip(phases, rss)), "pss_mib": dict(zip(phases, pss)),
+                "private_dirty_mib": dict(zip(phases, private)), "flood": {"growth": 1.0, "peak": 2.0},
+                "predictions_total": 3}
+    text = bench.side_by_side({
+        "new": way([70, 800, 900], [69, 790, 880], [30, 450, 590], ("import", "libraries", "replay")),
+        "process": way([73, 972], [72, 935], [34, 600], ("import", "replay"))})
+    rows = {line.split()[0]: line.split()[1:] for line in text.splitlines()[2:8]}
+    assert rows["libraries"] == ["800.0", "nan", "790.0", "nan", "450.0", "nan"]
+    assert rows["replay"] == ["900.0", "972.0", "880.0", "935.0", "590.0", "600.0"]
+    assert "process: after replay 972 MiB (target < 900: NOT MET)" in text
