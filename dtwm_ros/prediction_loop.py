@@ -389,8 +389,16 @@ ARENA_MAX = 2
 """Heap arenas: glibc's default, 8 per core, lets every thread fragment its own."""
 
 
-def tune_allocator() -> bool:
-    """Set glibc's malloc for a long-running node, before its threads start; True when set.
+MODEL_MMAP_THRESHOLD = 8 * 2**20
+"""The model process's: its big blocks are a prediction's tensors, reused every prediction.
+At 256 KiB each was mapped afresh: 62.7k page faults and 461 ms a prediction against 8.0k and
+295 ms at 8 MiB (one thread, 480x640 -> 144x192, 40 predictions over 4 windows, the resident
+size flat at both: 1110 and 1139-1159 MiB in that test process)."""
+
+
+def tune_allocator(mmap_threshold: int = MMAP_THRESHOLD) -> bool:
+    """Set glibc's malloc for a long-running node (or its model process, at
+    ``MODEL_MMAP_THRESHOLD``), before its threads start; True when set.
 
     Fixing the mmap threshold stops glibc's adaptive one from climbing (it rises to 32 MB once
     a large mmapped block is freed), after which every camera frame and decoded tensor lands in
@@ -404,8 +412,8 @@ def tune_allocator() -> bool:
         libc = ctypes.CDLL("libc.so.6")
     except OSError:
         return False  # not glibc
-    ok = libc.mallopt(M_MMAP_THRESHOLD, MMAP_THRESHOLD) == 1
-    ok &= libc.mallopt(M_TRIM_THRESHOLD, 2 * MMAP_THRESHOLD) == 1
+    ok = libc.mallopt(M_MMAP_THRESHOLD, mmap_threshold) == 1
+    ok &= libc.mallopt(M_TRIM_THRESHOLD, 2 * mmap_threshold) == 1
     return bool(ok & (libc.mallopt(M_ARENA_MAX, ARENA_MAX) == 1))
 
 
