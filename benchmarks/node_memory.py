@@ -534,7 +534,7 @@ def _one_way(args) -> dict:
     """This process: the way's environment set before anything imports the model code."""
     os.environ.update(WAYS[args.way][0])
     os.environ.setdefault("ROS_DOMAIN_ID", str(100 + os.getpid() % 100))
-    from dtwm_ros.prediction_loop import tune_allocator
+    from dtwm_ros.allocator import tune_allocator
 
     tune_allocator()  # what the predictor executable does first (dtwm_ros.predictor_node.main)
     summary = {"way": args.way, **run(args)}

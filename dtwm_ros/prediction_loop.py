@@ -23,7 +23,6 @@ it is tested without DDS. The node feeds it windows (``submit``) and turns each
 
 from __future__ import annotations
 
-import ctypes
 import gc
 import math
 import sys
@@ -37,6 +36,7 @@ import numpy as np
 from dtwm_data import keys
 from dtwm_msg_adapters.contact import HandContact
 
+from .allocator import release_memory
 from .model_process import seeding
 
 SWITCH_INTERVAL_S = 0.0002
@@ -267,7 +267,7 @@ class PredictionLoop:
             close()
         self.phase, self.load_error = IDLE, None
         gc.collect()
-        _release_memory()
+        release_memory()
 
     @property
     def busy(self) -> bool:
@@ -380,49 +380,3 @@ class PredictionLoop:
 def _samples(prediction, n: int) -> np.ndarray | None:
     samples = getattr(prediction, "samples", None)
     return None if samples is None else samples[:, :n]
-
-
-M_TRIM_THRESHOLD, M_MMAP_THRESHOLD, M_ARENA_MAX = -1, -3, -8  # glibc's mallopt parameters
-MMAP_THRESHOLD = 256 * 1024
-"""Allocations from this size up are mmapped, and unmapped when freed (camera frames are 0.9 MB)."""
-ARENA_MAX = 2
-"""Heap arenas: glibc's default, 8 per core, lets every thread fragment its own."""
-
-
-MODEL_MMAP_THRESHOLD = 8 * 2**20
-"""The model process's: its big blocks are a prediction's tensors, reused every prediction.
-At 256 KiB each was mapped afresh: 62.7k page faults and 461 ms a prediction against 8.0k and
-295 ms at 8 MiB (one thread, 480x640 -> 144x192, 40 predictions over 4 windows, the resident
-size flat at both: 1110 and 1139-1159 MiB in that test process)."""
-
-
-def tune_allocator(mmap_threshold: int = MMAP_THRESHOLD) -> bool:
-    """Set glibc's malloc for a long-running node (or its model process, at
-    ``MODEL_MMAP_THRESHOLD``), before its threads start; True when set.
-
-    Fixing the mmap threshold stops glibc's adaptive one from climbing (it rises to 32 MB once
-    a large mmapped block is freed), after which every camera frame and decoded tensor lands in
-    the heap and freed frames stay resident between the chunks still in use; fewer arenas
-    leave fewer half-empty heaps. ``benchmarks/node_memory.py`` measures the result. The price
-    is page faults: every large tensor of a prediction is mapped afresh (85k faults per
-    prediction of the bundled model against 12k with the adaptive threshold; 158k a second in
-    a node under a 30 Hz replay). Measured the other way, the adaptive threshold held 1208 MiB
-    after the 60 s replay against 927, and a fixed 8 MiB one 1130: memory wins."""
-    try:
-        libc = ctypes.CDLL("libc.so.6")
-    except OSError:
-        return False  # not glibc
-    ok = libc.mallopt(M_MMAP_THRESHOLD, mmap_threshold) == 1
-    ok &= libc.mallopt(M_TRIM_THRESHOLD, 2 * mmap_threshold) == 1
-    return bool(ok & (libc.mallopt(M_ARENA_MAX, ARENA_MAX) == 1))
-
-
-def _release_memory() -> None:
-    """Give freed memory back: glibc keeps freed heap pages mapped, and torch caches CUDA blocks."""
-    torch = sys.modules.get("torch")  # not imported for this: the model may live elsewhere
-    if torch is not None and torch.cuda.is_available():
-        torch.cuda.empty_cache()
-    try:
-        ctypes.CDLL("libc.so.6").malloc_trim(0)
-    except (OSError, AttributeError):
-        pass  # not glibc: the allocator keeps its pages, RSS stays higher

@@ -41,10 +41,11 @@ from . import params as P
 from . import qos_check
 from . import self_eval_node as SE
 from . import wiring as W
+from .allocator import tune_allocator
 from .guard import Guard
 from .health import Health
 from .outputs import FramePacer, build_outputs
-from .prediction_loop import LoopOptions, PredictionLoop, tune_allocator
+from .prediction_loop import LoopOptions, PredictionLoop
 from .process_exit import leave
 from .spin import spin_node
 from .status import Reporter, predictor_state

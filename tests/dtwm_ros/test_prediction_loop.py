@@ -68,7 +68,7 @@ def _wait(pred, timeout=10.0):
 
 
 def test_results_come_back_through_the_callback_and_newest_window_wins():
-    pred = FakePredictor(step_s=0.05)
+    pred = FakePredictor(step_s=0.25)  # 1 s for window 1: a loaded machine still submits 2-4 in it
     loop, results, _ = _loop(pred, steps=4)
     loop.start_loading()
     assert loop.wait_loaded(5)
@@ -310,6 +310,6 @@ def test_the_loop_and_its_reporting_need_no_rclpy():
 
     code = ("import sys; sys.modules['rclpy'] = None\n"  # any `import rclpy` now fails
             "import dtwm_ros.prediction_loop, dtwm_ros.health, dtwm_ros.status, dtwm_ros.outputs\n"
-            "import dtwm_ros.params, dtwm_ros.cli\n")
+            "import dtwm_ros.params, dtwm_ros.cli, dtwm_ros.model_process, dtwm_ros.allocator\n")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
     assert out.returncode == 0, out.stderr

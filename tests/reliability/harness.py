@@ -135,6 +135,7 @@ class Injector:
         self._pubs: dict[str, object] = {}
         self._clients: dict[str, object] = {}
         self._streams: dict[str, threading.Event] = {}
+        self._kept: list = []
         self.node.create_subscription(DiagnosticArray, "/diagnostics", self._on_diag, 50)
         self.executor = MultiThreadedExecutor(num_threads=2, context=self.context)
         self.executor.add_node(self.node)
@@ -183,6 +184,11 @@ class Injector:
 
     def publish(self, topic: str, msg) -> None:
         self.publisher(topic, type(msg)).publish(msg)
+
+    def keep(self, entity) -> None:
+        """Hold ``entity`` (a publisher made for one test) until the injector's node goes,
+        instead of destroying it while the executor spins."""
+        self._kept.append(entity)
 
     def stream(self, ns: str, camera_topic: str = C.TOPIC_CAMERA, rate: float = 30.0,
                t0: float = 1.7e9, stamps=None) -> None:

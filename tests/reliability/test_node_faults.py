@@ -240,7 +240,10 @@ def test_silence_is_reported_every_second_and_clears(graph):
             in st.message
 
     assert wait_for(named, 10), _predictor(inj).message
-    inj.node.destroy_publisher(driver)
+    # The driver is kept, unused, until the graph goes: destroying it while the executors spin
+    # twice left graph B unanswered for the rest of the module (loaded machines, sessions 21
+    # and 22). It cannot reach the reliable subscription, so it changes nothing below.
+    inj.keep(driver)
     inj.stream("/rel_b", camera_topic=CAMERA_B, t0=1.82e9)
     t1 = time.monotonic()
 

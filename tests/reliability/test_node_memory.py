@@ -35,7 +35,7 @@ def test_allocator_tuning_applies_on_glibc():
 
     import pytest
 
-    from dtwm_ros.prediction_loop import tune_allocator
+    from dtwm_ros.allocator import tune_allocator
 
     try:
         ctypes.CDLL("libc.so.6")
