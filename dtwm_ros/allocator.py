@@ -14,16 +14,9 @@ ARENA_MAX = 2
 """Heap arenas: glibc's default, 8 per core, lets every thread fragment its own."""
 
 
-MODEL_MMAP_THRESHOLD = 8 * 2**20
-"""The model process's: its big blocks are a prediction's tensors, reused every prediction.
-At 256 KiB each was mapped afresh: 62.7k page faults and 461 ms a prediction against 8.0k and
-295 ms at 8 MiB (one thread, 480x640 -> 144x192, 40 predictions over 4 windows, the resident
-size flat at both: 1110 and 1139-1159 MiB in that test process)."""
-
-
 def tune_allocator(mmap_threshold: int = MMAP_THRESHOLD) -> bool:
-    """Set glibc's malloc for a long-running node (or its model process, at
-    ``MODEL_MMAP_THRESHOLD``), before its threads start; True when set.
+    """Set glibc's malloc for a long-running node or its model process, before their threads
+    start; True when set.
 
     Fixing the mmap threshold stops glibc's adaptive one from climbing (it rises to 32 MB once
     a large mmapped block is freed), after which every camera frame and decoded tensor lands in
@@ -32,7 +25,10 @@ def tune_allocator(mmap_threshold: int = MMAP_THRESHOLD) -> bool:
     is page faults: every large tensor of a prediction is mapped afresh (85k faults per
     prediction of the bundled model against 12k with the adaptive threshold; 158k a second in
     a node under a 30 Hz replay). Measured the other way, the adaptive threshold held 1208 MiB
-    after the 60 s replay against 927, and a fixed 8 MiB one 1130: memory wins."""
+    after the 60 s replay against 927, and a fixed 8 MiB one 1130: memory wins. In the model
+    process a fixed 8 MiB threshold made one prediction 295 ms instead of 461 (standalone, 62.7k
+    page faults against 8.0k), but a 25-minute soak with it grew +3.07 MiB/min after warm-up and
+    was no faster (p90 1314 ms against 744 at 256 KiB, in another hour): not applied."""
     try:
         libc = ctypes.CDLL("libc.so.6")
     except OSError:

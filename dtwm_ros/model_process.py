@@ -371,11 +371,11 @@ def main(argv: list[str] | None = None) -> int:
     args = p.parse_args(argv)
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the node decides when the model goes
     _die_with_parent(args.parent)
-    from dtwm_ros.allocator import MODEL_MMAP_THRESHOLD, tune_allocator
+    from dtwm_ros.allocator import tune_allocator
 
-    # tuned as the node's process is (untuned, the model process grew +87 MiB over the 60 s
-    # replay and +43 over the flood), at a threshold that keeps a prediction's tensors mapped
-    tune_allocator(MODEL_MMAP_THRESHOLD)
+    # tuned as the node's process is: untuned, the model process grew +87 MiB over the 60 s
+    # replay and +43 over the flood
+    tune_allocator()
     serve(Connection(args.fd), _CancelFlag(socket.socket(fileno=args.cancel_fd)))
     return 0
 
