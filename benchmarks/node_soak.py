@@ -8,8 +8,9 @@ two gloves and two hands) as separate processes, and in this process records eve
 message (one per prediction: on ``--loop`` the stamps repeat each pass, so predictions are
 counted by message, not by ``t_K``) and every ``dtwm/predictor`` status. The predictor's
 resident memory, its process's plus its model process's, is sampled every second from
-``/proc/<pid>/status`` (VmRSS; VmHWM is the kernel's peak, summed over the two). Prints, and
-with ``--out`` writes (``summary.json``, ``rss.csv`` one row per second, ``summary.md``):
+``/proc/<pid>/status`` (VmRSS; VmHWM is the kernel's peak, summed over the two), with each
+process's RSS and the two's PSS beside it. Prints, and with ``--out`` writes (``summary.json``,
+``rss.csv`` one row per second of every series, ``summary.md``):
 
 - predictions, latency (window complete -> last frame published, the node's own figure)
   median / p90 / max, windows dropped, messages dropped per topic, diagnostic levels seen;
@@ -17,7 +18,8 @@ with ``--out`` writes (``summary.json``, ``rss.csv`` one row per second, ``summa
   so a leak shows as growth rather than hiding in one number;
 - the RSS slope after ``--warmup`` minutes, MiB/min, a least-squares line through the
   per-second samples with its 95 % interval (the samples are autocorrelated, so the interval
-  is optimistic; the target, issue #29, is under 0.5 MiB/min over 30 minutes);
+  is optimistic; the target, issue #29, is under 0.5 MiB/min over 30 minutes), and the same
+  line through each process's RSS and through the PSS, to say which process grows;
 - latency p90 against the budget (``--budget-ms``, 600: from the t_K frame to the 36th
   predicted frame out; the node's ``latency_ms`` is that span, window complete -> last frame
   published in burst mode).
@@ -61,12 +63,33 @@ def children(pid: int) -> list[int]:
 
 def _tree_kb(pid: int, field: str = "VmRSS") -> int:
     """``field`` of ``pid`` plus its children's (their shared pages counted in each)."""
-    total = _proc_kb(pid, field)
-    for child in children(pid):
+    return sum(_by_process_kb(pid, field).values())
+
+
+def _by_process_kb(pid: int, field: str = "VmRSS") -> dict[str, int]:
+    """``field`` of the node's process ("node") and of its children (the first "model", any
+    further "child2", ...)."""
+    out = {"node": _proc_kb(pid, field)}
+    for i, child in enumerate(children(pid)):
         try:
-            total += _proc_kb(child, field)
+            out["model" if i == 0 else f"child{i + 1}"] = _proc_kb(child, field)
         except OSError:
             pass  # ended between the listing and the reading
+    return out
+
+
+def _pss_kb(pid: int) -> int:
+    """Proportional set size of ``pid`` and its children: shared pages split between them, so
+    the sum counts each page once (RSS counts the libraries both processes map twice)."""
+    total = 0
+    for p in (pid, *children(pid)):
+        try:
+            for line in Path(f"/proc/{p}/smaps_rollup").read_text().splitlines():
+                if line.startswith("Pss:"):
+                    total += int(line.split()[1])
+                    break
+        except OSError:
+            pass
     return total
 
 
@@ -141,9 +164,14 @@ def _wait_first_prediction(listener: _Listener, node, timeout: float) -> float:
     return time.monotonic() - t0
 
 
-def _sample(node, player, minutes: float) -> list[tuple[float, float]]:
-    """(seconds since start, RSS MiB) every second, until ``minutes`` pass or a process exits."""
-    rss, t0 = [], time.monotonic()
+SERIES = ("rss_mib", "node_rss_mib", "model_rss_mib", "pss_mib")
+"""The columns sampled each second (rss.csv): RSS summed, each process's, and PSS summed."""
+
+
+def _sample(node, player, minutes: float) -> list[tuple[float, ...]]:
+    """(seconds since start, *SERIES in MiB) every second, until ``minutes`` pass or a process
+    exits."""
+    rows, t0 = [], time.monotonic()
     nxt = t0
     while time.monotonic() - t0 < minutes * 60:
         nxt += 1.0
@@ -151,8 +179,10 @@ def _sample(node, player, minutes: float) -> list[tuple[float, float]]:
         if node.poll() is not None or player.poll() is not None:
             raise RuntimeError(f"a process exited early: predictor {node.returncode}, "
                                f"replay {player.returncode}")
-        rss.append((round(time.monotonic() - t0, 2), _tree_kb(node.pid) / 1024))
-    return rss
+        by = _by_process_kb(node.pid)
+        rows.append((round(time.monotonic() - t0, 2), sum(by.values()) / 1024,
+                     by["node"] / 1024, by.get("model", 0) / 1024, _pss_kb(node.pid) / 1024))
+    return rows
 
 
 BUDGET_MS = 600.0  # issue #29: t_K camera frame -> the 36th predicted frame published
@@ -180,9 +210,17 @@ def _number(text: str):
     return int(value) if value.is_integer() else value
 
 
-def _summary(args, listener, rss, peak_kib, bag) -> dict:
+def _slopes(rows, warmup_s: float) -> dict:
+    """The slope of every sampled series but the summed RSS (the target's, ``rss_slope``): which
+    process grows, and whether the growth is shared pages (RSS) or the process's own (PSS)."""
+    return {name: rss_slope([(r[0], r[i]) for r in rows], warmup_s)
+            for i, name in enumerate(SERIES) if i > 0}
+
+
+def _summary(args, listener, rows, peak_kib, bag) -> dict:
     from dtwm_bags.reader import BagReader
 
+    rss = [(r[0], r[1]) for r in rows]
     with BagReader(bag) as b:
         bag_s = b.duration_s
     lat = np.array(listener.latency)
@@ -195,6 +233,7 @@ def _summary(args, listener, rss, peak_kib, bag) -> dict:
     return {
         "minutes": args.minutes, "steps": args.steps, "bag_frames": args.frames,
         "rss_slope": rss_slope(rss, args.warmup * 60.0), "budget_ms": args.budget_ms,
+        "slopes_by_series": _slopes(rows, args.warmup * 60.0),
         "camera_hz": round(args.rate * (args.frames - 1) / bag_s, 3) if bag_s else None,
         "predictions": listener.plans, "latency_ms": None if not len(lat) else {
             "median": float(np.median(lat)), "p90": float(np.percentile(lat, 90)),
@@ -236,6 +275,10 @@ def _report(s: dict) -> str:
         lines.append(f"RSS slope after {slope['from_s']:.0f} s: {slope['mib_per_min']:+.2f} "
                      f"MiB/min (95 % {slope['ci95'][0]:+.2f} .. {slope['ci95'][1]:+.2f}; target "
                      f"< 0.5), {slope['samples']} samples")
+        by = {k: v for k, v in (s.get("slopes_by_series") or {}).items() if v}
+        lines.append("  by series: " + ", ".join(
+            f"{k[:-4]} {v['mib_per_min']:+.2f} ({v['ci95'][0]:+.2f} .. {v['ci95'][1]:+.2f})"
+            for k, v in by.items()))
     lines.append(f"predictor RSS MiB: first {r['first']:.0f}, last {r['last']:.0f}, max "
                  f"{r['max']:.0f} (VmHWM {r['peak_vmhwm']:.0f}); mean first minute "
                  f"{r['mean_first_minute']:.0f}, last minute {r['mean_last_minute']:.0f} "
@@ -284,7 +327,7 @@ def main(argv=None) -> int:
     try:
         t_first = _wait_first_prediction(listener, node, timeout=180.0)
         plans0 = listener.plans
-        rss = _sample(node, player, args.minutes)
+        rows = _sample(node, player, args.minutes)
         plans = listener.plans - plans0
         peak = _tree_kb(node.pid, "VmHWM")  # the sum of each process's own peak
     finally:
@@ -294,7 +337,7 @@ def main(argv=None) -> int:
         spinner.stop()
         me.destroy_node()
         rclpy.try_shutdown()
-    summary = _summary(args, listener, rss, peak, bag)
+    summary = _summary(args, listener, rows, peak, bag)
     summary["predictions"] = plans  # during the measured minutes (the warm-up one excluded)
     summary["seconds_to_first_prediction"] = round(t_first, 1)
     text = _report(summary)
@@ -302,8 +345,8 @@ def main(argv=None) -> int:
     if args.out:
         args.out.mkdir(parents=True, exist_ok=True)
         (args.out / "summary.json").write_text(json.dumps(summary, indent=1) + "\n")
-        (args.out / "rss.csv").write_text("t_s,rss_mib\n" + "".join(
-            f"{t:.2f},{m:.1f}\n" for t, m in rss))
+        (args.out / "rss.csv").write_text(",".join(("t_s",) + SERIES) + "\n" + "".join(
+            f"{r[0]:.2f}," + ",".join(f"{v:.1f}" for v in r[1:]) + "\n" for r in rows))
         (args.out / "summary.md").write_text(
             f"# Node soak\n\n`python benchmarks/node_soak.py --minutes {args.minutes:g} --rate "
             f"{args.rate:g} --out {args.out}`\n\n```\n{text}\n```\n")

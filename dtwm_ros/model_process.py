@@ -174,7 +174,17 @@ class RemotePredictor:
         return None if self.proc is None else self.proc.pid
 
     def _exited(self, during: str) -> ModelProcessExited:
-        code = self.proc.wait(timeout=CLOSE_WAIT_S) if self.proc is not None else None
+        """The error for a model process that ended, or whose socket failed, during ``during``."""
+        code = None
+        if self.proc is not None:
+            try:
+                code = self.proc.wait(timeout=CLOSE_WAIT_S)
+            except subprocess.TimeoutExpired:
+                # alive but out of reach: killed, so the next prediction starts a new one
+                self.proc.kill()
+                self.proc.wait()
+                return ModelProcessExited(f"the model process (pid {self.pid}) stopped answering "
+                                          f"during {during} and was killed")
         how = (f"was killed by signal {-code}" if code is not None and code < 0
                else f"exited with status {code}")
         return ModelProcessExited(f"the model process (pid {self.pid}) {how} during {during}")
@@ -371,8 +381,11 @@ def main(argv: list[str] | None = None) -> int:
     args = p.parse_args(argv)
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the node decides when the model goes
     _die_with_parent(args.parent)
+    from dtwm_model.network.lean_imports import hide_unused_packages
     from dtwm_ros.allocator import tune_allocator
 
+    # before anything imports the libraries: torchvision and scipy.stats held 190 MiB PSS here
+    hide_unused_packages()
     # tuned as the node's process is: untuned, the model process grew +87 MiB over the 60 s
     # replay and +43 over the flood
     tune_allocator()

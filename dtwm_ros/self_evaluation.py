@@ -12,8 +12,8 @@
   model and the input callbacks go first, and it waits to score while ``defer()`` says a
   prediction is running (at most ``MAX_DEFER_S`` each time): priority does not share the
   interpreter lock, and its Python-heavy scoring made every torch op of a running prediction
-  wait for it (the cheap reduction of new frames to the scoring size is not deferred: it is
-  what frees the camera-size frames);
+  wait for it (the cheap reduction of new frames to the scoring size is not deferred, and runs
+  between any two of the worker's steps: it is what frees the camera-size frames);
   ``benchmarks/self_eval_latency.py`` measures the node's latency with it switched on and off.
 
 ``snapshot`` gives the counters, the newest scores and the running figures for the 1 Hz status.
@@ -134,10 +134,26 @@ class SelfEvaluation:
 
     # ------------------------------------------------------------------ worker
     def _wait_for_model(self) -> None:
-        """Wait while ``defer()`` (a prediction runs), at most ``MAX_DEFER_S``, or until stopped."""
+        """Wait while ``defer()`` (a prediction runs), at most ``MAX_DEFER_S``, or until stopped;
+        new frames are reduced meanwhile."""
         deadline = time.monotonic() + MAX_DEFER_S
         while self.defer() and time.monotonic() < deadline and not self._stop.wait(DEFER_POLL_S):
-            pass
+            self._drain()
+
+    def _drain(self) -> None:
+        """Reduce the frames received so far and store them. Done between any two steps of the
+        worker, not only between batches: camera-size frames (0.9 MB at 480x640) wait in the
+        intake until then, and while the worker waited and scored it held up to its 120 (a
+        30-minute soak saw the node's anonymous memory swing 75-216 MiB)."""
+        with self._lock:
+            evaluator = self.evaluator
+            intake = evaluator.take_intake()
+        if not intake:
+            return
+        reduced = evaluator.reduce(intake)  # the resizing, outside the lock
+        with self._lock:
+            if self.evaluator is evaluator:  # not reconfigured meanwhile
+                evaluator.store(reduced)
 
     def _run(self) -> None:
         try:  # the lowest priority for this thread only (Linux: a thread is a task)
@@ -147,18 +163,16 @@ class SelfEvaluation:
         while not self._stop.is_set():
             self._wake.wait(POLL_S)
             self._wake.clear()
+            self._drain()
             with self._lock:
                 evaluator = self.evaluator
-                intake = evaluator.take_intake()
-            reduced = evaluator.reduce(intake)  # the resizing, outside the lock
-            with self._lock:
-                evaluator.store(reduced)
                 ready = evaluator.take_ready()
                 self._in_hand = len(ready)
             for p in ready:
                 self._wait_for_model()
                 if self._stop.is_set():
                     return
+                self._drain()
                 try:
                     p.held = held_frame(p.held, p.frames.shape[1:3])
                     item = evaluator.score_or_count(p)

@@ -44,14 +44,13 @@ import contextlib
 import importlib
 import importlib.abc
 import importlib.machinery
-import os
 import sys
 import types
 
 import torch
 
-FULL_IMPORTS_ENV = "DTWM_FULL_IMPORTS"
-"""Set to 1 to import the libraries with the real ``torch._dynamo`` (main's way)."""
+from .lean_imports import FULL_IMPORTS_ENV, full_imports
+
 DYNAMO = "torch._dynamo"
 DECORATORS = ("disable", "allow_in_graph", "assume_constant_result")
 """The ``torch._dynamo`` decorators the libraries apply at import time (see the docstring)."""
@@ -59,10 +58,6 @@ FORWARDED = {f"{DYNAMO}._trace_wrapped_higher_order_op": {"TransformGetItemToInd
              f"{DYNAMO}.utils": {"is_compile_supported": "function"}}
 """Submodule -> the names the libraries import from it (a class or a function); each is a
 forwarder to the real one."""
-
-
-def full_imports() -> bool:
-    return os.environ.get(FULL_IMPORTS_ENV, "").strip() not in ("", "0")
 
 
 def _identity(fn=None, *args, **kwargs):

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import os
+import sys
 import time
 from types import SimpleNamespace
 
@@ -26,8 +28,13 @@ class StandIn:
         self.settings.update(settings)
         return self
 
-    def predict(self, window, *, seed: int, cancel=None, hold: float = 0.0, out_hw=None):
+    def predict(self, window, *, seed: int, cancel=None, hold: float = 0.0, out_hw=None,
+                hang_up: bool = False):
         from dtwm_model.inference.cancel import SamplingCancelled
+
+        if hang_up:  # the socket to the node fails while this process lives on
+            os.close(int(sys.argv[sys.argv.index("--fd") + 1]))
+            time.sleep(60)
 
         end = time.monotonic() + hold
         while time.monotonic() < end:

@@ -108,6 +108,19 @@ def test_a_killed_model_process_fails_its_prediction_and_a_new_one_takes_over(st
     assert f"pid {rp.pid}" in standin.logged[0]
 
 
+def test_a_model_process_out_of_reach_is_killed_named_and_replaced(standin, monkeypatch):
+    import dtwm_ros.model_process as M
+
+    monkeypatch.setattr(M, "CLOSE_WAIT_S", 0.5)  # how long an ended socket waits for an exit
+    rp = standin()
+    first = rp.pid
+    with pytest.raises(ModelProcessExited, match=f"pid {first}.* stopped answering during predict "
+                                                 "and was killed"):
+        rp.predict(window(), seed=0, hang_up=True)
+    assert gone(first, within=2.0)
+    assert (rp.predict(window(4), seed=1).frames == 4).all() and rp.pid != first
+
+
 ENDS = {"returns": "pass", "sys.exit": "sys.exit(0)", "os._exit": "os._exit(0)"}
 
 
@@ -139,7 +152,8 @@ def test_a_process_that_ends_while_its_model_loads_leaves_no_model_process(end):
 
 def test_the_bundled_model_predicts_the_same_bytes_in_its_own_process():
     """The default way (``model_process`` true) against the model on a thread of this process:
-    the same bytes for ``full`` and ``motion``, at one intra-op thread each."""
+    the same bytes for ``full`` and ``motion``, at one intra-op thread each, though the model
+    process has neither torchvision nor scipy mapped (``lean_imports``; this process may)."""
     import torch
 
     sys.path.insert(0, str(HERE.parent / "model"))
@@ -153,6 +167,7 @@ def test_the_bundled_model_predicts_the_same_bytes_in_its_own_process():
     try:
         remote = [rp.predict(w, seed=3, out_hw=(144, 192)).frames]
         remote.append(rp.configure(world_model="motion").predict(w, seed=3, out_hw=(144, 192)).frames)
+        maps = Path(f"/proc/{rp.pid}/maps").read_text()
     finally:
         rp.close()
     threads = torch.get_num_threads()
@@ -165,6 +180,8 @@ def test_the_bundled_model_predicts_the_same_bytes_in_its_own_process():
         torch.set_num_threads(threads)
     assert all(np.array_equal(a, b) for a, b in zip(remote, local))
     assert not np.array_equal(remote[0], remote[1])  # the switch crossed
+    assert "/torch/" in maps  # the check below reads the right process
+    assert not [line for line in maps.splitlines() if "/torchvision" in line or "/scipy" in line]
 
 
 def test_the_node_s_process_imports_no_torch_when_the_model_has_its_own():

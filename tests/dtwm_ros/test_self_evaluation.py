@@ -138,3 +138,33 @@ def test_a_prediction_that_never_ends_delays_the_scoring_by_at_most_the_cap():
     finally:
         se.stop()
     assert time.monotonic() - t0 >= SE.MAX_DEFER_S - 0.2
+
+
+def test_frames_are_reduced_while_the_worker_waits_for_a_prediction(monkeypatch):
+    """The camera-size frames are let go while a scoring waits on a running prediction, not
+    held until the batch is scored (they piled up to the intake's 120 in a soak)."""
+    import time
+
+    from dtwm_ros import self_evaluation as SE
+    from dtwm_ros.self_evaluation import SelfEvaluation
+
+    monkeypatch.setattr(SE, "MAX_DEFER_S", 60.0)  # the prediction outlasts the loop below
+    got, predicting = [], threading.Event()
+    predicting.set()
+    se = SelfEvaluation(SelfEvalConfig(joints_grace_s=0.0), got.append, defer=predicting.is_set)
+    se.start()
+    try:
+        _feed(se)  # one prediction ready to score: the worker now waits for the model
+        assert wait_for(lambda: se._in_hand == 1, 10)
+        most = 0
+        for i in range(60):  # 2 s of a 30 Hz camera while the prediction runs
+            se.frame(20.0 + i / 30, np.full((48, 64, 3), 7, np.uint8))
+            time.sleep(1 / 30)
+            with se._lock:
+                most = max(most, len(se.evaluator._intake))
+        assert not got  # still waiting
+        predicting.clear()
+        assert wait_for(lambda: got, 60)
+    finally:
+        se.stop()
+    assert most <= 5, most  # before: all 60 waited

@@ -316,8 +316,10 @@ def test_paced_frames_are_released_a_camera_period_apart(graph):
     assert wait_for(lambda: len(inj.arrived[topic]) >= n + 20, 30)
     paced = np.diff(inj.arrived[topic][n:])
     assert inj.set_parameter(B, "frames_mode", "burst").successful
-    # a burst goes out back to back; paced frames about one camera period (1/30 s) apart
-    assert np.median(paced) > 0.02 > np.median(burst), (np.median(paced), np.median(burst))
+    # A burst goes out back to back; paced frames about one camera period (1/30 s) apart. The
+    # mean, not the median: a busy receiver takes 900 KB frames in bunches (a median of 19 ms
+    # was seen), which moves single gaps but not their average.
+    assert np.mean(paced) > 0.02 > np.median(burst), (np.mean(paced), np.median(burst))
 
 
 # -------------------------------------------------------------------------- lifecycle

@@ -74,10 +74,10 @@ def test_ctrl_c_as_configure_ends(injector, presses, gap):
 
 @pytest.mark.parametrize("presses,gap", [(1, 0.0), (3, 0.01)])
 def test_ctrl_c_mid_prediction(injector, presses, gap):
-    ns, p = _started(injector, "-p", "num_inference_steps:=40")
+    # 1000 steps take minutes on any machine (40 once ended within the 3 s below on a quiet one)
+    ns, p = _started(injector, "-p", "num_inference_steps:=1000")
     try:
         injector.stream(ns)
-        # the loop reports "predicting" while its 40 steps run: predictions keep it busy
         assert wait_for(lambda: p.saw("model loaded"), 120), p.output
         time.sleep(3.0)  # 13 frames observed (0.43 s) and a prediction well under way
         assert not injector.received[f"{ns}/{C.TOPIC_PREDICTION}"], "the prediction ended; moot"

@@ -39,4 +39,13 @@ def test_short_soak_runs_and_reports(tmp_path, capsys):
     assert isinstance(s["windows_dropped"], int)
     out = capsys.readouterr().out
     assert "RSS slope after" in out and "budget" in out
-    assert (tmp_path / "rss.csv").read_text().startswith("t_s,rss_mib\n")
+    assert (tmp_path / "rss.csv").read_text().startswith(
+        "t_s,rss_mib,node_rss_mib,model_rss_mib,pss_mib\n")
+    by = s["slopes_by_series"]
+    assert set(by) == {"node_rss_mib", "model_rss_mib", "pss_mib"}
+    assert all(math.isfinite(v["mib_per_min"]) for v in by.values())
+    rows = [list(map(float, line.split(","))) for line in
+            (tmp_path / "rss.csv").read_text().splitlines()[1:]]
+    # the model process is sampled, and the sum is the two processes' RSS
+    assert all(r[3] > 100 and r[1] == pytest.approx(r[2] + r[3], abs=0.2) for r in rows)
+    assert "by series: node" in out
