@@ -213,7 +213,7 @@ def _number(text: str):
 def _slopes(rows, warmup_s: float) -> dict:
     """The slope of every sampled series but the summed RSS (the target's, ``rss_slope``): which
     process grows, and whether the growth is shared pages (RSS) or the process's own (PSS)."""
-    return {name: rss_slope([(r[0], r[i]) for r in rows], warmup_s)
+    return {name: rss_slope([(r[0], r[i + 1]) for r in rows], warmup_s)  # r[0] is the time
             for i, name in enumerate(SERIES) if i > 0}
 
 

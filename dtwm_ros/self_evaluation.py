@@ -2,18 +2,19 @@
 
 :class:`SelfEvaluation` wraps :class:`dtwm_eval.online.OnlineEvaluator` in a worker thread:
 
-- the input callbacks hand it every camera frame and joints message (``frame``, ``joints``:
-  an append under a lock, no copy, no resize), and the model thread every published prediction
-  (``prediction``: a few references, after the messages are out);
-- the worker reduces the new frames to the scoring resolution, matches and scores, the heavy
-  parts outside the lock, and hands each
+- the input callbacks hand it every camera frame and joints message (``frame``: reduced to the
+  scoring size at once, outside the lock, then stored under it; ``joints``: an append under the
+  lock), and the model thread every published prediction (``prediction``: a few references,
+  after the messages are out);
+- the worker matches and scores, the heavy parts outside the lock, and hands each
   :class:`~dtwm_eval.online_scores.Scored` to ``on_scored`` (the node publishes it);
 - its thread runs at the lowest CPU priority (``nice`` 19, Linux), so on a loaded CPU the
   model and the input callbacks go first, and it waits to score while ``defer()`` says a
   prediction is running (at most ``MAX_DEFER_S`` each time): priority does not share the
   interpreter lock, and its Python-heavy scoring made every torch op of a running prediction
-  wait for it (the cheap reduction of new frames to the scoring size is not deferred, and runs
-  between any two of the worker's steps: it is what frees the camera-size frames);
+  wait for it (the reduction of new frames is not the worker's: handed to it at camera size,
+  0.9 MB each at 480x640, they waited until it came to them, and while it scored on a busy CPU
+  they piled up, 54 MiB of them after ``benchmarks/node_memory.py``'s replay);
   ``benchmarks/self_eval_latency.py`` measures the node's latency with it switched on and off.
 
 ``snapshot`` gives the counters, the newest scores and the running figures for the 1 Hz status.
@@ -80,8 +81,12 @@ class SelfEvaluation:
 
     # ------------------------------------------------------------------ inputs
     def frame(self, stamp: float, rgb: np.ndarray) -> None:
+        """A camera frame, reduced here (``cv2.resize`` lets the interpreter lock go)."""
+        evaluator = self.evaluator
+        reduced = evaluator.reduce([(int(round(stamp * 1e9)), rgb)])
         with self._lock:
-            self.evaluator.add_frame(stamp, rgb)
+            if self.evaluator is evaluator:  # not reconfigured meanwhile
+                evaluator.store(reduced)
 
     def joints(self, hand: str, stamp: float, joints: np.ndarray | None) -> None:
         with self._lock:
@@ -134,26 +139,10 @@ class SelfEvaluation:
 
     # ------------------------------------------------------------------ worker
     def _wait_for_model(self) -> None:
-        """Wait while ``defer()`` (a prediction runs), at most ``MAX_DEFER_S``, or until stopped;
-        new frames are reduced meanwhile."""
+        """Wait while ``defer()`` (a prediction runs), at most ``MAX_DEFER_S``, or until stopped."""
         deadline = time.monotonic() + MAX_DEFER_S
         while self.defer() and time.monotonic() < deadline and not self._stop.wait(DEFER_POLL_S):
-            self._drain()
-
-    def _drain(self) -> None:
-        """Reduce the frames received so far and store them. Done between any two steps of the
-        worker, not only between batches: camera-size frames (0.9 MB at 480x640) wait in the
-        intake until then, and while the worker waited and scored it held up to its 120 (a
-        30-minute soak saw the node's anonymous memory swing 75-216 MiB)."""
-        with self._lock:
-            evaluator = self.evaluator
-            intake = evaluator.take_intake()
-        if not intake:
-            return
-        reduced = evaluator.reduce(intake)  # the resizing, outside the lock
-        with self._lock:
-            if self.evaluator is evaluator:  # not reconfigured meanwhile
-                evaluator.store(reduced)
+            pass
 
     def _run(self) -> None:
         try:  # the lowest priority for this thread only (Linux: a thread is a task)
@@ -163,7 +152,6 @@ class SelfEvaluation:
         while not self._stop.is_set():
             self._wake.wait(POLL_S)
             self._wake.clear()
-            self._drain()
             with self._lock:
                 evaluator = self.evaluator
                 ready = evaluator.take_ready()
@@ -172,7 +160,6 @@ class SelfEvaluation:
                 self._wait_for_model()
                 if self._stop.is_set():
                     return
-                self._drain()
                 try:
                     p.held = held_frame(p.held, p.frames.shape[1:3])
                     item = evaluator.score_or_count(p)

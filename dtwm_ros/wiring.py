@@ -250,7 +250,7 @@ def on_camera(node, msg, decode=None) -> None:
     node.camera_hw = rgb.shape[:2]
     node.window.add_frame(stamp, rgb)
     if node.cfg["self_evaluation"]:
-        node.self_eval.frame(stamp, rgb)  # kept by reference; scored on its own thread
+        node.self_eval.frame(stamp, rgb)  # reduced to the scoring size; scored on its own thread
     window = node.window.poll()
     if window is not None:
         node.window_ready(window)

@@ -140,31 +140,34 @@ def test_a_prediction_that_never_ends_delays_the_scoring_by_at_most_the_cap():
     assert time.monotonic() - t0 >= SE.MAX_DEFER_S - 0.2
 
 
-def test_frames_are_reduced_while_the_worker_waits_for_a_prediction(monkeypatch):
-    """The camera-size frames are let go while a scoring waits on a running prediction, not
-    held until the batch is scored (they piled up to the intake's 120 in a soak)."""
-    import time
-
-    from dtwm_ros import self_evaluation as SE
+def test_frames_are_reduced_as_they_arrive_while_the_worker_waits():
+    """No camera-size frame waits for the worker (they piled up while it scored on a busy CPU):
+    each is stored at the scoring size as it comes, and the scores are those of the same frames
+    reduced by the worker."""
     from dtwm_ros.self_evaluation import SelfEvaluation
 
-    monkeypatch.setattr(SE, "MAX_DEFER_S", 60.0)  # the prediction outlasts the loop below
     got, predicting = [], threading.Event()
     predicting.set()
-    se = SelfEvaluation(SelfEvalConfig(joints_grace_s=0.0), got.append, defer=predicting.is_set)
+    cfg = SelfEvalConfig(joints_grace_s=0.0, score_hw=(24, 32))
+    se = SelfEvaluation(cfg, got.append, defer=predicting.is_set)
     se.start()
     try:
         _feed(se)  # one prediction ready to score: the worker now waits for the model
-        assert wait_for(lambda: se._in_hand == 1, 10)
-        most = 0
-        for i in range(60):  # 2 s of a 30 Hz camera while the prediction runs
-            se.frame(20.0 + i / 30, np.full((48, 64, 3), 7, np.uint8))
-            time.sleep(1 / 30)
-            with se._lock:
-                most = max(most, len(se.evaluator._intake))
-        assert not got  # still waiting
+        with se._lock:
+            assert not se.evaluator._intake
+            assert {f.shape for _, f in se.evaluator._frames} == {(24, 32, 3)}
         predicting.clear()
         assert wait_for(lambda: got, 60)
     finally:
         se.stop()
-    assert most <= 5, most  # before: all 60 waited
+    from dtwm_eval.online import OnlineEvaluator
+
+    ev = OnlineEvaluator(cfg)  # the single-threaded way: frames reduced in poll
+    p = _pending()
+    ev.add_prediction(p)
+    for s in p.stamps_ns:
+        ev.add_frame(s / 1e9, np.full((48, 64, 3), 100, np.uint8))
+    (want,) = ev.poll()
+    for mine, theirs in ((got[0].model, want.model), (got[0].held, want.held)):
+        assert mine.keys() == theirs.keys()
+        assert np.array_equal([mine[k] for k in mine], [theirs[k] for k in mine], equal_nan=True)

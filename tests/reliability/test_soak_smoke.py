@@ -26,6 +26,15 @@ def test_rss_slope_is_the_least_squares_line_after_warm_up():
     assert node_soak.rss_slope(rss[:5], 0.0) is None
 
 
+def test_each_series_gets_its_own_slope():
+    rows = [(float(t), 900.0 + 1.0 * t / 60, 200.0 + 1.0 * t / 60, 700.0, 850.0 - 2.0 * t / 60)
+            for t in range(120)]  # the sum grows with the node's process; the PSS falls
+    by = node_soak._slopes(rows, warmup_s=0.0)
+    assert by["node_rss_mib"]["mib_per_min"] == pytest.approx(1.0)
+    assert by["model_rss_mib"]["mib_per_min"] == pytest.approx(0.0, abs=1e-9)
+    assert by["pss_mib"]["mib_per_min"] == pytest.approx(-2.0)
+
+
 @pytest.mark.slow
 def test_short_soak_runs_and_reports(tmp_path, capsys):
     # 18 s: a third of it is warm-up, the rest the 12 samples of the RSS line (10 needed); each
