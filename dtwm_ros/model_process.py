@@ -384,7 +384,7 @@ def main(argv: list[str] | None = None) -> int:
     from dtwm_model.network.lean_imports import hide_unused_packages
     from dtwm_ros.allocator import tune_allocator
 
-    # before anything imports the libraries: torchvision and scipy.stats held 190 MiB PSS here
+    # before anything imports the libraries: torchvision and scipy held 68 MiB PSS here
     hide_unused_packages()
     # tuned as the node's process is: untuned, the model process grew +87 MiB over the 60 s
     # replay and +43 over the flood

@@ -9,10 +9,11 @@ Two things cost a process that loads the model memory and start-up time for noth
   come in with diffusers' single-file loaders), and diffusers' flow-match scheduler imports
   ``scipy.stats`` for its beta sigmas, which the sampler never asks for. Measured after
   ``import torch`` in a fresh process: importing torchvision adds 142 MiB PSS (53 MiB private;
-  most of the rest is its CUDA kernels' library), ``scipy.stats`` 52 MiB (39 private). The
-  project needs both elsewhere (LPIPS in the evaluation, the statistics), so they stay
-  installed; :func:`hide_unused_packages` hides them from the process that only predicts (the
-  node's model process, :mod:`dtwm_ros.model_process`).
+  most of the rest is its CUDA kernels' library), ``scipy.stats`` 52 MiB (39 private); with
+  both hidden the model process held 707 MiB RSS / 689 PSS after ``benchmarks/node_memory.py``'s
+  replay instead of 776 / 757. The project needs both elsewhere (LPIPS in the evaluation, the
+  statistics), so they stay installed; :func:`hide_unused_packages` hides them from the process
+  that only predicts (the node's model process, :mod:`dtwm_ros.model_process`).
 
 Hiding wraps the standard path finder in ``sys.meta_path``: for a hidden top-level package it
 finds nothing, so ``importlib.util.find_spec`` (the libraries' availability checks) answers
