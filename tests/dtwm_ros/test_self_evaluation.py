@@ -153,8 +153,12 @@ def test_frames_are_reduced_as_they_arrive_while_the_worker_waits():
     se.start()
     try:
         _feed(se)  # one prediction ready to score: the worker now waits for the model
+        assert wait_for(lambda: se._in_hand == 1, 10)
+        for i in range(10):  # frames that arrive while it waits
+            se.frame(20.0 + i / 30, np.full((48, 64, 3), 7, np.uint8))
         with se._lock:
             assert not se.evaluator._intake
+            assert len(se.evaluator._frames) >= 10
             assert {f.shape for _, f in se.evaluator._frames} == {(24, 32, 3)}
         predicting.clear()
         assert wait_for(lambda: got, 60)
