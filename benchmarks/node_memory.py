@@ -103,12 +103,9 @@ def rss_mib() -> float:
 
 def memory_mib(pid: int | str = "self") -> dict[str, float]:
     """``ROLLUP_FIELDS`` of /proc/<pid>/smaps_rollup, MiB."""
-    out = {}
-    for line in Path(f"/proc/{pid}/smaps_rollup").read_text().splitlines():
-        parts = line.split()
-        if len(parts) == 3 and parts[0].rstrip(":") in ROLLUP_FIELDS:
-            out[parts[0].rstrip(":")] = round(int(parts[1]) / 1024, 1)
-    return out
+    from benchmarks.node_soak import rollup_kb
+
+    return {k: round(v / 1024, 1) for k, v in rollup_kb(pid, ROLLUP_FIELDS).items()}
 
 
 def _mapping_group(name: str) -> str:

@@ -66,11 +66,11 @@ def _tree_kb(pid: int, field: str = "VmRSS") -> int:
     return sum(_by_process_kb(pid, field).values())
 
 
-def _by_process_kb(pid: int, field: str = "VmRSS") -> dict[str, int]:
-    """``field`` of the node's process ("node") and of its children (the first "model", any
-    further "child2", ...)."""
+def _by_process_kb(pid: int, field: str = "VmRSS", kids: list[int] | None = None) -> dict[str, int]:
+    """``field`` of the node's process ("node") and of its children (``kids``, listed here when
+    None; the first "model", any further "child2", ...)."""
     out = {"node": _proc_kb(pid, field)}
-    for i, child in enumerate(children(pid)):
+    for i, child in enumerate(children(pid) if kids is None else kids):
         try:
             out["model" if i == 0 else f"child{i + 1}"] = _proc_kb(child, field)
         except OSError:
@@ -78,18 +78,25 @@ def _by_process_kb(pid: int, field: str = "VmRSS") -> dict[str, int]:
     return out
 
 
-def _pss_kb(pid: int) -> int:
-    """Proportional set size of ``pid`` and its children: shared pages split between them, so
-    the sum counts each page once (RSS counts the libraries both processes map twice)."""
+def rollup_kb(pid: int | str, fields: tuple[str, ...]) -> dict[str, int]:
+    """``fields`` of /proc/<pid>/smaps_rollup, KiB."""
+    out = {}
+    for line in Path(f"/proc/{pid}/smaps_rollup").read_text().splitlines():
+        parts = line.split()
+        if len(parts) == 3 and parts[0].rstrip(":") in fields:
+            out[parts[0].rstrip(":")] = int(parts[1])
+    return out
+
+
+def _pss_kb(pids: list[int]) -> int:
+    """Proportional set size of ``pids``: shared pages split between them, so the sum counts
+    each page once (RSS counts the libraries both processes map twice)."""
     total = 0
-    for p in (pid, *children(pid)):
+    for p in pids:
         try:
-            for line in Path(f"/proc/{p}/smaps_rollup").read_text().splitlines():
-                if line.startswith("Pss:"):
-                    total += int(line.split()[1])
-                    break
+            total += rollup_kb(p, ("Pss",)).get("Pss", 0)
         except OSError:
-            pass
+            pass  # ended between the listing and the reading
     return total
 
 
@@ -179,9 +186,11 @@ def _sample(node, player, minutes: float) -> list[tuple[float, ...]]:
         if node.poll() is not None or player.poll() is not None:
             raise RuntimeError(f"a process exited early: predictor {node.returncode}, "
                                f"replay {player.returncode}")
-        by = _by_process_kb(node.pid)
+        kids = children(node.pid)  # one /proc scan a sample
+        by = _by_process_kb(node.pid, kids=kids)
         rows.append((round(time.monotonic() - t0, 2), sum(by.values()) / 1024,
-                     by["node"] / 1024, by.get("model", 0) / 1024, _pss_kb(node.pid) / 1024))
+                     by["node"] / 1024, by.get("model", 0) / 1024,
+                     _pss_kb([node.pid, *kids]) / 1024))
     return rows
 
 
