@@ -81,7 +81,8 @@ class SelfEvaluation:
 
     # ------------------------------------------------------------------ inputs
     def frame(self, stamp: float, rgb: np.ndarray) -> None:
-        """A camera frame, reduced here (``cv2.resize`` lets the interpreter lock go)."""
+        """A camera frame, reduced here outside the lock (``cv2.resize`` lets the interpreter
+        lock go), then stored under it: ``OnlineEvaluator.add_frame`` would reduce under it."""
         evaluator = self.evaluator
         reduced = evaluator.reduce([(int(round(stamp * 1e9)), rgb)])
         with self._lock:

@@ -147,8 +147,9 @@ class PendingPrediction:
 class OnlineEvaluator:
     """See the module docstring. ``clock``: wall time (``time.monotonic``) for ages.
 
-    Not thread-safe by itself: ``dtwm_ros.self_evaluation`` calls the cheap ``add_*`` methods
-    and :meth:`take_ready` under one lock and :meth:`score` outside it."""
+    Not thread-safe by itself: ``dtwm_ros.self_evaluation`` reduces each camera frame
+    (:meth:`reduce`) outside its lock and calls :meth:`store`, the other ``add_*`` methods and
+    :meth:`take_ready` under it, and :meth:`score` outside it."""
 
     def __init__(self, cfg: SelfEvalConfig | None = None,
                  clock: Callable[[], float] = time.monotonic):
@@ -161,9 +162,7 @@ class OnlineEvaluator:
         self.scored = self.frames_matched = 0
         self.last: Scored | None = None
         # Recent camera frames (reduced to score_hw) and joints: a prediction is published
-        # after the first of its frames have arrived, so they are matched from here. New
-        # frames wait in the intake as received (not copied) until the worker reduces them.
-        self._intake: deque = deque(maxlen=self.cfg.history_frames)
+        # after the first of its frames have arrived, so they are matched from here.
         self._frames: deque = deque(maxlen=self.cfg.history_frames)
         self._joints = {h: deque(maxlen=2 * self.cfg.history_frames) for h in keys.HANDS}
         self._newest_frame = -np.inf
@@ -183,14 +182,8 @@ class OnlineEvaluator:
         self._floor_ns = max(self._floor_ns, round(p.t_k * 1e9))
 
     def add_frame(self, stamp: float, rgb: np.ndarray) -> None:
-        """A camera frame (RGB uint8, any size; kept by reference until reduced)."""
-        self._intake.append((int(round(stamp * 1e9)), rgb))
-
-    def take_intake(self) -> list:
-        """The frames received since the last call, to :meth:`reduce` (outside a lock)."""
-        items = list(self._intake)
-        self._intake.clear()
-        return items
+        """A camera frame (RGB uint8, any size), reduced and stored at once."""
+        self.store(self.reduce([(int(round(stamp * 1e9)), rgb)]))
 
     def reduce(self, items: list) -> list:
         """Camera frames reduced to ``score_hw`` by area averaging (no state changes)."""
@@ -259,9 +252,7 @@ class OnlineEvaluator:
         self.last = item
 
     def poll(self) -> list[Scored]:
-        """Intake, :meth:`take_ready`, :meth:`score` and :meth:`record` in one
-        (single-threaded use)."""
-        self.store(self.reduce(self.take_intake()))
+        """:meth:`take_ready`, :meth:`score` and :meth:`record` in one (single-threaded use)."""
         out = []
         for p in self.take_ready():
             item = self.score_or_count(p)
@@ -322,7 +313,6 @@ class OnlineEvaluator:
         """Forget waiting predictions and running figures (the model was unloaded)."""
         self.pending.clear()
         self.running.clear()
-        self._intake.clear()
         self._frames.clear()
         self._newest_frame = -np.inf
         self._floor_ns = -np.inf

@@ -156,8 +156,7 @@ def test_frames_are_reduced_as_they_arrive_while_the_worker_waits():
         assert wait_for(lambda: se._in_hand == 1, 10)
         for i in range(10):  # frames that arrive while it waits
             se.frame(20.0 + i / 30, np.full((48, 64, 3), 7, np.uint8))
-        with se._lock:
-            assert not se.evaluator._intake
+        with se._lock:  # stored, not waiting for the worker
             assert len(se.evaluator._frames) >= 10
             assert {f.shape for _, f in se.evaluator._frames} == {(24, 32, 3)}
         predicting.clear()
@@ -166,7 +165,7 @@ def test_frames_are_reduced_as_they_arrive_while_the_worker_waits():
         se.stop()
     from dtwm_eval.online import OnlineEvaluator
 
-    ev = OnlineEvaluator(cfg)  # the single-threaded way: frames reduced in poll
+    ev = OnlineEvaluator(cfg)  # the single-threaded way
     p = _pending()
     ev.add_prediction(p)
     for s in p.stamps_ns:

@@ -166,9 +166,7 @@ def test_the_frame_history_is_bounded(episode):
     for t in range(20):
         ev.add_frame(float(ts[t]), frames[t])
         ev.add_joints("left", float(ts[t]), None)
-    assert len(ev._intake) == 5 and len(ev._joints["left"]) == 10  # raw frames wait here
-    ev.poll()
-    assert len(ev._intake) == 0 and len(ev._frames) == 5
+    assert len(ev._frames) == 5 and len(ev._joints["left"]) == 10
     assert ev._frames[0][1].shape == (keys.CACHE_H, keys.CACHE_W, 3)  # kept reduced
 
 
@@ -186,19 +184,14 @@ def test_history_before_the_newest_t_k_is_let_go_and_every_prediction_still_scor
     assert min(s for s, _ in ev._frames) > round(ts[K + 2] * 1e9)
 
 
-def _ready(ev):
-    ev.store(ev.reduce(ev.take_intake()))
-    return ev.take_ready()
-
-
 def test_joints_late_wait_for_the_grace_period(episode):
     now = [0.0]
     ev = OnlineEvaluator(SelfEvalConfig(joints_grace_s=0.5), clock=lambda: now[0])
     ev.add_prediction(_tiny(episode, K))
     feed(ev, episode, K + 1, K + 5, joints=False)
-    assert _ready(ev) == []  # every frame in, no joints yet
+    assert ev.take_ready() == []  # every frame in, no joints yet
     now[0] = 0.6
-    (p,) = _ready(ev)
+    (p,) = ev.take_ready()
     assert not p.joints_valid.any()
 
 
