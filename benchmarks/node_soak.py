@@ -17,9 +17,10 @@ process's RSS and the two's PSS beside it. Prints, and with ``--out`` writes (``
 - RSS from the first prediction on (warm): first sample, last, max, and the mean of the first and of the last minute,
   so a leak shows as growth rather than hiding in one number;
 - the RSS slope after ``--warmup`` minutes, MiB/min, a least-squares line through the
-  per-second samples with its 95 % interval (the samples are autocorrelated, so the interval
-  is optimistic; the target, issue #29, is under 0.5 MiB/min over 30 minutes), and the same
-  line through each process's RSS and through the PSS, to say which process grows;
+  per-second samples with its 95 % interval (Newey-West: the samples are autocorrelated over
+  minutes, see ``HAC_LAG_S``; the target, issue #29, is under 0.5 MiB/min over 30 minutes),
+  the slope of the per-minute lowest sample (a leak raises it), and the same line through
+  each process's RSS and through the PSS, to say which process grows;
 - latency p90 against the budget (``--budget-ms``, 600: from the t_K frame to the 36th
   predicted frame out; the node's ``latency_ms`` is that span, window complete -> last frame
   published in burst mode).
@@ -121,6 +122,7 @@ class _Listener:
         self.latency: list[float] = []
         self.stages: dict[str, list[float]] = {}  # timing/<stage>_ms of each prediction
         self.last_values: dict = {}
+        self.self_eval: dict = {}  # the newest self_evaluation status's values
         self.messages: list[str] = []
         self._predictions = 0
         node.create_subscription(JointTrajectory, C.TOPIC_PREDICTION, self._on_plan, 50)
@@ -130,7 +132,12 @@ class _Listener:
         self.plans += 1
 
     def _on_diag(self, msg) -> None:
-        st = next((st for name, st in self.read(msg).items() if name.endswith("predictor")), None)
+        statuses = self.read(msg)
+        evaluation = next((st for name, st in statuses.items()
+                           if name.endswith("self_evaluation")), None)
+        if evaluation is not None:
+            self.self_eval = dict(evaluation.values)
+        st = next((st for name, st in statuses.items() if name.endswith("predictor")), None)
         if st is None:
             return
         self.levels[int(st.level)] += 1
@@ -171,11 +178,19 @@ def _wait_first_prediction(listener: _Listener, node, timeout: float) -> float:
     return time.monotonic() - t0
 
 
-SERIES = ("rss_mib", "node_rss_mib", "model_rss_mib", "pss_mib")
-"""The columns sampled each second (rss.csv): RSS summed, each process's, and PSS summed."""
+SERIES = ("rss_mib", "node_rss_mib", "model_rss_mib", "pss_mib", "self_eval_mib")
+"""The columns sampled each second (rss.csv): RSS summed, each process's, PSS summed, and the
+frames the self-evaluation held (``frames_held_mib`` of its newest status, up to 1 s old)."""
 
 
-def _sample(node, player, minutes: float) -> list[tuple[float, ...]]:
+def _held_mib(listener: _Listener) -> float:
+    try:
+        return float(listener.self_eval.get("frames_held_mib", "nan"))
+    except ValueError:
+        return float("nan")
+
+
+def _sample(node, player, minutes: float, listener: _Listener) -> list[tuple[float, ...]]:
     """(seconds since start, *SERIES in MiB) every second, until ``minutes`` pass or a process
     exits."""
     rows, t0 = [], time.monotonic()
@@ -190,24 +205,55 @@ def _sample(node, player, minutes: float) -> list[tuple[float, ...]]:
         by = _by_process_kb(node.pid, kids=kids)
         rows.append((round(time.monotonic() - t0, 2), sum(by.values()) / 1024,
                      by["node"] / 1024, by.get("model", 0) / 1024,
-                     _pss_kb([node.pid, *kids]) / 1024))
+                     _pss_kb([node.pid, *kids]) / 1024, _held_mib(listener)))
     return rows
 
 
 BUDGET_MS = 600.0  # issue #29: t_K camera frame -> the 36th predicted frame published
 
 
+HAC_LAG_S = 300.0
+"""The Newey-West lag of the slope's interval, seconds. The node's memory moves in episodes of
+minutes (frames held while the self-evaluation or a slow prediction catches up: in session 23's
+soaks the node's anonymous memory sat 60-100 MiB high for 3 minutes at a time), so samples a
+second apart are far from independent; an interval that treats them as independent was 5x too
+narrow (session 23's quiet soak: +0.87 .. +1.40 i.i.d., -0.54 .. +2.81 with this lag)."""
+
+
+def _hac_se(t: np.ndarray, resid: np.ndarray, lag: int) -> float:
+    """Newey-West (Bartlett kernel) standard error of a least-squares slope in ``t``."""
+    x = t - t.mean()
+    u = x * resid
+    var = (u * u).sum()
+    for k in range(1, min(lag, len(u) - 1) + 1):
+        var += 2.0 * (1.0 - k / (lag + 1.0)) * (u[k:] * u[:-k]).sum()
+    return float(np.sqrt(max(var, 0.0)) / (x * x).sum())
+
+
+def _floor_slope(t_min: np.ndarray, mib: np.ndarray) -> float | None:
+    """The slope (MiB/min) of each whole minute's lowest sample: a leak raises the floor, memory
+    in flight only lifts the peaks. None with fewer than 5 minutes."""
+    minute = np.floor(t_min - t_min[0]).astype(int)
+    whole = [m for m in np.unique(minute) if (minute == m).sum() >= 30]
+    if len(whole) < 5:
+        return None
+    lows = [(t_min[minute == m].mean(), mib[minute == m].min()) for m in whole]
+    return float(np.polyfit(*np.array(lows).T, 1)[0])
+
+
 def rss_slope(rss: list[tuple[float, float]], warmup_s: float) -> dict | None:
-    """Least-squares RSS slope (MiB/min) of the samples after ``warmup_s``, with the 95 %
-    interval of the slope (normal approximation); None with fewer than 10 samples."""
-    pts = np.array([(t, m) for t, m in rss if t >= warmup_s], float)
+    """Least-squares RSS slope (MiB/min) of the (finite) samples after ``warmup_s``, with its 95 %
+    interval (normal approximation, Newey-West standard error at ``HAC_LAG_S``) and the slope of
+    the per-minute floor; None with fewer than 10 samples."""
+    pts = np.array([(t, m) for t, m in rss if t >= warmup_s and np.isfinite(m)], float)
     if len(pts) < 10:
         return None
     t_min, mib = pts[:, 0] / 60.0, pts[:, 1]
     slope, icpt = np.polyfit(t_min, mib, 1)
-    resid = mib - (slope * t_min + icpt)
-    se = np.sqrt(resid.var(ddof=2) / ((t_min - t_min.mean()) ** 2).sum())
+    period_s = float(np.median(np.diff(pts[:, 0])))
+    se = _hac_se(t_min, mib - (slope * t_min + icpt), int(round(HAC_LAG_S / period_s)))
     return {"mib_per_min": float(slope), "ci95": [float(slope - 1.96 * se), float(slope + 1.96 * se)],
+            "floor_mib_per_min": _floor_slope(t_min, mib),
             "from_s": float(pts[0, 0]), "samples": int(len(pts))}
 
 
@@ -222,8 +268,19 @@ def _number(text: str):
 def _slopes(rows, warmup_s: float) -> dict:
     """The slope of every sampled series but the summed RSS (the target's, ``rss_slope``): which
     process grows, and whether the growth is shared pages (RSS) or the process's own (PSS)."""
-    return {name: rss_slope([(r[0], r[i + 1]) for r in rows], warmup_s)  # r[0] is the time
-            for i, name in enumerate(SERIES) if i > 0}
+    out = {name: rss_slope([(r[0], r[i + 1]) for r in rows], warmup_s)  # r[0] is the time
+           for i, name in enumerate(SERIES) if i > 0}
+    node, held = SERIES.index("node_rss_mib") + 1, SERIES.index("self_eval_mib") + 1
+    # the node's process without the self-evaluation's frames: what the rest of it holds
+    out["node_less_self_eval_mib"] = rss_slope([(r[0], r[node] - r[held]) for r in rows], warmup_s)
+    return out
+
+
+def _quantiles(values) -> dict | None:
+    v = np.asarray(values, float)
+    v = v[np.isfinite(v)]
+    return None if not len(v) else {"median": float(np.median(v)),
+                                    "p90": float(np.percentile(v, 90)), "max": float(v.max())}
 
 
 def _summary(args, listener, rows, peak_kib, bag) -> dict:
@@ -241,6 +298,7 @@ def _summary(args, listener, rows, peak_kib, bag) -> dict:
     dropped = {k: v for k, v in values.items() if k.startswith(("fault/dropped/", "dropped/"))}
     return {
         "minutes": args.minutes, "steps": args.steps, "bag_frames": args.frames,
+        "params": list(args.param),
         "rss_slope": rss_slope(rss, args.warmup * 60.0), "budget_ms": args.budget_ms,
         "slopes_by_series": _slopes(rows, args.warmup * 60.0),
         "camera_hz": round(args.rate * (args.frames - 1) / bag_s, 3) if bag_s else None,
@@ -260,14 +318,21 @@ def _summary(args, listener, rows, peak_kib, bag) -> dict:
                     "mean_last_minute": float(last_min),
                     "growth_last_minus_first_minute": float(last_min - first_min),
                     "peak_vmhwm": peak_kib / 1024, "samples": len(mib)},
+        "node_rss_mib": _quantiles([r[SERIES.index("node_rss_mib") + 1] for r in rows]),
+        "self_eval_mib": _quantiles([r[SERIES.index("self_eval_mib") + 1] for r in rows]),
     }
+
+
+def _signed(v: float | None) -> str:
+    return "n/a" if v is None else f"{v:+.2f}"
 
 
 def _report(s: dict) -> str:
     r, lat = s["rss_mib"], s["latency_ms"]
     lines = [
         f"soak {s['minutes']:g} min, camera {s['camera_hz']} Hz (bag of {s['bag_frames']} frames "
-        f"on --loop), steps {s['steps'] or 'checkpoint default'}",
+        f"on --loop), steps {s['steps'] or 'checkpoint default'}"
+        + "".join(f", {p}" for p in s.get("params", [])),
         f"predictions {s['predictions']}; windows emitted {s['windows_emitted']}, dropped "
         f"{s['windows_dropped']}; window restarts (loop passes) {s['window_restarts']}",
         f"messages dropped: {s['messages_dropped'] or 'none'}; diagnostic levels "
@@ -282,12 +347,19 @@ def _report(s: dict) -> str:
     slope = s["rss_slope"]
     if slope:
         lines.append(f"RSS slope after {slope['from_s']:.0f} s: {slope['mib_per_min']:+.2f} "
-                     f"MiB/min (95 % {slope['ci95'][0]:+.2f} .. {slope['ci95'][1]:+.2f}; target "
-                     f"< 0.5), {slope['samples']} samples")
+                     f"MiB/min (95 % {slope['ci95'][0]:+.2f} .. {slope['ci95'][1]:+.2f}, Newey-West "
+                     f"{HAC_LAG_S:.0f} s; target < 0.5), {slope['samples']} samples; per-minute "
+                     f"floor {_signed(slope['floor_mib_per_min'])}")
         by = {k: v for k, v in (s.get("slopes_by_series") or {}).items() if v}
         lines.append("  by series: " + ", ".join(
             f"{k[:-4]} {v['mib_per_min']:+.2f} ({v['ci95'][0]:+.2f} .. {v['ci95'][1]:+.2f})"
             for k, v in by.items()))
+    for key, what in (("node_rss_mib", "node's process RSS"),
+                      ("self_eval_mib", "self-evaluation's frames")):
+        q = s.get(key)
+        if q:
+            lines.append(f"{what} MiB: median {q['median']:.0f}, p90 {q['p90']:.0f}, "
+                         f"max {q['max']:.0f}")
     lines.append(f"predictor RSS MiB: first {r['first']:.0f}, last {r['last']:.0f}, max "
                  f"{r['max']:.0f} (VmHWM {r['peak_vmhwm']:.0f}); mean first minute "
                  f"{r['mean_first_minute']:.0f}, last minute {r['mean_last_minute']:.0f} "
@@ -306,9 +378,14 @@ def main(argv=None) -> int:
     ap.add_argument("--warmup", type=float, default=None,
                     help="minutes excluded from the RSS slope (default: a third, at most 5)")
     ap.add_argument("--budget-ms", type=float, default=BUDGET_MS, help="latency budget (p90)")
+    ap.add_argument("-p", "--param", action="append", default=[], metavar="NAME:=VALUE",
+                    help="a predictor parameter (repeatable), e.g. -p self_evaluation:=false")
     ap.add_argument("--rate", type=float, default=1.0,
                     help="replay rate (2 = a flood: every stream at twice its recorded rate)")
     args = ap.parse_args(argv)
+    for param in args.param:
+        if ":=" not in param:
+            ap.error(f"--param {param!r}: expected NAME:=VALUE")
     if args.warmup is None:
         args.warmup = min(5.0, args.minutes / 3)
     os.environ.setdefault("ROS_DOMAIN_ID", str(100 + os.getpid() % 100))
@@ -321,9 +398,11 @@ def main(argv=None) -> int:
     bag = _make_bag(args.frames)
     py = sys.executable
     extra = ["-p", f"num_inference_steps:={args.steps}"] if args.steps else []
+    for param in args.param:
+        extra += ["-p", param]
     node = subprocess.Popen([py, "-m", "dtwm_ros.predictor_node", "--ros-args", *extra],
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    rclpy.init()
+    rclpy.init(args=[])  # not sys.argv: its -p NAME:=VALUE are the predictor's
     me = rclpy.create_node("dtwm_soak_listener")
     listener = _Listener(me)
     ex = SingleThreadedExecutor()
@@ -336,7 +415,7 @@ def main(argv=None) -> int:
     try:
         t_first = _wait_first_prediction(listener, node, timeout=180.0)
         plans0 = listener.plans
-        rows = _sample(node, player, args.minutes)
+        rows = _sample(node, player, args.minutes, listener)
         plans = listener.plans - plans0
         peak = _tree_kb(node.pid, "VmHWM")  # the sum of each process's own peak
     finally:
@@ -358,7 +437,7 @@ def main(argv=None) -> int:
             f"{r[0]:.2f}," + ",".join(f"{v:.1f}" for v in r[1:]) + "\n" for r in rows))
         (args.out / "summary.md").write_text(
             f"# Node soak\n\n`python benchmarks/node_soak.py --minutes {args.minutes:g} --rate "
-            f"{args.rate:g} --out {args.out}`\n\n```\n{text}\n```\n")
+            f"{args.rate:g}{''.join(' -p ' + p for p in args.param)} --out {args.out}`\n\n```\n{text}\n```\n")
     return 0
 
 

@@ -45,7 +45,11 @@ def track_hands(frames: np.ndarray, start: np.ndarray, start_valid: np.ndarray,
     """
     frames = np.asarray(frames)
     n, h, w = frames.shape[:3]
-    dark = channel_mean(frames, np.float32) < dark_threshold  # (N, H, W)
+    # a frame at a time: the grey image of all N frames at once was 4 bytes a pixel (20 MiB
+    # for 36 frames at 320 x 432), and the node's memory rose by it while it scored
+    dark = np.empty((n, h, w), dtype=bool)
+    for i in range(n):
+        dark[i] = channel_mean(frames[i], np.float32) < dark_threshold
     cent = np.full((n, 2, 2), np.nan)
     vis = np.zeros((n, 2), dtype=bool)
     ry, rx = max(1, int(crop_frac * h)), max(1, int(crop_frac * w))

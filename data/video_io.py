@@ -99,4 +99,8 @@ def resize_frames(frames: np.ndarray, hw: tuple[int, int], interpolation: str = 
     if interp is None:
         shrink = frames.shape[1] > hw[0] or (interpolation == "model" and frames.shape[2] > hw[1])
         interp = cv2.INTER_AREA if shrink else cv2.INTER_LINEAR
-    return np.stack([cv2.resize(f, (hw[1], hw[0]), interpolation=interp) for f in frames])
+    # into one array: a list of resized frames and its stack held the result twice
+    out = np.empty((len(frames), hw[0], hw[1]) + frames.shape[3:], dtype=frames.dtype)
+    for f, o in zip(frames, out):
+        o[...] = cv2.resize(f, (hw[1], hw[0]), interpolation=interp).reshape(o.shape)
+    return out

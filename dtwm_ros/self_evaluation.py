@@ -77,7 +77,7 @@ class SelfEvaluation:
         self._wake = threading.Event()
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
-        self._in_hand = 0  # predictions taken from the evaluator and not yet recorded
+        self._in_hand: list[PendingPrediction] = []  # taken from the evaluator, not yet recorded
 
     # ------------------------------------------------------------------ inputs
     def frame(self, stamp: float, rgb: np.ndarray) -> None:
@@ -128,13 +128,13 @@ class SelfEvaluation:
     def idle(self) -> bool:
         """Nothing waiting for frames and nothing being scored."""
         with self._lock:
-            return not self.evaluator.pending and self._in_hand == 0
+            return not self.evaluator.pending and not self._in_hand
 
     def snapshot(self) -> dict[str, Any]:
         """Counters, newest scores, running figures and the latest drop (any thread)."""
         with self._lock:
             ev = self.evaluator
-            return {"counters": ev.counters(), "last": ev.last,
+            return {"counters": ev.counters(taken=self._in_hand), "last": ev.last,
                     "summary": ev.running.summary(), "window_s": ev.cfg.window_s,
                     "last_drop": ev.last_drop}
 
@@ -156,7 +156,7 @@ class SelfEvaluation:
             with self._lock:
                 evaluator = self.evaluator
                 ready = evaluator.take_ready()
-                self._in_hand = len(ready)
+                self._in_hand = list(ready)
             for p in ready:
                 self._wait_for_model()
                 if self._stop.is_set():
@@ -168,7 +168,7 @@ class SelfEvaluation:
                     item = None
                     evaluator.count_drop("failed", f"scoring t_K={p.t_k:.3f} failed: {err}")
                 with self._lock:
-                    self._in_hand -= 1
+                    self._in_hand = [q for q in self._in_hand if q is not p]  # not ==: arrays
                     if item is not None:
                         evaluator.record(item)
                 if item is None:

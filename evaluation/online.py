@@ -27,7 +27,7 @@ from __future__ import annotations
 import time
 from collections import deque
 from dataclasses import dataclass, field
-from typing import Callable
+from typing import Callable, Iterable
 
 import cv2
 import numpy as np
@@ -83,6 +83,22 @@ class SelfEvalConfig(ConfigBase):
             **at_least(self, 0, "joints_grace_s"), **at_least(self, 1, "history_frames"),
             "score_hw": (len(self.score_hw) == 2 and min(self.score_hw) >= 8, "must be (H, W) >= 8"),
         })
+
+
+RENDER_CHUNK = 6
+"""Frames of skeleton render at a time: the render of all 36 at 320 x 432 and its colour masks
+held 43 MiB at once, and the node's memory rose by that while it scored."""
+
+
+def _centroids(joints: np.ndarray, valid: np.ndarray, cam, hw: tuple[int, int]):
+    """``hand_centroids`` of the skeleton render of (T, 2, 21, 3) ``joints``, rendered
+    ``RENDER_CHUNK`` frames at a time (each frame's centroids are its own)."""
+    from dtwm_data.skeleton import hand_centroids, render_skeletons
+
+    parts = [hand_centroids(render_skeletons(joints[i:i + RENDER_CHUNK],
+                                             valid[i:i + RENDER_CHUNK], cam, out_hw=hw))
+             for i in range(0, len(joints), RENDER_CHUNK)]
+    return np.concatenate([c for c, _ in parts]), np.concatenate([v for _, v in parts])
 
 
 @dataclass
@@ -273,17 +289,17 @@ class OnlineEvaluator:
     def score(self, p: PendingPrediction) -> Scored:
         """The model's and the held frame's scores of a complete prediction (no state
         changes: safe outside the caller's lock)."""
-        from dtwm_data.skeleton import Pinhole, hand_centroids, render_skeletons
+        from dtwm_data.skeleton import Pinhole
         from dtwm_data.video_io import resize_frames
 
         hw = self.cfg.score_hw
         gt = np.stack(p.gt)
         cam = Pinhole.wilor_default(p.camera_hw[1], p.camera_hw[0])
-        cen, ok = hand_centroids(render_skeletons(p.joints, p.joints_valid, cam, out_hw=hw))
-        start, start_ok = hand_centroids(render_skeletons(
-            p.start_joints[None], p.start_valid[None], cam, out_hw=hw))
+        cen, ok = _centroids(p.joints, p.joints_valid, cam, hw)
+        start, start_ok = _centroids(p.start_joints[None], p.start_valid[None], cam, hw)
         pred = resize_frames(p.frames, hw, "bilinear")
-        held = np.repeat(resize_frames(p.held[None], hw, "bilinear"), len(gt), axis=0)
+        # frame K for every predicted frame as a read-only view: one frame's memory, not N
+        held = np.broadcast_to(resize_frames(p.held[None], hw, "bilinear"), gt.shape)
         args = (gt, cen, ok, start[0], start_ok[0], self.cfg.hand, self.cfg.track)
         model, hold = forecast_scores_many([pred, held], *args)
         return Scored(t_k=p.t_k, model=model, held=hold, skill=skill(model, hold),
@@ -318,7 +334,19 @@ class OnlineEvaluator:
         self._floor_ns = -np.inf
         self.last = None
 
-    def counters(self) -> dict[str, int]:
+    def frames_held_bytes(self, taken: Iterable[PendingPrediction] = ()) -> int:
+        """Bytes of the frames held: the history, and each waiting prediction's frames, frame K
+        and matched camera frames (each array once: a matched frame is also in the history),
+        with those of ``taken`` (predictions taken to score and not yet scored)."""
+        held = {id(f): f.nbytes for _, f in self._frames}
+        for p in (*self.pending, *taken):
+            for a in (p.frames, p.held, *(g for g in p.gt if g is not None)):
+                held[id(a)] = a.nbytes
+        return sum(held.values())
+
+    def counters(self, taken: Iterable[PendingPrediction] = ()) -> dict[str, int]:
+        """The status's counters; ``taken`` as in :meth:`frames_held_bytes`."""
         return {"scored": self.scored, "pending": len(self.pending),
-                "frames_matched": self.frames_matched,
+                "frames_matched": self.frames_matched, "history_frames": len(self._frames),
+                "frames_held_mib": round(self.frames_held_bytes(taken) / 2**20),
                 **{f"dropped/{k}": v for k, v in self.dropped.items()}}

@@ -153,7 +153,10 @@ def test_frames_are_reduced_as_they_arrive_while_the_worker_waits():
     se.start()
     try:
         _feed(se)  # one prediction ready to score: the worker now waits for the model
-        assert wait_for(lambda: se._in_hand == 1, 10)
+        assert wait_for(lambda: len(se._in_hand) == 1, 10)
+        with se._lock:  # the memory it reports counts the prediction in hand
+            ev = se.evaluator
+            assert ev.frames_held_bytes(se._in_hand) > ev.frames_held_bytes()
         for i in range(10):  # frames that arrive while it waits
             se.frame(20.0 + i / 30, np.full((48, 64, 3), 7, np.uint8))
         with se._lock:  # stored, not waiting for the worker

@@ -184,6 +184,22 @@ def test_history_before_the_newest_t_k_is_let_go_and_every_prediction_still_scor
     assert min(s for s, _ in ev._frames) > round(ts[K + 2] * 1e9)
 
 
+def test_the_frames_held_are_counted_once_each(episode):
+    ev = OnlineEvaluator(SelfEvalConfig())
+    feed(ev, episode, 0, K + 3)
+    frame = keys.CACHE_H * keys.CACHE_W * 3
+    assert ev.frames_held_bytes() == (K + 3) * frame
+    p = _tiny(episode, K)
+    ev.add_prediction(p)
+    own = p.frames.nbytes + p.held.nbytes
+    assert ev.frames_held_bytes() == (K + 3) * frame + own
+    assert ev.poll() == [] and len(ev._frames) == 2  # let go up to t_K: two matched, kept by it
+    assert ev.frames_held_bytes() == 2 * frame + own  # in the history and the prediction: once
+    counters = ev.counters()
+    assert counters["history_frames"] == 2
+    assert counters["frames_held_mib"] == round((2 * frame + own) / 2**20)
+
+
 def test_joints_late_wait_for_the_grace_period(episode):
     now = [0.0]
     ev = OnlineEvaluator(SelfEvalConfig(joints_grace_s=0.5), clock=lambda: now[0])

@@ -7,6 +7,7 @@ from __future__ import annotations
 import json
 import math
 
+import numpy as np
 import pytest
 
 pytest.importorskip("rclpy")
@@ -15,8 +16,6 @@ from benchmarks import node_soak  # noqa: E402
 
 
 def test_rss_slope_is_the_least_squares_line_after_warm_up():
-    import numpy as np
-
     noise = np.random.default_rng(0).normal(0.0, 0.2, 120)
     rss = [(float(t), 900.0 + 0.5 * t / 60.0 + (30.0 if t < 30 else 0.0) + noise[t])
            for t in range(120)]  # a warm-up step, then 0.5 MiB/min
@@ -26,13 +25,40 @@ def test_rss_slope_is_the_least_squares_line_after_warm_up():
     assert node_soak.rss_slope(rss[:5], 0.0) is None
 
 
+def test_the_interval_allows_for_episodes_of_minutes():
+    # no trend: 30 minutes at 1 Hz of 3-minute episodes 80 MiB high or low, the shape of the
+    # node's memory in session 23's soaks, plus noise; an i.i.d. interval excluded 0 here
+    rng = np.random.default_rng(1)
+    level = np.repeat(rng.choice([0.0, 80.0], 10), 180)
+    rss = [(float(t), 150.0 + level[t] + rng.normal(0, 5)) for t in range(1800)]
+    fit = node_soak.rss_slope(rss, warmup_s=0.0)
+    x = np.arange(1800) / 60.0
+    iid = np.sqrt(np.var(level, ddof=2) / ((x - x.mean()) ** 2).sum()) * 1.96
+    lo, hi = fit["ci95"]
+    assert hi - lo > 3 * 2 * iid  # several times the i.i.d. width
+    assert lo < 0.0 < hi
+
+
+def test_the_floor_slope_sees_a_leak_under_the_peaks():
+    rng = np.random.default_rng(2)
+    t = np.arange(1200)
+    peaks = np.where(rng.random(1200) < 0.3, rng.uniform(0, 100, 1200), 0.0)  # in flight
+    flat = [(float(s), 200.0 + p) for s, p in zip(t, peaks)]
+    leak = [(float(s), 200.0 + 2.0 * s / 60 + p) for s, p in zip(t, peaks)]
+    assert node_soak.rss_slope(flat, 0.0)["floor_mib_per_min"] == pytest.approx(0.0, abs=0.05)
+    assert node_soak.rss_slope(leak, 0.0)["floor_mib_per_min"] == pytest.approx(2.0, abs=0.05)
+    assert node_soak.rss_slope(leak[:200], 0.0)["floor_mib_per_min"] is None  # under 5 minutes
+
+
 def test_each_series_gets_its_own_slope():
-    rows = [(float(t), 900.0 + 1.0 * t / 60, 200.0 + 1.0 * t / 60, 700.0, 850.0 - 2.0 * t / 60)
-            for t in range(120)]  # the sum grows with the node's process; the PSS falls
+    rows = [(float(t), 900.0 + 1.0 * t / 60, 200.0 + 1.0 * t / 60, 700.0, 850.0 - 2.0 * t / 60,
+             20.0 + 1.0 * t / 60) for t in range(120)]
+    # the sum grows with the node's process, all of it the self-evaluation's; the PSS falls
     by = node_soak._slopes(rows, warmup_s=0.0)
     assert by["node_rss_mib"]["mib_per_min"] == pytest.approx(1.0)
     assert by["model_rss_mib"]["mib_per_min"] == pytest.approx(0.0, abs=1e-9)
     assert by["pss_mib"]["mib_per_min"] == pytest.approx(-2.0)
+    assert by["node_less_self_eval_mib"]["mib_per_min"] == pytest.approx(0.0, abs=1e-9)
 
 
 @pytest.mark.slow
@@ -49,10 +75,12 @@ def test_short_soak_runs_and_reports(tmp_path, capsys):
     out = capsys.readouterr().out
     assert "RSS slope after" in out and "budget" in out
     assert (tmp_path / "rss.csv").read_text().startswith(
-        "t_s,rss_mib,node_rss_mib,model_rss_mib,pss_mib\n")
+        "t_s,rss_mib,node_rss_mib,model_rss_mib,pss_mib,self_eval_mib\n")
     by = s["slopes_by_series"]
-    assert set(by) == {"node_rss_mib", "model_rss_mib", "pss_mib"}
+    assert set(by) == {"node_rss_mib", "model_rss_mib", "pss_mib", "self_eval_mib",
+                       "node_less_self_eval_mib"}
     assert all(math.isfinite(v["mib_per_min"]) for v in by.values())
+    assert 0 <= s["self_eval_mib"]["median"] < s["node_rss_mib"]["median"]
     rows = [list(map(float, line.split(","))) for line in
             (tmp_path / "rss.csv").read_text().splitlines()[1:]]
     # the model process is sampled, and the sum is the two processes' RSS
