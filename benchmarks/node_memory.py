@@ -29,8 +29,8 @@ import costs of the libraries one by one in a fresh process (CPU, modules, RSS, 
 RSS every second of the replay (how much the single figure after it varies); the heavy
 libraries loaded in the node at the end; the tensors' bytes of the model, codec and text
 encoder; ``tracemalloc`` (started after configure: Python-level allocations still held,
-grouped by source folder -- window buffers, self-evaluation, publishing / message copies, model
-code, rclpy, other -- and by allocating line of this repository) and its own overhead; glibc's
+grouped by source folder -- window buffers, self-evaluation, inputs decoded, publishing /
+message copies, model code, rclpy, other -- and by allocating line of this repository) and its own overhead; glibc's
 ``mallinfo2`` (heap in use, free but still mapped: fragmentation); the torch CUDA allocator's
 statistics when ``--device cuda``. The result is printed against the targets (under 900 MiB
 after the replay, under +20 MiB across the flood) and the issue's
@@ -58,6 +58,9 @@ BASELINE_REPLAY_MIB, BASELINE_FLOOD_GROWTH_MIB = 1480.0, 145.0  # issue #29, mea
 CATEGORIES = (  # tracemalloc: the first pattern found in a traceback's files names its category
     ("window buffers", ("dtwm_data/window", "data/window")),
     ("self-evaluation", ("self_evaluation", "dtwm_eval/online", "evaluation/online")),
+    # decoded in the input callbacks: the window buffer holds the camera frames it decoded
+    # (allocated in msg_adapters/image.py, so they were counted as publishing copies before)
+    ("inputs decoded (the window's camera frames)", ("dtwm_ros/wiring",)),
     ("publishing / message copies", ("dtwm_ros/outputs", "msg_adapters", "_msgs/")),
     ("model code", ("dtwm_model/", "/model/")),
     ("rclpy", ("rclpy/",)),
@@ -194,15 +197,18 @@ def tensor_mib(module) -> float:
                for t in (*module.parameters(), *module.buffers())) / 2**20
 
 
+def category(files: list[str]) -> str:
+    """The first of ``CATEGORIES`` that one of a traceback's ``files`` matches, else "other"."""
+    return next((n for n, pats in CATEGORIES if any(p in f for f in files for p in pats)), "other")
+
+
 def traced_by_category(snapshot: tracemalloc.Snapshot) -> dict[str, float]:
-    """MiB held per category, each allocation counted once (its innermost matching frame)."""
+    """MiB held per category, each allocation counted once: in the first category of
+    ``CATEGORIES`` that a file of its traceback matches."""
     out = {name: 0.0 for name, _ in CATEGORIES}
     out["other"] = 0.0
     for stat in snapshot.statistics("traceback"):
-        files = [f.filename for f in stat.traceback]
-        name = next((n for n, pats in CATEGORIES if any(p in f for f in files for p in pats)),
-                    "other")
-        out[name] += stat.size / 2**20
+        out[category([f.filename for f in stat.traceback])] += stat.size / 2**20
     return {k: round(v, 2) for k, v in out.items()}
 
 

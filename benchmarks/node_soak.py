@@ -214,10 +214,11 @@ BUDGET_MS = 600.0  # issue #29: t_K camera frame -> the 36th predicted frame pub
 
 HAC_LAG_S = 300.0
 """The Newey-West lag of the slope's interval, seconds. The node's memory moves in episodes of
-minutes (frames held while the self-evaluation or a slow prediction catches up: in session 23's
-soaks the node's anonymous memory sat 60-100 MiB high for 3 minutes at a time), so samples a
-second apart are far from independent; an interval that treats them as independent was 5x too
-narrow (session 23's quiet soak: +0.87 .. +1.40 i.i.d., -0.54 .. +2.81 with this lag)."""
+minutes: while the self-evaluation's worker has a backlog it holds the waiting predictions'
+frames and its scoring arrays, 60-130 MiB more for 1-3 minutes at a time (session 24's soak and
+``/proc/<pid>/smaps``). Samples a second apart are far from independent; an interval that
+treats them as independent was 5x too narrow (session 23's quiet soak: +0.87 .. +1.40 i.i.d.,
+-0.54 .. +2.81 with this lag)."""
 
 
 def _hac_se(t: np.ndarray, resid: np.ndarray, lag: int) -> float:
@@ -370,7 +371,9 @@ def _report(s: dict) -> str:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--minutes", type=float, default=10.0)
-    ap.add_argument("--frames", type=int, default=150, help="frames of the looped episode")
+    ap.add_argument("--frames", type=int, default=900,
+                    help="frames of the looped episode (900: 30 s; each pass restarts the "
+                         "self-evaluation, whose predictions across the loop are dropped)")
     ap.add_argument("--steps", type=int, default=None,
                     help="denoising steps per prediction (default: the checkpoint's)")
     ap.add_argument("--load-wait", type=float, default=8.0, help="seconds for the model load")

@@ -47,6 +47,8 @@ IDLE, LOADING, READY, PREDICTING, FAILED, STOPPED = (
 ABANDON_POLL_S = 0.1
 """How often a configure waiting for the load asks whether to give up (the node: its context
 was shut down)."""
+IDLE_WAIT_S = 0.5
+"""How long the idle loop waits for a window before it looks at its stop flag again."""
 
 
 @dataclass
@@ -309,7 +311,7 @@ class PredictionLoop:
         while not self._stop.is_set():
             with self._cond:
                 if self._pending is None:
-                    self._cond.wait(timeout=0.5)
+                    self._cond.wait(timeout=IDLE_WAIT_S)
                 item, self._pending = self._pending, None
                 options = self._options
                 if item is not None:
@@ -324,6 +326,9 @@ class PredictionLoop:
                     self._running_sampler = None
                 if self.phase == PREDICTING:
                     self.phase = READY
+            # let the window go now, not when a window comes or the wait ends: its 13 camera
+            # frames are one 11.4 MiB array at 480x640, held through the wait otherwise
+            item = None
 
     def _predict(self, window, t_ready: float, before: dict, options: LoopOptions) -> None:
         from dtwm_model.inference.cancel import SamplingCancelled

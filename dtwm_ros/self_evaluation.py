@@ -50,15 +50,17 @@ def held_frame(frame_k: np.ndarray, hw: tuple[int, int]) -> np.ndarray:
 
 
 def pending_from(result, stamps_ns: np.ndarray, extra: dict[str, float]) -> PendingPrediction:
-    """The record of a published prediction (``PredictionResult``), frame K kept at camera
-    resolution until the worker reduces it; its ``extra`` also names the world model that
-    predicted (``world_model``: full, motion or held), reported as ``last/world_model``.
-    Frame K is copied: a view would keep the whole window (13 camera frames, ~12 MB) alive
-    for as long as the prediction waits to be scored."""
+    """The record of a published prediction (``PredictionResult``), frame K reduced to the
+    model's resolution at once (``held_frame``, ~1 ms: a camera-size copy waited with each
+    prediction, 0.9 MB at 480x640, eight with a backlog); its ``extra`` also names the world
+    model that predicted (``world_model``: full, motion or held), reported as
+    ``last/world_model``. Frame K is copied: a view would keep the whole window (13 camera
+    frames, ~12 MB) alive for as long as the prediction waits to be scored."""
     w = result.window
     extra = {**extra, "world_model": getattr(result, "world_model", "full")}
     return PendingPrediction(t_k=float(w.t_K), stamps_ns=np.asarray(stamps_ns, np.int64),
-                             frames=result.frames, held=np.array(w.frames[-1]),
+                             frames=result.frames,
+                             held=np.array(held_frame(w.frames[-1], result.frames.shape[1:3])),
                              start_joints=np.asarray(w.joints[-1]),
                              start_valid=np.asarray(w.joints_valid[-1], bool),
                              period=float(w.period), camera_hw=tuple(w.frames.shape[1:3]),
@@ -157,24 +159,27 @@ class SelfEvaluation:
                 evaluator = self.evaluator
                 ready = evaluator.take_ready()
                 self._in_hand = list(ready)
-            for p in ready:
+            while ready:  # each let go once scored: a scored one's frames are ~15 MiB
                 self._wait_for_model()
                 if self._stop.is_set():
                     return
-                try:
-                    p.held = held_frame(p.held, p.frames.shape[1:3])
-                    item = evaluator.score_or_count(p)
-                except Exception as err:  # noqa: BLE001 - the worker must outlive a bad record
-                    item = None
-                    evaluator.count_drop("failed", f"scoring t_K={p.t_k:.3f} failed: {err}")
-                with self._lock:
-                    self._in_hand = [q for q in self._in_hand if q is not p]  # not ==: arrays
-                    if item is not None:
-                        evaluator.record(item)
-                if item is None:
-                    self.on_error(evaluator.last_drop)
-                    continue
-                try:
-                    self.on_scored(item)
-                except Exception as err:  # noqa: BLE001 - publishing must not kill the worker
-                    self.on_error(f"self-evaluation: publishing t_K={item.t_k:.3f} failed: {err}")
+                self._score(evaluator, ready.pop(0))
+
+    def _score(self, evaluator: OnlineEvaluator, p: PendingPrediction) -> None:
+        """Score one taken prediction, record it and hand it to ``on_scored``."""
+        try:
+            item = evaluator.score_or_count(p)
+        except Exception as err:  # noqa: BLE001 - the worker must outlive a bad record
+            item = None
+            evaluator.count_drop("failed", f"scoring t_K={p.t_k:.3f} failed: {err}")
+        with self._lock:
+            self._in_hand = [q for q in self._in_hand if q is not p]  # not ==: arrays
+            if item is not None:
+                evaluator.record(item)
+        if item is None:
+            self.on_error(evaluator.last_drop)
+            return
+        try:
+            self.on_scored(item)
+        except Exception as err:  # noqa: BLE001 - publishing must not kill the worker
+            self.on_error(f"self-evaluation: publishing t_K={item.t_k:.3f} failed: {err}")

@@ -259,6 +259,32 @@ def test_ctrl_c_shuts_the_context_down_without_its_python_callbacks():
     assert out.stdout.strip() == "ok False callbacks False", out.stdout + out.stderr
 
 
+def test_a_predicted_window_is_let_go_while_the_loop_waits(monkeypatch):
+    import gc
+    import weakref
+
+    from dtwm_ros import prediction_loop
+
+    monkeypatch.setattr(prediction_loop, "IDLE_WAIT_S", 30.0)  # a wait that outlasts the test
+    done = []
+    loop = PredictionLoop(lambda: ModelBundle(FakePredictor(), name="fake"),
+                          LoopOptions(sampler={"num_inference_steps": 1}),
+                          lambda r: done.append(int(r.frames[0, 0, 0, 0])), print,
+                          log=lambda m: None)  # keeps no result: nothing here holds the window
+    loop.start_loading()
+    assert loop.wait_loaded(5)
+    window = _window(7)
+    frames = weakref.ref(window.frames)  # 13 camera frames: 11.4 MiB at 480x640
+    loop.submit(window, t_ready=time.monotonic())
+    del window
+    try:
+        assert _wait(lambda: done == [7])
+        # before, the loop held it through its idle wait, until a window came or the wait ended
+        assert _wait(lambda: gc.collect() is not None and frames() is None, 5)
+    finally:
+        loop.stop()
+
+
 def test_unload_drops_the_model():
     loop, _, _ = _loop(FakePredictor())
     loop.start_loading()

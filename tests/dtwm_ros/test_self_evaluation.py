@@ -100,8 +100,14 @@ def test_the_record_of_a_prediction_names_its_world_model():
                               contact_problems={}, timings={}, t_ready=0.0, world_model="motion")
     pending = pending_from(result, np.arange(4, dtype=np.int64), {"spread/pixel": 1.0})
     assert pending.extra == {"spread/pixel": 1.0, "world_model": "motion"}
-    # frame K is its own copy: a waiting prediction must not keep the 13-frame window alive
+    # frame K is its own copy, at the model's resolution: a waiting prediction must not keep
+    # the 13-frame window alive, nor a camera-size frame
     assert pending.held.base is None and not np.shares_memory(pending.held, window.frames)
+    assert pending.held.shape == (96, 128, 3)
+    same = PredictionResult(window=window, frames=np.zeros((4, 48, 64, 3), np.uint8),
+                            contacts=(None, None), contact_problems={}, timings={}, t_ready=0.0)
+    held = pending_from(same, np.arange(4, dtype=np.int64), {}).held  # no resize: still a copy
+    assert held.base is None and not np.shares_memory(held, window.frames)
 
 
 def test_the_worker_waits_while_a_prediction_runs_and_scores_after():
@@ -121,6 +127,41 @@ def test_the_worker_waits_while_a_prediction_runs_and_scores_after():
     finally:
         se.stop()
     assert len(got) == 1
+
+
+def test_a_scored_prediction_is_let_go_while_the_worker_waits_for_the_next(monkeypatch):
+    """A batch of ready predictions held every scored one (its frames, ~15 MiB at the scoring
+    size) until the whole batch was done."""
+    import gc
+    import weakref
+
+    from dtwm_ros import self_evaluation as SE
+
+    monkeypatch.setattr(SE, "MAX_DEFER_S", 30.0)  # the worker waits as long as told to
+    got, predicting = [], threading.Event()
+
+    def on_scored(item):
+        got.append(item.t_k)
+        predicting.set()  # a prediction starts: the next scoring waits for it
+
+    se = SE.SelfEvaluation(SelfEvalConfig(joints_grace_s=0.0), on_scored, defer=predicting.is_set)
+    first, second = _pending(), _pending()
+    second.t_k, second.stamps_ns = 10.5, second.stamps_ns + 500_000_000
+    scored_frames = weakref.ref(first.frames)
+    with se._lock:  # both ready in one batch
+        for p in (first, second):
+            se.evaluator.add_prediction(p)
+            for stamp in p.stamps_ns:
+                se.evaluator.add_frame(stamp / 1e9, np.full((48, 64, 3), 100, np.uint8))
+    del first, second, p
+    se.start()
+    try:
+        assert wait_for(lambda: got == [10.0], 60)
+        assert wait_for(lambda: gc.collect() is not None and scored_frames() is None, 10)
+        predicting.clear()
+        assert wait_for(lambda: got == [10.0, 10.5], 60)
+    finally:
+        se.stop()
 
 
 def test_a_prediction_that_never_ends_delays_the_scoring_by_at_most_the_cap():

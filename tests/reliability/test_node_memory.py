@@ -21,6 +21,17 @@ def test_traced_allocations_are_grouped_by_the_source_that_holds_them():
     assert by["other"] >= 0.25 and held.sum() == held.size
 
 
+def test_frames_decoded_in_an_input_callback_are_the_inputs_not_publishing():
+    # the camera callback's decode, innermost first: allocated in image.py, held by the window
+    decoded = ["/x/msg_adapters/image.py", "/x/dtwm_ros/wiring.py", "/x/rclpy/executors.py"]
+    assert bench.category(decoded).startswith("inputs decoded")
+    published = ["/x/msg_adapters/image.py", "/x/dtwm_ros/outputs.py"]  # a published frame
+    assert bench.category(published) == "publishing / message copies"
+    assert bench.category(["/x/dtwm_ros/wiring.py", "/x/dtwm_ros/self_evaluation.py"]) == \
+        "self-evaluation"  # the callback's reduction for the self-evaluation is its
+    assert bench.category(["/usr/lib/python3.11/json/decoder.py"]) == "other"
+
+
 def test_glibc_heap_figures_and_tensor_bytes():
     info = bench.mallinfo()
     assert info is None or info["heap_in_use"] > 0
