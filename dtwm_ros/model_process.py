@@ -357,6 +357,9 @@ def serve(conn: Connection, cancel: _CancelFlag) -> None:
             send(conn, reply)
         except (OSError, ValueError):
             return
+        # let the window and the prediction go before waiting for the next request: held
+        # through recv, the 13 camera frames (11.4 MiB at 480x640) and the frames out stayed
+        args = value = reply = None
 
 
 PR_SET_PDEATHSIG = 1

@@ -5,9 +5,13 @@ from __future__ import annotations
 import os
 import sys
 import time
+import weakref
 from types import SimpleNamespace
 
 import numpy as np
+
+SEEN: list = []
+"""A weak reference to each window's frames ``StandIn.predict`` was given (in-process use)."""
 
 
 class StandIn:
@@ -32,6 +36,7 @@ class StandIn:
                 hang_up: bool = False):
         from dtwm_model.inference.cancel import SamplingCancelled
 
+        SEEN.append(weakref.ref(window.frames))
         if hang_up:  # the socket to the node fails while this process lives on
             os.close(int(sys.argv[sys.argv.index("--fd") + 1]))
             time.sleep(60)

@@ -124,6 +124,45 @@ def test_a_model_process_out_of_reach_is_killed_named_and_replaced(standin, monk
 ENDS = {"returns": "pass", "sys.exit": "sys.exit(0)", "os._exit": "os._exit(0)"}
 
 
+def test_the_model_process_lets_the_window_go_before_it_waits_for_the_next(monkeypatch):
+    """``serve`` in this process (a thread on a socket pair): once it has answered, nothing
+    there holds the window it was sent while it waits for the next request."""
+    import gc
+    import socket
+    from multiprocessing.connection import Connection
+
+    from dtwm_ros import model_process as MP
+
+    monkeypatch.syspath_prepend(str(HERE))
+    import model_process_standins as standins
+
+    ours, theirs = socket.socketpair()
+    cancel_ours, cancel_theirs = socket.socketpair()
+    node, model = Connection(ours.detach()), Connection(theirs.detach())
+    server = threading.Thread(target=MP.serve, args=(model, MP._CancelFlag(cancel_theirs)),
+                              daemon=True)
+    server.start()
+    try:
+        MP.send(node, ("load", STANDIN, {}))
+        assert MP.recv(node)[0] == "ok"
+        MP.send(node, ("predict", window(), 0, {}))
+        kind, value = MP.recv(node)
+        assert kind == "ok" and value.frames.shape == (3, 6, 8, 3)
+        seen = standins.SEEN[-1]
+        deadline = time.monotonic() + 10
+        while seen() is not None and time.monotonic() < deadline:  # serve is waiting in recv
+            gc.collect()
+            time.sleep(0.02)
+        assert seen() is None
+    finally:
+        MP.send(node, ("close",))
+        server.join(10)
+        node.close()
+        cancel_ours.close()
+        cancel_theirs.close()
+    assert not server.is_alive()
+
+
 @pytest.mark.parametrize("end", sorted(ENDS))
 def test_a_process_that_ends_while_its_model_loads_leaves_no_model_process(end):
     """The node's ways out during a load: the interpreter's exit (``close`` from atexit kills a
