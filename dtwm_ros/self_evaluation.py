@@ -4,8 +4,8 @@
 
 - the input callbacks hand it every camera frame and joints message (``frame``: reduced to the
   scoring size at once, outside the lock, then stored under it; ``joints``: an append under the
-  lock), and the model thread every published prediction (``prediction``: a few references,
-  after the messages are out);
+  lock), and the model thread every published prediction (``prediction``: a few references
+  and frame K at the model's resolution, ``pending_from``, after the messages are out);
 - the worker matches and scores, the heavy parts outside the lock, and hands each
   :class:`~dtwm_eval.online_scores.Scored` to ``on_scored`` (the node publishes it);
 - its thread runs at the lowest CPU priority (``nice`` 19, Linux), so on a loaded CPU the
