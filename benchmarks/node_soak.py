@@ -439,8 +439,9 @@ def main(argv=None) -> int:
         (args.out / "rss.csv").write_text(",".join(("t_s",) + SERIES) + "\n" + "".join(
             f"{r[0]:.2f}," + ",".join(f"{v:.1f}" for v in r[1:]) + "\n" for r in rows))
         (args.out / "summary.md").write_text(
-            f"# Node soak\n\n`python benchmarks/node_soak.py --minutes {args.minutes:g} --rate "
-            f"{args.rate:g}{''.join(' -p ' + p for p in args.param)} --out {args.out}`\n\n```\n{text}\n```\n")
+            f"# Node soak\n\n`python benchmarks/node_soak.py --minutes {args.minutes:g} --frames "
+            f"{args.frames} --rate {args.rate:g}{''.join(' -p ' + p for p in args.param)} --out "
+            f"{args.out}`\n\n```\n{text}\n```\n")
     return 0
 
 
