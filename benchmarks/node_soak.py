@@ -269,12 +269,18 @@ def _number(text: str):
 def _slopes(rows, warmup_s: float) -> dict:
     """The slope of every sampled series but the summed RSS (the target's, ``rss_slope``): which
     process grows, and whether the growth is shared pages (RSS) or the process's own (PSS)."""
-    out = {name: rss_slope([(r[0], r[i + 1]) for r in rows], warmup_s)  # r[0] is the time
-           for i, name in enumerate(SERIES) if i > 0}
-    node, held = SERIES.index("node_rss_mib") + 1, SERIES.index("self_eval_mib") + 1
+    t = _column(rows, "t_s")
+    out = {name: rss_slope(list(zip(t, _column(rows, name))), warmup_s) for name in SERIES[1:]}
     # the node's process without the self-evaluation's frames: what the rest of it holds
-    out["node_less_self_eval_mib"] = rss_slope([(r[0], r[node] - r[held]) for r in rows], warmup_s)
+    rest = np.subtract(_column(rows, "node_rss_mib"), _column(rows, "self_eval_mib"))
+    out["node_less_self_eval_mib"] = rss_slope(list(zip(t, rest)), warmup_s)
     return out
+
+
+def _column(rows, name: str) -> list[float]:
+    """One column of the sampled rows: ``t_s`` (the first) or one of ``SERIES``."""
+    i = 0 if name == "t_s" else SERIES.index(name) + 1
+    return [r[i] for r in rows]
 
 
 def _quantiles(values) -> dict | None:
@@ -303,9 +309,7 @@ def _summary(args, listener, rows, peak_kib, bag) -> dict:
         "rss_slope": rss_slope(rss, args.warmup * 60.0), "budget_ms": args.budget_ms,
         "slopes_by_series": _slopes(rows, args.warmup * 60.0),
         "camera_hz": round(args.rate * (args.frames - 1) / bag_s, 3) if bag_s else None,
-        "predictions": listener.plans, "latency_ms": None if not len(lat) else {
-            "median": float(np.median(lat)), "p90": float(np.percentile(lat, 90)),
-            "max": float(lat.max())},
+        "predictions": listener.plans, "latency_ms": _quantiles(lat),
         # where a prediction's latency goes: the median of each stage the node reports
         "stage_median_ms": {k: float(np.median(v)) for k, v in listener.stages.items()},
         "windows_dropped": values.get("windows_dropped"), "messages_dropped": dropped,
@@ -319,8 +323,8 @@ def _summary(args, listener, rows, peak_kib, bag) -> dict:
                     "mean_last_minute": float(last_min),
                     "growth_last_minus_first_minute": float(last_min - first_min),
                     "peak_vmhwm": peak_kib / 1024, "samples": len(mib)},
-        "node_rss_mib": _quantiles([r[SERIES.index("node_rss_mib") + 1] for r in rows]),
-        "self_eval_mib": _quantiles([r[SERIES.index("self_eval_mib") + 1] for r in rows]),
+        "node_rss_mib": _quantiles(_column(rows, "node_rss_mib")),
+        "self_eval_mib": _quantiles(_column(rows, "self_eval_mib")),
     }
 
 

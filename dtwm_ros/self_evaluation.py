@@ -86,10 +86,10 @@ class SelfEvaluation:
         """A camera frame, reduced here outside the lock (``cv2.resize`` lets the interpreter
         lock go), then stored under it: ``OnlineEvaluator.add_frame`` would reduce under it."""
         evaluator = self.evaluator
-        reduced = evaluator.reduce([(int(round(stamp * 1e9)), rgb)])
+        reduced = evaluator.reduce(rgb)
         with self._lock:
             if self.evaluator is evaluator:  # not reconfigured meanwhile
-                evaluator.store(reduced)
+                evaluator.store(stamp, reduced)
 
     def joints(self, hand: str, stamp: float, joints: np.ndarray | None) -> None:
         with self._lock:
@@ -157,23 +157,22 @@ class SelfEvaluation:
             self._wake.clear()
             with self._lock:
                 evaluator = self.evaluator
-                ready = evaluator.take_ready()
-                self._in_hand = list(ready)
-            while ready:  # each let go once scored: a scored one's frames are ~15 MiB
+                self._in_hand = evaluator.take_ready()
+            while self._in_hand:  # oldest first, each let go once scored (~15 MiB of frames)
                 self._wait_for_model()
                 if self._stop.is_set():
                     return
-                self._score(evaluator, ready.pop(0))
+                self._score(evaluator, self._in_hand[0])
 
     def _score(self, evaluator: OnlineEvaluator, p: PendingPrediction) -> None:
-        """Score one taken prediction, record it and hand it to ``on_scored``."""
+        """Score the oldest prediction in hand, ``p``, record it and hand it to ``on_scored``."""
         try:
             item = evaluator.score_or_count(p)
         except Exception as err:  # noqa: BLE001 - the worker must outlive a bad record
             item = None
             evaluator.count_drop("failed", f"scoring t_K={p.t_k:.3f} failed: {err}")
         with self._lock:
-            self._in_hand = [q for q in self._in_hand if q is not p]  # not ==: arrays
+            del self._in_hand[0]  # p
             if item is not None:
                 evaluator.record(item)
         if item is None:

@@ -199,21 +199,19 @@ class OnlineEvaluator:
 
     def add_frame(self, stamp: float, rgb: np.ndarray) -> None:
         """A camera frame (RGB uint8, any size), reduced and stored at once."""
-        self.store(self.reduce([(int(round(stamp * 1e9)), rgb)]))
+        self.store(stamp, self.reduce(rgb))
 
-    def reduce(self, items: list) -> list:
-        """Camera frames reduced to ``score_hw`` by area averaging (no state changes)."""
+    def reduce(self, rgb: np.ndarray) -> np.ndarray:
+        """A camera frame reduced to ``score_hw`` by area averaging (no state changes)."""
         h, w = self.cfg.score_hw
-        return [(s, cv2.resize(np.asarray(f), (w, h), interpolation=cv2.INTER_AREA))
-                for s, f in items]
+        return cv2.resize(np.asarray(rgb), (w, h), interpolation=cv2.INTER_AREA)
 
-    def store(self, reduced: list) -> None:
-        """Reduced frames into the history the predictions are matched from."""
-        for stamp_ns, frame in reduced:
-            if stamp_ns / 1e9 < self._newest_frame - JUMP_BACK_S:
-                self._restart(stamp_ns / 1e9)
-            self._frames.append((stamp_ns, frame))
-            self._newest_frame = max(self._newest_frame, stamp_ns / 1e9)
+    def store(self, stamp: float, frame: np.ndarray) -> None:
+        """A reduced frame into the history the predictions are matched from."""
+        if stamp < self._newest_frame - JUMP_BACK_S:
+            self._restart(stamp)
+        self._frames.append((int(round(stamp * 1e9)), frame))
+        self._newest_frame = max(self._newest_frame, stamp)
 
     def add_joints(self, hand: str, stamp: float, joints: np.ndarray | None) -> None:
         """A hand's joints (21, 3), or None for "not detected"."""

@@ -16,6 +16,7 @@ from types import SimpleNamespace
 
 import numpy as np
 import pytest
+from waits import wait_for
 
 from dtwm_ros.model_process import ModelProcessExited, RemoteError, RemotePredictor
 
@@ -148,12 +149,8 @@ def test_the_model_process_lets_the_window_go_before_it_waits_for_the_next(monke
         MP.send(node, ("predict", window(), 0, {}))
         kind, value = MP.recv(node)
         assert kind == "ok" and value.frames.shape == (3, 6, 8, 3)
-        seen = standins.SEEN[-1]
-        deadline = time.monotonic() + 10
-        while seen() is not None and time.monotonic() < deadline:  # serve is waiting in recv
-            gc.collect()
-            time.sleep(0.02)
-        assert seen() is None
+        seen = standins.SEEN[-1]  # serve is now waiting in recv
+        assert wait_for(lambda: gc.collect() is not None and seen() is None, 10)
     finally:
         MP.send(node, ("close",))
         server.join(10)
