@@ -325,6 +325,9 @@ def _summary(args, listener, rows, peak_kib, bag) -> dict:
                     "peak_vmhwm": peak_kib / 1024, "samples": len(mib)},
         "node_rss_mib": _quantiles(_column(rows, "node_rss_mib")),
         "self_eval_mib": _quantiles(_column(rows, "self_eval_mib")),
+        # what the self-evaluation scored and gave up, from its newest status (since start)
+        "self_eval_counts": {k: _number(v) for k, v in listener.self_eval.items()
+                             if k == "scored" or k.startswith("dropped/")},
     }
 
 
@@ -365,6 +368,10 @@ def _report(s: dict) -> str:
         if q:
             lines.append(f"{what} MiB: median {q['median']:.0f}, p90 {q['p90']:.0f}, "
                          f"max {q['max']:.0f}")
+    counts = s.get("self_eval_counts")
+    if counts:
+        lines.append("self-evaluation since start: " + ", ".join(
+            f"{k} {v:g}" if isinstance(v, (int, float)) else f"{k} {v}" for k, v in counts.items()))
     lines.append(f"predictor RSS MiB: first {r['first']:.0f}, last {r['last']:.0f}, max "
                  f"{r['max']:.0f} (VmHWM {r['peak_vmhwm']:.0f}); mean first minute "
                  f"{r['mean_first_minute']:.0f}, last minute {r['mean_last_minute']:.0f} "

@@ -124,8 +124,10 @@ PARAMS: tuple[ParamSpec, ...] = (
               "predicted, and frame K held, off the prediction path (dtwm/self_evaluation)"),
     ParamSpec("self_evaluation_window", 30.0, "seconds of stamp time the running "
               "self-evaluation figures are over", 1.0, 3600.0),
-    ParamSpec("self_evaluation_max_pending", 8, "most predictions waiting for their frames; "
-              "beyond it the oldest is dropped and counted", 1, 64),
+    ParamSpec("self_evaluation_max_pending", 4, "most predictions waiting for their frames "
+              "or to be scored (14 MiB each once complete); beyond it the oldest is dropped and "
+              "counted. 1 s apart, 1-2 wait at a time: raise it for a shorter prediction_period",
+              1, 64),
 )
 SPECS = {p.name: p for p in PARAMS}
 

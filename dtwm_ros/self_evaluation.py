@@ -152,13 +152,16 @@ class SelfEvaluation:
             os.setpriority(os.PRIO_PROCESS, threading.get_native_id(), 19)
         except (AttributeError, OSError):
             pass
+        busy = False
         while not self._stop.is_set():
-            self._wake.wait(POLL_S)
-            self._wake.clear()
-            with self._lock:
+            if not busy:  # behind: the next one at once
+                self._wake.wait(POLL_S)
+                self._wake.clear()
+            with self._lock:  # one at a time: the rest wait under max_pending (oldest first)
                 evaluator = self.evaluator
-                self._in_hand = evaluator.take_ready()
-            while self._in_hand:  # oldest first, each let go once scored (~15 MiB of frames)
+                self._in_hand = evaluator.take_ready(limit=1)
+            busy = bool(self._in_hand)
+            if busy:
                 self._wait_for_model()
                 if self._stop.is_set():
                     return

@@ -14,7 +14,8 @@ K are upsampled bilinearly (``resize_frames``), camera frames reduced with area 
 ground-truth hand locations are the skeleton render of the matched joints (as the clip cache
 computes them).
 
-Memory is bounded. At most ``max_pending`` predictions wait (a new one pushes out the oldest);
+Memory is bounded. At most ``max_pending`` predictions wait, for their frames or to be scored
+(a new one pushes out the oldest; the worker takes one at a time, ``take_ready(limit=1)``);
 a prediction is dropped when a camera frame later than its last predicted stamp arrives while
 one of its frames is still missing (``missing_frames``), or when it has waited ``max_age_s`` of
 wall time (the camera stopped: ``expired``). Every drop is counted with its reason. Predictions
@@ -49,9 +50,13 @@ running figures start over, since stamps no longer say what came after what."""
 class SelfEvalConfig(ConfigBase):
     """Settings of the online self-evaluation."""
 
-    max_pending: int = 8
-    """Most predictions waiting for their frames; a new one beyond it drops the oldest
-    (``pending_cap``). Predictions 1 s apart with 1.2 s horizons need 2-3."""
+    max_pending: int = 4
+    """Most predictions held besides the one being scored: waiting for their frames, or
+    complete and waiting for the worker; a new one beyond it drops the oldest
+    (``pending_cap``). Predictions 1 s apart with 1.2 s horizons wait 1-2 at a time (about
+    1.7 s / period). Once complete each holds its 36 camera frames at 320 x 432, 14 MiB (some
+    shared with the next): with 8, and every complete one handed to the worker at once, a
+    worker behind a busy CPU held up to 92 MiB of frames (session 24's soak)."""
     max_age_s: float = 10.0
     """Wall-clock seconds after which a prediction still waiting is dropped (``expired``)."""
     window_s: float = 30.0
@@ -237,14 +242,18 @@ class OnlineEvaluator:
         last = int(p.stamps_ns[-1]) - self._tol_ns(p)
         return all(q and q[-1][0] >= last for q in self._joints.values())
 
-    def take_ready(self) -> list[PendingPrediction]:
+    def take_ready(self, limit: int | None = None) -> list[PendingPrediction]:
         """Match, drop what cannot complete, and hand out (and forget) the predictions whose
-        frames are all in, oldest first; score them with :meth:`score`."""
+        frames are all in, oldest first, at most ``limit``; score them with :meth:`score`.
+        Those beyond ``limit`` stay pending, under ``max_pending``: a worker that falls behind
+        sheds the oldest instead of holding every complete one."""
         now, ready = self.clock(), []
         for p in list(self.pending):
             self._match(p)
             if p.complete:
                 p.complete_at = now if p.complete_at is None else p.complete_at
+                if limit is not None and len(ready) >= limit:
+                    continue
                 if self._joints_caught_up(p) or now - p.complete_at >= self.cfg.joints_grace_s:
                     self.pending.remove(p)
                     ready.append(p)

@@ -164,6 +164,54 @@ def test_a_scored_prediction_is_let_go_while_the_worker_waits_for_the_next(monke
         se.stop()
 
 
+def _complete(se, i: int) -> None:
+    """Prediction ``i`` (t_K = 10 + i s) and all its camera frames."""
+    p = _pending()
+    p.t_k, p.stamps_ns = 10.0 + i, p.stamps_ns + i * 1_000_000_000
+    se.prediction(p)
+    for s in p.stamps_ns:
+        se.frame(s / 1e9, np.full((48, 64, 3), 100, np.uint8))
+
+
+def test_a_worker_behind_holds_at_most_max_pending_and_the_one_it_scores(monkeypatch):
+    """The worker takes complete predictions one at a time, so those it has not come to wait
+    under ``max_pending``, and the oldest are shed (counted). Taking every complete one at
+    once, it held them besides ``max_pending`` new ones: twice the cap."""
+    from dtwm_ros import self_evaluation as SE
+
+    monkeypatch.setattr(SE, "MAX_DEFER_S", 30.0)
+    got, predicting = [], threading.Event()
+
+    def on_scored(item):
+        got.append(item.t_k)
+        if len(got) == 1:
+            predicting.set()  # a prediction starts: the next scoring waits for it
+
+    predicting.set()
+    se = SE.SelfEvaluation(SelfEvalConfig(joints_grace_s=0.0, max_pending=2), on_scored,
+                           defer=predicting.is_set)
+    se.start()
+    try:
+        _complete(se, 0)
+        assert wait_for(lambda: len(se._in_hand) == 1, 10)  # taken, waiting for "the model"
+        for i in range(1, 3):
+            _complete(se, i)
+        assert wait_for(lambda: len(se.evaluator.pending) == 2, 10)
+        predicting.clear()  # the first is scored, and the worker takes the next
+        assert wait_for(lambda: got == [10.0] and se._in_hand, 60)
+        for i in range(3, 5):
+            _complete(se, i)
+        with se._lock:
+            held = len(se._in_hand) + len(se.evaluator.pending)
+            dropped = se.evaluator.dropped["pending_cap"]
+        assert held == 3 and dropped == 1  # max_pending and the one in hand
+        predicting.clear()
+        assert wait_for(lambda: len(got) == 4, 60)
+    finally:
+        se.stop()
+    assert got == [10.0, 11.0, 13.0, 14.0]  # 12 shed: the oldest waiting when 14 came
+
+
 def test_a_prediction_that_never_ends_delays_the_scoring_by_at_most_the_cap():
     import time
 

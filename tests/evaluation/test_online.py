@@ -128,6 +128,23 @@ def test_pending_cap_drops_the_oldest_and_counts_it(episode):
     assert ev.dropped["pending_cap"] == 1 and "more than 2" in ev.last_drop
 
 
+def test_take_ready_with_a_limit_leaves_the_rest_under_the_cap(episode):
+    """A worker behind takes one complete prediction at a time; the others wait under
+    ``max_pending``, so a new one sheds the oldest complete one instead of every complete one
+    being held by the worker (up to 92 MiB of frames in session 24's soak)."""
+    ev = OnlineEvaluator(SelfEvalConfig(max_pending=2, joints_grace_s=0.0))
+    for k in (12, 13):
+        ev.add_prediction(_tiny(episode, k))
+    feed(ev, episode, 13, 20)
+    (first,) = ev.take_ready(limit=1)
+    assert first.t_k == float(episode[3][12]) and len(ev.pending) == 1 and ev.pending[0].complete
+    ev.add_prediction(_tiny(episode, 14))
+    ev.add_prediction(_tiny(episode, 15))  # the complete one waiting is the oldest: shed
+    assert ev.dropped["pending_cap"] == 1
+    assert [p.t_k for p in ev.pending] == [float(episode[3][14]), float(episode[3][15])]
+    assert len(ev.take_ready()) == 2  # no limit: every complete one
+
+
 def test_a_frame_that_never_arrives_drops_the_prediction_when_a_later_one_does(episode):
     ev = OnlineEvaluator(SelfEvalConfig())
     ev.add_prediction(_tiny(episode, K))

@@ -86,3 +86,7 @@ def test_short_soak_runs_and_reports(tmp_path, capsys):
     # the model process is sampled, and the sum is the two processes' RSS
     assert all(r[3] > 100 and r[1] == pytest.approx(r[2] + r[3], abs=0.2) for r in rows)
     assert "by series: node" in out
+    # what the self-evaluation scored and shed is reported beside the memory it held
+    counts = s["self_eval_counts"]
+    assert {"scored", "dropped/pending_cap"} <= set(counts) and counts["scored"] >= 0
+    assert "self-evaluation since start: scored" in out
