@@ -40,6 +40,7 @@ import pickle
 import select
 import signal
 import socket
+import struct
 import subprocess
 import sys
 import threading
@@ -68,14 +69,48 @@ def send(conn: Connection, obj) -> None:
 
 
 def recv(conn: Connection):
-    """What :func:`send` sent; arrays land in fresh writable buffers."""
+    """What :func:`send` sent; arrays land in fresh writable buffers, read straight into them."""
     head, sizes = pickle.loads(conn.recv_bytes())
     buffers = []
     for size in sizes:
         buf = bytearray(size)
-        conn.recv_bytes_into(buf)
+        _recv_bytes_into(conn, buf)
         buffers.append(buf)
     return pickle.loads(head, buffers=buffers)
+
+
+def _recv_bytes_into(conn: Connection, buf: bytearray) -> None:
+    """``conn.recv_bytes_into(buf)`` for a message of ``len(buf)`` bytes, read from the socket
+    into ``buf`` itself. The library reads into a growing ``io.BytesIO`` and then copies: a
+    13-frame window (11.4 MiB at 480x640) was in the model process three times over while it
+    arrived (``/proc/<pid>/smaps``, session 25). Same framing (``Connection._send_bytes``)."""
+    if not hasattr(os, "readv"):  # not POSIX
+        conn.recv_bytes_into(buf)
+        return
+    fd = conn.fileno()
+    size, = struct.unpack("!i", _read_exactly(fd, 4))
+    if size == -1:  # over 2 GiB: an 8-byte length follows
+        size, = struct.unpack("!Q", _read_exactly(fd, 8))
+    if size != len(buf):
+        raise OSError(f"model process socket: a message of {size} bytes where {len(buf)} "
+                      "were announced")
+    _read_into(fd, memoryview(buf))
+
+
+def _read_exactly(fd: int, n: int) -> bytearray:
+    out = bytearray(n)
+    _read_into(fd, memoryview(out))
+    return out
+
+
+def _read_into(fd: int, view: memoryview) -> None:
+    got = 0
+    while got < len(view):
+        n = os.readv(fd, [view[got:]])
+        if n == 0:
+            raise EOFError if got == 0 else OSError("model process socket: end of file "
+                                                     "during a message")
+        got += n
 
 
 class ModelProcessExited(RuntimeError):

@@ -160,6 +160,54 @@ def test_the_model_process_lets_the_window_go_before_it_waits_for_the_next(monke
     assert not server.is_alive()
 
 
+def _pair():
+    import socket
+    from multiprocessing.connection import Connection
+
+    a, b = socket.socketpair()
+    return Connection(a.detach()), Connection(b.detach())
+
+
+def test_arrays_arrive_whole_and_writable_read_straight_into_their_buffers():
+    """``send`` / ``recv`` across a socket: the same bytes, writable, and a large array is in
+    the receiver once while it arrives (the library's ``recv_bytes_into`` read it into a
+    ``BytesIO`` first and copied it: three copies of a window at the peak)."""
+    import tracemalloc
+
+    from dtwm_ros.model_process import recv, send
+
+    frames = np.random.default_rng(0).integers(0, 256, (13, 240, 320, 3), dtype=np.uint8)
+    a, b = _pair()
+    sender = threading.Thread(target=send, args=(a, ("predict", {"frames": frames}, 7)))
+    tracemalloc.start()
+    try:
+        sender.start()
+        kind, got, seed = recv(b)
+        _, peak = tracemalloc.get_traced_memory()
+    finally:
+        tracemalloc.stop()
+        sender.join(10)
+        a.close()
+    assert kind == "predict" and seed == 7 and np.array_equal(got["frames"], frames)
+    got["frames"][0, 0, 0] = 1  # writable
+    assert peak < 1.2 * frames.nbytes, (peak, frames.nbytes)
+    b.close()
+
+
+def test_a_socket_closed_before_or_during_a_message_is_eof_or_an_error():
+    from dtwm_ros.model_process import _recv_bytes_into
+
+    a, b = _pair()
+    a.close()
+    with pytest.raises(EOFError):
+        _recv_bytes_into(b, bytearray(10))
+    a, b = _pair()
+    a._send(b"\x00\x00\x00\x0aabc")  # 10 bytes announced, 3 sent, then the end
+    a.close()
+    with pytest.raises(OSError, match="end of file during a message"):
+        _recv_bytes_into(b, bytearray(10))
+
+
 @pytest.mark.parametrize("end", sorted(ENDS))
 def test_a_process_that_ends_while_its_model_loads_leaves_no_model_process(end):
     """The node's ways out during a load: the interpreter's exit (``close`` from atexit kills a
