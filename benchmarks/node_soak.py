@@ -327,7 +327,10 @@ def _summary(args, listener, rows, peak_kib, bag) -> dict:
         "self_eval_mib": _quantiles(_column(rows, "self_eval_mib")),
         # what the self-evaluation scored and gave up, from its newest status (since start)
         "self_eval_counts": {k: _number(v) for k, v in listener.self_eval.items()
-                             if k == "scored" or k.startswith("dropped/")},
+                             if k in ("scored", "frames_matched") or k.startswith("dropped/")},
+        # messages each input stream delivered to the node, since start (the camera's against
+        # the replay's rate says whether frames were lost on the way)
+        "received": {k: v for k, v in values.items() if k.endswith("/received")},
     }
 
 
@@ -368,6 +371,11 @@ def _report(s: dict) -> str:
         if q:
             lines.append(f"{what} MiB: median {q['median']:.0f}, p90 {q['p90']:.0f}, "
                          f"max {q['max']:.0f}")
+    received = s.get("received")
+    if received:
+        lines.append("messages received: " + ", ".join(
+            f"{k.removeprefix('window/').removesuffix('/received')} {v:g}"
+            for k, v in received.items() if isinstance(v, (int, float))))
     counts = s.get("self_eval_counts")
     if counts:
         lines.append("self-evaluation since start: " + ", ".join(

@@ -195,10 +195,13 @@ class OnlineEvaluator:
         return tol * 1e9
 
     def add_prediction(self, p: PendingPrediction) -> None:
+        """A published prediction, matched at once to the frames and joints already here (it
+        is published after its first frames arrived); later ones are matched as they come."""
         p.added_at = self.clock()
         while len(self.pending) >= self.cfg.max_pending:
             self._drop(self.pending[0], "pending_cap",
                        f"more than {self.cfg.max_pending} predictions waiting")
+        self._match(p)
         self.pending.append(p)
         self._floor_ns = max(self._floor_ns, round(p.t_k * 1e9))
 
@@ -212,44 +215,60 @@ class OnlineEvaluator:
         return cv2.resize(np.asarray(rgb), (w, h), interpolation=cv2.INTER_AREA)
 
     def store(self, stamp: float, frame: np.ndarray) -> None:
-        """A reduced frame into the history the predictions are matched from."""
+        """A reduced frame, matched to the waiting predictions at once and kept in the history
+        for those not yet published."""
         if stamp < self._newest_frame - JUMP_BACK_S:
             self._restart(stamp)
-        self._frames.append((int(round(stamp * 1e9)), frame))
+        stamp_ns = int(round(stamp * 1e9))
+        self._frames.append((stamp_ns, frame))
         self._newest_frame = max(self._newest_frame, stamp)
+        for p in self.pending:
+            self._offer_frame(p, stamp_ns, frame)
 
     def add_joints(self, hand: str, stamp: float, joints: np.ndarray | None) -> None:
-        """A hand's joints (21, 3), or None for "not detected"."""
-        self._joints[hand].append((int(round(stamp * 1e9)), joints))
+        """A hand's joints (21, 3), or None for "not detected"; matched as :meth:`store`."""
+        stamp_ns = int(round(stamp * 1e9))
+        self._joints[hand].append((stamp_ns, joints))
+        h = keys.HANDS.index(hand)
+        for p in self.pending:
+            self._offer_joints(p, h, stamp_ns, joints)
 
     # --------------------------------------------------------------------- matching
+    # Frames are matched as they arrive, not when the worker next looks: matched then from the
+    # 4 s history, they had often left it while the worker waited on predictions and scored at
+    # the lowest priority, and 46 % of a 60-minute soak's predictions were dropped as
+    # ``missing_frames`` with every camera frame delivered (session 25).
+    def _offer_frame(self, p: PendingPrediction, stamp_ns: int, rgb: np.ndarray) -> None:
+        i = p.slot(stamp_ns, self._tol_ns(p))
+        if i is not None and abs(int(p.stamps_ns[i]) - stamp_ns) < p.gap[i]:
+            if p.gt[i] is None:
+                self.frames_matched += 1
+            p.gt[i], p.gap[i] = rgb, abs(int(p.stamps_ns[i]) - stamp_ns)
+
+    def _offer_joints(self, p: PendingPrediction, h: int, stamp_ns: int, joints) -> None:
+        i = p.slot(stamp_ns, self._tol_ns(p))
+        if i is not None:
+            p.set_joints(i, h, abs(int(p.stamps_ns[i]) - stamp_ns), joints)
+
     def _match(self, p: PendingPrediction) -> None:
-        """Fill the prediction's slots from the recent frames and joints."""
-        tol = self._tol_ns(p)
+        """Fill a new prediction's slots from the recent frames and joints."""
         for stamp_ns, rgb in self._frames:
-            i = p.slot(stamp_ns, tol)
-            if i is not None and abs(int(p.stamps_ns[i]) - stamp_ns) < p.gap[i]:
-                if p.gt[i] is None:
-                    self.frames_matched += 1
-                p.gt[i], p.gap[i] = rgb, abs(int(p.stamps_ns[i]) - stamp_ns)
+            self._offer_frame(p, stamp_ns, rgb)
         for h, hand in enumerate(keys.HANDS):
             for stamp_ns, joints in self._joints[hand]:
-                i = p.slot(stamp_ns, tol)
-                if i is not None:
-                    p.set_joints(i, h, abs(int(p.stamps_ns[i]) - stamp_ns), joints)
+                self._offer_joints(p, h, stamp_ns, joints)
 
     def _joints_caught_up(self, p: PendingPrediction) -> bool:
         last = int(p.stamps_ns[-1]) - self._tol_ns(p)
         return all(q and q[-1][0] >= last for q in self._joints.values())
 
     def take_ready(self, limit: int | None = None) -> list[PendingPrediction]:
-        """Match, drop what cannot complete, and hand out (and forget) the predictions whose
+        """Drop what cannot complete, and hand out (and forget) the predictions whose
         frames are all in, oldest first, at most ``limit``; score them with :meth:`score`.
         Those beyond ``limit`` stay pending, under ``max_pending``: a worker that falls behind
         sheds the oldest instead of holding every complete one."""
         now, ready = self.clock(), []
         for p in list(self.pending):
-            self._match(p)
             if p.complete:
                 p.complete_at = now if p.complete_at is None else p.complete_at
                 if limit is not None and len(ready) >= limit:

@@ -187,6 +187,19 @@ def test_the_frame_history_is_bounded(episode):
     assert ev._frames[0][1].shape == (keys.CACHE_H, keys.CACHE_W, 3)  # kept reduced
 
 
+def test_frames_are_matched_as_they_arrive_not_only_when_the_worker_looks(episode):
+    """A worker busy for longer than the history lasts still finds every frame its waiting
+    prediction predicted: matched from the history when it looked, the first had left it, and
+    the prediction was dropped as ``missing_frames`` with every frame delivered."""
+    ev = OnlineEvaluator(SelfEvalConfig(history_frames=2, joints_grace_s=0.0))
+    feed(ev, episode, 0, K + 2)  # published after its first predicted frame arrived
+    ev.add_prediction(_tiny(episode, K))  # predicts K+1 .. K+4
+    feed(ev, episode, K + 2, K + 8)  # the worker does not look meanwhile
+    (p,) = ev.take_ready()
+    assert p.complete and ev.dropped["missing_frames"] == 0
+    assert p.joints_valid.any()  # the joints too
+
+
 def test_history_before_the_newest_t_k_is_let_go_and_every_prediction_still_scores(episode):
     ts = episode[3]
     ev = OnlineEvaluator(SelfEvalConfig())

@@ -90,3 +90,4 @@ def test_short_soak_runs_and_reports(tmp_path, capsys):
     counts = s["self_eval_counts"]
     assert {"scored", "dropped/pending_cap"} <= set(counts) and counts["scored"] >= 0
     assert "self-evaluation since start: scored" in out
+    assert s["received"]["window/camera/received"] >= s["rss_mib"]["samples"]  # 30 Hz
