@@ -235,9 +235,10 @@ class OnlineEvaluator:
 
     # --------------------------------------------------------------------- matching
     # Frames are matched as they arrive, not when the worker next looks: matched then from the
-    # 4 s history, they had often left it while the worker waited on predictions and scored at
-    # the lowest priority, and 46 % of a 60-minute soak's predictions were dropped as
-    # ``missing_frames`` with every camera frame delivered (session 25).
+    # 4 s history, they could leave it while the worker waited on predictions and scored at the
+    # lowest priority. 46 % of a 60-minute soak's predictions were dropped as
+    # ``missing_frames``; in 3-minute soaks with every camera frame delivered, matching on
+    # arrival took them from 87 to 40 (session 25).
     def _offer_frame(self, p: PendingPrediction, stamp_ns: int, rgb: np.ndarray) -> None:
         i = p.slot(stamp_ns, self._tol_ns(p))
         if i is not None and abs(int(p.stamps_ns[i]) - stamp_ns) < p.gap[i]:
