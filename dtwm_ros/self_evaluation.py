@@ -3,11 +3,12 @@
 :class:`SelfEvaluation` wraps :class:`dtwm_eval.online.OnlineEvaluator` in a worker thread:
 
 - the input callbacks hand it every camera frame and joints message (``frame``: reduced to the
-  scoring size at once, outside the lock, then stored under it; ``joints``: an append under the
-  lock), and the model thread every published prediction (``prediction``: a few references
-  and frame K at the model's resolution, ``pending_from``, after the messages are out);
-- the worker matches and scores, the heavy parts outside the lock, and hands each
-  :class:`~dtwm_eval.online_scores.Scored` to ``on_scored`` (the node publishes it);
+  scoring size at once, outside the lock, then stored and matched to the waiting predictions
+  under it; ``joints``: the same, without the reduction), and the model thread every published
+  prediction (``prediction``: a few references and frame K at the model's resolution,
+  ``pending_from``, after the messages are out; matched to the frames already in);
+- the worker takes complete predictions one at a time, scores each outside the lock, and hands
+  each :class:`~dtwm_eval.online_scores.Scored` to ``on_scored`` (the node publishes it);
 - its thread runs at the lowest CPU priority (``nice`` 19, Linux), so on a loaded CPU the
   model and the input callbacks go first, and it waits to score while ``defer()`` says a
   prediction is running (at most ``MAX_DEFER_S`` each time): priority does not share the

@@ -241,10 +241,13 @@ class OnlineEvaluator:
     # arrival took them from 87 to 40 (session 25).
     def _offer_frame(self, p: PendingPrediction, stamp_ns: int, rgb: np.ndarray) -> None:
         i = p.slot(stamp_ns, self._tol_ns(p))
-        if i is not None and abs(int(p.stamps_ns[i]) - stamp_ns) < p.gap[i]:
+        if i is None:
+            return
+        gap = abs(int(p.stamps_ns[i]) - stamp_ns)
+        if gap < p.gap[i]:  # the nearest frame to the predicted stamp wins
             if p.gt[i] is None:
                 self.frames_matched += 1
-            p.gt[i], p.gap[i] = rgb, abs(int(p.stamps_ns[i]) - stamp_ns)
+            p.gt[i], p.gap[i] = rgb, gap
 
     def _offer_joints(self, p: PendingPrediction, h: int, stamp_ns: int, joints) -> None:
         i = p.slot(stamp_ns, self._tol_ns(p))
