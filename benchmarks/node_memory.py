@@ -538,8 +538,10 @@ def _one_way(args) -> dict:
     os.environ.update(WAYS[args.way][0])
     os.environ.setdefault("ROS_DOMAIN_ID", str(100 + os.getpid() % 100))
     from dtwm_ros.allocator import tune_allocator
+    from dtwm_ros.dds_profile import apply_default
 
     tune_allocator()  # what the predictor executable does first (dtwm_ros.predictor_node.main)
+    apply_default()  # and its Fast DDS profile (the replay child inherits it: UDP either way)
     summary = {"way": args.way, **run(args)}
     if not args.no_import_costs:
         summary["import_costs"] = import_costs(IMPORT_STEPS[args.way], WAYS[args.way][0])

@@ -104,6 +104,7 @@ def _pss_kb(pids: list[int]) -> int:
 # Contract key names, the same in revisions 1 and 2 of the interfaces (the status *names*
 # changed: "dtwm/predictor" became "<node fqn>: predictor", so the status is found by suffix).
 KEY_LATENCY, KEY_PREDICTIONS = "latency_ms", "predictions"
+KEY_MISSED = "window/camera/missed_frames"
 
 
 class _Listener:
@@ -124,7 +125,13 @@ class _Listener:
         self.last_values: dict = {}
         self.self_eval: dict = {}  # the newest self_evaluation status's values
         self.messages: list[str] = []
+        self.drops: list[str] = []  # the self-evaluation's first distinct drop messages
+        self.missed: list[tuple[float, int]] = []  # (monotonic s, camera frames missed so far)
         self._predictions = 0
+        self.lost = 0  # camera frames the middleware reported lost (message-lost events)
+        self.key_lost = f"fault/lost/{C.TOPIC_CAMERA}"
+        self.t0: float | None = None  # when the sampling began (``_sample``)
+        self.cpu: list[tuple[float, ...]] = []  # (s since t0, /proc/stat's cpu jiffies), ``_sample``
         node.create_subscription(JointTrajectory, C.TOPIC_PREDICTION, self._on_plan, 50)
         node.create_subscription(DiagnosticArray, C.TOPIC_DIAGNOSTICS, self._on_diag, 50)
 
@@ -137,11 +144,18 @@ class _Listener:
                            if name.endswith("self_evaluation")), None)
         if evaluation is not None:
             self.self_eval = dict(evaluation.values)
+            drop = evaluation.message.partition("latest drop: ")[2]
+            if drop and drop not in self.drops and len(self.drops) < 20:
+                self.drops.append(drop)
         st = next((st for name, st in statuses.items() if name.endswith("predictor")), None)
         if st is None:
             return
         self.levels[int(st.level)] += 1
         self.last_values = dict(st.values)
+        self.lost = int(_number(self.last_values.get(self.key_lost, "0")) or 0)
+        missed = int(_number(self.last_values.get(KEY_MISSED, "0")) or 0)
+        if missed > (self.missed[-1][1] if self.missed else 0):
+            self.missed.append((time.monotonic(), missed))
         if st.level and st.message and st.message not in self.messages[-5:]:
             self.messages.append(st.message)
         try:  # a status of a new prediction carries its latency
@@ -194,19 +208,43 @@ def _sample(node, player, minutes: float, listener: _Listener) -> list[tuple[flo
     """(seconds since start, *SERIES in MiB) every second, until ``minutes`` pass or a process
     exits."""
     rows, t0 = [], time.monotonic()
-    nxt = t0
+    listener.t0 = nxt = t0
     while time.monotonic() - t0 < minutes * 60:
         nxt += 1.0
         time.sleep(max(0.0, nxt - time.monotonic()))
         if node.poll() is not None or player.poll() is not None:
             raise RuntimeError(f"a process exited early: predictor {node.returncode}, "
                                f"replay {player.returncode}")
+        listener.cpu.append((time.monotonic() - t0, *_cpu_jiffies()))
         kids = children(node.pid)  # one /proc scan a sample
         by = _by_process_kb(node.pid, kids=kids)
         rows.append((round(time.monotonic() - t0, 2), sum(by.values()) / 1024,
                      by["node"] / 1024, by.get("model", 0) / 1024,
                      _pss_kb([node.pid, *kids]) / 1024, _held_mib(listener)))
     return rows
+
+
+def _cpu_jiffies() -> tuple[int, int, int]:
+    """(busy, steal, total) jiffies of the whole machine since boot (``/proc/stat``)."""
+    user, nice, system, idle, iowait, irq, softirq, steal = map(
+        int, Path("/proc/stat").read_text().split("\n", 1)[0].split()[1:9])
+    busy = user + nice + system + irq + softirq
+    return busy, steal, busy + steal + idle + iowait
+
+
+def cpu_by_minute(cpu: list[tuple[float, ...]]) -> dict[int, dict[str, float]]:
+    """``{minute: {"busy": %, "steal": %}}`` of the machine's CPU time, from ``_cpu_jiffies``
+    samples: whether a stretch of the soak met a CPU taken by others (steal: the hypervisor's
+    other guests) or kept busy here."""
+    out: dict[int, dict[str, float]] = {}
+    for minute in sorted({int(t // 60) for t, *_ in cpu}):
+        rows = [r for r in cpu if int(r[0] // 60) == minute]
+        if len(rows) < 2:
+            continue
+        d = np.subtract(rows[-1][1:], rows[0][1:])
+        if d[2] > 0:
+            out[minute] = {"busy": round(100.0 * d[0] / d[2], 1), "steal": round(100.0 * d[1] / d[2], 1)}
+    return out
 
 
 BUDGET_MS = 600.0  # issue #29: t_K camera frame -> the 36th predicted frame published
@@ -327,11 +365,32 @@ def _summary(args, listener, rows, peak_kib, bag) -> dict:
         "self_eval_mib": _quantiles(_column(rows, "self_eval_mib")),
         # what the self-evaluation scored and gave up, from its newest status (since start)
         "self_eval_counts": {k: _number(v) for k, v in listener.self_eval.items()
-                             if k in ("scored", "frames_matched") or k.startswith("dropped/")},
+                             if k in ("scored", "frames_matched", "score_cpu_ms") or k.startswith("dropped/")},
         # messages each input stream delivered to the node, since start (the camera's against
         # the replay's rate says whether frames were lost on the way)
         "received": {k: v for k, v in values.items() if k.endswith("/received")},
+        # camera frames missing between consecutive stamps (lost before the node), and how
+        # many went missing in each minute of the soak where any did: bursts or a steady loss
+        "camera_missed_frames": values.get(KEY_MISSED, 0),
+        "camera_missed_by_minute": _by_minute(listener.missed, listener.t0),
+        "cpu_by_minute": cpu_by_minute(listener.cpu),
+        "self_eval_drop_examples": listener.drops,
+        # the predictor's Fast DDS profile ("": Fast DDS's defaults; DTWM_DDS_PROFILE= for them)
+        "dds_profile": values.get("dds_profile"),
+        # frames the middleware reported lost (the camera's message-lost event), since start
+        "camera_lost_by_middleware": listener.lost,
     }
+
+
+def _by_minute(missed: list[tuple[float, int]], t0: float | None) -> dict[int, int]:
+    """``{minute since t0: frames missed in it}`` from the cumulative (time, count) steps."""
+    out: dict[int, int] = {}
+    before = 0
+    for t, n in missed:
+        minute = int((t - (t0 or t)) // 60)
+        out[minute] = out.get(minute, 0) + n - before
+        before = n
+    return out
 
 
 def _signed(v: float | None) -> str:
@@ -348,6 +407,7 @@ def _report(s: dict) -> str:
         f"{s['windows_dropped']}; window restarts (loop passes) {s['window_restarts']}",
         f"messages dropped: {s['messages_dropped'] or 'none'}; diagnostic levels "
         f"{s['diagnostic_levels']}",
+        f"predictor's Fast DDS profile: {s.get('dds_profile') or 'none (stock transports)'}",
     ]
     if lat:
         verdict = "within" if lat["p90"] <= s["budget_ms"] else "OVER"
@@ -376,6 +436,12 @@ def _report(s: dict) -> str:
         lines.append("messages received: " + ", ".join(
             f"{k.removeprefix('window/').removesuffix('/received')} {v:g}"
             for k, v in received.items() if isinstance(v, (int, float))))
+    if "camera_missed_frames" in s:
+        lines.append(f"camera frames missed (stamp gaps): {s['camera_missed_frames']:g}; by "
+                     f"minute {s['camera_missed_by_minute'] or 'none'}; lost by the middleware "
+                     f"(message-lost events): {s.get('camera_lost_by_middleware', 0):g}")
+        lines.append("machine CPU % by minute (busy/steal): " + ", ".join(
+            f"{m}: {c['busy']:.0f}/{c['steal']:.0f}" for m, c in s.get("cpu_by_minute", {}).items()))
     counts = s.get("self_eval_counts")
     if counts:
         lines.append("self-evaluation since start: " + ", ".join(

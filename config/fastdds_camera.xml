@@ -1,5 +1,8 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<!-- Fast DDS profile for the predictor with a best-effort camera (camera_qos:=sensor_data).
+<!-- Fast DDS profile of the predictor, whatever its camera QoS: the launch file and `ros2 run`
+     both use it (dtwm_ros/dds_profile.py; DTWM_DDS_PROFILE= for Fast DDS's defaults). With the
+     reliable default, stock settings lost ~40 % of a 30 Hz replay's frames from 3 to 8 minutes
+     in, and none with this (tools/reliable_camera_replay.py); best effort, below.
 
      Why: a 640x480 rgb8 frame is 921,600 bytes. Over Fast DDS's default shared-memory
      transport the publisher's segment is 512 KB, smaller than one frame, and over UDP the
@@ -14,7 +17,7 @@
      net.core.rmem_max: raise it (sudo sysctl -w net.core.rmem_max=8388608) if that is lower.
 
      Use: FASTRTPS_DEFAULT_PROFILES_FILE=<share>/dtwm_ros/config/fastdds_camera.xml (Fast DDS 2,
-     Jazzy), which the launch file sets for the predictor. -->
+     Jazzy), which the launch file and the predictor executable set when it is unset. -->
 <profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
   <transport_descriptors>
     <transport_descriptor>

@@ -36,4 +36,5 @@
     num_samples: 1              # samples per window; above 1 the spread is published
     self_evaluation: true       # score each prediction against the frames that follow (dtwm/self_evaluation)
     self_evaluation_window: 30.0   # s of stamp time the running self-evaluation figures cover
-    self_evaluation_max_pending: 8 # predictions waiting for their frames at most
+    self_evaluation_max_pending: 4 # predictions waiting for their frames at most
+    self_evaluation_cpu_share: 0.15  # most of a core the scoring takes; the rest is skipped (dropped/budget)

@@ -71,7 +71,9 @@ Counters (``counters()``), all counts of messages unless said otherwise. Per str
 Per glove (``pressure/<hand>/...``, messages received with such values): ``clipped``,
 ``nan_cells`` (some on-hand cells NaN, set to 0), ``nonfinite`` (+-inf cells: rejected),
 ``out_of_range`` (outside the clip band: rejected), ``dead``. Others: ``restarts`` (camera),
-``camera/shape_change``, ``task/too_long``, ``windows_emitted``, ``frames_held``, and per emitted window slot
+``camera/missed_frames`` (frames missing between consecutive camera stamps on one timeline,
+counted in measured periods as each frame arrives), ``camera/shape_change``, ``task/too_long``,
+``windows_emitted``, ``frames_held``, and per emitted window slot
 ``pressure/<hand>/missing_slots`` (no usable reading), ``joints/<hand>/missing_slots``,
 ``joints/<hand>/filled_slots``.
 """
@@ -170,6 +172,8 @@ class WindowConfig(ConfigBase):
         check_fields(self, rules)
 
 
+MISSED_AFTER = 8
+"""Camera frames on a timeline before gaps in it are counted as ``camera/missed_frames``."""
 CAMERA_SLACK = 2
 """Camera frames kept beyond a window's own and the ``max_lag`` wait (stamp jitter)."""
 
@@ -314,8 +318,22 @@ class StreamWindow:
                 self._counters[f"{stream}/restart"] += 1
         elif v.new_timeline == "forward":
             self._counters[f"{stream}/jump_forward"] += 1
+        if stream == CAMERA and not v.new_timeline and v.insert:
+            self._count_missed(buf.newest, v.insert[-1][0])
         used = [self._insert(stream, s, it) for s, it in v.insert]
         return v.held or any(s == stamp and ok for (s, _), ok in zip(v.insert, used))
+
+    def _count_missed(self, newest: float | None, stamp: float) -> None:
+        """Count the camera frames missing between the newest stamp and a newer ``stamp`` on
+        the same timeline (``camera/missed_frames``, in measured periods): frames lost before
+        they reached the window (in transport, or a reader queue that overflowed), which
+        ``frames_held`` only shows per window. Not before ``MISSED_AFTER`` frames: the median
+        of one or two stamp gaps is no period. Lock held."""
+        if newest is None or stamp <= newest or len(self._buffers[CAMERA]) < MISSED_AFTER:
+            return
+        missed = round((stamp - newest) / self._period()) - 1
+        if missed > 0:
+            self._counters["camera/missed_frames"] += missed
 
     def _insert(self, stream: str, stamp: float, item: Any) -> bool:
         if stream == CAMERA:

@@ -36,6 +36,8 @@ COUNTER_MEANINGS = {
     "jump_forward": "the stream's stamps jumped ahead (kept: a pause ended)",
     "restart": "the stream's stamps jumped back (its buffer restarted)",
     "restarts": "the camera's stamps jumped back (the window restarted)",
+    "missed_frames": ("camera frames missing between consecutive stamps (lost before the "
+                      "node: transport, or a reader queue that overflowed)"),
     "shape_change": "the camera's image size changed (the window restarted)",
     "too_long": "a task longer than the cap (refused, the previous task kept)",
     "missing_slots": "window frames without a usable reading",

@@ -128,6 +128,9 @@ PARAMS: tuple[ParamSpec, ...] = (
               "or to be scored (14 MiB each once complete); beyond it the oldest is dropped and "
               "counted. 1 s apart, 1-2 wait at a time: raise it for a shorter prediction_period",
               1, 64),
+    ParamSpec("self_evaluation_cpu_share", 0.15, "most of one core the scoring may take on "
+              "average (its measured CPU per prediction, score_cpu_ms): predictions beyond it are skipped on "
+              "arrival and counted (dropped/budget); 1 = score every one it can", 0.01, 1.0),
 )
 SPECS = {p.name: p for p in PARAMS}
 

@@ -42,6 +42,7 @@ from . import qos_check
 from . import self_eval_node as SE
 from . import wiring as W
 from .allocator import tune_allocator
+from .dds_profile import FASTDDS_ENV, apply_default
 from .guard import Guard
 from .health import Health
 from .outputs import FramePacer, build_outputs
@@ -357,6 +358,8 @@ class PredictorNode(LifecycleNode):
                       {"model_pid": str(loop["model_pid"]),
                        "model_rss_mib": W.rss_mib(loop["model_pid"])}),
                    "frames_mode": self.cfg["frames_mode"],
+                   # the Fast DDS profile in effect (dtwm_ros.dds_profile); "": its defaults
+                   "dds_profile": os.environ.get(FASTDDS_ENV, ""),
                    **({} if t_k is None else {C.DIAG_KEY_T_K: str(sec_to_ns(t_k))})})
         array.status.append(SE.status(self))
         return array
@@ -381,6 +384,7 @@ def main(args: list[str] | None = None) -> int:
         print(USAGE)
         return 0
     tune_allocator()  # before any thread: a resident size that holds over hours
+    apply_default()  # the package's Fast DDS profile, as the launch file sets it (dds_profile)
     # The lifecycle/parameter services, the inputs, the diagnostics timer and the autostart:
     # one thread each, so a configure that waits for the model never stops the diagnostics.
     # no interpreter finalisation with daemon threads in C++ (process_exit.leave)

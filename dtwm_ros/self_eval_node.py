@@ -21,13 +21,14 @@ from dtwm_msg_adapters.self_evaluation import self_evaluation_status, status_val
 from .self_evaluation import SelfEvaluation, pending_from
 
 PARAMS = ("self_evaluation", "self_evaluation_window", "self_evaluation_max_pending",
-          "sync_tolerance")
+          "self_evaluation_cpu_share", "sync_tolerance")
 
 
 def config(cfg: dict) -> SelfEvalConfig:
     tol = cfg["sync_tolerance"]
     return SelfEvalConfig(window_s=cfg["self_evaluation_window"],
                           max_pending=cfg["self_evaluation_max_pending"],
+                          cpu_share=cfg["self_evaluation_cpu_share"],
                           sync_tolerance=tol if tol > 0 else None)
 
 
@@ -85,7 +86,8 @@ def publish_scored(node, item) -> None:
 
 def after_set(node, names: set[str]) -> None:
     """Apply changed parameters (already validated)."""
-    if names & {"self_evaluation_window", "self_evaluation_max_pending", "sync_tolerance"}:
+    if names & {"self_evaluation_window", "self_evaluation_max_pending",
+                 "self_evaluation_cpu_share", "sync_tolerance"}:
         node.self_eval.reconfigure(config(node.cfg))
     if "self_evaluation" in names and not node.cfg["self_evaluation"]:
         node.self_eval.reset()

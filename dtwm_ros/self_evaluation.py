@@ -126,6 +126,7 @@ class SelfEvaluation:
             old = self.evaluator
             self.evaluator = OnlineEvaluator(cfg, old.clock)
             self.evaluator.dropped, self.evaluator.scored = old.dropped, old.scored
+            self.evaluator.cost_s = old.cost_s  # the machine did not change
 
     @property
     def idle(self) -> bool:
@@ -170,12 +171,14 @@ class SelfEvaluation:
 
     def _score(self, evaluator: OnlineEvaluator, p: PendingPrediction) -> None:
         """Score the oldest prediction in hand, ``p``, record it and hand it to ``on_scored``."""
+        cpu = time.thread_time()
         try:
             item = evaluator.score_or_count(p)
         except Exception as err:  # noqa: BLE001 - the worker must outlive a bad record
             item = None
             evaluator.count_drop("failed", f"scoring t_K={p.t_k:.3f} failed: {err}")
         with self._lock:
+            evaluator.note_cost(time.thread_time() - cpu)  # what the CPU share is measured in
             del self._in_hand[0]  # p
             if item is not None:
                 evaluator.record(item)

@@ -13,6 +13,7 @@ from typing import Any
 
 from geometry_msgs.msg import PoseArray
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from sensor_msgs.msg import CameraInfo, CompressedImage, Image
@@ -155,17 +156,19 @@ def camera_qos(cfg: dict) -> QoSProfile:
 
 
 def warn_without_profile(node, qos: QoSProfile) -> None:
-    """Say so at start-up when a best-effort camera meets Fast DDS's stock transports, which
-    drop most 640x480 frames (README, "Cameras")."""
+    """Say so at start-up when the camera meets Fast DDS's stock transports (the user opted
+    out of the package's profile, ``dtwm_ros.dds_profile``): best effort drops most 640x480
+    frames, reliable lost ~40 % of them for minutes at a time (README, "Cameras")."""
     from rclpy.utilities import get_rmw_implementation_identifier
 
-    if (qos.reliability == ReliabilityPolicy.BEST_EFFORT
-            and "fastrtps" in get_rmw_implementation_identifier()
+    if ("fastrtps" in get_rmw_implementation_identifier()
             and not os.environ.get("FASTRTPS_DEFAULT_PROFILES_FILE")):
+        how = ("large frames lose fragments and are dropped" if qos.reliability ==
+               ReliabilityPolicy.BEST_EFFORT else "a 30 Hz 640x480 camera lost ~40 % of its "
+               "frames from 3 to 8 minutes in (measured)")
         node.get_logger().warning(
-            "best-effort camera without a Fast DDS profile: large frames lose fragments and "
-            "are dropped; set FASTRTPS_DEFAULT_PROFILES_FILE to share/dtwm_ros/config/"
-            "fastdds_camera.xml (the launch file does)")
+            f"camera without a Fast DDS profile: {how}; unset DTWM_DDS_PROFILE for the "
+            "package's share/dtwm_ros/config/fastdds_camera.xml (the default)")
 
 
 def make_camera_subscriptions(node, group, side_qos) -> list:
@@ -174,13 +177,19 @@ def make_camera_subscriptions(node, group, side_qos) -> list:
     name the topic actually subscribed."""
     qos = camera_qos(node.cfg)
     warn_without_profile(node, qos)
+    # the camera's alone: each handler is in the executor's wait set on every wake
+    events = SubscriptionEventCallbacks(
+        message_lost=node.guard.wrap(f"{C.TOPIC_CAMERA}/message_lost",
+                                     lambda info: on_camera_lost(node, info)),
+        use_default_callbacks=False)
     if node.cfg["camera_transport"] == "compressed":
         camera = node.create_subscription(
             CompressedImage, C.TOPIC_CAMERA_COMPRESSED,
-            lambda m: on_camera(node, m, compressed_to_rgb), qos, callback_group=group)
+            lambda m: on_camera(node, m, compressed_to_rgb), qos, callback_group=group,
+            event_callbacks=events)
     else:
         camera = node.create_subscription(Image, C.TOPIC_CAMERA, lambda m: on_camera(node, m),
-                                          qos, callback_group=group)
+                                          qos, callback_group=group, event_callbacks=events)
     # best effort: connects to a reliable or a best-effort CameraInfo publisher
     info = node.create_subscription(CameraInfo, C.TOPIC_CAMERA_INFO,
                                     lambda m: on_camera_info(node, m), side_qos,
@@ -254,6 +263,17 @@ def on_camera(node, msg, decode=None) -> None:
     window = node.window.poll()
     if window is not None:
         node.window_ready(window)
+
+
+def on_camera_lost(node, info) -> None:
+    """The middleware's message-lost event on the camera (``QoSMessageLostInfo``): frames it
+    knows never reached the subscription (a reliable writer that moved on before the repair, a
+    best-effort gap). Frames overwritten in the subscription's own keep-last queue are not in
+    it; the window counts every gap in the stamps (``camera/missed_frames``)."""
+    topic = C.TOPIC_CAMERA
+    node.health.report(f"lost/{topic}", f"{resolved(node, topic)}: the middleware lost "
+                       f"{info.total_count} camera message(s) so far", n=info.total_count_change)
+    node.log_limited(f"lost/{topic}", node.health.message(f"lost/{topic}"))
 
 
 def on_camera_info(node, msg: CameraInfo) -> None:

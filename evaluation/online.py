@@ -18,9 +18,11 @@ Memory is bounded. At most ``max_pending`` predictions wait, for their frames or
 (a new one pushes out the oldest; the worker takes one at a time, ``take_ready(limit=1)``);
 a prediction is dropped when a camera frame later than its last predicted stamp arrives while
 one of its frames is still missing (``missing_frames``), or when it has waited ``max_age_s`` of
-wall time (the camera stopped: ``expired``). Every drop is counted with its reason. Predictions
-come in t_K order, so once one has taken its frames, history frames at or before its t_K can
-serve no later one and are let go (at 320 x 432 a frame is 0.4 MB, the 4 s history 50 MB).
+wall time (the camera stopped: ``expired``), or, as ``time_jump``, when the camera's stamps jump
+back (a bag on ``--loop``) while it waits or before it is published. Every drop is counted with
+its reason. Predictions come in t_K order, so once one has taken its frames, history frames at
+or before its t_K can serve no later one and are let go (at 320 x 432 a frame is 0.4 MB, the 4 s
+history 50 MB).
 """
 
 from __future__ import annotations
@@ -39,7 +41,9 @@ from dtwm_data.config_base import ConfigBase, above, at_least, check_fields
 from .config import HandMetricConfig, TrackMetricConfig
 from .online_scores import RunningFigures, Scored, forecast_scores_many, skill
 
-DROP_REASONS = ("pending_cap", "missing_frames", "expired", "failed", "time_jump")
+DROP_REASONS = ("pending_cap", "missing_frames", "expired", "failed", "time_jump", "budget")
+COST_EMA = 0.2
+"""Weight of the newest scoring's CPU time in the running cost per prediction."""
 JUMP_BACK_S = 1.0
 """A camera stamp this far before the newest one is a restart of stamp time (a looping bag, a
 reset simulation clock): waiting predictions are dropped (``time_jump``) and the history and
@@ -57,6 +61,16 @@ class SelfEvalConfig(ConfigBase):
     1.7 s / period). Once complete each holds its 36 camera frames at 320 x 432, 14 MiB (some
     shared with the next): with 8, and every complete one handed to the worker at once, a
     worker behind a busy CPU held up to 92 MiB of frames (session 24's soak)."""
+    cpu_share: float = 0.15
+    """Most of one core the scoring may take, on average: a new prediction is taken only once
+    the running CPU time per scored prediction (``note_cost``) divided by this has passed since
+    the last one taken; the others are dropped on arrival (``budget``), before they hold a
+    frame. The cost is measured where it is paid: a scoring took 0.27 CPU-s alone
+    (``benchmarks/self_eval_scoring.py``) and 1.7 CPU-s of the worker's thread inside the node
+    under a 30 Hz replay; scoring every prediction it could, a 60-minute soak's latency p90
+    went from ~550 to 651 ms (session 26). At 0.15 this machine scores about one prediction in
+    ten at a 1 s period. The running cost is ``score_cpu_ms`` in the status.
+    1: no limit (a worker that falls behind sheds through ``max_pending``)."""
     max_age_s: float = 10.0
     """Wall-clock seconds after which a prediction still waiting is dropped (``expired``)."""
     window_s: float = 30.0
@@ -83,6 +97,7 @@ class SelfEvalConfig(ConfigBase):
         self.score_hw = tuple(self.score_hw)
         check_fields(self, {
             **at_least(self, 1, "max_pending"), **above(self, 0, "max_age_s", "window_s"),
+            "cpu_share": (0 < self.cpu_share <= 1, "must be in (0, 1]"),
             "sync_tolerance": (self.sync_tolerance is None or float(self.sync_tolerance) > 0,
                                "must be > 0 or None"),
             **at_least(self, 0, "joints_grace_s"), **at_least(self, 1, "history_frames"),
@@ -181,6 +196,8 @@ class OnlineEvaluator:
         self.dropped = {r: 0 for r in DROP_REASONS}
         self.last_drop: str = ""
         self.scored = self.frames_matched = 0
+        self.cost_s = 0.0  # running CPU seconds per scored prediction (note_cost)
+        self._next_admit = -np.inf  # clock time from which a new prediction is taken
         self.last: Scored | None = None
         # Recent camera frames (reduced to score_hw) and joints: a prediction is published
         # after the first of its frames have arrived, so they are matched from here.
@@ -198,6 +215,19 @@ class OnlineEvaluator:
         """A published prediction, matched at once to the frames and joints already here (it
         is published after its first frames arrived); later ones are matched as they come."""
         p.added_at = self.clock()
+        if np.isfinite(self._newest_frame) and p.t_k > self._newest_frame + JUMP_BACK_S:
+            # predicted before the stamps jumped back and published after (a loop pass of a
+            # bag): its t_K would let go of the new timeline's frames as already matched, and
+            # every prediction until the new stamps passed it lost them (``missing_frames``)
+            self.count_drop("time_jump", f"prediction at t_K={p.t_k:.3f} is from before the "
+                            f"camera stamps jumped back to {self._newest_frame:.3f} s")
+            return
+        if self.cfg.cpu_share < 1 and p.added_at < self._next_admit:
+            self.count_drop("budget", f"prediction at t_K={p.t_k:.3f} skipped: scoring takes "
+                            f"{self.cost_s:.2f} CPU-s each, at most {self.cfg.cpu_share:.0%} of "
+                            "a core (self_evaluation_cpu_share)")
+            return
+        self._next_admit = p.added_at + self.cost_s / self.cfg.cpu_share
         while len(self.pending) >= self.cfg.max_pending:
             self._drop(self.pending[0], "pending_cap",
                        f"more than {self.cfg.max_pending} predictions waiting")
@@ -291,6 +321,11 @@ class OnlineEvaluator:
             self._frames.popleft()
         return ready
 
+    def note_cost(self, cpu_s: float) -> None:
+        """The CPU seconds one scoring took (the worker's thread time): the budget's measure."""
+        self.cost_s = cpu_s if self.scored == 0 and self.cost_s == 0 else (
+            (1 - COST_EMA) * self.cost_s + COST_EMA * cpu_s)
+
     def record(self, item: Scored) -> None:
         """Count a scored prediction into the running figures."""
         self.running.add(item)
@@ -379,4 +414,5 @@ class OnlineEvaluator:
         return {"scored": self.scored, "pending": len(self.pending),
                 "frames_matched": self.frames_matched, "history_frames": len(self._frames),
                 "frames_held_mib": round(self.frames_held_bytes(taken) / 2**20),
+                "score_cpu_ms": round(1e3 * self.cost_s),
                 **{f"dropped/{k}": v for k, v in self.dropped.items()}}

@@ -17,7 +17,8 @@ against the camera frames that followed them (``dtwm_eval.online``). It goes int
   of predictions where the model beat the held frame, a tie is no win), ``recent/n/<m>``:
   over the predictions of the last ``window_s`` seconds of stamp time;
 - ``scored``, ``pending``, ``frames_matched``, ``dropped/<reason>`` (``pending_cap``,
-  ``missing_frames``, ``expired``, ``failed``), ``window_s``;
+  ``missing_frames``, ``expired``, ``failed``, ``time_jump``, ``budget``), ``window_s``,
+  ``score_cpu_ms`` (the running CPU time of one scoring);
 - ``history_frames`` (camera frames kept to match from) and ``frames_held_mib`` (the memory of
   every frame it holds: that history, and each waiting prediction's frames and matched camera
   frames): what the self-evaluation costs the node's memory at that moment.

@@ -182,3 +182,26 @@ def test_over_long_task_is_refused_and_the_previous_kept():
     assert w.counters()["task/too_long"] == 1
     feed(w, messages(13), poll_each_frame=False)
     assert w.poll(now=T0 + 20 * P).task == "open the can"
+
+
+def test_camera_frames_lost_before_the_window_are_counted_once_each():
+    """Frames 20-22 and 30 never arrive (a reader queue that overflowed): 4 missed frames,
+    counted as they arrive and not again by each window that bridges them; a loop pass (a
+    restart) and a pause (a forward jump) are not losses."""
+    w = StreamWindow(prediction_period=0.3)
+    lost = {20, 21, 22, 30}
+    feed(w, [m for m in messages(60) if not (m[0] == "frame" and m[4] in lost)])
+    assert w.counters()["camera/missed_frames"] == 4
+    feed(w, messages(20, tag=100))  # back to T0: the window restarts
+    feed(w, messages(20, t0=T0 + 100.0, tag=200))  # 100 s ahead: a jump forward
+    c = w.counters()
+    assert c["restarts"] == 1 and c["camera/jump_forward"] == 1
+    assert c["camera/missed_frames"] == 4
+
+
+def test_a_late_or_jittered_camera_frame_is_not_a_missed_one():
+    w = StreamWindow(prediction_period=0.3)
+    shift = np.random.default_rng(0).uniform(-0.2, 0.2, 40) * P  # gaps of 0.6 to 1.4 periods
+    feed(w, [(k, t + shift[i], h, x, i) if k == "frame" else (k, t, h, x, i)
+             for k, t, h, x, i in messages(40)])
+    assert w.counters().get("camera/missed_frames", 0) == 0

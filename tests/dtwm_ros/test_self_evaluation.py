@@ -60,6 +60,7 @@ def test_the_worker_scores_off_the_callers_thread_and_reports():
     snap = se.snapshot()
     assert snap["counters"]["scored"] == 1 and snap["last"] is item
     assert snap["summary"]["psnr"].beat == 1.0
+    assert se.evaluator.cost_s > 0  # the worker's CPU time: what the budget spaces by
 
 
 def test_spread_outputs_of_identical_samples_are_zero_and_one_sample_adds_nothing():
@@ -188,7 +189,8 @@ def test_a_worker_behind_holds_at_most_max_pending_and_the_one_it_scores(monkeyp
             predicting.set()  # a prediction starts: the next scoring waits for it
 
     predicting.set()
-    se = SE.SelfEvaluation(SelfEvalConfig(joints_grace_s=0.0, max_pending=2), on_scored,
+    # no CPU share: a worker kept behind by the model alone
+    se = SE.SelfEvaluation(SelfEvalConfig(joints_grace_s=0.0, max_pending=2, cpu_share=1.0), on_scored,
                            defer=predicting.is_set)
     se.start()
     try:

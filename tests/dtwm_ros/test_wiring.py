@@ -178,3 +178,15 @@ def test_a_compressed_frame_that_does_not_decode_is_a_named_fault():
         bad.format = fmt
         with pytest.raises(MessageError, match="CompressedImage.format"):
             compressed_to_rgb(bad)
+
+
+def test_camera_frames_the_middleware_lost_are_a_counted_fault_logged_at_most_every_10_s():
+    node = StandIn()
+    node.health = Health(clean_s=5.0)
+    node.resolved_topics = {C.TOPIC_CAMERA: "/robot1/camera/image_raw"}
+    for total, change in ((3, 3), (5, 2)):
+        W.on_camera_lost(node, SimpleNamespace(total_count=total, total_count_change=change))
+    assert node.health.counts() == {f"lost/{C.TOPIC_CAMERA}": 5}  # -> fault/lost/<topic>
+    assert node.logged == ["/robot1/camera/image_raw: the middleware lost 3 camera message(s) "
+                           "so far"]  # the second within 10 s of the first: counted, not logged
+    assert node.health.message(f"lost/{C.TOPIC_CAMERA}").endswith("lost 5 camera message(s) so far")

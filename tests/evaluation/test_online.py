@@ -286,3 +286,52 @@ def test_stamps_jumping_back_restart_the_evaluation(episode):
     ev.poll()
     assert ev.dropped["time_jump"] == 1 and len(ev.running) == 0
     assert "jumped back" in ev.last_drop
+
+
+def test_a_prediction_from_before_a_jump_back_is_dropped_and_the_next_ones_still_score(episode):
+    """A bag on --loop: the prediction at the end of a pass is published after the camera
+    restarted. Kept, its t_K let go of every new frame as already matched, and the next
+    predictions, published after their first frames, missed those (``missing_frames``)."""
+    _, _, _, ts = episode
+    ev = OnlineEvaluator(SelfEvalConfig(joints_grace_s=0.0))
+    feed(ev, episode, 20, 49, joints=False)
+    feed(ev, episode, 0, 3, joints=False)  # stamps jump back: a new pass
+    ev.add_prediction(_tiny(episode, 40))  # predicted on the old pass, published now
+    assert ev.dropped["time_jump"] == 1 and ev.pending == []
+    assert f"t_K={ts[40]:.3f} is from before" in ev.last_drop
+    ev.take_ready()  # the worker looks
+    feed(ev, episode, 3, 5, joints=False)
+    ev.take_ready()
+    ev.add_prediction(_tiny(episode, 2))  # frames 3 and 4 are in; 5 and 6 to come
+    feed(ev, episode, 5, 10, joints=False)
+    (ready,) = ev.take_ready()
+    assert ready.t_k == float(ts[2]) and ev.dropped["missing_frames"] == 0
+
+
+def test_the_cpu_share_skips_predictions_on_arrival_before_they_hold_a_frame(episode):
+    """Scoring costs 0.3 CPU-s a prediction and may take 15 % of a core: one prediction is
+    taken every 2 s, the ones between are dropped as ``budget`` when they arrive."""
+    now = [100.0]
+    ev = OnlineEvaluator(SelfEvalConfig(cpu_share=0.15), clock=lambda: now[0])
+    ev.add_prediction(_tiny(episode, 12))  # no cost measured yet: taken
+    ev.note_cost(0.3)
+    assert ev.cost_s == pytest.approx(0.3) and ev.counters()["score_cpu_ms"] == 300
+    taken = []
+    for i, k in enumerate(range(13, 19)):  # one a second
+        now[0] = 101.0 + i
+        n = len(ev.pending)
+        ev.add_prediction(_tiny(episode, k))
+        taken.append(len(ev.pending) > n)
+    assert ev.dropped["budget"] == 3 and "15% of a core" in ev.last_drop
+    assert ev.frames_held_bytes() == sum(p.frames.nbytes + p.held.nbytes for p in ev.pending)
+    # the first was taken before any cost was known; from then on 0.3 / 0.15 = 2 s apart
+    assert taken == [True, False, True, False, True, False]
+    ev.note_cost(0.8)  # the running cost follows the measurements
+    assert ev.cost_s == pytest.approx(0.8 * 0.2 + 0.3 * 0.8)
+    free = OnlineEvaluator(SelfEvalConfig(cpu_share=1.0, max_pending=64), clock=lambda: now[0])
+    free.note_cost(0.0)  # scoring as fast as it comes: nothing skipped
+    for k in range(12, 18):
+        free.add_prediction(_tiny(episode, k))
+    assert free.dropped["budget"] == 0
+    with pytest.raises(ValueError, match="cpu_share"):
+        SelfEvalConfig(cpu_share=0.0)

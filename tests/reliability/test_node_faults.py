@@ -330,7 +330,10 @@ def test_lifecycle_round_trip_through_the_standard_services(graph):
     inj.pause("/rel_b")  # /rel_b idle: the two cores go to /rel_a's model load
     topic = f"/rel_a/{C.TOPIC_PREDICTION}"
     assert inj.get_state(A) == "unconfigured"
-    assert float(_predictor(inj, "rel_a").values["rss_mib"]) > 0  # figures: benchmarks/lifecycle_rss.py
+    status = _predictor(inj, "rel_a")
+    assert float(status.values["rss_mib"]) > 0  # figures: benchmarks/lifecycle_rss.py
+    # started as `ros2 run` starts it, with no profile set: the package's (dtwm_ros.dds_profile)
+    assert status.values["dds_profile"].endswith("config/fastdds_camera.xml")
     assert inj.change_state(A, "configure")
     assert inj.get_state(A) == "inactive"
     t = time.monotonic()

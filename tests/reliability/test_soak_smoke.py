@@ -91,3 +91,20 @@ def test_short_soak_runs_and_reports(tmp_path, capsys):
     assert {"scored", "dropped/pending_cap"} <= set(counts) and counts["scored"] >= 0
     assert "self-evaluation since start: scored" in out
     assert s["received"]["window/camera/received"] >= s["rss_mib"]["samples"]  # 30 Hz
+    assert s["camera_missed_frames"] >= 0 and "camera frames missed (stamp gaps)" in out
+    assert s["cpu_by_minute"] and "machine CPU % by minute" in out
+
+
+def test_missed_frames_are_bucketed_by_minute():
+    steps = [(100.0 + 5, 3), (100.0 + 50, 4), (100.0 + 130, 10)]  # cumulative counts
+    assert node_soak._by_minute(steps, 100.0) == {0: 4, 2: 6}
+    assert node_soak._by_minute([], 100.0) == {}
+
+
+def test_cpu_by_minute_splits_busy_and_steal():
+    # (s, busy, steal, total) jiffies: minute 0 half busy, minute 1 a quarter stolen
+    cpu = [(0.0, 0, 0, 0), (59.0, 50, 0, 100), (60.0, 50, 0, 100), (119.0, 60, 25, 200)]
+    assert node_soak.cpu_by_minute(cpu) == {0: {"busy": 50.0, "steal": 0.0},
+                                            1: {"busy": 10.0, "steal": 25.0}}
+    busy, steal, total = node_soak._cpu_jiffies()
+    assert 0 <= busy <= total and 0 <= steal <= total

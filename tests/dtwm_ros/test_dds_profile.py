@@ -1,0 +1,53 @@
+"""The predictor's Fast DDS profile by default (``dtwm_ros.dds_profile``), and the start-up
+warning when the user opted out of it."""
+
+from __future__ import annotations
+
+from types import SimpleNamespace
+from xml.etree import ElementTree
+
+from rclpy.qos import ReliabilityPolicy
+
+from dtwm_ros import dds_profile as D
+from dtwm_ros import wiring as W
+
+
+def test_the_package_profile_is_found_and_is_the_launch_files():
+    path = D.package_profile()
+    assert path is not None and path.name == "fastdds_camera.xml"
+    ElementTree.parse(path)  # well-formed
+    assert "<useBuiltinTransports>false</useBuiltinTransports>" in path.read_text()
+
+
+def test_unset_it_points_fast_dds_at_the_package_profile():
+    env: dict[str, str] = {}
+    assert D.apply_default(env) == str(D.package_profile())
+    assert env == {D.FASTDDS_ENV: str(D.package_profile())}
+
+
+def test_a_choice_already_made_is_kept():
+    launch = {D.FASTDDS_ENV: "/opt/site/profile.xml"}  # the launch file's dds_profile:=
+    assert D.apply_default(launch) == "/opt/site/profile.xml"
+    assert launch == {D.FASTDDS_ENV: "/opt/site/profile.xml"}
+    stock = {D.CHOICE_ENV: ""}  # Fast DDS's own defaults
+    assert D.apply_default(stock) is None and D.FASTDDS_ENV not in stock
+    own = {D.CHOICE_ENV: "/home/me/dds.xml"}
+    assert D.apply_default(own) == "/home/me/dds.xml" and own[D.FASTDDS_ENV] == "/home/me/dds.xml"
+    cyclone = {"RMW_IMPLEMENTATION": "rmw_cyclonedds_cpp"}  # not Fast DDS: nothing to do
+    assert D.apply_default(cyclone) is None and D.FASTDDS_ENV not in cyclone
+
+
+def test_a_camera_without_a_profile_is_warned_about_at_start_up(monkeypatch):
+    logged: list[str] = []
+    node = SimpleNamespace(get_logger=lambda: SimpleNamespace(warning=logged.append))
+    reliable = SimpleNamespace(reliability=ReliabilityPolicy.RELIABLE)
+    best_effort = SimpleNamespace(reliability=ReliabilityPolicy.BEST_EFFORT)
+    monkeypatch.setenv(D.FASTDDS_ENV, str(D.package_profile()))
+    W.warn_without_profile(node, reliable)
+    assert logged == []
+    monkeypatch.delenv(D.FASTDDS_ENV)
+    W.warn_without_profile(node, reliable)
+    W.warn_without_profile(node, best_effort)
+    assert len(logged) == 2 and all("without a Fast DDS profile" in line for line in logged)
+    assert "40 %" in logged[0] and "lose fragments" in logged[1]
+    assert "DTWM_DDS_PROFILE" in logged[0]
