@@ -226,6 +226,8 @@ class OnlineEvaluator:
             self.count_drop("budget", f"prediction at t_K={p.t_k:.3f} skipped: scoring takes "
                             f"{self.cost_s:.2f} CPU-s each, at most {self.cfg.cpu_share:.0%} of "
                             "a core (self_evaluation_cpu_share)")
+            # no later prediction needs the frames at or before its t_K either: let them go
+            self._floor_ns = max(self._floor_ns, round(p.t_k * 1e9))
             return
         self._next_admit = p.added_at + self.cost_s / self.cfg.cpu_share
         while len(self.pending) >= self.cfg.max_pending:

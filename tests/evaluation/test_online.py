@@ -335,3 +335,19 @@ def test_the_cpu_share_skips_predictions_on_arrival_before_they_hold_a_frame(epi
     assert free.dropped["budget"] == 0
     with pytest.raises(ValueError, match="cpu_share"):
         SelfEvalConfig(cpu_share=0.0)
+
+
+def test_a_prediction_skipped_for_the_budget_still_lets_the_history_go(episode):
+    """Skipped on arrival, its t_K still says no later prediction needs the frames before it:
+    kept, the history stayed full (47 MiB at 320 x 432) while one prediction in ten was taken."""
+    _, _, _, ts = episode
+    now = [100.0]
+    ev = OnlineEvaluator(SelfEvalConfig(cpu_share=0.15), clock=lambda: now[0])
+    ev.note_cost(0.3)
+    ev.add_prediction(_tiny(episode, 5))  # taken (t=100); the next before t=102 is skipped
+    feed(ev, episode, 0, 30, joints=False)
+    ev.take_ready()
+    ev.add_prediction(_tiny(episode, 25))
+    assert ev.dropped["budget"] == 1
+    ev.take_ready()
+    assert [t for t, _ in ev._frames] == [round(float(t) * 1e9) for t in ts[26:30]]
