@@ -31,6 +31,7 @@ from dtwm_msg_adapters.pressure import raster_to_grid
 from dtwm_msg_adapters.types import MessageError, stamp_error, stamp_to_ns, stamp_to_sec
 
 from . import params as P
+from .dds_profile import FASTDDS_ENV
 from .prediction_loop import ModelBundle
 
 
@@ -162,7 +163,7 @@ def warn_without_profile(node, qos: QoSProfile) -> None:
     from rclpy.utilities import get_rmw_implementation_identifier
 
     if ("fastrtps" in get_rmw_implementation_identifier()
-            and not os.environ.get("FASTRTPS_DEFAULT_PROFILES_FILE")):
+            and not os.environ.get(FASTDDS_ENV)):
         how = ("large frames lose fragments and are dropped" if qos.reliability ==
                ReliabilityPolicy.BEST_EFFORT else "a 30 Hz 640x480 camera lost ~40 % of its "
                "frames from 3 to 8 minutes in (measured)")

@@ -222,12 +222,12 @@ class OnlineEvaluator:
             self.count_drop("time_jump", f"prediction at t_K={p.t_k:.3f} is from before the "
                             f"camera stamps jumped back to {self._newest_frame:.3f} s")
             return
+        # taken or skipped, no later prediction needs the frames at or before its t_K
+        self._floor_ns = max(self._floor_ns, round(p.t_k * 1e9))
         if self.cfg.cpu_share < 1 and p.added_at < self._next_admit:
             self.count_drop("budget", f"prediction at t_K={p.t_k:.3f} skipped: scoring takes "
                             f"{self.cost_s:.2f} CPU-s each, at most {self.cfg.cpu_share:.0%} of "
                             "a core (self_evaluation_cpu_share)")
-            # no later prediction needs the frames at or before its t_K either: let them go
-            self._floor_ns = max(self._floor_ns, round(p.t_k * 1e9))
             return
         self._next_admit = p.added_at + self.cost_s / self.cfg.cpu_share
         while len(self.pending) >= self.cfg.max_pending:
@@ -235,7 +235,6 @@ class OnlineEvaluator:
                        f"more than {self.cfg.max_pending} predictions waiting")
         self._match(p)
         self.pending.append(p)
-        self._floor_ns = max(self._floor_ns, round(p.t_k * 1e9))
 
     def add_frame(self, stamp: float, rgb: np.ndarray) -> None:
         """A camera frame (RGB uint8, any size), reduced and stored at once."""
@@ -325,7 +324,7 @@ class OnlineEvaluator:
 
     def note_cost(self, cpu_s: float) -> None:
         """The CPU seconds one scoring took (the worker's thread time): the budget's measure."""
-        self.cost_s = cpu_s if self.scored == 0 and self.cost_s == 0 else (
+        self.cost_s = cpu_s if self.cost_s == 0 else (  # the first measurement starts it
             (1 - COST_EMA) * self.cost_s + COST_EMA * cpu_s)
 
     def record(self, item: Scored) -> None:
