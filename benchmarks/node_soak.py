@@ -350,6 +350,7 @@ def _summary(args, listener, rows, peak_kib, bag) -> dict:
         "predictions": listener.plans, "latency_ms": _quantiles(lat),
         # where a prediction's latency goes: the median of each stage the node reports
         "stage_median_ms": {k: float(np.median(v)) for k, v in listener.stages.items()},
+        "stage_p90_ms": {k: float(np.percentile(v, 90)) for k, v in listener.stages.items()},
         "windows_dropped": values.get("windows_dropped"), "messages_dropped": dropped,
         "window_restarts": values.get("window/restarts", values.get("window_restarts")),
         "windows_emitted": values.get("window/windows_emitted", values.get("windows_emitted")),
@@ -415,6 +416,8 @@ def _report(s: dict) -> str:
                      f"the {s['budget_ms']:.0f} ms budget), max {lat['max']:.0f}")
         stages = s.get("stage_median_ms") or {}
         lines.append("stage medians ms: " + ", ".join(f"{k} {v:.0f}" for k, v in stages.items()))
+        stages = s.get("stage_p90_ms") or {}
+        lines.append("stage p90s ms: " + ", ".join(f"{k} {v:.0f}" for k, v in stages.items()))
     slope = s["rss_slope"]
     if slope:
         lines.append(f"RSS slope after {slope['from_s']:.0f} s: {slope['mib_per_min']:+.2f} "

@@ -20,14 +20,21 @@ thread (the worker's thread in the node), in turn per window:
 
 It prints the median milliseconds per prediction of each, with the interquartile range, and the
 largest difference between their scores (they must agree).
+
+``--interpreter-lock`` instead measures what the node's process does to the shared path: each
+window is scored alone and beside a Python thread that spins (as the executor's callbacks hold
+the interpreter lock), at the node's 0.2 ms switch interval and at Python's default 5 ms, in
+turn, and the scoring thread's own CPU time (``time.thread_time``) is printed for each.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import os
 import sys
 import tempfile
+import threading
 import time
 from pathlib import Path
 
@@ -95,14 +102,62 @@ def windows(n: int, seed: int):
         yield forecast, np.repeat(video[k:k + 1], horizon, axis=0), gt, cen[1:], ok[1:], cen[0], ok[0]
 
 
+class _Spinner:
+    """A Python thread that only wants the interpreter lock, while open."""
+
+    def __enter__(self):
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._spin, daemon=True)
+        self._thread.start()
+        return self
+
+    def _spin(self) -> None:
+        n = 0
+        while not self._stop.is_set():
+            n += 1
+
+    def __exit__(self, *exc) -> None:
+        self._stop.set()
+        self._thread.join()
+
+
+def interpreter_lock(n: int, seed: int) -> int:
+    """``--interpreter-lock`` (see the module docstring)."""
+    from dtwm_eval.online_scores import forecast_scores_many
+
+    cases = [(f"{'with' if busy else 'no'} spinning thread, switch {ms} ms", busy, ms / 1e3)
+             for ms in (0.2, 5.0) for busy in (False, True)]
+    cpu = {name: [] for name, _, _ in cases}
+    default = sys.getswitchinterval()
+    try:
+        for i, (forecast, held, gt, cen, ok, start, start_ok) in enumerate(windows(n, seed)):
+            for name, busy, interval in cases[i % len(cases):] + cases[:i % len(cases)]:
+                sys.setswitchinterval(interval)
+                with _Spinner() if busy else contextlib.nullcontext():
+                    t = time.thread_time()
+                    forecast_scores_many([forecast, held], gt, cen, ok, start, start_ok)
+                    cpu[name].append(time.thread_time() - t)
+    finally:
+        sys.setswitchinterval(default)
+    print(f"the scoring thread's CPU per prediction (shared path, 1 thread), {n} windows:")
+    for name, ts in cpu.items():
+        q1, med, q3 = np.percentile(np.asarray(ts) * 1000, [25, 50, 75])
+        print(f"  {name:38s} median {med:6.0f} ms  (IQR {q1:.0f}-{q3:.0f})")
+    return 0
+
+
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--windows", type=int, default=12, help="predictions scored (default 12)")
     p.add_argument("--seed", type=int, default=1, help="synthetic episode seed (default 1)")
+    p.add_argument("--interpreter-lock", action="store_true",
+                   help="the scoring thread's CPU alone and beside a spinning Python thread")
     a = p.parse_args(argv)
+    cv2.setNumThreads(1)
+    if a.interpreter_lock:
+        return interpreter_lock(a.windows, a.seed)
     from dtwm_eval.online_scores import forecast_scores, forecast_scores_many
 
-    cv2.setNumThreads(1)
     paths = {
         "shared": lambda fc, held, *gt: forecast_scores_many([fc, held], *gt),
         "per forecast": lambda fc, held, *gt: [forecast_scores(x, *gt) for x in (fc, held)],

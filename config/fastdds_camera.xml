@@ -16,6 +16,13 @@
      whatever its own segment size) with 4 MiB socket buffers. The kernel caps the buffer at
      net.core.rmem_max: raise it (sudo sysctl -w net.core.rmem_max=8388608) if that is lower.
 
+     Its writers repair lost fragments within 50 ms: with a subscriber on stock settings (a
+     planner, a viewer) the predicted frames arrive over UDP into that subscriber's 212,992-byte
+     buffer, a 36-frame burst loses fragments, and the stock 3 s heartbeat period left them
+     unrepaired for up to that long (benchmarks/online_latency.py, its listener on stock
+     settings: p90 1.551 s, max 3.468; with this, see docs/RELIABILITY.md, session 27). Only
+     the repair timing changes, not the QoS the node asks for.
+
      Use: FASTRTPS_DEFAULT_PROFILES_FILE=<share>/dtwm_ros/config/fastdds_camera.xml (Fast DDS 2,
      Jazzy), which the launch file and the predictor executable set when it is unset. -->
 <profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
@@ -35,4 +42,12 @@
       <useBuiltinTransports>false</useBuiltinTransports>
     </rtps>
   </participant>
+  <data_writer profile_name="dtwm_writers_fast_repair" is_default_profile="true">
+    <times>
+      <heartbeatPeriod>
+        <sec>0</sec>
+        <nanosec>50000000</nanosec>
+      </heartbeatPeriod>
+    </times>
+  </data_writer>
 </profiles>

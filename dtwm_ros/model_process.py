@@ -48,6 +48,8 @@ from dataclasses import dataclass, field
 from multiprocessing.connection import Connection
 from typing import Any, Callable
 
+from .allocator import model_process_env
+
 DEFAULT_LOADER = "dtwm_ros.model_process:load_predictor"
 CLOSE_WAIT_S = 5.0
 """How long ``close`` waits for the model process to leave before it kills it."""
@@ -179,8 +181,8 @@ class RemotePredictor:
         atexit.register(self.close)  # the interpreter's exit ends the process, loading or not
         ours, theirs = socket.socketpair()
         cancel_ours, cancel_theirs = socket.socketpair()
-        env = {**os.environ, **self._env,
-               "PYTHONPATH": os.pathsep.join(p for p in sys.path if p)}
+        env = model_process_env({**os.environ, **self._env,
+                                 "PYTHONPATH": os.pathsep.join(p for p in sys.path if p)})
         cmd = [sys.executable, "-m", "dtwm_ros.model_process",
                "--fd", str(theirs.fileno()), "--cancel-fd", str(cancel_theirs.fileno()),
                "--parent", str(os.getpid())]

@@ -64,3 +64,9 @@ def make(fail: str = "", sleep: float = 0.0) -> StandIn:
     if fail == "custom":
         raise CheckpointProblem("/ckpt/config.json: field 'model' is missing")
     return StandIn()
+
+
+def environment(name: str):
+    """A loader that reports the model process's own ``os.environ[name]`` as its load error
+    (``/proc/<pid>/environ`` is not that: the loader rewrites ``GLIBC_TUNABLES`` there)."""
+    raise LookupError(f"{name}={os.environ.get(name)}")

@@ -3,6 +3,9 @@ warning when the user opted out of it."""
 
 from __future__ import annotations
 
+import os
+import subprocess
+import sys
 from types import SimpleNamespace
 from xml.etree import ElementTree
 
@@ -17,6 +20,23 @@ def test_the_package_profile_is_found_and_is_the_launch_files():
     assert path is not None and path.name == "fastdds_camera.xml"
     ElementTree.parse(path)  # well-formed
     assert "<useBuiltinTransports>false</useBuiltinTransports>" in path.read_text()
+
+
+def test_the_profile_s_writers_repair_within_50_ms_and_fast_dds_reads_it_without_error():
+    ns = {"f": "http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles"}
+    root = ElementTree.parse(D.package_profile()).getroot()
+    writer = root.find("f:data_writer[@is_default_profile='true']", ns)
+    period = writer.find("f:times/f:heartbeatPeriod", ns)
+    seconds = int(period.find("f:sec", ns).text) + int(period.find("f:nanosec", ns).text) / 1e9
+    assert seconds == 0.05  # the stock 3 s left a stock subscriber's lost fragments that long
+    # Fast DDS logs a misspelt tag as an XMLPARSER error and drops the whole profile
+    code = ("import rclpy; from std_msgs.msg import String; rclpy.init(); "
+            "n = rclpy.create_node('profile_probe'); n.create_publisher(String, 'probe', 1); "
+            "n.destroy_node(); rclpy.shutdown()")
+    env = {**os.environ, D.FASTDDS_ENV: str(D.package_profile())}  # the worker's own domain
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True,
+                         timeout=60)
+    assert out.returncode == 0 and "XMLPARSER" not in out.stdout + out.stderr, out.stderr
 
 
 def test_unset_it_points_fast_dds_at_the_package_profile():

@@ -73,6 +73,14 @@ def test_a_prediction_and_the_settings_cross_and_the_predictor_s_facts_come_back
     assert rp.predict(window(), seed=1).timings["steps"] == 3.0  # the refused value not kept
 
 
+def test_the_model_process_starts_with_huge_pages_for_its_blocks(monkeypatch):
+    monkeypatch.syspath_prepend(str(HERE))
+    monkeypatch.setenv("GLIBC_TUNABLES", "glibc.malloc.arena_max=2")  # a user's own, kept
+    with pytest.raises(LookupError) as seen:  # the loader reports what the process was given
+        RemotePredictor({"name": "GLIBC_TUNABLES"}, loader="model_process_standins:environment")
+    assert str(seen.value) == "GLIBC_TUNABLES=glibc.malloc.arena_max=2:glibc.malloc.hugetlb=1"
+
+
 @pytest.mark.parametrize("fail, kind, text", [
     ("missing", FileNotFoundError, "/ckpt/model.safetensors"),
     ("custom", RemoteError, "/ckpt/config.json: field 'model' is missing")])
