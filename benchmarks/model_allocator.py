@@ -104,18 +104,11 @@ def _run_child(setting: str, predictions: int) -> dict:
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
-def bootstrap_median(x, rng: np.random.Generator, n: int = 2000) -> tuple[float, float, float]:
-    """Median of ``x`` and a 95 % percentile-bootstrap interval (NaNs for one value)."""
-    x = np.asarray(x, dtype=float)
-    if len(x) < 2:
-        return float(np.median(x)), float("nan"), float("nan")
-    meds = np.median(rng.choice(x, size=(n, len(x)), replace=True), axis=1)
-    return float(np.median(x)), float(np.percentile(meds, 2.5)), float(np.percentile(meds, 97.5))
-
-
 def summarise(runs: dict[str, list[dict]], seed: int = 0) -> list[dict]:
     """One row per setting: ms per prediction (median of the round medians, interval over
     rounds), the gain against ``fixed`` (round-paired ratio of medians), faults, RSS."""
+    from dtwm_eval.stats import bootstrap_median  # not at the top: a child hides scipy first
+
     rng = np.random.default_rng(seed)
     base = np.array([np.median(r["ms"]) for r in runs["fixed"]])
     rows = []

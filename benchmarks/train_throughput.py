@@ -40,6 +40,8 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from dtwm_eval.stats import bootstrap_median
+
 PARTS = ("data", "forward", "backward", "optimizer")
 ALL_VARIANTS = ("today", "foreach_adamw", "fused_adamw", "foreach_ema", "threads1", "windows", "compile", "new")
 
@@ -146,14 +148,6 @@ def timed_step(v: Variant) -> dict:
     if not np.isfinite(float(loss.detach())):
         raise RuntimeError(f"variant {v.name}: non-finite loss")
     return {"data": t1 - t0, "forward": t2 - t1, "backward": t3 - t2, "optimizer": t4 - t3, "step": t4 - t0}
-
-
-def bootstrap_median(x: np.ndarray, rng: np.random.Generator, n: int = 2000) -> tuple[float, float, float]:
-    x = np.asarray(x, dtype=float)
-    if len(x) < 2:
-        return float(np.median(x)), float("nan"), float("nan")
-    meds = np.median(rng.choice(x, size=(n, len(x)), replace=True), axis=1)
-    return float(np.median(x)), float(np.percentile(meds, 2.5)), float(np.percentile(meds, 97.5))
 
 
 def summarise(variants: list[Variant], args) -> dict:

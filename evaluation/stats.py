@@ -71,6 +71,18 @@ def bootstrap_ci(
     return Interval(m, float(ci.low), float(ci.high), n, "bootstrap")
 
 
+def bootstrap_median(x: Sequence[float] | np.ndarray, rng: np.random.Generator,
+                     resamples: int = 2000) -> tuple[float, float, float]:
+    """(median, low, high): the median of ``x`` and its 95 % percentile-bootstrap interval,
+    ``resamples`` resamples drawn from ``rng``; NaN bounds for fewer than two values. The
+    benchmarks' timing figures (a median is robust to the machine's slow moments)."""
+    x = np.asarray(x, dtype=float)
+    if len(x) < 2:
+        return float(np.median(x)), float("nan"), float("nan")
+    meds = np.median(rng.choice(x, size=(resamples, len(x)), replace=True), axis=1)
+    return float(np.median(x)), float(np.percentile(meds, 2.5)), float(np.percentile(meds, 97.5))
+
+
 def normal_ci(diff: Sequence[float] | np.ndarray, level: float = LEVEL) -> Interval:
     """Normal approximation: mean +- z * s / sqrt(n) with the sample standard deviation."""
     d = _finite(diff)

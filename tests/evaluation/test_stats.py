@@ -83,3 +83,12 @@ def test_bootstrap_ci_equals_the_hand_written_percentile_bootstrap(n, resamples,
 def test_bootstrap_ci_of_one_clip_is_that_clip():
     got = stats.bootstrap_ci([0.25, float("nan")])
     assert (got.mean, got.low, got.high, got.n) == (0.25, 0.25, 0.25, 1)
+
+
+def test_bootstrap_median_brackets_the_median_and_one_value_has_no_interval():
+    x = np.random.default_rng(3).normal(10.0, 1.0, 200)
+    med, lo, hi = stats.bootstrap_median(x, np.random.default_rng(0))
+    assert med == pytest.approx(float(np.median(x)))
+    assert lo < med < hi and hi - lo < 0.5  # ~1.25 sigma / sqrt(n) each side
+    one = stats.bootstrap_median([4.0], np.random.default_rng(0))
+    assert one[0] == 4.0 and np.isnan(one[1]) and np.isnan(one[2])
