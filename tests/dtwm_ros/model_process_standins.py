@@ -68,5 +68,6 @@ def make(fail: str = "", sleep: float = 0.0) -> StandIn:
 
 def environment(name: str):
     """A loader that reports the model process's own ``os.environ[name]`` as its load error
-    (``/proc/<pid>/environ`` is not that: the loader rewrites ``GLIBC_TUNABLES`` there)."""
+    (``/proc/<pid>/environ`` is not that: glibc's dynamic loader truncates ``GLIBC_TUNABLES``
+    there at its first tunable)."""
     raise LookupError(f"{name}={os.environ.get(name)}")
