@@ -404,8 +404,9 @@ class CachedPrompts:
         return torch.stack([self.table[p] for p in prompts])
 
 
-def random_window(cfg, seed: int = 0):
-    """An observed window of K + 1 random frames at the model resolution, hands on-screen."""
+def random_window(cfg, seed: int = 0, hw: tuple[int, int] | None = None):
+    """An observed window of K + 1 random frames at the model resolution (or ``hw``), hands
+    on-screen."""
     import numpy as np
 
     from dtwm_data.window import ObservedWindow
@@ -416,7 +417,7 @@ def random_window(cfg, seed: int = 0):
     joints[..., 1] = rng.uniform(-0.05, 0.1, (n, 2, 21))
     joints[..., 2] = rng.uniform(0.35, 0.5, (n, 2, 21))
     return ObservedWindow(
-        frames=rng.integers(0, 256, (n, cfg.height, cfg.width, 3), dtype=np.uint8),
+        frames=rng.integers(0, 256, (n, *(hw or (cfg.height, cfg.width)), 3), dtype=np.uint8),
         pressure=rng.uniform(0, 1, (n, 2, 21, 21)).astype(np.float32),
         pressure_missing=np.zeros((n, 2), bool), joints=joints, joints_valid=np.ones((n, 2), bool),
         joints_missing=np.zeros((n, 2), bool), stamps=np.arange(n) / keys.FPS, period=1 / keys.FPS,

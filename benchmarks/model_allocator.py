@@ -31,11 +31,16 @@ import resource
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import numpy as np
 
+if __package__ in (None, ""):  # run as a script: the repository root holds the benchmarks package
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
 SETTINGS = ("fixed", "fixed+hugepages", "adaptive")
 WARMUP = 3
+CAMERA_HW = (480, 640)
 
 
 def _child(setting: str, predictions: int) -> dict:
@@ -48,11 +53,12 @@ def _child(setting: str, predictions: int) -> dict:
         tune_allocator()
     import torch
 
+    from benchmarks.gpu_check import random_window
     from dtwm_model.inference.predictor import Predictor
 
     torch.set_num_threads(1)
     predictor = Predictor.from_checkpoint(None, device="cpu")
-    window, out_hw = _window(), predictor.publish_hw
+    window, out_hw = random_window(predictor.cfg, hw=CAMERA_HW), predictor.publish_hw
     totals, faults = [], []
     for i in range(WARMUP + predictions):
         f0, t0 = resource.getrusage(resource.RUSAGE_SELF).ru_minflt, time.perf_counter()
@@ -63,22 +69,6 @@ def _child(setting: str, predictions: int) -> dict:
     rollup = _rollup_kib()
     return {"ms": totals, "faults": faults, "rss_mib": rollup.get("Rss", 0) / 1024,
             "huge_mib": rollup.get("AnonHugePages", 0) / 1024}
-
-
-def _window():
-    """One observed window of random frames at 480x640 with both hands on screen."""
-    from dtwm_data import keys
-    from dtwm_data.observed_window import ObservedWindow
-
-    rng, n = np.random.default_rng(0), keys.OBSERVE_FRAMES
-    joints = np.stack([rng.uniform(-0.1, 0.1, (n, 2, 21)), rng.uniform(-0.05, 0.1, (n, 2, 21)),
-                       rng.uniform(0.35, 0.5, (n, 2, 21))], -1).astype(np.float32)
-    return ObservedWindow(
-        frames=rng.integers(0, 256, (n, 480, 640, 3), dtype=np.uint8),
-        pressure=rng.uniform(0, 1, (n, 2, 21, 21)).astype(np.float32),
-        pressure_missing=np.zeros((n, 2), bool), joints=joints, joints_valid=np.ones((n, 2), bool),
-        joints_missing=np.zeros((n, 2), bool), stamps=np.arange(n) / keys.FPS,
-        period=1 / keys.FPS, task="pick up the cup")
 
 
 def _rollup_kib() -> dict[str, int]:

@@ -20,9 +20,9 @@ import sys
 import time
 from pathlib import Path
 
+from dtwm_ros.dds_profile import FASTDDS_ENV, package_profile
+
 ROOT = Path(__file__).resolve().parents[1]
-PROFILE = ROOT / "config" / "fastdds_camera.xml"
-FASTDDS_ENV = "FASTRTPS_DEFAULT_PROFILES_FILE"
 
 
 class _Counter:
@@ -54,7 +54,7 @@ def main(argv=None) -> int:
     os.environ.setdefault("ROS_DOMAIN_ID", str(150 + os.getpid() % 50))
     replay_env = {k: v for k, v in os.environ.items() if k != FASTDDS_ENV}
     if args.setting == "profile":
-        os.environ[FASTDDS_ENV] = str(PROFILE)
+        os.environ[FASTDDS_ENV] = str(package_profile())
     else:
         os.environ.pop(FASTDDS_ENV, None)
     sys.path.insert(0, str(ROOT))
