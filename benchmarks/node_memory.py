@@ -26,7 +26,7 @@ Private_Dirty, Anonymous: ``ROLLUP_FIELDS``):
 
 Breakdown: private dirty memory by mapping (heap, anonymous, each package's libraries); the
 import costs of the libraries one by one in a fresh process (CPU, modules, RSS, private, VmHWM);
-RSS every second of the replay (how much the single figure after it varies); the heavy
+RSS about every second of the replay (how much the single figure after it varies); the heavy
 libraries loaded in the node at the end; the tensors' bytes of the model, codec and text
 encoder; ``tracemalloc`` (started after configure: Python-level allocations still held,
 grouped by source folder -- window buffers, self-evaluation, inputs decoded, publishing /
@@ -307,7 +307,7 @@ def run(args) -> dict:
     from rclpy.executors import MultiThreadedExecutor
     from rclpy.parameter import Parameter
 
-    from benchmarks.node_soak import _make_bag, _proc_kb
+    from benchmarks.node_soak import _make_bag, _proc_kb, sample_waits
     from dtwm_ros.spin import BackgroundSpin
 
     bag = _make_bag(args.frames)
@@ -343,11 +343,12 @@ def run(args) -> dict:
             "text encoder": round(tensor_mib(getattr(p.text, "encoder", None)), 2)}
         tracemalloc.start(8)
         replay = _replay(bag, 1.0)
-        replay_rss = []  # every second: how much the single figure after the replay can vary
+        replay_rss = []  # about every second: how much the single figure after the replay can vary
+        waits = sample_waits()  # at random points of the prediction cycle (its docstring)
         try:
             t_end = time.monotonic() + args.replay_s
             while time.monotonic() < t_end:
-                time.sleep(min(1.0, max(0.0, t_end - time.monotonic())))
+                time.sleep(min(next(waits), max(0.0, t_end - time.monotonic())))
                 replay_rss.append(both_mib())
         finally:
             _stop(replay)
@@ -369,7 +370,7 @@ def run(args) -> dict:
             with Pressure1kHz(node, args.pressure_hz) as pressure:
                 t_end = time.monotonic() + args.flood_s
                 while time.monotonic() < t_end:
-                    time.sleep(1.0)
+                    time.sleep(next(waits))
                     samples.append(both_mib())
                 out["pressure_messages_sent"] = 2 * pressure.sent
                 out["pressure_hz_achieved"] = round(
@@ -435,7 +436,7 @@ def report(s: dict) -> str:
         f"after replay: {r['replay']:.0f} MiB  target < {TARGET_REPLAY_MIB:.0f}: "
         f"{'MET' if r['replay'] < TARGET_REPLAY_MIB else 'NOT MET'}  (baseline "
         f"{BASELINE_REPLAY_MIB:.0f})",
-        "RSS during the second half of the replay, sampled every second: min / median / max "
+        "RSS during the second half of the replay, sampled 0.5-1.5 s apart: min / median / max "
         + " / ".join(f"{s['replay_rss_second_half'][k]:.0f}" for k in ("min", "median", "max"))
         + f" MiB (the median against the target: {_met(s['replay_rss_second_half']['median'] < TARGET_REPLAY_MIB)})",
         f"flood growth: {f['growth']:+.1f} MiB (peak {f['peak']:.0f})  target < "

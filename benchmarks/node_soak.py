@@ -7,17 +7,18 @@ Starts ``predictor`` (bundled model) and ``replay BAG --loop`` (rate 1: the bag'
 two gloves and two hands) as separate processes, and in this process records every planner
 message (one per prediction: on ``--loop`` the stamps repeat each pass, so predictions are
 counted by message, not by ``t_K``) and every ``dtwm/predictor`` status. The predictor's
-resident memory, its process's plus its model process's, is sampled every second from
-``/proc/<pid>/status`` (VmRSS; VmHWM is the kernel's peak, summed over the two), with each
-process's RSS and the two's PSS beside it. Prints, and with ``--out`` writes (``summary.json``,
-``rss.csv`` one row per second of every series, ``summary.md``):
+resident memory, its process's plus its model process's, is sampled about every second
+(``sample_waits``: 0.5-1.5 s apart) from ``/proc/<pid>/status`` (VmRSS; VmHWM is the kernel's
+peak, summed over the two), with each process's RSS and the two's PSS beside it. Prints, and
+with ``--out`` writes (``summary.json``, ``rss.csv`` one row per sample of every series,
+``summary.md``):
 
 - predictions, latency (window complete -> last frame published, the node's own figure)
   median / p90 / max, windows dropped, messages dropped per topic, diagnostic levels seen;
 - RSS from the first prediction on (warm): first sample, last, max, and the mean of the first and of the last minute,
   so a leak shows as growth rather than hiding in one number;
 - the RSS slope after ``--warmup`` minutes, MiB/min, a least-squares line through the
-  per-second samples with its 95 % interval (Newey-West: the samples are autocorrelated over
+  samples with its 95 % interval (Newey-West: the samples are autocorrelated over
   minutes, see ``HAC_LAG_S``; the target, issue #29, is under 0.5 MiB/min over 30 minutes),
   the slope of the per-minute lowest sample (a leak raises it), and the same line through
   each process's RSS and through the PSS, to say which process grows;
@@ -37,6 +38,7 @@ import tempfile
 import time
 from collections import Counter
 from pathlib import Path
+from typing import Iterator
 
 import numpy as np
 
@@ -204,13 +206,35 @@ def _held_mib(listener: _Listener) -> float:
         return float("nan")
 
 
+SAMPLE_JITTER_S = 0.5
+"""Each wait between two memory samples is 1 s +- up to this, drawn uniformly (``sample_waits``)."""
+
+
+def sample_waits(seed: int = 0) -> Iterator[float]:
+    """Endless waits between memory samples: 1 s on average, each drawn from 0.5-1.5 s.
+
+    Why not exactly 1 s: the node predicts once a second of camera time, and memory in flight
+    during a prediction (its window, activations, frames out) is tens of MiB. Samples locked to
+    1 s of this machine's clock beat against that cycle: they fell at the same point of it for
+    minutes, so in-flight memory was seen for 6-9 minutes and missed for the next (session 27's
+    30-minute soaks, per-minute medians: the model process 697 MiB flat, then 710-737; the node's
+    process 142-147, then 155-164; the same in the soak without huge pages), which the slope's
+    interval reads as slow wander, and a replay's second-half median was all at one point of
+    the cycle. With uniform waits of 0.5-1.5 s each sample's place in any cycle of 1 s (or a
+    divisor of it) is uniform and independent of the one before."""
+    rng = np.random.default_rng(seed)
+    while True:
+        yield 1.0 + float(rng.uniform(-SAMPLE_JITTER_S, SAMPLE_JITTER_S))
+
+
 def _sample(node, player, minutes: float, listener: _Listener) -> list[tuple[float, ...]]:
-    """(seconds since start, *SERIES in MiB) every second, until ``minutes`` pass or a process
-    exits."""
+    """(seconds since start, *SERIES in MiB) about every second (``sample_waits``), until
+    ``minutes`` pass or a process exits."""
     rows, t0 = [], time.monotonic()
     listener.t0 = nxt = t0
+    waits = sample_waits()
     while time.monotonic() - t0 < minutes * 60:
-        nxt += 1.0
+        nxt += next(waits)
         time.sleep(max(0.0, nxt - time.monotonic()))
         if node.poll() is not None or player.poll() is not None:
             raise RuntimeError(f"a process exited early: predictor {node.returncode}, "

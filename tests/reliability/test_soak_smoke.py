@@ -25,6 +25,21 @@ def test_rss_slope_is_the_least_squares_line_after_warm_up():
     assert node_soak.rss_slope(rss[:5], 0.0) is None
 
 
+def test_memory_samples_fall_at_independent_points_of_a_one_second_cycle():
+    """The node predicts once a second: samples locked to 1 s saw the same point of that cycle
+    for minutes (``sample_waits``)."""
+    waits = node_soak.sample_waits()
+    gaps = np.array([next(waits) for _ in range(4000)])
+    assert gaps.min() >= 0.5 and gaps.max() <= 1.5 and abs(gaps.mean() - 1.0) < 0.02
+    phase = np.cumsum(gaps) % 1.0
+    step = np.diff(phase) % 1.0  # each sample's place in the cycle against the one before
+    for x in (phase, step):
+        deciles = np.histogram(x, bins=10, range=(0.0, 1.0))[0] / len(x)
+        assert deciles.min() > 0.08 and deciles.max() < 0.12, deciles
+    again = node_soak.sample_waits()
+    assert [next(again) for _ in range(3)] == list(gaps[:3])  # the same waits every run
+
+
 def test_the_interval_allows_for_episodes_of_minutes():
     # no trend: 30 minutes at 1 Hz of 3-minute episodes 80 MiB high or low, the shape of the
     # node's memory in session 23's soaks, plus noise; an i.i.d. interval excluded 0 here
