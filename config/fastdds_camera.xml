@@ -23,6 +23,14 @@
      settings: p90 1.551 s, max 3.468; with this, see docs/RELIABILITY.md, session 27). Only
      the repair timing changes, not the QoS the node asks for.
 
+     Its writers and readers free each sample's payload once it leaves the history (DYNAMIC
+     history memory) instead of rmw_fastrtps's pool, which keeps every payload it ever held:
+     with the pool the node's process grew +0.32 MiB/min [+0.19, +0.46] over a 30-minute soak,
+     with this +0.05 [-0.03, +0.13] (docs/RELIABILITY.md, session 28). rmw_fastrtps honours
+     the profile's memory policy only with RMW_FASTRTPS_USE_QOS_FROM_XML=1, which the
+     predictor sets with this profile (dtwm_ros/dds_profile.py); publishing stays synchronous,
+     rmw_fastrtps's own default.
+
      Use: FASTRTPS_DEFAULT_PROFILES_FILE=<share>/dtwm_ros/config/fastdds_camera.xml (Fast DDS 2,
      Jazzy), which the launch file and the predictor executable set when it is unset. -->
 <profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
@@ -42,7 +50,13 @@
       <useBuiltinTransports>false</useBuiltinTransports>
     </rtps>
   </participant>
-  <data_writer profile_name="dtwm_writers_fast_repair" is_default_profile="true">
+  <data_writer profile_name="dtwm_writers" is_default_profile="true">
+    <historyMemoryPolicy>DYNAMIC</historyMemoryPolicy>
+    <qos>
+      <publishMode>
+        <kind>SYNCHRONOUS</kind>
+      </publishMode>
+    </qos>
     <times>
       <heartbeatPeriod>
         <sec>0</sec>
@@ -50,4 +64,7 @@
       </heartbeatPeriod>
     </times>
   </data_writer>
+  <data_reader profile_name="dtwm_readers" is_default_profile="true">
+    <historyMemoryPolicy>DYNAMIC</historyMemoryPolicy>
+  </data_reader>
 </profiles>

@@ -33,22 +33,37 @@ def test_the_profile_s_writers_repair_within_50_ms_and_fast_dds_reads_it_without
     code = ("import rclpy; from std_msgs.msg import String; rclpy.init(); "
             "n = rclpy.create_node('profile_probe'); n.create_publisher(String, 'probe', 1); "
             "n.destroy_node(); rclpy.shutdown()")
-    env = {**os.environ, D.FASTDDS_ENV: str(D.package_profile())}  # the worker's own domain
+    env = {**os.environ, D.FASTDDS_ENV: str(D.package_profile()), D.XML_QOS_ENV: "1"}  # worker's domain
     out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True,
                          timeout=60)
     assert out.returncode == 0 and "XMLPARSER" not in out.stdout + out.stderr, out.stderr
 
 
-def test_unset_it_points_fast_dds_at_the_package_profile():
+def test_unset_it_points_fast_dds_at_the_package_profile_and_its_memory_policy():
     env: dict[str, str] = {}
     assert D.apply_default(env) == str(D.package_profile())
-    assert env == {D.FASTDDS_ENV: str(D.package_profile())}
+    assert env == {D.FASTDDS_ENV: str(D.package_profile()), D.XML_QOS_ENV: "1"}
+    launch = {D.FASTDDS_ENV: str(D.package_profile())}  # the launch file's default dds_profile
+    assert D.apply_default(launch) == str(D.package_profile()) and launch[D.XML_QOS_ENV] == "1"
+    mine = {D.XML_QOS_ENV: "0"}  # the user's own choice wins
+    D.apply_default(mine)
+    assert mine[D.XML_QOS_ENV] == "0"
+
+
+def test_the_profile_frees_history_payloads_and_keeps_synchronous_publishing():
+    ns = {"f": "http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles"}
+    root = ElementTree.parse(D.package_profile()).getroot()
+    writer = root.find("f:data_writer[@is_default_profile='true']", ns)
+    reader = root.find("f:data_reader[@is_default_profile='true']", ns)
+    assert writer.find("f:historyMemoryPolicy", ns).text == "DYNAMIC"
+    assert reader.find("f:historyMemoryPolicy", ns).text == "DYNAMIC"
+    assert writer.find("f:qos/f:publishMode/f:kind", ns).text == "SYNCHRONOUS"  # rmw's Jazzy default
 
 
 def test_a_choice_already_made_is_kept():
     launch = {D.FASTDDS_ENV: "/opt/site/profile.xml"}  # the launch file's dds_profile:=
     assert D.apply_default(launch) == "/opt/site/profile.xml"
-    assert launch == {D.FASTDDS_ENV: "/opt/site/profile.xml"}
+    assert launch == {D.FASTDDS_ENV: "/opt/site/profile.xml"}  # not ours: its own memory policy
     stock = {D.CHOICE_ENV: ""}  # Fast DDS's own defaults
     assert D.apply_default(stock) is None and D.FASTDDS_ENV not in stock
     own = {D.CHOICE_ENV: "/home/me/dds.xml"}
