@@ -32,7 +32,8 @@
      rmw_fastrtps's own default.
 
      Use: FASTRTPS_DEFAULT_PROFILES_FILE=<share>/dtwm_ros/config/fastdds_camera.xml (Fast DDS 2,
-     Jazzy), which the launch file and the predictor executable set when it is unset. -->
+     Jazzy), which the launch file and the predictor executable set when it is unset; another
+     process given it needs RMW_FASTRTPS_USE_QOS_FROM_XML=1 too for the memory policy. -->
 <profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
   <transport_descriptors>
     <transport_descriptor>
