@@ -54,6 +54,7 @@ def _child(setting: str, predictions: int) -> dict:
     import torch
 
     from benchmarks.gpu_check import random_window
+    from benchmarks.node_soak import rollup_kb
     from dtwm_model.inference.predictor import Predictor
 
     torch.set_num_threads(1)
@@ -66,19 +67,9 @@ def _child(setting: str, predictions: int) -> dict:
         if i >= WARMUP:
             totals.append(1e3 * (time.perf_counter() - t0))
             faults.append(resource.getrusage(resource.RUSAGE_SELF).ru_minflt - f0)
-    rollup = _rollup_kib()
+    rollup = rollup_kb("self", ("Rss", "AnonHugePages"))
     return {"ms": totals, "faults": faults, "rss_mib": rollup.get("Rss", 0) / 1024,
             "huge_mib": rollup.get("AnonHugePages", 0) / 1024}
-
-
-def _rollup_kib() -> dict[str, int]:
-    out = {}
-    with open("/proc/self/smaps_rollup") as f:
-        for line in f:
-            name, _, rest = line.partition(":")
-            if rest.strip().endswith("kB"):
-                out[name] = int(rest.split()[0])
-    return out
 
 
 def _run_child(setting: str, predictions: int) -> dict:

@@ -22,12 +22,18 @@ def test_the_package_profile_is_found_and_is_the_launch_files():
     assert "<useBuiltinTransports>false</useBuiltinTransports>" in path.read_text()
 
 
-def test_the_profile_s_writers_repair_within_50_ms_and_fast_dds_reads_it_without_error():
-    ns = {"f": "http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles"}
+NS = {"f": "http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles"}
+
+
+def _default_profile(kind: str):
+    """The package profile's default ``data_writer`` or ``data_reader`` element."""
     root = ElementTree.parse(D.package_profile()).getroot()
-    writer = root.find("f:data_writer[@is_default_profile='true']", ns)
-    period = writer.find("f:times/f:heartbeatPeriod", ns)
-    seconds = int(period.find("f:sec", ns).text) + int(period.find("f:nanosec", ns).text) / 1e9
+    return root.find(f"f:{kind}[@is_default_profile='true']", NS)
+
+
+def test_the_profile_s_writers_repair_within_50_ms_and_fast_dds_reads_it_without_error():
+    period = _default_profile("data_writer").find("f:times/f:heartbeatPeriod", NS)
+    seconds = int(period.find("f:sec", NS).text) + int(period.find("f:nanosec", NS).text) / 1e9
     assert seconds == 0.05  # the stock 3 s left a stock subscriber's lost fragments that long
     # Fast DDS logs a misspelt tag as an XMLPARSER error and drops the whole profile
     code = ("import rclpy; from std_msgs.msg import String; rclpy.init(); "
@@ -51,13 +57,10 @@ def test_unset_it_points_fast_dds_at_the_package_profile_and_its_memory_policy()
 
 
 def test_the_profile_frees_history_payloads_and_keeps_synchronous_publishing():
-    ns = {"f": "http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles"}
-    root = ElementTree.parse(D.package_profile()).getroot()
-    writer = root.find("f:data_writer[@is_default_profile='true']", ns)
-    reader = root.find("f:data_reader[@is_default_profile='true']", ns)
-    assert writer.find("f:historyMemoryPolicy", ns).text == "DYNAMIC"
-    assert reader.find("f:historyMemoryPolicy", ns).text == "DYNAMIC"
-    assert writer.find("f:qos/f:publishMode/f:kind", ns).text == "SYNCHRONOUS"  # rmw's Jazzy default
+    writer, reader = _default_profile("data_writer"), _default_profile("data_reader")
+    assert writer.find("f:historyMemoryPolicy", NS).text == "DYNAMIC"
+    assert reader.find("f:historyMemoryPolicy", NS).text == "DYNAMIC"
+    assert writer.find("f:qos/f:publishMode/f:kind", NS).text == "SYNCHRONOUS"  # rmw's Jazzy default
 
 
 def test_a_choice_already_made_is_kept():
