@@ -24,6 +24,11 @@ Private_Dirty, Anonymous: ``ROLLUP_FIELDS``):
 5. ``flood``: ``--flood-s`` (90) seconds of the bag at ``--rate 2`` (60 Hz camera) plus 1 kHz
    pressure on both gloves published from this process; the growth across it is reported.
 
+Phases 4 and 5 are read once the stream has stopped and the node has been idle for
+``SETTLE_QUIET_S`` (:func:`settle`), so the growth across the flood compares what the node keeps
+after each. What is in flight is sampled during both (0.5-1.5 s apart, each process's own RSS
+beside the sum: :func:`spread`) and reported beside them.
+
 Breakdown: private dirty memory by mapping (heap, anonymous, each package's libraries); the
 import costs of the libraries one by one in a fresh process (CPU, modules, RSS, private, VmHWM);
 RSS about every second of the replay (how much the single figure after it varies); the heavy
@@ -282,6 +287,30 @@ def _stop(proc: subprocess.Popen) -> None:
         proc.kill()
 
 
+SETTLE_QUIET_S, SETTLE_TIMEOUT_S = 1.5, 30.0
+
+
+def settle(loop, quiet_s: float = SETTLE_QUIET_S, timeout: float = SETTLE_TIMEOUT_S,
+           step: float = 0.05) -> float:
+    """After a stream stopped: wait until ``loop`` (the node's prediction loop) has had nothing
+    running or waiting for ``quiet_s`` (at most ``timeout``); returns the seconds waited. A
+    phase read then is what the node keeps; read at once, it also held whatever one prediction
+    had in flight (a single reading swung 50-90 MiB with it, sessions 21-29), so the growth
+    across the flood compared two moments of the prediction cycle, not what the flood left."""
+    start = time.monotonic()
+    quiet_since = None
+    while time.monotonic() - start < timeout:
+        now = time.monotonic()
+        if loop.busy:
+            quiet_since = None
+        elif quiet_since is None:
+            quiet_since = now
+        elif now - quiet_since >= quiet_s:
+            break
+        time.sleep(step)
+    return round(time.monotonic() - start, 2)
+
+
 def _wait(what, timeout: float, step: float = 0.2) -> bool:
     deadline = time.monotonic() + timeout
     while not what():
@@ -315,10 +344,11 @@ def run(args) -> dict:
     node = PN.PredictorNode(parameter_overrides=[Parameter("device", value=args.device),
                                                  Parameter("model_process", value=remote)])
 
-    def both_mib() -> float:
-        """RSS of the node's process plus its model process's (shared pages counted twice)."""
+    def both_mib() -> tuple[float, float]:
+        """RSS of the node's process and of its model process (0 without one); their sum counts
+        the shared pages twice."""
         pid = node.loop.snapshot()["model_pid"]
-        return rss_mib() + (0.0 if pid is None else _proc_kb(pid) / 1024)
+        return rss_mib(), (0.0 if pid is None else _proc_kb(pid) / 1024)
 
     def phase(name: str) -> None:
         phases[name] = memory_mib()
@@ -352,9 +382,8 @@ def run(args) -> dict:
                 replay_rss.append(both_mib())
         finally:
             _stop(replay)
-        half = sorted(replay_rss[len(replay_rss) // 2:])
-        out["replay_rss_second_half"] = {"min": half[0], "median": half[len(half) // 2],
-                                         "max": half[-1], "samples": len(half)}
+        out["replay_rss_second_half"] = spread(replay_rss[len(replay_rss) // 2:])
+        out["settled_s"] = {"replay": settle(node.loop)}
         phase("replay")
         out["private_by_mapping_after_replay_mib"] = private_by_mapping(
             Path("/proc/self/smaps").read_text())
@@ -377,13 +406,17 @@ def run(args) -> dict:
                     pressure.sent / (time.monotonic() - pressure.started), 1)
         finally:
             _stop(flood)
+        out["settled_s"]["flood"] = settle(node.loop)
         phase("flood")
-        start = phases["replay"]["Rss"] + model_phases.get("replay", {}).get("Rss", 0.0)
-        late = sorted(samples[len(samples) // 2:])
-        median = late[len(late) // 2]  # the replay's second-half median is taken the same way
-        out["flood"] = {"start": start, "end": samples[-1], "peak": max(samples),
-                        "growth": samples[-1] - start, "median_second_half": median,
-                        "median_growth": median - out["replay_rss_second_half"]["median"]}
+        start, end = (phases[k]["Rss"] + model_phases.get(k, {}).get("Rss", 0.0)
+                      for k in ("replay", "flood"))
+        late = spread(samples[len(samples) // 2:])  # taken as the replay's second half is
+        median = late["median"]
+        out["flood"] = {"start": start, "end": end, "peak": max(map(sum, samples)),
+                        "growth": end - start, "last_reading": sum(samples[-1]),
+                        "median_second_half": median,
+                        "median_growth": median - out["replay_rss_second_half"]["median"],
+                        "second_half": late}
         out["traced_after_flood_mib"] = traced_by_category(tracemalloc.take_snapshot())
         out["tracemalloc_overhead_mib"] = round(tracemalloc.get_tracemalloc_memory() / 2**20, 1)
         tracemalloc.stop()
@@ -409,6 +442,31 @@ def run(args) -> dict:
     out["private_dirty_mib"] = {k: v["Private_Dirty"] + model_phases.get(k, {}).get("Private_Dirty", 0.0)
                                 for k, v in phases.items()}
     return out
+
+
+def spread(samples: list[tuple[float, float]]) -> dict:
+    """Min / median / max of the summed readings, and each process's own (``node``, ``model``),
+    so a swing can be told to one of them."""
+    def one(values) -> dict:
+        v = sorted(values)
+        return {"min": v[0], "median": v[len(v) // 2], "max": v[-1]}
+
+    return {**one(map(sum, samples)), "samples": len(samples),
+            "node": one(s[0] for s in samples), "model": one(s[1] for s in samples)}
+
+
+def _last(flood: dict) -> str:
+    if "last_reading" not in flood:  # a summary from before the settled phases
+        return ""
+    return f", last reading in the flood {flood['last_reading']:.0f}"
+
+
+def _by_process(what: str, spread_: dict) -> list[str]:
+    """One line per process of a ``spread`` (none for a summary written before it had them)."""
+    names = {"node": "the node's process", "model": "the model process"}
+    return [f"  {name} in {what}: min / median / max "
+            + " / ".join(f"{spread_[who][k]:.0f}" for k in ("min", "median", "max")) + " MiB"
+            for who, name in names.items() if who in spread_]
 
 
 def _met(ok: bool) -> str:
@@ -439,7 +497,12 @@ def report(s: dict) -> str:
         "RSS during the second half of the replay, sampled 0.5-1.5 s apart: min / median / max "
         + " / ".join(f"{s['replay_rss_second_half'][k]:.0f}" for k in ("min", "median", "max"))
         + f" MiB (the median against the target: {_met(s['replay_rss_second_half']['median'] < TARGET_REPLAY_MIB)})",
-        f"flood growth: {f['growth']:+.1f} MiB (peak {f['peak']:.0f})  target < "
+        *_by_process("the replay's second half", s["replay_rss_second_half"]),
+        *_by_process("the flood's second half", f.get("second_half", {})),
+        *([f"phases read once the node was idle for {SETTLE_QUIET_S} s: after "
+           + ", ".join(f"{k} {v} s" for k, v in s["settled_s"].items())] if "settled_s" in s else []),
+        f"flood growth: {f['growth']:+.1f} MiB (after the flood - after the replay; peak "
+        f"{f['peak']:.0f}{_last(f)})  target < "
         f"+{TARGET_FLOOD_GROWTH_MIB:.0f}: {_met(f['growth'] < TARGET_FLOOD_GROWTH_MIB)}"
         f"  (baseline +{BASELINE_FLOOD_GROWTH_MIB:.0f})",
         *([f"flood growth of the medians (second half of the flood - second half of the replay; "

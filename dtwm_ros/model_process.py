@@ -33,6 +33,7 @@ from __future__ import annotations
 
 import argparse
 import atexit
+import contextlib
 import ctypes
 import importlib
 import os
@@ -289,16 +290,33 @@ class RemotePredictor:
 
 
 # ------------------------------------------------------------------ model process
-def load_predictor(path: str | None, device: str = "cpu", threads: int = 0, **overrides):
+def load_predictor(path: str | None, device: str = "cpu", threads: int = 0, *,
+                   lean: bool = False, **overrides):
     """The node's predictor: ``Predictor.from_checkpoint(path, device, **overrides)`` after
-    ``torch.set_num_threads(threads)`` (0: torch's default)."""
+    ``torch.set_num_threads(threads)`` (0: torch's default). ``lean`` (the model process): a
+    checkpoint without LoRA imports the libraries without peft and transformers
+    (``lean_imports.deferred_packages``: -48 MiB resident)."""
     import torch
 
     if threads > 0:
         torch.set_num_threads(threads)
-    from dtwm_model.inference.predictor import Predictor
+    with _deferred_for(path) if lean else contextlib.nullcontext():
+        from dtwm_model.inference.predictor import Predictor
 
     return Predictor.from_checkpoint(path or None, device=device, **overrides)
+
+
+def _deferred_for(path: str | None):
+    """``deferred_packages()`` for a checkpoint without LoRA; nothing deferred for one with it,
+    or one whose config cannot be read (``from_checkpoint`` then says why)."""
+    from dtwm_model import checkpoint as ckpt
+    from dtwm_model.network.lean_imports import deferred_packages
+
+    try:
+        dense = ckpt.read_config(path or ckpt.bundled_checkpoint()).model.lora.dense
+    except (OSError, ValueError, KeyError, TypeError):
+        dense = False
+    return deferred_packages() if dense else contextlib.nullcontext()
 
 
 class _CancelFlag:

@@ -168,8 +168,10 @@ class PredictionLoop:
 
     def __init__(self, load: Callable[[], ModelBundle], options: LoopOptions,
                  on_result: Callable[[PredictionResult], None],
-                 on_error: Callable[[str], None], log: Callable[[str], None] = print):
+                 on_error: Callable[[str], None], log: Callable[[str], None] = print,
+                 on_start: Callable[[Any], None] | None = None):
         self._load_fn, self.on_result, self.on_error, self.log = load, on_result, on_error, log
+        self.on_start = on_start  # the window a prediction begins with (before the model runs)
         self._options, self._applied = options, None
         self.bundle: ModelBundle | None = None
         self.phase = IDLE
@@ -338,6 +340,8 @@ class PredictionLoop:
         predictor = self.bundle.predictor
         started = time.monotonic()
         try:
+            if self.on_start is not None:
+                self.on_start(window)
             if self._applied != options.sampler:
                 predictor.configure(**options.sampler)
                 self._applied = dict(options.sampler)

@@ -94,7 +94,10 @@ class PredictorNode(LifecycleNode):
         self.camera_hw: tuple[int, int] | None = None
         self.camera_intrinsics = None  # dtwm_msg_adapters.camera_info.Intrinsics
         self.loop = PredictionLoop(self._load_model, self._loop_options(), self._publish_result,
-                                   self._prediction_failed, self.get_logger().info)
+                                   self._prediction_failed, self.get_logger().info,
+                                   on_start=self.guard.wrap(  # a fault here spares the prediction
+                                       "self_evaluation/started",
+                                       lambda window: SE.prediction_started(self, window)))
         # Ctrl-C shuts the context down before teardown begins: stop the loop then, not only
         # in destroy_node, which a second Ctrl-C may skip.
         self.context.on_shutdown(self.loop.request_stop)

@@ -51,6 +51,12 @@ def enabled(node) -> bool:
     return bool(node.cfg["self_evaluation"]) and node.lifecycle == "active"
 
 
+def prediction_started(node, window) -> None:
+    """The model thread took ``window``: the history needs no frame at or before its t_K."""
+    if enabled(node):
+        node.self_eval.started(float(window.t_K))
+
+
 def after_publish(node, result, batch) -> None:
     """The published prediction: its spread image out, its record to the worker."""
     if batch.spread.image is not None:

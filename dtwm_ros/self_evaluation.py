@@ -96,6 +96,11 @@ class SelfEvaluation:
         with self._lock:
             self.evaluator.add_joints(hand, stamp, joints)
 
+    def started(self, t_k: float) -> None:
+        """A prediction from ``t_k`` began (``OnlineEvaluator.started``)."""
+        with self._lock:
+            self.evaluator.started(t_k)
+
     def prediction(self, pending: PendingPrediction) -> None:
         with self._lock:
             self.evaluator.add_prediction(pending)

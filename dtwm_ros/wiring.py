@@ -347,7 +347,7 @@ def load_bundle(cfg: dict[str, Any], logger) -> ModelBundle:
     path = cfg["checkpoint"] or None
     if cfg["model_process"]:
         predictor = RemotePredictor({"path": path, "device": cfg["device"], "threads": threads,
-                                     **kwargs}, log=logger.warning)
+                                     "lean": True, **kwargs}, log=logger.warning)
     else:
         predictor = load_predictor(path, cfg["device"], threads, **kwargs)
     folder = bundled_checkpoint() if path is None else path

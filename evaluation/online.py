@@ -255,6 +255,7 @@ class OnlineEvaluator:
         self._newest_frame = max(self._newest_frame, stamp)
         for p in self.pending:
             self._offer_frame(p, stamp_ns, frame)
+        self._prune()  # a frame at or before the floor arrived late: offered, not kept
 
     def add_joints(self, hand: str, stamp: float, joints: np.ndarray | None) -> None:
         """A hand's joints (21, 3), or None for "not detected"; matched as :meth:`store`."""
@@ -318,9 +319,24 @@ class OnlineEvaluator:
             elif now - p.added_at > self.cfg.max_age_s:
                 self._drop(p, "expired", f"prediction at t_K={p.t_k:.3f} waited more than "
                            f"{self.cfg.max_age_s:g} s for its frames")
+        self._prune()
+        return ready
+
+    def started(self, t_k: float) -> None:
+        """A prediction from ``t_k`` is under way: it and every later one predict from a later
+        frame, and the waiting ones matched theirs on arrival, so the history lets go of the
+        frames at or before ``t_k`` now. Left to ``add_prediction`` at publishing, they were
+        kept through each prediction and every window dropped behind it: up to 108 frames of
+        the history (~22 MiB at the scoring size) in a 30 Hz replay (session 29). A t_K from
+        before the stamps jumped back is ignored, as ``add_prediction`` drops its prediction."""
+        if np.isfinite(self._newest_frame) and t_k > self._newest_frame + JUMP_BACK_S:
+            return
+        self._floor_ns = max(self._floor_ns, round(t_k * 1e9))
+        self._prune()
+
+    def _prune(self) -> None:
         while self._frames and self._frames[0][0] <= self._floor_ns:  # every waiting one matched
             self._frames.popleft()
-        return ready
 
     def note_cost(self, cpu_s: float) -> None:
         """The CPU seconds one scoring took (the worker's thread time): the budget's measure."""

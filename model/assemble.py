@@ -25,14 +25,23 @@ __all__ = ["build_network", "build_prompt_encoder", "load_trained"]
 def build_prompt_encoder(cfg: DTWMConfig, source: str | Path | None, device: str | torch.device,
                          cache_dir: str | Path | None = None) -> PromptEncoder:
     """The prompt encoder of ``cfg.text``; the tiny encoder takes the weights of the checkpoint
-    ``source`` when it has them (random ones otherwise, drawn from torch's global generator)."""
-    encoder = None
-    if cfg.text.kind == "tiny":
+    ``source`` when it has them (random ones otherwise, drawn from torch's global generator).
+    A checkpoint's tiny encoder is built at the first prompt missing from the cache: a process
+    whose prompts are all cached never imports transformers' UMT5 for it."""
+    if cfg.text.kind != "tiny":
+        return PromptEncoder(cfg.text, device=device, cache_dir=cache_dir)
+    state = ckpt.read_text_state(source) if source is not None else None
+    if state is None:
+        return PromptEncoder(cfg.text, encoder=build_tiny_umt5(cfg.text), device=device,
+                             cache_dir=cache_dir)
+
+    def restored():
         encoder = build_tiny_umt5(cfg.text)
-        state = ckpt.read_text_state(source) if source is not None else None
-        if state is not None:
-            encoder.load_state_dict(state)
-    return PromptEncoder(cfg.text, encoder=encoder, device=device, cache_dir=cache_dir)
+        encoder.load_state_dict(ckpt.read_text_state(source))
+        return encoder
+
+    return PromptEncoder(cfg.text, device=device, cache_dir=cache_dir, encoder_factory=restored,
+                         weights=state)
 
 
 def build_network(cfg: DTWMConfig, pretrained: str | Path | None, dtype: torch.dtype):

@@ -15,6 +15,16 @@ Two things cost a process that loads the model memory and start-up time for noth
   statistics), so they stay installed; :func:`hide_unused_packages` hides them from the process
   that only predicts (the node's model process, :mod:`dtwm_ros.model_process`).
 
+Two more, **transformers and peft**, are deferred rather than hidden when the checkpoint has no
+LoRA (:func:`deferred_packages`): diffusers imports peft whenever it is installed, and peft
+imports transformers, but a dense checkpoint (the bundled tiny default) never calls peft, and the
+UMT5 text encoder is loaded only when a prompt misses the prompt cache
+(``dtwm_model.network.text``). Measured after ``import torch`` in a fresh process, the
+libraries' import took 628 MiB RSS / 392 private with them and 580 / 348 without. They are
+hidden only while the libraries are imported, so diffusers' availability checks answer "not
+installed" (it builds no peft integration, which a dense model never uses), and they can be
+imported again right after: a prompt missing from the cache imports transformers then, once.
+
 Hiding wraps the standard path finder in ``sys.meta_path``: for a hidden top-level package it
 finds nothing, so ``importlib.util.find_spec`` (the libraries' availability checks) answers
 None and ``import torchvision`` raises ``ModuleNotFoundError``, as if it were not installed. A
@@ -25,6 +35,7 @@ library update that needs one of them at inference fails with that error in the 
 
 from __future__ import annotations
 
+import contextlib
 import importlib.machinery
 import os
 import sys
@@ -33,6 +44,9 @@ FULL_IMPORTS_ENV = "DTWM_FULL_IMPORTS"
 """Set to 1 to import the libraries as they come: the real ``torch._dynamo``, nothing hidden."""
 UNUSED_AT_INFERENCE = ("torchvision", "scipy")
 """Top-level packages the model process hides (see the module docstring)."""
+DEFERRED_WITHOUT_LORA = ("peft", "transformers")
+"""Top-level packages the model process leaves unimported while it imports the libraries for a
+checkpoint without LoRA (:func:`deferred_packages`)."""
 
 
 def full_imports() -> bool:
@@ -63,11 +77,38 @@ def hide_unused_packages(names: tuple[str, ...] = UNUSED_AT_INFERENCE) -> tuple[
     loaded = sorted(n for n in names if n in sys.modules)
     if loaded:
         raise RuntimeError(f"hide_unused_packages: {loaded} already imported; hide them first")
+    finder = _hiding_finder()
+    if not finder.hidden:
+        finder.hidden = frozenset(names)
+        return tuple(names)
+    finder.hidden = finder.hidden | frozenset(names)
+    return tuple(sorted(finder.hidden))
+
+
+def _hiding_finder() -> _HidingPathFinder:
+    """This process's hiding finder, put in place of the standard path finder at first use."""
     for i, finder in enumerate(sys.meta_path):
-        if finder is importlib.machinery.PathFinder:
-            sys.meta_path[i] = _HidingPathFinder(finder, frozenset(names))
-            return tuple(names)
         if isinstance(finder, _HidingPathFinder):
-            finder.hidden = finder.hidden | frozenset(names)
-            return tuple(sorted(finder.hidden))
-    raise RuntimeError("hide_unused_packages: the standard path finder is not in sys.meta_path")
+            return finder
+        if finder is importlib.machinery.PathFinder:
+            sys.meta_path[i] = _HidingPathFinder(finder, frozenset())
+            return sys.meta_path[i]
+    raise RuntimeError("lean_imports: the standard path finder is not in sys.meta_path")
+
+
+@contextlib.contextmanager
+def deferred_packages(names: tuple[str, ...] = DEFERRED_WITHOUT_LORA):
+    """Hide ``names`` while the block runs (it imports the libraries), then make them
+    importable again; yields what was hidden: nothing with ``DTWM_FULL_IMPORTS=1`` or when one
+    of them is already imported (then the libraries find it anyway). Names hidden for good
+    (:func:`hide_unused_packages`) stay hidden."""
+    if full_imports() or any(n in sys.modules for n in names):
+        yield ()
+        return
+    finder = _hiding_finder()
+    added = frozenset(names) - finder.hidden
+    finder.hidden = finder.hidden | added
+    try:
+        yield tuple(n for n in names if n in added)
+    finally:
+        finder.hidden = finder.hidden - added

@@ -144,13 +144,29 @@ def compiler_free_imports():
 
 
 with compiler_free_imports():
-    # transformers' modeling code (the UMT5 text encoder's) comes in with diffusers' loaders
+    # transformers' modeling code (the UMT5 text encoder's) comes in with diffusers' loaders,
+    # unless it is deferred (lean_imports.deferred_packages; then at first use, __getattr__)
     from diffusers import FlowMatchEulerDiscreteScheduler, WanTransformer3DModel
     from diffusers.models.attention_dispatch import dispatch_attention_fn
     from diffusers.models.transformers.transformer_wan import _get_qkv_projections
-    from transformers import UMT5Config, UMT5EncoderModel
+
+UMT5_NAMES = ("UMT5Config", "UMT5EncoderModel")
+"""transformers' text-encoder classes, imported at first use (:func:`__getattr__`)."""
+
+
+def __getattr__(name: str):
+    """``UMT5Config`` / ``UMT5EncoderModel`` from transformers, imported (compiler-free) when first
+    asked for: the model process of a checkpoint without LoRA imports diffusers without
+    transformers (``lean_imports.deferred_packages``) and needs the text encoder only when a
+    prompt misses the cache. Elsewhere diffusers has already imported transformers."""
+    if name not in UMT5_NAMES:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    with compiler_free_imports():  # transformers' lazy module imports the classes' code here
+        import transformers
+
+        globals().update({n: getattr(transformers, n) for n in UMT5_NAMES})
+    return globals()[name]
 
 __all__ = ["DECORATORS", "FORWARDED", "FULL_IMPORTS_ENV", "FlowMatchEulerDiscreteScheduler",
-           "UMT5Config", "UMT5EncoderModel",
-           "WanTransformer3DModel", "_get_qkv_projections", "compiler_free_imports",
+           "UMT5_NAMES", "WanTransformer3DModel", "_get_qkv_projections", "compiler_free_imports",
            "dispatch_attention_fn", "full_imports"]

@@ -32,6 +32,7 @@ import os
 import re
 from collections import OrderedDict
 from pathlib import Path
+from typing import Any, Callable
 
 import torch
 
@@ -105,14 +106,17 @@ def _clean(prompt: str) -> str:
 class PromptEncoder:
     """Prompts -> (B, max_length, dim) float32 embeddings, through the on-disk cache.
 
-    ``encoder`` / ``tokenizer`` may be given (tests, the tiny model restored from a checkpoint);
-    otherwise they load on first need: umt5 from ``cfg.encoder_path``, tiny from ``cfg.seed``.
-    ``memory_entries`` / ``disk_bytes`` bound the two caches (module docstring).
+    ``encoder`` / ``tokenizer`` may be given (tests); otherwise they load on first need: from
+    ``encoder_factory`` when given (the tiny model restored from a checkpoint, whose ``weights``
+    then give the cache identity without building it), else umt5 from ``cfg.encoder_path``, tiny
+    from ``cfg.seed``. ``memory_entries`` / ``disk_bytes`` bound the two caches (module docstring).
     """
 
     def __init__(self, cfg: TextConfig, encoder=None, tokenizer=None, device: str | torch.device = "cpu",
                  cache_dir: str | Path | None = None, use_disk_cache: bool = True,
-                 memory_entries: int = MEMORY_ENTRIES, disk_bytes: int = DISK_BYTES):
+                 memory_entries: int = MEMORY_ENTRIES, disk_bytes: int = DISK_BYTES, *,
+                 encoder_factory: Callable[[], Any] | None = None,
+                 weights: dict[str, torch.Tensor] | None = None):
         if memory_entries < 1 or disk_bytes < 0:
             raise ValueError(f"PromptEncoder: memory_entries must be >= 1 and disk_bytes >= 0, "
                              f"got {memory_entries}, {disk_bytes}")
@@ -123,7 +127,9 @@ class PromptEncoder:
         self.cache_dir = Path(cache_dir or cfg.cache_dir or default_cache_dir())
         self.memory_entries, self.disk_bytes = memory_entries, disk_bytes
         self._memory: OrderedDict[str, torch.Tensor] = OrderedDict()
-        self._id: str | None = None
+        self._factory = encoder_factory
+        # the identity hashes the weights; given them, it needs no encoder (nor transformers)
+        self._id: str | None = None if weights is None else self._compute_id(weights)
         self.encoder_calls = 0  # prompts actually run through the encoder (cache misses)
         self.disk_error: str | None = None
         """Why the disk cache is not written (None while it works); memory caching goes on."""
@@ -136,13 +142,14 @@ class PromptEncoder:
             self._id = self._compute_id()
         return self._id
 
-    def _compute_id(self) -> str:
+    def _compute_id(self, weights: dict[str, torch.Tensor] | None = None) -> str:
         h = hashlib.sha256()
         h.update(json.dumps({k: v for k, v in config_to_dict(self.cfg).items() if k != "cache_dir"},
                             sort_keys=True).encode())
         if self.cfg.kind == "tiny" or not self.cfg.encoder_path:
             # tiny (or handed-in, folder-less) encoders: hash the weights themselves
-            for name, tensor in sorted(self.encoder.state_dict().items()):
+            state = self.encoder.state_dict() if weights is None else weights
+            for name, tensor in sorted(state.items()):
                 h.update(name.encode())
                 h.update(tensor.detach().float().cpu().numpy().tobytes())
         else:
@@ -176,10 +183,12 @@ class PromptEncoder:
     @property
     def encoder(self):
         if self._encoder is None:
-            if self.cfg.kind == "tiny":
+            if self._factory is not None:
+                self._encoder = self._factory()
+            elif self.cfg.kind == "tiny":
                 self._encoder = build_tiny_umt5(self.cfg)
             else:
-                from transformers import UMT5EncoderModel
+                from .library_imports import UMT5EncoderModel
 
                 self._encoder = UMT5EncoderModel.from_pretrained(
                     str(self._encoder_folder()), dtype=getattr(torch, self.cfg.dtype)

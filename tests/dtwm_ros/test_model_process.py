@@ -245,7 +245,8 @@ def test_a_process_that_ends_while_its_model_loads_leaves_no_model_process(end):
 def test_the_bundled_model_predicts_the_same_bytes_in_its_own_process():
     """The default way (``model_process`` true) against the model on a thread of this process:
     the same bytes for ``full`` and ``motion``, at one intra-op thread each, though the model
-    process has neither torchvision nor scipy mapped (``lean_imports``; this process may)."""
+    process has neither torchvision nor scipy mapped and imported the libraries without peft and
+    transformers (``lean_imports``; this process may have them)."""
     import torch
 
     sys.path.insert(0, str(HERE.parent / "model"))
@@ -255,7 +256,7 @@ def test_the_bundled_model_predicts_the_same_bytes_in_its_own_process():
     from dtwm_model.inference.predictor import Predictor
 
     w = window_from_clip(make_sample(0, hw=(120, 160)))
-    rp = RemotePredictor({"path": None, "threads": 1})
+    rp = RemotePredictor({"path": None, "threads": 1, "lean": True})  # as the node starts it
     try:
         remote = [rp.predict(w, seed=3, out_hw=(144, 192)).frames]
         remote.append(rp.configure(world_model="motion").predict(w, seed=3, out_hw=(144, 192)).frames)

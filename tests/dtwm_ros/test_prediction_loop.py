@@ -84,6 +84,24 @@ def test_results_come_back_through_the_callback_and_newest_window_wins():
     loop.stop()
 
 
+def test_each_prediction_announces_its_window_before_the_model_runs():
+    """``on_start`` gets the window the model thread took (the self-evaluation lets its history
+    go up to that t_K), before the prediction; a window replaced while waiting is never announced."""
+    pred = FakePredictor(step_s=0.25)
+    loop, results, _ = _loop(pred, steps=2)
+    announced = []
+    loop.on_start = lambda w: announced.append((w.tag, pred.started.is_set(), len(results)))
+    loop.start_loading()
+    assert loop.wait_loaded(5)
+    loop.submit(_window(1))
+    assert _wait(lambda: len(announced) == 1)
+    for tag in (2, 3):  # while 1 runs: 2 is replaced before it starts
+        loop.submit(_window(tag))
+    assert _wait(lambda: len(results) == 2)
+    assert announced == [(1, False, 0), (3, True, 1)]
+    loop.stop()
+
+
 @pytest.mark.parametrize("size,publish,expect", [
     ("model", (144, 192), None), ("camera", None, (48, 64)), ("192x256", None, (192, 256)),
     ("checkpoint", (144, 192), (144, 192)), ("checkpoint", None, None)])

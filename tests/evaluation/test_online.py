@@ -351,3 +351,23 @@ def test_a_prediction_skipped_for_the_budget_still_lets_the_history_go(episode):
     assert ev.dropped["budget"] == 1
     ev.take_ready()
     assert [t for t, _ in ev._frames] == [round(float(t) * 1e9) for t in ts[26:30]]
+
+
+def test_a_prediction_under_way_lets_the_history_go_up_to_its_t_k_and_still_scores(episode):
+    """``started(t_K)`` when the model thread takes a window: the frames at or before t_K go at
+    once, and those arriving while it runs stay, so it is still matched whole when published;
+    a prediction already waiting keeps matching on arrival. A t_K from before the stamps jumped
+    back lets nothing go."""
+    ts = episode[3]
+    ev = OnlineEvaluator(SelfEvalConfig(joints_grace_s=0.0))
+    feed(ev, episode, 0, K + 1)
+    ev.add_prediction(_tiny(episode, 4))  # waiting, predicts 5 .. 8: matched from the history
+    ev.started(float(ts[K]))
+    assert [s for s, _ in ev._frames] == []  # every frame was at or before t_K
+    feed(ev, episode, K + 1, K + 3)  # arrive while the prediction runs
+    assert [s for s, _ in ev._frames] == [round(ts[K + 1] * 1e9), round(ts[K + 2] * 1e9)]
+    ev.add_prediction(_tiny(episode, K))  # published: predicts K+1 .. K+4
+    feed(ev, episode, K + 3, K + 5)
+    assert sorted(s.t_k for s in ev.poll()) == [float(ts[4]), float(ts[K])]
+    ev.started(float(ts[K]) + 10.0)  # a window's t_K far ahead of every frame: stale, ignored
+    assert [s for s, _ in ev._frames] == [round(ts[t] * 1e9) for t in range(K + 1, K + 5)]

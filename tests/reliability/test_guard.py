@@ -26,7 +26,7 @@ SUBSCRIPTIONS = (C.TOPIC_CAMERA, *C.TOPIC_PRESSURE.values(), *C.TOPIC_JOINTS.val
                  C.TOPIC_TASK)
 INJECTED = (*SUBSCRIPTIONS, "timer/_tick", "timer/_start", "parameters/pre_set",
             "parameters/on_set", "parameters/post_set", "get_parameters",
-            "self_evaluation/publish")
+            "self_evaluation/publish", "self_evaluation/started")
 
 
 def _fault_key(name: str) -> str:

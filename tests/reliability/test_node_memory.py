@@ -108,3 +108,34 @@ def test_side_by_side_sums_each_way_s_processes_and_leaves_a_phase_it_lacks_blan
     assert rows["libraries"] == ["800.0", "nan", "790.0", "nan", "450.0", "nan"]
     assert rows["replay"] == ["900.0", "972.0", "880.0", "935.0", "590.0", "600.0"]
     assert "process: after replay 972 MiB (target < 900: NOT MET)" in text
+
+
+def test_spread_sums_the_two_processes_and_keeps_each_one_s_own():
+    """A swing of the summed readings can be told to the process that made it."""
+    s = bench.spread([(140.0, 700.0), (150.0, 860.0), (145.0, 705.0)])
+    assert (s["min"], s["median"], s["max"], s["samples"]) == (840.0, 850.0, 1010.0, 3)
+    assert s["node"] == {"min": 140.0, "median": 145.0, "max": 150.0}
+    assert s["model"] == {"min": 700.0, "median": 705.0, "max": 860.0}
+    lines = bench._by_process("the replay's second half", s)
+    assert lines == ["  the node's process in the replay's second half: min / median / max 140 / 145 / 150 MiB",
+                     "  the model process in the replay's second half: min / median / max 700 / 705 / 860 MiB"]
+    assert bench._by_process("the flood's second half", {}) == []
+
+
+def test_settle_waits_for_a_quiet_spell_and_gives_up_at_its_timeout():
+    """A phase is read once the prediction loop has been idle ``quiet_s`` in a row: a loop busy
+    for its first 0.2 s, then idle, settles after about 0.2 + quiet_s; one busy for good returns
+    at the timeout."""
+    import time
+
+    class Loop:
+        def __init__(self, busy_for):
+            self.until = time.monotonic() + busy_for
+
+        @property
+        def busy(self):
+            return time.monotonic() < self.until
+
+    waited = bench.settle(Loop(0.2), quiet_s=0.3, timeout=5.0, step=0.01)
+    assert 0.45 <= waited < 1.5
+    assert 0.4 <= bench.settle(Loop(60.0), quiet_s=0.1, timeout=0.4, step=0.01) < 1.0

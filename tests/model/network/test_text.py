@@ -148,3 +148,31 @@ def test_unwritable_dtwm_cache_env_still_encodes(tmp_path, monkeypatch):
     enc = PromptEncoder(tiny_cfg())
     assert enc([keys.instruction_for_task("pour_water")]).shape == (1, 16, 32)
     assert enc.disk_error and str(blocker) in enc.disk_error
+
+
+def test_a_restored_encoder_is_built_at_the_first_miss_and_again_after_release(tmp_path):
+    """``encoder_factory`` + ``weights`` (a checkpoint's tiny encoder): the identity comes from
+    the weights, equal to that of the encoder built at once; the factory runs only on a miss,
+    and again after ``release``, so the checkpoint's weights (not the seed's) serve every miss."""
+    from dtwm_model.network.text import build_tiny_umt5
+
+    trained = build_tiny_umt5(tiny_cfg(seed=5)).state_dict()  # not what seed 0 builds
+    built = []
+
+    def factory():
+        built.append(1)
+        enc = build_tiny_umt5(tiny_cfg())
+        enc.load_state_dict(trained)
+        return enc
+
+    eager = build_tiny_umt5(tiny_cfg())
+    eager.load_state_dict(trained)
+    reference = PromptEncoder(tiny_cfg(), encoder=eager, cache_dir=tmp_path / "a")
+    lazy = PromptEncoder(tiny_cfg(), cache_dir=tmp_path / "b", encoder_factory=factory, weights=trained)
+    assert lazy.encoder_id == reference.encoder_id and built == []
+    first = lazy("pick up the cup")
+    assert built == [1]
+    torch.testing.assert_close(first, reference("pick up the cup"), rtol=0, atol=0)
+    lazy.release()
+    torch.testing.assert_close(lazy.encode("pour the water"), reference("pour the water"), rtol=0, atol=0)
+    assert built == [1, 1] and lazy.encoder_id == reference.encoder_id
