@@ -16,7 +16,9 @@ per-round ratios (today's step time / the variant's), both with a 95 % bootstrap
 
 Variants: ``today`` (clip path, torch's per-parameter AdamW and EMA loops, torch's threads),
 ``foreach_adamw``, ``fused_adamw``, ``foreach_ema``, ``threads1`` (one intra-op thread: on an
-oversubscribed machine OpenMP's spinning costs more than a second core gives), ``windows``
+oversubscribed machine OpenMP's spinning costs more than a second core gives), ``bf16`` (the
+forward under ``torch.autocast("cpu", torch.bfloat16)``: bfloat16 matrix products where the CPU
+has them; this one changes what a step computes, so it is a recipe lever), ``windows``
 (sliding windows from the latent cache instead of cached clips), ``compile`` (``torch.compile``
 of the transformer, with ``--compile``: its compile time is reported apart), and ``new``
 (windows + ``TrainLevers.fast()``: foreach AdamW, foreach EMA and one thread while the load
@@ -43,7 +45,8 @@ import torch
 from dtwm_eval.stats import bootstrap_median
 
 PARTS = ("data", "forward", "backward", "optimizer")
-ALL_VARIANTS = ("today", "foreach_adamw", "fused_adamw", "foreach_ema", "threads1", "windows", "compile", "new")
+ALL_VARIANTS = ("today", "foreach_adamw", "fused_adamw", "foreach_ema", "threads1", "windows", "compile", "bf16",
+                "new")
 
 
 @dataclass
@@ -112,7 +115,8 @@ def build_variants(args, clips: Path, work: Path) -> list[Variant]:
     variants = [Variant("today", today, default_threads, setup_s=time.perf_counter() - t0)]
     specs = {"foreach_adamw": (TrainLevers(adamw="foreach"), False), "fused_adamw": (TrainLevers(adamw="fused"), False),
              "foreach_ema": (TrainLevers(foreach_ema=True), False), "threads1": (TrainLevers(), False),
-             "windows": (TrainLevers(), True), "compile": (TrainLevers(), False), "new": (TrainLevers.fast(), True)}
+             "windows": (TrainLevers(), True), "compile": (TrainLevers(), False), "bf16": (TrainLevers(), False),
+             "new": (TrainLevers.fast(), True)}
     ns = base_args(clips, work, args.batch, args.seed, windows="sliding")
     for name in args.names[1:]:
         levers, sliding = specs[name]
@@ -138,7 +142,9 @@ def timed_step(v: Variant) -> dict:
     batch = tr.next_batch()
     text = tr.text(batch.prompts).to(tr.accelerator.device)
     t1 = time.perf_counter()
-    with tr.accelerator.autocast():
+    autocast = (torch.autocast("cpu", dtype=torch.bfloat16) if v.name == "bf16"
+                else tr.accelerator.autocast())
+    with autocast:
         loss, _ = tr.objective(tr.model, batch, text, tr.generator)
     t2 = time.perf_counter()
     tr.accelerator.backward(loss)

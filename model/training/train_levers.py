@@ -9,10 +9,13 @@ from dataclasses import dataclass
 
 import torch
 
-__all__ = ["ADAMW_IMPLEMENTATIONS", "THREAD_RECHECK_STEPS", "TrainLevers"]
+__all__ = ["ADAMW_IMPLEMENTATIONS", "OTHER_LOAD_MARGIN", "THREAD_RECHECK_STEPS", "TrainLevers"]
 
 ADAMW_IMPLEMENTATIONS = ("default", "foreach", "fused")
 THREAD_RECHECK_STEPS = 25
+OTHER_LOAD_MARGIN = 0.5
+"""Load from other work, in cores, beyond what the cores torch leaves free absorb, before
+``busy_threads`` applies: half a core, over the load average's background noise."""
 _TORCH_THREADS = torch.get_num_threads()  # torch's own choice, before any lever changed it
 
 
@@ -28,10 +31,10 @@ class TrainLevers:
     threads: int | None = None
     """``torch.set_num_threads`` (None: torch's choice, one per core, unless ``busy_threads``)."""
     busy_threads: int | None = None
-    """Intra-op threads while the machine is oversubscribed (1-minute load average >= CPUs),
-    rechecked every ``THREAD_RECHECK_STEPS`` steps: torch's OpenMP threads spin-wait for each
-    other, so on cores other processes already fill two threads lose to one
-    (``benchmarks/train_throughput.py``). None: never switch."""
+    """Intra-op threads while other work holds the cores (:meth:`other_load` over
+    ``cpus - torch's threads + OTHER_LOAD_MARGIN``), rechecked every ``THREAD_RECHECK_STEPS``
+    steps: torch's OpenMP threads spin-wait for each other, so on cores other processes already
+    fill two threads lose to one (``benchmarks/train_throughput.py``). None: never switch."""
     interop_threads: int | None = None
     """``torch.set_num_interop_threads`` (None: leave it; settable once per process)."""
 
@@ -55,9 +58,20 @@ class TrainLevers:
         if self.threads is not None:
             return self.threads
         cpus = os.cpu_count() or 1
-        if self.busy_threads is not None and os.getloadavg()[0] >= cpus:
+        if self.busy_threads is not None and self.other_load() > cpus - _TORCH_THREADS + OTHER_LOAD_MARGIN:
             return self.busy_threads
         return _TORCH_THREADS
+
+    @staticmethod
+    def other_load() -> float:
+        """The 1-minute load average less this process's intra-op threads, which count in it
+        while steps run: what other work puts on the cores. Comparing the whole load average
+        with the CPU count (session 21's rule) counted the trainer's own two threads, so on two
+        free cores it always switched to one: 0.63x [0.58, 0.84] today's samples/s (session 29,
+        ``docs/results/train_throughput/run6_bf16/``)."""
+        import os
+
+        return os.getloadavg()[0] - torch.get_num_threads()
 
     def apply_threads(self) -> None:
         if self.threads is not None or self.busy_threads is not None:

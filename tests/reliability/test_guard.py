@@ -2,7 +2,8 @@
 
 One predictor in ``/rel_g`` runs with ``DTWM_INJECT_FAULTS`` naming every subscription, both
 timers (the diagnostics tick and the autostart), the three parameter callbacks, a parameter
-service and the self-evaluation's publisher: the first call of each raises inside its guard.
+service, the self-evaluation's publisher and the prediction loop's start-of-prediction hook: the
+first call of each raises inside its guard.
 The node must come up, predict, count each fault under ``fault/callback/<name>`` in
 ``/diagnostics``, and go on predicting; then a camera Image with ``header.stamp.nanosec`` =
 1.5e9 (which ended the process before) is dropped and reported naming the topic and field.

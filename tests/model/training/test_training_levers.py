@@ -78,3 +78,25 @@ def test_train_default_resume_needs_work(capsys):
     assert "--work" in capsys.readouterr().err
     args = parse_args(["--out", "x", "--resume", "--work", "w", "--windows", "sliding"])
     assert args.resume and args.windows == "sliding" and args.checkpoint_minutes == 10.0
+
+
+@pytest.mark.parametrize("load,own,expect", [
+    (2.1, 2, "torch"),   # two free cores, the trainer's own two threads in the load: keep them
+    (3.2, 2, 1),         # a core's worth of other work beside them: one thread
+    (1.2, 1, "torch"),   # the other work ended (one thread running): back to torch's
+    (15.0, 1, 1),        # an oversubscribed machine: one
+])
+def test_busy_threads_apply_only_for_load_beyond_the_trainer_s_own_threads(monkeypatch, load, own, expect):
+    """``busy_threads`` reads the load average less this process's intra-op threads: counting
+    them, two free cores always looked oversubscribed (0.63x today's samples/s)."""
+    from dtwm_model.training import train_levers as L
+
+    import os
+
+    monkeypatch.setattr(os, "cpu_count", lambda: 2)
+    monkeypatch.setattr(os, "getloadavg", lambda: (load, load, load))
+    monkeypatch.setattr(L.torch, "get_num_threads", lambda: own)
+    monkeypatch.setattr(L, "_TORCH_THREADS", 2)
+    got = TrainLevers.fast().chosen_threads()
+    assert got == (2 if expect == "torch" else expect)
+    assert TrainLevers().chosen_threads() == 2  # without busy_threads: never switches
