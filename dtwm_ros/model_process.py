@@ -293,13 +293,20 @@ class RemotePredictor:
 def load_predictor(path: str | None, device: str = "cpu", threads: int = 0, *,
                    lean: bool = False, **overrides):
     """The node's predictor: ``Predictor.from_checkpoint(path, device, **overrides)`` after
-    ``torch.set_num_threads(threads)`` (0: torch's default). ``lean`` (the model process): a
+    ``torch.set_num_threads(threads)`` and ``cv2.setNumThreads(threads)`` (0: the libraries'
+    defaults). ``lean`` (the model process): a
     checkpoint without LoRA imports the libraries without peft and transformers
     (``lean_imports.deferred_packages``: -48 MiB resident)."""
     import torch
 
     if threads > 0:
         torch.set_num_threads(threads)
+        # OpenCV's pool too (the motion layer's blurs, dilations, resizes): left at a thread per
+        # core it competed with the node's process for the core left to it; in two alternating
+        # pairs of online_latency.py the model's stages took 315 / 336 ms against 334 / 374
+        import cv2
+
+        cv2.setNumThreads(threads)
     with _deferred_for(path) if lean else contextlib.nullcontext():
         from dtwm_model.inference.predictor import Predictor
 
