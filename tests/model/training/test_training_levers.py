@@ -89,9 +89,9 @@ def test_train_default_resume_needs_work(capsys):
 def test_busy_threads_apply_only_for_load_beyond_the_trainer_s_own_threads(monkeypatch, load, own, expect):
     """``busy_threads`` reads the load average less this process's intra-op threads: counting
     them, two free cores always looked oversubscribed (0.63x today's samples/s)."""
-    from dtwm_model.training import train_levers as L
-
     import os
+
+    from dtwm_model.training import train_levers as L
 
     monkeypatch.setattr(os, "cpu_count", lambda: 2)
     monkeypatch.setattr(os, "getloadavg", lambda: (load, load, load))

@@ -8,8 +8,8 @@ from benchmarks import train_throughput as bench
 
 
 def test_smoke_prints_every_field(tmp_path, capsys):
-    assert bench.main(["--steps", "2", "--warmup", "0", "--episodes", "1", "--variants", "today,new,bf16", "--batch", "1",
-                       "--out", str(tmp_path)]) == 0
+    assert bench.main(["--steps", "2", "--warmup", "0", "--episodes", "1", "--variants", "today,new,bf16",
+                       "--batch", "1", "--out", str(tmp_path)]) == 0
     out = capsys.readouterr().out
     for name in ("samples/s", "gain vs today", "data ms", "forward ms", "backward ms", "optimizer ms",
                  "| today |", "| new |", "| bf16 |"):
