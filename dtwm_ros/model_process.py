@@ -294,9 +294,9 @@ def load_predictor(path: str | None, device: str = "cpu", threads: int = 0, *,
                    lean: bool = False, **overrides):
     """The node's predictor: ``Predictor.from_checkpoint(path, device, **overrides)`` after
     ``torch.set_num_threads(threads)`` and ``cv2.setNumThreads(threads)`` (0: the libraries'
-    defaults). ``lean`` (the model process): a
-    checkpoint without LoRA imports the libraries without peft and transformers
-    (``lean_imports.deferred_packages``: -48 MiB resident)."""
+    defaults). ``lean`` (the model process): a checkpoint without LoRA imports the libraries
+    without peft and transformers (``lean_imports.deferred_packages``: 696 -> 646 MiB resident
+    after ``benchmarks/node_memory.py``'s replay)."""
     import torch
 
     if threads > 0:

@@ -35,9 +35,9 @@ def build_prompt_encoder(cfg: DTWMConfig, source: str | Path | None, device: str
         return PromptEncoder(cfg.text, encoder=build_tiny_umt5(cfg.text), device=device,
                              cache_dir=cache_dir)
 
-    def restored():
+    def restored():  # from the weights read now (0.3 MB): the folder may be gone by the first miss
         encoder = build_tiny_umt5(cfg.text)
-        encoder.load_state_dict(ckpt.read_text_state(source))
+        encoder.load_state_dict(state)
         return encoder
 
     return PromptEncoder(cfg.text, device=device, cache_dir=cache_dir, encoder_factory=restored,
