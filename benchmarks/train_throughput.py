@@ -21,9 +21,9 @@ forward under ``torch.autocast("cpu", torch.bfloat16)``: bfloat16 matrix product
 has them; this one changes what a step computes, so it is a recipe lever), ``windows``
 (sliding windows from the latent cache instead of cached clips), ``compile`` (``torch.compile``
 of the transformer, with ``--compile``: its compile time is reported apart), and ``new``
-(windows + ``TrainLevers.fast()``: foreach AdamW, foreach EMA and one thread while the load
-average is at least the CPU count, what ``dtwm train`` now uses by default; the load average is
-printed with the figures because the thread lever depends on it).
+(windows + ``TrainLevers.fast()``: foreach AdamW, foreach EMA and one thread while other work
+holds the cores, ``TrainLevers.other_load``: what ``dtwm train`` now uses by default; the load
+average is printed with the figures because the thread lever depends on it).
 """
 
 from __future__ import annotations

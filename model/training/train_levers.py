@@ -5,6 +5,7 @@ and the intra-op thread count. None changes what a step computes beyond float ro
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass
 
 import torch
@@ -53,8 +54,6 @@ class TrainLevers:
 
     def chosen_threads(self) -> int:
         """The intra-op thread count these settings pick now."""
-        import os
-
         if self.threads is not None:
             return self.threads
         cpus = os.cpu_count() or 1
@@ -69,8 +68,6 @@ class TrainLevers:
         with the CPU count (session 21's rule) counted the trainer's own two threads, so on two
         free cores it always switched to one: 0.63x [0.58, 0.84] today's samples/s (session 29,
         ``docs/results/train_throughput/run6_bf16/``)."""
-        import os
-
         return os.getloadavg()[0] - torch.get_num_threads()
 
     def apply_threads(self) -> None:

@@ -32,15 +32,20 @@ print(json.dumps(out))
 """
 
 
-def _run(code: str, **env) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True,
-                          timeout=60, env={**os.environ, **env})
+def _run(code: str, *argv: str, timeout: float = 60, **env) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-c", code, *argv], cwd=ROOT, capture_output=True,
+                          text=True, timeout=timeout, env={**os.environ, **env})
+
+
+def _printed(code: str, *argv: str, timeout: float = 60, **env) -> dict:
+    """The JSON the probe ``code`` printed last, after it exited 0."""
+    out = _run(code, *argv, timeout=timeout, **env)
+    assert out.returncode == 0, out.stderr[-3000:]
+    return json.loads(out.stdout.strip().splitlines()[-1])
 
 
 def test_hidden_packages_are_not_found_and_the_rest_are():
-    out = _run(PROBE, DTWM_FULL_IMPORTS="0")
-    assert out.returncode == 0, out.stderr
-    got = json.loads(out.stdout)
+    got = _printed(PROBE, DTWM_FULL_IMPORTS="0")
     assert got["hidden"] == ["torchvision", "scipy"]
     assert got["spec"] == {"torchvision": False, "scipy": False, "numpy": True}
     assert got["import"] == "No module named 'scipy'"
@@ -49,9 +54,7 @@ def test_hidden_packages_are_not_found_and_the_rest_are():
 
 
 def test_full_imports_hides_nothing():
-    out = _run(PROBE, DTWM_FULL_IMPORTS="1")
-    assert out.returncode == 0, out.stderr
-    got = json.loads(out.stdout)
+    got = _printed(PROBE, DTWM_FULL_IMPORTS="1")
     assert got["hidden"] == [] and got["import"] == "imported"
     assert got["spec"] == {"torchvision": True, "scipy": True, "numpy": True}
 
@@ -79,9 +82,7 @@ print(json.dumps({"deferred": list(deferred), "inside": inside, "after": after, 
 
 
 def test_deferred_packages_are_hidden_only_inside_the_block():
-    out = _run(DEFER_PROBE, DTWM_FULL_IMPORTS="0")
-    assert out.returncode == 0, out.stderr
-    got = json.loads(out.stdout)
+    got = _printed(DEFER_PROBE, DTWM_FULL_IMPORTS="0")
     assert got["deferred"] == ["peft", "transformers"]
     assert got["inside"] == {"peft": False, "transformers": False, "scipy": False}
     assert got["after"] == {"peft": True, "transformers": True, "scipy": False}  # scipy: for good
@@ -111,11 +112,7 @@ def test_the_lean_model_process_imports_neither_peft_nor_transformers_until_a_pr
     checkpoint, and a process with the cache warm never does. Every way predicts the same bytes
     under the same cache identity as a process that imports everything."""
     def run(way: str) -> dict:
-        out = subprocess.run([sys.executable, "-c", LEAN_MODEL, way], cwd=ROOT, capture_output=True,
-                             text=True, timeout=180, env={**os.environ, "DTWM_FULL_IMPORTS": "0",
-                                                          "DTWM_CACHE": str(tmp_path)})
-        assert out.returncode == 0, out.stderr[-3000:]
-        return json.loads(out.stdout.strip().splitlines()[-1])
+        return _printed(LEAN_MODEL, way, timeout=180, DTWM_FULL_IMPORTS="0", DTWM_CACHE=str(tmp_path))
 
     cold, warm, full = run("lean"), run("lean"), run("full")
     assert cold["loaded"] == {"peft": False, "transformers": False}
