@@ -60,7 +60,7 @@ HELDOUT_SEED_OFFSET = 1000
 DEFAULT_MINUTES = 28.0
 DEFAULT_MOTION_EPISODES = 600
 FINISH_RESERVE_S = 120.0
-MOTION_RESERVE_S = 240.0  # the motion layer after training: corpus, hand head, camera fit
+MOTION_RESERVE_S = 480.0  # the motion layer after training: corpus, hand head, its vision-only twin, camera fit
 
 
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
@@ -177,7 +177,8 @@ def _versions() -> dict:
 
 
 def add_motion_layer(args: argparse.Namespace, work: Path, clips: Path) -> dict:
-    """The motion layer into ``--out`` (its figures, for the provenance); ~2-3 minutes."""
+    """The motion layer and its vision-only twin into ``--out`` (its figures, for the provenance);
+    ~5-7 minutes at 600 episodes."""
     from .motion_training import MOTION_SEED_OFFSET, synthetic_motion_corpus, train_motion
 
     corpus = synthetic_motion_corpus(work / "motion_corpus", args.motion_episodes, args.seed)
@@ -239,6 +240,8 @@ def train_default(args: argparse.Namespace) -> Path:
             shutil.rmtree(args.out / TRAINING_DIR, ignore_errors=True)
             shutil.rmtree(args.out / "checkpoints", ignore_errors=True)
         release = copy_release_predictors(clips, args.out)
+        if motion is None and args.motion_episodes > 0:  # the 'held' preset: fitted on the trained model
+            motion = add_motion_layer(args, work, clips)
         provenance = {
             "command": "python -m dtwm_model.training.train_default " + " ".join(sys.argv[1:]),
             "corpus": {"synthetic_episodes": args.episodes, "seed": args.seed, "clips": len(trainer.clip_ids)},
