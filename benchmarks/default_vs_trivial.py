@@ -2,6 +2,7 @@
 
     python benchmarks/default_vs_trivial.py                       # bundled default, 6 unseen episodes
     python benchmarks/default_vs_trivial.py --checkpoint runs/tiny --episodes 10 --json out.json
+    python benchmarks/default_vs_trivial.py --world-model motion --json motion.json   # then paired_scores.py
 
 A fresh synthetic corpus (seed 1 by default; the default model trains on seed 0, and its
 training-time check uses seed 1000) gives held-out clips from unseen episodes. Each is split at
@@ -54,6 +55,11 @@ def parse_args(argv=None):
     add_held_out_args(p)
     p.add_argument("--steps", type=int, default=None, help="denoising steps (default: the checkpoint's)")
     p.add_argument("--guidance", type=float, default=None, help="guidance scale (default: the checkpoint's)")
+    p.add_argument("--world-model", choices=("full", "motion"), default=None,
+                   help="which parts of the checkpoint predict (the node's world_model; default full)")
+    p.add_argument("--tactile-scale", type=float, default=None,
+                   help="0: no touch anywhere in the prediction (the hand head's vision-only twin); "
+                        "default: the checkpoint's")
     p.add_argument("--work", type=Path, default=None, help="corpus / clip folder (default: temporary)")
     p.add_argument("--json", type=Path, default=None, help="write per-clip scores here (JSON)")
     p.add_argument("--out", type=Path, default=None,
@@ -208,7 +214,8 @@ def main(argv=None) -> int:
     from dtwm_model.inference.predictor import Predictor
 
     args = parse_args(argv)
-    overrides = {k: v for k, v in {"num_inference_steps": args.steps, "guidance_scale": args.guidance}.items()
+    overrides = {k: v for k, v in {"num_inference_steps": args.steps, "guidance_scale": args.guidance,
+                                   "world_model": args.world_model, "tactile_scale": args.tactile_scale}.items()
                  if v is not None}
     predictor = Predictor.from_checkpoint(args.checkpoint, **overrides)
     steps = predictor.cfg.sampler.num_inference_steps
@@ -226,6 +233,7 @@ def main(argv=None) -> int:
         if args.out:
             meta = {"checkpoint": str(args.checkpoint or "bundled"), "seed": args.seed, "episodes": args.episodes,
                     "clips": len(rows), "num_inference_steps": steps, "observed_k": keys.OBSERVED_K,
+                    "world_model": predictor.world_model, "tactile_scale": predictor.cfg.sampler.tactile_scale,
                     "resolution": [keys.CACHE_H, keys.CACHE_W]}
             write_results(args.out, rows, table, meta)
             clip = write_contact_sheet(args.out / "contact_sheet.png", predictor, store, rows)

@@ -3,6 +3,7 @@
     python benchmarks/online_vs_trivial.py                        # bundled default, 3 unseen episodes
     python benchmarks/online_vs_trivial.py --episodes 6 --frames 400 --seed 8 \\
         --out docs/results/default_model/online_144x192/seed8
+    python benchmarks/online_vs_trivial.py --seed 8 --param world_model:=motion --json motion.json
 
 The online counterpart of ``default_vs_trivial.py``, through topics only (the demo's
 machinery, nothing of the node imported):
@@ -29,6 +30,7 @@ independent, which predictions of one episode are not quite.
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import shutil
 import signal
@@ -61,8 +63,16 @@ def parse_args(argv=None):
     p.add_argument("--settle", type=float, default=20.0,
                    help="after a bag, wait until no predicted frame arrived for this long (s)")
     p.add_argument("--work", type=Path, default=None, help="corpus / bag folder (default: temporary)")
+    p.add_argument("--param", action="append", default=[], metavar="NAME:=VALUE",
+                   help="another node parameter, e.g. world_model:=motion or tactile_scale:=0.0 (repeatable)")
     p.add_argument("--out", type=Path, default=None, help="write per_clip.csv and summary.json here")
-    return p.parse_args(argv)
+    p.add_argument("--json", type=Path, default=None,
+                   help="write per-prediction scores here (for paired_scores.py --k-tolerance)")
+    args = p.parse_args(argv)
+    for item in args.param:
+        if ":=" not in item:
+            p.error(f"--param {item!r}: expected NAME:=VALUE")
+    return args
 
 
 # ------------------------------------------------------------------------------ the graph
@@ -220,8 +230,9 @@ def main(argv=None) -> int:
         spinner = BackgroundSpin(executor)
         try:
             log = work / "predictor.log"
-            node = start_predictor(args.checkpoint, args.prediction_period, log,
-                                   ["-p", f"frames_size:={args.frames_size}"] if args.frames_size else [])
+            extra = (["-p", f"frames_size:={args.frames_size}"] if args.frames_size else []) + \
+                [a for item in args.param for a in ("-p", item)]
+            node = start_predictor(args.checkpoint, args.prediction_period, log, extra)
             wait_until_loaded(recorder, node, log, deadline)
             for i, (episode, bag) in enumerate(bags):
                 done = play(bag, recorder, deadline, args.settle)
@@ -251,7 +262,9 @@ def main(argv=None) -> int:
                                               "episodes": args.episodes, "frames": args.frames,
                                               "predictions": len(rows), "online": True,
                                               "frames_size": args.frames_size or "node default",
-                                              "published_hw": rows[0]["published_hw"]})
+                                              "params": args.param, "published_hw": rows[0]["published_hw"]})
+    if args.json:
+        args.json.write_text(json.dumps(rows, indent=1) + "\n")
     return 0
 
 

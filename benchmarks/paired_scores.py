@@ -1,11 +1,15 @@
 """Two forecasts on the same clips, clip-paired: A - B per metric with its 95% bootstrap interval.
 
     python benchmarks/paired_scores.py A.json B.json [--names touch vision]
+    python benchmarks/paired_scores.py full.json motion.json --k-tolerance 3   # two online runs
 
 A and B are per-clip score files of ``default_vs_trivial.py --json`` (each row holds the
-"model" scores of one clip). Only the clips both files score are compared. For the motion
-layer's touch ablation (issue #10): the bundled default, and the same checkpoint with a hand
-head trained by ``dtwm train-motion --no-touch``, on the same held-out clips.
+"model" scores of one clip) or of ``online_vs_trivial.py --json``. Only the clips both files
+score are compared: offline by clip id; online, where two runs of the node predict from nearly
+but not always the same camera frames, ``--k-tolerance N`` pairs each prediction of A with the
+unused prediction of B on the same episode whose t_K is nearest, at most N frames away (the
+future both score then overlaps by at least 36 - N of its 36 frames). For example the motion
+layer's touch ablation: the default, and the same checkpoint with ``tactile_scale`` 0.
 """
 
 from __future__ import annotations
@@ -19,12 +23,40 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from default_vs_trivial import comparison, summarise  # noqa: E402
 
 
-def paired(a_rows: list[dict], b_rows: list[dict]) -> dict[str, dict]:
+def _episode_k(clip_id: str) -> tuple[str, int]:
+    """``"episode3@250"`` (an online row) -> ("episode3", 250)."""
+    name, _, k = clip_id.rpartition("@")
+    if not name or not k.isdigit():
+        raise ValueError(f"clip id {clip_id!r} is not an online row's <episode>@<K>")
+    return name, int(k)
+
+
+def match_by_k(a_rows: list[dict], b_rows: list[dict], tolerance: int) -> list[tuple[dict, dict]]:
+    """Online rows of A and B paired within an episode by nearest K (|K_A - K_B| <= ``tolerance``),
+    each row of B used once; the closest pairs are taken first."""
+    a_keys = [_episode_k(r["clip_id"]) for r in a_rows]
+    b_keys = [_episode_k(r["clip_id"]) for r in b_rows]
+    candidates = sorted((abs(ka - kb), i, j) for i, (ea, ka) in enumerate(a_keys)
+                        for j, (eb, kb) in enumerate(b_keys) if ea == eb and abs(ka - kb) <= tolerance)
+    used_a, used_b, pairs = set(), set(), []
+    for _, i, j in candidates:
+        if i not in used_a and j not in used_b:
+            used_a.add(i)
+            used_b.add(j)
+            pairs.append((a_rows[i], b_rows[j]))
+    return pairs
+
+
+def paired(a_rows: list[dict], b_rows: list[dict], k_tolerance: int | None = None) -> dict[str, dict]:
     """Rows ``{"clip_id", "model": A's scores, "trivial": B's}`` for the shared clips -> the table
-    of ``default_vs_trivial.comparison`` (its "model" column is A, "held" is B)."""
-    b = {r["clip_id"]: r["model"] for r in b_rows}
-    rows = [{"clip_id": r["clip_id"], "model": r["model"], "trivial": b[r["clip_id"]]}
-            for r in a_rows if r["clip_id"] in b]
+    of ``default_vs_trivial.comparison`` (its "model" column is A, "held" is B). With
+    ``k_tolerance`` the rows are online predictions paired by nearest t_K (``match_by_k``)."""
+    if k_tolerance is None:
+        b = {r["clip_id"]: r["model"] for r in b_rows}
+        pairs = [(r, {"model": b[r["clip_id"]]}) for r in a_rows if r["clip_id"] in b]
+    else:
+        pairs = match_by_k(a_rows, b_rows, k_tolerance)
+    rows = [{"clip_id": a["clip_id"], "model": a["model"], "trivial": b["model"]} for a, b in pairs]
     if not rows:
         raise ValueError("the two score files share no clip")
     return comparison(rows)
@@ -35,9 +67,13 @@ def main(argv=None) -> int:
     p.add_argument("a", help="per-clip scores of forecast A (default_vs_trivial.py --json)")
     p.add_argument("b", help="per-clip scores of forecast B")
     p.add_argument("--names", nargs=2, default=("A", "B"), help="labels of A and B")
+    p.add_argument("--k-tolerance", type=int, default=None,
+                   help="online rows: pair by nearest t_K within this many frames (default: exact clip ids)")
     args = p.parse_args(argv)
     rows = [json.load(open(f)) for f in (args.a, args.b)]
-    table = paired(*rows)
+    table = paired(*rows, k_tolerance=args.k_tolerance)
+    n = next(iter(table.values()))["n"]
+    print(f"{n} pairs of {len(rows[0])} rows of A and {len(rows[1])} of B")
     head, *body = summarise(table).split("\n")
     a, b = args.names
     head = f"{'metric':<18}{a:>10}{b:>10}{a + ' - ' + b + ' [95% CI]':>32}  verdict"

@@ -6,6 +6,7 @@ from __future__ import annotations
 import csv
 
 import numpy as np
+import pytest
 
 from benchmarks import default_vs_trivial as bench
 
@@ -33,3 +34,15 @@ def test_verdicts_follow_the_interval_and_direction(tmp_path):
     with (tmp_path / "per_clip.csv").open() as f:
         rows = list(csv.DictReader(f))
     assert len(rows) == 30 and float(rows[0]["psnr_model"]) > float(rows[0]["psnr_held"])
+
+
+def test_the_world_model_and_touch_switches_parse():
+    from benchmarks import online_vs_trivial
+
+    args = bench.parse_args(["--world-model", "motion", "--tactile-scale", "0"])
+    assert args.world_model == "motion" and args.tactile_scale == 0.0
+    assert bench.parse_args([]).world_model is None  # the checkpoint's own settings
+    online = online_vs_trivial.parse_args(["--param", "world_model:=motion", "--param", "tactile_scale:=0.0"])
+    assert online.param == ["world_model:=motion", "tactile_scale:=0.0"]
+    with pytest.raises(SystemExit):
+        online_vs_trivial.parse_args(["--param", "world_model=motion"])

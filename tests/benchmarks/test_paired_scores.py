@@ -37,3 +37,28 @@ def test_a_clear_gain_is_resolved_and_only_shared_clips_count(tmp_path, capsys):
     assert "touch - vision" in capsys.readouterr().out
     with pytest.raises(ValueError, match="share no clip"):
         bench.paired(a[:2], b[-2:])
+
+
+def _online(ks_by_episode: dict[str, list[int]], shift: float) -> list[dict]:
+    rows = []
+    for ep, ks in ks_by_episode.items():
+        for k in ks:
+            scores = {m: float(k % 7) for m in dvt.METRICS}  # the same world at nearby K
+            scores["psnr"] += shift
+            rows.append({"clip_id": f"{ep}@{k}", "model": scores})
+    return rows
+
+
+def test_online_rows_pair_by_nearest_k_within_the_tolerance_once_each():
+    a = _online({"episode0": [100, 136, 172], "episode1": [100]}, shift=0.5)
+    b = _online({"episode0": [101, 135, 180], "episode1": [99, 100]}, shift=0.0)
+    pairs = bench.match_by_k(a, b, tolerance=3)
+    got = sorted((x["clip_id"], y["clip_id"]) for x, y in pairs)
+    # 172 has no partner within 3 frames (180 is 8 away); episode1@100 takes its exact twin, and
+    # an episode never pairs with another's predictions
+    assert got == [("episode0@100", "episode0@101"), ("episode0@136", "episode0@135"),
+                   ("episode1@100", "episode1@100")]
+    assert bench.paired(a, b, k_tolerance=0)["psnr"]["n"] == 1
+    assert bench.paired(a, b, k_tolerance=3)["psnr"]["n"] == 3
+    with pytest.raises(ValueError, match="online row"):
+        bench.match_by_k([{"clip_id": "c1", "model": {}}], b, tolerance=3)
