@@ -53,7 +53,7 @@ test-fast: $(STAMP)
 demo: $(STAMP)
 	$(BIN)/python -m dtwm_ros.demo --out demo_out
 
-# Retrain the bundled tiny checkpoint (model/default/) on a synthetic corpus, CPU, <= 28 min (--max-minutes).
+# Retrain the bundled tiny checkpoint (model/default/) on a synthetic corpus, CPU, <= 50 min (--max-minutes).
 train-default: $(STAMP)
 	$(BIN)/python -m dtwm_model.training.train_default --out model/default
 

@@ -72,7 +72,7 @@ def main(argv=None) -> int:
     args = p.parse_args(argv)
     rows = [json.load(open(f)) for f in (args.a, args.b)]
     table = paired(*rows, k_tolerance=args.k_tolerance)
-    n = next(iter(table.values()))["n"]
+    n = max(r["n"] for r in table.values())  # a metric undefined on a clip counts fewer
     print(f"{n} pairs of {len(rows[0])} rows of A and {len(rows[1])} of B")
     head, *body = summarise(table).split("\n")
     a, b = args.names

@@ -25,6 +25,9 @@ Only what training changed is stored, plus everything needed to rebuild the rest
                               the motion layer (``dtwm_model.inference.motion``: hand head, camera
                               forecast; its config and fitting figures; optional, made by
                               ``dtwm train-motion``)
+    motion_vision.safetensors, motion_vision.json
+                              the motion layer's vision-only twin: its hand head without the glove,
+                              what ``tactile_scale`` 0 predicts with (optional; fitted beside it)
     student.safetensors, student.json
                               a distilled few-step student (``dtwm distill``; optional)
 

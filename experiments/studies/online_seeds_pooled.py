@@ -1,8 +1,10 @@
 """Online margins at 144x192 over every seed measured, with episode-clustered intervals.
 
     python experiments/studies/online_seeds_pooled.py
+    python experiments/studies/online_seeds_pooled.py --root docs/results/default_model/world_v3/online
 
-Reads ``docs/results/default_model/online_144x192/seed{4..8}/per_clip.csv`` (each a run of
+Reads ``<root>/seed{4..8}/per_clip.csv`` (default root
+``docs/results/default_model/online_144x192``; each a run of
 ``benchmarks/online_vs_trivial.py`` at the 144x192 publish size). The predictions of one
 episode share its scene and its hands, so they are not independent: the interval here
 resamples whole episodes (6 per seed) with replacement, 10,000 times, and takes the 2.5 and
@@ -10,6 +12,7 @@ resamples whole episodes (6 per seed) with replacement, 10,000 times, and takes 
 it for comparison.
 """
 
+import argparse
 import csv
 from collections import defaultdict
 from pathlib import Path
@@ -19,15 +22,15 @@ import numpy as np
 from dtwm_eval.stats import bootstrap_ci
 
 ONLINE = Path(__file__).resolve().parents[2] / "docs" / "results" / "default_model" / "online_144x192"
-RUNS = {seed: ONLINE / f"seed{seed}" for seed in (4, 5, 6, 7, 8)}
+SEEDS = (4, 5, 6, 7, 8)
 METRICS = ("psnr", "ssim", "hand_iou", "hand_px_kcrop")  # the four gates; lower is better for px
 
 
-def margins() -> dict[tuple[int, str], dict[str, list[float]]]:
-    """{(seed, episode): {metric: per-prediction model - held}}."""
+def margins(root: Path = ONLINE) -> dict[tuple[int, str], dict[str, list[float]]]:
+    """{(seed, episode): {metric: per-prediction model - held}} over ``root/seed<N>/per_clip.csv``."""
     out: dict = defaultdict(lambda: defaultdict(list))
-    for seed, folder in RUNS.items():
-        path = folder / "per_clip.csv"
+    for seed in SEEDS:
+        path = root / f"seed{seed}" / "per_clip.csv"
         if not path.is_file():
             continue
         with path.open() as f:
@@ -48,8 +51,10 @@ def clustered_ci(groups: list[list[float]], n_boot: int = 10_000, seed: int = 0)
     return float(sums.sum() / counts.sum()), float(np.percentile(boot, 2.5)), float(np.percentile(boot, 97.5))
 
 
-def main() -> None:
-    data = margins()
+def main(argv=None) -> None:
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("--root", type=Path, default=ONLINE, help="folder holding seed4/ .. seed8/")
+    data = margins(p.parse_args(argv).root)
     seeds = sorted({s for s, _ in data})
     print(f"seeds {seeds}, {len(data)} episodes, "
           f"{sum(len(v[METRICS[0]]) for v in data.values())} predictions; model - held at 144x192")

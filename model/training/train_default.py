@@ -1,9 +1,9 @@
 """Train the bundled default model (``dtwm_model/default/``): tiny DTWM on a synthetic corpus, CPU.
 
-    python -m dtwm_model.training.train_default --out model/default            # <= 28 minutes on 2 cores
+    python -m dtwm_model.training.train_default --out model/default            # <= 50 minutes on 2 cores
     python -m dtwm_model.training.train_default --out runs/smoke --steps 50 --episodes 4   # smoke run
 
-A long run in sessions (the normal way to train the default past the 28-minute budget): give a
+A long run in sessions (the normal way to train the default past the 50-minute budget): give a
 persistent ``--work`` and a budget per session, then ``--resume`` with the same options::
 
     python -m dtwm_model.training.train_default --out runs/long --work runs/long_work --steps 20000 \
@@ -53,11 +53,11 @@ import tempfile
 import time
 from pathlib import Path
 
-DEFAULT_EPISODES = 40
-DEFAULT_STEPS = 3000
+DEFAULT_EPISODES = 120
+DEFAULT_STEPS = 8000
 DEFAULT_BATCH = 4
 HELDOUT_SEED_OFFSET = 1000
-DEFAULT_MINUTES = 28.0
+DEFAULT_MINUTES = 50.0
 DEFAULT_MOTION_EPISODES = 600
 FINISH_RESERVE_S = 120.0
 MOTION_RESERVE_S = 480.0  # the motion layer after training: corpus, hand head, its vision-only twin, camera fit
@@ -86,7 +86,7 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
                         f"(default {DEFAULT_MOTION_EPISODES}; 0: no motion layer)")
     p.add_argument("--work", type=Path, default=None, help="folder for the corpus and clip cache (default: temporary)")
     p.add_argument("--keep-work", action="store_true", help="keep --work when it is temporary")
-    p.add_argument("--windows", choices=("clips", "sliding"), default="clips",
+    p.add_argument("--windows", choices=("clips", "sliding"), default="sliding",
                    help="transformer samples: the clips (starts 0, 49, ...) or sliding windows at any "
                         "start frame (dtwm_model.training.latent_windows)")
     p.add_argument("--window-stride", type=int, default=1, help="start stride of --windows sliding (1, 2, 4)")
