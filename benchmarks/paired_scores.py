@@ -19,8 +19,10 @@ import json
 import sys
 from pathlib import Path
 
+import numpy as np
+
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from default_vs_trivial import comparison, summarise  # noqa: E402
+from default_vs_trivial import METRICS, comparison, summarise  # noqa: E402
 
 
 def _episode_k(clip_id: str) -> tuple[str, int]:
@@ -48,8 +50,34 @@ def match_by_k(a_rows: list[dict], b_rows: list[dict], tolerance: int) -> list[t
 
 
 def paired(a_rows: list[dict], b_rows: list[dict], k_tolerance: int | None = None) -> dict[str, dict]:
-    """Rows ``{"clip_id", "model": A's scores, "trivial": B's}`` for the shared clips -> the table
-    of ``default_vs_trivial.comparison`` (its "model" column is A, "held" is B). With
+    """The table of ``default_vs_trivial.comparison`` over ``pair_rows`` (its "model" column is
+    A, "held" is B)."""
+    return comparison(pair_rows(a_rows, b_rows, k_tolerance))
+
+
+def clustered(rows: list[dict], n_boot: int = 10_000, seed: int = 0) -> dict[str, tuple[float, float, float, int]]:
+    """Per metric: mean A - B and its 95 % interval from resampling whole episodes (the part of
+    the clip id before "@"), and the number of episodes. An episode's predictions share its
+    scene and hands, so they are not independent draws."""
+    rng = np.random.default_rng(seed)
+    out = {}
+    for m in METRICS:
+        groups: dict[str, list[float]] = {}
+        for r in rows:
+            d = float(r["model"][m]) - float(r["trivial"][m])
+            if np.isfinite(d):
+                groups.setdefault(r["clip_id"].rpartition("@")[0], []).append(d)
+        sums = np.array([sum(g) for g in groups.values()])
+        counts = np.array([len(g) for g in groups.values()])
+        pick = rng.integers(0, len(sums), (n_boot, len(sums)))
+        boot = sums[pick].sum(1) / counts[pick].sum(1)
+        out[m] = (float(sums.sum() / counts.sum()), float(np.percentile(boot, 2.5)),
+                  float(np.percentile(boot, 97.5)), len(sums))
+    return out
+
+
+def pair_rows(a_rows: list[dict], b_rows: list[dict], k_tolerance: int | None = None) -> list[dict]:
+    """Rows ``{"clip_id", "model": A's scores, "trivial": B's}`` for the shared clips. With
     ``k_tolerance`` the rows are online predictions paired by nearest t_K (``match_by_k``)."""
     if k_tolerance is None:
         b = {r["clip_id"]: r["model"] for r in b_rows}
@@ -59,7 +87,7 @@ def paired(a_rows: list[dict], b_rows: list[dict], k_tolerance: int | None = Non
     rows = [{"clip_id": a["clip_id"], "model": a["model"], "trivial": b["model"]} for a, b in pairs]
     if not rows:
         raise ValueError("the two score files share no clip")
-    return comparison(rows)
+    return rows
 
 
 def main(argv=None) -> int:
@@ -69,9 +97,12 @@ def main(argv=None) -> int:
     p.add_argument("--names", nargs=2, default=("A", "B"), help="labels of A and B")
     p.add_argument("--k-tolerance", type=int, default=None,
                    help="online rows: pair by nearest t_K within this many frames (default: exact clip ids)")
+    p.add_argument("--episodes", action="store_true",
+                   help="online rows: also give intervals from resampling whole episodes")
     args = p.parse_args(argv)
     rows = [json.load(open(f)) for f in (args.a, args.b)]
-    table = paired(*rows, k_tolerance=args.k_tolerance)
+    pairs = pair_rows(*rows, k_tolerance=args.k_tolerance)
+    table = comparison(pairs)
     n = max(r["n"] for r in table.values())  # a metric undefined on a clip counts fewer
     print(f"{n} pairs of {len(rows[0])} rows of A and {len(rows[1])} of B")
     head, *body = summarise(table).split("\n")
@@ -81,6 +112,10 @@ def main(argv=None) -> int:
     print(f"{args.names[0]} ({args.a}) against {args.names[1]} ({args.b}), clip-paired")
     print(text.replace("HELD FRAME BETTER", f"{args.names[1].upper()} BETTER").replace(
         "model better", f"{args.names[0]} better"))
+    if args.episodes:
+        print("episode-clustered 95% intervals (whole episodes resampled, 10,000 times):")
+        for m, (mean, lo, hi, n_ep) in clustered(pairs).items():
+            print(f"  {m:<16}{mean:+10.3f} [{lo:+.3f}, {hi:+.3f}]  ({n_ep} episodes)")
     return 0
 
 

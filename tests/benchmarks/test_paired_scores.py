@@ -62,3 +62,20 @@ def test_online_rows_pair_by_nearest_k_within_the_tolerance_once_each():
     assert bench.paired(a, b, k_tolerance=3)["psnr"]["n"] == 3
     with pytest.raises(ValueError, match="online row"):
         bench.match_by_k([{"clip_id": "c1", "model": {}}], b, tolerance=3)
+
+
+def test_episode_clustered_intervals_are_wider_when_an_episode_moves_together():
+    rng = np.random.default_rng(0)
+    rows = []
+    for e in range(8):
+        shift = rng.normal(0, 1.0)  # what every prediction of this episode shares
+        for k in range(10):
+            a = {m: 0.0 for m in dvt.METRICS}
+            b = dict(a, psnr=-(0.5 + shift + 0.05 * rng.normal()))
+            rows.append({"clip_id": f"episode{e}@{12 + 36 * k}", "model": a, "trivial": b})
+    got = bench.clustered(rows)
+    mean, lo, hi, n_ep = got["psnr"]
+    flat = dvt.comparison(rows)["psnr"]
+    assert n_ep == 8 and mean == pytest.approx(flat["margin"])
+    assert (hi - lo) > 2 * (flat["high"] - flat["low"])  # 8 episodes, not 80 independent draws
+    assert got["ssim"][:3] == (0.0, 0.0, 0.0)
