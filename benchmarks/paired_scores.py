@@ -55,11 +55,20 @@ def paired(a_rows: list[dict], b_rows: list[dict], k_tolerance: int | None = Non
     return comparison(pair_rows(a_rows, b_rows, k_tolerance))
 
 
+def clustered_ci(groups: list[list[float]], n_boot: int = 10_000, seed: int = 0) -> tuple[float, float, float]:
+    """Mean over all values and the 95% interval from resampling whole groups with replacement."""
+    rng = np.random.default_rng(seed)
+    sums = np.array([np.sum(g) for g in groups])
+    counts = np.array([len(g) for g in groups])
+    pick = rng.integers(0, len(groups), (n_boot, len(groups)))
+    boot = sums[pick].sum(1) / counts[pick].sum(1)
+    return float(sums.sum() / counts.sum()), float(np.percentile(boot, 2.5)), float(np.percentile(boot, 97.5))
+
+
 def clustered(rows: list[dict], n_boot: int = 10_000, seed: int = 0) -> dict[str, tuple[float, float, float, int]]:
     """Per metric: mean A - B and its 95 % interval from resampling whole episodes (the part of
     the clip id before "@"), and the number of episodes. An episode's predictions share its
     scene and hands, so they are not independent draws."""
-    rng = np.random.default_rng(seed)
     out = {}
     for m in METRICS:
         groups: dict[str, list[float]] = {}
@@ -67,12 +76,7 @@ def clustered(rows: list[dict], n_boot: int = 10_000, seed: int = 0) -> dict[str
             d = float(r["model"][m]) - float(r["trivial"][m])
             if np.isfinite(d):
                 groups.setdefault(r["clip_id"].rpartition("@")[0], []).append(d)
-        sums = np.array([sum(g) for g in groups.values()])
-        counts = np.array([len(g) for g in groups.values()])
-        pick = rng.integers(0, len(sums), (n_boot, len(sums)))
-        boot = sums[pick].sum(1) / counts[pick].sum(1)
-        out[m] = (float(sums.sum() / counts.sum()), float(np.percentile(boot, 2.5)),
-                  float(np.percentile(boot, 97.5)), len(sums))
+        out[m] = (*clustered_ci(list(groups.values()), n_boot, seed), len(groups))
     return out
 
 

@@ -14,12 +14,16 @@ it for comparison.
 
 import argparse
 import csv
+import sys
 from collections import defaultdict
 from pathlib import Path
 
 import numpy as np
 
 from dtwm_eval.stats import bootstrap_ci
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "benchmarks"))
+from paired_scores import clustered_ci  # noqa: E402
 
 ONLINE = Path(__file__).resolve().parents[2] / "docs" / "results" / "default_model" / "online_144x192"
 SEEDS = (4, 5, 6, 7, 8)
@@ -39,16 +43,6 @@ def margins(root: Path = ONLINE) -> dict[tuple[int, str], dict[str, list[float]]
                 for m in METRICS:
                     out[(seed, episode)][m].append(float(r[f"{m}_model"]) - float(r[f"{m}_held"]))
     return out
-
-
-def clustered_ci(groups: list[list[float]], n_boot: int = 10_000, seed: int = 0) -> tuple[float, float, float]:
-    """Mean over all predictions and the 95% interval from resampling whole groups."""
-    rng = np.random.default_rng(seed)
-    sums = np.array([np.sum(g) for g in groups])
-    counts = np.array([len(g) for g in groups])
-    pick = rng.integers(0, len(groups), (n_boot, len(groups)))
-    boot = sums[pick].sum(1) / counts[pick].sum(1)
-    return float(sums.sum() / counts.sum()), float(np.percentile(boot, 2.5)), float(np.percentile(boot, 97.5))
 
 
 def main(argv=None) -> None:
