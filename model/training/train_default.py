@@ -211,6 +211,7 @@ def train_default(args: argparse.Namespace) -> Path:
         # a motion-anchored transformer (ModelConfig.anchor 'motion') trains on top of the motion
         # layer's composite, so that layer comes first; the tiny preset ('held') fits it last
         motion_first = args.motion_episodes > 0 and _preset_anchor() == "motion"
+        motion_last = args.motion_episodes > 0 and not motion_first
         motion = add_motion_layer(args, work, clips) if motion_first else None
         prep = time.perf_counter() - start
         options = TrainOptions(
@@ -233,14 +234,14 @@ def train_default(args: argparse.Namespace) -> Path:
         # the final check and save run after the budget is reached: keep FINISH_RESERVE_S for them
         budget = None if args.max_minutes is None else \
             max(60.0, args.max_minutes * 60 - (time.perf_counter() - start) - FINISH_RESERVE_S
-                - (MOTION_RESERVE_S if args.motion_episodes > 0 and not motion_first else 0.0))
+                - (MOTION_RESERVE_S if motion_last else 0.0))
         state = trainer.train(progress=not args.no_progress, max_seconds=budget,
                               checkpoint_every_s=(args.checkpoint_minutes or 0) * 60 or None)
         if state.step >= trainer.tc.max_steps:  # finished: keep the packaged default small
             shutil.rmtree(args.out / TRAINING_DIR, ignore_errors=True)
             shutil.rmtree(args.out / "checkpoints", ignore_errors=True)
         release = copy_release_predictors(clips, args.out)
-        if motion is None and args.motion_episodes > 0:  # the 'held' preset: fitted on the trained model
+        if motion_last:
             motion = add_motion_layer(args, work, clips)
         provenance = {
             "command": "python -m dtwm_model.training.train_default " + " ".join(sys.argv[1:]),

@@ -65,9 +65,9 @@ class TrainLevers:
     def other_load() -> float:
         """The 1-minute load average less this process's intra-op threads, which count in it
         while steps run: what other work puts on the cores. Comparing the whole load average
-        with the CPU count (session 21's rule) counted the trainer's own two threads, so on two
-        free cores it always switched to one: 0.63x [0.58, 0.84] today's samples/s (session 29,
-        ``docs/results/train_throughput/run6_bf16/``)."""
+        with the CPU count would count the trainer's own threads, so on two free cores it would
+        always switch to one thread, at about 0.6x the samples/s of two
+        (``benchmarks/train_throughput.py``)."""
         return os.getloadavg()[0] - torch.get_num_threads()
 
     def apply_threads(self) -> None:
