@@ -10,6 +10,13 @@ but not always the same camera frames, ``--k-tolerance N`` pairs each prediction
 unused prediction of B on the same episode whose t_K is nearest, at most N frames away (the
 future both score then overlaps by at least 36 - N of its 36 frames). For example the motion
 layer's touch ablation: the default, and the same checkpoint with ``tactile_scale`` 0.
+
+Several runs pool when A and B (and ``--strata``) are comma-separated lists of the same length,
+the i-th of each from the same held-out corpus (a seed): each file's clip ids are prefixed with
+``<i>/``, so rows pair only within their own run and an episode of one seed is not another's::
+
+    python benchmarks/paired_scores.py full_s4.json,full_s5.json notouch_s4.json,notouch_s5.json \
+        --k-tolerance 3 --episodes --strata s4.csv,s5.csv --stratum touch_relevant
 """
 
 from __future__ import annotations
@@ -80,6 +87,28 @@ def clustered(rows: list[dict], n_boot: int = 10_000, seed: int = 0) -> dict[str
     return out
 
 
+def pooled(files: list[list[dict]]) -> list[dict]:
+    """The rows of several runs as one list, each file's clip ids prefixed with ``<i>/`` (one
+    file: unchanged)."""
+    if len(files) == 1:
+        return files[0]
+    return [{**r, "clip_id": f"{i}/{r['clip_id']}"} for i, rows in enumerate(files) for r in rows]
+
+
+def in_stratum(rows: list[dict], strata: Path, stratum: str) -> list[dict]:
+    """The rows ``strata`` (a strata.csv) puts in ``stratum``; a row it does not list is an error
+    naming the file, so a strata file of other clips is not taken for an empty stratum."""
+    from dtwm_eval.strata import STRATA, read_strata
+
+    if stratum not in STRATA:
+        raise ValueError(f"--stratum must be one of {STRATA}, got {stratum!r}")
+    table = read_strata(strata)
+    missing = [r["clip_id"] for r in rows if r["clip_id"] not in table]
+    if missing:
+        raise ValueError(f"{strata}: no stratum for {len(missing)} row(s) of A, e.g. {missing[0]!r}")
+    return [r for r in rows if table[r["clip_id"]] == stratum]
+
+
 def pair_rows(a_rows: list[dict], b_rows: list[dict], k_tolerance: int | None = None) -> list[dict]:
     """Rows ``{"clip_id", "model": A's scores, "trivial": B's}`` for the shared clips. With
     ``k_tolerance`` the rows are online predictions paired by nearest t_K (``match_by_k``)."""
@@ -96,15 +125,27 @@ def pair_rows(a_rows: list[dict], b_rows: list[dict], k_tolerance: int | None = 
 
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    p.add_argument("a", help="per-clip scores of forecast A (default_vs_trivial.py --json)")
-    p.add_argument("b", help="per-clip scores of forecast B")
+    p.add_argument("a", help="per-clip scores of forecast A (default_vs_trivial.py --json); "
+                             "several runs: comma-separated")
+    p.add_argument("b", help="per-clip scores of forecast B, as many files as A, in the same order")
     p.add_argument("--names", nargs=2, default=("A", "B"), help="labels of A and B")
     p.add_argument("--k-tolerance", type=int, default=None,
                    help="online rows: pair by nearest t_K within this many frames (default: exact clip ids)")
     p.add_argument("--episodes", action="store_true",
                    help="online rows: also give intervals from resampling whole episodes")
+    p.add_argument("--strata", default=None,
+                   help="strata.csv of A's rows (benchmarks/touch_strata.py), one per file of A: "
+                        "compare within --stratum only")
+    p.add_argument("--stratum", default="touch_relevant", help="the stratum --strata keeps")
     args = p.parse_args(argv)
-    rows = [json.load(open(f)) for f in (args.a, args.b)]
+    files = [args.a.split(","), args.b.split(",")]
+    strata = args.strata.split(",") if args.strata is not None else None
+    if len(files[0]) != len(files[1]) or (strata is not None and len(strata) != len(files[0])):
+        p.error("A, B and --strata must list the same number of files")
+    a_runs = [json.load(open(f)) for f in files[0]]
+    if strata is not None:
+        a_runs = [in_stratum(run, Path(f), args.stratum) for run, f in zip(a_runs, strata)]
+    rows = [pooled(a_runs), pooled([json.load(open(f)) for f in files[1]])]
     pairs = pair_rows(*rows, k_tolerance=args.k_tolerance)
     table = comparison(pairs)
     n = max(r["n"] for r in table.values())  # a metric undefined on a clip counts fewer
