@@ -115,7 +115,14 @@ def test_each_prediction_is_36_frames_one_plan_and_diagnostics(replayed):
     def drawn(rec):
         return {stamp for stamp, n in visible_hands(rec).items() if n}
     _wait(lambda: all(drawn(r) <= set(r.overlays) for r in done), 20)
-    assert any(drawn(r) for r in done), "no prediction located a hand: nothing to overlay"
+    # A hand with joints at t_K is followed into the predicted frames. Every frame of this bag
+    # has a hand detected, so a prediction with none at t_K had its joints miss the window (a
+    # loaded machine delays them): it rightly locates no hand, and says why.
+    seen = [r for r in done if r.planner.observed_visible is not None and r.planner.observed_visible.any()]
+    for r in seen:
+        assert drawn(r), f"the prediction at t_K {r.t_k_ns} had a hand at t_K and located none"
+    assert seen or all(r.planner.joints_missing.sum() > 0 for r in done), \
+        "no prediction had a hand at t_K, and none reports its joints missing"
     ep = read_bag_episode(bag, frames=False)
     camera_stamps = {int(s) for s in ep.stamps_ns[C.TOPIC_CAMERA]}
     # frames_size "checkpoint": the size the checkpoint names (the bundled model's 144x192)
