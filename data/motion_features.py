@@ -114,11 +114,13 @@ def corpus_streams(corpus: str | Path) -> list[HandStream]:
 
 
 def hand_windows(streams: list[HandStream], history: int, horizon: int, touch: bool,
-                 stride: int = 3) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+                 stride: int = 3, with_index: bool = False) -> tuple[np.ndarray, ...]:
     """Every ``stride``-th frame K of every stream, per hand valid at K -> features (N, F),
-    targets (N, horizon, 2) normalised displacement from K (0 where unknown), mask (N, horizon)."""
-    xs, ys, ms = [], [], []
-    for s in streams:
+    targets (N, horizon, 2) normalised displacement from K (0 where unknown), mask (N, horizon);
+    ``with_index`` also gives each window's (stream, K, hand) (N, 3) int, for features read
+    from elsewhere at the same windows."""
+    xs, ys, ms, index = [], [], [], []
+    for i, s in enumerate(streams):
         t_len = s.centroids.shape[0]
         for k in range(history - 1, t_len - 1, stride):
             fut = np.arange(k + 1, k + 1 + horizon)
@@ -132,6 +134,8 @@ def hand_windows(streams: list[HandStream], history: int, horizon: int, touch: b
                 ms.append(m)
                 xs.append(hand_features(s.centroids, s.valid, s.joints, s.pressure, k, h, history,
                                         touch, last=int(s.last[k, h])))
+                index.append((i, k, h))
     if not xs:
         raise ValueError("no hand window: every stream is shorter than the history or has no valid hand")
-    return (np.stack(xs).astype(np.float32), np.stack(ys).astype(np.float32), np.stack(ms))
+    out = (np.stack(xs).astype(np.float32), np.stack(ys).astype(np.float32), np.stack(ms))
+    return out + (np.asarray(index, np.int64),) if with_index else out

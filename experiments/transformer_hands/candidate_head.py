@@ -3,12 +3,14 @@ the head's own data scale.
 
     python -m experiments.transformer_hands.candidate_head --episodes 300 --seed 400 --work WORK/cand
 
-A fresh synthetic corpus (with video) gives every window ending at K (stride 3) of every episode;
-90 % of the episodes train, 10 % are held out. Both heads are the motion layer's MLP (two hidden
-layers of 256, the same steps, batch and seed) on ``dtwm_data.motion_features.hand_features``;
-one also reads ``candidates.hand_candidates`` of frame K's saturation map (the three blobs
-nearest the hand). Prints each head's held-out mean Euclidean error (px at 320 x 432) with an
-episode-bootstrap interval of the difference.
+A fresh synthetic corpus (with video) gives every window ending at K (stride 3) of every
+episode; 90 % of the episodes train, 10 % are held out. Both heads are an MLP like the motion
+layer's hand head (two hidden layers of 256; AdamW with a cosine schedule, batch 512; the same
+steps and seed for both, but not its zero-initialised output or its spread head) on the motion
+layer's own windows (``dtwm_data.motion_features.hand_windows``); one also reads
+``candidates.hand_candidates`` of frame K's saturation map (the three blobs nearest the hand).
+Prints each head's held-out mean Euclidean error (px at 320 x 432) with an episode-bootstrap
+interval of the difference.
 """
 
 from __future__ import annotations
@@ -21,42 +23,33 @@ import numpy as np
 import torch
 
 from dtwm_data import keys
+from dtwm_model.inference.motion import MotionConfig
 
 from .candidates import hand_candidates
 from .fit import PX, episode_ci
 from .saturation import MAP_HW
 
-HISTORY = 13
+HISTORY = MotionConfig().history
 
 
 def episode_windows(path: Path, stride: int):
-    """Features, candidates, targets, mask of one episode's windows (hands detected at K)."""
+    """Features, candidates, targets, mask of one episode's windows (hands detected at K): the
+    motion layer's own windows (``hand_windows``), with frame K's candidates beside them."""
     import cv2
 
     from dtwm_data.episode import read_episode
     from dtwm_data.joints import fill_gaps
-    from dtwm_data.motion_features import hand_features, stream_from_arrays
+    from dtwm_data.motion_features import hand_windows, stream_from_arrays
 
     ep = read_episode(path, check_video=False, load_raw=False)
     joints, valid = fill_gaps(ep.joints, ep.joints_valid, keys.MAX_INTERP_GAP)
     s = stream_from_arrays(joints, valid, ep.pressure, detected=ep.joints_valid)
     maps = np.stack([cv2.resize((f.max(-1).astype(np.float32) - f.min(-1)) / 255.0, MAP_HW[::-1],
                                 interpolation=cv2.INTER_AREA) for f in ep.iter_frames()])
-    xs, cs, ys, ms = [], [], [], []
-    T = len(maps)
-    for k in range(HISTORY - 1, T - 1, stride):
-        fut = np.minimum(np.arange(k + 1, k + 1 + keys.PREDICT_FRAMES), T - 1)
-        inside = np.arange(k + 1, k + 1 + keys.PREDICT_FRAMES) < T
-        for h in range(2):
-            if not s.valid[k, h] or s.last[k, h] != k:
-                continue
-            m = inside & s.valid[fut, h]
-            ys.append(np.where(m[:, None], s.centroids[fut, h] - s.centroids[k, h], 0.0))
-            ms.append(m)
-            xs.append(hand_features(s.centroids, s.valid, s.joints, s.pressure, k, h, HISTORY, True,
-                                    last=int(s.last[k, h])))
-            cs.append(hand_candidates(maps[k:k + 1], np.array([0]), s.centroids[k:k + 1, h])[0])
-    return xs, cs, ys, ms
+    x, y, m, index = hand_windows([s], HISTORY, keys.PREDICT_FRAMES, True, stride=stride, with_index=True)
+    _, k, h = index.T
+    c = hand_candidates(maps, k, s.centroids[k, h])
+    return list(x), list(c), list(y), list(m)
 
 
 def fit(x, y, m, steps: int, seed: int = 0, batch: int = 512, lr: float = 1e-3) -> torch.nn.Module:

@@ -74,8 +74,7 @@ def main(argv=None) -> int:
     sets = []
     for files in (args.train, args.val):
         d = load(files)
-        s = samples(d, "tokens")
-        s.pop("x")
+        s = samples(d)
         maps = np.load(Path(files[0]).with_suffix(".maps.npy"))
         assert maps.shape[1:] == MAP_HW
         sets.append((s, hand_candidates(maps, s["w"], s["cen"])))

@@ -50,18 +50,31 @@ def corpus_args(doc: str) -> argparse.ArgumentParser:
     return p
 
 
-def load(paths) -> dict[str, np.ndarray]:
-    parts = [dict(np.load(p)) for p in paths]
+TOKENS = ("tokens", "inputs")
+"""extract.py's two token arrays: most of a file's bytes."""
+
+
+def load(paths, source: str | None = None) -> dict[str, np.ndarray]:
+    """The arrays of ``extract.py`` files, concatenated; of the token arrays only ``source``
+    is read (None: neither)."""
+    parts = []
+    for p in paths:
+        with np.load(p) as f:
+            parts.append({k: f[k] for k in f.files if k not in TOKENS or k == source})
     out = {k: np.concatenate([d[k] for d in parts]) for k in parts[0] if k != "grid"}
     out["grid"] = parts[0]["grid"]
     return out
 
 
-def samples(d: dict, source: str):
-    """Per (window, hand) with the hand tracked at K: token index, hand, arrays."""
+def samples(d: dict, source: str | None = None):
+    """Per (window, hand) with the hand tracked at K: token index, hand, arrays (``x``: the
+    ``source`` tokens of every window, when given)."""
     w, h = np.nonzero(d["hand_ok"])
-    return {"w": w, "h": h, "x": d[source], "mean": d["mean"][w, h], "truth": d["truth"][w, h],
-            "ok": d["truth_ok"][w, h], "cen": d["features"][w, h, :2], "episode": d["episode"][w]}
+    out = {"w": w, "h": h, "mean": d["mean"][w, h], "truth": d["truth"][w, h],
+           "ok": d["truth_ok"][w, h], "cen": d["features"][w, h, :2], "episode": d["episode"][w]}
+    if source is not None:
+        out["x"] = d[source]
+    return out
 
 
 def token_positions(grid, num_tokens: int) -> torch.Tensor:
@@ -180,7 +193,7 @@ def train(model, s, pos, val, epochs: int, batch: int = 64, lr: float = 1e-3,
 def main(argv=None) -> int:
     args = parse_args(argv)
     torch.manual_seed(0)
-    tr, va = load(args.train), load(args.val)
+    tr, va = load(args.train, args.source), load(args.val, args.source)
     s, v = samples(tr, args.source), samples(va, args.source)
     pos = token_positions(tr["grid"], s["x"].shape[1])
     if args.only_predicted:

@@ -22,25 +22,16 @@ import numpy as np
 from dtwm_data import keys
 
 from .fit import corpus_args, errors_px, load, samples
+from .where import classes
 
 
 def grasp_points(corpus: Path, s: dict, k: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(N, 2) true displacement to the grasp point and (N,) whether the window is a grasp window
-    with the hand seen at that frame."""
-    from dtwm_data.episode import find_episodes
-    from dtwm_data.synth_events import read_episode_events
-
-    events = [read_episode_events(p) for p in find_episodes(corpus)]
-    point = np.zeros((len(k), 2), np.float32)
-    has = np.zeros(len(k), bool)
-    for i, (e, h, kk) in enumerate(zip(s["episode"], s["h"], k)):
-        mine = [ev for ev in events[e] if ev["hand"] == keys.HANDS[h]]
-        if any(kk < ev["frame"] <= kk + keys.PREDICT_FRAMES for ev in mine):
-            continue  # a release: touch's case, not vision's
-        for ev in mine:
-            j = ev["contact"] - kk - 1
-            if 0 <= j < keys.PREDICT_FRAMES and s["ok"][i, j]:
-                point[i], has[i] = s["truth"][i, j], True
+    (``where.classes``; a release is touch's case, not vision's) with the hand seen at that frame."""
+    cls, j = classes(corpus, s["episode"], s["h"], k)
+    rows = np.arange(len(k))
+    has = (cls == "grasp") & s["ok"][rows, np.maximum(j, 0)]
+    point = np.where(has[:, None], s["truth"][rows, np.maximum(j, 0)], 0.0).astype(np.float32)
     return point, has
 
 
@@ -55,8 +46,7 @@ def main(argv=None) -> int:
     sets = []
     for corpus, files in ((args.train_corpus, args.train), (args.val_corpus, args.val)):
         d = load(files)
-        s = samples(d, "tokens")
-        s.pop("x")
+        s = samples(d)
         sets.append((s, *grasp_points(corpus, s, d["k"][s["w"]])))
     (s, pt, g), (v, pv, gv) = sets
     a = design(s, pt)[g]

@@ -98,8 +98,7 @@ def main(argv=None) -> int:
     sets = []
     for corpus, files in ((args.train_corpus, args.train), (args.val_corpus, args.val)):
         d = load(files)
-        s = samples(d, "tokens")
-        s.pop("x")
+        s = samples(d)
         t0 = time.time()
         cache = Path(files[0]).with_suffix(".maps.npy")
         if cache.is_file():

@@ -21,23 +21,25 @@ from dtwm_data import keys
 from .fit import errors_px, load, samples
 
 
-def classes(corpus: Path, episode: np.ndarray, hand: np.ndarray, k: np.ndarray) -> np.ndarray:
+def classes(corpus: Path, episode: np.ndarray, hand: np.ndarray, k: np.ndarray
+            ) -> tuple[np.ndarray, np.ndarray]:
+    """Per sample its class (``release``, ``grasp`` or ``neither``) and, for a grasp, the offset
+    of the first frame in contact among the predicted frames (-1 otherwise)."""
     from dtwm_data.episode import find_episodes
     from dtwm_data.synth_events import read_episode_events
 
     events = [read_episode_events(p) for p in find_episodes(corpus)]
-    out = np.empty(len(k), dtype=object)
+    out = np.full(len(k), "neither", dtype=object)
+    contact = np.full(len(k), -1, np.int64)
     for i, (e, h, kk) in enumerate(zip(episode, hand, k)):
-        name = keys.HANDS[h]
-        ahead = lambda f: kk < f <= kk + keys.PREDICT_FRAMES  # noqa: E731
-        mine = [ev for ev in events[e] if ev["hand"] == name]
-        if any(ahead(ev["frame"]) for ev in mine):
+        mine = [ev for ev in events[e] if ev["hand"] == keys.HANDS[h]]
+        if any(kk < ev["frame"] <= kk + keys.PREDICT_FRAMES for ev in mine):
             out[i] = "release"
-        elif any(ahead(ev["contact"]) for ev in mine):
-            out[i] = "grasp"
-        else:
-            out[i] = "neither"
-    return out
+            continue
+        for ev in mine:
+            if kk < ev["contact"] <= kk + keys.PREDICT_FRAMES:
+                out[i], contact[i] = "grasp", ev["contact"] - kk - 1
+    return out, contact
 
 
 def main(argv=None) -> int:
@@ -46,8 +48,8 @@ def main(argv=None) -> int:
     p.add_argument("--features", type=Path, nargs="+", required=True)
     args = p.parse_args(argv)
     d = load(args.features)
-    s = samples(d, "tokens")
-    cls = classes(args.corpus, s["episode"], s["h"], d["k"][s["w"]])
+    s = samples(d)
+    cls, _ = classes(args.corpus, s["episode"], s["h"], d["k"][s["w"]])
     held = errors_px(np.zeros_like(s["truth"]), s["truth"], s["ok"], s["episode"])
     head = errors_px(s["mean"], s["truth"], s["ok"], s["episode"])
     keep = s["ok"].any(1)

@@ -40,6 +40,18 @@ def test_windows_have_the_declared_feature_size_and_true_displacements(corpus, t
     assert first and np.allclose(ys[first[0], 4], s.centroids[k + 5, 0] - s.centroids[k, 0])
 
 
+def test_each_window_names_its_stream_frame_and_hand(corpus):
+    streams = corpus_streams(corpus)
+    x, y, m = hand_windows(streams, 13, 36, True, stride=10)
+    xi, yi, mi, index = hand_windows(streams, 13, 36, True, stride=10, with_index=True)
+    np.testing.assert_array_equal(x, xi)  # the same windows, in the same order
+    assert index.shape == (len(x), 3)
+    for row, (i, k, h) in enumerate(index[::7]):
+        s = streams[i]
+        np.testing.assert_array_equal(xi[row * 7], hand_features(
+            s.centroids, s.valid, s.joints, s.pressure, k, h, 13, True, last=int(s.last[k, h])))
+
+
 def test_features_need_the_history():
     with pytest.raises(ValueError, match="13 frames"):
         hand_features(np.zeros((20, 2, 2)), np.ones((20, 2), bool), np.zeros((20, 2, 21, 3)),
