@@ -119,7 +119,10 @@ def predict_frames(predictor, sample, k: int, hw) -> np.ndarray:
     return resize_frames(predictor.predict(window_from_clip(sample, k), k, out_hw=hw).frames, hw, "bilinear")
 
 
-def evaluate(predictor, store, max_clips: int) -> list[dict]:
+def evaluate(predictor, store, max_clips: int, others: dict | None = None) -> list[dict]:
+    """Per clip the model's and the held frame's scores; ``others`` (name -> a function
+    (predictor, sample, k, hw) -> frames K+1..) adds more forecasts of the same clips, scored
+    alike under their names."""
     rows = []
     k = keys.OBSERVED_K
     for clip_id in store.clip_ids[:max_clips]:
@@ -129,10 +132,11 @@ def evaluate(predictor, store, max_clips: int) -> list[dict]:
         pred = predict_frames(predictor, s, k, gt.shape[1:3])
         seconds = time.perf_counter() - t0
         trivial = np.repeat(np.asarray(s.video[k:k + 1]), len(gt), axis=0)
-        cen, ok = s.centroids[k + 1:], s.centroid_valid[k + 1:]
-        last, last_ok = s.centroids[k], s.centroid_valid[k]
-        rows.append({"clip_id": clip_id, "seconds": seconds, "model": score(pred, gt, cen, ok, last, last_ok),
-                     "trivial": score(trivial, gt, cen, ok, last, last_ok)})
+        args = (gt, s.centroids[k + 1:], s.centroid_valid[k + 1:], s.centroids[k], s.centroid_valid[k])
+        rows.append({"clip_id": clip_id, "seconds": seconds, "model": score(pred, *args),
+                     "trivial": score(trivial, *args),
+                     **{name: score(frames(predictor, s, k, gt.shape[1:3]), *args)
+                        for name, frames in (others or {}).items()}})
         print(f"{clip_id}: PSNR {rows[-1]['model']['psnr']:.2f} vs held {rows[-1]['trivial']['psnr']:.2f} dB, "
               f"hand_px_kcrop {rows[-1]['model']['hand_px_kcrop']:.1f} vs {rows[-1]['trivial']['hand_px_kcrop']:.1f} "
               f"({seconds:.1f} s)", flush=True)

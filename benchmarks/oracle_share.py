@@ -19,6 +19,7 @@ resampling clips (10,000 times) for the ratio of the two means.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import sys
 import tempfile
@@ -28,7 +29,7 @@ import numpy as np
 import torch
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from default_vs_trivial import METRICS, add_held_out_args, held_out_clips, predict_frames, score  # noqa: E402
+from default_vs_trivial import METRICS, add_held_out_args, evaluate, held_out_clips  # noqa: E402
 
 from dtwm_data import keys  # noqa: E402
 
@@ -65,8 +66,6 @@ def true_camera(layer, frames: np.ndarray, k: int, horizon: int) -> torch.Tensor
 
 def oracle_frames(predictor, sample, k: int, hw) -> np.ndarray:
     """(36, H, W, 3) uint8: the motion composite at ``hw`` with the true moves."""
-    import dataclasses
-
     from dtwm_data.clip_window import window_from_clip
     from dtwm_model.inference.anchoring import composite, motion_forecast
     from dtwm_model.network.inputs import to_uint8
@@ -88,23 +87,6 @@ def ratio_ci(model: np.ndarray, oracle: np.ndarray, held: np.ndarray, n_boot: in
     idx = rng.integers(0, len(a), (n_boot, len(a)))
     boot = a[idx].mean(1) / b[idx].mean(1)
     return float(a.mean() / b.mean()), float(np.percentile(boot, 2.5)), float(np.percentile(boot, 97.5))
-
-
-def evaluate(predictor, store, max_clips: int) -> list[dict]:
-    k = keys.OBSERVED_K
-    rows = []
-    for clip_id in store.clip_ids[:max_clips]:
-        s = store.load(clip_id)
-        gt = np.asarray(s.video[k + 1:])
-        args = (gt, s.centroids[k + 1:], s.centroid_valid[k + 1:], s.centroids[k], s.centroid_valid[k])
-        held = np.repeat(np.asarray(s.video[k:k + 1]), len(gt), axis=0)
-        rows.append({"clip_id": clip_id, "model": score(predict_frames(predictor, s, k, gt.shape[1:3]), *args),
-                     "oracle": score(oracle_frames(predictor, s, k, gt.shape[1:3]), *args),
-                     "trivial": score(held, *args)})
-        r = rows[-1]
-        print(f"{clip_id}: IoU {r['model']['hand_iou']:.3f} / oracle {r['oracle']['hand_iou']:.3f} / held "
-              f"{r['trivial']['hand_iou']:.3f}", flush=True)
-    return rows
 
 
 def shares(rows: list[dict]) -> dict[str, dict]:
@@ -136,7 +118,7 @@ def main(argv=None) -> int:
         raise SystemExit(f"{args.checkpoint or 'the bundled default'}: no motion layer, so no oracle")
     with tempfile.TemporaryDirectory() as tmp:
         store = held_out_clips(args.work or Path(tmp), args.episodes, args.seed)
-        rows = evaluate(predictor, store, args.max_clips)
+        rows = evaluate(predictor, store, args.max_clips, others={"oracle": oracle_frames})
     table = shares(rows)
     print(f"{len(rows)} clips of seed {args.seed}: margin over the held frame, and the default's share "
           f"of the oracle's [95%]")

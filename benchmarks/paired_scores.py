@@ -32,7 +32,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from default_vs_trivial import METRICS, comparison, summarise  # noqa: E402
 
 
-def _episode_k(clip_id: str) -> tuple[str, int]:
+def episode_k(clip_id: str) -> tuple[str, int]:
     """``"episode3@250"`` (an online row) -> ("episode3", 250)."""
     name, _, k = clip_id.rpartition("@")
     if not name or not k.isdigit():
@@ -43,8 +43,8 @@ def _episode_k(clip_id: str) -> tuple[str, int]:
 def match_by_k(a_rows: list[dict], b_rows: list[dict], tolerance: int) -> list[tuple[dict, dict]]:
     """Online rows of A and B paired within an episode by nearest K (|K_A - K_B| <= ``tolerance``),
     each row of B used once; the closest pairs are taken first."""
-    a_keys = [_episode_k(r["clip_id"]) for r in a_rows]
-    b_keys = [_episode_k(r["clip_id"]) for r in b_rows]
+    a_keys = [episode_k(r["clip_id"]) for r in a_rows]
+    b_keys = [episode_k(r["clip_id"]) for r in b_rows]
     candidates = sorted((abs(ka - kb), i, j) for i, (ea, ka) in enumerate(a_keys)
                         for j, (eb, kb) in enumerate(b_keys) if ea == eb and abs(ka - kb) <= tolerance)
     used_a, used_b, pairs = set(), set(), []

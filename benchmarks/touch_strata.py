@@ -24,7 +24,10 @@ from pathlib import Path
 
 import numpy as np
 
-from dtwm_data import keys
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from paired_scores import episode_k  # noqa: E402
+
+from dtwm_data import keys  # noqa: E402
 
 
 def parse_args(argv=None):
@@ -55,10 +58,10 @@ def corpus_pressure(seed: int, episodes: int, frames: int | None) -> tuple[list[
 def window_of(clip_id: str, online: bool, ids: list[str]) -> tuple[int, int]:
     """(episode index, first frame) of a row's 49-frame window; ValueError names the row."""
     if online:
-        name, _, k = clip_id.rpartition("@")
-        if not name.startswith("episode") or not k.isdigit() or not name[7:].isdigit():
+        name, k = episode_k(clip_id)
+        if not name.startswith("episode") or not name[7:].isdigit():
             raise ValueError(f"row {clip_id!r} is not an online row's episode<i>@<K>")
-        return int(name[7:]), int(k) - keys.OBSERVED_K
+        return int(name[7:]), k - keys.OBSERVED_K
     episode, _, index = clip_id.rpartition("/")
     if episode not in ids or not index.isdigit():
         raise ValueError(f"row {clip_id!r}: no episode {episode!r} in the corpus made from this seed")
