@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from .fit import episode_ci, errors_px, load, samples
+from .fit import column_correction, errors_px, load, samples, train_epochs
 from .saturation import MAP_HW
 
 LEVEL = 0.45
@@ -77,33 +77,12 @@ def main(argv=None) -> int:
         s = samples(d)
         maps = np.load(Path(files[0]).with_suffix(".maps.npy"))
         assert maps.shape[1:] == MAP_HW
-        sets.append((s, hand_candidates(maps, s["w"], s["cen"])))
-    (s, c), (v, vc) = sets
+        s["cand"] = hand_candidates(maps, s["w"], s["cen"])
+        sets.append(s)
+    s, v = sets
     model = CandidateReadout()
-    opt = torch.optim.AdamW(model.parameters(), lr=1e-3, weight_decay=0.05)
-    rng = np.random.default_rng(0)
+    train_epochs(model, column_correction(model, ("cand", "h", "cen", "mean")), s, v, args.epochs)
     base = errors_px(v["mean"], v["truth"], v["ok"], v["episode"])
-    t = lambda a, j: torch.from_numpy(a[j])  # noqa: E731
-    for ep in range(args.epochs):
-        model.train()
-        order = rng.permutation(len(s["w"]))
-        for i in range(0, len(order), 64):
-            j = order[i:i + 64]
-            corr = model(t(c, j), t(s["h"], j), t(s["cen"], j), t(s["mean"], j))
-            err = (t(s["mean"], j) + corr - t(s["truth"], j)) * 10.0
-            m = t(s["ok"], j).float()
-            loss = ((err ** 2).sum(-1) * m).sum() / m.sum().clamp_min(1.0)
-            opt.zero_grad()
-            loss.backward()
-            opt.step()
-        model.eval()
-        with torch.no_grad():
-            all_ = np.arange(len(v["w"]))
-            pred = v["mean"] + model(t(vc, all_), t(v["h"], all_), t(v["cen"], all_), t(v["mean"], all_)).numpy()
-        e = errors_px(pred, v["truth"], v["ok"], v["episode"])
-        m, lo, hi = episode_ci(e["per"] - base["per"], e["episode"])
-        print(f"epoch {ep}: val {e['per'].mean():.3f} px, minus head mean {m:+.3f} [{lo:+.3f}, {hi:+.3f}]",
-              flush=True)
     print(f"head mean {base['per'].mean():.3f} px")
     return 0
 

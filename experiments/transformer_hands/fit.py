@@ -146,48 +146,67 @@ def gated(mean: np.ndarray, expected: np.ndarray, gate: float = 1.0) -> np.ndarr
     return mean * (m2 / np.maximum(m2 + gate * expected, 1e-12))[..., None]
 
 
-def predict(model, s, pos, batch: int = 256) -> np.ndarray:
-    out = []
+def corrected(correction, d: dict, batch: int = 256) -> np.ndarray:
+    """The head's mean of every sample of ``d`` plus ``correction(d, idx)``, without gradients."""
     with torch.no_grad():
-        for i in range(0, len(s["w"]), batch):
-            sl = slice(i, i + batch)
-            x = torch.from_numpy(s["x"][s["w"][sl]].astype(np.float32))
-            out.append(model(x, pos, torch.from_numpy(s["h"][sl]), torch.from_numpy(s["cen"][sl]),
-                             torch.from_numpy(s["mean"][sl])).numpy())
-    return s["mean"] + np.concatenate(out)
+        out = [correction(d, np.arange(i, min(i + batch, len(d["w"])))).numpy()
+               for i in range(0, len(d["w"]), batch)]
+    return d["mean"] + np.concatenate(out)
 
 
-def train(model, s, pos, val, epochs: int, batch: int = 64, lr: float = 1e-3,
-          weight_decay: float = 0.05):
+def train_epochs(model, correction, s: dict, v: dict, epochs: int, batch: int = 64, lr: float = 1e-3,
+                 weight_decay: float = 0.05, keep_best: bool = False, log=None) -> list[float]:
+    """Fit ``model`` so the head's mean plus ``correction(d, idx)`` ((len(idx), 36, 2) for the
+    samples ``idx`` of ``d``) meets the true moves of ``s``: the squared error (x10) over the
+    known frames. Logs each epoch's training loss and validation error on ``v``, with the
+    episode interval of its difference from the head's mean; returns the validation errors.
+    ``keep_best``: end with the weights of the best epoch (chosen on ``v`` itself)."""
+    log = log or (lambda line: print(line, flush=True))
     opt = torch.optim.AdamW(model.parameters(), lr=lr, weight_decay=weight_decay)
-    n = len(s["w"])
     rng = np.random.default_rng(0)
-    best, best_state = np.inf, None
+    base = errors_px(v["mean"], v["truth"], v["ok"], v["episode"])["per"]
+    best, best_state, history = np.inf, None, []
     for ep in range(epochs):
         t0 = time.time()
         model.train()
-        order = rng.permutation(n)
-        seen, total = 0, 0.0
-        for i in range(0, n, batch):
+        order = rng.permutation(len(s["w"]))
+        total = []
+        for i in range(0, len(order), batch):
             j = order[i:i + batch]
-            x = torch.from_numpy(s["x"][s["w"][j]].astype(np.float32))
-            corr = model(x, pos, torch.from_numpy(s["h"][j]), torch.from_numpy(s["cen"][j]),
-                         torch.from_numpy(s["mean"][j]))
-            err = (torch.from_numpy(s["mean"][j]) + corr - torch.from_numpy(s["truth"][j])) * 10.0
+            err = (torch.from_numpy(s["mean"][j]) + correction(s, j) - torch.from_numpy(s["truth"][j])) * 10.0
             m = torch.from_numpy(s["ok"][j]).float()
             loss = ((err ** 2).sum(-1) * m).sum() / m.sum().clamp_min(1.0)
             opt.zero_grad()
             loss.backward()
             opt.step()
-            seen, total = seen + 1, total + loss.item()
+            total.append(loss.item())
         model.eval()
-        v = errors_px(predict(model, val, pos), val["truth"], val["ok"], val["episode"])["per"].mean()
-        print(f"epoch {ep}: train loss {total / seen:.4f}, val {v:.3f} px ({time.time() - t0:.0f} s)",
-              flush=True)
-        if v < best:
-            best, best_state = v, {k: t.clone() for k, t in model.state_dict().items()}
-    model.load_state_dict(best_state)
-    return model
+        e = errors_px(corrected(correction, v), v["truth"], v["ok"], v["episode"])
+        mean, lo, hi = episode_ci(e["per"] - base, e["episode"])
+        history.append(float(e["per"].mean()))
+        log(f"epoch {ep}: train loss {np.mean(total):.4f}, val {history[-1]:.3f} px, minus head mean "
+            f"{mean:+.3f} [{lo:+.3f}, {hi:+.3f}] ({time.time() - t0:.0f} s)")
+        if keep_best and history[-1] < best:
+            best, best_state = history[-1], {k: t.clone() for k, t in model.state_dict().items()}
+    if keep_best:
+        model.load_state_dict(best_state)
+    return history
+
+
+def column_correction(model, names: tuple[str, ...]):
+    """``train_epochs``'s correction for a readout of per-sample columns: ``model`` called on
+    those columns of the samples, in order."""
+    return lambda d, j: model(*(torch.from_numpy(d[n][j]) for n in names))
+
+
+def token_correction(model, pos):
+    """``train_epochs``'s correction for a token readout: the samples' tokens, hand, position,
+    head's mean."""
+    def correction(d, j):
+        x = torch.from_numpy(d["x"][d["w"][j]].astype(np.float32))
+        return model(x, pos, torch.from_numpy(d["h"][j]), torch.from_numpy(d["cen"][j]),
+                     torch.from_numpy(d["mean"][j]))
+    return correction
 
 
 def main(argv=None) -> int:
@@ -205,9 +224,11 @@ def main(argv=None) -> int:
           f"{len(v['w'])} val ({len(np.unique(v['episode']))})", flush=True)
     model = HandReadout(s["x"].shape[-1], int(tr["grid"][0]), heads=args.heads, width=args.width,
                         hidden=args.hidden)
-    train(model, s, pos, v, args.epochs, lr=args.lr, weight_decay=args.weight_decay)
+    correction = token_correction(model, pos)
+    train_epochs(model, correction, s, v, args.epochs, lr=args.lr, weight_decay=args.weight_decay,
+                 keep_best=True)
     rows = {"held": np.zeros_like(v["truth"]), "head mean": v["mean"],
-            "head move (gated)": va["move"][v["w"], v["h"]], "mean + readout": predict(model, v, pos)}
+            "head move (gated)": va["move"][v["w"], v["h"]], "mean + readout": corrected(correction, v)}
     rows["mean + readout, gated"] = gated(rows["mean + readout"], va["error"][v["w"], v["h"]])
     base = errors_px(rows["head mean"], v["truth"], v["ok"], v["episode"])
     for name, p in rows.items():

@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from .fit import corpus_args, episode_ci, errors_px, load, samples
+from .fit import column_correction, corpus_args, errors_px, load, samples, train_epochs
 
 MAP_HW = (48, 64)
 
@@ -72,24 +72,6 @@ class SaturationReadout(torch.nn.Module):
         return self.out(z).view(-1, self.horizon, 2) * 0.1
 
 
-def run(model, s, crops, idx, train: bool, opt=None, batch: int = 64):
-    out = []
-    for i in range(0, len(idx), batch):
-        j = idx[i:i + batch]
-        args = [torch.from_numpy(a[j]) for a in (crops, s["h"], s["cen"], s["mean"])]
-        corr = model(*args)
-        if train:
-            err = (args[3] + corr - torch.from_numpy(s["truth"][j])) * 10.0
-            m = torch.from_numpy(s["ok"][j]).float()
-            loss = ((err ** 2).sum(-1) * m).sum() / m.sum().clamp_min(1.0)
-            opt.zero_grad()
-            loss.backward()
-            opt.step()
-        else:
-            out.append(corr.detach().numpy())
-    return None if train else s["mean"] + np.concatenate(out)
-
-
 def main(argv=None) -> int:
     p = corpus_args(__doc__)
     p.add_argument("--epochs", type=int, default=12)
@@ -106,26 +88,15 @@ def main(argv=None) -> int:
         else:
             maps = saturation_maps(corpus, d["episode"], d["k"])
             np.save(cache, maps)
-        sets.append((s, hand_crops(maps, s["w"], s["cen"])))
+        s["crop"] = hand_crops(maps, s["w"], s["cen"])
+        sets.append(s)
         print(f"{corpus}: {len(s['w'])} hand windows, maps in {time.time() - t0:.0f} s", flush=True)
-    (s, crops), (v, vcrops) = sets
+    s, v = sets
     model = SaturationReadout()
-    opt = torch.optim.AdamW(model.parameters(), lr=1e-3, weight_decay=0.05)
-    rng = np.random.default_rng(0)
+    history = train_epochs(model, column_correction(model, ("crop", "h", "cen", "mean")), s, v, args.epochs)
+    best = int(np.argmin(history))
     base = errors_px(v["mean"], v["truth"], v["ok"], v["episode"])
-    best = (np.inf, None)
-    for ep in range(args.epochs):
-        model.train()
-        run(model, s, crops, rng.permutation(len(s["w"])), True, opt)
-        model.eval()
-        with torch.no_grad():
-            pred = run(model, v, vcrops, np.arange(len(v["w"])), False)
-        e = errors_px(pred, v["truth"], v["ok"], v["episode"])
-        m, lo, hi = episode_ci(e["per"] - base["per"], e["episode"])
-        print(f"epoch {ep}: val {e['per'].mean():.3f} px, minus head mean {m:+.3f} [{lo:+.3f}, {hi:+.3f}]",
-              flush=True)
-        best = min(best, (e["per"].mean(), ep), key=lambda t: t[0])
-    print(f"head mean {base['per'].mean():.3f} px; best epoch {best[1]}: {best[0]:.3f} px "
+    print(f"head mean {base['per'].mean():.3f} px; best epoch {best}: {history[best]:.3f} px "
           f"(chosen on this validation set)")
     return 0
 

@@ -4,6 +4,7 @@ motion layer's, and the tap keeps the tokens the transformer's head reads."""
 from __future__ import annotations
 
 import numpy as np
+import pytest
 import torch
 
 from dtwm_data import keys
@@ -92,3 +93,26 @@ def test_candidates_are_the_saturated_blobs_nearest_the_hand_first():
     assert list(f[:, 3]) == [1.0, 1.0, 0.0]  # two present, the third slot empty
     crop = hand_crops(sat[None], np.array([0]), hand)[0]
     assert crop[MAP_HW[0] // 2, MAP_HW[1] // 2] == 0.8  # the crop is centred on the hand
+
+
+def test_train_epochs_learns_a_correction_the_data_hold_and_keeps_the_best_epoch():
+    rng = np.random.default_rng(0)
+
+    def data(n, episodes):
+        mean = rng.normal(0, 0.05, (n, keys.PREDICT_FRAMES, 2)).astype(np.float32)
+        return {"w": np.arange(n), "h": np.zeros(n, np.int64), "mean": mean, "truth": mean + 0.02,
+                "ok": np.ones((n, keys.PREDICT_FRAMES), bool), "episode": np.arange(n) % episodes}
+
+    s, v = data(256, 8), data(64, 4)
+    bias = torch.nn.Parameter(torch.zeros(keys.PREDICT_FRAMES, 2))
+    model = torch.nn.Module()
+    model.bias = bias
+    lines = []
+    history = fit.train_epochs(model, lambda d, j: bias.expand(len(j), -1, -1), s, v, epochs=8, lr=0.01,
+                               weight_decay=0.0, keep_best=True, log=lines.append)
+    assert len(history) == len(lines) == 8
+    start = fit.errors_px(v["mean"], v["truth"], v["ok"], v["episode"])["per"].mean()
+    assert min(history) < 0.2 * start  # the constant offset is learnt
+    best = fit.errors_px(fit.corrected(lambda d, j: bias.expand(len(j), -1, -1), v), v["truth"], v["ok"],
+                         v["episode"])["per"].mean()
+    assert best == pytest.approx(min(history), rel=1e-5)  # the best epoch's weights are kept
